@@ -1,0 +1,1 @@
+"""Sub-commands of the ``impactlog`` CLI: thin functions over the library."""
