@@ -65,7 +65,8 @@ class Signal:
             raise ValidationError(f"signal '{self.name}': values must be numeric, found dtype {v.dtype}")
         if v.ndim == 1:
             v = v.reshape(-1, 1)
-        v = np.ascontiguousarray(v, dtype=np.float64)
+        # Either memory order is fine (Parquet columns load fastest into Fortran order).
+        v = np.asarray(v, dtype=np.float64) if v.flags.forc else np.ascontiguousarray(v, dtype=np.float64)
         cols = tuple(str(c) for c in self.columns)
         if t.ndim != 1:
             raise ValidationError(f"signal '{self.name}': time must be 1-D, found shape {t.shape}")
@@ -75,9 +76,7 @@ class Signal:
                 f"(one row per time), found {v.shape}"
             )
         if v.shape[1] != len(cols):
-            raise ValidationError(
-                f"signal '{self.name}': {len(cols)} column names for {v.shape[1]} value columns"
-            )
+            raise ValidationError(f"signal '{self.name}': {len(cols)} column names for {v.shape[1]} value columns")
         if len(set(cols)) != len(cols):
             dup = sorted({c for c in cols if cols.count(c) > 1})
             raise ValidationError(f"signal '{self.name}': duplicate column names: {', '.join(dup)}")
@@ -99,9 +98,7 @@ class Signal:
 
     # --- construction --------------------------------------------------------------------------
     @classmethod
-    def canonical(
-        cls, name: str, t_ns: np.ndarray, values: np.ndarray, columns: Iterable[str], **kw: Any
-    ) -> Signal:
+    def canonical(cls, name: str, t_ns: np.ndarray, values: np.ndarray, columns: Iterable[str], **kw: Any) -> Signal:
         """A signal whose unit and kind default to the canonical ones for ``name``."""
         unit, kind = names.canonical_unit_kind(name)
         kw.setdefault("unit", unit)
@@ -291,8 +288,13 @@ class Trial:
 
     def with_signals(self, signals: Iterable[Signal]) -> Trial:
         """A copy of the metadata holding ``signals`` instead."""
-        return replace(self, signals={s.name: s for s in signals}, sources=list(self.sources),
-                       notes=list(self.notes), meta=dict(self.meta))
+        return replace(
+            self,
+            signals={s.name: s for s in signals},
+            sources=list(self.sources),
+            notes=list(self.notes),
+            meta=dict(self.meta),
+        )
 
     @property
     def t_start_ns(self) -> int:
@@ -339,8 +341,13 @@ class Trial:
             new = sig.shifted(offset_ns).renamed(prefix + sig.name)
             out.add(new)
         out.sources = list(self.sources) + [s for s in other.sources if s not in self.sources]
-        out.meta = {**self.meta, "joined": [*self.meta.get("joined", []),
-                                            {"prefix": prefix, "offset_ns": int(offset_ns), "role": other.role}]}
+        out.meta = {
+            **self.meta,
+            "joined": [
+                *self.meta.get("joined", []),
+                {"prefix": prefix, "offset_ns": int(offset_ns), "role": other.role},
+            ],
+        }
         return out
 
     # --- pandas --------------------------------------------------------------------------------
@@ -408,12 +415,24 @@ class Trial:
             for sig in self:
                 fname = _file_name(sig.name, used)
                 _write_parquet(sig, tmp / fname)
-                entries.append({
-                    "name": sig.name, "file": fname, "rows": sig.rows, "columns": list(sig.columns),
-                    "unit": sig.unit, "frame": sig.frame, "kind": sig.kind, "attrs": dict(sig.attrs),
-                })
-            manifest = {"format": "impactlog-trial", "version": FORMAT_VERSION, **self._manifest_meta(),
-                        "signals": entries}
+                entries.append(
+                    {
+                        "name": sig.name,
+                        "file": fname,
+                        "rows": sig.rows,
+                        "columns": list(sig.columns),
+                        "unit": sig.unit,
+                        "frame": sig.frame,
+                        "kind": sig.kind,
+                        "attrs": dict(sig.attrs),
+                    }
+                )
+            manifest = {
+                "format": "impactlog-trial",
+                "version": FORMAT_VERSION,
+                **self._manifest_meta(),
+                "signals": entries,
+            }
             try:
                 text = json.dumps(manifest, indent=2, allow_nan=False)
             except (TypeError, ValueError) as exc:
@@ -455,16 +474,33 @@ class Trial:
             if t.shape[0] != e["rows"]:
                 raise StoreError(f"damaged signal file: manifest says {e['rows']} rows, found {t.shape[0]}: {fpath}")
             try:
-                sigs[e["name"]] = Signal(e["name"], t, v, tuple(e["columns"]), unit=e["unit"], frame=e["frame"],
-                                         kind=e["kind"], attrs=e.get("attrs", {}))
+                sigs[e["name"]] = Signal(
+                    e["name"],
+                    t,
+                    v,
+                    tuple(e["columns"]),
+                    unit=e["unit"],
+                    frame=e["frame"],
+                    kind=e["kind"],
+                    attrs=e.get("attrs", {}),
+                )
             except ValidationError as exc:
                 raise StoreError(f"damaged signal file ({exc}): {fpath}") from exc
-        return cls(signals=sigs, role=manifest["role"], robot=manifest["robot"], sources=manifest["sources"],
-                   start_ns=manifest["start_ns"], notes=manifest["notes"], meta=manifest["meta"])
+        return cls(
+            signals=sigs,
+            role=manifest["role"],
+            robot=manifest["robot"],
+            sources=manifest["sources"],
+            start_ns=manifest["start_ns"],
+            notes=manifest["notes"],
+            meta=manifest["meta"],
+        )
 
     def __repr__(self) -> str:
-        return (f"Trial(role={self.role!r}, robot={self.robot!r}, signals=[{', '.join(self.signals)}], "
-                f"duration_s={self.duration_s:.3f})")
+        return (
+            f"Trial(role={self.role!r}, robot={self.robot!r}, signals=[{', '.join(self.signals)}], "
+            f"duration_s={self.duration_s:.3f})"
+        )
 
 
 def is_trial_dir(path: str | os.PathLike[str]) -> bool:
@@ -498,13 +534,17 @@ def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarra
         raise StoreError(
             f"damaged signal file: expected columns {[TIME_COLUMN, *columns]}, found {table.column_names}: {path}"
         )
-    t = table.column(0).to_numpy()
-    n = table.num_rows
-    v = np.empty((n, len(columns)), dtype=np.float64)
-    for j in range(len(columns)):
+    for j, name in enumerate(columns):
         col = table.column(j + 1)
         if col.type != pa.float64() or col.null_count:
-            raise StoreError(f"damaged signal file: column '{columns[j]}' is {col.type} with nulls "
-                             f"{col.null_count}, expected float64: {path}")
-        v[:, j] = col.to_numpy()
+            raise StoreError(
+                f"damaged signal file: column '{name}' is {col.type} with {col.null_count} "
+                f"nulls, expected float64 without nulls: {path}"
+            )
+    t = table.column(0).to_numpy()
+    # One memcpy per column into an (m, n) block; its transpose is the (n, m) Fortran-order array.
+    block = np.empty((len(columns), len(t)))
+    for j in range(len(columns)):
+        block[j] = table.column(j + 1).to_numpy()
+    v = block.T
     return t, v

@@ -19,7 +19,12 @@ def open_input(path: str | Path, *, robot: str | None = None, lenient: bool = Fa
 
 def add_input_options(p: argparse.ArgumentParser) -> None:
     """``--robot`` and ``--lenient``, shared by every command that reads logs."""
-    p.add_argument("--robot", metavar="MODEL", default=None,
-                   help="robot model (URDF, VRML or a shipped name) naming the joints; default: the shipped humanoid")
-    p.add_argument("--lenient", action="store_true",
-                   help="skip damaged rows or records (counted and reported) instead of failing")
+    p.add_argument(
+        "--robot",
+        metavar="MODEL",
+        default=None,
+        help="robot model (URDF, VRML or a shipped name) naming the joints; default: the shipped humanoid",
+    )
+    p.add_argument(
+        "--lenient", action="store_true", help="skip damaged rows or records (counted and reported) instead of failing"
+    )

@@ -39,8 +39,11 @@ def describe(trial: Trial) -> dict[str, Any]:
 
 def format_text(path: str, d: dict[str, Any]) -> str:
     """The summary as an aligned table for the terminal."""
-    lines = [f"{path}", f"  role {d['role']}, robot {d['robot'] or '?'}, duration {d['duration_s']:.3f} s"
-             + (f", starts at {d['start_ns']} ns (epoch)" if d["start_ns"] is not None else "")]
+    lines = [
+        f"{path}",
+        f"  role {d['role']}, robot {d['robot'] or '?'}, duration {d['duration_s']:.3f} s"
+        + (f", starts at {d['start_ns']} ns (epoch)" if d["start_ns"] is not None else ""),
+    ]
     for note in d["notes"]:
         lines.append(f"  note: {note}")
     rows = [("signal", "rows", "cols", "rate [Hz]", "t [s]", "unit", "frame", "columns")]
@@ -69,10 +72,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("info", help="summarise a saved trial or a raw log",
-                       description="Print the signals, columns, sample counts, rates, time span, units and "
-                                   "metadata of each PATH (a saved trial directory or any log format read by "
-                                   "impactlog.parsers).")
+    p = sub.add_parser(
+        "info",
+        help="summarise a saved trial or a raw log",
+        description="Print the signals, columns, sample counts, rates, time span, units and "
+        "metadata of each PATH (a saved trial directory or any log format read by "
+        "impactlog.parsers).",
+    )
     p.add_argument("paths", nargs="+", metavar="PATH")
     p.add_argument("--json", action="store_true", help="print one JSON object (keyed by path when several)")
     add_input_options(p)
