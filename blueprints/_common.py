@@ -1,0 +1,75 @@
+"""Pieces shared by the layouts: the time panel, trails, camera positions, view contents."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from impactlog import entities as E
+from impactlog.errors import ViewerError
+from impactlog.names import FORCE_SENSORS
+
+APPLICATION_ID = "impactlog"
+"""Application id of every recording the streamer writes; a ``.rbl`` applies to recordings with this id."""
+
+DEFAULT_SPEED = 1.0
+
+
+def time_panel(speed: float = DEFAULT_SPEED) -> rrb.TimePanel:
+    """The time panel on the ``time`` timeline, paused, at ``speed`` × real time (0.125 = 1/8 slow motion)."""
+    if not speed > 0:
+        raise ViewerError(f"playback speed must be > 0 (1.0 = real time, 0.125 = 1/8), found {speed}")
+    return rrb.TimePanel(timeline=E.TIMELINE, playback_speed=float(speed), play_state="paused", state="expanded")
+
+
+def trail(seconds: float = E.TRAIL_S) -> rrb.VisibleTimeRange:
+    """A visible time range from ``seconds`` before the cursor up to the cursor."""
+    return rrb.VisibleTimeRange(
+        E.TIMELINE,
+        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-seconds),
+        end=rrb.TimeRangeBoundary.cursor_relative(),
+    )
+
+
+def floor_trails(seconds: float = E.TRAIL_S) -> dict[str, rrb.VisibleTimeRanges]:
+    """Per-entity overrides that draw the ZMP and GCoM with a short trail."""
+    return {p: rrb.VisibleTimeRanges(trail(seconds)) for p in (E.ZMP_FT, E.ZMP_MULTIBODY, E.ZMP_LOGGED, E.GCOM)}
+
+
+def side_eye(distance: float = 2.6, height: float = 1.1) -> rrb.EyeControls3D:
+    """Camera in front-left of a robot standing at the origin, looking at its waist."""
+    return rrb.EyeControls3D(
+        position=[distance * 0.75, -distance * 0.66, height], look_target=[0.15, 0.0, 0.75], eye_up=[0.0, 0.0, 1.0]
+    )
+
+
+def top_eye(height: float = 1.6) -> rrb.EyeControls3D:
+    """Camera above the feet looking down, x (forward) up in the picture."""
+    return rrb.EyeControls3D(position=[0.02, 0.0, height], look_target=[0.02, 0.0, 0.0], eye_up=[1.0, 0.0, 0.0])
+
+
+def wrench_contents(group: str, sensors: Sequence[str] = FORCE_SENSORS) -> list[str]:
+    """View contents: the ``force`` or ``torque`` components of every sensor."""
+    return [f"+ {E.wrench_component_plot(s, group)}" for s in sensors]
+
+
+def time_axis_window(before_s: float, after_s: float) -> rrb.TimeAxis:
+    """A plot x axis that follows the cursor: ``before_s`` before it to ``after_s`` after it."""
+    return rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rrb.TimeRangeBoundary.cursor_relative(seconds=-before_s),
+            end=rrb.TimeRangeBoundary.cursor_relative(seconds=after_s),
+        )
+    )
+
+
+def events_view() -> rrb.StateTimelineView:
+    """The state timeline of events (impacts, phases)."""
+    return rrb.StateTimelineView(name="events", origin=E.EVENT_STATE)
+
+
+def panels() -> list[rrb.BlueprintPanel | rrb.SelectionPanel]:
+    """Side panels collapsed so that the views get the room."""
+    return [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]

@@ -1,0 +1,44 @@
+"""``compare``: the designed motion as a ghost over the measured one | joint tracking error."""
+
+from __future__ import annotations
+
+import rerun.blueprint as rrb
+from impactlog.blueprints import _common as C
+
+from impactlog import entities as E
+
+
+def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
+    """Ghost over measured robot beside the joint error (designed - measured) and both joint angles.
+
+    Args:
+        speed: default playback speed (1.0 = real time).
+    """
+    overlay = rrb.Spatial3DView(
+        name="designed (ghost) over measured",
+        origin="/",
+        contents=[
+            f"+ {E.robot_root(E.MEASURED)}/**",
+            f"+ {E.robot_root(E.DESIGNED)}/**",
+            f"+ {E.FOOTPRINTS}",
+            f"+ {E.EVENT_MARKERS}",
+        ],
+        eye_controls=C.side_eye(),
+    )
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(name="joint tracking error: designed - measured [rad]", origin=E.JOINTS_ERROR),
+        rrb.TimeSeriesView(
+            name="joints: designed vs measured [rad]",
+            origin=E.JOINT_PLOTS,
+            contents=[f"+ {E.JOINTS_DESIGNED}", f"+ {E.JOINTS_MEASURED}"],
+        ),
+        rrb.TimeSeriesView(name="tool speed [m/s]", origin=E.TOOL_SPEED),
+        C.events_view(),
+        row_shares=[3, 3, 2, 1],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(overlay, plots, column_shares=[3, 2]),
+        C.time_panel(speed),
+        *C.panels(),
+        collapse_panels=False,
+    )

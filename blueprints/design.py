@@ -1,0 +1,42 @@
+"""``design``: the designer's preview: robot, ZMP margin, joint velocity against its limits."""
+
+from __future__ import annotations
+
+import rerun.blueprint as rrb
+from impactlog.blueprints import _common as C
+
+from impactlog import entities as E
+
+
+def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
+    """The designed robot with ZMP / GCoM / polygon, beside the ZMP margin, joint velocities vs limits and
+    the tool speed.
+
+    Args:
+        speed: default playback speed (1.0 = real time).
+    """
+    robot = rrb.Spatial3DView(
+        name="designed motion",
+        origin="/",
+        contents=[
+            f"+ {E.robot_root(E.DESIGNED)}/**",
+            f"+ {E.robot_root(E.MEASURED)}/**",
+            f"+ {E.FLOOR}/**",
+            f"+ {E.EVENT_MARKERS}",
+        ],
+        overrides=C.floor_trails(),
+        eye_controls=C.side_eye(),
+    )
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN),
+        rrb.TimeSeriesView(name="joint velocity / limit (|x| > 1 is over the limit)", origin=E.JOINT_VELOCITY),
+        rrb.TimeSeriesView(name="tool speed [m/s]", origin=E.TOOL_SPEED),
+        C.events_view(),
+        row_shares=[3, 3, 2, 1],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(robot, plots, column_shares=[3, 2]),
+        C.time_panel(speed),
+        *C.panels(),
+        collapse_panels=False,
+    )

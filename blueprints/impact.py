@@ -1,0 +1,56 @@
+"""``impact``: the force model | the torque model | the wrench plots (the analysis layout)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import rerun.blueprint as rrb
+from impactlog.blueprints import _common as C
+
+from impactlog import entities as E
+from impactlog.names import FORCE_SENSORS
+
+
+def blueprint(*, speed: float = C.DEFAULT_SPEED, sensors: Sequence[str] = FORCE_SENSORS) -> rrb.Blueprint:
+    """Two 3-D views of the measured robot (force arrows | torque arrows) beside the wrench plots.
+
+    Args:
+        speed: default playback speed (1.0 = real time; 0.0625 = 1/16 for the impact phase).
+        sensors: F/T sensor names whose components are plotted.
+    """
+    force = rrb.Spatial3DView(
+        name="force model",
+        origin="/",
+        contents=[
+            f"+ {E.robot_root(E.MEASURED)}/**",
+            f"+ {E.FORCES}/**",
+            f"+ {E.FLOOR}/**",
+            f"+ {E.EVENT_MARKERS}",
+            f"+ {E.WRENCH_SCALE_NOTE}",
+        ],
+        overrides=C.floor_trails(),
+        eye_controls=C.side_eye(),
+    )
+    torque = rrb.Spatial3DView(
+        name="torque model",
+        origin="/",
+        contents=[
+            f"+ {E.robot_root(E.TORQUE_MODEL)}/**",
+            f"+ {E.TORQUES}/**",
+            f"+ {E.FOOTPRINTS}",
+            f"+ {E.EVENT_MARKERS}",
+        ],
+        eye_controls=C.side_eye(),
+    )
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(name="forces [N]", contents=C.wrench_contents("force", sensors)),
+        rrb.TimeSeriesView(name="torques [N m]", contents=C.wrench_contents("torque", sensors)),
+        C.events_view(),
+        row_shares=[4, 4, 1],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Horizontal(force, torque), plots, column_shares=[3, 2]),
+        C.time_panel(speed),
+        *C.panels(),
+        collapse_panels=False,
+    )

@@ -1,0 +1,43 @@
+"""``stability``: top-down floor view (support polygon, ZMP, GCoM) | ZMP plots against the polygon bounds."""
+
+from __future__ import annotations
+
+import rerun.blueprint as rrb
+from impactlog.blueprints import _common as C
+
+from impactlog import entities as E
+
+
+def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
+    """The floor seen from above with the ZMP / GCoM trails, beside ZMP x, y (with bounds) and the margin.
+
+    Args:
+        speed: default playback speed (1.0 = real time).
+    """
+    floor = rrb.Spatial3DView(
+        name="floor (top-down)",
+        origin="/",
+        contents=[f"+ {E.FLOOR}/**", f"+ {E.EVENT_MARKERS}"],
+        overrides=C.floor_trails(),
+        eye_controls=C.top_eye(),
+    )
+    robot = rrb.Spatial3DView(
+        name="robot",
+        origin="/",
+        contents=[f"+ {E.robot_root(E.MEASURED)}/**", f"+ {E.FLOOR}/**"],
+        overrides=C.floor_trails(),
+        eye_controls=C.side_eye(),
+    )
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(name="ZMP x [m] and polygon bounds", origin=E.zmp_plot("x")),
+        rrb.TimeSeriesView(name="ZMP y [m] and polygon bounds", origin=E.zmp_plot("y")),
+        rrb.TimeSeriesView(name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN),
+        C.events_view(),
+        row_shares=[3, 3, 2, 1],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(floor, robot, row_shares=[3, 2]), plots, column_shares=[1, 1]),
+        C.time_panel(speed),
+        *C.panels(),
+        collapse_panels=False,
+    )
