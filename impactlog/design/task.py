@@ -1,0 +1,504 @@
+"""Impact task files: TOML in, frozen dataclasses out, every key validated.
+
+A task says where the feet stand in the task frame Σb (X forward, Z up, soles flat on z = 0), the key
+postures (end-effector targets and joint angles), the impact segment (start and impact postures,
+travel time tf, velocity of the hand or the tool at impact in Σb) and the swing-back. See
+``examples/nailing.toml`` for a commented example; the README lists every key.
+
+Errors name the key (``impact.duration_s``), what was expected and what was found, then the file.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from impactlog.errors import DesignError
+
+HALF_SITTING = "half_sitting"
+"""Built-in posture name: the robot's half-sitting posture with the feet where the task puts them."""
+VELOCITY_FRAMES = ("hand", "tool")
+START_VELOCITIES = ("zero", "impact")
+DEFAULT_ARM = tuple(f"RARM_JOINT{i}" for i in range(6))
+
+
+@dataclass(frozen=True)
+class Target:
+    """A target for one frame in Σb; either part may be absent.
+
+    Attributes:
+        position: (x, y, z) [m] or None.
+        rpy_deg: (roll, pitch, yaw) [deg], R = Rz(yaw) Ry(pitch) Rx(roll), or None.
+    """
+
+    position: tuple[float, float, float] | None = None
+    rpy_deg: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Posture:
+    """A key posture: end-effector targets and fixed joint angles; the IK fills in the rest.
+
+    Attributes:
+        name: the posture's name in the task.
+        hand: target of the hand frame (O_r5).
+        tool: target of the tool frame (the hammer head).
+        waist: target of the base link.
+        joints_deg: joint name -> angle [deg], held exactly (chest, head, gripper...).
+    """
+
+    name: str
+    hand: Target | None = None
+    tool: Target | None = None
+    waist: Target | None = None
+    joints_deg: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class Foot:
+    """A fixed contact: a sole flat on the floor.
+
+    Attributes:
+        name: sole name of the robot (``rsole``/``lsole``).
+        position: (x, y) of the sole frame in Σb [m].
+        yaw_deg: heading of the sole about Zb [deg].
+    """
+
+    name: str
+    position: tuple[float, float]
+    yaw_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class Approach:
+    """From a start posture to the impact segment's start posture, rest-to-rest.
+
+    Attributes:
+        start: posture name (``half_sitting`` or one of the task's postures).
+        duration_s: travel time [s]; 0 starts the motion at the impact's start posture.
+        hold_s: time to hold the start posture before the impact segment [s].
+    """
+
+    start: str = HALF_SITTING
+    duration_s: float = 2.0
+    hold_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class Impact:
+    """The impact segment.
+
+    Attributes:
+        start: posture the segment starts from (at rest).
+        target: posture at impact (the tool frame at the impact point).
+        duration_s: travel time tf [s].
+        joints: the limb's joints driven by q̇f = J⁻¹[v; ω] (6 for a 6×6 Jacobian).
+        velocity_frame: ``hand`` (the wrist O_r5, as in the paper) or ``tool``: whose velocity is given.
+        linear_velocity_mps: v_f in Σb [m/s].
+        angular_velocity_rad_s: ω_f in Σb [rad/s] (the file gives ``angular_velocity_dps`` in deg/s).
+    """
+
+    start: str
+    target: str
+    duration_s: float
+    linear_velocity_mps: tuple[float, float, float]
+    angular_velocity_rad_s: tuple[float, float, float]
+    joints: tuple[str, ...] = DEFAULT_ARM
+    velocity_frame: str = "hand"
+
+
+@dataclass(frozen=True)
+class SwingBack:
+    """After impact: back to a posture, rest-to-rest with continuous acceleration.
+
+    Attributes:
+        target: posture to return to.
+        duration_s: swing-back time [s].
+        start_velocity: ``zero`` (the original tool: zero velocity after impact), ``impact`` (continue
+            from the impact velocity: no jump), or a float r: start at r × the impact velocity (r = 0.3
+            for a partly elastic blow; a measured post-impact ratio).
+        hold_s: time to hold the final posture [s].
+    """
+
+    target: str
+    duration_s: float = 1.0
+    start_velocity: str | float = "zero"
+    hold_s: float = 0.5
+
+
+@dataclass(frozen=True)
+class IkOptions:
+    """Inverse-kinematics settings.
+
+    Attributes:
+        position_tolerance_m: accepted position residual [m].
+        orientation_tolerance_deg: accepted orientation residual [deg].
+        max_iterations: Gauss-Newton iterations per posture.
+        damping: Levenberg-Marquardt damping of the least squares.
+        com_weight: weight of keeping the CoM's ground projection at the centre of the feet (0 = off).
+        posture_weight: weight of staying near the half-sitting posture (regularisation).
+    """
+
+    position_tolerance_m: float = 1e-4
+    orientation_tolerance_deg: float = 0.05
+    max_iterations: int = 300
+    damping: float = 1e-6
+    com_weight: float = 1.0
+    posture_weight: float = 1e-3
+
+
+@dataclass(frozen=True)
+class Checks:
+    """Limit checks over the whole motion.
+
+    Attributes:
+        velocity_scale: fraction of the model's velocity limits allowed.
+        acceleration_limit_rad_s2: joint acceleration limit [rad/s²] (the model has none).
+        min_zmp_margin_m: smallest accepted distance of the ZMP inside the support polygon [m].
+        self_collision: check self-collision when the model has collision shapes.
+    """
+
+    velocity_scale: float = 1.0
+    acceleration_limit_rad_s2: float = 60.0
+    min_zmp_margin_m: float = 0.01
+    self_collision: bool = True
+
+
+@dataclass(frozen=True)
+class Task:
+    """An impact task, as read from a TOML file.
+
+    Attributes:
+        name: task name (file stem by default).
+        description: free text.
+        robot: shipped robot name or model path (relative paths resolve against the task file).
+        rate_hz: output rate [Hz] (hrpsys: 200).
+        tool: the robot's tool (``robot.tools`` key).
+        hand_frame: model frame of the hand (O_r5); empty: the frame of the impact limb's last joint.
+        feet: the fixed contacts.
+        postures: key postures by name.
+        approach, impact, swing_back: the three segments.
+        ik, checks: options.
+        path: the file the task was read from (None if built in code).
+    """
+
+    name: str
+    impact: Impact
+    swing_back: SwingBack
+    feet: tuple[Foot, ...]
+    postures: Mapping[str, Posture]
+    description: str = ""
+    robot: str = "tetsu"
+    rate_hz: float = 200.0
+    tool: str = "hammer"
+    hand_frame: str = ""
+    approach: Approach = field(default_factory=Approach)
+    ik: IkOptions = field(default_factory=IkOptions)
+    checks: Checks = field(default_factory=Checks)
+    path: Path | None = None
+
+    def posture(self, name: str) -> Posture:
+        """The posture ``name``; DesignError listing the task's postures."""
+        if name == HALF_SITTING:
+            return Posture(HALF_SITTING)
+        try:
+            return self.postures[name]
+        except KeyError:
+            raise DesignError(
+                f"unknown posture '{name}'; the task has: {', '.join([HALF_SITTING, *self.postures])}"
+            ) from None
+
+
+# --- reading ---------------------------------------------------------------------------------------
+
+
+class _Reader:
+    """Typed access to one TOML table with the key path for messages."""
+
+    def __init__(self, table: Mapping[str, Any], where: str, file: str, allowed: tuple[str, ...]):
+        self.t, self.where, self.file = table, where, file
+        unknown = [k for k in table if k not in allowed]
+        if unknown:
+            raise self.error(
+                unknown[0], f"unknown key; valid keys{' in ' + where if where else ''}: {', '.join(allowed)}"
+            )
+
+    def key(self, k: str) -> str:
+        return f"{self.where}.{k}" if self.where else k
+
+    def error(self, k: str, what: str) -> DesignError:
+        return DesignError(f"task key '{self.key(k)}': {what}: {self.file}")
+
+    def has(self, k: str) -> bool:
+        return k in self.t
+
+    def raw(self, k: str, default: Any = None) -> Any:
+        return self.t.get(k, default)
+
+    def string(self, k: str, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
+        if k not in self.t:
+            if default is None:
+                raise self.error(k, "missing; expected a string")
+            return default
+        v = self.t[k]
+        if not isinstance(v, str):
+            raise self.error(k, f"expected a string, found {type(v).__name__} {v!r}")
+        if choices and v not in choices:
+            raise self.error(k, f"expected one of {', '.join(choices)}, found {v!r}")
+        return v
+
+    def number(
+        self,
+        k: str,
+        default: float | None = None,
+        *,
+        lo: float | None = None,
+        lo_open: bool = False,
+        hi: float | None = None,
+    ) -> float:
+        if k not in self.t:
+            if default is None:
+                raise self.error(k, "missing; expected a number")
+            return float(default)
+        v = self.t[k]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise self.error(k, f"expected a finite number, found {type(v).__name__} {v!r}")
+        v = float(v)
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            raise self.error(k, f"expected a number {'>' if lo_open else '>='} {lo:g}, found {v:g}")
+        if hi is not None and v > hi:
+            raise self.error(k, f"expected a number <= {hi:g}, found {v:g}")
+        return v
+
+    def integer(self, k: str, default: int, *, lo: int = 1) -> int:
+        v = self.t.get(k, default)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise self.error(k, f"expected an integer >= {lo}, found {v!r}")
+        return int(v)
+
+    def boolean(self, k: str, default: bool) -> bool:
+        v = self.t.get(k, default)
+        if not isinstance(v, bool):
+            raise self.error(k, f"expected true or false, found {v!r}")
+        return v
+
+    def vector(self, k: str, n: int, default: tuple[float, ...] | None = None) -> tuple[float, ...]:
+        if k not in self.t:
+            if default is None:
+                raise self.error(k, f"missing; expected a list of {n} numbers")
+            return default
+        v = self.t[k]
+        ok = (
+            isinstance(v, list)
+            and len(v) == n
+            and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+        )
+        if not ok:
+            raise self.error(k, f"expected a list of {n} finite numbers, found {v!r}")
+        return tuple(float(x) for x in v)
+
+    def table(self, k: str, allowed: tuple[str, ...], required: bool = False) -> _Reader | None:
+        if k not in self.t:
+            if required:
+                raise self.error(k, f"missing table; expected keys: {', '.join(allowed)}")
+            return None
+        v = self.t[k]
+        if not isinstance(v, dict):
+            raise self.error(k, f"expected a table, found {type(v).__name__} {v!r}")
+        return _Reader(v, self.key(k), self.file, allowed)
+
+
+_TOP = (
+    "name",
+    "description",
+    "robot",
+    "rate_hz",
+    "tool",
+    "hand_frame",
+    "feet",
+    "postures",
+    "approach",
+    "impact",
+    "swing_back",
+    "ik",
+    "checks",
+)
+_TARGET = ("position", "rpy_deg")
+_POSTURE = ("hand", "tool", "waist", "joints_deg")
+
+
+def _target(r: _Reader, k: str) -> Target | None:
+    t = r.table(k, _TARGET)
+    if t is None:
+        return None
+    if not (t.has("position") or t.has("rpy_deg")):
+        raise r.error(k, "expected 'position' and/or 'rpy_deg', found neither")
+    pos = t.vector("position", 3) if t.has("position") else None
+    rpy = t.vector("rpy_deg", 3) if t.has("rpy_deg") else None
+    return Target(pos, rpy)  # type: ignore[arg-type]
+
+
+def _posture(r: _Reader, name: str) -> Posture:
+    p = r.table(name, _POSTURE, required=True)
+    assert p is not None
+    joints: list[tuple[str, float]] = []
+    raw = p.raw("joints_deg", {})
+    if not isinstance(raw, dict):
+        raise p.error("joints_deg", f"expected a table joint name = angle [deg], found {raw!r}")
+    for jn, v in raw.items():
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise p.error(f"joints_deg.{jn}", f"expected an angle in degrees, found {v!r}")
+        joints.append((str(jn), float(v)))
+    post = Posture(name, _target(p, "hand"), _target(p, "tool"), _target(p, "waist"), tuple(joints))
+    if not (post.hand or post.tool or post.waist or post.joints_deg):
+        raise r.error(name, "empty posture; give at least one of hand, tool, waist, joints_deg")
+    return post
+
+
+def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | None = None) -> Task:
+    """A Task from the parsed TOML mapping ``data``; ``file`` names the source in messages."""
+    top = _Reader(data, "", file, _TOP)
+    name = top.string("name", default=path.stem if path else "task")
+    # feet
+    feet_t = top.table("feet", ("rsole", "lsole"), required=True)
+    assert feet_t is not None
+    feet = []
+    for sole in ("rsole", "lsole"):
+        f = feet_t.table(sole, ("position", "yaw_deg"), required=True)
+        assert f is not None
+        pos = f.vector("position", 2)
+        feet.append(Foot(sole, (pos[0], pos[1]), f.number("yaw_deg", 0.0)))
+    # postures
+    raw_p = top.raw("postures", None)
+    if not isinstance(raw_p, dict) or not raw_p:
+        raise top.error("postures", f"expected a table of named postures ([postures.NAME]), found {raw_p!r}")
+    if HALF_SITTING in raw_p:
+        raise top.error(f"postures.{HALF_SITTING}", "this name is built in (the robot's half-sitting posture)")
+    preader = _Reader(raw_p, "postures", file, tuple(raw_p))
+    postures = {n: _posture(preader, n) for n in raw_p}
+    valid = (HALF_SITTING, *postures)
+
+    def posture_ref(r: _Reader, k: str, default: str | None = None) -> str:
+        v = r.string(k, default)
+        if v not in valid:
+            raise r.error(k, f"unknown posture {v!r}; the task has: {', '.join(valid)}")
+        return v
+
+    # impact
+    it = top.table(
+        "impact",
+        ("start", "target", "duration_s", "joints", "velocity_frame", "linear_velocity_mps", "angular_velocity_dps"),
+        required=True,
+    )
+    assert it is not None
+    joints = it.raw("joints", list(DEFAULT_ARM))
+    if not (isinstance(joints, list) and joints and all(isinstance(j, str) for j in joints)):
+        raise it.error("joints", f"expected a list of joint names, found {joints!r}")
+    if len(set(joints)) != len(joints):
+        raise it.error("joints", f"duplicate joint names in {joints!r}")
+    w = it.vector("angular_velocity_dps", 3)
+    impact = Impact(
+        start=posture_ref(it, "start"),
+        target=posture_ref(it, "target"),
+        duration_s=it.number("duration_s", lo=0.0, lo_open=True),
+        linear_velocity_mps=it.vector("linear_velocity_mps", 3),  # type: ignore[arg-type]
+        angular_velocity_rad_s=tuple(math.radians(x) for x in w),  # type: ignore[arg-type]
+        joints=tuple(joints),
+        velocity_frame=it.string("velocity_frame", "hand", VELOCITY_FRAMES),
+    )
+    if impact.start == impact.target:
+        raise it.error("target", f"the impact target must differ from the start posture, both are {impact.start!r}")
+    # approach
+    at = top.table("approach", ("start", "duration_s", "hold_s"))
+    approach = Approach()
+    if at is not None:
+        approach = Approach(
+            posture_ref(at, "start", HALF_SITTING),
+            at.number("duration_s", 2.0, lo=0.0),
+            at.number("hold_s", 0.2, lo=0.0),
+        )
+    # swing-back
+    st = top.table("swing_back", ("target", "duration_s", "start_velocity", "hold_s"), required=True)
+    assert st is not None
+    sv_raw = st.raw("start_velocity", "zero")
+    if isinstance(sv_raw, str):
+        sv: str | float = st.string("start_velocity", "zero", choices=START_VELOCITIES)
+    else:
+        sv = st.number("start_velocity", lo=-1.0, hi=1.0)
+    swing = SwingBack(
+        posture_ref(st, "target"),
+        st.number("duration_s", 1.0, lo=0.0, lo_open=True),
+        sv,
+        st.number("hold_s", 0.5, lo=0.0),
+    )
+    # options
+    ik = IkOptions()
+    ikt = top.table(
+        "ik",
+        (
+            "position_tolerance_m",
+            "orientation_tolerance_deg",
+            "max_iterations",
+            "damping",
+            "com_weight",
+            "posture_weight",
+        ),
+    )
+    if ikt is not None:
+        ik = IkOptions(
+            ikt.number("position_tolerance_m", ik.position_tolerance_m, lo=0.0, lo_open=True),
+            ikt.number("orientation_tolerance_deg", ik.orientation_tolerance_deg, lo=0.0, lo_open=True),
+            ikt.integer("max_iterations", ik.max_iterations),
+            ikt.number("damping", ik.damping, lo=0.0),
+            ikt.number("com_weight", ik.com_weight, lo=0.0),
+            ikt.number("posture_weight", ik.posture_weight, lo=0.0),
+        )
+    checks = Checks()
+    ct = top.table("checks", ("velocity_scale", "acceleration_limit_rad_s2", "min_zmp_margin_m", "self_collision"))
+    if ct is not None:
+        checks = Checks(
+            ct.number("velocity_scale", checks.velocity_scale, lo=0.0, lo_open=True),
+            ct.number("acceleration_limit_rad_s2", checks.acceleration_limit_rad_s2, lo=0.0, lo_open=True),
+            ct.number("min_zmp_margin_m", checks.min_zmp_margin_m),
+            ct.boolean("self_collision", checks.self_collision),
+        )
+    return Task(
+        name=name,
+        description=top.string("description", ""),
+        robot=top.string("robot", "tetsu"),
+        rate_hz=top.number("rate_hz", 200.0, lo=0.0, lo_open=True),
+        tool=top.string("tool", "hammer"),
+        hand_frame=top.string("hand_frame", ""),
+        feet=tuple(feet),
+        postures=postures,
+        approach=approach,
+        impact=impact,
+        swing_back=swing,
+        ik=ik,
+        checks=checks,
+        path=path,
+    )
+
+
+def load_task(path: str | Path) -> Task:
+    """Read and validate a TOML task file.
+
+    Raises:
+        DesignError: a TOML syntax error (with line and column) or an invalid key (named).
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes()
+    except OSError as exc:
+        raise DesignError(f"cannot read task file ({exc.strerror}): {p}") from exc
+    try:
+        data = tomllib.loads(text.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise DesignError(f"task file is not UTF-8 text (byte {exc.start}): {p}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError(f"invalid TOML ({exc}): {p}") from exc
+    return parse_task(data, file=str(p), path=p)
