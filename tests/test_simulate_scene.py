@@ -1,0 +1,79 @@
+"""Tests of the nailing scene: the balsa calibration, the scene's layout and its bad inputs."""
+
+from __future__ import annotations
+
+import mujoco
+import pytest
+
+from impactlog.errors import SimulationError
+from impactlog.simulate.scene import BLOCK, NAIL_HEAD, WALL, NailScene, add_scene, free_strike
+
+
+def test_free_strike_drives_the_nail_about_a_millimetre() -> None:
+    """A free 0.44 kg head at 1.3 m/s drives the default nail 1.0 +- 0.2 mm with a ~400 N peak."""
+    r = free_strike(NailScene())
+    assert 0.8e-3 < r.depth_m < 1.2e-3
+    assert 200.0 < r.peak_force_n < 1000.0
+    assert 0.001 <= r.contact_s <= 0.010
+    assert r.rebound_mps < 0.0  # the hammer bounces back, it does not go on through the nail
+
+
+def test_resistance_orders_the_depth() -> None:
+    """A harder wood (more resistance) and a slower blow both drive the nail less."""
+    soft = free_strike(NailScene(resistance_n=200.0)).depth_m
+    hard = free_strike(NailScene(resistance_n=500.0)).depth_m
+    slow = free_strike(NailScene(), speed_mps=0.49).depth_m
+    assert soft > hard > 0.0
+    assert 0.0 < slow < free_strike(NailScene()).depth_m / 2
+
+
+def test_nail_stops_at_the_block() -> None:
+    """A blow far harder than the calibration cannot drive the nail past its protrusion."""
+    scene = NailScene(protrusion_m=0.002)
+    r = free_strike(scene, speed_mps=6.0)
+    assert r.depth_m <= 0.002 + 2e-4
+
+
+def test_scene_layout() -> None:
+    """The nail head's face sits on P_t, the block 1.5 mm + protrusion behind it, the wall behind that."""
+    scene = NailScene(nail_point=(0.5, 0.2, 1.4))
+    spec = mujoco.MjSpec()
+    add_scene(spec, scene)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    head = d.geom(NAIL_HEAD)
+    assert head.xpos[0] == pytest.approx(0.5 + scene.head_thickness_m / 2)
+    assert head.xpos[1:] == pytest.approx([0.2, 1.4])
+    block = m.geom(BLOCK)
+    assert d.geom(BLOCK).xpos[0] - block.size[0] == pytest.approx(0.5 + 0.0015 + 0.010)
+    assert d.geom(WALL).xpos[0] - m.geom(WALL).size[0] == pytest.approx(scene.wall_face_x)
+
+
+def test_no_nail_scene_has_no_nail_and_no_block() -> None:
+    """Without the nail only the floor and the wall are there."""
+    spec = mujoco.MjSpec()
+    add_scene(spec, NailScene().without_nail())
+    m = spec.compile()
+    names = {m.geom(i).name for i in range(m.ngeom)}
+    assert names == {"floor", WALL}
+    with pytest.raises(SimulationError, match="needs a scene with a nail"):
+        free_strike(NailScene(nail=False))
+
+
+def test_bad_scene_parameters() -> None:
+    """Bad scene numbers are refused with the parameter's name and the value found."""
+    with pytest.raises(SimulationError, match=r"resistance_n must be > 0, found -1"):
+        NailScene(resistance_n=-1)
+    with pytest.raises(SimulationError, match=r"nail_point must be three finite numbers \[m\], found \(1, 2\)"):
+        NailScene(nail_point=(1, 2))  # type: ignore[arg-type]
+    with pytest.raises(SimulationError, match=r"above the floor \(z > 0\), found z = -0.1 m"):
+        NailScene(nail_point=(0.5, 0.2, -0.1))
+
+
+def test_scene_from_task() -> None:
+    """The task's nail point and scene table set the scene."""
+    s = NailScene.from_task({"nail_point": [0.6, 0.2, 1.3], "scene": {"resistance_n": 250.0}}, nail=False)
+    assert s.nail_point == (0.6, 0.2, 1.3)
+    assert s.resistance_n == 250.0
+    assert not s.nail
