@@ -1,1 +1,251 @@
-"""Parsers: every log and motion format into the store, and back out (installed as impactlog.parsers)."""
+"""Parsers: every log and motion format into the store, and back out (installed as impactlog.parsers).
+
+One registry (``FORMATS``) and three entry points::
+
+    from impactlog import parsers
+    trial = parsers.read("run42")                   # a DataLogger basename (or any of its files)
+    trial = parsers.read("walk.pos")                # a SequencePlayer pattern set
+    trial = parsers.read("bag.mcap", mapping="topics.toml")
+    parsers.write(trial, "out.mcap")                # -> [Path("out.mcap")]
+    parsers.write(trial, "walk", format="hrpsys-seq")
+    parsers.formats()                               # what reads and writes what
+
+Adding a parser: (1) a module ``parsers/<format>.py`` with ``read_<x>(path, *, naming, lenient, ...)``
+and/or ``write_<x>(trial, out, ...)``; (2) one ``Format`` entry below (name, extensions, functions,
+the pip line of any optional dependency); (3) detection in ``detect`` if the extension alone is not
+enough; (4) tests ``tests/test_parsers_<format>.py`` with a hypothesis write -> read identity.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from impactlog.parsers._common import JointNaming, ParserWarning, resolve_robot
+
+from impactlog.errors import FormatError, ParseError
+from impactlog.store import Trial, is_trial_dir
+
+__all__ = ["FORMATS", "Format", "ParserWarning", "detect", "formats", "read", "resolve_robot", "write"]
+
+
+@dataclass(frozen=True)
+class Format:
+    """One file format the parsers know.
+
+    Args:
+        name: the name used by ``format=`` and ``--to``.
+        description: one line for ``formats()`` and the CLI help.
+        extensions: file extensions (without the dot) that select it.
+        module: module in ``impactlog.parsers`` that implements it.
+        reader: name of the read function in ``module`` (None: not readable).
+        writer: name of the write function in ``module`` (None: not writable).
+        requires: pip line of optional dependencies ("" if none).
+    """
+
+    name: str
+    description: str
+    extensions: tuple[str, ...]
+    module: str
+    reader: str | None
+    writer: str | None
+    requires: str = ""
+
+    def load(self, attr: str) -> Any:
+        """The function ``attr`` of the implementing module (soft import with the pip line on failure)."""
+        try:
+            mod = importlib.import_module(f"impactlog.parsers.{self.module}")
+        except ImportError as exc:
+            hint = f"; install it with: pip install {self.requires}" if self.requires else ""
+            raise FormatError(f"the {self.name} parser needs a missing package ({exc.name}){hint}") from exc
+        return getattr(mod, attr)
+
+
+FORMATS: dict[str, Format] = {
+    f.name: f
+    for f in (
+        Format(
+            "datalogger",
+            "hrpsys DataLogger log set <basename>.<port> (read, write)",
+            (),
+            "datalogger",
+            "read_datalogger",
+            "write_datalogger",
+        ),
+        Format(
+            "hrpsys-seq",
+            "hrpsys SequencePlayer pattern .pos .zmp .waist .hip .gsens .torque .wrenches .optionaldata (read, write)",
+            ("pos", "zmp", "waist", "hip", "gsens", "torque", "wrenches", "optionaldata"),
+            "seqplay",
+            "read_pattern",
+            "write_pattern",
+        ),
+        Format(
+            "choreonoid-seq",
+            "Choreonoid BodyMotion .seq, versions 1-4 (read), version 4 (write)",
+            ("seq",),
+            "choreonoid",
+            "read_body_motion",
+            "write_body_motion",
+        ),
+        Format(
+            "ros2-mcap",
+            "ROS 2 MCAP (cdr JointState, WrenchStamped, Imu, TFMessage, PointStamped; Foxglove JSON) (read, write)",
+            ("mcap",),
+            "ros2_mcap",
+            "read_mcap",
+            "write_mcap",
+            requires="'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<0.7'",
+        ),
+        Format(
+            "table",
+            "CSV / TSV table with a time column and a column mapping (read, write)",
+            ("csv", "tsv"),
+            "table",
+            "read_table",
+            "write_table",
+        ),
+        Format("trial", "impactlog trial directory (Parquet + trial.json) (read, write)", (), "", None, None),
+    )
+}
+
+
+def formats() -> list[dict[str, Any]]:
+    """Every format: name, description, extensions, whether it reads and writes."""
+    return [
+        {
+            "name": f.name,
+            "description": f.description,
+            "extensions": list(f.extensions),
+            "read": f.reader is not None or f.name == "trial",
+            "write": f.writer is not None or f.name == "trial",
+        }
+        for f in FORMATS.values()
+    ]
+
+
+def _by_name(name: str) -> Format:
+    try:
+        return FORMATS[name]
+    except KeyError:
+        raise FormatError(f"unknown format '{name}'; known formats: {', '.join(FORMATS)}") from None
+
+
+def detect(path: str | os.PathLike[str]) -> Format:
+    """The format of an input path (a file, a trial directory or a DataLogger / pattern basename).
+
+    Raises:
+        ParseError: a path that exists as nothing and matches no file set (says what was looked for).
+    """
+    p = Path(path)
+    if p.is_dir():
+        if is_trial_dir(p):
+            return FORMATS["trial"]
+        raise FormatError(f"a directory that is not a saved trial (no trial.json): {p}")
+    ext = p.suffix.lstrip(".").lower()
+    for f in FORMATS.values():
+        if ext and ext in f.extensions:
+            return f
+    if p.is_file():
+        return FORMATS["datalogger"]
+    from impactlog.parsers import datalogger, seqplay
+
+    pattern = [p.with_name(f"{p.name}.{e}") for e in seqplay.EXTENSIONS]
+    if any(f.is_file() for f in pattern):
+        return FORMATS["hrpsys-seq"]
+    if datalogger.looks_like_set(p):
+        return FORMATS["datalogger"]
+    raise ParseError(
+        f"nothing to read at '{p}': no such file, trial directory, DataLogger set '{p.name}.<port>' "
+        f"or pattern set '{p.name}.pos/.zmp/.waist/...' (looked in {p.parent.resolve()})"
+    )
+
+
+def read(
+    path_or_paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+    *,
+    robot: Any = None,
+    lenient: bool = False,
+    format: str | None = None,
+    mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+) -> Trial:
+    """Read any supported input into a Trial.
+
+    Args:
+        path_or_paths: a file, a basename of a file set (``run42`` for ``run42.*``), a trial directory, or
+            several files of one set.
+        robot: names the joint columns: None (the shipped humanoid), a model name or path, a RobotModel,
+            or a plain list of joint names. A joint count that does not match gives a warning and
+            columns ``j0, j1, ...``.
+        lenient: skip damaged rows / records (counted in ``trial.meta["skipped_rows"]`` and the notes)
+            instead of failing.
+        format: force a format by name (see ``formats()``); default: detected.
+        mapping: topic / column mapping (a dict or a TOML file) for MCAP and tables.
+
+    Returns:
+        The Trial, with ``sources`` and ``notes`` filled.
+
+    Raises:
+        ParseError: malformed input (names file and line / record); FormatError: unknown format.
+    """
+    if isinstance(path_or_paths, str | os.PathLike):
+        paths = [path_or_paths]
+    else:
+        paths = list(path_or_paths)
+        if not paths:
+            raise ParseError("no input path given")
+    fmt = _by_name(format) if format else detect(paths[0])
+    if fmt.name == "trial":
+        if len(paths) != 1:
+            raise FormatError(f"give one trial directory at a time, found {len(paths)} paths")
+        return Trial.load(paths[0])
+    if fmt.reader is None:
+        raise FormatError(f"the {fmt.name} format cannot be read")
+    fn = fmt.load(fmt.reader)
+    naming: JointNaming = resolve_robot(robot)
+    target: Any = paths[0] if len(paths) == 1 else paths
+    kwargs: dict[str, Any] = {"naming": naming, "lenient": lenient}
+    if mapping is not None:
+        kwargs["mapping"] = mapping
+    elif fmt.name in ("ros2-mcap", "table"):
+        kwargs["mapping"] = None
+    return fn(target, **kwargs)
+
+
+def write(trial: Trial, out: str | os.PathLike[str], *, format: str | None = None, **options: Any) -> list[Path]:
+    """Write ``trial`` to ``out``.
+
+    Args:
+        trial: what to write.
+        out: ``.mcap``, ``.seq``, ``.csv``/``.tsv`` file; a basename with ``format="hrpsys-seq"`` or
+            ``"datalogger"``; otherwise a trial directory.
+        format: force the format (see ``formats()``).
+        options: passed to the writer (``robot_prefix=`` for DataLogger...).
+
+    Returns:
+        The paths written.
+    """
+    p = Path(out)
+    if format:
+        fmt = _by_name(format)
+    else:
+        ext = p.suffix.lstrip(".").lower()
+        fmt = next(
+            (f for f in FORMATS.values() if ext and ext in f.extensions and f.name != "hrpsys-seq"), FORMATS["trial"]
+        )
+        if ext == "rrd":
+            raise FormatError(
+                "'.rrd' is a Rerun recording: use `impactlog convert ... -o out.rrd` or impactlog.stream.convert_to_rrd"
+            )
+    if fmt.name == "trial":
+        return [trial.save(p)]
+    if fmt.writer is None:
+        raise FormatError(
+            f"the {fmt.name} format cannot be written; writable formats: "
+            f"{', '.join(f.name for f in FORMATS.values() if f.writer or f.name == 'trial')}"
+        )
+    return list(fmt.load(fmt.writer)(trial, p, **options))

@@ -1,0 +1,301 @@
+"""Helpers shared by the parsers: exact time text, rotations, joint naming, atomic output, warnings.
+
+Nothing here knows a file format; every format module uses these so that times, quaternions and
+joint columns mean the same thing whatever file they came from.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from impactlog.errors import FormatError, ModelError, ParseError
+
+NS_PER_S = 1_000_000_000
+
+
+class ParserWarning(UserWarning):
+    """A parser read the input but something is worth knowing (joint count mismatch, skipped rows)."""
+
+
+def warn(notes: list[str], message: str) -> None:
+    """Record ``message`` in a trial's notes and emit it as a ``ParserWarning``."""
+    notes.append(message)
+    warnings.warn(message, ParserWarning, stacklevel=3)
+
+
+# --- exact decimal time text <-> int64 ns ----------------------------------------------------------
+_DECIMAL = r"^(?P<sec>\d+)(?:\.(?P<frac>\d*))?$"
+
+
+def parse_time_ns(text: pa.Array | pa.ChunkedArray | Sequence[str], *, scale_ns: int = NS_PER_S) -> np.ndarray:
+    """Decimal time strings to int64 [ns] without going through float.
+
+    ``"1403256789.123457"`` is split at the point and both parts are read as integers, so the result is
+    exact for up to 9 fractional digits (a 10th digit rounds half up). Other spellings (``1e-3``) fall
+    back to ``round(float(s) * scale)``.
+
+    Args:
+        text: the time column as strings.
+        scale_ns: nanoseconds per unit of the text (1e9 for seconds, 1e6 for ms, 1 for ns).
+
+    Returns:
+        int64 array [ns].
+
+    Raises:
+        ValueError: with ``.args[1]`` the index of the first string that is not a finite number.
+    """
+    arr = text if isinstance(text, pa.Array | pa.ChunkedArray) else pa.array(list(text), pa.string())
+    if isinstance(arr, pa.ChunkedArray):
+        arr = arr.combine_chunks()
+    if arr.type != pa.string():
+        arr = arr.cast(pa.string())
+    digits = {NS_PER_S: 9, 1_000_000: 6, 1_000: 3, 1: 0}.get(scale_ns)
+    neg = pc.fill_null(pc.starts_with(arr, "-"), False)
+    body = pc.utf8_ltrim(arr, "-+")
+    parts = pc.extract_regex(body, _DECIMAL)
+    ok = pc.fill_null(pc.is_valid(parts), False).to_numpy(zero_copy_only=False)
+    out = np.zeros(len(arr), dtype=np.int64)
+    if digits is not None and ok.any():
+        sec = pc.struct_field(parts, "sec")
+        frac = pc.fill_null(pc.struct_field(parts, "frac"), "")
+        sec_np = pc.cast(pc.fill_null(sec, "0"), pa.int64()).to_numpy(zero_copy_only=False)
+        ns = sec_np * np.int64(scale_ns)
+        if digits:
+            f = pc.utf8_rpad(pc.utf8_slice_codeunits(frac, 0, digits), digits, "0")
+            f = pc.if_else(pc.equal(f, ""), "0", f)
+            ns = ns + pc.cast(f, pa.int64()).to_numpy(zero_copy_only=False)
+        nxt = pc.utf8_slice_codeunits(frac, digits, digits + 1)
+        ns = ns + pc.fill_null(pc.greater_equal(nxt, "5"), False).to_numpy(zero_copy_only=False).astype(np.int64)
+        out = np.where(ok, ns, 0)
+    bad = np.flatnonzero(~ok) if digits is not None else np.arange(len(arr))
+    if bad.size:
+        strs = arr.take(pa.array(bad)).to_pylist()
+        for i, s in zip(bad.tolist(), strs, strict=True):
+            try:
+                v = float(s)  # type: ignore[arg-type]
+            except (TypeError, ValueError):
+                raise ValueError(f"'{s}' is not a time", i) from None
+            if not np.isfinite(v):
+                raise ValueError(f"'{s}' is not a finite time", i)
+            out[i] = round(v * scale_ns)  # float fallback keeps its own sign
+    return np.where(ok & neg.to_numpy(zero_copy_only=False), -out, out)
+
+
+def format_time_s(t_ns: np.ndarray) -> list[str]:
+    """int64 [ns] to exact decimal seconds (``1500000000 -> "1.5"``), shortest form."""
+    t = np.asarray(t_ns, dtype=np.int64)
+    sec, frac = np.divmod(np.abs(t), NS_PER_S)
+    out = []
+    for neg, s, f in zip((t < 0).tolist(), sec.tolist(), frac.tolist(), strict=True):
+        text = f"{s}.{f:09d}".rstrip("0")
+        if text.endswith("."):
+            text += "0"
+        out.append(("-" if neg else "") + text)
+    return out
+
+
+# --- rotations (hrpsys rpy: R = Rz(yaw) Ry(pitch) Rx(roll); quaternions x y z w) -------------------
+def matrix_from_rpy(rpy: np.ndarray) -> np.ndarray:
+    """(n,3) roll pitch yaw [rad] to (n,3,3) rotation matrices, R = Rz(y) Ry(p) Rx(r)."""
+    r, p, y = np.asarray(rpy, dtype=np.float64).T
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    m = np.empty((len(r), 3, 3))
+    m[:, 0, 0] = cp * cy
+    m[:, 0, 1] = sr * sp * cy - cr * sy
+    m[:, 0, 2] = cr * sp * cy + sr * sy
+    m[:, 1, 0] = cp * sy
+    m[:, 1, 1] = sr * sp * sy + cr * cy
+    m[:, 1, 2] = cr * sp * sy - sr * cy
+    m[:, 2, 0] = -sp
+    m[:, 2, 1] = sr * cp
+    m[:, 2, 2] = cr * cp
+    return m
+
+
+def rpy_from_matrix(m: np.ndarray) -> np.ndarray:
+    """(n,3,3) rotation matrices to (n,3) roll pitch yaw [rad] (inverse of ``matrix_from_rpy``)."""
+    m = np.asarray(m, dtype=np.float64)
+    roll = np.arctan2(m[:, 2, 1], m[:, 2, 2])
+    pitch = np.arctan2(-m[:, 2, 0], np.hypot(m[:, 2, 1], m[:, 2, 2]))
+    yaw = np.arctan2(m[:, 1, 0], m[:, 0, 0])
+    return np.stack([roll, pitch, yaw], axis=1)
+
+
+def quat_from_matrix(m: np.ndarray) -> np.ndarray:
+    """(n,3,3) rotation matrices to (n,4) unit quaternions ``x y z w`` with w >= 0 (Shepperd)."""
+    m = np.asarray(m, dtype=np.float64)
+    n = m.shape[0]
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    cand = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
+    k = np.argmax(cand, axis=1)
+    q = np.empty((n, 4))
+    i = k == 0
+    s = np.sqrt(1.0 + tr[i]) * 2
+    q[i] = np.stack(
+        [(m[i, 2, 1] - m[i, 1, 2]) / s, (m[i, 0, 2] - m[i, 2, 0]) / s, (m[i, 1, 0] - m[i, 0, 1]) / s, 0.25 * s], axis=1
+    )
+    i = k == 1
+    s = np.sqrt(1.0 + m[i, 0, 0] - m[i, 1, 1] - m[i, 2, 2]) * 2
+    q[i] = np.stack(
+        [0.25 * s, (m[i, 0, 1] + m[i, 1, 0]) / s, (m[i, 0, 2] + m[i, 2, 0]) / s, (m[i, 2, 1] - m[i, 1, 2]) / s], axis=1
+    )
+    i = k == 2
+    s = np.sqrt(1.0 + m[i, 1, 1] - m[i, 0, 0] - m[i, 2, 2]) * 2
+    q[i] = np.stack(
+        [(m[i, 0, 1] + m[i, 1, 0]) / s, 0.25 * s, (m[i, 1, 2] + m[i, 2, 1]) / s, (m[i, 0, 2] - m[i, 2, 0]) / s], axis=1
+    )
+    i = k == 3
+    s = np.sqrt(1.0 + m[i, 2, 2] - m[i, 0, 0] - m[i, 1, 1]) * 2
+    q[i] = np.stack(
+        [(m[i, 0, 2] + m[i, 2, 0]) / s, (m[i, 1, 2] + m[i, 2, 1]) / s, 0.25 * s, (m[i, 1, 0] - m[i, 0, 1]) / s], axis=1
+    )
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 3] < 0] *= -1.0
+    return q
+
+
+def matrix_from_quat(q: np.ndarray) -> np.ndarray:
+    """(n,4) quaternions ``x y z w`` (normalised here) to (n,3,3) rotation matrices."""
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    x, y, z, w = q.T
+    m = np.empty((q.shape[0], 3, 3))
+    m[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    m[:, 0, 1] = 2 * (x * y - z * w)
+    m[:, 0, 2] = 2 * (x * z + y * w)
+    m[:, 1, 0] = 2 * (x * y + z * w)
+    m[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    m[:, 1, 2] = 2 * (y * z - x * w)
+    m[:, 2, 0] = 2 * (x * z - y * w)
+    m[:, 2, 1] = 2 * (y * z + x * w)
+    m[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return m
+
+
+def base_at(base_t_ns: np.ndarray, base_values: np.ndarray, t_ns: np.ndarray) -> np.ndarray:
+    """Base poses (x y z qx qy qz qw) held at ``t_ns``: the last sample at or before each time; times
+    before the first base sample take the first one."""
+    idx = np.clip(np.searchsorted(base_t_ns, t_ns, side="right") - 1, 0, len(base_t_ns) - 1)
+    return base_values[idx]
+
+
+def point_to_world(p: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """(n,3) points in the base-link frame to the world, given (n,7) base poses."""
+    r = matrix_from_quat(base[:, 3:7])
+    return np.einsum("nij,nj->ni", r, p) + base[:, 0:3]
+
+
+def point_to_base(p: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """(n,3) world points to the base-link frame, given (n,7) base poses."""
+    r = matrix_from_quat(base[:, 3:7])
+    return np.einsum("nji,nj->ni", r, p - base[:, 0:3])
+
+
+# --- joint naming ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class JointNaming:
+    """The joint names a parser gives joint-vector columns, and where they came from.
+
+    Args:
+        names: joint names in the robot's order, or None when no robot model is known.
+        robot: the robot's name ("" when unknown).
+    """
+
+    names: tuple[str, ...] | None
+    robot: str = ""
+
+    def columns(self, count: int, *, source: str, notes: list[str], warned: set[str]) -> tuple[str, ...]:
+        """Names for ``count`` joint columns: the robot's when the counts match, else ``j0..``.
+
+        A mismatch is warned once per read (``warned`` holds what was already said).
+        """
+        if self.names is not None and len(self.names) == count:
+            return self.names
+        if self.names is not None and "joint-count" not in warned:
+            warned.add("joint-count")
+            warn(
+                notes,
+                f"robot '{self.robot}' has {len(self.names)} joints but {source} has {count} joint "
+                f"columns; naming them j0..j{count - 1} (pass --robot MODEL with the log's robot)",
+            )
+        elif self.names is None and "no-robot" not in warned:
+            warned.add("no-robot")
+            warn(notes, f"no robot model to name the {count} joint columns of {source}; naming them j0..j{count - 1}")
+        return tuple(f"j{i}" for i in range(count))
+
+
+def resolve_robot(robot: Any) -> JointNaming:
+    """Joint naming from ``robot``: None (the shipped humanoid), a model name or path, a RobotModel, or a
+    plain list of joint names."""
+    if robot is not None and not isinstance(robot, str | os.PathLike) and isinstance(robot, Iterable):
+        names = tuple(str(n) for n in robot)
+        return JointNaming(names, "")
+    if robot is not None and hasattr(robot, "joint_names"):
+        return JointNaming(tuple(robot.joint_names), str(getattr(robot, "name", "")))
+    try:
+        from impactlog.robot import load_robot  # type: ignore[attr-defined]
+    except ImportError:
+        if robot is None:
+            return JointNaming(None, "")
+        raise ModelError(f"cannot load robot model '{robot}': impactlog.robot.load_robot is not available") from None
+    model = load_robot() if robot is None else load_robot(str(robot))
+    return JointNaming(tuple(model.joint_names), str(model.name))
+
+
+# --- atomic multi-file output --------------------------------------------------------------------------
+class AtomicOutput:
+    """Files written under temporary names and renamed only when every one succeeded.
+
+    ``with AtomicOutput() as out: tmp = out.path(final); write(tmp)``; on an exception every temporary
+    file is removed and no final file is touched.
+    """
+
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+
+    def path(self, final: str | os.PathLike[str]) -> Path:
+        """The temporary path to write for ``final``."""
+        final = Path(final)
+        if any(f == final for _, f in self._pending):
+            raise FormatError(f"two outputs would be written to the same file: {final}")
+        tmp = final.with_name(f".{final.name}.tmp{os.getpid()}")
+        self._pending.append((tmp, final))
+        return tmp
+
+    @property
+    def finals(self) -> list[Path]:
+        """The final paths, in registration order."""
+        return [f for _, f in self._pending]
+
+    def __enter__(self) -> AtomicOutput:
+        return self
+
+    def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
+        if et is None:
+            for tmp, final in self._pending:
+                os.replace(tmp, final)
+        else:
+            for tmp, _ in self._pending:
+                tmp.unlink(missing_ok=True)
+
+
+def safe_suffix(name: str) -> str:
+    """A signal name usable as a file-name part (``/`` and other separators become ``_``)."""
+    return re.sub(r"[^\w().+-]", "_", name)
+
+
+def parse_error(path: str | os.PathLike[str], line: int | None, what: str) -> ParseError:
+    """A ParseError whose message ends with ``file:line`` (or the file alone)."""
+    where = f"{path}:{line}" if line is not None else f"{path}"
+    return ParseError(f"{what}: {where}")

@@ -1,0 +1,245 @@
+"""Fast, exact reading of whitespace-separated numeric text: ``time v1 ... vN`` per line.
+
+The fast path hands the file to pyarrow's multi-threaded CSV reader (single-space separator, the time
+column kept as text and parsed to int64 ns exactly, values parsed as float64 with correct rounding).
+Only when that fails (a bad line, irregular spacing) does a careful line-by-line pass run, which names
+the first bad line, or with ``lenient`` skips and counts every bad line.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pcsv
+from impactlog.parsers._common import parse_error, parse_time_ns
+
+from impactlog.errors import ParseError
+
+
+@dataclass(frozen=True)
+class NumericText:
+    """What one text file held.
+
+    Args:
+        t_ns: times [ns] as written (absolute clock of the file), strictly increasing.
+        values: (n, m) float64.
+        skipped: (line number, reason) of every line left out (lenient mode, truncated last line).
+    """
+
+    t_ns: np.ndarray
+    values: np.ndarray
+    skipped: list[tuple[int, str]] = field(default_factory=list)
+
+
+def _first_line(path: Path) -> bytes:
+    with open(path, "rb") as f:
+        for line in f:
+            if line.strip():
+                return line
+    return b""
+
+
+def _ends_with_newline(path: Path) -> tuple[bool, int]:
+    size = path.stat().st_size
+    if size == 0:
+        return True, 0
+    with open(path, "rb") as f:
+        f.seek(size - 1)
+        return f.read(1) == b"\n", size
+
+
+def read_numeric_text(
+    path: str | os.PathLike[str],
+    *,
+    lenient: bool = False,
+    width: int | None = None,
+    time_scale_ns: int = 1_000_000_000,
+    what: str = "values",
+) -> NumericText:
+    """Read ``time v1 ... vN`` lines.
+
+    Args:
+        path: the file.
+        lenient: skip (and count) lines with a wrong number of values, non-numeric tokens or a time
+            not after the previous line's, instead of failing.
+        width: number of values after the time; None takes it from the first line.
+        time_scale_ns: ns per unit of the time column (1e9 for seconds).
+        what: what the values are, for messages ("joint angles"...).
+
+    Returns:
+        The parsed times, values and the skipped lines. A last line without an end of line (a
+        writer that stopped mid-save) is always skipped and reported, even when not lenient.
+
+    Raises:
+        ParseError: empty file, or (not lenient) the first bad line with its number.
+    """
+    path = Path(path)
+    first = _first_line(path)
+    if not first.strip():
+        raise ParseError(f"empty file (no samples): {path}")
+    tokens = first.split()
+    ncols = len(tokens) - 1 if width is None else width
+    if ncols < 0 or not tokens:
+        raise parse_error(path, 1, f"expected a time and {what}, found an empty line")
+    origin = " (as on the first line)" if width is None else ""
+    complete, size = _ends_with_newline(path)
+    text_line = first.rstrip(b"\r\n")
+    regular = b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
+    trailing = text_line.endswith(b" ")
+    result = None
+    if regular and len(tokens) == ncols + 1:
+        result = _fast(path, ncols, trailing, complete, time_scale_ns)
+    if result is None:
+        result = _careful(path, ncols, lenient, time_scale_ns, what, origin)
+    return _check_time(path, result, lenient)
+
+
+def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) -> NumericText | None:
+    """pyarrow's reader on the whole file; None when anything is off (the careful pass then explains)."""
+    names = ["t", *[f"c{j}" for j in range(ncols)]] + (["_"] if trailing else [])
+    types = {"t": pa.string(), **{f"c{j}": pa.float64() for j in range(ncols)}}
+    source: pa.NativeFile
+    skipped: list[tuple[int, str]] = []
+    mm = pa.memory_map(str(path))
+    if not complete:
+        buf = mm.read_buffer()
+        cut = buf.to_pybytes().rfind(b"\n") if buf.size < (1 << 20) else _rfind_newline(path)
+        source = pa.BufferReader(buf.slice(0, cut + 1))
+    else:
+        source = mm
+    try:
+        table = pcsv.read_csv(
+            source,
+            read_options=pcsv.ReadOptions(column_names=names, block_size=1 << 22),
+            parse_options=pcsv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False),
+            convert_options=pcsv.ConvertOptions(
+                column_types=types, null_values=[], strings_can_be_null=False, include_columns=names[: ncols + 1]
+            ),
+        )
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        return None
+    n = table.num_rows
+    try:
+        t = parse_time_ns(table.column(0), scale_ns=scale)
+    except ValueError:
+        return None
+    values = np.empty((n, ncols), dtype=np.float64)
+    for j in range(ncols):
+        col = table.column(j + 1)
+        if col.null_count:
+            return None
+        values[:, j] = col.to_numpy()
+    del table
+    if not complete:
+        skipped.append((n + 1, "truncated last line (no end of line)"))
+    return NumericText(t, values, skipped)
+
+
+def _rfind_newline(path: Path) -> int:
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        pos = size
+        while pos > 0:
+            start = max(0, pos - (1 << 16))
+            f.seek(start)
+            chunk = f.read(pos - start)
+            i = chunk.rfind(b"\n")
+            if i >= 0:
+                return start + i
+            pos = start
+    return -1
+
+
+def _careful(path: Path, ncols: int, lenient: bool, scale: int, what: str, origin: str) -> NumericText:
+    """Line by line: every bad line is found with its number (only for damaged or irregular files)."""
+    raw = path.read_bytes()
+    complete = raw.endswith(b"\n")
+    lines = raw.split(b"\n")
+    if lines and lines[-1] == b"":
+        lines.pop()
+    skipped: list[tuple[int, str]] = []
+    if not complete and lines:
+        skipped.append((len(lines), "truncated last line (no end of line)"))
+        lines.pop()
+    times: list[str] = []
+    rows: list[list[float]] = []
+    for lineno, line in enumerate(lines, start=1):
+        toks = line.split()
+        if not toks:
+            continue
+        reason = None
+        if len(toks) != ncols + 1:
+            reason = f"expected a time and {ncols} {what}{origin}, found a time and {len(toks) - 1}"
+        else:
+            try:
+                row = [float(x) for x in toks[1:]]
+            except ValueError:
+                bad = next(i for i, x in enumerate(toks[1:]) if not _is_float(x))
+                reason = f"column {bad + 2}: '{toks[bad + 1].decode(errors='replace')}' is not a number"
+            else:
+                tt = toks[0].decode(errors="replace")
+                if not _is_float(toks[0]):
+                    reason = f"column 1: time '{tt}' is not a number"
+        if reason is not None:
+            if not lenient:
+                raise parse_error(path, lineno, reason + " (use --lenient to skip bad lines)")
+            skipped.append((lineno, reason))
+            continue
+        times.append(tt)
+        rows.append(row)
+    t = parse_time_ns(times, scale_ns=scale) if times else np.zeros(0, np.int64)
+    values = np.asarray(rows, dtype=np.float64).reshape(len(rows), ncols)
+    lineno_arr = np.array([i for i, ln in enumerate(lines, start=1) if ln.split()], dtype=np.int64)
+    kept = np.setdiff1d(lineno_arr, np.array([s[0] for s in skipped], dtype=np.int64))
+    return _WithLines(t, values, skipped, kept)
+
+
+@dataclass(frozen=True)
+class _WithLines(NumericText):
+    lines: np.ndarray | None = None
+
+
+def _is_float(tok: bytes) -> bool:
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
+def _check_time(path: Path, r: NumericText, lenient: bool) -> NumericText:
+    """Times must increase strictly; with ``lenient`` every row not after all earlier rows is dropped."""
+    t = r.t_ns
+    if t.shape[0] < 2:
+        if t.shape[0] == 0:
+            raise ParseError(f"no readable samples ({len(r.skipped)} bad lines): {path}")
+        return NumericText(r.t_ns, r.values, r.skipped)
+    lines = getattr(r, "lines", None)
+    if lines is None:
+        lines = np.arange(1, t.shape[0] + 1)
+    bad = np.flatnonzero(t[1:] <= t[:-1])
+    if not bad.size:
+        return NumericText(r.t_ns, r.values, r.skipped)
+    if not lenient:
+        i = int(bad[0]) + 1
+        raise parse_error(
+            path,
+            int(lines[i]),
+            f"time {_fmt(t[i])} s is not after the previous line's {_fmt(t[i - 1])} s "
+            "(time must increase; use --lenient to skip such lines)",
+        )
+    prev_max = np.maximum.accumulate(t)
+    keep = np.ones(t.shape[0], dtype=bool)
+    keep[1:] = t[1:] > prev_max[:-1]
+    skipped = list(r.skipped) + [(int(lines[i]), "time not after the previous line's") for i in np.flatnonzero(~keep)]
+    skipped.sort()
+    return NumericText(t[keep], r.values[keep], skipped)
+
+
+def _fmt(t_ns: int) -> str:
+    s, f = divmod(abs(int(t_ns)), 1_000_000_000)
+    return ("-" if t_ns < 0 else "") + f"{s}.{f:09d}".rstrip("0").rstrip(".")
