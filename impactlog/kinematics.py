@@ -1,0 +1,469 @@
+"""Forward kinematics, frame velocities and Jacobians over whole trials, vectorised with numpy.
+
+Every function takes ``n`` samples at once: joint angles ``q`` (n, nj) in the robot's canonical order
+[rad], joint velocities ``dq`` (n, nj) [rad/s], base poses ``base`` (n, 7) = x y z qx qy qz qw in the
+world [m], and base twists ``base_twist`` (n, 6) = linear velocity of the base origin and angular
+velocity, both in world axes [m/s, rad/s]. A 1-D input is one sample and gives an output without the
+sample axis. The recursion runs over the joint tree once per call, over all samples together, in
+chunks of :data:`CHUNK` samples (bounded memory); nothing is rebuilt per sample.
+
+Velocities are "world-aligned at the frame origin" (Pinocchio's LOCAL_WORLD_ALIGNED): the linear
+velocity of the frame origin and the angular velocity, in world axes, stacked ``[v, w]`` (n, 6).
+
+``base=None`` means the feet-flat assumption: the base pose that keeps the right sole ("rsole", or
+``foot=``) flat at its half-sitting place on the floor (:func:`base_from_feet`); its twist then follows
+from the joints (the sole does not move).
+
+World frame Σb: x forward, y left, z up, floor at z = 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from impactlog.errors import ModelError
+from impactlog.robot.model import RobotModel, _as2d
+
+CHUNK = 32768  # samples per vectorised block
+
+
+# --- rotations --------------------------------------------------------------------------------------
+def quat_to_rot(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) from quaternions (n, 4) ``qx qy qz qw`` (normalised here)."""
+    qq = np.asarray(quat, dtype=float)
+    norm = np.linalg.norm(qq, axis=-1, keepdims=True)
+    if np.any(norm < 1e-12):
+        raise ModelError("base quaternion of zero norm (expected qx qy qz qw with norm 1)")
+    x, y, z, w = np.moveaxis(qq / norm, -1, 0)
+    out = np.empty((*qq.shape[:-1], 3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - z * w)
+    out[..., 0, 2] = 2 * (x * z + y * w)
+    out[..., 1, 0] = 2 * (x * y + z * w)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - x * w)
+    out[..., 2, 0] = 2 * (x * z - y * w)
+    out[..., 2, 1] = 2 * (y * z + x * w)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def rot_to_quat(rot: np.ndarray) -> np.ndarray:
+    """Quaternions (n, 4) ``qx qy qz qw`` with qw >= 0 from rotation matrices (n, 3, 3)."""
+    r = np.asarray(rot, dtype=float)
+    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
+    # the four candidate magnitudes; pick the largest per sample (numerically stable)
+    cand = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
+    k = np.argmax(cand, axis=-1)
+    s = np.sqrt(np.maximum(np.take_along_axis(cand, k[..., None], -1)[..., 0], 1e-300)) * 2
+    q = np.empty((*r.shape[:-2], 4))
+    d21, d02, d10 = r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]
+    s21, s02, s10 = r[..., 2, 1] + r[..., 1, 2], r[..., 0, 2] + r[..., 2, 0], r[..., 1, 0] + r[..., 0, 1]
+    w = np.select([k == 0, k == 1, k == 2], [s / 4, d21 / s, d02 / s], d10 / s)
+    x = np.select([k == 0, k == 1, k == 2], [d21 / s, s / 4, s10 / s], s02 / s)
+    y = np.select([k == 0, k == 1, k == 2], [d02 / s, s10 / s, s / 4], s21 / s)
+    z = np.select([k == 0, k == 1, k == 2], [d10 / s, s02 / s, s21 / s], s / 4)
+    q[..., 0], q[..., 1], q[..., 2], q[..., 3] = x, y, z, w
+    q *= np.where(q[..., 3:] < 0, -1.0, 1.0)
+    return q
+
+
+def _skew_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (faster than np.cross for large n)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+cross = _skew_mul
+
+
+def _mv(r: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Batched R @ v: (n, 3, 3) x (n, 3) or (3,) -> (n, 3)."""
+    if v.ndim == 1:
+        return r @ v
+    return np.einsum("nij,nj->ni", r, v)
+
+
+# --- the recursion ---------------------------------------------------------------------------------
+@dataclass
+class Motion:
+    """World poses (and, when asked, velocities and accelerations) of every joint frame of a chunk.
+
+    Index 0 is the floating base, index k+1 the k-th joint of ``robot.tree``; entries are None for joints
+    that were not needed. ``v`` and ``a`` are the velocity and acceleration of the joint origin,
+    ``w`` and ``dw`` the angular velocity and acceleration, all in world axes.
+    """
+
+    R: list[np.ndarray | None]
+    p: list[np.ndarray | None]
+    w: list[np.ndarray | None] | None = None
+    v: list[np.ndarray | None] | None = None
+    dw: list[np.ndarray | None] | None = None
+    a: list[np.ndarray | None] | None = None
+
+
+def ancestors(robot: RobotModel, joint: int) -> np.ndarray:
+    """Boolean mask (nj_tree+1,) of the base (index 0) and the tree joints from the base to ``joint``."""
+    tree = robot.tree
+    mask = np.zeros(len(tree.pin_ids) + 1, dtype=bool)
+    mask[0] = True
+    k = joint
+    while k >= 0:
+        mask[k + 1] = True
+        k = int(tree.parent[k])
+    return mask
+
+
+def motion(
+    robot: RobotModel,
+    q: np.ndarray,
+    base: np.ndarray,
+    dq: np.ndarray | None = None,
+    base_twist: np.ndarray | None = None,
+    ddq: np.ndarray | None = None,
+    base_acc: np.ndarray | None = None,
+    needed: np.ndarray | None = None,
+) -> Motion:
+    """Recursive forward kinematics (and velocities/accelerations) for one block of samples.
+
+    Args:
+        robot: the model.
+        q: (n, nj) joint angles [rad], canonical order.
+        base: (n, 7) base poses.
+        dq: (n, nj) joint velocities [rad/s]; with ``base_twist`` (n, 6) (zeros if None).
+        ddq: (n, nj) joint accelerations [rad/s^2]; with ``base_acc`` (n, 6) = linear acceleration of the
+            base origin and angular acceleration, world axes (zeros if None). Needs ``dq``.
+        needed: mask from :func:`ancestors` (or OR-ed masks) to compute only some joints; None = all.
+
+    Returns:
+        a :class:`Motion`.
+    """
+    tree = robot.tree
+    n = len(q)
+    nk = len(tree.pin_ids)
+    if needed is None:
+        needed = np.ones(nk + 1, dtype=bool)
+    R: list[np.ndarray | None] = [None] * (nk + 1)
+    p: list[np.ndarray | None] = [None] * (nk + 1)
+    R[0] = quat_to_rot(base[:, 3:7])
+    p[0] = np.ascontiguousarray(base[:, :3])
+    vel = dq is not None
+    acc = vel and ddq is not None
+    if vel:
+        w: list[np.ndarray | None] = [None] * (nk + 1)
+        v: list[np.ndarray | None] = [None] * (nk + 1)
+        bt = np.zeros((n, 6)) if base_twist is None else base_twist
+        v[0], w[0] = np.ascontiguousarray(bt[:, :3]), np.ascontiguousarray(bt[:, 3:])
+    if acc:
+        dw: list[np.ndarray | None] = [None] * (nk + 1)
+        a: list[np.ndarray | None] = [None] * (nk + 1)
+        ba = np.zeros((n, 6)) if base_acc is None else base_acc
+        a[0], dw[0] = np.ascontiguousarray(ba[:, :3]), np.ascontiguousarray(ba[:, 3:])
+    for k in range(nk):
+        if not needed[k + 1]:
+            continue
+        par = int(tree.parent[k]) + 1
+        rp, pp = R[par], p[par]
+        ax = tree.axis[k]
+        th = q[:, tree.column[k]]
+        rot0 = tree.rot[k]
+        if tree.prismatic[k]:
+            local = np.broadcast_to(rot0, (n, 3, 3))
+            r_loc = tree.trans[k][None] + (rot0 @ ax)[None] * th[:, None]
+        else:
+            kx = np.array([[0.0, -ax[2], ax[1]], [ax[2], 0.0, -ax[0]], [-ax[1], ax[0], 0.0]])
+            b, c = rot0 @ kx, rot0 @ kx @ kx
+            s, c1 = np.sin(th)[:, None, None], (1.0 - np.cos(th))[:, None, None]
+            local = rot0 + s * b + c1 * c
+            r_loc = np.broadcast_to(tree.trans[k], (n, 3))
+        R[k + 1] = np.matmul(rp, local)
+        rel = _mv(rp, r_loc)
+        p[k + 1] = pp + rel
+        if vel:
+            u = _mv(rp, rot0 @ ax)  # joint axis in world
+            qd = dq[:, tree.column[k]][:, None]
+            wp, vp = w[par], v[par]
+            if tree.prismatic[k]:
+                w[k + 1] = wp
+                v[k + 1] = vp + _skew_mul(wp, rel) + u * qd
+            else:
+                w[k + 1] = wp + u * qd
+                v[k + 1] = vp + _skew_mul(wp, rel)
+            if acc:
+                qdd = ddq[:, tree.column[k]][:, None]
+                dwp, ap = dw[par], a[par]
+                base_a = ap + _skew_mul(dwp, rel) + _skew_mul(wp, _skew_mul(wp, rel))
+                wxu = _skew_mul(wp, u)
+                if tree.prismatic[k]:
+                    dw[k + 1] = dwp
+                    a[k + 1] = base_a + 2.0 * wxu * qd + u * qdd
+                else:
+                    dw[k + 1] = dwp + wxu * qd + u * qdd
+                    a[k + 1] = base_a
+    out = Motion(R, p)
+    if vel:
+        out.w, out.v = w, v
+    if acc:
+        out.dw, out.a = dw, a
+    return out
+
+
+def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
+    for i in range(0, n, size):
+        yield slice(i, min(n, i + size))
+
+
+def _inputs(
+    robot: RobotModel, q: np.ndarray, base: np.ndarray | None, foot: str
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    q2, single = _as2d(q, robot.nj, "q")
+    if base is None:
+        b2 = base_from_feet(robot, q2, foot=foot)
+    else:
+        b2, _ = _as2d(base, 7, "base")
+        if len(b2) == 1 and len(q2) > 1:
+            b2 = np.broadcast_to(b2, (len(q2), 7))
+        if len(b2) != len(q2):
+            raise ModelError(f"base has {len(b2)} samples but q has {len(q2)}; expected one pose per sample")
+    return q2, b2, single
+
+
+def _homogeneous(r: np.ndarray, p: np.ndarray) -> np.ndarray:
+    out = np.zeros((len(r), 4, 4))
+    out[:, :3, :3] = r
+    out[:, :3, 3] = p
+    out[:, 3, 3] = 1.0
+    return out
+
+
+# --- public API -----------------------------------------------------------------------------------------
+def frame_pose(
+    robot: RobotModel, frame: str, q: np.ndarray, base: np.ndarray | None = None, *, foot: str = "rsole"
+) -> np.ndarray:
+    """World pose (n, 4, 4) of a frame (link, joint, sensor, sole, tool frame).
+
+    Args:
+        robot: the model.
+        frame: frame name (or a sensor/sole/tool name of the robot).
+        q: (n, nj) joint angles [rad].
+        base: (n, 7) base poses, or (7,) for all samples, or None for the feet-flat assumption.
+        foot: the sole kept flat when ``base`` is None.
+
+    Raises:
+        ModelError: unknown frame (lists valid ones), wrong shapes.
+    """
+    k, place = robot.frame_placement(frame)
+    q2, b2, single = _inputs(robot, q, base, foot)
+    out = np.empty((len(q2), 4, 4))
+    mask = ancestors(robot, k)
+    for sl in _chunks(len(q2)):
+        m = motion(robot, q2[sl], b2[sl], needed=mask)
+        rj, pj = m.R[k + 1], m.p[k + 1]
+        out[sl, :3, :3] = np.matmul(rj, place[:3, :3])
+        out[sl, :3, 3] = pj + _mv(rj, place[:3, 3])
+    out[:, 3, :] = (0.0, 0.0, 0.0, 1.0)
+    return out[0] if single else out
+
+
+def link_poses(
+    robot: RobotModel, q: np.ndarray, base: np.ndarray | None = None, *, links: Sequence[str] | None = None
+) -> dict[str, np.ndarray]:
+    """World poses (n, 4, 4) of every URDF link (or of ``links``), from one recursion over the tree."""
+    names = list(robot.link_names if links is None else links)
+    places = {nm: robot.frame_placement(nm) for nm in names}
+    q2, b2, single = _inputs(robot, q, base, "rsole")
+    out = {nm: np.empty((len(q2), 4, 4)) for nm in names}
+    for sl in _chunks(len(q2)):
+        m = motion(robot, q2[sl], b2[sl])
+        for nm, (k, place) in places.items():
+            rj, pj = m.R[k + 1], m.p[k + 1]
+            out[nm][sl, :3, :3] = np.matmul(rj, place[:3, :3])
+            out[nm][sl, :3, 3] = pj + _mv(rj, place[:3, 3])
+    for a in out.values():
+        a[:, 3, :] = (0.0, 0.0, 0.0, 1.0)
+    return {nm: a[0] for nm, a in out.items()} if single else out
+
+
+def base_from_feet(robot: RobotModel, q: np.ndarray, foot: str = "rsole") -> np.ndarray:
+    """Base poses (n, 7) that keep sole ``foot`` at its half-sitting place (flat on z = 0).
+
+    The half-sitting place is where the sole is with the half-sitting joints and
+    :meth:`RobotModel.half_sitting_base`.
+
+    Raises:
+        ModelError: unknown sole (lists the robot's soles).
+    """
+    if foot not in robot.soles:
+        raise ModelError(
+            f"unknown sole {foot!r} for the feet-flat assumption; robot {robot.name} has: "
+            f"{', '.join(robot.soles) or 'no soles (pass base explicitly)'}"
+        )
+    q2, single = _as2d(q, robot.nj, "q")
+    frame = robot.soles[foot].frame
+    target = _sole_home(robot, frame)
+    ident = np.zeros((len(q2), 7))
+    ident[:, 6] = 1.0
+    rel = frame_pose(robot, frame, q2, ident)  # sole in the base frame
+    r_bs, p_bs = rel[:, :3, :3], rel[:, :3, 3]
+    r_wb = np.matmul(target[:3, :3], np.transpose(r_bs, (0, 2, 1)))
+    p_wb = target[:3, 3] - _mv(r_wb, p_bs)
+    out = np.concatenate([p_wb, rot_to_quat(r_wb)], axis=1)
+    return out[0] if single else out
+
+
+def _sole_home(robot: RobotModel, frame: str) -> np.ndarray:
+    cache = robot.__dict__.setdefault("_sole_home_cache", {})
+    if frame not in cache:
+        cache[frame] = frame_pose(robot, frame, robot.half_sitting()[None], robot.half_sitting_base()[None])[0]
+    return cache[frame]
+
+
+def base_twist_from_feet(
+    robot: RobotModel, q: np.ndarray, dq: np.ndarray, base: np.ndarray, foot: str = "rsole"
+) -> np.ndarray:
+    """Base twists (n, 6) [v, w] (world axes, at the base origin) that keep sole ``foot`` still."""
+    frame = robot.soles[foot].frame
+    k, place = robot.frame_placement(frame)
+    mask = ancestors(robot, k)
+    out = np.empty((len(q), 6))
+    ident = np.zeros((len(q), 7))
+    ident[:, 6] = 1.0
+    for sl in _chunks(len(q)):
+        m = motion(robot, q[sl], ident[sl], dq=dq[sl], needed=mask)
+        ps = m.p[k + 1] + _mv(m.R[k + 1], place[:3, 3])
+        vs = m.v[k + 1] + _skew_mul(m.w[k + 1], ps - m.p[k + 1])
+        ws = m.w[k + 1]
+        r_wb = quat_to_rot(base[sl, 3:7])
+        wb = -_mv(r_wb, ws)
+        vb = -_mv(r_wb, vs) - _skew_mul(wb, _mv(r_wb, ps))
+        out[sl, :3], out[sl, 3:] = vb, wb
+    return out
+
+
+def frame_velocity(
+    robot: RobotModel,
+    frame: str,
+    q: np.ndarray,
+    dq: np.ndarray,
+    base: np.ndarray | None = None,
+    base_twist: np.ndarray | None = None,
+    *,
+    foot: str = "rsole",
+) -> np.ndarray:
+    """Velocity (n, 6) ``[v, w]`` of a frame, world-aligned at the frame origin [m/s, rad/s].
+
+    Args:
+        robot: the model.
+        frame: frame name (or sensor/sole/tool name).
+        q: (n, nj) joint angles [rad].
+        dq: (n, nj) joint velocities [rad/s] (see :func:`differentiate` to get them from ``q``).
+        base: (n, 7) base poses or None (feet-flat: the base twist then keeps ``foot`` still).
+        base_twist: (n, 6) base twists [v, w] in world axes at the base origin; None = zero
+            (when ``base`` is given) or the feet-flat twist (when ``base`` is None).
+    """
+    k, place = robot.frame_placement(frame)
+    q2, b2, single = _inputs(robot, q, base, foot)
+    d2, _ = _as2d(dq, robot.nj, "dq")
+    if base is None and base_twist is None:
+        bt = base_twist_from_feet(robot, q2, d2, b2, foot)
+    else:
+        bt = np.zeros((len(q2), 6)) if base_twist is None else _as2d(base_twist, 6, "base_twist")[0]
+    mask = ancestors(robot, k)
+    out = np.empty((len(q2), 6))
+    for sl in _chunks(len(q2)):
+        m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl], needed=mask)
+        pf = m.p[k + 1] + _mv(m.R[k + 1], place[:3, 3])
+        out[sl, :3] = m.v[k + 1] + _skew_mul(m.w[k + 1], pf - m.p[k + 1])
+        out[sl, 3:] = m.w[k + 1]
+    return out[0] if single else out
+
+
+def frame_jacobian(
+    robot: RobotModel, frame: str, q: np.ndarray, base: np.ndarray | None = None, *, foot: str = "rsole"
+) -> np.ndarray:
+    """Jacobian (n, 6, 6 + nj) of a frame's world-aligned velocity ``[v, w]``.
+
+    Columns: the base twist (``[v, w]`` of the base origin, world axes) then the joints in canonical
+    order, so ``frame_velocity = J @ concat(base_twist, dq)``. Joint columns of joints that do not move
+    the frame are zero. Select an arm's 6x6 block with ``J[:, :, 6 + robot.joint_index(names)]``.
+    """
+    k, place = robot.frame_placement(frame)
+    q2, b2, single = _inputs(robot, q, base, foot)
+    tree = robot.tree
+    mask = ancestors(robot, k)
+    out = np.zeros((len(q2), 6, 6 + robot.nj))
+    for sl in _chunks(len(q2)):
+        m = motion(robot, q2[sl], b2[sl], needed=mask)
+        pf = m.p[k + 1] + _mv(m.R[k + 1], place[:3, 3])
+        d = pf - m.p[0]
+        out[sl, 0, 0] = out[sl, 1, 1] = out[sl, 2, 2] = 1.0
+        out[sl, 3, 3] = out[sl, 4, 4] = out[sl, 5, 5] = 1.0
+        # v = v_b + w_b x d  ->  -[d]x w_b
+        out[sl, 0, 4], out[sl, 0, 5] = d[:, 2], -d[:, 1]
+        out[sl, 1, 3], out[sl, 1, 5] = -d[:, 2], d[:, 0]
+        out[sl, 2, 3], out[sl, 2, 4] = d[:, 1], -d[:, 0]
+        for j in np.nonzero(mask[1:])[0]:
+            par = int(tree.parent[j]) + 1
+            u = _mv(m.R[par], tree.rot[j] @ tree.axis[j])
+            col = 6 + int(tree.column[j])
+            if tree.prismatic[j]:
+                out[sl, :3, col] = u
+            else:
+                out[sl, :3, col] = _skew_mul(u, pf - m.p[j + 1])
+                out[sl, 3:, col] = u
+    return out[0] if single else out
+
+
+def differentiate(t_s: np.ndarray, x: np.ndarray, *, cutoff_hz: float | None = None, order: int = 1) -> np.ndarray:
+    """Time derivative of samples ``x`` (n, ...) at times ``t_s`` (n,) [s], along axis 0.
+
+    Second-order central differences (``np.gradient``, exact for quadratics, non-uniform times allowed),
+    one-sided second order at the ends. With ``cutoff_hz`` the samples are first low-pass filtered
+    with a zero-phase 4th-order Butterworth filter (``scipy.signal.filtfilt``; needs uniform sampling
+    within 1 %). ``order`` 2 gives the second derivative (differences applied twice).
+
+    Raises:
+        ModelError: fewer than 3 samples, times not increasing, non-uniform times with a cutoff.
+    """
+    t = np.asarray(t_s, dtype=float)
+    y = np.asarray(x, dtype=float)
+    if len(t) < 3 or len(y) != len(t):
+        raise ModelError(f"differentiate: need >= 3 samples with one time each; found {len(t)} times, {len(y)} samples")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        raise ModelError(f"differentiate: times must increase strictly; sample {int(np.argmin(dt)) + 1} does not")
+    if cutoff_hz is not None:
+        from scipy.signal import butter, filtfilt
+
+        h = float(np.median(dt))
+        if np.max(np.abs(dt - h)) > 0.01 * h:
+            raise ModelError("differentiate: a cutoff needs uniform sampling (within 1 %); resample first")
+        nyq = 0.5 / h
+        if not 0 < cutoff_hz < nyq:
+            raise ModelError(f"differentiate: cutoff {cutoff_hz} Hz must be in (0, {nyq:g}) Hz (Nyquist)")
+        b, a = butter(4, cutoff_hz / nyq)
+        if len(y) > 3 * max(len(a), len(b)):
+            y = filtfilt(b, a, y, axis=0)
+    for _ in range(order):
+        y = np.gradient(y, t, axis=0, edge_order=2)
+    return y
+
+
+def base_twist_from_poses(t_s: np.ndarray, base: np.ndarray, *, cutoff_hz: float | None = None) -> np.ndarray:
+    """Base twists (n, 6) [v, w] (world axes) by differentiating base poses (n, 7) over ``t_s`` [s].
+
+    ``w`` is the axial vector of ``dR/dt R^T`` (dR/dt by :func:`differentiate`), robust to quaternion
+    sign flips.
+    """
+    r = quat_to_rot(np.asarray(base, dtype=float)[:, 3:7])
+    v = differentiate(t_s, base[:, :3], cutoff_hz=cutoff_hz)
+    rd = differentiate(t_s, r.reshape(-1, 9), cutoff_hz=cutoff_hz).reshape(-1, 3, 3)
+    s = np.matmul(rd, np.transpose(r, (0, 2, 1)))
+    w = 0.5 * np.stack([s[:, 2, 1] - s[:, 1, 2], s[:, 0, 2] - s[:, 2, 0], s[:, 1, 0] - s[:, 0, 1]], axis=1)
+    return np.concatenate([v, w], axis=1)

@@ -1,0 +1,1 @@
+"""Generated model files of the shipped humanoid (package data)."""
