@@ -56,7 +56,11 @@ __all__ = [
     "VrmlVisual",
     "VrmlModel",
     "read_vrml",
+    "VrmlSole",
     "export_urdf",
+    "find_soles",
+    "load_vrml",
+    "mapping_text",
     "urdf_text",
     "main",
 ]
@@ -86,7 +90,7 @@ UNBOUNDED = float(np.finfo(np.float64).max)
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VrmlJoint:
     """One OpenHRP Joint: the link it moves and the joint itself.
 
@@ -127,7 +131,7 @@ class VrmlJoint:
     where: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VrmlSensor:
     """A sensor frame fixed on a link.
 
@@ -150,7 +154,7 @@ class VrmlSensor:
     attrs: dict[str, Any]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VrmlVisual:
     """One visual shape of a link.
 
@@ -180,7 +184,7 @@ class VrmlVisual:
     where: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VrmlModel:
     """An OpenHRP robot model read from VRML.
 
@@ -941,6 +945,77 @@ def _faceset(geom: Node) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | No
 # ---------------------------------------------------------------------------- URDF export
 
 
+@dataclass(frozen=True, eq=False)
+class VrmlSole:
+    """A sole frame found from a foot link's geometry (OpenHRP files do not declare soles).
+
+    Attributes:
+        name: ``rsole`` or ``lsole``.
+        link: The foot link.
+        pose: (4, 4) sole frame in the link frame: at the centre of the foot's lowest face, axes of the link.
+        corners: (4, 3) rectangle of that face in the sole frame, counter-clockwise seen from above [m].
+        sensor: The foot's force sensor (``rfsensor``/``lfsensor`` or the one on that link), or None.
+    """
+
+    name: str
+    link: str
+    pose: np.ndarray
+    corners: np.ndarray
+    sensor: str | None
+
+
+def find_soles(model: VrmlModel, *, tolerance_m: float = 1e-3) -> tuple[VrmlSole, ...]:
+    """Sole frames of the two feet, from the geometry of the leaf links of the legs.
+
+    The right (left) foot is the link carrying ``rfsensor`` (``lfsensor``) if the model has it, else the
+    leaf of the joint chain whose names start with ``R``/``L`` and contain ``LEG``. The sole is the lowest
+    face of the foot's visual shapes in the link frame (vertices within ``tolerance_m`` of the lowest one):
+    its bounding rectangle gives the corners and its centre the frame origin. A heuristic: it assumes the
+    foot link's z axis points up at q = 0, as in OpenHRP models.
+
+    Returns:
+        Zero, one or two soles (a foot without shapes has none).
+    """
+    children: dict[str, list[str]] = {}
+    for j in model.joints:
+        if j.parent is not None:
+            children.setdefault(j.parent, []).append(j.name)
+    out = []
+    for side, sole_name, sensor_name in (("R", "rsole", "rfsensor"), ("L", "lsole", "lfsensor")):
+        sensor = next((x for x in model.sensors if x.name == sensor_name), None)
+        if sensor is not None:
+            link = sensor.link
+        else:
+            legs = [
+                j
+                for j in model.joints
+                if j.name.upper().startswith(side) and "LEG" in j.name.upper() and not children.get(j.name)
+            ]
+            if len(legs) != 1:
+                continue
+            link = legs[0].link
+            sensor = next((x for x in model.sensors if x.link == link and x.kind == "force"), None)
+        pts = [_shape_points(v) for v in model.visuals if v.link == link]
+        if not pts:
+            continue
+        p = np.vstack(pts)
+        low = p[p[:, 2] <= p[:, 2].min() + tolerance_m]
+        (x0, y0), (x1, y1) = low[:, :2].min(axis=0), low[:, :2].max(axis=0)
+        if x1 - x0 <= tolerance_m or y1 - y0 <= tolerance_m:
+            continue
+        c = np.array([(x0 + x1) / 2, (y0 + y1) / 2, float(p[:, 2].min())])
+        hx, hy = (x1 - x0) / 2, (y1 - y0) / 2
+        corners = np.array([[hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0]])
+        out.append(VrmlSole(sole_name, link, _homogeneous(trans=c), corners, sensor.name if sensor else None))
+    return tuple(out)
+
+
+def _shape_points(v: VrmlVisual) -> np.ndarray:
+    """Vertices of a visual in its link frame (primitives tessellated)."""
+    verts, _ = _primitive_mesh(v)
+    return verts @ v.pose[:3, :3].T + v.pose[:3, 3]
+
+
 def _f(x: float) -> str:
     x = float(x) + 0.0  # no "-0.0"
     return repr(x) if math.isfinite(x) else repr(math.copysign(UNBOUNDED, x))
@@ -973,17 +1048,20 @@ def _primitive_mesh(v: VrmlVisual) -> tuple[np.ndarray, np.ndarray]:
     return verts, np.asarray(m.faces)
 
 
-def urdf_text(model: VrmlModel, mesh_files: dict[int, str] | None = None) -> tuple[str, dict[str, tuple]]:
+def urdf_text(model: VrmlModel, soles: tuple[VrmlSole, ...] = ()) -> tuple[str, dict[str, tuple]]:
     """The URDF of a model, and the meshes it refers to.
+
+    Links come in tree order; movable joints in canonical (jointId) order, so that a URDF reader that
+    takes "document order" as the joint order gets the ``.pos`` column order; then fixed joints, sensor
+    frames (``<sensor>`` links on ``<sensor>_joint`` fixed joints) and sole frames.
 
     Args:
         model: The model.
-        mesh_files: Unused; kept for symmetry with :func:`export_urdf`.
+        soles: Sole frames to add (see :func:`find_soles`).
 
     Returns:
         The URDF text, and relative mesh path -> (vertices, faces, vertex colours or None) to write.
     """
-    del mesh_files
     meshes: dict[str, tuple] = {}
     shared: dict[int, str] = {}
     by_link: dict[str, list[VrmlVisual]] = {}
@@ -1045,7 +1123,9 @@ def urdf_text(model: VrmlModel, mesh_files: dict[int, str] | None = None) -> tup
             ]
         lines.append("  </link>")
     links = {j.name: j.link for j in model.joints}
-    for j in model.joints[1:]:
+    movable = model.movable
+    moving = {j.name for j in movable}
+    for j in [*movable, *(j for j in model.joints[1:] if j.name not in moving)]:
         utype = {"rotate": "revolute", "slide": "prismatic", "fixed": "fixed"}[j.type]
         assert j.parent is not None
         lines += [
@@ -1071,6 +1151,15 @@ def urdf_text(model: VrmlModel, mesh_files: dict[int, str] | None = None) -> tup
             f"    {_origin(s.pose)}",
             "  </joint>",
         ]
+    for sole in soles:
+        lines += [
+            f"  <link name={quoteattr(sole.name)}/>",
+            f'  <joint name={quoteattr(sole.name + "_joint")} type="fixed">',
+            f"    <parent link={quoteattr(sole.link)}/>",
+            f"    <child link={quoteattr(sole.name)}/>",
+            f"    {_origin(sole.pose)}",
+            "  </joint>",
+        ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n", meshes
 
@@ -1094,9 +1183,10 @@ def _safe(name: str) -> str:
 def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path) -> Path:
     """Convert an OpenHRP VRML model to a URDF and OBJ meshes that Pinocchio and yourdfpy load.
 
-    The URDF is ``<out_dir>/<model name>.urdf``; meshes (cones, IndexedFaceSets, scaled shapes) go to
-    ``<out_dir>/meshes/`` and are referred to by relative paths. Everything is built in memory and in a
-    temporary directory first: a failed conversion leaves nothing behind.
+    Writes ``<out_dir>/<name>.urdf``, ``<out_dir>/meshes/*.obj`` (cones, IndexedFaceSets, scaled shapes;
+    boxes, cylinders and spheres stay URDF primitives) and ``<out_dir>/<name>.toml``, the
+    :class:`~impactlog.robot.RobotModel` mapping file (joint order, sensors, soles). Everything is built
+    in memory and in a temporary directory first: a failed conversion leaves nothing behind.
 
     Args:
         source: A ``.wrl`` path or a model from :func:`read_vrml`.
@@ -1109,7 +1199,9 @@ def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path) -> Path:
         ParseError, ModelError: The VRML cannot be read (see :func:`read_vrml`).
     """
     model = source if isinstance(source, VrmlModel) else read_vrml(source)
-    text, meshes = urdf_text(model)
+    soles = find_soles(model)
+    text, meshes = urdf_text(model, soles)
+    mapping = mapping_text(model, soles)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     name = _safe(model.name) or "robot"
@@ -1119,13 +1211,91 @@ def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path) -> Path:
         for rel, (verts, faces, colors) in meshes.items():
             (tmp / rel).write_text(_obj_text(verts, faces, colors))
         (tmp / f"{name}.urdf").write_text(text)
-        (out_dir / "meshes").mkdir(exist_ok=True)
+        (tmp / f"{name}.toml").write_text(mapping)
+        if meshes:
+            (out_dir / "meshes").mkdir(exist_ok=True)
         for rel in meshes:
             os.replace(tmp / rel, out_dir / rel)
+        os.replace(tmp / f"{name}.toml", out_dir / f"{name}.toml")
         os.replace(tmp / f"{name}.urdf", out_dir / f"{name}.urdf")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out_dir / f"{name}.urdf"
+
+
+def _toml_str(x: str) -> str:
+    return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def mapping_text(model: VrmlModel, soles: tuple[VrmlSole, ...] = ()) -> str:
+    """The RobotModel mapping TOML of an exported model: name, joint order, sensors (force/imu), soles."""
+    lines = [
+        f"# RobotModel mapping written by impactlog from {model.path.name}",
+        "[robot]",
+        f"name = {_toml_str(model.name)}",
+        f"base_link = {_toml_str(model.root.link)}",
+        "",
+        "[joints]",
+        "order = [" + ", ".join(_toml_str(n) for n in model.joint_names) + "]",
+    ]
+    kinds = {"force": "force", "gyro": "imu", "acceleration": "imu"}
+    sensors = [x for x in model.sensors if x.kind in kinds]
+    if sensors:
+        lines += ["", "[sensors]"]
+        lines += [f'{_toml_str(x.name)} = {{ frame = {_toml_str(x.name)}, kind = "{kinds[x.kind]}" }}' for x in sensors]
+    for sole in soles:
+        corners = ", ".join("[" + ", ".join(_f(v) for v in row) + "]" for row in sole.corners)
+        lines += ["", f"[soles.{sole.name}]", f"frame = {_toml_str(sole.name)}", f"corners = [{corners}]"]
+        if sole.sensor:
+            lines.append(f"sensor = {_toml_str(sole.sensor)}")
+    return "\n".join(lines) + "\n"
+
+
+EXPORT_VERSION = "1"  # bump when the URDF written for a given VRML changes
+_LOADED: dict[tuple[str, str], Any] = {}
+
+
+def cache_dir() -> Path:
+    """Where :func:`load_vrml` keeps converted models: ``$IMPACTLOG_CACHE_DIR/vrml``, else
+    ``$XDG_CACHE_HOME/impactlog/vrml``, else ``~/.cache/impactlog/vrml``."""
+    env = os.environ.get("IMPACTLOG_CACHE_DIR")
+    if env:
+        return Path(env) / "vrml"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "impactlog" / "vrml"
+
+
+def load_vrml(path: str | Path, *, out_dir: str | Path | None = None) -> Any:
+    """Load an OpenHRP VRML model as a :class:`~impactlog.robot.RobotModel` (what ``load_robot("x.wrl")``
+    returns).
+
+    The model is converted with :func:`export_urdf` into ``out_dir``, by default a cache directory
+    (:func:`cache_dir`) named after the model and a hash of every file it reads, so a changed file or
+    Inline part gives a fresh conversion and an unchanged one is converted once.
+
+    Raises:
+        ParseError, ModelError: The VRML cannot be read or converted.
+    """
+    import hashlib
+
+    from impactlog.robot.model import RobotModel
+
+    model = read_vrml(path)
+    h = hashlib.sha256(EXPORT_VERSION.encode())
+    for f in model.files:
+        h.update(str(f.name).encode())
+        h.update(Path(f).read_bytes())
+    digest = h.hexdigest()[:16]
+    target = Path(out_dir) if out_dir is not None else cache_dir() / f"{_safe(model.name) or 'robot'}-{digest}"
+    key = (str(target.resolve()), digest)
+    if key in _LOADED:
+        return _LOADED[key]
+    urdf = target / f"{_safe(model.name) or 'robot'}.urdf"
+    if out_dir is not None or not urdf.is_file():
+        urdf = export_urdf(model, target)
+    robot = RobotModel(urdf)
+    _LOADED[key] = robot
+    return robot
 
 
 def _obj_text(verts: np.ndarray, faces: np.ndarray, colors: np.ndarray | None) -> str:
