@@ -1,0 +1,67 @@
+"""Impact analysis: find every impact in a force signal, measure it, compare design and result.
+
+- ``detection``: ``detect_impacts`` (rate of change, adaptive threshold, tool speed drop).
+- ``metrics``: force, impulse, energy, ZMP before/during/after, margin, delay, excursion (plain arrays).
+- ``compare``: designed vs measured (alignment, contact offset, joint tracking), with vs without collision.
+- ``events``: impacts and phases as the store's ``events`` signal.
+- ``report``: the frozen ``Impact`` / ``ImpactReport`` values and their JSON, table and Markdown forms.
+- ``trial``: ``analyze_trial`` (a Trial and a robot model) and ``analyze_arrays`` (no robot).
+- ``plots``: matplotlib PNGs (Agg) for the Markdown report.
+"""
+
+from __future__ import annotations
+
+from impactlog.analysis.compare import (
+    DesignComparison,
+    JointTracking,
+    ZmpComparison,
+    align_offset_s,
+    compare_zmp_responses,
+    tracking_errors,
+)
+from impactlog.analysis.detection import ContactWindow, Detection, DetectionParams, Rejected, detect_impacts
+from impactlog.analysis.events import EVENT_CODES, events_signal, swing_phases
+from impactlog.analysis.metrics import (
+    ForceMetrics,
+    ZmpMetrics,
+    convex_margin,
+    force_metrics,
+    kinetic_energy_j,
+    zmp_delay,
+    zmp_metrics,
+)
+from impactlog.analysis.report import Impact, ImpactReport, format_markdown, format_text
+from impactlog.analysis.trial import AnalysisParams, TrialArrays, analyze_arrays, analyze_trial, trial_arrays
+
+__all__ = [
+    "EVENT_CODES",
+    "AnalysisParams",
+    "ContactWindow",
+    "DesignComparison",
+    "Detection",
+    "DetectionParams",
+    "ForceMetrics",
+    "Impact",
+    "ImpactReport",
+    "JointTracking",
+    "Rejected",
+    "TrialArrays",
+    "ZmpComparison",
+    "ZmpMetrics",
+    "align_offset_s",
+    "analyze_arrays",
+    "analyze_trial",
+    "compare_zmp_responses",
+    "convex_margin",
+    "detect_impacts",
+    "events_signal",
+    "format_markdown",
+    "format_text",
+    "force_metrics",
+    "kinetic_energy_j",
+    "swing_phases",
+    "tracking_errors",
+    "trial_arrays",
+    "zmp_delay",
+    "zmp_metrics",
+]

@@ -1,0 +1,257 @@
+"""Designed vs measured, and a run with the collision vs one without: alignment and differences.
+
+All functions take plain arrays (times [s], joint angles [rad], ZMP [m]); ``impactlog.analysis.trial``
+feeds them from Trials.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import correlate
+
+from impactlog.errors import AnalysisError
+
+
+@dataclass(frozen=True)
+class JointTracking:
+    """Tracking error of one joint over the swing.
+
+    Args:
+        joint: joint name.
+        rms_rad: root mean square of measured minus designed angle [rad].
+        max_rad: largest absolute error [rad].
+    """
+
+    joint: str
+    rms_rad: float
+    max_rad: float
+
+
+@dataclass(frozen=True)
+class DesignComparison:
+    """Designed vs measured motion of one impact.
+
+    Args:
+        offset_s: time of the designed motion's t = 0 on the measured clock [s] (alignment).
+        aligned_by: how the offset was found ("joints" cross-correlation, "given", "none").
+        t_contact_designed_s: designed contact time on the measured clock [s]; None if the design has none.
+        contact_time_offset_s: measured minus designed contact time [s] (positive: the tool hit late).
+        tool_speed_designed_mps: designed tool speed at contact [m/s]; None if unknown.
+        tool_speed_measured_mps: measured tool speed just before contact [m/s]; None if unknown.
+        swing_s: (start, end) of the window of the tracking errors on the measured clock [s].
+        tracking: per joint RMS and max error over the swing, in the design's joint order.
+    """
+
+    offset_s: float
+    aligned_by: str
+    t_contact_designed_s: float | None
+    contact_time_offset_s: float | None
+    tool_speed_designed_mps: float | None
+    tool_speed_measured_mps: float | None
+    swing_s: tuple[float, float]
+    tracking: tuple[JointTracking, ...]
+
+    @property
+    def tracking_rms_max_rad(self) -> float | None:
+        """Largest per-joint RMS error [rad]."""
+        return max((j.rms_rad for j in self.tracking), default=None)
+
+
+@dataclass(frozen=True)
+class ZmpComparison:
+    """The ZMP response with the collision vs without it, both aligned on the (expected) contact.
+
+    Args:
+        t_contact_with_s: contact time of the run with the collision [s].
+        t_contact_without_s: the same instant on the clock of the run without it [s].
+        rms_difference_m: RMS over the window of the difference of the ZMP deviations [m].
+        max_difference_m: largest norm of that difference [m].
+        excursion_with_m: extreme signed deviation along the main direction, run with the collision [m].
+        excursion_without_m: the same for the run without it [m].
+        direction: (x, y) unit main direction: the axis of the largest deviation with the collision,
+            oriented so that its larger component is positive (excursions are signed along it).
+        opposite_sign: True when the two excursions have opposite signs (the response without the
+            collision is inertial only).
+        window_s: (before, after) the contact [s] of the comparison.
+        aligned_by: how the contact instant was carried to the other run ("joints", "same clock", "given").
+    """
+
+    t_contact_with_s: float
+    t_contact_without_s: float
+    rms_difference_m: float
+    max_difference_m: float
+    excursion_with_m: float
+    excursion_without_m: float
+    direction: tuple[float, float]
+    opposite_sign: bool
+    window_s: tuple[float, float]
+    aligned_by: str = "given"
+
+
+def _uniform(t: np.ndarray, x: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Linear interpolation of (n, k) ``x`` onto ``grid`` (NaN outside)."""
+    out = np.empty((grid.size, x.shape[1]))
+    for j in range(x.shape[1]):  # columns (joints), not samples
+        out[:, j] = np.interp(grid, t, x[:, j], left=np.nan, right=np.nan)
+    return out
+
+
+def align_offset_s(
+    t_measured_s: np.ndarray,
+    q_measured: np.ndarray,
+    t_designed_s: np.ndarray,
+    q_designed: np.ndarray,
+    *,
+    max_shift_s: float | None = None,
+) -> float:
+    """Time on the measured clock of the designed motion's t = 0, by cross-correlating joint velocities.
+
+    Args:
+        t_measured_s: (n,) measured times [s].
+        q_measured: (n, j) measured joint angles [rad], same joints and order as ``q_designed``.
+        t_designed_s: (m,) designed times [s].
+        q_designed: (m, j) designed joint angles [rad].
+        max_shift_s: largest |offset - (t_measured[0] - t_designed[0])| searched [s]; None: any.
+
+    Returns:
+        The offset [s]: designed time ``td`` happens at measured time ``td + offset``.
+
+    Raises:
+        AnalysisError: shapes disagree, or the designed motion does not move.
+    """
+    qm, qd = np.asarray(q_measured, float), np.asarray(q_designed, float)
+    if qm.ndim != 2 or qd.ndim != 2 or qm.shape[1] != qd.shape[1]:
+        raise AnalysisError(
+            f"alignment: expected measured (n, j) and designed (m, j) joints, found {qm.shape} and {qd.shape}"
+        )
+    dt = float(min(np.median(np.diff(t_measured_s)), np.median(np.diff(t_designed_s))))
+    gm = np.arange(t_measured_s[0], t_measured_s[-1] + 0.5 * dt, dt)
+    gd = np.arange(t_designed_s[0], t_designed_s[-1] + 0.5 * dt, dt)
+    vm = np.gradient(np.nan_to_num(_uniform(t_measured_s, qm, gm)), dt, axis=0)
+    vd = np.gradient(np.nan_to_num(_uniform(t_designed_s, qd, gd)), dt, axis=0)
+    if not np.abs(vd).max() > 0:
+        raise AnalysisError("alignment: the designed motion does not move; give the offset instead")
+    c = np.zeros(gm.size + gd.size - 1)
+    for j in range(qm.shape[1]):  # one FFT correlation per joint
+        c += correlate(vm[:, j], vd[:, j], mode="full", method="fft")
+    lags = np.arange(-(gd.size - 1), gm.size)  # measured index = designed index + lag
+    if max_shift_s is not None:
+        c = np.where(np.abs(lags) * dt <= max_shift_s, c, -np.inf)
+    k = int(np.argmax(c))
+    shift = 0.0
+    if 0 < k < c.size - 1 and np.isfinite(c[k - 1]) and np.isfinite(c[k + 1]):
+        denom = c[k - 1] - 2 * c[k] + c[k + 1]
+        if denom < 0:
+            shift = 0.5 * (c[k - 1] - c[k + 1]) / denom
+    return float(gm[0] - gd[0] + (lags[k] + shift) * dt)
+
+
+def tracking_errors(
+    t_measured_s: np.ndarray,
+    q_measured: np.ndarray,
+    t_designed_s: np.ndarray,
+    q_designed: np.ndarray,
+    joints: Sequence[str],
+    *,
+    offset_s: float,
+    window_s: tuple[float, float],
+) -> tuple[JointTracking, ...]:
+    """RMS and max of measured minus designed joint angles over a window of the measured clock.
+
+    Args:
+        t_measured_s: (n,) measured times [s].
+        q_measured: (n, j) measured angles [rad].
+        t_designed_s: (m,) designed times [s].
+        q_designed: (m, j) designed angles [rad], same joints.
+        joints: the j joint names.
+        offset_s: designed t = 0 on the measured clock [s].
+        window_s: (start, end) on the measured clock [s].
+
+    Raises:
+        AnalysisError: no measured sample in the window overlaps the design.
+    """
+    t = np.asarray(t_measured_s, float)
+    sel = (t >= window_s[0]) & (t <= window_s[1])
+    des = _uniform(np.asarray(t_designed_s, float) + offset_s, np.asarray(q_designed, float), t[sel])
+    err = np.asarray(q_measured, float)[sel] - des
+    ok = np.isfinite(err).all(axis=1)
+    if not ok.any():
+        raise AnalysisError(
+            f"tracking: no measured sample between {window_s[0]:.3f} and {window_s[1]:.3f} s "
+            "overlaps the designed motion"
+        )
+    err = err[ok]
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    mx = np.abs(err).max(axis=0)
+    return tuple(JointTracking(str(n), float(r), float(m)) for n, r, m in zip(joints, rms, mx, strict=True))
+
+
+def compare_zmp_responses(
+    t_with_s: np.ndarray,
+    zmp_with: np.ndarray,
+    t_contact_with_s: float,
+    t_without_s: np.ndarray,
+    zmp_without: np.ndarray,
+    t_contact_without_s: float,
+    *,
+    pre_s: float = 0.1,
+    post_s: float = 0.3,
+) -> ZmpComparison:
+    """Difference of the ZMP responses of two runs of one motion, with and without the collision.
+
+    Each ZMP is taken relative to its mean over ``pre_s`` before the (expected) contact and put on
+    a common clock relative to that contact.
+
+    Args:
+        t_with_s: (n,) times of the run with the collision [s].
+        zmp_with: (n, 2) its ZMP [m].
+        t_contact_with_s: its contact time [s].
+        t_without_s: (m,) times of the run without the collision [s].
+        zmp_without: (m, 2) its ZMP [m].
+        t_contact_without_s: the instant the contact would have happened on its clock [s].
+        pre_s: window before contact [s].
+        post_s: window after contact [s].
+
+    Raises:
+        AnalysisError: a run has no ZMP sample around the contact.
+    """
+    dt = float(np.median(np.diff(t_with_s)))
+    rel = np.arange(-pre_s, post_s + 0.5 * dt, dt)
+    za = _uniform(np.asarray(t_with_s, float) - t_contact_with_s, np.asarray(zmp_with, float)[:, :2], rel)
+    zb = _uniform(np.asarray(t_without_s, float) - t_contact_without_s, np.asarray(zmp_without, float)[:, :2], rel)
+    pre = rel < 0
+    for name, z in (("with the collision", za), ("without the collision", zb)):
+        if not np.isfinite(z[pre]).all(axis=1).any() or not np.isfinite(z[~pre]).all(axis=1).any():
+            raise AnalysisError(
+                f"ZMP comparison: the run {name} has no ZMP from {pre_s:.3f} s before to "
+                f"{post_s:.3f} s after the contact"
+            )
+    da = za - np.nanmean(za[pre], axis=0)
+    db = zb - np.nanmean(zb[pre], axis=0)
+    diff = np.linalg.norm(da - db, axis=1)
+    post = ~pre & np.isfinite(da).all(axis=1)
+    k = int(np.nanargmax(np.where(post, np.linalg.norm(da, axis=1), -1.0)))
+    u = da[k] / (np.linalg.norm(da[k]) or 1.0)
+    if u[np.argmax(np.abs(u))] < 0:  # an axis, not an arrow: signs read along +x (or +y)
+        u = -u
+    pa, pb = da[~pre] @ u, db[~pre] @ u
+
+    def extreme(p: np.ndarray) -> float:
+        p = p[np.isfinite(p)]
+        return float(p[np.argmax(np.abs(p))]) if p.size else float("nan")
+
+    ea, eb = extreme(pa), extreme(pb)
+    return ZmpComparison(
+        t_contact_with_s=float(t_contact_with_s),
+        t_contact_without_s=float(t_contact_without_s),
+        rms_difference_m=float(np.sqrt(np.nanmean(diff**2))),
+        max_difference_m=float(np.nanmax(diff)),
+        excursion_with_m=ea,
+        excursion_without_m=eb,
+        direction=(float(u[0]), float(u[1])),
+        opposite_sign=bool(np.sign(ea) * np.sign(eb) < 0),
+        window_s=(float(pre_s), float(post_s)),
+    )

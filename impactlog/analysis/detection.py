@@ -1,0 +1,335 @@
+"""Impact detection on a force signal: contact start, peak and end of every impact in a log.
+
+The force of a wrist (or any) F/T sensor during a swing holds a constant offset, the slowly varying
+inertial and gravity forces of the tool and noise; an impact is a short, steep pulse on top. The
+detector
+
+1. removes a running-median baseline (window ``baseline_window_s``, several times an impact's
+   duration, so the pulse does not move it; the offset and the inertial bump of the swing go with it),
+2. finds the samples where the magnitude of the residual force exceeds an adaptive threshold
+   (median + ``k_high`` robust standard deviations of the residual magnitude, never below
+   ``min_peak_force_n``) and grows each run down to the low threshold (``k_low``) on both sides,
+3. keeps a candidate only when its rising edge is steep (the Savitzky-Golay rate of change of the
+   residual magnitude exceeds median + ``k_rate`` robust standard deviations of the rate, and the
+   rise from contact to peak is shorter than ``max_rise_s``) and, when the tool speed is known, when
+   the tool speed drops across it by at least ``min_speed_drop`` (a fraction of the speed before).
+
+Every threshold is reported with the result, and every rejected candidate with the reason.
+The work is column-wise (scipy's C median filter and Savitzky-Golay filter); only the candidate
+runs, a handful per log, are visited in Python.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.ndimage import median_filter
+from scipy.signal import savgol_filter
+
+from impactlog.errors import AnalysisError
+
+MAD_TO_SIGMA = 1.4826  # robust standard deviation of Gaussian noise from its median absolute deviation
+
+
+@dataclass(frozen=True)
+class DetectionParams:
+    """Tuning of ``detect_impacts``; the defaults suit a wrist F/T sensor at 200 Hz to 10 kHz.
+
+    Args:
+        baseline_window_s: running-median window [s] of the baseline; must exceed twice the longest
+            impact, and be shorter than the swing's inertial force changes.
+        rate_window_s: Savitzky-Golay window [s] of the rate of change (at least 5 samples).
+        k_high: detection threshold, robust standard deviations of the residual magnitude above its median.
+        k_low: threshold [same units] that bounds contact start and end.
+        k_rate: rate threshold, robust standard deviations of the rate of change above its median.
+        min_peak_force_n: smallest peak [N] reported as an impact, whatever the noise.
+        max_rise_s: longest contact-to-peak time [s] of an impact; slower rises are inertial forces.
+        merge_gap_s: candidates closer than this [s] are one impact (rebounds, ringing).
+        min_speed_drop: fraction of the tool speed before contact that must be lost across the
+            contact when a speed is given (0 disables the check).
+        speed_window_s: averaging window [s] of the speeds just before contact and just after.
+    """
+
+    baseline_window_s: float = 0.25
+    rate_window_s: float = 0.005
+    k_high: float = 8.0
+    k_low: float = 3.0
+    k_rate: float = 6.0
+    min_peak_force_n: float = 5.0
+    max_rise_s: float = 0.04
+    merge_gap_s: float = 0.01
+    min_speed_drop: float = 0.2
+    speed_window_s: float = 0.01
+
+
+@dataclass(frozen=True)
+class ContactWindow:
+    """One detected impact: sample indices and times into the force clock.
+
+    Args:
+        i_start: first sample in contact.
+        i_peak: sample of the largest (lightly smoothed) residual force magnitude.
+        i_end: last sample in contact.
+        t_contact_s: time of contact start [s].
+        t_peak_s: time of the force peak [s].
+        t_end_s: time of contact end [s].
+        peak_rate_n_per_s: largest rate of change of the force magnitude on the rising edge [N/s].
+    """
+
+    i_start: int
+    i_peak: int
+    i_end: int
+    t_contact_s: float
+    t_peak_s: float
+    t_end_s: float
+    peak_rate_n_per_s: float
+
+    @property
+    def duration_s(self) -> float:
+        """Contact duration [s]."""
+        return self.t_end_s - self.t_contact_s
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """A candidate that crossed the force threshold but is not an impact, and why."""
+
+    t_contact_s: float
+    t_peak_s: float
+    peak_force_n: float
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class Detection:
+    """Result of ``detect_impacts``.
+
+    Args:
+        windows: the impacts, in time order.
+        rejected: candidates that failed the rate, rise-time or speed test.
+        residual: (n, k) force minus baseline [N] (the baseline computed with the impacts taken out).
+        baseline: (n, k) baseline [N].
+        high_n: detection threshold on the residual magnitude [N].
+        low_n: contact start/end threshold [N].
+        rate_threshold_n_per_s: rate-of-change threshold [N/s].
+        noise_n: robust standard deviation of the residual magnitude [N].
+    """
+
+    windows: tuple[ContactWindow, ...]
+    rejected: tuple[Rejected, ...]
+    residual: np.ndarray = field(repr=False)
+    baseline: np.ndarray = field(repr=False)
+    high_n: float
+    low_n: float
+    rate_threshold_n_per_s: float
+    noise_n: float
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """(n,) residual force magnitude [N]."""
+        return np.linalg.norm(self.residual, axis=1)
+
+
+def _robust(x: np.ndarray) -> tuple[float, float]:
+    """Median and robust standard deviation (1.4826 MAD) of ``x``."""
+    med = float(np.median(x))
+    return med, MAD_TO_SIGMA * float(np.median(np.abs(x - med)))
+
+
+def _as_2d(force: np.ndarray, n: int) -> np.ndarray:
+    f = np.asarray(force, dtype=np.float64)
+    if f.ndim == 1:
+        f = f[:, None]
+    if f.ndim != 2 or f.shape[0] != n:
+        raise AnalysisError(f"force: expected shape ({n},) or ({n}, k) to match the {n} times, found {f.shape}")
+    return f
+
+
+def _bridge(x: np.ndarray, lo: int, hi: int) -> None:
+    """Replace ``x[lo:hi+1]`` (in place) by the straight line between its end samples."""
+    if hi - lo < 2:
+        return
+    w = np.linspace(0.0, 1.0, hi - lo + 1)[:, None]
+    x[lo : hi + 1] = x[lo] * (1.0 - w) + x[hi] * w
+
+
+def _edge_time(t: np.ndarray, mag: np.ndarray, a: int, b: int, *, rising: bool) -> float:
+    """Sub-sample time where the force of an edge starts (rising) or ends (falling) [s].
+
+    A straight line is fitted to the edge between 10 % and 60 % of the peak and extended to zero
+    force; the result stays within three samples (or a quarter of the edge) outside the threshold
+    crossing (``t[a]`` rising, ``t[b]`` falling), else the crossing is kept. An edge of one or two
+    samples is extended by a line through the crossing sample and its neighbour outside the contact.
+    """
+    seg = slice(a, b + 1)
+    tt, mm = t[seg], mag[seg]
+    peak = float(mag[b] if rising else mag[a])
+    sel = (mm >= 0.1 * peak) & (mm <= 0.6 * peak)
+    crossing = float(t[a] if rising else t[b])
+    if np.count_nonzero(sel) < 2:
+        # too few samples on the edge (a stiff contact of a few samples): the line through the crossing
+        # sample and its neighbour outside, extended to zero force, stays between the two samples
+        j = a - 1 if rising else b + 1
+        if j < 0 or j >= t.shape[0]:
+            return crossing
+        k = a if rising else b
+        dm = float(mag[k] - mag[j])
+        if dm <= 0:
+            return crossing
+        t_zero = float(t[k] + (t[j] - t[k]) * mag[k] / dm)
+        return float(np.clip(t_zero, min(t[j], t[k]), max(t[j], t[k])))
+    slope, icpt = np.polyfit(tt[sel], mm[sel], 1)
+    if (slope <= 0) if rising else (slope >= 0):
+        return crossing
+    t_zero = float(-icpt / slope)
+    reach = max(3 * float(t[1] - t[0]), 0.25 * abs(float(t[b] - t[a])))
+    if rising and crossing - reach <= t_zero <= crossing:
+        return t_zero
+    if not rising and crossing <= t_zero <= crossing + reach:
+        return t_zero
+    return crossing
+
+
+def speed_before_after(
+    t_s: np.ndarray, speed: np.ndarray, t_contact_s: float, t_end_s: float, window_s: float
+) -> tuple[float, float]:
+    """Mean speed over ``window_s`` just before contact and just after its end.
+
+    Args:
+        t_s: (n,) times [s].
+        speed: (n,) tool speed [m/s] (NaN where unknown).
+        t_contact_s: contact start [s].
+        t_end_s: contact end [s].
+        window_s: averaging window [s]; at least one sample is always used.
+
+    Returns:
+        (before, after) [m/s], NaN where no sample is available.
+    """
+    i0 = int(np.searchsorted(t_s, t_contact_s, side="left"))
+    i1 = int(np.searchsorted(t_s, t_end_s, side="right"))
+    lo = min(int(np.searchsorted(t_s, t_contact_s - window_s, side="left")), max(i0 - 1, 0))
+    hi = max(int(np.searchsorted(t_s, t_end_s + window_s, side="right")), min(i1 + 1, len(t_s)))
+    before = speed[lo:i0]
+    after = speed[i1:hi]
+    b = float(np.nanmean(before)) if before.size and np.isfinite(before).any() else float("nan")
+    a = float(np.nanmean(after)) if after.size and np.isfinite(after).any() else float("nan")
+    return b, a
+
+
+def detect_impacts(
+    t_s: np.ndarray,
+    force: np.ndarray,
+    *,
+    speed: np.ndarray | None = None,
+    params: DetectionParams | None = None,
+) -> Detection:
+    """Find every impact in a force signal.
+
+    Args:
+        t_s: (n,) strictly increasing sample times [s], about uniformly spaced.
+        force: (n,) or (n, k) force [N] (the three force components of a wrench, any frame).
+        speed: optional (n,) tool speed [m/s] on the same clock; an impact must slow the tool down.
+        params: thresholds and windows (``DetectionParams()`` when None).
+
+    Returns:
+        The impacts (possibly none), the rejected candidates, the baseline-free force and the thresholds.
+
+    Raises:
+        AnalysisError: too few samples, non-finite force, or shapes that do not match.
+    """
+    p = params or DetectionParams()
+    t = np.asarray(t_s, dtype=np.float64)
+    n = t.shape[0]
+    f = _as_2d(force, n)
+    if n < 8:
+        raise AnalysisError(f"impact detection needs at least 8 force samples, found {n}")
+    if not np.isfinite(f).all():
+        bad = int(np.flatnonzero(~np.isfinite(f).all(axis=1))[0])
+        raise AnalysisError(f"force is not finite at sample {bad} (t={t[bad]:.6f} s); fill or cut the gap first")
+    if speed is not None:
+        speed = np.asarray(speed, dtype=np.float64).reshape(-1)
+        if speed.shape[0] != n:
+            raise AnalysisError(f"speed: expected {n} samples on the force clock, found {speed.shape[0]}")
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise AnalysisError("force times must be strictly increasing")
+
+    win = max(3, int(round(p.baseline_window_s / dt)) | 1)
+    baseline = median_filter(f, size=(win, 1), mode="nearest")
+    residual = f - baseline
+    mag = np.linalg.norm(residual, axis=1)
+    med, sigma = _robust(mag)
+    high = max(med + p.k_high * sigma, p.min_peak_force_n)
+    low = min(med + p.k_low * sigma, 0.5 * high)
+
+    rwin = max(5, int(round(p.rate_window_s / dt)) | 1)
+    if rwin > n:
+        rwin = n if n % 2 else n - 1
+    rate = savgol_filter(mag, rwin, 2, deriv=1, delta=dt, mode="interp")
+    smooth = savgol_filter(mag, rwin, 2, mode="interp")  # the peak's time, less moved by the noise
+    rmed, rsigma = _robust(rate)
+    rate_thr = rmed + p.k_rate * rsigma
+
+    above = mag > high
+    windows: list[ContactWindow] = []
+    rejected: list[Rejected] = []
+    if above.any():
+        # runs of samples above `high`, grown down to `low`; merged when they touch or nearly touch
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], above.astype(np.int8), [0]))))
+        runs = edges.reshape(-1, 2)  # [start, stop) of each run above high
+        below_low = np.flatnonzero(mag <= low)
+        merged: list[list[int]] = []
+        gap = int(round(p.merge_gap_s / dt))
+        for r0, r1 in runs:
+            k = int(np.searchsorted(below_low, r0)) - 1
+            lo = int(below_low[k]) + 1 if k >= 0 else 0
+            k = int(np.searchsorted(below_low, r1 - 1))
+            hi = int(below_low[k]) - 1 if k < below_low.size else n - 1
+            if merged and lo <= merged[-1][1] + gap:
+                merged[-1][1] = max(merged[-1][1], hi)
+            else:
+                merged.append([lo, hi])
+        for lo, hi in merged:
+            ip = lo + int(np.argmax(smooth[lo : hi + 1]))
+            peak_rate = float(np.max(rate[lo : ip + 1]))
+            rise = t[ip] - t[lo]
+            reason = ""
+            if peak_rate < rate_thr:
+                reason = (
+                    f"rate of change {peak_rate:.0f} N/s is below the threshold {rate_thr:.0f} N/s "
+                    "(a slow force: inertia of the swing?)"
+                )
+            elif rise > p.max_rise_s:
+                reason = f"rise from contact to peak takes {rise:.3f} s, more than max_rise_s={p.max_rise_s} s"
+            elif speed is not None and p.min_speed_drop > 0:
+                before, after = speed_before_after(t, speed, t[lo], t[hi], p.speed_window_s)
+                if (
+                    np.isfinite(before)
+                    and np.isfinite(after)
+                    and before > 0
+                    and after > before * (1 - p.min_speed_drop)
+                ):
+                    reason = (
+                        f"tool speed does not drop across it ({before:.3f} -> {after:.3f} m/s; needs a drop "
+                        f"of {100 * p.min_speed_drop:.0f}%)"
+                    )
+            if reason:
+                rejected.append(Rejected(float(t[lo]), float(t[ip]), float(mag[ip]), reason))
+                continue
+            t0 = _edge_time(t, mag, lo, ip, rising=True)
+            t1 = _edge_time(t, mag, ip, hi, rising=False)
+            windows.append(ContactWindow(lo, ip, hi, t0, float(t[ip]), t1, peak_rate))
+
+    # the running median is slightly lifted by the pulses: take them out (a straight line from the
+    # force just before to the force just after each one) and filter again
+    if windows:
+        clean = f.copy()
+        margin = max(1, int(round(p.merge_gap_s / dt)))
+        for w in windows:
+            _bridge(clean, max(w.i_start - margin, 0), min(w.i_end + margin, n - 1))
+        baseline = median_filter(clean, size=(win, 1), mode="nearest")
+    residual = f - baseline
+    return Detection(
+        tuple(windows), tuple(rejected), residual, baseline, float(high), float(low), float(rate_thr), float(sigma)
+    )

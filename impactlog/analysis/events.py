@@ -1,0 +1,120 @@
+"""Impacts and motion phases as the store's ``events`` signal.
+
+One row per event at its start time, columns ``names.EVENT_COLUMNS`` (``code``, ``duration_s``,
+``value``); ``code`` indexes ``Signal.attrs["codes"]`` = ``EVENT_CODES``:
+
+- ``swing``: from the tool leaving rest to contact; value = tool speed before contact [m/s].
+- ``contact``: the contact; duration = contact duration, value = impulse [N s].
+- ``impact``: the force peak (duration 0); value = peak force [N].
+- ``swing_back``: from the end of contact to the tool at rest again; value = tool speed after contact [m/s].
+
+``attrs["units"]`` names the unit of ``value`` per code. Phases need the tool speed; without it only
+``contact`` and ``impact`` rows are written.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from impactlog import names
+from impactlog.analysis.detection import ContactWindow
+from impactlog.analysis.report import Impact
+from impactlog.store import Signal
+
+EVENT_CODES = ("swing", "contact", "impact", "swing_back")
+EVENT_UNITS = {"swing": "m/s", "contact": "N s", "impact": "N", "swing_back": "m/s"}
+SWING, CONTACT, IMPACT, SWING_BACK = range(4)
+
+
+def _first_rest(v: np.ndarray, fraction: float) -> int | None:
+    """First index where ``v`` falls below ``fraction`` of its running maximum (None: never)."""
+    if not v.size:
+        return None
+    rm = np.maximum.accumulate(v)
+    hit = np.flatnonzero((v < fraction * rm) & (rm > 0))
+    return int(hit[0]) if hit.size else None
+
+
+def swing_phases(
+    t_s: np.ndarray,
+    speed: np.ndarray,
+    windows: Sequence[ContactWindow],
+    *,
+    rest_fraction: float = 0.1,
+) -> list[tuple[float, float]]:
+    """Start of the swing before, and end of the swing-back after, each impact [s].
+
+    Going back in time from contact, the swing starts where the tool speed first falls below
+    ``rest_fraction`` of the largest speed met so far (the swing's speed); going forward from the
+    end of contact, the swing-back ends where the speed first falls below ``rest_fraction`` of the
+    largest speed since the contact. Both stop at the neighbouring impacts and at the ends of the log.
+
+    Args:
+        t_s: (n,) times [s] (the force clock).
+        speed: (n,) tool speed [m/s].
+        windows: the impacts, in time order.
+        rest_fraction: speed fraction taken as rest.
+
+    Returns:
+        One (swing_start_s, swing_back_end_s) per window.
+    """
+    t = np.asarray(t_s, float)
+    v = np.nan_to_num(np.asarray(speed, float), nan=0.0)
+    out = []
+    for k, w in enumerate(windows):
+        lo = windows[k - 1].i_end + 1 if k else 0
+        hi = windows[k + 1].i_start - 1 if k + 1 < len(windows) else t.size - 1
+        before = v[lo : w.i_start][::-1]  # backwards in time from contact
+        k = _first_rest(before, rest_fraction)
+        start = t[w.i_start - 1 - k] if k is not None else t[lo]
+        after = v[w.i_end + 1 : hi + 1]
+        k = _first_rest(after, rest_fraction)
+        end = t[w.i_end + 1 + k] if k is not None else t[hi]
+        out.append((float(start), float(end)))
+    return out
+
+
+def events_signal(impacts: Sequence[Impact], *, name: str = names.EVENTS, sensor: str = "") -> Signal:
+    """The ``events`` signal of the impacts (and their phases, where known).
+
+    Args:
+        impacts: from ``ImpactReport.impacts``.
+        name: signal name.
+        sensor: F/T sensor the impacts were found on (kept in ``attrs``).
+
+    Returns:
+        A canonical ``events`` signal; rows in time order (times rounded to ns, strictly increasing).
+    """
+    rows: list[tuple[float, int, float, float]] = []
+    for imp in impacts:
+        if imp.swing_start_s is not None and imp.swing_start_s < imp.t_contact_s:
+            rows.append(
+                (
+                    imp.swing_start_s,
+                    SWING,
+                    imp.t_contact_s - imp.swing_start_s,
+                    np.nan if imp.tool_speed_before_mps is None else imp.tool_speed_before_mps,
+                )
+            )
+        rows.append((imp.t_contact_s, CONTACT, imp.duration_s, imp.impulse_ns))
+        rows.append((imp.t_peak_s, IMPACT, 0.0, imp.peak_force_n))
+        if imp.swing_back_end_s is not None and imp.swing_back_end_s > imp.t_end_s:
+            rows.append(
+                (
+                    imp.t_end_s,
+                    SWING_BACK,
+                    imp.swing_back_end_s - imp.t_end_s,
+                    np.nan if imp.tool_speed_after_mps is None else imp.tool_speed_after_mps,
+                )
+            )
+    rows.sort(key=lambda r: (r[0], r[1]))
+    t_ns = np.array([round(r[0] * names.NS_PER_S) for r in rows], dtype=np.int64)
+    if t_ns.size > 1:  # phases may share a sample time with a neighbour: keep strict order, 1 ns apart
+        t_ns = np.maximum.accumulate(t_ns - np.arange(t_ns.size)) + np.arange(t_ns.size)
+    values = np.array([[r[1], r[2], r[3]] for r in rows], dtype=np.float64).reshape(-1, 3)
+    attrs = {"codes": list(EVENT_CODES), "units": dict(EVENT_UNITS), "source": "impactlog.analysis"}
+    if sensor:
+        attrs["sensor"] = sensor
+    return Signal.canonical(name, t_ns, values, names.EVENT_COLUMNS, attrs=attrs)

@@ -1,0 +1,168 @@
+"""``impactlog analyze INPUT... [--design MOTION] [--json | --markdown FILE] [--plots DIR]``: impact metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from impactlog.analysis import (
+    AnalysisParams,
+    DetectionParams,
+    ImpactReport,
+    analyze_trial,
+    events_signal,
+    format_markdown,
+    format_text,
+    trial_arrays,
+)
+from impactlog.commands.common import add_input_options, open_input
+from impactlog.errors import AnalysisError, ImpactlogError
+from impactlog.store import Trial, is_trial_dir
+
+
+def open_design(path: str, *, robot: str | None = None) -> Trial:
+    """A designed motion: a saved trial, a task file (``.toml``, designed here) or any motion file the
+    parsers read (SequencePlayer ``.pos`` ...)."""
+    p = Path(path)
+    if is_trial_dir(p):
+        return Trial.load(p)
+    if p.suffix.lower() == ".toml":
+        try:
+            from impactlog.design import design_trial  # type: ignore[attr-defined]
+        except ImportError as exc:
+            raise AnalysisError(
+                f"cannot design '{path}': the designer has no design_trial() yet; save the designed motion as a "
+                f"trial (impactlog design {path} --trial DIR) and pass that directory"
+            ) from exc
+        return design_trial(p, robot=robot)
+    return open_input(p, robot=robot)
+
+
+def _robot(name: str | None, trial: Trial) -> Any:
+    """The robot model: ``--robot``, else the trial's robot if it is a shipped one, else the default."""
+    try:
+        from impactlog.robot import load_robot
+    except ImportError:
+        return None
+    if name:
+        return load_robot(name)
+    try:
+        return load_robot(trial.robot) if trial.robot else load_robot()
+    except ImpactlogError:
+        return load_robot()
+
+
+def _params(args: argparse.Namespace) -> AnalysisParams:
+    det = DetectionParams()
+    if args.min_force is not None:
+        det = replace(det, min_peak_force_n=args.min_force)
+    return AnalysisParams(detection=det, tool_mass_kg=args.tool_mass)
+
+
+def analyze_path(path: str, args: argparse.Namespace) -> tuple[ImpactReport, Trial, Any]:
+    """The report of one INPUT, with the trial and the robot used."""
+    trial = open_input(path, robot=args.robot, lenient=args.lenient)
+    robot = None if args.no_robot else _robot(args.robot, trial)
+    design = open_design(args.design, robot=args.robot) if args.design else None
+    other = open_input(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None
+    report = analyze_trial(
+        trial,
+        robot=robot,
+        sensor=args.sensor,
+        tool=args.tool,
+        design=design,
+        design_offset_s=args.design_offset,
+        no_contact=other,
+        params=_params(args),
+        source=path,
+    )
+    return report, trial, robot
+
+
+def run(args: argparse.Namespace) -> int:
+    """Analyse every INPUT; print a table, JSON, or write a Markdown report with plots."""
+    reports: list[ImpactReport] = []
+    for i, path in enumerate(args.inputs):
+        report, trial, robot = analyze_path(path, args)
+        reports.append(report)
+        plot_dir = None
+        if args.plots or args.markdown:
+            plot_dir = (
+                Path(args.plots)
+                if args.plots
+                else Path(args.markdown).with_suffix("").parent / (Path(args.markdown).stem + "_plots")
+            )
+            if len(args.inputs) > 1:
+                plot_dir = plot_dir / f"{i + 1:02d}_{Path(path).name}"
+        images: list[Path] = []
+        if plot_dir is not None:
+            from impactlog.analysis.plots import write_plots
+
+            arr = trial_arrays(trial, robot=robot, sensor=args.sensor, tool=args.tool, params=_params(args))
+            images = write_plots(report, arr, plot_dir)
+        if args.events_out:
+            out = Path(args.events_out)
+            if len(args.inputs) > 1:
+                out = out / Path(path).name
+            with_events = trial.with_signals(list(trial))
+            with_events.add(events_signal(report.impacts, sensor=report.sensor), replace_existing=True)
+            with_events.save(out)
+            print(f"wrote {out} (events: {len(report.impacts)} impacts)", file=sys.stderr)
+        if args.markdown:
+            md = Path(args.markdown)
+            text = format_markdown(report, images, relative_to=md.parent)
+            mode = "w" if i == 0 else "a"
+            md.parent.mkdir(parents=True, exist_ok=True)
+            with md.open(mode, encoding="utf-8") as fh:
+                fh.write(("\n" if i else "") + text)
+    if args.json:
+        data = reports[0].to_dict() if len(reports) == 1 else {"reports": [r.to_dict() for r in reports]}
+        print(json.dumps(data, indent=2, allow_nan=False))
+    elif args.markdown:
+        print(f"wrote {args.markdown}")
+    else:
+        print("\n\n".join(format_text(r) for r in reports))
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "analyze",
+        help="find every impact and measure it (force, impulse, tool speed, ZMP); compare with the design",
+        description="Find every impact in the wrist F/T signal of each INPUT (a saved trial or any log the parsers "
+        "read) and report its duration, peak force, impulse, tool speed before/after, ZMP margin and "
+        "delay; with --design compare the designed and the measured motion; with --no-contact compare "
+        "the ZMP response with a run without the collision.",
+    )
+    p.add_argument("inputs", nargs="+", metavar="INPUT")
+    p.add_argument("--design", metavar="MOTION", help="designed motion: a saved trial, a task .toml, or a .pos file")
+    p.add_argument(
+        "--design-offset",
+        type=float,
+        metavar="S",
+        default=None,
+        help="designed t=0 on the measured clock [s] (default: aligned by the joint velocities)",
+    )
+    p.add_argument("--no-contact", metavar="RUN", help="a run of the same motion without the collision")
+    p.add_argument("--sensor", default=None, help="F/T sensor (default: rhsensor, lhsensor, or the only wrench)")
+    p.add_argument("--tool", default=None, help="robot tool whose speed is measured (default: the robot's first)")
+    p.add_argument("--tool-mass", type=float, metavar="KG", default=None, help="tool mass for the energies [kg]")
+    p.add_argument(
+        "--min-force",
+        type=float,
+        metavar="N",
+        default=None,
+        help=f"smallest peak force reported as an impact [N] (default {DetectionParams().min_peak_force_n})",
+    )
+    p.add_argument("--no-robot", action="store_true", help="do not use a robot model (force and ZMP signal only)")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="print the report as JSON (keys in the README)")
+    out.add_argument("--markdown", metavar="FILE", help="write a Markdown report with PNG plots")
+    p.add_argument("--plots", metavar="DIR", help="write PNG plots (force, ZMP with polygon, speed) into DIR")
+    p.add_argument("--events-out", metavar="DIR", help="save the trial with the impacts as its 'events' signal")
+    add_input_options(p)
+    p.set_defaults(func=run)
