@@ -38,7 +38,7 @@ def floor_trails(seconds: float = E.TRAIL_S) -> dict[str, rrb.VisibleTimeRanges]
     return {p: rrb.VisibleTimeRanges(trail(seconds)) for p in (E.ZMP_FT, E.ZMP_MULTIBODY, E.ZMP_LOGGED, E.GCOM)}
 
 
-def side_eye(distance: float = 2.6, height: float = 1.1) -> rrb.EyeControls3D:
+def side_eye(distance: float = 2.1, height: float = 1.0) -> rrb.EyeControls3D:
     """Camera in front-left of a robot standing at the origin, looking at its waist."""
     return rrb.EyeControls3D(
         position=[distance * 0.75, -distance * 0.66, height], look_target=[0.15, 0.0, 0.75], eye_up=[0.0, 0.0, 1.0]

@@ -42,12 +42,12 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED, sensors: Sequence[str] = FORCE_
         ],
         eye_controls=C.side_eye(),
     )
-    plots = rrb.Vertical(
-        rrb.TimeSeriesView(name="forces [N]", contents=C.wrench_contents("force", sensors)),
-        rrb.TimeSeriesView(name="torques [N m]", contents=C.wrench_contents("torque", sensors)),
-        C.events_view(),
-        row_shares=[4, 4, 1],
-    )
+    grid = [
+        rrb.TimeSeriesView(name=f"{s} {group} [{unit}]", origin=E.wrench_component_plot(s, group))
+        for s in sensors
+        for group, unit in (("force", "N"), ("torque", "N m"))
+    ]
+    plots = rrb.Vertical(rrb.Grid(*grid, grid_columns=2), C.events_view(), row_shares=[8, 1])
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Horizontal(force, torque), plots, column_shares=[3, 2]),
         C.time_panel(speed),

@@ -1,0 +1,1049 @@
+"""Trials -> Rerun, column-wise: robot copies, wrenches, ZMP / GCoM / support polygon, plots, events.
+
+Every time series goes through ``rr.send_columns`` in blocks of ``chunk_rows`` rows, on the ``time``
+timeline (duration since the trial's origin) and, where the trial knows its absolute start, on the
+``log_time`` timeline too. Nothing here computes physics: poses, velocities, ZMP, CoM and the support
+polygon come from ``impactlog.kinematics`` and ``impactlog.dynamics``.
+
+The robot is drawn from its URDF: the meshes once (static, by Rerun's own URDF importer), and the
+kinematic tree as one entity per joint (``/measured/kin/<root>/<joint>/...``) whose static part is
+the joint origin and whose temporal part is one rotation (or translation) per sample. Each link's
+meshes are attached to their joint's entity frame, so the viewer does the chaining. Three copies
+can be drawn: ``measured`` (solid, with the force arrows), ``torque_model`` (solid, with the torque
+arrows) and ``designed`` (a semi-transparent ghost).
+
+Example::
+
+    import rerun as rr
+    from impactlog.stream import stream_trials
+    rec = rr.RecordingStream("impactlog")
+    rec.save("run.rrd")
+    summary = stream_trials([measured, designed], recording=rec)
+"""
+
+from __future__ import annotations
+
+import colorsys
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import rerun as rr
+
+from impactlog import entities as E
+from impactlog import names
+from impactlog.errors import ViewerError
+from impactlog.store import Signal, Trial
+
+if TYPE_CHECKING:
+    from rerun.urdf import UrdfTree
+
+    from impactlog.robot import RobotModel
+
+DEFAULT_FORCE_SCALE = 0.001
+"""Force arrow length per newton [m/N]: the weight of a 58 kg robot on one foot (~570 N) is 0.57 m."""
+DEFAULT_TORQUE_SCALE = 0.01
+"""Torque arrow length per newton metre [m/(N m)]."""
+GHOST_RGBA = (90, 160, 255, 90)
+"""Colour of the designed robot (alpha 90/255)."""
+CHUNK_ROWS = 10_000
+"""Rows per ``send_columns`` block: the viewer loads chunks on demand, so moderate chunks open fast."""
+MOTION_THRESHOLD_RAD = 0.005
+"""A joint has started to move once it is this far from its initial angle [rad] (for alignment)."""
+EVENT_MARKER_S = 0.15
+"""How long an event marker stays visible after an instantaneous event [s]."""
+
+# component colours: one hue per sensor; x, y, z of its force/torque as dark, mid, light shades
+SENSOR_HUES = {"rfsensor": 0.03, "lfsensor": 0.13, "rhsensor": 0.83, "lhsensor": 0.52}
+AXIS_LIGHTNESS = (0.38, 0.55, 0.72)
+ZMP_COLORS = {"ft": (255, 60, 60), "multibody": (255, 200, 0), "logged": (230, 230, 230), "designed": (90, 160, 255)}
+GCOM_COLOR = (60, 220, 120)
+POLYGON_COLOR = (240, 240, 240)
+FOOTPRINT_COLOR = (150, 150, 150)
+EVENT_COLOR = (255, 80, 200)
+
+
+# --- results -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RobotEntities:
+    """Where one robot copy lives in the recording.
+
+    Args:
+        copy: ``measured``, ``torque_model`` or ``designed``.
+        links: link name -> entity path of its kinematic frame.
+        visuals: link name -> entity paths of its visual geometry.
+        joints: joint name -> entity path carrying its transform (movable joints only).
+        rows: number of temporal transform rows per movable joint (= samples streamed).
+        rgba: the override colour of the meshes (None: the URDF's colours).
+    """
+
+    copy: str
+    links: Mapping[str, str]
+    visuals: Mapping[str, tuple[str, ...]]
+    joints: Mapping[str, str]
+    rows: int
+    rgba: tuple[int, int, int, int] | None
+
+
+@dataclass(frozen=True)
+class StreamSummary:
+    """What ``stream_trials`` wrote.
+
+    Args:
+        robots: per robot copy, its entities.
+        entities: every entity path that received temporal data, with its row count.
+        design_offset_ns: shift applied to the designed trial to align it with the measured one.
+        force_scale: force arrow scale [m/N].
+        torque_scale: torque arrow scale [m/(N m)].
+        notes: what was skipped or assumed, one line each.
+    """
+
+    robots: Mapping[str, RobotEntities]
+    entities: Mapping[str, int]
+    design_offset_ns: int | None
+    force_scale: float
+    torque_scale: float
+    notes: tuple[str, ...] = ()
+
+
+@dataclass
+class _Ctx:
+    rec: rr.RecordingStream
+    robot: RobotModel
+    start_ns: int | None
+    chunk_rows: int
+    entities: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    def send(self, path: str, t_ns: np.ndarray, build: Callable[..., Iterable[Any]], **arrays: Any) -> None:
+        """``send_columns`` in blocks: ``build(**block)`` makes the columns of one block of rows."""
+        n = int(t_ns.shape[0])
+        if n == 0:
+            return
+        for a in range(0, n, self.chunk_rows):
+            b = min(n, a + self.chunk_rows)
+            block = {k: (v[a:b] if isinstance(v, np.ndarray | list) else v) for k, v in arrays.items()}
+            self.rec.send_columns(path, indexes=self.index(t_ns[a:b]), columns=build(**block))
+        self.entities[path] = self.entities.get(path, 0) + n
+
+    def index(self, t_ns: np.ndarray) -> list[rr.TimeColumn]:
+        """The ``time`` (and ``log_time``) columns of samples at ``t_ns``."""
+        cols = [rr.TimeColumn(E.TIMELINE, duration=np.asarray(t_ns, dtype=np.int64).astype("timedelta64[ns]"))]
+        if self.start_ns is not None:
+            ts = (np.int64(self.start_ns) + np.asarray(t_ns, dtype=np.int64)).astype("datetime64[ns]")
+            cols.append(rr.TimeColumn(E.LOG_TIME, timestamp=ts))
+        return cols
+
+    def scalars(
+        self,
+        path: str,
+        t_ns: np.ndarray,
+        values: np.ndarray,
+        series: Sequence[str],
+        colors: Sequence[Sequence[int]] | None = None,
+    ) -> None:
+        """A (n, m) array as m named series of one entity."""
+        v = np.asarray(values, dtype=np.float64)
+        if v.ndim == 1:
+            v = v[:, None]
+        self.rec.log(path, rr.SeriesLines(names=list(series), colors=colors), static=True)
+        self.send(path, t_ns, lambda v: rr.Scalars.columns(scalars=v), v=v)
+
+
+# --- public API ----------------------------------------------------------------------------------
+def stream_trials(
+    trials: Trial | Sequence[Trial],
+    *,
+    recording: rr.RecordingStream,
+    robot: RobotModel | None = None,
+    design: Trial | None = None,
+    design_offset_s: float | None = None,
+    force_scale: float = DEFAULT_FORCE_SCALE,
+    torque_scale: float = DEFAULT_TORQUE_SCALE,
+    ghost_rgba: tuple[int, int, int, int] = GHOST_RGBA,
+    torque_model: bool = True,
+    chunk_rows: int = CHUNK_ROWS,
+) -> StreamSummary:
+    """Send a measured (or simulated) trial and/or a designed one to ``recording``.
+
+    Args:
+        trials: one trial or several; at most one measured/simulated and one designed (by ``role``).
+        recording: the Rerun recording to log into (a file sink, a viewer...).
+        robot: the robot model; default ``load_robot(trial.robot or "tetsu")``.
+        design: the designed motion (same as passing it in ``trials`` with role ``designed``).
+        design_offset_s: shift of the designed trial on the measured clock [s]; default: found by
+            aligning the start of the motion (``q_ref`` if the log has it, else ``q``).
+        force_scale: force arrow length per newton [m/N].
+        torque_scale: torque arrow length per newton metre [m/(N m)].
+        ghost_rgba: colour of the designed robot when it is drawn beside a measured one (alpha < 255).
+        torque_model: draw the second copy of the measured robot that carries the torque arrows.
+        chunk_rows: rows per ``send_columns`` block.
+
+    Returns:
+        A summary of the entities written (paths, row counts, alignment offset, notes).
+
+    Raises:
+        ViewerError: no trial, two trials of the same kind, or a trial without joint angles.
+    """
+    measured, designed = _pick(trials, design)
+    if not force_scale > 0 or not torque_scale > 0:
+        raise ViewerError(f"arrow scales must be > 0, found force_scale={force_scale}, torque_scale={torque_scale}")
+    if len(ghost_rgba) != 4 or not all(0 <= int(c) <= 255 for c in ghost_rgba):
+        raise ViewerError(f"ghost_rgba must be 4 integers in 0..255 (r, g, b, alpha), found {tuple(ghost_rgba)}")
+    primary = measured if measured is not None else designed
+    assert primary is not None  # _pick guarantees one
+    if robot is None:
+        from impactlog.robot import load_robot
+
+        robot = load_robot(primary.robot or "tetsu")
+    ctx = _Ctx(recording, robot, primary.start_ns, int(chunk_rows))
+
+    recording.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    offset_ns: int | None = None
+    robots: dict[str, RobotEntities] = {}
+    if measured is not None:
+        if designed is not None:
+            offset_ns = (
+                int(round(design_offset_s * names.NS_PER_S))
+                if design_offset_s is not None
+                else align_offset_ns(measured, designed)
+            )
+            designed = designed.shifted(offset_ns)
+            ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
+        m = _motion(ctx, measured, "measured")
+        robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, m, None)
+        if torque_model:
+            robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, m, None)
+        _stream_wrenches(ctx, measured, m, force_scale, torque_scale)
+        _stream_floor(ctx, measured, m)
+        d = None
+        if designed is not None:
+            d = _motion(ctx, designed, "designed")
+            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, tuple(int(c) for c in ghost_rgba))
+            _stream_zmp_designed(ctx, d)
+        elif "q_ref" in measured:
+            d = _motion(ctx, measured, "commanded", signal=names.Q_REF)
+            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, tuple(int(c) for c in ghost_rgba))
+            ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
+        _stream_joints(ctx, m, d)
+        _stream_tool(ctx, m)
+        _stream_velocity_limits(ctx, d if d is not None and designed is not None else m)
+        _stream_events(ctx, measured, m)
+        _stream_other(ctx, measured)
+    else:
+        assert designed is not None
+        d = _motion(ctx, designed, "designed")
+        robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, None)  # alone: drawn solid
+        _stream_floor(ctx, designed, d)
+        _stream_joints(ctx, None, d)
+        _stream_tool(ctx, d)
+        _stream_velocity_limits(ctx, d)
+        _stream_events(ctx, designed, d)
+        _stream_other(ctx, designed)
+    _log_notes(ctx, measured, designed, force_scale, torque_scale)
+    return StreamSummary(
+        robots=robots,
+        entities=dict(ctx.entities),
+        design_offset_ns=offset_ns,
+        force_scale=float(force_scale),
+        torque_scale=float(torque_scale),
+        notes=tuple(ctx.notes),
+    )
+
+
+def align_offset_ns(measured: Trial, designed: Trial, *, threshold_rad: float = MOTION_THRESHOLD_RAD) -> int:
+    """Shift [ns] that puts the start of the designed motion on the start of the measured one.
+
+    The start of a motion is the first sample where any joint is more than ``threshold_rad`` away
+    from its initial angle. The measured side uses ``q_ref`` when the log has it (the command starts
+    exactly when the motion was sent), else ``q``. Joints are matched by name.
+
+    Raises:
+        ViewerError: no joint in common, or one of the motions never moves.
+    """
+    des = designed[names.Q]
+    ref = measured.get(names.Q_REF) or measured[names.Q]
+    common = [c for c in des.columns if c in ref.columns]
+    if not common:
+        raise ViewerError(
+            f"cannot align the designed motion: no joint in common between designed q "
+            f"({', '.join(des.columns[:4])}...) and measured {ref.name} "
+            f"({', '.join(ref.columns[:4])}...)"
+        )
+    t_des = _motion_start_ns(des.select(common), threshold_rad)
+    t_ref = _motion_start_ns(ref.select(common), threshold_rad)
+    if t_des is None or t_ref is None:
+        which = "designed q" if t_des is None else f"measured {ref.name}"
+        raise ViewerError(
+            f"cannot align the designed motion: {which} never moves more than {threshold_rad} rad "
+            f"from its first sample; pass an explicit offset (--design-offset SECONDS)"
+        )
+    return int(t_ref - t_des)
+
+
+def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -> Path:
+    """Write ``trials`` (a measured one and optionally a designed one) to the ``.rrd`` file ``out``.
+
+    The impact blueprint (or ``args.blueprint``) is embedded as the default layout. The file is
+    written to a temporary name and renamed, so a failure leaves nothing behind.
+
+    Args:
+        trials: the trials of one recording.
+        out: the ``.rrd`` path.
+        args: optional argparse namespace with ``blueprint``, ``speed``, ``design_offset``,
+            ``force_scale``, ``torque_scale``, ``robot`` (missing attributes take the defaults).
+    """
+    from impactlog import blueprints
+
+    out = Path(out)
+    bp = blueprints.get(
+        getattr(args, "blueprint", None) or blueprints.DEFAULT,
+        speed=float(getattr(args, "speed", None) or blueprints.DEFAULT_SPEED),
+    )
+    robot = _robot_arg(getattr(args, "robot", None))
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
+    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=out.stem)
+    try:
+        rec.save(str(tmp), default_blueprint=bp)
+        stream_trials(
+            list(trials),
+            recording=rec,
+            robot=robot,
+            design_offset_s=getattr(args, "design_offset", None),
+            force_scale=float(getattr(args, "force_scale", None) or DEFAULT_FORCE_SCALE),
+            torque_scale=float(getattr(args, "torque_scale", None) or DEFAULT_TORQUE_SCALE),
+        )
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, out)
+    except BaseException:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise
+    return out
+
+
+# --- selection and alignment ---------------------------------------------------------------------
+def _pick(trials: Trial | Sequence[Trial], design: Trial | None) -> tuple[Trial | None, Trial | None]:
+    items = [trials] if isinstance(trials, Trial) else list(trials)
+    if design is not None:
+        items.append(design)
+    measured = [t for t in items if t.role != names.ROLE_DESIGNED]
+    designed = [t for t in items if t.role == names.ROLE_DESIGNED]
+    if not items:
+        raise ViewerError("nothing to stream: expected at least one trial (measured, simulated or designed)")
+    if len(measured) > 1 or len(designed) > 1:
+        raise ViewerError(
+            f"one recording shows one measured and one designed motion; found "
+            f"{len(measured)} measured/simulated and {len(designed)} designed trials "
+            f"(sources: {', '.join(s for t in items for s in t.sources) or 'in memory'}); "
+            f"stream the others into their own recordings"
+        )
+    for t in items:
+        if names.Q not in t:
+            raise ViewerError(
+                f"a {t.role} trial needs joint angles '{names.Q}' to draw the robot; it has: "
+                f"{', '.join(t.signals) or '(none)'} ({', '.join(t.sources) or 'in memory'})"
+            )
+    return (measured[0] if measured else None), (designed[0] if designed else None)
+
+
+def _motion_start_ns(sig: Signal, threshold: float) -> int | None:
+    if sig.rows == 0:
+        return None
+    moved = np.abs(sig.values - sig.values[0]).max(axis=1) > threshold
+    idx = np.flatnonzero(moved)
+    return None if idx.size == 0 else int(sig.t_ns[idx[0]])
+
+
+def _robot_arg(robot: Any) -> RobotModel | None:
+    if robot is None or not isinstance(robot, str | Path):
+        return robot
+    from impactlog.robot import load_robot
+
+    return load_robot(str(robot))
+
+
+# --- the motion of one robot copy ----------------------------------------------------------------
+@dataclass(frozen=True)
+class _Motion:
+    label: str
+    t_ns: np.ndarray
+    q: np.ndarray  # (n, nj) in robot.joint_names order
+    base: np.ndarray  # (n, 7)
+    dq: np.ndarray | None
+    present: tuple[bool, ...]  # per robot joint: was it in the trial?
+
+
+def _motion(ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q) -> _Motion:
+    from impactlog import kinematics
+
+    robot = ctx.robot
+    sig = trial[signal]
+    joint_names = list(robot.joint_names)
+    unknown = [c for c in sig.columns if c not in joint_names]
+    if unknown:
+        raise ViewerError(
+            f"{label} '{signal}' has joints the robot '{robot.name}' does not have: "
+            f"{', '.join(unknown[:8])}{'...' if len(unknown) > 8 else ''}; the model has: "
+            f"{', '.join(joint_names[:6])}... ({len(joint_names)} joints)"
+        )
+    q = np.zeros((sig.rows, len(joint_names)))
+    present = [j in sig.columns for j in joint_names]
+    cols = [sig.columns.index(j) for j in joint_names if j in sig.columns]
+    q[:, np.flatnonzero(present)] = sig.values[:, cols]
+    missing = [j for j, p in zip(joint_names, present, strict=True) if not p]
+    if missing:
+        ctx.notes.append(
+            f"{label}: {len(missing)} joints not in '{signal}' held at 0 rad: {', '.join(missing[:6])}"
+            f"{'...' if len(missing) > 6 else ''}"
+        )
+    if names.BASE in trial and signal == names.Q:
+        base = trial[names.BASE].select(names.POSE_COLUMNS).resample(sig.t_ns, method="linear").values
+        bad = np.isnan(base).any(axis=1)
+        if bad.any():  # outside the base signal's span: hold its ends
+            b = trial[names.BASE].select(names.POSE_COLUMNS)
+            base[bad] = b.resample(sig.t_ns[bad], method="previous").values
+            still = np.isnan(base).any(axis=1)
+            base[still] = b.values[0]
+        base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
+    else:
+        base = kinematics.base_from_feet(robot, q, foot="rsole")
+        ctx.notes.append(f"{label}: no '{names.BASE}' signal; base placed with the right sole flat on the floor")
+    dq = None
+    if signal == names.Q and names.DQ in trial:
+        dsig = trial[names.DQ]
+        dq = np.zeros_like(q)
+        dcols = [j for j in joint_names if j in dsig.columns]
+        dq[:, [joint_names.index(j) for j in dcols]] = dsig.select(dcols).resample(sig.t_ns, method="linear").values
+        dq = np.nan_to_num(dq)
+    elif sig.rows > 2:
+        dq = kinematics.differentiate(sig.t_s, q)
+    return _Motion(label, sig.t_ns, q, np.asarray(base, dtype=np.float64), dq, tuple(present))
+
+
+# --- robot copies ---------------------------------------------------------------------------------
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of xyzw quaternions, broadcast over leading axes."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
+
+
+def _quat_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(n, 4) xyzw quaternions of rotations by ``angle`` [rad] about the unit ``axis``."""
+    h = 0.5 * np.asarray(angle, dtype=np.float64)
+    s = np.sin(h)[:, None]
+    return np.concatenate([s * axis[None, :], np.cos(h)[:, None]], axis=1)
+
+
+def _quat_rpy(rpy: Sequence[float]) -> np.ndarray:
+    """xyzw quaternion of URDF roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r))."""
+    r, p, y = rpy
+    qx = _quat_axis_angle(np.array([1.0, 0, 0]), np.array([r]))
+    qy = _quat_axis_angle(np.array([0, 1.0, 0]), np.array([p]))
+    qz = _quat_axis_angle(np.array([0, 0, 1.0]), np.array([y]))
+    return _quat_mul(qz, _quat_mul(qy, qx))[0]
+
+
+def _urdf_tree(robot: RobotModel, copy: str) -> UrdfTree:
+    from rerun.urdf import UrdfTree
+
+    mesh_dir = getattr(robot, "mesh_dir", None)
+    if mesh_dir:  # package:// URIs resolve through ROS_PACKAGE_PATH in this process
+        pkg_root = str(Path(mesh_dir).resolve().parent.parent)
+        cur = os.environ.get("ROS_PACKAGE_PATH", "")
+        if pkg_root not in cur.split(os.pathsep):
+            os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join([p for p in (cur, pkg_root) if p])
+    return UrdfTree.from_file_path(
+        str(robot.urdf_path),
+        entity_path_prefix=copy,
+        frame_prefix=f"{copy}/",
+        static_transform_entity_path=f"{copy}/tf_static",
+    )
+
+
+def _stream_robot(ctx: _Ctx, copy: str, m: _Motion, rgba: tuple[int, int, int, int] | None) -> RobotEntities:
+    rec, robot = ctx.rec, ctx.robot
+    tree = _urdf_tree(robot, copy)
+    root = tree.root_link().name
+    kin = E.kinematic_root(copy)
+    links = {root: f"{kin}/{root}"}
+    pending = list(tree.joints())
+    while pending:  # parents before children, whatever the URDF's order
+        rest = [j for j in pending if j.parent_link not in links]
+        for j in pending:
+            if j.parent_link in links:
+                links[j.child_link] = f"{links[j.parent_link]}/{j.name}"
+        if len(rest) == len(pending):
+            raise ViewerError(
+                f"URDF {robot.urdf_path}: joints {', '.join(j.name for j in rest)} hang from links "
+                f"not connected to the root '{root}'"
+            )
+        pending = rest
+
+    # meshes once (static), without the importer's joint transforms and without collision shapes
+    chunks = [c for c in tree.stream(include_joint_transforms=False) if "/collision_geometries" not in c.entity_path]
+    rr.send_chunks(chunks, recording=rec)
+    geometry_kinds: dict[str, str] = {}
+    for c in chunks:
+        for n in c.to_record_batch().schema.names:
+            arch = n.split(":", 1)[0]
+            if arch in ("Asset3D", "Boxes3D", "Ellipsoids3D", "Cylinders3D", "Capsules3D", "Mesh3D"):
+                geometry_kinds[c.entity_path] = arch
+    rec.log(f"/{copy}/{tree.name}", rr.CoordinateFrame("tf#" + links[root]), static=True)
+    visuals: dict[str, tuple[str, ...]] = {}
+    for link, path in links.items():
+        vis = tuple(tree.get_visual_geometry_paths(link))
+        visuals[link] = vis
+        for g in vis:
+            rec.log(g, rr.CoordinateFrame("tf#" + path), static=True)
+            if rgba is not None:
+                rec.log(g, _recolor(geometry_kinds.get(g, "Asset3D"), rgba), static=True)
+
+    # the floating base
+    t = m.t_ns
+    ctx.send(
+        links[root],
+        t,
+        lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu),
+        tr=np.ascontiguousarray(m.base[:, :3]),
+        qu=np.ascontiguousarray(m.base[:, 3:]),
+    )
+
+    # one entity per joint: static origin, temporal motion
+    index = {n: i for i, n in enumerate(robot.joint_names)}
+    joints: dict[str, str] = {}
+    for j in tree.joints():
+        path = links[j.child_link]
+        xyz = np.asarray(j.origin_xyz, dtype=np.float64)
+        q0 = _quat_rpy(j.origin_rpy)
+        value = _joint_value(j, index, m)
+        if j.joint_type in ("revolute", "continuous") and value is not None:
+            axis = np.asarray(j.axis, dtype=np.float64)
+            axis = axis / np.linalg.norm(axis)
+            # every temporal row carries the whole transform: the viewer does not combine a temporal
+            # rotation with a static translation of the same entity (checked in the 0.41 transform graph)
+            quat = _quat_mul(q0[None, :], _quat_axis_angle(axis, value))
+            ctx.send(
+                path,
+                t,
+                lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu),
+                tr=np.tile(xyz, (t.shape[0], 1)),
+                qu=quat,
+            )
+            joints[j.name] = path
+        elif j.joint_type == "prismatic" and value is not None:
+            axis = np.asarray(j.axis, dtype=np.float64)
+            axis = axis / np.linalg.norm(axis)
+            rot = _quat_rotate(q0, axis)
+            ctx.send(
+                path,
+                t,
+                lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu),
+                tr=xyz[None, :] + value[:, None] * rot,
+                qu=np.tile(q0, (t.shape[0], 1)),
+            )
+            joints[j.name] = path
+        else:  # fixed (or a movable joint the trial does not drive): its origin only
+            rec.log(path, rr.Transform3D.from_fields(translation=xyz, quaternion=q0), static=True)
+    return RobotEntities(copy=copy, links=links, visuals=visuals, joints=joints, rows=int(t.shape[0]), rgba=rgba)
+
+
+def _joint_value(j: Any, index: Mapping[str, int], m: _Motion) -> np.ndarray | None:
+    if j.joint_type not in ("revolute", "continuous", "prismatic"):
+        return None
+    mimic = j.mimic
+    if mimic is not None and mimic.joint in index:
+        return m.q[:, index[mimic.joint]] * mimic.multiplier + mimic.offset
+    if j.name in index:
+        return m.q[:, index[j.name]]
+    return None
+
+
+def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def _recolor(kind: str, rgba: tuple[int, int, int, int]) -> Any:
+    if kind == "Asset3D":
+        return rr.Asset3D.from_fields(albedo_factor=list(rgba))
+    if kind == "Mesh3D":
+        return rr.Mesh3D.from_fields(albedo_factor=list(rgba))
+    cls = getattr(rr, kind)
+    return cls.from_fields(colors=[list(rgba)])
+
+
+# --- wrenches -------------------------------------------------------------------------------------
+def _sensor_rgb(sensor: str, axis: int | None = None) -> tuple[int, int, int]:
+    hue = SENSOR_HUES.get(sensor, (hash(sensor) % 100) / 100.0)
+    light = 0.55 if axis is None else AXIS_LIGHTNESS[axis]
+    r, g, b = colorsys.hls_to_rgb(hue, light, 0.85)
+    return int(r * 255), int(g * 255), int(b * 255)
+
+
+def _on_clock(m: _Motion, t_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles and base pose of motion ``m`` at the times ``t_ns`` (zero-order hold)."""
+    if t_ns.shape == m.t_ns.shape and np.array_equal(t_ns, m.t_ns):
+        return m.q, m.base
+    idx = np.clip(np.searchsorted(m.t_ns, t_ns, side="right") - 1, 0, m.t_ns.shape[0] - 1)
+    return m.q[idx], m.base[idx]
+
+
+def _stream_wrenches(ctx: _Ctx, trial: Trial, m: _Motion, force_scale: float, torque_scale: float) -> None:
+    from impactlog import kinematics
+
+    robot, rec = ctx.robot, ctx.rec
+    sensors = [s for s in robot.sensors.values() if s.kind == "force"]
+    shown = []
+    for s in sensors:
+        sig = trial.get(names.wrench(s.name))
+        if sig is None:
+            continue
+        w = sig.select(names.WRENCH_COLUMNS).values
+        q, base = _on_clock(m, sig.t_ns)
+        pose = kinematics.frame_pose(robot, s.frame, q, base)  # (n, 4, 4) world
+        rot, pos = pose[:, :3, :3], np.ascontiguousarray(pose[:, :3, 3])
+        f_world = np.einsum("nij,nj->ni", rot, w[:, :3])
+        t_world = np.einsum("nij,nj->ni", rot, w[:, 3:])
+        color = _sensor_rgb(s.name)
+        rec.log(
+            E.force_arrow(s.name),
+            rr.Arrows3D.from_fields(colors=[color], radii=0.006, labels=[s.name], show_labels=False),
+            static=True,
+        )
+        # hands: tail at the sensor; feet: head at the sensor (the floor pushing up), else the arrow
+        # would run inside the leg
+        vec_f = f_world * force_scale
+        orig_f = pos - vec_f if s.name in _foot_sensor_names(robot) else pos
+        ctx.send(
+            E.force_arrow(s.name), sig.t_ns, lambda v, o: rr.Arrows3D.columns(vectors=v, origins=o), v=vec_f, o=orig_f
+        )
+        # three orthogonal arrows: the world-frame torque components, right-hand rule
+        n = sig.rows
+        vec = np.zeros((n, 3, 3))
+        vec[:, 0, 0], vec[:, 1, 1], vec[:, 2, 2] = t_world[:, 0], t_world[:, 1], t_world[:, 2]
+        orig = np.repeat(pos[:, None, :], 3, axis=1)
+        rec.log(
+            E.torque_arrows(s.name),
+            rr.Arrows3D.from_fields(
+                colors=[_sensor_rgb(s.name, a) for a in range(3)],
+                radii=0.005,
+                labels=[f"{s.name} t{c}" for c in "xyz"],
+                show_labels=False,
+            ),
+            static=True,
+        )
+        ctx.send(
+            E.torque_arrows(s.name),
+            sig.t_ns,
+            lambda v, o: rr.Arrows3D.columns(vectors=v.reshape(-1, 3), origins=o.reshape(-1, 3)).partition(
+                np.full(v.shape[0], 3)
+            ),
+            v=vec * torque_scale,
+            o=orig,
+        )
+        # plots: the raw sensor-frame components, in the sensor's colours
+        ctx.scalars(
+            f"{E.wrench_component_plot(s.name, 'force')}",
+            sig.t_ns,
+            w[:, :3],
+            [f"{s.name} {c}" for c in ("fx", "fy", "fz")],
+            [_sensor_rgb(s.name, a) for a in range(3)],
+        )
+        ctx.scalars(
+            f"{E.wrench_component_plot(s.name, 'torque')}",
+            sig.t_ns,
+            w[:, 3:],
+            [f"{s.name} {c}" for c in ("tx", "ty", "tz")],
+            [_sensor_rgb(s.name, a) for a in range(3)],
+        )
+        shown.append(s.name)
+    # the scale, drawn in both 3-D views: a reference arrow beside the feet
+    if shown:
+        ref_n, ref_nm = 100.0, 10.0
+        rec.log(
+            f"{E.FORCES}/scale",
+            rr.Arrows3D(
+                vectors=[[0, 0, ref_n * force_scale]],
+                origins=[[0.0, -0.45, 0.0]],
+                colors=[(200, 200, 200)],
+                radii=0.004,
+                labels=[f"{ref_n:g} N = {ref_n * force_scale:.3g} m"],
+            ),
+            static=True,
+        )
+        rec.log(
+            f"{E.TORQUES}/scale",
+            rr.Arrows3D(
+                vectors=[[0, 0, ref_nm * torque_scale]],
+                origins=[[0.0, -0.45, 0.0]],
+                colors=[(200, 200, 200)],
+                radii=0.004,
+                labels=[f"{ref_nm:g} N m = {ref_nm * torque_scale:.3g} m"],
+            ),
+            static=True,
+        )
+        rec.log(
+            E.WRENCH_SCALE_NOTE,
+            rr.TextDocument(
+                f"force arrows: {force_scale:g} m/N ({1 / force_scale:g} N per metre), tail at the sensor\n"
+                f"torque arrows: {torque_scale:g} m/(N m), one per world axis, right-hand rule\n"
+                f"sensors: {', '.join(shown)}"
+            ),
+            static=True,
+        )
+    missing = [s.name for s in sensors if s.name not in shown]
+    if missing:
+        ctx.notes.append(f"no wrench signal for sensor(s) {', '.join(missing)}: no arrows there")
+
+
+def _foot_sensor_names(robot: RobotModel) -> set[str]:
+    return {sole.sensor for sole in robot.soles.values() if sole.sensor}
+
+
+# --- stability ------------------------------------------------------------------------------------
+def _foot_wrenches(trial: Trial, robot: RobotModel, t_ns: np.ndarray) -> dict[str, np.ndarray]:
+    out = {}
+    for sole in robot.soles.values():
+        sig = trial.get(names.wrench(sole.sensor)) if sole.sensor else None
+        if sig is not None:
+            v = sig.select(names.WRENCH_COLUMNS)
+            out[sole.sensor] = v.values if np.array_equal(v.t_ns, t_ns) else v.resample(t_ns, method="previous").values
+    return out
+
+
+def _points(
+    ctx: _Ctx, path: str, t_ns: np.ndarray, xyz: np.ndarray, color: Sequence[int], radius: float, label: str
+) -> None:
+    ok = np.isfinite(xyz).all(axis=1)
+    ctx.rec.log(
+        path, rr.Points3D.from_fields(colors=[color], radii=radius, labels=[label], show_labels=False), static=True
+    )
+    ctx.send(path, t_ns[ok], lambda p: rr.Points3D.columns(positions=p), p=np.ascontiguousarray(xyz[ok]))
+
+
+def _ragged(polys: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Flattened (N, 2) vertices and (n,) vertex counts of n polygons."""
+    arrs = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in polys]
+    lengths = np.fromiter((a.shape[0] for a in arrs), dtype=np.int64, count=len(arrs))
+    flat = np.concatenate(arrs) if arrs else np.zeros((0, 2))
+    return flat, lengths
+
+
+def _changed_rows(flat: np.ndarray, lengths: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """Indices of the polygons that differ from the previous one (the first always counts)."""
+    n = lengths.shape[0]
+    keep = np.ones(n, dtype=bool)
+    if n > 1 and np.all(lengths == lengths[0]) and lengths[0] > 0:
+        v = flat.reshape(n, int(lengths[0]), 2)
+        keep[1:] = np.abs(np.diff(v, axis=0)).max(axis=(1, 2)) > tol
+    return np.flatnonzero(keep)
+
+
+def _send_polygons(
+    ctx: _Ctx, path: str, t_ns: np.ndarray, flat: np.ndarray, lengths: np.ndarray, z: float = 0.002
+) -> None:
+    """Closed polygons on the floor, one per row, sent only where they change (latest-at holds them)."""
+    rows = _changed_rows(flat, lengths)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    lengths_r, starts_r = lengths[rows], starts[rows]
+    closed = lengths_r + (lengths_r > 0)
+    out_starts = np.concatenate([[0], np.cumsum(closed)[:-1]])
+    poly = np.repeat(np.arange(rows.shape[0]), closed)
+    pos = np.arange(int(closed.sum())) - out_starts[poly]
+    src = starts_r[poly] + np.where(pos < lengths_r[poly], pos, 0)
+    pts = np.column_stack([flat[src], np.full(src.shape[0], z)])
+    bounds = np.cumsum(closed)[:-1]
+    strips = np.split(pts, bounds)
+    for a in range(0, rows.shape[0], ctx.chunk_rows):
+        b = min(rows.shape[0], a + ctx.chunk_rows)
+        ctx.rec.send_columns(
+            path, indexes=ctx.index(t_ns[rows[a:b]]), columns=rr.LineStrips3D.columns(strips=strips[a:b])
+        )
+    ctx.entities[path] = ctx.entities.get(path, 0) + int(rows.shape[0])
+
+
+def _polygon_bounds(flat: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2) minimum and maximum x, y of each polygon (nan for an empty one)."""
+    n = lengths.shape[0]
+    lo, hi = np.full((n, 2), np.nan), np.full((n, 2), np.nan)
+    ok = lengths > 0
+    if ok.any():
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])[ok]
+        lo[ok] = np.minimum.reduceat(flat, starts, axis=0)
+        hi[ok] = np.maximum.reduceat(flat, starts, axis=0)
+    return lo, hi
+
+
+def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
+    from impactlog import kinematics
+
+    robot, rec, t = ctx.robot, ctx.rec, m.t_ns
+    wrenches = _foot_wrenches(trial, robot, t)
+    gcom_fn = _dyn(ctx, "gcom")
+    gcom = np.asarray(gcom_fn(robot, m.q, m.base)) if gcom_fn else None
+    if gcom is not None:
+        _points(ctx, E.GCOM, t, gcom, GCOM_COLOR, 0.012, "GCoM")
+    zmps: dict[str, np.ndarray] = {}
+    foot_sensors = [s.sensor for s in robot.soles.values() if s.sensor]
+    if wrenches and len(wrenches) == len(foot_sensors) and (fn := _dyn(ctx, "zmp_from_wrenches")):
+        zmps["ft"] = np.asarray(fn(robot, m.q, m.base, wrenches))
+        _points(ctx, E.ZMP_FT, t, zmps["ft"], ZMP_COLORS["ft"], 0.014, "ZMP (F/T)")
+    elif wrenches and len(wrenches) != len(foot_sensors):
+        ctx.notes.append(
+            f"ZMP from F/T needs every foot sensor ({', '.join(foot_sensors)}); found {', '.join(wrenches)}"
+        )
+    if t.shape[0] > 4 and (fn := _dyn(ctx, "zmp_multibody")):
+        zmps["multibody"] = np.asarray(fn(robot, m.t_ns / names.NS_PER_S, m.q, m.base))
+        _points(ctx, E.ZMP_MULTIBODY, t, zmps["multibody"], ZMP_COLORS["multibody"], 0.012, "ZMP (multibody)")
+    logged = trial.get(names.ZMP)
+    if logged is not None and logged.frame in ("", "world") and all(c in logged.columns for c in names.XYZ):
+        z = logged.select(names.XYZ)
+        zmps["logged"] = z.resample(t, method="previous").values
+        _points(ctx, E.ZMP_LOGGED, z.t_ns, z.values, ZMP_COLORS["logged"], 0.010, "ZMP (log)")
+    elif logged is not None:
+        ctx.notes.append(
+            f"logged zmp is in frame '{logged.frame}' with columns {', '.join(logged.columns)}, "
+            f"not world x y z: plotted under {E.signal_plot(logged.name)}, not drawn on the floor"
+        )
+
+    # footprints: the sole rectangles where the feet are, sent where they move
+    soles = list(robot.soles.values())
+    if soles:
+        per_sole = []
+        for sole in soles:
+            pose = kinematics.frame_pose(robot, sole.frame, m.q, m.base)
+            c = np.einsum("nij,kj->nki", pose[:, :3, :3], np.asarray(sole.corners)) + pose[:, None, :3, 3]
+            per_sole.append(np.concatenate([c, c[:, :1]], axis=1))  # closed: (n, k+1, 3)
+        strips = np.stack(per_sole, axis=1)  # (n, S, k+1, 3)
+        strips[..., 2] = np.maximum(strips[..., 2], 0.0) + 0.001
+        n, ns, k1 = strips.shape[:3]
+        keep = np.ones(n, dtype=bool)
+        keep[1:] = np.abs(np.diff(strips, axis=0)).max(axis=(1, 2, 3)) > 1e-6
+        rows = np.flatnonzero(keep)
+        rec.log(E.FOOTPRINTS, rr.LineStrips3D.from_fields(colors=[FOOTPRINT_COLOR], radii=0.002), static=True)
+        ctx.send(
+            E.FOOTPRINTS,
+            t[rows],
+            lambda s: rr.LineStrips3D.columns(strips=list(s.reshape(-1, k1, 3))).partition(np.full(s.shape[0], ns)),
+            s=strips[rows],
+        )
+
+    # support polygon and the ZMP against it
+    poly_fn = _dyn(ctx, "support_polygon")
+    if poly_fn is None:
+        return
+    polygon = poly_fn(robot, m.q, m.base, wrenches or None)
+    flat, lengths = _ragged(_per_sample_polygons(polygon, t.shape[0]))
+    rec.log(E.SUPPORT_POLYGON, rr.LineStrips3D.from_fields(colors=[POLYGON_COLOR], radii=0.003), static=True)
+    _send_polygons(ctx, E.SUPPORT_POLYGON, t, flat, lengths)
+    lo, hi = _polygon_bounds(flat, lengths)
+    for a, axis in enumerate("xy"):
+        base = E.zmp_plot(axis)
+        ctx.scalars(f"{base}/polygon_min", t, lo[:, a], [f"polygon min {axis}"], [POLYGON_COLOR])
+        ctx.scalars(f"{base}/polygon_max", t, hi[:, a], [f"polygon max {axis}"], [POLYGON_COLOR])
+        if gcom is not None:
+            ctx.scalars(f"{base}/gcom", t, gcom[:, a], [f"GCoM {axis}"], [GCOM_COLOR])
+        for key, z in zmps.items():
+            ctx.scalars(f"{base}/{key}", t, z[:, a], [f"ZMP {key} {axis}"], [ZMP_COLORS[key]])
+    margin_fn = _dyn(ctx, "zmp_margin")
+    for key, z in zmps.items() if margin_fn else ():
+        margin = np.asarray(margin_fn(z[:, :2], polygon))
+        ctx.scalars(f"{E.ZMP_MARGIN}/{key}", t, margin, [f"margin ZMP {key}"], [ZMP_COLORS[key]])
+
+
+def _dyn(ctx: _Ctx, name: str) -> Callable[..., Any] | None:
+    """``impactlog.dynamics.<name>``, or None (noted) while the robot module does not have it yet."""
+    from impactlog import dynamics
+
+    fn = getattr(dynamics, name, None)
+    note = f"impactlog.dynamics.{name} is not available: its quantities are not drawn"
+    if fn is None and note not in ctx.notes:  # TODO(lead): drop once impactlog.dynamics has the whole API
+        ctx.notes.append(f"impactlog.dynamics.{name} is not available: its quantities are not drawn")
+    return fn
+
+
+def _per_sample_polygons(polygon: Any, n: int) -> list[np.ndarray]:
+    """``support_polygon`` returns one hull for all samples or one per sample: make it one per sample."""
+    if isinstance(polygon, np.ndarray) and polygon.ndim == 2:
+        return [polygon[:, :2]] * n
+    polys = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in polygon]
+    if len(polys) == 1 and n != 1:
+        return polys * n
+    if len(polys) != n:
+        raise ViewerError(f"support_polygon returned {len(polys)} hulls for {n} samples")
+    return polys
+
+
+def _stream_zmp_designed(ctx: _Ctx, d: _Motion) -> None:
+    fn = _dyn(ctx, "zmp_multibody")
+    if d.t_ns.shape[0] <= 4 or fn is None:
+        return
+    z = np.asarray(fn(ctx.robot, d.t_ns / names.NS_PER_S, d.q, d.base))
+    _points(ctx, E.ZMP_DESIGNED, d.t_ns, z, ZMP_COLORS["designed"], 0.010, "ZMP (designed)")
+    for a, axis in enumerate("xy"):
+        ctx.scalars(f"{E.zmp_plot(axis)}/designed", d.t_ns, z[:, a], [f"ZMP designed {axis}"], [ZMP_COLORS["designed"]])
+
+
+# --- joints, tool, limits -------------------------------------------------------------------------
+def _stream_joints(ctx: _Ctx, m: _Motion | None, d: _Motion | None) -> None:
+    jn = list(ctx.robot.joint_names)
+    if m is not None:
+        sel = np.flatnonzero(m.present)
+        ctx.scalars(E.JOINTS_MEASURED, m.t_ns, m.q[:, sel], [f"{jn[i]} measured" for i in sel])
+    if d is not None:
+        sel = np.flatnonzero(d.present)
+        ctx.scalars(E.JOINTS_DESIGNED, d.t_ns, d.q[:, sel], [f"{jn[i]} {d.label}" for i in sel])
+    if m is not None and d is not None:
+        sel = np.flatnonzero(np.asarray(m.present) & np.asarray(d.present))
+        inside = (m.t_ns >= d.t_ns[0]) & (m.t_ns <= d.t_ns[-1])
+        if sel.size and inside.any():
+            des = Signal("d", d.t_ns, d.q[:, sel], tuple(jn[i] for i in sel)).resample(m.t_ns[inside], method="linear")
+            err = des.values - m.q[inside][:, sel]
+            ctx.scalars(E.JOINTS_ERROR, m.t_ns[inside], err, [f"{jn[i]} error" for i in sel])
+
+
+def _stream_tool(ctx: _Ctx, m: _Motion) -> None:
+    from impactlog import kinematics
+
+    if m.dq is None:
+        return
+    for tool in ctx.robot.tools.values():
+        v = np.asarray(kinematics.frame_velocity(ctx.robot, tool.frame, m.q, m.dq, m.base))
+        speed = np.linalg.norm(v[:, :3], axis=1)
+        ctx.scalars(
+            f"{E.TOOL_SPEED}/{tool.name}",
+            m.t_ns,
+            np.column_stack([speed, v[:, :3]]),
+            [f"{tool.name} speed", f"{tool.name} vx", f"{tool.name} vy", f"{tool.name} vz"],
+            [(255, 255, 255), (230, 80, 80), (80, 200, 80), (80, 120, 255)],
+        )
+
+
+def _stream_velocity_limits(ctx: _Ctx, m: _Motion) -> None:
+    if m.dq is None:
+        return
+    limit = np.asarray(ctx.robot.velocity_limit, dtype=np.float64)
+    sel = np.flatnonzero(np.asarray(m.present) & np.isfinite(limit) & (limit > 0))
+    if not sel.size:
+        return
+    jn = list(ctx.robot.joint_names)
+    ratio = m.dq[:, sel] / limit[sel]
+    ctx.scalars(f"{E.JOINT_VELOCITY}/{m.label}", m.t_ns, ratio, [f"{jn[i]} dq/limit" for i in sel])
+    ones = np.ones((2, 2))
+    ctx.scalars(
+        f"{E.JOINT_VELOCITY}/limits",
+        m.t_ns[[0, -1]],
+        ones * [1.0, -1.0],
+        ["+limit", "-limit"],
+        [(255, 60, 60), (255, 60, 60)],
+    )
+
+
+# --- events ---------------------------------------------------------------------------------------
+def _stream_events(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
+    from impactlog import kinematics
+
+    ev = trial.get(names.EVENTS)
+    if ev is None or ev.rows == 0:
+        return
+    codes = ev.attrs.get("codes", [])
+    code_col = ev.column("code").astype(int)
+    dur = ev.column("duration_s") if "duration_s" in ev.columns else np.zeros(ev.rows)
+    labels = [
+        str(codes[c])
+        if isinstance(codes, Sequence) and 0 <= c < len(codes)
+        else str(codes.get(str(c), c))
+        if isinstance(codes, Mapping)
+        else str(c)
+        for c in code_col
+    ]
+    # state timeline: the event's name from its start, cleared at its end
+    t0 = ev.t_ns
+    t1 = t0 + np.maximum(np.round(dur * names.NS_PER_S).astype(np.int64), 1)
+    times = np.concatenate([t0, t1])
+    states: list[str | None] = [*labels, *([None] * ev.rows)]
+    order = np.argsort(times, kind="stable")
+    ts = times[order]
+    st = [states[i] for i in order]
+    flat = [s for s in st if s is not None]
+    ctx.rec.send_columns(
+        E.EVENT_STATE,
+        indexes=ctx.index(ts),
+        columns=rr.StateChange.columns(state=flat).partition([0 if s is None else 1 for s in st]),
+    )
+    ctx.entities[E.EVENT_STATE] = len(ts)
+    ctx.rec.send_columns(
+        E.EVENT_LOG,
+        indexes=ctx.index(t0),
+        columns=rr.TextLog.columns(text=[f"{lab} ({d * 1e3:.1f} ms)" for lab, d in zip(labels, dur, strict=True)]),
+    )
+    ctx.entities[E.EVENT_LOG] = ev.rows
+    # markers at the tool (else at the GCoM height of the waist): shown from the start to the end of the event
+    tools = list(ctx.robot.tools.values())
+    q, base = _on_clock(m, t0)
+    if tools:
+        pos = kinematics.frame_pose(ctx.robot, tools[0].frame, q, base)[:, :3, 3]
+    else:
+        pos = base[:, :3]
+    t_end = t0 + np.maximum(np.round(dur * names.NS_PER_S).astype(np.int64), int(EVENT_MARKER_S * names.NS_PER_S))
+    mt = np.concatenate([t0, t_end])
+    order = np.argsort(mt, kind="stable")
+    pts = np.concatenate([pos, np.full_like(pos, np.nan)])[order]
+    show = np.concatenate([np.ones(ev.rows, bool), np.zeros(ev.rows, bool)])[order]
+    lab = np.array(labels + labels, dtype=object)[order]
+    ctx.rec.log(E.EVENT_MARKERS, rr.Points3D.from_fields(colors=[EVENT_COLOR], radii=0.03), static=True)
+    ctx.rec.send_columns(
+        E.EVENT_MARKERS,
+        indexes=ctx.index(mt[order]),
+        columns=rr.Points3D.columns(positions=pts[show], labels=list(lab[show])).partition(show.astype(int)),
+    )
+    ctx.entities[E.EVENT_MARKERS] = int(mt.shape[0])
+
+
+# --- the rest -------------------------------------------------------------------------------------
+def _stream_other(ctx: _Ctx, trial: Trial) -> None:
+    """Every signal not drawn above, under its own name, one series per column."""
+    consumed = {names.Q, names.EVENTS}
+    for sig in trial:
+        if sig.name in consumed or sig.name.startswith(names.WRENCH_PREFIX) and _has_sensor(ctx, sig.name):
+            continue
+        if sig.rows == 0:
+            continue
+        ctx.scalars(E.signal_plot(sig.name), sig.t_ns, sig.values, [f"{sig.name} {c}" for c in sig.columns])
+
+
+def _has_sensor(ctx: _Ctx, name: str) -> bool:
+    s = ctx.robot.sensors.get(name[len(names.WRENCH_PREFIX) :])
+    return s is not None and s.kind == "force"
+
+
+def _log_notes(ctx: _Ctx, measured: Trial | None, designed: Trial | None, fs: float, ts: float) -> None:
+    lines = ["# impactlog recording", ""]
+    for label, t in (("measured", measured), ("designed", designed)):
+        if t is not None:
+            lines.append(
+                f"* **{label}** ({t.role}): {', '.join(t.sources) or 'in memory'}, "
+                f"{t.duration_s:.3f} s, {len(t)} signals"
+            )
+    lines.append(f"* robot: {ctx.robot.name}")
+    lines.append(f"* force arrows {fs:g} m/N, torque arrows {ts:g} m/(N m)")
+    lines += [f"* {n}" for n in ctx.notes]
+    for t in (measured, designed):
+        if t is not None:
+            lines += [f"* note: {n}" for n in t.notes]
+    ctx.rec.log(E.NOTES, rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
