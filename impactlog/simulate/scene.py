@@ -4,10 +4,13 @@ World frame = the task frame Σb of the nailing study: Xb forward (towards the w
 points along +Xb; its head's striking face is centred on the nail point P_t, which is where the
 designed motion puts the hammer head at impact.
 
-The balsa is modelled by the nail's slide joint: a Coulomb resistance (MuJoCo ``frictionloss``) plus
-an effective inertia (``armature``: the nail and the wood it drags along). The defaults are
-calibrated so that a free 0.44 kg hammer head striking at 1.3 m/s drives the nail about 1 mm
-(``tests/test_simulate_scene.py`` measures it), the order of the study's 10 mm in 13 blows.
+The balsa is modelled by the nail's slide joint: a Coulomb resistance (MuJoCo ``frictionloss``), a
+viscous one (``damping``, integrated implicitly) and an effective inertia (``armature``: the nail and
+the wood it drags along). The defaults are calibrated on the blow of the shipped robot (its 0.44 kg
+hammer at 1.33 m/s, driven by the arm's servos): about 1 mm per blow (1.2, 1.1, 0.9 mm over the first
+three), the order of the study's 10 mm in 13 blows (``tests/test_simulate_run.py`` measures it). A
+free 0.44 kg head at 1.3 m/s, without the arm behind it, drives the nail only about 0.2 mm
+(``free_strike``; ``tests/test_simulate_scene.py``).
 
 Collision groups (MuJoCo ``contype``/``conaffinity`` bits), so that only the contacts that matter are
 computed: bit 0 feet <-> floor, bit 1 hammer head <-> nail head, block, wall, floor. The robot's other
@@ -53,6 +56,7 @@ class NailScene:
         nail: False for the swing in the air (no nail, no block: the paper's "without collision").
         protrusion_m: length of nail still out of the block, i.e. how far it can be driven [m].
         resistance_n: Coulomb resistance of the balsa on the shank [N].
+        damping_ns_per_m: viscous resistance of the balsa [N s/m].
         nail_inertia_kg: effective inertia of the driven nail along its axis [kg].
         nail_mass_kg: mass of the nail (2.5 x 45 mm steel) [kg].
         head_diameter_m: nail head diameter [m].
@@ -66,7 +70,8 @@ class NailScene:
     nail_point: tuple[float, float, float] = (0.53, 0.23, 1.5)
     nail: bool = True
     protrusion_m: float = 0.010
-    resistance_n: float = 320.0
+    resistance_n: float = 300.0
+    damping_ns_per_m: float = 5000.0
     nail_inertia_kg: float = 0.1
     nail_mass_kg: float = 0.0017
     head_diameter_m: float = 0.006
@@ -124,7 +129,14 @@ class NailScene:
         if isinstance(task, Mapping):
             section = task.get("scene", {}) or {}
             point = section.get("nail_point", task.get("nail_point", task.get("target")))
-            for key in ("protrusion_m", "resistance_n", "nail_inertia_kg", "block_size_m", "floor_friction"):
+            for key in (
+                "protrusion_m",
+                "resistance_n",
+                "damping_ns_per_m",
+                "nail_inertia_kg",
+                "block_size_m",
+                "floor_friction",
+            ):
                 if key in section:
                     kw[key] = section[key]
         else:
@@ -190,14 +202,19 @@ def add_scene(spec: mujoco.MjSpec, scene: NailScene) -> None:
     j.range = [0.0, scene.protrusion_m]
     j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     j.frictionloss = scene.resistance_n
+    j.damping = [scene.damping_ns_per_m, 0.0, 0.0]
     j.armature = scene.nail_inertia_kg
     j.solref_friction = list(IMPACT_SOLREF)
+    j.solref_limit = list(IMPACT_SOLREF)
     head = body.add_geom()
     head.name = NAIL_HEAD
     head.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+    # the head's contact shape reaches 10 mm behind its face (into the wood, where nothing else
+    # touches it), so that a hammer moving several millimetres per step cannot tunnel through it
     r_head, h_half = scene.head_diameter_m / 2, scene.head_thickness_m / 2
-    head.size = [r_head, h_half, 0.0]
-    head.pos = [0.0, 0.0, h_half]
+    c_half = max(h_half, 0.005)
+    head.size = [r_head, c_half, 0.0]
+    head.pos = [0.0, 0.0, c_half]
     head.mass = scene.nail_mass_kg * 0.1
     head.contype = 0
     head.conaffinity = HAMMER_BIT
@@ -258,7 +275,8 @@ def free_strike(
 ) -> StrikeResult:
     """Strike the nail with a free hammer head (a 30 mm cylinder on a slide along Xb, no gravity).
 
-    This is the calibration experiment of the balsa model: the defaults drive the nail about 1 mm.
+    A calibration experiment of the balsa model without the arm behind the hammer: the defaults drive
+    the nail about 0.2 mm (the robot's arm-driven blow at the same speed, about 1 mm).
 
     Args:
         scene: the scene whose nail is struck (must have ``nail=True``).
