@@ -352,14 +352,16 @@ def trial_arrays(
             speed_src = ""
         else:
             tl = tools[tname]
-            base_twist = None
-            if base is not None:
-                notes.append("base velocity not differentiated: tool velocity is relative to the moving base")
+            bt_fwd = bt_bwd = None  # base None: the feet-flat twist of kinematics.frame_velocity
+            if base is not None:  # a measured base (simulation): its twist by differentiation
+                bt = kinematics.base_twist_from_poses(t, base)
+                bt_fwd = _lowpass_causal(bt, fs, p.dq_cutoff_hz)
+                bt_bwd = _lowpass_causal(bt, fs, p.dq_cutoff_hz, backward=True)
             dq_fwd = _lowpass_causal(dqf, fs, p.dq_cutoff_hz)
             dq_bwd = _lowpass_causal(dqf, fs, p.dq_cutoff_hz, backward=True)
-            vel = kinematics.frame_velocity(robot, tl.frame, qf, dq_fwd, base, base_twist)[:, :3]
-            vel_after = kinematics.frame_velocity(robot, tl.frame, qf, dq_bwd, base, base_twist)[:, :3]
-            mass = next((float(getattr(tl, a)) for a in ("mass_kg", "mass") if getattr(tl, a, None)), None)
+            vel = kinematics.frame_velocity(robot, tl.frame, qf, dq_fwd, base, bt_fwd)[:, :3]
+            vel_after = kinematics.frame_velocity(robot, tl.frame, qf, dq_bwd, base, bt_bwd)[:, :3]
+            mass = _link_mass(robot, tl.link)
             if p.tool_mass_kg is not None:
                 mass = p.tool_mass_kg
             elif mass is None:
@@ -412,23 +414,19 @@ def _zmp(
                 if sig is not None
             }
             wrenches = {s: np.nan_to_num(v) for s, v in wrenches.items()}
-        poly = None
+        i0 = 0
         try:
-            hull = dynamics.support_polygon(
+            poly = _support_polygon(
                 robot,
-                qf[:1],
-                None if base is None else base[:1],
-                None if wrenches is None else {s: v[:1] for s, v in wrenches.items()},
+                qf[i0 : i0 + 1],
+                None if base is None else base[i0 : i0 + 1],
+                None if wrenches is None else {s: v[i0 : i0 + 1] for s, v in wrenches.items()},
             )
-            hull = hull[0] if isinstance(hull, list) else hull
-            poly = np.asarray(hull, float)
-            if poly.ndim == 3:
-                poly = poly[0]
         except ImpactlogError as exc:
+            poly = None
             notes.append(f"no support polygon: {exc}")
         if wrenches is not None:
-            z = dynamics.zmp_from_wrenches(robot, qf, base, wrenches)[:, :2]
-            return z, poly, "foot wrenches", notes
+            return _zmp_from_feet(robot, qf, base, wrenches), poly, "foot wrenches", notes
         zsig = trial.get(names.ZMP)
         if zsig is not None and zsig.frame in ("", "world"):
             return zsig.resample(t_ns, method="linear").values[:, :2], poly, "zmp signal", notes
@@ -441,6 +439,86 @@ def _zmp(
             notes.append(f"ZMP signal is in frame '{zsig.frame}', used as is (no robot to move it to the world)")
         return zsig.resample(t_ns, method="linear").values[:, :2], None, "zmp signal", notes
     return None, None, "", notes
+
+
+def _link_mass(robot: RobotModel, link: str) -> float | None:
+    """Mass [kg] of one URDF link (its ``<inertial><mass>``), None when absent or unreadable."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(robot.urdf_path).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    for el in root.iter("link"):
+        if el.get("name") == link:
+            m = el.find("inertial/mass")
+            try:
+                return float(m.get("value", "")) if m is not None else None
+            except ValueError:
+                return None
+    return None
+
+
+FZ_CONTACT_N = 10.0  # a foot with less vertical force is not in contact [N]
+
+
+def _zmp_from_feet(
+    robot: RobotModel, q: np.ndarray, base: np.ndarray | None, wrenches: dict[str, np.ndarray]
+) -> np.ndarray:
+    """(n, 2) ZMP on z = 0 [m] from the foot F/T wrenches (sensor frames, force on the robot).
+
+    The wrenches are moved to the world and summed about the origin ``n``; the ZMP is where the
+    horizontal moment vanishes: ``x = -n_y / f_z``, ``y = n_x / f_z``. NaN where f_z < 10 N.
+    """
+    # TODO(lead): move to robot/kinematics once available (dynamics.zmp_from_wrenches is planned in
+    # the robot API; this is the smallest local version).
+    from impactlog import kinematics
+
+    n = q.shape[0]
+    f_tot = np.zeros((n, 3))
+    m_tot = np.zeros((n, 3))
+    for sensor, w in wrenches.items():
+        pose = kinematics.frame_pose(robot, robot.sensors[sensor].frame, q, base)
+        rot, pos = pose[:, :3, :3], pose[:, :3, 3]
+        f = np.einsum("nij,nj->ni", rot, w[:, :3])
+        tau = np.einsum("nij,nj->ni", rot, w[:, 3:6])
+        f_tot += f
+        m_tot += tau + np.cross(pos, f)
+    fz = np.where(f_tot[:, 2] >= FZ_CONTACT_N, f_tot[:, 2], np.nan)
+    return np.c_[-m_tot[:, 1] / fz, m_tot[:, 0] / fz]
+
+
+def _support_polygon(
+    robot: RobotModel, q: np.ndarray, base: np.ndarray | None, wrenches: dict[str, np.ndarray] | None
+) -> np.ndarray:
+    """(k, 2) convex hull [m] (counter-clockwise) of the soles in contact at the first sample of ``q``.
+
+    A sole is in contact when its sensor's vertical force exceeds 10 N (every sole without wrenches).
+
+    Raises:
+        AnalysisError: the robot has no soles, or no foot is in contact.
+    """
+    # TODO(lead): move to robot/kinematics once available (dynamics.support_polygon is planned).
+    from scipy.spatial import ConvexHull
+
+    from impactlog import kinematics
+
+    pts = []
+    for sole in robot.soles.values():
+        pose = kinematics.frame_pose(robot, sole.frame, q[:1], None if base is None else base[:1])[0]
+        if wrenches is not None and sole.sensor in wrenches:
+            rs = kinematics.frame_pose(
+                robot, robot.sensors[sole.sensor].frame, q[:1], None if base is None else base[:1]
+            )[0, :3, :3]
+            if (rs @ wrenches[sole.sensor][0, :3])[2] < FZ_CONTACT_N:
+                continue
+        pts.append(np.asarray(sole.corners, float) @ pose[:3, :3].T + pose[:3, 3])
+    if not robot.soles:
+        raise AnalysisError(f"robot '{robot.name}' has no soles")
+    if not pts:
+        raise AnalysisError(f"no foot in contact (vertical force < {FZ_CONTACT_N} N on every sole)")
+    xy = np.vstack(pts)[:, :2]
+    return xy[ConvexHull(xy).vertices]
 
 
 def _design_contact_s(design: Trial) -> float | None:
