@@ -261,6 +261,10 @@ def align_offset_ns(measured: Trial, designed: Trial, *, threshold_rad: float = 
     from its initial angle. The measured side uses ``q_ref`` when the log has it (the command starts
     exactly when the motion was sent), else ``q``. Joints are matched by name.
 
+    (``impactlog.analysis.compare.align_offset_s`` cross-correlates joint velocities instead; in a
+    synthetic check, a 0.4 s swing shifted by 0.120 s at 250 Hz, it returned 0.100 s, so the streamer
+    does not use it for now.)
+
     Raises:
         ViewerError: no joint in common, or one of the motions never moves.
     """
@@ -270,11 +274,11 @@ def align_offset_ns(measured: Trial, designed: Trial, *, threshold_rad: float = 
     if not common:
         raise ViewerError(
             f"cannot align the designed motion: no joint in common between designed q "
-            f"({', '.join(des.columns[:4])}...) and measured {ref.name} "
-            f"({', '.join(ref.columns[:4])}...)"
+            f"({', '.join(des.columns[:4])}...) and measured {ref.name} ({', '.join(ref.columns[:4])}...)"
         )
-    t_des = _motion_start_ns(des.select(common), threshold_rad)
-    t_ref = _motion_start_ns(ref.select(common), threshold_rad)
+    d, r = des.select(common), ref.select(common)
+    t_des = _motion_start_ns(d, threshold_rad)
+    t_ref = _motion_start_ns(r, threshold_rad)
     if t_des is None or t_ref is None:
         which = "designed q" if t_des is None else f"measured {ref.name}"
         raise ViewerError(
