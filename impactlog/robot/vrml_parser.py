@@ -679,6 +679,10 @@ class _Parser:
                         f"fields: {', '.join(sorted(spec))}"
                     )
                 ftype = spec[fname][0]
+            if fname in node.fields:
+                raise ParseError(
+                    f"field {fname!r} of {tname} given twice at {self.loc(pos)} (first at {node.fields[fname].loc})"
+                )
             f = self.value(scope, fname)
             if ftype is not None:
                 check_type(f, ftype, fname, node)
