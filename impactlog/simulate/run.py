@@ -40,6 +40,8 @@ CONTACT_THRESHOLD_N = 1.0  # hammer-head normal force above which it touches som
 IMPACT_MERGE_S = 0.02  # contacts closer than this to the previous one are its rebounds [s]
 ACC_SENSORS = frozenset({"gsensor", "accelerometer"})
 GYRO_SENSORS = frozenset({"gyrometer", "gyro"})
+ACC_COLUMNS = ("ax", "ay", "az")  # as the parsers name them (hrpsys TimedAcceleration3D)
+GYRO_COLUMNS = ("wx", "wy", "wz")  # hrpsys TimedAngularVelocity3D
 
 
 @dataclass(frozen=True)
@@ -374,13 +376,13 @@ def _record(
     for name, (aa, ga) in sim.imu_sensors.items():
         parts = []
         if name not in GYRO_SENSORS:
-            parts.append((names.imu_acc(name), mean[:, aa : aa + 3], NOISE["acc"]))
+            parts.append((names.imu_acc(name), mean[:, aa : aa + 3], NOISE["acc"], ACC_COLUMNS))
         if name not in ACC_SENSORS:
-            parts.append((names.imu_gyro(name), mean[:, ga : ga + 3], NOISE["gyro"]))
-        for sname, v, sigma in parts:
+            parts.append((names.imu_gyro(name), mean[:, ga : ga + 3], NOISE["gyro"], GYRO_COLUMNS))
+        for sname, v, sigma, cols in parts:
             if options.noise:
                 v = v + rng.normal(0.0, sigma, v.shape)
-            sigs.append(Signal.canonical(sname, t_ns, v, names.XYZ, frame=name))
+            sigs.append(Signal.canonical(sname, t_ns, v, cols, frame=name))
     q_rec, base_rec = sigs[0].values, sigs[4].values
     feet = {s.sensor: wrenches[s.sensor] for s in robot.soles.values() if s.sensor in wrenches}
     zmp = None

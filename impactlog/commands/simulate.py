@@ -1,0 +1,89 @@
+"""``impactlog simulate MOTION_OR_TASK -o OUT [--blows N] [--no-nail] [--rate 200] [--datalogger BASENAME]
+[--mcap FILE] [--seed S]``: run a designed motion in MuJoCo and record what the robot would log."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the robot and the motion, simulate, write the outputs, print a summary."""
+    import numpy as np
+
+    from impactlog.robot import load_robot
+    from impactlog.simulate import NailScene, SimulationOptions, simulate
+    from impactlog.simulate.outputs import load_motion, write_datalogger, write_mcap
+    from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH
+
+    robot = load_robot(args.robot)
+    inp = load_motion(args.motion, robot=robot)
+    scene = inp.scene or NailScene()
+    if args.nail_point is not None:
+        scene = NailScene(nail_point=tuple(args.nail_point))
+    if inp.scene is None and args.nail_point is None and not args.no_nail:
+        print(
+            f"note: '{args.motion}' does not say where the nail is; using {scene.nail_point} m "
+            "(give --nail-point X Y Z)"
+        )
+    if args.no_nail:
+        scene = scene.without_nail()
+    options = SimulationOptions(
+        blows=args.blows, rate_hz=args.rate, seed=args.seed, noise=not args.no_noise, progress=not args.quiet
+    )
+    t0 = time.perf_counter()
+    trial = simulate(robot, inp.motion, scene=scene, options=options)
+    wall = time.perf_counter() - t0
+    trial.sources = [inp.source]
+    paths = [trial.save(args.output)]
+    if args.datalogger:
+        paths += write_datalogger(trial, args.datalogger, robot=robot)
+    if args.mcap:
+        paths += write_mcap(trial, args.mcap)
+    ev = trial["events"]
+    impacts = ev.values[ev.column("code") == EVENT_CODES.index("impact")]
+    print(
+        f"simulated {trial.duration_s:.2f} s in {wall:.2f} s ({trial.duration_s / wall:.1f}x real time): "
+        f"{args.blows} blow(s), {impacts.shape[0]} impact(s)"
+        + (f", peak forces {', '.join(f'{v:.0f}' for v in impacts[:, 2])} N" if impacts.size else "")
+    )
+    if NAIL_DEPTH in trial:
+        print(f"nail driven {1e3 * float(np.max(trial[NAIL_DEPTH].values)):.2f} mm")
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate a designed motion in MuJoCo (closed loop) and record a trial",
+        description="Run MOTION_OR_TASK (a task .toml, designed on the fly, or a designed trial / pattern set) "
+        "N times on the robot in MuJoCo, in the nailing scene, and record a 'simulated' trial: q dq tau q_ref, "
+        "the four wrenches, IMU, base, ZMP, contact events, nail depth.",
+    )
+    p.add_argument("motion", metavar="MOTION_OR_TASK")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="trial directory to write")
+    p.add_argument("--blows", type=int, default=1, metavar="N", help="repetitions of the motion (default 1)")
+    p.add_argument("--no-nail", action="store_true", help="no nail and no block: the swing in the air")
+    p.add_argument("--rate", type=float, default=200.0, metavar="HZ", help="recording rate (default 200)")
+    p.add_argument(
+        "--datalogger",
+        default=None,
+        metavar="BASENAME",
+        help="also write hrpsys-simulator DataLogger files BASENAME.<robot>(Robot)0_q ...",
+    )
+    p.add_argument("--mcap", default=None, metavar="FILE", help="also write a ROS 2 MCAP file")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the sensor noise (default 0)")
+    p.add_argument("--no-noise", action="store_true", help="no sensor noise")
+    p.add_argument(
+        "--nail-point",
+        type=float,
+        nargs=3,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="nail head position in the world [m] (default: the task's impact target)",
+    )
+    p.add_argument("--robot", default=None, metavar="MODEL", help="robot model (default: the shipped humanoid)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)

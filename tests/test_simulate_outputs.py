@@ -1,0 +1,123 @@
+"""Outputs of a simulation: the DataLogger set parses back into the same Trial, the CLI runs end to end."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactlog import names, parsers
+from impactlog.cli import main
+from impactlog.errors import SimulationError
+from impactlog.robot import load_robot
+from impactlog.simulate import NailScene, SimulationOptions, simple_blow, simulate
+from impactlog.simulate.outputs import DATALOGGER_SIGNALS, datalogger_prefix, load_motion, write_datalogger
+from impactlog.store import Signal, Trial
+
+
+@cache
+def _sim() -> Trial:
+    robot = load_robot()
+    blow = simple_blow(robot, approach_s=0.5, hold_s=0.1, swing_back_s=0.4, end_hold_s=0.1)
+    return simulate(
+        robot,
+        blow.motion,
+        scene=NailScene(nail_point=blow.nail_point),
+        options=SimulationOptions(settle_s=0.1, tail_s=0.1),
+    )
+
+
+def test_datalogger_parses_back_into_the_same_trial(tmp_path: Path) -> None:
+    """Every hrpsys port reads back with the same names, clock and columns, values within %.6f."""
+    trial = _sim()
+    files = write_datalogger(trial, tmp_path / "run", robot=load_robot())
+    assert {f.name for f in files} >= {
+        f"run.{datalogger_prefix(load_robot())}_q",
+        "run.sh_qOut",
+        "run.tetsu(Robot)0_rhsensor",
+        "run.tetsu(Robot)0_WAIST",
+    }
+    back = parsers.read(tmp_path / "run")
+    expected = [
+        s.name
+        for s in trial
+        if s.name in DATALOGGER_SIGNALS or s.name.startswith((names.WRENCH_PREFIX, names.IMU_PREFIX))
+    ]
+    assert sorted(back.signals) == sorted(expected)
+    for name in expected:
+        a, b = trial[name], back[name]
+        assert b.columns == a.columns, name
+        assert np.array_equal(b.t_ns, a.t_ns), name
+        assert (b.unit, b.frame, b.kind) == (a.unit, a.frame, a.kind), name
+        va, vb = a.values, b.values
+        if name == names.BASE:  # written as x y z r p y: the quaternion may come back negated
+            flip = np.sum(va[:, 3:] * vb[:, 3:], axis=1) < 0
+            vb = vb.copy()
+            vb[flip, 3:] *= -1
+            tol = 2e-6
+        elif name == names.ZMP:  # printed in the base-link frame, converted back with the printed base
+            tol = 1e-5
+        else:
+            tol = 5.0000001e-7  # half the last printed digit
+        assert np.abs(va - vb).max() <= tol, name
+
+
+def test_load_motion_reads_a_saved_designed_trial(tmp_path: Path) -> None:
+    """A saved designed trial loads as the motion, with its nail point from the metadata."""
+    blow = simple_blow(load_robot())
+    motion = blow.motion.with_signals(blow.motion)
+    motion.meta["nail_point"] = list(blow.nail_point)
+    motion.save(tmp_path / "motion")
+    inp = load_motion(tmp_path / "motion", robot=load_robot())
+    assert inp.scene is not None and inp.scene.nail_point == pytest.approx(blow.nail_point)
+    assert inp.motion[names.Q_REF].identical(blow.motion[names.Q_REF])
+
+
+def test_load_motion_without_joints_is_refused(tmp_path: Path) -> None:
+    """An input with no joint trajectory is refused, naming what it holds."""
+    sig = Signal.canonical(names.ZMP, np.arange(3, dtype=np.int64), np.zeros((3, 3)), names.XYZ)
+    Trial(signals={sig.name: sig}, role=names.ROLE_DESIGNED).save(tmp_path / "zmp_only")
+    with pytest.raises(
+        SimulationError,
+        match=r"holds no joint trajectory \(expected a signal 'q_ref' or 'q'; "
+        r"it has: zmp\)",
+    ):
+        load_motion(tmp_path / "zmp_only", robot=load_robot())
+
+
+def test_cli_simulate_writes_trial_and_datalogger(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``impactlog simulate`` writes the trial and the DataLogger set and reports the impact."""
+    blow = simple_blow(load_robot(), approach_s=0.5, hold_s=0.1, swing_back_s=0.4, end_hold_s=0.1)
+    motion = blow.motion.with_signals(blow.motion)
+    motion.save(tmp_path / "motion")
+    x, y, z = (f"{v:.6f}" for v in blow.nail_point)
+    code = main(
+        [
+            "simulate",
+            str(tmp_path / "motion"),
+            "-o",
+            str(tmp_path / "sim"),
+            "--nail-point",
+            x,
+            y,
+            z,
+            "--datalogger",
+            str(tmp_path / "dl" / "run"),
+            "--quiet",
+            "--seed",
+            "3",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "1 blow(s), 1 impact(s), peak forces" in out
+    assert "nail driven" in out
+    sim = Trial.load(tmp_path / "sim")
+    assert sim.role == names.ROLE_SIMULATED
+    assert sim.meta["options"]["seed"] == 3
+    assert (tmp_path / "dl" / "run.tetsu(Robot)0_q").is_file()
+    code = main(["simulate", str(tmp_path / "motion"), "-o", str(tmp_path / "bad"), "--rate", "300", "--quiet"])
+    assert code == 1
+    assert "whole number of physics steps" in capsys.readouterr().err
