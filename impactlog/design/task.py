@@ -100,6 +100,8 @@ class Impact:
         velocity_frame: ``hand`` (the wrist O_r5, as in the paper) or ``tool``: whose velocity is given.
         linear_velocity_mps: v_f in Σb [m/s].
         angular_velocity_rad_s: ω_f in Σb [rad/s] (the file gives ``angular_velocity_dps`` in deg/s).
+        adjust_start: when the start posture makes a joint's profile infeasible, move that joint's start
+            angle to the nearest angle in its feasible band (the report says how far the hand moved).
     """
 
     start: str
@@ -109,6 +111,7 @@ class Impact:
     angular_velocity_rad_s: tuple[float, float, float]
     joints: tuple[str, ...] = DEFAULT_ARM
     velocity_frame: str = "hand"
+    adjust_start: bool = False
 
 
 @dataclass(frozen=True)
@@ -147,7 +150,7 @@ class IkOptions:
     orientation_tolerance_deg: float = 0.05
     max_iterations: int = 300
     damping: float = 1e-6
-    com_weight: float = 1.0
+    com_weight: float = 10.0
     posture_weight: float = 1e-3
 
 
@@ -391,7 +394,16 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
     # impact
     it = top.table(
         "impact",
-        ("start", "target", "duration_s", "joints", "velocity_frame", "linear_velocity_mps", "angular_velocity_dps"),
+        (
+            "start",
+            "target",
+            "duration_s",
+            "joints",
+            "velocity_frame",
+            "linear_velocity_mps",
+            "angular_velocity_dps",
+            "adjust_start",
+        ),
         required=True,
     )
     assert it is not None
@@ -409,6 +421,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         angular_velocity_rad_s=tuple(math.radians(x) for x in w),  # type: ignore[arg-type]
         joints=tuple(joints),
         velocity_frame=it.string("velocity_frame", "hand", VELOCITY_FRAMES),
+        adjust_start=it.boolean("adjust_start", False),
     )
     if impact.start == impact.target:
         raise it.error("target", f"the impact target must differ from the start posture, both are {impact.start!r}")
