@@ -133,3 +133,77 @@ def test_events_of_a_robot_trial_have_swing_and_swing_back(robot) -> None:
     assert ev.rows == 4
     assert ev.t_s[0] == pytest.approx(0.2, abs=0.03)
     assert ev.values[0, 2] == pytest.approx(rep.impacts[0].tool_speed_before_mps)
+
+
+def designed_trial(robot, *, shift_s: float, t_contact_s: float, error_rad: float) -> Trial:
+    """The swing as designed: the same joints ``shift_s`` earlier, a sine error on the elbow, a contact event."""
+    td = np.arange(0.0, 1.0, 0.002)
+    q = joints(robot, td + shift_s)
+    q[:, robot.joint_index(["RARM_JOINT3"])[0]] += error_rad * np.sin(2 * np.pi * 4 * td)
+    t_ns = np.round(td * names.NS_PER_S).astype(np.int64)
+    ev = Signal.canonical(
+        names.EVENTS,
+        np.array([round(t_contact_s * names.NS_PER_S)]),
+        [[1.0, 0.0, 0.0]],
+        names.EVENT_COLUMNS,
+        attrs={"codes": ["swing", "contact"]},
+    )
+    sigs = [Signal.canonical(names.Q, t_ns, q, robot.joint_names), ev]
+    return Trial(signals={s.name: s for s in sigs}, role=names.ROLE_DESIGNED, robot=robot.name)
+
+
+def test_designed_vs_measured_offset_speed_and_tracking(robot) -> None:
+    """Design 0.1 s ahead, contact designed 10 ms early, 5 mrad elbow error: all three recovered."""
+    trial, _ = measured_trial(robot, with_dq=True)
+    design = designed_trial(robot, shift_s=0.1, t_contact_s=0.69, error_rad=0.005)
+    rep = analyze_trial(trial, robot=robot, design=design)
+    d = rep.design
+    assert d is not None and d.aligned_by.startswith("joint velocities")
+    assert d.offset_s == pytest.approx(0.1, abs=0.002)
+    assert d.t_contact_designed_s == pytest.approx(0.79, abs=0.002)
+    assert d.contact_time_offset_s == pytest.approx(0.01, abs=0.003)
+    v_des = np.linalg.norm(fk_velocity(robot, np.array([0.789]), "hammer_head"))
+    assert d.tool_speed_designed_mps == pytest.approx(v_des, rel=0.02)
+    assert d.tool_speed_measured_mps == rep.impacts[0].tool_speed_before_mps
+    elbow = next(j for j in d.tracking if j.joint == "RARM_JOINT3")
+    assert elbow.rms_rad == pytest.approx(0.005 / np.sqrt(2), rel=0.1)
+    assert elbow.max_rad == pytest.approx(0.005, rel=0.05)
+    assert max(j.rms_rad for j in d.tracking if j.joint != "RARM_JOINT3") < 2e-3
+    assert d.swing_s == pytest.approx((0.1, 0.79), abs=0.002)
+    given = analyze_trial(trial, robot=robot, design=design, design_offset_s=0.1).design
+    assert given is not None and given.aligned_by == "given" and given.offset_s == 0.1
+
+
+def test_zmp_with_and_without_collision(robot) -> None:
+    """A run without the nail whose ZMP goes forward instead of back: opposite sign, 30 + 10 mm apart."""
+    trial, t = measured_trial(robot, with_dq=True)
+    other, _ = measured_trial(robot, with_dq=True)
+    # no collision: no pulse on the wrist, and the feet's pressure moves 10 mm forward at the same instant
+    w = other[names.wrench("rhsensor")]
+    quiet = w.values.copy()
+    rot = frame_pose(robot, "rhsensor", other[names.Q].values)[:, :3, :3]
+    quiet[:, :3] = np.einsum("nji,nj->ni", rot, np.tile([0.0, 0.0, -0.44 * 9.81], (t.size, 1)))
+    sigs = dict(other.signals)
+    sigs[w.name] = Signal.canonical(w.name, w.t_ns, quiet, w.columns, frame=w.frame)
+    zmp = np.where((t >= T_CONTACT + DUR / 2 + ZMP_DELAY)[:, None], P_BEFORE + [0.01, 0.0], P_BEFORE)
+    weight = robot.mass * 9.81
+    for s in names.FOOT_SENSORS:
+        pose = frame_pose(robot, s, other[names.Q].values)
+        r, p = pose[:, :3, :3], pose[:, :3, 3]
+        f = np.tile([0.0, 0.0, weight / 2], (t.size, 1))
+        tau = -np.cross(p - np.c_[zmp, np.zeros(t.size)], f)
+        sigs[names.wrench(s)] = Signal.canonical(
+            names.wrench(s),
+            w.t_ns,
+            np.c_[np.einsum("nji,nj->ni", r, f), np.einsum("nji,nj->ni", r, tau)],
+            names.WRENCH_COLUMNS,
+            frame=s,
+        )
+    without = Trial(signals=sigs, robot=robot.name)
+    assert analyze_trial(without, robot=robot).impacts == ()
+    z = analyze_trial(trial, robot=robot, no_contact=without).no_contact
+    assert z is not None and z.aligned_by == "joints" and z.opposite_sign
+    assert z.excursion_with_m == pytest.approx(-0.03, abs=1e-6)
+    assert z.excursion_without_m == pytest.approx(0.01, abs=1e-6)
+    assert z.max_difference_m == pytest.approx(0.04, abs=1e-6)
+    assert z.t_contact_without_s == pytest.approx(z.t_contact_with_s, abs=0.002)

@@ -91,11 +91,12 @@ class ZmpComparison:
     aligned_by: str = "given"
 
 
-def _uniform(t: np.ndarray, x: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """Linear interpolation of (n, k) ``x`` onto ``grid`` (NaN outside)."""
+def _uniform(t: np.ndarray, x: np.ndarray, grid: np.ndarray, *, hold: bool = False) -> np.ndarray:
+    """Linear interpolation of (n, k) ``x`` onto ``grid`` (NaN outside, or the end values with ``hold``)."""
     out = np.empty((grid.size, x.shape[1]))
+    edge = None if hold else np.nan
     for j in range(x.shape[1]):  # columns (joints), not samples
-        out[:, j] = np.interp(grid, t, x[:, j], left=np.nan, right=np.nan)
+        out[:, j] = np.interp(grid, t, x[:, j], left=edge, right=edge)
     return out
 
 
@@ -130,8 +131,10 @@ def align_offset_s(
     dt = float(min(np.median(np.diff(t_measured_s)), np.median(np.diff(t_designed_s))))
     gm = np.arange(t_measured_s[0], t_measured_s[-1] + 0.5 * dt, dt)
     gd = np.arange(t_designed_s[0], t_designed_s[-1] + 0.5 * dt, dt)
-    vm = np.gradient(np.nan_to_num(_uniform(t_measured_s, qm, gm)), dt, axis=0)
-    vd = np.gradient(np.nan_to_num(_uniform(t_designed_s, qd, gd)), dt, axis=0)
+    vm = np.gradient(_uniform(t_measured_s, qm, gm, hold=True), dt, axis=0)
+    vd = np.gradient(_uniform(t_designed_s, qd, gd, hold=True), dt, axis=0)
+    if not (np.isfinite(vm).all() and np.isfinite(vd).all()):
+        raise AnalysisError("alignment: the joint angles are not finite; fill the gaps or give the offset")
     if not np.abs(vd).max() > 0:
         raise AnalysisError("alignment: the designed motion does not move; give the offset instead")
     c = np.zeros(gm.size + gd.size - 1)
