@@ -588,8 +588,11 @@ class _Parser:
         for url in urls:
             file_part, _, frag = url.partition("#")
             path = _resolve_url(file_part, self.base_dir)
+            if path is None:
+                tried.append(f"{url} (not a local file)")
+                continue
             tried.append(str(path))
-            if path is None or not path.is_file() or self.loader is None:
+            if not path.is_file() or self.loader is None:
                 continue
             scene = self.loader.load(path, {})
             self.files.extend(scene.files)
