@@ -5,9 +5,12 @@ Arrays as in :mod:`impactlog.kinematics`: ``q`` (n, nj) [rad], ``base`` (n, 7) o
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
-from impactlog.kinematics import _chunks, _inputs, _mv, motion
+from impactlog.errors import ModelError
+from impactlog.kinematics import _chunks, _inputs, _mv, cross, motion
 from impactlog.robot.model import RobotModel
 
 GRAVITY = 9.80665  # [m/s^2]
@@ -46,3 +49,506 @@ def gcom(robot: RobotModel, q: np.ndarray, base: np.ndarray | None = None, *, fo
     c = np.array(com(robot, q, base, foot=foot))
     c[..., 2] = 0.0
     return c
+
+
+# --- momentum and multibody ZMP -----------------------------------------------------------------
+def _inertia_times(r: np.ndarray, inertia: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """World inertia times a world vector: R I R^T w, for (n, 3, 3) R, (3, 3) I, (n, 3) w."""
+    local = np.einsum("nji,nj->ni", r, w)  # R^T w
+    return np.einsum("nij,nj->ni", r, local @ inertia.T)
+
+
+def _centroidal_chunk(robot: RobotModel, m, with_acc: bool) -> dict[str, np.ndarray]:
+    """CoM, its velocity/acceleration, momentum and its rate for one :class:`kinematics.Motion`."""
+    tree = robot.tree
+    total = tree.mass.sum()
+    n = len(m.p[0])
+    mc = np.zeros((n, 3))
+    p_lin = np.zeros((n, 3))
+    l_o = np.zeros((n, 3))  # sum of I w + m c_i x v_i (about the world origin)
+    f_lin = np.zeros((n, 3))
+    dl_o = np.zeros((n, 3))
+    for i in range(len(tree.mass)):
+        mi = tree.mass[i]
+        if mi <= 0:
+            continue
+        d = _mv(m.R[i], tree.lever[i])
+        c = m.p[i] + d
+        w = m.w[i]
+        vc = m.v[i] + cross(w, d)
+        mc += mi * c
+        p_lin += mi * vc
+        l_o += _inertia_times(m.R[i], tree.inertia[i], w) + mi * cross(c, vc)
+        if with_acc:
+            dw = m.dw[i]
+            ac = m.a[i] + cross(dw, d) + cross(w, cross(w, d))
+            iw = _inertia_times(m.R[i], tree.inertia[i], w)
+            f_lin += mi * ac
+            dl_o += _inertia_times(m.R[i], tree.inertia[i], dw) + cross(w, iw) + mi * cross(c, ac)
+    c = mc / total
+    out = {"com": c, "dcom": p_lin / total, "P": p_lin, "L": l_o - cross(c, p_lin)}
+    if with_acc:
+        out["ddcom"] = f_lin / total
+        out["dL"] = dl_o - cross(c, f_lin)
+    return out
+
+
+def _twist_inputs(robot, q2, b2, dq, base, base_twist, foot):
+    from impactlog.kinematics import base_twist_from_feet
+
+    d2 = np.asarray(dq, dtype=float).reshape(len(q2), robot.nj)
+    if base_twist is not None:
+        bt = np.asarray(base_twist, dtype=float).reshape(len(q2), 6)
+    elif base is None:
+        bt = base_twist_from_feet(robot, q2, d2, b2, foot)
+    else:
+        bt = np.zeros((len(q2), 6))
+    return d2, bt
+
+
+def momentum(
+    robot: RobotModel,
+    q: np.ndarray,
+    dq: np.ndarray,
+    base: np.ndarray | None = None,
+    base_twist: np.ndarray | None = None,
+    *,
+    foot: str = "rsole",
+) -> np.ndarray:
+    """Linear momentum [kg m/s] and angular momentum about the CoM [kg m^2/s], world axes: (n, 6).
+
+    Args:
+        robot: the model.
+        q: (n, nj) joint angles [rad]; dq: (n, nj) joint velocities [rad/s].
+        base: (n, 7) base poses or None (feet-flat on ``foot``; the base twist then keeps it still).
+        base_twist: (n, 6) [v, w] of the base origin, world axes; None = zero, or feet-flat when
+            ``base`` is None.
+    """
+    q2, b2, single = _inputs(robot, q, base, foot)
+    d2, bt = _twist_inputs(robot, q2, b2, dq, base, base_twist, foot)
+    out = np.empty((len(q2), 6))
+    for sl in _chunks(len(q2)):
+        m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl])
+        res = _centroidal_chunk(robot, m, with_acc=False)
+        out[sl, :3], out[sl, 3:] = res["P"], res["L"]
+    return out[0] if single else out
+
+
+def _base_acc_from_feet(robot, q, dq, ddq, base, bt, foot) -> np.ndarray:
+    """Base accelerations (n, 6) [a, dw] (world axes, base origin) that keep sole ``foot`` still."""
+    from impactlog.kinematics import ancestors
+
+    k, place = robot.frame_placement(robot.soles[foot].frame)
+    mask = ancestors(robot, k)
+    m = motion(robot, q, base, dq=dq, base_twist=bt, ddq=ddq, needed=mask)
+    r = _mv(m.R[k + 1], place[:3, 3])
+    a_s = m.a[k + 1] + cross(m.dw[k + 1], r) + cross(m.w[k + 1], cross(m.w[k + 1], r))
+    alpha = -m.dw[k + 1]
+    a_b = -a_s - cross(alpha, m.p[k + 1] + r - m.p[0])
+    return np.concatenate([a_b, alpha], axis=1)
+
+
+def centroidal(
+    robot: RobotModel,
+    t_s: np.ndarray,
+    q: np.ndarray,
+    base: np.ndarray | None = None,
+    *,
+    dq: np.ndarray | None = None,
+    ddq: np.ndarray | None = None,
+    base_twist: np.ndarray | None = None,
+    base_acc: np.ndarray | None = None,
+    foot: str = "rsole",
+    cutoff_hz: float | None = None,
+) -> dict[str, np.ndarray]:
+    """CoM ``com`` ``dcom`` ``ddcom`` (n, 3), linear momentum ``P``, angular momentum about the CoM ``L``
+    and its rate ``dL`` (n, 3), world axes, over a whole trial.
+
+    Missing derivatives are computed by :func:`kinematics.differentiate` over ``t_s`` [s] (second-order
+    central differences, optionally after a zero-phase Butterworth low-pass at ``cutoff_hz``):
+    ``dq``/``ddq`` from ``q``; the base twist/acceleration from ``base`` poses, or, when ``base`` is
+    None, analytically from the feet-flat assumption (the sole ``foot`` has zero velocity and
+    acceleration).
+    """
+    from impactlog.kinematics import base_twist_from_poses, differentiate
+
+    q2, b2, _ = _inputs(robot, q, base, foot)
+    t = np.asarray(t_s, dtype=float)
+    if len(t) != len(q2):
+        raise ModelError(f"t_s has {len(t)} samples but q has {len(q2)}; expected one time per sample")
+    if dq is None:
+        dq = differentiate(t, q2, cutoff_hz=cutoff_hz)
+        if ddq is None:
+            ddq = differentiate(t, q2, cutoff_hz=cutoff_hz, order=2)
+    elif ddq is None:
+        ddq = differentiate(t, np.asarray(dq, dtype=float), cutoff_hz=cutoff_hz)
+    d2 = np.asarray(dq, dtype=float).reshape(len(q2), robot.nj)
+    dd2 = np.asarray(ddq, dtype=float).reshape(len(q2), robot.nj)
+    if base is not None:
+        bt = base_twist_from_poses(t, b2, cutoff_hz=cutoff_hz) if base_twist is None else np.asarray(base_twist)
+        ba = differentiate(t, bt) if base_acc is None else np.asarray(base_acc)
+        bt, ba = bt.reshape(-1, 6), ba.reshape(-1, 6)
+    else:
+        from impactlog.kinematics import base_twist_from_feet
+
+        bt = base_twist_from_feet(robot, q2, d2, b2, foot) if base_twist is None else np.asarray(base_twist)
+        ba = None if base_acc is None else np.asarray(base_acc)
+    keys = ("com", "dcom", "ddcom", "P", "L", "dL")
+    out = {k: np.empty((len(q2), 3)) for k in keys}
+    for sl in _chunks(len(q2)):
+        a_sl = _base_acc_from_feet(robot, q2[sl], d2[sl], dd2[sl], b2[sl], bt[sl], foot) if ba is None else ba[sl]
+        m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl], ddq=dd2[sl], base_acc=a_sl)
+        res = _centroidal_chunk(robot, m, with_acc=True)
+        for k in keys:
+            out[k][sl] = res[k]
+    return out
+
+
+def zmp_from_centroidal(
+    com_m: np.ndarray, ddcom: np.ndarray, dl: np.ndarray, mass: float, *, floor_z: float = 0.0, gravity: float = GRAVITY
+) -> np.ndarray:
+    """ZMP (n, 3) on the plane z = ``floor_z`` from CoM, CoM acceleration and the rate of the angular
+    momentum about the CoM (world axes): with f = m (c̈ + g e_z),
+    ``p_x = c_x - (c_z - h) f_x / f_z - L̇_y / f_z``, ``p_y = c_y - (c_z - h) f_y / f_z + L̇_x / f_z``.
+    NaN where f_z <= 0 (no support force: flight or free fall)."""
+    f = mass * (ddcom + np.array([0.0, 0.0, gravity]))
+    fz = np.where(f[:, 2] > 0, f[:, 2], np.nan)
+    h = com_m[:, 2] - floor_z
+    out = np.empty_like(com_m)
+    out[:, 0] = com_m[:, 0] - h * f[:, 0] / fz - dl[:, 1] / fz
+    out[:, 1] = com_m[:, 1] - h * f[:, 1] / fz + dl[:, 0] / fz
+    out[:, 2] = floor_z
+    return out
+
+
+def zmp_multibody(
+    robot: RobotModel,
+    t_s: np.ndarray,
+    q: np.ndarray,
+    base: np.ndarray | None = None,
+    *,
+    dq: np.ndarray | None = None,
+    ddq: np.ndarray | None = None,
+    base_twist: np.ndarray | None = None,
+    base_acc: np.ndarray | None = None,
+    foot: str = "rsole",
+    cutoff_hz: float | None = None,
+    floor_z: float = 0.0,
+    gravity: float = GRAVITY,
+) -> np.ndarray:
+    """ZMP (n, 3) [m] of the whole multibody system on the floor plane, from its motion.
+
+    The ZMP is where the ground reaction moment has no horizontal component; it follows from the CoM
+    acceleration and the rate of the angular momentum about the CoM (:func:`centroidal`,
+    :func:`zmp_from_centroidal`). In a static pose it is the GCoM.
+
+    Args:
+        robot: the model.
+        t_s: (n,) sample times [s] (used for the derivatives that are not given).
+        q: (n, nj) joint angles [rad].
+        base: (n, 7) base poses; None = the feet-flat assumption on ``foot``.
+        dq, ddq: joint velocities [rad/s] and accelerations [rad/s^2]; None = differentiated from ``q``.
+        base_twist, base_acc: (n, 6) base velocity/acceleration [v, w] / [a, dw], world axes at the
+            base origin; None = differentiated from ``base`` (or from the feet-flat assumption).
+        cutoff_hz: low-pass cutoff applied before numerical differentiation (None = no filter).
+        floor_z: floor height [m]; gravity [m/s^2].
+    """
+    c = centroidal(
+        robot, t_s, q, base, dq=dq, ddq=ddq, base_twist=base_twist, base_acc=base_acc, foot=foot,
+        cutoff_hz=cutoff_hz,
+    )  # fmt: skip
+    out = zmp_from_centroidal(c["com"], c["ddcom"], c["dL"], robot.mass, floor_z=floor_z, gravity=gravity)
+    return out[0] if np.ndim(q) == 1 else out
+
+
+# --- ZMP from force/torque sensors ------------------------------------------------------------------
+CONTACT_FZ_N = 20.0  # [N] vertical force above which a foot counts as in contact
+CONTACT_HEIGHT_M = 0.005  # [m] sole corner height below which it counts as touching the floor
+
+
+def _wrench_array(robot: RobotModel, name: str, w, n: int) -> np.ndarray:
+    arr = np.asarray(getattr(w, "values", w), dtype=float)
+    if arr.ndim != 2 or arr.shape != (n, 6):
+        raise ModelError(f"wrench {name!r}: expected shape ({n}, 6) (fx fy fz tx ty tz per sample), found {arr.shape}")
+    return arr
+
+
+def foot_cops(
+    robot: RobotModel,
+    q: np.ndarray,
+    base: np.ndarray | None,
+    wrenches: dict[str, np.ndarray],
+    *,
+    fz_min: float = CONTACT_FZ_N,
+    floor_z: float = 0.0,
+    foot: str = "rsole",
+) -> dict[str, np.ndarray]:
+    """Centre of pressure (n, 3) of each foot with a sensor in ``wrenches``, on the plane z = ``floor_z``.
+
+    Wrench convention (hrpsys): the force and moment the environment applies to the robot, at the sensor
+    frame origin, in the sensor frame (a standing robot's ankle sensors read fz > 0). Rotated to the world
+    (f, τ at the sensor origin o), the CoP on the plane z = h is
+    ``p_x = o_x - (τ_y + (o_z - h) f_x) / f_z``, ``p_y = o_y + (τ_x - (o_z - h) f_y) / f_z``.
+    NaN where the world vertical force is below ``fz_min`` [N] (foot in the air).
+
+    Returns:
+        dict sole name -> (n, 3), plus the world vertical force under ``"<sole>/fz"`` (n,).
+
+    Raises:
+        ModelError: no wrench of a foot sensor given (lists the foot sensors), wrong shapes.
+    """
+    from impactlog.kinematics import frame_pose
+
+    q2, b2, _ = _inputs(robot, q, base, foot)
+    n = len(q2)
+    feet = {s.name: s.sensor for s in robot.soles.values() if s.sensor is not None and s.sensor in wrenches}
+    if not feet:
+        have = [s.sensor for s in robot.soles.values() if s.sensor is not None]
+        raise ModelError(
+            f"no foot wrench among {sorted(wrenches)}; expected at least one of: {', '.join(have) or '(none)'}"
+        )
+    out: dict[str, np.ndarray] = {}
+    for sole, sensor in feet.items():
+        w = _wrench_array(robot, sensor, wrenches[sensor], n)
+        pose = frame_pose(robot, sensor, q2, b2)
+        r, o = pose[:, :3, :3], pose[:, :3, 3]
+        f = _mv(r, w[:, :3])
+        tau = _mv(r, w[:, 3:])
+        fz = f[:, 2]
+        ok = fz > fz_min
+        den = np.where(ok, fz, np.nan)
+        dz = o[:, 2] - floor_z
+        p = np.empty((n, 3))
+        p[:, 0] = o[:, 0] - (tau[:, 1] + dz * f[:, 0]) / den
+        p[:, 1] = o[:, 1] + (tau[:, 0] - dz * f[:, 1]) / den
+        p[:, 2] = np.where(ok, floor_z, np.nan)
+        out[sole] = p
+        out[f"{sole}/fz"] = fz
+    return out
+
+
+def zmp_from_wrenches(
+    robot: RobotModel,
+    q: np.ndarray,
+    base: np.ndarray | None,
+    wrenches: dict[str, np.ndarray],
+    *,
+    fz_min: float = CONTACT_FZ_N,
+    floor_z: float = 0.0,
+    foot: str = "rsole",
+) -> np.ndarray:
+    """ZMP (n, 3) [m] from the foot F/T sensors: per-foot CoP (:func:`foot_cops`), then their mean
+    weighted by vertical force over the feet in contact (fz > ``fz_min`` [N]); NaN with no foot in contact.
+
+    Args:
+        robot: the model.
+        q: (n, nj) joint angles [rad]; base: (n, 7) or None (feet-flat on ``foot``).
+        wrenches: sensor name -> (n, 6) ``fx fy fz tx ty tz`` [N, N m] (arrays or Signals); hand sensors
+            are ignored (the ZMP is that of the foot reactions).
+    """
+    cops = foot_cops(robot, q, base, wrenches, fz_min=fz_min, floor_z=floor_z, foot=foot)
+    soles = [k for k in cops if "/" not in k]
+    num = np.zeros((len(cops[soles[0]]), 2))
+    den = np.zeros(len(num))
+    for s in soles:
+        ok = np.isfinite(cops[s][:, 0])
+        fz = np.where(ok, cops[s + "/fz"], 0.0)
+        num += np.where(ok[:, None], cops[s][:, :2], 0.0) * fz[:, None]
+        den += fz
+    out = np.empty((len(num), 3))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out[:, :2] = num / np.where(den > 0, den, np.nan)[:, None]
+    out[:, 2] = np.where(den > 0, floor_z, np.nan)
+    return out
+
+
+# --- support polygon and margin ---------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SupportPolygon:
+    """One convex support polygon per sample.
+
+    Attributes:
+        vertices: (n, K, 2) [m] hull vertices, counter-clockwise, NaN-padded after ``counts[i]``.
+        counts: (n,) number of vertices (0 = no contact; 1 = a point; 2 = a segment).
+        contact: sole name -> (n,) bool, the soles that contributed.
+    """
+
+    vertices: np.ndarray
+    counts: np.ndarray
+    contact: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.counts)
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        """The hull of sample ``i`` as a (k, 2) array."""
+        return self.vertices[i, : self.counts[i]]
+
+
+_HULL_CHUNK = 8192
+_EPS = 1e-12
+
+
+def convex_hulls(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hulls of (n, P, 2) point sets (NaN = absent point), vectorised over n for small P.
+
+    A directed pair (i, j) is a hull edge when every present point is on its left or on it; the hull's
+    vertices are the edge endpoints, sorted counter-clockwise by angle about their mean.
+
+    Returns:
+        vertices (n, P, 2) NaN-padded, counts (n,).
+    """
+    pts = np.asarray(points, dtype=float)
+    n, npt, _ = pts.shape
+    verts = np.full((n, npt, 2), np.nan)
+    counts = np.zeros(n, dtype=np.int64)
+    ii, jj = np.nonzero(~np.eye(npt, dtype=bool))
+    for s in range(0, n, _HULL_CHUNK):
+        p = pts[s : s + _HULL_CHUNK]
+        present = np.isfinite(p[..., 0])
+        a, b = p[:, ii], p[:, jj]  # (m, E, 2)
+        e = b - a
+        rel = p[:, None, :, :] - a[:, :, None, :]  # (m, E, P, 2)
+        cr = e[..., None, 0] * rel[..., 1] - e[..., None, 1] * rel[..., 0]
+        scale = np.hypot(e[..., 0], e[..., 1])
+        left = ~(cr < -1e-9 * np.maximum(scale[..., None], 1e-300))  # NaN (absent) counts as left
+        edge = present[:, ii] & present[:, jj] & (scale > _EPS) & left.all(axis=2)
+        vmask = np.zeros(present.shape, dtype=bool)
+        for k in range(npt):  # P is small (<= 8 for two feet)
+            vmask[:, k] = edge[:, ii == k].any(axis=1)
+        single = present.sum(axis=1) >= 1
+        lone = single & ~vmask.any(axis=1)  # all points coincide: one point
+        if lone.any():
+            first = np.argmax(present, axis=1)
+            vmask[lone, first[lone]] = True
+        cnt = vmask.sum(axis=1)
+        q = np.where(vmask[..., None], p, np.nan)
+        with np.errstate(invalid="ignore"):
+            centre = np.nanmean(q, axis=1) if q.size else q[:, 0]
+        ang = np.arctan2(q[..., 1] - centre[:, None, 1], q[..., 0] - centre[:, None, 0])
+        ang = np.where(vmask, ang, np.inf)
+        order = np.argsort(ang, axis=1, kind="stable")
+        hull = np.take_along_axis(q, order[..., None], axis=1)
+        # drop vertices collinear with their neighbours (and repeated points) on hulls with an area
+        idx = np.arange(npt)[None, :]
+        c = np.maximum(cnt[:, None], 1)
+        prev = np.take_along_axis(hull, ((idx - 1) % c)[..., None], axis=1)
+        nxt = np.take_along_axis(hull, ((idx + 1) % c)[..., None], axis=1)
+        d1, d2 = hull - prev, nxt - hull
+        turn = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+        size = np.hypot(d1[..., 0], d1[..., 1]) * np.hypot(d2[..., 0], d2[..., 1])
+        keep = (idx < cnt[:, None]) & ((cnt[:, None] < 3) | (turn > 1e-9 * size))
+        keep &= (cnt[:, None] < 3) | (np.hypot(d1[..., 0], d1[..., 1]) > _EPS)
+        flat = (cnt >= 3) & (keep.sum(axis=1) < 3)  # all points on one line: keep its two ends
+        if flat.any():
+            h = hull[flat]
+            dist = np.hypot(*(h[:, :, None, :] - h[:, None, :, :]).transpose(3, 0, 1, 2))
+            dist = np.where(np.isfinite(dist), dist, -1.0).reshape(len(h), -1)
+            i1, i2 = np.divmod(np.argmax(dist, axis=1), npt)
+            kf = np.zeros((len(h), npt), dtype=bool)
+            kf[np.arange(len(h)), i1] = True
+            kf[np.arange(len(h)), i2] = True
+            keep[flat] = kf
+        order2 = np.argsort(~keep, axis=1, kind="stable")
+        hull = np.where(keep[..., None], hull, np.nan)
+        verts[s : s + _HULL_CHUNK] = np.take_along_axis(hull, order2[..., None], axis=1)
+        counts[s : s + _HULL_CHUNK] = keep.sum(axis=1)
+    return verts, counts
+
+
+def support_polygon(
+    robot: RobotModel,
+    q: np.ndarray,
+    base: np.ndarray | None = None,
+    wrenches: dict[str, np.ndarray] | None = None,
+    *,
+    fz_min: float = CONTACT_FZ_N,
+    height_tol: float = CONTACT_HEIGHT_M,
+    floor_z: float = 0.0,
+    foot: str = "rsole",
+) -> SupportPolygon:
+    """Support polygon per sample: convex hull of the sole corners in contact, projected on the floor.
+
+    Contact: a sole whose F/T sensor is in ``wrenches`` is in contact (all four corners) when its world
+    vertical force exceeds ``fz_min`` [N]; otherwise each corner is in contact when it is less than
+    ``height_tol`` [m] above ``floor_z`` (a tilted foot contributes its touching edge).
+    """
+    from impactlog.kinematics import frame_pose
+
+    q2, b2, _ = _inputs(robot, q, base, foot)
+    n = len(q2)
+    forces = {}
+    if wrenches:
+        cops = foot_cops(robot, q2, b2, wrenches, fz_min=fz_min, floor_z=floor_z)
+        forces = {k: v for k, v in cops.items() if k.endswith("/fz")}
+    pts = []
+    contact = {}
+    for sole in robot.soles.values():
+        pose = frame_pose(robot, sole.frame, q2, b2)
+        world = np.einsum("nij,kj->nki", pose[:, :3, :3], sole.corners) + pose[:, None, :3, 3]
+        if f"{sole.name}/fz" in forces:
+            on = np.broadcast_to((forces[f"{sole.name}/fz"] > fz_min)[:, None], (n, len(sole.corners)))
+        else:
+            on = world[..., 2] - floor_z < height_tol
+        pts.append(np.where(on[..., None], world[..., :2], np.nan))
+        contact[sole.name] = on.any(axis=1)
+    allp = np.concatenate(pts, axis=1) if pts else np.full((n, 0, 2), np.nan)
+    verts, counts = convex_hulls(allp)
+    return SupportPolygon(verts, counts, contact)
+
+
+def zmp_margin(point_xy: np.ndarray, polygon: SupportPolygon | np.ndarray) -> np.ndarray:
+    """Signed distance (n,) [m] from points to the support polygon: positive inside (distance to the
+    nearest edge), zero on the boundary, negative outside (minus the distance to the polygon); NaN where
+    there is no polygon or the point is NaN.
+
+    Args:
+        point_xy: (n, 2) or (n, 3) points (only x, y are used).
+        polygon: a :class:`SupportPolygon` with n samples, or one (k, 2) polygon for all points (its
+            convex hull is used).
+    """
+    p = np.asarray(point_xy, dtype=float)
+    p = p[None] if p.ndim == 1 else p
+    p = p[:, :2]
+    n = len(p)
+    if isinstance(polygon, SupportPolygon):
+        if len(polygon) != n:
+            raise ModelError(f"zmp_margin: {n} points but the polygon has {len(polygon)} samples")
+        verts, counts = polygon.vertices, polygon.counts
+    else:
+        poly = np.asarray(polygon, dtype=float)
+        if poly.ndim != 2 or poly.shape[1] < 2:
+            raise ModelError(f"zmp_margin: expected a (k, 2) polygon, found shape {poly.shape}")
+        v1, c1 = convex_hulls(poly[None, :, :2])
+        verts = np.broadcast_to(v1, (n, *v1.shape[1:]))
+        counts = np.broadcast_to(c1, (n,))
+    out = np.full(n, np.nan)
+    kmax = verts.shape[1]
+    for s in range(0, n, _HULL_CHUNK * 4):
+        sl = slice(s, min(n, s + _HULL_CHUNK * 4))
+        v, c, x = verts[sl], counts[sl], p[sl]
+        if kmax == 0:
+            continue
+        idx = np.arange(kmax)[None, :]
+        nxt = np.where(c[:, None] > 0, (idx + 1) % np.maximum(c[:, None], 1), 0)
+        valid = idx < c[:, None]
+        a = v
+        b = np.take_along_axis(v, nxt[..., None], axis=1)
+        e = b - a
+        length = np.hypot(e[..., 0], e[..., 1])
+        rel = x[:, None, :] - a
+        real_edge = valid & (length > _EPS)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            line = (e[..., 0] * rel[..., 1] - e[..., 1] * rel[..., 0]) / length
+            t = np.clip((rel * e).sum(-1) / (length**2), 0.0, 1.0)
+        t = np.where(real_edge, t, 0.0)
+        near = a + t[..., None] * e
+        seg = np.hypot(x[:, None, 0] - near[..., 0], x[:, None, 1] - near[..., 1])
+        seg = np.where(valid, seg, np.inf)
+        area = c >= 3
+        inside = area & np.all(np.where(real_edge, line >= 0, True), axis=1)
+        line_min = np.min(np.where(real_edge, line, np.inf), axis=1)
+        res = np.where(inside, line_min, -np.min(seg, axis=1))
+        res = np.where(c > 0, res, np.nan)
+        out[sl] = res
+    return out

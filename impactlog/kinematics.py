@@ -425,8 +425,9 @@ def differentiate(t_s: np.ndarray, x: np.ndarray, *, cutoff_hz: float | None = N
 
     Second-order central differences (``np.gradient``, exact for quadratics, non-uniform times allowed),
     one-sided second order at the ends. With ``cutoff_hz`` the samples are first low-pass filtered
-    with a zero-phase 4th-order Butterworth filter (``scipy.signal.filtfilt``; needs uniform sampling
-    within 1 %). ``order`` 2 gives the second derivative (differences applied twice).
+    with a zero-phase 4th-order Butterworth filter (``scipy.signal.filtfilt``, odd extension over three
+    cutoff periods; needs uniform sampling within 1 %); the first and last ~2 / cutoff_hz seconds carry
+    edge transients. ``order`` 2 gives the second derivative (differences applied twice).
 
     Raises:
         ModelError: fewer than 3 samples, times not increasing, non-uniform times with a cutoff.
@@ -448,8 +449,9 @@ def differentiate(t_s: np.ndarray, x: np.ndarray, *, cutoff_hz: float | None = N
         if not 0 < cutoff_hz < nyq:
             raise ModelError(f"differentiate: cutoff {cutoff_hz} Hz must be in (0, {nyq:g}) Hz (Nyquist)")
         b, a = butter(4, cutoff_hz / nyq)
-        if len(y) > 3 * max(len(a), len(b)):
-            y = filtfilt(b, a, y, axis=0)
+        # odd extension over 3 periods of the cutoff; the ends (about 2 / cutoff_hz) stay less exact
+        pad = min(len(y) - 1, max(3 * max(len(a), len(b)), int(round(3.0 / (cutoff_hz * h)))))
+        y = filtfilt(b, a, y, axis=0, padlen=pad)
     for _ in range(order):
         y = np.gradient(y, t, axis=0, edge_order=2)
     return y

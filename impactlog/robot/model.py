@@ -302,6 +302,8 @@ class RobotModel:
     def configuration(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
         """Pinocchio configurations (n, nq) from canonical joints (n, nj) and base poses (n, 7).
 
+        The base quaternion is normalised; continuous joints become (cos, sin) pairs.
+
         ``base`` None: the right sole flat at its half-sitting place (:func:`kinematics.base_from_feet`).
         A 1-D ``q`` gives a 1-D result.
         """
@@ -318,6 +320,10 @@ class RobotModel:
                 raise ModelError(f"base has {len(b2)} samples but q has {len(q2)}")
         out = np.zeros((len(q2), self.nq))
         out[:, :7] = b2
+        norm = np.linalg.norm(b2[:, 3:7], axis=1)
+        if np.any(norm < 1e-12):
+            raise ModelError(f"base quaternion of zero norm at sample {int(np.argmin(norm))} (expected qx qy qz qw)")
+        out[:, 3:7] /= norm[:, None]
         plain = ~self._continuous
         out[:, self._qidx[plain]] = q2[:, plain]
         if self._continuous.any():
