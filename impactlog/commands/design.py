@@ -1,0 +1,135 @@
+"""``impactlog design TASK.toml -o OUTDIR [--json] [--force]``: design an impact motion and export it.
+
+Writes ``OUTDIR/<task>.trial`` (the store), ``<task>.pos .waist .zmp .hip`` (hrpsys SequencePlayer),
+``<task>.seq`` (Choreonoid), ``<task>.mcap`` and the Rerun preview ``<task>.rrd`` (``design``
+blueprint). Rerun's flags (``--connect``, ``--serve``, ``--save FILE``, ``--stdout``) send the preview
+there instead; ``--headless`` skips it. A motion that breaks a limit is written only with ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+import rerun as rr
+
+from impactlog.design import export, load_task
+from impactlog.design.motion import Design, design
+from impactlog.errors import DesignError
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``impactlog design``."""
+    p = sub.add_parser(
+        "design",
+        help="design an impact motion from a TOML task file and export it",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("task", metavar="TASK.toml", help="the task file (see examples/nailing.toml)")
+    p.add_argument("-o", "--out", metavar="OUTDIR", required=True, help="output directory")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--force", action="store_true", help="write the motion even if it breaks a limit")
+    p.add_argument("--robot", metavar="MODEL", default=None, help="robot model (overrides the task's 'robot')")
+    p.add_argument(
+        "--adjust-start",
+        action="store_true",
+        help="move the impact joints' start angles into their feasible bands (as impact.adjust_start = true)",
+    )
+    p.add_argument(
+        "--outputs",
+        default=",".join(export.OUTPUTS),
+        help=f"comma-separated outputs to write (default: all of {','.join(export.OUTPUTS)})",
+    )
+    rr.script_add_args(p)
+    p.set_defaults(func=run)
+
+
+def _wants_sink(args: argparse.Namespace) -> bool:
+    return bool(
+        getattr(args, "stdout", False)
+        or getattr(args, "serve", False)
+        or getattr(args, "connect", False)
+        or getattr(args, "save", None) is not None
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Design, check, write, print."""
+    task = load_task(args.task)
+    robot = None
+    if args.robot:
+        from impactlog.robot import load_robot
+
+        robot = load_robot(args.robot)
+    d = design(task, robot=robot, adjust_start=True if args.adjust_start else None)
+    outputs = tuple(o.strip() for o in args.outputs.split(",") if o.strip())
+    if getattr(args, "headless", False):
+        outputs = tuple(o for o in outputs if o != "rrd")
+    if d.violations and not args.force:
+        if args.json:
+            print(json.dumps(d.summary(), indent=2, allow_nan=False, default=_json_default))
+        lines = "; ".join(v.message for v in d.violations[:8])
+        more = f" (and {len(d.violations) - 8} more)" if len(d.violations) > 8 else ""
+        raise DesignError(
+            f"task '{task.name}': the motion breaks {len(d.violations)} limit(s): {lines}{more}; "
+            f"nothing written (use --force to write it anyway)"
+        )
+    recording = None
+    where = ""
+    if "rrd" in outputs and _wants_sink(args):
+        from impactlog import blueprints
+        from impactlog.commands.view import open_sink
+
+        recording, where = open_sink(
+            args, recording_id=f"design-{task.name}", blueprint=blueprints.get("design"),
+            fallback_save=f"{args.out}/{task.name}.rrd",
+        )  # fmt: skip
+    res = export.write_outputs(d, args.out, outputs=outputs, recording=recording)
+    if recording is not None:
+        recording.flush()
+    if args.json:
+        s = d.summary(files=res.files)
+        s["skipped_outputs"] = res.skipped
+        print(json.dumps(s, indent=2, allow_nan=False, default=_json_default))
+    else:
+        print(report(d))
+        for f in res.files:
+            print(f"wrote {f}")
+        for name, why in res.skipped.items():
+            print(f"skipped {name}: {why}", file=sys.stderr)
+        if where:
+            print(f"preview: {where}")
+    return 0
+
+
+def _json_default(x: Any) -> Any:
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    return str(x)
+
+
+def report(d: Design) -> str:
+    """A human-readable report of a design."""
+    lines = [
+        f"task {d.task.name}: {d.trial.duration_s:.3f} s at {d.task.rate_hz:g} Hz, impact at {d.impact_time_s:.3f} s",
+        f"tool speed at impact {d.tool_speed_at_impact_mps:.3f} m/s along the impact direction; "
+        f"tool {d.tool_position_error_m * 1000:.3f} mm from its target",
+        f"minimum ZMP margin {d.min_zmp_margin_m * 1000:.1f} mm",
+        "impact joints:  dq_impact [rad/s]  ti [s]  peak |dq| / limit [rad/s]",
+    ]
+    for j in d.joints:
+        if j.name in d.impact_joints:
+            ti = "rest" if j.t_rise_s is None else f"{j.t_rise_s:.3f}"
+            lines.append(
+                f"  {j.name:<14} {j.dq_impact:+8.3f}  {ti:>6}  {j.peak_velocity:6.3f} / {j.velocity_limit:.3f}"
+            )
+    for n in d.notes:
+        lines.append(f"note: {n}")
+    for v in d.violations:
+        lines.append(f"LIMIT: {v.message}")
+    if not d.violations:
+        lines.append("all limits respected")
+    return "\n".join(lines)

@@ -1,0 +1,139 @@
+"""Outputs of a designed motion: the store, hrpsys SequencePlayer files, Choreonoid .seq, MCAP, Rerun.
+
+The file formats are the parsers' (``impactlog.parsers.write``); the preview is the streamer's
+(``impactlog.stream.stream_trials``) with the ``design`` blueprint. Nothing here knows a format.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from impactlog import names
+from impactlog.design.motion import Design
+from impactlog.errors import DesignError, FormatError, ImpactlogError
+from impactlog.store import Signal, Trial
+
+OUTPUTS = ("trial", "hrpsys-seq", "choreonoid-seq", "ros2-mcap", "rrd")
+"""Every output ``write_outputs`` can produce, by name."""
+
+
+@dataclass
+class Outputs:
+    """What ``write_outputs`` wrote.
+
+    Attributes:
+        files: paths written (a trial directory counts as one path).
+        skipped: output name -> why it was not written (a writer that is not available...).
+    """
+
+    files: list[Path] = field(default_factory=list)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+
+def pattern_trial(d: Design) -> Trial:
+    """The signals an hrpsys SequencePlayer pattern holds: ``q`` (.pos), ``base`` (.waist), ``zmp_ref``
+    (.zmp, written in the base-link frame by the parsers' writer) and ``hip`` (.hip: base roll pitch yaw).
+
+    Note that hrpsys ``loadPattern`` ignores ``.waist`` when ``.hip`` exists; both are written because
+    other loaders (Choreonoid's HRPSYS-SEQ-FILE-SET import) read ``.hip``.
+    """
+    tr = d.trial
+    base = tr[names.BASE]
+    x, y, z, w = (base.values[:, k] for k in (3, 4, 5, 6))
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    hip = Signal("hip", base.t_ns, np.column_stack([roll, pitch, yaw]), ("r", "p", "y"), unit="rad", frame="world")
+    return tr.with_signals([tr[names.Q], base, tr[names.ZMP_REF], hip])
+
+
+def write_outputs(
+    d: Design,
+    out_dir: str | os.PathLike[str],
+    *,
+    basename: str | None = None,
+    outputs: tuple[str, ...] = OUTPUTS,
+    recording: Any = None,
+) -> Outputs:
+    """Write the designed motion into ``out_dir``.
+
+    Args:
+        d: the design.
+        out_dir: output directory (created).
+        basename: file stem (default: the task name).
+        outputs: which of ``OUTPUTS`` to write.
+        recording: a Rerun RecordingStream to stream the preview into instead of ``<basename>.rrd``.
+
+    Returns:
+        The files written and the outputs skipped with the reason (a writer not available in this
+        installation is skipped, not fatal).
+
+    Raises:
+        DesignError: an unknown output name.
+    """
+    bad = [o for o in outputs if o not in OUTPUTS]
+    if bad:
+        raise DesignError(f"unknown output(s) {', '.join(bad)}; expected some of: {', '.join(OUTPUTS)}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = basename or d.task.name
+    res = Outputs()
+    from impactlog import parsers
+
+    if "trial" in outputs:
+        res.files.append(d.trial.save(out / f"{stem}.trial"))
+    if "hrpsys-seq" in outputs:
+        try:
+            res.files += parsers.write(pattern_trial(d), out / stem, format="hrpsys-seq")
+        except FormatError as exc:
+            res.skipped["hrpsys-seq"] = str(exc)
+    for name, ext in (("choreonoid-seq", "seq"), ("ros2-mcap", "mcap")):
+        if name in outputs:
+            try:
+                res.files += parsers.write(d.trial, out / f"{stem}.{ext}", format=name)
+            except FormatError as exc:  # a writer not built into this installation
+                res.skipped[name] = str(exc)
+    if "rrd" in outputs:
+        try:
+            res.files += preview(d, out / f"{stem}.rrd", recording=recording)
+        except ImpactlogError as exc:
+            res.skipped["rrd"] = str(exc)
+    return res
+
+
+def preview(d: Design, path: str | os.PathLike[str] | None = None, *, recording: Any = None) -> list[Path]:
+    """The Rerun preview with the ``design`` blueprint: into ``recording`` if given, else the file ``path``.
+
+    Returns:
+        ``[path]`` when a file was written, else ``[]``.
+    """
+    import rerun as rr
+
+    from impactlog import blueprints
+    from impactlog.stream import stream_trials
+
+    bp = blueprints.get("design")
+    if recording is not None:
+        stream_trials([d.trial], recording=recording)
+        return []
+    if path is None:
+        raise DesignError("preview: give a .rrd path or a recording")
+    p = Path(path)
+    tmp = p.with_name(f".{p.name}.{os.getpid()}.part")
+    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=f"design-{d.task.name}")
+    try:
+        rec.save(str(tmp), default_blueprint=bp)
+        stream_trials([d.trial], recording=rec)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, p)
+    except BaseException:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise
+    return [p]
