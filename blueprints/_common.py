@@ -21,7 +21,7 @@ def time_panel(speed: float = DEFAULT_SPEED) -> rrb.TimePanel:
     """The time panel on the ``time`` timeline, paused, at ``speed`` × real time (0.125 = 1/8 slow motion)."""
     if not speed > 0:
         raise ViewerError(f"playback speed must be > 0 (1.0 = real time, 0.125 = 1/8), found {speed}")
-    return rrb.TimePanel(timeline=E.TIMELINE, playback_speed=float(speed), play_state="paused", state="expanded")
+    return rrb.TimePanel(timeline=E.TIMELINE, playback_speed=float(speed), play_state="paused", state="collapsed")
 
 
 def trail(seconds: float = E.TRAIL_S) -> rrb.VisibleTimeRange:
@@ -38,7 +38,7 @@ def floor_trails(seconds: float = E.TRAIL_S) -> dict[str, rrb.VisibleTimeRanges]
     return {p: rrb.VisibleTimeRanges(trail(seconds)) for p in (E.ZMP_FT, E.ZMP_MULTIBODY, E.ZMP_LOGGED, E.GCOM)}
 
 
-def side_eye(distance: float = 2.1, height: float = 1.0) -> rrb.EyeControls3D:
+def side_eye(distance: float = 1.9, height: float = 1.05) -> rrb.EyeControls3D:
     """Camera in front-left of a robot standing at the origin, looking at its waist."""
     return rrb.EyeControls3D(
         position=[distance * 0.75, -distance * 0.66, height], look_target=[0.15, 0.0, 0.75], eye_up=[0.0, 0.0, 1.0]

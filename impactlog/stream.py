@@ -55,6 +55,10 @@ MOTION_THRESHOLD_RAD = 0.005
 """A joint has started to move once it is this far from its initial angle [rad] (for alignment)."""
 EVENT_MARKER_S = 0.15
 """How long an event marker stays visible after an instantaneous event [s]."""
+EVENT_MARKER_MAX_S = 0.25
+"""Events up to this long (impacts) get a marker in the 3-D views; longer ones (phases) only a lane [s]."""
+ZMP_CUTOFF_HZ = 15.0
+"""Low-pass cutoff before differentiating measured joints for the multibody ZMP [Hz]."""
 
 # component colours: one hue per sensor; x, y, z of its force/torque as dark, mid, light shades
 SENSOR_HUES = {"rfsensor": 0.03, "lfsensor": 0.13, "rhsensor": 0.83, "lhsensor": 0.52}
@@ -221,7 +225,7 @@ def stream_trials(
         _stream_floor(ctx, measured, m)
         d = None
         if designed is not None:
-            d = _motion(ctx, designed, "designed")
+            d = _motion(ctx, designed, "designed", signal=_joint_signal(designed))
             robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, tuple(int(c) for c in ghost_rgba))
             _stream_zmp_designed(ctx, d)
         elif "q_ref" in measured:
@@ -235,7 +239,7 @@ def stream_trials(
         _stream_other(ctx, measured)
     else:
         assert designed is not None
-        d = _motion(ctx, designed, "designed")
+        d = _motion(ctx, designed, "designed", signal=_joint_signal(designed))
         robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, None)  # alone: drawn solid
         _stream_floor(ctx, designed, d)
         _stream_joints(ctx, None, d)
@@ -268,7 +272,7 @@ def align_offset_ns(measured: Trial, designed: Trial, *, threshold_rad: float = 
     Raises:
         ViewerError: no joint in common, or one of the motions never moves.
     """
-    des = designed[names.Q]
+    des = designed.get(names.Q) or designed[names.Q_REF]
     ref = measured.get(names.Q_REF) or measured[names.Q]
     common = [c for c in des.columns if c in ref.columns]
     if not common:
@@ -296,9 +300,10 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
 
     Args:
         trials: the trials of one recording.
-        out: the ``.rrd`` path.
-        args: optional argparse namespace with ``blueprint``, ``speed``, ``design_offset``,
-            ``force_scale``, ``torque_scale``, ``robot`` (missing attributes take the defaults).
+        out: the ``.rrd`` path; its stem is the recording id.
+        args: optional argparse namespace with ``blueprint``, ``speed``, ``design`` (a designed
+            motion to add as the ghost), ``design_offset``, ``force_scale``, ``torque_scale``,
+            ``robot`` (missing attributes take the defaults).
     """
     from impactlog import blueprints
 
@@ -308,12 +313,17 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
         speed=float(getattr(args, "speed", None) or blueprints.DEFAULT_SPEED),
     )
     robot = _robot_arg(getattr(args, "robot", None))
+    trials = list(trials)
+    if getattr(args, "design", None):
+        from impactlog.commands.view import load_design
+
+        trials.append(load_design(args.design, getattr(args, "robot", None)))
     tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
     rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=out.stem)
     try:
         rec.save(str(tmp), default_blueprint=bp)
         stream_trials(
-            list(trials),
+            trials,
             recording=rec,
             robot=robot,
             design_offset_s=getattr(args, "design_offset", None),
@@ -328,6 +338,69 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
         tmp.unlink(missing_ok=True)
         raise
     return out
+
+
+def _convert_one(path: str, out: str, args: Any) -> str:
+    """One input -> one ``.rrd`` (a worker of ``convert_each_to_rrd``)."""
+    from impactlog.commands.common import open_input
+
+    trial = open_input(path, robot=getattr(args, "robot", None), lenient=bool(getattr(args, "lenient", False)))
+    return str(convert_to_rrd([trial], out, args))
+
+
+def convert_each_to_rrd(inputs: Sequence[str], out: str | Path, args: Any = None, *, jobs: int = 1) -> list[Path]:
+    """Convert every input (a log or a trial directory) to its own recording.
+
+    Args:
+        inputs: the inputs, one recording each (recording id = the input's file stem).
+        out: a directory (created): one ``<stem>.rrd`` per input; or a ``.rrd`` path: every
+            recording merged into that one file (``rerun rrd merge``; the viewer lists them).
+        args: the options of ``convert_to_rrd``.
+        jobs: worker processes (inputs are independent).
+
+    Raises:
+        ViewerError: two inputs with the same stem, or the merge fails (its message is included).
+    """
+    import subprocess
+    import tempfile
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm import tqdm
+
+    out = Path(out)
+    merged = out.suffix == ".rrd"
+    stems = [Path(str(p).rstrip("/")).name.split(".")[0] or "recording" for p in inputs]
+    dupes = sorted({s for s in stems if stems.count(s) > 1})
+    if dupes:
+        raise ViewerError(f"inputs with the same name would write the same recording: {', '.join(dupes)}")
+    with tempfile.TemporaryDirectory(prefix="impactlog-rrd-", dir=out.parent if merged else None) as tmp:
+        target = Path(tmp) if merged else out
+        target.mkdir(parents=True, exist_ok=True)
+        outs = [str(target / f"{s}.rrd") for s in stems]
+        bar = tqdm(total=len(inputs), unit="file", disable=len(inputs) < 2, desc="rrd")
+        if jobs > 1 and len(inputs) > 1:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futures = [pool.submit(_convert_one, str(p), o, args) for p, o in zip(inputs, outs, strict=True)]
+                for f in futures:
+                    f.result()
+                    bar.update()
+        else:
+            for p, o in zip(inputs, outs, strict=True):
+                _convert_one(str(p), o, args)
+                bar.update()
+        bar.close()
+        if not merged:
+            return [Path(o) for o in outs]
+        import rerun_cli
+
+        exe = Path(rerun_cli.__file__).parent / "rerun"
+        part = out.with_name(f".{out.name}.{os.getpid()}.part")
+        res = subprocess.run([str(exe), "rrd", "merge", *outs, "-o", str(part)], capture_output=True, text=True)
+        if res.returncode != 0:
+            part.unlink(missing_ok=True)
+            raise ViewerError(f"rerun rrd merge failed for {out}: {res.stderr.strip().splitlines()[-1:]}")
+        os.replace(part, out)
+        return [out]
 
 
 # --- selection and alignment ---------------------------------------------------------------------
@@ -347,7 +420,7 @@ def _pick(trials: Trial | Sequence[Trial], design: Trial | None) -> tuple[Trial 
             f"stream the others into their own recordings"
         )
     for t in items:
-        if names.Q not in t:
+        if names.Q not in t and not (t.role == names.ROLE_DESIGNED and names.Q_REF in t):
             raise ViewerError(
                 f"a {t.role} trial needs joint angles '{names.Q}' to draw the robot; it has: "
                 f"{', '.join(t.signals) or '(none)'} ({', '.join(t.sources) or 'in memory'})"
@@ -382,6 +455,11 @@ class _Motion:
     present: tuple[bool, ...]  # per robot joint: was it in the trial?
 
 
+def _joint_signal(trial: Trial) -> str:
+    """``q``, or for a designed motion that only has the command, ``q_ref``."""
+    return names.Q if names.Q in trial else names.Q_REF
+
+
 def _motion(ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q) -> _Motion:
     from impactlog import kinematics
 
@@ -405,7 +483,7 @@ def _motion(ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q) -> _M
             f"{label}: {len(missing)} joints not in '{signal}' held at 0 rad: {', '.join(missing[:6])}"
             f"{'...' if len(missing) > 6 else ''}"
         )
-    if names.BASE in trial and signal == names.Q:
+    if names.BASE in trial:
         base = trial[names.BASE].select(names.POSE_COLUMNS).resample(sig.t_ns, method="linear").values
         bad = np.isnan(base).any(axis=1)
         if bad.any():  # outside the base signal's span: hold its ends
@@ -812,7 +890,7 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
             f"ZMP from F/T needs every foot sensor ({', '.join(foot_sensors)}); found {', '.join(wrenches)}"
         )
     if t.shape[0] > 4 and (fn := _dyn(ctx, "zmp_multibody")):
-        zmps["multibody"] = np.asarray(fn(robot, m.t_ns / names.NS_PER_S, m.q, m.base))
+        zmps["multibody"] = np.asarray(fn(robot, m.t_ns / names.NS_PER_S, m.q, m.base, cutoff_hz=_cutoff(m)))
         _points(ctx, E.ZMP_MULTIBODY, t, zmps["multibody"], ZMP_COLORS["multibody"], 0.012, "ZMP (multibody)")
     logged = trial.get(names.ZMP)
     if logged is not None and logged.frame in ("", "world") and all(c in logged.columns for c in names.XYZ):
@@ -891,6 +969,18 @@ def _per_sample_polygons(polygon: Any, n: int) -> list[np.ndarray]:
     if len(polys) != n:
         raise ViewerError(f"support_polygon returned {len(polys)} hulls for {n} samples")
     return polys
+
+
+def _cutoff(m: _Motion) -> float | None:
+    """The low-pass cutoff for a measured motion's multibody ZMP (None for a designed one, or when the
+    sampling is not uniform enough or too slow to filter)."""
+    if m.label != "measured" or m.t_ns.shape[0] < 16:
+        return None
+    dt = np.diff(m.t_ns)
+    h = float(np.median(dt))
+    if np.max(np.abs(dt - h)) > 0.01 * h or 0.5 * names.NS_PER_S / h <= ZMP_CUTOFF_HZ:
+        return None
+    return ZMP_CUTOFF_HZ
 
 
 def _stream_zmp_designed(ctx: _Ctx, d: _Motion) -> None:
@@ -997,24 +1087,25 @@ def _stream_events(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         columns=rr.TextLog.columns(text=[f"{lab} ({d * 1e3:.1f} ms)" for lab, d in zip(labels, dur, strict=True)]),
     )
     ctx.entities[E.EVENT_LOG] = ev.rows
-    # markers at the tool (else at the GCoM height of the waist): shown from the start to the end of the event
+    # markers at the tool (else at the base) for the short events (impacts), from their start to their end
+    short = np.flatnonzero(dur <= EVENT_MARKER_MAX_S)
+    if short.size == 0:
+        return
     tools = list(ctx.robot.tools.values())
-    q, base = _on_clock(m, t0)
-    if tools:
-        pos = kinematics.frame_pose(ctx.robot, tools[0].frame, q, base)[:, :3, 3]
-    else:
-        pos = base[:, :3]
-    t_end = t0 + np.maximum(np.round(dur * names.NS_PER_S).astype(np.int64), int(EVENT_MARKER_S * names.NS_PER_S))
-    mt = np.concatenate([t0, t_end])
+    q, base = _on_clock(m, t0[short])
+    pos = kinematics.frame_pose(ctx.robot, tools[0].frame, q, base)[:, :3, 3] if tools else base[:, :3]
+    shown_ns = np.maximum(np.round(dur[short] * names.NS_PER_S).astype(np.int64), int(EVENT_MARKER_S * names.NS_PER_S))
+    mt = np.concatenate([t0[short], t0[short] + shown_ns])
     order = np.argsort(mt, kind="stable")
-    pts = np.concatenate([pos, np.full_like(pos, np.nan)])[order]
-    show = np.concatenate([np.ones(ev.rows, bool), np.zeros(ev.rows, bool)])[order]
-    lab = np.array(labels + labels, dtype=object)[order]
-    ctx.rec.log(E.EVENT_MARKERS, rr.Points3D.from_fields(colors=[EVENT_COLOR], radii=0.03), static=True)
+    show = np.concatenate([np.ones(short.size, bool), np.zeros(short.size, bool)])[order]
+    idx = np.concatenate([np.arange(short.size), np.arange(short.size)])[order][show]
+    ctx.rec.log(E.EVENT_MARKERS, rr.Points3D.from_fields(colors=[EVENT_COLOR], radii=0.025), static=True)
     ctx.rec.send_columns(
         E.EVENT_MARKERS,
         indexes=ctx.index(mt[order]),
-        columns=rr.Points3D.columns(positions=pts[show], labels=list(lab[show])).partition(show.astype(int)),
+        columns=rr.Points3D.columns(positions=pos[idx], labels=[labels[short[i]] for i in idx]).partition(
+            show.astype(int)
+        ),
     )
     ctx.entities[E.EVENT_MARKERS] = int(mt.shape[0])
 

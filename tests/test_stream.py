@@ -12,13 +12,12 @@ import rerun as rr
 from rerun.chunk import RrdReader
 from rerun.urdf import UrdfTree
 
-from impactlog import blueprints, dynamics, kinematics
+from impactlog import blueprints, dynamics, kinematics, names
 from impactlog import entities as E
-from impactlog import names
 from impactlog.errors import ViewerError
 from impactlog.robot import load_robot
 from impactlog.store import Signal, Trial
-from impactlog.stream import StreamSummary, align_offset_ns, convert_to_rrd, stream_trials
+from impactlog.stream import ZMP_CUTOFF_HZ, StreamSummary, align_offset_ns, convert_to_rrd, stream_trials
 
 N = 150  # samples of the measured trial
 DT_NS = 4_000_000  # 250 Hz
@@ -193,7 +192,7 @@ def test_link_poses_in_the_file_equal_kinematics(robot, streamed, contents):
 
 
 def test_force_and_torque_arrows_equal_scaled_world_wrenches(robot, streamed, contents):
-    """Arrow vectors are the sensor wrench rotated to the world and scaled; tails (hands) / heads (feet) at the sensor."""
+    """Arrows are the sensor wrench rotated to the world and scaled; tail (hands) or head (feet) at the sensor."""
     summary, _, measured, _ = streamed
     _, temporal = contents
     q = measured["q"].values
@@ -223,7 +222,10 @@ def test_floor_points_equal_dynamics(robot, streamed, contents):
     q = measured["q"].values
     base = kinematics.base_from_feet(robot, q)
     t_s = measured["q"].t_s
-    expected = {E.GCOM: dynamics.gcom(robot, q, base), E.ZMP_MULTIBODY: dynamics.zmp_multibody(robot, t_s, q, base)}
+    expected = {
+        E.GCOM: dynamics.gcom(robot, q, base),
+        E.ZMP_MULTIBODY: dynamics.zmp_multibody(robot, t_s, q, base, cutoff_hz=ZMP_CUTOFF_HZ),
+    }
     if hasattr(dynamics, "zmp_from_wrenches"):
         feet = {s: measured[names.wrench(s)].values for s in names.FOOT_SENSORS}
         expected[E.ZMP_FT] = dynamics.zmp_from_wrenches(robot, q, base, feet)

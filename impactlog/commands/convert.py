@@ -29,6 +29,12 @@ def run(args: argparse.Namespace) -> int:
     """Read the inputs, write OUT, print what was written."""
     from impactlog import parsers
 
+    if getattr(args, "each", False):  # one recording per input (stream helper): OUT dir or merged .rrd
+        from impactlog.stream import convert_each_to_rrd
+
+        for p in convert_each_to_rrd(args.inputs, args.output, args, jobs=args.jobs):
+            print(f"wrote {p}")
+        return 0
     with warnings.catch_warnings():  # the notes are printed below; no second copy on stderr
         warnings.simplefilter("ignore", parsers.ParserWarning)
         trial = read_inputs(args.inputs, robot=args.robot, lenient=args.lenient, mapping=args.mapping)
@@ -77,4 +83,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="RobotHardware instance name for --to datalogger (default RobotHardware0)",
     )
     add_input_options(p)
+    from impactlog.commands.view import add_rrd_options  # .rrd options (stream helper)
+
+    add_rrd_options(p)
     p.set_defaults(func=run)

@@ -142,6 +142,32 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_rrd_options(p: argparse.ArgumentParser) -> None:
+    """The ``.rrd`` options of ``impactlog convert``: layout, speed, design, one recording per input, jobs."""
+    p.add_argument(
+        "--blueprint",
+        default=blueprints.DEFAULT,
+        choices=blueprints.names(),
+        help=f".rrd: embedded layout (default {blueprints.DEFAULT})",
+    )
+    p.add_argument("--speed", type=float, default=blueprints.DEFAULT_SPEED, help=".rrd: default playback speed")
+    p.add_argument("--design", metavar="MOTION", default=None, help=".rrd: the designed motion, drawn as a ghost")
+    p.add_argument(
+        "--design-offset",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help=".rrd: shift of the designed motion (default: align the motion starts)",
+    )
+    p.add_argument(
+        "--each",
+        action="store_true",
+        help=".rrd: every INPUT is its own log and recording; OUT a directory (one .rrd each) "
+        "or a .rrd file (all recordings merged into it)",
+    )
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="with --each: N worker processes")
+
+
 def add_view_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``view`` and ``demo``: layout, speed, scales and Rerun's sink flags."""
     p.add_argument(

@@ -1,0 +1,108 @@
+"""``impactlog demo [--save demo.rrd] [--blueprint impact] [--speed X]``: the bundled sample in Rerun.
+
+Opens the sample in ``sample_logs/`` (a simulated hammer blow and the motion it was designed from)
+with the impact layout. Where the samples are not there (an installed wheel), it makes the same
+kind of data on the spot: the shipped robot's joint-space blow (``impactlog.simulate.blow``) run
+through the MuJoCo simulator (``impactlog.simulate``). On a machine with no display it writes
+``demo.rrd`` and says so in one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from impactlog.commands.view import add_view_options, open_sink, stream_args
+from impactlog.names import ROLE_DESIGNED
+from impactlog.store import MANIFEST, Trial, is_trial_dir
+
+SAMPLE_DIR = Path(__file__).resolve().parents[2] / "sample_logs"
+"""``sample_logs/`` of a source checkout (absent from an installed wheel)."""
+
+
+def find_samples(root: Path = SAMPLE_DIR) -> tuple[Path | None, Path | None]:
+    """The sample trial directories: (measured or simulated, designed); None where there is none.
+
+    Trial directories directly in ``root`` or one level below are considered, in name order; one
+    whose name mentions "nail" is preferred for the measured side.
+    """
+    if not root.is_dir():
+        return None, None
+    dirs = sorted(
+        p
+        for p in [*root.iterdir(), *(q for d in root.iterdir() if d.is_dir() for q in d.iterdir())]
+        if p.is_dir() and is_trial_dir(p)
+    )
+    measured, designed = [], []
+    for d in dirs:
+        role = json.loads((d / MANIFEST).read_text()).get("role")
+        (designed if role == ROLE_DESIGNED else measured).append(d)
+    measured.sort(key=lambda p: ("nail" not in p.name.lower(), p.name))
+    return (measured[0] if measured else None), (designed[0] if designed else None)
+
+
+def demo_trials() -> tuple[list[Trial], str]:
+    """The demo's trials and a one-line description of where they come from."""
+    measured, designed = find_samples()
+    if measured is not None:
+        trials = [Trial.load(measured)] + ([Trial.load(designed)] if designed is not None else [])
+        shown = ", ".join(str(p.relative_to(SAMPLE_DIR.parent)) for p in (measured, designed) if p is not None)
+        return trials, f"sample: {shown}"
+    from impactlog.robot import load_robot
+    from impactlog.simulate import NailScene, SimulationOptions, simulate
+    from impactlog.simulate.blow import simple_blow
+
+    robot = load_robot()
+    blow = simple_blow(robot)
+    sim = simulate(
+        robot,
+        blow.motion,
+        scene=NailScene(nail_point=blow.nail_point),
+        options=SimulationOptions(blows=1, progress=False),
+    )
+    sim.sources = ["impactlog.simulate (simple_blow, 1 blow)"]
+    blow.motion.sources = ["impactlog.simulate.blow.simple_blow"]
+    return [sim, blow.motion], "no sample_logs/: simulated the shipped robot's hammer blow (impactlog.simulate) instead"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Stream the demo trials to the viewer (or to demo.rrd without a display)."""
+    from impactlog import blueprints
+    from impactlog.stream import stream_trials
+
+    trials, origin = demo_trials()
+    bp = blueprints.get(args.blueprint, speed=args.speed)
+    if args.save_blueprint:
+        bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
+    rec, where = open_sink(args, recording_id="demo", blueprint=bp, fallback_save="demo.rrd")
+    args.design_offset = None
+    summary = stream_trials(trials, recording=rec, **stream_args(args))
+    rec.flush()
+    if not args.serve:
+        rec.disconnect()
+    print(f"impactlog demo: {origin}; {where}")
+    for note in summary.notes:
+        print(f"  {note}")
+    if args.serve:
+        import time
+
+        print("serving; press Ctrl-C to stop")
+        try:
+            while True:
+                time.sleep(1)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="open the bundled sample (a simulated hammer blow) in the Rerun viewer",
+        description="Show the sample hammer blow with its designed motion as a ghost, the "
+        "force/torque arrows, the ZMP and the plots. Without a display it writes "
+        "demo.rrd instead.",
+    )
+    add_view_options(p)
+    p.set_defaults(func=run)
