@@ -38,6 +38,55 @@ def warn(notes: list[str], message: str) -> None:
 _DECIMAL = r"^(?P<sec>\d+)(?:\.(?P<frac>\d*))?$"
 
 
+def _decimal_ns_fast(arr: pa.Array, digits: int) -> np.ndarray | None:
+    """Unsigned ``ddd.ffffff`` strings to ns straight from the Arrow buffers (numpy digit arithmetic,
+    one vectorised step per character position); None when any string has another shape (the general
+    path then handles it)."""
+    if arr.null_count or len(arr) == 0 or arr.type != pa.string():
+        return None
+    n = len(arr)
+    offsets = np.frombuffer(arr.buffers()[1], dtype=np.int32, count=n + 1, offset=arr.offset * 4)
+    data = np.frombuffer(arr.buffers()[2], dtype=np.uint8)
+    lens = np.diff(offsets)
+    out = np.empty(n, dtype=np.int64)
+    for length in np.unique(lens).tolist():
+        if length == 0 or length > 30:
+            return None
+        if lens[0] == lens[-1] == length and offsets[-1] - offsets[0] == n * length:
+            rows = None
+            chars = data[offsets[0] : offsets[-1]].reshape(n, length)  # one length: a view, no copy
+        else:
+            rows = np.flatnonzero(lens == length)
+            chars = data[offsets[:-1][rows, None] + np.arange(length)]
+        dot = np.argmax(chars == 46, axis=1)
+        for p in np.unique(dot).tolist():
+            sub = None if dot[0] == dot[-1] == p and np.all(dot == p) else np.flatnonzero(dot == p)
+            c = chars if sub is None else chars[sub]
+            if p == 0 or p > 18 or c.shape[0] == 0:
+                return None
+            d = c - np.uint8(48)  # wraps below '0': one test catches every non-digit
+            digit_cols = [j for j in range(length) if j != p]
+            if np.any(d[:, digit_cols] > 9):
+                return None
+            ns = np.zeros(c.shape[0], dtype=np.int64)
+            for j in range(p):
+                ns = ns * 10 + d[:, j]
+            frac = np.zeros(c.shape[0], dtype=np.int64)
+            nf = length - p - 1
+            for j in range(digits):
+                frac = frac * 10 + (d[:, p + 1 + j] if j < nf else 0)
+            ns = ns * 10**digits + frac
+            if nf > digits:
+                ns = ns + (d[:, p + 1 + digits] >= 5)
+            if rows is None and sub is None:
+                out[:] = ns
+            elif rows is None:
+                out[sub] = ns
+            else:
+                out[rows if sub is None else rows[sub]] = ns
+    return out
+
+
 def parse_time_ns(text: pa.Array | pa.ChunkedArray | Sequence[str], *, scale_ns: int = NS_PER_S) -> np.ndarray:
     """Decimal time strings to int64 [ns] without going through float.
 
@@ -61,6 +110,10 @@ def parse_time_ns(text: pa.Array | pa.ChunkedArray | Sequence[str], *, scale_ns:
     if arr.type != pa.string():
         arr = arr.cast(pa.string())
     digits = {NS_PER_S: 9, 1_000_000: 6, 1_000: 3, 1: 0}.get(scale_ns)
+    if digits is not None:
+        fast = _decimal_ns_fast(arr, digits)
+        if fast is not None:
+            return fast
     neg = pc.fill_null(pc.starts_with(arr, "-"), False)
     body = pc.utf8_ltrim(arr, "-+")
     parts = pc.extract_regex(body, _DECIMAL)

@@ -104,17 +104,16 @@ def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) ->
     types = {"t": pa.string(), **{f"c{j}": pa.float64() for j in range(ncols)}}
     source: pa.NativeFile
     skipped: list[tuple[int, str]] = []
-    mm = pa.memory_map(str(path))
     if not complete:
-        buf = mm.read_buffer()
+        buf = pa.memory_map(str(path)).read_buffer()
         cut = buf.to_pybytes().rfind(b"\n") if buf.size < (1 << 20) else _rfind_newline(path)
         source = pa.BufferReader(buf.slice(0, cut + 1))
     else:
-        source = mm
+        source = pa.OSFile(str(path))
     try:
         table = pcsv.read_csv(
             source,
-            read_options=pcsv.ReadOptions(column_names=names, block_size=1 << 22),
+            read_options=pcsv.ReadOptions(column_names=names, block_size=1 << 20),
             parse_options=pcsv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False),
             convert_options=pcsv.ConvertOptions(
                 column_types=types, null_values=[], strings_can_be_null=False, include_columns=names[: ncols + 1]
@@ -123,16 +122,21 @@ def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) ->
     except (pa.ArrowInvalid, pa.ArrowTypeError):
         return None
     n = table.num_rows
-    try:
-        t = parse_time_ns(table.column(0), scale_ns=scale)
-    except ValueError:
-        return None
+    t = np.empty(n, dtype=np.int64)
     values = np.empty((n, ncols), dtype=np.float64)
-    for j in range(ncols):
-        col = table.column(j + 1)
-        if col.null_count:
+    r0 = 0
+    for batch in table.to_batches():  # batch by batch: the copy stays in cache
+        r1 = r0 + batch.num_rows
+        try:
+            t[r0:r1] = parse_time_ns(batch.column(0), scale_ns=scale)
+        except ValueError:
             return None
-        values[:, j] = col.to_numpy()
+        cols = [batch.column(j + 1) for j in range(ncols)]
+        if any(c.null_count for c in cols):
+            return None
+        if ncols:
+            values[r0:r1] = np.column_stack([c.to_numpy() for c in cols])
+        r0 = r1
     del table
     if not complete:
         skipped.append((n + 1, "truncated last line (no end of line)"))
