@@ -121,3 +121,18 @@ def test_cli_simulate_writes_trial_and_datalogger(tmp_path: Path, capsys: pytest
     code = main(["simulate", str(tmp_path / "motion"), "-o", str(tmp_path / "bad"), "--rate", "300", "--quiet"])
     assert code == 1
     assert "whole number of physics steps" in capsys.readouterr().err
+
+
+def test_the_designed_nailing_task_hits_its_nail() -> None:
+    """examples/nailing.toml through the designer: the hammer hits the task's nail at the designed time."""
+    task = Path(__file__).parents[1] / "examples" / "nailing.toml"
+    inp = load_motion(task, robot=load_robot())
+    assert inp.scene is not None and inp.scene.nail_point == pytest.approx((0.53, 0.23, 1.5))
+    trial = simulate(load_robot(), inp.motion, scene=inp.scene, options=SimulationOptions(settle_s=0.2, tail_s=0.0))
+    ev = trial[names.EVENTS]
+    codes = ev.attrs["codes"]
+    impacts = ev.t_s[ev.column("code") == codes.index("impact")]
+    designed = ev.t_s[ev.column("code") == codes.index("designed_impact")]
+    assert designed.size == 1 and impacts.size == 1
+    assert abs(impacts[0] - designed[0]) < 0.02
+    assert trial["nail_depth"].values[-1, 0] > 0.3e-3

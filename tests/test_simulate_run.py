@@ -193,3 +193,25 @@ def test_bad_motion_and_options() -> None:
         SimulationOptions(rate_hz=300.0)
     with pytest.raises(SimulationError, match="blows must be >= 1, found 0"):
         SimulationOptions(blows=0)
+
+
+def test_schedule_repeats_from_the_impact_start() -> None:
+    """Blows after the first replay from the raised posture (impact_start), with the designed impacts."""
+    from impactlog.simulate.run import build_schedule
+
+    b = _blow()
+    opts = SimulationOptions(blows=3, settle_s=0.5, return_s=0.25, tail_s=0.5)
+    s = build_schedule(_robot(), b.motion, opts)
+    rep = 1.5 + 0.3  # approach + hold of simple_blow: the impact_start event
+    assert s.repeat_from_s == pytest.approx(rep)
+    motion_s = b.motion[names.Q_REF].t_s[-1]
+    assert s.blow_duration_s == pytest.approx([motion_s, motion_s - rep, motion_s - rep])
+    assert s.blow_start_s == pytest.approx([0.5, 0.5 + motion_s + 0.25, 0.5 + 2 * motion_s - rep + 0.5])
+    assert s.designed_impacts_s == pytest.approx(s.blow_start_s + [b.impact_s, b.impact_s - rep, b.impact_s - rep])
+    n = s.q_ref.shape[0]
+    assert n * 0.001 == pytest.approx(0.5 + motion_s + 2 * (0.25 + motion_s - rep) + 0.5 + 0.001, abs=0.003)
+    i2 = int(round(s.blow_start_s[1] / 0.001))
+    raised = b.motion[names.Q_REF].values[int(rep * 200)]
+    assert s.q_ref[i2] == pytest.approx(raised, abs=1e-9)
+    whole = build_schedule(_robot(), b.motion, SimulationOptions(blows=2, repeat_from_s=0.0))
+    assert whole.blow_duration_s == pytest.approx([motion_s, motion_s])

@@ -128,10 +128,10 @@ def simple_blow(
         Signal.canonical(names.BASE, t_ns[:1], base0, names.POSE_COLUMNS, frame="world"),
         Signal.canonical(
             names.EVENTS,
-            np.array([int(round(impact_s * names.NS_PER_S))]),
-            np.array([[0.0, 0.0, float(v_head[0])]]),
+            np.array([int(round((approach_s + hold_s) * names.NS_PER_S)), int(round(impact_s * names.NS_PER_S))]),
+            np.array([[0.0, tf_s, 0.0], [1.0, 0.0, float(v_head[0])]]),
             names.EVENT_COLUMNS,
-            attrs={"codes": ["impact"]},
+            attrs={"codes": ["impact_start", "impact"]},
         ),
     ]
     motion = Trial(

@@ -55,10 +55,15 @@ class SimulationOptions:
         seed: seed of the sensor noise.
         noise: add sensor noise (F/T 0.5 N / 0.02 N m, accelerometer 0.02 m/s^2, gyro 0.002 rad/s, 1 sigma).
         settle_s: time standing in the motion's first posture before the first blow [s].
-        return_s: time to return from the motion's last posture to its first between blows [s].
+        return_s: time of the transition between two blows, from the motion's last posture to the one
+            the next blow starts from (a hold when they are the same) [s].
+        repeat_from_s: motion time [s] from which the blows after the first replay the motion; None:
+            from the ``impact_start`` event when the motion ends in the posture it has there (a task's
+            swing-back to the raised posture), else from the start.
         tail_s: time recorded after the last blow [s].
-        fall_drop_m: the robot has fallen when the base drops this far below its start [m].
-        fall_tilt_deg: ... or when the base tilts this far from its start [deg].
+        fall_drop_m: the robot has fallen when the base drops this far below the designed base [m]
+            (the start pose when the motion has no ``base``).
+        fall_tilt_deg: ... or when the base tilts this far from the designed base [deg].
         zmp_outside_s: ... or when the ZMP stays outside the support polygon this long [s].
         progress: show a tqdm progress bar.
     """
@@ -71,6 +76,7 @@ class SimulationOptions:
     settle_s: float = 0.5
     return_s: float = 1.0
     tail_s: float = 0.5
+    repeat_from_s: float | None = None
     fall_drop_m: float = 0.15
     fall_tilt_deg: float = 30.0
     zmp_outside_s: float = 0.25
@@ -110,16 +116,20 @@ class Schedule:
     Args:
         q_ref: (n, nj) joint references [rad] at t = i * dt, i = 0..n-1.
         dq_ref: (n, nj) their velocities [rad/s].
+        base_ref: (n, 4) designed base height [m] and base z axis (world), for the fall check.
         blow_start_s: (blows,) start time of each repetition [s].
-        motion_duration_s: duration of one repetition of the designed motion [s].
+        blow_duration_s: (blows,) duration of each repetition [s].
         designed_impacts_s: (k,) designed impact times over the whole run [s].
+        repeat_from_s: motion time the blows after the first replay from [s].
     """
 
     q_ref: np.ndarray
     dq_ref: np.ndarray
+    base_ref: np.ndarray
     blow_start_s: np.ndarray
-    motion_duration_s: float
+    blow_duration_s: np.ndarray
     designed_impacts_s: np.ndarray
+    repeat_from_s: float
 
 
 def _smoothstep(n: int) -> np.ndarray:
@@ -156,41 +166,95 @@ def motion_reference(robot: Any, motion: Trial) -> Signal:
     return Signal.canonical(names.Q_REF, sig.t_ns - sig.t_ns[0], full, robot.joint_names)
 
 
+def _zaxis(quat_xyzw: np.ndarray) -> np.ndarray:
+    """World z axes (n, 3) of orientations given as quaternions (n, 4) x y z w."""
+    x, y, z, w = quat_xyzw.T
+    return np.column_stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def _base_reference(robot: Any, motion: Trial, t_ns: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """(n, 4) designed base height and z axis (z, ax, ay, az) at motion times ``t_ns``: from the motion's
+    ``base`` when it has one (held before its first and after its last sample), else the start pose."""
+    base = motion.get(names.BASE)
+    if base is None or base.rows == 0:
+        b0 = _initial_base(robot, motion, q0)
+        return np.tile(np.concatenate([[b0[2]], _zaxis(b0[None, 3:7])[0]]), (t_ns.shape[0], 1))
+    rel = base.shifted(-_motion_t0(motion))
+    tq = np.clip(t_ns, rel.t_ns[0], rel.t_ns[-1])
+    v = rel.resample(tq, method="linear").values if rel.rows > 1 else np.tile(rel.values[0], (t_ns.shape[0], 1))
+    return np.column_stack([v[:, 2], _zaxis(v[:, 3:7])])
+
+
+def _event_times(motion: Trial, code: str) -> np.ndarray:
+    """Times [s] from the motion's start of its events ``code`` (empty if none)."""
+    ev = motion.get(names.EVENTS)
+    if ev is None or code not in list(ev.attrs.get("codes", [])):
+        return np.zeros(0)
+    k = float(list(ev.attrs["codes"]).index(code))
+    return (ev.t_ns[ev.column("code") == k] - _motion_t0(motion)) / names.NS_PER_S
+
+
 def build_schedule(robot: Any, motion: Trial, options: SimulationOptions) -> Schedule:
-    """The whole run's reference on the physics clock: settle, N x (motion, return), tail."""
+    """The whole run's reference on the physics clock: settle, the motion, then for every further blow a
+    transition (``return_s``) and the motion again from ``repeat_from_s``, then the tail."""
     ref = motion_reference(robot, motion)
     dt = options.timestep_s
     dt_ns = int(round(dt * names.NS_PER_S))
     n_motion = int(ref.t_ns[-1] // dt_ns) + 1
-    q_motion = ref.resample(np.arange(n_motion, dtype=np.int64) * dt_ns, method="linear").values
-    q_first, q_last = q_motion[0], q_motion[-1]
-    n_settle = int(round(options.settle_s / dt))
+    t_motion = np.arange(n_motion, dtype=np.int64) * dt_ns
+    q_motion = ref.resample(t_motion, method="linear").values
+    nj = q_motion.shape[1]
+    x_motion = np.hstack([q_motion, _base_reference(robot, motion, t_motion, q_motion[0])])
+    rep = _repeat_from(motion, ref, options)
+    i_rep = min(int(round(rep / dt)), n_motion - 1)
+    repeat = x_motion[i_rep:]
     n_return = int(round(options.return_s / dt))
-    n_tail = int(round(options.tail_s / dt))
-    parts = [np.tile(q_first, (n_settle, 1))]
-    starts = []
-    back = q_last + _smoothstep(n_return)[:, None] * (q_first - q_last)
+    # the transition's last sample is the repeated segment's first: blocks join without a duplicate
+    back = x_motion[-1] + _smoothstep(n_return + 1)[1:, None] * (repeat[0] - x_motion[-1])
+    parts = [np.tile(x_motion[0], (int(round(options.settle_s / dt)), 1))]
+    starts, durations, offsets = [], [], []
     for k in range(options.blows):
-        starts.append(sum(p.shape[0] for p in parts) * dt)
-        parts.append(q_motion)
-        if k + 1 < options.blows:
+        n_before = sum(p.shape[0] for p in parts)
+        if k == 0:
+            starts.append(n_before * dt)
+            parts.append(x_motion)
+        else:
             parts.append(back)
-    parts.append(np.tile(q_last, (n_tail, 1)))
-    q_ref = np.concatenate(parts, axis=0)
-    dq_ref = np.gradient(q_ref, dt, axis=0)
-    ev = motion.get(names.EVENTS)
-    designed: list[float] = []
-    if ev is not None and "impact" in list(ev.attrs.get("codes", [])):
-        code = float(list(ev.attrs["codes"]).index("impact"))
-        t_imp = (ev.t_ns[ev.column("code") == code] - _motion_t0(motion)) / names.NS_PER_S
-        designed = [s + t for s in starts for t in t_imp]
+            starts.append((n_before + n_return - 1) * dt)
+            parts.append(repeat[1:])
+        durations.append(((x_motion if k == 0 else repeat).shape[0] - 1) * dt)
+        offsets.append(0.0 if k == 0 else i_rep * dt)
+    parts.append(np.tile(x_motion[-1], (int(round(options.tail_s / dt)), 1)))
+    x = np.concatenate(parts, axis=0)
+    q_ref = x[:, :nj]
+    t_imp = _event_times(motion, "impact")
+    designed = [s + t - off for s, off in zip(starts, offsets, strict=True) for t in t_imp if t >= off]
     return Schedule(
         q_ref=q_ref,
-        dq_ref=dq_ref,
+        dq_ref=np.gradient(q_ref, dt, axis=0),
+        base_ref=x[:, nj:],
         blow_start_s=np.array(starts),
-        motion_duration_s=(n_motion - 1) * dt,
+        blow_duration_s=np.array(durations),
         designed_impacts_s=np.array(designed),
+        repeat_from_s=i_rep * dt,
     )
+
+
+def _repeat_from(motion: Trial, ref: Signal, options: SimulationOptions) -> float:
+    """Motion time [s] the blows after the first replay from: the option, else the motion's
+    ``impact_start`` event when the motion ends in the posture it has there, else 0."""
+    if options.repeat_from_s is not None:
+        if options.repeat_from_s > ref.t_s[-1]:
+            raise SimulationError(
+                f"repeat_from_s = {options.repeat_from_s:g} s is after the motion's end ({ref.t_s[-1]:g} s)"
+            )
+        return float(options.repeat_from_s)
+    starts = _event_times(motion, "impact_start")
+    if starts.size:
+        i = int(np.searchsorted(ref.t_s, starts[0]))
+        if i < ref.rows and np.abs(ref.values[i] - ref.values[-1]).max() < 1e-3:
+            return float(ref.t_s[i])
+    return 0.0
 
 
 def _motion_t0(motion: Trial) -> int:
@@ -209,14 +273,11 @@ def _initial_base(robot: Any, motion: Trial, q0: np.ndarray) -> np.ndarray:
     return np.asarray(base_from_feet(robot, q0[None], foot="rsole"), dtype=np.float64).reshape(7)
 
 
-def _tilt_cos(qpos_quat_wxyz: np.ndarray, q0_wxyz: np.ndarray) -> float:
-    """cos of the angle between the base z axes of two orientations (w x y z)."""
-
-    def zaxis(q: np.ndarray) -> np.ndarray:
-        w, x, y, z = q
-        return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
-
-    return float(zaxis(qpos_quat_wxyz) @ zaxis(q0_wxyz))
+def _tilt_cos(qpos_quat_wxyz: np.ndarray, zaxis_ref: np.ndarray) -> float:
+    """cos of the angle between the base z axis of a MuJoCo orientation (w x y z) and ``zaxis_ref``."""
+    w, x, y, z = qpos_quat_wxyz
+    zax = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+    return float(zax @ zaxis_ref / max(np.linalg.norm(zaxis_ref), 1e-12))
 
 
 def simulate(
@@ -266,8 +327,7 @@ def simulate(
     sens[0] = d.sensordata
     qpos[0], qvel[0], tau[0] = d.qpos, d.qvel, d.actuator_force
     b = sim.base_qpos
-    z0 = float(base0[2])
-    quat0 = d.qpos[b + 3 : b + 7].copy()
+    bref = sched.base_ref
     cos_tilt = float(np.cos(np.radians(options.fall_tilt_deg)))
     bar = None
     if options.progress:
@@ -290,15 +350,16 @@ def simulate(
                 i += 1
                 sens[i] = d.sensordata
             qpos[r], qvel[r], tau[r] = d.qpos, d.qvel, d.actuator_force
-            cos_now = _tilt_cos(d.qpos[b + 3 : b + 7], quat0)
-            if d.qpos[b + 2] < z0 - options.fall_drop_m or cos_now < cos_tilt:
+            cos_now = _tilt_cos(d.qpos[b + 3 : b + 7], bref[i, 1:])
+            drop = bref[i, 0] - d.qpos[b + 2]
+            if drop > options.fall_drop_m or cos_now < cos_tilt:
                 tilt = np.degrees(np.arccos(np.clip(cos_now, -1.0, 1.0)))
                 raise SimulationError(
                     _fall_message(
                         d.time,
                         sched,
-                        f"the base dropped {z0 - d.qpos[b + 2]:.3f} m below its start and tilted "
-                        f"{tilt:.0f} deg (limits {options.fall_drop_m:g} m, {options.fall_tilt_deg:g} deg)",
+                        f"the base is {drop:.3f} m below and {tilt:.0f} deg tilted from the designed base "
+                        f"(limits {options.fall_drop_m:g} m, {options.fall_tilt_deg:g} deg)",
                     )
                 )
             if not np.all(np.isfinite(d.qacc)):
@@ -407,8 +468,8 @@ def _record(
         )
     # events on the physics clock
     ev: list[tuple[float, float, float, float]] = []  # t, code, duration, value
-    for j, s in enumerate(sched.blow_start_s):
-        ev.append((float(s), 0.0, sched.motion_duration_s, float(j + 1)))
+    for j, (s, dur) in enumerate(zip(sched.blow_start_s, sched.blow_duration_s, strict=True)):
+        ev.append((float(s), 0.0, float(dur), float(j + 1)))
     if sim.hammer_touch_adr is not None:
         for s, dur, peak in _contact_events(sens[:, sim.hammer_touch_adr], dt):
             ev.append((s, 1.0, dur, peak))
@@ -434,7 +495,8 @@ def _record(
         "options": {k_: (v if not isinstance(v, np.generic) else v.item()) for k_, v in asdict(options).items()},
         "scene": {k_: (list(v) if isinstance(v, tuple) else v) for k_, v in asdict(scene).items()},
         "blow_start_s": [float(s) for s in sched.blow_start_s],
-        "motion_duration_s": float(sched.motion_duration_s),
+        "blow_duration_s": [float(s) for s in sched.blow_duration_s],
+        "repeat_from_s": float(sched.repeat_from_s),
     }
     return Trial(signals={s.name: s for s in sigs}, role=names.ROLE_SIMULATED, robot=robot.name, notes=notes, meta=meta)
 
