@@ -348,11 +348,11 @@ def _homogeneous(rot: np.ndarray | None = None, trans: Any = None) -> np.ndarray
 def _transform_node(node: Node) -> np.ndarray:
     """VRML Transform: T . C . R . SR . S . -SR . -C."""
     where = str(node.loc)
-    t = node.get("translation")
-    c = np.asarray(node.get("center"))
-    r = _rotation(node.get("rotation"), "rotation", where)
-    sr = _rotation(node.get("scaleOrientation"), "scaleOrientation", where)
-    s = np.diag([*node.get("scale"), 1.0])
+    t = node.opt("translation", (0.0, 0.0, 0.0))
+    c = np.asarray(node.opt("center", (0.0, 0.0, 0.0)))
+    r = _rotation(node.opt("rotation", (0.0, 0.0, 1.0, 0.0)), "rotation", where)
+    sr = _rotation(node.opt("scaleOrientation", (0.0, 0.0, 1.0, 0.0)), "scaleOrientation", where)
+    s = np.diag([*node.opt("scale", (1.0, 1.0, 1.0)), 1.0])
     return (
         _homogeneous(trans=np.asarray(t) + c)
         @ _homogeneous(r)
@@ -523,7 +523,8 @@ class _Reader:
         if not _is_rigid(t_parent):
             raise ModelError(f"joint {name!r} sits under a scaled Transform at {where}; links must not scale")
         origin = t_parent @ _homogeneous(
-            _rotation(node.get("rotation"), f"rotation of joint {name!r}", where), node.get("translation")
+            _rotation(node.opt("rotation", (0.0, 0.0, 1.0, 0.0)), f"rotation of joint {name!r}", where),
+            node.opt("translation", (0.0, 0.0, 0.0)),
         )
         axis = self.axis(node, name, jtype)
         attrs: dict[str, Any] = {}
@@ -556,7 +557,7 @@ class _Reader:
         )
         link = _Link(name)
         self.links[name] = link
-        for c in node.get("children"):
+        for c in node.opt("children", []):
             self.walk(c, np.eye(4), link)
 
     def axis(self, node: Node, name: str, jtype: str) -> np.ndarray:
@@ -597,11 +598,11 @@ class _Reader:
         where = str(node.loc)
         if not _is_rigid(t):
             raise ModelError(f"Segment {node.def_name or ''} sits under a scaled Transform at {where}")
-        mass = float(node.get("mass"))
+        mass = float(node.opt("mass", 0.0))
         if mass < 0:
             raise ParseError(f"malformed field 'mass' of Segment {node.def_name!r}: negative ({mass}) at {where}")
-        com = np.asarray(node.get("centerOfMass"), dtype=np.float64)
-        inertia = np.asarray(node.get("momentsOfInertia"), dtype=np.float64)
+        com = np.asarray(node.opt("centerOfMass", (0.0, 0.0, 0.0)), dtype=np.float64)
+        inertia = np.asarray(node.opt("momentsOfInertia", np.zeros(9)), dtype=np.float64)
         if inertia.size != 9:
             loc = node.fields["momentsOfInertia"].loc if "momentsOfInertia" in node.fields else node.loc
             raise ParseError(
@@ -617,7 +618,7 @@ class _Reader:
         r = t[:3, :3]
         link.masses.append((mass, t[:3, :3] @ com + t[:3, 3], r @ inertia @ r.T))
         link.segments.append(node.def_name or "")
-        for c in node.get("children"):
+        for c in node.opt("children", []):
             self.walk(c, t, link)
 
     def sensor(self, node: Node, t: np.ndarray, link: _Link) -> None:
@@ -631,7 +632,8 @@ class _Reader:
         if not _is_rigid(t):
             raise ModelError(f"sensor {name!r} sits under a scaled Transform at {where}")
         pose = t @ _homogeneous(
-            _rotation(node.get("rotation"), f"rotation of sensor {name!r}", where), node.get("translation")
+            _rotation(node.opt("rotation", (0.0, 0.0, 1.0, 0.0)), f"rotation of sensor {name!r}", where),
+            node.opt("translation", (0.0, 0.0, 0.0)),
         )
         attrs: dict[str, Any] = {}
         for fname, decl in node.proto.fields.items() if node.proto else ():
@@ -749,9 +751,9 @@ def read_vrml(path: str | Path) -> VrmlModel:
     name = path.stem
     if humanoid is not None:
         where = str(humanoid.loc)
-        t_top = t_top @ _transform_node(humanoid) if humanoid.field_type("scale") else t_top
-        name = humanoid.get("name") or path.stem
-        info = tuple(humanoid.get("info"))
+        t_top = t_top @ _transform_node(humanoid)
+        name = humanoid.opt("name", "") or path.stem
+        info = tuple(humanoid.opt("info", []))
         body = [reader.expand(n) for n in humanoid.get("humanoidBody")]
         roots = [n for n in body if n.proto is not None and n.type == "Joint"]
         if len(roots) != 1:
@@ -1299,19 +1301,20 @@ def load_vrml(path: str | Path, *, out_dir: str | Path | None = None) -> Any:
 
 
 def _obj_text(verts: np.ndarray, faces: np.ndarray, colors: np.ndarray | None) -> str:
-    """Wavefront OBJ text (``v x y z [r g b]`` and 1-based ``f`` lines), written column-wise."""
-    import io
-
-    v = np.asarray(verts, dtype=np.float64)
-    vfmt = "v %.17g %.17g %.17g"
+    """Wavefront OBJ text: ``v x y z [r g b]`` (shortest round-trip floats) and 1-based ``f`` lines."""
+    cols = np.asarray(verts, dtype=np.float64).T.tolist()
+    vfmt = "v {!r} {!r} {!r}"
     if colors is not None:
-        v = np.hstack([v, np.asarray(colors, dtype=np.float64)])
-        vfmt += " %.6g %.6g %.6g"
-    buf = io.StringIO()
-    buf.write("# written by impactlog from VRML\n")
-    np.savetxt(buf, v, fmt=vfmt)
-    np.savetxt(buf, np.asarray(faces, dtype=np.int64) + 1, fmt="f %d %d %d")
-    return buf.getvalue()
+        cols += np.asarray(colors, dtype=np.float64).T.tolist()
+        vfmt += " {!r} {!r} {!r}"
+    f = (np.asarray(faces, dtype=np.int64) + 1).T.tolist()
+    return (
+        "# written by impactlog from VRML\n"
+        + "\n".join(map(vfmt.format, *cols))
+        + "\n"
+        + "\n".join(map("f {} {} {}".format, *f))
+        + "\n"
+    )
 
 
 # ---------------------------------------------------------------------------- command line

@@ -11,7 +11,6 @@ Every node and field keeps its source location, so that errors name the file, th
 
 from __future__ import annotations
 
-import bisect
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -275,6 +274,10 @@ class Node:
             return _default_for_missing(ftype) if default is None else _wrap_default(default, ftype)
         return convert(f, ftype, name, self)
 
+    def opt(self, name: str, default: Any) -> Any:
+        """:meth:`get` for a field the node type may not declare (a trimmed PROTO): ``default`` if not."""
+        return default if self.field_type(name) is None else self.get(name)
+
     def _field_names(self) -> list[str]:
         if self.proto is not None:
             return list(self.proto.fields)
@@ -449,15 +452,21 @@ class _Parser:
         self.loader = loader
         self.pos = 0
         self.n = len(text)
-        self._lines = [0] + [m.end() for m in re.finditer(r"\r\n|\n|\r", text)]
+        self._lpos, self._lline = 0, 1  # last position asked for and its line (positions mostly increase)
         self.routes = 0
         self.files: list[Path] = []
         self._tok: tuple[str, str, int] | None = None
 
     # ----------------------------------------------------------------- tokens
     def loc(self, pos: int) -> Loc:
-        i = bisect.bisect_right(self._lines, pos) - 1
-        return Loc(self.path, i + 1, pos - self._lines[i] + 1)
+        """Line and column of a position, counting newlines in C (``str.count``) from the last position."""
+        text = self.text
+        if pos >= self._lpos:
+            line = self._lline + text.count("\n", self._lpos, pos)
+        else:
+            line = 1 + text.count("\n", 0, pos)
+        self._lpos, self._lline = pos, line
+        return Loc(self.path, line, pos - text.rfind("\n", 0, pos))
 
     def _scan(self) -> tuple[str, str, int]:
         text, pos = self.text, self.pos
