@@ -235,7 +235,7 @@ def test_load_robot_dispatches_wrl(sample, tmp_path: Path, monkeypatch) -> None:
     assert {n: s.kind for n, s in robot.sensors.items()} == {"gsensor": "imu", "gyrometer": "imu"}
     assert set(robot.soles) == {"rsole", "lsole"}
     assert robot.urdf_path.parent.parent == tmp_path / "vrml"
-    assert vrml.load_vrml(SAMPLE) is robot or vrml.load_vrml(SAMPLE).urdf_path == robot.urdf_path
+    assert vrml.load_vrml(SAMPLE) is robot  # converted once, then cached
 
 
 # ------------------------------------------------------------------ the walking pattern on the sample
@@ -360,6 +360,7 @@ DEF Bot Humanoid {
               momentsOfInertia [ 0.02 0 0 0 0.02 0 0 0 0.01 ]
               children [ Inline { url "parts/leg.wrl" } USE FOOT_SHAPE ]
             }
+            Inline { url "parts/lknee.wrl" }
           ]
         }
       ]
@@ -395,6 +396,13 @@ Transform {
   }
 }
 """
+LKNEE = """#VRML V2.0 utf8
+# a joint subtree in its own file, written with the main file's PROTOs
+DEF L_KNEE Joint {
+  jointType "rotate" jointAxis 0 1 0 jointId 3 translation 0 0 -0.3 llimit [ 0 ] ulimit [ 2.5 ]
+  children DEF L_SHANK Segment { mass 1.5 centerOfMass 0 0 -0.12 momentsOfInertia [ 0.01 0 0 0 0.01 0 0 0 0.002 ] }
+}
+"""
 SENSORS = """#VRML V2.0 utf8
 PROTO Gyro [
   exposedField SFVec3f    translation 0 0 0
@@ -415,6 +423,7 @@ def multi(tmp_path: Path) -> Path:
             "parts/body.wrl": BODY,
             "parts/leg.wrl": LEG,
             "parts/sub/knee.wrl": KNEE,
+            "parts/lknee.wrl": LKNEE,
             "protos/sensors.wrl": SENSORS,
         },
     )
@@ -424,15 +433,16 @@ def test_multi_file_tree(multi: Path) -> None:
     """Joints, types, axes, limits, masses and sensors of the Inline/EXTERNPROTO model."""
     m = read_vrml(multi)
     assert m.name == "bot" and m.info == ("test robot",)
-    assert [j.name for j in m.joints] == ["BASE", "R_HIP", "R_SLIDE", "R_TOE", "L_HIP"]
-    assert m.joint_names == ["R_SLIDE", "R_HIP", "L_HIP"]
-    assert [j.type for j in m.joints] == ["free", "rotate", "slide", "fixed", "rotate"]
+    assert [j.name for j in m.joints] == ["BASE", "R_HIP", "R_SLIDE", "R_TOE", "L_HIP", "L_KNEE"]
+    assert m.joint_names == ["R_SLIDE", "R_HIP", "L_HIP", "L_KNEE"]
+    assert [j.type for j in m.joints] == ["free", "rotate", "slide", "fixed", "rotate", "rotate"]
+    assert m.joint("L_KNEE").parent == "L_HIP" and m.joint("L_KNEE").link == "L_SHANK"
     np.testing.assert_array_equal(m.joint("R_HIP").axis, [1.0, 0.0, 0.0])  # normalised from 2 0 0
     lim = m.limits()
-    np.testing.assert_array_equal(lim["lower"], [-0.1, -0.5, -np.inf])
-    np.testing.assert_array_equal(lim["upper"], [0.05, 0.6, np.inf])
-    np.testing.assert_array_equal(lim["velocity_upper"], [np.inf, 2.5, np.inf])
-    assert m.total_mass == pytest.approx(15.5, abs=1e-12)
+    np.testing.assert_array_equal(lim["lower"], [-0.1, -0.5, -np.inf, 0.0])
+    np.testing.assert_array_equal(lim["upper"], [0.05, 0.6, np.inf, 2.5])
+    np.testing.assert_array_equal(lim["velocity_upper"], [np.inf, 2.5, np.inf, np.inf])
+    assert m.total_mass == pytest.approx(17.0, abs=1e-12)
     # THIGH sits under Transform(0 0 -0.05, rot x 0.2): its CoM moves with it
     thigh = m.joint("R_HIP")
     c, s = math.cos(0.2), math.sin(0.2)
@@ -445,7 +455,7 @@ def test_multi_file_tree(multi: Path) -> None:
         ("imu", "gyro", "BASE_LINK"),
         ("rfsensor", "force", "R_FOOT"),
     ]
-    assert len(m.files) == 5 and m.files[0] == multi.resolve()
+    assert len(m.files) == 6 and m.files[0] == multi.resolve()
 
 
 def test_multi_file_visuals(multi: Path) -> None:
@@ -491,7 +501,7 @@ def test_multi_file_export_and_fk(multi: Path, tmp_path: Path) -> None:
     np.testing.assert_allclose(v[:, :3], local @ seg.T + [0, 0, -0.05], atol=1e-15)
     np.testing.assert_array_equal(v[:, 3:], [[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]])  # vertex colours
     np.testing.assert_array_equal(f, [[1, 3, 2], [1, 2, 4], [1, 4, 3], [2, 3, 4]])
-    q, base = _random_state(np.random.default_rng(3), 10, 3)
+    q, base = _random_state(np.random.default_rng(3), 10, 4)
     ours = m.forward_kinematics(q, base)
     for name, poses in _pin_fk(urdf, m, q, base).items():
         np.testing.assert_allclose(poses, ours[name], atol=1e-9, rtol=0, err_msg=name)
@@ -505,13 +515,13 @@ def test_multi_file_export_and_fk(multi: Path, tmp_path: Path) -> None:
     assert pm.lowerPositionLimit[pm.joints[j].idx_q] == -0.5 and pm.upperPositionLimit[pm.joints[j].idx_q] == 0.6
     assert pm.velocityLimit[pm.joints[j].idx_v] == 2.5
     assert pm.effortLimit[pm.joints[j].idx_v] == pytest.approx(4 * 100 * 0.05, abs=1e-12)  # climit x gear x kt
-    assert pin.computeTotalMass(pm) == pytest.approx(15.5, abs=1e-12)
+    assert pin.computeTotalMass(pm) == pytest.approx(17.0, abs=1e-12)
 
 
 def test_multi_file_robot_model(multi: Path, tmp_path: Path) -> None:
     """load_vrml: RobotModel limits, force sensor and the sole found under the right foot."""
     robot = vrml.load_vrml(multi, out_dir=tmp_path / "robot")
-    assert tuple(robot.joint_names) == ("R_SLIDE", "R_HIP", "L_HIP")
+    assert tuple(robot.joint_names) == ("R_SLIDE", "R_HIP", "L_HIP", "L_KNEE")
     np.testing.assert_array_equal(robot.lower[:2], [-0.1, -0.5])
     assert robot.sensors["rfsensor"].kind == "force" and robot.sensors["imu"].kind == "imu"
     assert robot.soles["rsole"].sensor == "rfsensor"
@@ -528,7 +538,7 @@ def test_inline_parsed_once(multi: Path, monkeypatch) -> None:
         vrml_parser, "_parse_text", lambda text, label, *a: calls.append(Path(label).name) or real(text, label, *a)
     )
     read_vrml(multi)
-    assert sorted(calls) == sorted(["main.wrl", "sensors.wrl", "body.wrl", "leg.wrl", "knee.wrl"])
+    assert sorted(calls) == sorted(["main.wrl", "sensors.wrl", "body.wrl", "leg.wrl", "knee.wrl", "lknee.wrl"])
 
 
 def test_missing_inline(multi: Path) -> None:

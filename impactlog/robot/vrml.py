@@ -653,10 +653,9 @@ class _Reader:
 
 
 def _visible_protos(node: Node) -> dict[str, Proto]:
-    protos: dict[str, Proto] = {}
-    if node.proto is not None:
-        protos[node.proto.name] = node.proto
-    return protos
+    """PROTOs an Inline'd file may use: those declared where the Inline node is (OpenHRP models split
+    into part files use the main file's Joint/Segment declarations; strict VRML97 would not allow it)."""
+    return dict(node.visible or {})
 
 
 def _instantiate(proto: Proto, inst: Node) -> Node:
@@ -677,7 +676,7 @@ def _instantiate(proto: Proto, inst: Node) -> Node:
     def copy(n: Node) -> Node:
         if id(n) in memo:
             return memo[id(n)]
-        out = Node(n.type, {}, n.loc, n.def_name, n.proto, n.base_dir)
+        out = Node(n.type, {}, n.loc, n.def_name, n.proto, n.base_dir, n.visible)
         memo[id(n)] = out
         for k, f in n.fields.items():
             v = sub(f)

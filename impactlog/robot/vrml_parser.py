@@ -229,6 +229,7 @@ class Node:
         def_name: The ``DEF`` name, if any.
         proto: The PROTO declaration when the node is a PROTO instance.
         base_dir: Directory of the file the node was written in (``Inline`` urls resolve against it).
+        visible: For ``Inline`` nodes, the PROTOs declared where the Inline is (its file may use them).
     """
 
     type: str
@@ -237,6 +238,7 @@ class Node:
     def_name: str | None = None
     proto: Proto | None = None
     base_dir: Path | None = None
+    visible: dict[str, Proto] | None = None
 
     def field_type(self, name: str) -> str | None:
         """The declared VRML type of field ``name`` (None if the node type has no table)."""
@@ -649,6 +651,8 @@ class _Parser:
             )
         self.expect("{", f"after node type {tname}")
         node = Node(tname, {}, loc, proto=proto, base_dir=self.base_dir)
+        if tname == "Inline":
+            node.visible = scope.protos
         spec = NODE_FIELDS.get(tname) if proto is None else None
         while True:
             kind, val, pos = self.peek()
