@@ -332,7 +332,8 @@ def test_json_keys_are_stable_and_strict_json() -> None:
     assert set(d["impacts"][0]) == JSON_IMPACT_KEYS
     assert d["impacts"][0]["zmp_margin_min_m"] is None and d["impacts"][0]["tool_speed_before_mps"] is None
     assert isinstance(d["impacts"][0]["zmp_before_m"], list)
-    assert set(d["thresholds"]) == {"high_n", "low_n", "rate_n_per_s", "noise_n"}
+    assert set(d["thresholds"]) == {"high_n", "low_n", "rate_n_per_s", "noise_n", "sample_period_s"}
+    assert d["thresholds"]["sample_period_s"] == pytest.approx(0.001)
 
 
 def test_markdown_report_has_table_and_images(tmp_path) -> None:

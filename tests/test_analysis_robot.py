@@ -202,7 +202,7 @@ def test_zmp_with_and_without_collision(robot) -> None:
     without = Trial(signals=sigs, robot=robot.name)
     assert analyze_trial(without, robot=robot).impacts == ()
     z = analyze_trial(trial, robot=robot, no_contact=without).no_contact
-    assert z is not None and z.aligned_by == "joints" and z.opposite_sign
+    assert z is not None and z.aligned_by == "joints (q)" and z.opposite_sign
     assert z.excursion_with_m == pytest.approx(-0.03, abs=1e-6)
     assert z.excursion_without_m == pytest.approx(0.01, abs=1e-6)
     assert z.max_difference_m == pytest.approx(0.04, abs=1e-6)

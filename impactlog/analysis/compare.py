@@ -108,7 +108,11 @@ def align_offset_s(
     *,
     max_shift_s: float | None = None,
 ) -> float:
-    """Time on the measured clock of the designed motion's t = 0, by cross-correlating joint velocities.
+    """Time on the measured clock of the designed motion's t = 0, by least squares on joint velocities.
+
+    The lag minimises the sum over the design of the squared difference of the joint velocities
+    (both on a uniform grid, the measured log zero beyond its ends), computed for every lag at once
+    with FFT correlations.
 
     Args:
         t_measured_s: (n,) measured times [s].
@@ -137,9 +141,13 @@ def align_offset_s(
         raise AnalysisError("alignment: the joint angles are not finite; fill the gaps or give the offset")
     if not np.abs(vd).max() > 0:
         raise AnalysisError("alignment: the designed motion does not move; give the offset instead")
+    # least squares, not the bare correlation (a longer measured log has parts with more energy):
+    # sum over the design of (vm[n + lag] - vd[n])^2 = energy of vm under the design - 2 corr + const
     c = np.zeros(gm.size + gd.size - 1)
+    ones = np.ones(gd.size)
     for j in range(qm.shape[1]):  # one FFT correlation per joint
-        c += correlate(vm[:, j], vd[:, j], mode="full", method="fft")
+        c += 2 * correlate(vm[:, j], vd[:, j], mode="full", method="fft")
+        c -= correlate(vm[:, j] ** 2, ones, mode="full", method="fft")
     lags = np.arange(-(gd.size - 1), gm.size)  # measured index = designed index + lag
     if max_shift_s is not None:
         c = np.where(np.abs(lags) * dt <= max_shift_s, c, -np.inf)

@@ -12,7 +12,11 @@ detector
 3. keeps a candidate only when its rising edge is steep (the Savitzky-Golay rate of change of the
    residual magnitude exceeds median + ``k_rate`` robust standard deviations of the rate, and the
    rise from contact to peak is shorter than ``max_rise_s``) and, when the tool speed is known, when
-   the tool speed drops across it by at least ``min_speed_drop`` (a fraction of the speed before).
+   the tool speed drops across it by at least ``min_speed_drop`` (a fraction of the speed before),
+   and, when the tool velocity is known in the force's frame, when the force pushes the robot back
+   against the motion (the arm stopping the tool by itself pulls it forward instead).
+4. bounds each impact where the force falls below ``edge_fraction`` of its peak and refines contact
+   start and end to a sub-sample time by extending the edges to zero force.
 
 Every threshold is reported with the result, and every rejected candidate with the reason.
 The work is column-wise (scipy's C median filter and Savitzky-Golay filter); only the candidate
@@ -49,6 +53,10 @@ class DetectionParams:
         min_speed_drop: fraction of the tool speed before contact that must be lost across the
             contact when a speed is given (0 disables the check).
         speed_window_s: averaging window [s] of the speeds just before contact and just after.
+        edge_fraction: contact start and end are where the force falls below this fraction of the
+            peak (or the low threshold, whichever is higher), so that the ringing of the arm after a
+            stiff contact does not lengthen it; rebounds within ``merge_gap_s`` stay in.
+        direction_check: with a tool velocity, reject a force that pulls the robot along the motion.
     """
 
     baseline_window_s: float = 0.25
@@ -61,6 +69,8 @@ class DetectionParams:
     merge_gap_s: float = 0.01
     min_speed_drop: float = 0.2
     speed_window_s: float = 0.01
+    edge_fraction: float = 0.1
+    direction_check: bool = True
 
 
 @dataclass(frozen=True)
@@ -191,6 +201,35 @@ def _edge_time(t: np.ndarray, mag: np.ndarray, a: int, b: int, *, rising: bool) 
     return crossing
 
 
+def _main_pulse(mag: np.ndarray, lo: int, hi: int, ip: int, bound: float, gap: int) -> tuple[int, int]:
+    """Shrink ``[lo, hi]`` to the samples around the peak ``ip`` above ``bound``, keeping parts that
+    come back above it within ``gap`` samples (rebounds)."""
+    above = mag[lo : hi + 1] > bound
+    idx = np.flatnonzero(above) + lo
+    if not idx.size:
+        return lo, hi
+    # split the samples above the bound where they are more than `gap` apart; keep the group of the peak
+    cuts = np.flatnonzero(np.diff(idx) > gap + 1)
+    groups = np.split(idx, cuts + 1)
+    for g in groups:
+        if g[0] <= ip <= g[-1]:
+            return int(g[0]), int(g[-1])
+    return lo, hi
+
+
+def _along_motion(
+    t: np.ndarray, velocity: np.ndarray, residual: np.ndarray, lo: int, ip: int, window_s: float
+) -> float | None:
+    """The residual force at the peak projected on the unit tool velocity just before contact [N]."""
+    i0 = min(int(np.searchsorted(t, t[lo] - window_s, side="left")), max(lo - 1, 0))
+    seg = velocity[i0:lo]
+    if not seg.size or not np.isfinite(seg).all():
+        return None
+    d = seg.mean(axis=0)
+    norm = float(np.linalg.norm(d))
+    return float(residual[ip] @ d / norm) if norm > 0 else None
+
+
 def speed_before_after(
     t_s: np.ndarray, speed: np.ndarray, t_contact_s: float, t_end_s: float, window_s: float
 ) -> tuple[float, float]:
@@ -222,6 +261,7 @@ def detect_impacts(
     force: np.ndarray,
     *,
     speed: np.ndarray | None = None,
+    velocity: np.ndarray | None = None,
     params: DetectionParams | None = None,
 ) -> Detection:
     """Find every impact in a force signal.
@@ -230,6 +270,10 @@ def detect_impacts(
         t_s: (n,) strictly increasing sample times [s], about uniformly spaced.
         force: (n,) or (n, k) force [N] (the three force components of a wrench, any frame).
         speed: optional (n,) tool speed [m/s] on the same clock; an impact must slow the tool down.
+        velocity: optional (n, k) tool velocity [m/s] in the force's frame (its norm replaces ``speed``);
+            with it an impact's force must push the robot back against the tool's motion, as a
+            collision does (the wrench is the force exerted on the robot, hrpsys's convention), while
+            the arm stopping the tool by itself pulls the robot forward.
         params: thresholds and windows (``DetectionParams()`` when None).
 
     Returns:
@@ -247,6 +291,11 @@ def detect_impacts(
     if not np.isfinite(f).all():
         bad = int(np.flatnonzero(~np.isfinite(f).all(axis=1))[0])
         raise AnalysisError(f"force is not finite at sample {bad} (t={t[bad]:.6f} s); fill or cut the gap first")
+    if velocity is not None:
+        velocity = np.asarray(velocity, dtype=np.float64)
+        if velocity.ndim != 2 or velocity.shape != f.shape:
+            raise AnalysisError(f"velocity: expected shape {f.shape} like the force, found {velocity.shape}")
+        speed = np.linalg.norm(velocity, axis=1)
     if speed is not None:
         speed = np.asarray(speed, dtype=np.float64).reshape(-1)
         if speed.shape[0] != n:
@@ -290,8 +339,9 @@ def detect_impacts(
                 merged[-1][1] = max(merged[-1][1], hi)
             else:
                 merged.append([lo, hi])
-        for lo, hi in merged:
-            ip = lo + int(np.argmax(smooth[lo : hi + 1]))
+        for lo0, hi0 in merged:
+            ip = lo0 + int(np.argmax(smooth[lo0 : hi0 + 1]))
+            lo, hi = _main_pulse(mag, lo0, hi0, ip, max(low, p.edge_fraction * float(mag[ip])), gap)
             peak_rate = float(np.max(rate[lo : ip + 1]))
             rise = t[ip] - t[lo]
             reason = ""
@@ -313,6 +363,13 @@ def detect_impacts(
                     reason = (
                         f"tool speed does not drop across it ({before:.3f} -> {after:.3f} m/s; needs a drop "
                         f"of {100 * p.min_speed_drop:.0f}%)"
+                    )
+            if not reason and velocity is not None and p.direction_check:
+                along = _along_motion(t, velocity, f - baseline, lo, ip, p.speed_window_s)
+                if along is not None and along > 0.5 * float(mag[ip]):
+                    reason = (
+                        f"the force pulls the robot along the tool's motion ({along:+.1f} N of {mag[ip]:.1f} N): "
+                        "the arm stopping the tool (inertia), not a collision"
                     )
             if reason:
                 rejected.append(Rejected(float(t[lo]), float(t[ip]), float(mag[ip]), reason))

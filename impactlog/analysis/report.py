@@ -95,7 +95,8 @@ class ImpactReport:
         zmp_source: where the ZMP came from ("foot wrenches", "zmp signal", "multibody", "" none).
         impacts: the impacts in time order.
         rejected: candidates that were not impacts, as (t_contact_s, peak_force_n, reason).
-        thresholds: detection thresholds: high_n, low_n, rate_n_per_s, noise_n.
+        thresholds: detection thresholds: high_n, low_n, rate_n_per_s, noise_n, and the force's
+            sample_period_s (the resolution of every time and duration).
         design: designed vs measured, when a design was given.
         no_contact: ZMP with vs without the collision, when a run without it was given.
         notes: what could not be computed, and why.
@@ -256,7 +257,8 @@ def format_markdown(report: ImpactReport, images: Sequence[Path] = (), *, relati
     th = report.thresholds
     out.append(
         f"- detection: threshold {_f(th.get('high_n'), '.1f')} N, contact bound {_f(th.get('low_n'), '.1f')} N,"
-        f" rate {_f(th.get('rate_n_per_s'), '.0f')} N/s, noise {_f(th.get('noise_n'), '.2f')} N"
+        f" rate {_f(th.get('rate_n_per_s'), '.0f')} N/s, noise {_f(th.get('noise_n'), '.2f')} N,"
+        f" force sampled every {_f(th.get('sample_period_s'), '.1f', 1e3)} ms"
     )
     out.append("")
     out.append(f"## Impacts ({len(report.impacts)})")

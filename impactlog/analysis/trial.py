@@ -114,7 +114,10 @@ def analyze_arrays(
             )
     speed = None if vel is None else np.linalg.norm(vel, axis=1)
     speed_after = None if vel_after is None else np.linalg.norm(vel_after, axis=1)
-    det = detect_impacts(t, f, speed=speed, params=p.detection)
+    same_frame = vel is not None and vel.shape[1] == f.reshape(t.shape[0], -1).shape[1] and vel.shape[1] > 1
+    det = detect_impacts(
+        t, f, speed=None if same_frame else speed, velocity=vel if same_frame else None, params=p.detection
+    )
     phases = (
         swing_phases(t, speed, det.windows, rest_fraction=p.rest_fraction)
         if speed is not None
@@ -201,6 +204,7 @@ def analyze_arrays(
             "low_n": det.low_n,
             "rate_n_per_s": det.rate_threshold_n_per_s,
             "noise_n": det.noise_n,
+            "sample_period_s": float(np.median(np.diff(t))),
         },
         notes=tuple(all_notes),
     )
@@ -571,7 +575,7 @@ def compare_design(
         ref = mq.select([c for c in joints if c in mq.columns])
         use = list(ref.columns)
         offset_s = align_offset_s(ref.t_s, ref.values, dq.t_s, dq.select(use).values)
-        aligned_by = f"joint velocities cross-correlated with measured '{mq.name}'"
+        aligned_by = f"joint velocities least squares vs measured '{mq.name}'"
     t_des = _design_contact_s(design)
     t_des_m = None if t_des is None else t_des + offset_s
     if t_des is None:
@@ -694,12 +698,18 @@ def compare_no_contact(
     z_other, _, _, _ = _zmp(other, clock, robot)
     if z_other is None:
         raise AnalysisError("the run without collision has no ZMP (zmp signal, or foot wrenches with a robot)")
-    qa, qb = trial.get(names.Q), other.get(names.Q)
+    # the commands when both runs have them (the same motion: exact), else the measured joints
+    key = names.Q_REF if (names.Q_REF in trial and names.Q_REF in other) else names.Q
+    qa, qb = trial.get(key), other.get(key)
     t_c = report.impacts[0].t_contact_s
     if qa is not None and qb is not None:
         joints = [c for c in qa.columns if c in qb.columns]
-        off = align_offset_s(qb.t_s, qb.select(joints).values, qa.t_s, qa.select(joints).values)
+        # the swing of this impact only (a log may hold several blows, and the runs differ after contact)
+        win = qa.select(joints).window(round((t_c - 1.5) * names.NS_PER_S), round(t_c * names.NS_PER_S))
+        if win.rows < 8:
+            raise AnalysisError(f"too few joint samples before the contact at {t_c:.3f} s to align the runs")
+        off = align_offset_s(qb.t_s, qb.select(joints).values, win.t_s, win.values)
     else:
         off = 0.0  # without joints both runs are taken to share the clock (ZmpComparison.aligned_by says so)
     cmp = compare_zmp_responses(arr.t_s, arr.zmp_xy, t_c, clock / names.NS_PER_S, z_other, t_c + off)
-    return replace(cmp, aligned_by="joints" if qa is not None and qb is not None else "same clock")
+    return replace(cmp, aligned_by=f"joints ({key})" if qa is not None and qb is not None else "same clock")
