@@ -375,7 +375,7 @@ def read_mcap(
         if summary is not None and summary.chunk_indexes:
             try:
                 _read_indexed(f, summary, channels, unknown, topics)
-            except (ParseError, CdrError, ValueError, struct.error, EOFError, OSError) as exc:
+            except Exception as exc:  # noqa: BLE001 - zstd / lz4 / struct errors all mean a damaged chunk
                 if isinstance(exc, ParseError) and "does not decode" in str(exc):
                     raise
                 if not lenient:

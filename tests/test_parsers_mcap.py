@@ -1,0 +1,331 @@
+"""Tests of the ROS 2 MCAP reader and writer (parsers/ros2_mcap.py), bags generated in code."""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from impactlog.parsers import ros2_mcap
+from impactlog.parsers._common import JointNaming
+from impactlog.parsers.ros2_mcap import SCHEMAS, read_mcap, write_mcap
+from mcap.reader import make_reader
+from mcap.writer import Writer as CoreWriter
+from mcap_ros2.decoder import DecoderFactory
+from mcap_ros2.writer import Writer as Ros2Writer
+
+from impactlog import names, parsers
+from impactlog.errors import ParseError
+from impactlog.store import Signal, Trial
+
+JOINTS = ("A0", "A1", "A2", "A3")
+NAMING = JointNaming(JOINTS, "toy")
+T0 = 1403256789_123457000
+
+
+def _stamp(t: int) -> dict:
+    return {"sec": t // 10**9, "nanosec": t % 10**9}
+
+
+def _bag(path: Path, n: int = 20, chunk_size: int = 1 << 20) -> None:
+    """JointState (two partial publishers, names in any order), wrenches, IMU, TF, ZMP, an unknown type."""
+    with open(path, "wb") as f, Ros2Writer(f, chunk_size=chunk_size) as w:
+        s = {k: w.register_msgdef(k, v) for k, v in SCHEMAS.items()}
+        s_str = w.register_msgdef("std_msgs/msg/String", "string data\n")
+        for i in range(n):
+            t = T0 + i * 5_000_000
+            hdr = {"stamp": _stamp(t), "frame_id": ""}
+            w.write_message(
+                "/joint_states",
+                s[ros2_mcap.JOINT_STATE],
+                {
+                    "header": hdr,
+                    "name": ["A2", "A0"],
+                    "position": [2.0 + i, 0.0 + i],
+                    "velocity": [0.2, 0.0],
+                    "effort": [],
+                },
+                log_time=t,
+            )
+            w.write_message(
+                "/joint_states",
+                s[ros2_mcap.JOINT_STATE],
+                {
+                    "header": hdr,
+                    "name": ["A1", "A3"],
+                    "position": [1.0 + i, 3.0 + i],
+                    "velocity": [0.1, 0.3],
+                    "effort": [],
+                },
+                log_time=t + 1,
+            )
+            w.write_message(
+                "/ft/right_ankle",
+                s[ros2_mcap.WRENCH_STAMPED],
+                {
+                    "header": {"stamp": _stamp(t), "frame_id": "rfsensor"},
+                    "wrench": {"force": {"x": 1, "y": 2, "z": 300.5 + i}, "torque": {"x": 0.1, "y": 0.2, "z": 0.3}},
+                },
+                log_time=t,
+            )
+            w.write_message(
+                "/lhsensor",
+                s[ros2_mcap.WRENCH_STAMPED],
+                {"header": {"stamp": _stamp(t), "frame_id": "l_wrist"}, "wrench": {"force": {"x": -1}, "torque": {}}},
+                log_time=t,
+            )
+            w.write_message(
+                "/imu",
+                s[ros2_mcap.IMU],
+                {
+                    "header": {"stamp": _stamp(t), "frame_id": "imu_link"},
+                    "orientation": {"w": 1.0},
+                    "orientation_covariance": [-1] + [0] * 8,
+                    "angular_velocity": {"x": 0.01 * i},
+                    "linear_acceleration": {"z": 9.80665},
+                },
+                log_time=t,
+            )
+            w.write_message(
+                "/tf",
+                s[ros2_mcap.TF_MESSAGE],
+                {
+                    "transforms": [
+                        {
+                            "header": {"stamp": _stamp(t), "frame_id": "odom"},
+                            "child_frame_id": "WAIST",
+                            "transform": {"translation": {"x": 0.001 * i, "z": 0.705}, "rotation": {"w": 1.0}},
+                        }
+                    ]
+                },
+                log_time=t,
+            )
+            w.write_message(
+                "/zmp",
+                s[ros2_mcap.POINT_STAMPED],
+                {"header": {"stamp": _stamp(t), "frame_id": "world"}, "point": {"x": 0.01, "y": -0.02}},
+                log_time=t,
+            )
+            w.write_message("/chatter", s_str, {"data": "hello"}, log_time=t)
+
+
+def test_read_stock_writer_bag(tmp_path: Path) -> None:
+    """A bag from mcap_ros2's writer: partial JointStates merged by name, sensors, IMU, TF base, ZMP."""
+    _bag(tmp_path / "b.mcap")
+    with pytest.warns(
+        parsers.ParserWarning,
+        match=r"not read \(unknown message types\): /chatter "
+        r"\[std_msgs/msg/String\] 20 messages",
+    ):
+        trial = parsers.read(tmp_path / "b.mcap", robot=list(JOINTS))
+    q = trial["q"]
+    assert q.columns == JOINTS and q.rows == 20
+    assert q.values[3].tolist() == [3.0, 4.0, 5.0, 6.0]
+    assert trial["dq"].values[0].tolist() == [0.0, 0.1, 0.2, 0.3]
+    assert "tau" not in trial
+    assert trial.start_ns == T0 and q.t_ns[1] == 5_000_000
+    w = trial["wrench/rfsensor"]
+    assert w.frame == "rfsensor" and w.values[2].tolist() == [1, 2, 302.5, 0.1, 0.2, 0.3]
+    assert trial["wrench/lhsensor"].values[0, 0] == -1  # sensor from the topic when frame_id is not a sensor
+    assert trial["imu/imu/acc"].values[0].tolist() == [0, 0, 9.80665]
+    assert trial["imu/imu/gyro"].values[5, 0] == 0.05
+    assert "imu/imu/orientation" not in trial  # covariance[0] = -1: not provided
+    base = trial["base"]
+    assert base.values[10].tolist() == [0.01, 0, 0.705, 0, 0, 0, 1]
+    assert trial["zmp"].frame == "world" and trial["zmp"].values[0].tolist() == [0.01, -0.02, 0]
+    assert trial.meta["unknown_topics"] == {"/chatter": "std_msgs/msg/String"}
+
+
+def test_mapping_toml(tmp_path: Path) -> None:
+    """A TOML mapping renames sensors and signals and ignores topics; unknown keys are an error listing valid ones."""
+    _bag(tmp_path / "b.mcap", n=3)
+    toml = tmp_path / "topics.toml"
+    toml.write_text(
+        'base_frame = "WAIST"\n[topics]\n"/imu" = "gsensor"\n"/zmp" = "zmp_ref"\n"/joint_states" = "q_ref"\n'
+        '"/chatter" = ""\n'
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        trial = parsers.read(tmp_path / "b.mcap", robot=list(JOINTS), mapping=toml)
+    assert {"q_ref", "dq_ref", "imu/gsensor/acc", "zmp_ref", "base"} <= set(trial.signals)
+    assert "q" not in trial
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[topic]\n"/imu" = "x"\n')
+    with pytest.raises(
+        ParseError, match=re.escape(f"unknown key(s) topic in the topic mapping; valid keys: topics, base_frame: {bad}")
+    ):
+        parsers.read(tmp_path / "b.mcap", mapping=bad)
+
+
+def test_foxglove_json_channels(tmp_path: Path) -> None:
+    """JSON channels with Foxglove schemas (and a schemaless one) are read."""
+    path = tmp_path / "j.mcap"
+    with open(path, "wb") as f:
+        w = CoreWriter(f)
+        w.start(profile="", library="test")
+        s_tf = w.register_schema("foxglove.FrameTransform", "jsonschema", b"{}")
+        s_pt = w.register_schema("foxglove.Point3InFrame", "jsonschema", b"{}")
+        c_tf = w.register_channel("/tf_json", "json", s_tf)
+        c_pt = w.register_channel("/zmp", "json", s_pt)
+        c_free = w.register_channel("/free", "json", 0)
+        for i in range(5):
+            t = T0 + i * 1_000_000
+            ts = {"sec": t // 10**9, "nsec": t % 10**9}
+            w.add_message(
+                c_tf,
+                t,
+                json.dumps(
+                    {
+                        "timestamp": ts,
+                        "parent_frame_id": "world",
+                        "child_frame_id": "WAIST",
+                        "translation": {"x": i, "y": 0, "z": 0.7},
+                        "rotation": {"x": 0, "y": 0, "z": 0, "w": 1},
+                    }
+                ).encode(),
+                t,
+            )
+            w.add_message(
+                c_pt,
+                t,
+                json.dumps({"timestamp": ts, "frame_id": "world", "point": {"x": 0.1 * i, "y": 0, "z": 0}}).encode(),
+                t,
+            )
+            w.add_message(c_free, t, b'{"a": 1}', t)
+        w.finish()
+    with pytest.warns(parsers.ParserWarning, match=r"/free \[schemaless json\]"):
+        trial = read_mcap(path, naming=NAMING)
+    assert trial["base"].values[3].tolist() == [3, 0, 0.7, 0, 0, 0, 1]
+    assert trial["zmp"].values[2, 0] == pytest.approx(0.2)
+    assert trial["zmp"].t_ns.tolist() == [0, 1_000_000, 2_000_000, 3_000_000, 4_000_000]
+
+
+def test_truncated_mcap_error_and_lenient_recovery(tmp_path: Path) -> None:
+    """A truncated bag is a clear error; lenient recovers every message of the chunks before the damage."""
+    full = tmp_path / "full.mcap"
+    _bag(full, n=200, chunk_size=4096)
+    data = full.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 6 // 10])
+    with pytest.raises(
+        ParseError,
+        match=r"truncated or corrupt MCAP \(.*\); --lenient recovers the messages before "
+        r"the damage: .*cut.mcap",
+    ):
+        read_mcap(cut, naming=NAMING)
+    with pytest.warns(parsers.ParserWarning, match=r"MCAP damaged \(.*\); recovered \d+ messages before the damage"):
+        trial = read_mcap(cut, naming=NAMING, lenient=True)
+    n = trial["q"].rows
+    assert 50 < n < 200
+    ref = read_mcap(full, naming=NAMING)
+    assert np.array_equal(trial["q"].values, ref["q"].values[:n])
+    assert trial.meta["recovered_messages"] > 8 * 50
+
+
+def test_corrupt_chunk(tmp_path: Path) -> None:
+    """Garbage inside a chunk: an error naming the chunk; lenient keeps the messages before it."""
+    full = tmp_path / "full.mcap"
+    _bag(full, n=200, chunk_size=4096)
+    data = bytearray(full.read_bytes())
+    with open(full, "rb") as f:
+        summary = make_reader(f).get_summary()
+    ci = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[5]
+    mid = ci.chunk_start_offset + ci.chunk_length // 2
+    data[mid : mid + 64] = b"\xff" * 64
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(ParseError, match=r"corrupt MCAP chunk .*; --lenient recovers the messages before the damage"):
+        read_mcap(bad, naming=NAMING)
+    with pytest.warns(parsers.ParserWarning, match="recovered"):
+        trial = read_mcap(bad, naming=NAMING, lenient=True)
+    assert 0 < trial["q"].rows < 200
+
+
+def test_empty_and_not_mcap(tmp_path: Path) -> None:
+    """An empty file and a text file named .mcap are errors naming the file."""
+    e = tmp_path / "e.mcap"
+    e.write_bytes(b"")
+    with pytest.raises(ParseError, match=re.escape(f"empty file (not an MCAP): {e}")):
+        parsers.read(e)
+    t = tmp_path / "t.mcap"
+    t.write_text("1.0 2.0 3.0\n")
+    with pytest.raises(ParseError, match=r"truncated or corrupt MCAP \(.*\).*t.mcap"):
+        parsers.read(t)
+
+
+def test_mcap_ros2_fallback_matches_column_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the column-wise path disabled, mcap_ros2's decoder gives the same signals."""
+    _bag(tmp_path / "b.mcap", n=6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fast = read_mcap(tmp_path / "b.mcap", naming=NAMING)
+        monkeypatch.setattr(ros2_mcap, "_MAX_LAYOUTS", 0)
+        slow = read_mcap(tmp_path / "b.mcap", naming=NAMING)
+    assert any("decoded one by one with mcap_ros2" in n for n in slow.notes)
+    assert set(fast.signals) == set(slow.signals)
+    for s in fast:
+        assert np.array_equal(s.t_ns, slow[s.name].t_ns), s.name
+        assert np.array_equal(s.values, slow[s.name].values), s.name
+        assert s.columns == slow[s.name].columns
+
+
+def test_written_bag_opens_with_stock_reader(tmp_path: Path) -> None:
+    """Our writer's file decodes with mcap + mcap_ros2, message for message."""
+    trial = Trial(start_ns=T0)
+    t = np.arange(4, dtype=np.int64) * 1_000_000
+    trial.add(Signal.canonical("q", t, np.arange(16.0).reshape(4, 4), JOINTS))
+    trial.add(Signal.canonical("wrench/rhsensor", t, np.ones((4, 6)), names.WRENCH_COLUMNS, frame="rhsensor"))
+    out = tmp_path / "o.mcap"
+    assert write_mcap(trial, out) == [out]
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        msgs = list(reader.iter_decoded_messages())
+    js = [m.decoded_message for m in msgs if m.channel.topic == "/joint_states"]
+    assert len(js) == 4 and js[2].name == list(JOINTS) and js[2].position == [8.0, 9.0, 10.0, 11.0]
+    assert js[1].header.stamp.sec == T0 // 10**9 and js[1].header.stamp.nanosec == T0 % 10**9 + 1_000_000
+    wr = [m.decoded_message for m in msgs if m.channel.topic == "/wrench/rhsensor"]
+    assert wr[0].header.frame_id == "rhsensor" and wr[0].wrench.torque.z == 1.0
+
+
+_f = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+@st.composite
+def _trials(draw: st.DrawFn) -> Trial:
+    n = draw(st.integers(1, 12))
+    t = np.cumsum([0] + draw(st.lists(st.integers(1, 10**9), min_size=n - 1, max_size=n - 1))).astype(np.int64)
+    mat = lambda k: np.array(draw(st.lists(st.lists(_f, min_size=k, max_size=k), min_size=n, max_size=n)))  # noqa: E731
+    trial = Trial(start_ns=draw(st.integers(10**18, 2 * 10**18)))
+    for k in ("q", "dq", "tau"):
+        trial.add(Signal.canonical(k, t, mat(4), JOINTS))
+    trial.add(Signal.canonical("wrench/lfsensor", t, mat(6), names.WRENCH_COLUMNS, frame="lfsensor"))
+    trial.add(Signal.canonical("imu/gsensor/acc", t[::2].copy(), mat(3)[::2], ("ax", "ay", "az"), frame="gsensor"))
+    trial.add(Signal.canonical("imu/gsensor/gyro", t, mat(3), ("wx", "wy", "wz"), frame="gsensor"))
+    quat = mat(4)
+    trial.add(Signal.canonical("base", t, np.hstack([mat(3), quat]), names.POSE_COLUMNS, frame="world"))
+    trial.add(Signal.canonical("zmp_ref", t, mat(3), names.XYZ, frame="world"))
+    return trial
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(trial=_trials())
+def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Trial) -> None:
+    """write -> read is bit-exact for every signal, times, columns and frames included."""
+    out = tmp_path_factory.mktemp("m") / "rt.mcap"
+    write_mcap(trial, out)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        back = read_mcap(out, naming=NAMING)
+    assert back.start_ns == trial.start_ns
+    assert set(back.signals) == set(trial.signals)
+    for s in trial:
+        b = back[s.name]
+        assert np.array_equal(b.t_ns, s.t_ns), s.name
+        assert b.values.view(np.uint64).tolist() == s.values.view(np.uint64).tolist(), s.name
+        assert (b.columns, b.frame, b.unit, b.kind) == (s.columns, s.frame, s.unit, s.kind), s.name
