@@ -291,6 +291,22 @@ def test_gopos000_multibody_zmp_vs_pattern(sample, tmp_path: Path) -> None:
     assert np.abs(d - d.mean(axis=0)).max() < 0.03  # never more than 3 cm of dynamic error
 
 
+@needs_sample
+def test_gopos000_zmp_agrees_with_dynamics(sample, tmp_path: Path, monkeypatch) -> None:
+    """impactlog.dynamics.zmp_multibody on load_robot("sample.wrl") gives this test's Pinocchio ZMP to 1e-5 m
+    (interior samples; the first and last two use one-sided differences that the two routes take differently)."""
+    from impactlog import dynamics, parsers
+    from impactlog.robot import load_robot
+
+    monkeypatch.setenv("IMPACTLOG_CACHE_DIR", str(tmp_path))
+    robot = load_robot(SAMPLE)
+    trial = parsers.read(DATA / "samplerobot-gopos000.pos", robot=robot)
+    q, base = trial["q"], trial["base"]
+    ours = _multibody_zmp(robot.urdf_path, q.t_s, q.values, list(robot.joint_names), base.values)
+    theirs = dynamics.zmp_multibody(robot, q.t_s, q.values, base.values)
+    np.testing.assert_allclose(theirs[2:-2, :2], ours[2:-2], atol=1e-5, rtol=0)
+
+
 # ------------------------------------------------------------------------ a multi-file model (Inline)
 
 MAIN = (
@@ -526,6 +542,8 @@ def test_multi_file_robot_model(multi: Path, tmp_path: Path) -> None:
     assert robot.sensors["rfsensor"].kind == "force" and robot.sensors["imu"].kind == "imu"
     assert robot.soles["rsole"].sensor == "rfsensor"
     np.testing.assert_allclose(robot.soles["rsole"].corners[0], [0.1, -0.05, 0.0], atol=1e-12)
+    assert robot.mesh_dir == (tmp_path / "robot" / "meshes").resolve()
+    assert len(robot.urdf().scene.geometry) == 11  # what the viewer draws: every shape, meshes resolved
 
 
 def test_inline_parsed_once(multi: Path, monkeypatch) -> None:
