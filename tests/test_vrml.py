@@ -195,6 +195,19 @@ def test_sample_urdf_fk_matches_pinocchio_and_yourdfpy(sample, tmp_path: Path) -
         np.testing.assert_allclose(poses, ours0[name], atol=1e-9, rtol=0, err_msg=name)
 
 
+def test_sample_com_matches_pinocchio(sample, tmp_path: Path) -> None:
+    """The CoM from the VRML tree equals Pinocchio's on the exported URDF (random q and base) to 1e-12."""
+    pm = pin.buildModelFromUrdf(str(export_urdf(sample, tmp_path)), pin.JointModelFreeFlyer())
+    pd = pm.createData()
+    idx = [pm.joints[pm.getJointId(n)].idx_q for n in sample.joint_names]
+    q, base = _random_state(np.random.default_rng(11), 8, 29)
+    ours = sample.com(q, base)
+    for k in range(len(q)):
+        cfg = np.zeros(pm.nq)
+        cfg[:7], cfg[idx] = base[k], q[k]
+        np.testing.assert_allclose(pin.centerOfMass(pm, pd, cfg), ours[k], atol=1e-12, rtol=0)
+
+
 def test_sample_urdf_inertia_and_limits_in_pinocchio(sample, tmp_path: Path) -> None:
     """Pinocchio sees 130.8 kg, the WAIST_LINK2 CoM and unbounded (largest double) limits."""
     pm = pin.buildModelFromUrdf(str(export_urdf(sample, tmp_path)), pin.JointModelFreeFlyer())
@@ -286,6 +299,8 @@ def test_gopos000_multibody_zmp_vs_pattern(sample, tmp_path: Path) -> None:
     rms = np.sqrt(np.mean(d**2, axis=0))
     np.testing.assert_allclose(rms, [0.0313, 0.0071], atol=0.0005)
     np.testing.assert_allclose(d[0], [0.0311, -0.0005], atol=0.0005)  # standing still: static offset
+    gcom0 = sample.com(q.values[:1], base.values[:1])[0, :2] - ref.values[0, :2]
+    np.testing.assert_allclose(gcom0, [0.0305, 0.0000], atol=0.0005)  # ... which is the GCoM's offset
     rms_dyn = np.sqrt(np.mean((d - d.mean(axis=0)) ** 2, axis=0))
     np.testing.assert_allclose(rms_dyn, [0.0093, 0.0071], atol=0.0005)
     assert np.abs(d - d.mean(axis=0)).max() < 0.03  # never more than 3 cm of dynamic error
@@ -374,7 +389,10 @@ DEF Bot Humanoid {
             DEF L_THIGH Segment {
               mass 2 centerOfMass 0 0 -0.1
               momentsOfInertia [ 0.02 0 0 0 0.02 0 0 0 0.01 ]
-              children [ Inline { url "parts/leg.wrl" } USE FOOT_SHAPE ]
+              children [
+                Inline { url "parts/leg.wrl" } USE FOOT_SHAPE
+                DEF lhsensor ForceSensor { translation 0 0 -0.2 rotation 1 0 0 0.5 sensorId 1 }
+              ]
             }
             Inline { url "parts/lknee.wrl" }
           ]
@@ -470,6 +488,7 @@ def test_multi_file_tree(multi: Path) -> None:
     assert [(x.name, x.kind, x.link) for x in m.sensors] == [
         ("imu", "gyro", "BASE_LINK"),
         ("rfsensor", "force", "R_FOOT"),
+        ("lhsensor", "force", "L_THIGH"),  # a sensor among a Segment's children, as in OpenHRP's sample1.wrl
     ]
     assert len(m.files) == 6 and m.files[0] == multi.resolve()
 

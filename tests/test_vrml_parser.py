@@ -58,6 +58,17 @@ def test_def_use_shares_the_node() -> None:
     assert s.defs["A"] is mat
 
 
+def test_def_redefined_later_use_takes_the_last() -> None:
+    """A name DEFined twice (OpenHRP's sample1.wrl does it) refers to the latest DEF from then on."""
+    s = parse_string(
+        H + "DEF A Material { diffuseColor 1 0 0 }\nShape { appearance Appearance { material USE A } }\n"
+        "DEF A Material { diffuseColor 0 1 0 }\nShape { appearance Appearance { material USE A } }\n"
+    )
+    first, second = s.nodes[1], s.nodes[3]
+    assert first.get("appearance").get("material").get("diffuseColor") == (1.0, 0.0, 0.0)
+    assert second.get("appearance").get("material").get("diffuseColor") == (0.0, 1.0, 0.0)
+
+
 def test_routes_and_script_are_skipped() -> None:
     """ROUTE statements are counted, Script declarations parsed, neither fails."""
     s = parse_string(

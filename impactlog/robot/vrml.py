@@ -300,6 +300,23 @@ class VrmlModel:
             out[s.name] = out[s.link] @ s.pose
         return out
 
+    def com(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """Whole-body centre of mass in the world, straight from the VRML tree (numpy only).
+
+        Args:
+            q, base: As for :meth:`forward_kinematics`.
+
+        Returns:
+            (n, 3) CoM [m].
+        """
+        poses = self.forward_kinematics(q, base)
+        acc = 0.0
+        for j in self.joints:
+            if j.mass > 0:
+                t = poses[j.link]
+                acc = acc + j.mass * (t[:, :3, :3] @ j.com + t[:, :3, 3])
+        return np.asarray(acc) / self.total_mass
+
 
 # ---------------------------------------------------------------------------- geometry helpers
 
