@@ -26,7 +26,7 @@ from __future__ import annotations
 import colorsys
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -49,6 +49,8 @@ DEFAULT_TORQUE_SCALE = 0.01
 """Torque arrow length per newton metre [m/(N m)]."""
 GHOST_RGBA = (90, 160, 255, 90)
 """Colour of the designed robot (alpha 90/255)."""
+SCENE_RATE_HZ = 250.0
+"""Default highest rate of the 3-D scene [Hz] (1 kHz logs are shown at every 4th sample)."""
 CHUNK_ROWS = 10_000
 """Rows per ``send_columns`` block: the viewer loads chunks on demand, so moderate chunks open fast."""
 MOTION_THRESHOLD_RAD = 0.005
@@ -169,6 +171,7 @@ def stream_trials(
     torque_scale: float = DEFAULT_TORQUE_SCALE,
     ghost_rgba: tuple[int, int, int, int] = GHOST_RGBA,
     torque_model: bool = True,
+    scene_rate_hz: float | None = SCENE_RATE_HZ,
     chunk_rows: int = CHUNK_ROWS,
 ) -> StreamSummary:
     """Send a measured (or simulated) trial and/or a designed one to ``recording``.
@@ -184,6 +187,10 @@ def stream_trials(
         torque_scale: torque arrow length per newton metre [m/(N m)].
         ghost_rgba: colour of the designed robot when it is drawn beside a measured one (alpha < 255).
         torque_model: draw the second copy of the measured robot that carries the torque arrows.
+        scene_rate_hz: highest rate of the 3-D scene and of what is computed from the motion (robot
+            poses, arrows, ZMP, GCoM, support polygon, tool speed): faster trials are shown at every
+            k-th sample (exact samples). The logged signals are plotted at their full rate.
+            None: every sample.
         chunk_rows: rows per ``send_columns`` block.
 
     Returns:
@@ -218,32 +225,41 @@ def stream_trials(
             designed = designed.shifted(offset_ns)
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
         m = _motion(ctx, measured, "measured")
-        robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, m, None)
+        ms = m.every(scene_step(m.t_ns, scene_rate_hz))
+        if ms is not m:
+            ctx.notes.append(
+                f"3-D scene and derived quantities at every {m.t_ns.shape[0] // ms.t_ns.shape[0]}th "
+                f"sample (at most {scene_rate_hz:g} Hz); logged signals plotted at full rate"
+            )
+        robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, ms, None)
         if torque_model:
-            robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, m, None)
-        _stream_wrenches(ctx, measured, m, force_scale, torque_scale)
-        _stream_floor(ctx, measured, m)
+            robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None)
+        _stream_wrenches(ctx, measured, m, force_scale, torque_scale, scene_rate_hz)
+        _stream_floor(ctx, measured, ms)
         d = None
         if designed is not None:
             d = _motion(ctx, designed, "designed", signal=_joint_signal(designed))
-            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, tuple(int(c) for c in ghost_rgba))
-            _stream_zmp_designed(ctx, d)
+            ds = d.every(scene_step(d.t_ns, scene_rate_hz))
+            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, tuple(int(c) for c in ghost_rgba))
+            _stream_zmp_designed(ctx, ds)
         elif "q_ref" in measured:
             d = _motion(ctx, measured, "commanded", signal=names.Q_REF)
-            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, tuple(int(c) for c in ghost_rgba))
+            ds = d.every(scene_step(d.t_ns, scene_rate_hz))
+            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, tuple(int(c) for c in ghost_rgba))
             ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
         _stream_joints(ctx, m, d)
-        _stream_tool(ctx, m)
+        _stream_tool(ctx, ms)
         _stream_velocity_limits(ctx, d if d is not None and designed is not None else m)
         _stream_events(ctx, measured, m)
         _stream_other(ctx, measured)
     else:
         assert designed is not None
         d = _motion(ctx, designed, "designed", signal=_joint_signal(designed))
-        robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, d, None)  # alone: drawn solid
-        _stream_floor(ctx, designed, d)
+        ds = d.every(scene_step(d.t_ns, scene_rate_hz))
+        robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, None)  # alone: drawn solid
+        _stream_floor(ctx, designed, ds)
         _stream_joints(ctx, None, d)
-        _stream_tool(ctx, d)
+        _stream_tool(ctx, ds)
         _stream_velocity_limits(ctx, d)
         _stream_events(ctx, designed, d)
         _stream_other(ctx, designed)
@@ -453,6 +469,22 @@ class _Motion:
     base: np.ndarray  # (n, 7)
     dq: np.ndarray | None
     present: tuple[bool, ...]  # per robot joint: was it in the trial?
+
+    def every(self, k: int) -> _Motion:
+        """Every ``k``-th sample (exact samples, no resampling)."""
+        if k <= 1:
+            return self
+        return replace(
+            self, t_ns=self.t_ns[::k], q=self.q[::k], base=self.base[::k], dq=None if self.dq is None else self.dq[::k]
+        )
+
+
+def scene_step(t_ns: np.ndarray, max_rate_hz: float | None) -> int:
+    """Sample step that keeps a signal sampled at ``t_ns`` at or under ``max_rate_hz`` (1: every sample)."""
+    if max_rate_hz is None or t_ns.shape[0] < 3:
+        return 1
+    rate = names.NS_PER_S / float(np.median(np.diff(t_ns)))
+    return max(1, int(np.ceil(rate / max_rate_hz - 1e-9)))
 
 
 def _joint_signal(trial: Trial) -> str:
@@ -685,7 +717,9 @@ def _on_clock(m: _Motion, t_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return m.q[idx], m.base[idx]
 
 
-def _stream_wrenches(ctx: _Ctx, trial: Trial, m: _Motion, force_scale: float, torque_scale: float) -> None:
+def _stream_wrenches(
+    ctx: _Ctx, trial: Trial, m: _Motion, force_scale: float, torque_scale: float, scene_rate_hz: float | None
+) -> None:
     from impactlog import kinematics
 
     robot, rec = ctx.robot, ctx.rec
@@ -695,8 +729,10 @@ def _stream_wrenches(ctx: _Ctx, trial: Trial, m: _Motion, force_scale: float, to
         sig = trial.get(names.wrench(s.name))
         if sig is None:
             continue
-        w = sig.select(names.WRENCH_COLUMNS).values
-        q, base = _on_clock(m, sig.t_ns)
+        w_full = sig.select(names.WRENCH_COLUMNS).values
+        k = scene_step(sig.t_ns, scene_rate_hz)
+        t_scene, w = sig.t_ns[::k], w_full[::k]
+        q, base = _on_clock(m, t_scene)
         pose = kinematics.frame_pose(robot, s.frame, q, base)  # (n, 4, 4) world
         rot, pos = pose[:, :3, :3], np.ascontiguousarray(pose[:, :3, 3])
         f_world = np.einsum("nij,nj->ni", rot, w[:, :3])
@@ -712,10 +748,10 @@ def _stream_wrenches(ctx: _Ctx, trial: Trial, m: _Motion, force_scale: float, to
         vec_f = f_world * force_scale
         orig_f = pos - vec_f if s.name in _foot_sensor_names(robot) else pos
         ctx.send(
-            E.force_arrow(s.name), sig.t_ns, lambda v, o: rr.Arrows3D.columns(vectors=v, origins=o), v=vec_f, o=orig_f
+            E.force_arrow(s.name), t_scene, lambda v, o: rr.Arrows3D.columns(vectors=v, origins=o), v=vec_f, o=orig_f
         )
         # three orthogonal arrows: the world-frame torque components, right-hand rule
-        n = sig.rows
+        n = t_scene.shape[0]
         vec = np.zeros((n, 3, 3))
         vec[:, 0, 0], vec[:, 1, 1], vec[:, 2, 2] = t_world[:, 0], t_world[:, 1], t_world[:, 2]
         orig = np.repeat(pos[:, None, :], 3, axis=1)
@@ -731,7 +767,7 @@ def _stream_wrenches(ctx: _Ctx, trial: Trial, m: _Motion, force_scale: float, to
         )
         ctx.send(
             E.torque_arrows(s.name),
-            sig.t_ns,
+            t_scene,
             lambda v, o: rr.Arrows3D.columns(vectors=v.reshape(-1, 3), origins=o.reshape(-1, 3)).partition(
                 np.full(v.shape[0], 3)
             ),
@@ -742,14 +778,14 @@ def _stream_wrenches(ctx: _Ctx, trial: Trial, m: _Motion, force_scale: float, to
         ctx.scalars(
             f"{E.wrench_component_plot(s.name, 'force')}",
             sig.t_ns,
-            w[:, :3],
+            w_full[:, :3],
             [f"{s.name} {c}" for c in ("fx", "fy", "fz")],
             [_sensor_rgb(s.name, a) for a in range(3)],
         )
         ctx.scalars(
             f"{E.wrench_component_plot(s.name, 'torque')}",
             sig.t_ns,
-            w[:, 3:],
+            w_full[:, 3:],
             [f"{s.name} {c}" for c in ("tx", "ty", "tz")],
             [_sensor_rgb(s.name, a) for a in range(3)],
         )
@@ -839,23 +875,28 @@ def _changed_rows(flat: np.ndarray, lengths: np.ndarray, tol: float = 1e-6) -> n
 def _send_polygons(
     ctx: _Ctx, path: str, t_ns: np.ndarray, flat: np.ndarray, lengths: np.ndarray, z: float = 0.002
 ) -> None:
-    """Closed polygons on the floor, one per row, sent only where they change (latest-at holds them)."""
+    """Closed polygons on the floor, one per row, sent only where they change (latest-at holds them).
+
+    Every polygon is padded to the longest one by repeating its first vertex (which draws nothing
+    more), so that the strips go to Rerun as one (rows, points, 3) array.
+    """
     rows = _changed_rows(flat, lengths)
-    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-    lengths_r, starts_r = lengths[rows], starts[rows]
-    closed = lengths_r + (lengths_r > 0)
-    out_starts = np.concatenate([[0], np.cumsum(closed)[:-1]])
-    poly = np.repeat(np.arange(rows.shape[0]), closed)
-    pos = np.arange(int(closed.sum())) - out_starts[poly]
-    src = starts_r[poly] + np.where(pos < lengths_r[poly], pos, 0)
-    pts = np.column_stack([flat[src], np.full(src.shape[0], z)])
-    bounds = np.cumsum(closed)[:-1]
-    strips = np.split(pts, bounds)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])[rows]
+    lens = lengths[rows]
+    if rows.size == 0:
+        return
+    width = int(lens.max()) + 1
+    j = np.arange(width)[None, :]
+    src = starts[:, None] + np.where(j < lens[:, None], j, 0)
+    pts = np.zeros((rows.size, width, 3))
+    if flat.shape[0]:
+        pts[..., :2] = flat[np.minimum(src, flat.shape[0] - 1)]
+    pts[..., 2] = z
+    empty = lens == 0
+    pts[empty] = np.nan  # no support polygon at that sample: nothing drawn
     for a in range(0, rows.shape[0], ctx.chunk_rows):
         b = min(rows.shape[0], a + ctx.chunk_rows)
-        ctx.rec.send_columns(
-            path, indexes=ctx.index(t_ns[rows[a:b]]), columns=rr.LineStrips3D.columns(strips=strips[a:b])
-        )
+        ctx.rec.send_columns(path, indexes=ctx.index(t_ns[rows[a:b]]), columns=rr.LineStrips3D.columns(strips=pts[a:b]))
     ctx.entities[path] = ctx.entities.get(path, 0) + int(rows.shape[0])
 
 
@@ -921,7 +962,9 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         ctx.send(
             E.FOOTPRINTS,
             t[rows],
-            lambda s: rr.LineStrips3D.columns(strips=list(s.reshape(-1, k1, 3))).partition(np.full(s.shape[0], ns)),
+            lambda s: rr.LineStrips3D.columns(strips=np.ascontiguousarray(s.reshape(-1, k1, 3))).partition(
+                np.full(s.shape[0], ns)
+            ),
             s=strips[rows],
         )
 

@@ -1,0 +1,158 @@
+"""Streamer benchmark: a long 1 kHz HRP-2 DataLogger set -> .rrd with everything, vs pandas.read_csv.
+
+    .venv/bin/python benchmarks/bench_stream.py [--minutes 10] [--dir DIR] [--no-viewer]
+
+1. Writes the parsers benchmark's set (``bench_parsers.make_trial``: q, dq, tau, sh_qOut for 30 joints,
+   4 F/T sensors, gsensor, gyrometer, sh_zmpOut at 1 kHz) with ``write_datalogger``.
+2. Times ``pandas.read_csv(sep=" ", header=None, engine="c")`` over the same files (one run).
+3. In a child process: reads the set (``impactlog.parsers``) and writes the ``.rrd`` with
+   ``impactlog.stream.convert_to_rrd`` (robot x2 copies, arrows, ZMP/GCoM/polygon, every plot);
+   prints both times and the peak memory (VmHWM) of that process.
+4. Reports the ``.rrd`` size and how long a headless 0.41 viewer takes from start to "recording
+   loaded, nothing loading" and to its first rendered frame (lavapipe software rendering).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_parsers import make_trial  # noqa: E402
+from impactlog.parsers.datalogger import write_datalogger  # noqa: E402
+
+CHILD = """
+import json, sys, time
+t0 = time.perf_counter()
+from impactlog.commands.common import open_input
+from impactlog.stream import convert_to_rrd
+t1 = time.perf_counter()
+trial = open_input(sys.argv[1])
+t2 = time.perf_counter()
+convert_to_rrd([trial], sys.argv[2])
+t3 = time.perf_counter()
+hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM"))
+print(json.dumps({"import_s": t1 - t0, "read_s": t2 - t1, "stream_s": t3 - t2, "peak_mb": hwm / 1024,
+                  "rows": trial["q"].rows}))
+"""
+
+
+def viewer_open_s(rrd: Path) -> dict:
+    """Seconds from starting a headless viewer on ``rrd`` to the recording loaded, and to a first frame."""
+    import rerun_cli
+    from rerun.experimental import ViewerClient
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    exe = os.path.join(os.path.dirname(rerun_cli.__file__), "rerun")
+    env = dict(os.environ, WGPU_BACKEND="vulkan")
+    env.pop("DISPLAY", None)
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        [
+            exe,
+            "--headless",
+            str(rrd),
+            "--port",
+            str(port),
+            "--bind",
+            "127.0.0.1",
+            "--hide-welcome-screen",
+            "--renderer",
+            "vulkan",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+        start_new_session=True,
+    )
+    try:
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        while True:
+            try:
+                client = ViewerClient.connect(url)
+                client.get_state()
+                break
+            except Exception:
+                if time.perf_counter() - t0 > 60:
+                    raise
+                time.sleep(0.05)
+        while True:
+            st = client.get_state()
+            if [r for r in st.recordings if r.store_id.startswith("Recording:")] and not st.loading:
+                break
+            if time.perf_counter() - t0 > 300:
+                raise TimeoutError("viewer did not load the recording in 300 s")
+            time.sleep(0.05)
+        loaded = time.perf_counter() - t0
+        client.take_screenshot()
+        frame = time.perf_counter() - t0
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    return {"viewer_loaded_s": loaded, "viewer_first_frame_s": frame}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument("--dir", default=None, help="work directory (default: a temporary one)")
+    ap.add_argument("--no-viewer", action="store_true", help="skip the viewer open time")
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory(dir=a.dir) as d:
+        base = Path(d) / "bench"
+        t0 = time.perf_counter()
+        files = write_datalogger(make_trial(a.minutes), base)
+        print(
+            f"wrote {len(files)} DataLogger files, {sum(f.stat().st_size for f in files) / 1e6:.0f} MB "
+            f"in {time.perf_counter() - t0:.1f} s"
+        )
+        t0 = time.perf_counter()
+        for f in files:
+            pd.read_csv(f, sep=" ", header=None, engine="c")
+        pandas_s = time.perf_counter() - t0
+        out = Path(d) / "bench.rrd"
+        res = subprocess.run([sys.executable, "-c", CHILD, str(base), str(out)], capture_output=True, text=True)
+        if res.returncode != 0:
+            sys.exit(res.stderr)
+        r = json.loads(res.stdout.strip().splitlines()[-1])
+        total = r["read_s"] + r["stream_s"]
+        r.update(
+            minutes=a.minutes,
+            pandas_read_csv_s=pandas_s,
+            total_s=total,
+            ratio_vs_pandas=total / pandas_s,
+            rrd_mb=out.stat().st_size / 1e6,
+        )
+        if not a.no_viewer:
+            r.update(viewer_open_s(out))
+        print(f"pandas.read_csv (C engine), all files: {pandas_s:7.2f} s")
+        print(f"impactlog read (parsers):              {r['read_s']:7.2f} s")
+        print(f"impactlog stream -> .rrd:              {r['stream_s']:7.2f} s  ({r['rows']} samples)")
+        print(f"read + stream: {total:.2f} s = {total / pandas_s:.2f} x pandas (target <= 3)")
+        print(f"peak memory of the converting process: {r['peak_mb']:.0f} MB (target <= 4096)")
+        print(f".rrd size: {r['rrd_mb']:.0f} MB")
+        if "viewer_loaded_s" in r:
+            print(
+                f"headless viewer: recording loaded after {r['viewer_loaded_s']:.1f} s, "
+                f"first frame after {r['viewer_first_frame_s']:.1f} s"
+            )
+        print(json.dumps(r))
+
+
+if __name__ == "__main__":
+    main()
