@@ -545,6 +545,9 @@ def test_multi_file_export_and_fk(multi: Path, tmp_path: Path) -> None:
         np.testing.assert_allclose(poses, ours0[name], atol=1e-9, rtol=0, err_msg=name)
     u = yourdfpy.URDF.load(str(urdf), load_meshes=True)
     assert len(u.scene.geometry) == 11  # 1 + 4 + 1 + 5 shapes
+    import mujoco
+
+    assert mujoco.MjModel.from_xml_path(str(urdf)).ngeom == 11  # collision shapes = drawn shapes, as in OpenHRP
     pm = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     j = pm.getJointId("R_HIP")
     assert pm.lowerPositionLimit[pm.joints[j].idx_q] == -0.5 and pm.upperPositionLimit[pm.joints[j].idx_q] == 0.6

@@ -1069,9 +1069,10 @@ def _primitive_mesh(v: VrmlVisual) -> tuple[np.ndarray, np.ndarray]:
 def urdf_text(model: VrmlModel, soles: tuple[VrmlSole, ...] = ()) -> tuple[str, dict[str, tuple]]:
     """The URDF of a model, and the meshes it refers to.
 
-    Links come in tree order; movable joints in canonical (jointId) order, so that a URDF reader that
-    takes "document order" as the joint order gets the ``.pos`` column order; then fixed joints, sensor
-    frames (``<sensor>`` links on ``<sensor>_joint`` fixed joints) and sole frames.
+    Every shape is written as a ``<visual>`` and, since OpenHRP and Choreonoid collide with the shapes they
+    draw, as a ``<collision>`` too. Links come in tree order; movable joints in canonical (jointId) order, so
+    that a URDF reader that takes "document order" as the joint order gets the ``.pos`` column order; then
+    fixed joints, sensor frames (``<sensor>`` links on ``<sensor>_joint`` fixed joints) and sole frames.
 
     Args:
         model: The model.
@@ -1138,6 +1139,10 @@ def urdf_text(model: VrmlModel, soles: tuple[VrmlSole, ...] = ()) -> tuple[str, 
                 f"      <geometry>{geom}</geometry>",
                 f'      <material name={quoteattr(f"{j.link}_{k}")}><color rgba="{rgba}"/></material>',
                 "    </visual>",
+                "    <collision>",  # OpenHRP collides with the same shapes it draws
+                f"      {_origin(pose)}",
+                f"      <geometry>{geom}</geometry>",
+                "    </collision>",
             ]
         lines.append("  </link>")
     links = {j.name: j.link for j in model.joints}
