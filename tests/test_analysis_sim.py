@@ -66,3 +66,21 @@ def test_simulated_design_and_no_collision_comparisons(runs) -> None:
     assert d.tool_speed_designed_mps == pytest.approx(blow.head_speed_mps, rel=0.02)
     assert z.aligned_by == "joints (q_ref)" and z.t_contact_without_s == pytest.approx(z.t_contact_with_s, abs=0.005)
     assert z.max_difference_m > 0.005  # the collision changes the ZMP response
+
+
+def test_analyze_reads_the_simulators_datalogger_files(runs, tmp_path, capsys) -> None:
+    """The run written as hrpsys DataLogger files and analysed by the CLI gives the trial's impact (to 1 µs)."""
+    import json
+
+    from impactlog.cli import main
+    from impactlog.simulate import write_datalogger
+
+    robot, _, with_nail, _ = runs
+    write_datalogger(with_nail, tmp_path / "run42", robot=robot)
+    assert main(["analyze", str(tmp_path / "run42"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    want = analyze_trial(with_nail, robot=robot).impacts[0]
+    (got,) = d["impacts"]
+    assert got["t_contact_s"] == pytest.approx(want.t_contact_s, abs=1e-6)
+    assert got["peak_force_n"] == pytest.approx(want.peak_force_n, rel=1e-4)
+    assert got["tool_speed_before_mps"] == pytest.approx(want.tool_speed_before_mps, rel=1e-4)

@@ -141,6 +141,35 @@ class Detection:
         return np.linalg.norm(self.residual, axis=1)
 
 
+EXACT_MEDIAN_MAX = 63  # windows up to this many samples are filtered exactly
+
+
+def running_median(x: np.ndarray, win: int) -> np.ndarray:
+    """Running median of (n, k) ``x`` over ``win`` samples along axis 0 (ends: nearest value).
+
+    Windows of up to 63 samples use scipy's exact median filter. Longer ones (a 0.25 s baseline at
+    1 kHz is 251 samples; the exact filter costs O(n win)) take the median of blocks of about
+    ``win / 16`` samples, the running median of those block medians over the window, and linear
+    interpolation back to every sample: O(n log b), a few ms per 100 k samples, and as robust to a
+    short pulse (it moves at most ``ceil(pulse / b) + 1`` of the ~16 blocks in a window).
+    """
+    n = x.shape[0]
+    if win <= EXACT_MEDIAN_MAX or n < 4 * win:
+        return median_filter(x, size=(win, 1), mode="nearest")
+    b = max(1, win // 16)
+    nb = -(-n // b)
+    pad = np.concatenate([x, np.repeat(x[-1:], nb * b - n, axis=0)])
+    blocks = np.median(pad.reshape(nb, b, x.shape[1]), axis=1)
+    bw = max(3, (win // b) | 1)
+    smooth = median_filter(blocks, size=(bw, 1), mode="nearest")
+    centres = (np.arange(nb) * b + 0.5 * (b - 1)).astype(np.float64)
+    out = np.empty_like(x)
+    idx = np.arange(n, dtype=np.float64)
+    for j in range(x.shape[1]):  # columns (force components), not samples
+        out[:, j] = np.interp(idx, centres, smooth[:, j])
+    return out
+
+
 def _robust(x: np.ndarray) -> tuple[float, float]:
     """Median and robust standard deviation (1.4826 MAD) of ``x``."""
     med = float(np.median(x))
@@ -305,7 +334,7 @@ def detect_impacts(
         raise AnalysisError("force times must be strictly increasing")
 
     win = max(3, int(round(p.baseline_window_s / dt)) | 1)
-    baseline = median_filter(f, size=(win, 1), mode="nearest")
+    baseline = running_median(f, win)
     residual = f - baseline
     mag = np.linalg.norm(residual, axis=1)
     med, sigma = _robust(mag)
@@ -385,7 +414,7 @@ def detect_impacts(
         margin = max(1, int(round(p.merge_gap_s / dt)))
         for w in windows:
             _bridge(clean, max(w.i_start - margin, 0), min(w.i_end + margin, n - 1))
-        baseline = median_filter(clean, size=(win, 1), mode="nearest")
+        baseline = running_median(clean, win)
     residual = f - baseline
     return Detection(
         tuple(windows), tuple(rejected), residual, baseline, float(high), float(low), float(rate_thr), float(sigma)

@@ -196,10 +196,11 @@ def zmp_delay(
         The delay [s], or None when the ZMP is flat or unknown around the impact.
     """
     t = np.asarray(t_s, dtype=np.float64)
-    f = np.asarray(force, dtype=np.float64)
-    mag = np.linalg.norm(f, axis=1) if f.ndim == 2 else np.abs(f)
+    seg = np.asarray(force, dtype=np.float64)[window.i_start : window.i_end + 1]  # only the contact's samples
+    mag = np.linalg.norm(seg, axis=1) if seg.ndim == 2 else np.abs(seg)
     z = np.asarray(zmp_xy, dtype=np.float64).reshape(len(t), -1)
-    dt = float(np.median(np.diff(t)))
+    i = window.i_start
+    dt = float(np.median(np.diff(t[max(i - 50, 0) : i + 50])))
     pre = _span(t, window.t_contact_s - pre_s, window.t_contact_s - 0.5 * dt)
     post = _span(t, window.t_contact_s, window.t_end_s + max_lag_s + 2 * (window.t_end_s - window.t_contact_s))
     if pre.stop - pre.start < 2 or post.stop - post.start < 5:
@@ -221,7 +222,7 @@ def zmp_delay(
     rate = savgol_filter(proj, rw, 2, deriv=1, delta=dt, mode="interp")
     pulse = np.zeros(hi - lo)
     i0, i1 = window.i_start - lo, window.i_end - lo
-    pulse[max(i0, 0) : i1 + 1] = mag[window.i_start : window.i_end + 1]
+    pulse[max(i0, 0) : i1 + 1] = mag
     if not pulse.any():
         return None
     # correlation c[L] = sum_t pulse[t] * rate[t + L], for L in [-lead, lag] samples

@@ -464,6 +464,7 @@ def _link_mass(robot: RobotModel, link: str) -> float | None:
 
 
 FZ_CONTACT_N = 10.0  # a foot with less vertical force is not in contact [N]
+DESIGN_TOOL_VELOCITY = "tool_velocity"  # = impactlog.design.motion.TOOL_VELOCITY (not imported: the IK stack)
 
 
 def _zmp_from_feet(
@@ -596,8 +597,11 @@ def compare_design(
         offset_s=offset_s,
         window_s=swing,
     )
-    v_des = design.meta.get("tool_speed_mps")
-    v_des = float(v_des) if isinstance(v_des, int | float) else None
+    v_des = None
+    tv = design.get(DESIGN_TOOL_VELOCITY)
+    if tv is not None and t_des is not None and tv.rows:
+        k = int(np.clip(np.searchsorted(tv.t_ns, round(t_des * names.NS_PER_S), side="right") - 1, 0, tv.rows - 1))
+        v_des = float(np.linalg.norm(tv.values[k, :3]))  # the designer's own tool velocity at contact
     if v_des is None and robot is not None and t_des is not None and robot.tools:
         from impactlog import kinematics
 

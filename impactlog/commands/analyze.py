@@ -20,7 +20,7 @@ from impactlog.analysis import (
     trial_arrays,
 )
 from impactlog.commands.common import add_input_options, open_input
-from impactlog.errors import AnalysisError, ImpactlogError
+from impactlog.errors import ImpactlogError
 from impactlog.store import Trial, is_trial_dir
 
 
@@ -31,14 +31,10 @@ def open_design(path: str, *, robot: str | None = None) -> Trial:
     if is_trial_dir(p):
         return Trial.load(p)
     if p.suffix.lower() == ".toml":
-        try:
-            from impactlog.design import design_trial  # type: ignore[attr-defined]
-        except ImportError as exc:
-            raise AnalysisError(
-                f"cannot design '{path}': the designer has no design_trial() yet; save the designed motion as a "
-                f"trial (impactlog design {path} --trial DIR) and pass that directory"
-            ) from exc
-        return design_trial(p, robot=robot)
+        from impactlog.design.motion import design
+        from impactlog.design.task import load_task
+
+        return design(load_task(p), robot=None if robot is None else _robot(robot, Trial())).trial
     return open_input(p, robot=robot)
 
 
