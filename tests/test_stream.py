@@ -375,3 +375,25 @@ def test_failed_conversion_leaves_nothing(robot, tmp_path):
     with pytest.raises(ViewerError):
         convert_to_rrd([bad], tmp_path / "bad.rrd")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_fast_logs_show_the_scene_at_the_scene_rate(robot, tmp_path):
+    """A 1 kHz log: robot poses and arrows at every 4th sample (250 Hz, exact samples), plots at 1 kHz."""
+    n = 400
+    t_ns = np.arange(n, dtype=np.int64) * 1_000_000
+    q = np.tile(robot.half_sitting(), (n, 1))
+    q[:, robot.joint_names.index("RARM_JOINT3")] -= np.linspace(0, 0.5, n)
+    w = np.tile([0.0, 0.0, 280.0, 1.0, 2.0, 0.0], (n, 1))
+    trial = Trial(
+        {
+            "q": Signal.canonical("q", t_ns, q, robot.joint_names),
+            "wrench/rfsensor": Signal.canonical("wrench/rfsensor", t_ns, w, names.WRENCH_COLUMNS),
+        }
+    )
+    out = convert_to_rrd([trial], tmp_path / "fast.rrd")
+    _, temporal = read_rrd(out)
+    t, rows = temporal["/measured/kin/WAIST_LINK/CHEST_JOINT0"]["Transform3D:quaternion"]
+    assert len(rows) == n // 4 and np.array_equal(t, t_ns[::4])
+    assert len(temporal[E.force_arrow("rfsensor")]["Arrows3D:vectors"][1]) == n // 4
+    assert len(temporal[E.wrench_component_plot("rfsensor", "force")]["Scalars:scalars"][1]) == n
+    assert len(temporal[E.JOINTS_MEASURED]["Scalars:scalars"][1]) == n
