@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import time
 
+from impactlog.errors import SimulationError
+
 
 def run(args: argparse.Namespace) -> int:
     """Load the robot and the motion, simulate, write the outputs, print a summary."""
@@ -54,6 +56,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _start_time(text: str, motion) -> float:
+    """``--start``: seconds, or the name of an event of the motion (its first occurrence)."""
+    from impactlog.simulate.run import _event_times
+
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    times = _event_times(motion, text)
+    if times.size == 0:
+        ev = motion.get("events")
+        codes = ", ".join(ev.attrs.get("codes", [])) if ev is not None else ""
+        raise SimulationError(
+            f"--start {text!r}: not a time in seconds nor an event of the motion; its events: {codes or '(none)'}"
+        )
+    return float(times[0])
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "simulate",
@@ -74,6 +94,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="also write hrpsys-simulator DataLogger files BASENAME.<robot>(Robot)0_q ...",
     )
     p.add_argument("--mcap", default=None, metavar="FILE", help="also write a ROS 2 MCAP file")
+    p.add_argument(
+        "--start",
+        default="0",
+        metavar="S|EVENT",
+        help="motion time to start from, in s or an event name such as impact_start (default 0)",
+    )
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the sensor noise (default 0)")
     p.add_argument("--no-noise", action="store_true", help="no sensor noise")
     p.add_argument(

@@ -57,6 +57,8 @@ class SimulationOptions:
         settle_s: time standing in the motion's first posture before the first blow [s].
         return_s: time of the transition between two blows, from the motion's last posture to the one
             the next blow starts from (a hold when they are the same) [s].
+        start_s: motion time [s] the first blow starts from (e.g. the ``impact_start`` event: start in
+            the raised posture and skip the approach); the robot starts at rest in that posture.
         repeat_from_s: motion time [s] from which the blows after the first replay the motion; None:
             from the ``impact_start`` event when the motion ends in the posture it has there (a task's
             swing-back to the raised posture), else from the start.
@@ -76,6 +78,7 @@ class SimulationOptions:
     settle_s: float = 0.5
     return_s: float = 1.0
     tail_s: float = 0.5
+    start_s: float = 0.0
     repeat_from_s: float | None = None
     fall_drop_m: float = 0.15
     fall_tilt_deg: float = 30.0
@@ -121,6 +124,7 @@ class Schedule:
         blow_duration_s: (blows,) duration of each repetition [s].
         designed_impacts_s: (k,) designed impact times over the whole run [s].
         repeat_from_s: motion time the blows after the first replay from [s].
+        start_s: motion time the first blow starts from [s].
     """
 
     q_ref: np.ndarray
@@ -130,6 +134,7 @@ class Schedule:
     blow_duration_s: np.ndarray
     designed_impacts_s: np.ndarray
     repeat_from_s: float
+    start_s: float = 0.0
 
 
 def _smoothstep(n: int) -> np.ndarray:
@@ -208,22 +213,26 @@ def build_schedule(robot: Any, motion: Trial, options: SimulationOptions) -> Sch
     rep = _repeat_from(motion, ref, options)
     i_rep = min(int(round(rep / dt)), n_motion - 1)
     repeat = x_motion[i_rep:]
+    if not 0.0 <= options.start_s <= ref.t_s[-1]:
+        raise SimulationError(f"start_s = {options.start_s:g} s is outside the motion (0 to {ref.t_s[-1]:g} s)")
+    i_start = min(int(round(options.start_s / dt)), n_motion - 1)
+    first = x_motion[i_start:]
     n_return = int(round(options.return_s / dt))
     # the transition's last sample is the repeated segment's first: blocks join without a duplicate
     back = x_motion[-1] + _smoothstep(n_return + 1)[1:, None] * (repeat[0] - x_motion[-1])
-    parts = [np.tile(x_motion[0], (int(round(options.settle_s / dt)), 1))]
+    parts = [np.tile(first[0], (int(round(options.settle_s / dt)), 1))]
     starts, durations, offsets = [], [], []
     for k in range(options.blows):
         n_before = sum(p.shape[0] for p in parts)
         if k == 0:
             starts.append(n_before * dt)
-            parts.append(x_motion)
+            parts.append(first)
         else:
             parts.append(back)
             starts.append((n_before + n_return - 1) * dt)
             parts.append(repeat[1:])
-        durations.append(((x_motion if k == 0 else repeat).shape[0] - 1) * dt)
-        offsets.append(0.0 if k == 0 else i_rep * dt)
+        durations.append(((first if k == 0 else repeat).shape[0] - 1) * dt)
+        offsets.append((i_start if k == 0 else i_rep) * dt)
     parts.append(np.tile(x_motion[-1], (int(round(options.tail_s / dt)), 1)))
     x = np.concatenate(parts, axis=0)
     q_ref = x[:, :nj]
@@ -237,6 +246,7 @@ def build_schedule(robot: Any, motion: Trial, options: SimulationOptions) -> Sch
         blow_duration_s=np.array(durations),
         designed_impacts_s=np.array(designed),
         repeat_from_s=i_rep * dt,
+        start_s=i_start * dt,
     )
 
 
@@ -263,11 +273,14 @@ def _motion_t0(motion: Trial) -> int:
     return int(sig.t_ns[0])
 
 
-def _initial_base(robot: Any, motion: Trial, q0: np.ndarray) -> np.ndarray:
-    """The designed base pose at the motion's start, else the one with the right sole flat on z = 0."""
+def _initial_base(robot: Any, motion: Trial, q0: np.ndarray, start_s: float = 0.0) -> np.ndarray:
+    """The designed base pose at motion time ``start_s`` (its first sample at or after it), else the one
+    with the right sole flat on z = 0."""
     base = motion.get(names.BASE)
     if base is not None and base.rows:
-        return base.values[0].copy()
+        t = (base.t_ns - _motion_t0(motion)) / names.NS_PER_S
+        i = min(int(np.searchsorted(t, start_s - 1e-9)), base.rows - 1)
+        return base.values[i].copy()
     from impactlog.kinematics import base_from_feet
 
     return np.asarray(base_from_feet(robot, q0[None], foot="rsole"), dtype=np.float64).reshape(7)
@@ -309,7 +322,7 @@ def simulate(
     sched = build_schedule(robot, motion, options)
     m = sim.model
     q0 = sched.q_ref[0]
-    base0 = _initial_base(robot, motion, q0)
+    base0 = _initial_base(robot, motion, q0, sched.start_s)
     d = sim.make_data(q0, base0)
     ctrl = sim.ctrl_from_reference(sched.q_ref, sched.dq_ref)
     # pre-roll (not recorded): let the soles settle into the floor's soft contact
@@ -497,6 +510,7 @@ def _record(
         "blow_start_s": [float(s) for s in sched.blow_start_s],
         "blow_duration_s": [float(s) for s in sched.blow_duration_s],
         "repeat_from_s": float(sched.repeat_from_s),
+        "start_s": float(sched.start_s),
     }
     return Trial(signals={s.name: s for s in sigs}, role=names.ROLE_SIMULATED, robot=robot.name, notes=notes, meta=meta)
 
