@@ -10,16 +10,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impactlog.errors import ModelError
-from impactlog.kinematics import _chunks, _inputs, _mv, cross, motion
-from impactlog.robot.model import RobotModel
+from impactlog.kinematics import _chunks, _inputs, _mv, crs, motion, mtv, mv
+from impactlog.robot.model import RobotModel, _as2d
 
 GRAVITY = 9.80665  # [m/s^2]
 
 
 def _body_com_world(robot: RobotModel, m) -> list[np.ndarray]:
-    """World CoM (n, 3) of each body (base first) of a :class:`kinematics.Motion`."""
+    """World CoM (3, n) of each body (base first) of a :class:`kinematics.Motion`."""
     tree = robot.tree
-    return [m.p[i] + _mv(m.R[i], tree.lever[i]) for i in range(len(tree.mass))]
+    return [m.point(i, tree.lever[i]) for i in range(len(tree.mass))]
 
 
 def com(robot: RobotModel, q: np.ndarray, base: np.ndarray | None = None, *, foot: str = "rsole") -> np.ndarray:
@@ -36,11 +36,11 @@ def com(robot: RobotModel, q: np.ndarray, base: np.ndarray | None = None, *, foo
     out = np.zeros((len(q2), 3))
     for sl in _chunks(len(q2)):
         m = motion(robot, q2[sl], b2[sl])
-        acc = np.zeros((sl.stop - sl.start, 3))
+        acc = np.zeros((3, sl.stop - sl.start))
         for i, c in enumerate(_body_com_world(robot, m)):
             if tree.mass[i] > 0:
                 acc += tree.mass[i] * c
-        out[sl] = acc / total
+        out[sl] = (acc / total).T
     return out[0] if single else out
 
 
@@ -53,43 +53,43 @@ def gcom(robot: RobotModel, q: np.ndarray, base: np.ndarray | None = None, *, fo
 
 # --- momentum and multibody ZMP -----------------------------------------------------------------
 def _inertia_times(r: np.ndarray, inertia: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """World inertia times a world vector: R I R^T w, for (n, 3, 3) R, (3, 3) I, (n, 3) w."""
-    local = np.einsum("nji,nj->ni", r, w)  # R^T w
-    return np.einsum("nij,nj->ni", r, local @ inertia.T)
+    """World inertia times a world vector: R I R^T w, for (3, 3, n) R, (3, 3) I, (3, n) w."""
+    local = mtv(r, w)
+    return mv(r, inertia @ local)
 
 
 def _centroidal_chunk(robot: RobotModel, m, with_acc: bool) -> dict[str, np.ndarray]:
-    """CoM, its velocity/acceleration, momentum and its rate for one :class:`kinematics.Motion`."""
+    """CoM, its velocity/acceleration, momentum and its rate (each (3, n)) for one Motion block."""
     tree = robot.tree
     total = tree.mass.sum()
-    n = len(m.p[0])
-    mc = np.zeros((n, 3))
-    p_lin = np.zeros((n, 3))
-    l_o = np.zeros((n, 3))  # sum of I w + m c_i x v_i (about the world origin)
-    f_lin = np.zeros((n, 3))
-    dl_o = np.zeros((n, 3))
+    n = m.p[0].shape[1]
+    mc = np.zeros((3, n))
+    p_lin = np.zeros((3, n))
+    l_o = np.zeros((3, n))  # sum of I w + m c_i x v_i (about the world origin)
+    f_lin = np.zeros((3, n))
+    dl_o = np.zeros((3, n))
     for i in range(len(tree.mass)):
         mi = tree.mass[i]
         if mi <= 0:
             continue
-        d = _mv(m.R[i], tree.lever[i])
+        d = mv(m.R[i], tree.lever[i])
         c = m.p[i] + d
         w = m.w[i]
-        vc = m.v[i] + cross(w, d)
+        vc = m.v[i] + crs(w, d)
+        iw = _inertia_times(m.R[i], tree.inertia[i], w)
         mc += mi * c
         p_lin += mi * vc
-        l_o += _inertia_times(m.R[i], tree.inertia[i], w) + mi * cross(c, vc)
+        l_o += iw + mi * crs(c, vc)
         if with_acc:
             dw = m.dw[i]
-            ac = m.a[i] + cross(dw, d) + cross(w, cross(w, d))
-            iw = _inertia_times(m.R[i], tree.inertia[i], w)
+            ac = m.a[i] + crs(dw, d) + crs(w, crs(w, d))
             f_lin += mi * ac
-            dl_o += _inertia_times(m.R[i], tree.inertia[i], dw) + cross(w, iw) + mi * cross(c, ac)
+            dl_o += _inertia_times(m.R[i], tree.inertia[i], dw) + crs(w, iw) + mi * crs(c, ac)
     c = mc / total
-    out = {"com": c, "dcom": p_lin / total, "P": p_lin, "L": l_o - cross(c, p_lin)}
+    out = {"com": c, "dcom": p_lin / total, "P": p_lin, "L": l_o - crs(c, p_lin)}
     if with_acc:
         out["ddcom"] = f_lin / total
-        out["dL"] = dl_o - cross(c, f_lin)
+        out["dL"] = dl_o - crs(c, f_lin)
     return out
 
 
@@ -130,22 +130,26 @@ def momentum(
     for sl in _chunks(len(q2)):
         m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl])
         res = _centroidal_chunk(robot, m, with_acc=False)
-        out[sl, :3], out[sl, 3:] = res["P"], res["L"]
+        out[sl, :3], out[sl, 3:] = res["P"].T, res["L"].T
     return out[0] if single else out
 
 
 def _base_acc_from_feet(robot, q, dq, ddq, base, bt, foot) -> np.ndarray:
-    """Base accelerations (n, 6) [a, dw] (world axes, base origin) that keep sole ``foot`` still."""
+    """Base accelerations (n, 6) [a, dw] (world axes, base origin) that keep sole ``foot`` still.
+
+    Accelerations are affine in the base acceleration: with it zero the sole accelerates at
+    (a_s0, dw_s0); the base acceleration alpha = -dw_s0, a_b = -a_s0 - alpha x (p_s - p_b) cancels it.
+    """
     from impactlog.kinematics import ancestors
 
     k, place = robot.frame_placement(robot.soles[foot].frame)
     mask = ancestors(robot, k)
     m = motion(robot, q, base, dq=dq, base_twist=bt, ddq=ddq, needed=mask)
-    r = _mv(m.R[k + 1], place[:3, 3])
-    a_s = m.a[k + 1] + cross(m.dw[k + 1], r) + cross(m.w[k + 1], cross(m.w[k + 1], r))
+    r = mv(m.R[k + 1], place[:3, 3])
+    a_s = m.a[k + 1] + crs(m.dw[k + 1], r) + crs(m.w[k + 1], crs(m.w[k + 1], r))
     alpha = -m.dw[k + 1]
-    a_b = -a_s - cross(alpha, m.p[k + 1] + r - m.p[0])
-    return np.concatenate([a_b, alpha], axis=1)
+    a_b = -a_s - crs(alpha, m.p[k + 1] + r - m.p[0])
+    return np.concatenate([a_b, alpha], axis=0).T
 
 
 def centroidal(
@@ -166,20 +170,23 @@ def centroidal(
 
     Missing derivatives are computed by :func:`kinematics.differentiate` over ``t_s`` [s] (second-order
     central differences, optionally after a zero-phase Butterworth low-pass at ``cutoff_hz``):
-    ``dq``/``ddq`` from ``q``; the base twist/acceleration from ``base`` poses, or, when ``base`` is
-    None, analytically from the feet-flat assumption (the sole ``foot`` has zero velocity and
-    acceleration).
+    ``dq``/``ddq`` from ``q`` (with a cutoff, the filtered ``q`` is used for the positions too); the
+    base twist/acceleration from ``base`` poses, or, when ``base`` is None, analytically from the
+    feet-flat assumption (the sole ``foot`` has zero velocity and acceleration).
     """
-    from impactlog.kinematics import base_twist_from_poses, differentiate
+    from impactlog.kinematics import base_twist_from_poses, differentiate, lowpass
 
-    q2, b2, _ = _inputs(robot, q, base, foot)
     t = np.asarray(t_s, dtype=float)
-    if len(t) != len(q2):
-        raise ModelError(f"t_s has {len(t)} samples but q has {len(q2)}; expected one time per sample")
+    if len(t) != len(np.atleast_2d(q)):
+        raise ModelError(f"t_s has {len(t)} samples but q has {len(np.atleast_2d(q))}; expected one time per sample")
+    if dq is None and cutoff_hz is not None:
+        # filter q once; positions, velocities and accelerations all come from the filtered q
+        q = lowpass(t, _as2d(q, robot.nj, "q")[0], cutoff_hz)
+    q2, b2, _ = _inputs(robot, q, base, foot)
     if dq is None:
-        dq = differentiate(t, q2, cutoff_hz=cutoff_hz)
+        dq = differentiate(t, q2)
         if ddq is None:
-            ddq = differentiate(t, q2, cutoff_hz=cutoff_hz, order=2)
+            ddq = differentiate(t, dq)
     elif ddq is None:
         ddq = differentiate(t, np.asarray(dq, dtype=float), cutoff_hz=cutoff_hz)
     d2 = np.asarray(dq, dtype=float).reshape(len(q2), robot.nj)
@@ -200,7 +207,7 @@ def centroidal(
         m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl], ddq=dd2[sl], base_acc=a_sl)
         res = _centroidal_chunk(robot, m, with_acc=True)
         for k in keys:
-            out[k][sl] = res[k]
+            out[k][sl] = res[k].T
     return out
 
 
@@ -389,70 +396,78 @@ _HULL_CHUNK = 8192
 _EPS = 1e-12
 
 
-def convex_hulls(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Convex hulls of (n, P, 2) point sets (NaN = absent point), vectorised over n for small P.
+def _half_hull(pts: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One monotone-chain pass (Andrew) over sorted points, vectorised across samples.
 
-    A directed pair (i, j) is a hull edge when every present point is on its left or on it; the hull's
-    vertices are the edge endpoints, sorted counter-clockwise by angle about their mean.
+    Returns the chain (n, P, 2) and its length (n,); collinear and repeated points are popped.
+    """
+    n, npt, _ = pts.shape
+    base = np.arange(n) * npt
+    cx = np.zeros(n * npt)
+    cy = np.zeros(n * npt)
+    h = np.zeros(n, dtype=np.int64)
+    px_all, py_all = pts[..., 0], pts[..., 1]
+    for i in range(npt):
+        px, py = px_all[:, i], py_all[:, i]
+        active = valid[:, i]
+        rows = np.nonzero(active & (h >= 2))[0]
+        while rows.size:
+            ia = base[rows] + h[rows] - 2
+            ax, ay = cx[ia], cy[ia]
+            abx, aby = cx[ia + 1] - ax, cy[ia + 1] - ay
+            apx, apy = px[rows] - ax, py[rows] - ay
+            cr = abx * apy - aby * apx
+            tol = 1e-12 * np.hypot(abx, aby) * np.hypot(apx, apy)
+            rows = rows[cr <= tol]  # these pop one point
+            h[rows] -= 1
+            rows = rows[h[rows] >= 2]
+        act = np.nonzero(active)[0]
+        k = base[act] + h[act]
+        cx[k], cy[k] = px[act], py[act]
+        h[act] += 1
+    return np.stack([cx.reshape(n, npt), cy.reshape(n, npt)], axis=-1), h
+
+
+def convex_hulls(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hulls of (n, P, 2) point sets (NaN = absent point), vectorised over n (P small).
+
+    Andrew's monotone chain run on all samples at once (P steps, masked pops). Vertices are
+    counter-clockwise from the lowest-x point, without collinear or repeated points: count 1 is a
+    point, 2 a segment, 0 no point.
 
     Returns:
         vertices (n, P, 2) NaN-padded, counts (n,).
     """
     pts = np.asarray(points, dtype=float)
     n, npt, _ = pts.shape
-    verts = np.full((n, npt, 2), np.nan)
-    counts = np.zeros(n, dtype=np.int64)
-    ii, jj = np.nonzero(~np.eye(npt, dtype=bool))
-    for s in range(0, n, _HULL_CHUNK):
-        p = pts[s : s + _HULL_CHUNK]
-        present = np.isfinite(p[..., 0])
-        a, b = p[:, ii], p[:, jj]  # (m, E, 2)
-        e = b - a
-        rel = p[:, None, :, :] - a[:, :, None, :]  # (m, E, P, 2)
-        cr = e[..., None, 0] * rel[..., 1] - e[..., None, 1] * rel[..., 0]
-        scale = np.hypot(e[..., 0], e[..., 1])
-        left = ~(cr < -1e-9 * np.maximum(scale[..., None], 1e-300))  # NaN (absent) counts as left
-        edge = present[:, ii] & present[:, jj] & (scale > _EPS) & left.all(axis=2)
-        vmask = np.zeros(present.shape, dtype=bool)
-        for k in range(npt):  # P is small (<= 8 for two feet)
-            vmask[:, k] = edge[:, ii == k].any(axis=1)
-        single = present.sum(axis=1) >= 1
-        lone = single & ~vmask.any(axis=1)  # all points coincide: one point
-        if lone.any():
-            first = np.argmax(present, axis=1)
-            vmask[lone, first[lone]] = True
-        cnt = vmask.sum(axis=1)
-        q = np.where(vmask[..., None], p, np.nan)
-        with np.errstate(invalid="ignore"):
-            centre = np.nanmean(q, axis=1) if q.size else q[:, 0]
-        ang = np.arctan2(q[..., 1] - centre[:, None, 1], q[..., 0] - centre[:, None, 0])
-        ang = np.where(vmask, ang, np.inf)
-        order = np.argsort(ang, axis=1, kind="stable")
-        hull = np.take_along_axis(q, order[..., None], axis=1)
-        # drop vertices collinear with their neighbours (and repeated points) on hulls with an area
-        idx = np.arange(npt)[None, :]
-        c = np.maximum(cnt[:, None], 1)
-        prev = np.take_along_axis(hull, ((idx - 1) % c)[..., None], axis=1)
-        nxt = np.take_along_axis(hull, ((idx + 1) % c)[..., None], axis=1)
-        d1, d2 = hull - prev, nxt - hull
-        turn = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
-        size = np.hypot(d1[..., 0], d1[..., 1]) * np.hypot(d2[..., 0], d2[..., 1])
-        keep = (idx < cnt[:, None]) & ((cnt[:, None] < 3) | (turn > 1e-9 * size))
-        keep &= (cnt[:, None] < 3) | (np.hypot(d1[..., 0], d1[..., 1]) > _EPS)
-        flat = (cnt >= 3) & (keep.sum(axis=1) < 3)  # all points on one line: keep its two ends
-        if flat.any():
-            h = hull[flat]
-            dist = np.hypot(*(h[:, :, None, :] - h[:, None, :, :]).transpose(3, 0, 1, 2))
-            dist = np.where(np.isfinite(dist), dist, -1.0).reshape(len(h), -1)
-            i1, i2 = np.divmod(np.argmax(dist, axis=1), npt)
-            kf = np.zeros((len(h), npt), dtype=bool)
-            kf[np.arange(len(h)), i1] = True
-            kf[np.arange(len(h)), i2] = True
-            keep[flat] = kf
-        order2 = np.argsort(~keep, axis=1, kind="stable")
-        hull = np.where(keep[..., None], hull, np.nan)
-        verts[s : s + _HULL_CHUNK] = np.take_along_axis(hull, order2[..., None], axis=1)
-        counts[s : s + _HULL_CHUNK] = keep.sum(axis=1)
+    present = np.isfinite(pts).all(axis=2)
+    key_x = np.where(present, pts[..., 0], np.inf)
+    key_y = np.where(present, pts[..., 1], np.inf)
+    order = np.lexsort((key_y, key_x), axis=-1)
+    srt = np.take_along_axis(np.where(present[..., None], pts, 0.0), order[..., None], axis=1)
+    val = np.take_along_axis(present, order, axis=1)
+    lower, hl = _half_hull(srt, val)
+    # the upper chain: same pass over the points in reverse order (absent points stay last)
+    cnt_p = val.sum(axis=1)
+    idx = np.arange(npt)[None, :]
+    rev = np.where(idx < cnt_p[:, None], cnt_p[:, None] - 1 - idx, idx)
+    upper, hu = _half_hull(np.take_along_axis(srt, rev[..., None], axis=1), np.take_along_axis(val, rev, axis=1))
+    # hull = lower[:-1] + upper[:-1]
+    nl, nu = np.maximum(hl - 1, 0), np.maximum(hu - 1, 0)
+    counts = nl + nu
+    counts = np.where((cnt_p > 0) & (counts == 0), 1, counts)  # one distinct point
+    from_upper = idx >= nl[:, None]
+    src = np.where(from_upper, idx - nl[:, None], idx).clip(0, npt - 1)
+    verts = np.where(
+        from_upper[..., None],
+        np.take_along_axis(upper, src[..., None], axis=1),
+        np.take_along_axis(lower, src[..., None], axis=1),
+    )
+    verts = np.where((idx < counts[:, None])[..., None], verts, np.nan)
+    # a set of one repeated point: lower = upper = [a, a] -> counts 2 of the same point
+    same = (counts == 2) & np.all(np.abs(verts[:, 0] - verts[:, 1 % npt]) <= 0.0, axis=1)
+    verts[same, 1:] = np.nan
+    counts = np.where(same, 1, counts)
     return verts, counts
 
 

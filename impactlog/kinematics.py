@@ -71,16 +71,13 @@ def rot_to_quat(rot: np.ndarray) -> np.ndarray:
     return q
 
 
-def _skew_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (n, 3) arrays (faster than np.cross for large n)."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return out
-
-
-cross = _skew_mul
 
 
 def _mv(r: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -90,14 +87,47 @@ def _mv(r: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.einsum("nij,nj->ni", r, v)
 
 
+# --- samples-last helpers: vectors (3, n), matrices (3, 3, n); contiguous rows make numpy fast -------
+def crs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of (3, n) vectors (either may be a constant (3,) or (3, 1))."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a[1] * b[2], a[2] * b[1], out=out[0])
+    np.subtract(a[2] * b[0], a[0] * b[2], out=out[1])
+    np.subtract(a[0] * b[1], a[1] * b[0], out=out[2])
+    return out
+
+
+def mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(3, 3, n) matrices times (3, n) vectors, or times a constant (3,) vector."""
+    return m[:, 0] * v[0] + m[:, 1] * v[1] + m[:, 2] * v[2]
+
+
+def mtv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Transposed (3, 3, n) matrices times (3, n) vectors: M^T v."""
+    return m[0] * v[0] + m[1] * v[1] + m[2] * v[2]
+
+
+def mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3, n) @ (3, 3, n), or (3, 3, n) @ constant (3, 3)."""
+    if b.ndim == 2:
+        return np.einsum("ijn,jk->ikn", a, b)
+    return np.einsum("ijn,jkn->ikn", a, b)
+
+
+def to_rows(x: np.ndarray) -> np.ndarray:
+    """(n, ...) -> samples-last contiguous (..., n)."""
+    return np.ascontiguousarray(np.moveaxis(x, 0, -1))
+
+
 # --- the recursion ---------------------------------------------------------------------------------
 @dataclass
 class Motion:
-    """World poses (and, when asked, velocities and accelerations) of every joint frame of a chunk.
+    """World poses (and, when asked, velocities and accelerations) of every joint frame of a block.
 
-    Index 0 is the floating base, index k+1 the k-th joint of ``robot.tree``; entries are None for joints
-    that were not needed. ``v`` and ``a`` are the velocity and acceleration of the joint origin,
-    ``w`` and ``dw`` the angular velocity and acceleration, all in world axes.
+    Samples last: ``R[i]`` (3, 3, n), ``p[i]`` (3, n). Index 0 is the floating base, index k+1 the k-th
+    joint of ``robot.tree``; entries are None for joints that were not needed. ``v`` and ``a`` are the
+    velocity and acceleration of the joint origin, ``w`` and ``dw`` the angular velocity and
+    acceleration, all in world axes.
     """
 
     R: list[np.ndarray | None]
@@ -106,6 +136,10 @@ class Motion:
     v: list[np.ndarray | None] | None = None
     dw: list[np.ndarray | None] | None = None
     a: list[np.ndarray | None] | None = None
+
+    def point(self, i: int, offset: np.ndarray) -> np.ndarray:
+        """World position (3, n) of a point fixed at ``offset`` (3,) in joint frame ``i``."""
+        return self.p[i] + mv(self.R[i], offset)
 
 
 def ancestors(robot: RobotModel, joint: int) -> np.ndarray:
@@ -142,7 +176,7 @@ def motion(
         needed: mask from :func:`ancestors` (or OR-ed masks) to compute only some joints; None = all.
 
     Returns:
-        a :class:`Motion`.
+        a :class:`Motion` (samples last).
     """
     tree = robot.tree
     n = len(q)
@@ -151,55 +185,71 @@ def motion(
         needed = np.ones(nk + 1, dtype=bool)
     R: list[np.ndarray | None] = [None] * (nk + 1)
     p: list[np.ndarray | None] = [None] * (nk + 1)
-    R[0] = quat_to_rot(base[:, 3:7])
-    p[0] = np.ascontiguousarray(base[:, :3])
+    R[0] = to_rows(quat_to_rot(base[:, 3:7]))
+    p[0] = to_rows(base[:, :3])
+    qt = to_rows(q)
     vel = dq is not None
     acc = vel and ddq is not None
     if vel:
         w: list[np.ndarray | None] = [None] * (nk + 1)
         v: list[np.ndarray | None] = [None] * (nk + 1)
-        bt = np.zeros((n, 6)) if base_twist is None else base_twist
-        v[0], w[0] = np.ascontiguousarray(bt[:, :3]), np.ascontiguousarray(bt[:, 3:])
+        dqt = to_rows(dq)
+        bt = np.zeros((6, n)) if base_twist is None else to_rows(base_twist)
+        v[0], w[0] = bt[:3], bt[3:]
     if acc:
         dw: list[np.ndarray | None] = [None] * (nk + 1)
         a: list[np.ndarray | None] = [None] * (nk + 1)
-        ba = np.zeros((n, 6)) if base_acc is None else base_acc
-        a[0], dw[0] = np.ascontiguousarray(ba[:, :3]), np.ascontiguousarray(ba[:, 3:])
+        ddqt = to_rows(ddq)
+        ba = np.zeros((6, n)) if base_acc is None else to_rows(base_acc)
+        a[0], dw[0] = ba[:3], ba[3:]
     for k in range(nk):
         if not needed[k + 1]:
             continue
         par = int(tree.parent[k]) + 1
         rp, pp = R[par], p[par]
         ax = tree.axis[k]
-        th = q[:, tree.column[k]]
+        col = int(tree.column[k])
+        th = qt[col]
         rot0 = tree.rot[k]
+        u0 = rot0 @ ax  # joint axis in the parent joint frame
         if tree.prismatic[k]:
-            local = np.broadcast_to(rot0, (n, 3, 3))
-            r_loc = tree.trans[k][None] + (rot0 @ ax)[None] * th[:, None]
+            R[k + 1] = mm(rp, rot0)
+            rel = mv(rp, tree.trans[k]) + mv(rp, u0)[:, :] * th
+        elif tree.aligned[k] >= 0:
+            # axis = ±e_i in the joint frame: R = (R_parent rot0) Rot(e_i, ±th), column by column
+            i = int(tree.aligned[k])
+            j, l = (i + 1) % 3, (i + 2) % 3
+            a0 = rp if tree.plain[k] else mm(rp, rot0)
+            sn, cs = np.sin(th * tree.sign[k]), np.cos(th)
+            rk = np.empty_like(a0)
+            rk[:, i] = a0[:, i]
+            rk[:, j] = cs * a0[:, j] + sn * a0[:, l]
+            rk[:, l] = cs * a0[:, l] - sn * a0[:, j]
+            R[k + 1] = rk
+            rel = mv(rp, tree.trans[k])
         else:
             kx = np.array([[0.0, -ax[2], ax[1]], [ax[2], 0.0, -ax[0]], [-ax[1], ax[0], 0.0]])
             b, c = rot0 @ kx, rot0 @ kx @ kx
-            s, c1 = np.sin(th)[:, None, None], (1.0 - np.cos(th))[:, None, None]
-            local = rot0 + s * b + c1 * c
-            r_loc = np.broadcast_to(tree.trans[k], (n, 3))
-        R[k + 1] = np.matmul(rp, local)
-        rel = _mv(rp, r_loc)
+            # local = rot0 + sin(th) B + (1 - cos(th)) C, then R = R_parent @ local
+            local = rot0[:, :, None] + b[:, :, None] * np.sin(th) + c[:, :, None] * (1.0 - np.cos(th))
+            R[k + 1] = mm(rp, local)
+            rel = mv(rp, tree.trans[k])
         p[k + 1] = pp + rel
         if vel:
-            u = _mv(rp, rot0 @ ax)  # joint axis in world
-            qd = dq[:, tree.column[k]][:, None]
+            u = mv(rp, u0)  # joint axis in world (3, n)
+            qd = dqt[col]
             wp, vp = w[par], v[par]
             if tree.prismatic[k]:
                 w[k + 1] = wp
-                v[k + 1] = vp + _skew_mul(wp, rel) + u * qd
+                v[k + 1] = vp + crs(wp, rel) + u * qd
             else:
                 w[k + 1] = wp + u * qd
-                v[k + 1] = vp + _skew_mul(wp, rel)
+                v[k + 1] = vp + crs(wp, rel)
             if acc:
-                qdd = ddq[:, tree.column[k]][:, None]
+                qdd = ddqt[col]
                 dwp, ap = dw[par], a[par]
-                base_a = ap + _skew_mul(dwp, rel) + _skew_mul(wp, _skew_mul(wp, rel))
-                wxu = _skew_mul(wp, u)
+                base_a = ap + crs(dwp, rel) + crs(wp, crs(wp, rel))
+                wxu = crs(wp, u)
                 if tree.prismatic[k]:
                     dw[k + 1] = dwp
                     a[k + 1] = base_a + 2.0 * wxu * qd + u * qdd
@@ -214,7 +264,8 @@ def motion(
     return out
 
 
-def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
+def _chunks(n: int, size: int | None = None) -> Iterator[slice]:
+    size = CHUNK if size is None else size
     for i in range(0, n, size):
         yield slice(i, min(n, i + size))
 
@@ -234,12 +285,11 @@ def _inputs(
     return q2, b2, single
 
 
-def _homogeneous(r: np.ndarray, p: np.ndarray) -> np.ndarray:
-    out = np.zeros((len(r), 4, 4))
-    out[:, :3, :3] = r
-    out[:, :3, 3] = p
-    out[:, 3, 3] = 1.0
-    return out
+def _store_pose(out: np.ndarray, sl: slice, m: Motion, k: int, place: np.ndarray) -> None:
+    """Write the world pose of a frame (joint k, placement) into out[sl] (n, 4, 4)."""
+    r = mm(m.R[k + 1], place[:3, :3])
+    out[sl, :3, :3] = np.moveaxis(r, -1, 0)
+    out[sl, :3, 3] = m.point(k + 1, place[:3, 3]).T
 
 
 # --- public API -----------------------------------------------------------------------------------------
@@ -263,10 +313,7 @@ def frame_pose(
     out = np.empty((len(q2), 4, 4))
     mask = ancestors(robot, k)
     for sl in _chunks(len(q2)):
-        m = motion(robot, q2[sl], b2[sl], needed=mask)
-        rj, pj = m.R[k + 1], m.p[k + 1]
-        out[sl, :3, :3] = np.matmul(rj, place[:3, :3])
-        out[sl, :3, 3] = pj + _mv(rj, place[:3, 3])
+        _store_pose(out, sl, motion(robot, q2[sl], b2[sl], needed=mask), k, place)
     out[:, 3, :] = (0.0, 0.0, 0.0, 1.0)
     return out[0] if single else out
 
@@ -282,9 +329,7 @@ def link_poses(
     for sl in _chunks(len(q2)):
         m = motion(robot, q2[sl], b2[sl])
         for nm, (k, place) in places.items():
-            rj, pj = m.R[k + 1], m.p[k + 1]
-            out[nm][sl, :3, :3] = np.matmul(rj, place[:3, :3])
-            out[nm][sl, :3, 3] = pj + _mv(rj, place[:3, 3])
+            _store_pose(out[nm], sl, m, k, place)
     for a in out.values():
         a[:, 3, :] = (0.0, 0.0, 0.0, 1.0)
     return {nm: a[0] for nm, a in out.items()} if single else out
@@ -327,7 +372,11 @@ def _sole_home(robot: RobotModel, frame: str) -> np.ndarray:
 def base_twist_from_feet(
     robot: RobotModel, q: np.ndarray, dq: np.ndarray, base: np.ndarray, foot: str = "rsole"
 ) -> np.ndarray:
-    """Base twists (n, 6) [v, w] (world axes, at the base origin) that keep sole ``foot`` still."""
+    """Base twists (n, 6) [v, w] (world axes, at the base origin) that keep sole ``foot`` still.
+
+    With the base fixed, the sole moves at (v_s, w_s) (base axes); the world twist of the base that
+    cancels it is w_b = -R w_s, v_b = -R v_s - w_b x (R p_s).
+    """
     frame = robot.soles[foot].frame
     k, place = robot.frame_placement(frame)
     mask = ancestors(robot, k)
@@ -336,13 +385,12 @@ def base_twist_from_feet(
     ident[:, 6] = 1.0
     for sl in _chunks(len(q)):
         m = motion(robot, q[sl], ident[sl], dq=dq[sl], needed=mask)
-        ps = m.p[k + 1] + _mv(m.R[k + 1], place[:3, 3])
-        vs = m.v[k + 1] + _skew_mul(m.w[k + 1], ps - m.p[k + 1])
-        ws = m.w[k + 1]
-        r_wb = quat_to_rot(base[sl, 3:7])
-        wb = -_mv(r_wb, ws)
-        vb = -_mv(r_wb, vs) - _skew_mul(wb, _mv(r_wb, ps))
-        out[sl, :3], out[sl, 3:] = vb, wb
+        ps = m.point(k + 1, place[:3, 3])
+        vs = m.v[k + 1] + crs(m.w[k + 1], ps - m.p[k + 1])
+        r_wb = to_rows(quat_to_rot(base[sl, 3:7]))
+        wb = -mv(r_wb, m.w[k + 1])
+        vb = -mv(r_wb, vs) - crs(wb, mv(r_wb, ps))
+        out[sl, :3], out[sl, 3:] = vb.T, wb.T
     return out
 
 
@@ -370,6 +418,8 @@ def frame_velocity(
     k, place = robot.frame_placement(frame)
     q2, b2, single = _inputs(robot, q, base, foot)
     d2, _ = _as2d(dq, robot.nj, "dq")
+    if len(d2) != len(q2):
+        raise ModelError(f"dq has {len(d2)} samples but q has {len(q2)}")
     if base is None and base_twist is None:
         bt = base_twist_from_feet(robot, q2, d2, b2, foot)
     else:
@@ -378,9 +428,9 @@ def frame_velocity(
     out = np.empty((len(q2), 6))
     for sl in _chunks(len(q2)):
         m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl], needed=mask)
-        pf = m.p[k + 1] + _mv(m.R[k + 1], place[:3, 3])
-        out[sl, :3] = m.v[k + 1] + _skew_mul(m.w[k + 1], pf - m.p[k + 1])
-        out[sl, 3:] = m.w[k + 1]
+        pf = m.point(k + 1, place[:3, 3])
+        out[sl, :3] = (m.v[k + 1] + crs(m.w[k + 1], pf - m.p[k + 1])).T
+        out[sl, 3:] = m.w[k + 1].T
     return out[0] if single else out
 
 
@@ -400,8 +450,8 @@ def frame_jacobian(
     out = np.zeros((len(q2), 6, 6 + robot.nj))
     for sl in _chunks(len(q2)):
         m = motion(robot, q2[sl], b2[sl], needed=mask)
-        pf = m.p[k + 1] + _mv(m.R[k + 1], place[:3, 3])
-        d = pf - m.p[0]
+        pf = m.point(k + 1, place[:3, 3])
+        d = (pf - m.p[0]).T
         out[sl, 0, 0] = out[sl, 1, 1] = out[sl, 2, 2] = 1.0
         out[sl, 3, 3] = out[sl, 4, 4] = out[sl, 5, 5] = 1.0
         # v = v_b + w_b x d  ->  -[d]x w_b
@@ -410,14 +460,48 @@ def frame_jacobian(
         out[sl, 2, 3], out[sl, 2, 4] = d[:, 1], -d[:, 0]
         for j in np.nonzero(mask[1:])[0]:
             par = int(tree.parent[j]) + 1
-            u = _mv(m.R[par], tree.rot[j] @ tree.axis[j])
+            u = mv(m.R[par], tree.rot[j] @ tree.axis[j])
             col = 6 + int(tree.column[j])
             if tree.prismatic[j]:
-                out[sl, :3, col] = u
+                out[sl, :3, col] = u.T
             else:
-                out[sl, :3, col] = _skew_mul(u, pf - m.p[j + 1])
-                out[sl, 3:, col] = u
+                out[sl, :3, col] = crs(u, pf - m.p[j + 1]).T
+                out[sl, 3:, col] = u.T
     return out[0] if single else out
+
+
+def _check_times(t: np.ndarray, n: int) -> None:
+    if len(t) < 3 or n != len(t):
+        raise ModelError(f"differentiate: need >= 3 samples with one time each; found {len(t)} times, {n} samples")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        raise ModelError(f"differentiate: times must increase strictly; sample {int(np.argmin(dt)) + 1} does not")
+
+
+def lowpass(t_s: np.ndarray, x: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """Zero-phase 4th-order Butterworth low-pass of samples ``x`` (n, ...) along axis 0.
+
+    ``scipy.signal.filtfilt`` with an odd extension over three cutoff periods; the first and last
+    ~2 / cutoff_hz seconds carry edge transients. Needs uniform sampling (within 1 %).
+
+    Raises:
+        ModelError: non-uniform times, cutoff not below the Nyquist frequency.
+    """
+    from scipy.signal import butter, filtfilt
+
+    t = np.asarray(t_s, dtype=float)
+    y = np.asarray(x, dtype=float)
+    _check_times(t, len(y))
+    dt = np.diff(t)
+    h = float(np.median(dt))
+    if np.max(np.abs(dt - h)) > 0.01 * h:
+        raise ModelError("differentiate: a cutoff needs uniform sampling (within 1 %); resample first")
+    nyq = 0.5 / h
+    if not 0 < cutoff_hz < nyq:
+        raise ModelError(f"differentiate: cutoff {cutoff_hz} Hz must be in (0, {nyq:g}) Hz (Nyquist)")
+    b, a = butter(4, cutoff_hz / nyq)
+    pad = min(len(y) - 1, max(3 * max(len(a), len(b)), int(round(3.0 / (cutoff_hz * h)))))
+    return filtfilt(b, a, y, axis=0, padlen=pad)
 
 
 def differentiate(t_s: np.ndarray, x: np.ndarray, *, cutoff_hz: float | None = None, order: int = 1) -> np.ndarray:
@@ -425,33 +509,18 @@ def differentiate(t_s: np.ndarray, x: np.ndarray, *, cutoff_hz: float | None = N
 
     Second-order central differences (``np.gradient``, exact for quadratics, non-uniform times allowed),
     one-sided second order at the ends. With ``cutoff_hz`` the samples are first low-pass filtered
-    with a zero-phase 4th-order Butterworth filter (``scipy.signal.filtfilt``, odd extension over three
-    cutoff periods; needs uniform sampling within 1 %); the first and last ~2 / cutoff_hz seconds carry
-    edge transients. ``order`` 2 gives the second derivative (differences applied twice).
+    (:func:`lowpass`: zero-phase 4th-order Butterworth; uniform sampling needed; the first and last
+    ~2 / cutoff_hz seconds carry edge transients). ``order`` 2 gives the second derivative (differences
+    applied twice).
 
     Raises:
         ModelError: fewer than 3 samples, times not increasing, non-uniform times with a cutoff.
     """
     t = np.asarray(t_s, dtype=float)
     y = np.asarray(x, dtype=float)
-    if len(t) < 3 or len(y) != len(t):
-        raise ModelError(f"differentiate: need >= 3 samples with one time each; found {len(t)} times, {len(y)} samples")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        raise ModelError(f"differentiate: times must increase strictly; sample {int(np.argmin(dt)) + 1} does not")
+    _check_times(t, len(y))
     if cutoff_hz is not None:
-        from scipy.signal import butter, filtfilt
-
-        h = float(np.median(dt))
-        if np.max(np.abs(dt - h)) > 0.01 * h:
-            raise ModelError("differentiate: a cutoff needs uniform sampling (within 1 %); resample first")
-        nyq = 0.5 / h
-        if not 0 < cutoff_hz < nyq:
-            raise ModelError(f"differentiate: cutoff {cutoff_hz} Hz must be in (0, {nyq:g}) Hz (Nyquist)")
-        b, a = butter(4, cutoff_hz / nyq)
-        # odd extension over 3 periods of the cutoff; the ends (about 2 / cutoff_hz) stay less exact
-        pad = min(len(y) - 1, max(3 * max(len(a), len(b)), int(round(3.0 / (cutoff_hz * h)))))
-        y = filtfilt(b, a, y, axis=0, padlen=pad)
+        y = lowpass(t, y, cutoff_hz)
     for _ in range(order):
         y = np.gradient(y, t, axis=0, edge_order=2)
     return y

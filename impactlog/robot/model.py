@@ -95,6 +95,9 @@ class _JointTree:
     axis: np.ndarray  # (nj, 3) unit axis in the joint frame
     prismatic: np.ndarray  # (nj,) bool
     column: np.ndarray  # (nj,) column of the canonical joint vector
+    aligned: np.ndarray  # (nj,) i when axis = ±e_i (revolute), else -1
+    sign: np.ndarray  # (nj,) +1 / -1 sign of that unit axis
+    plain: np.ndarray  # (nj,) bool: placement rotation is the identity
     mass: np.ndarray  # (nj+1,) body masses: [base, joints...]
     lever: np.ndarray  # (nj+1, 3) body CoM in its joint frame
     inertia: np.ndarray  # (nj+1, 3, 3) rotational inertia about the body CoM, joint frame
@@ -361,15 +364,25 @@ class RobotModel:
                 axis[k] = jac[:3] / np.linalg.norm(jac[:3])
                 prism[k] = True
         name_col = {n: i for i, n in enumerate(self.joint_names)}
+        rots = np.array([m.jointPlacements[int(j)].rotation for j in ids]).reshape(-1, 3, 3)
+        aligned = np.full(len(ids), -1, dtype=np.int64)
+        sign = np.ones(len(ids))
+        for k in range(len(ids)):
+            i = int(np.argmax(np.abs(axis[k])))
+            if not prism[k] and abs(abs(axis[k, i]) - 1.0) < 1e-15 and np.count_nonzero(axis[k]) == 1:
+                aligned[k], sign[k] = i, np.sign(axis[k, i])
         inert = [m.inertias[1], *[m.inertias[int(j)] for j in ids]]
         return _JointTree(
             pin_ids=ids,
             parent=np.array([pos.get(int(m.parents[int(j)]), -1) for j in ids], dtype=np.int64),
-            rot=np.array([m.jointPlacements[int(j)].rotation for j in ids]).reshape(-1, 3, 3),
+            rot=rots,
             trans=np.array([m.jointPlacements[int(j)].translation for j in ids]).reshape(-1, 3),
             axis=axis,
             prismatic=prism,
             column=np.array([name_col[m.names[int(j)]] for j in ids], dtype=np.int64),
+            aligned=aligned,
+            sign=sign,
+            plain=np.array([np.array_equal(r, np.eye(3)) for r in rots], dtype=bool),
             mass=np.array([i.mass for i in inert]),
             lever=np.array([i.lever for i in inert]).reshape(-1, 3),
             inertia=np.array([i.inertia for i in inert]).reshape(-1, 3, 3),
