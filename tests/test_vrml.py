@@ -322,6 +322,29 @@ def test_gopos000_zmp_agrees_with_dynamics(sample, tmp_path: Path, monkeypatch) 
     np.testing.assert_allclose(theirs[2:-2, :2], ours[2:-2], atol=1e-5, rtol=0)
 
 
+@needs_sample
+def test_gopos000_in_rerun_with_the_vrml_robot(tmp_path: Path, monkeypatch) -> None:
+    """`impactlog view gopos000.pos --robot sample.wrl --save x.rrd`: the recording, read back with Rerun's
+    reader, draws the 49 shapes of the file; the foot box has the file's 0.25 x 0.14 x 0.01 m size."""
+    from rerun.chunk import RrdReader
+
+    from impactlog.cli import main
+
+    monkeypatch.setenv("IMPACTLOG_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "gopos.rrd"
+    assert main(["view", str(DATA / "samplerobot-gopos000.pos"), "--robot", str(SAMPLE), "--save", str(out)]) == 0
+    shapes, foot = set(), None
+    for chunk in RrdReader(out).stream():
+        parts = chunk.entity_path.split("/")
+        if "visual_geometries" in parts and parts[-1].startswith("visual_"):
+            shapes.add("/".join(parts[parts.index("visual_geometries") :]))
+            rb = chunk.to_record_batch()
+            if chunk.entity_path.endswith("RLEG_LINK6/visual_1") and "Boxes3D:half_sizes" in rb.schema.names:
+                foot = rb.column("Boxes3D:half_sizes").to_pylist()[-1][0]
+    assert len(shapes) == 49
+    np.testing.assert_allclose(foot, [0.125, 0.07, 0.005], rtol=1e-7)  # float32 in Rerun
+
+
 # ------------------------------------------------------------------------ a multi-file model (Inline)
 
 MAIN = (
