@@ -704,6 +704,33 @@ def test_model_errors(tmp_path: Path, body: str, error: type, message: str) -> N
     assert str(e.value) == message.format(path=path.resolve())
 
 
+def test_notes_list_what_is_not_converted(tmp_path: Path) -> None:
+    """Nothing is dropped in silence: ignored Joint fields, PROTOs, geometry and colours are in the notes."""
+    body = (
+        'DEF W Joint { jointType "free" children [\n'
+        '  DEF A Joint { jointType "rotate" jointId 2 center 0 0 1 }\n'
+        "  DEF X ExtraJoint { }\n"
+        '  Shape { geometry Text { string "hi" } }\n'
+        "  Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0, 1 0 0, 0 1 0 ] } coordIndex [ 0 1 2 ]\n"
+        "    color Color { color [ 1 0 0 ] } colorIndex [ 0 0 0 ] } }\n"
+        "  PointLight { }\n"
+        "] }"
+    )
+    path = tmp_path / "notes.wrl"
+    path.write_text(
+        _model(body).replace("#VRML V2.0 utf8\n", "#VRML V2.0 utf8\nPROTO ExtraJoint [ ] { Group { } }\n", 1)
+    )
+    m = read_vrml(path)
+    p = path.resolve()
+    assert m.notes == (
+        f"joint 'A': center (0.0, 0.0, 1.0) ignored (OpenHRP semantics) at line 44, column 9 in {p}",
+        f"ExtraJoint at line 45, column 9 in {p} is not converted",
+        "jointIds are not contiguous from 0: missing [0, 1]",
+        f"geometry Text at line 46, column 20 in {p} is not converted",
+        f"IndexedFaceSet at line 47, column 20 in {p}: colour layout not converted (Material colour used)",
+    )
+
+
 def test_no_humanoid(tmp_path: Path) -> None:
     """A file without a Humanoid or a top-level Joint says what it expected."""
     path = tmp_path / "empty.wrl"

@@ -441,6 +441,7 @@ class _Reader:
         self.joints: list[dict[str, Any]] = []
         self.links: dict[str, _Link] = {}
         self.sensors: list[dict[str, Any]] = []
+        self.keep: list[Node] = []
         self._expanding = 0
 
     def note(self, msg: str) -> None:
@@ -886,6 +887,7 @@ def _visuals(link: _Link, link_name: str, reader: _Reader) -> list[VrmlVisual]:
         if geom is None:
             continue
         geom = reader.expand(geom)
+        reader.keep.append(geom)  # ids key shared meshes: keep expanded PROTO copies alive while reading
         rgba = _rgba(shape)
         kind = geom.type
         verts = faces = colors = None
