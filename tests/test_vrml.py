@@ -704,6 +704,25 @@ def test_model_errors(tmp_path: Path, body: str, error: type, message: str) -> N
     assert str(e.value) == message.format(path=path.resolve())
 
 
+def test_user_proto_expands_with_is_values(tmp_path: Path) -> None:
+    """An instance of a model's own PROTO stands for its body, with IS fields from the instance or defaults."""
+    proto = (
+        "PROTO Rod [ field SFFloat len 0.3 field SFColor col 1 1 0 ] {\n"
+        "  Transform { translation 0 0 0.1 children Shape {\n"
+        "    appearance Appearance { material Material { diffuseColor IS col } }\n"
+        "    geometry Cylinder { radius 0.01 height IS len } } } }\n"
+    )
+    body = 'DEF W Joint { jointType "free" children Segment { mass 1 children [ Rod { len 0.5 } Rod { } ] } }'
+    path = tmp_path / "rod.wrl"
+    path.write_text(_model(body).replace("#VRML V2.0 utf8\n", "#VRML V2.0 utf8\n" + proto, 1))
+    m = read_vrml(path)
+    assert [(v.kind, v.size, v.rgba) for v in m.visuals] == [
+        ("cylinder", (0.01, 0.5), (1.0, 1.0, 0.0, 1.0)),
+        ("cylinder", (0.01, 0.3), (1.0, 1.0, 0.0, 1.0)),
+    ]
+    assert m.visuals[0].pose[:3, 3].tolist() == [0.0, 0.0, 0.1]
+
+
 def test_notes_list_what_is_not_converted(tmp_path: Path) -> None:
     """Nothing is dropped in silence: ignored Joint fields, PROTOs, geometry and colours are in the notes."""
     body = (
