@@ -249,9 +249,10 @@ def stream_trials(
             ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
         _stream_joints(ctx, m, d)
         _stream_tool(ctx, ms)
-        _stream_velocity_limits(ctx, d if d is not None and designed is not None else m)
+        if designed is not None and d is not None:
+            _stream_velocity_limits(ctx, d)
         _stream_events(ctx, measured, m)
-        _stream_other(ctx, measured)
+        _stream_other(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
     else:
         assert designed is not None
         d = _motion(ctx, designed, "designed", signal=_joint_signal(designed))
@@ -1154,9 +1155,9 @@ def _stream_events(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
 
 
 # --- the rest -------------------------------------------------------------------------------------
-def _stream_other(ctx: _Ctx, trial: Trial) -> None:
+def _stream_other(ctx: _Ctx, trial: Trial, *, drawn_as_design: str | None = None) -> None:
     """Every signal not drawn above, under its own name, one series per column."""
-    consumed = {names.Q, names.EVENTS}
+    consumed = {names.Q, names.EVENTS, drawn_as_design}
     for sig in trial:
         if sig.name in consumed or sig.name.startswith(names.WRENCH_PREFIX) and _has_sensor(ctx, sig.name):
             continue
