@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from impactlog import names
+from impactlog.dynamics import support_polygon, zmp_margin
 from impactlog.errors import SimulationError
 from impactlog.kinematics import base_from_feet, frame_pose
 from impactlog.robot import load_robot
@@ -121,17 +122,11 @@ def test_zmp_stays_inside_and_deflects_against_the_swing() -> None:
     nail, air = _run(True), _run(False)
     r = _robot()
     for trial in (nail, air):
-        zmp = trial[names.ZMP].values
-        corners = np.concatenate(
-            [
-                frame_pose(r, s.frame, trial[names.Q].values[:1], trial[names.BASE].values[:1])[0][:3, :3] @ s.corners.T
-                + frame_pose(r, s.frame, trial[names.Q].values[:1], trial[names.BASE].values[:1])[0][:3, 3:4]
-                for s in r.soles.values()
-            ],
-            axis=1,
-        )
-        lo, hi = corners[:2].min(axis=1), corners[:2].max(axis=1)
-        assert np.all((zmp[1:, :2] > lo) & (zmp[1:, :2] < hi))
+        q, base = trial[names.Q].values, trial[names.BASE].values
+        feet = {s: trial[names.wrench(s)].values for s in names.FOOT_SENSORS}
+        margin = zmp_margin(trial[names.ZMP].values[:, :2], support_polygon(r, q, base, feet))
+        assert np.nanmin(margin) > 0.02  # at least 2 cm inside all along
+        assert np.isfinite(margin).all()
     t_design = 0.2 + _blow().impact_s
     t = nail[names.ZMP].t_s
     before = np.searchsorted(t, t_design - 0.01)

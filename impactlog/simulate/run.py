@@ -517,24 +517,9 @@ def _record(
 
 def _zmp(robot: Any, q: np.ndarray, base: np.ndarray, feet: dict[str, np.ndarray]) -> np.ndarray:
     """ZMP (n, 3) on the floor z = 0 from the foot sensors' wrenches [m, world]."""
-    try:
-        from impactlog.dynamics import zmp_from_wrenches
-    except ImportError:  # TODO(lead): move to robot/kinematics once available (dynamics.zmp_from_wrenches)
-        zmp_from_wrenches = None
-    if zmp_from_wrenches is not None:
-        return np.asarray(zmp_from_wrenches(robot, q, base, feet), dtype=np.float64)
-    from impactlog.kinematics import frame_pose
+    from impactlog.dynamics import zmp_from_wrenches
 
-    force = np.zeros((q.shape[0], 3))
-    moment = np.zeros((q.shape[0], 3))  # about the world origin
-    for name, w in feet.items():
-        pose = frame_pose(robot, robot.sensors[name].frame, q, base)
-        f = np.einsum("nij,nj->ni", pose[:, :3, :3], w[:, :3])
-        t = np.einsum("nij,nj->ni", pose[:, :3, :3], w[:, 3:])
-        force += f
-        moment += t + np.cross(pose[:, :3, 3], f)
-    fz = np.where(np.abs(force[:, 2]) > 1e-9, force[:, 2], np.nan)
-    return np.column_stack([-moment[:, 1] / fz, moment[:, 0] / fz, np.zeros(q.shape[0])])
+    return np.asarray(zmp_from_wrenches(robot, q, base, feet), dtype=np.float64)
 
 
 def _check_zmp(
@@ -548,10 +533,7 @@ def _check_zmp(
     sched: Schedule,
 ) -> None:
     """SimulationError when the ZMP stays outside the support polygon longer than ``zmp_outside_s``."""
-    try:
-        from impactlog.dynamics import support_polygon, zmp_margin
-    except ImportError:  # TODO(lead): the robot helper's dynamics lands later; no check until then
-        return
+    from impactlog.dynamics import support_polygon, zmp_margin
 
     margin = np.asarray(zmp_margin(zmp[:, :2], support_polygon(robot, q, base, feet)), dtype=np.float64)
     outside = margin < 0
