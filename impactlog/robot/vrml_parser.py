@@ -626,14 +626,14 @@ class _Parser:
             return node
         if kind == "id" and val == "USE":
             name_tok = self.expect_id("a name after USE")
-            node = scope.defs.get(name_tok[1])
-            if node is None:
+            used = scope.defs.get(name_tok[1])
+            if used is None:
                 known = ", ".join(sorted(scope.defs)) or "none"
                 raise ParseError(
                     f"USE of undefined name {name_tok[1]!r} at {self.loc(name_tok[2])}; "
                     f"names DEFined before this point: {known}"
                 )
-            return node
+            return used
         if kind == "id" and val == "NULL":
             return None
         if kind == "id":
@@ -672,14 +672,13 @@ class _Parser:
                 )
             self.next()
             if tname == "Script" and val in ("field", "exposedField", "eventIn", "eventOut"):
-                ftype = self.expect_id("a field type")[1]
+                self.expect_id("a field type")
                 fname = self.expect_id("a field name")[1]
                 if val == "field":
                     self.value(scope, fname)
-                del ftype
                 continue
             fname = val
-            ftype = None
+            ftype: str | None = None
             if proto is not None:
                 decl = proto.fields.get(fname)
                 if decl is None:
