@@ -567,9 +567,7 @@ def _parse_urdf_xml(path: Path) -> ET.Element:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
         line, col = exc.position
-        raise ModelError(
-            f"malformed URDF at line {line}, column {col}: {exc.msg if hasattr(exc, 'msg') else exc}: {path}"
-        ) from exc
+        raise ModelError(f"malformed URDF at line {line}, column {col}: {str(exc).split(': line')[0]}: {path}") from exc
     if root.tag != "robot":
         raise ModelError(f"not a URDF: root element is <{root.tag}>, expected <robot>: {path}")
     if not root.findall("link"):
