@@ -191,6 +191,7 @@ def centroidal(
         ddq = differentiate(t, np.asarray(dq, dtype=float), cutoff_hz=cutoff_hz)
     d2 = np.asarray(dq, dtype=float).reshape(len(q2), robot.nj)
     dd2 = np.asarray(ddq, dtype=float).reshape(len(q2), robot.nj)
+    ba: np.ndarray | None
     if base is not None:
         bt = base_twist_from_poses(t, b2, cutoff_hz=cutoff_hz) if base_twist is None else np.asarray(base_twist)
         ba = differentiate(t, bt) if base_acc is None else np.asarray(base_acc)
@@ -497,7 +498,7 @@ def support_polygon(
         cops = foot_cops(robot, q2, b2, wrenches, fz_min=fz_min, floor_z=floor_z)
         forces = {k: v for k, v in cops.items() if k.endswith("/fz")}
     pts = []
-    contact = {}
+    contact: dict[str, np.ndarray] = {}
     for sole in robot.soles.values():
         pose = frame_pose(robot, sole.frame, q2, b2)
         world = np.einsum("nij,kj->nki", pose[:, :3, :3], sole.corners) + pose[:, None, :3, 3]
@@ -506,7 +507,7 @@ def support_polygon(
         else:
             on = world[..., 2] - floor_z < height_tol
         pts.append(np.where(on[..., None], world[..., :2], np.nan))
-        contact[sole.name] = on.any(axis=1)
+        contact[sole.name] = np.asarray(on.any(axis=1))
     allp = np.concatenate(pts, axis=1) if pts else np.full((n, 0, 2), np.nan)
     verts, counts = convex_hulls(allp)
     return SupportPolygon(verts, counts, contact)

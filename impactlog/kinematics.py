@@ -20,7 +20,8 @@ World frame Σb: x forward, y left, z up, floor at z = 0.
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -130,12 +131,13 @@ class Motion:
     acceleration, all in world axes.
     """
 
-    R: list[np.ndarray | None]
-    p: list[np.ndarray | None]
-    w: list[np.ndarray | None] | None = None
-    v: list[np.ndarray | None] | None = None
-    dw: list[np.ndarray | None] | None = None
-    a: list[np.ndarray | None] | None = None
+    # list[Any]: an entry is an array, or None for a joint that was not needed (mypy cannot narrow those)
+    R: list[Any]
+    p: list[Any]
+    w: list[Any] = field(default_factory=list)
+    v: list[Any] = field(default_factory=list)
+    dw: list[Any] = field(default_factory=list)
+    a: list[Any] = field(default_factory=list)
 
     def point(self, i: int, offset: np.ndarray) -> np.ndarray:
         """World position (3, n) of a point fixed at ``offset`` (3,) in joint frame ``i``."""
@@ -183,23 +185,23 @@ def motion(
     nk = len(tree.pin_ids)
     if needed is None:
         needed = np.ones(nk + 1, dtype=bool)
-    R: list[np.ndarray | None] = [None] * (nk + 1)
-    p: list[np.ndarray | None] = [None] * (nk + 1)
+    R: list[Any] = [None] * (nk + 1)
+    p: list[Any] = [None] * (nk + 1)
     R[0] = to_rows(quat_to_rot(base[:, 3:7]))
     p[0] = to_rows(base[:, :3])
     qt = to_rows(q)
     vel = dq is not None
     acc = vel and ddq is not None
     if vel:
-        w: list[np.ndarray | None] = [None] * (nk + 1)
-        v: list[np.ndarray | None] = [None] * (nk + 1)
-        dqt = to_rows(dq)
+        w: list[Any] = [None] * (nk + 1)
+        v: list[Any] = [None] * (nk + 1)
+        dqt = to_rows(np.asarray(dq))
         bt = np.zeros((6, n)) if base_twist is None else to_rows(base_twist)
         v[0], w[0] = bt[:3], bt[3:]
     if acc:
-        dw: list[np.ndarray | None] = [None] * (nk + 1)
-        a: list[np.ndarray | None] = [None] * (nk + 1)
-        ddqt = to_rows(ddq)
+        dw: list[Any] = [None] * (nk + 1)
+        a: list[Any] = [None] * (nk + 1)
+        ddqt = to_rows(np.asarray(ddq))
         ba = np.zeros((6, n)) if base_acc is None else to_rows(base_acc)
         a[0], dw[0] = ba[:3], ba[3:]
     for k in range(nk):

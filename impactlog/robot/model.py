@@ -151,7 +151,7 @@ class RobotModel:
         urdf_joints = [
             e for e in self._root.findall("joint") if e.get("type") in ("revolute", "continuous", "prismatic")
         ]
-        children = {e.find("child").get("link") for e in self._root.findall("joint") if e.find("child") is not None}
+        children = {c.get("link") for e in self._root.findall("joint") if (c := e.find("child")) is not None}
         roots = [n for n in self.link_names if n not in children]
         self.base_link: str = roots[0] if roots else self.link_names[0]
         if "base_link" in robot_tbl and robot_tbl["base_link"] != self.base_link:
