@@ -723,6 +723,50 @@ def test_user_proto_expands_with_is_values(tmp_path: Path) -> None:
     assert m.visuals[0].pose[:3, 3].tolist() == [0.0, 0.0, 0.1]
 
 
+R, G = [1, 0, 0], [0, 1, 0]
+
+
+@pytest.mark.parametrize(
+    ("fields", "want"),
+    [
+        ("colorPerVertex FALSE", [R] * 3 + [G] * 6),  # one colour per face, in order
+        ("colorPerVertex FALSE colorIndex [ 1 0 ]", [G] * 3 + [R] * 6),
+        ("colorIndex [ 0 1 1 -1 1 0 0 1 -1 ]", [R, G, G, G, R, R, G, R, G]),  # per corner, as coordIndex
+    ],
+)
+def test_faceset_colour_layouts(tmp_path: Path, fields: str, want: list) -> None:
+    """Per-face and per-corner IndexedFaceSet colours: each triangle gets its own three coloured vertices."""
+    body = (
+        'DEF W Joint { jointType "free" children Shape { geometry IndexedFaceSet {\n'
+        "  coord Coordinate { point [ 0 0 0, 1 0 0, 1 1 0, 0 1 0 ] } coordIndex [ 0 1 2 -1 0 2 3 1 -1 ]\n"
+        f"  color Color {{ color [ 1 0 0, 0 1 0 ] }} {fields} }} }} }}"
+    )
+    path = tmp_path / "c.wrl"
+    path.write_text(_model(body))
+    (v,) = read_vrml(path).visuals
+    assert v.faces.tolist() == [[0, 1, 2], [3, 4, 5], [6, 7, 8]]  # the triangle, then the quad's fan
+    np.testing.assert_array_equal(v.vertices, [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 0, 0], [1, 1, 0], [0, 1, 0],
+                                               [0, 0, 0], [0, 1, 0], [1, 0, 0]])  # fmt: skip
+    np.testing.assert_array_equal(v.vertex_colors, want)
+
+
+def test_faceset_bad_colour_index(tmp_path: Path) -> None:
+    """A colour index past the Color list is refused with its location."""
+    body = (
+        'DEF W Joint { jointType "free" children Shape { geometry IndexedFaceSet {\n'
+        "  coord Coordinate { point [ 0 0 0, 1 0 0, 1 1 0 ] } coordIndex [ 0 1 2 ]\n"
+        "  color Color { color [ 1 0 0 ] } colorIndex [ 0 0 5 ] } } }"
+    )
+    path = tmp_path / "c.wrl"
+    path.write_text(_model(body))
+    with pytest.raises(ParseError) as e:
+        read_vrml(path)
+    assert str(e.value) == (
+        "malformed field 'colorIndex': index 5 is out of range for 1 colours (valid 0..0) "
+        f"at line 44, column 46 in {path.resolve()}"
+    )
+
+
 def test_notes_list_what_is_not_converted(tmp_path: Path) -> None:
     """Nothing is dropped in silence: ignored Joint fields, PROTOs, geometry and colours are in the notes."""
     body = (
@@ -731,7 +775,7 @@ def test_notes_list_what_is_not_converted(tmp_path: Path) -> None:
         "  DEF X ExtraJoint { }\n"
         '  Shape { geometry Text { string "hi" } }\n'
         "  Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0, 1 0 0, 0 1 0 ] } coordIndex [ 0 1 2 ]\n"
-        "    color Color { color [ 1 0 0 ] } colorIndex [ 0 0 0 ] } }\n"
+        "    color Color { color [ 1 0 0 ] } } }\n"
         "  PointLight { }\n"
         "] }"
     )
@@ -746,7 +790,7 @@ def test_notes_list_what_is_not_converted(tmp_path: Path) -> None:
         f"ExtraJoint at line 45, column 9 in {p} is not converted",
         "jointIds are not contiguous from 0: missing [0, 1]",
         f"geometry Text at line 46, column 20 in {p} is not converted",
-        f"IndexedFaceSet at line 47, column 20 in {p}: colour layout not converted (Material colour used)",
+        f"IndexedFaceSet at line 47, column 20 in {p}: fewer colours than points (Material colour used)",
     )
 
 

@@ -913,7 +913,7 @@ def _visuals(link: _Link, link_name: str, reader: _Reader) -> list[VrmlVisual]:
             size = ()
             vk = "mesh"
             if geom.get("color") is not None and colors is None:
-                reader.note(f"IndexedFaceSet at {geom.loc}: colour layout not converted (Material colour used)")
+                reader.note(f"IndexedFaceSet at {geom.loc}: fewer colours than points (Material colour used)")
         else:
             reader.note(f"geometry {kind} at {geom.loc} is not converted")
             continue
@@ -926,6 +926,12 @@ def _visuals(link: _Link, link_name: str, reader: _Reader) -> list[VrmlVisual]:
 
 
 def _faceset(geom: Node) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Points, fan-triangulated faces and vertex colours of an IndexedFaceSet.
+
+    Colours per point (``colorPerVertex`` without ``colorIndex``) keep the shared vertices; the other
+    layouts (per corner through ``colorIndex``, per face with or without it) give each triangle its own
+    three vertices so that OBJ vertex colours can carry them.
+    """
     coord = geom.get("coord")
     if coord is None or coord.type != "Coordinate":
         return np.zeros((0, 3)), None, None
@@ -934,32 +940,60 @@ def _faceset(geom: Node) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | No
     where = geom.fields["coordIndex"].loc if "coordIndex" in geom.fields else geom.loc
     if idx.size == 0:
         return pts, None, None
-    if idx.min() < -1 or idx.max() >= len(pts):
-        bad = int(idx[(idx < -1) | (idx >= len(pts))][0])
-        raise ParseError(
-            f"malformed field 'coordIndex': index {bad} is out of range for {len(pts)} points "
-            f"(valid 0..{len(pts) - 1}, -1 ends a face) at {where}"
-        )
+    _check_index(idx, len(pts), "coordIndex", "points", where)
+    n_given = len(idx)
     if idx[-1] != -1:
         idx = np.append(idx, -1)
     # fan-triangulate every polygon, vectorised: element j of a polygon starting at s (j - s >= 2)
-    # gives the triangle (s, j-1, j)
+    # gives the triangle (s, j-1, j); ``corner`` holds the positions in coordIndex of its corners
     ends = idx == -1
     poly = np.cumsum(ends) - ends  # polygon number of each element
     starts = np.flatnonzero(np.r_[True, ends[:-1]])  # first element of each polygon
     pos = np.arange(len(idx)) - starts[poly]
-    keep = (~ends) & (pos >= 2)
-    j = np.flatnonzero(keep)
-    tri = np.stack([idx[starts[poly[j]]], idx[j - 1], idx[j]], axis=1)
+    j = np.flatnonzero((~ends) & (pos >= 2))
+    corner = np.stack([starts[poly[j]], j - 1, j], axis=1)
     if not geom.get("ccw"):
-        tri = tri[:, ::-1]
-    colors = None
+        corner = corner[:, ::-1]
+    tri = idx[corner]
     cnode = geom.get("color")
-    if cnode is not None and cnode.type == "Color" and geom.get("colorPerVertex") and geom.get("colorIndex").size == 0:
-        c = np.asarray(cnode.get("color")).reshape(-1, 3)
-        if len(c) == len(pts):
-            colors = c
-    return pts, tri, colors
+    if cnode is None or cnode.type != "Color":
+        return pts, tri, None
+    c = np.asarray(cnode.get("color"), dtype=np.float64).reshape(-1, 3)
+    cidx = np.asarray(geom.get("colorIndex"), dtype=np.int64)
+    cwhere = geom.fields["colorIndex"].loc if "colorIndex" in geom.fields else cnode.loc
+    n_faces = int(ends.sum())
+    if geom.get("colorPerVertex"):
+        if cidx.size == 0:
+            return (pts, tri, c) if len(c) >= len(pts) else (pts, tri, None)
+        if len(cidx) not in (n_given, len(idx)):
+            raise ParseError(
+                f"malformed field 'colorIndex': per-vertex colour indices must follow coordIndex "
+                f"({n_given} entries), found {len(cidx)} at {cwhere}"
+            )
+        cidx = np.append(cidx, -1) if len(cidx) < len(idx) else cidx
+        per_corner = cidx[corner]
+    else:
+        per_face = np.arange(n_faces) if cidx.size == 0 else cidx
+        if len(per_face) < n_faces:
+            raise ParseError(
+                f"malformed IndexedFaceSet: {n_faces} faces but {len(per_face)} "
+                f"{'colours' if cidx.size == 0 else 'colorIndex entries'} (colorPerVertex FALSE) at {cwhere}"
+            )
+        per_corner = np.repeat(per_face[poly[j]][:, None], 3, axis=1)
+    _check_index(per_corner.ravel(), len(c), "colorIndex", "colours", cwhere, allow_end=False)
+    verts = pts[tri].reshape(-1, 3)
+    return verts, np.arange(len(verts)).reshape(-1, 3), c[per_corner].reshape(-1, 3)
+
+
+def _check_index(idx: np.ndarray, n: int, what: str, of: str, where: Any, *, allow_end: bool = True) -> None:
+    low = -1 if allow_end else 0
+    bad = idx[(idx < low) | (idx >= n)]
+    if bad.size:
+        end = ", -1 ends a face" if allow_end else ""
+        raise ParseError(
+            f"malformed field {what!r}: index {int(bad[0])} is out of range for {n} {of} "
+            f"(valid 0..{n - 1}{end}) at {where}"
+        )
 
 
 # ---------------------------------------------------------------------------- URDF export
