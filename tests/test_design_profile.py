@@ -114,10 +114,7 @@ def test_infeasible_too_small_displacement_message():
         impact_profile([0.0], [0.2], [2.0], 0.5, names=("RARM_JOINT3",))
     msg = str(exc.value)
     assert "impact profile infeasible for 1 joint(s) (tf = 0.5 s; needs 0 < ti <= tf)" in msg
-    assert (
-        "joint RARM_JOINT3: rise time ti = 2 (tf dq_f - dq)/(dq_f - dq_s) = 0.8 s is outside (0, tf = 0.5] s"
-        in msg
-    )
+    assert "joint RARM_JOINT3: rise time ti = 2 (tf dq_f - dq)/(dq_f - dq_s) = 0.8 s is outside (0, tf = 0.5] s" in msg
     assert "the displacement must lie in [+0.5000, +1.0000] rad" in msg
     assert "shorten tf to at most 0.2 s, lower |dq_f| to at most 0.8000 rad/s" in msg
 

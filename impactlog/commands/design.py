@@ -130,6 +130,8 @@ def report(d: Design) -> str:
         lines.append(f"note: {n}")
     for v in d.violations:
         lines.append(f"LIMIT: {v.message}")
+    for v in d.warnings:
+        lines.append(f"warning: {v.message}")
     if not d.violations:
         lines.append("all limits respected")
     return "\n".join(lines)

@@ -188,7 +188,7 @@ def solve_ik(
     com_xy: np.ndarray | None = None,
     com_weight: float = 10.0,
     com_tolerance_m: float = 1e-3,
-    posture_weight: float = 1e-3,
+    posture_weight: float | np.ndarray = 1e-3,
     position_tolerance_m: float = 1e-4,
     orientation_tolerance_deg: float = 0.05,
     max_iterations: int = 300,
@@ -211,7 +211,8 @@ def solve_ik(
             frame targets (static balance), reported as the residual labelled ``com``.
         com_weight: weight of the CoM task.
         com_tolerance_m: accepted CoM residual [m].
-        posture_weight: weight of the posture task.
+        posture_weight: weight of the posture task, one for all joints or (nj,) per joint (heavier on the
+            legs keeps the body still while the arm reaches).
         position_tolerance_m: accepted position residual [m].
         orientation_tolerance_deg: accepted orientation residual [deg].
         max_iterations: iteration budget (both phases).
@@ -239,6 +240,7 @@ def solve_ik(
     qp = ix.to_pin(qc, np.asarray(base_init, dtype=np.float64))
     ref = qc if q_ref is None else np.asarray(q_ref, dtype=np.float64)
     fids = [frame_id(model, t.frame) for t in targets]
+    pw = np.broadcast_to(np.asarray(posture_weight, dtype=np.float64), (len(ix.names),))
     tol_r = math.radians(orientation_tolerance_deg)
     it = 0
     phase1 = max(1, max_iterations // 2)
@@ -281,11 +283,11 @@ def solve_ik(
             and com_err <= com_tolerance_m * 0.1
         ):
             break
-        if soft and posture_weight > 0:
+        if soft and np.any(pw > 0):
             sel = np.zeros((len(free), cols.shape[0]))
-            sel[np.arange(len(free)), 6 + np.arange(len(free))] = 1.0
-            rows.append(posture_weight * sel)
-            rhs.append(posture_weight * (ref[free] - qp[ix.iq[free]]))
+            sel[np.arange(len(free)), 6 + np.arange(len(free))] = pw[free]
+            rows.append(sel)
+            rhs.append(pw[free] * (ref[free] - qp[ix.iq[free]]))
         a = np.vstack(rows + [math.sqrt(damping) * np.eye(cols.shape[0])])
         b = np.concatenate(rhs + [np.zeros(cols.shape[0])])
         qj = qp[ix.iq[free]]

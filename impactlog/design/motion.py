@@ -32,7 +32,6 @@ from impactlog.design.task import HALF_SITTING, Posture, Target, Task
 from impactlog.errors import DesignError, ModelError
 from impactlog.store import Signal, Trial
 
-GRAVITY = 9.80665  # [m/s^2]
 TOOL_POSE = "tool_pose"
 """Signal: world pose of the tool frame (x y z qx qy qz qw)."""
 TOOL_VELOCITY = "tool_velocity"
@@ -40,6 +39,7 @@ TOOL_VELOCITY = "tool_velocity"
 TWIST_COLUMNS = ("vx", "vy", "vz", "wx", "wy", "wz")
 EVENT_IMPACT = "impact"
 ZERO_VELOCITY_TOL = 1e-6  # |q̇f| below this [rad/s]: the joint moves rest-to-rest
+LEG_POSTURE_FACTOR = 10.0  # the posture task holds the legs this much harder than the other joints
 POSITION_TOL = 1e-4  # [rad] a joint this far past a limit counts as over it (leg corrections round)
 
 
@@ -114,7 +114,9 @@ class Design:
         tool_position_error_m: distance of the tool frame to its impact target at tf.
         min_zmp_margin_m: smallest signed distance of the ZMP inside the support polygon [m].
         joints: per-joint report.
-        violations: broken limits.
+        violations: broken limits (a motion with any is written only with ``--force``).
+        warnings: findings that do not block the output: self-collisions of the model's collision
+            primitives (unless ``checks.collision_is_error``).
         notes: remarks (start posture moved into the feasible band, segment durations snapped...).
     """
 
@@ -131,6 +133,7 @@ class Design:
     min_zmp_margin_m: float
     joints: tuple[JointReport, ...]
     violations: tuple[Violation, ...]
+    warnings: tuple[Violation, ...] = field(default_factory=tuple)
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     @property
@@ -182,6 +185,10 @@ class Design:
                     "message": v.message,
                 }
                 for v in self.violations
+            ],
+            "warnings": [
+                {"kind": v.kind, "what": v.what, "time_s": v.time_s, "value": v.value, "message": v.message}
+                for v in self.warnings
             ],
             "notes": list(self.notes),
             "files": [str(f) for f in files],
@@ -272,6 +279,8 @@ class _Context:
         chains.update(_ancestor_joints(self.model, self.hand_frame))
         chains.update(task.impact.joints)
         self.free_default = [n for n in self.names if n in chains]
+        legs = {j for f in self.feet for j in _ancestor_joints(self.model, f.frame)}
+        self.leg_mask = np.array([n in legs for n in self.names])
         self.q_half = np.asarray(robot.half_sitting(), dtype=np.float64)
         self.dt = 1.0 / task.rate_hz
 
@@ -289,6 +298,7 @@ def _solve_posture(
     *,
     bounds: dict[str, tuple[float, float]] | None = None,
     raise_on_failure: bool = True,
+    free: Sequence[str] | None = None,
 ) -> ikm.IkResult:
     task = ctx.task
     locked = dict(posture.joints_deg)
@@ -305,8 +315,10 @@ def _solve_posture(
         targets.append(
             ikm.FrameTarget("waist", ctx.robot.base_link, _position(posture.waist), _rotation(posture.waist))
         )
-    free = [n for n in ctx.free_default if n not in locked]
+    free = [n for n in (ctx.free_default if free is None else free) if n not in locked]
     o = task.ik
+    pw = np.full(len(ctx.names), o.posture_weight)
+    pw[ctx.leg_mask] *= LEG_POSTURE_FACTOR
     return ikm.solve_ik(
         ctx.robot,
         targets,
@@ -316,7 +328,7 @@ def _solve_posture(
         q_ref=ref,
         com_xy=ctx.feet_centre if o.com_weight > 0 else None,
         com_weight=o.com_weight,
-        posture_weight=o.posture_weight,
+        posture_weight=pw,
         position_tolerance_m=o.position_tolerance_m,
         orientation_tolerance_deg=o.orientation_tolerance_deg,
         max_iterations=o.max_iterations,
@@ -457,54 +469,33 @@ def _base_twist(t_s: np.ndarray, base: np.ndarray) -> np.ndarray:
 def _gradient(x: np.ndarray, t_s: np.ndarray, split: int | None) -> np.ndarray:
     """d x / dt along axis 0, one-sided on both sides of sample ``split`` (the impact: the velocity may
     jump there; the value at ``split`` is the pre-impact derivative)."""
-    if split is None or split <= 1 or split >= len(t_s) - 2:
-        return np.gradient(x, t_s, axis=0)
+    if split is None or split <= 2 or split >= len(t_s) - 3:
+        return np.gradient(x, t_s, axis=0, edge_order=2)
     out = np.empty_like(x)
-    out[: split + 1] = np.gradient(x[: split + 1], t_s[: split + 1], axis=0)
-    out[split + 1 :] = np.gradient(x[split + 1 :], t_s[split + 1 :], axis=0)
+    out[: split + 1] = np.gradient(x[: split + 1], t_s[: split + 1], axis=0, edge_order=2)
+    out[split + 1 :] = np.gradient(x[split + 1 :], t_s[split + 1 :], axis=0, edge_order=2)
     return out
 
 
 def _dynamics(
-    ctx: _Context, t_s: np.ndarray, q: np.ndarray, dq: np.ndarray, base: np.ndarray, split: int | None = None
+    ctx: _Context, t_s: np.ndarray, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, base: np.ndarray
 ) -> dict[str, np.ndarray]:
-    """CoM, multibody ZMP (floor z = 0), tool pose and twist at every sample.
+    """CoM, multibody ZMP (floor z = 0, from the analytic q̇ and q̈), tool pose and twist at every sample
+    (``impactlog.dynamics`` / ``impactlog.kinematics``)."""
+    from impactlog import dynamics, kinematics
 
-    # TODO(lead): use impactlog.dynamics.zmp_multibody once it lands; this is the same formula on
-    # Pinocchio's centroidal momentum (p_zmp = (M g c_xy + ... - dL/dt) / (M g + dP_z/dt)).
-    """
-    model, ix = ctx.model, ctx.ix
-    data = model.createData()
-    n = len(t_s)
+    robot = ctx.robot
     twist = _base_twist(t_s, base)
-    com = np.empty((n, 3))
-    hg = np.empty((n, 6))
+    com = np.asarray(dynamics.com(robot, q, base))
+    zmp = np.asarray(dynamics.zmp_multibody(robot, t_s, q, base, dq=dq, ddq=ddq, base_twist=twist))
+    n = len(t_s)
     tool = np.full((n, 7), np.nan)
     tool_v = np.full((n, 6), np.nan)
-    tfid = ikm.frame_id(model, ctx.tool_frame) if ctx.tool_frame else None
-    for i in range(n):
-        qp = ix.to_pin(q[i], base[i])
-        rot = pin.Quaternion(base[i, 6], base[i, 3], base[i, 4], base[i, 5]).toRotationMatrix()
-        v = np.zeros(model.nv)
-        v[:3] = rot.T @ twist[i, :3]  # free-flyer velocity is in the base frame
-        v[3:6] = rot.T @ twist[i, 3:]
-        v[ix.iv] = dq[i]
-        pin.computeCentroidalMomentum(model, data, qp, v)
-        com[i] = data.com[0]
-        hg[i] = data.hg.vector
-        if tfid is not None:
-            pin.forwardKinematics(model, data, qp, v)
-            pin.updateFramePlacements(model, data)
-            m = data.oMf[tfid]
-            tool[i] = ikm.se3_to_pose(m)
-            tool_v[i] = pin.getFrameVelocity(model, data, tfid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).vector
-    mass = float(sum(inert.mass for inert in model.inertias))
-    dp = _gradient(hg[:, :3], t_s, split)
-    dl = _gradient(hg[:, 3:], t_s, split)  # about the CoM
-    den = mass * GRAVITY + dp[:, 2]
-    zx = com[:, 0] - (com[:, 2] * dp[:, 0] + dl[:, 1]) / den
-    zy = com[:, 1] - (com[:, 2] * dp[:, 1] - dl[:, 0]) / den
-    zmp = np.column_stack([zx, zy, np.zeros(n)])
+    if ctx.tool_frame:
+        m = np.asarray(kinematics.frame_pose(robot, ctx.tool_frame, q, base))
+        tool[:, :3] = m[:, :3, 3]
+        tool[:, 3:] = kinematics.rot_to_quat(m[:, :3, :3])
+        tool_v = np.asarray(kinematics.frame_velocity(robot, ctx.tool_frame, q, dq, base, twist))
     return {"com": com, "zmp": zmp, "tool": tool, "tool_v": tool_v}
 
 
@@ -519,26 +510,6 @@ def _support_polygon(ctx: _Context) -> np.ndarray:
     p = np.vstack(pts)
     hull = ConvexHull(p)
     return p[hull.vertices]
-
-
-def zmp_margin(points: np.ndarray, hull: np.ndarray) -> np.ndarray:
-    """Signed distance (n,) [m] of points (n, 2) to the boundary of a convex polygon (k, 2) listed
-    counter-clockwise: positive inside, negative outside.
-
-    # TODO(lead): use impactlog.dynamics.zmp_margin once it lands.
-    """
-    a = hull
-    b = np.roll(hull, -1, axis=0)
-    e = b - a
-    ln = np.linalg.norm(e, axis=1)
-    nrm = np.column_stack([-e[:, 1], e[:, 0]]) / ln[:, None]  # inward for CCW
-    d = np.einsum("nkj,kj->nk", points[:, None, :] - a[None], nrm)
-    inside = d.min(axis=1)
-    # outside: distance to the nearest edge segment
-    tpar = np.clip(np.einsum("nkj,kj->nk", points[:, None, :] - a[None], e) / (ln**2)[None], 0.0, 1.0)
-    nearest = a[None] + tpar[..., None] * e[None]
-    dist = np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
-    return np.where(inside >= 0, inside, -dist)
 
 
 _PAIR_CACHE: dict[str, list[tuple[int, int]]] = {}
@@ -687,8 +658,17 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
             j = ctx.ix.index(n)
             q0[j] = min(max(q0[j], lo), hi)
         requested = p_start
+        # the body keeps the posture solved for the requested targets; the limb gets as close as its
+        # bands allow (re-solving the whole body bends the waist far over to chase the hand target)
         p_start = _solve_posture(
-            ctx, task.posture(imp.start), q0, p_start.base, p_start.q, bounds=bands, raise_on_failure=False
+            ctx,
+            task.posture(imp.start),
+            q0,
+            p_start.base,
+            p_start.q,
+            bounds=bands,
+            raise_on_failure=False,
+            free=list(imp.joints),
         )
         postures[imp.start] = p_start
         moved = [
@@ -771,13 +751,18 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     q_fix, base, drift = _hold_feet(ctx, q)
     if drift > 1e-9:
         legs = sorted({ctx.ix.index(j) for f in ctx.feet[1:] for j in _ancestor_joints(ctx.model, f.frame)})
-        dq[:, legs] = _gradient(q_fix[:, legs], t, i_imp)
-        ddq[:, legs] = _gradient(dq[:, legs], t, i_imp)
+        # the correction is small and smooth: differentiate it alone, keep the analytic profile's part
+        corr = q_fix[:, legs] - q[:, legs]
+        dcorr = _gradient(corr, t, i_imp)
+        dq[:, legs] += dcorr
+        ddq[:, legs] += _gradient(dcorr, t, i_imp)
         notes.append(f"left sole held by correcting its leg: largest interpolation drift {drift * 1000:.3f} mm")
     q = q_fix
-    dyn = _dynamics(ctx, t, q, dq, base, split=i_imp)
+    dyn = _dynamics(ctx, t, q, dq, ddq, base)
     hull = _support_polygon(ctx)
-    margin = zmp_margin(dyn["zmp"][:, :2], hull)
+    from impactlog.dynamics import zmp_margin
+
+    margin = np.asarray(zmp_margin(dyn["zmp"][:, :2], hull))
     # --- impact numbers
     tool_v = dyn["tool_v"][i_imp] if ctx.tool_frame else _frame_twist(ctx, q[i_imp], dq[i_imp], base[i_imp])
     vdir = np.asarray(imp.linear_velocity_mps, dtype=float)
@@ -882,8 +867,10 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
                 "negative = outside the support polygon)",
             )
         )
+    warnings: list[Violation] = []
     if ck.self_collision:
-        violations += _self_collisions(ctx, q, base, t, stride=max(1, round(task.rate_hz / 50)))
+        hits = _self_collisions(ctx, q, base, t, stride=max(1, round(task.rate_hz / 50)))
+        (violations if ck.collision_is_error else warnings).extend(hits)
     # --- the trial
     trial = _trial(ctx, task, t_ns, q, dq, ddq, base, dyn, margin, t_impact, t_imp, p_start, p_target, hull)
     trial.meta.update(
@@ -916,6 +903,7 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
         min_zmp_margin_m=float(margin.min()),
         joints=tuple(joints_rep),
         violations=tuple(violations),
+        warnings=tuple(warnings),
         notes=tuple(notes),
     )
 

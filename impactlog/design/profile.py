@@ -73,9 +73,7 @@ class Quintic:
     duration_s: float
     names: tuple[str, ...]
 
-    def evaluate(
-        self, t_s: float | Sequence[float] | np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, t_s: float | Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position [rad], velocity [rad/s] and acceleration [rad/s^2] at times ``t_s`` [s], each (n, m).
 
         Before 0 the joint holds its start position; after the end it holds the end position with
@@ -322,9 +320,7 @@ class ImpactProfile:
         """(m,) bool: joints that follow the rise/constant profile."""
         return np.isfinite(self.t_rise_s)
 
-    def evaluate(
-        self, t_s: float | Sequence[float] | np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, t_s: float | Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position [rad], velocity [rad/s], acceleration [rad/s^2] at times ``t_s`` [s], each (n, m).
 
         Times are clamped to ``[0, tf]``.

@@ -151,7 +151,7 @@ class IkOptions:
     max_iterations: int = 300
     damping: float = 1e-6
     com_weight: float = 10.0
-    posture_weight: float = 1e-3
+    posture_weight: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -162,13 +162,16 @@ class Checks:
         velocity_scale: fraction of the model's velocity limits allowed.
         acceleration_limit_rad_s2: joint acceleration limit [rad/s²] (the model has none).
         min_zmp_margin_m: smallest accepted distance of the ZMP inside the support polygon [m].
-        self_collision: check self-collision when the model has collision shapes.
+        self_collision: check self-collision when the model has collision shapes (reported with times).
+        collision_is_error: a self-collision blocks the output like a broken limit (default: a warning,
+            since collision primitives are conservative approximations of the links).
     """
 
     velocity_scale: float = 1.0
     acceleration_limit_rad_s2: float = 60.0
     min_zmp_margin_m: float = 0.01
     self_collision: bool = True
+    collision_is_error: bool = False
 
 
 @dataclass(frozen=True)
@@ -471,13 +474,17 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
             ikt.number("posture_weight", ik.posture_weight, lo=0.0),
         )
     checks = Checks()
-    ct = top.table("checks", ("velocity_scale", "acceleration_limit_rad_s2", "min_zmp_margin_m", "self_collision"))
+    ct = top.table(
+        "checks",
+        ("velocity_scale", "acceleration_limit_rad_s2", "min_zmp_margin_m", "self_collision", "collision_is_error"),
+    )
     if ct is not None:
         checks = Checks(
             ct.number("velocity_scale", checks.velocity_scale, lo=0.0, lo_open=True),
             ct.number("acceleration_limit_rad_s2", checks.acceleration_limit_rad_s2, lo=0.0, lo_open=True),
             ct.number("min_zmp_margin_m", checks.min_zmp_margin_m),
             ct.boolean("self_collision", checks.self_collision),
+            ct.boolean("collision_is_error", checks.collision_is_error),
         )
     return Task(
         name=name,

@@ -1,0 +1,190 @@
+"""Tests of impactlog.design.motion: the nailing example end to end, checks and failures."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from impactlog import kinematics, names
+from impactlog.design import design, load_task
+from impactlog.design.motion import TOOL_POSE, TOOL_VELOCITY
+from impactlog.errors import DesignError
+from impactlog.robot import load_robot
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def nailing():
+    """The designed nailing example."""
+    return design(load_task(EXAMPLES / "nailing.toml"))
+
+
+def _fast(task, **checks):
+    """The task without the self-collision check (and with other check options)."""
+    return dc.replace(task, checks=dc.replace(task.checks, self_collision=False, **checks))
+
+
+def test_nailing_head_speed_and_position(nailing):
+    """The paper's designed hammer-head speed along Xb at impact, 1.33 +- 0.05 m/s, head at the nail (< 1 mm)."""
+    tr = nailing.trial
+    i = int(np.flatnonzero(tr[TOOL_POSE].t_ns == round(nailing.impact_time_s * names.NS_PER_S))[0])
+    v = tr[TOOL_VELOCITY].values[i]
+    assert v[0] == pytest.approx(1.33, abs=0.05)
+    assert nailing.tool_speed_at_impact_mps == pytest.approx(1.33, abs=0.05)
+    head = tr[TOOL_POSE].values[i, :3]
+    assert np.linalg.norm(head - [0.53, 0.23, 1.5]) < 1e-3
+    assert nailing.tool_position_error_m < 1e-3
+    # independent check with the robot module's kinematics: v_head = v_f + w_f x r
+    robot = load_robot()
+    q, dq, base = tr["q"].values[i], tr["dq"].values[i], tr["base"].values[i]
+    vh = kinematics.frame_velocity(robot, "RARM_JOINT5", q[None], dq[None], base[None])[0]
+    np.testing.assert_allclose(vh[:3], [0.3, 0.0, 0.0], atol=1e-3)
+    np.testing.assert_allclose(vh[3:], [0.0, math.radians(254.0), 0.0], atol=1e-3)
+
+
+def test_nailing_joint_profile_at_impact(nailing):
+    """At impact the arm joints are at q̇f with zero acceleration and every other joint is at rest."""
+    tr = nailing.trial
+    i = int(round(nailing.impact_time_s * nailing.task.rate_hz))
+    idx = [tr["q"].columns.index(j) for j in nailing.impact_joints]
+    np.testing.assert_allclose(tr["dq"].values[i, idx], nailing.dq_impact, atol=1e-12)
+    np.testing.assert_allclose(tr["ddq"].values[i, idx], 0.0, atol=1e-9)
+    others = [k for k in range(tr["q"].values.shape[1]) if k not in idx]
+    assert np.abs(tr["dq"].values[i, others]).max() < 1e-3
+    ti = nailing.t_rise_s[np.isfinite(nailing.t_rise_s)]
+    assert np.all((ti > 0) & (ti <= nailing.task.impact.duration_s + 1e-12))
+    # q̇f = J^-1 [v; w] with the arm Jacobian at the impact posture
+    robot = load_robot()
+    jac = kinematics.frame_jacobian(robot, "RARM_JOINT5", tr["q"].values[i][None], tr["base"].values[i][None])
+    jac = np.asarray(jac)[0]
+    cols = [6 + robot.joint_names.index(j) for j in nailing.impact_joints] if jac.shape[1] == 6 + robot.nj else idx
+    twist = jac[:, cols] @ nailing.dq_impact
+    np.testing.assert_allclose(twist, [0.3, 0, 0, 0, math.radians(254.0), 0], atol=1e-6)
+
+
+def test_nailing_feet_fixed_and_clock(nailing):
+    """Both soles stay at their task poses at every sample (< 1 um); the clock is 200 Hz from 0."""
+    tr = nailing.trial
+    robot = load_robot()
+    q, base = tr["q"].values, tr["base"].values
+    for foot in nailing.task.feet:
+        m = kinematics.frame_pose(robot, robot.soles[foot.name].frame, q, base)
+        np.testing.assert_allclose(m[:, 0, 3], foot.position[0], atol=1e-6)
+        np.testing.assert_allclose(m[:, 1, 3], foot.position[1], atol=1e-6)
+        np.testing.assert_allclose(m[:, 2, 3], 0.0, atol=1e-6)
+        np.testing.assert_allclose(m[:, 2, 2], 1.0, atol=1e-9)  # flat
+    assert tr["q"].t_ns[0] == 0 and np.all(np.diff(tr["q"].t_ns) == 5_000_000)
+    assert tr.role == names.ROLE_DESIGNED
+    ev = tr[names.EVENTS]
+    codes = ev.attrs["codes"]
+    k = [codes[int(c)] for c in ev.column("code")].index("impact")
+    assert ev.t_ns[k] == round(nailing.impact_time_s * names.NS_PER_S)
+    assert tr.meta["impact_time_s"] == nailing.impact_time_s
+
+
+def test_nailing_zmp_matches_pinocchio_centroidal(nailing):
+    """zmp_ref equals an independent ZMP from Pinocchio's centroidal momentum (finite differences)."""
+    tr = nailing.trial
+    robot = load_robot()
+    model, data = robot.model, robot.model.createData()
+    t = tr["q"].t_s
+    sl = slice(100, 400)  # the approach: smooth, no impact in the window
+    hg, com = [], []
+    base = tr["base"].values
+    vb = np.gradient(base[:, :3], t, axis=0)
+    for i in range(sl.start - 1, sl.stop + 1):
+        qp = robot.configuration(tr["q"].values[i], base[i])
+        rot = pin.Quaternion(base[i, 6], base[i, 3], base[i, 4], base[i, 5]).toRotationMatrix()
+        r_next = pin.Quaternion(*base[i + 1, [6, 3, 4, 5]]).toRotationMatrix()
+        r_prev = pin.Quaternion(*base[i - 1, [6, 3, 4, 5]]).toRotationMatrix()
+        w = pin.log3(r_next @ r_prev.T) / (t[i + 1] - t[i - 1])
+        v = robot.velocity(tr["dq"].values[i], np.r_[rot.T @ vb[i], rot.T @ w])
+        pin.computeCentroidalMomentum(model, data, qp, v)
+        hg.append(data.hg.vector.copy())
+        com.append(data.com[0].copy())
+    hg, com = np.array(hg), np.array(com)
+    tt = t[sl.start - 1 : sl.stop + 1]
+    dp, dl = np.gradient(hg[:, :3], tt, axis=0), np.gradient(hg[:, 3:], tt, axis=0)
+    mass = sum(i.mass for i in model.inertias)
+    den = mass * 9.80665 + dp[:, 2]
+    zx = com[:, 0] - (com[:, 2] * dp[:, 0] + dl[:, 1]) / den
+    zy = com[:, 1] - (com[:, 2] * dp[:, 1] - dl[:, 0]) / den
+    ref = tr[names.ZMP_REF].values[sl.start - 1 : sl.stop + 1]
+    np.testing.assert_allclose(zx[1:-1], ref[1:-1, 0], atol=2e-4)
+    np.testing.assert_allclose(zy[1:-1], ref[1:-1, 1], atol=2e-4)
+    np.testing.assert_allclose(tr[names.COM].values[sl.start - 1 : sl.stop + 1], com, atol=1e-12)
+
+
+def test_nailing_summary_keys(nailing):
+    """The JSON summary has the stable keys, serialises, and the nailing motion respects every limit."""
+    s = nailing.summary(files=["a.pos"])
+    json.dumps(s, allow_nan=False)
+    for key in ("impact_time_s", "tool_speed_at_impact_mps", "min_zmp_margin_m", "joints", "files"):
+        assert key in s
+    j = {x["name"]: x for x in s["joints"]}["RARM_JOINT3"]
+    assert set(j) >= {"name", "dq_impact", "t_rise_s", "peak_velocity", "velocity_limit"}
+    assert j["peak_velocity"] == pytest.approx(abs(j["dq_impact"]))  # the constant phase is the peak
+    assert s["files"] == ["a.pos"]
+    assert nailing.ok, [v.message for v in nailing.violations]
+    for w in s["warnings"]:  # self-collisions of the collision primitives are reported with times
+        assert w["kind"] == "collision" and w["message"].startswith("self-collision ")
+    assert 0.005 <= s["min_zmp_margin_m"] < 0.12
+
+
+def test_velocity_limit_violation_is_reported():
+    """A motion over the velocity limits is reported with the joint, the time and by how much."""
+    task = _fast(load_task(EXAMPLES / "nailing.toml"), velocity_scale=0.5)
+    d = design(task)
+    j = {r.name: r for r in d.joints}["RARM_JOINT3"]
+    assert j.velocity_limit == pytest.approx(2.5) and j.peak_velocity > 2.5
+    want = (
+        f"RARM_JOINT3 velocity {j.peak_velocity:.3f} rad/s exceeds its limit 2.500 rad/s by "
+        f"{j.peak_velocity - 2.5:.3f} rad/s, from t = "
+    )
+    msgs = [v.message for v in d.violations if v.kind == "velocity"]
+    assert any(m.startswith(want) for m in msgs), msgs
+    assert not d.ok
+
+
+def test_infeasible_start_without_adjust():
+    """Without adjust_start the paper's start posture is rejected per joint with what to change."""
+    task = load_task(EXAMPLES / "nailing.toml")
+    task = _fast(dc.replace(task, impact=dc.replace(task.impact, adjust_start=False)))
+    with pytest.raises(DesignError) as exc:
+        design(task)
+    msg = str(exc.value)
+    assert msg.startswith("task 'nailing': impact profile infeasible for ")
+    assert "joint RARM_JOINT0: rise time ti = 2 (tf dq_f - dq)/(dq_f - dq_s) = " in msg
+    assert "set impact.adjust_start = true" in msg
+
+
+def test_swing_back_from_impact_velocity_is_continuous():
+    """With start_velocity = "impact" the velocity has no jump at impact."""
+    task = load_task(EXAMPLES / "nailing.toml")
+    task = _fast(dc.replace(task, swing_back=dc.replace(task.swing_back, start_velocity="impact", duration_s=1.2)))
+    d = design(task)
+    i = int(round(d.impact_time_s * task.rate_hz))
+    dq = d.trial["dq"].values
+    jump = np.abs(dq[i + 1] - dq[i]).max()
+    assert jump < 0.1  # one 5 ms step of a smooth motion, not the 2.9 rad/s jump of start_velocity = "zero"
+    zero = design(_fast(load_task(EXAMPLES / "nailing.toml")))
+    assert np.abs(zero.trial["dq"].values[i + 1] - zero.trial["dq"].values[i]).max() > 2.0
+
+
+def test_unknown_tool_and_sole():
+    """A tool or sole the robot does not have is named with the valid choices."""
+    from impactlog.errors import ModelError
+
+    task = load_task(EXAMPLES / "nailing.toml")
+    with pytest.raises(ModelError, match=r"unknown tool 'saw'; the robot tetsu has: hammer"):
+        design(dc.replace(task, tool="saw"))
+    bad = (dc.replace(task.feet[0], name="rfoot"), task.feet[1])
+    with pytest.raises(ModelError, match=r"unknown sole 'rfoot'; the robot has: rsole, lsole"):
+        design(dc.replace(task, feet=bad))
