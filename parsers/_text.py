@@ -9,10 +9,12 @@ the first bad line, or with ``lenient`` skips and counts every bad line.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pcsv
 from impactlog.parsers._common import parse_error, parse_time_ns
@@ -59,6 +61,7 @@ def read_numeric_text(
     width: int | None = None,
     time_scale_ns: int = 1_000_000_000,
     what: str = "values",
+    micro_time: bool = False,
 ) -> NumericText:
     """Read ``time v1 ... vN`` lines.
 
@@ -69,6 +72,10 @@ def read_numeric_text(
         width: number of values after the time; None takes it from the first line.
         time_scale_ns: ns per unit of the time column (1e9 for seconds).
         what: what the values are, for messages ("joint angles"...).
+        micro_time: the writer prints the time with exactly 6 decimals (DataLogger's ``%.6f``): the
+            file may then be read by pandas' C parser, the time as float64 and made exact integer
+            microseconds again (exact below 9e9 s, where a double resolves 1e-7 s); checked on the
+            first and last 64 KiB of lines, else the exact text path is used.
 
     Returns:
         The parsed times, values and the skipped lines. A last line without an end of line (a
@@ -91,11 +98,54 @@ def read_numeric_text(
     regular = b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
     trailing = text_line.endswith(b" ")
     result = None
-    if regular and len(tokens) == ncols + 1:
+    if regular and len(tokens) == ncols + 1 and micro_time and complete and _micro_times(path):
+        result = _fast_pandas(path, ncols, trailing)
+    if result is None and regular and len(tokens) == ncols + 1:
         result = _fast(path, ncols, trailing, complete, time_scale_ns)
     if result is None:
         result = _careful(path, ncols, lenient, time_scale_ns, what, origin)
     return _check_time(path, result, lenient)
+
+
+_MICRO = re.compile(rb"^\d{1,9}\.\d{6}$|^[1-8]\d{9}\.\d{6}$")
+
+
+def _micro_times(path: Path) -> bool:
+    """Every complete line in the first and last 64 KiB starts with a ``%.6f`` time below 9e9 s."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(1 << 16)
+        f.seek(max(0, size - (1 << 16)))
+        tail = f.read()
+    lines = head.split(b"\n")[:-1] + tail.split(b"\n")[1:-1]
+    return bool(lines) and all(_MICRO.match(ln.split(b" ", 1)[0]) for ln in lines if ln)
+
+
+def _fast_pandas(path: Path, ncols: int, trailing: bool) -> NumericText | None:
+    """pandas' C parser (single-threaded, steady on a loaded machine); None when anything is off.
+
+    ``na_filter=False``: an empty field (a short line) or a ``nan`` token then makes its column
+    non-numeric and the exact pyarrow / careful paths take over, so no short line is NaN-padded.
+    """
+    try:
+        df = pd.read_csv(
+            path, sep=" ", header=None, engine="c", na_filter=False, usecols=range(ncols + 1) if trailing else None
+        )
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
+        return None
+    if df.shape[1] != ncols + 1 or any(dt.kind not in "fi" for dt in df.dtypes):
+        return None
+    x = df.iloc[:, 0].to_numpy(dtype=np.float64)
+    if not np.all(np.isfinite(x)):
+        return None
+    t = np.round(x * 1e6).astype(np.int64) * 1000  # %.6f text: the double is within 1.2e-7 s of it
+    cols = [df.iloc[:, j].to_numpy(dtype=np.float64) for j in range(1, ncols + 1)]
+    del df
+    values = np.empty((t.size, ncols), dtype=np.float64)
+    for r0 in range(0, t.size, 1 << 15):  # row blocks: the interleaving copy stays in cache
+        r1 = min(r0 + (1 << 15), t.size)
+        values[r0:r1] = np.column_stack([c[r0:r1] for c in cols])
+    return NumericText(t, values, [])
 
 
 def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) -> NumericText | None:

@@ -305,3 +305,19 @@ def test_parse_time_ns_exact() -> None:
     """Decimal time text -> ns without float round-off; other spellings fall back to float."""
     got = parse_time_ns(["1403256789.123457", "0.010000", "-0.5", "1e-3", "7"])
     assert got.tolist() == [1403256789_123457000, 10_000_000, -500_000_000, 1_000_000, 7_000_000_000]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    vals=st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=8, max_size=8),
+    fmt=st.sampled_from(["%.6f", "%.10e", "%.16e", "%.6e"]),
+)
+def test_values_are_correctly_rounded(tmp_path_factory: pytest.TempPathFactory, vals: list[float], fmt: str) -> None:
+    """Whatever parser path runs, every value is the float64 nearest to its text (Python's float())."""
+    d = tmp_path_factory.mktemp("cr")
+    rows = [vals[:4], vals[4:]]
+    text = "".join(f"{1 + i}.00{i}000 " + "".join(fmt % v + " " for v in row) + "\n" for i, row in enumerate(rows))
+    (d / "v.RobotHardware0_x").write_text(text)
+    got = read_datalogger(d / "v", naming=NAMING)["RobotHardware0_x"].values
+    want = np.array([[float(fmt % v) for v in row] for row in rows])
+    assert got.view(np.uint64).tolist() == want.view(np.uint64).tolist()
