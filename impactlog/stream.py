@@ -855,90 +855,85 @@ def _points(
     ctx.send(path, t_ns[ok], lambda p: rr.Points3D.columns(positions=p), p=np.ascontiguousarray(xyz[ok]))
 
 
-def _ragged(polys: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Flattened (N, 2) vertices and (n,) vertex counts of n polygons."""
-    arrs = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in polys]
-    lengths = np.fromiter((a.shape[0] for a in arrs), dtype=np.int64, count=len(arrs))
-    flat = np.concatenate(arrs) if arrs else np.zeros((0, 2))
-    return flat, lengths
-
-
-def _changed_rows(flat: np.ndarray, lengths: np.ndarray, tol: float = 1e-6) -> np.ndarray:
-    """Indices of the polygons that differ from the previous one (the first always counts)."""
-    n = lengths.shape[0]
-    keep = np.ones(n, dtype=bool)
-    if n > 1 and np.all(lengths == lengths[0]) and lengths[0] > 0:
-        v = flat.reshape(n, int(lengths[0]), 2)
-        keep[1:] = np.abs(np.diff(v, axis=0)).max(axis=(1, 2)) > tol
-    return np.flatnonzero(keep)
+def _padded_polygons(polygon: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(n, K, 2) NaN-padded vertices and (n,) counts of ``dynamics.support_polygon``'s result (or of one
+    (k, 2) hull for every sample)."""
+    if hasattr(polygon, "vertices") and hasattr(polygon, "counts"):
+        verts, counts = np.asarray(polygon.vertices, dtype=np.float64), np.asarray(polygon.counts, dtype=np.int64)
+    else:
+        one = np.asarray(polygon, dtype=np.float64)[:, :2]
+        verts, counts = np.broadcast_to(one, (n, *one.shape)), np.full(n, one.shape[0])
+    if verts.shape[0] != n:
+        raise ViewerError(f"support_polygon returned {verts.shape[0]} hulls for {n} samples")
+    return verts, counts
 
 
 def _send_polygons(
-    ctx: _Ctx, path: str, t_ns: np.ndarray, flat: np.ndarray, lengths: np.ndarray, z: float = 0.002
+    ctx: _Ctx, path: str, t_ns: np.ndarray, verts: np.ndarray, counts: np.ndarray, z: float = 0.002
 ) -> None:
     """Closed polygons on the floor, one per row, sent only where they change (latest-at holds them).
 
-    Every polygon is padded to the longest one by repeating its first vertex (which draws nothing
-    more), so that the strips go to Rerun as one (rows, points, 3) array.
+    Every polygon is closed and padded to the longest one by repeating its first vertex (which draws
+    nothing more), so that the strips go to Rerun as one (rows, points, 3) array; a sample without a
+    polygon is an all-NaN strip (nothing drawn).
     """
-    rows = _changed_rows(flat, lengths)
-    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])[rows]
-    lens = lengths[rows]
-    if rows.size == 0:
+    n, kmax = verts.shape[0], max(int(verts.shape[1]), 1)
+    if n == 0:
         return
-    width = int(lens.max()) + 1
+    width = int(counts.max(initial=0)) + 1
     j = np.arange(width)[None, :]
-    src = starts[:, None] + np.where(j < lens[:, None], j, 0)
-    pts = np.zeros((rows.size, width, 3))
-    if flat.shape[0]:
-        pts[..., :2] = flat[np.minimum(src, flat.shape[0] - 1)]
-    pts[..., 2] = z
-    empty = lens == 0
-    pts[empty] = np.nan  # no support polygon at that sample: nothing drawn
+    src = np.where(j < counts[:, None], j, 0).clip(0, kmax - 1)
+    pts = np.full((n, width, 3), z)
+    pts[..., :2] = np.take_along_axis(verts, src[..., None], axis=1) if verts.shape[1] else np.nan
+    pts[counts == 0] = np.nan
+    keep = np.ones(n, dtype=bool)
+    if n > 1:
+        v = np.nan_to_num(pts, nan=1e9)
+        keep[1:] = np.abs(np.diff(v, axis=0)).max(axis=(1, 2)) > 1e-6
+    rows = np.flatnonzero(keep)
     for a in range(0, rows.shape[0], ctx.chunk_rows):
-        b = min(rows.shape[0], a + ctx.chunk_rows)
-        ctx.rec.send_columns(path, indexes=ctx.index(t_ns[rows[a:b]]), columns=rr.LineStrips3D.columns(strips=pts[a:b]))
+        r = rows[a : a + ctx.chunk_rows]
+        ctx.rec.send_columns(path, indexes=ctx.index(t_ns[r]), columns=rr.LineStrips3D.columns(strips=pts[r]))
     ctx.entities[path] = ctx.entities.get(path, 0) + int(rows.shape[0])
 
 
-def _polygon_bounds(flat: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 2) minimum and maximum x, y of each polygon (nan for an empty one)."""
-    n = lengths.shape[0]
-    lo, hi = np.full((n, 2), np.nan), np.full((n, 2), np.nan)
-    ok = lengths > 0
+def _polygon_bounds(verts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2) minimum and maximum x, y of each polygon (NaN where there is none)."""
+    lo, hi = np.full((verts.shape[0], 2), np.nan), np.full((verts.shape[0], 2), np.nan)
+    ok = counts > 0
     if ok.any():
-        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])[ok]
-        lo[ok] = np.minimum.reduceat(flat, starts, axis=0)
-        hi[ok] = np.maximum.reduceat(flat, starts, axis=0)
+        with np.errstate(invalid="ignore"):
+            lo[ok] = np.nanmin(verts[ok], axis=1)
+            hi[ok] = np.nanmax(verts[ok], axis=1)
     return lo, hi
 
 
 def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
-    from impactlog import kinematics
+    from impactlog import dynamics, kinematics
 
     robot, rec, t = ctx.robot, ctx.rec, m.t_ns
     wrenches = _foot_wrenches(trial, robot, t)
-    gcom_fn = _dyn(ctx, "gcom")
-    gcom = np.asarray(gcom_fn(robot, m.q, m.base)) if gcom_fn else None
-    if gcom is not None:
-        _points(ctx, E.GCOM, t, gcom, GCOM_COLOR, 0.012, "GCoM")
+    gcom = np.asarray(dynamics.gcom(robot, m.q, m.base))
+    _points(ctx, E.GCOM, t, gcom, GCOM_COLOR, 0.012, "GCoM")
     zmps: dict[str, np.ndarray] = {}
     foot_sensors = [s.sensor for s in robot.soles.values() if s.sensor]
-    if wrenches and len(wrenches) == len(foot_sensors) and (fn := _dyn(ctx, "zmp_from_wrenches")):
-        zmps["ft"] = np.asarray(fn(robot, m.q, m.base, wrenches))
+    if wrenches and len(wrenches) == len(foot_sensors):
+        zmps["ft"] = np.asarray(dynamics.zmp_from_wrenches(robot, m.q, m.base, wrenches))
         _points(ctx, E.ZMP_FT, t, zmps["ft"], ZMP_COLORS["ft"], 0.014, "ZMP (F/T)")
     elif wrenches and len(wrenches) != len(foot_sensors):
         ctx.notes.append(
             f"ZMP from F/T needs every foot sensor ({', '.join(foot_sensors)}); found {', '.join(wrenches)}"
         )
-    if t.shape[0] > 4 and (fn := _dyn(ctx, "zmp_multibody")):
-        zmps["multibody"] = np.asarray(fn(robot, m.t_ns / names.NS_PER_S, m.q, m.base, cutoff_hz=_cutoff(m)))
+    if t.shape[0] > 4:
+        zmps["multibody"] = np.asarray(
+            dynamics.zmp_multibody(robot, m.t_ns / names.NS_PER_S, m.q, m.base, cutoff_hz=_cutoff(m))
+        )
         _points(ctx, E.ZMP_MULTIBODY, t, zmps["multibody"], ZMP_COLORS["multibody"], 0.012, "ZMP (multibody)")
     logged = trial.get(names.ZMP)
     if logged is not None and logged.frame in ("", "world") and all(c in logged.columns for c in names.XYZ):
         z = logged.select(names.XYZ)
         zmps["logged"] = z.resample(t, method="previous").values
-        _points(ctx, E.ZMP_LOGGED, z.t_ns, z.values, ZMP_COLORS["logged"], 0.010, "ZMP (log)")
+        _points(ctx, E.ZMP_LOGGED, t, zmps["logged"], ZMP_COLORS["logged"], 0.010, "ZMP (log)")
     elif logged is not None:
         ctx.notes.append(
             f"logged zmp is in frame '{logged.frame}' with columns {', '.join(logged.columns)}, "
@@ -970,49 +965,21 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         )
 
     # support polygon and the ZMP against it
-    poly_fn = _dyn(ctx, "support_polygon")
-    if poly_fn is None:
-        return
-    polygon = poly_fn(robot, m.q, m.base, wrenches or None)
-    flat, lengths = _ragged(_per_sample_polygons(polygon, t.shape[0]))
+    polygon = dynamics.support_polygon(robot, m.q, m.base, wrenches or None)
+    verts, counts = _padded_polygons(polygon, t.shape[0])
     rec.log(E.SUPPORT_POLYGON, rr.LineStrips3D.from_fields(colors=[POLYGON_COLOR], radii=0.003), static=True)
-    _send_polygons(ctx, E.SUPPORT_POLYGON, t, flat, lengths)
-    lo, hi = _polygon_bounds(flat, lengths)
+    _send_polygons(ctx, E.SUPPORT_POLYGON, t, verts, counts)
+    lo, hi = _polygon_bounds(verts, counts)
     for a, axis in enumerate("xy"):
         base = E.zmp_plot(axis)
         ctx.scalars(f"{base}/polygon_min", t, lo[:, a], [f"polygon min {axis}"], [POLYGON_COLOR])
         ctx.scalars(f"{base}/polygon_max", t, hi[:, a], [f"polygon max {axis}"], [POLYGON_COLOR])
-        if gcom is not None:
-            ctx.scalars(f"{base}/gcom", t, gcom[:, a], [f"GCoM {axis}"], [GCOM_COLOR])
+        ctx.scalars(f"{base}/gcom", t, gcom[:, a], [f"GCoM {axis}"], [GCOM_COLOR])
         for key, z in zmps.items():
             ctx.scalars(f"{base}/{key}", t, z[:, a], [f"ZMP {key} {axis}"], [ZMP_COLORS[key]])
-    margin_fn = _dyn(ctx, "zmp_margin")
-    for key, z in zmps.items() if margin_fn else ():
-        margin = np.asarray(margin_fn(z[:, :2], polygon))
+    for key, z in zmps.items():
+        margin = np.asarray(dynamics.zmp_margin(z[:, :2], polygon))
         ctx.scalars(f"{E.ZMP_MARGIN}/{key}", t, margin, [f"margin ZMP {key}"], [ZMP_COLORS[key]])
-
-
-def _dyn(ctx: _Ctx, name: str) -> Callable[..., Any] | None:
-    """``impactlog.dynamics.<name>``, or None (noted) while the robot module does not have it yet."""
-    from impactlog import dynamics
-
-    fn = getattr(dynamics, name, None)
-    note = f"impactlog.dynamics.{name} is not available: its quantities are not drawn"
-    if fn is None and note not in ctx.notes:  # TODO(lead): drop once impactlog.dynamics has the whole API
-        ctx.notes.append(f"impactlog.dynamics.{name} is not available: its quantities are not drawn")
-    return fn
-
-
-def _per_sample_polygons(polygon: Any, n: int) -> list[np.ndarray]:
-    """``support_polygon`` returns one hull for all samples or one per sample: make it one per sample."""
-    if isinstance(polygon, np.ndarray) and polygon.ndim == 2:
-        return [polygon[:, :2]] * n
-    polys = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in polygon]
-    if len(polys) == 1 and n != 1:
-        return polys * n
-    if len(polys) != n:
-        raise ViewerError(f"support_polygon returned {len(polys)} hulls for {n} samples")
-    return polys
 
 
 def _cutoff(m: _Motion) -> float | None:
@@ -1028,10 +995,11 @@ def _cutoff(m: _Motion) -> float | None:
 
 
 def _stream_zmp_designed(ctx: _Ctx, d: _Motion) -> None:
-    fn = _dyn(ctx, "zmp_multibody")
-    if d.t_ns.shape[0] <= 4 or fn is None:
+    from impactlog import dynamics
+
+    if d.t_ns.shape[0] <= 4:
         return
-    z = np.asarray(fn(ctx.robot, d.t_ns / names.NS_PER_S, d.q, d.base))
+    z = np.asarray(dynamics.zmp_multibody(ctx.robot, d.t_ns / names.NS_PER_S, d.q, d.base))
     _points(ctx, E.ZMP_DESIGNED, d.t_ns, z, ZMP_COLORS["designed"], 0.010, "ZMP (designed)")
     for a, axis in enumerate("xy"):
         ctx.scalars(f"{E.zmp_plot(axis)}/designed", d.t_ns, z[:, a], [f"ZMP designed {axis}"], [ZMP_COLORS["designed"]])

@@ -397,3 +397,21 @@ def test_fast_logs_show_the_scene_at_the_scene_rate(robot, tmp_path):
     assert len(temporal[E.force_arrow("rfsensor")]["Arrows3D:vectors"][1]) == n // 4
     assert len(temporal[E.wrench_component_plot("rfsensor", "force")]["Scalars:scalars"][1]) == n
     assert len(temporal[E.JOINTS_MEASURED]["Scalars:scalars"][1]) == n
+
+
+def test_support_polygon_equals_dynamics(robot, streamed, contents):
+    """The floor polygon in the file is dynamics.support_polygon's hull, closed, sent only where it changes."""
+    _, _, measured, _ = streamed
+    _, temporal = contents
+    q = measured["q"].values
+    base = kinematics.base_from_feet(robot, q)
+    feet = {s: measured[names.wrench(s)].values for s in names.FOOT_SENSORS}
+    poly = dynamics.support_polygon(robot, q, base, feet)
+    t, strips = temporal[E.SUPPORT_POLYGON]["LineStrips3D:strips"]
+    assert t[0] == 0 and 1 <= len(strips) <= N
+    hull = poly.vertices[0, : poly.counts[0]]
+    drawn = np.asarray(strips[0][0])
+    assert np.allclose(drawn[: len(hull), :2], hull, atol=1e-6)
+    assert np.allclose(drawn[len(hull) :, :2], hull[0], atol=1e-6)  # closed (and padded) on the first vertex
+    _, lo = temporal[E.zmp_plot("x") + "/polygon_min"]["Scalars:scalars"]
+    assert np.allclose(np.asarray(lo)[:, 0], np.nanmin(poly.vertices[..., 0], axis=1), atol=1e-9)

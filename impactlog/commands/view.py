@@ -70,14 +70,8 @@ def load_design(path: str, robot: str | None) -> Trial:
     """The designed motion: a task file (``.toml``, run through the designer) or any trial/log."""
     p = Path(path)
     if p.suffix == ".toml":
-        try:
-            from impactlog.design import design_trial  # type: ignore[attr-defined]
-        except ImportError:
-            raise ViewerError(
-                f"--design {path}: the designer cannot run task files yet "
-                f"(impactlog.design.design_trial is missing); pass a designed trial directory "
-                f"or pattern file"
-            ) from None
+        from impactlog.design import design_trial
+
         trial = design_trial(p, robot=robot)
     else:
         trial = open_input(p, robot=robot)
