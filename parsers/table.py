@@ -227,7 +227,8 @@ def _diagnose(path: Path, header: list[str], delim: str, tcol: str, arrow_msg: s
 
 
 def write_table(trial: Trial, out: str | os.PathLike[str]) -> list[Path]:
-    """Write every signal into one wide table: ``t_ns`` (exact int64) then ``signal:column`` columns.
+    """Write every signal into one wide table: ``t_ns`` (exact int64, absolute: ``start_ns`` or
+    ``meta["time_origin_ns"]`` + t) then ``signal:column`` columns. A read takes the first row as t = 0.
 
     Signals on different clocks share the union of their times; a signal's cells are empty where it
     has no sample. Values use Python's shortest round-trip repr, so a read gives the same float64.
@@ -237,6 +238,7 @@ def write_table(trial: Trial, out: str | os.PathLike[str]) -> list[Path]:
     if not len(trial):
         raise FormatError("nothing to write: the trial has no signals")
     delim = "\t" if out.suffix.lower() == ".tsv" else ","
+    origin = trial.start_ns if trial.start_ns is not None else int(trial.meta.get("time_origin_ns", 0))
     t_all = np.unique(np.concatenate([s.t_ns for s in trial]))
     header = ["t_ns"]
     blocks = []
@@ -250,6 +252,6 @@ def write_table(trial: Trial, out: str | os.PathLike[str]) -> list[Path]:
         with open(atomic.path(out), "w", newline="") as f:
             w = csv.writer(f, delimiter=delim, lineterminator="\n")
             w.writerow(header)
-            for t, row in zip(t_all.tolist(), allv, strict=True):
+            for t, row in zip((t_all + np.int64(origin)).tolist(), allv, strict=True):
                 w.writerow([t, *("" if v != v else repr(v) for v in row)])
     return atomic.finals
