@@ -69,7 +69,7 @@ def test_model_matches_the_robot() -> None:
     assert set(sim.force_sensors) == {"rfsensor", "lfsensor", "rhsensor", "lhsensor"}
     assert set(sim.imu_sensors) == {"gsensor", "gyrometer"}
     g = hrpsys_gains(r)
-    assert g.kp[r.joint_index(["RLEG_JOINT3"])[0]] == 8000.0
+    assert g.kp[r.joint_index(["RLEG_JOINT3"])[0]] == 30000.0
     assert g.kp[r.joint_index(["RARM_JOINT0"])[0]] == 3000.0
 
 

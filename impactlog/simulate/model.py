@@ -78,12 +78,14 @@ class ServoGains:
 
 
 # (kp [N m/rad], kd [N m s/rad], armature [kg m^2]) by joint group. The P/D values are of the class
-# that the OpenHRP/hrpsys sample PD controllers use for a 1.5 m, 58 kg humanoid (P ~ 10^3-10^4,
-# D ~ 10-10^2); the armatures are rotor inertia x gear ratio^2 of harmonic-drive joints of that size.
-# Approximations, not HRP-2 data (which is not public).
+# that the OpenHRP/hrpsys PD controllers use for a 1.5 m, 58 kg humanoid (P ~ 10^3-10^4.5,
+# D ~ 10-10^2.5); the armatures are rotor inertia x gear ratio^2 of harmonic-drive joints of that size.
+# Approximations, not HRP-2 data (which is not public). The legs and chest must be stiff: at 8000 N m/rad
+# the nailing swing's reaction pitched the whole body back by 0.5 deg, and the hammer stopped 2 mm short
+# of the nail (the 0.5 m arm of a 1.5 m tall lever); at 30000 it reaches the nail at the designed time.
 _GROUP_GAINS: dict[str, tuple[float, float, float]] = {
-    "LEG": (8000.0, 100.0, 0.5),
-    "CHEST": (8000.0, 100.0, 0.5),
+    "LEG": (30000.0, 300.0, 0.5),
+    "CHEST": (30000.0, 300.0, 0.5),
     "HEAD": (500.0, 5.0, 0.02),
     "ARM": (3000.0, 30.0, 0.1),
     "HAND": (300.0, 3.0, 0.01),

@@ -7,9 +7,9 @@ designed motion puts the hammer head at impact.
 The balsa is modelled by the nail's slide joint: a Coulomb resistance (MuJoCo ``frictionloss``), a
 viscous one (``damping``, integrated implicitly) and an effective inertia (``armature``: the nail and
 the wood it drags along). The defaults are calibrated on the blow of the shipped robot (its 0.44 kg
-hammer at 1.33 m/s, driven by the arm's servos): about 1 mm per blow (1.2, 1.1, 0.9 mm over the first
+hammer at 1.33 m/s, driven by the arm's servos): about 1 mm per blow (1.1, 0.8, 0.7 mm over the first
 three), the order of the study's 10 mm in 13 blows (``tests/test_simulate_run.py`` measures it). A
-free 0.44 kg head at 1.3 m/s, without the arm behind it, drives the nail only about 0.2 mm
+free 0.44 kg head at 1.3 m/s, without the arm behind it, drives the nail only about 0.25 mm
 (``free_strike``; ``tests/test_simulate_scene.py``).
 
 Collision groups (MuJoCo ``contype``/``conaffinity`` bits), so that only the contacts that matter are
@@ -71,7 +71,7 @@ class NailScene:
     nail: bool = True
     protrusion_m: float = 0.010
     resistance_n: float = 300.0
-    damping_ns_per_m: float = 5000.0
+    damping_ns_per_m: float = 3500.0
     nail_inertia_kg: float = 0.1
     nail_mass_kg: float = 0.0017
     head_diameter_m: float = 0.006
@@ -276,7 +276,7 @@ def free_strike(
     """Strike the nail with a free hammer head (a 30 mm cylinder on a slide along Xb, no gravity).
 
     A calibration experiment of the balsa model without the arm behind the hammer: the defaults drive
-    the nail about 0.2 mm (the robot's arm-driven blow at the same speed, about 1 mm).
+    the nail about 0.25 mm (the robot's arm-driven blow at the same speed, about 1 mm).
 
     Args:
         scene: the scene whose nail is struck (must have ``nail=True``).
