@@ -568,3 +568,131 @@ def zmp_margin(point_xy: np.ndarray, polygon: SupportPolygon | np.ndarray) -> np
         res = np.where(c > 0, res, np.nan)
         out[sl] = res
     return out
+
+
+# --- whole trials ---------------------------------------------------------------------------------------
+DERIVED_PREFIX = "derived/"
+
+
+@dataclass(frozen=True, eq=False)
+class TrialInputs:
+    """A trial's inputs to the dynamics, on the clock of its joint signal.
+
+    Attributes:
+        t_ns: (n,) sample times [ns] (those of the joint signal).
+        q: (n, nj) joint angles [rad] in the robot's canonical order (joints the log lacks: half-sitting).
+        dq: (n, nj) logged joint velocities on the same clock, or None (then differentiated).
+        base: (n, 7) base poses (``base`` signal, linearly resampled, quaternions renormalised) or None.
+        wrenches: foot sensor -> (n, 6) wrenches, linearly resampled.
+        missing: joints of the robot that the log does not have.
+    """
+
+    t_ns: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray | None
+    base: np.ndarray | None
+    wrenches: dict[str, np.ndarray]
+    missing: tuple[str, ...]
+
+
+def _on_clock(sig, t_ns: np.ndarray) -> np.ndarray:
+    """Linear resampling that holds the first/last sample outside the signal's span."""
+    v = sig.resample(t_ns, method="linear").values
+    if sig.rows:
+        v = np.where(np.isnan(v) & (t_ns < sig.t_ns[0])[:, None], sig.values[0], v)
+        v = np.where(np.isnan(v) & (t_ns > sig.t_ns[-1])[:, None], sig.values[-1], v)
+    return v
+
+
+def trial_inputs(robot: RobotModel, trial, *, joints: str = "q") -> TrialInputs:
+    """Collect q (by joint name), dq, base and foot wrenches of a :class:`~impactlog.store.Trial`.
+
+    Args:
+        robot: the model whose joint names the joint signal's columns use (or its mapping's aliases).
+        trial: the trial.
+        joints: the joint signal to use ("q" measured, "q_ref" commanded).
+
+    Raises:
+        UnknownSignalError: the trial has no ``joints`` signal (lists what it has).
+        ModelError: a column is not a joint of the robot (lists the joints).
+    """
+    from impactlog import names
+
+    sig = trial[joints]
+    idx = robot.joint_index(list(sig.columns))
+    q = np.tile(robot.half_sitting(), (sig.rows, 1))
+    q[:, idx] = sig.values
+    dq = None
+    d = trial.get(names.DQ)
+    if d is not None and joints == names.Q and np.array_equal(d.t_ns, sig.t_ns) and set(d.columns) == set(sig.columns):
+        dq = np.zeros_like(q)
+        dq[:, robot.joint_index(list(d.columns))] = d.values
+    base = None
+    b = trial.get(names.BASE)
+    if b is not None:
+        base = _on_clock(b.select(names.POSE_COLUMNS), sig.t_ns)
+        base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
+    wrenches = {}
+    for sole in robot.soles.values():
+        if sole.sensor and names.wrench(sole.sensor) in trial:
+            w = trial[names.wrench(sole.sensor)].select(names.WRENCH_COLUMNS)
+            wrenches[sole.sensor] = _on_clock(w, sig.t_ns)
+    missing = tuple(n for i, n in enumerate(robot.joint_names) if i not in set(idx.tolist()))
+    return TrialInputs(sig.t_ns, q, dq, base, wrenches, missing)
+
+
+def trial_dynamics(
+    robot: RobotModel,
+    trial,
+    *,
+    joints: str = "q",
+    cutoff_hz: float | None = None,
+    foot: str = "rsole",
+    fz_min: float = CONTACT_FZ_N,
+    floor_z: float = 0.0,
+) -> list:
+    """Derived signals of a whole trial, on its joint clock, named ``derived/<quantity>``.
+
+    ``derived/com`` and ``derived/gcom`` (x y z), ``derived/zmp_multibody`` (from q, with logged dq when
+    on the same clock, else differentiated, low-passed at ``cutoff_hz`` when given; base from the
+    ``base`` signal or feet-flat on ``foot``), ``derived/margin_multibody``; with foot wrenches also
+    ``derived/zmp_ft`` and ``derived/margin_ft``. Margins are against the support polygon by force
+    contact when wrenches exist, by sole height otherwise. Add them with ``trial.with_signals(...)``.
+
+    Returns:
+        list of :class:`~impactlog.store.Signal`.
+    """
+    from impactlog import names
+    from impactlog.store import Signal
+
+    inp = trial_inputs(robot, trial, joints=joints)
+    t_s = (inp.t_ns - inp.t_ns[0]) / names.NS_PER_S
+    frame = "world"
+
+    def sig(name: str, values: np.ndarray, columns, kind: str, note: str) -> Signal:
+        return Signal(
+            DERIVED_PREFIX + name, inp.t_ns, np.ascontiguousarray(values, dtype=np.float64), tuple(columns),
+            unit="m", frame=frame, kind=kind, attrs={"source": joints, "method": note},
+        )  # fmt: skip
+
+    base = inp.base
+    c = com(robot, inp.q, base, foot=foot)
+    g = c.copy()
+    g[:, 2] = 0.0
+    how = f"dq {'logged' if inp.dq is not None else 'differentiated'}"
+    how += f", low-pass {cutoff_hz} Hz" if cutoff_hz else ""
+    how += ", base from signal" if base is not None else f", feet-flat on {foot}"
+    zmp = zmp_multibody(robot, t_s, inp.q, base, dq=inp.dq, foot=foot, cutoff_hz=cutoff_hz, floor_z=floor_z)
+    poly = support_polygon(robot, inp.q, base, inp.wrenches or None, fz_min=fz_min, floor_z=floor_z, foot=foot)
+    out = [
+        sig("com", c, names.XYZ, names.KIND_POINT, "kinematics"),
+        sig("gcom", g, names.XYZ, names.KIND_POINT, "kinematics"),
+        sig("zmp_multibody", zmp, names.XYZ, names.KIND_POINT, how),
+        sig("margin_multibody", zmp_margin(zmp, poly)[:, None], ("margin",), names.KIND_SCALAR, how),
+    ]
+    if inp.wrenches:
+        zft = zmp_from_wrenches(robot, inp.q, base, inp.wrenches, fz_min=fz_min, floor_z=floor_z, foot=foot)
+        feet = "+".join(inp.wrenches)
+        out.append(sig("zmp_ft", zft, names.XYZ, names.KIND_POINT, f"F/T {feet}"))
+        out.append(sig("margin_ft", zmp_margin(zft, poly)[:, None], ("margin",), names.KIND_SCALAR, f"F/T {feet}"))
+    return out

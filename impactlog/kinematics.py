@@ -436,6 +436,32 @@ def frame_velocity(
     return out[0] if single else out
 
 
+def frame_velocity_from_q(
+    robot: RobotModel,
+    frame: str,
+    t_s: np.ndarray,
+    q: np.ndarray,
+    base: np.ndarray | None = None,
+    *,
+    cutoff_hz: float | None = None,
+    foot: str = "rsole",
+) -> np.ndarray:
+    """Frame velocity (n, 6) ``[v, w]`` from joint angles alone (and base poses, if any).
+
+    ``dq`` is :func:`differentiate` of ``q`` over ``t_s`` [s] (second-order central differences, after a
+    zero-phase 4th-order Butterworth low-pass at ``cutoff_hz`` when given); the base twist is
+    :func:`base_twist_from_poses` of ``base``, or the feet-flat twist when ``base`` is None.
+    """
+    q2, _ = _as2d(q, robot.nj, "q")
+    if cutoff_hz is not None:
+        q2 = lowpass(t_s, q2, cutoff_hz)
+    dq = differentiate(t_s, q2)
+    if base is None:
+        return frame_velocity(robot, frame, q2, dq, foot=foot)
+    b2, _ = _as2d(base, 7, "base")
+    return frame_velocity(robot, frame, q2, dq, b2, base_twist_from_poses(t_s, b2, cutoff_hz=cutoff_hz), foot=foot)
+
+
 def frame_jacobian(
     robot: RobotModel, frame: str, q: np.ndarray, base: np.ndarray | None = None, *, foot: str = "rsole"
 ) -> np.ndarray:

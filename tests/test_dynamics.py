@@ -298,3 +298,45 @@ def test_convex_hulls_against_scipy() -> None:
         area = 0.5 * np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1])
         assert area == pytest.approx(want.volume, rel=1e-12), i
         assert counts[i] == len(want.vertices), i
+
+
+# --- whole trials --------------------------------------------------------------------------------
+def test_trial_dynamics(robot) -> None:
+    """Derived signals of a Trial: q by column name (other order, a missing joint), F/T ZMP, margins."""
+    from impactlog import names
+    from impactlog.store import Signal, Trial
+
+    t, q, dq, _ = smooth_motion(robot, n=200)
+    t_ns = (t * names.NS_PER_S).round().astype(np.int64)
+    cols = list(robot.joint_names[::-1][:-1])  # reversed order, RLEG_JOINT0 missing
+    order = robot.joint_index(cols)
+    q[:, 0] = robot.half_sitting()[0]
+    dq[:, 0] = 0.0
+    weight = robot.mass * dynamics.GRAVITY
+    w = np.zeros((200, 6))
+    w[:, 2] = weight / 2
+    trial = Trial(
+        {
+            "q": Signal.canonical("q", t_ns, q[:, order], cols),
+            "dq": Signal.canonical("dq", t_ns, dq[:, order], cols),
+            "wrench/rfsensor": Signal.canonical("wrench/rfsensor", t_ns[::2], w[::2], names.WRENCH_COLUMNS),
+            "wrench/lfsensor": Signal.canonical("wrench/lfsensor", t_ns, w, names.WRENCH_COLUMNS),
+        }
+    )
+    inp = dynamics.trial_inputs(robot, trial)
+    np.testing.assert_array_equal(inp.q, q)
+    np.testing.assert_array_equal(inp.dq, dq)
+    assert inp.missing == ("RLEG_JOINT0",) and inp.base is None
+    out = {s.name: s for s in dynamics.trial_dynamics(robot, trial)}
+    assert set(out) == {
+        f"derived/{k}" for k in ("com", "gcom", "zmp_multibody", "margin_multibody", "zmp_ft", "margin_ft")
+    }
+    np.testing.assert_allclose(out["derived/com"].values, dynamics.com(robot, q), atol=1e-15)
+    want = dynamics.zmp_multibody(robot, t, q, dq=dq)
+    np.testing.assert_allclose(out["derived/zmp_multibody"].values, want, atol=1e-12)
+    ft = dynamics.zmp_from_wrenches(robot, q, None, {"rfsensor": w, "lfsensor": w})  # 100 Hz one resampled
+    np.testing.assert_allclose(out["derived/zmp_ft"].values, ft, atol=1e-12)
+    assert np.all(out["derived/margin_ft"].values > 0.05)
+    assert out["derived/zmp_multibody"].attrs["method"] == "dq logged, feet-flat on rsole"
+    trial2 = trial.with_signals(out.values())
+    assert "derived/zmp_ft" in trial2

@@ -193,3 +193,14 @@ def test_kinematics_errors(robot) -> None:
         kinematics.frame_pose(robot, "rsole", np.zeros((4, 29)))
     with pytest.raises(ModelError, match="base has 2 samples but q has 3"):
         kinematics.frame_pose(robot, "rsole", np.zeros((3, 30)), np.zeros((2, 7)))
+
+
+def test_frame_velocity_from_q_only(robot) -> None:
+    """Velocity from q alone (differentiated, with and without a base signal) matches the exact one."""
+    t, q, dq, base, twist = smooth(robot, n=200, rate_hz=2000.0)
+    exact = kinematics.frame_velocity(robot, "hammer_head", q, dq, base, twist)
+    numeric = kinematics.frame_velocity_from_q(robot, "hammer_head", t, q, base)
+    assert np.abs(exact - numeric)[2:-2].max() < 1e-3 * np.abs(exact).max()
+    flat = kinematics.frame_velocity_from_q(robot, "hammer_head", t, q, cutoff_hz=100.0)
+    want = kinematics.frame_velocity(robot, "hammer_head", q, dq)
+    assert np.abs(flat - want)[40:-40].max() < 1e-3 * np.abs(want).max()
