@@ -120,3 +120,18 @@ def test_cli_refuses_limit_breaking_motion_without_force(tmp_path, capsys):
     code = main(["design", str(task), "-o", str(out), "--headless", "--outputs", "hrpsys-seq", "--force"])
     assert code == 0 and (out / "nailing.pos").is_file()
     assert "LIMIT: RARM_JOINT3 velocity" in capsys.readouterr().out
+
+
+def test_choreonoid_and_mcap_read_back(nailing, tmp_path):
+    """The .seq (Choreonoid BodyMotion) and .mcap (ROS 2) outputs read back with the designed joints."""
+    out = write_outputs(nailing, tmp_path, outputs=("choreonoid-seq", "ros2-mcap"))
+    if out.skipped:
+        pytest.skip(f"writer not available: {out.skipped}")
+    des = nailing.trial
+    seq = parsers.read(tmp_path / "nailing.seq")
+    np.testing.assert_array_equal(seq["q"].values, des["q"].values)
+    np.testing.assert_array_equal(seq["q"].t_ns, des["q"].t_ns)
+    mc = parsers.read(tmp_path / "nailing.mcap")
+    np.testing.assert_array_equal(mc["q"].values, des["q"].select(mc["q"].columns).values)
+    np.testing.assert_array_equal(mc["q"].t_ns - mc["q"].t_ns[0], des["q"].t_ns)
+    assert "tool_position" in mc

@@ -188,3 +188,13 @@ def test_unknown_tool_and_sole():
     bad = (dc.replace(task.feet[0], name="rfoot"), task.feet[1])
     with pytest.raises(ModelError, match=r"unknown sole 'rfoot'; the robot has: rsole, lsole"):
         design(dc.replace(task, feet=bad))
+
+
+def test_downward_blow_example():
+    """The second example (a vertical blow) gives the head v_f + w_f x r straight down, on the board."""
+    d = design(_fast(load_task(EXAMPLES / "downward_blow.toml")))
+    v = d.tool_velocity_at_impact
+    want = -0.5 - math.radians(180.0) * 0.23  # hand at pitch 0: the head 0.23 m ahead of the wrist
+    assert v[2] == pytest.approx(want, abs=0.01)
+    assert abs(v[0]) < 0.01 and abs(v[1]) < 0.01
+    assert d.tool_position_error_m < 1e-3 and d.ok

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from impactlog import names
-from impactlog.design.motion import Design
+from impactlog.design.motion import TOOL_POSE, Design
 from impactlog.errors import DesignError, FormatError, ImpactlogError
 from impactlog.store import Signal, Trial
 
@@ -50,6 +50,18 @@ def pattern_trial(d: Design) -> Trial:
     yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     hip = Signal("hip", base.t_ns, np.column_stack([roll, pitch, yaw]), ("r", "p", "y"), unit="rad", frame="world")
     return tr.with_signals([tr[names.Q], base, tr[names.ZMP_REF], hip])
+
+
+def mcap_trial(d: Design) -> Trial:
+    """The signals that have a ROS 2 message: ``q dq`` (/joint_states), ``base`` (/tf), ``com zmp_ref``
+    and ``tool_position`` (PointStamped, the tool frame's origin in the world)."""
+    tr = d.trial
+    sigs = [tr[names.Q], tr[names.DQ], tr[names.BASE], tr[names.COM], tr[names.ZMP_REF]]
+    pose = tr.get(TOOL_POSE)
+    if pose is not None:
+        sigs.append(Signal("tool_position", pose.t_ns, pose.values[:, :3], names.XYZ, unit="m", frame="world",
+                           kind=names.KIND_POINT, attrs=dict(pose.attrs)))  # fmt: skip
+    return tr.with_signals(sigs)
 
 
 def write_outputs(
@@ -92,10 +104,15 @@ def write_outputs(
             res.files += parsers.write(pattern_trial(d), out / stem, format="hrpsys-seq")
         except FormatError as exc:
             res.skipped["hrpsys-seq"] = str(exc)
-    for name, ext in (("choreonoid-seq", "seq"), ("ros2-mcap", "mcap")):
+    tr = d.trial
+    subsets = {
+        "choreonoid-seq": ("seq", tr.with_signals([tr[names.Q], tr[names.BASE], tr[names.ZMP_REF]])),
+        "ros2-mcap": ("mcap", mcap_trial(d)),
+    }
+    for name, (ext, sub) in subsets.items():
         if name in outputs:
             try:
-                res.files += parsers.write(d.trial, out / f"{stem}.{ext}", format=name)
+                res.files += parsers.write(sub, out / f"{stem}.{ext}", format=name)
             except FormatError as exc:  # a writer not built into this installation
                 res.skipped[name] = str(exc)
     if "rrd" in outputs:
