@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from impactlog import names
 from impactlog.analysis import (
@@ -381,3 +383,31 @@ def test_detection_params_change_the_outcome() -> None:
     assert len(analyze_arrays(t, f).impacts) == 1
     rep = analyze_arrays(t, f, params=AnalysisParams(detection=DetectionParams(min_peak_force_n=50.0)))
     assert rep.impacts == () and rep.thresholds["high_n"] == 50.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    t0=st.floats(0.4, 1.4),
+    dur=st.floats(0.004, 0.06),
+    peak=st.floats(30.0, 500.0),
+    noise=st.floats(0.0, 1.5),
+    rate=st.sampled_from([200.0, 500.0, 1000.0, 2000.0]),
+    seed=st.integers(0, 2**16),
+)
+def test_detection_property_one_pulse_anywhere(
+    t0: float, dur: float, peak: float, noise: float, rate: float, seed: int
+) -> None:
+    """Any half-sine (4-60 ms, 30-500 N, 200 Hz-2 kHz) on noise, offset, swing force: one impact, times to 2 samples."""
+    t = clock(2.0, rate)
+    dt = 1.0 / rate
+    if dur < 2.5 * dt:  # fewer than 3 samples in the pulse: its shape is not in the log
+        return
+    f = wrist_force(t, [(t0, dur, peak, (-1, 0.2, 0.1))], noise=noise, bump=8.0, seed=seed)
+    rep = analyze_arrays(t, f)
+    assert len(rep.impacts) == 1, rep.rejected
+    imp = rep.impacts[0]
+    assert abs(imp.t_contact_s - t0) <= 2 * dt + 0.05 * dur
+    assert abs(imp.t_end_s - (t0 + dur)) <= 2 * dt + 0.05 * dur
+    sampled_peak = float(np.max(half_sine(t, t0, dur, peak)))  # what the samples can show
+    assert imp.peak_force_n == pytest.approx(sampled_peak, rel=0.05, abs=4 * noise + 1e-9)
+    assert imp.impulse_ns == pytest.approx(2 * peak * dur / np.pi, rel=0.1, abs=3 * noise * dur + dt * 0.05 * peak)

@@ -15,7 +15,10 @@ detector
    the tool speed drops across it by at least ``min_speed_drop`` (a fraction of the speed before),
    and, when the tool velocity is known in the force's frame, when the force pushes the robot back
    against the motion (the arm stopping the tool by itself pulls it forward instead).
-4. bounds each impact where the force falls below ``edge_fraction`` of its peak and refines contact
+4. computes the baseline again with every candidate's pulse taken out (a quadratic fitted to the
+   force on both sides) and a quadratic Savitzky-Golay smoother over the baseline window (it follows
+   the top of a swing's force where the median flattens it); the tests of step 3 run on this residual.
+5. bounds each impact where the force falls below ``edge_fraction`` of its peak and refines contact
    start and end to a sub-sample time by extending the edges to zero force.
 
 Every threshold is reported with the result, and every rejected candidate with the reason.
@@ -185,6 +188,24 @@ def _as_2d(force: np.ndarray, n: int) -> np.ndarray:
     return f
 
 
+def _bridge_quadratic(x: np.ndarray, lo: int, hi: int, context: int) -> None:
+    """Replace ``x[lo:hi+1]`` (in place) by a quadratic fitted (least squares, per column) to the
+    ``context`` samples on each side; a straight line between the ends without enough context."""
+    n = x.shape[0]
+    left = np.arange(max(lo - context, 0), lo)
+    right = np.arange(hi + 1, min(hi + 1 + context, n))
+    if left.size < 3 or right.size < 3:
+        _bridge(x, max(lo - 1, 0), min(hi + 1, n - 1))
+        return
+    idx = np.concatenate([left, right])
+    c = 0.5 * (lo + hi)
+    u = (idx - c) / max(hi - lo, 1)
+    a = np.stack([np.ones_like(u), u, u * u], axis=1)
+    coef, *_ = np.linalg.lstsq(a, x[idx], rcond=None)
+    uu = (np.arange(lo, hi + 1) - c) / max(hi - lo, 1)
+    x[lo : hi + 1] = np.stack([np.ones_like(uu), uu, uu * uu], axis=1) @ coef
+
+
 def _bridge(x: np.ndarray, lo: int, hi: int) -> None:
     """Replace ``x[lo:hi+1]`` (in place) by the straight line between its end samples."""
     if hi - lo < 2:
@@ -230,20 +251,27 @@ def _edge_time(t: np.ndarray, mag: np.ndarray, a: int, b: int, *, rising: bool) 
     return crossing
 
 
-def _main_pulse(mag: np.ndarray, lo: int, hi: int, ip: int, bound: float, gap: int) -> tuple[int, int]:
-    """Shrink ``[lo, hi]`` to the samples around the peak ``ip`` above ``bound``, keeping parts that
-    come back above it within ``gap`` samples (rebounds)."""
-    above = mag[lo : hi + 1] > bound
-    idx = np.flatnonzero(above) + lo
+def _main_pulse(mag: np.ndarray, lo: int, hi: int, ip: int, bound: float, gap: int, strong: float) -> tuple[int, int]:
+    """Shrink ``[lo, hi]`` to the run of samples above ``bound`` around the peak ``ip`` (one sample
+    below it does not break the run), plus the runs that follow within ``gap`` samples and reach
+    ``strong`` (rebounds; a noise spike just above ``bound`` does not lengthen the contact)."""
+    idx = np.flatnonzero(mag[lo : hi + 1] > bound) + lo
     if not idx.size:
         return lo, hi
-    # split the samples above the bound where they are more than `gap` apart; keep the group of the peak
-    cuts = np.flatnonzero(np.diff(idx) > gap + 1)
-    groups = np.split(idx, cuts + 1)
-    for g in groups:
-        if g[0] <= ip <= g[-1]:
-            return int(g[0]), int(g[-1])
-    return lo, hi
+    groups = np.split(idx, np.flatnonzero(np.diff(idx) > 2) + 1)
+    k = next((j for j, g in enumerate(groups) if g[0] <= ip <= g[-1]), None)
+    if k is None:
+        return lo, hi
+    first, last = k, k
+    while (
+        last + 1 < len(groups)
+        and groups[last + 1][0] - groups[last][-1] <= gap + 1
+        and (mag[groups[last + 1]].max() >= strong)
+    ):
+        last += 1
+    while first > 0 and groups[first][0] - groups[first - 1][-1] <= gap + 1 and mag[groups[first - 1]].max() >= strong:
+        first -= 1
+    return int(groups[first][0]), int(groups[last][-1])
 
 
 def _along_motion(
@@ -368,9 +396,40 @@ def detect_impacts(
                 merged[-1][1] = max(merged[-1][1], hi)
             else:
                 merged.append([lo, hi])
+        cands = []
         for lo0, hi0 in merged:
             ip = lo0 + int(np.argmax(smooth[lo0 : hi0 + 1]))
-            lo, hi = _main_pulse(mag, lo0, hi0, ip, max(low, p.edge_fraction * float(mag[ip])), gap)
+            # the pulse's core (above half its peak) widened by half its width on each side: the part
+            # to take out of the baseline (not the whole run, which may sit on a slow inertial force)
+            c0, c1 = _main_pulse(mag, lo0, hi0, ip, 0.5 * float(mag[ip]), 0, np.inf)
+            ext = (c1 - c0) // 2 + 2
+            cands.append((max(c0 - ext, lo0), min(c1 + ext, hi0), ip))
+        # second pass: take the candidates out (a quadratic fitted to the force on both sides of
+        # each one) and smooth what is left with a quadratic Savitzky-Golay filter over the
+        # baseline window, which follows the curvature of the swing's forces where the median
+        # flattens their tops; then bound each candidate again on this better residual
+        clean = f.copy()
+        margin = max(1, gap)
+        for lo, hi, _ in cands:
+            a, b = max(lo - margin, 0), min(hi + margin, n - 1)
+            _bridge_quadratic(clean, a, b, max(b - a, win // 4))
+        sg = min(win, n if n % 2 else n - 1)
+        baseline = savgol_filter(clean, sg, 2, axis=0, mode="interp") if sg > 3 else running_median(clean, win)
+        mag = np.linalg.norm(f - baseline, axis=1)
+        smooth = savgol_filter(mag, rwin, 2, mode="interp")
+        rate = savgol_filter(mag, rwin, 2, deriv=1, delta=dt, mode="interp")
+        for lo1, hi1, _ in cands:
+            span = max(hi1 - lo1, 1)
+            ip = lo1 + int(np.argmax(smooth[lo1 : hi1 + 1]))
+            lo, hi = _main_pulse(
+                mag,
+                max(lo1 - span, 0),
+                min(hi1 + span, n - 1),
+                ip,
+                max(low, p.edge_fraction * float(mag[ip])),
+                gap,
+                max(high, 0.25 * float(mag[ip])),
+            )
             peak_rate = float(np.max(rate[lo : ip + 1]))
             rise = t[ip] - t[lo]
             reason = ""
@@ -407,14 +466,6 @@ def detect_impacts(
             t1 = _edge_time(t, mag, ip, hi, rising=False)
             windows.append(ContactWindow(lo, ip, hi, t0, float(t[ip]), t1, peak_rate))
 
-    # the running median is slightly lifted by the pulses: take them out (a straight line from the
-    # force just before to the force just after each one) and filter again
-    if windows:
-        clean = f.copy()
-        margin = max(1, int(round(p.merge_gap_s / dt)))
-        for w in windows:
-            _bridge(clean, max(w.i_start - margin, 0), min(w.i_end + margin, n - 1))
-        baseline = running_median(clean, win)
     residual = f - baseline
     return Detection(
         tuple(windows), tuple(rejected), residual, baseline, float(high), float(low), float(rate_thr), float(sigma)

@@ -56,6 +56,8 @@ def _params(args: argparse.Namespace) -> AnalysisParams:
     det = DetectionParams()
     if args.min_force is not None:
         det = replace(det, min_peak_force_n=args.min_force)
+    if args.no_direction_check:
+        det = replace(det, direction_check=False)
     return AnalysisParams(detection=det, tool_mass_kg=args.tool_mass)
 
 
@@ -153,6 +155,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         default=None,
         help=f"smallest peak force reported as an impact [N] (default {DetectionParams().min_peak_force_n})",
+    )
+    p.add_argument(
+        "--no-direction-check",
+        action="store_true",
+        help="keep forces that pull the robot along the tool's motion (wrench logged as the force ON the tool)",
     )
     p.add_argument("--no-robot", action="store_true", help="do not use a robot model (force and ZMP signal only)")
     out = p.add_mutually_exclusive_group()
