@@ -794,6 +794,38 @@ def test_notes_list_what_is_not_converted(tmp_path: Path) -> None:
     )
 
 
+OLD_PROTOS = """#VRML V2.0 utf8
+PROTO Joint [ exposedField SFVec3f translation 0 0 0 exposedField MFNode children [ ]
+  exposedField SFString jointType "" exposedField SFString jointAxis "Z" exposedField SFInt32 jointId -1 ]
+{ Transform { translation IS translation children IS children } }
+PROTO Humanoid [ exposedField SFVec3f translation 0 0 0 exposedField SFRotation rotation 0 0 1 0
+  exposedField MFNode humanoidBody [ ] ]
+{ Transform { translation IS translation rotation IS rotation children IS humanoidBody } }
+"""
+
+
+def test_old_string_axes_and_humanoid_transform(tmp_path: Path) -> None:
+    """Old files give jointAxis as "X"/"Y"/"Z"; the Humanoid's own transform places the root."""
+    path = tmp_path / "old.wrl"
+    path.write_text(
+        OLD_PROTOS + "Humanoid { translation 1 2 0 rotation 0 0 1 1.5707963267948966 humanoidBody DEF W Joint {\n"
+        '  jointType "free" translation 0 0 0.5 children [ DEF A Joint { jointType "rotate" jointAxis "Y" jointId 0 }\n'
+        '  DEF B Joint { jointType "slide" jointId 1 } ] } }\n'
+    )
+    m = read_vrml(path)
+    np.testing.assert_array_equal(m.joint("A").axis, [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(m.joint("B").axis, [0.0, 0.0, 1.0])  # the PROTO default "Z"
+    np.testing.assert_allclose(m.root_pose[:3, 3], [1.0, 2.0, 0.5], atol=1e-15)
+    np.testing.assert_allclose(m.root_pose[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15)
+    path.write_text(path.read_text().replace('jointAxis "Y"', 'jointAxis "W"'))
+    with pytest.raises(ParseError) as e:
+        read_vrml(path)
+    assert str(e.value) == (
+        f"malformed field 'jointAxis' of joint 'A': expected \"X\", \"Y\" or \"Z\", found 'W' "
+        f"at line 9, column 94 in {path.resolve()}"
+    )
+
+
 def test_no_humanoid(tmp_path: Path) -> None:
     """A file without a Humanoid or a top-level Joint says what it expected."""
     path = tmp_path / "empty.wrl"
