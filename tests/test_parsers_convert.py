@@ -112,3 +112,26 @@ def test_cli_info_real_pattern(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["info", str(DATA / "samplerobot-gopos000")]) == 0
     out = capsys.readouterr().out
     assert "zmp_ref" in out and "1999" in out and "has 30 joints but" in out
+
+
+def test_missing_optional_dependency_gives_pip_line(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """A parser whose package is missing fails with a FormatError that gives the pip install line."""
+    import importlib
+
+    real = importlib.import_module
+
+    def fake(name: str, *a: object) -> object:
+        if name == "impactlog.parsers.ros2_mcap":
+            raise ImportError("No module named 'mcap'", name="mcap")
+        return real(name, *a)
+
+    monkeypatch.setattr(importlib, "import_module", fake)
+    (tmp_path / "b.mcap").write_bytes(b"\x89MCAP0\r\n")
+    with pytest.raises(
+        FormatError,
+        match=re.escape(
+            "the ros2-mcap parser needs a missing package (mcap); install it "
+            "with: pip install 'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<0.7'"
+        ),
+    ):
+        parsers.read(tmp_path / "b.mcap")
