@@ -8,6 +8,7 @@ import numpy as np
 
 from impactlog.analysis.report import ImpactReport
 from impactlog.analysis.trial import TrialArrays
+from impactlog.errors import ImpactlogError
 
 
 def _pyplot():  # noqa: ANN202 - matplotlib.pyplot module
@@ -81,9 +82,16 @@ def write_plots(
     if arrays.zmp_xy is not None and np.isfinite(arrays.zmp_xy).any():
         z = arrays.zmp_xy
         fig, ax = plt.subplots(figsize=(5, 5))
+        hull = None
         if arrays.polygon is not None:
-            poly = np.vstack([arrays.polygon, arrays.polygon[:1]])
-            ax.plot(poly[:, 0], poly[:, 1], color="tab:blue", lw=1.5, label="support polygon")
+            i = int(np.searchsorted(t, report.impacts[0].t_contact_s)) if report.impacts else 0
+            try:
+                hull = arrays.polygon(i)
+            except ImpactlogError:
+                hull = None
+        if hull is not None:
+            poly = np.vstack([hull, hull[:1]])
+            ax.plot(poly[:, 0], poly[:, 1], color="k", lw=1.5, label="support polygon")
         ax.plot(z[:, 0], z[:, 1], lw=0.6, color="0.5", label="ZMP")
         for imp in report.impacts:
             sel = (t >= imp.t_contact_s) & (t <= imp.t_end_s + 0.3)

@@ -7,6 +7,7 @@ measured joints (Jacobian x filtered dq), the ZMP from the foot wrenches and the
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -68,7 +69,7 @@ def analyze_arrays(
     tool_velocity: np.ndarray | None = None,
     tool_velocity_after: np.ndarray | None = None,
     zmp_xy: np.ndarray | None = None,
-    polygon: np.ndarray | None = None,
+    polygon: np.ndarray | PolygonAt | None = None,
     tool_mass_kg: float | None = None,
     params: AnalysisParams | None = None,
     source: str = "",
@@ -90,7 +91,8 @@ def analyze_arrays(
         tool_velocity_after: the same, filtered backwards in time, for the speed after contact
             (``tool_velocity`` when None).
         zmp_xy: (n, 2) ZMP [m] on the same clock.
-        polygon: (k, 2) support polygon [m] in the ZMP's frame.
+        polygon: (k, 2) support polygon [m] in the ZMP's frame, or a ``PolygonAt`` (the polygon at
+            each impact's contact sample).
         tool_mass_kg: tool mass for the energies [kg].
         params: windows and thresholds.
         source, sensor, force_frame, robot, tool, speed_source, zmp_source, notes: copied into the report.
@@ -124,6 +126,7 @@ def analyze_arrays(
         else [(None, None)] * len(det.windows)
     )
     impacts = []
+    extra_notes: list[str] = []
     sw = p.detection.speed_window_s
     for k, w in enumerate(det.windows):
         direction = None
@@ -138,13 +141,20 @@ def analyze_arrays(
                     direction = seg.mean(axis=0)
         fm = force_metrics(t, det.residual, w, direction=direction)
         zm = None
+        poly_k = polygon
+        if isinstance(polygon, PolygonAt):  # the robot's feet at this contact
+            try:
+                poly_k = polygon(w.i_start)
+            except ImpactlogError as exc:
+                poly_k = None
+                extra_notes.append(f"impact {k + 1}: no support polygon ({exc})")
         if zmp_xy is not None:
             zm = zmp_metrics(
                 t,
                 np.asarray(zmp_xy, float),
                 w,
                 force=det.residual,
-                polygon=polygon,
+                polygon=poly_k,
                 pre_s=p.zmp_pre_s,
                 post_s=p.zmp_post_s,
                 max_lag_s=p.zmp_max_lag_s,
@@ -181,7 +191,7 @@ def analyze_arrays(
                 swing_back_end_s=phases[k][1],
             )
         )
-    all_notes = list(notes)
+    all_notes = list(notes) + extra_notes
     if speed is None:
         all_notes.append("no tool speed: tool speed, energy, force along the motion and phases not computed")
     if zmp_xy is None:
@@ -223,7 +233,7 @@ class TrialArrays:
         tool_velocity: (n, 3) causally filtered tool velocity [m/s] in ``force_frame``, or None.
         tool_velocity_after: (n, 3) anti-causally filtered tool velocity, or None.
         zmp_xy: (n, 2) ZMP [m], or None.
-        polygon: (k, 2) support polygon [m] at the first impact (or mid-log), or None.
+        polygon: the support polygon at any sample (``PolygonAt``, world), or None.
     """
 
     t_s: np.ndarray
@@ -232,7 +242,7 @@ class TrialArrays:
     tool_velocity: np.ndarray | None = None
     tool_velocity_after: np.ndarray | None = None
     zmp_xy: np.ndarray | None = None
-    polygon: np.ndarray | None = None
+    polygon: PolygonAt | None = None
     tool_mass_kg: float | None = None
     speed_source: str = ""
     zmp_source: str = ""
@@ -397,9 +407,23 @@ def trial_arrays(
     return TrialArrays(t, f, frame, vel, vel_after, zmp, poly, mass, speed_src, zmp_src, tuple(notes))
 
 
+@dataclass(frozen=True)
+class PolygonAt:
+    """The support polygon at a sample of the force clock: ``polygon(i) -> (k, 2)`` [m], world.
+
+    Raises:
+        ImpactlogError: no sole in contact at that sample.
+    """
+
+    at: Callable[[int], np.ndarray]
+
+    def __call__(self, i: int) -> np.ndarray:
+        return self.at(i)
+
+
 def _zmp(
     trial: Trial, t_ns: np.ndarray, robot: RobotModel | None
-) -> tuple[np.ndarray | None, np.ndarray | None, str, list[str]]:
+) -> tuple[np.ndarray | None, np.ndarray | PolygonAt | None, str, list[str]]:
     """ZMP (n, 2) on ``t_ns``, the support polygon, where it came from, and notes."""
     notes: list[str] = []
     q = trial.get(names.Q)
@@ -418,16 +442,20 @@ def _zmp(
                 if sig is not None
             }
             wrenches = {s: np.nan_to_num(v) for s, v in wrenches.items()}
-        i0 = 0
-        try:
-            poly = _support_polygon(
+
+        def polygon_at(i: int) -> np.ndarray:
+            return _support_polygon(
                 robot,
-                qf[i0 : i0 + 1],
-                None if base is None else base[i0 : i0 + 1],
-                None if wrenches is None else {s: v[i0 : i0 + 1] for s, v in wrenches.items()},
+                qf[i : i + 1],
+                None if base is None else base[i : i + 1],
+                None if wrenches is None else {s: v[i : i + 1] for s, v in wrenches.items()},
             )
+
+        poly: np.ndarray | PolygonAt | None = None
+        try:
+            polygon_at(0)  # fails early (no soles, no foot loaded) with the reason
+            poly = PolygonAt(polygon_at)
         except ImpactlogError as exc:
-            poly = None
             notes.append(f"no support polygon: {exc}")
         if wrenches is not None:
             return _zmp_from_feet(robot, qf, base, wrenches), poly, "foot wrenches", notes
