@@ -136,6 +136,10 @@ def read_datalogger(
     else:
         files = [Path(f) for f in path]
         base = str(files[0].with_name(files[0].name.split(".", 1)[0]))
+        stem0 = Path(base).name
+        files = [f for f in files if f.name.startswith(stem0 + ".") and is_port_file(f.name[len(stem0) + 1 :])]
+        if not files:
+            raise ParseError(f"none of the given files is a DataLogger port file of '{stem0}': {Path(base).parent}")
     stem = Path(base).name
     notes: list[str] = []
     warned: set[str] = set()
@@ -144,7 +148,7 @@ def read_datalogger(
     for f in files:
         port = f.name[len(stem) + 1 :]
         try:
-            r = read_numeric_text(f, lenient=lenient, what="values")
+            r = read_numeric_text(f, lenient=lenient, what="values", micro_time=True)
         except ParseError as exc:
             if lenient and "empty file" in str(exc):
                 warn(notes, f"skipped empty file {f}")

@@ -321,3 +321,14 @@ def test_values_are_correctly_rounded(tmp_path_factory: pytest.TempPathFactory, 
     got = read_datalogger(d / "v", naming=NAMING)["RobotHardware0_x"].values
     want = np.array([[float(fmt % v) for v in row] for row in rows])
     assert got.view(np.uint64).tolist() == want.view(np.uint64).tolist()
+
+
+def test_shell_glob_list_skips_foreign_files(tmp_path: Path) -> None:
+    """``run.*`` as the shell expands it: the DataLogger ports are read, run.csv / run.mcap are not ports."""
+    (tmp_path / "run.RobotHardware0_q").write_text(_lines(["1.000000"], _q_rows(1)))
+    (tmp_path / "run.sh_zmpOut").write_text(_lines(["1.000000"], [[0.0, 0.0, -0.7]]))
+    (tmp_path / "run.csv").write_text("t,a\n0,1\n")
+    (tmp_path / "run.mcap").write_bytes(b"\x89MCAP0\r\n")
+    trial = read_datalogger(sorted(tmp_path.glob("run.*")), naming=NAMING)
+    assert set(trial.signals) == {"q", "zmp_ref"}
+    assert len(trial.sources) == 2
