@@ -224,45 +224,36 @@ def stream_trials(
             )
             designed = designed.shifted(offset_ns)
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
-        m = _motion(ctx, measured, "measured")
-        ms = m.every(scene_step(m.t_ns, scene_rate_hz))
-        if ms is not m:
-            ctx.notes.append(
-                f"3-D scene and derived quantities at every {m.t_ns.shape[0] // ms.t_ns.shape[0]}th "
-                f"sample (at most {scene_rate_hz:g} Hz); logged signals plotted at full rate"
-            )
+        m, ms = _motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
         robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, ms, None)
         if torque_model:
             robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None)
-        _stream_wrenches(ctx, measured, m, force_scale, torque_scale, scene_rate_hz)
+        _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
         _stream_floor(ctx, measured, ms)
         d = None
+        ghost = tuple(int(c) for c in ghost_rgba)
         if designed is not None:
-            d = _motion(ctx, designed, "designed", signal=_joint_signal(designed))
-            ds = d.every(scene_step(d.t_ns, scene_rate_hz))
-            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, tuple(int(c) for c in ghost_rgba))
+            d, ds = _motion(ctx, designed, "designed", signal=_joint_signal(designed), scene_rate_hz=scene_rate_hz)
+            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, ghost)
             _stream_zmp_designed(ctx, ds)
-        elif "q_ref" in measured:
-            d = _motion(ctx, measured, "commanded", signal=names.Q_REF)
-            ds = d.every(scene_step(d.t_ns, scene_rate_hz))
-            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, tuple(int(c) for c in ghost_rgba))
+            _stream_velocity_limits(ctx, d)
+        elif names.Q_REF in measured:
+            d, ds = _motion(ctx, measured, "commanded", signal=names.Q_REF, scene_rate_hz=scene_rate_hz)
+            robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, ghost)
             ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
         _stream_joints(ctx, m, d)
         _stream_tool(ctx, ms)
-        if designed is not None and d is not None:
-            _stream_velocity_limits(ctx, d)
-        _stream_events(ctx, measured, m)
+        _stream_events(ctx, measured, ms)
         _stream_other(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
     else:
         assert designed is not None
-        d = _motion(ctx, designed, "designed", signal=_joint_signal(designed))
-        ds = d.every(scene_step(d.t_ns, scene_rate_hz))
+        d, ds = _motion(ctx, designed, "designed", signal=_joint_signal(designed), scene_rate_hz=scene_rate_hz)
         robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, None)  # alone: drawn solid
         _stream_floor(ctx, designed, ds)
         _stream_joints(ctx, None, d)
         _stream_tool(ctx, ds)
         _stream_velocity_limits(ctx, d)
-        _stream_events(ctx, designed, d)
+        _stream_events(ctx, designed, ds)
         _stream_other(ctx, designed)
     _log_notes(ctx, measured, designed, force_scale, torque_scale)
     return StreamSummary(
@@ -493,7 +484,15 @@ def _joint_signal(trial: Trial) -> str:
     return names.Q if names.Q in trial else names.Q_REF
 
 
-def _motion(ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q) -> _Motion:
+def _motion(
+    ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q, scene_rate_hz: float | None = None
+) -> tuple[_Motion, _Motion]:
+    """The joint motion of ``trial`` at full rate (no base) and its 3-D scene samples (with the base).
+
+    Joints are put in the robot's order (missing ones held at 0, noted); the base pose is the trial's
+    ``base`` (interpolated onto the scene samples) or, without one, the feet-flat assumption. The
+    velocities are the trial's ``dq`` or the derivative of the joints.
+    """
     from impactlog import kinematics
 
     robot = ctx.robot
@@ -516,28 +515,40 @@ def _motion(ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q) -> _M
             f"{label}: {len(missing)} joints not in '{signal}' held at 0 rad: {', '.join(missing[:6])}"
             f"{'...' if len(missing) > 6 else ''}"
         )
-    if names.BASE in trial:
-        base = trial[names.BASE].select(names.POSE_COLUMNS).resample(sig.t_ns, method="linear").values
-        bad = np.isnan(base).any(axis=1)
-        if bad.any():  # outside the base signal's span: hold its ends
-            b = trial[names.BASE].select(names.POSE_COLUMNS)
-            base[bad] = b.resample(sig.t_ns[bad], method="previous").values
-            still = np.isnan(base).any(axis=1)
-            base[still] = b.values[0]
-        base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
-    else:
-        base = kinematics.base_from_feet(robot, q, foot="rsole")
-        ctx.notes.append(f"{label}: no '{names.BASE}' signal; base placed with the right sole flat on the floor")
     dq = None
     if signal == names.Q and names.DQ in trial:
         dsig = trial[names.DQ]
         dq = np.zeros_like(q)
         dcols = [j for j in joint_names if j in dsig.columns]
-        dq[:, [joint_names.index(j) for j in dcols]] = dsig.select(dcols).resample(sig.t_ns, method="linear").values
+        dv = dsig.select(dcols)
+        same = dv.rows == sig.rows and np.array_equal(dv.t_ns, sig.t_ns)
+        dq[:, [joint_names.index(j) for j in dcols]] = (
+            dv.values if same else dv.resample(sig.t_ns, method="linear").values
+        )
         dq = np.nan_to_num(dq)
     elif sig.rows > 2:
         dq = kinematics.differentiate(sig.t_s, q)
-    return _Motion(label, sig.t_ns, q, np.asarray(base, dtype=np.float64), dq, tuple(present))
+    full = _Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present))
+    k = scene_step(sig.t_ns, scene_rate_hz)
+    scene = replace(full.every(k), base=np.zeros((0, 7)))
+    if k > 1:
+        ctx.notes.append(
+            f"{label}: 3-D scene and derived quantities at every {k}th sample (at most {scene_rate_hz:g} Hz); "
+            f"logged signals plotted at full rate"
+        )
+    if names.BASE in trial:
+        b = trial[names.BASE].select(names.POSE_COLUMNS)
+        base = b.resample(scene.t_ns, method="linear").values
+        bad = np.isnan(base).any(axis=1)
+        if bad.any():  # outside the base signal's span: hold its ends
+            base[bad] = b.resample(scene.t_ns[bad], method="previous").values
+            still = np.isnan(base).any(axis=1)
+            base[still] = b.values[0]
+        base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
+    else:
+        base = kinematics.base_from_feet(robot, scene.q, foot="rsole")
+        ctx.notes.append(f"{label}: no '{names.BASE}' signal; base placed with the right sole flat on the floor")
+    return full, replace(scene, base=np.asarray(base, dtype=np.float64))
 
 
 # --- robot copies ---------------------------------------------------------------------------------
