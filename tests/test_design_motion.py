@@ -198,3 +198,53 @@ def test_downward_blow_example():
     assert v[2] == pytest.approx(want, abs=0.01)
     assert abs(v[0]) < 0.01 and abs(v[1]) < 0.01
     assert d.tool_position_error_m < 1e-3 and d.ok
+
+
+def test_swing_back_from_measured_velocity(tmp_path):
+    """start_velocity = {trial, time_s} starts the swing-back with a measured trial's joint velocities."""
+    from impactlog.design.task import MeasuredVelocity
+    from impactlog.store import Signal, Trial
+
+    joints = [f"RARM_JOINT{i}" for i in range(6)]
+    t_ns = np.arange(0, 1_000_000_001, 5_000_000, dtype=np.int64)
+    rebound = np.array([0.4, 0.0, 0.0, -0.9, 0.0, -0.8])  # [rad/s] the hammer bounced back
+    q = np.outer(t_ns / 1e9, rebound)
+    measured = Trial({"q": Signal.canonical("q", t_ns, q, joints)}, role=names.ROLE_MEASURED, robot="tetsu")
+    measured.save(tmp_path / "run42")
+    task = load_task(EXAMPLES / "nailing.toml")
+    sb = dc.replace(task.swing_back, start_velocity=MeasuredVelocity(str(tmp_path / "run42"), 0.7))
+    d = design(_fast(dc.replace(task, swing_back=sb)))
+    from impactlog.design.motion import quintic
+
+    i = int(round(d.impact_time_s * task.rate_hz))
+    idx = [d.trial["q"].columns.index(j) for j in joints]
+    # one 5 ms step after the impact, the velocity is that of the quintic starting at the rebound velocity
+    p_target, p_end = d.trial["q"].values[i, idx], d.postures["raised"].q[idx]
+    want = quintic(p_target, p_end, task.swing_back.duration_s, dq0=rebound).evaluate([0.005])[1][0]
+    np.testing.assert_allclose(d.trial["dq"].values[i + 1, idx], want, atol=1e-9)
+    assert any(
+        n.startswith(f"swing-back starts with the velocities of {tmp_path / 'run42'} at t = 0.7 s") for n in d.notes
+    )
+    with pytest.raises(DesignError, match=r"t = 5 s is outside the trial \(0 \.\. 1 s\)"):
+        design(
+            _fast(
+                dc.replace(
+                    task, swing_back=dc.replace(sb, start_velocity=MeasuredVelocity(str(tmp_path / "run42"), 5.0))
+                )
+            )
+        )
+
+
+def test_measured_velocity_task_key(tmp_path):
+    """The TOML form of a measured start velocity parses and its keys are validated."""
+    text = (EXAMPLES / "nailing.toml").read_text()
+    text = text.replace('start_velocity = "zero"', 'start_velocity = { trial = "run42", time_s = 0.70 }')
+    (tmp_path / "t.toml").write_text(text)
+    t = load_task(tmp_path / "t.toml")
+    assert t.swing_back.start_velocity.source == "run42" and t.swing_back.start_velocity.time_s == 0.7
+    (tmp_path / "t.toml").write_text(text.replace("time_s = 0.70", "at = 0.70"))
+    with pytest.raises(
+        DesignError,
+        match=r"task key 'swing_back.start_velocity.at': unknown key; valid keys in swing_back\.start_velocity: tri",
+    ):
+        load_task(tmp_path / "t.toml")

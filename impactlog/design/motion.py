@@ -28,7 +28,7 @@ import pinocchio as pin
 from impactlog import names
 from impactlog.design import ik as ikm
 from impactlog.design.profile import check_impact_feasibility, impact_profile, quintic
-from impactlog.design.task import HALF_SITTING, Posture, Target, Task
+from impactlog.design.task import HALF_SITTING, MeasuredVelocity, Posture, Target, Task
 from impactlog.errors import DesignError, ModelError
 from impactlog.store import Signal, Trial
 
@@ -413,6 +413,44 @@ def feasible_bands(
     return out
 
 
+def measured_velocity(spec: MeasuredVelocity, joints: Sequence[str], task_path: Path | None = None) -> np.ndarray:
+    """Joint velocities [rad/s] of ``joints`` in a measured trial at ``spec.time_s`` (linear
+    interpolation of ``dq``, or of the central differences of ``q`` when the log has no ``dq``).
+
+    Raises:
+        DesignError: the time is outside the trial, or a joint is missing (lists what the trial has).
+    """
+    from impactlog.commands.common import open_input
+
+    src = Path(spec.source)
+    if task_path is not None and not src.is_absolute() and not src.exists():
+        src = task_path.parent / src
+    trial = open_input(src)
+    sig = trial.get(names.DQ)
+    if sig is None:
+        q = trial.get(names.Q) or trial.get(names.Q_REF)
+        if q is None or q.rows < 3:
+            raise DesignError(
+                f"swing_back.start_velocity: the trial has neither 'dq' nor a 'q' to differentiate "
+                f"(it has: {', '.join(trial.signals) or 'no signals'}): {src}"
+            )
+        sig = Signal.canonical(names.DQ, q.t_ns, np.gradient(q.values, q.t_s, axis=0), q.columns)
+    missing = [j for j in joints if j not in sig.columns]
+    if missing:
+        raise DesignError(
+            f"swing_back.start_velocity: the trial's {sig.name} has no joint(s) {', '.join(missing)}; it has: "
+            f"{', '.join(sig.columns)}: {src}"
+        )
+    t_ns = np.array([round(spec.time_s * names.NS_PER_S)], dtype=np.int64)
+    v = sig.select(joints).resample(t_ns, method="linear").values[0]
+    if not np.all(np.isfinite(v)):
+        raise DesignError(
+            f"swing_back.start_velocity: t = {spec.time_s:g} s is outside the trial "
+            f"({sig.t_s[0]:g} .. {sig.t_s[-1]:g} s): {src}"
+        )
+    return v
+
+
 def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 4) -> tuple[np.ndarray, np.ndarray, float]:
     """Base poses that keep the anchor sole fixed and the other legs' joints corrected so that their
     soles stay at their targets; returns (q, base, largest sole drift corrected [m]).
@@ -740,6 +778,12 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     dq0 = np.zeros(nj)
     if sb.start_velocity == "impact":
         dq0[jidx] = dqf
+    elif isinstance(sb.start_velocity, MeasuredVelocity):
+        dq0[jidx] = measured_velocity(sb.start_velocity, imp.joints, task.path)
+        notes.append(
+            f"swing-back starts with the velocities of {sb.start_velocity.source} at "
+            f"t = {sb.start_velocity.time_s:g} s: {', '.join(f'{v:+.3f}' for v in dq0[jidx])} rad/s"
+        )
     elif not isinstance(sb.start_velocity, str):
         dq0[jidx] = float(sb.start_velocity) * dqf
     m = (t > t_impact + eps) & (t < t_impact + t_sb - eps)

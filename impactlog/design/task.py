@@ -115,6 +115,20 @@ class Impact:
 
 
 @dataclass(frozen=True)
+class MeasuredVelocity:
+    """Joint velocities taken from a measured (or simulated) trial, for the swing-back's start.
+
+    Attributes:
+        source: anything ``impactlog`` reads (trial directory, DataLogger set, pattern, MCAP); relative
+            paths resolve against the task file.
+        time_s: time in that trial to take them at [s] (just after the impact).
+    """
+
+    source: str
+    time_s: float
+
+
+@dataclass(frozen=True)
 class SwingBack:
     """After impact: back to a posture, rest-to-rest with continuous acceleration.
 
@@ -122,14 +136,15 @@ class SwingBack:
         target: posture to return to.
         duration_s: swing-back time [s].
         start_velocity: ``zero`` (the original tool: zero velocity after impact), ``impact`` (continue
-            from the impact velocity: no jump), or a float r: start at r × the impact velocity (r = 0.3
-            for a partly elastic blow; a measured post-impact ratio).
+            from the impact velocity: no jump), a float r: start at r × the impact velocity (r = 0.3
+            for a partly elastic blow), or a MeasuredVelocity: the joint velocities a measured trial
+            had just after its impact (TOML: ``start_velocity = { trial = "run42", time_s = 0.70 }``).
         hold_s: time to hold the final posture [s].
     """
 
     target: str
     duration_s: float = 1.0
-    start_velocity: str | float = "zero"
+    start_velocity: str | float | MeasuredVelocity = "zero"
     hold_s: float = 0.5
 
 
@@ -441,8 +456,13 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
     st = top.table("swing_back", ("target", "duration_s", "start_velocity", "hold_s"), required=True)
     assert st is not None
     sv_raw = st.raw("start_velocity", "zero")
+    sv: str | float | MeasuredVelocity
     if isinstance(sv_raw, str):
-        sv: str | float = st.string("start_velocity", "zero", choices=START_VELOCITIES)
+        sv = st.string("start_velocity", "zero", choices=START_VELOCITIES)
+    elif isinstance(sv_raw, dict):
+        mt = st.table("start_velocity", ("trial", "time_s"))
+        assert mt is not None
+        sv = MeasuredVelocity(mt.string("trial"), mt.number("time_s", lo=0.0))
     else:
         sv = st.number("start_velocity", lo=-1.0, hi=1.0)
     swing = SwingBack(
