@@ -585,6 +585,7 @@ class _Rows:
     frame: str = ""
     topics: set[str] = field(default_factory=set)
     merge: bool = False  # JointState: partial messages at one time are merged column by column
+    seen: set[str] = field(default_factory=set)  # JointState: joints that some message carried
 
 
 def _assemble(
@@ -666,20 +667,23 @@ def _joint_state(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topic
                 if j not in rows.columns:
                     rows.columns.append(j)
                     rows.v = [np.hstack([x, np.full((x.shape[0], 1), np.nan)]) for x in rows.v]
-            full = np.full((vals.shape[0], len(rows.columns)), np.nan)
             idx = [rows.columns.index(j) for j in jn_f]
-            full[:, idx] = vals
+            if idx == list(range(len(rows.columns))):
+                full = vals  # the message order is the column order: no scatter
+            else:
+                full = np.full((vals.shape[0], len(rows.columns)), np.nan)
+                full[:, idx] = vals
+            rows.seen.update(jn_f)
             rows.t.append(t)
             rows.v.append(full)
             rows.topics.add(ch.topic)
     for sig in fields.values():  # model joints the bag never published are not columns
         rows = out.get(sig)
-        if rows is None or not rows.v:
+        if rows is None or not rows.v or len(rows.seen) == len(rows.columns):
             continue
-        seen = ~np.all(np.isnan(np.concatenate(rows.v)), axis=0)
-        if not seen.all():
-            rows.columns = [c for c, s in zip(rows.columns, seen, strict=True) if s]
-            rows.v = [x[:, seen] for x in rows.v]
+        keep = [i for i, c in enumerate(rows.columns) if c in rows.seen]
+        rows.columns = [rows.columns[i] for i in keep]
+        rows.v = [x[:, keep] for x in rows.v]
 
 
 def _xyz(g: _Group, prefix: str) -> np.ndarray:
