@@ -411,3 +411,58 @@ def test_detection_property_one_pulse_anywhere(
     sampled_peak = float(np.max(half_sine(t, t0, dur, peak)))  # what the samples can show
     assert imp.peak_force_n == pytest.approx(sampled_peak, rel=0.05, abs=4 * noise + 1e-9)
     assert imp.impulse_ns == pytest.approx(2 * peak * dur / np.pi, rel=0.1, abs=3 * noise * dur + dt * 0.05 * peak)
+
+
+def joint_trial(t: np.ndarray, q: np.ndarray, force: np.ndarray | None, role: str = names.ROLE_MEASURED) -> Trial:
+    """A trial with joints a, b (and a right-wrist wrench when ``force`` is given)."""
+    t_ns = np.round(t * names.NS_PER_S).astype(np.int64)
+    sigs = [Signal.canonical(names.Q, t_ns, q, ("a", "b"))]
+    if force is not None:
+        sigs.append(
+            Signal.canonical(
+                names.wrench(names.RHSENSOR),
+                t_ns,
+                np.c_[force, np.zeros_like(force)],
+                names.WRENCH_COLUMNS,
+                frame=names.RHSENSOR,
+            )
+        )
+    return Trial(signals={s.name: s for s in sigs}, role=role)
+
+
+def test_design_comparison_without_robot_uses_the_designs_contact_event() -> None:
+    """Design 0.25 s ahead with its contact event: offset, contact offset (+12 ms) and tracking found, no robot."""
+    t = clock(2.0)
+    q = np.c_[np.clip(t - 0.5, 0, 0.5) * 2.0, np.sin(np.clip(t - 0.5, 0, 0.5) * 3.0)]
+    meas = joint_trial(t, q, wrist_force(t, [(1.012, 0.03, 90.0, (-1, 0, 0))], bump=0.0))
+    td = t[t < 1.5]
+    qd = np.c_[np.interp(td + 0.25, t, q[:, 0]), np.interp(td + 0.25, t, q[:, 1])]  # td happens at td + 0.25
+    des = joint_trial(td, qd, None, names.ROLE_DESIGNED)
+    des.add(
+        Signal.canonical(
+            names.EVENTS,
+            np.array([round(0.75 * names.NS_PER_S)]),
+            [[0.0, 0.0, 0.0]],
+            names.EVENT_COLUMNS,
+            attrs={"codes": ["contact"]},
+        )
+    )
+    d = analyze_trial(meas, design=des).design
+    assert d is not None
+    assert d.offset_s == pytest.approx(0.25, abs=0.002)
+    assert d.contact_time_offset_s == pytest.approx(0.012, abs=0.002)
+    assert d.tool_speed_designed_mps is None and d.tracking_rms_max_rad < 0.01
+
+
+def test_comparison_errors_name_what_is_missing() -> None:
+    """A design without joints, a motionless design, a no-collision comparison without impact: clear errors."""
+    t = clock(1.0)
+    q = np.c_[t, t**2]
+    meas = joint_trial(t, q, wrist_force(t, [], bump=0.0))
+    with pytest.raises(AnalysisError, match=r"the design has no joint trajectory \('q' or 'q_ref'\); it has: \(none\)"):
+        analyze_trial(meas, design=Trial(signals={}, role=names.ROLE_DESIGNED))
+    still = joint_trial(t, np.zeros((t.size, 2)), None, names.ROLE_DESIGNED)
+    with pytest.raises(AnalysisError, match="the designed motion does not move; give the offset instead"):
+        analyze_trial(meas, design=still)
+    with pytest.raises(AnalysisError, match="no impact found, so there is no response to compare"):
+        analyze_trial(meas, no_contact=meas)

@@ -26,7 +26,7 @@ from impactlog.analysis.detection import DetectionParams, detect_impacts, speed_
 from impactlog.analysis.events import swing_phases
 from impactlog.analysis.metrics import force_metrics, kinetic_energy_j, zmp_metrics
 from impactlog.analysis.report import Impact, ImpactReport
-from impactlog.errors import AnalysisError, ImpactlogError
+from impactlog.errors import AnalysisError, ImpactlogError, ModelError
 from impactlog.store import Signal, Trial
 
 if TYPE_CHECKING:
@@ -284,7 +284,13 @@ def _lowpass_causal(x: np.ndarray, fs: float, cutoff: float, *, backward: bool =
 
 def _joints_full(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.ndarray:
     """(n, nj) joint values of ``sig`` on clock ``t_ns`` in the robot's order (others at half-sitting)."""
-    idx = np.asarray(robot.joint_index(list(sig.columns)), dtype=np.int64)
+    try:
+        idx = np.asarray(robot.joint_index(list(sig.columns)), dtype=np.int64)
+    except ModelError as exc:
+        raise AnalysisError(
+            f"signal '{sig.name}' does not match robot '{robot.name}' ({exc}); give the robot of this log with "
+            "--robot MODEL, or analyse without one (--no-robot)"
+        ) from exc
     res = sig.resample(t_ns, method="linear").values
     res = np.where(np.isnan(res), sig.values[0] if sig.rows else 0.0, res)  # hold the first sample before it
     if sig.rows:
