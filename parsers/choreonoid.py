@@ -80,7 +80,9 @@ _FLOW_TOKEN = re.compile(r'\s*(\[|\]|,|"[^"]*"|\'[^\']*\'|[^,\[\]]+)')
 
 
 def _flow(text: str, where: str) -> Any:
-    pos, stack, cur = 0, [], None
+    pos = 0
+    stack: list[list[Any]] = []
+    cur: list[Any] | None = None
     out: list[Any] | None = None
     while pos < len(text):
         m = _FLOW_TOKEN.match(text, pos)

@@ -369,7 +369,7 @@ def read_mcap(
                     f"truncated or corrupt MCAP ({type(exc).__name__}: {exc}); --lenient recovers the "
                     f"messages before the damage: {path}"
                 ) from exc
-            damaged = f"{type(exc).__name__}: {exc}"
+            damaged: str | None = f"{type(exc).__name__}: {exc}"
         else:
             damaged = None
         if summary is not None and summary.chunk_indexes:
@@ -545,7 +545,7 @@ def _read_stream(
                     continue
                 schema = schemas.get(rec.schema_id)
                 kind = _wanted(rec, schema, topics)
-                if kind in ("cdr", "json"):
+                if kind in ("cdr", "json") and schema is not None:
                     channels[rec.id] = _Channel(rec.topic, schema.name, schema.data, kind)
                 elif kind == "unknown":
                     unknown[rec.id] = [rec.topic, schema.name if schema else f"schemaless {rec.message_encoding}", 0]
@@ -903,7 +903,7 @@ def write_mcap(
         groups = [sigs] if same else [[s if s is x else None for s in sigs] for x in present]
         for grp in groups:
             ref = next(s for s in grp if s is not None)
-            tmpl = {"name": list(ref.columns)}
+            tmpl: dict[str, Any] = {"name": list(ref.columns)}
             for fld, s in zip(("position", "velocity", "effort"), grp, strict=True):
                 tmpl[fld] = [0.0] * len(ref.columns) if s is not None else []
             b = _Batch(JOINT_STATE, tmpl, abs_t(ref))
