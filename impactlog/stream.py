@@ -6,18 +6,20 @@ timeline (duration since the trial's origin) and, where the trial knows its abso
 polygon come from ``impactlog.kinematics`` and ``impactlog.dynamics``.
 
 The robot is drawn from its URDF: the meshes once (static, by Rerun's own URDF importer), and the
-kinematic tree as one entity per joint (``/measured/kin/<root>/<joint>/...``) whose static part is
-the joint origin and whose temporal part is one rotation (or translation) per sample. Each link's
-meshes are attached to their joint's entity frame, so the viewer does the chaining. Three copies
-can be drawn: ``measured`` (solid, with the force arrows), ``torque_model`` (solid, with the torque
-arrows) and ``designed`` (a semi-transparent ghost).
+kinematic tree as nested entities, one per joint (``/measured/kin/<root>/<joint>/<joint>/...``),
+each carrying its joint transform (origin times joint motion; fixed joints static) per sample, on
+the entity-path frames: each link's meshes are attached to their joint's entity frame, so the viewer
+chains the transforms (and no frame-name strings are stored per row). Three copies can be drawn:
+``measured`` (solid, with the force arrows), ``torque_model`` (solid, with the torque arrows) and
+``designed`` (a semi-transparent ghost). The 3-D scene is sent at most at ``scene_rate_hz``.
 
 Example::
 
     import rerun as rr
+    from impactlog import blueprints
     from impactlog.stream import stream_trials
-    rec = rr.RecordingStream("impactlog")
-    rec.save("run.rrd")
+    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id="run42")
+    rec.save("run42.rrd", default_blueprint=blueprints.get("impact"))
     summary = stream_trials([measured, designed], recording=rec)
 """
 
@@ -231,7 +233,7 @@ def stream_trials(
         _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
         _stream_floor(ctx, measured, ms)
         d = None
-        ghost = tuple(int(c) for c in ghost_rgba)
+        ghost = (int(ghost_rgba[0]), int(ghost_rgba[1]), int(ghost_rgba[2]), int(ghost_rgba[3]))
         if designed is not None:
             d, ds = _motion(ctx, designed, "designed", signal=_joint_signal(designed), scene_rate_hz=scene_rate_hz)
             robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, ghost)
@@ -683,7 +685,7 @@ def _stream_robot(ctx: _Ctx, copy: str, m: _Motion, rgba: tuple[int, int, int, i
             )
             joints[j.name] = path
         else:  # fixed (or a movable joint the trial does not drive): its origin only
-            rec.log(path, rr.Transform3D.from_fields(translation=xyz, quaternion=q0), static=True)
+            rec.log(path, rr.Transform3D.from_fields(translation=xyz, quaternion=rr.Quaternion(xyzw=q0)), static=True)
     return RobotEntities(copy=copy, links=links, visuals=visuals, joints=joints, rows=int(t.shape[0]), rgba=rgba)
 
 
@@ -847,10 +849,10 @@ def _foot_sensor_names(robot: RobotModel) -> set[str]:
 
 # --- stability ------------------------------------------------------------------------------------
 def _foot_wrenches(trial: Trial, robot: RobotModel, t_ns: np.ndarray) -> dict[str, np.ndarray]:
-    out = {}
+    out: dict[str, np.ndarray] = {}
     for sole in robot.soles.values():
         sig = trial.get(names.wrench(sole.sensor)) if sole.sensor else None
-        if sig is not None:
+        if sig is not None and sole.sensor:
             v = sig.select(names.WRENCH_COLUMNS)
             out[sole.sensor] = v.values if np.array_equal(v.t_ns, t_ns) else v.resample(t_ns, method="previous").values
     return out
@@ -942,8 +944,7 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         _points(ctx, E.ZMP_MULTIBODY, t, zmps["multibody"], ZMP_COLORS["multibody"], 0.012, "ZMP (multibody)")
     logged = trial.get(names.ZMP)
     if logged is not None and logged.frame in ("", "world") and all(c in logged.columns for c in names.XYZ):
-        z = logged.select(names.XYZ)
-        zmps["logged"] = z.resample(t, method="previous").values
+        zmps["logged"] = logged.select(names.XYZ).resample(t, method="previous").values
         _points(ctx, E.ZMP_LOGGED, t, zmps["logged"], ZMP_COLORS["logged"], 0.010, "ZMP (log)")
     elif logged is not None:
         ctx.notes.append(

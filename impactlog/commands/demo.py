@@ -34,7 +34,8 @@ def find_samples(root: Path = SAMPLE_DIR) -> tuple[Path | None, Path | None]:
         for p in [*root.iterdir(), *(q for d in root.iterdir() if d.is_dir() for q in d.iterdir())]
         if p.is_dir() and is_trial_dir(p)
     )
-    measured, designed = [], []
+    measured: list[Path] = []
+    designed: list[Path] = []
     for d in dirs:
         role = json.loads((d / MANIFEST).read_text()).get("role")
         (designed if role == ROLE_DESIGNED else measured).append(d)
