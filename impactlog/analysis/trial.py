@@ -247,6 +247,7 @@ class TrialArrays:
     speed_source: str = ""
     zmp_source: str = ""
     notes: tuple[str, ...] = ()
+    tool: str = ""
 
 
 def pick_sensor(trial: Trial, sensor: str | None = None) -> str:
@@ -334,7 +335,7 @@ def trial_arrays(
     frame = w.frame or sensor
     vel = vel_after = zmp = poly = None
     mass = None
-    speed_src = zmp_src = ""
+    speed_src = zmp_src = tool_name = ""
     q = trial.get(names.Q)
     if robot is None:
         notes.append("no robot model: force kept in the sensor frame; tool speed and ZMP from the robot skipped")
@@ -389,7 +390,7 @@ def trial_arrays(
                     f"tool '{tname}' has no mass in the robot model: energies not computed "
                     "(give AnalysisParams.tool_mass_kg / --tool-mass)"
                 )
-            tool = tname
+            tool_name = tname
             if frame != "world":
                 notes.append(
                     "tool velocity is in the world, force in the sensor frame: force along the motion not computed"
@@ -409,8 +410,9 @@ def trial_arrays(
             speed_src,
             zmp_src,
             tuple(notes),
+            tool_name,
         )
-    return TrialArrays(t, f, frame, vel, vel_after, zmp, poly, mass, speed_src, zmp_src, tuple(notes))
+    return TrialArrays(t, f, frame, vel, vel_after, zmp, poly, mass, speed_src, zmp_src, tuple(notes), tool_name)
 
 
 @dataclass(frozen=True)
@@ -699,10 +701,8 @@ def analyze_trial(
         source=source or (trial.sources[0] if trial.sources else "trial"),
         sensor=pick_sensor(trial, sensor),
         force_frame=arr.force_frame,
-        robot=robot.name if robot is not None else trial.robot,
-        tool=(tool or (next(iter(robot.tools)) if robot is not None and robot.tools else ""))
-        if arr.tool_velocity is not None
-        else "",
+        robot=robot.name if robot is not None else "",
+        tool=arr.tool,
         speed_source=arr.speed_source,
         zmp_source=arr.zmp_source,
         notes=arr.notes,
