@@ -28,11 +28,11 @@ def design_trial(path: str | os.PathLike[str], *, robot: Any = None) -> Trial:
         path: a TOML task file.
         robot: a RobotModel, a model name or path, or None for the task's robot.
     """
-    task = load_task(path)
+    task = load_task(os.fspath(path))
     if isinstance(robot, str | os.PathLike):
         from impactlog.robot import load_robot
 
-        robot = load_robot(robot)
+        robot = load_robot(os.fspath(robot))
     d = design(task, robot=robot)
     trial = d.trial
     trial.notes.extend(v.message for v in d.violations)

@@ -306,9 +306,7 @@ def solve_ik(
     pe, oe = residuals()
     q, base = ix.from_pin(qp)
     res = [
-        TargetResidual(
-            t.label, t.frame, pe[i], math.degrees(oe[i]), tuple(float(x) for x in data.oMf[fids[i]].translation)
-        )
+        TargetResidual(t.label, t.frame, pe[i], math.degrees(oe[i]), _xyz(data.oMf[fids[i]].translation))
         for i, t in enumerate(targets)
     ]
     all_targets = list(targets)
@@ -317,7 +315,7 @@ def solve_ik(
         com = pin.centerOfMass(model, data, qp, False)
         err = float(np.linalg.norm(np.asarray(com_xy) - com[:2]))
         com_ok = err <= com_tolerance_m
-        res.append(TargetResidual("com", "centre of mass (ground projection)", err, 0.0, tuple(float(x) for x in com)))
+        res.append(TargetResidual("com", "centre of mass (ground projection)", err, 0.0, _xyz(com)))
         all_targets.append(FrameTarget("com", "centre of mass (ground projection)", np.r_[com_xy, com[2]]))
     ok = max(pe, default=0) <= position_tolerance_m and max(oe, default=0) <= tol_r and com_ok
     result = IkResult(q, base, tuple(res), it, ok, limiting_joints(robot, q))
@@ -326,6 +324,10 @@ def solve_ik(
             failure_message(name, all_targets, result, position_tolerance_m, orientation_tolerance_deg, com_tolerance_m)
         )
     return result
+
+
+def _xyz(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _fmt(v: np.ndarray | Sequence[float]) -> str:

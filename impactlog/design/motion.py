@@ -269,13 +269,14 @@ class _Context:
             )
         self.anchor = self.feet[0]
         centres = []
-        for f in self.feet:
-            c = np.asarray(robot.soles[f.label].corners, dtype=np.float64).mean(axis=0)
-            centres.append(f.position + f.rotation @ c)
+        for ft in self.feet:
+            assert ft.position is not None and ft.rotation is not None
+            c = np.asarray(robot.soles[ft.label].corners, dtype=np.float64).mean(axis=0)
+            centres.append(ft.position + ft.rotation @ c)
         self.feet_centre = np.mean(centres, axis=0)[:2]
         chains: set[str] = set()
-        for f in self.feet:
-            chains.update(_ancestor_joints(self.model, f.frame))
+        for ft in self.feet:
+            chains.update(_ancestor_joints(self.model, ft.frame))
         chains.update(_ancestor_joints(self.model, self.hand_frame))
         chains.update(task.impact.joints)
         self.free_default = [n for n in self.names if n in chains]
@@ -543,6 +544,7 @@ def _support_polygon(ctx: _Context) -> np.ndarray:
 
     pts = []
     for f in ctx.feet:
+        assert f.position is not None and f.rotation is not None
         c = np.asarray(ctx.robot.soles[f.label].corners, dtype=np.float64)
         pts.append((f.position + c @ f.rotation.T)[:, :2])
     p = np.vstack(pts)
@@ -684,10 +686,10 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     report = check_impact_feasibility(qs_arm, p_target.q[jidx], dqf, tf, names=imp.joints)
     if any(not r.feasible for r in report):
         if not adjust:
-            bad = [r.message for r in report if not r.feasible]
+            msgs = [r.message for r in report if not r.feasible]
             raise DesignError(
-                f"task '{task.name}': impact profile infeasible for {len(bad)} joint(s) (tf = {tf:g} s):\n  "
-                + "\n  ".join(bad)
+                f"task '{task.name}': impact profile infeasible for {len(msgs)} joint(s) (tf = {tf:g} s):\n  "
+                + "\n  ".join(msgs)
                 + "\n  (or set impact.adjust_start = true to move the start posture into the feasible bands)"
             )
         bands = feasible_bands(p_target.q[jidx], dqf, tf, ctx.ix.lower[jidx], ctx.ix.upper[jidx], imp.joints)
@@ -852,9 +854,9 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
             )
         )
         lo, hi = ctx.ix.lower[j], ctx.ix.upper[j]
-        bad = np.flatnonzero((q[:, j] < lo - POSITION_TOL) | (q[:, j] > hi + POSITION_TOL))
-        if bad.size:
-            i = int(bad[0])
+        over = np.flatnonzero((q[:, j] < lo - POSITION_TOL) | (q[:, j] > hi + POSITION_TOL))
+        if over.size:
+            i = int(over[0])
             worst = float(max(lo - q[:, j].min(), q[:, j].max() - hi))
             violations.append(
                 Violation(
@@ -868,9 +870,9 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
                     f"by up to {math.degrees(worst):.2f} deg",
                 )
             )
-        bad = np.flatnonzero(av > vlim[j] + 1e-9)
-        if bad.size:
-            i = int(bad[0])
+        over = np.flatnonzero(av > vlim[j] + 1e-9)
+        if over.size:
+            i = int(over[0])
             violations.append(
                 Violation(
                     "velocity",
@@ -882,9 +884,9 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
                     f"{av.max() - vlim[j]:.3f} rad/s, from t = {t[i]:.3f} s (peak at t = {t[int(av.argmax())]:.3f} s)",
                 )
             )
-        bad = np.flatnonzero(aa > ck.acceleration_limit_rad_s2 + 1e-9)
-        if bad.size:
-            i = int(bad[0])
+        over = np.flatnonzero(aa > ck.acceleration_limit_rad_s2 + 1e-9)
+        if over.size:
+            i = int(over[0])
             violations.append(
                 Violation(
                     "acceleration",
