@@ -167,10 +167,12 @@ def bench_mcap(d: Path, minutes: float) -> dict:
     frac = 0.1
     limit = int(total * frac)
 
+    rows: dict[str, list] = {}
+
     def plain() -> None:
+        rows.clear()
         with open(path, "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            rows: dict[str, list] = {}
             for i, (_, channel, _message, msg) in enumerate(reader.iter_decoded_messages(log_time_order=False)):
                 if i >= limit:
                     break
@@ -191,6 +193,16 @@ def bench_mcap(d: Path, minutes: float) -> dict:
                 rows.setdefault(channel.topic, []).append(row)
 
     t_plain = _best(plain, repeat=1) / frac
+    # the decoded prefix must agree with ours, value for value
+    ours = read_mcap(path, naming=naming)
+    js = rows["/joint_states"]
+    k = len(js)
+    ref_t = np.array([r[0] * 1_000_000_000 + r[1] for r in js], dtype=np.int64) - ours.start_ns
+    same = np.array_equal(ours["q"].t_ns[:k], np.sort(ref_t)) and np.array_equal(
+        ours["q"].values[:k], np.array([r[2] for r in js])[np.argsort(ref_t, kind="stable")]
+    )
+    wr = rows.get("/wrench/rfsensor", [])
+    same = same and np.array_equal(ours["wrench/rfsensor"].values[: len(wr)], np.array([r[2:8] for r in wr]))
     res = {
         "messages": total,
         "MB": round(path.stat().st_size / 1e6, 1),
@@ -200,6 +212,7 @@ def bench_mcap(d: Path, minutes: float) -> dict:
         "mcap_ros2_msgs_per_s": round(total / t_plain),
         "speedup": round(t_plain / t_ours, 1),
         "note": f"mcap_ros2 timed on the first {frac:.0%} of the messages and scaled",
+        "values_equal_mcap_ros2": bool(same),
     }
     print("MCAP:", json.dumps(res), flush=True)
     return res
