@@ -83,7 +83,7 @@ def find_set(path: str | os.PathLike[str]) -> tuple[str, list[Path]]:
     """
     p = Path(path)
     if p.is_file():
-        stem = p.name.split(".", 1)[0] if "." in p.name else p.name
+        stem = p.name.rsplit(".", 1)[0] if "." in p.name else p.name
         base = str(p.with_name(stem))
     else:
         base = str(p)
@@ -100,7 +100,7 @@ def find_set(path: str | os.PathLike[str]) -> tuple[str, list[Path]]:
 
 def is_port_file(port: str) -> bool:
     """Whether ``port`` (the part after the basename) can be a DataLogger port name."""
-    return bool(port) and port not in _FOREIGN and not port.startswith(".") and not port.endswith(".tmp")
+    return bool(port) and "." not in port and port not in _FOREIGN and not port.endswith(".tmp")
 
 
 def looks_like_set(path: str | os.PathLike[str]) -> bool:
@@ -135,7 +135,7 @@ def read_datalogger(
         base, files = find_set(path)
     else:
         files = [Path(f) for f in path]
-        base = str(files[0].with_name(files[0].name.split(".", 1)[0]))
+        base = str(files[0].with_name(files[0].name.rsplit(".", 1)[0]))
         stem0 = Path(base).name
         files = [f for f in files if f.name.startswith(stem0 + ".") and is_port_file(f.name[len(stem0) + 1 :])]
         if not files:

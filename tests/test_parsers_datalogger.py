@@ -332,3 +332,11 @@ def test_shell_glob_list_skips_foreign_files(tmp_path: Path) -> None:
     trial = read_datalogger(sorted(tmp_path.glob("run.*")), naming=NAMING)
     assert set(trial.signals) == {"q", "zmp_ref"}
     assert len(trial.sources) == 2
+
+
+def test_basename_with_dots(tmp_path: Path) -> None:
+    """Port names never hold a dot, so 'exp.2024.run' is the basename of 'exp.2024.run.sh_qOut'."""
+    (tmp_path / "exp.2024.run.sh_qOut").write_text(_lines(["1.000000"], _q_rows(1)))
+    (tmp_path / "exp.2024.run.st_zmp").write_text(_lines(["1.000000"], [[0.0, 0.0, -0.7]]))
+    trial = parsers.read(tmp_path / "exp.2024.run.st_zmp", robot=list(HRP2))
+    assert set(trial.signals) == {"q_ref", "zmp"}
