@@ -190,3 +190,18 @@ def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Tr
         assert np.array_equal(back[s.name].t_ns, s.t_ns), s.name
         assert back[s.name].values.view(np.uint64).tolist() == s.values.view(np.uint64).tolist(), s.name
         assert back[s.name].frame == s.frame
+
+
+def test_version3_type_names(tmp_path: Path) -> None:
+    """Version 3 (Choreonoid 1.7) names the components MultiJointDisplacementSeq / MultiLinkPositionSeq / ZMPSeq."""
+    text = (
+        V2.replace("formatVersion: 2", "formatVersion: 3")
+        .replace("type: MultiValueSeq\n    content: JointDisplacement", "type: MultiJointDisplacementSeq")
+        .replace("type: MultiSE3Seq\n    content: LinkPosition", "type: MultiLinkPositionSeq")
+        .replace("type: Vector3Seq\n    content: ZMP", "type: ZMPSeq")
+    )
+    assert "content: JointDisplacement" not in text
+    (tmp_path / "v3.seq").write_text(text)
+    trial = read_body_motion(tmp_path / "v3.seq", naming=NAMING)
+    assert set(trial.signals) == {"q", "base", "zmp_ref"}
+    assert trial["q"].values[2].tolist() == [0.175, -0.00349, -1.57]
