@@ -105,6 +105,8 @@ def test_cli_simulate_writes_trial_and_datalogger(tmp_path: Path, capsys: pytest
             z,
             "--datalogger",
             str(tmp_path / "dl" / "run"),
+            "--mcap",
+            str(tmp_path / "run.mcap"),
             "--quiet",
             "--seed",
             "3",
@@ -118,9 +120,18 @@ def test_cli_simulate_writes_trial_and_datalogger(tmp_path: Path, capsys: pytest
     assert sim.role == names.ROLE_SIMULATED
     assert sim.meta["options"]["seed"] == 3
     assert (tmp_path / "dl" / "run.tetsu(Robot)0_q").is_file()
+    mcap = parsers.read(tmp_path / "run.mcap")
+    assert np.abs(mcap[names.Q].values - sim[names.Q].values).max() < 1e-12
+    assert np.array_equal(mcap[names.Q].t_ns, sim[names.Q].t_ns)
     code = main(["simulate", str(tmp_path / "motion"), "-o", str(tmp_path / "bad"), "--rate", "300", "--quiet"])
     assert code == 1
     assert "whole number of physics steps" in capsys.readouterr().err
+    code = main(["simulate", str(tmp_path / "motion"), "-o", str(tmp_path / "bad"), "--start", "nope", "--quiet"])
+    assert code == 1
+    assert (
+        "--start 'nope': not a time in seconds nor an event of the motion; its events: impact_start, impact"
+        in capsys.readouterr().err
+    )
 
 
 def test_the_designed_nailing_task_hits_its_nail() -> None:

@@ -210,3 +210,23 @@ def test_schedule_repeats_from_the_impact_start() -> None:
     assert s.q_ref[i2] == pytest.approx(raised, abs=1e-9)
     whole = build_schedule(_robot(), b.motion, SimulationOptions(blows=2, repeat_from_s=0.0))
     assert whole.blow_duration_s == pytest.approx([motion_s, motion_s])
+
+
+def test_bad_schedule_and_gains() -> None:
+    """Start or repeat times outside the motion, bad servo gains and negative durations are refused."""
+    from impactlog.simulate.model import ServoGains
+    from impactlog.simulate.run import build_schedule
+
+    b = _blow()
+    with pytest.raises(SimulationError, match=r"start_s = 9 s is outside the motion \(0 to 3.5 s\)"):
+        build_schedule(_robot(), b.motion, SimulationOptions(start_s=9.0))
+    with pytest.raises(SimulationError, match=r"repeat_from_s = 7 s is after the motion's end \(3.5 s\)"):
+        build_schedule(_robot(), b.motion, SimulationOptions(repeat_from_s=7.0))
+    with pytest.raises(SimulationError, match=r"settle_s must be >= 0, found -1"):
+        SimulationOptions(settle_s=-1.0)
+    with pytest.raises(SimulationError, match=r"servo gains of different lengths: kp \(2,\), kd \(1,\)"):
+        ServoGains(kp=np.ones(2), kd=np.ones(1), armature=np.ones(2))
+    with pytest.raises(SimulationError, match=r"servo kp must be a 1-D array of finite values >= 0"):
+        ServoGains(kp=-np.ones(2), kd=np.ones(2), armature=np.ones(2))
+    with pytest.raises(SimulationError, match=r"servo gains for 2 joints, robot 'tetsu' has 30"):
+        build_model(_robot(), gains=ServoGains(kp=np.ones(2), kd=np.ones(2), armature=np.ones(2)))

@@ -31,7 +31,12 @@ def run(args: argparse.Namespace) -> int:
     if args.no_nail:
         scene = scene.without_nail()
     options = SimulationOptions(
-        blows=args.blows, rate_hz=args.rate, seed=args.seed, noise=not args.no_noise, progress=not args.quiet
+        blows=args.blows,
+        rate_hz=args.rate,
+        seed=args.seed,
+        noise=not args.no_noise,
+        start_s=_start_time(args.start, inp.motion),
+        progress=not args.quiet,
     )
     t0 = time.perf_counter()
     trial = simulate(robot, inp.motion, scene=scene, options=options)
