@@ -123,3 +123,20 @@ def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Tr
         assert np.array_equal(back[name].values, trial[name].values)
     assert np.allclose(back["base"].values, trial["base"].values, atol=1e-12, rtol=0)
     assert np.allclose(back["zmp_ref"].values, trial["zmp_ref"].values, atol=1e-12, rtol=0)
+
+
+def test_hip_gsens_torque_optionaldata(tmp_path: Path) -> None:
+    """.hip (r p y), .gsens, .torque and .optionaldata read under their names; .hip with .waist is noted."""
+    (tmp_path / "h.hip").write_text("0 0.1 0.2 0.3\n0.005 0.1 0.2 0.4\n")
+    (tmp_path / "h.waist").write_text("0 0 0 0.7 0 0 0\n0.005 0 0 0.7 0 0 0\n")
+    (tmp_path / "h.gsens").write_text("0 0 0 9.8\n0.005 0 0 9.81\n")
+    (tmp_path / "h.torque").write_text("0 1 2\n0.005 3 4\n")
+    (tmp_path / "h.optionaldata").write_text("0 1 1 0 0\n0.005 1 0 0 0\n")
+    trial = read_pattern(tmp_path / "h", naming=JointNaming(("a", "b")))
+    assert trial["hip"].values[1].tolist() == [0.1, 0.2, 0.4] and trial["hip"].columns == ("r", "p", "y")
+    assert trial["imu/gsensor/acc"].values[1, 2] == 9.81
+    assert trial["tau"].columns == ("a", "b") and trial["tau"].values[1].tolist() == [3, 4]
+    assert trial["optionaldata"].values[1].tolist() == [1, 0, 0, 0]
+    assert "both .hip and .waist exist: hrpsys loadPattern then ignores .waist" in trial.notes
+    files = write_pattern(trial, tmp_path / "w")
+    assert sorted(f.suffix for f in files) == [".gsens", ".hip", ".optionaldata", ".torque", ".waist"]
