@@ -143,7 +143,7 @@ def simple_blow(
     )
     return Blow(
         motion=motion,
-        nail_point=tuple(float(x) for x in head[:3, 3]),
+        nail_point=(float(head[0, 3]), float(head[1, 3]), float(head[2, 3])),
         impact_s=impact_s,
         head_speed_mps=float(v_head[0]),
     )
