@@ -300,8 +300,11 @@ def solve_ik(
         dv[cols] = sol.x
         qp = pin.integrate(model, qp, dv)
         qp[ix.iq[free]] = np.clip(qp[ix.iq[free]], lo_j, hi_j)
-        if soft and np.linalg.norm(sol.x) < 1e-7:
+        step = float(np.linalg.norm(sol.x))
+        if soft and step < 1e-7:
             phase1 = it  # the soft problem has converged: polish now
+        elif not soft and step < 1e-10:
+            break  # the hard targets cannot get closer (a compromise, or reached)
     pin.framesForwardKinematics(model, data, qp)
     pe, oe = residuals()
     q, base = ix.from_pin(qp)

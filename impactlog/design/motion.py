@@ -452,45 +452,49 @@ def measured_velocity(spec: MeasuredVelocity, joints: Sequence[str], task_path: 
     return v
 
 
-def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 4) -> tuple[np.ndarray, np.ndarray, float]:
-    """Base poses that keep the anchor sole fixed and the other legs' joints corrected so that their
-    soles stay at their targets; returns (q, base, largest sole drift corrected [m]).
+def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 6) -> tuple[np.ndarray, np.ndarray, float]:
+    """Base poses that keep the anchor sole fixed, and the other legs' joints corrected by Newton steps
+    (batched over all samples) so that their soles stay at their targets.
+
+    Returns:
+        (q, base, largest sole drift the correction removed [m]).
 
     # TODO(lead): move to robot/kinematics once a closed-chain projection exists there.
     """
-    model, ix = ctx.model, ctx.ix
-    data = model.createData()
+    from scipy.spatial.transform import Rotation
+
+    from impactlog import kinematics
+
+    robot, ix = ctx.robot, ctx.ix
     n = q.shape[0]
     q = q.copy()
-    base = np.empty((n, 7))
-    others = ctx.feet[1:]
-    legs = [[ix.index(j) for j in _ancestor_joints(model, f.frame)] for f in others]
-    fids = [ikm.frame_id(model, f.frame) for f in others]
     a = ctx.anchor
-    anchor_fid = ikm.frame_id(model, a.frame)
-    m_anchor = pin.SE3(a.rotation, a.position)
-    ident = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    assert a.position is not None and a.rotation is not None
+    ident = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (n, 1))
+    t_ba = np.asarray(kinematics.frame_pose(robot, a.frame, q, ident))  # base -> anchor sole
+    t_a = np.eye(4)
+    t_a[:3, :3], t_a[:3, 3] = a.rotation, a.position
+    t_base = t_a @ np.linalg.inv(t_ba)
+    base = np.hstack([t_base[:, :3, 3], kinematics.rot_to_quat(t_base[:, :3, :3])])
     drift = 0.0
-    for i in range(n):
+    for f in ctx.feet[1:]:
+        assert f.position is not None and f.rotation is not None
+        leg = [ix.index(j) for j in _ancestor_joints(ctx.model, f.frame)]
+        todo = np.arange(n)
         for it in range(iterations + 1):
-            qp = ix.to_pin(q[i], ident)
-            pin.framesForwardKinematics(model, data, qp)
-            m_base = m_anchor * data.oMf[anchor_fid].inverse()
-            done = True
-            for f, fid, leg in zip(others, fids, legs, strict=True):
-                m_f = m_base * data.oMf[fid]
-                err = pin.log6(m_f.inverse() * pin.SE3(f.rotation, f.position)).vector  # local frame
-                if it == 0:
-                    drift = max(drift, float(np.linalg.norm(err[:3])))
-                if np.linalg.norm(err) < 1e-10 or it == iterations:
-                    continue
-                done = False
-                pin.computeJointJacobians(model, data, qp)
-                jac = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL)[:, ix.iv[leg]]
-                q[i, leg] += np.linalg.solve(jac, err)
-            if done:
+            m = np.asarray(kinematics.frame_pose(robot, f.frame, q[todo], base[todo]))
+            e = np.hstack([
+                f.position - m[:, :3, 3],
+                Rotation.from_matrix(f.rotation @ np.swapaxes(m[:, :3, :3], 1, 2)).as_rotvec(),
+            ])  # fmt: skip
+            if it == 0:
+                drift = max(drift, float(np.linalg.norm(e[:, :3], axis=1).max(initial=0.0)))
+            big = np.linalg.norm(e, axis=1) > 1e-11
+            todo, e = todo[big], e[big]
+            if not todo.size or it == iterations:
                 break
-        base[i] = ikm.se3_to_pose(m_base)
+            jac = np.asarray(kinematics.frame_jacobian(robot, f.frame, q[todo], base[todo]))[:, :, 6 + np.array(leg)]
+            q[np.ix_(todo, leg)] += np.linalg.solve(jac, e[:, :, None])[:, :, 0]
     return q, base, drift
 
 
