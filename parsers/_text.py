@@ -74,8 +74,8 @@ def read_numeric_text(
         what: what the values are, for messages ("joint angles"...).
         micro_time: the writer prints the time with exactly 6 decimals (DataLogger's ``%.6f``): the
             file may then be read by pandas' C parser, the time as float64 and made exact integer
-            microseconds again (exact below 9e9 s, where a double resolves 1e-7 s); checked on the
-            first and last 64 KiB of lines, else the exact text path is used.
+            microseconds again (exact below 2^31 s, i.e. until 2038 on the epoch clock); checked on
+            the first and last 64 KiB of lines and on every parsed time, else the exact text path runs.
 
     Returns:
         The parsed times, values and the skipped lines. A last line without an end of line (a
@@ -107,7 +107,7 @@ def read_numeric_text(
     return _check_time(path, result, lenient)
 
 
-_MICRO = re.compile(rb"^\d{1,9}\.\d{6}$|^[1-8]\d{9}\.\d{6}$")
+_MICRO = re.compile(rb"^\d{1,10}\.\d{6}$")
 
 
 def _micro_times(path: Path) -> bool:
@@ -136,9 +136,11 @@ def _fast_pandas(path: Path, ncols: int, trailing: bool) -> NumericText | None:
     if df.shape[1] != ncols + 1 or any(dt.kind not in "fi" for dt in df.dtypes):
         return None
     x = df.iloc[:, 0].to_numpy(dtype=np.float64)
-    if not np.all(np.isfinite(x)):
+    if not (np.all(np.isfinite(x)) and np.all(np.abs(x) < 2.0**31)):
         return None
-    t = np.round(x * 1e6).astype(np.int64) * 1000  # %.6f text: the double is within 1.2e-7 s of it
+    # %.6f text below 2^31 s: the double is within 1.2e-7 s of it and x * 1e6 within 0.125 of the
+    # integer µs, so rounding gives the exact µs back (beyond 2^31 s the exact text path runs)
+    t = np.round(x * 1e6).astype(np.int64) * 1000
     cols = [df.iloc[:, j].to_numpy(dtype=np.float64) for j in range(1, ncols + 1)]
     del df
     values = np.empty((t.size, ncols), dtype=np.float64)
