@@ -340,3 +340,15 @@ def test_basename_with_dots(tmp_path: Path) -> None:
     (tmp_path / "exp.2024.run.st_zmp").write_text(_lines(["1.000000"], [[0.0, 0.0, -0.7]]))
     trial = parsers.read(tmp_path / "exp.2024.run.st_zmp", robot=list(HRP2))
     assert set(trial.signals) == {"q_ref", "zmp"}
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(us=st.lists(st.integers(0, 4_000_000_000 * 10**6), min_size=2, max_size=20, unique=True))
+def test_times_exact_on_every_path(tmp_path_factory: pytest.TempPathFactory, us: list[int]) -> None:
+    """µs times from 0 to 4e9 s (either side of the 2^31 s float shortcut limit) come back exactly."""
+    us = sorted(us)
+    d = tmp_path_factory.mktemp("tm")
+    (d / "t.RobotHardware0_gsensor").write_text("".join(f"{u // 10**6}.{u % 10**6:06d} 0 0 9.8 \n" for u in us))
+    trial = read_datalogger(d / "t", naming=NAMING)
+    origin = trial.start_ns if trial.start_ns is not None else trial.meta["time_origin_ns"]
+    assert (trial["imu/gsensor/acc"].t_ns + origin).tolist() == [u * 1000 for u in us]
