@@ -127,9 +127,13 @@ def test_samples_match_what_the_script_makes(tmp_path: Path) -> None:
 
 
 def test_pattern_matches_a_fresh_design(tmp_path: Path) -> None:
-    """Designing examples/nailing.toml again gives the committed pattern files byte for byte (if not:
-    the designer or the robot changed; run scripts/make_samples.py and commit sample_logs/)."""
+    """Designing examples/nailing.toml again gives the committed pattern: same rows and times, values within
+    1e-6 (rad, m) so that floating-point noise of a refactored designer passes and a changed design does
+    not (then run scripts/make_samples.py and commit sample_logs/)."""
     _script().design_pattern(tmp_path)
     for ext in ("pos", "waist", "zmp"):
-        made = (tmp_path / f"nailing.{ext}").read_bytes()
-        assert made == (SAMPLES / "nailing_pattern" / f"nailing.{ext}").read_bytes(), f"nailing.{ext}"
+        made = np.loadtxt(tmp_path / f"nailing.{ext}")
+        committed = np.loadtxt(SAMPLES / "nailing_pattern" / f"nailing.{ext}")
+        assert made.shape == committed.shape, f"nailing.{ext}"
+        assert np.array_equal(made[:, 0], committed[:, 0]), f"nailing.{ext} times"
+        assert np.abs(made[:, 1:] - committed[:, 1:]).max() < 1e-6, f"nailing.{ext}"
