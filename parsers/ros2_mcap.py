@@ -415,11 +415,25 @@ def read_mcap(
     return trial
 
 
+def _describe(schema: Any, channel: Any) -> str:
+    """A message type as listed for unknown channels: name, plus the encodings when not ros2msg/cdr."""
+    if schema is None:
+        return f"schemaless {channel.message_encoding}"
+    if schema.encoding in ("ros2msg", "jsonschema") and channel.message_encoding in ("cdr", "json"):
+        return str(schema.name)
+    return f"{schema.name} ({schema.encoding or 'no'} schema, {channel.message_encoding} messages)"
+
+
 def _wanted(channel: Any, schema: Any, topics: TopicMapping) -> str:
     """'cdr' / 'json' for channels we read, '' for ignored ones, 'unknown' for unknown types."""
     if topics.topics.get(channel.topic) == "":
         return ""
-    if channel.message_encoding == "cdr" and schema is not None and _short(schema.name) in _KNOWN:
+    if (
+        channel.message_encoding == "cdr"
+        and schema is not None
+        and schema.encoding == "ros2msg"
+        and _short(schema.name) in _KNOWN
+    ):
         return "cdr"
     if channel.message_encoding == "json" and schema is not None and schema.name in FOXGLOVE:
         return "json"
@@ -444,7 +458,7 @@ def _read_indexed(
         elif kind == "unknown":
             unknown[cid] = [
                 ch.topic,
-                schema.name if schema else f"schemaless {ch.message_encoding}",
+                _describe(schema, ch),
                 counts.get(cid, "?"),
             ]
     for ci_num, ci in enumerate(sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)):
@@ -548,7 +562,7 @@ def _read_stream(
                 if kind in ("cdr", "json") and schema is not None:
                     channels[rec.id] = _Channel(rec.topic, schema.name, schema.data, kind)
                 elif kind == "unknown":
-                    unknown[rec.id] = [rec.topic, schema.name if schema else f"schemaless {rec.message_encoding}", 0]
+                    unknown[rec.id] = [rec.topic, _describe(schema, rec), 0]
             elif isinstance(rec, Message):
                 n += 1
                 if rec.channel_id in channels:

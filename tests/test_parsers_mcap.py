@@ -329,3 +329,21 @@ def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Tr
         assert np.array_equal(b.t_ns, s.t_ns), s.name
         assert b.values.view(np.uint64).tolist() == s.values.view(np.uint64).tolist(), s.name
         assert (b.columns, b.frame, b.unit, b.kind) == (s.columns, s.frame, s.unit, s.kind), s.name
+
+
+def test_idl_schema_listed_not_decoded(tmp_path: Path) -> None:
+    """A JointState channel with a ros2idl schema (which mcap_ros2 cannot decode) is listed, not an error."""
+    path = tmp_path / "idl.mcap"
+    with open(path, "wb") as f:
+        w = CoreWriter(f)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("sensor_msgs/msg/JointState", "ros2idl", b"module sensor_msgs { };")
+        cid = w.register_channel("/joint_states", "cdr", sid)
+        w.add_message(cid, T0, b"\x00\x01\x00\x00", T0)
+        w.finish()
+    with pytest.warns(
+        parsers.ParserWarning,
+        match=re.escape("/joint_states [sensor_msgs/msg/JointState (ros2idl schema, cdr messages)] 1 messages"),
+    ):
+        trial = read_mcap(path, naming=NAMING)
+    assert len(trial) == 0
