@@ -452,6 +452,10 @@ def convex_hulls(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         vertices (n, P, 2) NaN-padded, counts (n,).
     """
     pts = np.asarray(points, dtype=float)
+    if pts.ndim != 3 or pts.shape[2] != 2:
+        raise ModelError(f"convex_hulls: expected (n, P, 2) points, found shape {pts.shape}")
+    if pts.shape[1] == 0:
+        return np.full(pts.shape, np.nan), np.zeros(len(pts), dtype=np.int64)
     if len(pts) > _HULL_CHUNK:
         parts = [_convex_hulls(pts[i : i + _HULL_CHUNK]) for i in range(0, len(pts), _HULL_CHUNK)]
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
@@ -510,6 +514,11 @@ def support_polygon(
     """
     from impactlog.kinematics import frame_pose
 
+    if not robot.soles:
+        raise ModelError(
+            f"robot {robot.name} has no soles, so no support polygon; name them in the mapping file "
+            f"([soles.rsole] frame = ...): {robot.urdf_path}"
+        )
     q2, b2, _ = _inputs(robot, q, base, foot)
     n = len(q2)
     forces = {}

@@ -340,3 +340,26 @@ def test_trial_dynamics(robot) -> None:
     assert out["derived/zmp_multibody"].attrs["method"] == "dq logged, feet-flat on rsole"
     trial2 = trial.with_signals(out.values())
     assert "derived/zmp_ft" in trial2
+
+
+def test_no_soles_errors(tmp_path) -> None:
+    """A robot without soles: CoM works; the feet-flat assumption and the support polygon say what is missing."""
+    from impactlog.robot import RobotModel
+
+    urdf = tmp_path / "m.urdf"
+    inertia = '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>'
+    urdf.write_text(
+        f'<robot name="m"><link name="b"><inertial><mass value="1"/>{inertia}</inertial></link>'
+        f'<link name="c"><inertial><origin xyz="0 0 0.5"/><mass value="1"/>{inertia}</inertial></link>'
+        '<joint name="j" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>'
+    )
+    robot = RobotModel(urdf)
+    q, base = np.zeros((2, 1)), np.tile([0, 0, 1.0, 0, 0, 0, 1], (2, 1))
+    np.testing.assert_allclose(dynamics.com(robot, q, base), [[0, 0, 1.25]] * 2, atol=1e-15)
+    with pytest.raises(ModelError, match="unknown sole 'rsole' for the feet-flat assumption; robot m has: no soles"):
+        dynamics.com(robot, q)
+    with pytest.raises(ModelError, match=r"robot m has no soles, so no support polygon; name them in the mapping"):
+        dynamics.support_polygon(robot, q, base)
+    with pytest.raises(ModelError, match=r"convex_hulls: expected \(n, P, 2\) points, found shape \(3, 2\)"):
+        dynamics.convex_hulls(np.zeros((3, 2)))
