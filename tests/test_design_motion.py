@@ -248,3 +248,38 @@ def test_measured_velocity_task_key(tmp_path):
         match=r"task key 'swing_back.start_velocity.at': unknown key; valid keys in swing_back\.start_velocity: tri",
     ):
         load_task(tmp_path / "t.toml")
+
+
+def test_push_example_left_hand_without_tool():
+    """The push example (left arm, no tool): the hand reaches its target with [v; w] = [0.6 0 0; 0 0 0]."""
+    d = design(_fast(load_task(EXAMPLES / "push.toml")))
+    assert d.ok and d.tool_position_error_m < 1e-3
+    tr = d.trial
+    assert TOOL_POSE not in tr  # no tool
+    i = int(round(d.impact_time_s * d.task.rate_hz))
+    robot = load_robot()
+    v = kinematics.frame_velocity(robot, "LARM_JOINT5", tr["q"].values[i][None], tr["dq"].values[i][None],
+                                  tr["base"].values[i][None])[0]  # fmt: skip
+    np.testing.assert_allclose(v, [0.6, 0, 0, 0, 0, 0], atol=2e-3)
+    assert d.tool_speed_at_impact_mps == pytest.approx(0.6, abs=2e-3)
+
+
+SAMPLE_WRL = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot" / "sample.wrl"
+
+
+@pytest.mark.skipif(not SAMPLE_WRL.is_file(), reason="shared OpenHRP sample robot not available")
+def test_design_on_the_openhrp_sample_robot(tmp_path):
+    """The designer runs on an imported VRML robot (other joint names, unbounded limits, no tool)."""
+    text = (EXAMPLES / "push.toml").read_text()
+    for i, jn in enumerate(["SHOULDER_P", "SHOULDER_R", "SHOULDER_Y", "ELBOW", "WRIST_Y", "WRIST_P"]):
+        text = text.replace(f'"LARM_JOINT{i}"', f'"LARM_{jn}"')
+    text = text.replace('robot = "tetsu"', f'robot = "{SAMPLE_WRL}"').replace(
+        "joints_deg = { CHEST_JOINT0 = 0.0, CHEST_JOINT1 = 0.0 }", "joints_deg = { CHEST = 0.0 }"
+    )
+    text += "\n[checks]\nmin_zmp_margin_m = 0.0\nself_collision = false\n"
+    (tmp_path / "push_sample.toml").write_text(text)
+    d = design(load_task(tmp_path / "push_sample.toml"))
+    assert d.trial.robot == "sample"
+    assert d.tool_speed_at_impact_mps == pytest.approx(0.6, abs=5e-3)
+    assert d.tool_position_error_m < 1e-3
+    json.dumps(d.summary(), allow_nan=False)  # unbounded limits are null, not inf

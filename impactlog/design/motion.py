@@ -161,9 +161,9 @@ class Design:
                     "dq_impact": j.dq_impact,
                     "t_rise_s": j.t_rise_s,
                     "peak_velocity": j.peak_velocity,
-                    "velocity_limit": j.velocity_limit,
+                    "velocity_limit": _finite(j.velocity_limit),
                     "peak_acceleration": j.peak_acceleration,
-                    "acceleration_limit": j.acceleration_limit,
+                    "acceleration_limit": _finite(j.acceleration_limit),
                 }
                 for j in self.joints
             ],
@@ -196,6 +196,11 @@ class Design:
 
 
 # --- helpers ---------------------------------------------------------------------------------------
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or None for an unbounded limit (JSON has no infinity)."""
+    return float(x) if np.isfinite(x) and abs(x) < 1e300 else None
 
 
 def _load_robot(task: Task) -> Any:
@@ -494,7 +499,10 @@ def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 6) -> tuple[np.nd
             if not todo.size or it == iterations:
                 break
             jac = np.asarray(kinematics.frame_jacobian(robot, f.frame, q[todo], base[todo]))[:, :, 6 + np.array(leg)]
-            q[np.ix_(todo, leg)] += np.linalg.solve(jac, e[:, :, None])[:, :, 0]
+            # damped: a straight knee (singular leg) gets a bounded step instead of a blow-up
+            jt = np.swapaxes(jac, 1, 2)
+            lhs = jt @ jac + 1e-6 * np.eye(len(leg))
+            q[np.ix_(todo, leg)] += np.linalg.solve(lhs, jt @ e[:, :, None])[:, :, 0]
     return q, base, drift
 
 
@@ -574,7 +582,7 @@ def _filtered_pairs(ctx: _Context, geom: pin.GeometryModel, key: str) -> pin.Geo
         npairs = len(geom.collisionPairs)
         counts = np.zeros(npairs)
         rng = np.random.default_rng(0)
-        lo, hi = ctx.ix.lower, ctx.ix.upper
+        lo, hi = np.maximum(ctx.ix.lower, -np.pi), np.minimum(ctx.ix.upper, np.pi)  # unbounded joints: one turn
         samples = [ctx.q_half] + [rng.uniform(lo, hi) for _ in range(COLLISION_SAMPLES)]
         touching_half = np.zeros(npairs, dtype=bool)
         for s_i, qs in enumerate(samples):
