@@ -283,3 +283,21 @@ def test_design_on_the_openhrp_sample_robot(tmp_path):
     assert d.tool_speed_at_impact_mps == pytest.approx(0.6, abs=5e-3)
     assert d.tool_position_error_m < 1e-3
     json.dumps(d.summary(), allow_nan=False)  # unbounded limits are null, not inf
+
+
+def test_velocity_given_for_the_tool_frame():
+    """With velocity_frame = "tool" the hammer head itself gets exactly the given twist at impact."""
+    task = load_task(EXAMPLES / "nailing.toml")
+    imp = dc.replace(task.impact, velocity_frame="tool", linear_velocity_mps=(1.2, 0.0, 0.0))
+    d = design(_fast(dc.replace(task, impact=imp)))
+    np.testing.assert_allclose(d.tool_velocity_at_impact, [1.2, 0, 0, 0, math.radians(254.0), 0], atol=1e-3)
+    assert d.tool_speed_at_impact_mps == pytest.approx(1.2, abs=1e-3)
+
+
+def test_tool_target_without_tool():
+    """A tool target in a task without a tool is rejected naming the posture and the key."""
+    task = load_task(EXAMPLES / "nailing.toml")
+    with pytest.raises(
+        DesignError, match=r"posture 'strike' has a tool target but the task has no tool \(key 'tool'\)"
+    ):
+        design(_fast(dc.replace(task, tool="")))
