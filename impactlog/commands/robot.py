@@ -40,8 +40,9 @@ def describe(robot: RobotModel) -> dict[str, Any]:
     """The robot's description as a JSON-ready dict (the ``--json`` output).
 
     Keys: name, dof, mass_kg, joints [{name, axis, lower, upper, velocity, effort}] (limits in rad,
-    rad/s, N m), half_sitting {waist_z_m, com_m, q_rad}, sensors [{name, frame, kind, link}],
-    tools [{name, frame, link}], soles [{name, frame, sensor, corners_m}], base_link, urdf.
+    rad/s, N m; null when the model has none), half_sitting {waist_z_m, com_m, q_rad},
+    sensors [{name, frame, kind, link}], tools [{name, frame, link}],
+    soles [{name, frame, sensor, corners_m}], base_link, urdf.
     """
     from impactlog import dynamics
 
@@ -63,8 +64,8 @@ def describe(robot: RobotModel) -> dict[str, Any]:
                 "axis": _axis_name(*axes[n]),
                 "lower": num(robot.lower[i]),
                 "upper": num(robot.upper[i]),
-                "velocity": float(robot.velocity_limit[i]),
-                "effort": float(robot.effort_limit[i]),
+                "velocity": num(robot.velocity_limit[i]),
+                "effort": num(robot.effort_limit[i]),
             }
             for i, n in enumerate(robot.joint_names)
         ],
@@ -97,12 +98,15 @@ def format_text(d: dict[str, Any]) -> str:
     ]
 
     def deg(x: float | None) -> str:
-        return "-inf" if x is None else f"{math.degrees(x):8.1f}"
+        return "-" if x is None else f"{math.degrees(x):.1f}"
+
+    def val(x: float | None, fmt: str) -> str:
+        return "-" if x is None else format(x, fmt)
 
     for i, j in enumerate(d["joints"]):
         lines.append(
             f"  {i:>3} {j['name']:<16} {j['axis']:<6} {deg(j['lower']):>8} {deg(j['upper']):>8} "
-            f"{j['velocity']:6.2f} {j['effort']:7.1f}"
+            f"{val(j['velocity'], '.2f'):>6} {val(j['effort'], '.1f'):>7}"
         )
     lines.append("")
     lines.append(

@@ -199,10 +199,15 @@ class RobotModel:
         lo = np.array(self.model.lowerPositionLimit)[qidx]
         hi = np.array(self.model.upperPositionLimit)[qidx]
         lo[self._continuous], hi[self._continuous] = -np.inf, np.inf
+        big = 1e300  # Pinocchio's "no limit" is the largest float: call it infinite
+        lo[lo <= -big], hi[hi >= big] = -np.inf, np.inf
         self.lower: np.ndarray = lo
         self.upper: np.ndarray = hi
-        self.velocity_limit: np.ndarray = np.array(self.model.velocityLimit)[vidx]
-        self.effort_limit: np.ndarray = np.array(self.model.effortLimit)[vidx]
+        vel = np.array(self.model.velocityLimit)[vidx]
+        eff = np.array(self.model.effortLimit)[vidx]
+        vel[vel >= big], eff[eff >= big] = np.inf, np.inf
+        self.velocity_limit: np.ndarray = vel
+        self.effort_limit: np.ndarray = eff
         for a in (self.lower, self.upper, self.velocity_limit, self.effort_limit):
             a.setflags(write=False)
 
