@@ -341,6 +341,8 @@ def test_robot_command_text_and_other_model(other, capsys) -> None:
     assert d["name"] == "kogata-test" and d["dof"] == 7
     axes = {j["name"]: j["axis"] for j in d["joints"]}
     assert axes["r_hip"] == "-y" and axes["arm_slide"] == "prismatic x" and axes["r_ankle"] == "0.600 0.800 0.000"
+    spin = next(j for j in d["joints"] if j["name"] == "head_spin")
+    assert spin["lower"] is None and spin["upper"] is None and spin["velocity"] == 6.0  # continuous: no limits
     assert cli.main(["robot", "missing.urdf"]) == 1
     err = capsys.readouterr().err
     assert (
