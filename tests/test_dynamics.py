@@ -363,3 +363,29 @@ def test_no_soles_errors(tmp_path) -> None:
         dynamics.support_polygon(robot, q, base)
     with pytest.raises(ModelError, match=r"convex_hulls: expected \(n, P, 2\) points, found shape \(3, 2\)"):
         dynamics.convex_hulls(np.zeros((3, 2)))
+
+
+def _margin_reference(p: np.ndarray, hull: np.ndarray) -> float:
+    """Signed distance of one point to a convex polygon, the slow obvious way."""
+    dists = []
+    inside = True
+    for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
+        e = b - a
+        side = e[0] * (p[1] - a[1]) - e[1] * (p[0] - a[0])
+        inside &= side >= 0
+        t = np.clip(np.dot(p - a, e) / np.dot(e, e), 0, 1)
+        dists.append(np.linalg.norm(p - (a + t * e)))
+    return min(dists) if inside else -min(dists)
+
+
+def test_margin_random_polygons_against_reference() -> None:
+    """Margins of random points to random convex hulls equal a per-point reference (1e-12)."""
+    rng = np.random.default_rng(12)
+    pts = rng.normal(size=(200, 8, 2))
+    verts, counts = dynamics.convex_hulls(pts)
+    poly = dynamics.SupportPolygon(verts, counts)
+    query = rng.normal(scale=1.2, size=(200, 2))
+    got = dynamics.zmp_margin(query, poly)
+    want = [_margin_reference(query[i], poly[i]) for i in range(200)]
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    assert (got > 0).sum() > 20 and (got < 0).sum() > 20  # both cases exercised
