@@ -104,10 +104,12 @@ def bench_datalogger(d: Path, minutes: float) -> dict:
         for f in files:
             pd.read_csv(f, sep=" ", header=None, engine="c")
 
-    t_ours, t_pd = float("inf"), float("inf")
-    for _ in range(3):  # interleaved, best of 3 each: the box is shared, so load changes between runs
-        t_ours = min(t_ours, _best(ours, 1))
-        t_pd = min(t_pd, _best(pandas_c, 1))
+    pairs = []
+    for _ in range(5):  # interleaved pairs: the box is shared, so the load changes between runs
+        pairs.append((_best(ours, 1), _best(pandas_c, 1)))
+    t_ours = min(p[0] for p in pairs)
+    t_pd = min(p[1] for p in pairs)
+    pair_ratio = float(np.median([p[1] / p[0] for p in pairs]))
     trial = read_datalogger(base, naming=naming)
     numeric = sum(s.values.nbytes + s.t_ns.nbytes for s in trial)
     # child process: warm up on a tiny set first (loads pyarrow's code pages), then measure the peak RSS
@@ -136,6 +138,8 @@ def bench_datalogger(d: Path, minutes: float) -> dict:
         "ours_s": round(t_ours, 3),
         "pandas_c_s": round(t_pd, 3),
         "speed_ratio_ours_vs_pandas": round(t_pd / t_ours, 2),
+        "median_ratio_of_pairs": round(pair_ratio, 2),
+        "pairs_s": [[round(a, 2), round(b, 2)] for a, b in pairs],
         "throughput_MB_s": round(size_mb / t_ours, 1),
         "numeric_MB": round(numeric / 1e6, 1),
         "peak_rss_above_baseline_MB": round(peak / 1e6, 1),
