@@ -125,6 +125,8 @@ class _Ctx:
     chunk_rows: int
     entities: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    joint_tf: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """(id of a motion, joint) -> (translations, quaternions): computed once for the robot copies."""
 
     def send(self, path: str, t_ns: np.ndarray, build: Callable[..., Iterable[Any]], **arrays: Any) -> None:
         """``send_columns`` in blocks: ``build(**block)`` makes the columns of one block of rows."""
@@ -230,6 +232,7 @@ def stream_trials(
         robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, ms, None)
         if torque_model:
             robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None)
+        ctx.joint_tf.clear()
         _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
         _stream_floor(ctx, measured, ms)
         d = None
@@ -486,6 +489,16 @@ def _joint_signal(trial: Trial) -> str:
     return names.Q if names.Q in trial else names.Q_REF
 
 
+def _joints_on(sig: Signal, joint_names: Sequence[str], t_ns: np.ndarray, same_clock: bool) -> np.ndarray:
+    """(n, nj) values of ``sig`` in the robot's joint order on the clock ``t_ns`` (0 where absent)."""
+    out = np.zeros((t_ns.shape[0], len(joint_names)))
+    cols = [j for j in joint_names if j in sig.columns]
+    part = sig.select(cols)
+    vals = part.values if same_clock else part.resample(t_ns, method="linear").values
+    out[:, [list(joint_names).index(j) for j in cols]] = np.nan_to_num(vals)
+    return out
+
+
 def _motion(
     ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q, scene_rate_hz: float | None = None
 ) -> tuple[_Motion, _Motion]:
@@ -507,10 +520,13 @@ def _motion(
             f"{', '.join(unknown[:8])}{'...' if len(unknown) > 8 else ''}; the model has: "
             f"{', '.join(joint_names[:6])}... ({len(joint_names)} joints)"
         )
-    q = np.zeros((sig.rows, len(joint_names)))
     present = [j in sig.columns for j in joint_names]
-    cols = [sig.columns.index(j) for j in joint_names if j in sig.columns]
-    q[:, np.flatnonzero(present)] = sig.values[:, cols]
+    if tuple(sig.columns) == tuple(joint_names):
+        q = sig.values  # already in the robot's order: no copy
+    else:
+        q = np.zeros((sig.rows, len(joint_names)))
+        cols = [sig.columns.index(j) for j in joint_names if j in sig.columns]
+        q[:, np.flatnonzero(present)] = sig.values[:, cols]
     missing = [j for j, p in zip(joint_names, present, strict=True) if not p]
     if missing:
         ctx.notes.append(
@@ -520,14 +536,11 @@ def _motion(
     dq = None
     if signal == names.Q and names.DQ in trial:
         dsig = trial[names.DQ]
-        dq = np.zeros_like(q)
-        dcols = [j for j in joint_names if j in dsig.columns]
-        dv = dsig.select(dcols)
-        same = dv.rows == sig.rows and np.array_equal(dv.t_ns, sig.t_ns)
-        dq[:, [joint_names.index(j) for j in dcols]] = (
-            dv.values if same else dv.resample(sig.t_ns, method="linear").values
-        )
-        dq = np.nan_to_num(dq)
+        same_clock = dsig.rows == sig.rows and np.array_equal(dsig.t_ns, sig.t_ns)
+        if same_clock and tuple(dsig.columns) == tuple(joint_names) and np.isfinite(dsig.values).all():
+            dq = dsig.values
+        else:
+            dq = _joints_on(dsig, joint_names, sig.t_ns, same_clock)
     elif sig.rows > 2:
         dq = kinematics.differentiate(sig.t_s, q)
     full = _Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present))
@@ -663,14 +676,14 @@ def _stream_robot(ctx: _Ctx, copy: str, m: _Motion, rgba: tuple[int, int, int, i
             axis = axis / np.linalg.norm(axis)
             # every temporal row carries the whole transform: the viewer does not combine a temporal
             # rotation with a static translation of the same entity (checked in the 0.41 transform graph)
-            quat = _quat_mul(q0[None, :], _quat_axis_angle(axis, value))
-            ctx.send(
-                path,
-                t,
-                lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu),
-                tr=np.tile(xyz, (t.shape[0], 1)),
-                qu=quat,
-            )
+            key = (id(m), j.name)
+            if key not in ctx.joint_tf:
+                ctx.joint_tf[key] = (
+                    np.tile(xyz, (t.shape[0], 1)),
+                    _quat_mul(q0[None, :], _quat_axis_angle(axis, value)),
+                )
+            tr, quat = ctx.joint_tf[key]
+            ctx.send(path, t, lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu), tr=tr, qu=quat)
             joints[j.name] = path
         elif j.joint_type == "prismatic" and value is not None:
             axis = np.asarray(j.axis, dtype=np.float64)
@@ -1018,21 +1031,33 @@ def _stream_zmp_designed(ctx: _Ctx, d: _Motion) -> None:
 
 
 # --- joints, tool, limits -------------------------------------------------------------------------
+def _present_cols(q: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """``q[:, sel]``, without a copy when ``sel`` is every column."""
+    return q if sel.shape[0] == q.shape[1] else q[:, sel]
+
+
 def _stream_joints(ctx: _Ctx, m: _Motion | None, d: _Motion | None) -> None:
     jn = list(ctx.robot.joint_names)
     if m is not None:
         sel = np.flatnonzero(m.present)
-        ctx.scalars(E.JOINTS_MEASURED, m.t_ns, m.q[:, sel], [f"{jn[i]} measured" for i in sel])
+        ctx.scalars(E.JOINTS_MEASURED, m.t_ns, _present_cols(m.q, sel), [f"{jn[i]} measured" for i in sel])
     if d is not None:
         sel = np.flatnonzero(d.present)
-        ctx.scalars(E.JOINTS_DESIGNED, d.t_ns, d.q[:, sel], [f"{jn[i]} {d.label}" for i in sel])
+        ctx.scalars(E.JOINTS_DESIGNED, d.t_ns, _present_cols(d.q, sel), [f"{jn[i]} {d.label}" for i in sel])
     if m is not None and d is not None:
         sel = np.flatnonzero(np.asarray(m.present) & np.asarray(d.present))
-        inside = (m.t_ns >= d.t_ns[0]) & (m.t_ns <= d.t_ns[-1])
-        if sel.size and inside.any():
-            des = Signal("d", d.t_ns, d.q[:, sel], tuple(jn[i] for i in sel)).resample(m.t_ns[inside], method="linear")
-            err = des.values - m.q[inside][:, sel]
-            ctx.scalars(E.JOINTS_ERROR, m.t_ns[inside], err, [f"{jn[i]} error" for i in sel])
+        if not sel.size:
+            return
+        if d.t_ns.shape == m.t_ns.shape and np.array_equal(d.t_ns, m.t_ns):  # e.g. q_ref of the same log
+            t_err, err = m.t_ns, _present_cols(d.q, sel) - _present_cols(m.q, sel)
+        else:
+            inside = (m.t_ns >= d.t_ns[0]) & (m.t_ns <= d.t_ns[-1])
+            if not inside.any():
+                return
+            des = Signal("d", d.t_ns, d.q[:, sel], tuple(jn[i] for i in sel))
+            t_err = m.t_ns[inside]
+            err = des.resample(t_err, method="linear").values - m.q[inside][:, sel]
+        ctx.scalars(E.JOINTS_ERROR, t_err, err, [f"{jn[i]} error" for i in sel])
 
 
 def _stream_tool(ctx: _Ctx, m: _Motion) -> None:
