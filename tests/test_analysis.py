@@ -346,7 +346,7 @@ def test_markdown_report_has_table_and_images(tmp_path) -> None:
     md = format_markdown(rep, [img], relative_to=tmp_path)
     assert md.startswith("# Impact analysis: run42")
     assert "![impact_1_force](plots/impact_1_force.png)" in md
-    assert sum(1 for line in md.splitlines() if line.startswith("| 1 |")) == 1
+    assert sum(1 for line in md.splitlines() if line.startswith("| 1 |")) == 2  # summary and detail tables
 
 
 def test_bad_inputs_raise_clear_errors() -> None:

@@ -195,11 +195,39 @@ def _table(rows: list[list[str]]) -> list[str]:
     return ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
 
 
-def impact_rows(impacts: Sequence[Impact]) -> list[list[str]]:
-    """Header and one row of formatted cells per impact."""
-    rows = [[h for h, _, _, _ in TABLE_COLUMNS]]
+DETAIL_COLUMNS: tuple[tuple[str, str, str, float], ...] = (
+    ("#", "index", "d", 1),
+    ("peak [s]", "t_peak_s", ".4f", 1),
+    ("end [s]", "t_end_s", ".4f", 1),
+    ("impulse along [N s]", "impulse_along_motion_ns", ".3f", 1),
+    ("rate [kN/s]", "peak_rate_n_per_s", ".1f", 1e-3),
+    ("E before [J]", "tool_energy_before_j", ".4f", 1),
+    ("E after [J]", "tool_energy_after_j", ".4f", 1),
+    ("ZMP x before/during/after [mm]", "zmp_x", "", 1),
+    ("margin before/during/after [mm]", "zmp_margins", "", 1),
+    ("exc. at [ms]", "zmp_excursion_delay_s", ".1f", 1e3),
+    ("swing [s]", "swing_start_s", ".3f", 1),
+    ("swing-back end [s]", "swing_back_end_s", ".3f", 1),
+)
+
+
+def _cell(imp: Impact, key: str, fmt: str, scale: float) -> str:
+    if key == "zmp_x":
+        xs = [None if p is None else p[0] for p in (imp.zmp_before_m, imp.zmp_during_m, imp.zmp_after_m)]
+        return " / ".join(_f(x, ".1f", 1e3) for x in xs)
+    if key == "zmp_margins":
+        ms = (imp.zmp_margin_before_m, imp.zmp_margin_during_m, imp.zmp_margin_after_m)
+        return " / ".join(_f(m, ".1f", 1e3) for m in ms)
+    return _f(getattr(imp, key), fmt, scale)
+
+
+def impact_rows(
+    impacts: Sequence[Impact], columns: tuple[tuple[str, str, str, float], ...] = TABLE_COLUMNS
+) -> list[list[str]]:
+    """Header and one row of formatted cells per impact (``TABLE_COLUMNS`` or ``DETAIL_COLUMNS``)."""
+    rows = [[h for h, _, _, _ in columns]]
     for imp in impacts:
-        rows.append([_f(getattr(imp, k), fmt, s) for _, k, fmt, s in TABLE_COLUMNS])
+        rows.append([_cell(imp, k, fmt, s) for _, k, fmt, s in columns])
     return rows
 
 
@@ -267,6 +295,9 @@ def format_markdown(report: ImpactReport, images: Sequence[Path] = (), *, relati
         rows = impact_rows(report.impacts)
         out.append("| " + " | ".join(rows[0]) + " |")
         out.append("|" + "---:|" * len(rows[0]))
+        out += ["| " + " | ".join(r) + " |" for r in rows[1:]]
+        rows = impact_rows(report.impacts, DETAIL_COLUMNS)
+        out += ["", "| " + " | ".join(rows[0]) + " |", "|" + "---:|" * len(rows[0])]
         out += ["| " + " | ".join(r) + " |" for r in rows[1:]]
     else:
         out.append("No impact found.")
