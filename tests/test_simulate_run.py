@@ -4,6 +4,7 @@ determinism, falls and bad inputs."""
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,3 +231,45 @@ def test_bad_schedule_and_gains() -> None:
         ServoGains(kp=-np.ones(2), kd=np.ones(2), armature=np.ones(2))
     with pytest.raises(SimulationError, match=r"servo gains for 2 joints, robot 'tetsu' has 30"):
         build_model(_robot(), gains=ServoGains(kp=np.ones(2), kd=np.ones(2), armature=np.ones(2)))
+
+
+def test_zmp_outside_the_polygon_is_reported() -> None:
+    """A 3 deg lean on the ankles and back rocks the robot onto its toes: the ZMP check reports it."""
+    r = _robot()
+    q = r.half_sitting()
+    lean = q.copy()
+    lean[r.joint_index(["RLEG_JOINT4", "LLEG_JOINT4"])] += np.radians(3.0)
+    n = int(1.0 * RATE) + 1
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    t = np.arange(n, dtype=np.int64) * int(names.NS_PER_S / RATE)
+    up_and_back = np.clip(np.minimum(s / 0.3, (0.6 - s) / 0.3), 0.0, 1.0)
+    sig = Signal.canonical(names.Q_REF, t, q + (lean - q) * up_and_back, r.joint_names)
+    motion = Trial(signals={sig.name: sig}, role=names.ROLE_DESIGNED)
+    with pytest.raises(
+        SimulationError,
+        match=r"during blow 1 of 1\): the ZMP stayed on the edge of the support "
+        r"polygon \(less than 5 mm inside, or outside\) for \d\.\d{3} s "
+        r"\(more than 0.25 s\): the feet were tipping",
+    ):
+        simulate(r, motion, scene=NailScene(nail=False), options=SimulationOptions(settle_s=0.1, tail_s=1.0))
+
+
+def test_the_openhrp_sample_robot_stands() -> None:
+    """Another robot (the OpenHRP sample robot, 29 joints, 131 kg, from its VRML) stands 2 s within 5 mm."""
+    wrl = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot" / "sample.wrl"
+    if not wrl.is_file():
+        pytest.skip(f"no {wrl}")
+    r = load_robot(wrl)
+    q = r.half_sitting()
+    n = int(2.0 * RATE) + 1
+    t = np.arange(n, dtype=np.int64) * int(names.NS_PER_S / RATE)
+    sig = Signal.canonical(names.Q_REF, t, np.tile(q, (n, 1)), r.joint_names)
+    trial = simulate(
+        r,
+        Trial(signals={sig.name: sig}, role=names.ROLE_DESIGNED),
+        scene=NailScene(nail=False),
+        options=SimulationOptions(settle_s=0.0, tail_s=0.0, noise=False),
+    )
+    base0 = base_from_feet(r, q[None], foot="rsole")[0]
+    assert np.linalg.norm(trial[names.BASE].values[:, :3] - base0[:3], axis=1).max() < 0.005
+    assert np.abs(np.linalg.norm(trial[names.imu_acc("gsensor")].values, axis=1) - 9.81).max() < 0.1

@@ -66,7 +66,10 @@ class SimulationOptions:
         fall_drop_m: the robot has fallen when the base drops this far below the designed base [m]
             (the start pose when the motion has no ``base``).
         fall_tilt_deg: ... or when the base tilts this far from the designed base [deg].
-        zmp_outside_s: ... or when the ZMP stays outside the support polygon this long [s].
+        zmp_outside_s: ... or when the ZMP stays on the edge of the support polygon (within ``zmp_edge_m``,
+            or outside) this long [s]: the feet are tipping. (A ZMP measured by the foot sensors cannot
+            leave the polygon of the contacts; a tipping foot holds it on the edge.)
+        zmp_edge_m: width of that edge band [m].
         progress: show a tqdm progress bar.
     """
 
@@ -83,6 +86,7 @@ class SimulationOptions:
     fall_drop_m: float = 0.15
     fall_tilt_deg: float = 30.0
     zmp_outside_s: float = 0.25
+    zmp_edge_m: float = 0.005
     progress: bool = False
 
     def __post_init__(self) -> None:
@@ -92,7 +96,7 @@ class SimulationOptions:
             v = float(getattr(self, name))
             if not np.isfinite(v) or v <= 0:
                 raise SimulationError(f"{name} must be > 0, found {getattr(self, name)!r}")
-        for name in ("settle_s", "return_s", "tail_s"):
+        for name in ("settle_s", "return_s", "tail_s", "zmp_edge_m"):
             v = float(getattr(self, name))
             if not np.isfinite(v) or v < 0:
                 raise SimulationError(f"{name} must be >= 0, found {getattr(self, name)!r}")
@@ -532,11 +536,12 @@ def _check_zmp(
     options: SimulationOptions,
     sched: Schedule,
 ) -> None:
-    """SimulationError when the ZMP stays outside the support polygon longer than ``zmp_outside_s``."""
+    """SimulationError when the ZMP stays on the polygon's edge (margin < ``zmp_edge_m``) or outside it
+    longer than ``zmp_outside_s``."""
     from impactlog.dynamics import support_polygon, zmp_margin
 
     margin = np.asarray(zmp_margin(zmp[:, :2], support_polygon(robot, q, base, feet)), dtype=np.float64)
-    outside = margin < 0
+    outside = margin < options.zmp_edge_m
     if not outside.any():
         return
     edges = np.diff(np.concatenate([[False], outside, [False]]).astype(np.int8))
@@ -549,8 +554,8 @@ def _check_zmp(
             _fall_message(
                 t,
                 sched,
-                f"the ZMP left the support polygon for {dur:.3f} s "
-                f"(more than {options.zmp_outside_s:g} s), by up to "
-                f"{-margin[starts[longest] : ends[longest]].min() * 1e3:.0f} mm",
+                f"the ZMP stayed on the edge of the support polygon (less than {options.zmp_edge_m * 1e3:g} mm "
+                f"inside, or outside) for {dur:.3f} s (more than {options.zmp_outside_s:g} s): the feet were "
+                f"tipping (smallest margin {margin[starts[longest] : ends[longest]].min() * 1e3:.1f} mm)",
             )
         )
