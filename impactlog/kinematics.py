@@ -91,7 +91,8 @@ def _mv(r: np.ndarray, v: np.ndarray) -> np.ndarray:
 # --- samples-last helpers: vectors (3, n), matrices (3, 3, n); contiguous rows make numpy fast -------
 def crs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of (3, n) vectors (either may be a constant (3,) or (3, 1))."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    shape = a.shape if a.ndim == 2 and a.shape[1] > 1 else b.shape
+    out = np.empty(shape if len(shape) == 2 else np.broadcast_shapes(a.shape, b.shape))
     np.subtract(a[1] * b[2], a[2] * b[1], out=out[0])
     np.subtract(a[2] * b[0], a[0] * b[2], out=out[1])
     np.subtract(a[0] * b[1], a[1] * b[0], out=out[2])
