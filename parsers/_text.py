@@ -37,6 +37,17 @@ class NumericText:
     skipped: list[tuple[int, str]] = field(default_factory=list)
 
 
+MAX_LISTED = 20
+
+
+def skipped_notes(name: str, skipped: list[tuple[int, str]]) -> list[str]:
+    """Trial notes for skipped lines: the first ``MAX_LISTED`` one by one, then a count of the rest."""
+    out = [f"skipped {name}:{lineno}: {reason}" for lineno, reason in skipped[:MAX_LISTED]]
+    if len(skipped) > MAX_LISTED:
+        out.append(f"skipped {len(skipped) - MAX_LISTED} more line(s) of {name} (last: line {skipped[-1][0]})")
+    return out
+
+
 def _first_line(path: Path) -> bytes:
     with open(path, "rb") as f:
         for line in f:

@@ -31,7 +31,7 @@ from impactlog.parsers._common import (
     safe_suffix,
     warn,
 )
-from impactlog.parsers._text import read_numeric_text
+from impactlog.parsers._text import read_numeric_text, skipped_notes
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
@@ -154,8 +154,7 @@ def read_datalogger(
                 warn(notes, f"skipped empty file {f}")
                 continue
             raise
-        for lineno, reason in r.skipped:
-            notes.append(f"skipped {f.name}:{lineno}: {reason}")
+        notes.extend(skipped_notes(f.name, r.skipped))
         if r.skipped:
             skipped_total += len(r.skipped)
             warn(notes, f"{f}: {len(r.skipped)} line(s) skipped")

@@ -27,7 +27,7 @@ from impactlog.parsers._common import (
     rpy_from_matrix,
     warn,
 )
-from impactlog.parsers._text import read_numeric_text
+from impactlog.parsers._text import read_numeric_text, skipped_notes
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
@@ -88,8 +88,7 @@ def read_pattern(
     for f in files:
         ext = f.suffix.lstrip(".")
         r = read_numeric_text(f, lenient=lenient, width=WIDTH.get(ext), what="values")
-        for lineno, reason in r.skipped:
-            notes.append(f"skipped {f.name}:{lineno}: {reason}")
+        notes.extend(skipped_notes(f.name, r.skipped))
         skipped += len(r.skipped)
         raw[ext] = (r.t_ns - r.t_ns[0], r.values, f)
     trial.meta["skipped_rows"] = skipped

@@ -352,3 +352,15 @@ def test_times_exact_on_every_path(tmp_path_factory: pytest.TempPathFactory, us:
     trial = read_datalogger(d / "t", naming=NAMING)
     origin = trial.start_ns if trial.start_ns is not None else trial.meta["time_origin_ns"]
     assert (trial["imu/gsensor/acc"].t_ns + origin).tolist() == [u * 1000 for u in us]
+
+
+def test_many_bad_lines_are_counted_not_all_listed(tmp_path: Path) -> None:
+    """Lenient on a badly damaged file: every skipped line counted, the first 20 listed, the rest summed up."""
+    good = "1.000000 0 0 9.8 \n"
+    bad_lines = "".join(f"1.{i:06d} 0 x 9.8 \n" for i in range(1, 51))
+    (tmp_path / "b.RobotHardware0_gsensor").write_text(good + bad_lines + "2.000000 0 0 9.8 \n")
+    with pytest.warns(parsers.ParserWarning, match="50 line"):
+        trial = read_datalogger(tmp_path / "b", naming=NAMING, lenient=True)
+    assert trial.meta["skipped_rows"] == 50 and trial["imu/gsensor/acc"].rows == 2
+    assert sum(n.startswith("skipped b.RobotHardware0_gsensor:") for n in trial.notes) == 20
+    assert "skipped 30 more line(s) of b.RobotHardware0_gsensor (last: line 51)" in trial.notes
