@@ -84,3 +84,21 @@ def test_analyze_reads_the_simulators_datalogger_files(runs, tmp_path, capsys) -
     assert got["t_contact_s"] == pytest.approx(want.t_contact_s, abs=1e-6)
     assert got["peak_force_n"] == pytest.approx(want.peak_force_n, rel=1e-4)
     assert got["tool_speed_before_mps"] == pytest.approx(want.tool_speed_before_mps, rel=1e-4)
+
+
+def test_events_merge_with_the_simulators_and_are_replaced_on_reanalysis(runs) -> None:
+    """The analysis's events join the simulator's (its 'impact' kept, ours renamed); merging twice changes nothing."""
+    from impactlog.analysis import events_signal, merge_events
+
+    robot, _, with_nail, _ = runs
+    rep = analyze_trial(with_nail, robot=robot)
+    sim_ev = with_nail[names.EVENTS]
+    merged = merge_events(sim_ev, events_signal(rep.impacts, sensor="rhsensor"))
+    codes = merged.attrs["codes"]
+    assert codes[: len(sim_ev.attrs["codes"])] == sim_ev.attrs["codes"]
+    assert {"swing", "contact", "impact (analysis)", "swing_back"} <= set(codes)
+    assert merged.rows == sim_ev.rows + 4 and np.all(np.diff(merged.t_ns) > 0)
+    again = merge_events(merged, events_signal(rep.impacts, sensor="rhsensor"))
+    assert again.identical(merged)
+    ours = merged.values[merged.values[:, 0] == codes.index("impact (analysis)")]
+    assert ours[0, 2] == pytest.approx(rep.impacts[0].peak_force_n)

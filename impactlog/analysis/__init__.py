@@ -20,7 +20,7 @@ from impactlog.analysis.compare import (
     tracking_errors,
 )
 from impactlog.analysis.detection import ContactWindow, Detection, DetectionParams, Rejected, detect_impacts
-from impactlog.analysis.events import EVENT_CODES, events_signal, swing_phases
+from impactlog.analysis.events import EVENT_CODES, events_signal, merge_events, swing_phases
 from impactlog.analysis.metrics import (
     ForceMetrics,
     ZmpMetrics,
@@ -59,6 +59,7 @@ __all__ = [
     "format_text",
     "force_metrics",
     "kinetic_energy_j",
+    "merge_events",
     "swing_phases",
     "tracking_errors",
     "trial_arrays",

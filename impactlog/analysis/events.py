@@ -118,3 +118,47 @@ def events_signal(impacts: Sequence[Impact], *, name: str = names.EVENTS, sensor
     if sensor:
         attrs["sensor"] = sensor
     return Signal.canonical(name, t_ns, values, names.EVENT_COLUMNS, attrs=attrs)
+
+
+def merge_events(existing: Signal | None, ours: Signal) -> Signal:
+    """The trial's ``events`` with the analysis's rows added (``existing`` None: ``ours``).
+
+    Rows an earlier analysis added (their codes are listed in ``attrs["analysis_codes"]``) are
+    replaced. The other rows (a simulator's contacts, a designer's impact instant...) keep their
+    codes; a code of ours whose name they already use gets the suffix `` (analysis)``. Times that
+    coincide are moved 1 ns apart to keep the time strictly increasing.
+    """
+    if existing is None or not existing.rows or existing.attrs.get("source") == ours.attrs.get("source"):
+        return ours
+    codes = list(existing.attrs.get("codes", []))
+    prev = set(existing.attrs.get("analysis_codes", []))
+    row_codes = existing.values[:, 0].astype(np.int64)
+    keep = np.array([not (0 <= c < len(codes) and codes[c] in prev) for c in row_codes], dtype=bool)
+    ours_codes = list(ours.attrs.get("codes", []))
+    names_: list[str] = []
+    for c in ours_codes:
+        name = c if (c not in codes or c in prev) else f"{c} (analysis)"
+        if name in codes and name not in prev:  # the suffixed name taken too (unlikely)
+            name = f"{c} (impactlog analysis)"
+        if name not in codes:
+            codes.append(name)
+        names_.append(name)
+    remap = np.array([codes.index(n) for n in names_], dtype=np.float64)
+    vals = ours.values.copy()
+    vals[:, 0] = remap[vals[:, 0].astype(np.int64)]
+    t = np.concatenate([existing.t_ns[keep], ours.t_ns])
+    v = np.concatenate([existing.values[keep], vals])
+    order = np.lexsort((v[:, 0], t))
+    t, v = t[order], v[order]
+    if t.size > 1:
+        t = np.maximum.accumulate(t - np.arange(t.size)) + np.arange(t.size)
+    our_units = dict(ours.attrs.get("units", {}))
+    units = {
+        **dict(existing.attrs.get("units", {})),
+        **{n: our_units.get(c, "") for n, c in zip(names_, ours_codes, strict=True)},
+    }
+    attrs = {**dict(existing.attrs), "codes": codes, "units": units, "analysis_codes": names_}
+    for k in ("sensor",):
+        if k in ours.attrs:
+            attrs[f"analysis_{k}"] = ours.attrs[k]
+    return Signal.canonical(existing.name, t, v, existing.columns, attrs=attrs)

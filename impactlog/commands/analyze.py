@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from impactlog import names
 from impactlog.analysis import (
     AnalysisParams,
     DetectionParams,
@@ -19,6 +20,7 @@ from impactlog.analysis import (
     format_text,
     trial_arrays,
 )
+from impactlog.analysis.events import merge_events
 from impactlog.commands.common import add_input_options, open_input
 from impactlog.errors import ImpactlogError
 from impactlog.store import Trial, is_trial_dir
@@ -107,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
             if len(args.inputs) > 1:
                 out = out / Path(path).name
             with_events = trial.with_signals(list(trial))
-            with_events.add(events_signal(report.impacts, sensor=report.sensor), replace_existing=True)
+            ev = merge_events(trial.get(names.EVENTS), events_signal(report.impacts, sensor=report.sensor))
+            with_events.add(ev, replace_existing=True)
             with_events.save(out)
             print(f"wrote {out} (events: {len(report.impacts)} impacts)", file=sys.stderr)
         if args.markdown:
@@ -166,6 +169,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     out.add_argument("--json", action="store_true", help="print the report as JSON (keys in the README)")
     out.add_argument("--markdown", metavar="FILE", help="write a Markdown report with PNG plots")
     p.add_argument("--plots", metavar="DIR", help="write PNG plots (force, ZMP with polygon, speed) into DIR")
-    p.add_argument("--events-out", metavar="DIR", help="save the trial with the impacts as its 'events' signal")
+    p.add_argument(
+        "--events-out", metavar="DIR", help="save the trial with the impacts and phases added to its 'events' signal"
+    )
     add_input_options(p)
     p.set_defaults(func=run)
