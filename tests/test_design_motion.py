@@ -301,3 +301,16 @@ def test_tool_target_without_tool():
         DesignError, match=r"posture 'strike' has a tool target but the task has no tool \(key 'tool'\)"
     ):
         design(_fast(dc.replace(task, tool="")))
+
+
+def test_other_rates_and_grid():
+    """At 500 Hz the impact falls on a sample; a tf off the sample grid is rejected with the period."""
+    task = _fast(load_task(EXAMPLES / "push.toml"))
+    d = design(dc.replace(task, rate_hz=500.0))
+    assert np.all(np.diff(d.trial["q"].t_ns) == 2_000_000)
+    assert round(d.impact_time_s * names.NS_PER_S) in set(d.trial["q"].t_ns.tolist())
+    bad = dc.replace(task, impact=dc.replace(task.impact, duration_s=0.4025))
+    with pytest.raises(
+        DesignError, match=r"impact.duration_s = 0.4025 s must be a multiple of the sample period 0.005 s"
+    ):
+        design(bad)

@@ -670,6 +670,12 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     imp = task.impact
     adjust = task.impact.adjust_start if adjust_start is None else adjust_start
     notes: list[str] = []
+    k_tf = imp.duration_s * task.rate_hz
+    if abs(k_tf - round(k_tf)) > 1e-6:
+        raise DesignError(
+            f"impact.duration_s = {imp.duration_s:g} s must be a multiple of the sample period "
+            f"{1.0 / task.rate_hz:g} s (rate_hz = {task.rate_hz:g}), so that the impact falls on a sample"
+        )
     # --- key postures
     hs_base = ctx.base_for(ctx.q_half)
     hs = _solve_posture(ctx, Posture(HALF_SITTING, joints_deg=()), ctx.q_half, hs_base, ctx.q_half)
@@ -751,9 +757,7 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     t_app = snap(ap.duration_s, "approach.duration_s")
     t_hold = snap(ap.hold_s, "approach.hold_s")
     t_imp = t_app + t_hold
-    tf_s = snap(tf, "impact.duration_s")
-    if tf_s != tf:
-        raise DesignError(f"impact.duration_s = {tf:g} s must be a multiple of the sample period {dt:g} s")
+    tf_s = round(tf / dt) * dt
     sb = task.swing_back
     p_end = postures[sb.target] if sb.target in postures else solved(sb.target, init=p_target)
     t_sb = snap(sb.duration_s, "swing_back.duration_s")
