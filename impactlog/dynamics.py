@@ -181,10 +181,12 @@ def centroidal(
     and its rate ``dL`` (n, 3), world axes, over a whole trial.
 
     Missing derivatives are computed by :func:`kinematics.differentiate` over ``t_s`` [s] (second-order
-    central differences, optionally after a zero-phase Butterworth low-pass at ``cutoff_hz``):
-    ``dq``/``ddq`` from ``q`` (with a cutoff, the filtered ``q`` is used for the positions too); the
-    base twist/acceleration from ``base`` poses, or, when ``base`` is None, analytically from the
-    feet-flat assumption (the sole ``foot`` has zero velocity and acceleration).
+    central differences, optionally after a zero-phase Butterworth low-pass at ``cutoff_hz``): ``dq``
+    from ``q`` (with a cutoff, the filtered ``q`` is used for the positions too); the base twist from
+    ``base`` poses, or, when ``base`` is None, analytically from the feet-flat assumption (the sole
+    ``foot`` does not move). Without ``ddq`` and ``base_acc``, ``ddcom`` and ``dL`` are the differences
+    of the CoM velocity and of ``L``; with them, everything is analytic (a vectorised recursion equal
+    to Pinocchio's centroidal dynamics; a missing one of the two is differentiated).
     """
     from impactlog.kinematics import base_twist_from_poses, differentiate, lowpass
 
@@ -195,13 +197,33 @@ def centroidal(
         # filter q once; positions, velocities and accelerations all come from the filtered q
         q = lowpass(t, _as2d(q, robot.nj, "q")[0], cutoff_hz)
     q2, b2, _ = _inputs(robot, q, base, foot)
+    numeric = ddq is None and base_acc is None
     if dq is None:
         dq = differentiate(t, q2)
-        if ddq is None:
-            ddq = differentiate(t, dq)
-    elif ddq is None:
-        ddq = differentiate(t, np.asarray(dq, dtype=float), cutoff_hz=cutoff_hz)
+    elif numeric and cutoff_hz is not None:
+        dq = lowpass(t, np.asarray(dq, dtype=float).reshape(len(q2), robot.nj), cutoff_hz)
     d2 = np.asarray(dq, dtype=float).reshape(len(q2), robot.nj)
+    if numeric:
+        # no accelerations given: the momentum-level quantities are differentiated instead of ddq
+        # (same second-order differences, half the work of the acceleration recursion)
+        if base is not None:
+            bt = base_twist_from_poses(t, b2, cutoff_hz=cutoff_hz) if base_twist is None else np.asarray(base_twist)
+        else:
+            from impactlog.kinematics import base_twist_from_feet
+
+            bt = base_twist_from_feet(robot, q2, d2, b2, foot) if base_twist is None else np.asarray(base_twist)
+        bt = bt.reshape(-1, 6)
+        out = {k: np.empty((len(q2), 3)) for k in ("com", "dcom", "P", "L")}
+        for sl in _chunks(len(q2)):
+            m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl])
+            res = _centroidal_chunk(robot, m, with_acc=False)
+            for k in out:
+                out[k][sl] = res[k].T
+        out["ddcom"] = differentiate(t, out["dcom"])
+        out["dL"] = differentiate(t, out["L"])
+        return out
+    if ddq is None:
+        ddq = differentiate(t, d2, cutoff_hz=cutoff_hz)
     dd2 = np.asarray(ddq, dtype=float).reshape(len(q2), robot.nj)
     ba: np.ndarray | None
     if base is not None:
