@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from impactlog import names
-from impactlog.dynamics import support_polygon, zmp_margin
+from impactlog.dynamics import gcom, support_polygon, zmp_margin
 from impactlog.errors import SimulationError
 from impactlog.kinematics import base_from_feet, frame_pose
 from impactlog.robot import load_robot
@@ -75,7 +75,7 @@ def test_model_matches_the_robot() -> None:
 
 
 def test_stands_still_for_two_seconds() -> None:
-    """Half-sitting with no motion for 2 s: base drift < 5 mm, feet carry the weight, gsensor reads g."""
+    """Half-sitting with no motion for 2 s: base drift < 5 mm, feet carry the weight, ZMP = GCoM, gsensor reads g."""
     r = _robot()
     q = r.half_sitting()
     trial = simulate(
@@ -88,6 +88,11 @@ def test_stands_still_for_two_seconds() -> None:
     fz = trial[names.wrench("rfsensor")].column("fz") + trial[names.wrench("lfsensor")].column("fz")
     weight = sum(i.mass for i in r.model.inertias) * 9.81
     assert np.abs(fz[1:] - weight).max() < 0.05 * weight
+    # standing still, the ZMP of the foot sensors' wrenches (forces and moments) is the ground CoM
+    zmp = trial[names.ZMP].values
+    ground_com = gcom(r, trial[names.Q].values, trial[names.BASE].values)
+    late = trial[names.ZMP].t_s > 1.0
+    assert np.abs(zmp[late, :2] - ground_com[late, :2]).max() < 0.001
     acc = trial[names.imu_acc("gsensor")].values
     assert np.abs(np.linalg.norm(acc, axis=1) - 9.81).max() < 0.1
     assert np.abs(trial[names.Q].values - q).max() < np.radians(0.5)
