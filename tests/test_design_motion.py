@@ -314,3 +314,20 @@ def test_other_rates_and_grid():
         DesignError, match=r"impact.duration_s = 0.4025 s must be a multiple of the sample period 0.005 s"
     ):
         design(bad)
+
+
+def test_unreachable_posture_fails_with_the_residual():
+    """A key posture out of reach stops the design with the IK report (target, residual, limiting joints)."""
+    task = load_task(EXAMPLES / "push.toml")
+    far = dc.replace(
+        task.postures["contact"], hand=dc.replace(task.postures["contact"].hand, position=(1.5, 0.25, 1.0))
+    )
+    task = _fast(
+        dc.replace(task, postures={**task.postures, "contact": far}, ik=dc.replace(task.ik, max_iterations=80))
+    )
+    with pytest.raises(DesignError) as exc:
+        design(task)
+    msg = str(exc.value)
+    assert msg.startswith("IK failed for posture 'contact' after ")
+    assert "target 'hand' (frame LARM_JOINT5) at position (1.5000, 0.2500, 1.0000) m and rpy" in msg
+    assert "joints at their limits: " in msg
