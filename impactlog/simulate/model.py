@@ -12,6 +12,12 @@ sensors, soles and tools:
 - a force + torque sensor pair at every force sensor frame and an accelerometer + gyro at every IMU
   frame of ``robot.sensors``.
 
+Where a sensor frame is a massless leaf link (tetsu's ``rfsensor``, ``rhsensor``...), the site goes on a
+body whose subtree is the sensor's distal side: for a foot, the sensor's own body, which carries the sole
+box (so the reading is the floor's wrench exactly); for a hand, the wrist link that carries it, so the
+reading is the wrench through the wrist pitch joint expressed at the sensor point (it includes that
+link's own 0.9 kg with the hand and the hammer; a real sensor would exclude the part above it).
+
 Sign convention of the wrenches: MuJoCo's force/torque sensor gives the force that the parent side
 exerts on the distal side (hand, foot). ``SimModel.wrenches`` returns the opposite, the wrench that
 the distal side (and through it the environment) exerts on the robot, expressed in the sensor frame
