@@ -507,19 +507,21 @@ def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 6) -> tuple[np.nd
 
 
 def _base_twist(t_s: np.ndarray, base: np.ndarray) -> np.ndarray:
-    """World-aligned base twist (n, 6) [m/s, rad/s] by central differences of the poses."""
+    """World-aligned base twist (n, 6) [m/s, rad/s] by central differences of the poses (one-sided at
+    the ends for the position, zero angular velocity at the two end samples)."""
+    from scipy.spatial.transform import Rotation
+
     v = np.gradient(base[:, :3], t_s, axis=0)
-    rot = np.stack([pin.Quaternion(b[6], b[3], b[4], b[5]).toRotationMatrix() for b in base])
     w = np.zeros((len(t_s), 3))
     if len(t_s) > 2:
-        dr = np.einsum("nij,nkj->nik", rot[2:], rot[:-2])  # R(t+dt) R(t-dt)^T
-        w[1:-1] = np.stack([pin.log3(m) for m in dr]) / (t_s[2:] - t_s[:-2])[:, None]
+        rot = Rotation.from_quat(base[:, 3:7])  # scalar-last, as POSE_COLUMNS
+        w[1:-1] = (rot[2:] * rot[:-2].inv()).as_rotvec() / (t_s[2:] - t_s[:-2])[:, None]
     return np.hstack([v, w])
 
 
 def _gradient(x: np.ndarray, t_s: np.ndarray, split: int | None) -> np.ndarray:
-    """d x / dt along axis 0, one-sided on both sides of sample ``split`` (the impact: the velocity may
-    jump there; the value at ``split`` is the pre-impact derivative)."""
+    """d x / dt along axis 0 (second order), one-sided on both sides of sample ``split`` (the impact:
+    the velocity may jump there; the value at ``split`` is the pre-impact derivative)."""
     if split is None or split <= 2 or split >= len(t_s) - 3:
         return np.gradient(x, t_s, axis=0, edge_order=2)
     out = np.empty_like(x)
