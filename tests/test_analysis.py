@@ -466,3 +466,16 @@ def test_comparison_errors_name_what_is_missing() -> None:
         analyze_trial(meas, design=still)
     with pytest.raises(AnalysisError, match="no impact found, so there is no response to compare"):
         analyze_trial(meas, no_contact=meas)
+
+
+def test_alignment_takes_the_first_of_repeated_blows() -> None:
+    """A log repeating the designed motion at 0.3 s and 1.6 s aligns on the first repetition."""
+    td = np.arange(0.0, 1.0, 0.005)
+    qd = np.c_[0.8 * (1 - np.cos(np.pi * td)), 0.3 * np.sin(2 * np.pi * td)]
+    tm = np.arange(0.0, 3.0, 0.005)
+    qm = np.zeros((tm.size, 2))
+    for start in (0.3, 1.6):
+        m = (tm >= start) & (tm < start + 1.0)
+        for j in range(2):
+            qm[m, j] = np.interp(tm[m] - start, td, qd[:, j])
+    assert align_offset_s(tm, qm, td, qd) == pytest.approx(0.3, abs=0.003)

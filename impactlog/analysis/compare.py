@@ -112,7 +112,9 @@ def align_offset_s(
 
     The lag minimises the sum over the design of the squared difference of the joint velocities
     (both on a uniform grid, the measured log zero beyond its ends), computed for every lag at once
-    with FFT correlations.
+    with FFT correlations. When the log repeats the motion (several blows), the first good match is
+    taken (the best lag among the first lags whose cost is within 5 % of the design's energy of the
+    best).
 
     Args:
         t_measured_s: (n,) measured times [s].
@@ -151,7 +153,12 @@ def align_offset_s(
     lags = np.arange(-(gd.size - 1), gm.size)  # measured index = designed index + lag
     if max_shift_s is not None:
         c = np.where(np.abs(lags) * dt <= max_shift_s, c, -np.inf)
-    k = int(np.argmax(c))
+    # a log of several blows matches the design several times about equally well: take the first
+    # match, the best lag of the first run of lags within 5 % of the design's energy of the best fit
+    energy = float(np.sum(vd**2))
+    near = np.flatnonzero(c >= c.max() - 0.05 * energy)
+    run = near[: int(np.argmax(np.diff(np.append(near, near[-1] + 2)) > 1)) + 1]
+    k = int(run[np.argmax(c[run])])
     shift = 0.0
     if 0 < k < c.size - 1 and np.isfinite(c[k - 1]) and np.isfinite(c[k + 1]):
         denom = c[k - 1] - 2 * c[k] + c[k + 1]
