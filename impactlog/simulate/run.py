@@ -1,10 +1,12 @@
 """Run a designed motion in MuJoCo, closed loop, and record what the robot's sensors would log.
 
 The designed joint trajectory (``q_ref``, or ``q`` of a designed Trial, any rate) is played N times
-("blows"): interpolated linearly onto the 1 kHz physics clock, fed to the joint servos with its
-finite-difference velocity as the D-term reference, and between two blows the robot returns from the
-motion's last posture to its first one, rest to rest (quintic, ``return_s``). The recorded Trial has
-the role ``simulated`` and the canonical signals a real experiment log has, at ``rate_hz``:
+("blows"): interpolated linearly onto the 1 kHz physics clock and fed to the joint servos with its
+finite-difference velocity as the D-term reference. The first blow plays the motion from ``start_s``;
+the next ones replay it from ``repeat_from_s`` (by default the motion's ``impact_start`` event when the
+motion ends in that posture, as a task's swing-back to the raised hammer does), after a rest-to-rest
+transition (quintic, ``return_s``) from the motion's last posture. The recorded Trial has the role
+``simulated`` and the canonical signals a real experiment log has, at ``rate_hz``:
 
 - ``q``, ``dq``, ``tau`` (servo torques), ``q_ref`` (the reference at the sample times);
 - ``wrench/<sensor>`` for each F/T sensor and ``imu/<sensor>/acc|gyro``: the mean over the sample
@@ -313,13 +315,17 @@ def simulate(
             ``events`` with ``impact``).
         scene: the nailing scene (default ``NailScene()``); ``scene.nail=False`` swings in the air.
         options: run options (blows, rate, seed...).
-        sim: a model already built for this robot and scene (to reuse it across runs).
+        sim: a model already built for this robot and scene (to reuse it across runs); its scene is the
+            default ``scene``.
 
     Raises:
         SimulationError: bad motion, or the robot fell (the message says when and how).
     """
     options = SimulationOptions() if options is None else options
-    scene = NailScene() if scene is None else scene
+    if scene is None:
+        scene = sim.scene if sim is not None and sim.scene is not None else NailScene()
+    elif sim is not None and sim.scene is not None and sim.scene != scene:
+        raise SimulationError("the model was built for another scene than the one given; pass one of them")
     sim = build_model(robot, scene, timestep_s=options.timestep_s) if sim is None else sim
     if abs(sim.timestep_s - options.timestep_s) > 1e-12:
         raise SimulationError(f"the model's step is {sim.timestep_s} s, the options ask for {options.timestep_s} s")
