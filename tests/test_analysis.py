@@ -471,7 +471,7 @@ def test_comparison_errors_name_what_is_missing() -> None:
 def test_alignment_takes_the_first_of_repeated_blows() -> None:
     """A log repeating the designed motion at 0.3 s and 1.6 s aligns on the first repetition."""
     td = np.arange(0.0, 1.0, 0.005)
-    qd = np.c_[0.8 * (1 - np.cos(np.pi * td)), 0.3 * np.sin(2 * np.pi * td)]
+    qd = np.c_[0.8 * (1 - np.cos(2 * np.pi * td)), 0.3 * np.sin(2 * np.pi * td)]  # back at rest at the end
     tm = np.arange(0.0, 3.0, 0.005)
     qm = np.zeros((tm.size, 2))
     for start in (0.3, 1.6):
