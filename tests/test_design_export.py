@@ -135,3 +135,20 @@ def test_choreonoid_and_mcap_read_back(nailing, tmp_path):
     np.testing.assert_array_equal(mc["q"].values, des["q"].select(mc["q"].columns).values)
     np.testing.assert_array_equal(mc["q"].t_ns - mc["q"].t_ns[0], des["q"].t_ns)
     assert "tool_position" in mc
+
+
+def test_outputs_do_not_clobber_other_data(nailing, tmp_path):
+    """An existing directory that is not a saved trial is never replaced; nothing is written then."""
+    (tmp_path / "nailing.trial").mkdir()
+    (tmp_path / "nailing.trial" / "notes.txt").write_text("mine")
+    with pytest.raises(
+        DesignError, match=r"refusing to overwrite '.*nailing\.trial': it exists and is not a saved trial"
+    ):
+        write_outputs(nailing, tmp_path, outputs=("trial", "hrpsys-seq"))
+    assert (tmp_path / "nailing.trial" / "notes.txt").read_text() == "mine"
+    assert not (tmp_path / "nailing.pos").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["nailing.trial"]  # no scratch directory left
+    out = write_outputs(nailing, tmp_path / "again", outputs=("trial", "hrpsys-seq"))
+    again = write_outputs(nailing, tmp_path / "again", outputs=("trial", "hrpsys-seq"))  # replaces its own
+    assert [p.name for p in again.files] == [p.name for p in out.files]
+    assert sorted(p.name for p in (tmp_path / "again").iterdir()) == sorted(p.name for p in out.files)

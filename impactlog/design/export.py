@@ -7,6 +7,8 @@ The file formats are the parsers' (``impactlog.parsers.write``); the preview is 
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +18,7 @@ import numpy as np
 from impactlog import names
 from impactlog.design.motion import TOOL_POSE, Design
 from impactlog.errors import DesignError, FormatError, ImpactlogError
-from impactlog.store import Signal, Trial
+from impactlog.store import Signal, Trial, is_trial_dir
 
 OUTPUTS = ("trial", "hrpsys-seq", "choreonoid-seq", "ros2-mcap", "rrd")
 """Every output ``write_outputs`` can produce, by name."""
@@ -98,28 +100,45 @@ def write_outputs(
     from impactlog import parsers
 
     if "trial" in outputs:
-        res.files.append(d.trial.save(out / f"{stem}.trial"))
-    if "hrpsys-seq" in outputs:
-        try:
-            res.files += parsers.write(pattern_trial(d), out / stem, format="hrpsys-seq")
-        except FormatError as exc:
-            res.skipped["hrpsys-seq"] = str(exc)
-    tr = d.trial
-    subsets = {
-        "choreonoid-seq": ("seq", tr.with_signals([tr[names.Q], tr[names.BASE], tr[names.ZMP_REF]])),
-        "ros2-mcap": ("mcap", mcap_trial(d)),
-    }
-    for name, (ext, sub) in subsets.items():
-        if name in outputs:
+        dest = out / f"{stem}.trial"
+        if dest.exists() and not (dest.is_dir() and (is_trial_dir(dest) or not any(dest.iterdir()))):
+            raise DesignError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
+    # everything goes into a scratch directory first and is moved into place at the end, so that a
+    # failure leaves no half-written set behind (a pattern without its .zmp, a truncated .mcap...)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{stem}.", suffix=".tmp", dir=out))
+    written: list[Path] = []
+    try:
+        if "trial" in outputs:
+            written.append(d.trial.save(tmp / f"{stem}.trial"))
+        if "hrpsys-seq" in outputs:
             try:
-                res.files += parsers.write(sub, out / f"{stem}.{ext}", format=name)
-            except FormatError as exc:  # a writer not built into this installation
-                res.skipped[name] = str(exc)
-    if "rrd" in outputs:
-        try:
-            res.files += preview(d, out / f"{stem}.rrd", recording=recording)
-        except ImpactlogError as exc:
-            res.skipped["rrd"] = str(exc)
+                written += parsers.write(pattern_trial(d), tmp / stem, format="hrpsys-seq")
+            except FormatError as exc:
+                res.skipped["hrpsys-seq"] = str(exc)
+        tr = d.trial
+        subsets = {
+            "choreonoid-seq": ("seq", tr.with_signals([tr[names.Q], tr[names.BASE], tr[names.ZMP_REF]])),
+            "ros2-mcap": ("mcap", mcap_trial(d)),
+        }
+        for name, (ext, sub) in subsets.items():
+            if name in outputs:
+                try:
+                    written += parsers.write(sub, tmp / f"{stem}.{ext}", format=name)
+                except FormatError as exc:  # a writer not built into this installation
+                    res.skipped[name] = str(exc)
+        if "rrd" in outputs:
+            try:
+                written += preview(d, tmp / f"{stem}.rrd", recording=recording)
+            except ImpactlogError as exc:
+                res.skipped["rrd"] = str(exc)
+        for w in written:
+            final = out / w.name
+            if final.is_dir():
+                shutil.rmtree(final)
+            os.replace(w, final)
+            res.files.append(final)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return res
 
 
