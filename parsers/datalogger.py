@@ -14,6 +14,7 @@ import glob
 import os
 import re
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,7 @@ from impactlog.parsers._common import (
     safe_suffix,
     warn,
 )
-from impactlog.parsers._text import read_numeric_text, skipped_notes
+from impactlog.parsers._text import NumericText, read_numeric_text, skipped_notes
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
@@ -145,15 +146,27 @@ def read_datalogger(
     warned: set[str] = set()
     skipped_total = 0
     raw: dict[str, tuple[np.ndarray, np.ndarray, Path]] = {}
-    for f in files:
-        port = f.name[len(stem) + 1 :]
+
+    def parse(f: Path) -> NumericText | ParseError:
         try:
-            r = read_numeric_text(f, lenient=lenient, what="values", micro_time=True)
+            return read_numeric_text(f, lenient=lenient, what="values", micro_time=True)
         except ParseError as exc:
-            if lenient and "empty file" in str(exc):
+            return exc
+
+    # two files at a time: pandas' C tokenizer releases the GIL (the results keep the files' order)
+    workers = min(2, os.cpu_count() or 1, len(files))
+    if workers > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            results = list(pool.map(parse, files))
+    else:
+        results = [parse(f) for f in files]
+    for f, r in zip(files, results, strict=True):
+        port = f.name[len(stem) + 1 :]
+        if isinstance(r, ParseError):
+            if lenient and "empty file" in str(r):
                 warn(notes, f"skipped empty file {f}")
                 continue
-            raise
+            raise r
         notes.extend(skipped_notes(f.name, r.skipped))
         if r.skipped:
             skipped_total += len(r.skipped)
