@@ -38,10 +38,11 @@ def floor_trails(seconds: float = E.TRAIL_S) -> dict[str, rrb.VisibleTimeRanges]
     return {p: rrb.VisibleTimeRanges(trail(seconds)) for p in (E.ZMP_FT, E.ZMP_MULTIBODY, E.ZMP_LOGGED, E.GCOM)}
 
 
-def side_eye(distance: float = 1.9, height: float = 1.05) -> rrb.EyeControls3D:
-    """Camera in front-left of a robot standing at the origin, looking at its waist."""
+def side_eye(distance: float = 2.9, height: float = 1.35) -> rrb.EyeControls3D:
+    """Camera in front-right of a robot standing at the origin, looking at its chest (a hammer blow in
+    front of the robot, around 1.4 m high, stays in the picture)."""
     return rrb.EyeControls3D(
-        position=[distance * 0.75, -distance * 0.66, height], look_target=[0.15, 0.0, 0.75], eye_up=[0.0, 0.0, 1.0]
+        position=[distance * 0.72, -distance * 0.69, height], look_target=[0.2, 0.0, 0.8], eye_up=[0.0, 0.0, 1.0]
     )
 
 
