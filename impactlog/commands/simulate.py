@@ -18,8 +18,8 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.simulate.outputs import load_motion, write_datalogger, write_mcap
     from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH
 
-    robot = load_robot(args.robot)
-    inp = load_motion(args.motion, robot=robot)
+    inp = load_motion(args.motion, robot=load_robot(args.robot) if args.robot else None)
+    robot = inp.robot
     scene = inp.scene or NailScene()
     if args.nail_point is not None:
         scene = NailScene(nail_point=tuple(args.nail_point))
@@ -115,6 +115,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar=("X", "Y", "Z"),
         help="nail head position in the world [m] (default: the task's impact target)",
     )
-    p.add_argument("--robot", default=None, metavar="MODEL", help="robot model (default: the shipped humanoid)")
+    p.add_argument("--robot", default=None, metavar="MODEL", help="robot model (default: the task's robot, else tetsu)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

@@ -25,17 +25,19 @@ DATALOGGER_SIGNALS = (names.Q, names.DQ, names.TAU, names.Q_REF, names.BASE, nam
 
 @dataclass(frozen=True)
 class MotionInput:
-    """A motion to simulate and the scene it states.
+    """A motion to simulate, the robot it is for and the scene it states.
 
     Args:
         motion: designed Trial (``q_ref`` or ``q``; ``base`` and ``events`` when the designer made it).
         scene: the scene from the task (its nail point), or None when the input does not say.
         source: what it was read from.
+        robot: the RobotModel (the task's robot for a task file, unless one was given).
     """
 
     motion: Trial
     scene: NailScene | None
     source: str
+    robot: Any = None
 
 
 def datalogger_prefix(robot: Any) -> str:
@@ -43,28 +45,53 @@ def datalogger_prefix(robot: Any) -> str:
     return f"{robot.name}(Robot)0"
 
 
-def load_motion(path: str | os.PathLike[str], *, robot: Any) -> MotionInput:
+def task_robot(task: Any) -> Any:
+    """The RobotModel a task names (a shipped name, or a model path relative to the task file)."""
+    from impactlog.robot import load_robot
+
+    spec = str(task.robot)
+    if task.path is not None and ("/" in spec or spec.endswith((".urdf", ".wrl"))):
+        p = Path(spec)
+        if not p.is_absolute():
+            spec = str((Path(task.path).parent / p).resolve())
+    return load_robot(spec)
+
+
+def load_motion(path: str | os.PathLike[str], *, robot: Any = None) -> MotionInput:
     """A designed motion from a task file (``.toml``, designed here with ``impactlog.design``) or from
     anything ``impactlog`` reads (a trial directory, a pattern set ``.pos``, a DataLogger set, MCAP).
+
+    Args:
+        path: the task file or the motion.
+        robot: the RobotModel; None: the task's robot (task files) or the shipped humanoid.
 
     Raises:
         SimulationError: the input has no joint trajectory; DesignError / ParseError from the designer
             or the parsers.
     """
+    from impactlog.robot import load_robot
+
     p = Path(path)
     if p.suffix.lower() == ".toml":
         from impactlog.design.motion import design
         from impactlog.design.task import load_task
 
         task = load_task(p)
+        robot = task_robot(task) if robot is None else robot
         d = design(task, robot=robot)
         target = task.posture(task.impact.target)
         point = target.tool.position if target.tool is not None else None
         scene = NailScene(nail_point=point) if point is not None else None
-        return MotionInput(motion=d.trial, scene=scene, source=str(p))
-    from impactlog.commands.common import open_input
+        return MotionInput(motion=d.trial, scene=scene, source=str(p), robot=robot)
+    from impactlog.store import is_trial_dir
 
-    trial = open_input(p)
+    robot = load_robot() if robot is None else robot
+    if is_trial_dir(p):
+        trial = Trial.load(p)
+    else:
+        from impactlog import parsers  # the parsers name the joint columns after the robot's
+
+        trial = parsers.read(p, robot=list(robot.joint_names))
     if names.Q_REF not in trial and names.Q not in trial:
         raise SimulationError(
             f"'{p}' holds no joint trajectory (expected a signal 'q_ref' or 'q'; it has: "
@@ -72,7 +99,7 @@ def load_motion(path: str | os.PathLike[str], *, robot: Any) -> MotionInput:
         )
     point = trial.meta.get("nail_point")
     scene = NailScene(nail_point=tuple(point)) if point is not None else None
-    return MotionInput(motion=trial, scene=scene, source=str(p))
+    return MotionInput(motion=trial, scene=scene, source=str(p), robot=robot)
 
 
 def datalogger_trial(trial: Trial) -> Trial:
