@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import correlate
 
+from impactlog.analysis.metrics import REF_S
 from impactlog.errors import AnalysisError
 
 
@@ -220,8 +221,9 @@ def compare_zmp_responses(
 ) -> ZmpComparison:
     """Difference of the ZMP responses of two runs of one motion, with and without the collision.
 
-    Each ZMP is taken relative to its mean over ``pre_s`` before the (expected) contact and put on
-    a common clock relative to that contact.
+    Each ZMP is taken relative to where it is at the (expected) contact (its mean over the last
+    10 ms before) and put on a common clock relative to that contact, from ``pre_s`` before to
+    ``post_s`` after.
 
     Args:
         t_with_s: (n,) times of the run with the collision [s].
@@ -247,8 +249,11 @@ def compare_zmp_responses(
                 f"ZMP comparison: the run {name} has no ZMP from {pre_s:.3f} s before to "
                 f"{post_s:.3f} s after the contact"
             )
-    da = za - np.nanmean(za[pre], axis=0)
-    db = zb - np.nanmean(zb[pre], axis=0)
+    ref = (rel < 0) & (rel >= -REF_S - 0.5 * dt)  # where each ZMP is at the contact (it moves in the swing)
+    if not ref.any():
+        ref = pre & (rel == rel[pre].max())
+    da = za - np.nanmean(za[ref], axis=0)
+    db = zb - np.nanmean(zb[ref], axis=0)
     diff = np.linalg.norm(da - db, axis=1)
     post = ~pre & np.isfinite(da).all(axis=1)
     k = int(np.nanargmax(np.where(post, np.linalg.norm(da, axis=1), -1.0)))

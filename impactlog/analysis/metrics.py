@@ -122,6 +122,9 @@ def convex_margin(points_xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     return np.where(inside, side.min(axis=1), -dist)
 
 
+REF_S = 0.01  # ZMP excursions are measured from its mean over this window just before contact [s]
+
+
 @dataclass(frozen=True)
 class ZmpMetrics:
     """The ZMP around one impact.
@@ -134,8 +137,8 @@ class ZmpMetrics:
         margin_during_m: smallest margin during the contact.
         margin_after_m: smallest margin after the contact.
         margin_min_m: smallest of the three.
-        excursion_m: largest distance of the ZMP from its mean before contact, from contact start to
-            ``post_s`` after the end [m].
+        excursion_m: largest distance of the ZMP from where it is at contact (its mean over the last
+            10 ms before), from contact start to ``post_s`` after the end [m].
         excursion_delay_s: time of that largest excursion after the force peak [s].
         delay_s: delay from the force peak to the ZMP's deflection [s], by cross-correlation
             (``zmp_delay``); None when it cannot be estimated.
@@ -275,7 +278,12 @@ def zmp_metrics(
     before = _span(t, window.t_contact_s - pre_s, window.t_contact_s - 1e-12)
     during = _span(t, window.t_contact_s, window.t_end_s)
     after = _span(t, window.t_end_s + 1e-12, window.t_end_s + post_s)
-    z0 = np.asarray(_mean_xy(z[before]))
+    # the deflection is measured from where the ZMP is at contact (it moves during the swing):
+    # the mean over the last REF_S before contact (at least one sample)
+    ref = _span(t, window.t_contact_s - REF_S, window.t_contact_s - 1e-12)
+    if ref.stop - ref.start < 1:
+        ref = slice(max(before.stop - 1, 0), before.stop)
+    z0 = np.asarray(_mean_xy(z[ref]))
     seg = slice(during.start, after.stop)
     dev = np.linalg.norm(z[seg] - z0, axis=1)
     if dev.size and np.isfinite(dev).any():
