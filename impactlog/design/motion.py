@@ -624,19 +624,41 @@ def _self_collisions(ctx: _Context, q: np.ndarray, base: np.ndarray, t_s: np.nda
         return []
     geom = _filtered_pairs(ctx, geom, str(urdf))
     model = ctx.model
+    # a pair whose relative pose never changes (no joint between its two links moves) has the same
+    # status all along: check it once, the others every `stride` samples
+    moving = {int(model.getJointId(n)) for j, n in enumerate(ctx.names) if np.ptp(q[:, j]) > 1e-9}
+
+    def chain(j: int) -> set[int]:
+        out = set()
+        while j > 0:
+            out.add(j)
+            j = model.parents[j]
+        return out
+
+    static, dynamic = [], []
+    for cp in geom.collisionPairs:
+        j1 = int(geom.geometryObjects[cp.first].parentJoint)
+        j2 = int(geom.geometryObjects[cp.second].parentJoint)
+        (dynamic if (chain(j1) ^ chain(j2)) & moving else static).append(cp)
     data = model.createData()
-    gdata = pin.GeometryData(geom)
     hits: dict[str, tuple[float, int]] = {}
-    for i in range(0, len(t_s), stride):
-        qp = ctx.ix.to_pin(q[i], base[i])
-        if pin.computeCollisions(model, data, geom, gdata, qp, False):
+    for pairs, rows in ((static, range(0, len(t_s), len(t_s))), (dynamic, range(0, len(t_s), stride))):
+        if not pairs:
+            continue
+        geom.removeAllCollisionPairs()
+        for cp in pairs:
+            geom.addCollisionPair(cp)
+        gdata = pin.GeometryData(geom)
+        for i in rows:
+            qp = ctx.ix.to_pin(q[i], base[i])
+            if not pin.computeCollisions(model, data, geom, gdata, qp, False):
+                continue
             for k, cp in enumerate(geom.collisionPairs):
                 if gdata.collisionResults[k].isCollision():
-                    a = geom.geometryObjects[cp.first].name
-                    b = geom.geometryObjects[cp.second].name
-                    key = f"{a} / {b}"
+                    key = f"{geom.geometryObjects[cp.first].name} / {geom.geometryObjects[cp.second].name}"
                     t0, cnt = hits.get(key, (float(t_s[i]), 0))
-                    hits[key] = (t0, cnt + 1)
+                    # a static pair in contact is in contact for the whole motion
+                    hits[key] = (t0, cnt + (len(range(0, len(t_s), stride)) if pairs is static else 1))
     return [
         Violation(
             "collision",
