@@ -1,0 +1,57 @@
+"""Impact analysis of the committed sample logs (simulated nailing, three formats, and the swing without nail)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactlog import names
+from impactlog.analysis import analyze_trial
+from impactlog.commands.common import open_input
+from impactlog.robot import load_robot
+
+SAMPLES = Path(__file__).parents[1] / "sample_logs"
+NAILING = ["nailing_trial", "nailing_datalogger/nailing", "nailing_mcap/nailing.mcap"]
+
+pytestmark = pytest.mark.skipif(not (SAMPLES / "nailing_trial").is_dir(), reason="sample_logs not present")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    """The shipped humanoid the samples were simulated with."""
+    return load_robot()
+
+
+def simulator_contacts() -> np.ndarray:
+    """The simulator's own head-contact times [s] from the trial sample's events."""
+    ev = open_input(SAMPLES / "nailing_trial")[names.EVENTS]
+    return ev.t_s[ev.values[:, 0] == ev.attrs["codes"].index("impact")]
+
+
+@pytest.mark.parametrize("sample", NAILING)
+def test_three_blows_found_in_every_format(robot, sample: str) -> None:
+    """Trial, DataLogger and MCAP samples: the three blows within one 5 ms sample of the simulator's contacts."""
+    rep = analyze_trial(open_input(SAMPLES / sample), robot=robot)
+    contacts = simulator_contacts()
+    assert len(rep.impacts) == contacts.size == 3
+    for imp, t_sim in zip(rep.impacts, contacts, strict=True):
+        assert abs(imp.t_contact_s - t_sim) <= rep.thresholds["sample_period_s"]
+        assert imp.peak_force_along_motion_n < 0 and imp.tool_speed_after_mps < 0.2 * imp.tool_speed_before_mps
+        assert imp.zmp_margin_min_m > 0
+
+
+def test_swing_without_nail_has_no_impact_and_differs_from_the_nailing(robot) -> None:
+    """The swing in the air has no impact; aligned on the first blow, its ZMP response differs by > 1 cm."""
+    swing = open_input(SAMPLES / "swing_no_nail" / "swing")
+    assert analyze_trial(swing, robot=robot).impacts == ()
+    rep = analyze_trial(
+        open_input(SAMPLES / "nailing_trial"),
+        robot=robot,
+        no_contact=swing,
+        design=open_input(SAMPLES / "nailing_design"),
+    )
+    assert rep.no_contact is not None and rep.no_contact.max_difference_m > 0.01
+    assert rep.design is not None and abs(rep.design.contact_time_offset_s) <= 0.005
+    assert rep.design.t_contact_designed_s == pytest.approx(rep.impacts[0].t_contact_s, abs=0.005)
