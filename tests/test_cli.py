@@ -100,3 +100,24 @@ def test_non_editable_install_has_parsers_and_blueprints(tmp_path: Path) -> None
     for init in (REPO / "impactlog").rglob("__init__.py"):
         rel = init.relative_to(REPO)
         assert (target / rel).exists(), f"{rel.parent} is missing from the wheel: add it to pyproject packages"
+
+
+SAMPLE_WRL = REPO.parent / "shared" / "data" / "openhrp-samplerobot" / "sample.wrl"
+
+
+@pytest.mark.skipif(not SAMPLE_WRL.exists(), reason="shared data not present")
+def test_robot_export_urdf_loads_in_pinocchio(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`impactlog robot sample.wrl --export-urdf DIR` writes a URDF that Pinocchio loads with 29 joints + root."""
+    import pinocchio as pin
+
+    assert main(["robot", str(SAMPLE_WRL), "--export-urdf", str(tmp_path / "out")]) == 0
+    urdf = tmp_path / "out" / "sample.urdf"
+    assert capsys.readouterr().out.strip() == f"wrote {urdf}"
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    assert model.njoints - 2 == 29  # universe and the free root
+
+
+def test_export_urdf_needs_a_vrml_model(capsys: pytest.CaptureFixture[str]) -> None:
+    """--export-urdf on a URDF or no model is a one-line error."""
+    assert main(["robot", "--export-urdf", "x"]) == 1
+    assert "converts an OpenHRP VRML model (.wrl); found 'None'" in capsys.readouterr().err

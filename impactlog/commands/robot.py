@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from impactlog.errors import ModelError
 from impactlog.robot import RobotModel, load_robot
 
 
@@ -23,6 +24,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("model", nargs="?", default=None, help="URDF or VRML file, or a shipped name (default: tetsu)")
     p.add_argument("--mapping", default=None, help="mapping TOML (default: <model>.toml beside the URDF)")
     p.add_argument("--json", action="store_true", help="print JSON (keys documented in the README)")
+    p.add_argument(
+        "--export-urdf",
+        metavar="DIR",
+        default=None,
+        help="for an OpenHRP VRML model: write DIR/<name>.urdf, its mapping .toml and meshes/",
+    )
     p.set_defaults(func=run)
 
 
@@ -122,7 +129,14 @@ def format_text(d: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the description of ``args.model``."""
+    """Print the description of ``args.model`` (or export a VRML model as URDF)."""
+    if args.export_urdf:
+        if not (args.model and str(args.model).lower().endswith(".wrl")):
+            raise ModelError(f"--export-urdf converts an OpenHRP VRML model (.wrl); found '{args.model}'")
+        from impactlog.robot.vrml import export_urdf
+
+        print(f"wrote {export_urdf(args.model, args.export_urdf)}")
+        return 0
     robot = load_robot(args.model, mapping=args.mapping)
     d = describe(robot)
     print(json.dumps(d, indent=2) if args.json else format_text(d))
