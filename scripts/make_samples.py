@@ -51,23 +51,41 @@ OPTIONS = {"settle_s": 0.5, "return_s": 0.3, "tail_s": 0.2}
 
 @dataclass(frozen=True)
 class Sample:
-    """One sample folder: its name, the command line that makes the same data, and what it holds."""
+    """One sample folder: its name, the command line that makes the same data, what it holds, and whether
+    it is simulated (else designed)."""
 
     folder: str
     title: str
     command: str
     what: str
+    simulated: bool = True
+
+
+SIMULATED = (
+    "**Simulated data**, not a robot experiment: made by `scripts/make_samples.py` with impactlog's MuJoCo "
+    "closed-loop simulation (MuJoCo {mujoco}, 1 kHz physics, joint PD servos of the hrpsys class, a balsa-like "
+    "nail model) of the shipped HRP-2-class humanoid *tetsu*, whose masses and inertias are documented "
+    "approximations. Sensor noise is added from a fixed seed; the force/torque and IMU samples are means over "
+    "each 5 ms period."
+)
+DESIGNED = (
+    "**Designed data**, not a robot experiment: made by `scripts/make_samples.py` with impactlog's designer "
+    "(`impactlog.design`: whole-body IK and the velocity-domain impact profile) from `examples/nailing.toml`, "
+    "for the shipped HRP-2-class humanoid *tetsu*. It is the reference motion that the simulated samples play."
+)
 
 
 SAMPLES = (
     Sample(
         "nailing_pattern",
         "Nailing task: the designed motion as hrpsys SequencePlayer pattern files",
-        "impactlog design examples/nailing.toml ... (pattern files written by impactlog.parsers, format hrpsys-seq)",
+        "impactlog design examples/nailing.toml -o nailing_pattern --outputs hrpsys-seq --headless   "
+        "(the script writes only .pos .waist .zmp)",
         "`nailing.pos` (time + 30 joint angles [rad], tetsu's joint order = HRP-2's ids 0-29), `nailing.waist` "
         "(time x y z roll pitch yaw of the base link in the world [m, rad]) and `nailing.zmp` (the designed ZMP "
         "in the base-link frame [m]), 200 Hz. Load with hrpsys `seq.loadPattern('nailing', 3.0)` or "
         "`impactlog.parsers.read('nailing.pos')`. Designed, not measured: this is the reference motion.",
+        simulated=False,
     ),
     Sample(
         "nailing_datalogger",
@@ -108,6 +126,7 @@ SAMPLES = (
         "into the store (`q`, `base`, `zmp_ref`, role `designed`) with its `impact` event: the ghost that "
         "`impactlog demo` draws beside the simulated robot. Its times are shifted so that the designed impact "
         "start falls on the first simulated blow (the simulation starts in the raised posture, after the approach).",
+        simulated=False,
     ),
     Sample(
         "swing_no_nail",
@@ -131,11 +150,7 @@ def _readme(sample: Sample, folder: Path, extra: str) -> str:
     lines = [
         f"# {sample.title}",
         "",
-        "**Simulated data**, not a robot experiment: made by `scripts/make_samples.py` with impactlog's MuJoCo "
-        f"closed-loop simulation (MuJoCo {mujoco.__version__}, 1 kHz physics, joint PD servos of the hrpsys class, "
-        "a balsa-like nail model) of the shipped HRP-2-class humanoid *tetsu*, whose masses and inertias are "
-        "documented approximations. Sensor noise is added from a fixed seed; the force/torque and IMU samples are "
-        "means over each 5 ms period.",
+        (SIMULATED.format(mujoco=mujoco.__version__) if sample.simulated else DESIGNED),
         "",
         "## What it holds",
         "",
@@ -157,7 +172,8 @@ def _readme(sample: Sample, folder: Path, extra: str) -> str:
         "",
         "## Files (SHA-256)",
         "",
-        "`tests/test_samples.py` regenerates every sample and checks that it is byte for byte what is committed.",
+        "`tests/test_samples.py` re-simulates the committed pattern and checks that every file is byte for byte "
+        "what is committed, and designs the task again and checks the pattern (values within 1e-6).",
         "",
         "| file | bytes | sha256 |",
         "|---|---|---|",

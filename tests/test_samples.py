@@ -35,12 +35,13 @@ def _files(folder: Path) -> list[Path]:
 
 
 def test_every_sample_folder_is_there_with_a_readme() -> None:
-    """Each sample folder exists, says it is simulated, and the whole set stays small (< 8 MB)."""
+    """Each sample folder exists, says it is simulated (or designed), and the whole set stays small (< 8 MB)."""
     total = 0
     for name in FOLDERS:
         folder = SAMPLES / name
         readme = (folder / "README.md").read_text(encoding="utf-8")
-        assert "**Simulated data**" in readme
+        assert ("**Simulated data**" in readme) != ("**Designed data**" in readme)
+        assert "not a robot experiment" in readme
         assert "scripts/make_samples.py" in readme
         total += sum(p.stat().st_size for p in _files(folder))
     assert total < 8_000_000
