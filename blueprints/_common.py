@@ -46,9 +46,11 @@ def side_eye(distance: float = 2.9, height: float = 1.35) -> rrb.EyeControls3D:
     )
 
 
-def top_eye(height: float = 1.6) -> rrb.EyeControls3D:
-    """Camera above the feet looking down, x (forward) up in the picture."""
-    return rrb.EyeControls3D(position=[0.02, 0.0, height], look_target=[0.02, 0.0, 0.0], eye_up=[1.0, 0.0, 0.0])
+def top_eye(height: float = 1.2) -> rrb.EyeControls3D:
+    """Camera above the feet looking down, x (forward) up in the picture, following the GCoM."""
+    return rrb.EyeControls3D(
+        position=[0.0, 0.0, height], look_target=[0.001, 0.0, 0.0], eye_up=[1.0, 0.0, 0.0], tracking_entity=E.GCOM
+    )
 
 
 def wrench_contents(group: str, sensors: Sequence[str] = FORCE_SENSORS) -> list[str]:

@@ -26,9 +26,14 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
         eye_controls=C.side_eye(),
     )
     plots = rrb.Vertical(
-        rrb.TimeSeriesView(name="joint tracking error: designed - measured [rad]", origin=E.JOINTS_ERROR),
+        rrb.TimeSeriesView(
+            name="joint tracking error: designed - measured [rad]",
+            origin=E.JOINTS_ERROR,
+            plot_legend=rrb.PlotLegend(visible=False),
+        ),
         rrb.TimeSeriesView(
             name="joints: designed vs measured [rad]",
+            plot_legend=rrb.PlotLegend(visible=False),
             origin=E.JOINT_PLOTS,
             contents=[f"+ {E.JOINTS_DESIGNED}", f"+ {E.JOINTS_MEASURED}"],
         ),

@@ -29,7 +29,11 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
     )
     plots = rrb.Vertical(
         rrb.TimeSeriesView(name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN),
-        rrb.TimeSeriesView(name="joint velocity / limit (|x| > 1 is over the limit)", origin=E.JOINT_VELOCITY),
+        rrb.TimeSeriesView(
+            name="joint velocity / limit (|x| > 1 is over the limit)",
+            origin=E.JOINT_VELOCITY,
+            plot_legend=rrb.PlotLegend(visible=False),
+        ),
         rrb.TimeSeriesView(name="tool speed [m/s]", origin=E.TOOL_SPEED),
         C.events_view(),
         row_shares=[3, 3, 2, 1],
