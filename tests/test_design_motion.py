@@ -331,3 +331,14 @@ def test_unreachable_posture_fails_with_the_residual():
     assert msg.startswith("IK failed for posture 'contact' after ")
     assert "target 'hand' (frame LARM_JOINT5) at position (1.5000, 0.2500, 1.0000) m and rpy" in msg
     assert "joints at their limits: " in msg
+
+
+def test_nailing_head_stays_in_front_of_the_wall(nailing):
+    """Before impact the head never passes the nail's plane (x = 0.53 m) and it moves forward all along the swing."""
+    tr = nailing.trial
+    i = int(round(nailing.impact_time_s * nailing.task.rate_hz))
+    i0 = int(round(tr.meta["impact_start_s"] * nailing.task.rate_hz))
+    x = tr[TOOL_POSE].values[:, 0]
+    assert x[:i].max() < 0.53
+    assert np.all(np.diff(x[i0 + 1 : i + 1]) > 0)
+    assert np.abs(tr[TOOL_VELOCITY].values[i, 2]) < 1e-3  # arriving level, not from above or below
