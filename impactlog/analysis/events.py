@@ -67,11 +67,11 @@ def swing_phases(
         lo = windows[k - 1].i_end + 1 if k else 0
         hi = windows[k + 1].i_start - 1 if k + 1 < len(windows) else t.size - 1
         before = v[lo : w.i_start][::-1]  # backwards in time from contact
-        k = _first_rest(before, rest_fraction)
-        start = t[w.i_start - 1 - k] if k is not None else t[lo]
+        r0 = _first_rest(before, rest_fraction)
+        start = t[w.i_start - 1 - r0] if r0 is not None else t[lo]
         after = v[w.i_end + 1 : hi + 1]
-        k = _first_rest(after, rest_fraction)
-        end = t[w.i_end + 1 + k] if k is not None else t[hi]
+        r1 = _first_rest(after, rest_fraction)
+        end = t[w.i_end + 1 + r1] if r1 is not None else t[hi]
         out.append((float(start), float(end)))
     return out
 

@@ -141,7 +141,7 @@ def analyze_arrays(
                     direction = seg.mean(axis=0)
         fm = force_metrics(t, det.residual, w, direction=direction)
         zm = None
-        poly_k = polygon
+        poly_k: np.ndarray | None = None if isinstance(polygon, PolygonAt) else polygon
         if isinstance(polygon, PolygonAt):  # the robot's feet at this contact
             try:
                 poly_k = polygon(w.i_start)
@@ -397,7 +397,7 @@ def trial_arrays(
                 )
     zmp, poly, zmp_src, znotes = _zmp(trial, t_ns, robot)
     notes += znotes
-    if vel is not None and frame != "world":
+    if vel is not None and vel_after is not None and frame != "world":
         return TrialArrays(
             t,
             f,
@@ -431,7 +431,7 @@ class PolygonAt:
 
 def _zmp(
     trial: Trial, t_ns: np.ndarray, robot: RobotModel | None
-) -> tuple[np.ndarray | None, np.ndarray | PolygonAt | None, str, list[str]]:
+) -> tuple[np.ndarray | None, PolygonAt | None, str, list[str]]:
     """ZMP (n, 2) on ``t_ns``, the support polygon, where it came from, and notes."""
     notes: list[str] = []
     q = trial.get(names.Q)
@@ -459,7 +459,7 @@ def _zmp(
                 None if wrenches is None else {s: v[i : i + 1] for s, v in wrenches.items()},
             )
 
-        poly: np.ndarray | PolygonAt | None = None
+        poly: PolygonAt | None = None
         try:
             polygon_at(0)  # fails early (no soles, no foot loaded) with the reason
             poly = PolygonAt(polygon_at)
