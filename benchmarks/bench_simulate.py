@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from impactlog.robot import load_robot
-from impactlog.simulate import NailScene, SimulationOptions, build_model, simple_blow, simulate
+from impactlog.simulate import NailScene, SimulationOptions, build_model, load_motion, simple_blow, simulate
 
 
 def main() -> None:
@@ -29,8 +30,10 @@ def main() -> None:
     t0 = time.perf_counter()
     sim = build_model(robot, scene, timestep_s=0.001)
     t_build = time.perf_counter() - t0
-    print(f"model: nq {sim.model.nq}, nv {sim.model.nv}, nu {sim.model.nu}, ngeom {sim.model.ngeom}, "
-          f"nsensordata {sim.model.nsensordata}; built in {t_build * 1e3:.0f} ms")
+    print(
+        f"model: nq {sim.model.nq}, nv {sim.model.nv}, nu {sim.model.nu}, ngeom {sim.model.ngeom}, "
+        f"nsensordata {sim.model.nsensordata}; built in {t_build * 1e3:.0f} ms"
+    )
 
     q = robot.half_sitting()
     from impactlog.kinematics import base_from_feet
@@ -53,13 +56,27 @@ def main() -> None:
     ev = trial["events"]
     n_imp = int(np.sum(ev.column("code") == 1))
     depth = float(trial["nail_depth"].values[-1, 0])
-    print(f"simulate(): {args.blows} blows, {sim_s:.2f} simulated s (1 kHz physics, 200 Hz recording) in "
-          f"{wall:.3f} s wall (median of 3) = {sim_s / wall:.1f}x real time; {n_imp} impacts, "
-          f"nail driven {depth * 1e3:.2f} mm")
+    print(
+        f"simulate(): {args.blows} blows, {sim_s:.2f} simulated s (1 kHz physics, 200 Hz recording) in "
+        f"{wall:.3f} s wall (median of 3) = {sim_s / wall:.1f}x real time; {n_imp} impacts, "
+        f"nail driven {depth * 1e3:.2f} mm"
+    )
     t0 = time.perf_counter()
     simulate(robot, blow.motion, scene=scene, options=opts)
     full = time.perf_counter() - t0
     print(f"simulate() including the model build: {full:.3f} s = {sim_s / full:.1f}x real time")
+
+    task = Path(__file__).resolve().parents[1] / "examples" / "nailing.toml"
+    if task.is_file():
+        inp = load_motion(task, robot=robot)
+        t0 = time.perf_counter()
+        trial = simulate(robot, inp.motion, scene=inp.scene, options=opts)
+        wall = time.perf_counter() - t0
+        sim_s = trial.duration_s + 0.2
+        print(
+            f"designed task examples/nailing.toml, {args.blows} blows: {sim_s:.2f} simulated s in {wall:.3f} s "
+            f"wall (model build included) = {sim_s / wall:.1f}x real time"
+        )
 
 
 if __name__ == "__main__":
