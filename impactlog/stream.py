@@ -752,6 +752,13 @@ def _stream_wrenches(
     robot, rec = ctx.robot, ctx.rec
     sensors = [s for s in robot.sensors.values() if s.kind == "force"]
     shown = []
+    # the sensor frames on the scene clock, in one pass over the tree (F/T ports share q's clock)
+    on_scene = {
+        s.frame
+        for s in sensors
+        if (g := trial.get(names.wrench(s.name))) is not None and _same_scene_clock(g.t_ns, m.t_ns, scene_rate_hz)
+    }
+    poses = kinematics.link_poses(robot, m.q, m.base, links=sorted(on_scene)) if on_scene else {}
     for s in sensors:
         sig = trial.get(names.wrench(s.name))
         if sig is None:
@@ -759,8 +766,11 @@ def _stream_wrenches(
         w_full = sig.select(names.WRENCH_COLUMNS).values
         k = scene_step(sig.t_ns, scene_rate_hz)
         t_scene, w = sig.t_ns[::k], w_full[::k]
-        q, base = _on_clock(m, t_scene)
-        pose = kinematics.frame_pose(robot, s.frame, q, base)  # (n, 4, 4) world
+        if s.frame in poses:
+            pose = poses[s.frame]
+        else:
+            q, base = _on_clock(m, t_scene)
+            pose = kinematics.frame_pose(robot, s.frame, q, base)  # (n, 4, 4) world
         rot, pos = pose[:, :3, :3], np.ascontiguousarray(pose[:, :3, 3])
         f_world = np.einsum("nij,nj->ni", rot, w[:, :3])
         t_world = np.einsum("nij,nj->ni", rot, w[:, 3:])
@@ -854,6 +864,12 @@ def _stream_wrenches(
     missing = [s.name for s in sensors if s.name not in shown]
     if missing:
         ctx.notes.append(f"no wrench signal for sensor(s) {', '.join(missing)}: no arrows there")
+
+
+def _same_scene_clock(t_ns: np.ndarray, scene_t_ns: np.ndarray, scene_rate_hz: float | None) -> bool:
+    """True when a signal sampled at ``t_ns`` lands exactly on the scene samples ``scene_t_ns``."""
+    sub = t_ns[:: scene_step(t_ns, scene_rate_hz)]
+    return sub.shape == scene_t_ns.shape and np.array_equal(sub, scene_t_ns)
 
 
 def _foot_sensor_names(robot: RobotModel) -> set[str]:
