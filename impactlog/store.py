@@ -409,6 +409,9 @@ class Trial:
             raise StoreError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
         dest.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private (0700); a trial is an ordinary directory
         try:
             entries = []
             used: set[str] = set()

@@ -272,3 +272,13 @@ def test_signal_is_immutable_and_contiguous() -> None:
     assert strided.values.flags["C_CONTIGUOUS"]
     with pytest.raises(AttributeError):
         sig.name = "y"  # type: ignore[misc]
+
+
+def test_saved_directory_has_ordinary_permissions(tmp_path: Path) -> None:
+    """The atomic temporary directory does not leave the trial private (mkdtemp's 0700)."""
+    import os
+
+    out = Trial({"q": make_signal()}).save(tmp_path / "t")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o777 & ~umask
