@@ -53,6 +53,8 @@ GHOST_RGBA = (90, 160, 255, 90)
 """Colour of the designed robot (alpha 90/255)."""
 SCENE_RATE_HZ = 250.0
 """Default highest rate of the 3-D scene [Hz] (1 kHz logs are shown at every 4th sample)."""
+PROGRESS_ROWS = 100_000
+"""Trials longer than this many samples show a progress bar while streaming."""
 CHUNK_ROWS = 10_000
 """Rows per ``send_columns`` block: the viewer loads chunks on demand, so moderate chunks open fast."""
 MOTION_THRESHOLD_RAD = 0.005
@@ -127,6 +129,13 @@ class _Ctx:
     notes: list[str] = field(default_factory=list)
     joint_tf: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     """(id of a motion, joint) -> (translations, quaternions): computed once for the robot copies."""
+    bar: Any = None
+
+    def step(self, done: str) -> None:
+        """Advance the progress bar (long trials) past the stage ``done``."""
+        if self.bar is not None:
+            self.bar.set_postfix_str(done, refresh=False)
+            self.bar.update()
 
     def send(self, path: str, t_ns: np.ndarray, build: Callable[..., Iterable[Any]], **arrays: Any) -> None:
         """``send_columns`` in blocks: ``build(**block)`` makes the columns of one block of rows."""
@@ -177,6 +186,7 @@ def stream_trials(
     torque_model: bool = True,
     scene_rate_hz: float | None = SCENE_RATE_HZ,
     chunk_rows: int = CHUNK_ROWS,
+    progress: bool | None = None,
 ) -> StreamSummary:
     """Send a measured (or simulated) trial and/or a designed one to ``recording``.
 
@@ -196,6 +206,8 @@ def stream_trials(
             k-th sample (exact samples). The logged signals are plotted at their full rate.
             None: every sample.
         chunk_rows: rows per ``send_columns`` block.
+        progress: show a progress bar over the stages on stderr; None: for trials of more than
+            ``PROGRESS_ROWS`` samples.
 
     Returns:
         A summary of the entities written (paths, row counts, alignment offset, notes).
@@ -216,6 +228,14 @@ def stream_trials(
         robot = load_robot(primary.robot or "tetsu")
     ctx = _Ctx(recording, robot, primary.start_ns, int(chunk_rows))
 
+    if progress or (
+        progress is None
+        and max(t[names.Q_REF if names.Q not in t else names.Q].rows for t in (measured, designed) if t is not None)
+        > PROGRESS_ROWS
+    ):
+        from tqdm import tqdm
+
+        ctx.bar = tqdm(total=8 if measured is not None else 2, desc="rrd", unit="stage", leave=False)
     recording.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     offset_ns: int | None = None
     robots: dict[str, RobotEntities] = {}
@@ -229,12 +249,16 @@ def stream_trials(
             designed = designed.shifted(offset_ns)
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
         m, ms = _motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
+        ctx.step("joints")
         robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, ms, None)
+        ctx.step("robot")
         if torque_model:
             robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None)
         ctx.joint_tf.clear()
         _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
+        ctx.step("wrenches")
         _stream_floor(ctx, measured, ms)
+        ctx.step("floor")
         d = None
         ghost = (int(ghost_rgba[0]), int(ghost_rgba[1]), int(ghost_rgba[2]), int(ghost_rgba[3]))
         if designed is not None:
@@ -246,21 +270,29 @@ def stream_trials(
             d, ds = _motion(ctx, measured, "commanded", signal=names.Q_REF, scene_rate_hz=scene_rate_hz)
             robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, ghost)
             ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
+        ctx.step("ghost")
         _stream_joints(ctx, m, d)
+        ctx.step("joint plots")
         _stream_tool(ctx, ms)
+        ctx.step("tool")
         _stream_events(ctx, measured, ms)
         _stream_other(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
+        ctx.step("signals")
     else:
         assert designed is not None
         d, ds = _motion(ctx, designed, "designed", signal=_joint_signal(designed), scene_rate_hz=scene_rate_hz)
         robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, None)  # alone: drawn solid
         _stream_floor(ctx, designed, ds)
+        ctx.step("floor")
         _stream_joints(ctx, None, d)
         _stream_tool(ctx, ds)
         _stream_velocity_limits(ctx, d)
         _stream_events(ctx, designed, ds)
         _stream_other(ctx, designed)
+        ctx.step("signals")
     _log_notes(ctx, measured, designed, force_scale, torque_scale)
+    if ctx.bar is not None:
+        ctx.bar.close()
     return StreamSummary(
         robots=robots,
         entities=dict(ctx.entities),
