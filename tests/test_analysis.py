@@ -410,7 +410,8 @@ def test_detection_property_one_pulse_anywhere(
     assert abs(imp.t_end_s - (t0 + dur)) <= 2 * dt + 0.05 * dur
     sampled_peak = float(np.max(half_sine(t, t0, dur, peak)))  # what the samples can show
     assert imp.peak_force_n == pytest.approx(sampled_peak, rel=0.05, abs=4 * noise + 1e-9)
-    assert imp.impulse_ns == pytest.approx(2 * peak * dur / np.pi, rel=0.1, abs=3 * noise * dur + dt * 0.05 * peak)
+    sampled_impulse = float(np.trapezoid(half_sine(t, t0, dur, peak), t))  # likewise for the integral
+    assert imp.impulse_ns == pytest.approx(sampled_impulse, rel=0.1, abs=3 * noise * dur + dt * 0.05 * peak)
 
 
 def joint_trial(t: np.ndarray, q: np.ndarray, force: np.ndarray | None, role: str = names.ROLE_MEASURED) -> Trial:
@@ -479,3 +480,15 @@ def test_alignment_takes_the_first_of_repeated_blows() -> None:
         for j in range(2):
             qm[m, j] = np.interp(tm[m] - start, td, qd[:, j])
     assert align_offset_s(tm, qm, td, qd) == pytest.approx(0.3, abs=0.003)
+
+
+def test_zmp_delay_of_a_kink_in_a_moving_zmp() -> None:
+    """A ZMP moving with the swing that stops 20 ms after the force peak, then sways back: delay 20 ms (±5)."""
+    t = clock(1.5)
+    t0, dur = 0.7, 0.02
+    t_kink = t0 + dur / 2 + 0.02
+    x = np.where(t < t_kink, 0.8 * (t - t_kink), 0.0)  # 0.8 m/s forward, then at rest
+    x -= np.clip(t - (t_kink + 0.1), 0.0, 0.1) * 1.5  # a stronger sway back 0.1 s later
+    z = np.c_[0.05 + x, np.zeros(t.size)]
+    rep = analyze_arrays(t, wrist_force(t, [(t0, dur, 150.0, (-1, 0, 0))], bump=0.0), zmp_xy=z)
+    assert rep.impacts[0].zmp_delay_s == pytest.approx(0.02, abs=0.005)

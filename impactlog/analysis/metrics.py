@@ -167,6 +167,10 @@ def _mean_xy(z: np.ndarray) -> tuple[float, float]:
     return (float(m[0]), float(m[1]))
 
 
+TREND_S = 0.02  # the ZMP's velocity just before contact, removed as the swing's own trend [s]
+EARLY_FRACTION = 0.3  # the delay is the first correlation peak reaching this fraction of the largest
+
+
 def zmp_delay(
     t_s: np.ndarray,
     force: np.ndarray,
@@ -174,17 +178,22 @@ def zmp_delay(
     window: ContactWindow,
     *,
     max_lag_s: float = 0.3,
-    max_lead_s: float = 0.05,
     pre_s: float = 0.1,
 ) -> float | None:
     """Delay [s] from the force peak to the ZMP's deflection, by cross-correlation.
 
-    The force magnitude over the contact (zero outside) is cross-correlated with the rate of change
-    of the ZMP along the direction of its largest excursion (the deflection moves the ZMP fastest
-    where the force acts, so a delayed step and a delayed pulse both peak at their delay). The lag
-    with the largest correlation, refined by a parabola through its neighbours, is returned: for a
-    sharp deflection at ``t_zmp`` the correlation is the force pulse itself, largest at
-    ``t_zmp - t_peak``.
+    The ZMP's own motion of the swing is removed first: its velocity over the last 20 ms before
+    contact is extrapolated as a straight line, and the deflection is the departure from it. The
+    force magnitude over the contact (zero outside) is cross-correlated with the rate of change of
+    that deflection along its main direction: the deflection moves fastest where the force acts, so a
+    delayed step of the ZMP correlates best at its delay (the correlation is then the force pulse
+    itself, centred on ``t_zmp - t_peak``). Lags run from contact start (the ZMP cannot answer
+    before the contact) to ``max_lag_s``; the delay is the first local maximum of the correlation
+    that reaches 30 % of the largest (a later, larger one is the swing-back or the robot's sway; a kink,
+    where the ZMP stops following its trend, correlates about equally from its onset on), refined
+    by a parabola through its neighbours. When the correlation does not fall after that peak (a
+    kink: the ZMP leaves its trend and stays off it, so the correlation is a ramp to a plateau), the
+    delay is the middle of the ramp, where the correlation reaches half the plateau.
 
     Args:
         t_s: (n,) times [s], uniform.
@@ -192,8 +201,7 @@ def zmp_delay(
         zmp_xy: (n, 2) ZMP [m] (NaN where unknown).
         window: the impact.
         max_lag_s: longest delay searched [s].
-        max_lead_s: largest negative delay searched (the ZMP may start moving at contact, before the peak) [s].
-        pre_s: window before contact [s] that gives the ZMP's rest value.
+        pre_s: window before contact [s] that must hold ZMP samples.
 
     Returns:
         The delay [s], or None when the ZMP is flat or unknown around the impact.
@@ -208,42 +216,62 @@ def zmp_delay(
     post = _span(t, window.t_contact_s, window.t_end_s + max_lag_s + 2 * (window.t_end_s - window.t_contact_s))
     if pre.stop - pre.start < 2 or post.stop - post.start < 5:
         return None
-    z0 = np.nanmean(z[pre], axis=0)
-    dz = z[post] - z0
-    if not np.isfinite(dz).all() or not np.isfinite(z0).all():
+    lo, hi = max(pre.start, 0), min(post.stop, len(t))
+    zz = z[lo:hi]
+    if not np.isfinite(zz).all():
         return None
-    k = int(np.argmax(np.linalg.norm(dz, axis=1)))
-    u = dz[k] / (np.linalg.norm(dz[k]) or 1.0)
-    if not np.linalg.norm(dz[k]) > 0:
-        return None
-    lo = max(pre.start, 0)
-    hi = min(post.stop, len(t))
-    proj = (z[lo:hi] - z0) @ u
     rw = max(5, int(round(0.01 / dt)) | 1)
-    if rw > proj.size:
+    if rw > zz.shape[0]:
         return None
-    rate = savgol_filter(proj, rw, 2, deriv=1, delta=dt, mode="interp")
+    vel = savgol_filter(zz, rw, 2, deriv=1, delta=dt, axis=0, mode="interp")  # (m, 2) ZMP velocity
+    tr = _span(t, window.t_contact_s - TREND_S, window.t_contact_s - 0.5 * dt)
+    trs = slice(max(tr.start - lo, 0), max(tr.stop - lo, 1))
+    v0 = vel[trs].mean(axis=0)
+    tc = t[window.i_start]
+    z_c = zz[max(window.i_start - 1 - lo, 0)]
+    trend = z_c + np.outer(t[lo:hi] - tc, v0)
+    dev = np.where((t[lo:hi] >= tc)[:, None], zz - trend, 0.0)  # departure from the swing's own motion
+    k = int(np.argmax(np.linalg.norm(dev, axis=1)))
+    nrm = float(np.linalg.norm(dev[k]))
+    if not nrm > 0:
+        return None
+    u = dev[k] / nrm
+    rate = (vel - v0) @ u
+    rate[t[lo:hi] < tc - 0.5 * dt] = 0.0
     pulse = np.zeros(hi - lo)
     i0, i1 = window.i_start - lo, window.i_end - lo
     pulse[max(i0, 0) : i1 + 1] = mag
     if not pulse.any():
         return None
-    # correlation c[L] = sum_t pulse[t] * rate[t + L], for L in [-lead, lag] samples
-    lags = np.arange(-int(round(max_lead_s / dt)), int(round(max_lag_s / dt)) + 1)
+    # correlation c[L] = sum_t pulse[t] * rate[t + L], for L from contact start to max_lag samples
+    lead = int(np.ceil((window.t_peak_s - window.t_contact_s) / dt)) + 1
+    lags = np.arange(-lead, int(round(max_lag_s / dt)) + 1)
     idx = np.flatnonzero(pulse)
     tt = idx[None, :] + lags[:, None]
     ok = (tt >= 0) & (tt < rate.size)
     vals = np.where(ok, rate[np.clip(tt, 0, rate.size - 1)], 0.0)
     c = vals @ pulse[idx]
-    j = int(np.argmax(c))
-    if not c[j] > 0:
+    if not c.max() > 0:
         return None
+    # the first local maximum that reaches EARLY_FRACTION of the largest one (a later, larger one is the
+    # swing-back or the robot's sway, not the answer to the impact)
+    padded = np.concatenate([[-np.inf], c, [-np.inf]])
+    is_max = (c >= padded[:-2]) & (c >= padded[2:]) & (c >= EARLY_FRACTION * c.max())
+    j = int(np.flatnonzero(is_max)[0])
+    # a kink (the ZMP leaves its trend and stays off it) makes the correlation a ramp to a plateau,
+    # not a peak: its delay is the middle of the ramp, where the correlation reaches half the plateau
+    width = (window.i_end - window.i_start + 1) + rw
+    if j + 2 * width < c.size and bool(np.all(c[j : j + 2 * width] >= 0.8 * c[j])):
+        below = np.flatnonzero(c[: j + 1] < 0.5 * c[j])
+        if below.size:
+            b = int(below[-1])
+            frac = (0.5 * c[j] - c[b]) / (c[b + 1] - c[b])
+            return float((lags[b] + frac) * dt)
     shift = 0.0
     if 0 < j < c.size - 1:
         denom = c[j - 1] - 2 * c[j] + c[j + 1]
         if denom < 0:
             shift = 0.5 * (c[j - 1] - c[j + 1]) / denom
-    # c[L] = pulse[t_zmp - L] for a sharp ZMP deflection at t_zmp: the best lag is from the peak
     return float((lags[j] + shift) * dt)
 
 

@@ -20,13 +20,18 @@ def _pyplot():  # noqa: ANN202 - matplotlib.pyplot module
     return plt
 
 
+def _mm(v: float | None) -> str:
+    return "-" if v is None or not np.isfinite(v) else f"{v * 1e3:.1f} mm"
+
+
 def write_plots(
     report: ImpactReport, arrays: TrialArrays, out_dir: str | Path, *, around_s: float = 0.15
 ) -> list[Path]:
     """Write the report's PNGs into ``out_dir``; returns their paths.
 
     Files: ``impact_<k>_force.png`` (force components and magnitude around impact k, contact / peak /
-    end marked), ``zmp.png`` (ZMP path in the plane with the support polygon, impacts marked) when the
+    end marked), ``zmp.png`` (ZMP path in the plane with the support polygon, impacts marked) and
+    ``impact_<k>_zmp.png`` (ZMP over time around impact k, force peak and ZMP deflection marked) when the
     ZMP is known, ``speed.png`` (tool speed over the log, impacts marked) when the speed is known,
     ``overview.png`` (force magnitude over the whole log).
 
@@ -106,6 +111,32 @@ def write_plots(
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
 
+        # the ZMP around each impact over time, with the force peak and the delay found
+        for imp in report.impacts:
+            sel = (t >= imp.t_contact_s - around_s) & (t <= imp.t_end_s + 2 * around_s)
+            fig, ax = plt.subplots(figsize=(7, 3.2))
+            ax.plot(t[sel], z[sel, 0] * 1e3, lw=1, label="ZMP x")
+            ax.plot(t[sel], z[sel, 1] * 1e3, lw=1, label="ZMP y")
+            ax.axvline(imp.t_peak_s, color="tab:red", ls="--", lw=0.8, label="force peak")
+            if imp.zmp_delay_s is not None:
+                ax.axvline(
+                    imp.t_peak_s + imp.zmp_delay_s,
+                    color="tab:purple",
+                    ls=":",
+                    lw=1.0,
+                    label=f"ZMP deflection ({imp.zmp_delay_s * 1e3:+.0f} ms)",
+                )
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel("ZMP [mm]")
+            ax.set_title(
+                f"impact {imp.index}: ZMP, margin {_mm(imp.zmp_margin_min_m)}, excursion {_mm(imp.zmp_excursion_m)}"
+            )
+            ax.legend(fontsize=7)
+            fig.tight_layout()
+            paths.append(out / f"impact_{imp.index}_zmp.png")
+            fig.savefig(paths[-1], dpi=110)
+            plt.close(fig)
+
     if arrays.tool_velocity is not None:
         v = arrays.tool_velocity
         speed = np.linalg.norm(v.reshape(len(t), -1), axis=1)
@@ -121,6 +152,9 @@ def write_plots(
             )
         for imp in report.impacts:
             ax.axvspan(imp.t_contact_s, imp.t_end_s, color="tab:red", alpha=0.3)
+        d = report.design
+        if d is not None and d.t_contact_designed_s is not None and d.tool_speed_designed_mps is not None:
+            ax.plot([d.t_contact_designed_s], [d.tool_speed_designed_mps], "k*", ms=9, label="designed at contact")
         ax.set_xlabel("time [s]")
         ax.set_ylabel("speed [m/s]")
         ax.set_title(f"tool speed ({report.tool or 'tool'})")
