@@ -207,3 +207,19 @@ def test_zmp_with_and_without_collision(robot) -> None:
     assert z.excursion_without_m == pytest.approx(0.01, abs=1e-6)
     assert z.max_difference_m == pytest.approx(0.04, abs=1e-6)
     assert z.t_contact_without_s == pytest.approx(z.t_contact_with_s, abs=0.002)
+
+
+def test_unknown_tool_or_foreign_joints_are_clear_errors(robot) -> None:
+    """--tool with a name the robot lacks, and joints of another robot: errors naming what is valid."""
+    from impactlog.errors import AnalysisError
+
+    trial, _ = measured_trial(robot, with_dq=False)
+    with pytest.raises(AnalysisError, match="robot 'tetsu' has no tool 'hamer'; it has: hammer"):
+        analyze_trial(trial, robot=robot, tool="hamer")
+    q = trial[names.Q]
+    foreign = Signal.canonical(names.Q, q.t_ns, q.values[:, :2], ("WAIST_Y", "NECK_P"))
+    sigs = {**trial.signals, names.Q: foreign}
+    with pytest.raises(
+        AnalysisError, match=r"signal 'q' does not match robot 'tetsu' \(unknown joint 'WAIST_Y'.*--no-robot"
+    ):
+        analyze_trial(Trial(signals=sigs), robot=robot)

@@ -365,6 +365,8 @@ def trial_arrays(
             dqf = np.gradient(qf, t, axis=0)
             speed_src = f"jacobian x differentiated q (low-pass {p.dq_cutoff_hz:g} Hz)"
         tools = robot.tools
+        if tool is not None and tool not in tools:
+            raise AnalysisError(f"robot '{robot.name}' has no tool '{tool}'; it has: {', '.join(tools) or '(none)'}")
         tname = tool or (next(iter(tools)) if tools else None)
         if tname is None or tname not in tools:
             notes.append(
