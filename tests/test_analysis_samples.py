@@ -40,6 +40,8 @@ def test_three_blows_found_in_every_format(robot, sample: str) -> None:
         assert abs(imp.t_contact_s - t_sim) <= rep.thresholds["sample_period_s"]
         assert imp.peak_force_along_motion_n < 0 and imp.tool_speed_after_mps < 0.2 * imp.tool_speed_before_mps
         assert imp.zmp_margin_min_m > 0
+        # the swing starts ~0.5 s before contact; the swing-back (about 1 s of motion) ends well after it
+        assert 0.3 < imp.t_contact_s - imp.swing_start_s < 0.7 and imp.swing_back_end_s - imp.t_end_s > 0.6
 
 
 def test_swing_without_nail_has_no_impact_and_differs_from_the_nailing(robot) -> None:

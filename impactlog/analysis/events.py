@@ -26,14 +26,16 @@ from impactlog.store import Signal
 EVENT_CODES = ("swing", "contact", "impact", "swing_back")
 EVENT_UNITS = {"swing": "m/s", "contact": "N s", "impact": "N", "swing_back": "m/s"}
 SWING, CONTACT, IMPACT, SWING_BACK = range(4)
+SWING_BACK_MIN = 0.1  # a swing-back moves the tool at least this fraction of the swing's speed
 
 
-def _first_rest(v: np.ndarray, fraction: float) -> int | None:
-    """First index where ``v`` falls below ``fraction`` of its running maximum (None: never)."""
+def _first_rest(v: np.ndarray, fraction: float, min_peak: float = 0.0) -> int | None:
+    """First index where ``v`` falls below ``fraction`` of its running maximum, once that maximum
+    has reached ``min_peak`` (None: never)."""
     if not v.size:
         return None
     rm = np.maximum.accumulate(v)
-    hit = np.flatnonzero((v < fraction * rm) & (rm > 0))
+    hit = np.flatnonzero((v < fraction * rm) & (rm > 0) & (rm >= min_peak))
     return int(hit[0]) if hit.size else None
 
 
@@ -42,6 +44,7 @@ def swing_phases(
     speed: np.ndarray,
     windows: Sequence[ContactWindow],
     *,
+    speed_after: np.ndarray | None = None,
     rest_fraction: float = 0.1,
 ) -> list[tuple[float, float]]:
     """Start of the swing before, and end of the swing-back after, each impact [s].
@@ -49,12 +52,15 @@ def swing_phases(
     Going back in time from contact, the swing starts where the tool speed first falls below
     ``rest_fraction`` of the largest speed met so far (the swing's speed); going forward from the
     end of contact, the swing-back ends where the speed first falls below ``rest_fraction`` of the
-    largest speed since the contact. Both stop at the neighbouring impacts and at the ends of the log.
+    largest speed since the contact, once that has reached a tenth of the swing's speed (a tool that
+    stops at the contact and stays there ends its swing-back at once). Both stop at the
+    neighbouring impacts and at the ends of the log.
 
     Args:
         t_s: (n,) times [s] (the force clock).
-        speed: (n,) tool speed [m/s].
+        speed: (n,) tool speed [m/s] (for the swing: causally filtered, not smeared back from the impact).
         windows: the impacts, in time order.
+        speed_after: (n,) tool speed for the swing-back (anti-causally filtered); ``speed`` when None.
         rest_fraction: speed fraction taken as rest.
 
     Returns:
@@ -62,6 +68,7 @@ def swing_phases(
     """
     t = np.asarray(t_s, float)
     v = np.nan_to_num(np.asarray(speed, float), nan=0.0)
+    va = v if speed_after is None else np.nan_to_num(np.asarray(speed_after, float), nan=0.0)
     out = []
     for k, w in enumerate(windows):
         lo = windows[k - 1].i_end + 1 if k else 0
@@ -69,8 +76,13 @@ def swing_phases(
         before = v[lo : w.i_start][::-1]  # backwards in time from contact
         r0 = _first_rest(before, rest_fraction)
         start = t[w.i_start - 1 - r0] if r0 is not None else t[lo]
-        after = v[w.i_end + 1 : hi + 1]
-        r1 = _first_rest(after, rest_fraction)
+        after = va[w.i_end + 1 : hi + 1]
+        swing = float(before.max()) if before.size else 0.0
+        # the swing-back is a motion of its own: rest counts once the tool has moved at a tenth
+        # of the swing's speed (else the tool stopped at the contact and stayed: it ends there)
+        r1 = _first_rest(after, rest_fraction, SWING_BACK_MIN * swing)
+        if r1 is None and after.size and after.max() < SWING_BACK_MIN * swing:
+            r1 = 0
         end = t[w.i_end + 1 + r1] if r1 is not None else t[hi]
         out.append((float(start), float(end)))
     return out

@@ -121,7 +121,7 @@ def analyze_arrays(
         t, f, speed=None if same_frame else speed, velocity=vel if same_frame else None, params=p.detection
     )
     phases = (
-        swing_phases(t, speed, det.windows, rest_fraction=p.rest_fraction)
+        swing_phases(t, speed, det.windows, speed_after=speed_after, rest_fraction=p.rest_fraction)
         if speed is not None
         else [(None, None)] * len(det.windows)
     )
