@@ -135,3 +135,18 @@ def test_missing_optional_dependency_gives_pip_line(monkeypatch: pytest.MonkeyPa
         ),
     ):
         parsers.read(tmp_path / "b.mcap")
+
+
+def test_cli_convert_lenient(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A damaged line fails the conversion with file:line; --lenient converts and prints the skipped-line note."""
+    write_datalogger(_trial(), tmp_path / "run")
+    f = tmp_path / "run.RobotHardware0_rfsensor"
+    lines = f.read_text().split("\n")
+    lines[2] = lines[2].replace("1.000000", "one", 1)
+    f.write_text("\n".join(lines))
+    assert main(["convert", str(tmp_path / "run"), "-o", str(tmp_path / "t1"), "--robot", "tetsu"]) == 1
+    assert f"'one' is not a number (use --lenient to skip bad lines): {f}:3" in capsys.readouterr().err
+    assert not (tmp_path / "t1").exists()
+    assert main(["convert", str(tmp_path / "run"), "-o", str(tmp_path / "t2"), "--lenient"]) == 0
+    out = capsys.readouterr().out
+    assert "note: skipped run.RobotHardware0_rfsensor:3:" in out and f"wrote {tmp_path / 't2'}" in out
