@@ -140,3 +140,15 @@ def test_hip_gsens_torque_optionaldata(tmp_path: Path) -> None:
     assert "both .hip and .waist exist: hrpsys loadPattern then ignores .waist" in trial.notes
     files = write_pattern(trial, tmp_path / "w")
     assert sorted(f.suffix for f in files) == [".gsens", ".hip", ".optionaldata", ".torque", ".waist"]
+
+
+@pytest.mark.skipif(not (DATA / "sample.wrl").exists(), reason="shared data absent")
+def test_real_pattern_with_its_own_robot() -> None:
+    """With --robot sample.wrl (the OpenHRP sample robot, 29 joints) the pattern's joints get the model's names."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", parsers.ParserWarning)
+        trial = parsers.read(DATA / "samplerobot-gopos000.pos", robot=DATA / "sample.wrl")
+    assert trial["q"].columns[:4] == ("RLEG_HIP_R", "RLEG_HIP_P", "RLEG_HIP_Y", "RLEG_KNEE")
+    assert len(trial["q"].columns) == 29 and trial.robot == "sample"
