@@ -51,8 +51,8 @@ DEFAULT_TORQUE_SCALE = 0.01
 """Torque arrow length per newton metre [m/(N m)]."""
 GHOST_RGBA = (90, 160, 255, 90)
 """Colour of the designed robot (alpha 90/255)."""
-SCENE_RATE_HZ = 250.0
-"""Default highest rate of the 3-D scene [Hz] (1 kHz logs are shown at every 4th sample)."""
+SCENE_RATE_HZ = 200.0
+"""Default highest rate of the 3-D scene [Hz] (hrpsys' control rate; 1 kHz logs: every 5th sample)."""
 PROGRESS_ROWS = 100_000
 """Trials longer than this many samples show a progress bar while streaming."""
 CHUNK_ROWS = 10_000
@@ -1013,28 +1013,39 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
             f"not world x y z: plotted under {E.signal_plot(logged.name)}, not drawn on the floor"
         )
 
-    # footprints: the sole rectangles where the feet are, sent where they move
+    # footprints: the sole rectangles (flat wireframe boxes) where the feet are, sent where they move
     soles = list(robot.soles.values())
     if soles:
-        per_sole = []
+        poses = kinematics.link_poses(robot, m.q, m.base, links=[s.frame for s in soles])
+        centers, quats = [], []
+        half = []
         for sole in soles:
-            pose = kinematics.frame_pose(robot, sole.frame, m.q, m.base)
-            c = np.einsum("nij,kj->nki", pose[:, :3, :3], np.asarray(sole.corners)) + pose[:, None, :3, 3]
-            per_sole.append(np.concatenate([c, c[:, :1]], axis=1))  # closed: (n, k+1, 3)
-        strips = np.stack(per_sole, axis=1)  # (n, S, k+1, 3)
-        strips[..., 2] = np.maximum(strips[..., 2], 0.0) + 0.001
-        n, ns, k1 = strips.shape[:3]
+            corners = np.asarray(sole.corners, dtype=np.float64)
+            pose = poses[sole.frame]
+            centers.append(pose[:, :3, 3] + pose[:, :3, :3] @ corners.mean(axis=0))
+            quats.append(kinematics.rot_to_quat(pose[:, :3, :3]))
+            half.append(np.append(0.5 * (corners.max(axis=0) - corners.min(axis=0))[:2], 0.0005))
+        c, qu = np.stack(centers, axis=1), np.stack(quats, axis=1)  # (n, S, 3), (n, S, 4)
+        c[..., 2] = np.maximum(c[..., 2], 0.0) + 0.001
+        n, ns = c.shape[:2]
         keep = np.ones(n, dtype=bool)
-        keep[1:] = np.abs(np.diff(strips, axis=0)).max(axis=(1, 2, 3)) > 1e-6
+        keep[1:] = (np.abs(np.diff(c, axis=0)).max(axis=(1, 2)) > 1e-6) | (
+            np.abs(np.diff(qu, axis=0)).max(axis=(1, 2)) > 1e-6
+        )
         rows = np.flatnonzero(keep)
-        rec.log(E.FOOTPRINTS, rr.LineStrips3D.from_fields(colors=[FOOTPRINT_COLOR], radii=0.002), static=True)
+        rec.log(
+            E.FOOTPRINTS,
+            rr.Boxes3D.from_fields(half_sizes=half, colors=[FOOTPRINT_COLOR], radii=0.002, fill_mode="majorwireframe"),
+            static=True,
+        )
         ctx.send(
             E.FOOTPRINTS,
             t[rows],
-            lambda s: rr.LineStrips3D.columns(strips=np.ascontiguousarray(s.reshape(-1, k1, 3))).partition(
-                np.full(s.shape[0], ns)
+            lambda c, q: rr.Boxes3D.columns(centers=c.reshape(-1, 3), quaternions=q.reshape(-1, 4)).partition(
+                np.full(c.shape[0], ns)
             ),
-            s=strips[rows],
+            c=c[rows],
+            q=qu[rows],
         )
 
     # support polygon and the ZMP against it

@@ -20,7 +20,7 @@ from impactlog.store import Signal, Trial
 from impactlog.stream import ZMP_CUTOFF_HZ, StreamSummary, align_offset_ns, convert_to_rrd, stream_trials
 
 N = 150  # samples of the measured trial
-DT_NS = 4_000_000  # 250 Hz
+DT_NS = 5_000_000  # 200 Hz
 START_NS = 1_700_000_000_123_456_789
 DESIGN_OFFSET_S = 0.12
 
@@ -378,7 +378,7 @@ def test_failed_conversion_leaves_nothing(robot, tmp_path):
 
 
 def test_fast_logs_show_the_scene_at_the_scene_rate(robot, tmp_path):
-    """A 1 kHz log: robot poses and arrows at every 4th sample (250 Hz, exact samples), plots at 1 kHz."""
+    """A 1 kHz log: robot poses and arrows at every 5th sample (200 Hz, exact samples), plots at 1 kHz."""
     n = 400
     t_ns = np.arange(n, dtype=np.int64) * 1_000_000
     q = np.tile(robot.half_sitting(), (n, 1))
@@ -393,8 +393,8 @@ def test_fast_logs_show_the_scene_at_the_scene_rate(robot, tmp_path):
     out = convert_to_rrd([trial], tmp_path / "fast.rrd")
     _, temporal = read_rrd(out)
     t, rows = temporal["/measured/kin/WAIST_LINK/CHEST_JOINT0"]["Transform3D:quaternion"]
-    assert len(rows) == n // 4 and np.array_equal(t, t_ns[::4])
-    assert len(temporal[E.force_arrow("rfsensor")]["Arrows3D:vectors"][1]) == n // 4
+    assert len(rows) == n // 5 and np.array_equal(t, t_ns[::5])
+    assert len(temporal[E.force_arrow("rfsensor")]["Arrows3D:vectors"][1]) == n // 5
     assert len(temporal[E.wrench_component_plot("rfsensor", "force")]["Scalars:scalars"][1]) == n
     assert len(temporal[E.JOINTS_MEASURED]["Scalars:scalars"][1]) == n
 
