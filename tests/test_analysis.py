@@ -78,6 +78,7 @@ def test_half_sine_pulse_metrics_on_noise_offset_and_bump() -> None:
     assert imp.t_to_peak_s == pytest.approx(dur / 2, abs=0.004)
     assert imp.peak_force_n == pytest.approx(peak, rel=0.03)
     assert imp.impulse_ns == pytest.approx(2 * peak * dur / np.pi, rel=0.03)  # integral of the half-sine
+    assert imp.rise_rate_n_per_s == pytest.approx(peak / (dur / 2), rel=0.1)  # mean slope of the rising half
     assert imp.tool_speed_before_mps is None and imp.peak_force_along_motion_n is None
 
 
@@ -287,7 +288,7 @@ JSON_IMPACT_KEYS = {
     "peak_force_along_motion_n",
     "impulse_ns",
     "impulse_along_motion_ns",
-    "peak_rate_n_per_s",
+    "rise_rate_n_per_s",
     "tool_speed_before_mps",
     "tool_speed_after_mps",
     "tool_energy_before_j",

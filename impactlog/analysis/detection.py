@@ -87,7 +87,8 @@ class ContactWindow:
         t_contact_s: time of contact start [s].
         t_peak_s: time of the force peak [s].
         t_end_s: time of contact end [s].
-        peak_rate_n_per_s: largest rate of change of the force magnitude on the rising edge [N/s].
+        peak_rate_n_per_s: largest rate of change of the force magnitude on the rising edge (the
+            Savitzky-Golay derivative of the rate test, over at least 5 samples) [N/s].
     """
 
     i_start: int

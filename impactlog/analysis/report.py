@@ -32,7 +32,7 @@ class Impact:
         peak_force_along_motion_n: that force on the tool's unit velocity before contact [N] (negative: opposes it).
         impulse_ns: magnitude of the impulse over the contact [N s].
         impulse_along_motion_ns: impulse along the tool's motion [N s].
-        peak_rate_n_per_s: steepest rise of the force magnitude [N/s].
+        rise_rate_n_per_s: mean rate of rise of the force, peak / time from contact to peak [N/s].
         tool_speed_before_mps: tool speed just before contact [m/s].
         tool_speed_after_mps: tool speed just after the contact [m/s].
         tool_energy_before_j: ½ m v² of the tool before [J].
@@ -61,7 +61,7 @@ class Impact:
     peak_force_along_motion_n: float | None
     impulse_ns: float
     impulse_along_motion_ns: float | None
-    peak_rate_n_per_s: float
+    rise_rate_n_per_s: float
     tool_speed_before_mps: float | None = None
     tool_speed_after_mps: float | None = None
     tool_energy_before_j: float | None = None
@@ -200,7 +200,7 @@ DETAIL_COLUMNS: tuple[tuple[str, str, str, float], ...] = (
     ("peak [s]", "t_peak_s", ".4f", 1),
     ("end [s]", "t_end_s", ".4f", 1),
     ("impulse along [N s]", "impulse_along_motion_ns", ".3f", 1),
-    ("rate [kN/s]", "peak_rate_n_per_s", ".1f", 1e-3),
+    ("rise [kN/s]", "rise_rate_n_per_s", ".1f", 1e-3),
     ("E before [J]", "tool_energy_before_j", ".4f", 1),
     ("E after [J]", "tool_energy_after_j", ".4f", 1),
     ("ZMP x before/during/after [mm]", "zmp_x", "", 1),

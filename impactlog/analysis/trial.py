@@ -172,7 +172,7 @@ def analyze_arrays(
                 peak_force_along_motion_n=fm.peak_force_along_motion_n,
                 impulse_ns=fm.impulse_ns,
                 impulse_along_motion_ns=fm.impulse_along_motion_ns,
-                peak_rate_n_per_s=w.peak_rate_n_per_s,
+                rise_rate_n_per_s=fm.peak_force_n / fm.t_to_peak_s if fm.t_to_peak_s > 0 else float("nan"),
                 tool_speed_before_mps=vb,
                 tool_speed_after_mps=va,
                 tool_energy_before_j=kinetic_energy_j(tool_mass_kg, vb),
