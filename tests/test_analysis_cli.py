@@ -64,7 +64,14 @@ def test_markdown_report_with_plots(run_dir: Path, tmp_path: Path) -> None:
     assert main(["analyze", str(run_dir), "--no-robot", "--markdown", str(md)]) == 0
     text = md.read_text()
     pngs = sorted(p.name for p in (md.parent / "run42_plots").glob("*.png"))
-    assert pngs == ["impact_1_force.png", "impact_2_force.png", "overview.png", "zmp.png"]
+    assert pngs == [
+        "impact_1_force.png",
+        "impact_1_zmp.png",
+        "impact_2_force.png",
+        "impact_2_zmp.png",
+        "overview.png",
+        "zmp.png",
+    ]
     assert "![impact_2_force](run42_plots/impact_2_force.png)" in text
     assert (md.parent / "run42_plots" / "zmp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
