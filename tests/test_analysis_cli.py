@@ -91,3 +91,16 @@ def test_bad_sensor_is_one_line_error(run_dir: Path, capsys: pytest.CaptureFixtu
     assert main(["analyze", str(run_dir), "--no-robot", "--sensor", "lfsensor"]) == 1
     err = capsys.readouterr().err.strip()
     assert err == "impactlog: error: the trial has no wrench of sensor 'lfsensor'; it has wrenches of: rhsensor"
+
+
+def test_design_given_as_a_task_file(capsys: pytest.CaptureFixture[str]) -> None:
+    """--design TASK.toml designs the motion on the fly and compares: the sample's contact within 10 ms of it."""
+    root = Path(__file__).parents[1]
+    sample, task = root / "sample_logs" / "nailing_trial", root / "examples" / "nailing.toml"
+    if not (sample.is_dir() and task.is_file()):
+        pytest.skip("sample_logs/nailing_trial or examples/nailing.toml not present")
+    assert main(["analyze", str(sample), "--design", str(task), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)["design"]
+    assert d["aligned_by"].startswith("joint velocities least squares")
+    assert abs(d["contact_time_offset_s"]) <= 0.01
+    assert d["tool_speed_designed_mps"] == pytest.approx(1.32, abs=0.05)  # the task's designed hammer speed
