@@ -38,10 +38,43 @@ def warn(notes: list[str], message: str) -> None:
 _DECIMAL = r"^(?P<sec>\d+)(?:\.(?P<frac>\d*))?$"
 
 
+def decimal_chars_to_ns(chars: np.ndarray, digits: int = 9) -> np.ndarray | None:
+    """(k, L) uint8 matrix of unsigned ``ddd.fff`` tokens of one length L to int64 (units of 10^-digits),
+    by integer digit arithmetic (one vectorised step per character position); None when a token has
+    another shape (no point, a sign, an exponent)."""
+    k, length = chars.shape
+    out = np.empty(k, dtype=np.int64)
+    if k == 0:
+        return out
+    dot = np.argmax(chars == 46, axis=1)
+    for p in np.unique(dot).tolist():
+        sub = None if dot[0] == dot[-1] == p and np.all(dot == p) else np.flatnonzero(dot == p)
+        c = chars if sub is None else chars[sub]
+        if p == 0 or p > 18:
+            return None
+        d = c - np.uint8(48)  # wraps below '0': one test catches every non-digit
+        if np.any(d[:, :p] > 9) or np.any(d[:, p + 1 :] > 9):
+            return None
+        ns = np.zeros(c.shape[0], dtype=np.int64)
+        for j in range(p):
+            ns = ns * 10 + d[:, j]
+        frac = np.zeros(c.shape[0], dtype=np.int64)
+        nf = length - p - 1
+        for j in range(digits):
+            frac = frac * 10 + (d[:, p + 1 + j] if j < nf else 0)
+        ns = ns * 10**digits + frac
+        if nf > digits:
+            ns = ns + (d[:, p + 1 + digits] >= 5)
+        if sub is None:
+            out[:] = ns
+        else:
+            out[sub] = ns
+    return out
+
+
 def _decimal_ns_fast(arr: pa.Array, digits: int) -> np.ndarray | None:
-    """Unsigned ``ddd.ffffff`` strings to ns straight from the Arrow buffers (numpy digit arithmetic,
-    one vectorised step per character position); None when any string has another shape (the general
-    path then handles it)."""
+    """Unsigned ``ddd.ffffff`` strings to ns straight from the Arrow buffers; None when any string has
+    another shape (the general path then handles it)."""
     if arr.null_count or len(arr) == 0 or arr.type != pa.string():
         return None
     n = len(arr)
@@ -58,32 +91,13 @@ def _decimal_ns_fast(arr: pa.Array, digits: int) -> np.ndarray | None:
         else:
             rows = np.flatnonzero(lens == length)
             chars = data[offsets[:-1][rows, None] + np.arange(length)]
-        dot = np.argmax(chars == 46, axis=1)
-        for p in np.unique(dot).tolist():
-            sub = None if dot[0] == dot[-1] == p and np.all(dot == p) else np.flatnonzero(dot == p)
-            c = chars if sub is None else chars[sub]
-            if p == 0 or p > 18 or c.shape[0] == 0:
-                return None
-            d = c - np.uint8(48)  # wraps below '0': one test catches every non-digit
-            digit_cols = [j for j in range(length) if j != p]
-            if np.any(d[:, digit_cols] > 9):
-                return None
-            ns = np.zeros(c.shape[0], dtype=np.int64)
-            for j in range(p):
-                ns = ns * 10 + d[:, j]
-            frac = np.zeros(c.shape[0], dtype=np.int64)
-            nf = length - p - 1
-            for j in range(digits):
-                frac = frac * 10 + (d[:, p + 1 + j] if j < nf else 0)
-            ns = ns * 10**digits + frac
-            if nf > digits:
-                ns = ns + (d[:, p + 1 + digits] >= 5)
-            if rows is None and sub is None:
-                out[:] = ns
-            elif rows is None:
-                out[sub] = ns
-            else:
-                out[rows if sub is None else rows[sub]] = ns
+        ns = decimal_chars_to_ns(chars, digits)
+        if ns is None:
+            return None
+        if rows is None:
+            out[:] = ns
+        else:
+            out[rows] = ns
     return out
 
 

@@ -9,7 +9,7 @@ the first bad line, or with ``lenient`` skips and counts every bad line.
 from __future__ import annotations
 
 import os
-import re
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pcsv
-from impactlog.parsers._common import parse_error, parse_time_ns
+from impactlog.parsers._common import decimal_chars_to_ns, parse_error, parse_time_ns
 
 from impactlog.errors import ParseError
 
@@ -72,7 +72,7 @@ def read_numeric_text(
     width: int | None = None,
     time_scale_ns: int = 1_000_000_000,
     what: str = "values",
-    micro_time: bool = False,
+    prefer_pandas: bool = False,
 ) -> NumericText:
     """Read ``time v1 ... vN`` lines.
 
@@ -83,10 +83,9 @@ def read_numeric_text(
         width: number of values after the time; None takes it from the first line.
         time_scale_ns: ns per unit of the time column (1e9 for seconds).
         what: what the values are, for messages ("joint angles"...).
-        micro_time: the writer prints the time with exactly 6 decimals (DataLogger's ``%.6f``): the
-            file may then be read by pandas' C parser, the time as float64 and made exact integer
-            microseconds again (exact below 2^31 s, i.e. until 2038 on the epoch clock); checked on
-            the first and last 64 KiB of lines and on every parsed time, else the exact text path runs.
+        prefer_pandas: try pandas' C parser for the values first (single-threaded and steady when the
+            machine is loaded; its float parsing is property-tested against Python's ``float``), with
+            the time column parsed exactly from the text in a second thread (``scan_times_ns``).
 
     Returns:
         The parsed times, values and the skipped lines. A last line without an end of line (a
@@ -109,8 +108,8 @@ def read_numeric_text(
     regular = b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
     trailing = text_line.endswith(b" ")
     result = None
-    if regular and len(tokens) == ncols + 1 and micro_time and complete and _micro_times(path):
-        result = _fast_pandas(path, ncols, trailing)
+    if regular and len(tokens) == ncols + 1 and prefer_pandas and complete:
+        result = _fast_pandas(path, ncols, trailing, time_scale_ns)
     if result is None and regular and len(tokens) == ncols + 1:
         result = _fast(path, ncols, trailing, complete, time_scale_ns)
     if result is None:
@@ -118,40 +117,74 @@ def read_numeric_text(
     return _check_time(path, result, lenient)
 
 
-_MICRO = re.compile(rb"^\d{1,10}\.\d{6}$")
-
-
-def _micro_times(path: Path) -> bool:
-    """Every complete line in the first and last 64 KiB starts with a ``%.6f`` time below 9e9 s."""
-    size = path.stat().st_size
+def scan_times_ns(path: Path, scale: int = 1_000_000_000, block: int = 1 << 24) -> np.ndarray | None:
+    """The first token of every line, parsed from the bytes as integers (seconds and fraction, never a
+    float), block by block with numpy: newline and space positions give each token, tokens of one
+    length form a (k, L) character matrix. None when a token is not an unsigned ``ddd.fff`` decimal."""
+    digits = {1_000_000_000: 9, 1_000_000: 6, 1_000: 3}.get(scale)
+    if digits is None:
+        return None
+    parts: list[np.ndarray] = []
+    carry = b""
     with open(path, "rb") as f:
-        head = f.read(1 << 16)
-        f.seek(max(0, size - (1 << 16)))
-        tail = f.read()
-    lines = head.split(b"\n")[:-1] + tail.split(b"\n")[1:-1]
-    return bool(lines) and all(_MICRO.match(ln.split(b" ", 1)[0]) for ln in lines if ln)
+        while True:
+            chunk = f.read(block)
+            if not chunk:
+                break
+            data = carry + chunk if carry else chunk
+            buf = np.frombuffer(data, dtype=np.uint8)
+            nl = np.flatnonzero(buf == 10)
+            if nl.size == 0:
+                carry = data
+                continue
+            starts = np.empty(nl.size, dtype=np.int64)
+            starts[0] = 0
+            starts[1:] = nl[:-1] + 1
+            sp = np.flatnonzero(buf[: nl[-1]] == 32)
+            first = np.searchsorted(sp, starts)
+            if np.any(first >= sp.size):
+                return None
+            ends = sp[first]
+            if np.any(ends > nl):
+                return None  # a line without a space before its end
+            lens = ends - starts
+            ns = np.empty(nl.size, dtype=np.int64)
+            for length in np.unique(lens).tolist():
+                if length <= 0 or length > 30:
+                    return None
+                rows = np.flatnonzero(lens == length)
+                got = decimal_chars_to_ns(buf[starts[rows, None] + np.arange(length)], digits)
+                if got is None:
+                    return None
+                ns[rows] = got
+            parts.append(ns)
+            carry = data[nl[-1] + 1 :]
+    if carry.strip():
+        return None
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
-def _fast_pandas(path: Path, ncols: int, trailing: bool) -> NumericText | None:
-    """pandas' C parser (single-threaded, steady on a loaded machine); None when anything is off.
+def _fast_pandas(path: Path, ncols: int, trailing: bool, scale: int) -> NumericText | None:
+    """pandas' C parser for the values (single-threaded, steady on a loaded machine) while the time
+    column is parsed exactly from the text by ``scan_times_ns`` in a second thread; None when anything
+    is off (the pyarrow and careful paths then take over).
 
     ``na_filter=False``: an empty field (a short line) or a ``nan`` token then makes its column
-    non-numeric and the exact pyarrow / careful paths take over, so no short line is NaN-padded.
+    non-numeric and the other paths run, so no short line is silently NaN-padded.
     """
-    try:
-        df = pd.read_csv(
-            path, sep=" ", header=None, engine="c", na_filter=False, usecols=range(ncols + 1) if trailing else None
-        )
-    except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
+    with ThreadPoolExecutor(1) as pool:  # numpy and pandas' tokenizer both release the GIL
+        times = pool.submit(scan_times_ns, path, scale)
+        try:
+            df = pd.read_csv(
+                path, sep=" ", header=None, engine="c", na_filter=False, usecols=range(ncols + 1) if trailing else None
+            )
+        except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
+            return None
+        t = times.result()
+    if t is None or t.size != df.shape[0]:
         return None
-    if df.shape[1] != ncols + 1 or any(dt.kind not in "fi" for dt in df.dtypes):
+    if df.shape[1] != ncols + 1 or any(dt.kind not in "fi" for dt in df.dtypes.iloc[1:]):
         return None
-    x = df.iloc[:, 0].to_numpy(dtype=np.float64)
-    if not (np.all(np.isfinite(x)) and np.all(np.abs(x) < 2.0**31)):
-        return None
-    # %.6f text below 2^31 s: the double is within 1.2e-7 s of it and x * 1e6 within 0.125 of the
-    # integer µs, so rounding gives the exact µs back (beyond 2^31 s the exact text path runs)
-    t = np.round(x * 1e6).astype(np.int64) * 1000
     cols = [df.iloc[:, j].to_numpy(dtype=np.float64) for j in range(1, ncols + 1)]
     del df
     values = np.empty((t.size, ncols), dtype=np.float64)

@@ -149,7 +149,7 @@ def read_datalogger(
 
     def parse(f: Path) -> NumericText | ParseError:
         try:
-            return read_numeric_text(f, lenient=lenient, what="values", micro_time=True)
+            return read_numeric_text(f, lenient=lenient, what="values", prefer_pandas=True)
         except ParseError as exc:
             return exc
 
