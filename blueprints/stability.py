@@ -24,7 +24,7 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
     robot = rrb.Spatial3DView(
         name="robot",
         origin="/",
-        contents=[f"+ {E.robot_root(E.MEASURED)}/**", f"+ {E.FLOOR}/**"],
+        contents=[f"+ {E.robot_root(E.MEASURED)}/**", f"+ {E.robot_root(E.DESIGNED)}/**", f"+ {E.FLOOR}/**"],
         overrides=C.floor_trails(),
         eye_controls=C.side_eye(),
     )

@@ -580,7 +580,7 @@ def _motion(
     scene = replace(full.every(k), base=np.zeros((0, 7)))
     if k > 1:
         ctx.notes.append(
-            f"{label}: 3-D scene and derived quantities at every {k}th sample (at most {scene_rate_hz:g} Hz); "
+            f"{label}: 3-D scene and derived quantities at one sample in {k} (at most {scene_rate_hz:g} Hz); "
             f"logged signals plotted at full rate"
         )
     if names.BASE in trial:
