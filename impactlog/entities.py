@@ -15,7 +15,7 @@ Layout of a recording::
     /wrenches/torque/<sensor>                              three orthogonal torque arrows per sensor
     /floor/...                                             ZMP, GCoM, support polygon, footprints
     /events/markers                                        impact markers (Points3D) at the tool
-    /events/state                                          StateChange lanes (phases, impacts)
+    /events/state/<kind>                                   StateChange lanes, one per kind of event
     /plots/...                                             every time series (Scalars)
 """
 

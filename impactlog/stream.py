@@ -1174,21 +1174,23 @@ def _stream_events(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         else str(c)
         for c in code_col
     ]
-    # state timeline: the event's name from its start, cleared at its end
+    # state timeline: one lane per kind of event, its name from the start to the end (at least
+    # EVENT_MARKER_S, so that an instantaneous event shows); at equal times a clear comes first
     t0 = ev.t_ns
-    t1 = t0 + np.maximum(np.round(dur * names.NS_PER_S).astype(np.int64), 1)
-    times = np.concatenate([t0, t1])
-    states: list[str | None] = [*labels, *([None] * ev.rows)]
-    order = np.argsort(times, kind="stable")
-    ts = times[order]
-    st = [states[i] for i in order]
-    flat = [s for s in st if s is not None]
-    ctx.rec.send_columns(
-        E.EVENT_STATE,
-        indexes=ctx.index(ts),
-        columns=rr.StateChange.columns(state=flat).partition([0 if s is None else 1 for s in st]),
-    )
-    ctx.entities[E.EVENT_STATE] = len(ts)
+    t1 = t0 + np.maximum(np.round(dur * names.NS_PER_S).astype(np.int64), int(EVENT_MARKER_S * names.NS_PER_S))
+    lab_arr = np.array(labels, dtype=object)
+    for label in dict.fromkeys(labels):
+        sel = np.flatnonzero(lab_arr == label)
+        times = np.concatenate([t0[sel], t1[sel]])
+        is_start = np.concatenate([np.ones(sel.size, int), np.zeros(sel.size, int)])
+        order = np.lexsort((is_start, times))
+        path = f"{E.EVENT_STATE}/{label}"
+        ctx.rec.send_columns(
+            path,
+            indexes=ctx.index(times[order]),
+            columns=rr.StateChange.columns(state=[label] * sel.size).partition(is_start[order]),
+        )
+        ctx.entities[path] = int(times.shape[0])
     ctx.rec.send_columns(
         E.EVENT_LOG,
         indexes=ctx.index(t0),

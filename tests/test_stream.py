@@ -288,10 +288,9 @@ def test_plots_events_and_other_signals(streamed, contents):
     assert len(err) > 50 and np.max(np.abs(np.asarray(err))) < 0.05  # aligned: small tracking error
     _, acc = temporal[E.signal_plot("imu/gsensor/acc")]["Scalars:scalars"]
     assert np.allclose(np.asarray(acc), measured["imu/gsensor/acc"].values)
-    st_t, states = (
-        temporal[E.EVENT_STATE]["StateChange:state"] if "StateChange:state" in temporal[E.EVENT_STATE] else (None, None)
-    )
-    assert st_t is not None and states[0] == ["impact"] and st_t[0] == int(0.4e9)
+    st_t, states = temporal[f"{E.EVENT_STATE}/impact"]["StateChange:state"]
+    assert states == [["impact"], []]  # the lane from the impact, cleared by an empty row...
+    assert st_t.tolist() == [int(0.4e9), int(0.55e9)]  # ...0.15 s later (a 45 ms event is shown that long)
     assert E.signal_plot("q") not in temporal  # q is drawn as the robot and the joint plots
 
 

@@ -126,6 +126,6 @@ def test_demo_save(tmp_path, capsys):
     assert main(["demo", "--save", str(out)]) == 0
     assert f"wrote {out}" in capsys.readouterr().out
     ents = _entities(out)
-    assert {E.force_arrow("rhsensor"), E.torque_arrows("rfsensor"), E.EVENT_STATE, E.ZMP_FT} <= ents
+    assert {E.force_arrow("rhsensor"), E.torque_arrows("rfsensor"), f"{E.EVENT_STATE}/impact", E.ZMP_FT} <= ents
     assert any(p.startswith("/designed/kin/") for p in ents) and any(p.startswith("/measured/kin/") for p in ents)
     assert "force model" in _views(out)[0]
