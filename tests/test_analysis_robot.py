@@ -223,3 +223,12 @@ def test_unknown_tool_or_foreign_joints_are_clear_errors(robot) -> None:
         AnalysisError, match=r"signal 'q' does not match robot 'tetsu' \(unknown joint 'WAIST_Y'.*--no-robot"
     ):
         analyze_trial(Trial(signals=sigs), robot=robot)
+
+
+def test_convex_margin_agrees_with_the_robot_modules_zmp_margin(robot) -> None:
+    """The robot-free margin of the metrics equals dynamics.zmp_margin on the feet's polygon (1e-12)."""
+    from impactlog import dynamics
+
+    hull = dynamics.support_polygon(robot, robot.half_sitting()[None])[0]
+    pts = np.random.default_rng(3).uniform(-0.3, 0.3, (200, 2))
+    np.testing.assert_allclose(convex_margin(pts, hull), dynamics.zmp_margin(pts, hull), atol=1e-12)

@@ -97,8 +97,8 @@ def convex_margin(points_xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     Returns:
         (n,) distance to the nearest edge, positive inside, negative outside.
     """
-    # TODO(lead): move to robot/kinematics once available (dynamics.zmp_margin does the same job
-    # when the robot module lands; this copy keeps the metrics usable without a robot model).
+    # dynamics.zmp_margin is the robot module's version (per-sample polygons); this one keeps the
+    # metrics free of the robot stack (no pinocchio import), and test_analysis_robot checks they agree.
     poly = np.asarray(polygon, dtype=np.float64)
     pts = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
     if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3:

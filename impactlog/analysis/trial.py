@@ -468,7 +468,7 @@ def _zmp(
         except ImpactlogError as exc:
             notes.append(f"no support polygon: {exc}")
         if wrenches is not None:
-            return _zmp_from_feet(robot, qf, base, wrenches), poly, "foot wrenches", notes
+            return dynamics.zmp_from_wrenches(robot, qf, base, wrenches)[:, :2], poly, "foot wrenches", notes
         zsig = trial.get(names.ZMP)
         if zsig is not None and zsig.frame in ("", "world"):
             return zsig.resample(t_ns, method="linear").values[:, :2], poly, "zmp signal", notes
@@ -501,67 +501,26 @@ def _link_mass(robot: RobotModel, link: str) -> float | None:
     return None
 
 
-FZ_CONTACT_N = 10.0  # a foot with less vertical force is not in contact [N]
 DESIGN_TOOL_VELOCITY = "tool_velocity"  # = impactlog.design.motion.TOOL_VELOCITY (not imported: the IK stack)
-
-
-def _zmp_from_feet(
-    robot: RobotModel, q: np.ndarray, base: np.ndarray | None, wrenches: dict[str, np.ndarray]
-) -> np.ndarray:
-    """(n, 2) ZMP on z = 0 [m] from the foot F/T wrenches (sensor frames, force on the robot).
-
-    The wrenches are moved to the world and summed about the origin ``n``; the ZMP is where the
-    horizontal moment vanishes: ``x = -n_y / f_z``, ``y = n_x / f_z``. NaN where f_z < 10 N.
-    """
-    # TODO(lead): move to robot/kinematics once available (dynamics.zmp_from_wrenches is planned in
-    # the robot API; this is the smallest local version).
-    from impactlog import kinematics
-
-    n = q.shape[0]
-    f_tot = np.zeros((n, 3))
-    m_tot = np.zeros((n, 3))
-    for sensor, w in wrenches.items():
-        pose = kinematics.frame_pose(robot, robot.sensors[sensor].frame, q, base)
-        rot, pos = pose[:, :3, :3], pose[:, :3, 3]
-        f = np.einsum("nij,nj->ni", rot, w[:, :3])
-        tau = np.einsum("nij,nj->ni", rot, w[:, 3:6])
-        f_tot += f
-        m_tot += tau + np.cross(pos, f)
-    fz = np.where(f_tot[:, 2] >= FZ_CONTACT_N, f_tot[:, 2], np.nan)
-    return np.c_[-m_tot[:, 1] / fz, m_tot[:, 0] / fz]
 
 
 def _support_polygon(
     robot: RobotModel, q: np.ndarray, base: np.ndarray | None, wrenches: dict[str, np.ndarray] | None
 ) -> np.ndarray:
-    """(k, 2) convex hull [m] (counter-clockwise) of the soles in contact at the first sample of ``q``.
-
-    A sole is in contact when its sensor's vertical force exceeds 10 N (every sole without wrenches).
+    """(k, 2) support polygon [m] (counter-clockwise, world) at the first sample of ``q``
+    (``dynamics.support_polygon``: the soles loaded above its contact force, else those on the floor).
 
     Raises:
-        AnalysisError: the robot has no soles, or no foot is in contact.
+        AnalysisError: no foot in contact there.
     """
-    # TODO(lead): move to robot/kinematics once available (dynamics.support_polygon is planned).
-    from scipy.spatial import ConvexHull
+    from impactlog import dynamics
 
-    from impactlog import kinematics
-
-    pts = []
-    for sole in robot.soles.values():
-        pose = kinematics.frame_pose(robot, sole.frame, q[:1], None if base is None else base[:1])[0]
-        if wrenches is not None and sole.sensor in wrenches:
-            rs = kinematics.frame_pose(
-                robot, robot.sensors[sole.sensor].frame, q[:1], None if base is None else base[:1]
-            )[0, :3, :3]
-            if (rs @ wrenches[sole.sensor][0, :3])[2] < FZ_CONTACT_N:
-                continue
-        pts.append(np.asarray(sole.corners, float) @ pose[:3, :3].T + pose[:3, 3])
-    if not robot.soles:
-        raise AnalysisError(f"robot '{robot.name}' has no soles")
-    if not pts:
-        raise AnalysisError(f"no foot in contact (vertical force < {FZ_CONTACT_N} N on every sole)")
-    xy = np.vstack(pts)[:, :2]
-    return xy[ConvexHull(xy).vertices]
+    hull = dynamics.support_polygon(robot, q[:1], None if base is None else base[:1], wrenches)[0]
+    if hull.shape[0] < 3:
+        raise AnalysisError(
+            f"no foot in contact (vertical force < {dynamics.CONTACT_FZ_N:g} N on every sole, or soles off the floor)"
+        )
+    return np.asarray(hull, dtype=np.float64)
 
 
 def _design_contact_s(design: Trial) -> float | None:
