@@ -9,17 +9,17 @@ detector
 2. finds the samples where the magnitude of the residual force exceeds an adaptive threshold
    (median + ``k_high`` robust standard deviations of the residual magnitude, never below
    ``min_peak_force_n``) and grows each run down to the low threshold (``k_low``) on both sides,
-3. keeps a candidate only when its rising edge is steep (the Savitzky-Golay rate of change of the
+3. computes the baseline again with every candidate's pulse taken out (a quadratic fitted to the
+   force on both sides) and a quadratic Savitzky-Golay smoother over the baseline window (it follows
+   the top of a swing's force where the median flattens it), and bounds each candidate on this
+   residual where the force falls below ``edge_fraction`` of its peak,
+4. keeps a candidate only when its rising edge is steep (the Savitzky-Golay rate of change of the
    residual magnitude exceeds median + ``k_rate`` robust standard deviations of the rate, and the
    rise from contact to peak is shorter than ``max_rise_s``) and, when the tool speed is known, when
    the tool speed drops across it by at least ``min_speed_drop`` (a fraction of the speed before),
    and, when the tool velocity is known in the force's frame, when the force pushes the robot back
-   against the motion (the arm stopping the tool by itself pulls it forward instead).
-4. computes the baseline again with every candidate's pulse taken out (a quadratic fitted to the
-   force on both sides) and a quadratic Savitzky-Golay smoother over the baseline window (it follows
-   the top of a swing's force where the median flattens it); the tests of step 3 run on this residual.
-5. bounds each impact where the force falls below ``edge_fraction`` of its peak and refines contact
-   start and end to a sub-sample time by extending the edges to zero force.
+   against the motion (the arm stopping the tool by itself pulls it forward instead),
+5. refines contact start and end to a sub-sample time by extending the edges to zero force.
 
 Every threshold is reported with the result, and every rejected candidate with the reason.
 The work is column-wise (scipy's C median filter and Savitzky-Golay filter); only the candidate
