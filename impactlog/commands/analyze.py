@@ -63,12 +63,13 @@ def _params(args: argparse.Namespace) -> AnalysisParams:
     return AnalysisParams(detection=det, tool_mass_kg=args.tool_mass)
 
 
-def analyze_path(path: str, args: argparse.Namespace) -> tuple[ImpactReport, Trial, Any]:
-    """The report of one INPUT, with the trial and the robot used."""
+def analyze_path(
+    path: str, args: argparse.Namespace, *, design: Trial | None = None, other: Trial | None = None
+) -> tuple[ImpactReport, Trial, Any]:
+    """The report of one INPUT, with the trial and the robot used (``design`` and ``other``: the
+    opened --design and --no-contact, shared by every INPUT)."""
     trial = open_input(path, robot=args.robot, lenient=args.lenient)
     robot = None if args.no_robot else _robot(args.robot, trial)
-    design = open_design(args.design, robot=args.robot) if args.design else None
-    other = open_input(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None
     report = analyze_trial(
         trial,
         robot=robot,
@@ -86,8 +87,10 @@ def analyze_path(path: str, args: argparse.Namespace) -> tuple[ImpactReport, Tri
 def run(args: argparse.Namespace) -> int:
     """Analyse every INPUT; print a table, JSON, or write a Markdown report with plots."""
     reports: list[ImpactReport] = []
+    design = open_design(args.design, robot=args.robot) if args.design else None  # once for every INPUT
+    other = open_input(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None
     for i, path in enumerate(args.inputs):
-        report, trial, robot = analyze_path(path, args)
+        report, trial, robot = analyze_path(path, args, design=design, other=other)
         reports.append(report)
         plot_dir = None
         if args.plots or args.markdown:
