@@ -7,6 +7,7 @@ import argparse
 import time
 
 from impactlog.errors import SimulationError
+from impactlog.store import Trial
 
 
 def run(args: argparse.Namespace) -> int:
@@ -19,7 +20,7 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH
 
     inp = load_motion(args.motion, robot=load_robot(args.robot) if args.robot else None)
-    robot = inp.robot
+    robot = inp.robot if inp.robot is not None else load_robot()
     scene = inp.scene or NailScene()
     if args.nail_point is not None:
         scene = NailScene(nail_point=tuple(args.nail_point))
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _start_time(text: str, motion) -> float:
+def _start_time(text: str, motion: Trial) -> float:
     """``--start``: seconds, or the name of an event of the motion (its first occurrence)."""
     from impactlog.simulate.run import _event_times
 

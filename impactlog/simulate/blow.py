@@ -18,7 +18,7 @@ makes one without IK, so that the simulator can be exercised on its own:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from impactlog import names
 from impactlog.design.profile import impact_profile, rest_to_rest, swing_back
 from impactlog.errors import SimulationError
 from impactlog.store import Signal, Trial
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
 
 ARM = tuple(f"RARM_JOINT{i}" for i in range(6))
 WRIST = "RARM_LINK5"  # O_r5: the wrist pitch link
@@ -49,7 +52,7 @@ class Blow:
 
 
 def simple_blow(
-    robot: Any,
+    robot: RobotModel,
     *,
     shoulder_deg: float = -60.0,
     elbow_deg: float = -50.0,

@@ -30,7 +30,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -48,6 +48,9 @@ from impactlog.simulate.scene import (
     add_floor,
     add_scene,
 )
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
 
 HAMMER_HEAD_GEOM = "hammer_head"
 HAMMER_TOUCH_SITE = "hammer_touch"
@@ -111,7 +114,7 @@ def _group(joint: str) -> str:
     return "ARM"
 
 
-def hrpsys_gains(robot: Any) -> ServoGains:
+def hrpsys_gains(robot: RobotModel) -> ServoGains:
     """Servo gains of the hrpsys class for ``robot``'s joints, chosen by joint group (leg, chest, head,
     arm, hand) from the joint names; unknown names get the arm values."""
     rows = np.array([_GROUP_GAINS[_group(n)] for n in robot.joint_names], dtype=np.float64)
@@ -125,7 +128,7 @@ class SimModel:
     Index arrays are in the robot's canonical joint order. Build it with ``build_model``.
     """
 
-    robot: Any
+    robot: RobotModel
     scene: NailScene | None
     model: mujoco.MjModel
     gains: ServoGains
@@ -219,7 +222,7 @@ def _urdf_for_mujoco(urdf_path: Path) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def _frame_in_body(robot: Any, frame: str, body: str) -> pin.SE3:
+def _frame_in_body(robot: RobotModel, frame: str, body: str) -> pin.SE3:
     """Placement of pinocchio frame ``frame`` relative to the frame of link ``body`` (fixed, so any
     configuration gives it; the neutral one is used)."""
     model = robot.model
@@ -231,7 +234,7 @@ def _frame_in_body(robot: Any, frame: str, body: str) -> pin.SE3:
     return data.oMf[model.getFrameId(body)].actInv(data.oMf[model.getFrameId(frame)])
 
 
-def _body_of_frame(robot: Any, spec: mujoco.MjSpec, frame: str) -> str:
+def _body_of_frame(robot: RobotModel, spec: mujoco.MjSpec, frame: str) -> str:
     """The MuJoCo body (= URDF link) that carries pinocchio frame ``frame``."""
     names = {b.name for b in spec.bodies}
     if frame in names:
@@ -255,7 +258,7 @@ def _quat_wxyz(rot: np.ndarray) -> list[float]:
     return [q.w, q.x, q.y, q.z]
 
 
-def _add_site(robot: Any, spec: mujoco.MjSpec, name: str, frame: str, body: str) -> None:
+def _add_site(robot: RobotModel, spec: mujoco.MjSpec, name: str, frame: str, body: str) -> None:
     placement = _frame_in_body(robot, frame, body)
     site = spec.body(body).add_site()
     site.name = name
@@ -269,7 +272,7 @@ def _is_massless_leaf(spec: mujoco.MjSpec, body: str) -> bool:
 
 
 def build_model(
-    robot: Any,
+    robot: RobotModel,
     scene: NailScene | None = None,
     *,
     gains: ServoGains | None = None,

@@ -12,12 +12,15 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from impactlog import names
 from impactlog.errors import SimulationError
 from impactlog.simulate.scene import NailScene
 from impactlog.store import Trial
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
 
 #: signals that go into a DataLogger set (hrpsys ports); the rest stays in the trial / MCAP
 DATALOGGER_SIGNALS = (names.Q, names.DQ, names.TAU, names.Q_REF, names.BASE, names.ZMP)
@@ -37,10 +40,10 @@ class MotionInput:
     motion: Trial
     scene: NailScene | None
     source: str
-    robot: Any = None
+    robot: RobotModel | None = None
 
 
-def datalogger_prefix(robot: Any) -> str:
+def datalogger_prefix(robot: RobotModel) -> str:
     """hrpsys-simulator's RobotHardware instance name for ``robot``: ``<name>(Robot)0``."""
     return f"{robot.name}(Robot)0"
 
@@ -57,7 +60,7 @@ def task_robot(task: Any) -> Any:
     return load_robot(spec)
 
 
-def load_motion(path: str | os.PathLike[str], *, robot: Any = None) -> MotionInput:
+def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None) -> MotionInput:
     """A designed motion from a task file (``.toml``, designed here with ``impactlog.design``) or from
     anything ``impactlog`` reads (a trial directory, a pattern set ``.pos``, a DataLogger set, MCAP).
 
@@ -110,7 +113,7 @@ def datalogger_trial(trial: Trial) -> Trial:
     return trial.with_signals(keep)
 
 
-def write_datalogger(trial: Trial, basename: str | os.PathLike[str], *, robot: Any) -> list[Path]:
+def write_datalogger(trial: Trial, basename: str | os.PathLike[str], *, robot: RobotModel) -> list[Path]:
     """Write the hrpsys ports of a simulated trial as hrpsys-simulator's DataLogger would (see the
     module docstring); returns the files."""
     from impactlog.parsers.datalogger import write_datalogger as write

@@ -24,7 +24,7 @@ The run is deterministic: the same inputs and seed give the same Trial, bit for 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -34,6 +34,9 @@ from impactlog.errors import SimulationError
 from impactlog.simulate.model import SimModel, build_model
 from impactlog.simulate.scene import NailScene
 from impactlog.store import Signal, Trial
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
 
 NAIL_DEPTH = "nail_depth"
 EVENT_CODES = ("blow", "impact", "designed_impact")
@@ -151,7 +154,7 @@ def _smoothstep(n: int) -> np.ndarray:
     return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
 
 
-def motion_reference(robot: Any, motion: Trial) -> Signal:
+def motion_reference(robot: RobotModel, motion: Trial) -> Signal:
     """The designed joint reference of ``motion`` in the robot's joint order (``q_ref``, else ``q``);
     joints the motion does not drive hold the half-sitting angle."""
     sig = motion.get(names.Q_REF) or motion.get(names.Q)
@@ -183,7 +186,7 @@ def _zaxis(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.column_stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
 
-def _base_reference(robot: Any, motion: Trial, t_ns: np.ndarray, q0: np.ndarray) -> np.ndarray:
+def _base_reference(robot: RobotModel, motion: Trial, t_ns: np.ndarray, q0: np.ndarray) -> np.ndarray:
     """(n, 4) designed base height and z axis (z, ax, ay, az) at motion times ``t_ns``: from the motion's
     ``base`` when it has one (held before its first and after its last sample), else the start pose."""
     base = motion.get(names.BASE)
@@ -205,7 +208,7 @@ def _event_times(motion: Trial, code: str) -> np.ndarray:
     return (ev.t_ns[ev.column("code") == k] - _motion_t0(motion)) / names.NS_PER_S
 
 
-def build_schedule(robot: Any, motion: Trial, options: SimulationOptions) -> Schedule:
+def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions) -> Schedule:
     """The whole run's reference on the physics clock: settle, the motion, then for every further blow a
     transition (``return_s``) and the motion again from ``repeat_from_s``, then the tail."""
     ref = motion_reference(robot, motion)
@@ -279,7 +282,7 @@ def _motion_t0(motion: Trial) -> int:
     return int(sig.t_ns[0])
 
 
-def _initial_base(robot: Any, motion: Trial, q0: np.ndarray, start_s: float = 0.0) -> np.ndarray:
+def _initial_base(robot: RobotModel, motion: Trial, q0: np.ndarray, start_s: float = 0.0) -> np.ndarray:
     """The designed base pose at motion time ``start_s`` (its first sample at or after it), else the one
     with the right sole flat on z = 0."""
     base = motion.get(names.BASE)
@@ -300,7 +303,7 @@ def _tilt_cos(qpos_quat_wxyz: np.ndarray, zaxis_ref: np.ndarray) -> float:
 
 
 def simulate(
-    robot: Any,
+    robot: RobotModel,
     motion: Trial,
     *,
     scene: NailScene | None = None,
@@ -427,7 +430,7 @@ def _contact_events(touch: np.ndarray, dt: float) -> list[tuple[float, float, fl
 
 
 def _record(
-    robot: Any,
+    robot: RobotModel,
     sim: SimModel,
     scene: NailScene,
     options: SimulationOptions,
@@ -525,7 +528,7 @@ def _record(
     return Trial(signals={s.name: s for s in sigs}, role=names.ROLE_SIMULATED, robot=robot.name, notes=notes, meta=meta)
 
 
-def _zmp(robot: Any, q: np.ndarray, base: np.ndarray, feet: dict[str, np.ndarray]) -> np.ndarray:
+def _zmp(robot: RobotModel, q: np.ndarray, base: np.ndarray, feet: dict[str, np.ndarray]) -> np.ndarray:
     """ZMP (n, 3) on the floor z = 0 from the foot sensors' wrenches [m, world]."""
     from impactlog.dynamics import zmp_from_wrenches
 
@@ -533,7 +536,7 @@ def _zmp(robot: Any, q: np.ndarray, base: np.ndarray, feet: dict[str, np.ndarray
 
 
 def _check_zmp(
-    robot: Any,
+    robot: RobotModel,
     q: np.ndarray,
     base: np.ndarray,
     zmp: np.ndarray,
