@@ -117,6 +117,9 @@ def read_numeric_text(
     return _check_time(path, result, lenient)
 
 
+_WINDOW = 32
+
+
 def scan_times_ns(path: Path, scale: int = 1_000_000_000, block: int = 1 << 24) -> np.ndarray | None:
     """The first token of every line, parsed from the bytes as integers (seconds and fraction, never a
     float), block by block with numpy: newline and space positions give each token, tokens of one
@@ -140,20 +143,21 @@ def scan_times_ns(path: Path, scale: int = 1_000_000_000, block: int = 1 << 24) 
             starts = np.empty(nl.size, dtype=np.int64)
             starts[0] = 0
             starts[1:] = nl[:-1] + 1
-            sp = np.flatnonzero(buf[: nl[-1]] == 32)
-            first = np.searchsorted(sp, starts)
-            if np.any(first >= sp.size):
-                return None
-            ends = sp[first]
-            if np.any(ends > nl):
-                return None  # a line without a space before its end
-            lens = ends - starts
+            # the first 32 bytes of every line (padded with newlines): the token ends at the first space
+            padded = np.concatenate([buf[: nl[-1] + 1], np.full(_WINDOW, 10, dtype=np.uint8)])
+            win = np.lib.stride_tricks.sliding_window_view(padded, _WINDOW)[starts]  # row gather, no index matrix
+            is_sp = win == 32
+            lens = np.argmax(is_sp, axis=1)
+            is_nl = win == 10
+            nl_at = np.where(is_nl.any(axis=1), np.argmax(is_nl, axis=1), _WINDOW)
+            if not is_sp[np.arange(lens.size), lens].all() or np.any(nl_at < lens):
+                return None  # a line with no space within its first 32 bytes, or a newline before it
             ns = np.empty(nl.size, dtype=np.int64)
             for length in np.unique(lens).tolist():
-                if length <= 0 or length > 30:
+                if length <= 0:
                     return None
                 rows = np.flatnonzero(lens == length)
-                got = decimal_chars_to_ns(buf[starts[rows, None] + np.arange(length)], digits)
+                got = decimal_chars_to_ns(win[rows, :length], digits)
                 if got is None:
                     return None
                 ns[rows] = got
