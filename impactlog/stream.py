@@ -127,8 +127,6 @@ class _Ctx:
     chunk_rows: int
     entities: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
-    joint_tf: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    """(id of a motion, joint) -> (translations, quaternions): computed once for the robot copies."""
     bar: Any = None
 
     def step(self, done: str) -> None:
@@ -252,9 +250,8 @@ def stream_trials(
         ctx.step("joints")
         robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, ms, None)
         ctx.step("robot")
-        if torque_model:
-            robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None)
-        ctx.joint_tf.clear()
+        if torque_model:  # its meshes ride on the measured copy's frames: no second set of transforms
+            robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None, moved_by=robots[E.MEASURED])
         _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
         ctx.step("wrenches")
         _stream_floor(ctx, measured, ms)
@@ -647,13 +644,17 @@ def _urdf_tree(robot: RobotModel, copy: str) -> UrdfTree:
     )
 
 
-def _stream_robot(ctx: _Ctx, copy: str, m: _Motion, rgba: tuple[int, int, int, int] | None) -> RobotEntities:
+def _stream_robot(
+    ctx: _Ctx, copy: str, m: _Motion, rgba: tuple[int, int, int, int] | None, *, moved_by: RobotEntities | None = None
+) -> RobotEntities:
+    """One robot copy: its meshes (static) and its kinematic tree (a transform row per sample), or,
+    with ``moved_by``, meshes that ride on another copy's kinematic frames (no transforms of its own)."""
     rec, robot = ctx.rec, ctx.robot
     tree = _urdf_tree(robot, copy)
     root = tree.root_link().name
     kin = E.kinematic_root(copy)
-    links = {root: f"{kin}/{root}"}
-    pending = list(tree.joints())
+    links = {root: f"{kin}/{root}"} if moved_by is None else dict(moved_by.links)
+    pending = list(tree.joints()) if moved_by is None else []
     while pending:  # parents before children, whatever the URDF's order
         rest = [j for j in pending if j.parent_link not in links]
         for j in pending:
@@ -685,6 +686,11 @@ def _stream_robot(ctx: _Ctx, copy: str, m: _Motion, rgba: tuple[int, int, int, i
             if rgba is not None:
                 rec.log(g, _recolor(geometry_kinds.get(g, "Asset3D"), rgba), static=True)
 
+    if moved_by is not None:
+        return RobotEntities(
+            copy=copy, links=links, visuals=visuals, joints=dict(moved_by.joints), rows=moved_by.rows, rgba=rgba
+        )
+
     # the floating base
     t = m.t_ns
     ctx.send(
@@ -708,13 +714,7 @@ def _stream_robot(ctx: _Ctx, copy: str, m: _Motion, rgba: tuple[int, int, int, i
             axis = axis / np.linalg.norm(axis)
             # every temporal row carries the whole transform: the viewer does not combine a temporal
             # rotation with a static translation of the same entity (checked in the 0.41 transform graph)
-            key = (id(m), j.name)
-            if key not in ctx.joint_tf:
-                ctx.joint_tf[key] = (
-                    np.tile(xyz, (t.shape[0], 1)),
-                    _quat_mul(q0[None, :], _quat_axis_angle(axis, value)),
-                )
-            tr, quat = ctx.joint_tf[key]
+            tr, quat = np.tile(xyz, (t.shape[0], 1)), _quat_mul(q0[None, :], _quat_axis_angle(axis, value))
             ctx.send(path, t, lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu), tr=tr, qu=quat)
             joints[j.name] = path
         elif j.joint_type == "prismatic" and value is not None:
