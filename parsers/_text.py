@@ -118,6 +118,7 @@ def read_numeric_text(
 
 
 _WINDOW = 32
+_PAD = np.full(_WINDOW, 10, dtype=np.uint8)
 
 
 def scan_times_ns(path: Path, scale: int = 1_000_000_000, block: int = 1 << 24) -> np.ndarray | None:
@@ -143,24 +144,23 @@ def scan_times_ns(path: Path, scale: int = 1_000_000_000, block: int = 1 << 24) 
             starts = np.empty(nl.size, dtype=np.int64)
             starts[0] = 0
             starts[1:] = nl[:-1] + 1
-            # the first 32 bytes of every line (padded with newlines): the token ends at the first space
-            padded = np.concatenate([buf[: nl[-1] + 1], np.full(_WINDOW, 10, dtype=np.uint8)])
+            # the first 32 bytes of every line: the token ends at the first space (a token that is not
+            # digits and one point, a newline inside it included, fails decimal_chars_to_ns)
+            padded = np.concatenate([buf[: nl[-1] + 1], _PAD])
             win = np.lib.stride_tricks.sliding_window_view(padded, _WINDOW)[starts]  # row gather, no index matrix
-            is_sp = win == 32
-            lens = np.argmax(is_sp, axis=1)
-            is_nl = win == 10
-            nl_at = np.where(is_nl.any(axis=1), np.argmax(is_nl, axis=1), _WINDOW)
-            if not is_sp[np.arange(lens.size), lens].all() or np.any(nl_at < lens):
-                return None  # a line with no space within its first 32 bytes, or a newline before it
+            lens = np.argmax(win == 32, axis=1)
             ns = np.empty(nl.size, dtype=np.int64)
             for length in np.unique(lens).tolist():
                 if length <= 0:
-                    return None
-                rows = np.flatnonzero(lens == length)
-                got = decimal_chars_to_ns(win[rows, :length], digits)
+                    return None  # no space in the first 32 bytes (or a line starting with one)
+                rows = None if lens[0] == lens[-1] == length else np.flatnonzero(lens == length)
+                got = decimal_chars_to_ns(win[:, :length] if rows is None else win[rows, :length], digits)
                 if got is None:
                     return None
-                ns[rows] = got
+                if rows is None:
+                    ns[:] = got
+                else:
+                    ns[rows] = got
             parts.append(ns)
             carry = data[nl[-1] + 1 :]
     if carry.strip():
@@ -179,15 +179,14 @@ def _fast_pandas(path: Path, ncols: int, trailing: bool, scale: int) -> NumericT
     with ThreadPoolExecutor(1) as pool:  # numpy and pandas' tokenizer both release the GIL
         times = pool.submit(scan_times_ns, path, scale)
         try:
-            df = pd.read_csv(
-                path, sep=" ", header=None, engine="c", na_filter=False, usecols=range(ncols + 1) if trailing else None
-            )
+            # all columns (usecols=... halves pandas' speed); a trailing space makes one empty column
+            df = pd.read_csv(path, sep=" ", header=None, engine="c", na_filter=False)
         except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
             return None
         t = times.result()
-    if t is None or t.size != df.shape[0]:
+    if t is None or t.size != df.shape[0] or df.shape[1] != ncols + 1 + (1 if trailing else 0):
         return None
-    if df.shape[1] != ncols + 1 or any(dt.kind not in "fi" for dt in df.dtypes.iloc[1:]):
+    if any(dt.kind not in "fi" for dt in df.dtypes.iloc[1 : ncols + 1]):
         return None
     cols = [df.iloc[:, j].to_numpy(dtype=np.float64) for j in range(1, ncols + 1)]
     del df
