@@ -57,8 +57,6 @@ PROGRESS_ROWS = 100_000
 """Trials longer than this many samples show a progress bar while streaming."""
 CHUNK_ROWS = 10_000
 """Rows per ``send_columns`` block: the viewer loads chunks on demand, so moderate chunks open fast."""
-MOTION_THRESHOLD_RAD = 0.005
-"""A joint has started to move once it is this far from its initial angle [rad] (for alignment)."""
 EVENT_MARKER_S = 0.15
 """How long an event marker stays visible after an instantaneous event [s]."""
 EVENT_MARKER_MAX_S = 0.25
@@ -300,38 +298,25 @@ def stream_trials(
     )
 
 
-def align_offset_ns(measured: Trial, designed: Trial, *, threshold_rad: float = MOTION_THRESHOLD_RAD) -> int:
-    """Shift [ns] that puts the start of the designed motion on the start of the measured one.
+def align_offset_ns(measured: Trial, designed: Trial) -> int:
+    """Shift [ns] that puts the designed motion on the measured clock (designed t = 0 at this time).
 
-    The start of a motion is the first sample where any joint is more than ``threshold_rad`` away
-    from its initial angle. The measured side uses ``q_ref`` when the log has it (the command starts
-    exactly when the motion was sent), else ``q``. Joints are matched by name.
-
-    (``impactlog.analysis.compare.align_offset_s`` cross-correlates joint velocities instead; in a
-    synthetic check, a 0.4 s swing shifted by 0.120 s at 250 Hz, it returned 0.100 s, so the streamer
-    does not use it for now.)
+    The analysis' alignment, ``impactlog.analysis.trial.design_offset_s``: least squares on the joint
+    velocities of the joints both trials have (``q_ref`` on the measured side when the log has it).
 
     Raises:
-        ViewerError: no joint in common, or one of the motions never moves.
+        ViewerError: no joint in common, or the designed motion does not move (pass an explicit offset).
     """
-    des = designed.get(names.Q) or designed[names.Q_REF]
-    ref = measured.get(names.Q_REF) or measured[names.Q]
-    common = [c for c in des.columns if c in ref.columns]
-    if not common:
+    from impactlog.analysis.trial import design_offset_s
+    from impactlog.errors import AnalysisError
+
+    try:
+        offset_s, _ = design_offset_s(measured, designed)
+    except AnalysisError as exc:
         raise ViewerError(
-            f"cannot align the designed motion: no joint in common between designed q "
-            f"({', '.join(des.columns[:4])}...) and measured {ref.name} ({', '.join(ref.columns[:4])}...)"
-        )
-    d, r = des.select(common), ref.select(common)
-    t_des = _motion_start_ns(d, threshold_rad)
-    t_ref = _motion_start_ns(r, threshold_rad)
-    if t_des is None or t_ref is None:
-        which = "designed q" if t_des is None else f"measured {ref.name}"
-        raise ViewerError(
-            f"cannot align the designed motion: {which} never moves more than {threshold_rad} rad "
-            f"from its first sample; pass an explicit offset (--design-offset SECONDS)"
-        )
-    return int(t_ref - t_des)
+            f"cannot align the designed motion: {exc}; pass an explicit offset (--design-offset SECONDS)"
+        ) from None
+    return int(round(offset_s * names.NS_PER_S))
 
 
 def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -> Path:
@@ -468,14 +453,6 @@ def _pick(trials: Trial | Sequence[Trial], design: Trial | None) -> tuple[Trial 
                 f"{', '.join(t.signals) or '(none)'} ({', '.join(t.sources) or 'in memory'})"
             )
     return (measured[0] if measured else None), (designed[0] if designed else None)
-
-
-def _motion_start_ns(sig: Signal, threshold: float) -> int | None:
-    if sig.rows == 0:
-        return None
-    moved = np.abs(sig.values - sig.values[0]).max(axis=1) > threshold
-    idx = np.flatnonzero(moved)
-    return None if idx.size == 0 else int(sig.t_ns[idx[0]])
 
 
 def _robot_arg(robot: Any) -> RobotModel | None:

@@ -470,6 +470,66 @@ def test_comparison_errors_name_what_is_missing() -> None:
         analyze_trial(meas, no_contact=meas)
 
 
+# the stream helper's swing fixture (tests/test_stream.py): half-sitting-like joint angles (most of them
+# constant and far from 0) with a 0.4 s sin^2 swing of four joints
+HALF_SITTING = np.r_[0.0, 0.0, -0.46, 0.87, -0.41, 0.0] * np.ones((2, 1))
+SWING = {0: -1.2, 3: -0.7, 5: 0.4, 7: 0.2}  # column -> amplitude [rad]
+
+
+def swing_joints(t: np.ndarray, t0_s: float) -> np.ndarray:
+    """(n, 12) joint angles [rad]: constant non-zero angles and a 0.4 s swing of four joints from ``t0_s``."""
+    q = np.tile(np.r_[HALF_SITTING.ravel()], (t.size, 1))
+    s = np.clip((t - t0_s) / 0.4, 0.0, 1.0)
+    for j, amp in SWING.items():
+        q[:, j] += amp * np.sin(0.5 * np.pi * s) ** 2
+    return q
+
+
+@pytest.mark.parametrize("rate_hz", [200.0, 250.0, 1000.0])
+@pytest.mark.parametrize("shift_s", [0.12, 0.1373])
+def test_alignment_of_a_shifted_swing_at_several_rates(rate_hz: float, shift_s: float) -> None:
+    """Issue 8: a swing shifted by 0.120 s or 0.1373 s at 200/250/1000 Hz aligns within one sample."""
+    dt = 1.0 / rate_hz
+    tm = np.arange(round(0.745 * rate_hz)) * dt  # 150 samples at 200 Hz, like the streamer's fixture
+    td = np.arange(round(0.62 * rate_hz)) * dt
+    qm = swing_joints(tm, 0.05 + shift_s)
+    qd = swing_joints(td, 0.05)
+    assert abs(align_offset_s(tm, qm, td, qd) - shift_s) <= dt
+    # a measured clock that does not start at 0, a design at another rate (200 Hz)
+    td2 = np.arange(0.0, 0.62, 0.005)
+    off = align_offset_s(tm + 12.3456, qm, td2, swing_joints(td2, 0.05))
+    assert abs(off - (12.3456 + shift_s)) <= dt
+
+
+def test_design_offset_of_trials_is_the_viewers_offset() -> None:
+    """Trial-level alignment (q_ref preferred, joints by name) = the streamer's align_offset_ns, within one sample."""
+    from impactlog.analysis import design_offset_s
+    from impactlog.stream import align_offset_ns
+
+    cols = tuple(f"J{k}" for k in range(12))
+    rate = 250.0
+    t_ns = (np.arange(round(0.745 * rate)) * 4_000_000).astype(np.int64)
+    td_ns = t_ns[: round(0.62 * rate)]
+    q = swing_joints(t_ns / 1e9, 0.17)
+    meas = Trial(
+        {
+            names.Q: Signal.canonical(names.Q, t_ns, q + 0.002, cols),  # tracking error: q_ref is used
+            names.Q_REF: Signal.canonical(names.Q_REF, t_ns, q[:, ::-1], cols[::-1]),  # another order
+        },
+        role="measured",
+    )
+    des = Trial({names.Q: Signal.canonical(names.Q, td_ns, swing_joints(td_ns / 1e9, 0.05)[:, :8], cols[:8])})
+    off, how = design_offset_s(meas, des)
+    assert abs(off - 0.12) <= 0.004 and "q_ref" in how
+    assert abs(align_offset_ns(meas, des) - 0.12e9) <= 4_000_000
+    still = Trial({names.Q: Signal.canonical(names.Q, td_ns, np.tile(HALF_SITTING.ravel(), (td_ns.size, 1)), cols)})
+    with pytest.raises(AnalysisError, match="does not move"):
+        design_offset_s(meas, still)
+    other = Trial({names.Q: Signal.canonical(names.Q, td_ns, q[: td_ns.size, :2], ("X0", "X1"))})
+    with pytest.raises(AnalysisError, match="share no joint.*design q: X0, X1"):
+        design_offset_s(meas, other)
+
+
 def test_alignment_takes_the_first_of_repeated_blows() -> None:
     """A log repeating the designed motion at 0.3 s and 1.6 s aligns on the first repetition."""
     td = np.arange(0.0, 1.0, 0.005)

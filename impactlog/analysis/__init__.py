@@ -31,7 +31,14 @@ from impactlog.analysis.metrics import (
     zmp_metrics,
 )
 from impactlog.analysis.report import Impact, ImpactReport, format_markdown, format_text
-from impactlog.analysis.trial import AnalysisParams, TrialArrays, analyze_arrays, analyze_trial, trial_arrays
+from impactlog.analysis.trial import (
+    AnalysisParams,
+    TrialArrays,
+    analyze_arrays,
+    analyze_trial,
+    design_offset_s,
+    trial_arrays,
+)
 
 __all__ = [
     "EVENT_CODES",
@@ -53,6 +60,7 @@ __all__ = [
     "analyze_trial",
     "compare_zmp_responses",
     "convex_margin",
+    "design_offset_s",
     "detect_impacts",
     "events_signal",
     "format_markdown",

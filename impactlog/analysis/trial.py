@@ -540,6 +540,43 @@ def _design_contact_s(design: Trial) -> float | None:
     return None
 
 
+def design_offset_s(measured: Trial, design: Trial) -> tuple[float, str]:
+    """Time on the measured clock of the designed motion's t = 0 [s], from the joints of both trials.
+
+    The measured side uses ``q_ref`` when the log has it (the commands follow the design exactly),
+    else ``q``; the design uses ``q`` (or ``q_ref``). Joints are matched by name and the offset is
+    ``compare.align_offset_s`` (least squares on the joint velocities). The viewer's alignment
+    (``impactlog.stream.align_offset_ns``) is this function too.
+
+    Returns:
+        The offset [s] (designed time ``td`` happens at measured time ``td + offset``) and how it was
+        found (for ``DesignComparison.aligned_by`` and notes).
+
+    Raises:
+        AnalysisError: a trial has no joints, they share none, or the design does not move.
+    """
+    dq = design.get(names.Q) or design.get(names.Q_REF)
+    if dq is None:
+        raise AnalysisError(
+            f"the design has no joint trajectory ('{names.Q}' or '{names.Q_REF}'); it has: "
+            f"{', '.join(sorted(design.signals)) or '(none)'}"
+        )
+    mq = measured.get(names.Q_REF) or measured.get(names.Q)
+    if mq is None:
+        raise AnalysisError(
+            f"the measured trial has no joints ('{names.Q}' or '{names.Q_REF}'); it has: "
+            f"{', '.join(sorted(measured.signals)) or '(none)'}"
+        )
+    joints = [c for c in dq.columns if c in mq.columns]
+    if not joints:
+        raise AnalysisError(
+            f"design and measured trials share no joint; design {dq.name}: {', '.join(dq.columns[:6])}..., "
+            f"measured {mq.name}: {', '.join(mq.columns[:6])}..."
+        )
+    off = align_offset_s(mq.t_s, mq.select(joints).values, dq.t_s, dq.select(joints).values)
+    return off, f"joint velocities least squares vs measured '{mq.name}'"
+
+
 def compare_design(
     measured: Trial,
     design: Trial,
@@ -570,10 +607,7 @@ def compare_design(
         )
     aligned_by = "given"
     if offset_s is None:
-        ref = mq.select([c for c in joints if c in mq.columns])
-        use = list(ref.columns)
-        offset_s = align_offset_s(ref.t_s, ref.values, dq.t_s, dq.select(use).values)
-        aligned_by = f"joint velocities least squares vs measured '{mq.name}'"
+        offset_s, aligned_by = design_offset_s(measured, design)
     t_des = _design_contact_s(design)
     t_des_m = None if t_des is None else t_des + offset_s
     if t_des is None:

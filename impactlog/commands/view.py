@@ -151,7 +151,7 @@ def add_rrd_options(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="SECONDS",
-        help=".rrd: shift of the designed motion (default: align the motion starts)",
+        help=".rrd: shift of the designed motion (default: least squares on the joint velocities)",
     )
     p.add_argument(
         "--each",
@@ -219,7 +219,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=None,
         metavar="SECONDS",
-        help="shift of the designed motion on the log's clock (default: align the motion starts)",
+        help="shift of the designed motion on the log's clock (default: least squares on the joint velocities)",
     )
     add_view_options(p)
     add_input_options(p)
