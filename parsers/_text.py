@@ -9,7 +9,6 @@ the first bad line, or with ``lenient`` skips and counts every bad line.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,7 +84,7 @@ def read_numeric_text(
         what: what the values are, for messages ("joint angles"...).
         prefer_pandas: try pandas' C parser for the values first (single-threaded and steady when the
             machine is loaded; its float parsing is property-tested against Python's ``float``), with
-            the time column parsed exactly from the text in a second thread (``scan_times_ns``).
+            the time column parsed exactly from the text (``scan_times_ns``).
 
     Returns:
         The parsed times, values and the skipped lines. A last line without an end of line (a
@@ -123,67 +122,74 @@ _PAD = np.full(_WINDOW, 10, dtype=np.uint8)
 
 def scan_times_ns(path: Path, scale: int = 1_000_000_000, block: int = 1 << 24) -> np.ndarray | None:
     """The first token of every line, parsed from the bytes as integers (seconds and fraction, never a
-    float), block by block with numpy: newline and space positions give each token, tokens of one
-    length form a (k, L) character matrix. None when a token is not an unsigned ``ddd.fff`` decimal."""
+    float), block by block with numpy: newline positions give each line's start, the first 32 bytes of
+    every line (a strided row gather) give the token up to the first space, tokens of one length form a
+    (k, L) character matrix for ``decimal_chars_to_ns``. None when a token is not an unsigned
+    ``ddd.fff`` decimal (the caller then takes another path)."""
     digits = {1_000_000_000: 9, 1_000_000: 6, 1_000: 3}.get(scale)
     if digits is None:
         return None
     parts: list[np.ndarray] = []
-    carry = b""
+    buf = np.empty(block + _WINDOW, dtype=np.uint8)
+    have = 0  # bytes of an unfinished line carried at the front of buf
     with open(path, "rb") as f:
         while True:
-            chunk = f.read(block)
-            if not chunk:
+            got = f.readinto(memoryview(buf)[have:block])
+            if not got:
                 break
-            data = carry + chunk if carry else chunk
-            buf = np.frombuffer(data, dtype=np.uint8)
-            nl = np.flatnonzero(buf == 10)
+            end = have + got
+            view = buf[:end]
+            nl = np.flatnonzero(view == 10)
             if nl.size == 0:
-                carry = data
+                if end >= block:
+                    return None  # a line longer than a block: not a DataLogger file
+                have = end
                 continue
+            last = int(nl[-1]) + 1
+            tail = buf[last:end].copy()  # the unfinished line, moved to the front for the next block
+            buf[last : last + _WINDOW] = 10  # windows of the last lines stop at a newline
             starts = np.empty(nl.size, dtype=np.int64)
             starts[0] = 0
             starts[1:] = nl[:-1] + 1
-            # the first 32 bytes of every line: the token ends at the first space (a token that is not
-            # digits and one point, a newline inside it included, fails decimal_chars_to_ns)
-            padded = np.concatenate([buf[: nl[-1] + 1], _PAD])
-            win = np.lib.stride_tricks.sliding_window_view(padded, _WINDOW)[starts]  # row gather, no index matrix
+            win = np.lib.stride_tricks.sliding_window_view(buf[: last + _WINDOW], _WINDOW)[starts]
             lens = np.argmax(win == 32, axis=1)
             ns = np.empty(nl.size, dtype=np.int64)
             for length in np.unique(lens).tolist():
                 if length <= 0:
                     return None  # no space in the first 32 bytes (or a line starting with one)
                 rows = None if lens[0] == lens[-1] == length else np.flatnonzero(lens == length)
-                got = decimal_chars_to_ns(win[:, :length] if rows is None else win[rows, :length], digits)
-                if got is None:
+                dec = decimal_chars_to_ns(win[:, :length] if rows is None else win[rows, :length], digits)
+                if dec is None:
                     return None
                 if rows is None:
-                    ns[:] = got
+                    ns[:] = dec
                 else:
-                    ns[rows] = got
+                    ns[rows] = dec
             parts.append(ns)
-            carry = data[nl[-1] + 1 :]
-    if carry.strip():
+            buf[: tail.size] = tail
+            have = tail.size
+    if have and bytes(buf[:have]).strip():
         return None
     return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
 def _fast_pandas(path: Path, ncols: int, trailing: bool, scale: int) -> NumericText | None:
-    """pandas' C parser for the values (single-threaded, steady on a loaded machine) while the time
-    column is parsed exactly from the text by ``scan_times_ns`` in a second thread; None when anything
-    is off (the pyarrow and careful paths then take over).
+    """pandas' C parser for the values (single-threaded, steady on a loaded machine), the time column
+    parsed exactly from the text by ``scan_times_ns``; None when anything is off (the pyarrow and
+    careful paths then take over). No threads: pandas holds the GIL while it parses, so a second
+    thread only adds contention (measured).
 
     ``na_filter=False``: an empty field (a short line) or a ``nan`` token then makes its column
     non-numeric and the other paths run, so no short line is silently NaN-padded.
     """
-    with ThreadPoolExecutor(1) as pool:  # numpy and pandas' tokenizer both release the GIL
-        times = pool.submit(scan_times_ns, path, scale)
-        try:
-            # all columns (usecols=... halves pandas' speed); a trailing space makes one empty column
-            df = pd.read_csv(path, sep=" ", header=None, engine="c", na_filter=False)
-        except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
-            return None
-        t = times.result()
+    t = scan_times_ns(path, scale)
+    if t is None:
+        return None
+    try:
+        # all columns (usecols=... halves pandas' speed); a trailing space makes one empty column
+        df = pd.read_csv(path, sep=" ", header=None, engine="c", na_filter=False)
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
+        return None
     if t is None or t.size != df.shape[0] or df.shape[1] != ncols + 1 + (1 if trailing else 0):
         return None
     if any(dt.kind not in "fi" for dt in df.dtypes.iloc[1 : ncols + 1]):

@@ -14,7 +14,6 @@ import glob
 import os
 import re
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -153,13 +152,7 @@ def read_datalogger(
         except ParseError as exc:
             return exc
 
-    # two files at a time: pandas' C tokenizer releases the GIL (the results keep the files' order)
-    workers = min(2, os.cpu_count() or 1, len(files))
-    if workers > 1:
-        with ThreadPoolExecutor(workers) as pool:
-            results = list(pool.map(parse, files))
-    else:
-        results = [parse(f) for f in files]
+    results = [parse(f) for f in files]  # one at a time: pandas holds the GIL, threads only contend
     for f, r in zip(files, results, strict=True):
         port = f.name[len(stem) + 1 :]
         if isinstance(r, ParseError):

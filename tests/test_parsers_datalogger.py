@@ -374,7 +374,7 @@ def test_scan_times_across_blocks_and_widths(tmp_path: Path) -> None:
     f = tmp_path / "s.RobotHardware0_gyrometer"
     f.write_text("".join(f"{t} 0.1 0.2 0.3 \n" for t in times))
     want = [9_998_000_000, 9_999_000_000, 10_000_000_000, 10_001_000_000, 1_403_256_789_123_457_000]
-    for block in (7, 16, 1 << 20):
+    for block in (40, 64, 1 << 20):  # small blocks: lines carried across block boundaries
         assert scan_times_ns(f, block=block).tolist() == want
     fast = _fast_pandas(f, 3, True, 10**9)
     assert fast is not None and fast.t_ns.tolist() == want and fast.values[4].tolist() == [0.1, 0.2, 0.3]
