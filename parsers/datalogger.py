@@ -152,7 +152,7 @@ def read_datalogger(
         except ParseError as exc:
             return exc
 
-    results = [parse(f) for f in files]  # one at a time: pandas holds the GIL, threads only contend
+    results = (parse(f) for f in files)  # one at a time: pandas holds the GIL, threads only contend
     for f, r in zip(files, results, strict=True):
         port = f.name[len(stem) + 1 :]
         if isinstance(r, ParseError):
