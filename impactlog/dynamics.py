@@ -478,6 +478,16 @@ def convex_hulls(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise ModelError(f"convex_hulls: expected (n, P, 2) points, found shape {pts.shape}")
     if pts.shape[1] == 0:
         return np.full(pts.shape, np.nan), np.zeros(len(pts), dtype=np.int64)
+    if len(pts) > 1:
+        # a sample whose point set equals the previous one's (feet still, contacts unchanged: most of a
+        # log) gets the previous hull: hulls are computed for the distinct runs only
+        a, b = pts[1:], pts[:-1]
+        new = np.ones(len(pts), dtype=bool)
+        new[1:] = ~np.all((a == b) | (np.isnan(a) & np.isnan(b)), axis=(1, 2))
+        if not new.all():
+            verts, counts = convex_hulls(pts[new])
+            run = np.cumsum(new) - 1
+            return verts[run], counts[run]
     if len(pts) > _HULL_CHUNK:
         parts = [_convex_hulls(pts[i : i + _HULL_CHUNK]) for i in range(0, len(pts), _HULL_CHUNK)]
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])

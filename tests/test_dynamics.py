@@ -300,6 +300,19 @@ def test_convex_hulls_against_scipy() -> None:
         assert counts[i] == len(want.vertices), i
 
 
+def test_convex_hulls_repeated_point_sets() -> None:
+    """Runs of repeated point sets (still feet) get exactly the hulls computed sample by sample."""
+    rng = np.random.default_rng(6)
+    distinct = rng.normal(size=(40, 8, 2))
+    distinct[rng.random((40, 8)) < 0.2] = np.nan
+    pts = np.repeat(distinct, rng.integers(1, 6, size=40), axis=0)
+    verts, counts = dynamics.convex_hulls(pts)
+    one_by_one = [dynamics.convex_hulls(pts[i : i + 1]) for i in range(len(pts))]
+    np.testing.assert_array_equal(verts, np.concatenate([v for v, _ in one_by_one]))
+    np.testing.assert_array_equal(counts, np.concatenate([c for _, c in one_by_one]))
+    assert len(pts) > 80 and counts.min() >= 3
+
+
 # --- whole trials --------------------------------------------------------------------------------
 def test_trial_dynamics(robot) -> None:
     """Derived signals of a Trial: q by column name (other order, a missing joint), F/T ZMP, margins."""
