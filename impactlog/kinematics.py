@@ -329,8 +329,15 @@ def link_poses(
     places = {nm: robot.frame_placement(nm) for nm in names}
     q2, b2, single = _inputs(robot, q, base, "rsole")
     out = {nm: np.empty((len(q2), 4, 4)) for nm in names}
+    # only the chains from the base to the asked links (all of them for every link)
+    needed = None
+    if links is not None:
+        needed = np.zeros(len(robot.tree.pin_ids) + 1, dtype=bool)
+        needed[0] = True
+        for k, _ in places.values():
+            needed |= ancestors(robot, k)
     for sl in _chunks(len(q2)):
-        m = motion(robot, q2[sl], b2[sl])
+        m = motion(robot, q2[sl], b2[sl], needed=needed)
         for nm, (k, place) in places.items():
             _store_pose(out[nm], sl, m, k, place)
     for a in out.values():

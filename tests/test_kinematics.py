@@ -156,6 +156,19 @@ def test_link_poses_all_links(robot) -> None:
     np.testing.assert_allclose(poses["WAIST_LINK"][:, :3, 3], base[:, :3], atol=1e-15)
 
 
+def test_link_poses_subset_only_needed_chains(robot) -> None:
+    """link_poses of a few frames (only their chains computed) equals the full pass and frame_pose."""
+    q, base = random_states(robot, 5, seed=7)
+    few = ["rsole", "lfsensor", "RARM_LINK6", "WAIST_LINK"]
+    poses = kinematics.link_poses(robot, q, base, links=few)
+    full = kinematics.link_poses(robot, q, base)
+    assert set(poses) == set(few)
+    for name in few:
+        np.testing.assert_array_equal(poses[name], kinematics.frame_pose(robot, name, q, base))
+        if name in full:
+            np.testing.assert_array_equal(poses[name], full[name])
+
+
 def test_chunking_gives_same_result(robot, monkeypatch) -> None:
     """Results do not depend on the chunk size."""
     q, base = random_states(robot, 50, seed=8)
