@@ -315,6 +315,31 @@ def _wrench_array(robot: RobotModel, name: str, w, n: int) -> np.ndarray:
     return arr
 
 
+def _sensor_frame(robot: RobotModel, sensor: str) -> str:
+    """The frame of sensor ``sensor`` (its name when the robot does not list it: a frame name)."""
+    return robot.sensors[sensor].frame if sensor in robot.sensors else sensor
+
+
+def _world_poses(
+    robot: RobotModel, frames: list[str], q2: np.ndarray, b2: np.ndarray, poses: dict[str, np.ndarray] | None
+) -> dict[str, np.ndarray]:
+    """World poses (n, 4, 4) of ``frames``: those in ``poses`` as given, the others from one recursion
+    over their chains (:func:`kinematics.link_poses`)."""
+    from impactlog.kinematics import link_poses
+
+    given = poses or {}
+    out = {f: np.asarray(given[f]) for f in frames if f in given}
+    todo = [f for f in dict.fromkeys(frames) if f not in out]
+    if todo:
+        out.update(link_poses(robot, q2, b2, links=todo))
+    for f, a in out.items():
+        if a.shape != (len(q2), 4, 4):
+            raise ModelError(
+                f"poses[{f!r}]: expected shape ({len(q2)}, 4, 4) (one world pose per sample), found {a.shape}"
+            )
+    return out
+
+
 def foot_cops(
     robot: RobotModel,
     q: np.ndarray,
@@ -324,6 +349,7 @@ def foot_cops(
     fz_min: float = CONTACT_FZ_N,
     floor_z: float = 0.0,
     foot: str = "rsole",
+    poses: dict[str, np.ndarray] | None = None,
 ) -> dict[str, np.ndarray]:
     """Centre of pressure (n, 3) of each foot with a sensor in ``wrenches``, on the plane z = ``floor_z``.
 
@@ -331,7 +357,9 @@ def foot_cops(
     frame origin, in the sensor frame (a standing robot's ankle sensors read fz > 0). Rotated to the world
     (f, τ at the sensor origin o), the CoP on the plane z = h is
     ``p_x = o_x - (τ_y + (o_z - h) f_x) / f_z``, ``p_y = o_y + (τ_x - (o_z - h) f_y) / f_z``.
-    NaN where the world vertical force is below ``fz_min`` [N] (foot in the air).
+    NaN where the world vertical force is below ``fz_min`` [N] (foot in the air). ``poses``: world poses
+    (n, 4, 4) of frames already computed for these samples (e.g. by :func:`kinematics.link_poses`), used
+    for the sensor frames they contain.
 
     Returns:
         dict sole name -> (n, 3), plus the world vertical force under ``"<sole>/fz"`` (n,).
@@ -339,8 +367,6 @@ def foot_cops(
     Raises:
         ModelError: no wrench of a foot sensor given (lists the foot sensors), wrong shapes.
     """
-    from impactlog.kinematics import frame_pose
-
     q2, b2, _ = _inputs(robot, q, base, foot)
     n = len(q2)
     feet = {s.name: s.sensor for s in robot.soles.values() if s.sensor is not None and s.sensor in wrenches}
@@ -350,9 +376,11 @@ def foot_cops(
             f"no foot wrench among {sorted(wrenches)}; expected at least one of: {', '.join(have) or '(none)'}"
         )
     out: dict[str, np.ndarray] = {}
+    frame = {sensor: _sensor_frame(robot, sensor) for sensor in feet.values()}
+    world = _world_poses(robot, list(frame.values()), q2, b2, poses)
     for sole, sensor in feet.items():
         w = _wrench_array(robot, sensor, wrenches[sensor], n)
-        pose = frame_pose(robot, sensor, q2, b2)
+        pose = world[frame[sensor]]
         r, o = pose[:, :3, :3], pose[:, :3, 3]
         f = _mv(r, w[:, :3])
         tau = _mv(r, w[:, 3:])
@@ -378,6 +406,7 @@ def zmp_from_wrenches(
     fz_min: float = CONTACT_FZ_N,
     floor_z: float = 0.0,
     foot: str = "rsole",
+    poses: dict[str, np.ndarray] | None = None,
 ) -> np.ndarray:
     """ZMP (n, 3) [m] from the foot F/T sensors: per-foot CoP (:func:`foot_cops`), then their mean
     weighted by vertical force over the feet in contact (fz > ``fz_min`` [N]); NaN with no foot in contact.
@@ -387,8 +416,9 @@ def zmp_from_wrenches(
         q: (n, nj) joint angles [rad]; base: (n, 7) or None (feet-flat on ``foot``).
         wrenches: sensor name -> (n, 6) ``fx fy fz tx ty tz`` [N, N m] (arrays or Signals); hand sensors
             are ignored (the ZMP is that of the foot reactions).
+        poses: world poses (n, 4, 4) of frames already computed for these samples (see :func:`foot_cops`).
     """
-    cops = foot_cops(robot, q, base, wrenches, fz_min=fz_min, floor_z=floor_z, foot=foot)
+    cops = foot_cops(robot, q, base, wrenches, fz_min=fz_min, floor_z=floor_z, foot=foot, poses=poses)
     soles = [k for k in cops if "/" not in k]
     num = np.zeros((len(cops[soles[0]]), 2))
     den = np.zeros(len(num))
@@ -537,15 +567,16 @@ def support_polygon(
     height_tol: float = CONTACT_HEIGHT_M,
     floor_z: float = 0.0,
     foot: str = "rsole",
+    poses: dict[str, np.ndarray] | None = None,
 ) -> SupportPolygon:
     """Support polygon per sample: convex hull of the sole corners in contact, projected on the floor.
 
     Contact: a sole whose F/T sensor is in ``wrenches`` is in contact (all four corners) when its world
     vertical force exceeds ``fz_min`` [N]; otherwise each corner is in contact when it is less than
-    ``height_tol`` [m] above ``floor_z`` (a tilted foot contributes its touching edge).
+    ``height_tol`` [m] above ``floor_z`` (a tilted foot contributes its touching edge). ``poses``: world
+    poses (n, 4, 4) of frames already computed for these samples (sole and sensor frames), used as given;
+    the missing ones come from one recursion over their chains.
     """
-    from impactlog.kinematics import frame_pose
-
     if not robot.soles:
         raise ModelError(
             f"robot {robot.name} has no soles, so no support polygon; name them in the mapping file "
@@ -553,14 +584,18 @@ def support_polygon(
         )
     q2, b2, _ = _inputs(robot, q, base, foot)
     n = len(q2)
+    frames = [s.frame for s in robot.soles.values()]
+    if wrenches:
+        frames += [_sensor_frame(robot, s.sensor) for s in robot.soles.values() if s.sensor in wrenches]
+    at = _world_poses(robot, frames, q2, b2, poses)
     forces = {}
     if wrenches:
-        cops = foot_cops(robot, q2, b2, wrenches, fz_min=fz_min, floor_z=floor_z)
+        cops = foot_cops(robot, q2, b2, wrenches, fz_min=fz_min, floor_z=floor_z, poses=at)
         forces = {k: v for k, v in cops.items() if k.endswith("/fz")}
     pts = []
     contact: dict[str, np.ndarray] = {}
     for sole in robot.soles.values():
-        pose = frame_pose(robot, sole.frame, q2, b2)
+        pose = at[sole.frame]
         world = np.einsum("nij,kj->nki", pose[:, :3, :3], sole.corners) + pose[:, None, :3, 3]
         if f"{sole.name}/fz" in forces:
             on = np.broadcast_to((forces[f"{sole.name}/fz"] > fz_min)[:, None], (n, len(sole.corners)))

@@ -264,6 +264,30 @@ def test_support_polygon_contact_by_force_and_height(robot) -> None:
     assert poly.counts[1] == 4 and np.all(poly[1][:, 1] < 0)
 
 
+def test_given_poses_are_used(robot) -> None:
+    """Poses passed in (one link_poses pass) are used as given: same results, a moved frame moves the CoP."""
+    t, q, _, _ = smooth_motion(robot, n=50)
+    base = kinematics.base_from_feet(robot, q)
+    rng = np.random.default_rng(3)
+    wr = {
+        s: np.tile([5.0, -3.0, 300.0, 2.0, -1.0, 0.5], (50, 1)) + rng.normal(size=(50, 6))
+        for s in ("rfsensor", "lfsensor")
+    }
+    frames = ["rsole", "lsole", "rfsensor", "lfsensor"]
+    poses = kinematics.link_poses(robot, q, base, links=frames)
+    np.testing.assert_array_equal(
+        dynamics.zmp_from_wrenches(robot, q, base, wr, poses=poses), dynamics.zmp_from_wrenches(robot, q, base, wr)
+    )
+    a, b = dynamics.support_polygon(robot, q, base, wr, poses=poses), dynamics.support_polygon(robot, q, base, wr)
+    np.testing.assert_array_equal(a.vertices, b.vertices)
+    shifted = dict(poses, rfsensor=poses["rfsensor"].copy())
+    shifted["rfsensor"][:, 1, 3] += 0.01  # the right sensor 1 cm to the left: its CoP follows
+    cops = dynamics.foot_cops(robot, q, base, wr, poses=shifted)
+    np.testing.assert_allclose(cops["rsole"][:, 1] - dynamics.foot_cops(robot, q, base, wr)["rsole"][:, 1], 0.01)
+    with pytest.raises(ModelError, match=r"poses\['lsole'\]: expected shape \(50, 4, 4\) .* found \(3, 4, 4\)"):
+        dynamics.support_polygon(robot, q, base, poses={"lsole": poses["lsole"][:3]})
+
+
 def test_support_polygon_tilted_foot_edge(robot) -> None:
     """A left foot pitched toe-down by its ankle contributes only its two toe corners to the hull."""
     q = robot.half_sitting()[None].copy()
