@@ -9,7 +9,7 @@ import rerun.blueprint as rrb
 
 from impactlog import entities as E
 from impactlog.errors import ViewerError
-from impactlog.names import FORCE_SENSORS
+from impactlog.names import FORCE_SENSORS, NS_PER_S
 
 APPLICATION_ID = "impactlog"
 """Application id of every recording the streamer writes; a ``.rbl`` applies to recordings with this id."""
@@ -17,11 +17,33 @@ APPLICATION_ID = "impactlog"
 DEFAULT_SPEED = 1.0
 
 
-def time_panel(speed: float = DEFAULT_SPEED) -> rrb.TimePanel:
-    """The time panel on the ``time`` timeline, paused, at ``speed`` × real time (0.125 = 1/8 slow motion)."""
+def time_panel(speed: float = DEFAULT_SPEED, selection_s: tuple[float, float] | None = None) -> rrb.TimePanel:
+    """The time panel on the ``time`` timeline at ``speed`` × real time (0.125 = 1/8 slow motion).
+
+    Args:
+        speed: playback speed multiplier.
+        selection_s: (start, end) [s] of a time selection (an event, ``impactlog view --at``): the
+            recording opens playing that window in a loop, so the cursor is inside it at once (a
+            Rerun 0.41 blueprint cannot place the cursor itself). None: paused, no selection.
+
+    Raises:
+        ViewerError: speed not > 0, or an empty / reversed selection.
+    """
     if not speed > 0:
         raise ViewerError(f"playback speed must be > 0 (1.0 = real time, 0.125 = 1/8), found {speed}")
-    return rrb.TimePanel(timeline=E.TIMELINE, playback_speed=float(speed), play_state="paused", state="collapsed")
+    if selection_s is None:
+        return rrb.TimePanel(timeline=E.TIMELINE, playback_speed=float(speed), play_state="paused", state="collapsed")
+    t0, t1 = (float(x) for x in selection_s)
+    if not t1 > t0:
+        raise ViewerError(f"time selection must end after it starts, found {t0:.6g} .. {t1:.6g} s")
+    return rrb.TimePanel(
+        timeline=E.TIMELINE,
+        playback_speed=float(speed),
+        play_state="playing",
+        loop_mode="selection",
+        time_selection=rrb.components.AbsoluteTimeRange(round(t0 * NS_PER_S), round(t1 * NS_PER_S)),
+        state="collapsed",
+    )
 
 
 def trail(seconds: float = E.TRAIL_S) -> rrb.VisibleTimeRange:

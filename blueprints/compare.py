@@ -8,11 +8,16 @@ from impactlog.blueprints import _common as C
 from impactlog import entities as E
 
 
-def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
+def blueprint(
+    *,
+    speed: float = C.DEFAULT_SPEED,
+    selection_s: tuple[float, float] | None = None,
+) -> rrb.Blueprint:
     """Ghost over measured robot beside the joint error (designed - measured) and both joint angles.
 
     Args:
         speed: default playback speed (1.0 = real time).
+        selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
     """
     overlay = rrb.Spatial3DView(
         name="designed (ghost) over measured",
@@ -43,7 +48,7 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
     )
     return rrb.Blueprint(
         rrb.Horizontal(overlay, plots, column_shares=[3, 2]),
-        C.time_panel(speed),
+        C.time_panel(speed, selection_s),
         *C.panels(),
         collapse_panels=False,
     )

@@ -8,12 +8,17 @@ from impactlog.blueprints import _common as C
 from impactlog import entities as E
 
 
-def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
+def blueprint(
+    *,
+    speed: float = C.DEFAULT_SPEED,
+    selection_s: tuple[float, float] | None = None,
+) -> rrb.Blueprint:
     """The designed robot with ZMP / GCoM / polygon, beside the ZMP margin, joint velocities vs limits and
     the tool speed.
 
     Args:
         speed: default playback speed (1.0 = real time).
+        selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
     """
     robot = rrb.Spatial3DView(
         name="designed motion",
@@ -40,7 +45,7 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
     )
     return rrb.Blueprint(
         rrb.Horizontal(robot, plots, column_shares=[3, 2]),
-        C.time_panel(speed),
+        C.time_panel(speed, selection_s),
         *C.panels(),
         collapse_panels=False,
     )

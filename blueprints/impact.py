@@ -11,11 +11,17 @@ from impactlog import entities as E
 from impactlog.names import FORCE_SENSORS
 
 
-def blueprint(*, speed: float = C.DEFAULT_SPEED, sensors: Sequence[str] = FORCE_SENSORS) -> rrb.Blueprint:
+def blueprint(
+    *,
+    speed: float = C.DEFAULT_SPEED,
+    selection_s: tuple[float, float] | None = None,
+    sensors: Sequence[str] = FORCE_SENSORS,
+) -> rrb.Blueprint:
     """Two 3-D views of the measured robot (force arrows | torque arrows) beside the wrench plots.
 
     Args:
         speed: default playback speed (1.0 = real time; 0.0625 = 1/16 for the impact phase).
+        selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
         sensors: F/T sensor names whose components are plotted.
     """
     force = rrb.Spatial3DView(
@@ -50,7 +56,7 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED, sensors: Sequence[str] = FORCE_
     plots = rrb.Vertical(rrb.Grid(*grid, grid_columns=2), C.events_view(), row_shares=[5, 1])
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Horizontal(force, torque), plots, column_shares=[3, 2]),
-        C.time_panel(speed),
+        C.time_panel(speed, selection_s),
         *C.panels(),
         collapse_panels=False,
     )

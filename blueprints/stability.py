@@ -8,11 +8,16 @@ from impactlog.blueprints import _common as C
 from impactlog import entities as E
 
 
-def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
+def blueprint(
+    *,
+    speed: float = C.DEFAULT_SPEED,
+    selection_s: tuple[float, float] | None = None,
+) -> rrb.Blueprint:
     """The floor seen from above with the ZMP / GCoM trails, beside ZMP x, y (with bounds) and the margin.
 
     Args:
         speed: default playback speed (1.0 = real time).
+        selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
     """
     floor = rrb.Spatial3DView(
         name="floor (top-down)",
@@ -37,7 +42,7 @@ def blueprint(*, speed: float = C.DEFAULT_SPEED) -> rrb.Blueprint:
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(floor, robot, row_shares=[3, 2]), plots, column_shares=[1, 1]),
-        C.time_panel(speed),
+        C.time_panel(speed, selection_s),
         *C.panels(),
         collapse_panels=False,
     )

@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from impactlog.commands.view import add_view_options, open_sink, stream_args
+from impactlog.commands.view import add_view_options, at_note, open_sink, resolve_at, stream_args
 from impactlog.names import ROLE_DESIGNED
 from impactlog.store import MANIFEST, Trial, is_trial_dir
 
@@ -73,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.stream import stream_trials
 
     trials, origin = demo_trials()
-    bp = blueprints.get(args.blueprint, speed=args.speed)
+    at = resolve_at(trials[0], args.at) if args.at else None
+    bp = blueprints.get(args.blueprint, speed=args.speed, selection_s=None if at is None else at.selection_s)
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
     rec, where = open_sink(args, recording_id="demo", blueprint=bp, fallback_save="demo.rrd")
@@ -85,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"impactlog demo: {origin}; {where}")
     for note in summary.notes:
         print(f"  {note}")
+    if at is not None:
+        print(f"  --at {args.at}: {at_note(args, at, 'demo')}")
     if args.serve:
         import time
 

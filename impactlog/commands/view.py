@@ -1,4 +1,10 @@
-"""``impactlog view INPUT... [--design MOTION] [--blueprint NAME] [--speed X]``: open logs in Rerun.
+"""``impactlog view INPUT... [--design MOTION] [--blueprint NAME] [--speed X] [--at EVENT[:N]|SECONDS]``.
+
+Opens logs in Rerun. ``--at impact:2`` (or ``--at 0.655``) opens each recording at that event: the
+layout's time panel selects a window around it and plays it in a loop (a Rerun 0.41 blueprint cannot
+place the time cursor), and a viewer this command reaches (spawned, ``--connect``) gets its cursor
+put exactly on the event, paused. The events are the trial's ``events`` signal, else those that
+``impactlog.analysis`` detects.
 
 Takes Rerun's standard flags (``--save FILE.rrd``, ``--connect [--url URL]``, ``--serve``,
 ``--headless``, ``--stdout``). Without any of them a viewer is spawned; on a machine with no
@@ -9,17 +15,187 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
+import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rerun as rr
 
-from impactlog import blueprints
+from impactlog import blueprints, names
+from impactlog import entities as E
 from impactlog.commands.common import add_input_options, open_input
-from impactlog.errors import ViewerError
+from impactlog.errors import ImpactlogError, ViewerError
 from impactlog.names import ROLE_DESIGNED
 from impactlog.store import Trial
+
+AT_BEFORE_S = 0.25
+"""``--at``: the time selection starts this long before the event [s]."""
+AT_AFTER_S = 0.35
+"""``--at``: the time selection ends this long after the end of the event [s]."""
+DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
+"""Where ``RecordingStream.spawn()`` / ``connect_grpc()`` find the viewer by default."""
+_AT_EVENT = re.compile(r"([A-Za-z_][\w-]*)(?::(\d+))?")
+_AT_SECONDS = re.compile(r"([-+]?\d+(?:\.\d*)?|[-+]?\.\d+)\s*s?")
+
+
+@dataclass(frozen=True)
+class TimeAt:
+    """Where ``--at`` opens a recording.
+
+    Args:
+        t_s: the time cursor [s] on the ``time`` timeline (the trial's clock).
+        label: what is there, e.g. "impact 2 of 3 at 3.300 s (events signal)".
+        selection_s: (start, end) [s] of the time selection around it (within the trial).
+    """
+
+    t_s: float
+    label: str
+    selection_s: tuple[float, float]
+
+
+def _code_labels(ev: Any) -> list[str]:
+    """Event code names of every row of an ``events`` signal (``attrs["codes"]`` list or mapping)."""
+    codes = ev.attrs.get("codes", [])
+    out = []
+    for c in ev.column("code").astype(int):
+        if isinstance(codes, list | tuple) and 0 <= c < len(codes):
+            out.append(str(codes[c]))
+        elif isinstance(codes, dict):
+            out.append(str(codes.get(str(c), codes.get(c, c))))
+        else:
+            out.append(str(c))
+    return out
+
+
+def trial_events(
+    trial: Trial, *, robot: Any = None, detect: bool = False
+) -> tuple[list[tuple[str, float, float]], str]:
+    """The events of a trial as (code, start [s], duration [s]) rows in time order, and their origin.
+
+    Args:
+        trial: the trial; its ``events`` signal is used when it has one.
+        robot: RobotModel for the analysis (tool speed: swing phases); None: forces only.
+        detect: run ``impactlog.analysis`` detection even if the trial has events (rows of the codes the
+            trial does not have are added).
+
+    Raises:
+        ViewerError: no events signal and the analysis fails (its message is included).
+    """
+    rows: list[tuple[str, float, float]] = []
+    origin = []
+    ev = trial.get(names.EVENTS)
+    if ev is not None and ev.rows:
+        dur = ev.column("duration_s") if "duration_s" in ev.columns else np.zeros(ev.rows)
+        rows += [(c, float(t), float(d)) for c, t, d in zip(_code_labels(ev), ev.t_s, dur, strict=True)]
+        origin.append("events signal")
+    if detect or not rows:
+        from impactlog.analysis import analyze_trial, events_signal
+
+        try:
+            if robot is None and names.Q in trial:  # the tool speed gives the swing phases
+                from impactlog.robot import load_robot
+
+                robot = load_robot(trial.robot or "tetsu")
+            rep = analyze_trial(trial, robot=robot if names.Q in trial else None)
+        except ImpactlogError as exc:
+            if rows:
+                return sorted(rows, key=lambda r: r[1]), " + ".join(origin)
+            raise ViewerError(
+                f"--at: the trial has no '{names.EVENTS}' signal and the impact analysis failed: {exc}"
+            ) from None
+        found = events_signal(rep.impacts, sensor=rep.sensor)
+        if found.rows:
+            dur = found.column("duration_s")
+            have = {r[0] for r in rows}  # the trial's own events win over detected ones of the same code
+            rows += [
+                (c, float(t), float(d))
+                for c, t, d in zip(_code_labels(found), found.t_s, dur, strict=True)
+                if c not in have
+            ]
+        origin.append(f"impact analysis on {rep.sensor}")
+    return sorted(rows, key=lambda r: r[1]), " + ".join(origin)
+
+
+def resolve_at(trial: Trial, spec: str, *, robot: Any = None) -> TimeAt:
+    """Where ``--at SPEC`` puts the time cursor in ``trial``: ``EVENT[:N]`` (N-th, from 1) or ``SECONDS``.
+
+    Raises:
+        ViewerError: the spec does not parse, the event is not there (the message lists the events
+            the trial has, with their counts), or the time is outside the trial.
+    """
+    t0, t1 = trial.t_start_ns / names.NS_PER_S, trial.t_end_ns / names.NS_PER_S
+    text = str(spec).strip()
+    if m := _AT_SECONDS.fullmatch(text):
+        t, dur, label = float(m.group(1)), 0.0, f"{float(m.group(1)):.3f} s"
+    elif m := _AT_EVENT.fullmatch(text):
+        code, n = m.group(1), int(m.group(2) or 1)
+        rows, origin = trial_events(trial, robot=robot)
+        from impactlog.analysis import EVENT_CODES
+
+        hits = [r for r in rows if r[0] == code]
+        if not hits and code in EVENT_CODES and "analysis" not in origin:
+            rows, origin = trial_events(trial, robot=robot, detect=True)
+            hits = [r for r in rows if r[0] == code]
+        if not 1 <= n <= len(hits):
+            counts = {c: sum(1 for r in rows if r[0] == c) for c in dict.fromkeys(r[0] for r in rows)}
+            have = ", ".join(f"{c} ({k})" for c, k in counts.items()) or "none"
+            what = f"no '{code}' event" if not hits else f"only {len(hits)} '{code}' event(s), not {n}"
+            raise ViewerError(f"--at {text}: {what} in the trial ({origin}); its events: {have}")
+        _, t, dur = hits[n - 1]
+        label = f"{code} {n} of {len(hits)} at {t:.3f} s ({origin})"
+    else:
+        raise ViewerError(
+            f"--at: expected EVENT[:N] (e.g. impact:2, the 2nd impact) or SECONDS (e.g. 0.655), found '{text}'"
+        )
+    if not t0 <= t <= t1:
+        raise ViewerError(f"--at {text}: {t:.3f} s is outside the trial, which runs from {t0:.3f} to {t1:.3f} s")
+    sel = (max(t0, t - AT_BEFORE_S), min(t1, t + max(dur, 0.0) + AT_AFTER_S))
+    if not sel[1] > sel[0]:
+        sel = (t0, t1 if t1 > t0 else t0 + 1e-3)
+    return TimeAt(t_s=float(t), label=label, selection_s=(float(sel[0]), float(sel[1])))
+
+
+def seek_viewer(url: str | None, recording_id: str, t_s: float, *, timeout_s: float = 10.0) -> str:
+    """Put the time cursor of a running viewer on ``t_s`` [s] of the recording ``recording_id``, paused.
+
+    Uses Rerun's experimental ``ViewerClient``; waits up to ``timeout_s`` for the recording to arrive.
+
+    Returns:
+        A one-line note of what was done (or why not: a failure here never fails the command).
+    """
+    try:
+        from rerun.experimental import ViewerClient
+
+        client = ViewerClient.connect(url or DEFAULT_VIEWER_URL)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            state = client.get_state()
+            recs = [
+                r
+                for r in state.recordings
+                if recording_id in str(r.store_id) and any(t.name == E.TIMELINE for t in r.timelines)
+            ]
+            if recs:
+                break
+            if time.monotonic() > deadline:
+                return (
+                    f"the viewer at {url or DEFAULT_VIEWER_URL} did not show recording '{recording_id}' "
+                    f"within {timeout_s:.0f} s: cursor not moved"
+                )
+            time.sleep(0.1)
+        client.set_time(
+            E.TIMELINE,
+            duration=np.timedelta64(round(t_s * names.NS_PER_S), "ns"),
+            play_state="paused",
+            recording=recs[-1].store_id,
+        )
+        return f"time cursor at {t_s:.3f} s, paused"
+    except Exception as exc:  # the viewer API is experimental: a failed seek only leaves the selection
+        return f"could not move the viewer's time cursor ({type(exc).__name__}: {exc})"
 
 
 def has_display() -> bool:
@@ -90,6 +266,14 @@ def stream_args(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def at_note(args: argparse.Namespace, at: TimeAt, recording_id: str) -> str:
+    """Move a reachable viewer's cursor to ``at`` (spawned or ``--connect``); the line to print."""
+    sel = f"selection {at.selection_s[0]:.3f}-{at.selection_s[1]:.3f} s playing in a loop"
+    if args.connect or (wants_spawn(args) and has_display()):
+        return f"{at.label}; {sel}; " + seek_viewer(args.url if args.connect else None, recording_id, at.t_s)
+    return f"{at.label}; {sel} when opened (a blueprint cannot hold the cursor position)"
+
+
 def run(args: argparse.Namespace) -> int:
     """Open every INPUT (one recording each) with the chosen layout."""
     from impactlog.stream import stream_trials
@@ -114,9 +298,11 @@ def run(args: argparse.Namespace) -> int:
         from impactlog.robot import load_robot
 
         robot = load_robot(args.robot)
-    for path, trial in zip(args.inputs, trials, strict=True):
+    ats = [resolve_at(t, args.at, robot=robot) if args.at else None for t in trials]  # errors before any output
+    for path, trial, at in zip(args.inputs, trials, ats, strict=True):
         stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
-        rec, where = open_sink(args, recording_id=stem, blueprint=bp, fallback_save=f"{stem}.rrd")
+        tbp = bp if at is None else blueprints.get(args.blueprint, speed=args.speed, selection_s=at.selection_s)
+        rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")
         summary = stream_trials([trial], recording=rec, robot=robot, design=design, **stream_args(args))
         rec.flush()
         if not args.serve:
@@ -124,6 +310,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{path}: {where}")
         for note in summary.notes:
             print(f"  {note}")
+        if at is not None:
+            print(f"  --at {args.at}: {at_note(args, at, stem)}")
     if args.serve:
         print("serving; press Ctrl-C to stop")
         try:
@@ -189,6 +377,14 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="M_PER_NM",
         help="torque arrow length per newton metre [m/(N m)] (default 0.01)",
+    )
+    p.add_argument(
+        "--at",
+        metavar="EVENT[:N]|SECONDS",
+        default=None,
+        help="open at an event (impact:2 = the 2nd impact; any code of the events signal, or of the "
+        "analysis: swing contact impact swing_back) or a time (0.655): a time selection around it "
+        "plays in a loop, and a spawned/connected viewer's cursor is put there",
     )
     p.add_argument(
         "--save-blueprint",
