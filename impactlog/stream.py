@@ -964,12 +964,18 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
 
     robot, rec, t = ctx.robot, ctx.rec, m.t_ns
     wrenches = _foot_wrenches(trial, robot, t)
+    # the sole and foot-sensor frames in one pass over the legs, shared by the F/T ZMP, the footprints
+    # and the support polygon
+    soles = list(robot.soles.values())
+    frames = [s.frame for s in soles]
+    frames += [robot.sensors[s.sensor].frame for s in soles if s.sensor in wrenches and s.sensor in robot.sensors]
+    poses = kinematics.link_poses(robot, m.q, m.base, links=frames) if frames else {}
     gcom = np.asarray(dynamics.gcom(robot, m.q, m.base))
     _points(ctx, E.GCOM, t, gcom, GCOM_COLOR, 0.012, "GCoM")
     zmps: dict[str, np.ndarray] = {}
     foot_sensors = [s.sensor for s in robot.soles.values() if s.sensor]
     if wrenches and len(wrenches) == len(foot_sensors):
-        zmps["ft"] = np.asarray(dynamics.zmp_from_wrenches(robot, m.q, m.base, wrenches))
+        zmps["ft"] = np.asarray(dynamics.zmp_from_wrenches(robot, m.q, m.base, wrenches, poses=poses))
         _points(ctx, E.ZMP_FT, t, zmps["ft"], ZMP_COLORS["ft"], 0.014, "ZMP (F/T)")
     elif wrenches and len(wrenches) != len(foot_sensors):
         ctx.notes.append(
@@ -991,9 +997,7 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         )
 
     # footprints: the sole rectangles (flat wireframe boxes) where the feet are, sent where they move
-    soles = list(robot.soles.values())
     if soles:
-        poses = kinematics.link_poses(robot, m.q, m.base, links=[s.frame for s in soles])
         centers, quats = [], []
         half = []
         for sole in soles:
@@ -1026,7 +1030,7 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         )
 
     # support polygon and the ZMP against it
-    polygon = dynamics.support_polygon(robot, m.q, m.base, wrenches or None)
+    polygon = dynamics.support_polygon(robot, m.q, m.base, wrenches or None, poses=poses)
     verts, counts = _padded_polygons(polygon, t.shape[0])
     rec.log(E.SUPPORT_POLYGON, rr.LineStrips3D.from_fields(colors=[POLYGON_COLOR], radii=0.003), static=True)
     _send_polygons(ctx, E.SUPPORT_POLYGON, t, verts, counts)
