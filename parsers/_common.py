@@ -47,8 +47,9 @@ def decimal_chars_to_ns(chars: np.ndarray, digits: int = 9) -> np.ndarray | None
     if k == 0:
         return out
     dot = np.argmax(chars == 46, axis=1)
-    for p in np.unique(dot).tolist():
-        sub = None if dot[0] == dot[-1] == p and np.all(dot == p) else np.flatnonzero(dot == p)
+    lo, hi = int(dot.min()), int(dot.max())
+    for p in [lo] if lo == hi else np.unique(dot).tolist():
+        sub = None if lo == hi else np.flatnonzero(dot == p)
         c = chars if sub is None else chars[sub]
         if p == 0 or p > 18:
             return None
@@ -82,7 +83,8 @@ def _decimal_ns_fast(arr: pa.Array, digits: int) -> np.ndarray | None:
     data = np.frombuffer(arr.buffers()[2], dtype=np.uint8)
     lens = np.diff(offsets)
     out = np.empty(n, dtype=np.int64)
-    for length in np.unique(lens).tolist():
+    lo, hi = int(lens.min()), int(lens.max())
+    for length in [lo] if lo == hi else np.unique(lens).tolist():
         if length == 0 or length > 30:
             return None
         if lens[0] == lens[-1] == length and offsets[-1] - offsets[0] == n * length:

@@ -148,11 +148,11 @@ def read_datalogger(
 
     def parse(f: Path) -> NumericText | ParseError:
         try:
-            return read_numeric_text(f, lenient=lenient, what="values", prefer_pandas=True)
+            return read_numeric_text(f, lenient=lenient, what="values")
         except ParseError as exc:
             return exc
 
-    results = (parse(f) for f in files)  # one at a time: pandas holds the GIL, threads only contend
+    results = (parse(f) for f in files)  # one at a time (pyarrow's reader is multi-threaded itself)
     for f, r in zip(files, results, strict=True):
         port = f.name[len(stem) + 1 :]
         if isinstance(r, ParseError):
