@@ -136,14 +136,23 @@ def test_layout_selection_must_be_a_range():
         blueprints.get("impact", selection_s=(2.0, 1.0))
 
 
-def test_demo_opens_at_the_first_impact(tmp_path, capsys):
-    """``demo --at impact --speed 0.125``: the first impact (1.002 s, 7 ms) selected from -0.25 s to +0.35 s."""
+def test_demo_opens_at_the_first_impact_in_slow_motion(tmp_path, capsys):
+    """Plain ``demo``: the first impact (1.002 s, 7 ms) selected from -0.25 s to +0.35 s, at 1/8 speed."""
     out = tmp_path / "demo.rrd"
-    assert main(["demo", "--save", str(out), "--at", "impact", "--speed", "0.125"]) == 0
+    assert main(["demo", "--save", str(out)]) == 0
     assert "--at impact: impact 1 of 3 at 1.002 s" in capsys.readouterr().out
     tp = _time_panel(out)
     assert tp["time_selection"] == {"min": 752_000_000, "max": 1_359_000_000}  # the event lasts 7 ms
-    assert tp["playback_speed"] == pytest.approx(0.125)
+    assert tp["playback_speed"] == pytest.approx(0.125) and tp["play_state"] == PLAYING
+
+
+def test_demo_at_none_opens_at_the_start(tmp_path, capsys):
+    """``demo --at none --speed 1``: no selection, paused, real time."""
+    out = tmp_path / "demo.rrd"
+    assert main(["demo", "--save", str(out), "--at", "none", "--speed", "1"]) == 0
+    assert "--at" not in capsys.readouterr().out
+    tp = _time_panel(out)
+    assert "time_selection" not in tp and tp["play_state"] == 1 and tp["playback_speed"] == pytest.approx(1.0)
 
 
 def _free_port() -> int:

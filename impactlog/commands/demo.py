@@ -1,4 +1,8 @@
-"""``impactlog demo [--save demo.rrd] [--blueprint impact] [--speed X]``: the bundled sample in Rerun.
+"""``impactlog demo [--save demo.rrd] [--blueprint impact] [--speed X] [--at EVENT[:N]|SECONDS|none]``.
+
+Shows the bundled sample in Rerun, opening on its first impact in 1/8 slow motion (``--at impact
+--speed 0.125``; the time selection around the impact plays in a loop; ``--at none`` opens at the
+start, paused).
 
 Opens the sample in ``sample_logs/`` (a simulated hammer blow and the motion it was designed from)
 with the impact layout. Where the samples are not there (an installed wheel), it makes the same
@@ -14,9 +18,14 @@ import json
 from pathlib import Path
 
 from impactlog.commands.view import add_view_options, at_note, open_sink, resolve_at, stream_args
+from impactlog.errors import ViewerError
 from impactlog.names import ROLE_DESIGNED
 from impactlog.store import MANIFEST, Trial, is_trial_dir
 
+DEMO_AT = "impact"
+"""Where the demo opens without ``--at``: the first impact (``--at none``: the start, paused)."""
+DEMO_SPEED = 0.125
+"""The demo's default playback speed: 1/8 slow motion through the impact."""
 SAMPLE_DIR = Path(__file__).resolve().parents[2] / "sample_logs"
 """``sample_logs/`` of a source checkout (absent from an installed wheel)."""
 
@@ -73,7 +82,15 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.stream import stream_trials
 
     trials, origin = demo_trials()
-    at = resolve_at(trials[0], args.at) if args.at else None
+    at = None
+    spec = DEMO_AT if args.at is None else args.at
+    if spec.strip().lower() not in ("none", "off", ""):
+        try:
+            at = resolve_at(trials[0], spec)
+        except ViewerError as exc:
+            if args.at is not None:
+                raise
+            print(f"impactlog demo: not opening at the first impact: {exc}")
     bp = blueprints.get(args.blueprint, speed=args.speed, selection_s=None if at is None else at.selection_s)
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
@@ -87,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     for note in summary.notes:
         print(f"  {note}")
     if at is not None:
-        print(f"  --at {args.at}: {at_note(args, at, 'demo')}")
+        print(f"  --at {spec}: {at_note(args, at, 'demo')}")
     if args.serve:
         import time
 
@@ -109,4 +126,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "demo.rrd instead.",
     )
     add_view_options(p)
-    p.set_defaults(func=run)
+    # the demo opens on the first impact in slow motion (--at none: from the start, paused)
+    p.set_defaults(func=run, speed=DEMO_SPEED)
