@@ -192,7 +192,7 @@ def stream_trials(
         robot: the robot model; default ``load_robot(trial.robot or "tetsu")``.
         design: the designed motion (same as passing it in ``trials`` with role ``designed``).
         design_offset_s: shift of the designed trial on the measured clock [s]; default: found by
-            aligning the start of the motion (``q_ref`` if the log has it, else ``q``).
+            ``align_offset_ns`` (least squares on the joint velocities; ``q_ref`` if the log has it).
         force_scale: force arrow length per newton [m/N].
         torque_scale: torque arrow length per newton metre [m/(N m)].
         ghost_rgba: colour of the designed robot when it is drawn beside a measured one (alpha < 255).
