@@ -217,3 +217,21 @@ def test_frame_velocity_from_q_only(robot) -> None:
     flat = kinematics.frame_velocity_from_q(robot, "hammer_head", t, q, cutoff_hz=100.0)
     want = kinematics.frame_velocity(robot, "hammer_head", q, dq)
     assert np.abs(flat - want)[40:-40].max() < 1e-3 * np.abs(want).max()
+
+
+@pytest.mark.parametrize(("n", "cutoff_hz", "rate_hz"), [(300, 50.0, 1000.0), (20, 5.0, 100.0), (4000, 0.5, 1000.0)])
+def test_lowpass_equals_scipy_zero_phase_butterworth(n, cutoff_hz, rate_hz) -> None:
+    """The numpy lowpass equals scipy's zero-phase 4th-order Butterworth (sosfiltfilt, same odd padding)."""
+    from scipy.signal import butter, filtfilt, sosfiltfilt
+
+    rng = np.random.default_rng(11)
+    t = np.arange(n) / rate_hz
+    x = np.cumsum(rng.standard_normal((n, 2, 3)), axis=0) + np.sin(2 * np.pi * t)[:, None, None]
+    pad = min(n - 1, max(15, round(3.0 / (cutoff_hz / rate_hz))))
+    wn = cutoff_hz / (rate_hz / 2)
+    want = sosfiltfilt(butter(4, wn, output="sos"), x, axis=0, padlen=pad)
+    got = kinematics.lowpass(t, x, cutoff_hz)
+    assert got.shape == x.shape
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-11 * np.ptp(x))
+    if wn > 0.01:  # the (b, a) form is exact enough there too
+        np.testing.assert_allclose(got, filtfilt(*butter(4, wn), x, axis=0, padlen=pad), rtol=0, atol=1e-11 * np.ptp(x))
