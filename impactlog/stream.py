@@ -328,16 +328,22 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
     Args:
         trials: the trials of one recording.
         out: the ``.rrd`` path; its stem is the recording id.
-        args: optional argparse namespace with ``blueprint``, ``speed``, ``design`` (a designed
-            motion to add as the ghost), ``design_offset``, ``force_scale``, ``torque_scale``,
-            ``robot`` (missing attributes take the defaults).
+        args: optional argparse namespace with ``blueprint``, ``speed``, ``at`` (an event or time
+            to open at), ``design`` (a designed motion to add as the ghost), ``design_offset``,
+            ``force_scale``, ``torque_scale``, ``robot`` (missing attributes take the defaults).
     """
     from impactlog import blueprints
 
     out = Path(out)
+    selection_s = None
+    if getattr(args, "at", None) and trials:  # --at EVENT[:N]|SECONDS: open there (a looped time selection)
+        from impactlog.commands.view import resolve_at
+
+        selection_s = resolve_at(trials[0], args.at).selection_s
     bp = blueprints.get(
         getattr(args, "blueprint", None) or blueprints.DEFAULT,
         speed=float(getattr(args, "speed", None) or blueprints.DEFAULT_SPEED),
+        selection_s=selection_s,
     )
     robot = _robot_arg(getattr(args, "robot", None))
     trials = list(trials)

@@ -215,3 +215,10 @@ def test_at_moves_a_connected_viewers_cursor_to_the_event(tmp_path, capsys, head
     time.sleep(0.5)  # paused: the cursor stays
     rec = next(r for r in client.get_state().recordings if r.store_id == rec.store_id)
     assert rec.current_timeline == E.TIMELINE and rec.current_time == 700_000_000
+
+
+def test_convert_to_rrd_at_an_event(tmp_path):
+    """``convert TRIAL -o OUT.rrd --at impact`` embeds the selection around the first impact (0.30 s)."""
+    out = tmp_path / "c.rrd"
+    assert main(["convert", str(_trial(tmp_path, "c")), "-o", str(out), "--at", "impact"]) == 0
+    assert _time_panel(out)["time_selection"] == {"min": 50_000_000, "max": 650_000_000}

@@ -333,6 +333,12 @@ def add_rrd_options(p: argparse.ArgumentParser) -> None:
         help=f".rrd: embedded layout (default {blueprints.DEFAULT})",
     )
     p.add_argument("--speed", type=float, default=blueprints.DEFAULT_SPEED, help=".rrd: default playback speed")
+    p.add_argument(
+        "--at",
+        metavar="EVENT[:N]|SECONDS",
+        default=None,
+        help=".rrd: open at an event (impact:2) or a time (0.655): a looped time selection around it",
+    )
     p.add_argument("--design", metavar="MOTION", default=None, help=".rrd: the designed motion, drawn as a ghost")
     p.add_argument(
         "--design-offset",
