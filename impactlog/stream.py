@@ -697,7 +697,10 @@ def _stream_robot(
             axis = axis / np.linalg.norm(axis)
             # every temporal row carries the whole transform: the viewer does not combine a temporal
             # rotation with a static translation of the same entity (checked in the 0.41 transform graph)
-            tr, quat = np.tile(xyz, (t.shape[0], 1)), _quat_mul(q0[None, :], _quat_axis_angle(axis, value))
+            # q0 (x) (sin(h) axis, cos(h)) = cos(h) q0 + sin(h) (q0 (x) (axis, 0)): two columns of products
+            h = 0.5 * np.asarray(value, dtype=np.float64)
+            u = _quat_mul(q0, np.append(axis, 0.0))
+            tr, quat = np.tile(xyz, (t.shape[0], 1)), np.cos(h)[:, None] * q0 + np.sin(h)[:, None] * u
             ctx.send(path, t, lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu), tr=tr, qu=quat)
             joints[j.name] = path
         elif j.joint_type == "prismatic" and value is not None:
