@@ -204,9 +204,16 @@ def _fast_pandas(path: Path, ncols: int, trailing: bool, scale: int) -> NumericT
 
 
 def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) -> NumericText | None:
-    """pyarrow's reader on the whole file; None when anything is off (the careful pass then explains)."""
+    """pyarrow's reader on the whole file; None when anything is off (the careful pass then explains).
+
+    The time column is read as an exact decimal (``decimal128(19, d)``, d = 9 for seconds): Arrow keeps
+    it as the integer ``time * 10^d``, i.e. integer ns, parsed from the digits, never through a float.
+    A time with more than d decimals or beyond 10^10 s does not fit and the careful path runs.
+    """
+    digits = {1_000_000_000: 9, 1_000_000: 6, 1_000: 3, 1: 0}.get(scale)
     names = ["t", *[f"c{j}" for j in range(ncols)]] + (["_"] if trailing else [])
-    types = {"t": pa.string(), **{f"c{j}": pa.float64() for j in range(ncols)}}
+    ttype = pa.decimal128(19, digits) if digits is not None else pa.string()
+    types = {"t": ttype, **{f"c{j}": pa.float64() for j in range(ncols)}}
     source: pa.NativeFile
     skipped: list[tuple[int, str]] = []
     if not complete:
@@ -232,10 +239,18 @@ def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) ->
     r0 = 0
     for batch in table.to_batches():  # batch by batch: the copy stays in cache
         r1 = r0 + batch.num_rows
-        try:
-            t[r0:r1] = parse_time_ns(batch.column(0), scale_ns=scale)
-        except ValueError:
-            return None
+        tcol = batch.column(0)
+        if digits is None:
+            try:
+                t[r0:r1] = parse_time_ns(tcol, scale_ns=scale)
+            except ValueError:
+                return None
+        else:  # the unscaled 128-bit integers, little-endian: low word = ns, high word = its sign
+            words = np.frombuffer(tcol.buffers()[1], dtype="<i8", count=2 * (tcol.offset + len(tcol)))
+            words = words[2 * tcol.offset :].reshape(-1, 2)
+            if np.any(words[:, 1] != (words[:, 0] >> 63)):
+                return None
+            t[r0:r1] = words[:, 0]
         cols = [batch.column(j + 1) for j in range(ncols)]
         if any(c.null_count for c in cols):
             return None
