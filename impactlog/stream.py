@@ -781,7 +781,7 @@ def _stream_wrenches(
         sig = trial.get(names.wrench(s.name))
         if sig is None:
             continue
-        w_full = sig.select(names.WRENCH_COLUMNS).values
+        w_full = _wrench_values(sig)
         k = scene_step(sig.t_ns, scene_rate_hz)
         t_scene, w = sig.t_ns[::k], w_full[::k]
         if s.frame in poses:
@@ -895,13 +895,20 @@ def _foot_sensor_names(robot: RobotModel) -> set[str]:
 
 
 # --- stability ------------------------------------------------------------------------------------
+def _wrench_values(sig: Signal) -> np.ndarray:
+    """(n, 6) ``fx fy fz tx ty tz`` of a wrench signal (its own array, no copy, when already in that order)."""
+    return sig.values if tuple(sig.columns) == names.WRENCH_COLUMNS else sig.select(names.WRENCH_COLUMNS).values
+
+
 def _foot_wrenches(trial: Trial, robot: RobotModel, t_ns: np.ndarray) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for sole in robot.soles.values():
         sig = trial.get(names.wrench(sole.sensor)) if sole.sensor else None
         if sig is not None and sole.sensor:
-            v = sig.select(names.WRENCH_COLUMNS)
-            out[sole.sensor] = v.values if np.array_equal(v.t_ns, t_ns) else v.resample(t_ns, method="previous").values
+            if np.array_equal(sig.t_ns, t_ns):
+                out[sole.sensor] = _wrench_values(sig)
+            else:
+                out[sole.sensor] = sig.select(names.WRENCH_COLUMNS).resample(t_ns, method="previous").values
     return out
 
 
