@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from impactlog import entities as E
@@ -117,6 +118,20 @@ class StreamSummary:
     notes: tuple[str, ...] = ()
 
 
+@dataclass(frozen=True)
+class _TimeSlice:
+    """A block of an already converted time column (``rr.TimeColumnLike``: no per-block conversion)."""
+
+    name: str
+    times: pa.Array
+
+    def timeline_name(self) -> str:
+        return self.name
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.times
+
+
 @dataclass
 class _Ctx:
     rec: rr.RecordingStream
@@ -126,6 +141,8 @@ class _Ctx:
     entities: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     bar: Any = None
+    # time columns of the last few whole time arrays sent (by id; the array is kept so the id stays its own)
+    _times: dict[int, tuple[np.ndarray, list[tuple[str, pa.Array]]]] = field(default_factory=dict)
 
     def step(self, done: str) -> None:
         """Advance the progress bar (long trials) past the stage ``done``."""
@@ -138,10 +155,18 @@ class _Ctx:
         n = int(t_ns.shape[0])
         if n == 0:
             return
+        cached = self._times.get(id(t_ns))
+        if cached is None or cached[0] is not t_ns:
+            # the time columns of the whole array once (many entities share a clock), sliced per block
+            cached = (t_ns, [(c.timeline_name(), c.as_arrow_array()) for c in self.index(t_ns)])
+            while len(self._times) >= 4:  # consecutive sends share clocks; keep the memory bounded
+                del self._times[next(iter(self._times))]
+            self._times[id(t_ns)] = cached
         for a in range(0, n, self.chunk_rows):
             b = min(n, a + self.chunk_rows)
             block = {k: (v[a:b] if isinstance(v, np.ndarray | list) else v) for k, v in arrays.items()}
-            self.rec.send_columns(path, indexes=self.index(t_ns[a:b]), columns=build(**block))
+            index = [_TimeSlice(nm, col.slice(a, b - a)) for nm, col in cached[1]]
+            self.rec.send_columns(path, indexes=index, columns=build(**block))
         self.entities[path] = self.entities.get(path, 0) + n
 
     def index(self, t_ns: np.ndarray) -> list[rr.TimeColumn]:
