@@ -1,7 +1,9 @@
 """Fast, exact reading of whitespace-separated numeric text: ``time v1 ... vN`` per line.
 
 The fast path hands the file to pyarrow's multi-threaded CSV reader (single-space separator, the time
-column kept as text and parsed to int64 ns exactly, values parsed as float64 with correct rounding).
+column read as an exact decimal whose unscaled integers are the ns, values parsed as float64 with
+correct rounding). A pandas-based variant was measured and dropped: pandas 3's reader is as fast, but
+the exact time column then needs a second pass over the bytes.
 Only when that fails (a bad line, irregular spacing) does a careful line-by-line pass run, which names
 the first bad line, or with ``lenient`` skips and counts every bad line.
 """
@@ -13,10 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pcsv
-from impactlog.parsers._common import decimal_chars_to_ns, parse_error, parse_time_ns
+from impactlog.parsers._common import parse_error, parse_time_ns
 
 from impactlog.errors import ParseError
 
@@ -71,7 +72,6 @@ def read_numeric_text(
     width: int | None = None,
     time_scale_ns: int = 1_000_000_000,
     what: str = "values",
-    prefer_pandas: bool = False,
 ) -> NumericText:
     """Read ``time v1 ... vN`` lines.
 
@@ -82,9 +82,6 @@ def read_numeric_text(
         width: number of values after the time; None takes it from the first line.
         time_scale_ns: ns per unit of the time column (1e9 for seconds).
         what: what the values are, for messages ("joint angles"...).
-        prefer_pandas: try pandas' C parser for the values first (single-threaded and steady when the
-            machine is loaded; its float parsing is property-tested against Python's ``float``), with
-            the time column parsed exactly from the text (``scan_times_ns``).
 
     Returns:
         The parsed times, values and the skipped lines. A last line without an end of line (a
@@ -107,100 +104,11 @@ def read_numeric_text(
     regular = b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
     trailing = text_line.endswith(b" ")
     result = None
-    if regular and len(tokens) == ncols + 1 and prefer_pandas and complete:
-        result = _fast_pandas(path, ncols, trailing, time_scale_ns)
-    if result is None and regular and len(tokens) == ncols + 1:
+    if regular and len(tokens) == ncols + 1:
         result = _fast(path, ncols, trailing, complete, time_scale_ns)
     if result is None:
         result = _careful(path, ncols, lenient, time_scale_ns, what, origin)
     return _check_time(path, result, lenient)
-
-
-_WINDOW = 32
-_PAD = np.full(_WINDOW, 10, dtype=np.uint8)
-
-
-def scan_times_ns(path: Path, scale: int = 1_000_000_000, block: int = 1 << 24) -> np.ndarray | None:
-    """The first token of every line, parsed from the bytes as integers (seconds and fraction, never a
-    float), block by block with numpy: newline positions give each line's start, the first 32 bytes of
-    every line (a strided row gather) give the token up to the first space, tokens of one length form a
-    (k, L) character matrix for ``decimal_chars_to_ns``. None when a token is not an unsigned
-    ``ddd.fff`` decimal (the caller then takes another path)."""
-    digits = {1_000_000_000: 9, 1_000_000: 6, 1_000: 3}.get(scale)
-    if digits is None:
-        return None
-    parts: list[np.ndarray] = []
-    buf = np.empty(block + _WINDOW, dtype=np.uint8)
-    have = 0  # bytes of an unfinished line carried at the front of buf
-    with open(path, "rb") as f:
-        while True:
-            got = f.readinto(memoryview(buf)[have:block])
-            if not got:
-                break
-            end = have + got
-            view = buf[:end]
-            nl = np.flatnonzero(view == 10)
-            if nl.size == 0:
-                if end >= block:
-                    return None  # a line longer than a block: not a DataLogger file
-                have = end
-                continue
-            last = int(nl[-1]) + 1
-            tail = buf[last:end].copy()  # the unfinished line, moved to the front for the next block
-            buf[last : last + _WINDOW] = 10  # windows of the last lines stop at a newline
-            starts = np.empty(nl.size, dtype=np.int64)
-            starts[0] = 0
-            starts[1:] = nl[:-1] + 1
-            win = np.lib.stride_tricks.sliding_window_view(buf[: last + _WINDOW], _WINDOW)[starts]
-            lens = np.argmax(win == 32, axis=1)
-            ns = np.empty(nl.size, dtype=np.int64)
-            for length in np.unique(lens).tolist():
-                if length <= 0:
-                    return None  # no space in the first 32 bytes (or a line starting with one)
-                rows = None if lens[0] == lens[-1] == length else np.flatnonzero(lens == length)
-                dec = decimal_chars_to_ns(win[:, :length] if rows is None else win[rows, :length], digits)
-                if dec is None:
-                    return None
-                if rows is None:
-                    ns[:] = dec
-                else:
-                    ns[rows] = dec
-            parts.append(ns)
-            buf[: tail.size] = tail
-            have = tail.size
-    if have and bytes(buf[:have]).strip():
-        return None
-    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
-
-
-def _fast_pandas(path: Path, ncols: int, trailing: bool, scale: int) -> NumericText | None:
-    """pandas' C parser for the values (single-threaded, steady on a loaded machine), the time column
-    parsed exactly from the text by ``scan_times_ns``; None when anything is off (the pyarrow and
-    careful paths then take over). No threads: pandas holds the GIL while it parses, so a second
-    thread only adds contention (measured).
-
-    ``na_filter=False``: an empty field (a short line) or a ``nan`` token then makes its column
-    non-numeric and the other paths run, so no short line is silently NaN-padded.
-    """
-    t = scan_times_ns(path, scale)
-    if t is None:
-        return None
-    try:
-        # all columns (usecols=... halves pandas' speed); a trailing space makes one empty column
-        df = pd.read_csv(path, sep=" ", header=None, engine="c", na_filter=False)
-    except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
-        return None
-    if t is None or t.size != df.shape[0] or df.shape[1] != ncols + 1 + (1 if trailing else 0):
-        return None
-    if any(dt.kind not in "fi" for dt in df.dtypes.iloc[1 : ncols + 1]):
-        return None
-    cols = [df.iloc[:, j].to_numpy(dtype=np.float64) for j in range(1, ncols + 1)]
-    del df
-    values = np.empty((t.size, ncols), dtype=np.float64)
-    for r0 in range(0, t.size, 1 << 15):  # row blocks: the interleaving copy stays in cache
-        r1 = min(r0 + (1 << 15), t.size)
-        values[r0:r1] = np.column_stack([c[r0:r1] for c in cols])
-    return NumericText(t, values, [])
 
 
 def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) -> NumericText | None:

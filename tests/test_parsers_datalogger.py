@@ -364,19 +364,3 @@ def test_many_bad_lines_are_counted_not_all_listed(tmp_path: Path) -> None:
     assert trial.meta["skipped_rows"] == 50 and trial["imu/gsensor/acc"].rows == 2
     assert sum(n.startswith("skipped b.RobotHardware0_gsensor:") for n in trial.notes) == 20
     assert "skipped 30 more line(s) of b.RobotHardware0_gsensor (last: line 51)" in trial.notes
-
-
-def test_scan_times_across_blocks_and_widths(tmp_path: Path) -> None:
-    """The byte scanner parses time tokens of changing width, across block boundaries, as exact integers."""
-    from impactlog.parsers._text import _fast_pandas, scan_times_ns
-
-    times = ["9.998000", "9.999000", "10.000000", "10.001000", "1403256789.123457"]
-    f = tmp_path / "s.RobotHardware0_gyrometer"
-    f.write_text("".join(f"{t} 0.1 0.2 0.3 \n" for t in times))
-    want = [9_998_000_000, 9_999_000_000, 10_000_000_000, 10_001_000_000, 1_403_256_789_123_457_000]
-    for block in (40, 64, 1 << 20):  # small blocks: lines carried across block boundaries
-        assert scan_times_ns(f, block=block).tolist() == want
-    fast = _fast_pandas(f, 3, True, 10**9)
-    assert fast is not None and fast.t_ns.tolist() == want and fast.values[4].tolist() == [0.1, 0.2, 0.3]
-    f.write_text("1e-3 0 0 0 \n")
-    assert scan_times_ns(f) is None  # not a plain decimal: the other paths handle it
