@@ -10,6 +10,7 @@ the first bad line, or with ``lenient`` skips and counts every bad line.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -216,6 +217,8 @@ def _careful(path: Path, ncols: int, lenient: bool, scale: int, what: str, origi
                 tt = toks[0].decode(errors="replace")
                 if not _is_float(toks[0]):
                     reason = f"column 1: time '{tt}' is not a number"
+                elif not math.isfinite(float(toks[0])):
+                    reason = f"column 1: time '{tt}' is not a finite number"
         if reason is not None:
             if not lenient:
                 raise parse_error(path, lineno, reason + " (use --lenient to skip bad lines)")

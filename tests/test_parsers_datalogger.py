@@ -364,3 +364,16 @@ def test_many_bad_lines_are_counted_not_all_listed(tmp_path: Path) -> None:
     assert trial.meta["skipped_rows"] == 50 and trial["imu/gsensor/acc"].rows == 2
     assert sum(n.startswith("skipped b.RobotHardware0_gsensor:") for n in trial.notes) == 20
     assert "skipped 30 more line(s) of b.RobotHardware0_gsensor (last: line 51)" in trial.notes
+
+
+def test_nan_time(tmp_path: Path) -> None:
+    """A 'nan' time is an error naming file:line (lenient: skipped), never a crash."""
+    f = tmp_path / "n.RobotHardware0_gsensor"
+    f.write_text("1.000000 0 0 9.8 \nnan 0 0 9.8 \n1.002000 0 0 9.8 \n")
+    with pytest.raises(
+        ParseError,
+        match=re.escape(f"column 1: time 'nan' is not a finite number (use --lenient to skip bad lines): {f}:2"),
+    ):
+        read_datalogger(tmp_path / "n", naming=NAMING)
+    with pytest.warns(parsers.ParserWarning):
+        assert read_datalogger(tmp_path / "n", naming=NAMING, lenient=True)["imu/gsensor/acc"].rows == 2
