@@ -7,7 +7,7 @@
 2. Times ``pandas.read_csv(sep=" ", header=None, engine="c")`` over the same files (one run).
 3. In a child process: reads the set (``impactlog.parsers``) and writes the ``.rrd`` with
    ``impactlog.stream.convert_to_rrd`` (robot x2 copies, arrows, ZMP/GCoM/polygon, every plot);
-   prints both times and the peak memory (VmHWM) of that process.
+   prints both times (wall and CPU) and the peak memory (VmHWM) of that process.
 4. Reports the ``.rrd`` size and how long a headless 0.41 viewer takes from start to "recording
    loaded, nothing loading" and to its first rendered frame (lavapipe software rendering).
 """
@@ -35,14 +35,14 @@ import json, sys, time
 t0 = time.perf_counter()
 from impactlog.commands.common import open_input
 from impactlog.stream import convert_to_rrd
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 trial = open_input(sys.argv[1])
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 convert_to_rrd([trial], sys.argv[2])
-t3 = time.perf_counter()
+t3, c3 = time.perf_counter(), time.process_time()
 hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM"))
 print(json.dumps({"import_s": t1 - t0, "read_s": t2 - t1, "stream_s": t3 - t2, "peak_mb": hwm / 1024,
-                  "rows": trial["q"].rows}))
+                  "read_cpu_s": c2 - c1, "stream_cpu_s": c3 - c2, "rows": trial["q"].rows}))
 """
 
 
@@ -121,10 +121,10 @@ def main() -> None:
             f"wrote {len(files)} DataLogger files, {sum(f.stat().st_size for f in files) / 1e6:.0f} MB "
             f"in {time.perf_counter() - t0:.1f} s"
         )
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for f in files:
             pd.read_csv(f, sep=" ", header=None, engine="c")
-        pandas_s = time.perf_counter() - t0
+        pandas_s, pandas_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         out = Path(d) / "bench.rrd"
         res = subprocess.run([sys.executable, "-c", CHILD, str(base), str(out)], capture_output=True, text=True)
         if res.returncode != 0:
@@ -134,6 +134,7 @@ def main() -> None:
         r.update(
             minutes=a.minutes,
             pandas_read_csv_s=pandas_s,
+            pandas_cpu_s=pandas_cpu_s,
             total_s=total,
             ratio_vs_pandas=total / pandas_s,
             rrd_mb=out.stat().st_size / 1e6,
@@ -144,6 +145,11 @@ def main() -> None:
         print(f"impactlog read (parsers):              {r['read_s']:7.2f} s")
         print(f"impactlog stream -> .rrd:              {r['stream_s']:7.2f} s  ({r['rows']} samples)")
         print(f"read + stream: {total:.2f} s = {total / pandas_s:.2f} x pandas (target <= 3)")
+        cpu = r["read_cpu_s"] + r["stream_cpu_s"]
+        print(
+            f"CPU seconds (all threads; steadier than wall time on a shared box): pandas {pandas_cpu_s:.2f}, "
+            f"read {r['read_cpu_s']:.2f}, stream {r['stream_cpu_s']:.2f}, ratio {cpu / pandas_cpu_s:.2f}"
+        )
         print(f"peak memory of the converting process: {r['peak_mb']:.0f} MB (target <= 4096)")
         print(f".rrd size: {r['rrd_mb']:.0f} MB")
         if "viewer_loaded_s" in r:
