@@ -211,7 +211,12 @@ def _frames_array(frames: Any, per_frame: int | None, path: Path, what: str) -> 
             raise ParseError(f"{what}: frame {bad} is not a list of numbers: {path}:{frames.lineno + bad}") from None
         n = len(rows)
     else:
-        rows_l = [np.ravel(np.asarray(r, dtype=np.float64)) for r in frames]
+        if not isinstance(frames, list):
+            raise ParseError(f"{what}: 'frames' must be a list of frames, found {type(frames).__name__}: {path}")
+        try:
+            rows_l = [np.ravel(np.asarray(r, dtype=np.float64)) for r in frames]
+        except (TypeError, ValueError):
+            raise ParseError(f"{what}: a frame is not a list of numbers: {path}") from None
         n = len(rows_l)
         flat = np.concatenate(rows_l) if rows_l else np.zeros(0)
     if n == 0:
@@ -227,6 +232,16 @@ def _numeric_row(r: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def _number(value: Any, key: str, where: str, path: Path, kind: type = float) -> Any:
+    """``value`` as int or float, or a ParseError naming the key."""
+    try:
+        if isinstance(value, bool):
+            raise ValueError
+        return kind(value) if kind is not Fraction else Fraction(str(value))
+    except (TypeError, ValueError, ZeroDivisionError):
+        raise ParseError(f"{where}: '{key}' must be a number, found '{value}': {path}") from None
 
 
 def _get(d: dict[str, Any], *keys: str, default: Any = None) -> Any:
@@ -259,7 +274,7 @@ def read_body_motion(path: str | os.PathLike[str], *, naming: JointNaming, lenie
     doc = _yaml_load(text, path)
     if not isinstance(doc, dict):
         raise ParseError(f"expected a mapping at the top of a BodyMotion file, found {type(doc).__name__}: {path}")
-    version = float(_get(doc, "format_version", "formatVersion", default=1.0))
+    version = _number(_get(doc, "format_version", "formatVersion", default=1.0), "format_version", "top", path)
     if version >= 5:
         raise ParseError(f"BodyMotion format version {version:g} is not supported (1 to 4 are): {path}")
     top_type = doc.get("type")
@@ -279,11 +294,15 @@ def read_body_motion(path: str | os.PathLike[str], *, naming: JointNaming, lenie
         merged = {**{k: v for k, v in doc.items() if k != "components"}, **comp}
         content = _get(comp, "content", "purpose", default="")
         ctype = comp.get("type", "")
+        where = f"component {i} ({content or ctype})"
         rate_raw = _get(merged, "frame_rate", "frameRate")
-        offset = float(_get(merged, "time_offset", "offsetTime", "offset", default=0.0) or 0.0)
+        offset = _number(_get(merged, "time_offset", "offsetTime", "offset", default=0.0) or 0.0, "offset", where, path)
         has_time = bool(_get(merged, "has_frame_time", "hasFrameTime", default=False))
         parts = _get(comp, "num_parts", "numParts")
-        where = f"component {i} ({content or ctype})"
+        if parts is not None:
+            parts = _number(parts, "num_parts", where, path, int)
+            if parts < 1:
+                raise ParseError(f"{where}: num_parts must be at least 1, found {parts}: {path}")
         if content in JOINT_CONTENTS or ctype in ("MultiJointDisplacementSeq",):
             kind = "joints"
             per = None if parts is None else int(parts) + (1 if has_time else 0)
@@ -349,11 +368,19 @@ def _times(
 ) -> tuple[np.ndarray, np.ndarray]:
     n = arr.shape[0]
     if has_time:
+        if not np.all(np.isfinite(arr[:, 0])):
+            raise ParseError(f"{where}: a frame time is not a finite number: {path}")
         t = np.round((arr[:, 0] - offset) * NS_PER_S).astype(np.int64)
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            raise ParseError(
+                f"{where}: frame {bad[0] + 1} has time {float(arr[bad[0] + 1, 0])!r} s, not after frame "
+                f"{bad[0]}'s {float(arr[bad[0], 0])!r} s: {path}"
+            )
         return t, np.ascontiguousarray(arr[:, 1:])
     if rate_raw is None:
         raise ParseError(f"{where}: no frame_rate: {path}")
-    rate = Fraction(str(rate_raw))
+    rate = _number(rate_raw, "frame_rate", where, path, Fraction)
     if rate <= 0:
         raise ParseError(f"{where}: frame_rate must be positive, found {rate_raw}: {path}")
     if rate.denominator == 1 and NS_PER_S % rate.numerator == 0:

@@ -205,3 +205,83 @@ def test_version3_type_names(tmp_path: Path) -> None:
     trial = read_body_motion(tmp_path / "v3.seq", naming=NAMING)
     assert set(trial.signals) == {"q", "base", "zmp_ref"}
     assert trial["q"].values[2].tolist() == [0.175, -0.00349, -1.57]
+
+
+_line = st.sampled_from(
+    [
+        "type: CompositeSeq",
+        "components:",
+        "  -",
+        "    type: MultiValueSeq",
+        "    content: ZMP",
+        "    frames:",
+        "      - [ 1, 2, 3 ]",
+        "      - [ 1, [2",
+        "    num_parts: 2",
+        "frame_rate: 0",
+        "frame_rate: x",
+        "  - [ ]",
+        "format_version: 4",
+        "key",
+        "- a: b",
+        "    frames: [ [1, 2] ]",
+        "\t",
+        "    frames: 5",
+        "    has_frame_time: true",
+        "    num_parts: abc",
+        "    type: MultiSE3Seq",
+        "    content: JointDisplacement",
+        "    content: LinkPosition",
+        "    SE3Format: XYZRPY",
+        "frame_rate: 100",
+        "      - [ 0.5, 1, 2 ]",
+        "      - [ [ 1, 2, 3, 4, 5, 6 ] ]",
+    ]
+)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(lines=st.lists(_line, min_size=1, max_size=14))
+def test_garbage_gives_parse_errors_only(tmp_path_factory: pytest.TempPathFactory, lines: list[str]) -> None:
+    """Any mangled body motion either reads or fails with a ParseError naming the file, never another exception."""
+    f = tmp_path_factory.mktemp("g") / "g.seq"
+    f.write_text("\n".join(lines) + "\n")
+    try:
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            read_body_motion(f, naming=NAMING)
+    except ParseError as exc:
+        assert str(f) in str(exc)
+
+
+def test_bad_keys_and_frame_times(tmp_path: Path) -> None:
+    """Non-numeric frame_rate / num_parts and frame times going back are ParseErrors naming the component."""
+    f = tmp_path / "k.seq"
+    f.write_text(V2.replace("frameRate: 500", "frameRate: fast"))
+    with pytest.raises(
+        ParseError,
+        match=re.escape(f"component 0 (JointDisplacement): 'frame_rate' must be a number, found 'fast': {f}"),
+    ):
+        read_body_motion(f, naming=NAMING)
+    f.write_text(V2.replace("numParts: 3", "numParts: three", 1))
+    with pytest.raises(ParseError, match="'num_parts' must be a number, found 'three'"):
+        read_body_motion(f, naming=NAMING)
+    doc = {
+        "type": "CompositeSeq",
+        "frame_rate": 10,
+        "components": [
+            {
+                "type": "Vector3Seq",
+                "content": "ZMP",
+                "has_frame_time": True,
+                "frames": [[0.1, 1, 2, 3], [0.05, 1, 2, 3]],
+            }
+        ],
+    }
+    f.write_text(json.dumps(doc))
+    with pytest.raises(
+        ParseError, match=re.escape(f"component 0 (ZMP): frame 1 has time 0.05 s, not after frame 0's 0.1 s: {f}")
+    ):
+        read_body_motion(f, naming=NAMING)

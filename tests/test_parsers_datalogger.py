@@ -377,3 +377,29 @@ def test_nan_time(tmp_path: Path) -> None:
         read_datalogger(tmp_path / "n", naming=NAMING)
     with pytest.warns(parsers.ParserWarning):
         assert read_datalogger(tmp_path / "n", naming=NAMING, lenient=True)["imu/gsensor/acc"].rows == 2
+
+
+_tok = st.sampled_from(["0", "1.5", "-2.000000", "nan", "-inf", "1e-3", "x", "", "1.2.3", "-", "12.000001", "\t"])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    lines=st.lists(st.lists(_tok, min_size=1, max_size=5), min_size=1, max_size=6),
+    end=st.booleans(),
+    lenient=st.booleans(),
+)
+def test_garbage_gives_parse_errors_only(
+    tmp_path_factory: pytest.TempPathFactory, lines: list[list[str]], end: bool, lenient: bool
+) -> None:
+    """Any damaged text either reads or fails with a ParseError naming the file, never another exception."""
+    d = tmp_path_factory.mktemp("g")
+    f = d / "g.RobotHardware0_x"
+    f.write_text("\n".join(" ".join(toks) + " " for toks in lines) + ("\n" if end else ""))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            trial = read_datalogger(d / "g", naming=NAMING, lenient=lenient)
+    except ParseError as exc:
+        assert str(f) in str(exc) or str(d) in str(exc)
+    else:
+        assert all(np.all(np.diff(s.t_ns) > 0) for s in trial)
