@@ -723,9 +723,11 @@ def _stream_robot(
             # every temporal row carries the whole transform: the viewer does not combine a temporal
             # rotation with a static translation of the same entity (checked in the 0.41 transform graph)
             # q0 (x) (sin(h) axis, cos(h)) = cos(h) q0 + sin(h) (q0 (x) (axis, 0)): two columns of products
+            # (in float32, what Rerun stores: no float64 rows to build and convert)
             h = 0.5 * np.asarray(value, dtype=np.float64)
-            u = _quat_mul(q0, np.append(axis, 0.0))
-            tr, quat = np.tile(xyz, (t.shape[0], 1)), np.cos(h)[:, None] * q0 + np.sin(h)[:, None] * u
+            u = _quat_mul(q0, np.append(axis, 0.0)).astype(np.float32)
+            c, sn = np.cos(h).astype(np.float32)[:, None], np.sin(h).astype(np.float32)[:, None]
+            tr, quat = np.tile(xyz.astype(np.float32), (t.shape[0], 1)), c * q0.astype(np.float32) + sn * u
             ctx.send(path, t, lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu), tr=tr, qu=quat)
             joints[j.name] = path
         elif j.joint_type == "prismatic" and value is not None:
