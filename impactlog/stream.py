@@ -555,7 +555,8 @@ def _motion(
         raise ViewerError(
             f"{label} '{signal}' has joints the robot '{robot.name}' does not have: "
             f"{', '.join(unknown[:8])}{'...' if len(unknown) > 8 else ''}; the model has: "
-            f"{', '.join(joint_names[:6])}... ({len(joint_names)} joints)"
+            f"{', '.join(joint_names[:6])}... ({len(joint_names)} joints); a log of another robot "
+            f"needs its model: --robot MODEL (URDF or OpenHRP .wrl)"
         )
     present = [j in sig.columns for j in joint_names]
     if tuple(sig.columns) == tuple(joint_names):
