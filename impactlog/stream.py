@@ -287,7 +287,10 @@ def stream_trials(
             _stream_zmp_designed(ctx, ds)
             _stream_velocity_limits(ctx, d)
         elif names.Q_REF in measured:
-            d, ds = _motion(ctx, measured, "commanded", signal=names.Q_REF, scene_rate_hz=scene_rate_hz)
+            # the commanded ghost draws joints only (no tool speed, no velocity limits): no dq to differentiate
+            d, ds = _motion(
+                ctx, measured, "commanded", signal=names.Q_REF, scene_rate_hz=scene_rate_hz, velocities=False
+            )
             robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, ghost)
             ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
         ctx.step("ghost")
@@ -537,13 +540,20 @@ def _joints_on(sig: Signal, joint_names: Sequence[str], t_ns: np.ndarray, same_c
 
 
 def _motion(
-    ctx: _Ctx, trial: Trial, label: str, *, signal: str = names.Q, scene_rate_hz: float | None = None
+    ctx: _Ctx,
+    trial: Trial,
+    label: str,
+    *,
+    signal: str = names.Q,
+    scene_rate_hz: float | None = None,
+    velocities: bool = True,
 ) -> tuple[_Motion, _Motion]:
     """The joint motion of ``trial`` at full rate (no base) and its 3-D scene samples (with the base).
 
     Joints are put in the robot's order (missing ones held at 0, noted); the base pose is the trial's
     ``base`` (interpolated onto the scene samples) or, without one, the feet-flat assumption. The
-    velocities are the trial's ``dq`` or the derivative of the joints.
+    velocities are the trial's ``dq`` or the derivative of the joints (not computed with
+    ``velocities=False``: a copy that only draws joints).
     """
     from impactlog import kinematics
 
@@ -579,7 +589,7 @@ def _motion(
             dq = dsig.values
         else:
             dq = _joints_on(dsig, joint_names, sig.t_ns, same_clock)
-    elif sig.rows > 2:
+    elif velocities and sig.rows > 2:
         dq = kinematics.differentiate(sig.t_s, q)
     full = _Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present))
     k = scene_step(sig.t_ns, scene_rate_hz)
