@@ -119,6 +119,24 @@ class StreamSummary:
 
 
 @dataclass(frozen=True)
+class _ArrowBatch:
+    """An arrow array as a component batch (``rr.ComponentBatchLike``)."""
+
+    array: pa.Array
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
+
+
+def _scalar_column(v: np.ndarray) -> rr.ComponentColumn:
+    """The ``Scalars:scalars`` column of a (rows, m) block, one m-value batch per row: the same arrow data
+    as ``rr.Scalars.columns(scalars=v)``, wrapping the float64 rows without copying them."""
+    flat = np.ascontiguousarray(v, dtype=np.float64).reshape(-1)
+    offsets = np.arange(0, flat.size + 1, v.shape[1], dtype=np.int32)
+    return rr.ComponentColumn(rr.Scalars.descriptor_scalars(), _ArrowBatch(pa.array(flat)), offsets=offsets)
+
+
+@dataclass(frozen=True)
 class _TimeSlice:
     """A block of an already converted time column (``rr.TimeColumnLike``: no per-block conversion)."""
 
@@ -190,7 +208,7 @@ class _Ctx:
         if v.ndim == 1:
             v = v[:, None]
         self.rec.log(path, rr.SeriesLines(names=list(series), colors=colors), static=True)
-        self.send(path, t_ns, lambda v: rr.Scalars.columns(scalars=v), v=v)
+        self.send(path, t_ns, lambda v: [_scalar_column(v)], v=v)
 
 
 # --- public API ----------------------------------------------------------------------------------
