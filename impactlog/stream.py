@@ -288,6 +288,9 @@ def stream_trials(
             designed = designed.shifted(offset_ns)
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
         m, ms = _motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
+        # the logged signals' plots first: Rerun encodes and writes their chunks in its own threads while
+        # the scene below is computed (sent last, they were still being written after the scene was done)
+        _stream_other(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
         ctx.step("joints")
         robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, ms, None)
         ctx.step("robot")
@@ -317,7 +320,6 @@ def stream_trials(
         _stream_tool(ctx, ms)
         ctx.step("tool")
         _stream_events(ctx, measured, ms)
-        _stream_other(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
         ctx.step("signals")
     else:
         assert designed is not None
