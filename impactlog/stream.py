@@ -296,10 +296,6 @@ def stream_trials(
         ctx.step("robot")
         if torque_model:  # its meshes ride on the measured copy's frames: no second set of transforms
             robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None, moved_by=robots[E.MEASURED])
-        _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
-        ctx.step("wrenches")
-        _stream_floor(ctx, measured, ms)
-        ctx.step("floor")
         d = None
         ghost = (int(ghost_rgba[0]), int(ghost_rgba[1]), int(ghost_rgba[2]), int(ghost_rgba[3]))
         if designed is not None:
@@ -315,8 +311,12 @@ def stream_trials(
             robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, ghost)
             ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
         ctx.step("ghost")
-        _stream_joints(ctx, m, d)
+        _stream_joints(ctx, m, d)  # 1 kHz plots too: before the floor's computations, as above
         ctx.step("joint plots")
+        _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
+        ctx.step("wrenches")
+        _stream_floor(ctx, measured, ms)
+        ctx.step("floor")
         _stream_tool(ctx, ms)
         ctx.step("tool")
         _stream_events(ctx, measured, ms)
