@@ -367,6 +367,8 @@ def _times(
     arr: np.ndarray, rate_raw: Any, offset: float, has_time: bool, path: Path, where: str
 ) -> tuple[np.ndarray, np.ndarray]:
     n = arr.shape[0]
+    if has_time and arr.shape[1] == 0:  # no frames and no numParts: nothing to take a time from
+        return np.zeros(0, dtype=np.int64), arr
     if has_time:
         if not np.all(np.isfinite(arr[:, 0])):
             raise ParseError(f"{where}: a frame time is not a finite number: {path}")
