@@ -757,8 +757,8 @@ def _stream_robot(
             # (in float32, what Rerun stores: no float64 rows to build and convert)
             h = 0.5 * np.asarray(value, dtype=np.float64)
             u = _quat_mul(q0, np.append(axis, 0.0)).astype(np.float32)
-            c, sn = np.cos(h).astype(np.float32)[:, None], np.sin(h).astype(np.float32)[:, None]
-            tr, quat = np.tile(xyz.astype(np.float32), (t.shape[0], 1)), c * q0.astype(np.float32) + sn * u
+            cos_h, sin_h = np.cos(h).astype(np.float32)[:, None], np.sin(h).astype(np.float32)[:, None]
+            tr, quat = np.tile(xyz.astype(np.float32), (t.shape[0], 1)), cos_h * q0.astype(np.float32) + sin_h * u
             ctx.send(path, t, lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu), tr=tr, qu=quat)
             joints[j.name] = path
         elif j.joint_type == "prismatic" and value is not None:

@@ -12,7 +12,7 @@ def open_input(path: str | Path, *, robot: str | None = None, lenient: bool = Fa
     """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``)."""
     if is_trial_dir(path):
         return Trial.load(path)
-    from impactlog import parsers  # parsers know formats; the store does not
+    import impactlog.parsers as parsers  # parsers know formats; the store does not
 
     return parsers.read(path, robot=robot, lenient=lenient)
 

@@ -635,7 +635,8 @@ def _self_collisions(ctx: _Context, q: np.ndarray, base: np.ndarray, t_s: np.nda
             j = model.parents[j]
         return out
 
-    static, dynamic = [], []
+    static: list[Any] = []  # pinocchio CollisionPair objects
+    dynamic: list[Any] = []
     for cp in geom.collisionPairs:
         j1 = int(geom.geometryObjects[cp.first].parentJoint)
         j2 = int(geom.geometryObjects[cp.second].parentJoint)
