@@ -545,9 +545,10 @@ def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarra
                 f"nulls, expected float64 without nulls: {path}"
             )
     t = table.column(0).to_numpy()
-    # One memcpy per column into an (m, n) block; its transpose is the (n, m) Fortran-order array.
-    block = np.empty((len(columns), len(t)))
-    for j in range(len(columns)):
-        block[j] = table.column(j + 1).to_numpy()
-    v = block.T
+    # Arrow's multithreaded conversion into one (m, n) block, as pandas.read_parquet does; the
+    # frame's values are that block transposed: the (n, m) Fortran-order array, no further copy.
+    if columns:
+        v = table.drop_columns([TIME_COLUMN]).to_pandas(split_blocks=False).to_numpy()
+    else:
+        v = np.empty((len(t), 0))
     return t, v
