@@ -144,28 +144,36 @@ def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) ->
         return None
     n = table.num_rows
     t = np.empty(n, dtype=np.int64)
-    values = np.empty((n, ncols), dtype=np.float64)
+    # Fortran order: every value column is one contiguous run, so each Arrow chunk is a plain memcpy
+    # (a C-order (n, m) block would need a strided scatter of every value); Signal keeps it as is
+    values = np.empty((ncols, n), dtype=np.float64).T
     r0 = 0
-    for batch in table.to_batches():  # batch by batch: the copy stays in cache
-        r1 = r0 + batch.num_rows
-        tcol = batch.column(0)
+    for chunk in table.column(0).chunks:
+        r1 = r0 + len(chunk)
         if digits is None:
             try:
-                t[r0:r1] = parse_time_ns(tcol, scale_ns=scale)
+                t[r0:r1] = parse_time_ns(chunk, scale_ns=scale)
             except ValueError:
                 return None
         else:  # the unscaled 128-bit integers, little-endian: low word = ns, high word = its sign
-            words = np.frombuffer(tcol.buffers()[1], dtype="<i8", count=2 * (tcol.offset + len(tcol)))
-            words = words[2 * tcol.offset :].reshape(-1, 2)
+            words = np.frombuffer(chunk.buffers()[1], dtype="<i8", count=2 * (chunk.offset + len(chunk)))
+            words = words[2 * chunk.offset :].reshape(-1, 2)
             if np.any(words[:, 1] != (words[:, 0] >> 63)):
                 return None
             t[r0:r1] = words[:, 0]
-        cols = [batch.column(j + 1) for j in range(ncols)]
-        if any(c.null_count for c in cols):
-            return None
-        if ncols:
-            values[r0:r1] = np.column_stack([c.to_numpy() for c in cols])
         r0 = r1
+    for j in range(ncols):
+        col = table.column(j + 1)
+        if col.null_count:
+            return None
+        out = values[:, j]
+        r0 = 0
+        for chunk in col.chunks:
+            r1 = r0 + len(chunk)
+            out[r0:r1] = np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=chunk.offset + len(chunk))[
+                chunk.offset :
+            ]
+            r0 = r1
     del table
     if not complete:
         skipped.append((n + 1, "truncated last line (no end of line)"))

@@ -13,7 +13,8 @@ from __future__ import annotations
 import glob
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -152,8 +153,7 @@ def read_datalogger(
         except ParseError as exc:
             return exc
 
-    results = (parse(f) for f in files)  # one at a time (pyarrow's reader is multi-threaded itself)
-    for f, r in zip(files, results, strict=True):
+    for f, r in zip(files, _one_ahead(parse, files), strict=True):
         port = f.name[len(stem) + 1 :]
         if isinstance(r, ParseError):
             if lenient and "empty file" in str(r):
@@ -181,6 +181,25 @@ def read_datalogger(
     for s in sigs:
         trial.add(s)
     return trial
+
+
+def _one_ahead(fn: Callable[[Path], NumericText | ParseError], files: list[Path]) -> Iterator[NumericText | ParseError]:
+    """``fn`` over ``files`` in order, the next file parsing in a thread while this one is used.
+
+    pyarrow's reader is multi-threaded itself but has serial stretches (the first block, the column
+    copy into the block); one file ahead fills them. Never more than one: memory stays bounded and the
+    first bad file stops the read (at most one file beyond it was parsed).
+    """
+    if len(files) < 2:
+        yield from map(fn, files)
+        return
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        ahead: Future[NumericText | ParseError] = pool.submit(fn, files[0])
+        for nxt in files[1:]:
+            r = ahead.result()
+            ahead = pool.submit(fn, nxt)
+            yield r
+        yield ahead.result()
 
 
 def _split(port: str) -> tuple[str | None, str]:
