@@ -184,21 +184,22 @@ def read_datalogger(
 
 
 def _one_ahead(fn: Callable[[Path], NumericText | ParseError], files: list[Path]) -> Iterator[NumericText | ParseError]:
-    """``fn`` over ``files`` in order, the next file parsing in a thread while this one is used.
+    """``fn`` over ``files`` in order, two files in flight: the next one parses while this one finishes.
 
     pyarrow's reader is multi-threaded itself but has serial stretches (the first block, the column
-    copy into the block); one file ahead fills them. Never more than one: memory stays bounded and the
-    first bad file stops the read (at most one file beyond it was parsed).
+    copy into the Fortran-order block, which holds no GIL either); a second file in flight fills them.
+    Never more than two: memory stays bounded and the first bad file stops the read (at most one file
+    beyond it was parsed).
     """
     if len(files) < 2:
         yield from map(fn, files)
         return
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    with ThreadPoolExecutor(max_workers=2) as pool:
         ahead: Future[NumericText | ParseError] = pool.submit(fn, files[0])
         for nxt in files[1:]:
-            r = ahead.result()
-            ahead = pool.submit(fn, nxt)
-            yield r
+            following = pool.submit(fn, nxt)
+            yield ahead.result()
+            ahead = following
         yield ahead.result()
 
 
