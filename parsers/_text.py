@@ -166,14 +166,11 @@ def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) ->
         col = table.column(j + 1)
         if col.null_count:
             return None
-        out = values[:, j]
-        r0 = 0
-        for chunk in col.chunks:
-            r1 = r0 + len(chunk)
-            out[r0:r1] = np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=chunk.offset + len(chunk))[
-                chunk.offset :
-            ]
-            r0 = r1
+        parts = [
+            np.frombuffer(c.buffers()[1], dtype=np.float64, count=c.offset + len(c))[c.offset :] for c in col.chunks
+        ]
+        if parts:
+            np.concatenate(parts, out=values[:, j])  # one C loop of memcpy per column
     del table
     if not complete:
         skipped.append((n + 1, "truncated last line (no end of line)"))
