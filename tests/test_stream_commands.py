@@ -129,3 +129,14 @@ def test_demo_save(tmp_path, capsys):
     assert {E.force_arrow("rhsensor"), E.torque_arrows("rfsensor"), f"{E.EVENT_STATE}/impact", E.ZMP_FT} <= ents
     assert any(p.startswith("/designed/kin/") for p in ents) and any(p.startswith("/measured/kin/") for p in ents)
     assert "force model" in _views(out)[0]
+
+
+def test_view_of_a_log_without_events_draws_the_detected_impacts(tmp_path, capsys):
+    """A DataLogger log has no events: view detects the impacts and draws their lanes and markers."""
+    log = Path(__file__).resolve().parents[1] / "sample_logs" / "nailing_datalogger" / "nailing"
+    out = tmp_path / "v.rrd"
+    assert main(["view", str(log), "--save", str(out)]) == 0
+    assert "events: 3 impact(s) and their phases detected on rhsensor" in capsys.readouterr().out
+    ents = _entities(out)
+    assert any(e.startswith(E.EVENT_STATE + "/impact") for e in ents), sorted(e for e in ents if "event" in e)
+    assert E.EVENT_MARKERS in ents

@@ -120,6 +120,34 @@ def trial_events(
     return sorted(rows, key=lambda r: r[1]), " + ".join(origin)
 
 
+def with_detected_events(trial: Trial, *, robot: Any = None) -> Trial:
+    """The trial, plus the impacts and phases ``impactlog.analysis`` finds when it has no events.
+
+    A DataLogger or MCAP log carries no events; without this the viewer's event lanes and markers
+    stay empty. Nothing is added (and a note is printed) when the analysis cannot run on the trial.
+    """
+    if names.EVENTS in trial:
+        return trial
+    from impactlog.analysis import analyze_trial, events_signal
+
+    try:
+        if robot is None and names.Q in trial:  # the tool speed gives the swing phases
+            from impactlog.robot import load_robot
+
+            robot = load_robot(trial.robot or "tetsu")
+        rep = analyze_trial(trial, robot=robot if names.Q in trial else None)
+    except ImpactlogError as exc:
+        print(f"  no events drawn: the impact analysis could not run ({exc})")
+        return trial
+    found = events_signal(rep.impacts, sensor=rep.sensor)
+    if not found.rows:
+        return trial
+    out = trial.with_signals([*trial, found])
+    out.notes.append(f"events: {len(rep.impacts)} impact(s) detected on {rep.sensor} by impactlog.analysis")
+    print(f"  events: {len(rep.impacts)} impact(s) and their phases detected on {rep.sensor}")
+    return out
+
+
 def resolve_at(trial: Trial, spec: str, *, robot: Any = None) -> TimeAt:
     """Where ``--at SPEC`` puts the time cursor in ``trial``: ``EVENT[:N]`` (N-th, from 1) or ``SECONDS``.
 
@@ -303,6 +331,7 @@ def run(args: argparse.Namespace) -> int:
         stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
         tbp = bp if at is None else blueprints.get(args.blueprint, speed=args.speed, selection_s=at.selection_s)
         rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")
+        trial = with_detected_events(trial, robot=robot)
         summary = stream_trials([trial], recording=rec, robot=robot, design=design, **stream_args(args))
         rec.flush()
         if not args.serve:
