@@ -17,7 +17,14 @@ import argparse
 import json
 from pathlib import Path
 
-from impactlog.commands.view import add_view_options, at_note, open_sink, resolve_at, stream_args
+from impactlog.commands.view import (
+    add_view_options,
+    at_note,
+    open_sink,
+    resolve_at,
+    serve_until_interrupted,
+    stream_args,
+)
 from impactlog.errors import ViewerError
 from impactlog.names import ROLE_DESIGNED
 from impactlog.store import MANIFEST, Trial, is_trial_dir
@@ -106,14 +113,7 @@ def run(args: argparse.Namespace) -> int:
     if at is not None:
         print(f"  --at {spec}: {at_note(args, at, 'demo')}")
     if args.serve:
-        import time
-
-        print("serving; press Ctrl-C to stop")
-        try:
-            while True:
-                time.sleep(1)
-        except KeyboardInterrupt:
-            pass
+        serve_until_interrupted()
     return 0
 
 

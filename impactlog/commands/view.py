@@ -342,15 +342,20 @@ def run(args: argparse.Namespace) -> int:
         if at is not None:
             print(f"  --at {args.at}: {at_note(args, at, stem)}")
     if args.serve:
-        print("serving; press Ctrl-C to stop")
-        try:
-            import time
-
-            while True:
-                time.sleep(1)
-        except KeyboardInterrupt:
-            pass
+        serve_until_interrupted()
     return 0
+
+
+def serve_until_interrupted() -> None:
+    """Keep the process (and so the served web viewer) alive until Ctrl-C."""
+    import time
+
+    print("serving; press Ctrl-C to stop")
+    try:
+        while True:
+            time.sleep(1)
+    except KeyboardInterrupt:
+        pass
 
 
 def add_rrd_options(p: argparse.ArgumentParser) -> None:
