@@ -3,6 +3,10 @@
 Each command module defines ``add_parser(subparsers)`` which registers its arguments and sets
 ``func(args) -> int``. Errors of impactlog are printed as one line (exit 1); ``--debug`` shows the
 traceback; argparse reports usage errors (exit 2).
+
+Only the command that runs is imported: ``impactlog --help`` lists the commands from ``COMMANDS``
+without importing any of them, and ``impactlog info ...`` imports ``impactlog.commands.info`` alone
+(the command modules import Rerun, Pinocchio, SciPy or MuJoCo, ~0.2-0.7 s each, inside ``run``).
 """
 
 from __future__ import annotations
@@ -16,12 +20,38 @@ from collections.abc import Sequence
 from impactlog import __version__
 from impactlog.errors import ImpactlogError
 
-# Order is the order of `impactlog --help`. Add a command: a module in impactlog/commands/ + a name here.
-COMMANDS = ("demo", "info", "robot", "convert", "view", "design", "simulate", "analyze")
+# name -> the one line of `impactlog --help` (the same text as the module's add_parser(help=...);
+# tests/test_cli.py checks they agree). Order is the order of the help. Add a command: a module in
+# impactlog/commands/ + a line here.
+COMMANDS: dict[str, str] = {
+    "demo": "open the bundled sample (a simulated hammer blow) in the Rerun viewer",
+    "info": "summarise a saved trial or a raw log",
+    "robot": "describe a robot model: joints, limits, mass, half-sitting CoM, sensors, soles, tools",
+    "convert": "convert logs and motions between formats",
+    "view": "show logs, simulations and designed motions in the Rerun viewer",
+    "design": "design an impact motion from a TOML task file and export it",
+    "simulate": "simulate a designed motion in MuJoCo (closed loop) and record a trial",
+    "analyze": "find every impact and measure it (force, impulse, tool speed, ZMP); compare with the design",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every available sub-command."""
+def command_of(argv: Sequence[str]) -> str | None:
+    """The sub-command named in ``argv`` (the first word that is not an option), or None."""
+    for word in argv:
+        if word == "--":
+            return None
+        if not word.startswith("-"):
+            return word if word in COMMANDS else None
+    return None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the command line.
+
+    Args:
+        argv: the arguments it will parse. Only the command they name is imported and given its
+            options; the others are listed by name and help line. None: every command in full.
+    """
     parser = argparse.ArgumentParser(
         prog="impactlog",
         description="Design and analyse impact motions of humanoid robots.",
@@ -29,20 +59,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"impactlog {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the full traceback on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"impactlog.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"impactlog.commands.{name}":
-                continue  # command not built yet
-            raise
-        module.add_parser(sub)
+    wanted = None if argv is None else command_of(argv)
+    for name, line in COMMANDS.items():
+        if argv is not None and name != wanted:
+            sub.add_parser(name, help=line, add_help=False)  # listed, never parsed
+            continue
+        importlib.import_module(f"impactlog.commands.{name}").add_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

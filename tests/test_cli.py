@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -121,3 +123,78 @@ def test_export_urdf_needs_a_vrml_model(capsys: pytest.CaptureFixture[str]) -> N
     """--export-urdf on a URDF or no model is a one-line error."""
     assert main(["robot", "--export-urdf", "x"]) == 1
     assert "converts an OpenHRP VRML model (.wrl); found 'None'" in capsys.readouterr().err
+
+
+HEAVY = ("rerun", "pinocchio", "scipy", "mujoco")
+# view and demo (and convert, whose .rrd options come from commands/view.py) import Rerun at module
+# top: commands/view.py belongs to the viewer's work; commands.common.add_rerun_args is the cheap
+# replacement for rr.script_add_args there. Listed here when they are cheap.
+CHEAP_HELP = ("", "info", "robot", "design", "simulate", "analyze")
+
+
+@pytest.mark.parametrize("command", CHEAP_HELP)
+def test_help_imports_no_heavy_library(command: str) -> None:
+    """`impactlog [COMMAND] --help` prints the help without importing Rerun, Pinocchio, SciPy or MuJoCo."""
+    argv = [command, "--help"] if command else ["--help"]
+    code = (
+        "import sys\n"
+        "from impactlog.cli import main\n"
+        "try:\n"
+        f"    main({argv!r})\n"
+        "except SystemExit as exc:\n"
+        "    assert exc.code == 0, exc.code\n"
+        f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    *help_text, heavy = r.stdout.splitlines()
+    assert heavy == "", f"`impactlog {command} --help` imported {heavy}"
+    assert help_text[0].startswith(f"usage: impactlog {command}".rstrip())
+
+
+def test_command_list_matches_the_modules() -> None:
+    """The help lines of `impactlog --help` (cli.COMMANDS) are the ones each command module registers."""
+    from impactlog.cli import COMMANDS, build_parser
+
+    parser = build_parser()  # every command in full
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert {a.dest: a.help for a in sub._choices_actions} == COMMANDS
+    assert list(sub.choices) == list(COMMANDS)
+
+
+def test_only_the_named_command_is_built() -> None:
+    """build_parser(argv) gives the named command its options; the others are names without options."""
+    from impactlog.cli import build_parser, command_of
+
+    assert command_of(["--debug", "info", "x"]) == "info"
+    assert command_of(["--version"]) is None and command_of(["nosuch"]) is None
+    argv = ["--debug", "info", "t", "--json"]
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    assert (args.command, args.paths, args.json, args.debug) == ("info", ["t"], True, True)
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert [a.dest for a in sub.choices["view"]._actions] == []  # listed only: not imported
+
+
+def test_rerun_flags_match_script_add_args() -> None:
+    """commands.common.add_rerun_args declares exactly rr.script_add_args' options (dest, default, help)."""
+    import rerun as rr
+
+    from impactlog.commands.common import add_rerun_args
+
+    def options(add: Any) -> list[tuple[Any, ...]]:
+        p = argparse.ArgumentParser(add_help=False)
+        add(p)
+        return [(a.option_strings, a.dest, a.default, a.type, a.nargs, a.const, a.help) for a in p._actions]
+
+    assert options(add_rerun_args) == options(rr.script_add_args)
+
+
+def test_spelled_defaults_agree_with_the_library() -> None:
+    """The defaults that the analyze and design help spell out (not to import SciPy/Pinocchio) are the library's."""
+    from impactlog.analysis import DetectionParams
+    from impactlog.commands import analyze, design
+    from impactlog.design import export
+
+    assert analyze.MIN_FORCE_HELP_N == DetectionParams().min_peak_force_n
+    assert design.OUTPUTS_HELP == ",".join(export.OUTPUTS)

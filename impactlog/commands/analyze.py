@@ -7,23 +7,18 @@ import json
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from impactlog import names
-from impactlog.analysis import (
-    AnalysisParams,
-    DetectionParams,
-    ImpactReport,
-    analyze_trial,
-    events_signal,
-    format_markdown,
-    format_text,
-    trial_arrays,
-)
-from impactlog.analysis.events import merge_events
 from impactlog.commands.common import add_input_options, open_input
 from impactlog.errors import ImpactlogError
 from impactlog.store import Trial, is_trial_dir
+
+if TYPE_CHECKING:  # impactlog.analysis imports SciPy: imported in run(), not by `impactlog analyze --help`
+    from impactlog.analysis import AnalysisParams, ImpactReport
+
+# DetectionParams().min_peak_force_n, spelled here for the same reason; tests/test_cli.py checks they agree
+MIN_FORCE_HELP_N = 5.0
 
 
 def open_design(path: str, *, robot: str | None = None) -> Trial:
@@ -55,6 +50,8 @@ def _robot(name: str | None, trial: Trial) -> Any:
 
 
 def _params(args: argparse.Namespace) -> AnalysisParams:
+    from impactlog.analysis import AnalysisParams, DetectionParams
+
     det = DetectionParams()
     if args.min_force is not None:
         det = replace(det, min_peak_force_n=args.min_force)
@@ -68,6 +65,8 @@ def analyze_path(
 ) -> tuple[ImpactReport, Trial, Any]:
     """The report of one INPUT, with the trial and the robot used (``design`` and ``other``: the
     opened --design and --no-contact, shared by every INPUT)."""
+    from impactlog.analysis import analyze_trial
+
     trial = open_input(path, robot=args.robot, lenient=args.lenient)
     robot = None if args.no_robot else _robot(args.robot, trial)
     report = analyze_trial(
@@ -86,6 +85,9 @@ def analyze_path(
 
 def run(args: argparse.Namespace) -> int:
     """Analyse every INPUT; print a table, JSON, or write a Markdown report with plots."""
+    from impactlog.analysis import events_signal, format_markdown, format_text, trial_arrays
+    from impactlog.analysis.events import merge_events
+
     reports: list[ImpactReport] = []
     design = open_design(args.design, robot=args.robot) if args.design else None  # once for every INPUT
     other = open_input(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None
@@ -160,7 +162,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=float,
         metavar="N",
         default=None,
-        help=f"smallest peak force reported as an impact [N] (default {DetectionParams().min_peak_force_n})",
+        help=f"smallest peak force reported as an impact [N] (default {MIN_FORCE_HELP_N})",
     )
     p.add_argument(
         "--no-direction-check",

@@ -28,3 +28,28 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--lenient", action="store_true", help="skip damaged rows or records (counted and reported) instead of failing"
     )
+
+
+def add_rerun_args(p: argparse.ArgumentParser) -> None:
+    """Rerun's standard flags (``--headless --connect --serve --url --save --stdout``) without importing Rerun.
+
+    The same options as ``rerun.script_add_args`` (tests/test_cli.py compares them), so that
+    ``rr.script_setup`` and ``commands.view.open_sink`` read the parsed arguments; declared here because
+    importing Rerun takes ~0.7 s and ``impactlog <command> --help`` should not wait for it.
+    """
+    p.add_argument("--headless", action="store_true", help="Don't show GUI")
+    p.add_argument("--connect", dest="connect", action="store_true", help="Connect to an external viewer")
+    p.add_argument(
+        "--serve",
+        dest="serve",
+        action="store_true",
+        help="Host a GRPC & web server and open a web viewer connecting to it.",
+    )
+    p.add_argument("--url", type=str, default=None, help="Connect to this Rerun URL")
+    p.add_argument("--save", type=str, default=None, help="Save data to a .rrd file at this path")
+    p.add_argument(
+        "--stdout",
+        dest="stdout",
+        action="store_true",
+        help="Log data to standard output, to be piped into a Rerun Viewer",
+    )

@@ -11,13 +11,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import rerun as rr
-
-from impactlog.design import export, load_task
-from impactlog.design.motion import Design, design
+from impactlog.commands.common import add_rerun_args
 from impactlog.errors import DesignError
+
+if TYPE_CHECKING:
+    from impactlog.design.motion import Design
+
+# export.OUTPUTS, spelled here so that `impactlog design --help` does not import the designer (Pinocchio,
+# SciPy); tests/test_cli.py checks they agree
+OUTPUTS_HELP = "trial,hrpsys-seq,choreonoid-seq,ros2-mcap,rrd"
 
 
 def add_parser(sub: Any) -> None:
@@ -40,10 +44,10 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--outputs",
-        default=",".join(export.OUTPUTS),
-        help=f"comma-separated outputs to write (default: all of {','.join(export.OUTPUTS)})",
+        default=None,
+        help=f"comma-separated outputs to write (default: all of {OUTPUTS_HELP})",
     )
-    rr.script_add_args(p)
+    add_rerun_args(p)
     p.set_defaults(func=run)
 
 
@@ -58,6 +62,9 @@ def _wants_sink(args: argparse.Namespace) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Design, check, write, print."""
+    from impactlog.design import export, load_task
+    from impactlog.design.motion import design
+
     task = load_task(args.task)
     robot = None
     if args.robot:
@@ -65,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
         robot = load_robot(args.robot)
     d = design(task, robot=robot, adjust_start=True if args.adjust_start else None)
-    outputs = tuple(o.strip() for o in args.outputs.split(",") if o.strip())
+    outputs = export.OUTPUTS if args.outputs is None else tuple(o.strip() for o in args.outputs.split(",") if o.strip())
     if getattr(args, "headless", False):
         outputs = tuple(o for o in outputs if o != "rrd")
     if d.violations and not args.force:
