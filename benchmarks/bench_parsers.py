@@ -4,7 +4,9 @@
 
 1. DataLogger: a ``--minutes`` long 1 kHz save (q, dq, tau, sh_qOut for 30 joints, 4 F/T sensors,
    gsensor, gyrometer, sh_zmpOut), written with ``write_datalogger``; ``read_datalogger`` and
-   ``pandas.read_csv(sep=" ", header=None, engine="c")`` read the same files side by side (best of 3).
+   ``pandas.read_csv(sep=" ", header=None, engine="c")`` read the same files side by side (best of 5
+   interleaved runs), pandas both dropping each DataFrame at once (the ratio the target is stated in)
+   and keeping them all (what a reader that returns the data pays: fresh memory for every file).
    Peak memory of our read is measured in a child process (ru_maxrss above the post-import baseline)
    and compared with the parsed numeric size.
 2. MCAP: the same duration of JointState (30 joints) at 1 kHz + 4 WrenchStamped topics at 1 kHz,
@@ -100,16 +102,21 @@ def bench_datalogger(d: Path, minutes: float) -> dict:
     def ours() -> None:
         read_datalogger(base, naming=naming)
 
-    def pandas_c() -> None:
+    def pandas_c() -> None:  # each DataFrame dropped at once: pandas reuses the same memory for every file
         for f in files:
             pd.read_csv(f, sep=" ", header=None, engine="c")
 
-    pairs = []
-    for _ in range(5):  # interleaved pairs: the box is shared, so the load changes between runs
-        pairs.append((_best(ours, 1), _best(pandas_c, 1)))
-    t_ours = min(p[0] for p in pairs)
-    t_pd = min(p[1] for p in pairs)
-    pair_ratio = float(np.median([p[1] / p[0] for p in pairs]))
+    def pandas_keep() -> None:  # all DataFrames kept, as a reader that returns the data must
+        frames = [pd.read_csv(f, sep=" ", header=None, engine="c") for f in files]
+        del frames
+
+    triples = []
+    for _ in range(5):  # interleaved: the box is shared, so the load changes between runs
+        triples.append((_best(ours, 1), _best(pandas_c, 1), _best(pandas_keep, 1)))
+    t_ours = min(p[0] for p in triples)
+    t_pd = min(p[1] for p in triples)
+    t_pd_keep = min(p[2] for p in triples)
+    pair_ratio = float(np.median([p[1] / p[0] for p in triples]))
     trial = read_datalogger(base, naming=naming)
     numeric = sum(s.values.nbytes + s.t_ns.nbytes for s in trial)
     # child process: warm up on a tiny set first (loads pyarrow's code pages), then measure the peak RSS
@@ -137,9 +144,11 @@ def bench_datalogger(d: Path, minutes: float) -> dict:
         "rows_per_file": trial["q"].rows,
         "ours_s": round(t_ours, 3),
         "pandas_c_s": round(t_pd, 3),
+        "pandas_c_keep_s": round(t_pd_keep, 3),
         "speed_ratio_ours_vs_pandas": round(t_pd / t_ours, 2),
-        "median_ratio_of_pairs": round(pair_ratio, 2),
-        "pairs_s": [[round(a, 2), round(b, 2)] for a, b in pairs],
+        "speed_ratio_ours_vs_pandas_keep": round(t_pd_keep / t_ours, 2),
+        "median_ratio_of_runs": round(pair_ratio, 2),
+        "runs_s_ours_pandas_pandas_keep": [[round(x, 2) for x in p] for p in triples],
         "throughput_MB_s": round(size_mb / t_ours, 1),
         "numeric_MB": round(numeric / 1e6, 1),
         "peak_rss_above_baseline_MB": round(peak / 1e6, 1),

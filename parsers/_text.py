@@ -1,5 +1,7 @@
 """Fast, exact reading of whitespace-separated numeric text: ``time v1 ... vN`` per line.
 
+Files from ``SCAN_MIN_BYTES`` go first to a compiled scanner (``_scan``: exact ns times, correctly rounded
+values, several threads), which takes the plain DataLogger layout and declines anything else.
 The fast path hands the file to pyarrow's multi-threaded CSV reader (single-space separator, the time
 column read as an exact decimal whose unscaled integers are the ns, values parsed as float64 with
 correct rounding). A pandas-based variant was measured and dropped: pandas 3's reader is as fast, but
@@ -39,6 +41,9 @@ class NumericText:
 
 
 MAX_LISTED = 20
+#: files from this size go to the compiled scanner (about 1.5 GB/s on 2 cores, against about 0.4 GB/s for
+#: pyarrow here); loading numba costs about 0.5 s once per process, which a smaller file would not repay
+SCAN_MIN_BYTES = 32 << 20
 
 
 def skipped_notes(name: str, skipped: list[tuple[int, str]]) -> list[str]:
@@ -105,11 +110,26 @@ def read_numeric_text(
     regular = b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
     trailing = text_line.endswith(b" ")
     result = None
-    if regular and len(tokens) == ncols + 1:
+    if regular and len(tokens) == ncols + 1 and time_scale_ns == 1_000_000_000 and size >= SCAN_MIN_BYTES:
+        result = _compiled(path, ncols, complete, size)
+    if result is None and regular and len(tokens) == ncols + 1:
         result = _fast(path, ncols, trailing, complete, time_scale_ns)
     if result is None:
         result = _careful(path, ncols, lenient, time_scale_ns, what, origin)
     return _check_time(path, result, lenient)
+
+
+def _compiled(path: Path, ncols: int, complete: bool, size: int) -> NumericText | None:
+    """The compiled scanner (``_scan``) on every complete line; None when it does not take the file."""
+    from impactlog.parsers._scan import scan  # numba loads only for files big enough to repay it
+
+    stop = size if complete else _rfind_newline(path) + 1
+    got = scan(path, ncols, stop)
+    if got is None:
+        return None
+    t, values = got
+    skipped = [] if complete else [(t.shape[0] + 1, "truncated last line (no end of line)")]
+    return NumericText(t, values, skipped)
 
 
 def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) -> NumericText | None:
