@@ -109,6 +109,14 @@ FORMATS: dict[str, Format] = {
             "read_table",
             "write_table",
         ),
+        Format(
+            "hrp2-legacy",
+            "legacy HRP-2 log <name>-astate.log + <name>-rstate.log, Choreonoid %-label .log (read, write)",
+            (),
+            "hrp2_legacy",
+            "read_hrp2_legacy",
+            "write_hrp2_legacy",
+        ),
         Format("trial", "impactlog trial directory (Parquet + trial.json) (read, write)", (), "", None, None),
     )
 }
@@ -150,6 +158,10 @@ def detect(path: str | os.PathLike[str]) -> Format:
     for f in FORMATS.values():
         if ext and ext in f.extensions:
             return f
+    from impactlog.parsers.hrp2_legacy import looks_like_legacy
+
+    if looks_like_legacy(p):
+        return FORMATS["hrp2-legacy"]
     if p.is_file():
         return FORMATS["datalogger"]
     from impactlog.parsers import datalogger, seqplay
