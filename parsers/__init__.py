@@ -260,4 +260,36 @@ def write(trial: Trial, out: str | os.PathLike[str], *, format: str | None = Non
             f"the {fmt.name} format cannot be written; writable formats: "
             f"{', '.join(f.name for f in FORMATS.values() if f.writer or f.name == 'trial')}"
         )
-    return list(fmt.load(fmt.writer)(trial, p, **options))
+    writer = fmt.load(fmt.writer)
+    created = _make_parents(p)
+    try:
+        return list(writer(trial, p, **options))
+    except BaseException:
+        for d in reversed(created):  # a failed write leaves nothing behind, not even the directories
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        raise
+
+
+def _make_parents(out: Path) -> list[Path]:
+    """Create the missing directories above the output ``out`` (a file or a basename); the ones created.
+
+    As ``Trial.save`` and ``impactlog design -o`` do: ``write(trial, "runs/42/run", format="datalogger")``
+    makes ``runs/42/``.
+    """
+    missing = [d for d in (out.parent, *out.parent.parents) if not d.exists()][::-1]
+    for d in missing:
+        try:
+            d.mkdir()
+        except FileExistsError as exc:  # a file (or a dangling link) has the directory's name
+            raise FormatError(f"cannot create the directory for {out.name}: {d} exists and is not a directory") from exc
+        except NotADirectoryError as exc:
+            raise FormatError(f"cannot create the directory for {out.name}: a file is in the way: {d}") from exc
+        except OSError as exc:
+            raise FormatError(f"cannot create the directory for {out.name} ({exc.strerror}): {d}") from exc
+    bad = out.parent
+    if not bad.is_dir():
+        raise FormatError(f"cannot write {out.name}: {bad} is not a directory")
+    return missing

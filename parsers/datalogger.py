@@ -32,6 +32,7 @@ from impactlog.parsers._common import (
     safe_suffix,
     warn,
 )
+from impactlog.parsers._printf import COMPILED_MIN_VALUES, write_rows
 from impactlog.parsers._text import NumericText, read_numeric_text, skipped_notes
 
 from impactlog import names
@@ -393,10 +394,12 @@ def write_datalogger(
     dup = sorted({p for p in ports if ports.count(p) > 1})
     if dup:
         raise FormatError(f"two signals would be written to the same DataLogger port: {', '.join(dup)}")
+    # the compiled printer pays off for the whole set (numba loads once), not file by file
+    compiled = sum(v.size + v.shape[0] for _, _, v in plan) >= COMPILED_MIN_VALUES
     with AtomicOutput() as out:
         for port, t, v in plan:
             final = base_path.with_name(f"{base_path.name}.{port}")
-            _write_port(out.path(final), t + np.int64(origin), v, precision)
+            _write_port(out.path(final), t + np.int64(origin), v, precision, compiled=compiled)
     return out.finals
 
 
@@ -411,16 +414,10 @@ def _zmp_in_base(sig: Signal, base: Signal | None) -> np.ndarray:
     return point_to_base(sig.values, base_at(base.t_ns, base.values, sig.t_ns))
 
 
-def _write_port(path: Path, t_abs_ns: np.ndarray, values: np.ndarray, precision: int) -> None:
-    """Lines as LoggerPort::dumpLog prints them: ``%.6f`` of ``sec + nsec/1e9``, each value + one space."""
+def _write_port(path: Path, t_abs_ns: np.ndarray, values: np.ndarray, precision: int, *, compiled: bool) -> None:
+    """Lines as LoggerPort::dumpLog prints them: ``%.6f`` of ``sec + nsec/1e9``, each value + one space
+    (``compiled``: with the compiled printer, the same bytes)."""
     sec, nsec = np.divmod(t_abs_ns, NS_PER_S)
     t_s = sec.astype(np.float64) + nsec.astype(np.float64) / 1e9  # the C++ double expression
-    m = values.shape[1]
-    vfmt = f"%.{precision}e " if precision > 0 else "%.6f "
-    fmt = "%.6f " + vfmt * m
-    rows = np.column_stack([t_s, values]).tolist()
-    with open(path, "w", encoding="ascii", newline="\n") as f:
-        for i in range(0, len(rows), 65536):  # bounded memory: one block of lines at a time
-            block = rows[i : i + 65536]
-            f.write("\n".join(map(fmt.__mod__, map(tuple, block))))
-            f.write("\n")
+    with open(path, "wb") as f:
+        write_rows(f, t_s, values, fmt=f"%.{precision}e " if precision > 0 else "%.6f ", compiled=compiled)

@@ -253,6 +253,56 @@ def test_writer_world_zmp_needs_base(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
+def test_compiled_writer_prints_what_python_prints(tmp_path: Path) -> None:
+    """A set big enough for the compiled printer gives the bytes of Python's "%.6f " line by line."""
+    from impactlog.parsers._printf import COMPILED_MIN_VALUES
+
+    rng = np.random.default_rng(7)
+    n = COMPILED_MIN_VALUES // 31 + 1
+    t = np.arange(n, dtype=np.int64) * 1_000_000
+    q = rng.standard_normal((n, 30)) * np.resize([1e-3, 1.0, 1e3], 30)
+    q[::997, 4] = np.round(q[::997, 4] * 128) / 128  # exact ties (k/2^7) every 997 rows
+    q[123, 7] = np.nan
+    q[456, 8] = -0.0
+    trial = Trial(start_ns=1_403_256_789_123_457_000)
+    trial.add(Signal.canonical("q", t, q, HRP2))
+    (path,) = write_datalogger(trial, tmp_path / "big")
+    lines = path.read_bytes().split(b"\n")
+    assert len(lines) == n + 1 and lines[-1] == b""
+    t_abs = t + trial.start_ns
+    t_s = (t_abs // 10**9).astype(np.float64) + (t_abs % 10**9).astype(np.float64) / 1e9
+    for i in [*range(0, n, 97), 123, 456, n - 1]:
+        ref = "%.6f " % t_s[i] + "".join("%.6f " % x for x in q[i])  # noqa: UP031 - % is the reference
+        assert lines[i] == ref.encode(), i
+
+
+def test_write_creates_missing_directories(tmp_path: Path) -> None:
+    """parsers.write to runs/42/run makes runs/42/; a failed write removes the directories it made."""
+    trial = Trial()
+    trial.add(Signal.canonical("q", np.array([0]), np.zeros((1, 30)), HRP2))
+    files = parsers.write(trial, tmp_path / "runs" / "42" / "run", format="datalogger")
+    assert files == [tmp_path / "runs" / "42" / "run.RobotHardware0_q"] and files[0].exists()
+    trial.add(Signal.canonical("zmp", np.array([0]), np.zeros((1, 3)), names.XYZ, frame="world"))  # no base
+    with pytest.raises(FormatError, match="no 'base' pose"):
+        parsers.write(trial, tmp_path / "new" / "deep" / "run", format="datalogger")
+    assert not (tmp_path / "new").exists()
+
+
+def test_write_under_a_file_is_a_clear_error(tmp_path: Path) -> None:
+    """A file where the output directory should be: an error naming it, nothing written."""
+    trial = Trial()
+    trial.add(Signal.canonical("q", np.array([0]), np.zeros((1, 30)), HRP2))
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(FormatError, match=re.escape(f"cannot write run: {tmp_path / 'f'} is not a directory")):
+        parsers.write(trial, tmp_path / "f" / "run", format="datalogger")
+    with pytest.raises(
+        FormatError,
+        match=re.escape(f"cannot create the directory for run: a file is in the way: {tmp_path / 'f' / 'x'}"),
+    ):
+        parsers.write(trial, tmp_path / "f" / "x" / "run", format="datalogger")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
 _finite = st.floats(-1e4, 1e4, allow_nan=False, width=64)
 
 
