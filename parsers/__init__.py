@@ -117,6 +117,15 @@ FORMATS: dict[str, Format] = {
             "read_hrp2_legacy",
             "write_hrp2_legacy",
         ),
+        Format(
+            "mc-rtc",
+            "mc_rtc binary log .bin, versions 0 and 1 (read)",
+            ("bin",),
+            "mc_rtc",
+            "read_mc_rtc",
+            None,
+            requires="'msgpack>=1.0,<2'",
+        ),
         Format("trial", "impactlog trial directory (Parquet + trial.json) (read, write)", (), "", None, None),
     )
 }
