@@ -43,7 +43,6 @@ from impactlog.store import Signal, Trial
 try:
     from mcap.reader import make_reader
     from mcap.stream_reader import StreamReader
-    from mcap.writer import CompressionType, Writer
 except ImportError as exc:  # soft dependency: the registry reports the pip line
     raise ImportError(
         "mcap is needed for MCAP files: pip install 'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<0.7'", name="mcap"
@@ -858,7 +857,8 @@ def _stamp_fields(t_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Batch:
-    """n messages of one type and one layout, built from a template message with numpy."""
+    """n messages of one type and one layout: a template message and the columns that vary, rendered into
+    chunks on demand (``fill``), so the whole bag is never held as bytes."""
 
     def __init__(self, type_name: str, template: Mapping[str, Any], t_abs: np.ndarray) -> None:
         self.type = type_name
@@ -866,12 +866,22 @@ class _Batch:
         data = encode(self.defs, type_name, template)
         self.layout = layout(self.defs, type_name, data)
         self.t = t_abs
-        self.mat = np.tile(np.frombuffer(data, dtype=np.uint8), (t_abs.size, 1))
+        self.template = np.frombuffer(data, dtype=np.uint8)
+        self.columns: list[tuple[int, np.ndarray]] = []  # (byte offset, (n or 1, nbytes) uint8)
 
     def put(self, path: str, values: np.ndarray) -> None:
+        """Field ``path`` of every message: (n, count) values, or (1, count) for the same in every message."""
         off, dt, count = self.layout.numeric[path]
-        v = np.ascontiguousarray(np.asarray(values).reshape(self.t.size, count), dtype=dt)
-        self.mat[:, off : off + v.dtype.itemsize * count] = v.view(np.uint8).reshape(self.t.size, -1)
+        v = np.asarray(values)
+        rows = 1 if v.size == count and self.t.size != 1 else self.t.size
+        v = np.ascontiguousarray(v.reshape(rows, count), dtype=dt)
+        self.columns.append((off, v.view(np.uint8).reshape(rows, -1)))
+
+    def fill(self, lo: int, hi: int, out: np.ndarray) -> None:
+        """The payloads of messages ``lo..hi-1`` into the (hi - lo, size) uint8 array ``out``."""
+        out[:] = self.template
+        for off, col in self.columns:
+            out[:, off : off + col.shape[1]] = col if col.shape[0] == 1 else col[lo:hi]
 
     def stamp(self, prefix: str = "header.stamp.") -> None:
         sec, nsec = _stamp_fields(self.t)
@@ -880,7 +890,12 @@ class _Batch:
 
 
 def write_mcap(
-    trial: Trial, out: str | os.PathLike[str], *, base_frame: str = "WAIST", world_frame: str = "world"
+    trial: Trial,
+    out: str | os.PathLike[str],
+    *,
+    base_frame: str = "WAIST",
+    world_frame: str = "world",
+    chunk_size: int = 4 << 20,
 ) -> list[Path]:
     """Write ``trial`` as a ROS 2 MCAP (profile ros2, ros2msg schemas, cdr messages, zstd chunks, indexed).
 
@@ -890,6 +905,13 @@ def write_mcap(
     (``world_frame`` -> ``base_frame``), 3-column point signals (``zmp zmp_ref com`` ...) ->
     ``/<name>`` PointStamped. Header stamps and log times are the absolute times (``start_ns`` or
     ``meta["time_origin_ns"]`` + t). Other signals are not written (a ParserWarning lists them).
+
+    Args:
+        trial: what to write.
+        out: the ``.mcap`` file.
+        base_frame: child frame of the base pose in ``/tf``.
+        world_frame: parent frame of ``/tf`` and of point signals without a frame.
+        chunk_size: uncompressed bytes per chunk to aim at [bytes] (a chunk ends at a log time).
 
     Returns:
         ``[out]``; the file appears only when complete.
@@ -959,18 +981,16 @@ def write_mcap(
                 ("gyro", "angular_velocity"),
                 ("orientation", "orientation"),
             ):
-                cov = np.zeros((ref.rows, 9))
-                if part in have:
+                if part in have:  # covariance all zero ("unknown"), as in the template
                     v = have[part].values
                     axes = "xyzw" if part == "orientation" else "xyz"
                     for j, a in enumerate(axes):
                         b.put(f"{fld}.{a}", v[:, j])
                     done.add(have[part].name)
-                else:
-                    cov[:, 0] = -1.0
+                else:  # absent: covariance[0] = -1 (REP 145), the same in every message
+                    b.put(f"{fld}_covariance", np.array([-1.0, 0, 0, 0, 0, 0, 0, 0, 0]))
                     if part == "orientation":
-                        b.put("orientation.w", np.ones(ref.rows))
-                b.put(f"{fld}_covariance", cov)
+                        b.put("orientation.w", np.array([1.0]))
             batches.append((f"/imu/{sensor}", b))
     base = trial.get(names.BASE)
     if base is not None:
@@ -1009,34 +1029,55 @@ def write_mcap(
     with AtomicOutput() as atomic:
         tmp = atomic.path(out)
         with open(tmp, "wb") as f:
-            _write_batches(f, batches)
+            _write_batches(f, batches, chunk_size)
     return atomic.finals
 
 
-def _write_batches(f: io.BufferedWriter | Any, batches: list[tuple[str, _Batch]]) -> None:
-    w = Writer(f, compression=CompressionType.ZSTD)
-    w.start(profile="ros2", library="impactlog")
+def _write_batches(f: io.BufferedWriter | Any, batches: list[tuple[str, _Batch]], chunk_size: int) -> None:
+    """Every batch's messages into ``f`` as one MCAP (``_mcap_bulk``: chunks built with numpy)."""
+    from impactlog.parsers._mcap_bulk import MessageBlock, write_bulk
+    from mcap.records import Channel as ChannelRec
+    from mcap.records import Schema as SchemaRec
+
     schema_ids: dict[str, int] = {}
     channel_ids: dict[str, int] = {}
-    chan_of: list[int] = []
+    schemas: list[SchemaRec] = []
+    channels: list[ChannelRec] = []
     for topic, b in batches:
         if b.type not in schema_ids:
-            schema_ids[b.type] = w.register_schema(b.type, "ros2msg", SCHEMAS[b.type].encode())
+            schema_ids[b.type] = len(schemas) + 1
+            schemas.append(
+                SchemaRec(id=schema_ids[b.type], name=b.type, encoding="ros2msg", data=SCHEMAS[b.type].encode())
+            )
         if topic not in channel_ids:
-            channel_ids[topic] = w.register_channel(topic, "cdr", schema_ids[b.type])
-        chan_of.append(channel_ids[topic])
-    t_all = np.concatenate([b.t for _, b in batches])
-    which = np.concatenate([np.full(b.t.size, i, dtype=np.int64) for i, (_, b) in enumerate(batches)])
-    row = np.concatenate([np.arange(b.t.size) for _, b in batches])
-    order = np.lexsort((which, t_all))
-    mats = [b.mat for _, b in batches]
-    seq: dict[int, int] = {}
-    add = w.add_message
-    for i in order.tolist():
-        k = int(which[i])
-        cid = chan_of[k]
-        s = seq.get(cid, 0)
-        seq[cid] = s + 1
-        t = int(t_all[i])
-        add(channel_id=cid, log_time=t, data=mats[k][row[i]].tobytes(), publish_time=t, sequence=s)
-    w.finish()
+            channel_ids[topic] = len(channels) + 1
+            channels.append(
+                ChannelRec(
+                    id=channel_ids[topic],
+                    topic=topic,
+                    message_encoding="cdr",
+                    schema_id=schema_ids[b.type],
+                    metadata={},
+                )
+            )
+    # sequence numbers count a channel's messages in log-time order (its batches merged, stable)
+    seqs: list[np.ndarray] = [np.empty(0, dtype=np.uint32)] * len(batches)
+    for topic in channel_ids:
+        mine = [i for i, (tp, _) in enumerate(batches) if tp == topic]
+        t = np.concatenate([batches[i][1].t for i in mine])
+        seq = np.empty(t.size, dtype=np.uint32)
+        seq[np.argsort(t, kind="stable")] = np.arange(t.size, dtype=np.uint32)
+        for i, part in zip(mine, np.split(seq, np.cumsum([batches[i][1].t.size for i in mine])[:-1]), strict=True):
+            seqs[i] = part
+    blocks = [
+        MessageBlock(channel_ids[topic], b.t, seqs[i], b.layout.size, b.fill) for i, (topic, b) in enumerate(batches)
+    ]
+    write_bulk(
+        f,
+        profile="ros2",
+        library="impactlog",
+        schemas=schemas,
+        channels=channels,
+        blocks=blocks,
+        chunk_bytes=chunk_size,
+    )

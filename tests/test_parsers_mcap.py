@@ -347,3 +347,58 @@ def test_idl_schema_listed_not_decoded(tmp_path: Path) -> None:
     ):
         trial = read_mcap(path, naming=NAMING)
     assert len(trial) == 0
+
+
+def test_bulk_writer_is_a_valid_indexed_mcap(tmp_path: Path) -> None:
+    """Many chunks, clocks that differ, two batches on one topic: the stock reader validates CRCs, orders
+    by log time, and finds every message, sequence and statistic where the spec puts them."""
+    from mcap.records import Chunk, Footer, Message, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    n = 3000
+    t = np.arange(n, dtype=np.int64) * 1_000_000
+    rng = np.random.default_rng(5)
+    trial = Trial(start_ns=T0)
+    trial.add(Signal.canonical("q", t, rng.standard_normal((n, 4)), JOINTS))
+    trial.add(Signal.canonical("dq", t[::2].copy(), rng.standard_normal((n // 2, 4)), JOINTS))  # another clock
+    trial.add(Signal.canonical("wrench/rhsensor", t[::3] + 7, rng.standard_normal((n // 3, 6)), names.WRENCH_COLUMNS))
+    out = tmp_path / "b.mcap"
+    chunk = 64 << 10
+    write_mcap(trial, out, chunk_size=chunk)
+    with open(out, "rb") as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        msgs = list(reader.iter_decoded_messages(log_time_order=True))
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count == len(msgs) == n + n // 2 + n // 3
+    size = sum(c.uncompressed_size for c in summary.chunk_indexes)
+    assert len(summary.chunk_indexes) == pytest.approx(size / chunk, abs=2) and len(summary.chunk_indexes) > 5
+    log = [m.message.log_time for m in msgs]
+    assert log == sorted(log) and log[0] == T0 and log[-1] == T0 + int(t[-1])
+    for topic, count in (("/joint_states", n + n // 2), ("/wrench/rhsensor", n // 3)):
+        mine = [m for m in msgs if m.channel.topic == topic]
+        assert [m.message.sequence for m in mine] == list(range(count))
+        assert all(m.message.publish_time == m.message.log_time for m in mine)
+    js = [m.decoded_message for m in msgs if m.channel.topic == "/joint_states"]
+    q_rows = [m.position for m in js if m.position]
+    assert np.array_equal(np.array(q_rows), trial["q"].values)
+    wr = [m.decoded_message.wrench.force.x for m in msgs if m.channel.topic == "/wrench/rhsensor"]
+    assert wr == trial["wrench/rhsensor"].values[:, 0].tolist()
+    # the file read record by record: every chunk's time range and message indexes agree with its messages
+    with open(out, "rb") as f:
+        records = list(StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True).records)
+    chunks = [r for r in records if isinstance(r, Chunk)]
+    assert len(chunks) == len(summary.chunk_indexes) and isinstance(records[-1], Footer)
+    indexes = [r for r in records if isinstance(r, MessageIndex)]
+    assert sum(len(r.records) for r in indexes) == len(msgs)
+    assert not any(isinstance(r, Message) for r in records)  # every message is inside a chunk
+    with open(out, "rb") as f:
+        inner = [r for r in StreamReader(f, skip_magic=False).records if isinstance(r, Message)]  # chunks opened
+    assert len(inner) == len(msgs)
+    assert all([t for t, _ in r.records] == sorted(t for t, _ in r.records) for r in indexes)  # indexes by log time
+    # the chunks in file order hold consecutive windows of log time, their ranges exact
+    bounds = [(c.message_start_time, c.message_end_time) for c in chunks]
+    assert all(a[1] < b[0] for a, b in zip(bounds, bounds[1:], strict=False))
+    for ci in summary.chunk_indexes:
+        times = [m.message.log_time for m in msgs if ci.message_start_time <= m.message.log_time <= ci.message_end_time]
+        assert min(times) == ci.message_start_time and max(times) == ci.message_end_time
