@@ -160,9 +160,6 @@ class _Rows:
     skipped: list[tuple[int, str]]
 
 
-_SKIP = re.compile(rb"(?m)^[ \t]*(?:%[^\n]*)?\r?(?:\n|\Z)")  # comment and blank lines (a few per file)
-
-
 def _header(raw: bytes) -> tuple[list[str] | None, int, int]:
     """Labels of the first ``%`` line with any (None if none), its line number, and the token count
     of the first data line (0 if there is none)."""
@@ -183,6 +180,48 @@ def _header(raw: bytes) -> tuple[list[str] | None, int, int]:
     return labels, header_line, width
 
 
+def _single_spaced(raw: bytes) -> bytes:
+    """Tabs, CRs and runs of spaces made one space, none at line ends: the one separator pyarrow takes.
+    A few vectorised passes find out whether the text needs it (a file already single-spaced is
+    returned as is); the rewrite is bytes methods, C loops over the whole text."""
+    a = np.frombuffer(raw, dtype=np.uint8)
+    if not a.size:
+        return raw
+    sp, nl = a == 32, a == 10
+    if not (
+        sp[0] or np.any(a == 9) or np.any(a == 13) or np.any(sp[1:] & (sp[:-1] | nl[:-1])) or np.any(sp[:-1] & nl[1:])
+    ):
+        return raw
+    data = raw.translate(_WS)
+    while b"  " in data:
+        data = data.replace(b"    ", b" ").replace(b"  ", b" ")
+    return data.replace(b" \n", b"\n").replace(b"\n ", b"\n").removeprefix(b" ")
+
+
+_WS = bytes.maketrans(b"\t\r", b"  ")
+
+
+def _comment_and_blank_lines(data: bytes) -> list[tuple[int, int]]:
+    """(start, end) byte spans of the ``%`` lines and empty lines of single-spaced text, in order (a
+    log has a few: each ``%`` and each ``\\n\\n`` is found by ``bytes.find``)."""
+    spans: list[tuple[int, int]] = []
+    i = data.find(b"%")
+    while i >= 0:
+        s = data.rfind(b"\n", 0, i) + 1
+        e = data.find(b"\n", i)
+        e = len(data) if e < 0 else e + 1
+        if data[s:i].strip() == b"":  # a '%' inside a data line is a bad token: the careful pass names it
+            spans.append((s, e))
+        i = data.find(b"%", e)
+    if data.startswith(b"\n"):
+        spans.append((0, 1))
+    i = data.find(b"\n\n")
+    while i >= 0:
+        spans.append((i + 1, i + 2))
+        i = data.find(b"\n\n", i + 1)
+    return sorted(set(spans))
+
+
 def _read_rows(path: Path, raw: bytes, width: int, tcol: int | None, what: str, lenient: bool) -> _Rows:
     """Every data line of ``raw`` as ``width`` numbers; the column ``tcol`` parsed to exact ns too."""
     skipped: list[tuple[int, str]] = []
@@ -191,16 +230,18 @@ def _read_rows(path: Path, raw: bytes, width: int, tcol: int | None, what: str, 
         if raw[cut:].strip() and not raw[cut:].lstrip().startswith(b"%"):
             skipped.append((raw.count(b"\n") + 1, "truncated last line (no end of line)"))
         raw = raw[:cut]
-    nlines = raw.count(b"\n")
-    removed = [(m.start(), m.end()) for m in _SKIP.finditer(raw)]
-    gone = np.array([raw.count(b"\n", 0, s) + 1 for s, _ in removed], dtype=np.int64)
+    data = _single_spaced(raw)
+    nlines = data.count(b"\n")
+    removed = _comment_and_blank_lines(data)
+    gone = np.array([data.count(b"\n", 0, s) + 1 for s, _ in removed], dtype=np.int64)
     lines = np.setdiff1d(np.arange(1, nlines + 1, dtype=np.int64), gone)
-    parts, pos = [], 0
-    for s, e in removed:
-        parts.append(raw[pos:s])
-        pos = e
-    parts.append(raw[pos:])
-    data = b"".join(parts)
+    if removed:
+        parts, pos = [], 0
+        for s, e in removed:
+            parts.append(data[pos:s])
+            pos = e
+        parts.append(data[pos:])
+        data = b"".join(parts)
     got = _fast(data, width, tcol) if data else None
     if got is None:
         return _careful(path, raw, width, tcol, what, lenient, skipped)
@@ -211,11 +252,8 @@ def _read_rows(path: Path, raw: bytes, width: int, tcol: int | None, what: str, 
 
 
 def _fast(data: bytes, width: int, tcol: int | None) -> tuple[np.ndarray, np.ndarray | None] | None:
-    """pyarrow's reader on the data lines (whitespace runs made single spaces); None when anything is
-    off, so that the careful pass names the line."""
-    data = re.sub(rb"[ \t\r]+", b" ", data)
-    data = re.sub(rb" ?\n ?", b"\n", data)
-    data = data.removeprefix(b" ")
+    """pyarrow's reader on single-spaced data lines; None when anything is off, so that the careful
+    pass names the line."""
     cols = [f"c{j}" for j in range(width)]
     types: dict[str, pa.DataType] = {c: pa.float64() for c in cols}
     if tcol is not None:
@@ -223,7 +261,7 @@ def _fast(data: bytes, width: int, tcol: int | None) -> tuple[np.ndarray, np.nda
     try:
         table = pcsv.read_csv(
             pa.BufferReader(data),
-            read_options=pcsv.ReadOptions(column_names=cols),
+            read_options=pcsv.ReadOptions(column_names=cols, block_size=1 << 23),  # few chunks: cheap columns
             parse_options=pcsv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False),
             convert_options=pcsv.ConvertOptions(column_types=types, null_values=[], strings_can_be_null=False),
         )

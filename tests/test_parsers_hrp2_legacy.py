@@ -293,3 +293,21 @@ def test_cli_info_and_convert(pair: Path, tmp_path: Path) -> None:
     back = Trial.load(out)
     assert back["wrench/lfsensor"].values[0, 2] == 300.0
     assert json.loads((out / "trial.json").read_text())["meta"]["format"] == "hrp2-legacy"
+
+
+def test_irregular_whitespace_and_blank_lines(pair: Path) -> None:
+    """Tabs, CRLF, leading spaces, blank and '%' lines between the data read as the clean file does."""
+    f = pair.with_name("walk-astate.log")
+    clean = parsers.read(pair)
+    lines = f.read_text().splitlines()
+    messy = [" \t" + ln.replace("  ", "\t ", 3) + " \r" for ln in lines]
+    messy.insert(7, "")
+    messy.insert(12, "   % a comment in the middle")
+    f.write_text("\n".join(messy) + "\n")
+    trial = parsers.read(pair)
+    assert np.array_equal(trial["q"].values, clean["q"].values)
+    assert np.array_equal(trial["q"].t_ns, clean["q"].t_ns)
+    lines[30] = lines[30].replace("  ", "  x", 1)
+    f.write_text("\n".join(messy[:31] + ["\t" + lines[30]] + messy[32:]) + "\n")
+    with pytest.raises(ParseError, match=r"'x0\.\S*' is not a number .*walk-astate.log:32$"):
+        parsers.read(pair)
