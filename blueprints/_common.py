@@ -90,6 +90,23 @@ def time_axis_window(before_s: float, after_s: float) -> rrb.TimeAxis:
     )
 
 
+def plot_axis(selection_s: tuple[float, float] | None) -> rrb.TimeAxis | None:
+    """The x axis of the time series views: zoomed on ``selection_s`` (start, end) [s] (an event,
+    ``--at``), so the plots show the same window the time panel loops over; None: the whole trial."""
+    if selection_s is None:
+        return None
+    t0, t1 = (float(x) for x in selection_s)
+    return rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=t0), end=rrb.TimeRangeBoundary.absolute(seconds=t1)
+        )
+    )
+
+
+SCENE_CONTENTS = f"+ {E.SCENE}/**"
+"""View contents: the task's wall, block and nail (a simulated trial's scene)."""
+
+
 def events_view() -> rrb.StateTimelineView:
     """The state timeline of events (impacts, phases)."""
     return rrb.StateTimelineView(name="events", origin=E.EVENT_STATE)

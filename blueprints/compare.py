@@ -27,22 +27,25 @@ def blueprint(
             f"+ {E.robot_root(E.DESIGNED)}/**",
             f"+ {E.FOOTPRINTS}",
             f"+ {E.EVENT_MARKERS}",
+            C.SCENE_CONTENTS,
         ],
         eye_controls=C.side_eye(),
     )
     plots = rrb.Vertical(
         rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s),
             name="joint tracking error: designed - measured [rad]",
             origin=E.JOINTS_ERROR,
             plot_legend=rrb.PlotLegend(visible=False),
         ),
         rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s),
             name="joints: designed vs measured [rad]",
             plot_legend=rrb.PlotLegend(visible=False),
             origin=E.JOINT_PLOTS,
             contents=[f"+ {E.JOINTS_DESIGNED}", f"+ {E.JOINTS_MEASURED}"],
         ),
-        rrb.TimeSeriesView(name="tool speed [m/s]", origin=E.TOOL_SPEED),
+        rrb.TimeSeriesView(axis_x=C.plot_axis(selection_s), name="tool speed [m/s]", origin=E.TOOL_SPEED),
         C.events_view(),
         row_shares=[3, 3, 2, 1],
     )

@@ -28,18 +28,22 @@ def blueprint(
             f"+ {E.robot_root(E.MEASURED)}/**",
             f"+ {E.FLOOR}/**",
             f"+ {E.EVENT_MARKERS}",
+            C.SCENE_CONTENTS,
         ],
         overrides=C.floor_trails(),
         eye_controls=C.side_eye(),
     )
     plots = rrb.Vertical(
-        rrb.TimeSeriesView(name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN),
         rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s), name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN
+        ),
+        rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s),
             name="joint velocity / limit (|x| > 1 is over the limit)",
             origin=E.JOINT_VELOCITY,
             plot_legend=rrb.PlotLegend(visible=False),
         ),
-        rrb.TimeSeriesView(name="tool speed [m/s]", origin=E.TOOL_SPEED),
+        rrb.TimeSeriesView(axis_x=C.plot_axis(selection_s), name="tool speed [m/s]", origin=E.TOOL_SPEED),
         C.events_view(),
         row_shares=[3, 3, 2, 1],
     )

@@ -32,6 +32,7 @@ def blueprint(
             f"+ {E.FORCES}/**",
             f"+ {E.FLOOR}/**",
             f"+ {E.EVENT_MARKERS}",
+            C.SCENE_CONTENTS,
             f"+ {E.WRENCH_SCALE_NOTE}",
         ],
         overrides=C.floor_trails(),
@@ -45,11 +46,14 @@ def blueprint(
             f"+ {E.TORQUES}/**",
             f"+ {E.FOOTPRINTS}",
             f"+ {E.EVENT_MARKERS}",
+            C.SCENE_CONTENTS,
         ],
         eye_controls=C.side_eye(),
     )
     grid = [
-        rrb.TimeSeriesView(name=f"{s} {group} [{unit}]", origin=E.wrench_component_plot(s, group))
+        rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s), name=f"{s} {group} [{unit}]", origin=E.wrench_component_plot(s, group)
+        )
         for s in sensors
         for group, unit in (("force", "N"), ("torque", "N m"))
     ]

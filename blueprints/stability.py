@@ -29,14 +29,25 @@ def blueprint(
     robot = rrb.Spatial3DView(
         name="robot",
         origin="/",
-        contents=[f"+ {E.robot_root(E.MEASURED)}/**", f"+ {E.robot_root(E.DESIGNED)}/**", f"+ {E.FLOOR}/**"],
+        contents=[
+            f"+ {E.robot_root(E.MEASURED)}/**",
+            f"+ {E.robot_root(E.DESIGNED)}/**",
+            f"+ {E.FLOOR}/**",
+            C.SCENE_CONTENTS,
+        ],
         overrides=C.floor_trails(),
         eye_controls=C.side_eye(),
     )
     plots = rrb.Vertical(
-        rrb.TimeSeriesView(name="ZMP x [m] and polygon bounds", origin=E.zmp_plot("x")),
-        rrb.TimeSeriesView(name="ZMP y [m] and polygon bounds", origin=E.zmp_plot("y")),
-        rrb.TimeSeriesView(name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN),
+        rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s), name="ZMP x [m] and polygon bounds", origin=E.zmp_plot("x")
+        ),
+        rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s), name="ZMP y [m] and polygon bounds", origin=E.zmp_plot("y")
+        ),
+        rrb.TimeSeriesView(
+            axis_x=C.plot_axis(selection_s), name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN
+        ),
         C.events_view(),
         row_shares=[3, 3, 2, 1],
     )

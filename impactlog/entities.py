@@ -84,6 +84,15 @@ FLOOR_GRID = "/floor/grid"
 TRAIL_S = 0.5
 """Length of the ZMP / GCoM trail drawn on the floor [s]."""
 
+# --- the task's scene (a simulated trial's wall, balsa block and nail) -----------------------------
+SCENE = "/scene"
+SCENE_WALL = "/scene/wall"
+"""The wall the block is fixed to (a wireframe box: the camera looks at the robot through it)."""
+SCENE_BLOCK = "/scene/block"
+"""The balsa block the nail is driven into."""
+SCENE_NAIL = "/scene/nail"
+"""The nail (head and shank); its transform moves it by the simulated ``nail_depth``."""
+
 # --- events --------------------------------------------------------------------------------------
 EVENTS = "/events"
 EVENT_MARKERS = "/events/markers"

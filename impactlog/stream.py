@@ -28,6 +28,7 @@ from __future__ import annotations
 import colorsys
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -48,10 +49,14 @@ if TYPE_CHECKING:
 
 DEFAULT_FORCE_SCALE = 0.001
 """Force arrow length per newton [m/N]: the weight of a 58 kg robot on one foot (~570 N) is 0.57 m."""
-DEFAULT_TORQUE_SCALE = 0.01
-"""Torque arrow length per newton metre [m/(N m)]."""
+DEFAULT_TORQUE_SCALE = 0.02
+"""Torque arrow length per newton metre [m/(N m)]: 10 N m (an ankle while standing) is 0.2 m, out of
+the foot; at 0.01 the ankle arrows of a standing robot (1-10 N m) stayed inside the foot mesh."""
 GHOST_RGBA = (90, 160, 255, 90)
 """Colour of the designed robot (alpha 90/255)."""
+TORQUE_MODEL_RGBA = (200, 200, 200, 110)
+"""Colour of the torque model: see-through, so that the torque arrows at the ankle and wrist sensors,
+which sit inside the foot and forearm meshes, show."""
 SCENE_RATE_HZ = 200.0
 """Default highest rate of the 3-D scene [Hz] (hrpsys' control rate; 1 kHz logs: every 5th sample)."""
 PROGRESS_ROWS = 100_000
@@ -134,6 +139,27 @@ def _scalar_column(v: np.ndarray) -> rr.ComponentColumn:
     flat = np.ascontiguousarray(v, dtype=np.float64).reshape(-1)
     offsets = np.arange(0, flat.size + 1, v.shape[1], dtype=np.int32)
     return rr.ComponentColumn(rr.Scalars.descriptor_scalars(), _ArrowBatch(pa.array(flat)), offsets=offsets)
+
+
+def _vec_column(descriptor: Any, v: np.ndarray, per_row: int = 1) -> rr.ComponentColumn:
+    """A column of float32 d-vectors (``Translation3D``, ``Quaternion``, ``Vector3D``, ``Position3D``...)
+    from a (rows * per_row, d) array, ``per_row`` instances a row: the arrow data the archetype's
+    ``columns`` builds, without its per-block validation and conversion (float32, as Rerun stores them)."""
+    flat = np.ascontiguousarray(v, dtype=np.float32)
+    d = int(flat.shape[-1])
+    values = pa.FixedSizeListArray.from_arrays(
+        pa.array(flat.reshape(-1)), type=pa.list_(pa.field("item", pa.float32(), nullable=False), d)
+    )
+    offsets = np.arange(0, len(values) + 1, per_row, dtype=np.int32)
+    return rr.ComponentColumn(descriptor, _ArrowBatch(values), offsets=offsets)
+
+
+def _transform_columns(tr: np.ndarray, qu: np.ndarray) -> list[rr.ComponentColumn]:
+    """``Transform3D`` translation and xyzw quaternion columns, one transform a row."""
+    return [
+        _vec_column(rr.Transform3D.descriptor_translation(), tr),
+        _vec_column(rr.Transform3D.descriptor_quaternion(), qu),
+    ]
 
 
 @dataclass(frozen=True)
@@ -288,6 +314,7 @@ def stream_trials(
             designed = designed.shifted(offset_ns)
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
         m, ms = _motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
+        floor = _in_thread(_floor, robot, measured, ms)
         # the logged signals' plots first: Rerun encodes and writes their chunks in its own threads while
         # the scene below is computed (sent last, they were still being written after the scene was done)
         _stream_other(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
@@ -295,12 +322,15 @@ def stream_trials(
         robots[E.MEASURED] = _stream_robot(ctx, E.MEASURED, ms, None)
         ctx.step("robot")
         if torque_model:  # its meshes ride on the measured copy's frames: no second set of transforms
-            robots[E.TORQUE_MODEL] = _stream_robot(ctx, E.TORQUE_MODEL, ms, None, moved_by=robots[E.MEASURED])
+            robots[E.TORQUE_MODEL] = _stream_robot(
+                ctx, E.TORQUE_MODEL, ms, TORQUE_MODEL_RGBA, moved_by=robots[E.MEASURED]
+            )
         d = None
         ghost = (int(ghost_rgba[0]), int(ghost_rgba[1]), int(ghost_rgba[2]), int(ghost_rgba[3]))
         if designed is not None:
             d, ds = _motion(ctx, designed, "designed", signal=_joint_signal(designed), scene_rate_hz=scene_rate_hz)
             robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, ghost)
+            _hide_outside(ctx, robots[E.DESIGNED], ds, ms.t_ns)
             _stream_zmp_designed(ctx, ds)
             _stream_velocity_limits(ctx, d)
         elif names.Q_REF in measured:
@@ -315,22 +345,26 @@ def stream_trials(
         ctx.step("joint plots")
         _stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
         ctx.step("wrenches")
-        _stream_floor(ctx, measured, ms)
+        _stream_floor(ctx, floor.result())
         ctx.step("floor")
         _stream_tool(ctx, ms)
         ctx.step("tool")
         _stream_events(ctx, measured, ms)
+        if not _stream_scene(ctx, measured) and designed is not None:
+            _stream_scene(ctx, designed)
         ctx.step("signals")
     else:
         assert designed is not None
         d, ds = _motion(ctx, designed, "designed", signal=_joint_signal(designed), scene_rate_hz=scene_rate_hz)
+        floor = _in_thread(_floor, robot, designed, ds)
         robots[E.DESIGNED] = _stream_robot(ctx, E.DESIGNED, ds, None)  # alone: drawn solid
-        _stream_floor(ctx, designed, ds)
+        _stream_floor(ctx, floor.result())
         ctx.step("floor")
         _stream_joints(ctx, None, d)
         _stream_tool(ctx, ds)
         _stream_velocity_limits(ctx, d)
         _stream_events(ctx, designed, ds)
+        _stream_scene(ctx, designed)
         _stream_other(ctx, designed)
         ctx.step("signals")
     _log_notes(ctx, measured, designed, force_scale, torque_scale)
@@ -344,6 +378,18 @@ def stream_trials(
         torque_scale=float(torque_scale),
         notes=tuple(ctx.notes),
     )
+
+
+def _in_thread(fn: Callable[..., _Floor], robot: RobotModel, *args: Any) -> Future[_Floor]:
+    """Run ``fn(robot, *args)`` in a worker thread: the floor's numpy work (ZMPs, CoM, hulls) releases the
+    GIL, so it runs while this thread hands the plots and transforms to Rerun."""
+    for attr in ("tree", "mass", "frame_names", "_parent_link", "_half_base"):  # built once, not raced
+        getattr(robot, attr, None)
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="impactlog-floor")
+    try:
+        return pool.submit(fn, robot, *args)
+    finally:
+        pool.shutdown(wait=False)
 
 
 def align_offset_ns(measured: Trial, designed: Trial) -> int:
@@ -735,7 +781,7 @@ def _stream_robot(
     ctx.send(
         links[root],
         t,
-        lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu),
+        _transform_columns,
         tr=np.ascontiguousarray(m.base[:, :3]),
         qu=np.ascontiguousarray(m.base[:, 3:]),
     )
@@ -759,7 +805,7 @@ def _stream_robot(
             u = _quat_mul(q0, np.append(axis, 0.0)).astype(np.float32)
             cos_h, sin_h = np.cos(h).astype(np.float32)[:, None], np.sin(h).astype(np.float32)[:, None]
             tr, quat = np.tile(xyz.astype(np.float32), (t.shape[0], 1)), cos_h * q0.astype(np.float32) + sin_h * u
-            ctx.send(path, t, lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu), tr=tr, qu=quat)
+            ctx.send(path, t, _transform_columns, tr=tr, qu=quat)
             joints[j.name] = path
         elif j.joint_type == "prismatic" and value is not None:
             axis = np.asarray(j.axis, dtype=np.float64)
@@ -768,7 +814,7 @@ def _stream_robot(
             ctx.send(
                 path,
                 t,
-                lambda tr, qu: rr.Transform3D.columns(translation=tr, quaternion=qu),
+                _transform_columns,
                 tr=xyz[None, :] + value[:, None] * rot,
                 qu=np.tile(q0, (t.shape[0], 1)),
             )
@@ -776,6 +822,40 @@ def _stream_robot(
         else:  # fixed (or a movable joint the trial does not drive): its origin only
             rec.log(path, rr.Transform3D.from_fields(translation=xyz, quaternion=rr.Quaternion(xyzw=q0)), static=True)
     return RobotEntities(copy=copy, links=links, visuals=visuals, joints=joints, rows=int(t.shape[0]), rgba=rgba)
+
+
+HIDDEN_SCALE = 1e-5
+"""Scale of a hidden robot copy (a 1.6 m robot becomes 16 um: nothing is drawn); not 0: the 0.41 viewer
+rejects a singular transform ("invalid transform for component Transform3D:scale")."""
+
+
+def _hide_outside(ctx: _Ctx, copy: RobotEntities, m: _Motion, clock_ns: np.ndarray) -> None:
+    """Hide robot ``copy`` (moving as ``m``) where the recording's ``clock_ns`` runs outside ``m``'s span.
+
+    Its kinematic root (``/<copy>/kin``, the parent of the base link's frame, which has no transform
+    of its own) is scaled to ``HIDDEN_SCALE`` before its first and after its last sample, and back to
+    1 at its first sample: a designed motion shorter than the measured trial would otherwise hold its
+    last pose to the end (or stand at the origin in the zero pose before it starts).
+    """
+    if m.t_ns.shape[0] == 0 or clock_ns.shape[0] == 0:
+        return
+    t0, t1 = int(m.t_ns[0]), int(m.t_ns[-1])
+    rows: list[tuple[int, float]] = []
+    if int(clock_ns[0]) < t0:
+        rows.append((int(clock_ns[0]), HIDDEN_SCALE))
+    rows.append((t0, 1.0))
+    if int(clock_ns[-1]) > t1:
+        rows.append((t1 + 1, HIDDEN_SCALE))
+    if len(rows) == 1:
+        return
+    t = np.array([r[0] for r in rows], dtype=np.int64)
+    scale = np.repeat(np.array([r[1] for r in rows])[:, None], 3, axis=1)
+    path = E.kinematic_root(copy.copy)
+    ctx.rec.send_columns(path, indexes=ctx.index(t), columns=[_vec_column(rr.Transform3D.descriptor_scale(), scale)])
+    ctx.entities[path] = len(rows)
+    ctx.notes.append(
+        f"{copy.copy} robot shown only during its motion ({t0 / names.NS_PER_S:.3f} .. {t1 / names.NS_PER_S:.3f} s)"
+    )
 
 
 def _joint_value(j: Any, index: Mapping[str, int], m: _Motion) -> np.ndarray | None:
@@ -861,7 +941,14 @@ def _stream_wrenches(
         vec_f = f_world * force_scale
         orig_f = pos - vec_f if s.name in _foot_sensor_names(robot) else pos
         ctx.send(
-            E.force_arrow(s.name), t_scene, lambda v, o: rr.Arrows3D.columns(vectors=v, origins=o), v=vec_f, o=orig_f
+            E.force_arrow(s.name),
+            t_scene,
+            lambda v, o: [
+                _vec_column(rr.Arrows3D.descriptor_vectors(), v),
+                _vec_column(rr.Arrows3D.descriptor_origins(), o),
+            ],
+            v=vec_f,
+            o=orig_f,
         )
         # three orthogonal arrows: the world-frame torque components, right-hand rule
         n = t_scene.shape[0]
@@ -881,9 +968,10 @@ def _stream_wrenches(
         ctx.send(
             E.torque_arrows(s.name),
             t_scene,
-            lambda v, o: rr.Arrows3D.columns(vectors=v.reshape(-1, 3), origins=o.reshape(-1, 3)).partition(
-                np.full(v.shape[0], 3)
-            ),
+            lambda v, o: [
+                _vec_column(rr.Arrows3D.descriptor_vectors(), v.reshape(-1, 3), 3),
+                _vec_column(rr.Arrows3D.descriptor_origins(), o.reshape(-1, 3), 3),
+            ],
             v=vec * torque_scale,
             o=orig,
         )
@@ -977,7 +1065,9 @@ def _points(
     ctx.rec.log(
         path, rr.Points3D.from_fields(colors=[color], radii=radius, labels=[label], show_labels=False), static=True
     )
-    ctx.send(path, t_ns[ok], lambda p: rr.Points3D.columns(positions=p), p=np.ascontiguousarray(xyz[ok]))
+    ctx.send(
+        path, t_ns[ok], lambda p: [_vec_column(rr.Points3D.descriptor_positions(), p)], p=np.ascontiguousarray(xyz[ok])
+    )
 
 
 def _padded_polygons(polygon: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -1033,10 +1123,27 @@ def _polygon_bounds(verts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, 
     return lo, hi
 
 
-def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
+@dataclass(frozen=True)
+class _Floor:
+    """What the floor views show, computed from the motion (``_floor``) before anything is sent."""
+
+    t_ns: np.ndarray
+    gcom: np.ndarray  # (n, 3)
+    zmps: dict[str, np.ndarray]  # kind -> (n, 3)
+    margins: dict[str, np.ndarray]  # kind -> (n,)
+    footprints: tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]] | None  # rows, centres, quats, halves
+    verts: np.ndarray  # (n, K, 2) support polygon
+    counts: np.ndarray  # (n,)
+    notes: tuple[str, ...]
+
+
+def _floor(robot: RobotModel, trial: Trial, m: _Motion) -> _Floor:
+    """GCoM, the ZMPs, footprints and support polygon of ``m`` (pure numpy: runs in a worker thread
+    while the plots are sent)."""
     from impactlog import dynamics, kinematics
 
-    robot, rec, t = ctx.robot, ctx.rec, m.t_ns
+    t = m.t_ns
+    notes: list[str] = []
     wrenches = _foot_wrenches(trial, robot, t)
     # the sole and foot-sensor frames in one pass over the legs, shared by the F/T ZMP, the footprints
     # and the support polygon
@@ -1045,32 +1152,27 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
     frames += [robot.sensors[s.sensor].frame for s in soles if s.sensor in wrenches and s.sensor in robot.sensors]
     poses = kinematics.link_poses(robot, m.q, m.base, links=frames) if frames else {}
     gcom = np.asarray(dynamics.gcom(robot, m.q, m.base))
-    _points(ctx, E.GCOM, t, gcom, GCOM_COLOR, 0.012, "GCoM")
     zmps: dict[str, np.ndarray] = {}
     foot_sensors = [s.sensor for s in robot.soles.values() if s.sensor]
     if wrenches and len(wrenches) == len(foot_sensors):
         zmps["ft"] = np.asarray(dynamics.zmp_from_wrenches(robot, m.q, m.base, wrenches, poses=poses))
-        _points(ctx, E.ZMP_FT, t, zmps["ft"], ZMP_COLORS["ft"], 0.014, "ZMP (F/T)")
     elif wrenches and len(wrenches) != len(foot_sensors):
-        ctx.notes.append(
-            f"ZMP from F/T needs every foot sensor ({', '.join(foot_sensors)}); found {', '.join(wrenches)}"
-        )
+        notes.append(f"ZMP from F/T needs every foot sensor ({', '.join(foot_sensors)}); found {', '.join(wrenches)}")
     if t.shape[0] > 4:
         zmps["multibody"] = np.asarray(
             dynamics.zmp_multibody(robot, m.t_ns / names.NS_PER_S, m.q, m.base, cutoff_hz=_cutoff(m))
         )
-        _points(ctx, E.ZMP_MULTIBODY, t, zmps["multibody"], ZMP_COLORS["multibody"], 0.012, "ZMP (multibody)")
     logged = trial.get(names.ZMP)
     if logged is not None and logged.frame in ("", "world") and all(c in logged.columns for c in names.XYZ):
         zmps["logged"] = logged.select(names.XYZ).resample(t, method="previous").values
-        _points(ctx, E.ZMP_LOGGED, t, zmps["logged"], ZMP_COLORS["logged"], 0.010, "ZMP (log)")
     elif logged is not None:
-        ctx.notes.append(
+        notes.append(
             f"logged zmp is in frame '{logged.frame}' with columns {', '.join(logged.columns)}, "
             f"not world x y z: plotted under {E.signal_plot(logged.name)}, not drawn on the floor"
         )
 
-    # footprints: the sole rectangles (flat wireframe boxes) where the feet are, sent where they move
+    # footprints: the sole rectangles (flat wireframe boxes) where the feet are, kept where they move
+    footprints = None
     if soles:
         centers, quats = [], []
         half = []
@@ -1082,12 +1184,39 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
             half.append(np.append(0.5 * (corners.max(axis=0) - corners.min(axis=0))[:2], 0.0005))
         c, qu = np.stack(centers, axis=1), np.stack(quats, axis=1)  # (n, S, 3), (n, S, 4)
         c[..., 2] = np.maximum(c[..., 2], 0.0) + 0.001
-        n, ns = c.shape[:2]
-        keep = np.ones(n, dtype=bool)
+        keep = np.ones(c.shape[0], dtype=bool)
         keep[1:] = (np.abs(np.diff(c, axis=0)).max(axis=(1, 2)) > 1e-6) | (
             np.abs(np.diff(qu, axis=0)).max(axis=(1, 2)) > 1e-6
         )
         rows = np.flatnonzero(keep)
+        footprints = (rows, c[rows], qu[rows], half)
+
+    # support polygon and the ZMP against it
+    polygon = dynamics.support_polygon(robot, m.q, m.base, wrenches or None, poses=poses)
+    verts, counts = _padded_polygons(polygon, t.shape[0])
+    margins = {key: np.asarray(dynamics.zmp_margin(z[:, :2], polygon)) for key, z in zmps.items()}
+    return _Floor(t, gcom, zmps, margins, footprints, verts, counts, tuple(notes))
+
+
+ZMP_LOOK = {
+    "ft": (E.ZMP_FT, 0.014, "ZMP (F/T)"),
+    "multibody": (E.ZMP_MULTIBODY, 0.012, "ZMP (multibody)"),
+    "logged": (E.ZMP_LOGGED, 0.010, "ZMP (log)"),
+}
+"""Entity, point radius [m] and label of each kind of ZMP on the floor."""
+
+
+def _stream_floor(ctx: _Ctx, f: _Floor) -> None:
+    """Send what ``_floor`` computed: GCoM, ZMPs, footprints, polygon, the ZMP plots and margins."""
+    rec, t = ctx.rec, f.t_ns
+    ctx.notes.extend(f.notes)
+    _points(ctx, E.GCOM, t, f.gcom, GCOM_COLOR, 0.012, "GCoM")
+    for key, z in f.zmps.items():
+        path, radius, label = ZMP_LOOK[key]
+        _points(ctx, path, t, z, ZMP_COLORS[key], radius, label)
+    if f.footprints is not None:
+        rows, c, qu, half = f.footprints
+        ns = c.shape[1]
         rec.log(
             E.FOOTPRINTS,
             rr.Boxes3D.from_fields(half_sizes=half, colors=[FOOTPRINT_COLOR], radii=0.002, fill_mode="majorwireframe"),
@@ -1099,25 +1228,20 @@ def _stream_floor(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
             lambda c, q: rr.Boxes3D.columns(centers=c.reshape(-1, 3), quaternions=q.reshape(-1, 4)).partition(
                 np.full(c.shape[0], ns)
             ),
-            c=c[rows],
-            q=qu[rows],
+            c=c,
+            q=qu,
         )
-
-    # support polygon and the ZMP against it
-    polygon = dynamics.support_polygon(robot, m.q, m.base, wrenches or None, poses=poses)
-    verts, counts = _padded_polygons(polygon, t.shape[0])
     rec.log(E.SUPPORT_POLYGON, rr.LineStrips3D.from_fields(colors=[POLYGON_COLOR], radii=0.003), static=True)
-    _send_polygons(ctx, E.SUPPORT_POLYGON, t, verts, counts)
-    lo, hi = _polygon_bounds(verts, counts)
+    _send_polygons(ctx, E.SUPPORT_POLYGON, t, f.verts, f.counts)
+    lo, hi = _polygon_bounds(f.verts, f.counts)
     for a, axis in enumerate("xy"):
         base = E.zmp_plot(axis)
         ctx.scalars(f"{base}/polygon_min", t, lo[:, a], [f"polygon min {axis}"], [POLYGON_COLOR])
         ctx.scalars(f"{base}/polygon_max", t, hi[:, a], [f"polygon max {axis}"], [POLYGON_COLOR])
-        ctx.scalars(f"{base}/gcom", t, gcom[:, a], [f"GCoM {axis}"], [GCOM_COLOR])
-        for key, z in zmps.items():
+        ctx.scalars(f"{base}/gcom", t, f.gcom[:, a], [f"GCoM {axis}"], [GCOM_COLOR])
+        for key, z in f.zmps.items():
             ctx.scalars(f"{base}/{key}", t, z[:, a], [f"ZMP {key} {axis}"], [ZMP_COLORS[key]])
-    for key, z in zmps.items():
-        margin = np.asarray(dynamics.zmp_margin(z[:, :2], polygon))
+    for key, margin in f.margins.items():
         ctx.scalars(f"{E.ZMP_MARGIN}/{key}", t, margin, [f"margin ZMP {key}"], [ZMP_COLORS[key]])
 
 
@@ -1273,6 +1397,96 @@ def _stream_events(ctx: _Ctx, trial: Trial, m: _Motion) -> None:
         ),
     )
     ctx.entities[E.EVENT_MARKERS] = int(mt.shape[0])
+
+
+# --- the task's scene -----------------------------------------------------------------------------
+WALL_RGB = (200, 200, 185)
+BLOCK_RGB = (222, 184, 135)
+NAIL_RGB = (170, 175, 185)
+NAIL_LENGTH_M = 0.045
+"""Length of the drawn nail, head included [m] (2.5 x 45 mm, as ``impactlog.simulate.scene``)."""
+WALL_PANEL_M = 0.6
+"""Side of the piece of wall drawn around the nail [m] (the simulated wall is 3 m x 2.4 m: drawn whole,
+it stands between the camera and the robot and shows only as two stray edges)."""
+NAIL_DEPTH_SIGNAL = "nail_depth"
+"""The simulator's signal of how far the nail was driven [m] (``simulate.scene.NAIL_DEPTH_SENSOR``)."""
+
+
+def _stream_scene(ctx: _Ctx, trial: Trial) -> bool:
+    """The wall, balsa block and nail a simulated trial states in ``meta["scene"]`` (``NailScene``'s
+    fields); the nail moves by the trial's ``nail_depth`` signal. Returns whether a scene was drawn.
+
+    The geometry follows ``impactlog.simulate.scene.add_scene`` (block face = nail point + head
+    thickness + protrusion, wall behind the block); it is recomputed here rather than imported
+    because importing ``impactlog.simulate`` loads MuJoCo (0.8 s before the viewer shows anything).
+    """
+    spec = trial.meta.get("scene") if isinstance(trial.meta, Mapping) else None
+    if not isinstance(spec, Mapping) or spec.get("nail_point") is None:
+        return False
+    try:
+        px, py, pz = (float(v) for v in spec["nail_point"])
+        head_t = float(spec.get("head_thickness_m", 0.0015))
+        head_d = float(spec.get("head_diameter_m", 0.006))
+        shank_d = float(spec.get("shank_diameter_m", 0.0025))
+        protrusion = float(spec.get("protrusion_m", 0.010))
+        wall_t = float(spec.get("wall_thickness_m", 0.02))
+        bx, by, bz = (float(v) for v in spec.get("block_size_m", (0.05, 0.10, 0.10)))
+    except (TypeError, ValueError) as exc:
+        ctx.notes.append(f"scene in the trial's meta not drawn: {exc} (found {dict(spec)})")
+        return False
+    has_nail = bool(spec.get("nail", True))
+    block_face_x = px + head_t + protrusion
+    wall_face_x = block_face_x + bx  # the wall stays where the block's back is, with or without the nail
+    rec = ctx.rec
+    rec.log(
+        E.SCENE_WALL,
+        rr.Boxes3D(
+            centers=[[wall_face_x + wall_t / 2, py, pz]],
+            half_sizes=[[wall_t / 2, WALL_PANEL_M / 2, WALL_PANEL_M / 2]],
+            colors=[WALL_RGB],
+            radii=0.002,
+            fill_mode="majorwireframe",
+            labels=["wall"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    if not has_nail:
+        return True
+    rec.log(
+        E.SCENE_BLOCK,
+        rr.Boxes3D(
+            centers=[[block_face_x + bx / 2, py, pz]],
+            half_sizes=[[bx / 2, by / 2, bz / 2]],
+            colors=[BLOCK_RGB],
+            fill_mode="solid",
+            labels=["balsa block"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    # head then shank, along +x (cylinders lie along their local z: +90 deg about y)
+    shank = NAIL_LENGTH_M - head_t
+    rec.log(
+        f"{E.SCENE_NAIL}/parts",
+        rr.Cylinders3D(
+            lengths=[head_t, shank],
+            radii=[head_d / 2, shank_d / 2],
+            centers=[[px + head_t / 2, py, pz], [px + head_t + shank / 2, py, pz]],
+            rotation_axis_angles=[rr.RotationAxisAngle(axis=[0.0, 1.0, 0.0], degrees=90.0)] * 2,
+            colors=[NAIL_RGB],
+            fill_mode="solid",
+            labels=["nail head", "nail"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    depth = trial.get(NAIL_DEPTH_SIGNAL)
+    if depth is not None and depth.rows and depth.values.shape[1] >= 1:
+        tr = np.zeros((depth.rows, 3))
+        tr[:, 0] = np.nan_to_num(depth.values[:, 0])
+        ctx.send(E.SCENE_NAIL, depth.t_ns, lambda tr: [_vec_column(rr.Transform3D.descriptor_translation(), tr)], tr=tr)
+    return True
 
 
 # --- the rest -------------------------------------------------------------------------------------

@@ -416,7 +416,7 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="M_PER_NM",
-        help="torque arrow length per newton metre [m/(N m)] (default 0.01)",
+        help="torque arrow length per newton metre [m/(N m)] (default 0.02)",
     )
     p.add_argument(
         "--at",
