@@ -672,7 +672,16 @@ def _signals(
     base = _pose(cols_of("waist_pos"), cols_of("waist_rot"), cols_of("waist_rpy"), v)
     if base is not None:
         out.append(
-            Signal.canonical("base_ref" if ref else names.BASE, t, base, names.POSE_COLUMNS, frame="world", attrs=attrs)
+            Signal.canonical(
+                "base_ref" if ref else names.BASE,
+                t,
+                base,
+                names.POSE_COLUMNS,
+                frame="world",
+                unit="m",
+                kind=names.KIND_POSE,
+                attrs=attrs,
+            )
         )
     zmp = cols_of("zmp")
     if len(zmp) == 3:

@@ -100,6 +100,7 @@ def test_documented_layout_by_columns(pair: Path) -> None:
     # reference: its own clock (starts 1.544 ms later), joint angles and velocities
     assert trial["q_ref"].t_ns[0] == 1_544_000
     assert trial["dq_ref"].columns == HRP2.names
+    assert trial["base_ref"].unit == "m" and trial["base_ref"].kind == names.KIND_POSE
     assert any("RL LL RA LA" in n for n in trial.notes)
 
 
