@@ -126,6 +126,14 @@ FORMATS: dict[str, Format] = {
             None,
             requires="'msgpack>=1.0,<2'",
         ),
+        Format(
+            "choreonoid-worldlog",
+            "Choreonoid WorldLogFile .log (binary simulation log) (read)",
+            (),
+            "choreonoid_worldlog",
+            "read_worldlog",
+            None,
+        ),
         Format("trial", "impactlog trial directory (Parquet + trial.json) (read, write)", (), "", None, None),
     )
 }
@@ -171,6 +179,8 @@ def detect(path: str | os.PathLike[str]) -> Format:
 
     if looks_like_legacy(p):
         return FORMATS["hrp2-legacy"]
+    if ext == "log" and p.is_file():
+        return FORMATS["choreonoid-worldlog"]
     if p.is_file():
         return FORMATS["datalogger"]
     from impactlog.parsers import datalogger, seqplay
