@@ -134,8 +134,9 @@ SAMPLES = (
         f"impactlog simulate examples/nailing.toml -o swing_trial --no-nail --seed {SEED} "
         "--start impact_start --datalogger swing_no_nail/swing",
         "The same ports as `nailing_datalogger/`, for the swing with no nail and no block: the hammer passes the "
-        "nail point at the designed speed and nothing stops it. Compare its ZMP with the nailing trial's after "
-        "the expected impact: the excursion has the opposite sign without the collision (the inertial effect).",
+        "nail point at the designed speed and nothing stops it, so the arm alone stops the hammer. Compare its "
+        "ZMP with the nailing trial's after the expected impact (`impactlog analyze nailing_trial --no-contact "
+        "swing_no_nail/swing`); the figures below are that comparison's.",
     ),
 )
 
@@ -201,6 +202,32 @@ def _summary(trial: Trial) -> str:
     if "nail_depth" in trial:
         parts.append(f"; the nail was driven {trial['nail_depth'].values[-1, 0] * 1e3:.2f} mm")
     return "".join(parts) + "."
+
+
+def zmp_comparison_text(nailing: Trial, swing: Trial) -> str:
+    """What ``impactlog analyze nailing_trial --no-contact swing_no_nail/swing`` finds about the ZMP, in words."""
+    from impactlog.analysis import analyze_trial
+
+    z = analyze_trial(nailing, robot=load_robot(), no_contact=swing).no_contact
+    assert z is not None
+    x, y = (round(c, 2) + 0.0 for c in z.axis)  # + 0.0: no "-0.00"
+    if z.opposite_sign:
+        why = "opposite signs: the nail's reaction outweighs the motion's own inertia"
+    else:
+        way = "forward" if z.excursion_along_without_m > 0 else "backward"
+        why = (
+            f"the same sign: the motion's own inertia (the arm stopping the hammer, the swing-back) moves the ZMP "
+            f"{way} in both runs"
+        )
+    return (
+        f"ZMP excursion along the tool's motion at the first blow (x {x:+.2f}, y {y:+.2f}), from "
+        f"the mean of the last 10 ms before contact: {z.excursion_along_with_m * 1e3:+.1f} mm with the nail "
+        f"({z.excursion_along_with_at_s * 1e3:.0f} ms after contact), {z.excursion_along_without_m * 1e3:+.1f} mm "
+        f"without ({z.excursion_along_without_at_s * 1e3:.0f} ms after): {why}. The nail's own effect is the "
+        f"difference, {z.effect_along_m * 1e3:+.1f} mm along the tool's motion "
+        f"{z.effect_along_at_s * 1e3:.0f} ms after contact"
+        + (": its reaction pushes the robot back." if z.effect_along_m < 0 else ".")
+    )
 
 
 def _save(trial: Trial, folder: Path) -> None:
@@ -320,7 +347,9 @@ def make(out: Path, *, pattern_from: Path | None = None) -> list[Path]:
         f"point {tuple(scene.nail_point)} m.",
         "nailing_datalogger": _summary(nailing),
         "nailing_mcap": _summary(nailing),
-        "swing_no_nail": _summary(swing),
+        "swing_no_nail": _summary(swing)
+        + "\n\n"
+        + zmp_comparison_text(trial, parsers.read(out / "swing_no_nail" / "swing")),
         "nailing_trial": _summary(nailing),
         "nailing_design": f"Duration {design.duration_s:.2f} s, shifted by {offset_ns / 1e9:+.3f} s.",
     }

@@ -223,11 +223,40 @@ def test_zmp_response_with_and_without_collision_has_opposite_sign() -> None:
     with_c = zmp_step(t, 0.75, x0=0.05, x1=0.01)
     without = zmp_step(t + 0.2, 0.75, x0=0.05, x1=0.06, seed=2)  # its clock runs 0.2 s behind
     cmp = compare_zmp_responses(t, with_c, 0.7, t, without, 0.5)
+    assert (cmp.axis, cmp.axis_source) == ((1.0, 0.0), "world x")
     assert cmp.opposite_sign
-    assert cmp.excursion_with_m == pytest.approx(-0.04, abs=0.003)
-    assert cmp.excursion_without_m == pytest.approx(0.01, abs=0.003)
+    assert cmp.excursion_along_with_m == pytest.approx(-0.04, abs=0.003)
+    assert cmp.excursion_along_without_m == pytest.approx(0.01, abs=0.003)
+    assert cmp.effect_along_m == pytest.approx(-0.05, abs=0.004)
     assert cmp.max_difference_m == pytest.approx(0.05, abs=0.004)
-    assert cmp.direction[0] == pytest.approx(1.0, abs=0.01)
+
+
+def test_zmp_excursions_of_the_same_sign_and_the_collision_effect() -> None:
+    """Both runs forward (40 mm with, 100 mm without): same sign, and the collision's effect is -60 mm."""
+    t = clock(1.5)
+    with_c = zmp_step(t, 0.75, x0=0.05, x1=0.09)
+    without = zmp_step(t, 0.75, x0=0.05, x1=0.15, seed=2)
+    cmp = compare_zmp_responses(t, with_c, 0.7, t, without, 0.7)
+    assert not cmp.opposite_sign
+    assert cmp.excursion_along_with_m == pytest.approx(0.04, abs=0.003)
+    assert cmp.excursion_along_without_m == pytest.approx(0.10, abs=0.003)
+    assert cmp.effect_along_m == pytest.approx(-0.06, abs=0.004)
+    assert 0.0 < cmp.effect_along_at_s < 0.3
+
+
+def test_zmp_excursions_are_signed_along_the_given_axis() -> None:
+    """The sign follows the axis the caller fixes (the tool's motion), not the data: a reversed axis flips them."""
+    t = clock(1.5)
+    with_c = zmp_step(t, 0.75, x0=0.05, x1=0.01)
+    without = zmp_step(t, 0.75, x0=0.05, x1=0.06, seed=2)
+    back = compare_zmp_responses(
+        t, with_c, 0.7, t, without, 0.7, axis=(-2.0, 0.0), axis_source="tool motion at contact"
+    )
+    assert back.axis == (-1.0, 0.0) and back.axis_source == "tool motion at contact"
+    assert back.excursion_along_with_m == pytest.approx(0.04, abs=0.003)
+    assert back.excursion_along_without_m == pytest.approx(-0.01, abs=0.003)
+    with pytest.raises(AnalysisError, match=r"the axis \(0.0, 0.0\) has no horizontal direction"):
+        compare_zmp_responses(t, with_c, 0.7, t, without, 0.7, axis=(0.0, 0.0))
 
 
 def synthetic_trial(t: np.ndarray, force: np.ndarray, zmp: np.ndarray | None = None) -> Trial:

@@ -203,8 +203,13 @@ def test_zmp_with_and_without_collision(robot) -> None:
     assert analyze_trial(without, robot=robot).impacts == ()
     z = analyze_trial(trial, robot=robot, no_contact=without).no_contact
     assert z is not None and z.aligned_by == "joints (q)" and z.opposite_sign
-    assert z.excursion_with_m == pytest.approx(-0.03, abs=1e-6)
-    assert z.excursion_without_m == pytest.approx(0.01, abs=1e-6)
+    # signed along the hammer head's horizontal direction of motion at contact (here mostly -x)
+    u = fk_velocity(robot, np.array([T_CONTACT - 0.005]), "hammer_head")[0][:2]
+    assert z.axis_source == "tool motion at contact"
+    assert z.axis == pytest.approx(tuple(u / np.linalg.norm(u)), abs=0.02)
+    assert z.excursion_along_with_m == pytest.approx(-0.03 * z.axis[0], abs=1e-6)  # the ZMP steps 30 mm to -x
+    assert z.excursion_along_without_m == pytest.approx(0.01 * z.axis[0], abs=1e-6)
+    assert z.effect_along_m == pytest.approx(-0.04 * z.axis[0], abs=1e-6)
     assert z.max_difference_m == pytest.approx(0.04, abs=1e-6)
     assert z.t_contact_without_s == pytest.approx(z.t_contact_with_s, abs=0.002)
 

@@ -57,3 +57,39 @@ def test_swing_without_nail_has_no_impact_and_differs_from_the_nailing(robot) ->
     assert rep.no_contact is not None and rep.no_contact.max_difference_m > 0.01
     assert rep.design is not None and abs(rep.design.contact_time_offset_s) <= 0.005
     assert rep.design.t_contact_designed_s == pytest.approx(rep.impacts[0].t_contact_s, abs=0.005)
+
+
+def test_zmp_excursion_along_the_swing_on_both_samples(robot) -> None:
+    """Along the hammer's motion (+x) from the pre-contact mean: forward with and without the nail (the same
+    sign: the motion's own inertia), the nail's effect (with - without) about -10 cm some 70 ms after
+    contact, as its reaction pushes the robot back; the swing_no_nail README says these very figures."""
+    from impactlog.analysis import format_text
+
+    swing = open_input(SAMPLES / "swing_no_nail" / "swing")
+    nailing = open_input(SAMPLES / "nailing_trial")
+    rep = analyze_trial(nailing, robot=robot, no_contact=swing)
+    z = rep.no_contact
+    assert z is not None and z.axis_source == "tool motion at contact" and z.axis[0] > 0.99
+    # the same figures from the raw ZMP x of each sample, minus its mean over the last 10 ms before contact
+    for trial, tc, value in (
+        (nailing, z.t_contact_with_s, z.excursion_along_with_m),
+        (swing, z.t_contact_without_s, z.excursion_along_without_m),
+    ):
+        zmp = trial[names.ZMP]
+        t, x = zmp.t_s, zmp.values[:, 0]
+        dx = x[(t >= tc) & (t <= tc + 0.3)] - x[(t >= tc - 0.01) & (t < tc)].mean()
+        assert value == pytest.approx(dx[np.argmax(np.abs(dx))], abs=0.003)
+    assert 0.02 < z.excursion_along_with_m < z.excursion_along_without_m / 2 and not z.opposite_sign
+    assert z.effect_along_m < -0.05 and 0.03 < z.effect_along_at_s < 0.12
+    text = format_text(rep)
+    assert "ZMP excursion along the tool's motion (x +1.00, y +0.00) from the pre-contact mean" in text
+    assert f"{z.effect_along_m * 1e3:+.1f} mm at {z.effect_along_at_s:+.3f} s" in text and "(same sign)" in text
+    readme = (SAMPLES / "swing_no_nail" / "README.md").read_text(encoding="utf-8")
+    assert "opposite sign" not in readme
+    for figure in (
+        f"{z.excursion_along_with_m * 1e3:+.1f} mm with the nail",
+        f"{z.excursion_along_without_m * 1e3:+.1f} mm without",
+        "the same sign",
+        f"{z.effect_along_m * 1e3:+.1f} mm along the tool's motion",
+    ):
+        assert figure in readme, figure

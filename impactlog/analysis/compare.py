@@ -65,17 +65,30 @@ class DesignComparison:
 class ZmpComparison:
     """The ZMP response with the collision vs without it, both aligned on the (expected) contact.
 
+    Each run's ZMP is taken from its pre-contact mean (the last 10 ms before contact) and projected on
+    one horizontal ``axis`` fixed by the motion, not by the data: the tool's direction of motion at
+    contact (or world +x). Positive is the way the tool was going. The collision pushes the robot
+    against the tool's motion, so ``effect_along_m`` (with minus without) is negative; each run's own
+    excursion also holds the motion's inertia (the arm stopping the tool, the swing-back), which is the
+    same in both runs and may carry both excursions the same way.
+
     Args:
         t_contact_with_s: contact time of the run with the collision [s].
         t_contact_without_s: the same instant on the clock of the run without it [s].
-        rms_difference_m: RMS over the window of the difference of the ZMP deviations [m].
+        rms_difference_m: RMS over the window of the norm of the difference of the ZMP deviations [m].
         max_difference_m: largest norm of that difference [m].
-        excursion_with_m: extreme signed deviation along the main direction, run with the collision [m].
-        excursion_without_m: the same for the run without it [m].
-        direction: (x, y) unit main direction: the axis of the largest deviation with the collision,
-            oriented so that its larger component is positive (excursions are signed along it).
-        opposite_sign: True when the two excursions have opposite signs (the response without the
-            collision is inertial only).
+        axis: (x, y) unit horizontal axis the signed values are measured along.
+        axis_source: where the axis comes from: "tool motion at contact" or "world x".
+        excursion_along_with_m: ZMP excursion along ``axis`` from the pre-contact mean, run with the
+            collision: the signed value of largest magnitude from contact to the window's end [m].
+        excursion_along_with_at_s: when, after the contact [s].
+        excursion_along_without_m: the same for the run without the collision [m].
+        excursion_along_without_at_s: when, after the (expected) contact [s].
+        effect_along_m: the collision's own effect, the signed extreme along ``axis`` of (with minus
+            without) after contact [m]; negative: the ZMP pushed against the tool's motion.
+        effect_along_at_s: when, after the contact [s].
+        opposite_sign: True when the two excursions along the axis have opposite signs (the
+            collision's push outweighs the motion's own inertia).
         window_s: (before, after) the contact [s] of the comparison.
         aligned_by: how the contact instant was carried to the other run ("joints", "same clock", "given").
     """
@@ -84,9 +97,14 @@ class ZmpComparison:
     t_contact_without_s: float
     rms_difference_m: float
     max_difference_m: float
-    excursion_with_m: float
-    excursion_without_m: float
-    direction: tuple[float, float]
+    axis: tuple[float, float]
+    axis_source: str
+    excursion_along_with_m: float
+    excursion_along_with_at_s: float
+    excursion_along_without_m: float
+    excursion_along_without_at_s: float
+    effect_along_m: float
+    effect_along_at_s: float
     opposite_sign: bool
     window_s: tuple[float, float]
     aligned_by: str = "given"
@@ -218,12 +236,14 @@ def compare_zmp_responses(
     *,
     pre_s: float = 0.1,
     post_s: float = 0.3,
+    axis: tuple[float, float] | None = None,
+    axis_source: str = "",
 ) -> ZmpComparison:
     """Difference of the ZMP responses of two runs of one motion, with and without the collision.
 
     Each ZMP is taken relative to where it is at the (expected) contact (its mean over the last
     10 ms before) and put on a common clock relative to that contact, from ``pre_s`` before to
-    ``post_s`` after.
+    ``post_s`` after; the excursions are signed along ``axis`` (see ``ZmpComparison``).
 
     Args:
         t_with_s: (n,) times of the run with the collision [s].
@@ -234,12 +254,17 @@ def compare_zmp_responses(
         t_contact_without_s: the instant the contact would have happened on its clock [s].
         pre_s: window before contact [s].
         post_s: window after contact [s].
+        axis: (x, y) horizontal direction the excursions are signed along (normalised here), e.g. the
+            tool's direction of motion at contact; None: world +x.
+        axis_source: what ``axis`` is, for the report (default: "world x" when ``axis`` is None).
 
     Raises:
         AnalysisError: a run has no ZMP sample around the contact.
     """
     dt = float(np.median(np.diff(t_with_s)))
-    rel = np.arange(-pre_s, post_s + 0.5 * dt, dt)
+    # whole multiples of dt: the contact is exactly 0 (np.arange(-pre_s, ..., dt) puts it at -2e-15, which
+    # counted the contact sample as "before")
+    rel = np.arange(-round(pre_s / dt), round(post_s / dt) + 1) * dt
     za = _uniform(np.asarray(t_with_s, float) - t_contact_with_s, np.asarray(zmp_with, float)[:, :2], rel)
     zb = _uniform(np.asarray(t_without_s, float) - t_contact_without_s, np.asarray(zmp_without, float)[:, :2], rel)
     pre = rel < 0
@@ -249,32 +274,43 @@ def compare_zmp_responses(
                 f"ZMP comparison: the run {name} has no ZMP from {pre_s:.3f} s before to "
                 f"{post_s:.3f} s after the contact"
             )
+    if axis is None:
+        axis, axis_source = (1.0, 0.0), axis_source or "world x"
+    u = np.asarray(axis, dtype=np.float64)[:2]
+    if not np.isfinite(u).all() or np.linalg.norm(u) == 0.0:
+        raise AnalysisError(f"ZMP comparison: the axis {tuple(axis)} has no horizontal direction")
+    u = u / np.linalg.norm(u)
     ref = (rel < 0) & (rel >= -REF_S - 0.5 * dt)  # where each ZMP is at the contact (it moves in the swing)
     if not ref.any():
         ref = pre & (rel == rel[pre].max())
     da = za - np.nanmean(za[ref], axis=0)
     db = zb - np.nanmean(zb[ref], axis=0)
     diff = np.linalg.norm(da - db, axis=1)
-    post = ~pre & np.isfinite(da).all(axis=1)
-    k = int(np.nanargmax(np.where(post, np.linalg.norm(da, axis=1), -1.0)))
-    u = da[k] / (np.linalg.norm(da[k]) or 1.0)
-    if u[np.argmax(np.abs(u))] < 0:  # an axis, not an arrow: signs read along +x (or +y)
-        u = -u
+    after = rel[~pre]
     pa, pb = da[~pre] @ u, db[~pre] @ u
 
-    def extreme(p: np.ndarray) -> float:
-        p = p[np.isfinite(p)]
-        return float(p[np.argmax(np.abs(p))]) if p.size else float("nan")
+    def extreme(p: np.ndarray) -> tuple[float, float]:
+        """The signed value of largest magnitude and its time after contact (NaN when none)."""
+        ok = np.isfinite(p)
+        if not ok.any():
+            return float("nan"), float("nan")
+        k = int(np.argmax(np.where(ok, np.abs(p), -1.0)))
+        return float(p[k]), float(after[k])
 
-    ea, eb = extreme(pa), extreme(pb)
+    (ea, ta), (eb, tb), (ed, td) = extreme(pa), extreme(pb), extreme(pa - pb)
     return ZmpComparison(
         t_contact_with_s=float(t_contact_with_s),
         t_contact_without_s=float(t_contact_without_s),
         rms_difference_m=float(np.sqrt(np.nanmean(diff**2))),
         max_difference_m=float(np.nanmax(diff)),
-        excursion_with_m=ea,
-        excursion_without_m=eb,
-        direction=(float(u[0]), float(u[1])),
+        axis=(float(u[0]), float(u[1])),
+        axis_source=axis_source or "given",
+        excursion_along_with_m=ea,
+        excursion_along_with_at_s=ta,
+        excursion_along_without_m=eb,
+        excursion_along_without_at_s=tb,
+        effect_along_m=ed,
+        effect_along_at_s=td,
         opposite_sign=bool(np.sign(ea) * np.sign(eb) < 0),
         window_s=(float(pre_s), float(post_s)),
     )

@@ -129,7 +129,7 @@ def write_plots(
             ax.set_xlabel("time [s]")
             ax.set_ylabel("ZMP [mm]")
             ax.set_title(
-                f"impact {imp.index}: ZMP, margin {_mm(imp.zmp_margin_min_m)}, excursion {_mm(imp.zmp_excursion_m)}"
+                f"impact {imp.index}: ZMP, margin {_mm(imp.zmp_margin_min_m)}, max distance {_mm(imp.zmp_excursion_m)}"
             )
             ax.legend(fontsize=7)
             fig.tight_layout()

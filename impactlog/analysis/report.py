@@ -45,8 +45,10 @@ class Impact:
         zmp_margin_after_m: after [m].
         zmp_margin_min_m: smallest of the three [m].
         zmp_delay_s: force peak to the ZMP deflection, by cross-correlation [s].
-        zmp_excursion_m: largest distance of the ZMP from its value before contact [m].
-        zmp_excursion_delay_s: time of that excursion after the force peak [s].
+        zmp_excursion_m: largest distance (unsigned) of the ZMP from its pre-contact mean (the last
+            10 ms before), contact start to 0.3 s after [m]; the signed excursion along the tool's motion
+            is in the comparison with a run without collision (``ZmpComparison``).
+        zmp_excursion_delay_s: time of that largest distance after the force peak [s].
         swing_start_s: start of the swing that ended in this impact [s].
         swing_back_end_s: end of the swing-back after it [s].
     """
@@ -186,8 +188,20 @@ TABLE_COLUMNS: tuple[tuple[str, str, str, float], ...] = (
     ("v after [m/s]", "tool_speed_after_mps", ".3f", 1),
     ("ZMP margin [mm]", "zmp_margin_min_m", ".1f", 1e3),
     ("ZMP delay [ms]", "zmp_delay_s", ".1f", 1e3),
-    ("ZMP exc [mm]", "zmp_excursion_m", ".1f", 1e3),
+    ("ZMP max dist [mm]", "zmp_excursion_m", ".1f", 1e3),
 )
+
+
+def _axis(z: ZmpComparison) -> str:
+    """``the tool's motion (x +1.00, y +0.00)`` or ``world x``."""
+    what = "the tool's motion" if z.axis_source == "tool motion at contact" else z.axis_source
+    x, y = (round(c, 2) + 0.0 for c in z.axis)  # + 0.0: no "-0.00"
+    return f"{what} (x {x:+.2f}, y {y:+.2f})"
+
+
+def _mm_at(v: float, t: float) -> str:
+    """``+46.0 mm at +0.150 s`` (after the contact)."""
+    return "n/a" if not math.isfinite(v) else f"{v * 1e3:+.1f} mm at {t:+.3f} s"
 
 
 def _table(rows: list[list[str]]) -> list[str]:
@@ -205,7 +219,7 @@ DETAIL_COLUMNS: tuple[tuple[str, str, str, float], ...] = (
     ("E after [J]", "tool_energy_after_j", ".4f", 1),
     ("ZMP x before/during/after [mm]", "zmp_x", "", 1),
     ("margin before/during/after [mm]", "zmp_margins", "", 1),
-    ("exc. at [ms]", "zmp_excursion_delay_s", ".1f", 1e3),
+    ("ZMP max dist at [ms]", "zmp_excursion_delay_s", ".1f", 1e3),
     ("swing [s]", "swing_start_s", ".3f", 1),
     ("swing-back end [s]", "swing_back_end_s", ".3f", 1),
 )
@@ -266,8 +280,11 @@ def format_text(report: ImpactReport) -> str:
         z = report.no_contact
         lines.append(
             f"  ZMP vs run without collision: RMS diff {z.rms_difference_m * 1e3:.1f} mm, max "
-            f"{z.max_difference_m * 1e3:.1f} mm; excursion {z.excursion_with_m * 1e3:+.1f} mm with vs "
-            f"{z.excursion_without_m * 1e3:+.1f} mm without" + (" (opposite sign)" if z.opposite_sign else "")
+            f"{z.max_difference_m * 1e3:.1f} mm; ZMP excursion along {_axis(z)} from the pre-contact mean: "
+            f"{_mm_at(z.excursion_along_with_m, z.excursion_along_with_at_s)} with, "
+            f"{_mm_at(z.excursion_along_without_m, z.excursion_along_without_at_s)} without"
+            + (" (opposite sign)" if z.opposite_sign else " (same sign)")
+            + f"; the collision's effect (with - without) {_mm_at(z.effect_along_m, z.effect_along_at_s)}"
         )
     for note in report.notes:
         lines.append(f"  note: {note}")
@@ -333,9 +350,12 @@ def format_markdown(report: ImpactReport, images: Sequence[Path] = (), *, relati
             "## With vs without the collision",
             "",
             f"- ZMP difference: RMS {z.rms_difference_m * 1e3:.2f} mm, max {z.max_difference_m * 1e3:.2f} mm",
-            f"- excursion along ({z.direction[0]:.2f}, {z.direction[1]:.2f}): with {z.excursion_with_m * 1e3:+.2f}"
-            f" mm, without {z.excursion_without_m * 1e3:+.2f} mm"
-            + (" (opposite sign: the response without the collision is inertial)" if z.opposite_sign else ""),
+            f"- ZMP excursion along {_axis(z)} from the pre-contact mean: with the collision "
+            f"{_mm_at(z.excursion_along_with_m, z.excursion_along_with_at_s)}, without "
+            f"{_mm_at(z.excursion_along_without_m, z.excursion_along_without_at_s)}"
+            + (" (opposite sign)" if z.opposite_sign else " (same sign: the motion's own inertia dominates)"),
+            f"- the collision's effect (with - without, along the same axis): "
+            f"{_mm_at(z.effect_along_m, z.effect_along_at_s)}",
         ]
     if images:
         out += ["", "## Plots", ""]

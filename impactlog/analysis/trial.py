@@ -744,5 +744,29 @@ def compare_no_contact(
         off = align_offset_s(qb.t_s, qb.select(joints).values, win.t_s, win.values)
     else:
         off = 0.0  # without joints both runs are taken to share the clock (ZmpComparison.aligned_by says so)
-    cmp = compare_zmp_responses(arr.t_s, arr.zmp_xy, t_c, clock / names.NS_PER_S, z_other, t_c + off)
+    axis, source = swing_axis(arr, t_c)
+    cmp = compare_zmp_responses(
+        arr.t_s, arr.zmp_xy, t_c, clock / names.NS_PER_S, z_other, t_c + off, axis=axis, axis_source=source
+    )
     return replace(cmp, aligned_by=f"joints ({key})" if qa is not None and qb is not None else "same clock")
+
+
+def swing_axis(arr: TrialArrays, t_contact_s: float) -> tuple[tuple[float, float] | None, str]:
+    """The horizontal direction the tool moves in just before contact, the axis ZMP excursions are signed along.
+
+    Taken from the (causally filtered) tool velocity in the world at the last sample before contact when
+    its horizontal part is at least a fifth of the speed; else (no robot, a force in a sensor frame, a
+    vertical blow) None with "world x".
+
+    Returns:
+        ((x, y) unit axis or None, its description).
+    """
+    v = arr.tool_velocity
+    if v is None or arr.force_frame != "world":
+        return None, "world x"
+    i = max(int(np.searchsorted(arr.t_s, t_contact_s, side="left")) - 1, 0)
+    vi = v[i]
+    horizontal = float(np.hypot(vi[0], vi[1]))
+    if not np.isfinite(vi).all() or horizontal < 1e-3 or horizontal < 0.2 * float(np.linalg.norm(vi)):
+        return None, "world x"
+    return (float(vi[0] / horizontal), float(vi[1] / horizontal)), "tool motion at contact"
