@@ -1,13 +1,17 @@
 """Streamer benchmark: a long 1 kHz HRP-2 DataLogger set -> .rrd with everything, vs pandas.read_csv.
 
-    .venv/bin/python benchmarks/bench_stream.py [--minutes 10] [--dir DIR] [--no-viewer]
+    .venv/bin/python benchmarks/bench_stream.py [--minutes 10] [--dir DIR] [--runs 3] [--no-viewer]
 
 1. Writes the parsers benchmark's set (``bench_parsers.make_trial``: q, dq, tau, sh_qOut for 30 joints,
-   4 F/T sensors, gsensor, gyrometer, sh_zmpOut at 1 kHz) with ``write_datalogger``.
-2. Times ``pandas.read_csv(sep=" ", header=None, engine="c")`` over the same files (one run).
+   4 F/T sensors, gsensor, gyrometer, sh_zmpOut at 1 kHz) with ``write_datalogger``; with ``--dir``,
+   a set already there (``DIR/bench.*``, as ``bench_parsers.py --dir`` leaves it) is reused.
+2. Times ``pandas.read_csv(sep=" ", header=None, engine="c")`` over the same files two ways: each
+   DataFrame dropped at once (pandas reuses the same memory for every file) and all DataFrames kept
+   (what a reader that returns the data pays: fresh memory for every file; the fair baseline).
 3. In a child process: reads the set (``impactlog.parsers``) and writes the ``.rrd`` with
    ``impactlog.stream.convert_to_rrd`` (robot x2 copies, arrows, ZMP/GCoM/polygon, every plot);
    prints both times (wall and CPU) and the peak memory (VmHWM) of that process.
+   Steps 2 and 3 are interleaved ``--runs`` times (the box is shared): best of each, median ratio.
 4. Reports the ``.rrd`` size and how long a headless 0.41 viewer takes from start to "recording
    loaded, nothing loading" and to its first rendered frame (lavapipe software rendering).
 """
@@ -24,6 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -107,48 +112,93 @@ def viewer_open_s(rrd: Path) -> dict:
     return {"viewer_loaded_s": loaded, "viewer_first_frame_s": frame}
 
 
+def _pandas(files: list[Path], keep: bool) -> tuple[float, float]:
+    """Wall and CPU seconds of ``pandas.read_csv`` over ``files``, each DataFrame dropped or all kept."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    frames = []
+    for f in files:
+        df = pd.read_csv(f, sep=" ", header=None, engine="c")
+        if keep:
+            frames.append(df)
+        del df
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    del frames
+    return wall, cpu
+
+
+def _convert(base: Path, out: Path) -> dict:
+    """One conversion in a child process (its own peak memory); ``out`` is removed first, so that no
+    run pays for deleting the previous 1 GB file."""
+    out.unlink(missing_ok=True)
+    res = subprocess.run([sys.executable, "-c", CHILD, str(base), str(out)], capture_output=True, text=True)
+    if res.returncode != 0:
+        sys.exit(res.stderr)
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
-    ap.add_argument("--dir", default=None, help="work directory (default: a temporary one)")
+    ap.add_argument("--dir", type=Path, default=None, help="work directory; a set already there is reused")
+    ap.add_argument("--runs", type=int, default=3, help="interleaved runs of pandas and the conversion")
     ap.add_argument("--no-viewer", action="store_true", help="skip the viewer open time")
     a = ap.parse_args()
-    with tempfile.TemporaryDirectory(dir=a.dir) as d:
-        base = Path(d) / "bench"
-        t0 = time.perf_counter()
-        files = write_datalogger(make_trial(a.minutes), base)
-        print(
-            f"wrote {len(files)} DataLogger files, {sum(f.stat().st_size for f in files) / 1e6:.0f} MB "
-            f"in {time.perf_counter() - t0:.1f} s"
-        )
-        t0, c0 = time.perf_counter(), time.process_time()
-        for f in files:
-            pd.read_csv(f, sep=" ", header=None, engine="c")
-        pandas_s, pandas_cpu_s = time.perf_counter() - t0, time.process_time() - c0
-        out = Path(d) / "bench.rrd"
-        res = subprocess.run([sys.executable, "-c", CHILD, str(base), str(out)], capture_output=True, text=True)
-        if res.returncode != 0:
-            sys.exit(res.stderr)
-        r = json.loads(res.stdout.strip().splitlines()[-1])
-        total = r["read_s"] + r["stream_s"]
+    with tempfile.TemporaryDirectory(dir=a.dir) as tmp:
+        d = a.dir if a.dir is not None else Path(tmp)
+        d.mkdir(parents=True, exist_ok=True)
+        base = d / "bench"
+        files = sorted(f for f in d.glob("bench.*") if f.suffix not in (".mcap", ".rrd", ".log"))
+        if not files:
+            t0 = time.perf_counter()
+            files = write_datalogger(make_trial(a.minutes), base)
+            print(f"wrote {len(files)} DataLogger files in {time.perf_counter() - t0:.1f} s")
+        print(f"{len(files)} DataLogger files, {sum(f.stat().st_size for f in files) / 1e6:.0f} MB ({base})")
+        out = Path(tmp) / "bench.rrd"
+        runs = []
+        for _ in range(max(1, a.runs)):  # interleaved: the load of the shared box changes between runs
+            drop, keep = _pandas(files, keep=False), _pandas(files, keep=True)
+            r = _convert(base, out)
+            runs.append((drop, keep, r))
+        best = min(runs, key=lambda x: x[2]["read_s"] + x[2]["stream_s"])[2]
+        pd_drop = min(x[0][0] for x in runs)
+        pd_keep = min(x[1][0] for x in runs)
+        totals = [x[2]["read_s"] + x[2]["stream_s"] for x in runs]
+        total = min(totals)
+        r = dict(best)
         r.update(
             minutes=a.minutes,
-            pandas_read_csv_s=pandas_s,
-            pandas_cpu_s=pandas_cpu_s,
+            pandas_drop_s=pd_drop,
+            pandas_keep_s=pd_keep,
+            pandas_drop_cpu_s=min(x[0][1] for x in runs),
+            pandas_keep_cpu_s=min(x[1][1] for x in runs),
             total_s=total,
-            ratio_vs_pandas=total / pandas_s,
+            ratio_vs_pandas_keep=total / pd_keep,
+            ratio_vs_pandas_drop=total / pd_drop,
+            median_ratio_keep=float(np.median([t / x[1][0] for t, x in zip(totals, runs, strict=True)])),
+            median_ratio_drop=float(np.median([t / x[0][0] for t, x in zip(totals, runs, strict=True)])),
+            runs_s_read_stream_pandas_drop_keep=[
+                [round(x[2]["read_s"], 2), round(x[2]["stream_s"], 2), round(x[0][0], 2), round(x[1][0], 2)]
+                for x in runs
+            ],
+            peak_mb=max(x[2]["peak_mb"] for x in runs),
             rrd_mb=out.stat().st_size / 1e6,
         )
         if not a.no_viewer:
             r.update(viewer_open_s(out))
-        print(f"pandas.read_csv (C engine), all files: {pandas_s:7.2f} s")
+        print(f"pandas.read_csv (C engine), all files, DataFrames kept (fair):    {pd_keep:7.2f} s")
+        print(f"pandas.read_csv (C engine), all files, each DataFrame dropped:   {pd_drop:7.2f} s")
         print(f"impactlog read (parsers):              {r['read_s']:7.2f} s")
         print(f"impactlog stream -> .rrd:              {r['stream_s']:7.2f} s  ({r['rows']} samples)")
-        print(f"read + stream: {total:.2f} s = {total / pandas_s:.2f} x pandas (target <= 3)")
+        print(
+            f"read + stream: {total:.2f} s = {r['ratio_vs_pandas_keep']:.2f} x pandas keeping its DataFrames "
+            f"(fair; median of runs {r['median_ratio_keep']:.2f}), {r['ratio_vs_pandas_drop']:.2f} x pandas dropping "
+            f"them (median {r['median_ratio_drop']:.2f}); target <= 3"
+        )
         cpu = r["read_cpu_s"] + r["stream_cpu_s"]
         print(
-            f"CPU seconds (all threads; steadier than wall time on a shared box): pandas {pandas_cpu_s:.2f}, "
-            f"read {r['read_cpu_s']:.2f}, stream {r['stream_cpu_s']:.2f}, ratio {cpu / pandas_cpu_s:.2f}"
+            f"CPU seconds (all threads; steadier than wall time on a shared box): pandas kept "
+            f"{r['pandas_keep_cpu_s']:.2f} / dropped {r['pandas_drop_cpu_s']:.2f}, read {r['read_cpu_s']:.2f}, "
+            f"stream {r['stream_cpu_s']:.2f}, ratio {cpu / r['pandas_keep_cpu_s']:.2f} (kept)"
         )
         print(f"peak memory of the converting process: {r['peak_mb']:.0f} MB (target <= 4096)")
         print(f".rrd size: {r['rrd_mb']:.0f} MB")
