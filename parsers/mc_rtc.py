@@ -78,6 +78,9 @@ class _Epoch:
     keys: list[tuple[int, str]]
     rows: list[list[Any]] = field(default_factory=list)
     records: list[int] = field(default_factory=list)
+    #: key index -> (record indices, (m, k) values) decoded with numpy from a byte template
+    blocks: dict[int, list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=dict)
+    templates: dict[int, list[_Template]] = field(default_factory=dict)  # by record size
 
 
 def _load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> dict[str, str]:
@@ -148,26 +151,25 @@ def read_mc_rtc(
     keys: list[tuple[int, str]] = []
     meta: dict[str, Any] = {"version": version}
     gui_events = 0
-    skipped = 0
-    pos, rec, end = 4, 0, len(buf)
+    starts, sizes, skipped = _framing(buf, path, lenient, notes)
     unpackb = msgpack.unpackb
     current: _Epoch | None = None
     key_names: list[str] | None = None  # version 0: the last key list sent
-    while pos < end:
-        where = f"record {rec} at byte {pos}"
-        if pos + 8 > end:
-            damage = f"{where}: truncated size field ({end - pos} of 8 bytes)"
-        else:
-            size = int.from_bytes(buf[pos : pos + 8], "little")
-            damage = f"{where}: truncated ({end - pos - 8} of {size} bytes)" if pos + 8 + size > end else ""
-        if damage:
-            if not lenient:
-                raise ParseError(f"{damage} (use --lenient to keep the {rec} records before it): {path}")
-            warn(notes, f"{path.name}: {damage}; kept the {rec} records before it")
-            skipped += 1
-            break
-        body = buf[pos + 8 : pos + 8 + size]
-        pos += 8 + size
+    a = np.frombuffer(buf, dtype=np.uint8)
+    # [nil, values]: no events / keys unchanged (most records): decoded together from byte templates
+    steady = (a[starts] == 0x92) & (a[starts + 1] == 0xC0) if starts.size else np.zeros(0, dtype=bool)
+    nrec, rec = int(starts.size), 0
+    while rec < nrec:
+        if steady[rec] and current is not None:
+            stop = rec + int(np.argmin(steady[rec:])) if not steady[rec:].all() else nrec
+            nvals = len(current.keys) * (2 if version == 0 else 1)
+            left = _decode_steady(a, buf, starts, sizes, rec, stop, nvals, version, current)
+            for r in left.tolist():  # records of another layout: one by one
+                skipped += _append(buf, starts, sizes, r, version, current, path, lenient, notes)
+            rec = stop
+            continue
+        where = f"record {rec} at byte {int(starts[rec]) - 8}"
+        body = buf[int(starts[rec]) : int(starts[rec]) + int(sizes[rec])]
         try:
             first, data = unpackb(body, raw=False, strict_map_key=False, use_list=True)
             if not isinstance(data, list):
@@ -217,6 +219,264 @@ def read_mc_rtc(
         current.records.append(rec)
         rec += 1
     return _trial(path, epochs, naming, lenient, rename, notes, meta, gui_events, skipped)
+
+
+def _framing(buf: bytes, path: Path, lenient: bool, notes: list[str]) -> tuple[np.ndarray, np.ndarray, int]:
+    """Byte offsets and sizes of the MessagePack body of every complete record; 1 when a damaged end
+    was dropped (lenient), else 0."""
+    starts: list[int] = []
+    sizes: list[int] = []
+    pos, end = 4, len(buf)
+    from_bytes = int.from_bytes
+    while pos < end:
+        rec = len(starts)
+        where = f"record {rec} at byte {pos}"
+        damage = ""
+        if pos + 8 > end:
+            damage = f"{where}: truncated size field ({end - pos} of 8 bytes)"
+        else:
+            size = from_bytes(buf[pos : pos + 8], "little")
+            if pos + 8 + size > end:
+                damage = f"{where}: truncated ({end - pos - 8} of {size} bytes)"
+        if damage:
+            if not lenient:
+                raise ParseError(f"{damage} (use --lenient to keep the {rec} records before it): {path}")
+            warn(notes, f"{path.name}: {damage}; kept the {rec} records before it")
+            return np.asarray(starts, dtype=np.int64), np.asarray(sizes, dtype=np.int64), 1
+        starts.append(pos + 8)
+        sizes.append(size)
+        pos += 8 + size
+    return np.asarray(starts, dtype=np.int64), np.asarray(sizes, dtype=np.int64), 0
+
+
+def _append(
+    buf: bytes,
+    starts: np.ndarray,
+    sizes: np.ndarray,
+    rec: int,
+    version: int,
+    epoch: _Epoch,
+    path: Path,
+    lenient: bool,
+    notes: list[str],
+) -> int:
+    """Decode one ``[nil, values]`` record with msgpack into ``epoch``; 1 if it was skipped (lenient)."""
+    where = f"record {rec} at byte {int(starts[rec]) - 8}"
+    try:
+        _, data = msgpack.unpackb(
+            buf[int(starts[rec]) : int(starts[rec]) + int(sizes[rec])], raw=False, strict_map_key=False
+        )
+        if not isinstance(data, list):
+            raise ValueError(f"values are a {type(data).__name__}, not an array")
+    except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError, msgpack.StackError) as exc:
+        if not lenient:
+            raise ParseError(
+                f"{where}: not a MessagePack [keys/events, values] pair ({exc}) (use --lenient to skip it): {path}"
+            ) from None
+        notes.append(f"skipped {path.name} {where}: {exc}")
+        return 1
+    values = data[1::2] if version == 0 else data
+    if version == 0 and len(data) != 2 * len(epoch.keys):
+        raise ParseError(f"{where}: {len(data) // 2} typed values for {len(epoch.keys)} keys: {path}")
+    if len(values) != len(epoch.keys):
+        raise ParseError(f"{where}: {len(values)} values for {len(epoch.keys)} keys: {path}")
+    epoch.rows.append(values)
+    epoch.records.append(rec)
+    return 0
+
+
+# --- byte templates: records of one layout decoded together -------------------------------------
+_INT_TYPES = {0xCC: ">u1", 0xCD: ">u2", 0xCE: ">u4", 0xCF: ">u8", 0xD0: ">i1", 0xD1: ">i2", 0xD2: ">i4", 0xD3: ">i8"}
+MAX_TEMPLATES = 8  # layouts tried per record size before the rest goes one by one through msgpack
+
+
+class _NoTemplate(Exception):
+    """A record that the template walker does not take (maps, bin, ext): msgpack decodes it."""
+
+
+@dataclass
+class _Template:
+    """One record layout: ``fixed`` byte positions whose values ``ref`` every record of the layout has;
+    ``leaves`` (offset, kind, value index) of every number in order; ``spans[j]`` value j's leaves."""
+
+    size: int
+    fixed: np.ndarray
+    ref: np.ndarray
+    leaves: list[tuple[int, str, int]]
+    spans: dict[int, tuple[int, int]]
+
+
+def _walk(b: bytes, p: int, j: int, leaves: list[tuple[int, str, int]], fixed: list[tuple[int, int]]) -> int:
+    """One MessagePack value at ``p`` (of value index ``j``): its numbers go to ``leaves``, its framing
+    bytes to ``fixed``; returns the offset after it."""
+    c = b[p]
+    if c == 0xCB or c == 0xCA:
+        fixed.append((p, p + 1))
+        leaves.append((p + 1, ">f8" if c == 0xCB else ">f4", j))
+        return p + (9 if c == 0xCB else 5)
+    if c in (0xC2, 0xC3):
+        leaves.append((p, "bool", j))
+        return p + 1
+    if c <= 0x7F or c >= 0xE0:
+        leaves.append((p, "fixint", j))
+        return p + 1
+    if c in _INT_TYPES:
+        fixed.append((p, p + 1))
+        leaves.append((p + 1, _INT_TYPES[c], j))
+        return p + 1 + int(_INT_TYPES[c][-1])
+    if 0x90 <= c <= 0x9F or c in (0xDC, 0xDD):
+        n, hdr = (
+            (c & 0x0F, 1)
+            if c <= 0x9F
+            else (int.from_bytes(b[p + 1 : p + (3 if c == 0xDC else 5)], "big"), 3 if c == 0xDC else 5)
+        )
+        fixed.append((p, p + hdr))
+        p += hdr
+        for _ in range(n):
+            p = _walk(b, p, j, leaves, fixed)
+        return p
+    if c == 0xC0:
+        fixed.append((p, p + 1))
+        return p + 1
+    if 0xA0 <= c <= 0xBF or c in (0xD9, 0xDA, 0xDB):  # strings: the same bytes in every record of the layout
+        n, hdr = (
+            (c & 0x1F, 1)
+            if c <= 0xBF
+            else (int.from_bytes(b[p + 1 : p + {0xD9: 2, 0xDA: 3, 0xDB: 5}[c]], "big"), {0xD9: 2, 0xDA: 3, 0xDB: 5}[c])
+        )
+        fixed.append((p, p + hdr + n))
+        return p + hdr + n
+    raise _NoTemplate
+
+
+def _template(body: bytes, nvals: int, version: int) -> _Template:
+    """The layout of one ``[nil, values]`` record body with ``nvals`` values.
+
+    Raises:
+        _NoTemplate: another shape (then msgpack decodes the record and says what is wrong).
+    """
+    if len(body) < 3 or body[0] != 0x92 or body[1] != 0xC0:
+        raise _NoTemplate
+    c = body[2]
+    if 0x90 <= c <= 0x9F:
+        n, p = c & 0x0F, 3
+    elif c in (0xDC, 0xDD):
+        w = 2 if c == 0xDC else 4
+        n, p = int.from_bytes(body[3 : 3 + w], "big"), 3 + w
+    else:
+        raise _NoTemplate
+    if n != nvals:
+        raise _NoTemplate
+    fixed: list[tuple[int, int]] = [(0, p)]
+    leaves: list[tuple[int, str, int]] = []
+    try:
+        for e in range(n):
+            if version == 0 and e % 2 == 0:  # the type id: part of the layout
+                q = _walk(body, p, -1, [], [])
+                fixed.append((p, q))
+                p = q
+            else:
+                p = _walk(body, p, e // 2 if version == 0 else e, leaves, fixed)
+    except IndexError:
+        raise _NoTemplate from None
+    if p != len(body):
+        raise _NoTemplate
+    mask = np.zeros(len(body), dtype=bool)
+    for s0, s1 in fixed:
+        mask[s0:s1] = True
+    spans: dict[int, tuple[int, int]] = {}
+    for i, (_, _, j) in enumerate(leaves):
+        s0, _ = spans.get(j, (i, i))
+        spans[j] = (s0, i + 1)
+    pos = np.flatnonzero(mask)
+    return _Template(len(body), pos, np.frombuffer(body, dtype=np.uint8)[pos], leaves, spans)
+
+
+def _matches(v: np.ndarray, t: _Template) -> np.ndarray:
+    """Rows of ``v`` (m, size) with the template's layout: its framing bytes, valid bool / fixint bytes."""
+    ok = np.all(v[:, t.fixed] == t.ref, axis=1)
+    for off, kind, _ in t.leaves:
+        if kind == "bool":
+            ok &= (v[:, off] | 1) == 0xC3
+        elif kind == "fixint":
+            ok &= (v[:, off] <= 0x7F) | (v[:, off] >= 0xE0)
+    return ok
+
+
+def _extract(v: np.ndarray, t: _Template) -> np.ndarray:
+    """(m, leaves) float64: every number of the matching rows ``v``, one vectorised gather per kind."""
+    out = np.empty((v.shape[0], len(t.leaves)))
+    kinds: dict[str, list[tuple[int, int]]] = {}
+    for i, (off, kind, _) in enumerate(t.leaves):
+        kinds.setdefault(kind, []).append((i, off))
+    for kind, items in kinds.items():
+        idx = np.array([i for i, _ in items])
+        offs = np.array([o for _, o in items])
+        if kind == "bool":
+            out[:, idx] = v[:, offs] == 0xC3
+        elif kind == "fixint":
+            b = v[:, offs].astype(np.int16)
+            out[:, idx] = np.where(b >= 0xE0, b - 256, b)
+        else:
+            w = np.dtype(kind).itemsize
+            # runs of evenly spaced numbers (an array of doubles: marker + 8 bytes each) are strided
+            # views of the rows, copied in one pass; no byte index array
+            brk = np.flatnonzero((np.diff(offs) != w + 1) | (np.diff(idx) != 1)) + 1
+            for s0, s1 in zip([0, *brk.tolist()], [*brk.tolist(), len(items)], strict=True):
+                run = np.lib.stride_tricks.as_strided(
+                    v[:, int(offs[s0]) :], shape=(v.shape[0], s1 - s0, w), strides=(v.strides[0], w + 1, 1)
+                )
+                out[:, idx[s0] : idx[s0] + (s1 - s0)] = np.ascontiguousarray(run).view(kind)[:, :, 0]
+    return out
+
+
+def _decode_steady(
+    a: np.ndarray,
+    buf: bytes,
+    starts: np.ndarray,
+    sizes: np.ndarray,
+    lo: int,
+    hi: int,
+    nvals: int,
+    version: int,
+    epoch: _Epoch,
+) -> np.ndarray:
+    """Records ``lo..hi-1`` (all ``[nil, values]``) into ``epoch.blocks``, run by run of one size (a
+    strided view of the file, no copy), layout by layout; returns the records left for msgpack."""
+    left: list[np.ndarray] = []
+    cut = np.flatnonzero(np.diff(sizes[lo:hi])) + 1 + lo
+    for r0, r1 in zip([lo, *cut.tolist()], [*cut.tolist(), hi], strict=True):
+        size = int(sizes[r0])
+        v = np.lib.stride_tricks.as_strided(a[int(starts[r0]) :], shape=(r1 - r0, size), strides=(size + 8, 1))
+        todo = np.arange(r1 - r0)
+        cached = epoch.templates.setdefault(size, [])
+        tried: list[_Template] = list(cached)
+        while todo.size:
+            t = tried.pop(0) if tried else None
+            if t is None:
+                if len(cached) >= MAX_TEMPLATES:
+                    break
+                r = r0 + int(todo[0])
+                try:
+                    t = _template(buf[int(starts[r]) : int(starts[r]) + size], nvals, version)
+                except _NoTemplate:
+                    left.append(np.array([r]))
+                    todo = todo[1:]
+                    continue
+                cached.append(t)
+            sub = v if todo.size == v.shape[0] else v[todo]  # the first pass works on the view itself
+            ok = _matches(sub, t)
+            if ok.any():
+                rows = todo[ok]
+                vals = _extract(sub[ok], t)
+                recs = rows + r0
+                for j in range(nvals // 2 if version == 0 else nvals):
+                    s0, s1 = t.spans.get(j, (0, 0))
+                    epoch.blocks.setdefault(j, []).append((recs, vals[:, s0:s1]))
+                todo = todo[~ok]
+        if todo.size:
+            left.append(todo + r0)
+    return np.concatenate(left) if left else np.zeros(0, dtype=np.int64)
 
 
 def _start_event(ev: list[Any]) -> dict[str, Any]:
@@ -281,16 +541,15 @@ def _trial(
     gui_events: int,
     skipped: int,
 ) -> Trial:
-    if not any(e.rows for e in epochs):
+    if not any(e.rows or e.blocks for e in epochs):
         raise ParseError(f"no records in the mc_rtc log (only the {len(MAGIC) + 1}-byte header): {path}")
-    # every key's samples: record indices + values, per key list, joined in record order
+    # every key's samples: record indices + values, per key list and per decoding path
     per_key: dict[str, tuple[int, list[np.ndarray], list[np.ndarray]]] = {}
     dropped: dict[str, str] = {}
     for e in epochs:
-        if not e.rows:
-            continue
         recs = np.asarray(e.records, dtype=np.int64)
-        for (ty, key), col in zip(e.keys, zip(*e.rows, strict=True), strict=True):
+        cols = list(zip(*e.rows, strict=True)) if e.rows else [()] * len(e.keys)
+        for j, ((ty, key), col) in enumerate(zip(e.keys, cols, strict=True)):
             if ty in (NONE, STRING) or ty not in TYPE_NAMES:
                 dropped.setdefault(key, TYPE_NAMES.get(ty, f"type {ty}"))
                 continue
@@ -299,13 +558,19 @@ def _trial(
                     f"{key} (as {TYPE_NAMES[ty]})", f"re-added with another type than {TYPE_NAMES[per_key[key][0]]}"
                 )
                 continue
-            try:
-                vals = _as_matrix(col, ty)
-            except (TypeError, ValueError) as exc:
-                raise ParseError(f"key '{key}' ({TYPE_NAMES[ty]}): values are not numbers ({exc}): {path}") from None
             entry = per_key.setdefault(key, (ty, [], []))
-            entry[1].append(recs)
-            entry[2].append(vals)
+            if e.rows:
+                try:
+                    vals = _as_matrix(col, ty)
+                except (TypeError, ValueError) as exc:
+                    raise ParseError(
+                        f"key '{key}' ({TYPE_NAMES[ty]}): values are not numbers ({exc}): {path}"
+                    ) from None
+                entry[1].append(recs)
+                entry[2].append(vals)
+            for brecs, bvals in e.blocks.get(j, ()):
+                entry[1].append(brecs)
+                entry[2].append(bvals)
     if "t" not in per_key:
         raise ParseError(f"no 't' key (the controller time every mc_rtc log has): {path}")
     t_rec = np.concatenate(per_key["t"][1])

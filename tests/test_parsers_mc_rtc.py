@@ -248,3 +248,36 @@ def test_cli_info_and_convert(log_v1: Path, tmp_path: Path) -> None:
     assert conv.returncode == 0, conv.stderr
     back = Trial.load(out)
     assert back["base"].rows == 40 and back.meta["format"] == "mc_rtc"
+
+
+@pytest.mark.parametrize("single", [False, True])
+def test_byte_templates_equal_msgpack(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, single: bool) -> None:
+    """Records decoded together from byte templates equal msgpack's decoding one by one: ints that grow
+    from fixint to uint8/uint16 (new layouts), negative ints, bools, float32, arrays of 16+ values, a
+    string that changes (its own layout), a key list changing mid-log."""
+    keys = [(11, "t"), (21, "qIn"), (5, "counter"), (4, "neg"), (1, "flag"), (12, "state"), (15, "v6")]
+    recs: list[Any] = []
+    for k in range(400):
+        vals: list[Any] = [k * DT, [0.5 * j - 1e-3 * k for j in range(30)], k * 3, -k, k % 3 == 0]
+        vals += ["walk" if k < 200 else "stand", [float(k)] * 6]
+        events: list[Any] = [[0, ty, key] for ty, key in keys] if k == 0 else []
+        if k == 250:
+            events = [[1, "neg"], [0, 14, "com"]]
+        if k >= 250:
+            vals = [*vals[:3], *vals[4:], [0.0, 0.1, 0.8 + 1e-4 * k]]
+        recs.append([events or None, vals])
+    body = [b"ANNF"]
+    for r in recs:
+        b = msgpack.packb(r, use_single_float=single)
+        body.append(len(b).to_bytes(8, "little") + b)
+    p = tmp_path / "t.bin"
+    p.write_bytes(b"".join(body))
+    fast = read_mc_rtc(p, naming=HRP2)
+    monkeypatch.setattr("impactlog.parsers.mc_rtc.MAX_TEMPLATES", 0)
+    slow = read_mc_rtc(p, naming=HRP2)
+    assert set(fast.signals) == set(slow.signals) == {"q", "counter", "neg", "flag", "v6", "com"}
+    for s in slow:
+        assert np.array_equal(fast[s.name].t_ns, s.t_ns), s.name
+        assert np.array_equal(fast[s.name].values, s.values), s.name
+    assert fast["counter"].values[-1, 0] == 399 * 3 and fast["neg"].values[-1, 0] == -249
+    assert fast["com"].t_ns[0] == 250 * 5_000_000 and fast["flag"].values[:4, 0].tolist() == [1, 0, 0, 1]
