@@ -28,8 +28,10 @@ import shutil
 import sys
 import tempfile
 import warnings
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -173,8 +175,11 @@ def _readme(sample: Sample, folder: Path, extra: str) -> str:
         "",
         "## Files (SHA-256)",
         "",
-        "`tests/test_samples.py` re-simulates the committed pattern and checks that every file is byte for byte "
-        "what is committed, and designs the task again and checks the pattern (values within 1e-6).",
+        "`tests/test_samples.py` re-simulates the committed pattern and checks the result against these files: "
+        "file lists, formats, headers, metadata, times and events exactly, the simulated values within "
+        "tolerances stated there (a fifth of the simulated sensor noise; 1e-5 rad or m for joints, base and "
+        "ZMP), so that float noise of another CPU passes and a changed scene does not; it also designs the task "
+        "again and checks the pattern (values within 1e-6).",
         "",
         "| file | bytes | sha256 |",
         "|---|---|---|",
@@ -271,13 +276,15 @@ def pattern_motion(folder: Path) -> tuple[Trial, NailScene]:
     return motion, NailScene(nail_point=point)
 
 
-def make(out: Path, *, pattern_from: Path | None = None) -> list[Path]:
+def make(out: Path, *, pattern_from: Path | None = None, nail: Mapping[str, Any] | None = None) -> list[Path]:
     """Write every sample folder under ``out`` (replacing them); returns the folders.
 
     Args:
         out: where the sample folders go.
         pattern_from: a folder with the designed pattern files to simulate (the committed
             ``sample_logs/nailing_pattern``); None designs the task afresh.
+        nail: ``NailScene`` fields to change (e.g. ``{"resistance_n": 360.0}``), for the tests that
+            check what a changed scene does to the samples; None: the samples' scene.
     """
     robot = load_robot()
     folders = []
@@ -295,6 +302,8 @@ def make(out: Path, *, pattern_from: Path | None = None) -> list[Path]:
         for ext in ("pos", "waist", "zmp"):
             shutil.copyfile(pattern_from / f"nailing.{ext}", pat / f"nailing.{ext}")
     motion, scene = pattern_motion(pat)
+    if nail:
+        scene = replace(scene, **nail)
     # 2./3. nailing, 3 blows from the raised posture
     start = float(_event_times(motion, "impact_start")[0])
     nailing = simulate(

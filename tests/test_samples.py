@@ -1,13 +1,17 @@
 """The committed sample logs: every one opens through the public API, its README lists its files with
-their checksums, and scripts/make_samples.py regenerates them byte for byte."""
+their checksums, and scripts/make_samples.py regenerates them: exactly what must be exact (file lists,
+formats, headers, metadata, times, events), the simulated floats within tolerances stated below."""
 
 from __future__ import annotations
 
 import hashlib
 import importlib.util
+import json
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -115,16 +119,172 @@ def test_mcap_and_pattern_open() -> None:
     assert pattern[names.Q].values.shape[1] == 30
 
 
+# How far a regenerated simulated value may be from the committed one. A harmless change (another CPU's
+# floating point, a reordered sum in the simulator, a MuJoCo patch release) moves the values by float
+# round-off, which the closed-loop simulation keeps small: moving the nail by 1 nm moves every value by
+# less than 4e-5 N and 1e-6 rad (printed resolution). The tolerances sit far above that and below anything
+# the data can show: 1/5 of the simulated sensor noise (F/T sigma 0.5 N / 0.02 N m, accelerometer
+# 0.02 m/s^2, gyro 0.002 rad/s), and for the noiseless kinematics 10 units of DataLogger's 6th decimal
+# (1e-5 rad, m); the ZMP from the feet's torques inherits 0.004 N m / 560 N = 7e-6 m -> 1e-5 m. A real
+# change does not pass: the nail's resistance +5 % moves the wrist force by 5.6 N and q by 1.5e-4 rad
+# (test_a_changed_nail_fails_the_comparison).
+FORCE_N, TORQUE_NM = 0.1, 0.004
+TOLERANCE: dict[str, float | tuple[float, ...]] = {
+    names.Q: 1e-5,  # rad
+    names.Q_REF: 1e-5,
+    names.DQ: 1e-4,  # rad/s: the joint velocity, 10x the angles' tolerance per second of the servo's bandwidth
+    names.TAU: 0.01,  # N m: the servo's torque, the wrist F/T's 0.004 N m times the arm's lever
+    names.BASE: 1e-5,  # m, quaternion
+    names.ZMP: 1e-5,  # m
+    names.ZMP_REF: 1e-5,
+    names.imu_acc("gsensor"): 0.004,  # m/s^2
+    names.imu_gyro("gyrometer"): 4e-4,  # rad/s
+    "nail_depth": 1e-6,  # m: a micrometre of a millimetre-per-blow drive
+    **{names.wrench(s): (FORCE_N,) * 3 + (TORQUE_NM,) * 3 for s in names.FORCE_SENSORS},
+    names.EVENTS: (0.0, 0.0, FORCE_N),  # code and duration exact (physics steps), the contact's peak force
+}
+
+
+def _signal_problems(made: Any, committed: Any, where: str) -> list[str]:
+    """What differs between two Trials beyond the tolerances (names, columns, frames, times exact)."""
+    out = []
+    if set(made.signals) != set(committed.signals):
+        return [f"{where}: signals {sorted(made.signals)} != {sorted(committed.signals)}"]
+    for s in committed:
+        m = made[s.name]
+        if (m.columns, m.unit, m.frame, m.kind, m.attrs) != (s.columns, s.unit, s.frame, s.kind, s.attrs):
+            out.append(f"{where}/{s.name}: columns, unit, frame, kind or attrs differ")
+        elif not np.array_equal(m.t_ns, s.t_ns):
+            out.append(f"{where}/{s.name}: times differ")
+        else:
+            tol = np.broadcast_to(np.asarray(TOLERANCE.get(s.name, 0.0), dtype=np.float64), (s.values.shape[1],))
+            both_nan = np.isnan(m.values) & np.isnan(s.values)
+            excess = np.where(both_nan, 0.0, np.abs(m.values - s.values)) - tol
+            if not (excess <= 0).all():  # NaN (one side only) fails too
+                j = int(np.nanargmax(np.where(np.isnan(excess), np.inf, excess).max(axis=0)))
+                d = np.nanmax(np.abs(m.values[:, j] - s.values[:, j]))
+                out.append(f"{where}/{s.name}: column {s.columns[j]} differs by {d:.3g} (tolerance {tol[j]:g})")
+    return out
+
+
+def _numbers_masked(text: str) -> tuple[str, list[str]]:
+    """Text with every number replaced by '#', and the numbers (simulated figures are compared apart)."""
+    text = re.sub(r"`[0-9a-f]{64}`", "`sha256`", text)
+    text = re.sub(r"MuJoCo [\d.]+|mujoco [\d.]+", "MuJoCo x", text)  # the version is recorded, not compared
+    nums = re.findall(r"[-+]?\d+(?:\.\d+)?", text)
+    return re.sub(r"[-+]?\d+(?:\.\d+)?", "#", text), nums
+
+
+def _close(a: str, b: str) -> bool:
+    """Two printed figures within one unit of their last digit (a value at a rounding edge may flip)."""
+    decimals = len(a.partition(".")[2])
+    return abs(float(a) - float(b)) <= 1.01 * 10.0**-decimals
+
+
+def _text_table(path: Path) -> tuple[list[bytes], list[int]]:
+    """A DataLogger file's time fields (exact text) and field count of every line."""
+    lines = path.read_bytes().split(b"\n")
+    return [ln.split(b" ", 1)[0] for ln in lines], [ln.count(b" ") for ln in lines]
+
+
+def _mcap_layout(path: Path) -> list[tuple[str, str, str, int]]:
+    """(topic, schema, encoding, messages) of every channel of an MCAP file."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics is not None
+    counts = summary.statistics.channel_message_counts
+    return sorted(
+        (c.topic, summary.schemas[c.schema_id].name, c.message_encoding, counts[c.id])
+        for c in summary.channels.values()
+    )
+
+
+def compare_samples(made_dir: Path, committed_dir: Path, *, data_only: bool = False) -> list[str]:
+    """Every difference between a regenerated sample set and the committed one that matters (see TOLERANCE).
+
+    Args:
+        made_dir: the regenerated ``sample_logs``-like directory.
+        committed_dir: the committed one.
+        data_only: compare the logged data only (not trial.json nor the README texts), for runs whose
+            scene was changed on purpose.
+    """
+    from impactlog.store import Trial
+
+    out: list[str] = []
+    for name in FOLDERS:
+        made, committed = made_dir / name, committed_dir / name
+        mf, cf = {p.name for p in _files(made)}, {p.name for p in _files(committed)}
+        if mf != cf:
+            out.append(f"{name}: files {sorted(mf ^ cf)} only on one side")
+            continue
+        readers: list[tuple[str, Callable[[Path], Any]]] = []
+        for fname in sorted(cf):
+            a, b = made / fname, committed / fname
+            if fname == "README.md":
+                if data_only:
+                    continue
+                (ta, na), (tb, nb) = _numbers_masked(a.read_text()), _numbers_masked(b.read_text())
+                if ta != tb:
+                    out.append(f"{name}/README.md: the text differs (numbers aside)")
+                elif not all(_close(x, y) for x, y in zip(na, nb, strict=True)):
+                    bad = next((x, y) for x, y in zip(na, nb, strict=True) if not _close(x, y))
+                    out.append(f"{name}/README.md: figure {bad[0]} != {bad[1]}")
+            elif fname == "trial.json":
+                if not data_only:
+                    ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
+                    for j in (ja, jb):  # the MuJoCo version is recorded, not compared
+                        j.get("meta", {}).pop("simulator", None)
+                        j["notes"] = [_numbers_masked(n)[0] if "MuJoCo" in n else n for n in j.get("notes", [])]
+                    if ja != jb:
+                        out.append(f"{name}/trial.json: the manifest differs (metadata, signal list, scene)")
+                readers.append((name, Trial.load))
+            elif fname.endswith(".parquet"):
+                continue  # read through trial.json
+            elif fname.endswith(".mcap"):
+                if _mcap_layout(a) != _mcap_layout(b):
+                    out.append(f"{name}/{fname}: channels, schemas or message counts differ")
+                readers.append((f"{name}/{fname}", lambda d, f=fname: parsers.read(d / f)))
+            elif "." in fname and name != "nailing_pattern":  # a DataLogger port file (the pattern: bytes)
+                (ta, ca), (tb, cb) = _text_table(a), _text_table(b)
+                if ta != tb or ca != cb:
+                    out.append(f"{name}/{fname}: lines, fields or time stamps differ")
+            elif a.read_bytes() != b.read_bytes():
+                out.append(f"{name}/{fname}: differs (must be byte for byte)")
+        if name in ("nailing_datalogger", "swing_no_nail"):
+            stem = next(iter(cf - {"README.md"})).split(".", 1)[0]
+            readers.append((f"{name}/{stem}", lambda d, s=stem: parsers.read(d / s)))
+        for where, read in readers:
+            out += _signal_problems(read(made), read(committed), where)
+    return out
+
+
 def test_samples_match_what_the_script_makes(tmp_path: Path) -> None:
-    """Re-simulating the committed pattern gives every committed sample file byte for byte."""
+    """Re-simulating the committed pattern gives every committed sample: exact where it must be, the
+    simulated values within TOLERANCE."""
     folders = _script().make(tmp_path, pattern_from=SAMPLES / "nailing_pattern")
     assert [f.name for f in folders] == list(FOLDERS)
-    for folder in folders:
-        made = {p.name: p.read_bytes() for p in _files(folder)}
-        committed = {p.name: p.read_bytes() for p in _files(SAMPLES / folder.name)}
-        assert set(made) == set(committed), folder.name
-        for fname in made:
-            assert made[fname] == committed[fname], f"{folder.name}/{fname} differs from what the script makes"
+    assert compare_samples(tmp_path, SAMPLES) == []
+
+
+def test_a_changed_nail_fails_the_comparison(tmp_path: Path) -> None:
+    """The nail's resistance 5 % higher changes the simulated forces and joints beyond the tolerances (the
+    swing without nail is unchanged); moving the nail by 1 nm (float-level noise) stays within them."""
+    script = _script()
+    p = script.pattern_motion(SAMPLES / "nailing_pattern")[1].nail_point
+    script.make(
+        tmp_path / "nm", pattern_from=SAMPLES / "nailing_pattern", nail={"nail_point": (p[0] + 1e-9, p[1], p[2])}
+    )
+    assert compare_samples(tmp_path / "nm", SAMPLES, data_only=True) == []
+    script.make(tmp_path / "harder", pattern_from=SAMPLES / "nailing_pattern", nail={"resistance_n": 315.0})
+    problems = compare_samples(tmp_path / "harder", SAMPLES)
+    assert "nailing_trial/trial.json: the manifest differs (metadata, signal list, scene)" in problems
+    data = compare_samples(tmp_path / "harder", SAMPLES, data_only=True)
+    for where in ("nailing_datalogger/nailing", "nailing_mcap/nailing.mcap", "nailing_trial"):
+        assert any(d.startswith(f"{where}/wrench/rhsensor: column") for d in data), where
+        assert any(d.startswith(f"{where}/q: column") for d in data), where
+    assert not any(d.startswith("swing_no_nail") for d in data)
 
 
 def test_pattern_matches_a_fresh_design(tmp_path: Path) -> None:
