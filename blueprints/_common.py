@@ -107,9 +107,9 @@ SCENE_CONTENTS = f"+ {E.SCENE}/**"
 """View contents: the task's wall, block and nail (a simulated trial's scene)."""
 
 
-def events_view() -> rrb.StateTimelineView:
-    """The state timeline of events (impacts, phases)."""
-    return rrb.StateTimelineView(name="events", origin=E.EVENT_STATE)
+def events_view(selection_s: tuple[float, float] | None = None) -> rrb.StateTimelineView:
+    """The state timeline of events (impacts, phases), zoomed like the plots (``plot_axis``)."""
+    return rrb.StateTimelineView(name="events", origin=E.EVENT_STATE, time_view=plot_axis(selection_s))
 
 
 def panels() -> list[rrb.BlueprintPanel | rrb.SelectionPanel]:

@@ -46,8 +46,8 @@ def blueprint(
             contents=[f"+ {E.JOINTS_DESIGNED}", f"+ {E.JOINTS_MEASURED}"],
         ),
         rrb.TimeSeriesView(axis_x=C.plot_axis(selection_s), name="tool speed [m/s]", origin=E.TOOL_SPEED),
-        C.events_view(),
-        row_shares=[3, 3, 2, 1],
+        C.events_view(selection_s),
+        row_shares=[3, 3, 2, 2],  # the event lanes (three kinds in the samples) need about 160 px
     )
     return rrb.Blueprint(
         rrb.Horizontal(overlay, plots, column_shares=[3, 2]),

@@ -48,8 +48,8 @@ def blueprint(
         rrb.TimeSeriesView(
             axis_x=C.plot_axis(selection_s), name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN
         ),
-        C.events_view(),
-        row_shares=[3, 3, 2, 1],
+        C.events_view(selection_s),
+        row_shares=[3, 3, 2, 2],  # the event lanes (three kinds in the samples) need about 160 px
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(floor, robot, row_shares=[3, 2]), plots, column_shares=[1, 1]),

@@ -73,7 +73,7 @@ ZMP_CUTOFF_HZ = 15.0
 # component colours: one hue per sensor; x, y, z of its force/torque as dark, mid, light shades
 SENSOR_HUES = {"rfsensor": 0.03, "lfsensor": 0.13, "rhsensor": 0.83, "lhsensor": 0.52}
 AXIS_LIGHTNESS = (0.38, 0.55, 0.72)
-ZMP_COLORS = {"ft": (255, 60, 60), "multibody": (255, 200, 0), "logged": (230, 230, 230), "designed": (90, 160, 255)}
+ZMP_COLORS = {"ft": (255, 60, 60), "multibody": (255, 200, 0), "logged": (190, 120, 255), "designed": (90, 160, 255)}
 GCOM_COLOR = (60, 220, 120)
 POLYGON_COLOR = (240, 240, 240)
 FOOTPRINT_COLOR = (150, 150, 150)

@@ -146,7 +146,7 @@ def test_ghost_covering_the_trial_is_never_hidden(robot, tmp_path):
 
 
 def test_at_zooms_every_plot_on_the_window(robot, tmp_path):
-    """convert_to_rrd with --at: every time series view's x range is the looped selection [ns]."""
+    """convert_to_rrd with --at: every plot's and the event lanes' x range is the looped selection [ns]."""
     import argparse
 
     from test_blueprints import read_blueprint
@@ -159,8 +159,9 @@ def test_at_zooms_every_plot_on_the_window(robot, tmp_path):
         rb = chunk.to_record_batch()
         if "TimeAxis:view_range" in rb.schema.names:
             ranges.append(rb.column("TimeAxis:view_range").to_pylist()[-1][0])
-    plots = [v for v in read_blueprint(out)["views"] if v["class"] == "TimeSeries"]
-    assert len(plots) == 3 and len(ranges) == len(plots)
+    views = read_blueprint(out)["views"]
+    plots = [v for v in views if v["class"] in ("TimeSeries", "StateTimeline")]
+    assert len(plots) == 4 and len(ranges) == len(plots)  # 3 plots and the event lanes
     sel = {(r["start"], r["end"]) for r in ranges}
     assert len(sel) == 1
     t0, t1 = next(iter(sel))
