@@ -30,22 +30,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_parsers import JOINTS, make_trial  # noqa: E402  (the parsers benchmark's data set)
+from bench_parsers import JOINTS, _best, make_trial  # noqa: E402  (the parsers benchmark's data set and timer)
 from impactlog.parsers._common import JointNaming  # noqa: E402
 from impactlog.parsers.datalogger import write_datalogger  # noqa: E402
 from impactlog.parsers.ros2_mcap import read_mcap, write_mcap  # noqa: E402
 
 from impactlog import names  # noqa: E402
 from impactlog.store import Trial  # noqa: E402
-
-
-def _best(fn, repeat: int) -> float:  # noqa: ANN001
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def _port_signal(port: str) -> str:
