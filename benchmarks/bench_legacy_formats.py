@@ -1,6 +1,6 @@
 """Legacy HRP-2 logs and mc_rtc .bin logs: our readers against the plain readers people use today.
 
-    .venv/bin/python benchmarks/bench_legacy_formats.py [--minutes 10] [--only hrp2|mc_rtc] [--dir DIR]
+    .venv/bin/python benchmarks/bench_legacy_formats.py [--minutes 10] [--only hrp2|mc_rtc|worldlog] [--dir DIR]
 
 1. Legacy HRP-2: a ``--minutes`` long 200 Hz pair (``-astate.log`` 176 columns + ``-rstate.log`` 100
    columns, written with ``write_hrp2_legacy``: shortest-repr values), read by ``read_hrp2_legacy`` and by
@@ -9,11 +9,15 @@
    ForceVecd sensors, com, 10 scalars) framed as version 1; ``read_mc_rtc`` against the dict-per-record
    loop of formats.md §4 (``msgpack.unpackb`` per record, ``{name: value}`` per record, then numpy per
    key), best of 3.
+3. Choreonoid world log: ``--minutes`` of a 1 kHz simulation (HRP2: root pose, 30 joints, gsensor,
+   gyrometer, 4 force sensors; a static floor), built as a numpy structured array in the writer's
+   byte layout; ``read_worldlog`` against a frame-by-frame ``struct.unpack_from`` reader, best of 3.
 """
 
 from __future__ import annotations
 
 import argparse
+import struct
 import tempfile
 import time
 from pathlib import Path
@@ -22,6 +26,7 @@ from typing import Any
 import msgpack
 import numpy as np
 from impactlog.parsers._common import resolve_robot
+from impactlog.parsers.choreonoid_worldlog import read_worldlog
 from impactlog.parsers.hrp2_legacy import read_hrp2_legacy, write_hrp2_legacy
 from impactlog.parsers.mc_rtc import read_mc_rtc
 
@@ -137,11 +142,88 @@ def bench_mc_rtc(minutes: float, d: Path) -> None:
     print(f"  dict per record   {plain:.2f} s ({n / plain:,.0f} records/s): ours is {plain / ours:.2f}x faster")
 
 
+def _worldlog(minutes: float, path: Path) -> int:
+    """A 1 kHz world log in WorldLogFileItem's byte layout (every device state written in full)."""
+    n = int(minutes * 60 * 1000)
+    hdr = [("id", "u1"), ("size", "<i4")]
+    dev = [(f"d{k}", [("h", "<i2"), ("v", "<f4", m)]) for k, m in enumerate((3, 3, 6, 6, 6, 6))]
+    robot = np.dtype(
+        hdr
+        + [("l", hdr + [("n", "<i2"), ("pose", "<f4", 7)]), ("j", hdr + [("n", "<i2"), ("q", "<f4", 30)])]
+        + [("d", hdr + dev)],
+        align=False,
+    )
+    floor = np.dtype(hdr + [("l", hdr + [("n", "<i2"), ("pose", "<f4", 7)])])
+    frame = np.dtype([("prev", "<i4"), ("time", "<f4"), ("size", "<i4"), ("robot", robot), ("floor", floor)])
+    f = np.zeros(n, dtype=frame)
+    f["prev"][1:] = frame.itemsize
+    f["time"] = np.arange(n) / 1000.0
+    f["size"] = frame.itemsize - 12
+    for body, dt in (("robot", robot), ("floor", floor)):
+        f[body]["size"] = dt.itemsize - 5
+        f[body]["l"]["id"], f[body]["l"]["size"], f[body]["l"]["n"] = 1, dt["l"].itemsize - 5, 1
+        f[body]["l"]["pose"][:, 6] = 1.0
+    r = f["robot"]
+    r["j"]["id"], r["j"]["size"], r["j"]["n"] = 2, robot["j"].itemsize - 5, 30
+    r["j"]["q"] = np.random.default_rng(2).normal(0, 0.3, (n, 30))
+    r["d"]["id"], r["d"]["size"] = 3, robot["d"].itemsize - 5
+    for k, m in enumerate((3, 3, 6, 6, 6, 6)):
+        r["d"][f"d{k}"]["h"] = m
+        r["d"][f"d{k}"]["v"] = np.arange(m) + k
+    r["l"]["pose"][:, 2] = 0.6487
+    names_ = b"".join(struct.pack("<h", len(b)) + b for b in (b"HRP2", b"Floor"))
+    path.write_bytes(struct.pack("<i", len(names_)) + names_ + f.tobytes())
+    return n
+
+
+def _frame_by_frame(path: Path) -> dict[str, np.ndarray]:
+    """The plain reader: every frame, block and device with struct.unpack_from."""
+    b = path.read_bytes()
+    (hsize,) = struct.unpack_from("<i", b, 0)
+    p, out = 4 + hsize, {"t": [], "q": [], "dev": []}  # type: ignore[var-annotated]
+    while p + 12 <= len(b):
+        _, t, size = struct.unpack_from("<ifi", b, p)
+        q, end = p + 12, p + 12 + size
+        out["t"].append(t)
+        while q < end:
+            _, bsize = struct.unpack_from("<Bi", b, q)
+            r, bend = q + 5, q + 5 + bsize
+            while r < bend:
+                sub, ssize = struct.unpack_from("<Bi", b, r)
+                if sub == 2:
+                    (n,) = struct.unpack_from("<h", b, r + 5)
+                    out["q"].append(struct.unpack_from(f"<{n}f", b, r + 7))
+                elif sub == 3:
+                    d, dend = r + 5, r + 5 + ssize
+                    while d < dend:
+                        (h,) = struct.unpack_from("<h", b, d)
+                        out["dev"].append(struct.unpack_from(f"<{h}f", b, d + 2))
+                        d += 2 + 4 * h
+                r += 5 + ssize
+            q = bend
+        p = end
+    return {k: np.asarray(v, dtype=object if k == "dev" else np.float64) for k, v in out.items()}
+
+
+def bench_worldlog(minutes: float, d: Path) -> None:
+    """read_worldlog vs the frame-by-frame struct reader."""
+    path = d / "bench.log"
+    n = _worldlog(minutes, path)
+    naming = resolve_robot(None)
+    mapping = {"devices": {"HRP2": ["gsensor", "gyrometer", "rfsensor", "lfsensor", "rhsensor", "lhsensor"]}}
+    ours = best(lambda: read_worldlog(path, naming=naming, mapping=mapping))
+    plain = best(lambda: _frame_by_frame(path))
+    mb = path.stat().st_size / 1e6
+    print(f"Choreonoid world log, {minutes:g} min at 1 kHz: {n} frames, 2 bodies, {mb:.0f} MB")
+    print(f"  read_worldlog     {ours:.2f} s ({n / ours:,.0f} frames/s)")
+    print(f"  frame by frame    {plain:.2f} s ({n / plain:,.0f} frames/s): ours is {plain / ours:.1f}x faster")
+
+
 def main() -> None:
     """Run the benchmarks and print the figures."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
-    ap.add_argument("--only", choices=("hrp2", "mc_rtc"), default=None)
+    ap.add_argument("--only", choices=("hrp2", "mc_rtc", "worldlog"), default=None)
     ap.add_argument("--dir", type=Path, default=None)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(dir=args.dir) as tmp:
@@ -149,6 +231,8 @@ def main() -> None:
             bench_hrp2(args.minutes, Path(tmp))
         if args.only in (None, "mc_rtc"):
             bench_mc_rtc(args.minutes, Path(tmp))
+        if args.only in (None, "worldlog"):
+            bench_worldlog(args.minutes, Path(tmp))
 
 
 if __name__ == "__main__":

@@ -140,6 +140,7 @@ def _frames(buf: bytes, first: int, path: Path, lenient: bool, notes: list[str])
     starts: list[int] = []
     sizes: list[int] = []
     p, end = first, len(buf)
+    a = np.frombuffer(buf, dtype=np.uint8)
     while p < end:
         k = len(starts)
         damage = ""
@@ -156,15 +157,34 @@ def _frames(buf: bytes, first: int, path: Path, lenient: bool, notes: list[str])
                 raise ParseError(f"{damage} (use --lenient to keep the {k} frames before it): {path}")
             warn(notes, f"{path.name}: {damage}; kept the {k} frames before it")
             return np.asarray(starts, dtype=np.int64), np.asarray(sizes, dtype=np.int64), 1
-        starts.append(p)
-        sizes.append(FRAME_HEADER + n)
-        p += FRAME_HEADER + n
+        # frames of one size follow each other: check the size fields of a window of them at once
+        step = FRAME_HEADER + n
+        run = 1
+        while True:
+            k = min((end - p) // step - run, 4096 * run)
+            if k <= 0:
+                break
+            at = p + step * np.arange(run, run + k, dtype=np.int64)
+            same = _gather(a, at, 8, 4).view("<i4")[:, 0] == n
+            good = k if same.all() else int(np.argmin(same))
+            run += good
+            if good < k:
+                break
+        starts.extend(range(p, p + run * step, step))
+        sizes.extend([step] * run)
+        p += run * step
     return np.asarray(starts, dtype=np.int64), np.asarray(sizes, dtype=np.int64), 0
 
 
 def _gather(a: np.ndarray, starts: np.ndarray, off: int, nbytes: int) -> np.ndarray:
     """(n, nbytes) uint8: the bytes at ``starts + off`` of every row (one vectorised step per byte
     column: no index array of n x nbytes)."""
+    if starts.size > 1 and starts[0] + off >= 0:
+        d = int(starts[1] - starts[0])
+        if d > 0 and np.all(np.diff(starts) == d) and int(starts[-1]) + off + nbytes <= a.size:
+            # evenly spaced (frames of one size in a row): a strided view of the file, copied once
+            view = np.lib.stride_tricks.as_strided(a[int(starts[0]) + off :], (starts.size, nbytes), (d, 1))
+            return np.array(view)
     out = np.empty((starts.size, nbytes), dtype=np.uint8)
     base = starts + off
     for j in range(nbytes):
