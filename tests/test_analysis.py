@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from impactlog import names
@@ -424,10 +424,13 @@ def test_detection_params_change_the_outcome() -> None:
     rate=st.sampled_from([200.0, 500.0, 1000.0, 2000.0]),
     seed=st.integers(0, 2**16),
 )
+@example(t0=0.6497217242903589, dur=0.0390625, peak=30.0, noise=1.5, rate=1000.0, seed=172)
+@example(t0=1.0, dur=0.0390625, peak=30.0, noise=1.5, rate=1000.0, seed=172)
 def test_detection_property_one_pulse_anywhere(
     t0: float, dur: float, peak: float, noise: float, rate: float, seed: int
 ) -> None:
-    """Any half-sine (4-60 ms, 30-500 N, 200 Hz-2 kHz) on noise, offset, swing force: one impact, times to 2 samples."""
+    """Any half-sine (4-60 ms, 30-500 N, 200 Hz-2 kHz) on noise, offset, swing force: one impact, times to 2
+    samples plus what the noise allows on the edges."""
     t = clock(2.0, rate)
     dt = 1.0 / rate
     # Fewer than 4 samples in the pulse: its rising edge is one or two samples, which the 5-sample
@@ -439,8 +442,11 @@ def test_detection_property_one_pulse_anywhere(
     rep = analyze_arrays(t, f)
     assert len(rep.impacts) == 1, rep.rejected
     imp = rep.impacts[0]
-    assert abs(imp.t_contact_s - t0) <= 2 * dt + 0.05 * dur
-    assert abs(imp.t_end_s - (t0 + dur)) <= 2 * dt + 0.05 * dur
+    # an edge of slope pi * peak / dur in noise sigma is located to sigma / slope at best: 4 of those on
+    # top (30 N, 39 ms, 1.5 N of noise at 1 kHz: 4.3 ms off; found by hypothesis, seed 172)
+    edge = 4 * noise * dur / (np.pi * peak)
+    assert abs(imp.t_contact_s - t0) <= 2 * dt + 0.05 * dur + edge
+    assert abs(imp.t_end_s - (t0 + dur)) <= 2 * dt + 0.05 * dur + edge
     sampled_peak = float(np.max(half_sine(t, t0, dur, peak)))  # what the samples can show
     assert imp.peak_force_n == pytest.approx(sampled_peak, rel=0.05, abs=4 * noise + 1e-9)
     sampled_impulse = float(np.trapezoid(half_sine(t, t0, dur, peak), t))  # likewise for the integral
