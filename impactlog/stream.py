@@ -424,9 +424,11 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
         out: the ``.rrd`` path; its stem is the recording id.
         args: optional argparse namespace with ``blueprint``, ``speed``, ``at`` (an event or time
             to open at), ``design`` (a designed motion to add as the ghost), ``design_offset``,
-            ``force_scale``, ``torque_scale``, ``robot`` (missing attributes take the defaults).
+            ``force_scale``, ``torque_scale``, ``scene_rate`` (Hz, 0 = every sample), ``robot``
+            (missing attributes take the defaults).
     """
     from impactlog import blueprints
+    from impactlog.commands.view import scene_rate
 
     out = Path(out)
     selection_s = None
@@ -456,6 +458,7 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
             design_offset_s=getattr(args, "design_offset", None),
             force_scale=float(getattr(args, "force_scale", None) or DEFAULT_FORCE_SCALE),
             torque_scale=float(getattr(args, "torque_scale", None) or DEFAULT_TORQUE_SCALE),
+            scene_rate_hz=scene_rate(getattr(args, "scene_rate", None)),
         )
         rec.flush()
         rec.disconnect()

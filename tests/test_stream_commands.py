@@ -140,3 +140,31 @@ def test_view_of_a_log_without_events_draws_the_detected_impacts(tmp_path, capsy
     ents = _entities(out)
     assert any(e.startswith(E.EVENT_STATE + "/impact") for e in ents), sorted(e for e in ents if "event" in e)
     assert E.EVENT_MARKERS in ents
+
+
+def _root_rows(path: Path) -> int:
+    """Temporal transform rows of the measured robot's floating base."""
+    return sum(
+        c.num_rows
+        for c in RrdReader(path).stream()
+        if c.entity_path == f"{E.kinematic_root(E.MEASURED)}/WAIST_LINK" and not c.is_static
+    )
+
+
+@pytest.mark.parametrize(("rate", "rows"), [(None, 80), ("50", 20), ("0", 80)])
+def test_scene_rate_flag_thins_the_scene_not_the_plots(tmp_path, rate, rows):
+    """``--scene-rate 50`` on a 200 Hz log sends every 4th pose; the wrench plots keep all 80 samples."""
+    src = _trial(tmp_path, "run")
+    out = tmp_path / "run.rrd"
+    argv = ["convert", str(src), "-o", str(out)] + (["--scene-rate", rate] if rate is not None else [])
+    assert main(argv) == 0
+    assert _root_rows(out) == rows
+    plot = E.wrench_component_plot("rfsensor", "force")
+    assert sum(c.num_rows for c in RrdReader(out).stream() if c.entity_path == plot and not c.is_static) == 80
+
+
+def test_scene_rate_must_not_be_negative(tmp_path, capsys):
+    """A negative ``--scene-rate`` is refused with the accepted range."""
+    src = _trial(tmp_path, "run")
+    assert main(["convert", str(src), "-o", str(tmp_path / "r.rrd"), "--scene-rate", "-5"]) != 0
+    assert "--scene-rate must be a rate in Hz >= 0 (0 = every sample), found -5.0" in capsys.readouterr().err

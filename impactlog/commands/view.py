@@ -284,9 +284,39 @@ def load_design(path: str, robot: str | None) -> Trial:
     return trial
 
 
+def scene_rate(value: float | None) -> float | None:
+    """``stream_trials``' ``scene_rate_hz`` from ``--scene-rate HZ``: None (not given) = the default
+    200 Hz, 0 = every sample.
+
+    Raises:
+        ViewerError: a negative or non-finite rate.
+    """
+    from impactlog.stream import SCENE_RATE_HZ
+
+    if value is None:
+        return SCENE_RATE_HZ
+    if not (value >= 0 and value < float("inf")):
+        raise ViewerError(f"--scene-rate must be a rate in Hz >= 0 (0 = every sample), found {value}")
+    return None if value == 0 else float(value)
+
+
+def add_scene_rate_option(p: argparse.ArgumentParser) -> None:
+    """``--scene-rate HZ``: the highest rate of the 3-D scene (the plots of logged signals stay at full rate)."""
+    p.add_argument(
+        "--scene-rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="highest rate of the 3-D scene and of what is computed from the motion (robots, arrows, "
+        "ZMP, polygon, tool speed): every k-th sample, exact samples (default 200; 0 = every sample); "
+        "the logged signals are plotted at their full rate",
+    )
+
+
 def stream_args(args: argparse.Namespace) -> dict[str, Any]:
     """Keyword arguments of ``stream_trials`` from the command line."""
     out: dict[str, Any] = {"design_offset_s": args.design_offset}
+    out["scene_rate_hz"] = scene_rate(getattr(args, "scene_rate", None))
     if args.force_scale is not None:
         out["force_scale"] = args.force_scale
     if args.torque_scale is not None:
@@ -388,6 +418,7 @@ def add_rrd_options(p: argparse.ArgumentParser) -> None:
         "or a .rrd file (all recordings merged into it)",
     )
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="with --each: N worker processes")
+    add_scene_rate_option(p)
 
 
 def add_view_options(p: argparse.ArgumentParser) -> None:
@@ -426,6 +457,7 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
         "analysis: swing contact impact swing_back) or a time (0.655): a time selection around it "
         "plays in a loop, and a spawned/connected viewer's cursor is put there",
     )
+    add_scene_rate_option(p)
     p.add_argument(
         "--save-blueprint",
         metavar="FILE.rbl",
