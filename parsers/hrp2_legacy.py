@@ -182,20 +182,28 @@ def _header(raw: bytes) -> tuple[list[str] | None, int, int]:
 
 def _single_spaced(raw: bytes) -> bytes:
     """Tabs, CRs and runs of spaces made one space, none at line ends: the one separator pyarrow takes.
-    A few vectorised passes find out whether the text needs it (a file already single-spaced is
-    returned as is); the rewrite is bytes methods, C loops over the whole text."""
+    A vectorised test over 8 MB pieces finds out whether the text needs it (a file already
+    single-spaced is returned as is); the rewrite is bytes methods, C loops over the whole text."""
+    if raw.startswith(b" ") or not all(map(_regular, _pieces(raw))):
+        data = raw.translate(_WS)
+        while b"  " in data:
+            data = data.replace(b"    ", b" ").replace(b"  ", b" ")
+        return data.replace(b" \n", b"\n").replace(b"\n ", b"\n").removeprefix(b" ")
+    return raw
+
+
+def _pieces(raw: bytes, size: int = 8 << 20) -> list[np.ndarray]:
+    """``raw`` as uint8 views of ``size`` bytes overlapping by one (a pair across a cut is seen)."""
     a = np.frombuffer(raw, dtype=np.uint8)
-    if not a.size:
-        return raw
-    sp, nl = a == 32, a == 10
-    if not (
-        sp[0] or np.any(a == 9) or np.any(a == 13) or np.any(sp[1:] & (sp[:-1] | nl[:-1])) or np.any(sp[:-1] & nl[1:])
-    ):
-        return raw
-    data = raw.translate(_WS)
-    while b"  " in data:
-        data = data.replace(b"    ", b" ").replace(b"  ", b" ")
-    return data.replace(b" \n", b"\n").replace(b"\n ", b"\n").removeprefix(b" ")
+    return [a[i : i + size + 1] for i in range(0, a.size, size)]
+
+
+def _regular(a: np.ndarray) -> bool:
+    """No tab, no CR, no two spaces in a row, no space next to an end of line."""
+    if np.any(a == 9) or np.any(a == 13):
+        return False
+    sp = a == 32
+    return not (np.any(sp[1:] & (sp[:-1] | (a[:-1] == 10))) or np.any(sp[:-1] & (a[1:] == 10)))
 
 
 _WS = bytes.maketrans(b"\t\r", b"  ")
@@ -235,14 +243,20 @@ def _read_rows(path: Path, raw: bytes, width: int, tcol: int | None, what: str, 
     removed = _comment_and_blank_lines(data)
     gone = np.array([data.count(b"\n", 0, s) + 1 for s, _ in removed], dtype=np.int64)
     lines = np.setdiff1d(np.arange(1, nlines + 1, dtype=np.int64), gone)
-    if removed:
+    top = 0  # comment lines at the top only (the usual case): pyarrow reads after them, no copy
+    for s, e in removed:
+        top = e if s == top else top
+    body: bytes | memoryview = data
+    if removed and removed[-1][1] == top:
+        body = memoryview(data)[top:]
+    elif removed:
         parts, pos = [], 0
         for s, e in removed:
             parts.append(data[pos:s])
             pos = e
         parts.append(data[pos:])
-        data = b"".join(parts)
-    got = _fast(data, width, tcol) if data else None
+        body = b"".join(parts)
+    got = _fast(body, width, tcol) if len(body) else None
     if got is None:
         return _careful(path, raw, width, tcol, what, lenient, skipped)
     values, t = got
@@ -251,7 +265,7 @@ def _read_rows(path: Path, raw: bytes, width: int, tcol: int | None, what: str, 
     return _Rows(values, t, lines, skipped)
 
 
-def _fast(data: bytes, width: int, tcol: int | None) -> tuple[np.ndarray, np.ndarray | None] | None:
+def _fast(data: bytes | memoryview, width: int, tcol: int | None) -> tuple[np.ndarray, np.ndarray | None] | None:
     """pyarrow's reader on single-spaced data lines; None when anything is off, so that the careful
     pass names the line."""
     cols = [f"c{j}" for j in range(width)]
@@ -260,7 +274,7 @@ def _fast(data: bytes, width: int, tcol: int | None) -> tuple[np.ndarray, np.nda
         types[cols[tcol]] = pa.string()
     try:
         table = pcsv.read_csv(
-            pa.BufferReader(data),
+            pa.BufferReader(pa.py_buffer(data)),
             read_options=pcsv.ReadOptions(column_names=cols, block_size=1 << 23),  # few chunks: cheap columns
             parse_options=pcsv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False),
             convert_options=pcsv.ConvertOptions(column_types=types, null_values=[], strings_can_be_null=False),
