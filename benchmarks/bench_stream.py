@@ -36,7 +36,19 @@ from bench_parsers import make_trial  # noqa: E402
 from impactlog.parsers.datalogger import write_datalogger  # noqa: E402
 
 CHILD = """
-import json, sys, time
+import json, os, sys, threading, time
+threads = {}  # tid -> (name, CPU seconds), sampled: Rerun's writer thread ends before convert_to_rrd returns
+def sample():
+    while True:
+        for tid in os.listdir("/proc/self/task"):
+            try:
+                stat = open(f"/proc/self/task/{tid}/stat").read().rsplit(")", 1)[1].split()
+                name = open(f"/proc/self/task/{tid}/comm").read().strip()
+            except OSError:
+                continue
+            threads[tid] = (name, (int(stat[11]) + int(stat[12])) / os.sysconf("SC_CLK_TCK"))
+        time.sleep(0.05)
+threading.Thread(target=sample, daemon=True).start()
 t0 = time.perf_counter()
 from impactlog.commands.common import open_input
 from impactlog.stream import convert_to_rrd
@@ -46,8 +58,10 @@ t2, c2 = time.perf_counter(), time.process_time()
 convert_to_rrd([trial], sys.argv[2])
 t3, c3 = time.perf_counter(), time.process_time()
 hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM"))
+writer = sum(c for n, c in threads.values() if n == "file_writer")
 print(json.dumps({"import_s": t1 - t0, "read_s": t2 - t1, "stream_s": t3 - t2, "peak_mb": hwm / 1024,
-                  "read_cpu_s": c2 - c1, "stream_cpu_s": c3 - c2, "rows": trial["q"].rows}))
+                  "read_cpu_s": c2 - c1, "stream_cpu_s": c3 - c2, "rerun_writer_cpu_s": writer,
+                  "rows": trial["q"].rows}))
 """
 
 
@@ -199,6 +213,10 @@ def main() -> None:
             f"CPU seconds (all threads; steadier than wall time on a shared box): pandas kept "
             f"{r['pandas_keep_cpu_s']:.2f} / dropped {r['pandas_drop_cpu_s']:.2f}, read {r['read_cpu_s']:.2f}, "
             f"stream {r['stream_cpu_s']:.2f}, ratio {cpu / r['pandas_keep_cpu_s']:.2f} (kept)"
+        )
+        print(
+            f"of the stream's CPU, Rerun's file_writer thread (encoding, LZ4, write; one thread): "
+            f"{r['rerun_writer_cpu_s']:.2f} s (sampled every 50 ms)"
         )
         print(f"peak memory of the converting process: {r['peak_mb']:.0f} MB (target <= 4096)")
         print(f".rrd size: {r['rrd_mb']:.0f} MB")
