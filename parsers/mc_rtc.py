@@ -157,7 +157,9 @@ def read_mc_rtc(
     key_names: list[str] | None = None  # version 0: the last key list sent
     a = np.frombuffer(buf, dtype=np.uint8)
     # [nil, values]: no events / keys unchanged (most records): decoded together from byte templates
-    steady = (a[starts] == 0x92) & (a[starts + 1] == 0xC0) if starts.size else np.zeros(0, dtype=bool)
+    steady = np.zeros(starts.size, dtype=bool)
+    big = sizes >= 2  # an empty or one-byte record goes to msgpack (which says what is wrong)
+    steady[big] = (a[starts[big]] == 0x92) & (a[starts[big] + 1] == 0xC0)
     nrec, rec = int(starts.size), 0
     while rec < nrec:
         if steady[rec] and current is not None:

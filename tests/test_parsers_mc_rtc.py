@@ -281,3 +281,12 @@ def test_byte_templates_equal_msgpack(tmp_path: Path, monkeypatch: pytest.Monkey
         assert np.array_equal(fast[s.name].values, s.values), s.name
     assert fast["counter"].values[-1, 0] == 399 * 3 and fast["neg"].values[-1, 0] == -249
     assert fast["com"].t_ns[0] == 250 * 5_000_000 and fast["flag"].values[:4, 0].tolist() == [1, 0, 0, 1]
+
+
+def test_empty_record_at_the_end(tmp_path: Path) -> None:
+    """A zero-size record (a writer that died after the size field): named, or skipped when lenient."""
+    p = tmp_path / "z.bin"
+    p.write_bytes(_frame(_v1_records(3), 1) + (0).to_bytes(8, "little"))
+    with pytest.raises(ParseError, match=r"record 3 at byte \d+: not a MessagePack .*incomplete input"):
+        read_mc_rtc(p, naming=HRP2)
+    assert read_mc_rtc(p, naming=HRP2, lenient=True)["q"].rows == 3
