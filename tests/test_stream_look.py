@@ -171,3 +171,17 @@ def test_at_zooms_every_plot_on_the_window(robot, tmp_path):
 def test_without_at_plots_show_the_whole_trial():
     """Without a selection no view gets an x range (the whole trial is shown)."""
     assert blueprints._common.plot_axis(None) is None
+
+
+def test_malformed_scene_is_noted_not_drawn(robot, tmp_path):
+    """A meta["scene"] whose nail point has two numbers is skipped with a note saying what was found."""
+    bad = dict(SCENE, nail_point=[0.53, 0.23])
+    out = tmp_path / "bad.rrd"
+    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id="bad")
+    rec.save(str(out))
+    summary = stream_trials([_simulated(robot, scene=bad)], recording=rec, robot=robot)
+    rec.flush()
+    rec.disconnect()
+    note = next(n for n in summary.notes if n.startswith("scene in the trial's meta not drawn"))
+    assert "expected 3, got 2" in note and "'nail_point': [0.53, 0.23]" in note
+    assert not [c.entity_path for c in RrdReader(out).stream() if c.entity_path.startswith(E.SCENE)]
