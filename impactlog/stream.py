@@ -10,8 +10,10 @@ kinematic tree as nested entities, one per joint (``/measured/kin/<root>/<joint>
 each carrying its joint transform (origin times joint motion; fixed joints static) per sample, on
 the entity-path frames: each link's meshes are attached to their joint's entity frame, so the viewer
 chains the transforms (and no frame-name strings are stored per row). Three copies can be drawn:
-``measured`` (solid, with the force arrows), ``torque_model`` (solid, with the torque arrows) and
-``designed`` (a semi-transparent ghost). The 3-D scene is sent at most at ``scene_rate_hz``.
+``measured`` (solid, with the force arrows), ``torque_model`` (see-through, with the torque arrows)
+and ``designed`` (a semi-transparent ghost, hidden outside its motion). The 3-D scene is sent at most
+at ``scene_rate_hz``; a simulated trial's task scene (wall, block, nail) comes from its meta. The
+floor stage (GCoM, ZMPs, polygon) is computed in a worker thread while the plots are sent.
 
 Example::
 
