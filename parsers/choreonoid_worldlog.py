@@ -262,12 +262,20 @@ def read_worldlog(
     t32 = _gather(a, starts, 4, 4).view("<f4")[:, 0]
     columns: dict[Target, list[tuple[np.ndarray, np.ndarray]]] = {}  # target -> (frame rows, values)
     todo = np.arange(nf)
+    corrupt: list[int] = []
     while todo.size:
         f0 = int(todo[0])
         try:
             tmpl = _template(buf, int(starts[f0]), int(sizes[f0]))
         except _Corrupt as exc:
-            raise ParseError(f"frame {f0} at byte {int(starts[f0])}: {exc}: {path}") from None
+            if not lenient:
+                raise ParseError(
+                    f"frame {f0} at byte {int(starts[f0])}: {exc} (use --lenient to skip the frame): {path}"
+                ) from None
+            notes.append(f"skipped {path.name} frame {f0} at byte {int(starts[f0])}: {exc}")
+            corrupt.append(f0)
+            todo = todo[1:]
+            continue
         assert tmpl.fixed is not None
         same = todo[sizes[todo] == tmpl.size]
         ref = a[starts[f0] + tmpl.fixed]
@@ -281,7 +289,10 @@ def read_worldlog(
         todo = np.setdiff1d(todo, rows, assume_unique=True)
     t_ns = float32_seconds_to_ns(t32)
     keep = np.ones(nf, dtype=bool)
-    bad = np.flatnonzero(np.diff(t_ns) <= 0)
+    keep[corrupt] = False
+    if corrupt:
+        warn(notes, f"{path.name}: {len(corrupt)} corrupt frame(s) skipped")
+    bad = np.flatnonzero((np.diff(t_ns) <= 0) & keep[1:])
     if bad.size:
         i = int(bad[0]) + 1
         if not lenient:
@@ -289,8 +300,12 @@ def read_worldlog(
                 f"frame {i} at byte {int(starts[i])}: time {str(t32[i])} s is not after the previous frame's "
                 f"{str(t32[i - 1])} s (float32 times; use --lenient to skip such frames): {path}"
             )
-        keep[1:] = t_ns[1:] > np.maximum.accumulate(t_ns)[:-1]
-        warn(notes, f"{path.name}: {int((~keep).sum())} frame(s) whose time is not after the previous one skipped")
+        late = np.ones(nf, dtype=bool)
+        late[1:] = t_ns[1:] > np.maximum.accumulate(t_ns)[:-1]
+        warn(
+            notes, f"{path.name}: {int((keep & ~late).sum())} frame(s) whose time is not after the previous one skipped"
+        )
+        keep &= late
     t0 = int(t_ns[keep][0])
     trial = Trial(role=names.ROLE_SIMULATED, robot=naming.robot, sources=[str(path)], notes=notes)
     trial.meta.update(

@@ -200,3 +200,19 @@ def test_detect_and_cli(tmp_path: Path) -> None:
     )
     assert info.returncode == 0, info.stderr
     assert "HRP2/device3" in info.stdout and "base" in info.stdout
+
+
+def test_corrupt_block_named_or_skipped(tmp_path: Path) -> None:
+    """A body block whose size overruns its frame: frame index and byte, or (lenient) the frame skipped."""
+    w, _ = _simulation(20)
+    data = bytearray(w.data)
+    data[w.starts[5] + 13 : w.starts[5] + 17] = struct.pack("<i", 10**6)  # frame 5's BODY_STATE size
+    p = tmp_path / "c.log"
+    p.write_bytes(bytes(data))
+    with pytest.raises(
+        ParseError, match=rf"frame 5 at byte {w.starts[5]}: body block at byte {w.starts[5] + 12} of size"
+    ):
+        read_worldlog(p, naming=HRP2)
+    with pytest.warns(parsers.ParserWarning, match="1 corrupt frame"):
+        trial = read_worldlog(p, naming=HRP2, lenient=True)
+    assert trial["q"].rows == 19 and trial.meta["skipped_rows"] == 1 and 5_000_000 not in trial["q"].t_ns
