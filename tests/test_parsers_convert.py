@@ -34,8 +34,12 @@ def _trial() -> Trial:
 def test_formats_and_detection(tmp_path: Path) -> None:
     """formats() lists every reader and writer; detect() picks them by extension or file set."""
     fm = {f["name"]: f for f in parsers.formats()}
-    assert set(fm) == {"datalogger", "hrpsys-seq", "choreonoid-seq", "ros2-mcap", "table", "trial"}
-    assert all(f["read"] and f["write"] for f in fm.values())
+    read_only = {"mc-rtc", "choreonoid-worldlog"}
+    assert (
+        set(fm)
+        == {"datalogger", "hrpsys-seq", "choreonoid-seq", "ros2-mcap", "table", "hrp2-legacy", "trial"} | read_only
+    )
+    assert all(f["read"] and f["write"] != (n in read_only) for n, f in fm.items())
     write_datalogger(_trial(), tmp_path / "run")
     assert parsers.detect(tmp_path / "run").name == "datalogger"
     assert parsers.detect(tmp_path / "run.sh_zmpOut").name == "datalogger"
@@ -44,7 +48,8 @@ def test_formats_and_detection(tmp_path: Path) -> None:
     with pytest.raises(
         FormatError,
         match=re.escape(
-            "unknown format 'hdf5'; known formats: datalogger, hrpsys-seq, choreonoid-seq, ros2-mcap, table, trial"
+            "unknown format 'hdf5'; known formats: datalogger, hrpsys-seq, choreonoid-seq, ros2-mcap, table, "
+            "hrp2-legacy, mc-rtc, choreonoid-worldlog, trial"
         ),
     ):
         parsers.read(tmp_path / "run", format="hdf5")
