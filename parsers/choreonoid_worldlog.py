@@ -246,7 +246,10 @@ def read_worldlog(
     """
     path = Path(path)
     devices = _load_devices(mapping)
-    buf = path.read_bytes()
+    try:
+        buf = path.read_bytes()
+    except OSError as exc:
+        raise ParseError(f"cannot read the world log ({exc.strerror}): {path}") from None
     notes: list[str] = []
     try:
         bodies, first = read_header(buf)

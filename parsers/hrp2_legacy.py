@@ -529,7 +529,10 @@ def read_hrp2_legacy(
 
 
 def _read_file(f: Path, role: str, lenient: bool, notes: list[str]) -> tuple[list[tuple[Any, ...]], _Rows, Path]:
-    raw = f.read_bytes()
+    try:
+        raw = f.read_bytes()
+    except OSError as exc:
+        raise ParseError(f"cannot read the legacy HRP-2 log ({exc.strerror}): {f}") from None
     labels, header_line, width = _header(raw)
     if width == 0:
         raise ParseError(f"empty file (no data lines): {f}")

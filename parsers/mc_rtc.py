@@ -68,6 +68,14 @@ TYPE_NAMES = {
 #: mc_rtc keys with a canonical meaning (the joint vectors are in the robot's reference joint order)
 JOINT_KEYS = {"qIn": names.Q, "qOut": names.Q_REF, "tauIn": names.TAU, "alphaIn": names.DQ}
 BASE_KEY = "ff"
+#: the force-sensor names of mc_rtc's humanoid robot modules (HRP-2, HRP-4, JVRC-1) -> hrpsys names, so
+#: that the analysis finds the feet and hands without a mapping (a mapping's ``signals`` wins)
+SENSOR_NAMES = {
+    "RightFootForceSensor": names.RFSENSOR,
+    "LeftFootForceSensor": names.LFSENSOR,
+    "RightHandForceSensor": names.RHSENSOR,
+    "LeftHandForceSensor": names.LHSENSOR,
+}
 _MAP_KEYS = {"signals"}
 
 
@@ -134,7 +142,10 @@ def read_mc_rtc(
     """
     path = Path(path)
     rename = _load_mapping(mapping)
-    buf = path.read_bytes()
+    try:
+        buf = path.read_bytes()
+    except OSError as exc:
+        raise ParseError(f"cannot read the mc_rtc log ({exc.strerror}): {path}") from None
     if len(buf) < 4 or buf[:3] != MAGIC:
         raise ParseError(
             f"not an mc_rtc log: expected the magic 'ANN' + a version byte (41 4E 4E 45/46), found "
@@ -642,7 +653,7 @@ def _signal(
         name = target or (names.BASE if key == BASE_KEY else key)
         return Signal.canonical(name, t, pose, names.POSE_COLUMNS, frame="world", attrs={**attrs, "rotation": "E^T"})
     if ty == FORCEVECD:
-        name = target or names.wrench(key)
+        name = target or names.wrench(SENSOR_NAMES.get(key, key))
         frame = name[len(names.WRENCH_PREFIX) :] if name.startswith(names.WRENCH_PREFIX) else key
         return Signal.canonical(name, t, v[:, [3, 4, 5, 0, 1, 2]], names.WRENCH_COLUMNS, frame=frame, attrs=attrs)
     if ty == QUATERNIOND:

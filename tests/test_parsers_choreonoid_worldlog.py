@@ -216,3 +216,9 @@ def test_corrupt_block_named_or_skipped(tmp_path: Path) -> None:
     with pytest.warns(parsers.ParserWarning, match="1 corrupt frame"):
         trial = read_worldlog(p, naming=HRP2, lenient=True)
     assert trial["q"].rows == 19 and trial.meta["skipped_rows"] == 1 and 5_000_000 not in trial["q"].t_ns
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    """A world log that does not exist: a ParseError naming it."""
+    with pytest.raises(ParseError, match=r"cannot read the world log \(No such file or directory\): .*nope.log"):
+        read_worldlog(tmp_path / "nope.log", naming=HRP2)

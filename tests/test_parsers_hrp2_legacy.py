@@ -312,3 +312,10 @@ def test_irregular_whitespace_and_blank_lines(pair: Path) -> None:
     f.write_text("\n".join(messy[:31] + ["\t" + lines[30]] + messy[32:]) + "\n")
     with pytest.raises(ParseError, match=r"'x0\.\S*' is not a number .*walk-astate.log:32$"):
         parsers.read(pair)
+
+
+def test_missing_file_in_a_list(pair: Path) -> None:
+    """Explicit files of which one does not exist: a ParseError naming it."""
+    files = [pair.with_name("walk-astate.log"), pair.with_name("gone-rstate.log")]
+    with pytest.raises(ParseError, match=r"cannot read the legacy HRP-2 log \(No such file or directory\): .*gone"):
+        read_hrp2_legacy(files, naming=HRP2)

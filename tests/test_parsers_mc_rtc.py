@@ -114,8 +114,9 @@ def test_version1_canonical_signals(log_v1: Path) -> None:
     base = trial["base"].values[0]
     assert base[:3].tolist() == [0.1, 0.0, 0.75]
     assert np.allclose(base[3:], [0, 0, np.sin(0.05), np.cos(0.05)], atol=1e-15)  # +0.1 rad about z
-    rf = trial["wrench/RightFootForceSensor"]
+    rf = trial["wrench/rfsensor"]  # mc_rtc's RightFootForceSensor under the hrpsys name
     assert rf.columns == names.WRENCH_COLUMNS and rf.values[0].tolist() == [10.0, 20.0, 280.0, 1.0, 2.0, 3.0]
+    assert rf.attrs["key"] == "RightFootForceSensor" and rf.frame == "rfsensor"
     assert trial["com"].columns == ("x", "y", "z") and trial["com"].values[0, 2] == 0.78
     assert trial["imu_orientation"].values[0].tolist() == [0.0, 0.0, 0.0, 1.0]  # x y z w
     assert trial["stabilizer_enabled"].values[:4, 0].tolist() == [1.0, 0.0, 1.0, 0.0]
@@ -230,9 +231,11 @@ def test_joint_count_mismatch_and_rename(log_v1: Path, tmp_path: Path) -> None:
         trial = read_mc_rtc(log_v1, naming=JointNaming(tuple("abcdefg"), "arm"))
     assert trial["q"].columns[-1] == "j29"
     toml = tmp_path / "map.toml"
-    toml.write_text('[signals]\nRightFootForceSensor = "wrench/rfsensor"\nLeftFootForceSensor = "wrench/lfsensor"\n')
+    toml.write_text(
+        '[signals]\nRightFootForceSensor = "wrench/right_ankle"\nLeftFootForceSensor = "wrench/left_ankle"\n'
+    )
     t2 = parsers.read(log_v1, mapping=toml)
-    assert t2["wrench/rfsensor"].frame == "rfsensor" and t2["wrench/lfsensor"].values[0, 2] == 270.0
+    assert t2["wrench/right_ankle"].frame == "right_ankle" and t2["wrench/left_ankle"].values[0, 2] == 270.0
     with pytest.raises(ParseError, match=r"unknown key\(s\) topics in the mc_rtc mapping"):
         read_mc_rtc(log_v1, naming=HRP2, mapping={"topics": {}})
 
@@ -242,7 +245,7 @@ def test_cli_info_and_convert(log_v1: Path, tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "impactlog"]
     info = subprocess.run([*cmd, "info", str(log_v1)], capture_output=True, text=True, check=False)
     assert info.returncode == 0, info.stderr
-    assert "wrench/RightFootForceSensor" in info.stdout
+    assert "wrench/rfsensor" in info.stdout
     out = tmp_path / "mc.trial"
     conv = subprocess.run([*cmd, "convert", str(log_v1), "-o", str(out)], capture_output=True, text=True, check=False)
     assert conv.returncode == 0, conv.stderr
@@ -290,3 +293,9 @@ def test_empty_record_at_the_end(tmp_path: Path) -> None:
     with pytest.raises(ParseError, match=r"record 3 at byte \d+: not a MessagePack .*incomplete input"):
         read_mc_rtc(p, naming=HRP2)
     assert read_mc_rtc(p, naming=HRP2, lenient=True)["q"].rows == 3
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    """A .bin that does not exist: a ParseError naming it (not a traceback)."""
+    with pytest.raises(ParseError, match=r"cannot read the mc_rtc log \(No such file or directory\): .*nope.bin"):
+        parsers.read(tmp_path / "nope.bin")
