@@ -236,6 +236,9 @@ def read(
         return Trial.load(paths[0])
     if fmt.reader is None:
         raise FormatError(f"the {fmt.name} format cannot be read")
+    for p in paths:  # a file named by its extension must exist (file sets are looked up by their readers)
+        if Path(p).suffix.lstrip(".").lower() in fmt.extensions and not Path(p).exists():
+            raise ParseError(f"no such file (to read as {fmt.name}): {p}")
     fn = fmt.load(fmt.reader)
     naming: JointNaming = resolve_robot(robot)
     target: Any = paths[0] if len(paths) == 1 else paths

@@ -111,6 +111,15 @@ def test_cli_convert_missing_input(tmp_path: Path, capsys: pytest.CaptureFixture
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("name", ["gone.csv", "gone.tsv", "gone.mcap", "gone.seq", "gone.bin"])
+def test_cli_info_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str) -> None:
+    """A file named by its extension that does not exist: one error line naming it, no traceback."""
+    assert main(["info", str(tmp_path / name)]) == 1
+    err = capsys.readouterr().err
+    assert "no such file (to read as " in err and err.rstrip().endswith(str(tmp_path / name))
+    assert "Traceback" not in err
+
+
 @pytest.mark.skipif(not (DATA / "samplerobot-gopos000.pos").exists(), reason="shared data absent")
 def test_cli_info_real_pattern(capsys: pytest.CaptureFixture[str]) -> None:
     """impactlog info on the real samplerobot pattern prints its signals and the joint-count note."""
