@@ -128,10 +128,11 @@ def read_datalogger(
         lenient: skip and count damaged lines instead of failing.
 
     Returns:
-        A measured Trial: canonical signals (``q dq tau q_ref wrench/<s> imu/<s>/acc imu/<s>/gyro base
-        zmp_ref zmp``) and every other port under its own name. ``start_ns`` is the first sample's epoch
-        time when the log's clock is the Unix epoch; otherwise (simulation time) ``meta["time_origin_ns"]``
-        holds the log-clock time of t = 0.
+        A Trial (role "simulated" when the ports are a simulator's, ``<ROBOT>(Robot)0_*`` or
+        ``RobotHardware_choreonoid0_*``; "measured" otherwise): canonical signals (``q dq tau q_ref
+        wrench/<s> imu/<s>/acc imu/<s>/gyro base zmp_ref zmp``) and every other port under its own name.
+        ``start_ns`` is the first sample's epoch time when the log's clock is the Unix epoch; otherwise
+        (simulation time) ``meta["time_origin_ns"]`` holds the log-clock time of t = 0.
     """
     if isinstance(path, str | os.PathLike):
         base, files = find_set(path)
@@ -171,8 +172,14 @@ def read_datalogger(
         raise ParseError(f"no readable DataLogger files in the set '{stem}.*': {Path(base).parent}")
     t0 = min(int(t[0]) for t, _, _ in raw.values())
     start_ns = t0 if t0 >= EPOCH_2000_NS else None
+    # a simulator's RobotHardware instance (<ROBOT>(Robot)0, RobotHardware_choreonoid0) says who logged it
+    simulated = any(_split(p)[0] not in (None, DEFAULT_PREFIX) for p in raw)
     trial = Trial(
-        role=names.ROLE_MEASURED, robot=naming.robot, sources=[str(f) for f in files], start_ns=start_ns, notes=notes
+        role=names.ROLE_SIMULATED if simulated else names.ROLE_MEASURED,
+        robot=naming.robot,
+        sources=[str(f) for f in files],
+        start_ns=start_ns,
+        notes=notes,
     )
     if start_ns is None:
         trial.meta["time_origin_ns"] = t0

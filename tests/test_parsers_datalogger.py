@@ -67,6 +67,9 @@ def test_port_generations(tmp_path: Path, prefix: str) -> None:
     assert trial["wrench/rfsensor"].values[0, 2] == 305.1
     assert trial["imu/gsensor/acc"].values[0, 2] == 9.80665
     assert trial.start_ns is None and trial.meta["time_origin_ns"] == 12 * 10**9
+    assert trial.role == (
+        "simulated" if prefix in ("SampleRobot(Robot)0_", "RobotHardware_choreonoid0_") else "measured"
+    )
 
 
 def test_trailing_spaces_nan_inf_scientific(tmp_path: Path) -> None:

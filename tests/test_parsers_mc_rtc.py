@@ -297,5 +297,5 @@ def test_empty_record_at_the_end(tmp_path: Path) -> None:
 
 def test_missing_file(tmp_path: Path) -> None:
     """A .bin that does not exist: a ParseError naming it (not a traceback)."""
-    with pytest.raises(ParseError, match=r"cannot read the mc_rtc log \(No such file or directory\): .*nope.bin"):
+    with pytest.raises(ParseError, match=r"no such file \(to read as mc-rtc\): .*nope.bin"):  # parsers.read says it
         parsers.read(tmp_path / "nope.bin")
