@@ -47,7 +47,7 @@ def blueprint(
         ),
         rrb.TimeSeriesView(axis_x=C.plot_axis(selection_s), name="tool speed [m/s]", origin=E.TOOL_SPEED),
         C.events_view(selection_s),
-        row_shares=[3, 3, 2, 2],  # the event lanes (three kinds in the samples) need about 160 px
+        row_shares=[3, 3, 2, 3],  # the event lanes: four kinds (a DataLogger sample's detected phases) need ~210 px
     )
     return rrb.Blueprint(
         rrb.Horizontal(overlay, plots, column_shares=[3, 2]),

@@ -57,7 +57,7 @@ def blueprint(
         for s in sensors
         for group, unit in (("force", "N"), ("torque", "N m"))
     ]
-    plots = rrb.Vertical(rrb.Grid(*grid, grid_columns=2), C.events_view(selection_s), row_shares=[4, 1])
+    plots = rrb.Vertical(rrb.Grid(*grid, grid_columns=2), C.events_view(selection_s), row_shares=[5, 2])
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Horizontal(force, torque), plots, column_shares=[3, 2]),
         C.time_panel(speed, selection_s),

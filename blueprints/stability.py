@@ -49,7 +49,7 @@ def blueprint(
             axis_x=C.plot_axis(selection_s), name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN
         ),
         C.events_view(selection_s),
-        row_shares=[3, 3, 2, 2],  # the event lanes (three kinds in the samples) need about 160 px
+        row_shares=[3, 3, 2, 3],  # the event lanes: four kinds (a DataLogger sample's detected phases) need ~210 px
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(floor, robot, row_shares=[3, 2]), plots, column_shares=[1, 1]),
