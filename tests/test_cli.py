@@ -152,6 +152,25 @@ def test_help_imports_no_heavy_library(command: str) -> None:
     assert help_text[0].startswith(f"usage: impactlog {command}".rstrip())
 
 
+def test_top_level_help_imports_no_numeric_library() -> None:
+    """`impactlog --help` lists the commands without importing pandas, pyarrow or numpy (Trial is lazy)."""
+    code = (
+        "import sys\n"
+        "from impactlog.cli import main\n"
+        "try:\n"
+        "    main(['--help'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(','.join(m for m in ('pandas', 'pyarrow', 'numpy') if m in sys.modules))\n"
+        "import impactlog\n"
+        "print(impactlog.Trial.__module__)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    *_, loaded, trial_module = r.stdout.splitlines()
+    assert loaded == "" and trial_module == "impactlog.store"
+
+
 def test_command_list_matches_the_modules() -> None:
     """The help lines of `impactlog --help` (cli.COMMANDS) are the ones each command module registers."""
     from impactlog.cli import COMMANDS, build_parser
