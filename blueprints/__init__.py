@@ -6,30 +6,30 @@ Each layout is one module with a ``blueprint(*, speed=..., ...)`` function; enti
     from impactlog import blueprints
     bp = blueprints.get("impact", speed=0.125)
 
-Adding a layout: (1) a module here with ``blueprint(*, speed)``; (2) an entry in ``LAYOUTS``;
+Adding a layout: (1) a module here with ``blueprint(*, speed)``; (2) its name in ``LAYOUTS``;
 (3) ``python -m impactlog.blueprints`` to regenerate the ``.rbl`` files; (4) a test in
 ``tests/test_blueprints.py`` that reads the views back.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import importlib
 from pathlib import Path
-from typing import Any
-
-import rerun.blueprint as rrb
-from impactlog.blueprints import compare, design, impact, stability
-from impactlog.blueprints._common import APPLICATION_ID, DEFAULT_SPEED
+from typing import TYPE_CHECKING, Any
 
 from impactlog.errors import ViewerError
 
-LAYOUTS: dict[str, Callable[..., rrb.Blueprint]] = {
-    "impact": impact.blueprint,
-    "stability": stability.blueprint,
-    "compare": compare.blueprint,
-    "design": design.blueprint,
-}
-"""Layout name -> factory. ``impact`` is the default of ``impactlog view`` and ``impactlog demo``."""
+if TYPE_CHECKING:
+    import rerun.blueprint as rrb
+
+APPLICATION_ID = "impactlog"
+"""Application id of every recording the streamer writes; a ``.rbl`` applies to recordings with this id."""
+DEFAULT_SPEED = 1.0
+"""Default playback speed of a layout (× real time)."""
+LAYOUTS: tuple[str, ...] = ("impact", "stability", "compare", "design")
+"""The layouts, each the module of that name here. ``impact`` is the default of ``impactlog view`` and
+``impactlog demo``. The modules (and Rerun) load when a layout is built, so that the commands' help,
+which lists these names, does not load Rerun."""
 
 DEFAULT = "impact"
 RBL_DIR = Path(__file__).parent
@@ -39,7 +39,7 @@ __all__ = ["APPLICATION_ID", "DEFAULT", "DEFAULT_SPEED", "LAYOUTS", "get", "name
 
 def names() -> tuple[str, ...]:
     """Names of the available layouts."""
-    return tuple(LAYOUTS)
+    return LAYOUTS
 
 
 def get(name: str = DEFAULT, **opts: Any) -> rrb.Blueprint:
@@ -48,10 +48,9 @@ def get(name: str = DEFAULT, **opts: Any) -> rrb.Blueprint:
     Raises:
         ViewerError: unknown layout name (the message lists the valid ones) or bad option.
     """
-    try:
-        factory = LAYOUTS[name]
-    except KeyError:
-        raise ViewerError(f"unknown blueprint '{name}'; available: {', '.join(LAYOUTS)}") from None
+    if name not in LAYOUTS:
+        raise ViewerError(f"unknown blueprint '{name}'; available: {', '.join(LAYOUTS)}")
+    factory = importlib.import_module(f"impactlog.blueprints.{name}").blueprint
     try:
         return factory(**opts)
     except TypeError as exc:

@@ -6,15 +6,11 @@ from collections.abc import Sequence
 
 import rerun as rr
 import rerun.blueprint as rrb
+from impactlog.blueprints import DEFAULT_SPEED
 
 from impactlog import entities as E
 from impactlog.errors import ViewerError
 from impactlog.names import FORCE_SENSORS, NS_PER_S
-
-APPLICATION_ID = "impactlog"
-"""Application id of every recording the streamer writes; a ``.rbl`` applies to recordings with this id."""
-
-DEFAULT_SPEED = 1.0
 
 
 def time_panel(speed: float = DEFAULT_SPEED, selection_s: tuple[float, float] | None = None) -> rrb.TimePanel:

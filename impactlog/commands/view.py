@@ -20,17 +20,19 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import rerun as rr
 
 from impactlog import blueprints, names
 from impactlog import entities as E
-from impactlog.commands.common import add_input_options, open_input
+from impactlog.commands.common import add_input_options, add_rerun_args, open_input
 from impactlog.errors import ImpactlogError, ViewerError
 from impactlog.names import ROLE_DESIGNED
 from impactlog.store import Trial
+
+if TYPE_CHECKING:
+    import rerun as rr
 
 AT_BEFORE_S = 0.25
 """``--at``: the time selection starts this long before the event [s]."""
@@ -246,6 +248,8 @@ def open_sink(
     Returns:
         The recording and a one-line description of where it goes.
     """
+    import rerun as rr  # here, not at the top: `impactlog view --help` need not load Rerun
+
     rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=recording_id)
     if args.stdout:
         rec.stdout(default_blueprint=blueprint)
@@ -464,7 +468,7 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
         default=None,
         help="also write the layout as a .rbl file (rerun run.rrd FILE.rbl applies it)",
     )
-    rr.script_add_args(p)
+    add_rerun_args(p)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
