@@ -103,11 +103,15 @@ def write_rows(f: BinaryIO, t: np.ndarray, v: np.ndarray, *, fmt: str = "%.6f ",
     blocks = [(lo, min(lo + BLOCK_ROWS, n)) for lo in range(0, n, BLOCK_ROWS)]
     if compiled is None:
         compiled = n * (m + 1) >= COMPILED_MIN_VALUES
+    if fmt == "%.6f " and compiled:
+        try:
+            from impactlog.parsers._printf_kernel import MAX_FIELD
+        except (ImportError, RuntimeError):  # numba missing, or unable to compile or cache here
+            compiled = False
     if fmt != "%.6f " or not compiled:
         for lo, hi in blocks:
             f.write(percent_lines(t[lo:hi], v[lo:hi], fmt))
         return
-    from impactlog.parsers._printf_kernel import MAX_FIELD
 
     workers = max(1, min(4, os.cpu_count() or 1))
     cap = BLOCK_ROWS * ((m + 1) * MAX_FIELD + 1)

@@ -121,7 +121,10 @@ def read_numeric_text(
 
 def _compiled(path: Path, ncols: int, complete: bool, size: int) -> NumericText | None:
     """The compiled scanner (``_scan``) on every complete line; None when it does not take the file."""
-    from impactlog.parsers._scan import scan  # numba loads only for files big enough to repay it
+    try:  # numba loads only for files big enough to repay it
+        from impactlog.parsers._scan import scan
+    except (ImportError, RuntimeError):  # numba missing, or unable to compile or cache here: pyarrow reads
+        return None
 
     stop = size if complete else _rfind_newline(path) + 1
     got = scan(path, ncols, stop)

@@ -112,6 +112,32 @@ def test_pieces_and_threads_change_nothing(tmp_path: Path) -> None:
     assert whole[0][-1] == 10_499_000_000 and np.array_equal(whole[1], v)
 
 
+def test_without_numba_the_same_trial(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """If numba cannot load (not installed, no writable cache), reading and writing fall back: same bytes."""
+    import sys
+
+    from impactlog.parsers.datalogger import write_datalogger
+
+    body = "".join(f"{10 + i / 200:.6f} {i * 0.25:.6f} {-i:.6f} {i % 7:.6f} \n" for i in range(40))
+    base = _write_set(tmp_path, body)
+    monkeypatch.setattr(_text, "SCAN_MIN_BYTES", 0)
+    with_scanner = read_datalogger(base, naming=NAMING)
+    monkeypatch.setitem(sys.modules, "impactlog.parsers._scan", None)  # import now raises ImportError
+    monkeypatch.setitem(sys.modules, "impactlog.parsers._printf_kernel", None)
+    without = read_datalogger(base, naming=NAMING)
+    assert without.identical(with_scanner)
+    monkeypatch.setattr("impactlog.parsers.datalogger.COMPILED_MIN_VALUES", 0)  # would take the compiled printer
+    from impactlog.parsers import _printf
+
+    printed: list[int] = []
+    python_percent = _printf.percent_lines
+    monkeypatch.setattr(_printf, "percent_lines", lambda t, *a: printed.append(len(t)) or python_percent(t, *a))
+    (tmp_path / "again").mkdir()
+    (out,) = write_datalogger(without, tmp_path / "again" / "run")
+    assert out.read_text() == body
+    assert sum(printed) == 40  # every row printed by Python's %
+
+
 def test_stop_must_be_a_line_end(tmp_path: Path) -> None:
     """The caller passes complete lines only; anything else is a programming error, said at once."""
     f = tmp_path / "x.txt"
