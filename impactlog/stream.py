@@ -64,7 +64,12 @@ SCENE_RATE_HZ = 200.0
 PROGRESS_ROWS = 100_000
 """Trials longer than this many samples show a progress bar while streaming."""
 CHUNK_ROWS = 10_000
-"""Rows per ``send_columns`` block: the viewer loads chunks on demand, so moderate chunks open fast."""
+"""Rows per ``send_columns`` block at least: the viewer loads chunks on demand, so moderate chunks open fast."""
+CHUNK_BYTES = 2 << 20
+"""Narrow series go in blocks of up to this many bytes (up to ``MAX_CHUNK_ROWS`` rows): Rerun's
+``send_columns`` costs ~0.06 ms a call besides ~20 ns a row, while blocks of many MB make its writer
+fault in fresh buffers (a 144 MB block: 7x slower than 5 MB ones)."""
+MAX_CHUNK_ROWS = 200_000
 EVENT_MARKER_S = 0.15
 """How long an event marker stays visible after an instantaneous event [s]."""
 EVENT_MARKER_MAX_S = 0.25
@@ -208,8 +213,10 @@ class _Ctx:
             while len(self._times) >= 4:  # consecutive sends share clocks; keep the memory bounded
                 del self._times[next(iter(self._times))]
             self._times[id(t_ns)] = cached
-        for a in range(0, n, self.chunk_rows):
-            b = min(n, a + self.chunk_rows)
+        row_bytes = sum(v.nbytes // max(1, v.shape[0]) for v in arrays.values() if isinstance(v, np.ndarray))
+        step = max(self.chunk_rows, min(MAX_CHUNK_ROWS, CHUNK_BYTES // max(1, row_bytes)))
+        for a in range(0, n, step):
+            b = min(n, a + step)
             block = {k: (v[a:b] if isinstance(v, np.ndarray | list) else v) for k, v in arrays.items()}
             index = [_TimeSlice(nm, col.slice(a, b - a)) for nm, col in cached[1]]
             self.rec.send_columns(path, indexes=index, columns=build(**block))
