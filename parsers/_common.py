@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import os
 import re
+import tomllib
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -362,6 +363,42 @@ class AtomicOutput:
 def safe_suffix(name: str) -> str:
     """A signal name usable as a file-name part (``/`` and other separators become ``_``)."""
     return re.sub(r"[^\w().+-]", "_", name)
+
+
+def read_mapping(
+    mapping: str | os.PathLike[str] | Mapping[str, Any] | None, valid: Iterable[str], what: str, example: str = ""
+) -> tuple[dict[str, Any], str]:
+    """A reader's mapping (a TOML file, or a dict already parsed) with its keys checked.
+
+    Args:
+        mapping: the TOML path, a dict, or None (no mapping: ``{}``).
+        valid: the keys the reader knows.
+        what: how messages name it ("topic mapping", "mc_rtc mapping"...).
+        example: shown after the valid keys in the unknown-key message (`` (signals = {...})``).
+
+    Returns:
+        The mapping as a dict, and what messages should name as its source (the path, or "mapping").
+
+    Raises:
+        ParseError: the file cannot be read or parsed, or a key is unknown (valid ones listed).
+    """
+    if mapping is None:
+        return {}, "mapping"
+    src = "mapping"
+    if isinstance(mapping, str | os.PathLike):
+        try:
+            cfg = tomllib.loads(Path(mapping).read_text())
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ParseError(f"cannot read the {what} ({exc}): {mapping}") from exc
+        src = str(mapping)
+    else:
+        cfg = dict(mapping)
+    unknown = sorted(set(cfg) - set(valid))
+    if unknown:
+        raise ParseError(
+            f"unknown key(s) {', '.join(unknown)} in the {what}; valid keys: {', '.join(valid)}{example}: {src}"
+        )
+    return cfg, src
 
 
 def parse_error(path: str | os.PathLike[str], line: int | None, what: str) -> ParseError:

@@ -15,14 +15,13 @@ than a Python loop over its values. A frame of another layout gets its own templ
 from __future__ import annotations
 
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from impactlog.parsers._common import NS_PER_S, JointNaming, warn
+from impactlog.parsers._common import NS_PER_S, JointNaming, read_mapping, warn
 
 from impactlog import names
 from impactlog.errors import ParseError
@@ -201,23 +200,8 @@ def _matching(a: np.ndarray, starts: np.ndarray, fixed: np.ndarray, ref: np.ndar
 
 
 def _load_devices(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> dict[str, list[str]]:
-    if mapping is None:
-        return {}
-    src = "mapping"
-    if isinstance(mapping, str | os.PathLike):
-        try:
-            cfg = tomllib.loads(Path(mapping).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ParseError(f"cannot read the mapping ({exc}): {mapping}") from exc
-        src = str(mapping)
-    else:
-        cfg = dict(mapping)
-    unknown = sorted(set(cfg) - _MAP_KEYS)
-    if unknown:
-        raise ParseError(
-            f"unknown key(s) {', '.join(unknown)} in the world-log mapping; valid keys: devices "
-            f'([devices] HRP2 = ["gsensor", "gyrometer", "rfsensor", ...], in the body file\'s device order): {src}'
-        )
+    example = ' ([devices] HRP2 = ["gsensor", "gyrometer", "rfsensor", ...], in the body file\'s device order)'
+    cfg, _ = read_mapping(mapping, sorted(_MAP_KEYS), "world-log mapping", example)
     return {str(b): [str(d) for d in v] for b, v in dict(cfg.get("devices", {})).items()}
 
 

@@ -24,7 +24,6 @@ import io
 import math
 import os
 import re
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +43,7 @@ from impactlog.parsers._common import (
     parse_time_ns,
     point_to_world,
     quat_from_matrix,
+    read_mapping,
     warn,
 )
 
@@ -426,22 +426,7 @@ def _options(
     force_sensors: Sequence[str] | None,
     zmp_frame: str | None,
 ) -> _Options:
-    cfg: dict[str, Any] = {}
-    src = "mapping"
-    if isinstance(mapping, str | os.PathLike):
-        try:
-            cfg = tomllib.loads(Path(mapping).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ParseError(f"cannot read the mapping ({exc}): {mapping}") from exc
-        src = str(mapping)
-    elif mapping is not None:
-        cfg = dict(mapping)
-    unknown = sorted(set(cfg) - _MAP_KEYS)
-    if unknown:
-        raise ParseError(
-            f"unknown key(s) {', '.join(unknown)} in the legacy HRP-2 log mapping; valid keys: "
-            f"{', '.join(sorted(_MAP_KEYS))}: {src}"
-        )
+    cfg, src = read_mapping(mapping, sorted(_MAP_KEYS), "legacy HRP-2 log mapping")
     fs = tuple(force_sensors if force_sensors is not None else cfg.get("force_sensors", DEFAULT_FORCE_SENSORS))
     if len(fs) != 4 or len(set(fs)) != 4 or not all(isinstance(s, str) and s for s in fs):
         raise ParseError(f"force_sensors must be 4 distinct sensor names (slots 0..3), found {list(fs)}: {src}")

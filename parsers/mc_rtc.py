@@ -17,7 +17,6 @@ Python work beyond MessagePack's own decoding.
 from __future__ import annotations
 
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +24,7 @@ from typing import Any
 
 import msgpack
 import numpy as np
-from impactlog.parsers._common import NS_PER_S, JointNaming, quat_from_matrix, warn
+from impactlog.parsers._common import NS_PER_S, JointNaming, quat_from_matrix, read_mapping, warn
 
 from impactlog import names
 from impactlog.errors import ParseError
@@ -92,23 +91,8 @@ class _Epoch:
 
 
 def _load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> dict[str, str]:
-    if mapping is None:
-        return {}
-    src = "mapping"
-    if isinstance(mapping, str | os.PathLike):
-        try:
-            cfg = tomllib.loads(Path(mapping).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ParseError(f"cannot read the mapping ({exc}): {mapping}") from exc
-        src = str(mapping)
-    else:
-        cfg = dict(mapping)
-    unknown = sorted(set(cfg) - _MAP_KEYS)
-    if unknown:
-        raise ParseError(
-            f"unknown key(s) {', '.join(unknown)} in the mc_rtc mapping; valid keys: {', '.join(sorted(_MAP_KEYS))} "
-            f'(signals = {{ RightFootForceSensor = "wrench/rfsensor" }}): {src}'
-        )
+    example = ' (signals = { RightFootForceSensor = "wrench/rfsensor" })'
+    cfg, _ = read_mapping(mapping, sorted(_MAP_KEYS), "mc_rtc mapping", example)
     return {str(k): str(v) for k, v in dict(cfg.get("signals", {})).items()}
 
 

@@ -26,7 +26,6 @@ import io
 import json
 import os
 import struct
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +33,7 @@ from typing import Any
 
 import numpy as np
 from impactlog.parsers._cdr import CdrError, FieldDef, Layout, encode, layout, parse_schema
-from impactlog.parsers._common import NS_PER_S, AtomicOutput, JointNaming, warn
+from impactlog.parsers._common import NS_PER_S, AtomicOutput, JointNaming, read_mapping, warn
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
@@ -157,20 +156,7 @@ def load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> 
         return TopicMapping()
     if isinstance(mapping, TopicMapping):
         return mapping
-    src = "mapping"
-    if isinstance(mapping, str | os.PathLike):
-        src = str(mapping)
-        try:
-            data: Mapping[str, Any] = tomllib.loads(Path(mapping).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ParseError(f"cannot read the topic mapping ({exc}): {mapping}") from exc
-    else:
-        data = mapping
-    unknown = sorted(set(data) - {"topics", "base_frame", "base_frames"})
-    if unknown:
-        raise ParseError(
-            f"unknown key(s) {', '.join(unknown)} in the topic mapping; valid keys: topics, base_frame: {src}"
-        )
+    data, src = read_mapping(mapping, ("topics", "base_frame", "base_frames"), "topic mapping")
     topics = data.get("topics", {})
     if not isinstance(topics, Mapping) or not all(isinstance(v, str) for v in topics.values()):
         raise ParseError(f"'topics' must map topic names to strings: {src}")

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import csv
 import os
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pcsv
-from impactlog.parsers._common import NS_PER_S, AtomicOutput, JointNaming, parse_time_ns, warn
+from impactlog.parsers._common import NS_PER_S, AtomicOutput, JointNaming, parse_time_ns, read_mapping, warn
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
@@ -52,23 +51,7 @@ _MAP_KEYS = {"time", "time_unit", "delimiter", "signals"}
 
 
 def _load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> tuple[dict[str, Any], str]:
-    if mapping is None:
-        return {}, "mapping"
-    if isinstance(mapping, str | os.PathLike):
-        try:
-            data = tomllib.loads(Path(mapping).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ParseError(f"cannot read the column mapping ({exc}): {mapping}") from exc
-        src = str(mapping)
-    else:
-        data, src = dict(mapping), "mapping"
-    unknown = sorted(set(data) - _MAP_KEYS)
-    if unknown:
-        raise ParseError(
-            f"unknown key(s) {', '.join(unknown)} in the column mapping; valid keys: "
-            f"{', '.join(sorted(_MAP_KEYS))}: {src}"
-        )
-    return data, src
+    return read_mapping(mapping, sorted(_MAP_KEYS), "column mapping")
 
 
 def read_table(

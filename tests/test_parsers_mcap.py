@@ -157,7 +157,10 @@ def test_mapping_toml(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text('[topic]\n"/imu" = "x"\n')
     with pytest.raises(
-        ParseError, match=re.escape(f"unknown key(s) topic in the topic mapping; valid keys: topics, base_frame: {bad}")
+        ParseError,
+        match=re.escape(
+            f"unknown key(s) topic in the topic mapping; valid keys: topics, base_frame, base_frames: {bad}"
+        ),
     ):
         parsers.read(tmp_path / "b.mcap", mapping=bad)
 
