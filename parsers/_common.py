@@ -401,6 +401,15 @@ def read_mapping(
     return cfg, src
 
 
+def is_float(tok: bytes | str) -> bool:
+    """Whether ``float()`` reads the token (the line-by-line passes name the first one it does not)."""
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
 def parse_error(path: str | os.PathLike[str], line: int | None, what: str) -> ParseError:
     """A ParseError whose message ends with ``file:line`` (or the file alone)."""
     where = f"{path}:{line}" if line is not None else f"{path}"

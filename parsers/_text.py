@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pcsv
-from impactlog.parsers._common import parse_error, parse_time_ns
+from impactlog.parsers._common import is_float, parse_error, parse_time_ns
 
 from impactlog.errors import ParseError
 
@@ -239,11 +239,11 @@ def _careful(path: Path, ncols: int, lenient: bool, scale: int, what: str, origi
             try:
                 row = [float(x) for x in toks[1:]]
             except ValueError:
-                bad = next(i for i, x in enumerate(toks[1:]) if not _is_float(x))
+                bad = next(i for i, x in enumerate(toks[1:]) if not is_float(x))
                 reason = f"column {bad + 2}: '{toks[bad + 1].decode(errors='replace')}' is not a number"
             else:
                 tt = toks[0].decode(errors="replace")
-                if not _is_float(toks[0]):
+                if not is_float(toks[0]):
                     reason = f"column 1: time '{tt}' is not a number"
                 elif not math.isfinite(float(toks[0])):
                     reason = f"column 1: time '{tt}' is not a finite number"
@@ -264,14 +264,6 @@ def _careful(path: Path, ncols: int, lenient: bool, scale: int, what: str, origi
 @dataclass(frozen=True)
 class _WithLines(NumericText):
     lines: np.ndarray | None = None
-
-
-def _is_float(tok: bytes) -> bool:
-    try:
-        float(tok)
-    except ValueError:
-        return False
-    return True
 
 
 def _check_time(path: Path, r: NumericText, lenient: bool) -> NumericText:

@@ -37,6 +37,7 @@ from impactlog.parsers._common import (
     AtomicOutput,
     JointNaming,
     format_time_s,
+    is_float,
     matrix_from_quat,
     matrix_from_rpy,
     parse_error,
@@ -317,7 +318,7 @@ def _careful(
             try:
                 row = [float(x) for x in toks]
             except ValueError:
-                j = next(j for j, x in enumerate(toks) if not _is_float(x))
+                j = next(j for j, x in enumerate(toks) if not is_float(x))
                 reason = f"column {j + 1}: '{toks[j].decode(errors='replace')}' is not a number"
             else:
                 if tcol is not None and not math.isfinite(row[tcol]):
@@ -334,14 +335,6 @@ def _careful(
     values = np.asarray(rows, dtype=np.float64).reshape(len(rows), width)
     t = parse_time_ns(times) if tcol is not None and times else (np.zeros(0, np.int64) if tcol is not None else None)
     return _Rows(values, t, np.asarray(kept, dtype=np.int64), skipped)
-
-
-def _is_float(tok: bytes) -> bool:
-    try:
-        float(tok)
-    except ValueError:
-        return False
-    return True
 
 
 def _check_clock(path: Path, r: _Rows, lenient: bool) -> _Rows:
