@@ -147,7 +147,6 @@ def read_mc_rtc(
     meta: dict[str, Any] = {"version": version}
     gui_events = 0
     starts, sizes, skipped = _framing(buf, path, lenient, notes)
-    unpackb = msgpack.unpackb
     current: _Epoch | None = None
     key_names: list[str] | None = None  # version 0: the last key list sent
     a = np.frombuffer(buf, dtype=np.uint8)
@@ -166,20 +165,12 @@ def read_mc_rtc(
             rec = stop
             continue
         where = f"record {rec} at byte {int(starts[rec]) - 8}"
-        body = buf[int(starts[rec]) : int(starts[rec]) + int(sizes[rec])]
-        try:
-            first, data = unpackb(body, raw=False, strict_map_key=False, use_list=True)
-            if not isinstance(data, list):
-                raise ValueError(f"values are a {type(data).__name__}, not an array")
-        except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError, msgpack.StackError) as exc:
-            if not lenient:
-                raise ParseError(
-                    f"{where}: not a MessagePack [keys/events, values] pair ({exc}) (use --lenient to skip it): {path}"
-                ) from None
-            notes.append(f"skipped {path.name} {where}: {exc}")
+        pair = _unpack_record(buf, int(starts[rec]), int(sizes[rec]), where, path, lenient, notes)
+        if pair is None:
             skipped += 1
             rec += 1
             continue
+        first, data = pair
         if version == 0:
             if first is not None:
                 key_names = [str(k) for k in first]
@@ -246,6 +237,28 @@ def _framing(buf: bytes, path: Path, lenient: bool, notes: list[str]) -> tuple[n
     return np.asarray(starts, dtype=np.int64), np.asarray(sizes, dtype=np.int64), 0
 
 
+def _unpack_record(
+    buf: bytes, start: int, size: int, where: str, path: Path, lenient: bool, notes: list[str]
+) -> tuple[Any, list] | None:
+    """One record's ``[keys/events, values]`` pair by msgpack; None (noted) when lenient skips it.
+
+    Raises:
+        ParseError: the record is not such a pair (not lenient).
+    """
+    try:
+        first, data = msgpack.unpackb(buf[start : start + size], raw=False, strict_map_key=False, use_list=True)
+        if not isinstance(data, list):
+            raise ValueError(f"values are a {type(data).__name__}, not an array")
+    except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError, msgpack.StackError) as exc:
+        if not lenient:
+            raise ParseError(
+                f"{where}: not a MessagePack [keys/events, values] pair ({exc}) (use --lenient to skip it): {path}"
+            ) from None
+        notes.append(f"skipped {path.name} {where}: {exc}")
+        return None
+    return first, data
+
+
 def _append(
     buf: bytes,
     starts: np.ndarray,
@@ -259,19 +272,10 @@ def _append(
 ) -> int:
     """Decode one ``[nil, values]`` record with msgpack into ``epoch``; 1 if it was skipped (lenient)."""
     where = f"record {rec} at byte {int(starts[rec]) - 8}"
-    try:
-        _, data = msgpack.unpackb(
-            buf[int(starts[rec]) : int(starts[rec]) + int(sizes[rec])], raw=False, strict_map_key=False
-        )
-        if not isinstance(data, list):
-            raise ValueError(f"values are a {type(data).__name__}, not an array")
-    except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError, msgpack.StackError) as exc:
-        if not lenient:
-            raise ParseError(
-                f"{where}: not a MessagePack [keys/events, values] pair ({exc}) (use --lenient to skip it): {path}"
-            ) from None
-        notes.append(f"skipped {path.name} {where}: {exc}")
+    pair = _unpack_record(buf, int(starts[rec]), int(sizes[rec]), where, path, lenient, notes)
+    if pair is None:
         return 1
+    data = pair[1]
     values = data[1::2] if version == 0 else data
     if version == 0 and len(data) != 2 * len(epoch.keys):
         raise ParseError(f"{where}: {len(data) // 2} typed values for {len(epoch.keys)} keys: {path}")
