@@ -382,22 +382,11 @@ def _transform_node(node: Node) -> np.ndarray:
 
 def _pose_matrices(pose: np.ndarray) -> np.ndarray:
     """(n, 7) x y z qx qy qz qw -> (n, 4, 4)."""
-    p = pose[:, :3]
-    qv = pose[:, 3:7] / np.linalg.norm(pose[:, 3:7], axis=1, keepdims=True)
-    x, y, z, w = qv.T
-    r = np.empty((len(pose), 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - z * w)
-    r[:, 0, 2] = 2 * (x * z + y * w)
-    r[:, 1, 0] = 2 * (x * y + z * w)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - x * w)
-    r[:, 2, 0] = 2 * (x * z - y * w)
-    r[:, 2, 1] = 2 * (y * z + x * w)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    from impactlog.kinematics import quat_to_rot  # here: kinematics imports the robot package
+
     t = np.zeros((len(pose), 4, 4))
-    t[:, :3, :3] = r
-    t[:, :3, 3] = p
+    t[:, :3, :3] = quat_to_rot(pose[:, 3:7])
+    t[:, :3, 3] = pose[:, :3]
     t[:, 3, 3] = 1.0
     return t
 
