@@ -315,17 +315,9 @@ class RobotModel:
         ``base`` None: the right sole flat at its half-sitting place (:func:`kinematics.base_from_feet`).
         A 1-D ``q`` gives a 1-D result.
         """
-        q2, single = _as2d(q, self.nj, "q")
-        if base is None:
-            from impactlog.kinematics import base_from_feet
+        from impactlog.kinematics import _inputs  # here: kinematics imports this module
 
-            b2 = base_from_feet(self, q2)
-        else:
-            b2, _ = _as2d(base, 7, "base")
-            if len(b2) == 1 and len(q2) > 1:
-                b2 = np.broadcast_to(b2, (len(q2), 7))
-            if len(b2) != len(q2):
-                raise ModelError(f"base has {len(b2)} samples but q has {len(q2)}")
+        q2, b2, single = _inputs(self, q, base, "rsole")
         out = np.zeros((len(q2), self.nq))
         out[:, :7] = b2
         norm = np.linalg.norm(b2[:, 3:7], axis=1)
