@@ -29,8 +29,9 @@ from __future__ import annotations
 
 import colorsys
 import os
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -456,10 +457,7 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
         from impactlog.commands.view import load_design
 
         trials.append(load_design(args.design, getattr(args, "robot", None)))
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
-    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=out.stem)
-    try:
-        rec.save(str(tmp), default_blueprint=bp)
+    with rrd_file(out, out.stem, bp) as rec:
         stream_trials(
             trials,
             recording=rec,
@@ -469,6 +467,24 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
             torque_scale=float(getattr(args, "torque_scale", None) or DEFAULT_TORQUE_SCALE),
             scene_rate_hz=scene_rate(getattr(args, "scene_rate", None)),
         )
+    return out
+
+
+@contextmanager
+def rrd_file(out: str | Path, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:
+    """A recording written to the ``.rrd`` file ``out`` with ``blueprint`` as its default layout.
+
+    The file is written under a temporary name and renamed when the block ends without error, so a
+    failure leaves nothing behind (and an older file of that name untouched).
+    """
+    from impactlog import blueprints
+
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
+    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=recording_id)
+    try:
+        rec.save(str(tmp), default_blueprint=blueprint)
+        yield rec
         rec.flush()
         rec.disconnect()
         os.replace(tmp, out)
@@ -476,7 +492,6 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, args: Any = None) -
         rec.disconnect()
         tmp.unlink(missing_ok=True)
         raise
-    return out
 
 
 def _convert_one(path: str, out: str, args: Any) -> str:

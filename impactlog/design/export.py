@@ -148,10 +148,8 @@ def preview(d: Design, path: str | os.PathLike[str] | None = None, *, recording:
     Returns:
         ``[path]`` when a file was written, else ``[]``.
     """
-    import rerun as rr
-
     from impactlog import blueprints
-    from impactlog.stream import stream_trials
+    from impactlog.stream import rrd_file, stream_trials
 
     bp = blueprints.get("design")
     if recording is not None:
@@ -160,16 +158,6 @@ def preview(d: Design, path: str | os.PathLike[str] | None = None, *, recording:
     if path is None:
         raise DesignError("preview: give a .rrd path or a recording")
     p = Path(path)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.part")
-    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=f"design-{d.task.name}")
-    try:
-        rec.save(str(tmp), default_blueprint=bp)
+    with rrd_file(p, f"design-{d.task.name}", bp) as rec:
         stream_trials([d.trial], recording=rec)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, p)
-    except BaseException:
-        rec.disconnect()
-        tmp.unlink(missing_ok=True)
-        raise
     return [p]
