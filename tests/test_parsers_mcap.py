@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from impactlog.parsers import ros2_mcap
+from impactlog.parsers import _mcap_messages, ros2_mcap
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.ros2_mcap import SCHEMAS, read_mcap, write_mcap
 from mcap.reader import make_reader
@@ -267,7 +267,7 @@ def test_mcap_ros2_fallback_matches_column_path(tmp_path: Path, monkeypatch: pyt
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fast = read_mcap(tmp_path / "b.mcap", naming=NAMING)
-        monkeypatch.setattr(ros2_mcap, "_MAX_LAYOUTS", 0)
+        monkeypatch.setattr(_mcap_messages, "_MAX_LAYOUTS", 0)
         slow = read_mcap(tmp_path / "b.mcap", naming=NAMING)
     assert any("decoded one by one with mcap_ros2" in n for n in slow.notes)
     assert set(fast.signals) == set(slow.signals)
