@@ -167,9 +167,25 @@ def _signal_problems(made: Any, committed: Any, where: str) -> list[str]:
     return out
 
 
+# A file's size in a README's file table: within 5 % of the committed one. Sizes and hashes are not what the
+# physics or the format fix: a compressed file (MCAP zstd/lz4 chunks, Parquet pages) moves by bytes with the
+# float noise TOLERANCE admits (MuJoCo 4.0.1 -> 4.2.0: the 1.8 MB MCAP by 203 bytes, 0.01 %) and by more with
+# another compressor or pyarrow version; a DataLogger line moves by a byte where a value within tolerance
+# flips its sign at 0. What the files hold is compared by reading them (_signal_problems), which a size
+# cannot replace; the 5 % only catches a file that became another kind of file (uncompressed, a column lost).
+SIZE_REL = 0.05
+_FILE_ROW = re.compile(r"^(\| `[^`]+` \| )(\d+)( \| `)[0-9a-f]{64}(` \|)$", re.M)
+
+
+def _sizes(text: str) -> dict[str, int]:
+    """The sizes in a README's file table by file name."""
+    return {m[1].split("`")[1]: int(m[2]) for m in _FILE_ROW.finditer(text)}
+
+
 def _numbers_masked(text: str) -> tuple[str, list[str]]:
-    """Text with every number replaced by '#', and the numbers (simulated figures are compared apart)."""
-    text = re.sub(r"`[0-9a-f]{64}`", "`sha256`", text)
+    """Text with every number replaced by '#', and the numbers (simulated figures are compared apart). The
+    file table's sizes and hashes are masked apart (see SIZE_REL) and are not among the numbers."""
+    text = _FILE_ROW.sub(r"\1bytes\3sha256\4", text)
     text = re.sub(r"MuJoCo [\d.]+|mujoco [\d.]+", "MuJoCo x", text)  # the version is recorded, not compared
     nums = re.findall(r"[-+]?\d+(?:\.\d+)?", text)
     return re.sub(r"[-+]?\d+(?:\.\d+)?", "#", text), nums
@@ -231,6 +247,10 @@ def compare_samples(made_dir: Path, committed_dir: Path, *, data_only: bool = Fa
                 elif not all(_close(x, y) for x, y in zip(na, nb, strict=True)):
                     bad = next((x, y) for x, y in zip(na, nb, strict=True) if not _close(x, y))
                     out.append(f"{name}/README.md: figure {bad[0]} != {bad[1]}")
+                sa, sb = _sizes(a.read_text()), _sizes(b.read_text())
+                for file, size in sb.items():  # the same names (the masked texts are equal)
+                    if abs(sa[file] - size) > SIZE_REL * size:
+                        out.append(f"{name}/README.md: {file} is {sa[file]} bytes, committed {size} (> {SIZE_REL:.0%})")
             elif fname == "trial.json":
                 if not data_only:
                     ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
@@ -298,3 +318,20 @@ def test_pattern_matches_a_fresh_design(tmp_path: Path) -> None:
         assert made.shape == committed.shape, f"nailing.{ext}"
         assert np.array_equal(made[:, 0], committed[:, 0]), f"nailing.{ext} times"
         assert np.abs(made[:, 1:] - committed[:, 1:]).max() < 1e-6, f"nailing.{ext}"
+
+
+def test_a_file_size_is_compared_within_its_tolerance(tmp_path: Path) -> None:
+    """A README's file size may move within SIZE_REL (a compressor's version, float noise) but not beyond;
+    its hash is not compared (the files' contents are, by reading them)."""
+    import shutil
+
+    shutil.copytree(SAMPLES, tmp_path / "s")
+    readme = tmp_path / "s" / "nailing_mcap" / "README.md"
+    size = _sizes(readme.read_text())["nailing.mcap"]
+    text = readme.read_text()
+    readme.write_text(_FILE_ROW.sub(lambda m: f"{m[1]}{round(size * 1.04)}{m[3]}{'0' * 64}{m[4]}", text))
+    assert compare_samples(tmp_path / "s", SAMPLES) == []
+    readme.write_text(_FILE_ROW.sub(lambda m: f"{m[1]}{round(size * 1.06)}{m[3]}{'0' * 64}{m[4]}", text))
+    assert compare_samples(tmp_path / "s", SAMPLES) == [
+        f"nailing_mcap/README.md: nailing.mcap is {round(size * 1.06)} bytes, committed {size} (> 5%)"
+    ]
