@@ -6,6 +6,7 @@
 - ``events``: impacts and phases as the store's ``events`` signal.
 - ``report``: the frozen ``Impact`` / ``ImpactReport`` values and their JSON, table and Markdown forms.
 - ``trial``: ``analyze_trial`` (a Trial and a robot model) and ``analyze_arrays`` (no robot).
+- ``source``: ``analyze_source`` (one input path -> its report: what ``impactlog analyze`` runs).
 - ``plots``: matplotlib PNGs (Agg) for the Markdown report.
 """
 
@@ -31,6 +32,7 @@ from impactlog.analysis.metrics import (
     zmp_metrics,
 )
 from impactlog.analysis.report import Impact, ImpactReport, format_markdown, format_text
+from impactlog.analysis.source import SourceOptions, analyze_source, choose_robot
 from impactlog.analysis.trial import (
     AnalysisParams,
     TrialArrays,
@@ -52,12 +54,15 @@ __all__ = [
     "ImpactReport",
     "JointTracking",
     "Rejected",
+    "SourceOptions",
     "TrialArrays",
     "ZmpComparison",
     "ZmpMetrics",
     "align_offset_s",
     "analyze_arrays",
+    "analyze_source",
     "analyze_trial",
+    "choose_robot",
     "compare_zmp_responses",
     "convex_margin",
     "design_offset_s",

@@ -5,17 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from impactlog import names
 from impactlog.commands.common import add_input_options, open_input
-from impactlog.errors import ImpactlogError
 from impactlog.store import Trial, is_trial_dir
 
 if TYPE_CHECKING:  # impactlog.analysis imports SciPy: imported in run(), not by `impactlog analyze --help`
     from impactlog.analysis import AnalysisParams, ImpactReport
+    from impactlog.analysis.source import SourceOptions
 
 # DetectionParams().min_peak_force_n, spelled here for the same reason; tests/test_cli.py checks they agree
 MIN_FORCE_HELP_N = 5.0
@@ -28,36 +27,31 @@ def open_design(path: str, *, robot: str | None = None) -> Trial:
     if is_trial_dir(p):
         return Trial.load(p)
     if p.suffix.lower() == ".toml":
+        from impactlog.analysis.source import choose_robot
         from impactlog.design.motion import design
         from impactlog.design.task import load_task
 
-        return design(load_task(p), robot=None if robot is None else _robot(robot, Trial())).trial
+        return design(load_task(p), robot=None if robot is None else choose_robot(robot, Trial())).trial
     return open_input(p, robot=robot)
 
 
-def _robot(name: str | None, trial: Trial) -> Any:
-    """The robot model: ``--robot``, else the trial's robot if it is a shipped one, else the default."""
-    try:
-        from impactlog.robot import load_robot
-    except ImportError:
-        return None
-    if name:
-        return load_robot(name)
-    try:
-        return load_robot(trial.robot) if trial.robot else load_robot()
-    except ImpactlogError:
-        return load_robot()
+def _options(args: argparse.Namespace) -> SourceOptions:
+    from impactlog.analysis.source import SourceOptions
+
+    return SourceOptions(
+        robot=args.robot,
+        no_robot=args.no_robot,
+        sensor=args.sensor,
+        tool=args.tool,
+        tool_mass_kg=args.tool_mass,
+        min_force_n=args.min_force,
+        direction_check=not args.no_direction_check,
+        lenient=args.lenient,
+    )
 
 
 def _params(args: argparse.Namespace) -> AnalysisParams:
-    from impactlog.analysis import AnalysisParams, DetectionParams
-
-    det = DetectionParams()
-    if args.min_force is not None:
-        det = replace(det, min_peak_force_n=args.min_force)
-    if args.no_direction_check:
-        det = replace(det, direction_check=False)
-    return AnalysisParams(detection=det, tool_mass_kg=args.tool_mass)
+    return _options(args).params()
 
 
 def analyze_path(
@@ -65,22 +59,9 @@ def analyze_path(
 ) -> tuple[ImpactReport, Trial, Any]:
     """The report of one INPUT, with the trial and the robot used (``design`` and ``other``: the
     opened --design and --no-contact, shared by every INPUT)."""
-    from impactlog.analysis import analyze_trial
+    from impactlog.analysis.source import analyze_source
 
-    trial = open_input(path, robot=args.robot, lenient=args.lenient)
-    robot = None if args.no_robot else _robot(args.robot, trial)
-    report = analyze_trial(
-        trial,
-        robot=robot,
-        sensor=args.sensor,
-        tool=args.tool,
-        design=design,
-        design_offset_s=args.design_offset,
-        no_contact=other,
-        params=_params(args),
-        source=path,
-    )
-    return report, trial, robot
+    return analyze_source(path, _options(args), design=design, design_offset_s=args.design_offset, no_contact=other)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,0 +1,119 @@
+"""One input path to its impact report: the function behind ``impactlog analyze`` (and the catalog).
+
+``analyze_source`` reads any log the parsers read (or a saved trial), picks the robot model the way
+the command does and returns the report whose ``to_dict()`` is ``impactlog analyze --json``; the
+catalog calls the same function, so its metrics are the command's, by construction.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
+
+from impactlog.analysis.detection import DetectionParams
+from impactlog.analysis.report import ImpactReport
+from impactlog.analysis.trial import AnalysisParams, analyze_trial
+from impactlog.errors import ImpactlogError
+from impactlog.store import Trial
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
+
+
+@dataclass(frozen=True)
+class SourceOptions:
+    """How one input is read and analysed (the options of ``impactlog analyze``).
+
+    Args:
+        robot: robot model (URDF, VRML or a shipped name); None: the trial's robot if shipped, else the default.
+        no_robot: analyse without a robot model (force and the ``zmp`` signal only).
+        sensor: F/T sensor (None: ``rhsensor``, ``lhsensor``, or the only wrench).
+        tool: tool whose speed is measured (None: the robot's first).
+        tool_mass_kg: tool mass for the energies [kg] (None: the tool link's mass).
+        min_force_n: smallest peak force reported as an impact [N] (None: ``DetectionParams``'s).
+        direction_check: reject forces that pull the robot along the tool's motion.
+        lenient: skip damaged rows (counted) instead of failing.
+    """
+
+    robot: str | None = None
+    no_robot: bool = False
+    sensor: str | None = None
+    tool: str | None = None
+    tool_mass_kg: float | None = None
+    min_force_n: float | None = None
+    direction_check: bool = True
+    lenient: bool = False
+
+    def params(self) -> AnalysisParams:
+        """The analysis parameters these options select."""
+        det = DetectionParams()
+        if self.min_force_n is not None:
+            det = replace(det, min_peak_force_n=self.min_force_n)
+        if not self.direction_check:
+            det = replace(det, direction_check=False)
+        return AnalysisParams(detection=det, tool_mass_kg=self.tool_mass_kg)
+
+
+def choose_robot(name: str | None, trial: Trial) -> RobotModel | None:
+    """The robot model: ``name``, else the trial's robot if it is a shipped one, else the default.
+
+    None when the robot package cannot load (Pinocchio missing): the analysis then runs on force only.
+    """
+    try:
+        from impactlog.robot import load_robot
+    except ImportError:
+        return None
+    if name:
+        return load_robot(name)
+    try:
+        return load_robot(trial.robot) if trial.robot else load_robot()
+    except ImpactlogError:
+        return load_robot()
+
+
+def read_source(path: str | os.PathLike[str], *, robot: str | None = None, lenient: bool = False) -> Trial:
+    """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``)."""
+    import impactlog.parsers as parsers  # parsers know formats (and saved trials)
+
+    return parsers.read(path, robot=robot, lenient=lenient)
+
+
+def analyze_source(
+    path: str | os.PathLike[str],
+    options: SourceOptions | None = None,
+    *,
+    trial: Trial | None = None,
+    design: Trial | None = None,
+    design_offset_s: float | None = None,
+    no_contact: Trial | None = None,
+) -> tuple[ImpactReport, Trial, Any]:
+    """The report of one input, with the trial and the robot model used.
+
+    Args:
+        path: the input (named in the report's ``source``).
+        options: reading and analysis options.
+        trial: the input already read (None: read ``path``).
+        design: designed motion to compare with.
+        design_offset_s: designed t = 0 on the measured clock [s]; None aligns by the joints.
+        no_contact: a run of the same motion without the collision.
+
+    Returns:
+        (report, trial, robot model or None).
+    """
+    o = options or SourceOptions()
+    if trial is None:
+        trial = read_source(path, robot=o.robot, lenient=o.lenient)
+    model = None if o.no_robot else choose_robot(o.robot, trial)
+    report = analyze_trial(
+        trial,
+        robot=model,
+        sensor=o.sensor,
+        tool=o.tool,
+        design=design,
+        design_offset_s=design_offset_s,
+        no_contact=no_contact,
+        params=o.params(),
+        source=os.fspath(path),
+    )
+    return report, trial, model
