@@ -52,3 +52,11 @@ class AnalysisError(ImpactlogError):
 
 class ViewerError(ImpactlogError):
     """The Rerun streamer or a blueprint cannot be built."""
+
+
+class ClusterError(ImpactlogError):
+    """A distributed engine (Dask scheduler) cannot be reached or a task on it failed to run."""
+
+
+class CatalogError(ImpactlogError):
+    """A catalog cannot be built, read or queried (bad SQL, unknown column, damaged dataset)."""
