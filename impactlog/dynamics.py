@@ -21,9 +21,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impactlog import names
 from impactlog.errors import ModelError
-from impactlog.kinematics import _chunks, _inputs, _mv, crs, motion, mtv, mv
-from impactlog.robot.model import RobotModel, _as2d
+from impactlog.kinematics import (
+    _chunks,
+    _inputs,
+    ancestors,
+    base_twist_from_feet,
+    base_twist_from_poses,
+    differentiate,
+    link_poses,
+    lowpass,
+    motion,
+)
+from impactlog.robot.model import RobotModel
+from impactlog.spatial import (
+    as_samples,
+    cross_columns,
+    matvec_columns,
+    matvec_rows,
+    transposed_matvec_columns,
+)
 
 GRAVITY = 9.80665  # [m/s^2]
 
@@ -66,8 +84,8 @@ def gcom(robot: RobotModel, q: np.ndarray, base: np.ndarray | None = None, *, fo
 # --- momentum and multibody ZMP -----------------------------------------------------------------
 def _inertia_times(r: np.ndarray, inertia: np.ndarray, w: np.ndarray) -> np.ndarray:
     """World inertia times a world vector: R I R^T w, for (3, 3, n) R, (3, 3) I, (3, n) w."""
-    local = mtv(r, w)
-    return mv(r, inertia @ local)
+    local = transposed_matvec_columns(r, w)
+    return matvec_columns(r, inertia @ local)
 
 
 def _centroidal_chunk(robot: RobotModel, m, with_acc: bool) -> dict[str, np.ndarray]:
@@ -84,29 +102,28 @@ def _centroidal_chunk(robot: RobotModel, m, with_acc: bool) -> dict[str, np.ndar
         mi = tree.mass[i]
         if mi <= 0:
             continue
-        d = mv(m.R[i], tree.lever[i])
+        d = matvec_columns(m.R[i], tree.lever[i])
         c = m.p[i] + d
         w = m.w[i]
-        vc = m.v[i] + crs(w, d)
+        vc = m.v[i] + cross_columns(w, d)
         iw = _inertia_times(m.R[i], tree.inertia[i], w)
         mc += mi * c
         p_lin += mi * vc
-        l_o += iw + mi * crs(c, vc)
+        l_o += iw + mi * cross_columns(c, vc)
         if with_acc:
             dw = m.dw[i]
-            ac = m.a[i] + crs(dw, d) + crs(w, crs(w, d))
+            ac = m.a[i] + cross_columns(dw, d) + cross_columns(w, cross_columns(w, d))
             f_lin += mi * ac
-            dl_o += _inertia_times(m.R[i], tree.inertia[i], dw) + crs(w, iw) + mi * crs(c, ac)
+            dl_o += _inertia_times(m.R[i], tree.inertia[i], dw) + cross_columns(w, iw) + mi * cross_columns(c, ac)
     c = mc / total
-    out = {"com": c, "dcom": p_lin / total, "P": p_lin, "L": l_o - crs(c, p_lin)}
+    out = {"com": c, "dcom": p_lin / total, "P": p_lin, "L": l_o - cross_columns(c, p_lin)}
     if with_acc:
         out["ddcom"] = f_lin / total
-        out["dL"] = dl_o - crs(c, f_lin)
+        out["dL"] = dl_o - cross_columns(c, f_lin)
     return out
 
 
 def _twist_inputs(robot, q2, b2, dq, base, base_twist, foot):
-    from impactlog.kinematics import base_twist_from_feet
 
     d2 = np.asarray(dq, dtype=float).reshape(len(q2), robot.nj)
     if base_twist is not None:
@@ -152,15 +169,14 @@ def _base_acc_from_feet(robot, q, dq, ddq, base, bt, foot) -> np.ndarray:
     Accelerations are affine in the base acceleration: with it zero the sole accelerates at
     (a_s0, dw_s0); the base acceleration alpha = -dw_s0, a_b = -a_s0 - alpha x (p_s - p_b) cancels it.
     """
-    from impactlog.kinematics import ancestors
 
     k, place = robot.frame_placement(robot.soles[foot].frame)
     mask = ancestors(robot, k)
     m = motion(robot, q, base, dq=dq, base_twist=bt, ddq=ddq, needed=mask)
-    r = mv(m.R[k + 1], place[:3, 3])
-    a_s = m.a[k + 1] + crs(m.dw[k + 1], r) + crs(m.w[k + 1], crs(m.w[k + 1], r))
+    r = matvec_columns(m.R[k + 1], place[:3, 3])
+    a_s = m.a[k + 1] + cross_columns(m.dw[k + 1], r) + cross_columns(m.w[k + 1], cross_columns(m.w[k + 1], r))
     alpha = -m.dw[k + 1]
-    a_b = -a_s - crs(alpha, m.p[k + 1] + r - m.p[0])
+    a_b = -a_s - cross_columns(alpha, m.p[k + 1] + r - m.p[0])
     return np.concatenate([a_b, alpha], axis=0).T
 
 
@@ -188,14 +204,13 @@ def centroidal(
     of the CoM velocity and of ``L``; with them, everything is analytic (a vectorised recursion equal
     to Pinocchio's centroidal dynamics; a missing one of the two is differentiated).
     """
-    from impactlog.kinematics import base_twist_from_poses, differentiate, lowpass
 
     t = np.asarray(t_s, dtype=float)
     if len(t) != len(np.atleast_2d(q)):
         raise ModelError(f"t_s has {len(t)} samples but q has {len(np.atleast_2d(q))}; expected one time per sample")
     if dq is None and cutoff_hz is not None:
         # filter q once; positions, velocities and accelerations all come from the filtered q
-        q = lowpass(t, _as2d(q, robot.nj, "q")[0], cutoff_hz)
+        q = lowpass(t, as_samples(q, robot.nj, "q")[0], cutoff_hz)
     q2, b2, _ = _inputs(robot, q, base, foot)
     numeric = ddq is None and base_acc is None
     if dq is None:
@@ -209,8 +224,6 @@ def centroidal(
         if base is not None:
             bt = base_twist_from_poses(t, b2, cutoff_hz=cutoff_hz) if base_twist is None else np.asarray(base_twist)
         else:
-            from impactlog.kinematics import base_twist_from_feet
-
             bt = base_twist_from_feet(robot, q2, d2, b2, foot) if base_twist is None else np.asarray(base_twist)
         bt = bt.reshape(-1, 6)
         out = {k: np.empty((len(q2), 3)) for k in ("com", "dcom", "P", "L")}
@@ -231,8 +244,6 @@ def centroidal(
         ba = differentiate(t, bt) if base_acc is None else np.asarray(base_acc)
         bt, ba = bt.reshape(-1, 6), ba.reshape(-1, 6)
     else:
-        from impactlog.kinematics import base_twist_from_feet
-
         bt = base_twist_from_feet(robot, q2, d2, b2, foot) if base_twist is None else np.asarray(base_twist)
         ba = None if base_acc is None else np.asarray(base_acc)
     keys = ("com", "dcom", "ddcom", "P", "L", "dL")
@@ -325,7 +336,6 @@ def _world_poses(
 ) -> dict[str, np.ndarray]:
     """World poses (n, 4, 4) of ``frames``: those in ``poses`` as given, the others from one recursion
     over their chains (:func:`kinematics.link_poses`)."""
-    from impactlog.kinematics import link_poses
 
     given = poses or {}
     out = {f: np.asarray(given[f]) for f in frames if f in given}
@@ -382,8 +392,8 @@ def foot_cops(
         w = _wrench_array(robot, sensor, wrenches[sensor], n)
         pose = world[frame[sensor]]
         r, o = pose[:, :3, :3], pose[:, :3, 3]
-        f = _mv(r, w[:, :3])
-        tau = _mv(r, w[:, 3:])
+        f = matvec_rows(r, w[:, :3])
+        tau = matvec_rows(r, w[:, 3:])
         fz = f[:, 2]
         ok = fz > fz_min
         den = np.where(ok, fz, np.nan)
@@ -713,7 +723,6 @@ def trial_inputs(robot: RobotModel, trial, *, joints: str = "q") -> TrialInputs:
         UnknownSignalError: the trial has no ``joints`` signal (lists what it has).
         ModelError: a column is not a joint of the robot (lists the joints).
     """
-    from impactlog import names
 
     sig = trial[joints]
     idx = robot.joint_index(list(sig.columns))
@@ -759,7 +768,8 @@ def trial_dynamics(
     Returns:
         list of :class:`~impactlog.store.Signal`.
     """
-    from impactlog import names
+    # here, not at the top: the store loads pandas and pyarrow (1.0-1.7 s here, measured with -X importtime),
+    # which the array functions above (the benchmarks, the simulator) never need
     from impactlog.store import Signal
 
     inp = trial_inputs(robot, trial, joints=joints)

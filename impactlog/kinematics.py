@@ -26,99 +26,19 @@ from typing import Any
 import numpy as np
 
 from impactlog.errors import ModelError
-from impactlog.robot.model import RobotModel, _as2d
+from impactlog.robot.model import RobotModel
+from impactlog.spatial import (
+    as_samples,
+    cross_columns,
+    matmul_columns,
+    matrix_to_quat,
+    matvec_columns,
+    matvec_rows,
+    quat_to_matrix,
+    samples_last,
+)
 
 CHUNK = 8192  # samples per vectorised block (measured best: the block's arrays stay in cache)
-
-
-# --- rotations --------------------------------------------------------------------------------------
-def quat_to_rot(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) from quaternions (n, 4) ``qx qy qz qw`` (normalised here)."""
-    qq = np.asarray(quat, dtype=float)
-    norm = np.linalg.norm(qq, axis=-1, keepdims=True)
-    if np.any(norm < 1e-12):
-        raise ModelError("base quaternion of zero norm (expected qx qy qz qw with norm 1)")
-    x, y, z, w = np.moveaxis(qq / norm, -1, 0)
-    out = np.empty((*qq.shape[:-1], 3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - z * w)
-    out[..., 0, 2] = 2 * (x * z + y * w)
-    out[..., 1, 0] = 2 * (x * y + z * w)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - x * w)
-    out[..., 2, 0] = 2 * (x * z - y * w)
-    out[..., 2, 1] = 2 * (y * z + x * w)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
-
-
-def rot_to_quat(rot: np.ndarray) -> np.ndarray:
-    """Quaternions (n, 4) ``qx qy qz qw`` with qw >= 0 from rotation matrices (n, 3, 3)."""
-    r = np.asarray(rot, dtype=float)
-    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
-    # the four candidate magnitudes; pick the largest per sample (numerically stable)
-    cand = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
-    k = np.argmax(cand, axis=-1)
-    s = np.sqrt(np.maximum(np.take_along_axis(cand, k[..., None], -1)[..., 0], 1e-300)) * 2
-    q = np.empty((*r.shape[:-2], 4))
-    d21, d02, d10 = r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]
-    s21, s02, s10 = r[..., 2, 1] + r[..., 1, 2], r[..., 0, 2] + r[..., 2, 0], r[..., 1, 0] + r[..., 0, 1]
-    w = np.select([k == 0, k == 1, k == 2], [s / 4, d21 / s, d02 / s], d10 / s)
-    x = np.select([k == 0, k == 1, k == 2], [d21 / s, s / 4, s10 / s], s02 / s)
-    y = np.select([k == 0, k == 1, k == 2], [d02 / s, s10 / s, s / 4], s21 / s)
-    z = np.select([k == 0, k == 1, k == 2], [d10 / s, s02 / s, s21 / s], s / 4)
-    q[..., 0], q[..., 1], q[..., 2], q[..., 3] = x, y, z, w
-    q *= np.where(q[..., 3:] < 0, -1.0, 1.0)
-    return q
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (faster than np.cross for large n)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-def _mv(r: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Batched R @ v: (n, 3, 3) x (n, 3) or (3,) -> (n, 3)."""
-    if v.ndim == 1:
-        return r @ v
-    return np.einsum("nij,nj->ni", r, v)
-
-
-# --- samples-last helpers: vectors (3, n), matrices (3, 3, n); contiguous rows make numpy fast -------
-def crs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of (3, n) vectors (either may be a constant (3,) or (3, 1))."""
-    shape = a.shape if a.ndim == 2 and a.shape[1] > 1 else b.shape
-    out = np.empty(shape if len(shape) == 2 else np.broadcast_shapes(a.shape, b.shape))
-    np.subtract(a[1] * b[2], a[2] * b[1], out=out[0])
-    np.subtract(a[2] * b[0], a[0] * b[2], out=out[1])
-    np.subtract(a[0] * b[1], a[1] * b[0], out=out[2])
-    return out
-
-
-def mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(3, 3, n) matrices times (3, n) vectors, or times a constant (3,) vector."""
-    return m[:, 0] * v[0] + m[:, 1] * v[1] + m[:, 2] * v[2]
-
-
-def mtv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Transposed (3, 3, n) matrices times (3, n) vectors: M^T v."""
-    return m[0] * v[0] + m[1] * v[1] + m[2] * v[2]
-
-
-def mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3, 3, n) @ (3, 3, n), or (3, 3, n) @ constant (3, 3)."""
-    if b.ndim == 2:
-        return np.einsum("ijn,jk->ikn", a, b)
-    return np.einsum("ijn,jkn->ikn", a, b)
-
-
-def to_rows(x: np.ndarray) -> np.ndarray:
-    """(n, ...) -> samples-last contiguous (..., n)."""
-    return np.ascontiguousarray(np.moveaxis(x, 0, -1))
 
 
 # --- the recursion ---------------------------------------------------------------------------------
@@ -142,7 +62,7 @@ class Motion:
 
     def point(self, i: int, offset: np.ndarray) -> np.ndarray:
         """World position (3, n) of a point fixed at ``offset`` (3,) in joint frame ``i``."""
-        return self.p[i] + mv(self.R[i], offset)
+        return self.p[i] + matvec_columns(self.R[i], offset)
 
 
 def ancestors(robot: RobotModel, joint: int) -> np.ndarray:
@@ -188,22 +108,22 @@ def motion(
         needed = np.ones(nk + 1, dtype=bool)
     R: list[Any] = [None] * (nk + 1)
     p: list[Any] = [None] * (nk + 1)
-    R[0] = to_rows(quat_to_rot(base[:, 3:7]))
-    p[0] = to_rows(base[:, :3])
-    qt = to_rows(q)
+    R[0] = samples_last(quat_to_matrix(base[:, 3:7]))
+    p[0] = samples_last(base[:, :3])
+    qt = samples_last(q)
     vel = dq is not None
     acc = vel and ddq is not None
     if vel:
         w: list[Any] = [None] * (nk + 1)
         v: list[Any] = [None] * (nk + 1)
-        dqt = to_rows(np.asarray(dq))
-        bt = np.zeros((6, n)) if base_twist is None else to_rows(base_twist)
+        dqt = samples_last(np.asarray(dq))
+        bt = np.zeros((6, n)) if base_twist is None else samples_last(base_twist)
         v[0], w[0] = bt[:3], bt[3:]
     if acc:
         dw: list[Any] = [None] * (nk + 1)
         a: list[Any] = [None] * (nk + 1)
-        ddqt = to_rows(np.asarray(ddq))
-        ba = np.zeros((6, n)) if base_acc is None else to_rows(base_acc)
+        ddqt = samples_last(np.asarray(ddq))
+        ba = np.zeros((6, n)) if base_acc is None else samples_last(base_acc)
         a[0], dw[0] = ba[:3], ba[3:]
     for k in range(nk):
         if not needed[k + 1]:
@@ -216,43 +136,43 @@ def motion(
         rot0 = tree.rot[k]
         u0 = rot0 @ ax  # joint axis in the parent joint frame
         if tree.prismatic[k]:
-            R[k + 1] = mm(rp, rot0)
-            rel = mv(rp, tree.trans[k]) + mv(rp, u0)[:, :] * th
+            R[k + 1] = matmul_columns(rp, rot0)
+            rel = matvec_columns(rp, tree.trans[k]) + matvec_columns(rp, u0)[:, :] * th
         elif tree.aligned[k] >= 0:
             # axis = ±e_i in the joint frame: R = (R_parent rot0) Rot(e_i, ±th), column by column
             i = int(tree.aligned[k])
             j, l = (i + 1) % 3, (i + 2) % 3
-            a0 = rp if tree.plain[k] else mm(rp, rot0)
+            a0 = rp if tree.plain[k] else matmul_columns(rp, rot0)
             sn, cs = np.sin(th * tree.sign[k]), np.cos(th)
             rk = np.empty_like(a0)
             rk[:, i] = a0[:, i]
             rk[:, j] = cs * a0[:, j] + sn * a0[:, l]
             rk[:, l] = cs * a0[:, l] - sn * a0[:, j]
             R[k + 1] = rk
-            rel = mv(rp, tree.trans[k])
+            rel = matvec_columns(rp, tree.trans[k])
         else:
             kx = np.array([[0.0, -ax[2], ax[1]], [ax[2], 0.0, -ax[0]], [-ax[1], ax[0], 0.0]])
             b, c = rot0 @ kx, rot0 @ kx @ kx
             # local = rot0 + sin(th) B + (1 - cos(th)) C, then R = R_parent @ local
             local = rot0[:, :, None] + b[:, :, None] * np.sin(th) + c[:, :, None] * (1.0 - np.cos(th))
-            R[k + 1] = mm(rp, local)
-            rel = mv(rp, tree.trans[k])
+            R[k + 1] = matmul_columns(rp, local)
+            rel = matvec_columns(rp, tree.trans[k])
         p[k + 1] = pp + rel
         if vel:
-            u = mv(rp, u0)  # joint axis in world (3, n)
+            u = matvec_columns(rp, u0)  # joint axis in world (3, n)
             qd = dqt[col]
             wp, vp = w[par], v[par]
             if tree.prismatic[k]:
                 w[k + 1] = wp
-                v[k + 1] = vp + crs(wp, rel) + u * qd
+                v[k + 1] = vp + cross_columns(wp, rel) + u * qd
             else:
                 w[k + 1] = wp + u * qd
-                v[k + 1] = vp + crs(wp, rel)
+                v[k + 1] = vp + cross_columns(wp, rel)
             if acc:
                 qdd = ddqt[col]
                 dwp, ap = dw[par], a[par]
-                base_a = ap + crs(dwp, rel) + crs(wp, crs(wp, rel))
-                wxu = crs(wp, u)
+                base_a = ap + cross_columns(dwp, rel) + cross_columns(wp, cross_columns(wp, rel))
+                wxu = cross_columns(wp, u)
                 if tree.prismatic[k]:
                     dw[k + 1] = dwp
                     a[k + 1] = base_a + 2.0 * wxu * qd + u * qdd
@@ -276,11 +196,11 @@ def _chunks(n: int, size: int | None = None) -> Iterator[slice]:
 def _inputs(
     robot: RobotModel, q: np.ndarray, base: np.ndarray | None, foot: str
 ) -> tuple[np.ndarray, np.ndarray, bool]:
-    q2, single = _as2d(q, robot.nj, "q")
+    q2, single = as_samples(q, robot.nj, "q")
     if base is None:
         b2 = base_from_feet(robot, q2, foot=foot)
     else:
-        b2, _ = _as2d(base, 7, "base")
+        b2, _ = as_samples(base, 7, "base")
         if len(b2) == 1 and len(q2) > 1:
             b2 = np.broadcast_to(b2, (len(q2), 7))
         if len(b2) != len(q2):
@@ -290,7 +210,7 @@ def _inputs(
 
 def _store_pose(out: np.ndarray, sl: slice, m: Motion, k: int, place: np.ndarray) -> None:
     """Write the world pose of a frame (joint k, placement) into out[sl] (n, 4, 4)."""
-    r = mm(m.R[k + 1], place[:3, :3])
+    r = matmul_columns(m.R[k + 1], place[:3, :3])
     out[sl, :3, :3] = np.moveaxis(r, -1, 0)
     out[sl, :3, 3] = m.point(k + 1, place[:3, 3]).T
 
@@ -359,7 +279,7 @@ def base_from_feet(robot: RobotModel, q: np.ndarray, foot: str = "rsole") -> np.
             f"unknown sole {foot!r} for the feet-flat assumption; robot {robot.name} has: "
             f"{', '.join(robot.soles) or 'no soles (pass base explicitly)'}"
         )
-    q2, single = _as2d(q, robot.nj, "q")
+    q2, single = as_samples(q, robot.nj, "q")
     frame = robot.soles[foot].frame
     target = _sole_home(robot, frame)
     ident = np.zeros((len(q2), 7))
@@ -367,8 +287,8 @@ def base_from_feet(robot: RobotModel, q: np.ndarray, foot: str = "rsole") -> np.
     rel = frame_pose(robot, frame, q2, ident)  # sole in the base frame
     r_bs, p_bs = rel[:, :3, :3], rel[:, :3, 3]
     r_wb = np.matmul(target[:3, :3], np.transpose(r_bs, (0, 2, 1)))
-    p_wb = target[:3, 3] - _mv(r_wb, p_bs)
-    out = np.concatenate([p_wb, rot_to_quat(r_wb)], axis=1)
+    p_wb = target[:3, 3] - matvec_rows(r_wb, p_bs)
+    out = np.concatenate([p_wb, matrix_to_quat(r_wb)], axis=1)
     return out[0] if single else out
 
 
@@ -396,10 +316,10 @@ def base_twist_from_feet(
     for sl in _chunks(len(q)):
         m = motion(robot, q[sl], ident[sl], dq=dq[sl], needed=mask)
         ps = m.point(k + 1, place[:3, 3])
-        vs = m.v[k + 1] + crs(m.w[k + 1], ps - m.p[k + 1])
-        r_wb = to_rows(quat_to_rot(base[sl, 3:7]))
-        wb = -mv(r_wb, m.w[k + 1])
-        vb = -mv(r_wb, vs) - crs(wb, mv(r_wb, ps))
+        vs = m.v[k + 1] + cross_columns(m.w[k + 1], ps - m.p[k + 1])
+        r_wb = samples_last(quat_to_matrix(base[sl, 3:7]))
+        wb = -matvec_columns(r_wb, m.w[k + 1])
+        vb = -matvec_columns(r_wb, vs) - cross_columns(wb, matvec_columns(r_wb, ps))
         out[sl, :3], out[sl, 3:] = vb.T, wb.T
     return out
 
@@ -427,19 +347,19 @@ def frame_velocity(
     """
     k, place = robot.frame_placement(frame)
     q2, b2, single = _inputs(robot, q, base, foot)
-    d2, _ = _as2d(dq, robot.nj, "dq")
+    d2, _ = as_samples(dq, robot.nj, "dq")
     if len(d2) != len(q2):
         raise ModelError(f"dq has {len(d2)} samples but q has {len(q2)}")
     if base is None and base_twist is None:
         bt = base_twist_from_feet(robot, q2, d2, b2, foot)
     else:
-        bt = np.zeros((len(q2), 6)) if base_twist is None else _as2d(base_twist, 6, "base_twist")[0]
+        bt = np.zeros((len(q2), 6)) if base_twist is None else as_samples(base_twist, 6, "base_twist")[0]
     mask = ancestors(robot, k)
     out = np.empty((len(q2), 6))
     for sl in _chunks(len(q2)):
         m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl], needed=mask)
         pf = m.point(k + 1, place[:3, 3])
-        out[sl, :3] = (m.v[k + 1] + crs(m.w[k + 1], pf - m.p[k + 1])).T
+        out[sl, :3] = (m.v[k + 1] + cross_columns(m.w[k + 1], pf - m.p[k + 1])).T
         out[sl, 3:] = m.w[k + 1].T
     return out[0] if single else out
 
@@ -460,13 +380,13 @@ def frame_velocity_from_q(
     zero-phase 4th-order Butterworth low-pass at ``cutoff_hz`` when given); the base twist is
     :func:`base_twist_from_poses` of ``base``, or the feet-flat twist when ``base`` is None.
     """
-    q2, _ = _as2d(q, robot.nj, "q")
+    q2, _ = as_samples(q, robot.nj, "q")
     if cutoff_hz is not None:
         q2 = lowpass(t_s, q2, cutoff_hz)
     dq = differentiate(t_s, q2)
     if base is None:
         return frame_velocity(robot, frame, q2, dq, foot=foot)
-    b2, _ = _as2d(base, 7, "base")
+    b2, _ = as_samples(base, 7, "base")
     return frame_velocity(robot, frame, q2, dq, b2, base_twist_from_poses(t_s, b2, cutoff_hz=cutoff_hz), foot=foot)
 
 
@@ -496,12 +416,12 @@ def frame_jacobian(
         out[sl, 2, 3], out[sl, 2, 4] = d[:, 1], -d[:, 0]
         for j in np.nonzero(mask[1:])[0]:
             par = int(tree.parent[j]) + 1
-            u = mv(m.R[par], tree.rot[j] @ tree.axis[j])
+            u = matvec_columns(m.R[par], tree.rot[j] @ tree.axis[j])
             col = 6 + int(tree.column[j])
             if tree.prismatic[j]:
                 out[sl, :3, col] = u.T
             else:
-                out[sl, :3, col] = crs(u, pf - m.p[j + 1]).T
+                out[sl, :3, col] = cross_columns(u, pf - m.p[j + 1]).T
                 out[sl, 3:, col] = u.T
     return out[0] if single else out
 
@@ -626,7 +546,7 @@ def base_twist_from_poses(t_s: np.ndarray, base: np.ndarray, *, cutoff_hz: float
     ``w`` is the axial vector of ``dR/dt R^T`` (dR/dt by :func:`differentiate`), robust to quaternion
     sign flips.
     """
-    r = quat_to_rot(np.asarray(base, dtype=float)[:, 3:7])
+    r = quat_to_matrix(np.asarray(base, dtype=float)[:, 3:7])
     v = differentiate(t_s, base[:, :3], cutoff_hz=cutoff_hz)
     rd = differentiate(t_s, r.reshape(-1, 9), cutoff_hz=cutoff_hz).reshape(-1, 3, 3)
     s = np.matmul(rd, np.transpose(r, (0, 2, 1)))

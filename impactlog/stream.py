@@ -1167,7 +1167,7 @@ class _Floor:
 def _floor(robot: RobotModel, trial: Trial, m: _Motion) -> _Floor:
     """GCoM, the ZMPs, footprints and support polygon of ``m`` (pure numpy: runs in a worker thread
     while the plots are sent)."""
-    from impactlog import dynamics, kinematics
+    from impactlog import dynamics, kinematics, spatial
 
     t = m.t_ns
     notes: list[str] = []
@@ -1207,7 +1207,7 @@ def _floor(robot: RobotModel, trial: Trial, m: _Motion) -> _Floor:
             corners = np.asarray(sole.corners, dtype=np.float64)
             pose = poses[sole.frame]
             centers.append(pose[:, :3, 3] + pose[:, :3, :3] @ corners.mean(axis=0))
-            quats.append(kinematics.rot_to_quat(pose[:, :3, :3]))
+            quats.append(spatial.matrix_to_quat(pose[:, :3, :3]))
             half.append(np.append(0.5 * (corners.max(axis=0) - corners.min(axis=0))[:2], 0.0005))
         c, qu = np.stack(centers, axis=1), np.stack(quats, axis=1)  # (n, S, 3), (n, S, 4)
         c[..., 2] = np.maximum(c[..., 2], 0.0) + 0.001

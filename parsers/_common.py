@@ -21,6 +21,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from impactlog.errors import FormatError, ModelError, ParseError
+from impactlog.spatial import quat_to_matrix
 
 NS_PER_S = 1_000_000_000
 
@@ -175,84 +176,6 @@ def format_time_s(t_ns: np.ndarray) -> list[str]:
     return out
 
 
-# --- rotations (hrpsys rpy: R = Rz(yaw) Ry(pitch) Rx(roll); quaternions x y z w) -------------------
-def matrix_from_rpy(rpy: np.ndarray) -> np.ndarray:
-    """(n,3) roll pitch yaw [rad] to (n,3,3) rotation matrices, R = Rz(y) Ry(p) Rx(r)."""
-    r, p, y = np.asarray(rpy, dtype=np.float64).T
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    m = np.empty((len(r), 3, 3))
-    m[:, 0, 0] = cp * cy
-    m[:, 0, 1] = sr * sp * cy - cr * sy
-    m[:, 0, 2] = cr * sp * cy + sr * sy
-    m[:, 1, 0] = cp * sy
-    m[:, 1, 1] = sr * sp * sy + cr * cy
-    m[:, 1, 2] = cr * sp * sy - sr * cy
-    m[:, 2, 0] = -sp
-    m[:, 2, 1] = sr * cp
-    m[:, 2, 2] = cr * cp
-    return m
-
-
-def rpy_from_matrix(m: np.ndarray) -> np.ndarray:
-    """(n,3,3) rotation matrices to (n,3) roll pitch yaw [rad] (inverse of ``matrix_from_rpy``)."""
-    m = np.asarray(m, dtype=np.float64)
-    roll = np.arctan2(m[:, 2, 1], m[:, 2, 2])
-    pitch = np.arctan2(-m[:, 2, 0], np.hypot(m[:, 2, 1], m[:, 2, 2]))
-    yaw = np.arctan2(m[:, 1, 0], m[:, 0, 0])
-    return np.stack([roll, pitch, yaw], axis=1)
-
-
-def quat_from_matrix(m: np.ndarray) -> np.ndarray:
-    """(n,3,3) rotation matrices to (n,4) unit quaternions ``x y z w`` with w >= 0 (Shepperd)."""
-    m = np.asarray(m, dtype=np.float64)
-    n = m.shape[0]
-    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    cand = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
-    k = np.argmax(cand, axis=1)
-    q = np.empty((n, 4))
-    i = k == 0
-    s = np.sqrt(1.0 + tr[i]) * 2
-    q[i] = np.stack(
-        [(m[i, 2, 1] - m[i, 1, 2]) / s, (m[i, 0, 2] - m[i, 2, 0]) / s, (m[i, 1, 0] - m[i, 0, 1]) / s, 0.25 * s], axis=1
-    )
-    i = k == 1
-    s = np.sqrt(1.0 + m[i, 0, 0] - m[i, 1, 1] - m[i, 2, 2]) * 2
-    q[i] = np.stack(
-        [0.25 * s, (m[i, 0, 1] + m[i, 1, 0]) / s, (m[i, 0, 2] + m[i, 2, 0]) / s, (m[i, 2, 1] - m[i, 1, 2]) / s], axis=1
-    )
-    i = k == 2
-    s = np.sqrt(1.0 + m[i, 1, 1] - m[i, 0, 0] - m[i, 2, 2]) * 2
-    q[i] = np.stack(
-        [(m[i, 0, 1] + m[i, 1, 0]) / s, 0.25 * s, (m[i, 1, 2] + m[i, 2, 1]) / s, (m[i, 0, 2] - m[i, 2, 0]) / s], axis=1
-    )
-    i = k == 3
-    s = np.sqrt(1.0 + m[i, 2, 2] - m[i, 0, 0] - m[i, 1, 1]) * 2
-    q[i] = np.stack(
-        [(m[i, 0, 2] + m[i, 2, 0]) / s, (m[i, 1, 2] + m[i, 2, 1]) / s, 0.25 * s, (m[i, 1, 0] - m[i, 0, 1]) / s], axis=1
-    )
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q[q[:, 3] < 0] *= -1.0
-    return q
-
-
-def matrix_from_quat(q: np.ndarray) -> np.ndarray:
-    """(n,4) quaternions ``x y z w`` (normalised here) to (n,3,3) rotation matrices."""
-    q = np.asarray(q, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    x, y, z, w = q.T
-    m = np.empty((q.shape[0], 3, 3))
-    m[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    m[:, 0, 1] = 2 * (x * y - z * w)
-    m[:, 0, 2] = 2 * (x * z + y * w)
-    m[:, 1, 0] = 2 * (x * y + z * w)
-    m[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    m[:, 1, 2] = 2 * (y * z - x * w)
-    m[:, 2, 0] = 2 * (x * z - y * w)
-    m[:, 2, 1] = 2 * (y * z + x * w)
-    m[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return m
-
-
 def base_at(base_t_ns: np.ndarray, base_values: np.ndarray, t_ns: np.ndarray) -> np.ndarray:
     """Base poses (x y z qx qy qz qw) held at ``t_ns``: the last sample at or before each time; times
     before the first base sample take the first one."""
@@ -262,13 +185,13 @@ def base_at(base_t_ns: np.ndarray, base_values: np.ndarray, t_ns: np.ndarray) ->
 
 def point_to_world(p: np.ndarray, base: np.ndarray) -> np.ndarray:
     """(n,3) points in the base-link frame to the world, given (n,7) base poses."""
-    r = matrix_from_quat(base[:, 3:7])
+    r = quat_to_matrix(base[:, 3:7])
     return np.einsum("nij,nj->ni", r, p) + base[:, 0:3]
 
 
 def point_to_base(p: np.ndarray, base: np.ndarray) -> np.ndarray:
     """(n,3) world points to the base-link frame, given (n,7) base poses."""
-    r = matrix_from_quat(base[:, 3:7])
+    r = quat_to_matrix(base[:, 3:7])
     return np.einsum("nji,nj->ni", r, p - base[:, 0:3])
 
 

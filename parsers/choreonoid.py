@@ -19,20 +19,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from impactlog.parsers._common import (
-    NS_PER_S,
-    AtomicOutput,
-    JointNaming,
-    base_at,
-    format_time_s,
-    matrix_from_rpy,
-    point_to_world,
-    quat_from_matrix,
-    warn,
-)
+from impactlog.parsers._common import NS_PER_S, AtomicOutput, JointNaming, base_at, format_time_s, point_to_world, warn
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
+from impactlog.spatial import matrix_to_quat, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
 JOINT_CONTENTS = ("JointDisplacement", "JointPosition", "MultiJointDisplacementSeq")
@@ -407,7 +398,7 @@ def _se3(arr: np.ndarray, fmt: str, parts: int, path: Path, where: str) -> list[
         elif fmt == "XYZQXQYQZQW":
             pose = a.copy()
         else:
-            pose = np.hstack([a[:, 0:3], quat_from_matrix(matrix_from_rpy(a[:, 3:6]))])
+            pose = np.hstack([a[:, 0:3], matrix_to_quat(rpy_to_matrix(a[:, 3:6]))])
         out.append(pose)
     return out
 

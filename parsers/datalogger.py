@@ -23,12 +23,8 @@ from impactlog.parsers._common import (
     AtomicOutput,
     JointNaming,
     base_at,
-    matrix_from_quat,
-    matrix_from_rpy,
     point_to_base,
     point_to_world,
-    quat_from_matrix,
-    rpy_from_matrix,
     safe_suffix,
     warn,
 )
@@ -37,6 +33,7 @@ from impactlog.parsers._text import NumericText, read_numeric_text, skipped_note
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
+from impactlog.spatial import matrix_to_quat, matrix_to_rpy, quat_to_matrix, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
 # <RTC instance>_<port>: real robot, hrpsys-simulator, hrpsys + Choreonoid
@@ -315,16 +312,16 @@ def _base_signal(
     if isinstance(port, tuple):
         (tp, vp, _), (tr, vr, _) = raw[port[0]], raw[port[1]]
         common, ip, ir = np.intersect1d(tp, tr, assume_unique=True, return_indices=True)
-        pos, quat = vp[ip], quat_from_matrix(matrix_from_rpy(vr[ir]))
+        pos, quat = vp[ip], matrix_to_quat(rpy_to_matrix(vr[ir]))
         t = common - (tp[0] - relf(port[0])[0])  # type: ignore[operator]
         src = f"{port[0]} + {port[1]} (joined on time)"
     else:
         _, v, _ = raw[port]
         t = relf(port)  # type: ignore[operator]
         if v.shape[1] == 6:
-            pos, quat = v[:, 0:3], quat_from_matrix(matrix_from_rpy(v[:, 3:6]))
+            pos, quat = v[:, 0:3], matrix_to_quat(rpy_to_matrix(v[:, 3:6]))
         else:
-            pos, quat = v[:, 0:3], quat_from_matrix(v[:, 3:12].reshape(-1, 3, 3))
+            pos, quat = v[:, 0:3], matrix_to_quat(v[:, 3:12].reshape(-1, 3, 3))
         src = port
     return Signal.canonical(
         names.BASE, t, np.hstack([pos, quat]), names.POSE_COLUMNS, frame="world", attrs={"port": src}
@@ -392,10 +389,10 @@ def write_datalogger(
         plan.append((port, sig.t_ns, sig.values))
     if base is not None:
         if "(Robot)0" in robot_prefix:
-            rpy = rpy_from_matrix(matrix_from_quat(base.values[:, 3:7]))
+            rpy = matrix_to_rpy(quat_to_matrix(base.values[:, 3:7]))
             plan.append((rh + "WAIST", base.t_ns, np.hstack([base.values[:, 0:3], rpy])))
         else:
-            rot = matrix_from_quat(base.values[:, 3:7]).reshape(-1, 9)
+            rot = quat_to_matrix(base.values[:, 3:7]).reshape(-1, 9)
             plan.append(("abc_baseTformOut", base.t_ns, np.hstack([base.values[:, 0:3], rot])))
     ports = [p for p, _, _ in plan]
     dup = sorted({p for p in ports if ports.count(p) > 1})

@@ -38,18 +38,16 @@ from impactlog.parsers._common import (
     JointNaming,
     format_time_s,
     is_float,
-    matrix_from_quat,
-    matrix_from_rpy,
     parse_error,
     parse_time_ns,
     point_to_world,
-    quat_from_matrix,
     read_mapping,
     warn,
 )
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
+from impactlog.spatial import matrix_to_quat, quat_to_matrix, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
 SLOTS = 40
@@ -651,13 +649,13 @@ def _signals(
         rot = (
             v[:, [att_rot[k] for k in range(9)]].reshape(-1, 3, 3)
             if len(att_rot) == 9
-            else matrix_from_rpy(v[:, [att_rpy[a] for a in range(3)]])
+            else rpy_to_matrix(v[:, [att_rpy[a] for a in range(3)]])
         )
         out.append(
             Signal(
                 f"{names.IMU_PREFIX}{ACC_SENSORS[0]}/orientation",
                 t,
-                quat_from_matrix(rot),
+                matrix_to_quat(rot),
                 ("qx", "qy", "qz", "qw"),
                 frame="world",
                 kind=names.KIND_OTHER,
@@ -722,9 +720,9 @@ def _pose(pos: dict[Any, int], rot: dict[Any, int], rpy: dict[Any, int], v: np.n
     m = (
         v[:, [rot[k] for k in range(9)]].reshape(-1, 3, 3)
         if len(rot) == 9
-        else matrix_from_rpy(v[:, [rpy[a] for a in range(3)]])
+        else rpy_to_matrix(v[:, [rpy[a] for a in range(3)]])
     )
-    return np.hstack([xyz, quat_from_matrix(m)])
+    return np.hstack([xyz, matrix_to_quat(m)])
 
 
 def _zmp_signal(
@@ -844,7 +842,7 @@ def write_hrp2_legacy(
                 put(s.name, _xyz("W", "0"), s.values)
             s = trial.get(f"{names.IMU_PREFIX}{ACC_SENSORS[0]}/orientation")
             if s is not None:
-                put(s.name, _matrix_labels("attM"), matrix_from_quat(s.values).reshape(-1, 9))
+                put(s.name, _matrix_labels("attM"), quat_to_matrix(s.values).reshape(-1, 9))
         else:
             s = trial.get("acc_ref")
             if s is not None:
@@ -857,7 +855,7 @@ def write_hrp2_legacy(
         base = trial.get(names.BASE if role == ASTATE else "base_ref")
         if base is not None:
             put(base.name, _xyz("waistP"), base.values[:, 0:3])
-            put(base.name, _matrix_labels("waistM"), matrix_from_quat(base.values[:, 3:7]).reshape(-1, 9))
+            put(base.name, _matrix_labels("waistM"), quat_to_matrix(base.values[:, 3:7]).reshape(-1, 9))
         ct = trial.get("control_time" if role == ASTATE else "control_time_ref")
         t_abs = q.t_ns + np.int64(origin)
         block[:, idx["ControlTimeV2"]] = (

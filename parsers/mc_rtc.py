@@ -24,10 +24,11 @@ from typing import Any
 
 import msgpack
 import numpy as np
-from impactlog.parsers._common import NS_PER_S, JointNaming, quat_from_matrix, read_mapping, warn
+from impactlog.parsers._common import NS_PER_S, JointNaming, read_mapping, warn
 
 from impactlog import names
 from impactlog.errors import ParseError
+from impactlog.spatial import matrix_to_quat
 from impactlog.store import Signal, Trial
 
 MAGIC = b"ANN"
@@ -637,7 +638,7 @@ def _signal(
     if ty == PTRANSFORMD:
         # SpaceVecAlg stores E, the transpose of the body orientation R: R = E^T
         e = v[:, 0:9].reshape(-1, 3, 3)
-        pose = np.hstack([v[:, 9:12], quat_from_matrix(np.transpose(e, (0, 2, 1)))])
+        pose = np.hstack([v[:, 9:12], matrix_to_quat(np.transpose(e, (0, 2, 1)))])
         name = target or (names.BASE if key == BASE_KEY else key)
         return Signal.canonical(name, t, pose, names.POSE_COLUMNS, frame="world", attrs={**attrs, "rotation": "E^T"})
     if ty == FORCEVECD:

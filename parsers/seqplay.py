@@ -19,18 +19,15 @@ from impactlog.parsers._common import (
     JointNaming,
     base_at,
     format_time_s,
-    matrix_from_quat,
-    matrix_from_rpy,
     point_to_base,
     point_to_world,
-    quat_from_matrix,
-    rpy_from_matrix,
     warn,
 )
 from impactlog.parsers._text import read_numeric_text, skipped_notes
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
+from impactlog.spatial import matrix_to_quat, matrix_to_rpy, quat_to_matrix, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
 EXTENSIONS = ("pos", "zmp", "waist", "hip", "gsens", "torque", "wrenches", "optionaldata")
@@ -100,7 +97,7 @@ def read_pattern(
         base = Signal.canonical(
             names.BASE,
             t,
-            np.hstack([v[:, 0:3], quat_from_matrix(matrix_from_rpy(v[:, 3:6]))]),
+            np.hstack([v[:, 0:3], matrix_to_quat(rpy_to_matrix(v[:, 3:6]))]),
             names.POSE_COLUMNS,
             frame="world",
             attrs={"file": ".waist"},
@@ -186,7 +183,7 @@ def write_pattern(
         plan.append(("pos", q.t_ns, q.values))
     base = trial.get(names.BASE)
     if base is not None:
-        rpy = rpy_from_matrix(matrix_from_quat(base.values[:, 3:7]))
+        rpy = matrix_to_rpy(quat_to_matrix(base.values[:, 3:7]))
         plan.append(("waist", base.t_ns, np.hstack([base.values[:, 0:3], rpy])))
     zmp = trial.get(names.ZMP_REF) or trial.get(names.ZMP)
     if zmp is not None:

@@ -35,14 +35,6 @@ def _free(robot):
     return [n for n in robot.joint_names if n.startswith(("RLEG", "LLEG", "CHEST", "RARM")) and n != "RARM_JOINT6"]
 
 
-def test_rpy_convention():
-    """rpy_matrix is Rz Ry Rx: a -90 deg pitch about Y turns the x axis up (the hammer at impact)."""
-    r = ik.rpy_matrix(np.radians([0.0, -90.0, 0.0]))
-    np.testing.assert_allclose(r @ [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], atol=1e-15)
-    r2 = ik.rpy_matrix([0.1, 0.2, 0.3])
-    np.testing.assert_allclose(r2, pin.rpy.rpyToMatrix(0.1, 0.2, 0.3))
-
-
 def test_reaches_a_reachable_target(robot):
     """A hand pose taken from a known posture is reached to < 0.1 mm / 0.05 deg with the feet fixed."""
     hs, base = robot.half_sitting(), robot.half_sitting_base()

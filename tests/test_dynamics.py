@@ -69,7 +69,7 @@ def test_momentum_and_zmp_match_pinocchio(robot) -> None:
     h = dynamics.momentum(robot, q, dq, base, bt)
     c = dynamics.centroidal(robot, np.arange(n) * 1.0, q, base, dq=dq, ddq=ddq, base_twist=bt, base_acc=ba)
     for i in range(n):
-        r = kinematics.quat_to_rot(base[i, 3:])
+        r = pin.XYZQUATToSE3(base[i]).rotation  # Pinocchio as the oracle
         vl = np.r_[r.T @ bt[i, :3], r.T @ bt[i, 3:]]
         al = np.r_[r.T @ ba[i, :3] - np.cross(vl[3:], vl[:3]), r.T @ ba[i, 3:]]
         qp, v, a = robot.configuration(q[i], base[i]), robot.velocity(dq[i], vl), robot.velocity(ddq[i], al)

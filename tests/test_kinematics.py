@@ -60,17 +60,6 @@ def test_base_from_feet_keeps_sole(robot) -> None:
     np.testing.assert_allclose(np.linalg.norm(base[:, 3:], axis=1), 1.0, atol=1e-12)
 
 
-def test_quaternion_round_trip() -> None:
-    """rot_to_quat inverts quat_to_rot (up to sign, qw >= 0) including 180° turns."""
-    rng = np.random.default_rng(3)
-    quat = rng.normal(size=(200, 4))
-    quat = np.r_[quat, [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]]
-    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
-    back = kinematics.rot_to_quat(kinematics.quat_to_rot(quat))
-    same = np.minimum(np.abs(back - quat).max(axis=1), np.abs(back + quat).max(axis=1))
-    assert same.max() < 1e-12
-
-
 def smooth(robot, n: int = 100, rate_hz: float = 20000.0):
     """A smooth joint and base motion with exact derivatives."""
     t = np.arange(n) / rate_hz
@@ -109,7 +98,7 @@ def test_frame_velocity_matches_pinocchio(robot) -> None:
     v = kinematics.frame_velocity(robot, "lhsensor", q, dq, base, twist)
     fid = robot.model.getFrameId("lhsensor")
     for i in range(4):
-        r = kinematics.quat_to_rot(base[i, 3:])
+        r = pin.XYZQUATToSE3(base[i]).rotation  # Pinocchio as the oracle
         vel = robot.velocity(dq[i], np.r_[r.T @ twist[i, :3], r.T @ twist[i, 3:]])
         pin.forwardKinematics(robot.model, robot.data, robot.configuration(q[i], base[i]), vel)
         want = pin.getFrameVelocity(robot.model, robot.data, fid, pin.LOCAL_WORLD_ALIGNED).vector

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from impactlog.parsers._common import JointNaming, matrix_from_rpy, parse_time_ns
+from impactlog.parsers._common import JointNaming, parse_time_ns
 from impactlog.parsers.datalogger import read_datalogger, write_datalogger
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError
+from impactlog.spatial import rpy_to_matrix
 from impactlog.store import Signal, Trial
 
 HRP2 = tuple(
@@ -99,7 +100,7 @@ def test_different_line_counts_join_on_time(tmp_path: Path) -> None:
 def test_base_tform_and_zmp_to_world(tmp_path: Path) -> None:
     """12-value abc_baseTformOut becomes the base pose; sh_zmpOut (base-link frame) goes to the world."""
     yaw = 0.5
-    rot = matrix_from_rpy(np.array([[0.0, 0.0, yaw]]))[0]
+    rot = rpy_to_matrix(np.array([[0.0, 0.0, yaw]]))[0]
     t = ["1.000000", "1.005000"]
     (tmp_path / "b.abc_baseTformOut").write_text(_lines(t, [[0.1, 0.2, 0.7, *rot.ravel()]] * 2, "%.17g"))
     (tmp_path / "b.sh_zmpOut").write_text(_lines(t, [[0.1, 0.0, -0.7]] * 2))

@@ -14,6 +14,7 @@ from impactlog.parsers.seqplay import read_pattern, write_pattern
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError
+from impactlog.spatial import matrix_to_quat, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
 DATA = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot"
@@ -96,9 +97,8 @@ def _designed(draw: st.DrawFn) -> Trial:
     t = np.cumsum([0] + draw(st.lists(st.integers(1, 10**8), min_size=n - 1, max_size=n - 1))).astype(np.int64)
     q = np.array(draw(st.lists(st.lists(_val, min_size=4, max_size=4), min_size=n, max_size=n)))
     rpy = np.array(draw(st.lists(st.lists(st.floats(-1.2, 1.2), min_size=3, max_size=3), min_size=n, max_size=n)))
-    from impactlog.parsers._common import matrix_from_rpy, quat_from_matrix
 
-    base = np.hstack([q[:, :3] / 10, quat_from_matrix(matrix_from_rpy(rpy))])
+    base = np.hstack([q[:, :3] / 10, matrix_to_quat(rpy_to_matrix(rpy))])
     trial = Trial(role=names.ROLE_DESIGNED)
     trial.add(Signal.canonical("q", t, q, ("a", "b", "c", "d")))
     trial.add(Signal.canonical("tau", t, q * 3, ("a", "b", "c", "d")))

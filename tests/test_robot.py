@@ -161,7 +161,7 @@ def test_other_robot_kinematics_match_pinocchio(other) -> None:
     fid = robot.model.getFrameId("tip")
     for i in range(n):
         qp = robot.configuration(q[i], base[i])
-        r = kinematics.quat_to_rot(base[i, 3:])
+        r = pin.XYZQUATToSE3(base[i]).rotation  # Pinocchio as the oracle
         v = robot.velocity(dq[i], np.r_[r.T @ bt[i, :3], r.T @ bt[i, 3:]])
         pin.forwardKinematics(robot.model, robot.data, qp, v)
         pin.updateFramePlacements(robot.model, robot.data)

@@ -11,6 +11,7 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 from rerun.urdf import UrdfTree
+from scipy.spatial.transform import Rotation
 
 from impactlog import blueprints, dynamics, kinematics, names
 from impactlog import entities as E
@@ -115,14 +116,7 @@ def contents(streamed):
 
 
 def _rotm(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return Rotation.from_quat(q).as_matrix()  # scipy as the oracle, not the streamer's own formula
 
 
 def _transform_at(static, temporal, entity: str, k: int) -> tuple[np.ndarray, np.ndarray]:

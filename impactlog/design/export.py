@@ -13,11 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from impactlog import names
 from impactlog.design.motion import TOOL_POSE, Design
 from impactlog.errors import DesignError, FormatError, ImpactlogError
+from impactlog.spatial import matrix_to_rpy, quat_to_matrix
 from impactlog.store import Signal, Trial, is_trial_dir
 
 OUTPUTS = ("trial", "hrpsys-seq", "choreonoid-seq", "ros2-mcap", "rrd")
@@ -46,11 +45,8 @@ def pattern_trial(d: Design) -> Trial:
     """
     tr = d.trial
     base = tr[names.BASE]
-    x, y, z, w = (base.values[:, k] for k in (3, 4, 5, 6))
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    hip = Signal("hip", base.t_ns, np.column_stack([roll, pitch, yaw]), ("r", "p", "y"), unit="rad", frame="world")
+    rpy = matrix_to_rpy(quat_to_matrix(base.values[:, 3:7]))
+    hip = Signal("hip", base.t_ns, rpy, ("r", "p", "y"), unit="rad", frame="world")
     return tr.with_signals([tr[names.Q], base, tr[names.ZMP_REF], hip])
 
 

@@ -24,12 +24,6 @@ from scipy.optimize import lsq_linear
 from impactlog.errors import DesignError, ModelError
 
 
-def rpy_matrix(rpy_rad: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll) of ``(roll, pitch, yaw)`` [rad]."""
-    r, p, y = (float(a) for a in rpy_rad)
-    return pin.rpy.rpyToMatrix(r, p, y)
-
-
 def pose_to_se3(pose: Sequence[float] | np.ndarray) -> pin.SE3:
     """SE3 of a pose ``x y z qx qy qz qw``."""
     p = np.asarray(pose, dtype=np.float64)

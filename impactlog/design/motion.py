@@ -25,11 +25,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from impactlog import names
+import impactlog.parsers as parsers
+from impactlog import dynamics, kinematics, names, spatial
 from impactlog.design import ik as ikm
 from impactlog.design.profile import check_impact_feasibility, impact_profile, quintic
 from impactlog.design.task import HALF_SITTING, MeasuredVelocity, Posture, Target, Task
+from impactlog.dynamics import zmp_margin
 from impactlog.errors import DesignError, ModelError
+from impactlog.robot import load_robot
 from impactlog.store import Signal, Trial
 
 TOOL_POSE = "tool_pose"
@@ -204,8 +207,6 @@ def _finite(x: float) -> float | None:
 
 
 def _load_robot(task: Task) -> Any:
-    from impactlog.robot import load_robot
-
     spec = task.robot
     if task.path is not None and ("/" in spec or spec.endswith((".urdf", ".wrl"))):
         p = Path(spec)
@@ -227,7 +228,7 @@ def _ancestor_joints(model: pin.Model, frame: str) -> list[str]:
 def _rotation(t: Target | None) -> np.ndarray | None:
     if t is None or t.rpy_deg is None:
         return None
-    return ikm.rpy_matrix(np.radians(t.rpy_deg))
+    return spatial.rpy_to_matrix(np.radians(t.rpy_deg))
 
 
 def _position(t: Target | None) -> np.ndarray | None:
@@ -268,7 +269,7 @@ class _Context:
                     f.name,
                     robot.soles[f.name].frame,
                     np.array([f.position[0], f.position[1], 0.0]),
-                    ikm.rpy_matrix([0.0, 0.0, math.radians(f.yaw_deg)]),
+                    spatial.rpy_to_matrix(np.array([0.0, 0.0, math.radians(f.yaw_deg)])),
                     weight=100.0,
                 )
             )
@@ -426,12 +427,10 @@ def measured_velocity(spec: MeasuredVelocity, joints: Sequence[str], task_path: 
     Raises:
         DesignError: the time is outside the trial, or a joint is missing (lists what the trial has).
     """
-    from impactlog.commands.common import open_input
-
     src = Path(spec.source)
     if task_path is not None and not src.is_absolute() and not src.exists():
         src = task_path.parent / src
-    trial = open_input(src)
+    trial = parsers.read(src)
     sig = trial.get(names.DQ)
     if sig is None:
         q = trial.get(names.Q) or trial.get(names.Q_REF)
@@ -463,13 +462,9 @@ def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 6) -> tuple[np.nd
 
     Returns:
         (q, base, largest sole drift the correction removed [m]).
-
-    # TODO(lead): move to robot/kinematics once a closed-chain projection exists there.
     """
-    from scipy.spatial.transform import Rotation
-
-    from impactlog import kinematics
-
+    # technical debt: this closed-chain projection belongs with the kinematics; it stays here until
+    # kinematics has a closed-chain (two feet on the floor) projection for other callers to share
     robot, ix = ctx.robot, ctx.ix
     n = q.shape[0]
     q = q.copy()
@@ -480,7 +475,7 @@ def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 6) -> tuple[np.nd
     t_a = np.eye(4)
     t_a[:3, :3], t_a[:3, 3] = a.rotation, a.position
     t_base = t_a @ np.linalg.inv(t_ba)
-    base = np.hstack([t_base[:, :3, 3], kinematics.rot_to_quat(t_base[:, :3, :3])])
+    base = np.hstack([t_base[:, :3, 3], spatial.matrix_to_quat(t_base[:, :3, :3])])
     drift = 0.0
     for f in ctx.feet[1:]:
         assert f.position is not None and f.rotation is not None
@@ -490,7 +485,7 @@ def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 6) -> tuple[np.nd
             m = np.asarray(kinematics.frame_pose(robot, f.frame, q[todo], base[todo]))
             e = np.hstack([
                 f.position - m[:, :3, 3],
-                Rotation.from_matrix(f.rotation @ np.swapaxes(m[:, :3, :3], 1, 2)).as_rotvec(),
+                spatial.matrix_to_rotvec(f.rotation @ np.swapaxes(m[:, :3, :3], 1, 2)),
             ])  # fmt: skip
             if it == 0:
                 drift = max(drift, float(np.linalg.norm(e[:, :3], axis=1).max(initial=0.0)))
@@ -509,13 +504,10 @@ def _hold_feet(ctx: _Context, q: np.ndarray, iterations: int = 6) -> tuple[np.nd
 def _base_twist(t_s: np.ndarray, base: np.ndarray) -> np.ndarray:
     """World-aligned base twist (n, 6) [m/s, rad/s] by central differences of the poses (one-sided at
     the ends for the position, zero angular velocity at the two end samples)."""
-    from scipy.spatial.transform import Rotation
-
     v = np.gradient(base[:, :3], t_s, axis=0)
     w = np.zeros((len(t_s), 3))
     if len(t_s) > 2:
-        rot = Rotation.from_quat(base[:, 3:7])  # scalar-last, as POSE_COLUMNS
-        w[1:-1] = (rot[2:] * rot[:-2].inv()).as_rotvec() / (t_s[2:] - t_s[:-2])[:, None]
+        w[1:-1] = spatial.quat_turn_rotvec(base[:-2, 3:7], base[2:, 3:7]) / (t_s[2:] - t_s[:-2])[:, None]
     return np.hstack([v, w])
 
 
@@ -535,8 +527,6 @@ def _dynamics(
 ) -> dict[str, np.ndarray]:
     """CoM, multibody ZMP (floor z = 0, from the analytic q̇ and q̈), tool pose and twist at every sample
     (``impactlog.dynamics`` / ``impactlog.kinematics``)."""
-    from impactlog import dynamics, kinematics
-
     robot = ctx.robot
     twist = _base_twist(t_s, base)
     com = np.asarray(dynamics.com(robot, q, base))
@@ -547,7 +537,7 @@ def _dynamics(
     if ctx.tool_frame:
         m = np.asarray(kinematics.frame_pose(robot, ctx.tool_frame, q, base))
         tool[:, :3] = m[:, :3, 3]
-        tool[:, 3:] = kinematics.rot_to_quat(m[:, :3, :3])
+        tool[:, 3:] = spatial.matrix_to_quat(m[:, :3, :3])
         tool_v = np.asarray(kinematics.frame_velocity(robot, ctx.tool_frame, q, dq, base, twist))
     return {"com": com, "zmp": zmp, "tool": tool, "tool_v": tool_v}
 
@@ -847,8 +837,6 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     q = q_fix
     dyn = _dynamics(ctx, t, q, dq, ddq, base)
     hull = _support_polygon(ctx)
-    from impactlog.dynamics import zmp_margin
-
     margin = np.asarray(zmp_margin(dyn["zmp"][:, :2], hull))
     # --- impact numbers
     tool_v = dyn["tool_v"][i_imp] if ctx.tool_frame else _frame_twist(ctx, q[i_imp], dq[i_imp], base[i_imp])

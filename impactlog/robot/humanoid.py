@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from impactlog.spatial import matrix_to_rpy
+
 ROBOT_NAME = "tetsu"
 DATA_DIR = Path(__file__).parent / "data" / ROBOT_NAME
 
@@ -398,15 +400,6 @@ def _v(xs, exact: bool = False) -> str:
     return " ".join(_f(x, exact) for x in xs)
 
 
-def _rpy_of(t: np.ndarray) -> tuple[float, float, float]:
-    """Roll-pitch-yaw (URDF convention: R = Rz(y) Ry(p) Rx(r)) of a rotation matrix."""
-    r = t[:3, :3]
-    pitch = math.atan2(-r[2, 0], math.hypot(r[0, 0], r[1, 0]))
-    roll = math.atan2(r[2, 1], r[2, 2])
-    yaw = math.atan2(r[1, 0], r[0, 0])
-    return roll, pitch, yaw
-
-
 def _collision_xml(s: Solid) -> str:
     """URDF <collision> for one solid: box, sphere, or cylinder (capsules as cylinders + end spheres)."""
     if s.kind == "box":
@@ -420,7 +413,7 @@ def _collision_xml(s: Solid) -> str:
     t = _segment_transform(a, b)
     length = float(np.linalg.norm(b - a))
     out = (
-        f'    <collision><origin xyz="{_v(t[:3, 3])}" rpy="{_v(_rpy_of(t))}"/>'
+        f'    <collision><origin xyz="{_v(t[:3, 3])}" rpy="{_v(matrix_to_rpy(t[:3, :3]))}"/>'
         f'<geometry><cylinder radius="{_f(s.radius)}" length="{_f(length)}"/></geometry></collision>\n'
     )
     if s.kind == "capsule":

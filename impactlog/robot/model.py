@@ -45,6 +45,7 @@ import numpy as np
 
 from impactlog.errors import ModelError
 from impactlog.names import FORCE_SENSORS, GSENSOR, GYROMETER
+from impactlog.spatial import as_samples
 
 SHIPPED_DIR = Path(__file__).parent / "data"
 DEFAULT_ROBOT = "tetsu"
@@ -333,7 +334,7 @@ class RobotModel:
 
     def velocity(self, dq: np.ndarray, base_twist: np.ndarray | None = None) -> np.ndarray:
         """Pinocchio velocities (n, nv): base part as given (Pinocchio's local free-flyer convention)."""
-        d2, single = _as2d(dq, self.nj, "dq")
+        d2, single = as_samples(dq, self.nj, "dq")
         out = np.zeros((len(d2), self.nv))
         if base_twist is not None:
             out[:, :6] = np.asarray(base_twist, dtype=float).reshape(-1, 6)
@@ -546,17 +547,6 @@ class RobotModel:
 
     def __repr__(self) -> str:
         return f"RobotModel({self.name!r}, {self.nj} joints, {self.mass:.2f} kg, {self.urdf_path})"
-
-
-def _as2d(a: np.ndarray, width: int, what: str) -> tuple[np.ndarray, bool]:
-    """``a`` as a float (n, width) array, and whether it was one sample (1-D)."""
-    arr = np.asarray(a, dtype=float)
-    single = arr.ndim == 1
-    if single:
-        arr = arr[None]
-    if arr.ndim != 2 or arr.shape[1] != width:
-        raise ModelError(f"{what}: expected shape (n, {width}) or ({width},), found {np.shape(a)}")
-    return arr, single
 
 
 def _parse_urdf_xml(path: Path) -> ET.Element:

@@ -46,6 +46,7 @@ import numpy as np
 
 from impactlog.errors import ImpactlogError, ModelError, ParseError
 from impactlog.robot.vrml_parser import Field, Node, Proto, new_loader, parse_file, resolve_url
+from impactlog.spatial import axis_angle_to_matrix, matrix_to_rpy, quat_to_matrix
 
 __all__ = [
     "JOINT_TYPES",
@@ -321,22 +322,12 @@ class VrmlModel:
 # ---------------------------------------------------------------------------- geometry helpers
 
 
-def _axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) rotations about a unit axis by angles [rad] (Rodrigues)."""
-    angle = np.asarray(angle, dtype=np.float64)
-    x, y, z = axis
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s = np.sin(angle)[:, None, None]
-    c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
-
-
 def _joint_motion(jtype: str, axis: np.ndarray, q: np.ndarray) -> np.ndarray:
     n = len(q)
     t = np.zeros((n, 4, 4))
     t[:, 3, 3] = 1.0
     if jtype == "rotate":
-        t[:, :3, :3] = _axis_angle(axis, q)
+        t[:, :3, :3] = axis_angle_to_matrix(axis, q)
     else:
         t[:, :3, :3] = np.eye(3)
         t[:, :3, 3] = q[:, None] * axis
@@ -350,7 +341,7 @@ def _rotation(r: tuple[float, ...], what: str, where: str) -> np.ndarray:
         if r[3] == 0.0:
             return np.eye(3)
         raise ParseError(f"malformed field {what}: rotation axis is 0 0 0 with angle {r[3]} at {where}")
-    return _axis_angle(axis / norm, np.array([r[3]]))[0]
+    return axis_angle_to_matrix(axis / norm, np.array([r[3]]))[0]
 
 
 def _homogeneous(rot: np.ndarray | None = None, trans: Any = None) -> np.ndarray:
@@ -382,10 +373,8 @@ def _transform_node(node: Node) -> np.ndarray:
 
 def _pose_matrices(pose: np.ndarray) -> np.ndarray:
     """(n, 7) x y z qx qy qz qw -> (n, 4, 4)."""
-    from impactlog.kinematics import quat_to_rot  # here: kinematics imports the robot package
-
     t = np.zeros((len(pose), 4, 4))
-    t[:, :3, :3] = quat_to_rot(pose[:, 3:7])
+    t[:, :3, :3] = quat_to_matrix(pose[:, 3:7])
     t[:, :3, 3] = pose[:, :3]
     t[:, 3, 3] = 1.0
     return t
@@ -394,20 +383,6 @@ def _pose_matrices(pose: np.ndarray) -> np.ndarray:
 def _is_rigid(t: np.ndarray, tol: float = 1e-9) -> bool:
     r = t[:3, :3]
     return bool(np.allclose(r.T @ r, np.eye(3), atol=tol) and np.linalg.det(r) > 0)
-
-
-def _rpy(r: np.ndarray) -> tuple[float, float, float]:
-    """URDF roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r)) of a rotation matrix, exact near gimbal lock."""
-    sp = -r[2, 0]
-    if abs(sp) < 1.0 - 1e-12:
-        pitch = math.asin(max(-1.0, min(1.0, sp)))
-        roll = math.atan2(r[2, 1], r[2, 2])
-        yaw = math.atan2(r[1, 0], r[0, 0])
-    else:  # pitch = +-90 deg: only roll - yaw (or roll + yaw) is defined; put it all in roll
-        pitch = math.copysign(math.pi / 2, sp)
-        yaw = 0.0
-        roll = math.atan2(math.copysign(1.0, sp) * r[0, 1], r[1, 1])
-    return roll, pitch, yaw
 
 
 # ---------------------------------------------------------------------------- the reader
@@ -1065,7 +1040,7 @@ def _f(x: float) -> str:
 
 
 def _origin(t: np.ndarray) -> str:
-    r, p, y = _rpy(t[:3, :3])
+    r, p, y = matrix_to_rpy(t[:3, :3]).tolist()
     xyz = " ".join(_f(v) for v in t[:3, 3])
     return f'<origin xyz="{xyz}" rpy="{_f(r)} {_f(p)} {_f(y)}"/>'
 

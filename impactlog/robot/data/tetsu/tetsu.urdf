@@ -27,12 +27,12 @@
     <collision><origin xyz="0 0 -0.145" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.058" length="0.23"/></geometry></collision>
     <collision><origin xyz="0 0 -0.03"/><geometry><sphere radius="0.058"/></geometry></collision>
     <collision><origin xyz="0 0 -0.26"/><geometry><sphere radius="0.058"/></geometry></collision>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.1"/></geometry></collision>
   </link>
   <link name="RLEG_LINK3">
     <inertial><origin xyz="0 0 -0.1106226969"/><mass value="2.6"/><inertia ixx="0.0267468303" ixy="0" ixz="0" iyy="0.0265976749" iyz="0" izz="0.0031957947"/></inertial>
     <visual><geometry><mesh filename="meshes/RLEG_LINK3.stl"/></geometry><material name="m3"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></collision>
     <collision><origin xyz="0 0 -0.15" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.05" length="0.22"/></geometry></collision>
     <collision><origin xyz="0 0 -0.04"/><geometry><sphere radius="0.05"/></geometry></collision>
     <collision><origin xyz="0 0 -0.26"/><geometry><sphere radius="0.05"/></geometry></collision>
@@ -40,7 +40,7 @@
   <link name="RLEG_LINK4">
     <inertial><origin xyz="-0 -0 0"/><mass value="0.5"/><inertia ixx="0.0004634038" ixy="-0" ixz="0" iyy="0.0003934742" iyz="-0" izz="0.0004634038"/></inertial>
     <visual><geometry><mesh filename="meshes/RLEG_LINK4.stl"/></geometry><material name="m0"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.04" length="0.08"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.04" length="0.08"/></geometry></collision>
   </link>
   <link name="RLEG_LINK5">
     <inertial><origin xyz="0.0134210526 0 -0.0702302632"/><mass value="1.5"/><inertia ixx="0.0030314928" ixy="0" ixz="0.0003476671" iyy="0.006592069" iyz="0" izz="0.0071898393"/></inertial>
@@ -64,12 +64,12 @@
     <collision><origin xyz="0 0 -0.145" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.058" length="0.23"/></geometry></collision>
     <collision><origin xyz="0 0 -0.03"/><geometry><sphere radius="0.058"/></geometry></collision>
     <collision><origin xyz="0 0 -0.26"/><geometry><sphere radius="0.058"/></geometry></collision>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.1"/></geometry></collision>
   </link>
   <link name="LLEG_LINK3">
     <inertial><origin xyz="0 0 -0.1106226969"/><mass value="2.6"/><inertia ixx="0.0267468303" ixy="0" ixz="0" iyy="0.0265976749" iyz="0" izz="0.0031957947"/></inertial>
     <visual><geometry><mesh filename="meshes/LLEG_LINK3.stl"/></geometry><material name="m3"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></collision>
     <collision><origin xyz="0 0 -0.15" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.05" length="0.22"/></geometry></collision>
     <collision><origin xyz="0 0 -0.04"/><geometry><sphere radius="0.05"/></geometry></collision>
     <collision><origin xyz="0 0 -0.26"/><geometry><sphere radius="0.05"/></geometry></collision>
@@ -77,7 +77,7 @@
   <link name="LLEG_LINK4">
     <inertial><origin xyz="-0 -0 0"/><mass value="0.5"/><inertia ixx="0.0004634038" ixy="-0" ixz="0" iyy="0.0003934742" iyz="-0" izz="0.0004634038"/></inertial>
     <visual><geometry><mesh filename="meshes/LLEG_LINK4.stl"/></geometry><material name="m0"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.04" length="0.08"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.04" length="0.08"/></geometry></collision>
   </link>
   <link name="LLEG_LINK5">
     <inertial><origin xyz="0.0134210526 0 -0.0702302632"/><mass value="1.5"/><inertia ixx="0.0030314928" ixy="0" ixz="0.0003476671" iyy="0.006592069" iyz="0" izz="0.0071898393"/></inertial>
@@ -95,7 +95,7 @@
     <visual><geometry><mesh filename="meshes/CHEST_LINK1.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="-0.01 0 0.14"/><geometry><box size="0.26 0.36 0.28"/></geometry></collision>
     <collision><origin xyz="-0.13 0 0.14"/><geometry><box size="0.1 0.3 0.24"/></geometry></collision>
-    <collision><origin xyz="0 0 0.19" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.5"/></geometry></collision>
+    <collision><origin xyz="0 0 0.19" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.5"/></geometry></collision>
   </link>
   <link name="HEAD_LINK0">
     <inertial><origin xyz="-0 -0 0.025"/><mass value="0.3"/><inertia ixx="0.0001805423" ixy="0" ixz="0" iyy="0.0001805423" iyz="0" izz="0.0002360845"/></inertial>
@@ -111,7 +111,7 @@
   <link name="RARM_LINK0">
     <inertial><origin xyz="-0 0 0"/><mass value="0.7"/><inertia ixx="0.0011040718" ixy="-0" ixz="-0" iyy="0.001041477" iyz="-0" izz="0.0011040718"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK0.stl"/></geometry><material name="m0"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.055" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.055" length="0.1"/></geometry></collision>
   </link>
   <link name="RARM_LINK1">
     <inertial><origin xyz="0 -0 -0"/><mass value="0.8"/><inertia ixx="0.0011259199" ixy="-0" ixz="0" iyy="0.0011259199" iyz="0" izz="0.0011259199"/></inertial>
@@ -128,7 +128,7 @@
   <link name="RARM_LINK3">
     <inertial><origin xyz="-0 0 -0.0435168669"/><mass value="0.8"/><inertia ixx="0.0025352962" ixy="0" ixz="0" iyy="0.002475853" iyz="-0" izz="0.0007586667"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK3.stl"/></geometry><material name="m3"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.09"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.09"/></geometry></collision>
     <collision><origin xyz="0 0 -0.075" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.042" length="0.09"/></geometry></collision>
     <collision><origin xyz="0 0 -0.03"/><geometry><sphere radius="0.042"/></geometry></collision>
     <collision><origin xyz="0 0 -0.12"/><geometry><sphere radius="0.042"/></geometry></collision>
@@ -143,7 +143,7 @@
   <link name="RARM_LINK5">
     <inertial><origin xyz="0.0009376374 -0 -0.0664104321"/><mass value="0.9"/><inertia ixx="0.0035041031" ixy="-0" ixz="-5.4096e-06" iyy="0.0035511865" iyz="0" izz="0.0006052607"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK5.stl"/></geometry><material name="m1"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.035" length="0.07"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.035" length="0.07"/></geometry></collision>
     <collision><origin xyz="0.005 0 -0.06" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.038" length="0.03"/></geometry></collision>
     <collision><origin xyz="0 0 -0.125"/><geometry><box size="0.07 0.05 0.09"/></geometry></collision>
   </link>
@@ -155,7 +155,7 @@
   <link name="LARM_LINK0">
     <inertial><origin xyz="-0 0 0"/><mass value="0.7"/><inertia ixx="0.0011040718" ixy="-0" ixz="-0" iyy="0.001041477" iyz="-0" izz="0.0011040718"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK0.stl"/></geometry><material name="m0"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.055" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.055" length="0.1"/></geometry></collision>
   </link>
   <link name="LARM_LINK1">
     <inertial><origin xyz="0 -0 -0"/><mass value="0.8"/><inertia ixx="0.0011259199" ixy="-0" ixz="0" iyy="0.0011259199" iyz="0" izz="0.0011259199"/></inertial>
@@ -172,7 +172,7 @@
   <link name="LARM_LINK3">
     <inertial><origin xyz="-0 0 -0.0435168669"/><mass value="0.8"/><inertia ixx="0.0025352962" ixy="0" ixz="0" iyy="0.002475853" iyz="-0" izz="0.0007586667"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK3.stl"/></geometry><material name="m3"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.09"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.09"/></geometry></collision>
     <collision><origin xyz="0 0 -0.075" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.042" length="0.09"/></geometry></collision>
     <collision><origin xyz="0 0 -0.03"/><geometry><sphere radius="0.042"/></geometry></collision>
     <collision><origin xyz="0 0 -0.12"/><geometry><sphere radius="0.042"/></geometry></collision>
@@ -187,7 +187,7 @@
   <link name="LARM_LINK5">
     <inertial><origin xyz="0.0009376374 -0 -0.0664104321"/><mass value="0.9"/><inertia ixx="0.0035041031" ixy="-0" ixz="-5.4096e-06" iyy="0.0035511865" iyz="0" izz="0.0006052607"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK5.stl"/></geometry><material name="m1"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 -1.5707963268 0"/><geometry><cylinder radius="0.035" length="0.07"/></geometry></collision>
+    <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.035" length="0.07"/></geometry></collision>
     <collision><origin xyz="0.005 0 -0.06" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.038" length="0.03"/></geometry></collision>
     <collision><origin xyz="0 0 -0.125"/><geometry><box size="0.07 0.05 0.09"/></geometry></collision>
   </link>
