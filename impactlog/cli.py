@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "design": "design an impact motion from a TOML task file and export it",
     "simulate": "simulate a designed motion in MuJoCo (closed loop) and record a trial",
     "analyze": "find every impact and measure it (force, impulse, tool speed, ZMP); compare with the design",
+    "catalog": "a lab's archive: catalog every trial and impact under directories, query it with SQL, plot it",
 }
 
 
