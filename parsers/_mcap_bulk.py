@@ -32,7 +32,7 @@ from mcap.records import Channel, ChunkIndex, DataEnd, Footer, Header, Schema, S
 
 MAGIC = b"\x89MCAP0\r\n"
 #: uncompressed bytes a chunk holds (about; a chunk ends at a log time)
-CHUNK_BYTES = 4 << 20
+CHUNK_BYTES = 1 << 20
 #: opcode + u64 record length
 _PREFIX = 9
 #: a message record's fixed part after the prefix: channel u16, sequence u32, log and publish time u64
@@ -182,11 +182,15 @@ def write_bulk(
     import zstandard
 
     pos = 0
+    data_crc = (
+        0  # of the data section (everything before DataEnd), so a reader that reads record by record can check it
+    )
 
     def put(data: bytes | memoryview) -> None:
-        nonlocal pos
+        nonlocal pos, data_crc
         f.write(data)
         pos += len(data)
+        data_crc = zlib.crc32(data, data_crc)
 
     put(MAGIC)
     put(_records(Header(profile=profile, library=library), *schemas, *channels))
@@ -229,7 +233,7 @@ def write_bulk(
                     uncompressed_size=c.usize,
                 )
             )
-    put(_records(DataEnd(data_section_crc=0)))
+    put(_records(DataEnd(data_section_crc=data_crc)))
     counts: dict[int, int] = {}
     for b in blocks:
         counts[b.channel_id] = counts.get(b.channel_id, 0) + int(b.log_time_ns.size)

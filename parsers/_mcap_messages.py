@@ -167,8 +167,28 @@ class _Group:
 
 
 class _Channel:
-    def __init__(self, topic: str, schema_name: str, schema_data: bytes, encoding: str) -> None:
+    """One channel's messages, accumulated into column groups.
+
+    Args:
+        topic, schema_name, schema_data, encoding: the channel and its schema.
+        source: the file, for messages.
+        lenient: a message that does not decode is skipped and counted (``undecodable``) instead of failing.
+    """
+
+    def __init__(
+        self,
+        topic: str,
+        schema_name: str,
+        schema_data: bytes,
+        encoding: str,
+        *,
+        source: str = "",
+        lenient: bool = False,
+    ) -> None:
         self.topic = topic
+        self.source = source
+        self.lenient = lenient
+        self.undecodable: list[int] = []  # log times [ns] of the messages skipped (lenient)
         self.type = schema_name
         self.encoding = encoding
         self.defs: Mapping[str, list[FieldDef]] | None = None
@@ -191,7 +211,10 @@ class _Channel:
         length = mat.shape[1]
         if self.encoding == "json":
             for row, t in zip(mat, log_t.tolist(), strict=True):
-                self.json_rows.append((int(t), json.loads(row.tobytes())))
+                try:
+                    self.json_rows.append((int(t), json.loads(row.tobytes())))
+                except ValueError as exc:  # JSONDecodeError and UnicodeDecodeError
+                    self._undecodable(int(t), f"is not JSON ({exc})")
             return
         candidates = self.layouts.setdefault(length, [])
         rows = mat
@@ -215,6 +238,15 @@ class _Channel:
             candidates.append((lay, group))
         for row, t in zip(rows, times.tolist(), strict=True):  # the slow path, message by message
             self._fallback(row.tobytes(), int(t))
+
+    def _undecodable(self, log_t: int, why: str) -> None:
+        """A message that does not decode: an error, or (lenient) skipped and counted."""
+        if not self.lenient:
+            raise ParseError(
+                f"topic {self.topic}: message at log time {log_t} ns {why} (use --lenient to skip such messages): "
+                f"{self.source}"
+            )
+        self.undecodable.append(log_t)
 
     def _extract(self, lay: Layout, group: _Group, mat: np.ndarray, log_t: np.ndarray) -> None:
         group.log_t.append(log_t)
@@ -242,9 +274,8 @@ class _Channel:
         try:
             msg = self._decoder(data)
         except Exception as exc:  # noqa: BLE001 - any decoder failure is a damaged record
-            raise ParseError(
-                f"topic {self.topic}: message at log time {log_t} ns does not decode as {self.type} ({exc})"
-            ) from exc
+            self._undecodable(log_t, f"does not decode as {self.type} ({type(exc).__name__}: {exc})")
+            return
         flat: dict[str, Any] = {}
         _flatten(msg, "", flat)
         strings = {k: v for k, v in flat.items() if isinstance(v, str)}
@@ -469,67 +500,70 @@ def _pose(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: Topi
 
 
 def _foxglove(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: TopicMapping) -> None:
-    """JSON channels with Foxglove schemas (one Python step per message: JSON has no fixed layout)."""
+    """JSON channels with Foxglove schemas (one Python step per message: JSON has no fixed layout).
+
+    Each message is read whole before any of it is kept, so a message that does not fit its schema is
+    an error, or (lenient) skipped and counted, never half taken."""
 
     def ts(m: Mapping[str, Any], log_t: int) -> int:
         st = m.get("timestamp")
         return int(st["sec"]) * NS_PER_S + int(st["nsec"]) if st else log_t
 
     def pose_of(tr: Mapping[str, Any], rot: Mapping[str, Any]) -> list[float]:
-        return [tr["x"], tr["y"], tr["z"], rot["x"], rot["y"], rot["z"], rot["w"]]
+        return [float(v) for v in (tr["x"], tr["y"], tr["z"], rot["x"], rot["y"], rot["z"], rot["w"])]
 
-    def add(name: str, cols: list[str], frame: str, t: int, row: list[float], merge: bool = False) -> None:
-        r = out.setdefault(name, _Rows(cols, frame=frame, merge=merge))
-        r.t.append(np.array([t], dtype=np.int64))
-        r.v.append(np.array([row], dtype=np.float64))
-        r.topics.add(ch.topic)
+    def rows_of(m: Any, log_t: int) -> list[tuple[str, list[str], str, int, Any]]:
+        """(signal, columns, frame, time, row or {joint: value}) of one message."""
+        if ch.type in ("foxglove.FrameTransform", "foxglove.FrameTransforms"):
+            got = []
+            for tr in m["transforms"] if ch.type.endswith("s") else [m]:
+                child = tr["child_frame_id"]
+                name = names.BASE if child in topics.base_frames else f"tf/{child}"
+                row = pose_of(tr["translation"], tr["rotation"])
+                got.append(
+                    (name, list(names.POSE_COLUMNS), str(tr.get("parent_frame_id", "world")), ts(tr, log_t), row)
+                )
+            return got
+        if ch.type == "foxglove.PoseInFrame":
+            row = pose_of(m["pose"]["position"], m["pose"]["orientation"])
+            return [(target, list(names.POSE_COLUMNS), str(m.get("frame_id", "")), ts(m, log_t), row)]
+        if ch.type == "foxglove.Point3InFrame":
+            p = m["point"]
+            row = [float(p["x"]), float(p["y"]), float(p["z"])]
+            return [(target, list(names.XYZ), str(m.get("frame_id", "")), ts(m, log_t), row)]
+        if ch.type == "foxglove.JointStates":
+            t = ts(m, log_t)
+            got = []
+            for fld, sig in (("position", names.Q), ("velocity", names.DQ), ("effort", names.TAU)):
+                js = {str(j["name"]): float(j[fld]) for j in m["joints"] if j.get(fld) is not None}
+                if js:
+                    got.append((sig, [], "", t, js))
+            return got
+        return []
 
     target = topics.topics.get(ch.topic) or _leaf(ch.topic)
     for log_t, m in ch.json_rows:
         try:
-            if ch.type in ("foxglove.FrameTransform", "foxglove.FrameTransforms"):
-                for tr in m["transforms"] if ch.type.endswith("s") else [m]:
-                    child = tr["child_frame_id"]
-                    name = names.BASE if child in topics.base_frames else f"tf/{child}"
-                    add(
-                        name,
-                        list(names.POSE_COLUMNS),
-                        tr.get("parent_frame_id", "world"),
-                        ts(tr, log_t),
-                        pose_of(tr["translation"], tr["rotation"]),
-                    )
-            elif ch.type == "foxglove.PoseInFrame":
-                add(
-                    target,
-                    list(names.POSE_COLUMNS),
-                    m.get("frame_id", ""),
-                    ts(m, log_t),
-                    pose_of(m["pose"]["position"], m["pose"]["orientation"]),
-                )
-            elif ch.type == "foxglove.Point3InFrame":
-                p = m["point"]
-                add(target, list(names.XYZ), m.get("frame_id", ""), ts(m, log_t), [p["x"], p["y"], p["z"]])
-            elif ch.type == "foxglove.JointStates":
-                t = ts(m, log_t)
-                for fld, sig in (("position", names.Q), ("velocity", names.DQ), ("effort", names.TAU)):
-                    js = [j for j in m["joints"] if j.get(fld) is not None]
-                    if not js:
-                        continue
-                    r = out.setdefault(sig, _Rows(list(naming.names or ()), merge=True))
-                    for j in js:
-                        if j["name"] not in r.columns:
-                            r.columns.append(j["name"])
-                            r.v = [np.hstack([x, np.full((x.shape[0], 1), np.nan)]) for x in r.v]
-                    row = np.full((1, len(r.columns)), np.nan)
-                    for j in js:
-                        row[0, r.columns.index(j["name"])] = j[fld]
-                    r.t.append(np.array([t], dtype=np.int64))
-                    r.v.append(row)
-                    r.topics.add(ch.topic)
-        except (KeyError, TypeError) as exc:
-            raise ParseError(
-                f"topic {ch.topic}: JSON message at log time {log_t} ns does not fit {ch.type} (missing {exc})"
-            ) from exc
+            got = rows_of(m, log_t)
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            ch._undecodable(log_t, f"as JSON does not fit {ch.type} ({type(exc).__name__}: {exc})")
+            continue
+        for name, cols, frame, t, row in got:
+            if isinstance(row, dict):  # JointStates: by joint name, merged with the other messages
+                r = out.setdefault(name, _Rows(list(naming.names or ()), merge=True))
+                for j in row:
+                    if j not in r.columns:
+                        r.columns.append(j)
+                        r.v = [np.hstack([x, np.full((x.shape[0], 1), np.nan)]) for x in r.v]
+                full = np.full((1, len(r.columns)), np.nan)
+                for j, v in row.items():
+                    full[0, r.columns.index(j)] = v
+            else:
+                r = out.setdefault(name, _Rows(cols, frame=frame))
+                full = np.array([row], dtype=np.float64)
+            r.t.append(np.array([t], dtype=np.int64))
+            r.v.append(full)
+            r.topics.add(ch.topic)
 
 
 _HANDLERS: dict[str, Callable[[_Channel, dict[str, _Rows], JointNaming, TopicMapping], None]] = {

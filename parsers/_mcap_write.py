@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from impactlog.parsers._cdr import encode, layout, parse_schema
 from impactlog.parsers._common import NS_PER_S, AtomicOutput, ParserWarning
-from impactlog.parsers._mcap_bulk import MessageBlock, write_bulk
+from impactlog.parsers._mcap_bulk import CHUNK_BYTES, MessageBlock, write_bulk
 from impactlog.parsers._mcap_messages import (
     IMU,
     JOINT_STATE,
@@ -74,7 +74,7 @@ def write_mcap(
     *,
     base_frame: str = "WAIST",
     world_frame: str = "world",
-    chunk_size: int = 4 << 20,
+    chunk_size: int = CHUNK_BYTES,
 ) -> list[Path]:
     """Write ``trial`` as a ROS 2 MCAP (profile ros2, ros2msg schemas, cdr messages, zstd chunks, indexed).
 

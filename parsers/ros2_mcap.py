@@ -35,7 +35,6 @@ from impactlog.store import Trial
 
 try:
     import mcap.stream_reader  # noqa: F401 - the record reader the recovery path uses
-    from mcap.reader import make_reader
 except ImportError as exc:  # soft dependency: the registry reports the pip line
     raise ImportError(
         "mcap is needed for MCAP files: pip install 'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<0.7'", name="mcap"
@@ -54,10 +53,9 @@ from impactlog.parsers._mcap_messages import (  # noqa: E402 - after the soft-de
     WRENCH_STAMPED,
     TopicMapping,
     _assemble,
-    _Channel,
     load_mapping,
 )
-from impactlog.parsers._mcap_read import _read_indexed, _read_stream  # noqa: E402
+from impactlog.parsers._mcap_read import McapDamage, read_channels  # noqa: E402
 from impactlog.parsers._mcap_write import write_mcap  # noqa: E402
 
 __all__ = [
@@ -92,8 +90,10 @@ def read_mcap(
         path: the ``.mcap`` file.
         naming: joint order of the robot (JointState names are matched by name; names the model does not
             have are appended in order of appearance).
-        lenient: for a truncated or corrupt file, recover every message before the damage (counted in
-            the notes) instead of failing.
+        lenient: for a truncated or corrupt file, keep every message that is intact (see ``_mcap_read``:
+            a cut chunk to its last complete message, a chunk whose CRC fails skipped whole, reading resumed
+            at the next intact chunk) and skip messages that do not decode, each reported in the notes
+            with its byte offset or log time, instead of failing.
         mapping: topic mapping (see the module docstring).
 
     Returns:
@@ -101,7 +101,8 @@ def read_mcap(
         header), relative to the earliest one.
 
     Raises:
-        ParseError: a truncated or corrupt file (not lenient), a message that does not decode.
+        ParseError: not an MCAP, only the magic, nothing intact; not lenient: a truncated or corrupt file
+            (the record and its byte offset), a message that does not decode (its topic and log time).
     """
     path = Path(path)
     topics = load_mapping(mapping)
@@ -110,52 +111,37 @@ def read_mcap(
         raise ParseError(f"no such MCAP file: {path}")
     if path.stat().st_size == 0:
         raise ParseError(f"empty file (not an MCAP): {path}")
-    channels: dict[int, _Channel] = {}
-    unknown: dict[int, list[Any]] = {}
-    recovered = None
-    with open(path, "rb") as f:
-        try:
-            summary = make_reader(f).get_summary()
-        except Exception as exc:  # noqa: BLE001 - mcap raises many types on damaged files
-            summary = None
-            if not lenient:
-                raise ParseError(
-                    f"truncated or corrupt MCAP ({type(exc).__name__}: {exc}); --lenient recovers the "
-                    f"messages before the damage: {path}"
-                ) from exc
-            damaged: str | None = f"{type(exc).__name__}: {exc}"
-        else:
-            damaged = None
-        if summary is not None and summary.chunk_indexes:
-            try:
-                _read_indexed(f, summary, channels, unknown, topics)
-            except Exception as exc:  # noqa: BLE001 - zstd / lz4 / struct errors all mean a damaged chunk
-                if isinstance(exc, ParseError) and "does not decode" in str(exc):
-                    raise
-                if not lenient:
-                    raise ParseError(
-                        f"corrupt MCAP chunk ({exc}); --lenient recovers the messages before the damage: {path}"
-                    ) from exc
-                channels.clear()
-                unknown.clear()
-                damaged = str(exc)
-                summary = None
-        if summary is None or not summary.chunk_indexes:
-            f.seek(0)
-            recovered = _read_stream(f, channels, unknown, topics, lenient=lenient, path=path)
+    try:
+        with open(path, "rb") as f:
+            got = read_channels(f, str(path), topics, lenient=lenient)
+    except McapDamage as d:
+        hint = (
+            ""
+            if lenient or d.what.startswith(("not an MCAP", "the file holds only"))
+            else ("; --lenient recovers every intact message")
+        )
+        raise ParseError(f"corrupt MCAP: {d.what}{hint}: {path}") from None
+    except OSError as exc:
+        raise ParseError(f"cannot read the MCAP ({exc.strerror}): {path}") from None
+    channels, unknown = got.channels, got.unknown
+    if got.damage and got.messages == 0:
+        raise ParseError(f"corrupt MCAP: no intact message found ({got.damage[0]}): {path}")
     trial = Trial(role=names.ROLE_MEASURED, robot=naming.robot, sources=[str(path)], notes=notes)
     trial.meta["format"] = "ros2-mcap"
-    if recovered is not None and recovered[1] is not None:
-        count, err = recovered
-        warn(notes, f"MCAP damaged ({err}); recovered {count} messages before the damage")
-        trial.meta["recovered_messages"] = count
-    elif damaged is not None and recovered is not None:
-        warn(notes, f"MCAP index unreadable ({damaged}); read {recovered[0]} messages sequentially")
+    for what in got.damage:
+        warn(notes, f"MCAP damaged: {what}")
+    if got.damage:
+        trial.meta["recovered_messages"] = got.messages
     if unknown:
         listed = "; ".join(f"{info[0]} [{info[1]}] {info[2]} messages" for info in unknown.values())
         warn(notes, f"not read (unknown message types): {listed}")
         trial.meta["unknown_topics"] = {info[0]: info[1] for info in unknown.values()}
     sigs = _assemble(channels, naming, topics, notes)
+    bad = [(ch.topic, ch.undecodable) for ch in channels.values() if ch.undecodable]
+    for topic, times in bad:
+        warn(notes, f"{topic}: {len(times)} message(s) that do not decode skipped (first at log time {times[0]} ns)")
+    if bad:
+        trial.meta["undecodable_messages"] = sum(len(t) for _, t in bad)
     if sigs:
         t0 = min(int(s.t_ns[0]) for s in sigs if s.rows)
         trial.start_ns = t0 if t0 >= 946_684_800 * NS_PER_S else None

@@ -208,8 +208,17 @@ def test_foxglove_json_channels(tmp_path: Path) -> None:
     assert trial["zmp"].t_ns.tolist() == [0, 1_000_000, 2_000_000, 3_000_000, 4_000_000]
 
 
+def _rows_of(trial: Trial, ref: Trial) -> None:
+    """Every row of every signal of ``trial`` is the row of ``ref`` at the same time, bit for bit."""
+    for sig in trial:
+        r = ref[sig.name]
+        idx = np.searchsorted(r.t_ns, sig.t_ns)
+        assert np.all(idx < r.rows) and np.array_equal(r.t_ns[np.minimum(idx, r.rows - 1)], sig.t_ns), sig.name
+        assert np.array_equal(r.values[idx], sig.values, equal_nan=True), sig.name
+
+
 def test_truncated_mcap_error_and_lenient_recovery(tmp_path: Path) -> None:
-    """A truncated bag is a clear error; lenient recovers every message of the chunks before the damage."""
+    """A truncated bag is an error with the byte offset; lenient keeps every message before the cut."""
     full = tmp_path / "full.mcap"
     _bag(full, n=200, chunk_size=4096)
     data = full.read_bytes()
@@ -217,21 +226,82 @@ def test_truncated_mcap_error_and_lenient_recovery(tmp_path: Path) -> None:
     cut.write_bytes(data[: len(data) * 6 // 10])
     with pytest.raises(
         ParseError,
-        match=r"truncated or corrupt MCAP \(.*\); --lenient recovers the messages before "
-        r"the damage: .*cut.mcap",
+        match=r"corrupt MCAP: .* record at byte \d+ claims \d+ bytes, the file ends \d+ bytes into it \(truncated\); "
+        r"--lenient recovers every intact message: .*cut.mcap",
     ):
         read_mcap(cut, naming=NAMING)
-    with pytest.warns(parsers.ParserWarning, match=r"MCAP damaged \(.*\); recovered \d+ messages before the damage"):
+    with pytest.warns(parsers.ParserWarning, match=r"MCAP damaged: .* \(truncated\)"):
         trial = read_mcap(cut, naming=NAMING, lenient=True)
     n = trial["q"].rows
-    assert 50 < n < 200
+    assert 100 < n < 200
     ref = read_mcap(full, naming=NAMING)
     assert np.array_equal(trial["q"].values, ref["q"].values[:n])
-    assert trial.meta["recovered_messages"] > 8 * 50
+    _rows_of(trial, ref)
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", ""])
+def test_truncated_single_chunk_recovers_messages(tmp_path: Path, compression: str) -> None:
+    """One big chunk cut in the middle: the messages in its decodable part are kept (zstd: to the last
+    complete 128 KiB block; lz4 and none: to the last complete message), exactly."""
+    from mcap_ros2.writer import CompressionType
+
+    comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "": CompressionType.NONE}[compression]
+    full = tmp_path / "full.mcap"
+    with open(full, "wb") as f, Ros2Writer(f, chunk_size=64 << 20, compression=comp) as w:
+        js = w.register_msgdef(ros2_mcap.JOINT_STATE, SCHEMAS[ros2_mcap.JOINT_STATE])
+        rng = np.random.default_rng(1)
+        for i in range(1500):
+            t = T0 + i * 1_000_000
+            pos = rng.normal(size=40).tolist()
+            w.write_message(
+                "/joint_states",
+                js,
+                {"header": {"stamp": _stamp(t)}, "name": [f"J{k}" for k in range(40)], "position": pos},
+                log_time=t,
+            )
+    data = full.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    ref = read_mcap(full, naming=NAMING)
+    assert ref["q"].rows == 1500
+    with pytest.warns(
+        parsers.ParserWarning, match=r"chunk record at byte \d+ claims .*truncated.*first \d+ decompressed"
+    ):
+        trial = read_mcap(cut, naming=NAMING, lenient=True)
+    n = trial["q"].rows
+    assert n > (550 if compression == "zstd" else 700), n
+    assert np.array_equal(trial["q"].values, ref["q"].values[:n])
+
+
+def test_flipped_byte_in_chunk_is_a_crc_error(tmp_path: Path) -> None:
+    """One flipped byte in a compressed chunk: a CRC (or decompression) error naming the chunk's byte;
+    lenient skips that chunk whole and keeps every other message exactly."""
+    full = tmp_path / "full.mcap"
+    _bag(full, n=200, chunk_size=4096)
+    data = bytearray(full.read_bytes())
+    with open(full, "rb") as f:
+        summary = make_reader(f).get_summary()
+    ci = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[5]
+    data[ci.chunk_start_offset + ci.chunk_length - 40] ^= 0x10
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(
+        ParseError,
+        match=rf"corrupt MCAP: chunk at byte {ci.chunk_start_offset}(: CRC mismatch \(stored [0-9a-f]{{8}}, computed "
+        r"[0-9a-f]{8}\)| does not decompress).*--lenient",
+    ):
+        read_mcap(bad, naming=NAMING)
+    with pytest.warns(
+        parsers.ParserWarning, match=rf"chunk at byte {ci.chunk_start_offset}.*its messages were skipped"
+    ):
+        trial = read_mcap(bad, naming=NAMING, lenient=True)
+    ref = read_mcap(full, naming=NAMING)
+    assert 150 < trial["q"].rows < 200
+    _rows_of(trial, ref)
 
 
 def test_corrupt_chunk(tmp_path: Path) -> None:
-    """Garbage inside a chunk: an error naming the chunk; lenient keeps the messages before it."""
+    """Garbage inside a chunk: an error naming the chunk; lenient keeps the messages of the other chunks."""
     full = tmp_path / "full.mcap"
     _bag(full, n=200, chunk_size=4096)
     data = bytearray(full.read_bytes())
@@ -242,23 +312,137 @@ def test_corrupt_chunk(tmp_path: Path) -> None:
     data[mid : mid + 64] = b"\xff" * 64
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
-    with pytest.raises(ParseError, match=r"corrupt MCAP chunk .*; --lenient recovers the messages before the damage"):
+    with pytest.raises(ParseError, match=rf"corrupt MCAP: chunk at byte {ci.chunk_start_offset}.*--lenient recovers"):
         read_mcap(bad, naming=NAMING)
-    with pytest.warns(parsers.ParserWarning, match="recovered"):
+    with pytest.warns(parsers.ParserWarning, match="its messages were skipped"):
         trial = read_mcap(bad, naming=NAMING, lenient=True)
-    assert 0 < trial["q"].rows < 200
+    assert 150 < trial["q"].rows < 200
+    _rows_of(trial, read_mcap(full, naming=NAMING))
+
+
+def test_summary_crc_checked(tmp_path: Path) -> None:
+    """A flipped byte in the summary (a channel's topic) is a summary CRC error; lenient reads the
+    file record by record instead and gets every message."""
+    full = tmp_path / "full.mcap"
+    _bag(full, n=50, chunk_size=4096)
+    data = bytearray(full.read_bytes())
+    with open(full, "rb") as f:
+        f.seek(-8 - 29, 2)
+        footer = f.read(29)
+    summary_start = int.from_bytes(footer[9:17], "little")
+    at = data.index(b"/zmp", summary_start)
+    data[at + 1] ^= 0x01
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(
+        ParseError,
+        match=r"corrupt MCAP: summary CRC mismatch \(stored [0-9a-f]{8}, computed [0-9a-f]{8}; "
+        r"footer at byte \d+\)",
+    ):
+        read_mcap(bad, naming=NAMING)
+    with pytest.warns(parsers.ParserWarning, match="the summary was not used"):
+        trial = read_mcap(bad, naming=NAMING, lenient=True)
+    ref = read_mcap(full, naming=NAMING)
+    assert set(trial.signals) == set(ref.signals)
+    for sig in ref:
+        assert trial[sig.name].identical(sig)
+
+
+def test_damaged_chunk_length_resyncs(tmp_path: Path) -> None:
+    """A chunk whose record length is broken, in a file read record by record (no chunk index): an
+    error with its byte; lenient resumes at the next intact chunk."""
+    from mcap.writer import IndexType
+
+    full = tmp_path / "full.mcap"
+    with open(full, "wb") as f:
+        w = CoreWriter(f, chunk_size=2048, index_types=IndexType.NONE)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(ros2_mcap.POINT_STAMPED, "ros2msg", SCHEMAS[ros2_mcap.POINT_STAMPED].encode())
+        cid = w.register_channel("/zmp", "cdr", sid)
+        from impactlog.parsers._cdr import encode, parse_schema
+
+        defs = parse_schema(ros2_mcap.POINT_STAMPED, SCHEMAS[ros2_mcap.POINT_STAMPED])
+        for i in range(300):
+            t = T0 + i * 1_000_000
+            msg = encode(defs, ros2_mcap.POINT_STAMPED, {"header": {"stamp": _stamp(t)}, "point": {"x": i * 0.5}})
+            w.add_message(cid, t, msg, t)
+        w.finish()
+    data = bytearray(full.read_bytes())
+    with open(full, "rb") as f:
+        assert not make_reader(f).get_summary().chunk_indexes
+    offs, pos = [], 8
+    while data[pos] != 2:  # the records up to the footer
+        offs += [pos] if data[pos] == 6 else []
+        pos += 9 + int.from_bytes(data[pos + 1 : pos + 9], "little")
+    assert len(offs) > 5
+    at = offs[2]
+    data[at + 1 : at + 9] = (int.from_bytes(data[at + 1 : at + 9], "little") + 1000).to_bytes(8, "little")
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(
+        ParseError, match=rf"corrupt MCAP: chunk at byte {at}: its record length and records length disagree"
+    ):
+        read_mcap(bad, naming=NAMING)
+    with pytest.warns(parsers.ParserWarning, match=rf"reading resumed at the next intact chunk, byte {offs[3]}"):
+        trial = read_mcap(bad, naming=NAMING, lenient=True)
+    ref = read_mcap(full, naming=NAMING)
+    assert ref["zmp"].rows == 300 and 200 < trial["zmp"].rows < 300
+    _rows_of(trial, ref)
+
+
+def test_undecodable_message_skipped_when_lenient(tmp_path: Path) -> None:
+    """A JointState whose bytes do not decode: an error naming topic and log time; lenient skips and
+    counts it and keeps the rest."""
+    path = tmp_path / "u.mcap"
+    with open(path, "wb") as f, Ros2Writer(f) as w:
+        js = w.register_msgdef(ros2_mcap.JOINT_STATE, SCHEMAS[ros2_mcap.JOINT_STATE])
+        for i in range(5):
+            t = T0 + i * 1_000_000
+            w.write_message(
+                "/joint_states", js, {"header": {"stamp": _stamp(t)}, "name": ["A0"], "position": [i]}, log_time=t
+            )
+        w._writer.add_message(w._channel_ids["/joint_states"], T0 + 9_000_000, b"\x00\x01\x00\x00\xff\xff", T0)
+    with pytest.raises(
+        ParseError,
+        match=rf"topic /joint_states: message at log time {T0 + 9_000_000} ns does not "
+        r"decode as sensor_msgs/msg/JointState \(.*\) \(use --lenient to skip such messages\): .*u.mcap",
+    ):
+        read_mcap(path, naming=NAMING)
+    with pytest.warns(parsers.ParserWarning, match=r"/joint_states: 1 message\(s\) that do not decode skipped"):
+        trial = read_mcap(path, naming=NAMING, lenient=True)
+    assert trial["q"].values[:, 0].tolist() == [0, 1, 2, 3, 4]
+    assert trial.meta["undecodable_messages"] == 1
 
 
 def test_empty_and_not_mcap(tmp_path: Path) -> None:
-    """An empty file and a text file named .mcap are errors naming the file."""
+    """An empty file, a text file, garbage and a magic-only file named .mcap are errors, lenient too."""
     e = tmp_path / "e.mcap"
     e.write_bytes(b"")
     with pytest.raises(ParseError, match=re.escape(f"empty file (not an MCAP): {e}")):
         parsers.read(e)
     t = tmp_path / "t.mcap"
     t.write_text("1.0 2.0 3.0\n")
-    with pytest.raises(ParseError, match=r"truncated or corrupt MCAP \(.*\).*t.mcap"):
-        parsers.read(t)
+    for lenient in (False, True):
+        with pytest.raises(
+            ParseError,
+            match=r"corrupt MCAP: not an MCAP file: expected the magic 89 4d 43 41 50 30 0d 0a "
+            r"at byte 0, found 31 2e 30 20 32 2e 30 20: .*t.mcap",
+        ):
+            parsers.read(t, lenient=lenient)
+    m = tmp_path / "m.mcap"
+    m.write_bytes(b"\x89MCAP0\r\n")
+    for lenient in (False, True):
+        with pytest.raises(ParseError, match=r"the file holds only the MCAP magic \(no header record at byte 8\)"):
+            parsers.read(m, lenient=lenient)
+    g = tmp_path / "g.mcap"
+    g.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 4)
+    with pytest.raises(ParseError, match=r"corrupt MCAP: expected the header record at byte 8, found opcode 0x00"):
+        parsers.read(g)
+    with pytest.raises(
+        ParseError,
+        match=r"corrupt MCAP: no intact message found \(expected the header record at byte 8, found opcode 0x00",
+    ):
+        parsers.read(g, lenient=True)
 
 
 def test_mcap_ros2_fallback_matches_column_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -405,3 +589,44 @@ def test_bulk_writer_is_a_valid_indexed_mcap(tmp_path: Path) -> None:
     for ci in summary.chunk_indexes:
         times = [m.message.log_time for m in msgs if ci.message_start_time <= m.message.log_time <= ci.message_end_time]
         assert min(times) == ci.message_start_time and max(times) == ci.message_end_time
+
+
+def test_zero_crcs_are_skipped(tmp_path: Path) -> None:
+    """A bag written without CRCs (0 = not computed, as the spec allows) reads like one with them."""
+    with_crc, without = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    _bag(with_crc, n=30, chunk_size=4096)
+    with open(without, "wb") as f, Ros2Writer(f, chunk_size=4096, enable_crcs=False) as w:
+        s = {k: w.register_msgdef(k, v) for k, v in SCHEMAS.items()}
+        for i in range(30):
+            t = T0 + i * 1_000_000
+            w.write_message(
+                "/joint_states",
+                s[ros2_mcap.JOINT_STATE],
+                {"header": {"stamp": _stamp(t)}, "name": ["A0"], "position": [0.1 * i]},
+                log_time=t,
+            )
+    with open(without, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary.chunk_indexes
+    trial = read_mcap(without, naming=NAMING)
+    assert trial["q"].values[:, 0].tolist() == [0.1 * i for i in range(30)]
+
+
+def test_our_writer_records_the_data_section_crc(tmp_path: Path) -> None:
+    """write_mcap's DataEnd carries the CRC of everything before it (so a record-by-record read can check it)."""
+    import zlib
+
+    trial = Trial(start_ns=T0)
+    t = np.arange(50, dtype=np.int64) * 1_000_000
+    trial.add(Signal.canonical("q", t, np.arange(200.0).reshape(50, 4), JOINTS))
+    out = tmp_path / "o.mcap"
+    write_mcap(trial, out)
+    data = out.read_bytes()
+    from mcap.records import DataEnd
+    from mcap.stream_reader import StreamReader
+
+    with open(out, "rb") as f:
+        ends = [r for r in StreamReader(f, skip_magic=False).records if isinstance(r, DataEnd)]
+    summary_start = int.from_bytes(data[-8 - 29 + 9 : -8 - 29 + 17], "little")
+    data_end_at = data.rindex(b"\x0f\x04\x00\x00\x00\x00\x00\x00\x00", 0, summary_start)
+    assert ends[0].data_section_crc == zlib.crc32(data[:data_end_at]) != 0
