@@ -35,6 +35,7 @@ from impactlog.kinematics import (
     motion,
 )
 from impactlog.robot.model import RobotModel
+from impactlog.robot.trial_samples import trial_on_robot_clock
 from impactlog.spatial import (
     as_samples,
     cross_columns,
@@ -681,72 +682,6 @@ def zmp_margin(point_xy: np.ndarray, polygon: SupportPolygon | np.ndarray) -> np
 DERIVED_PREFIX = "derived/"
 
 
-@dataclass(frozen=True, eq=False)
-class TrialInputs:
-    """A trial's inputs to the dynamics, on the clock of its joint signal.
-
-    Attributes:
-        t_ns: (n,) sample times [ns] (those of the joint signal).
-        q: (n, nj) joint angles [rad] in the robot's canonical order (joints the log lacks: half-sitting).
-        dq: (n, nj) logged joint velocities on the same clock, or None (then differentiated).
-        base: (n, 7) base poses (``base`` signal, linearly resampled, quaternions renormalised) or None.
-        wrenches: foot sensor -> (n, 6) wrenches, linearly resampled.
-        missing: joints of the robot that the log does not have.
-    """
-
-    t_ns: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray | None
-    base: np.ndarray | None
-    wrenches: dict[str, np.ndarray]
-    missing: tuple[str, ...]
-
-
-def _on_clock(sig, t_ns: np.ndarray) -> np.ndarray:
-    """Linear resampling that holds the first/last sample outside the signal's span."""
-    v = sig.resample(t_ns, method="linear").values
-    if sig.rows:
-        v = np.where(np.isnan(v) & (t_ns < sig.t_ns[0])[:, None], sig.values[0], v)
-        v = np.where(np.isnan(v) & (t_ns > sig.t_ns[-1])[:, None], sig.values[-1], v)
-    return v
-
-
-def trial_inputs(robot: RobotModel, trial, *, joints: str = "q") -> TrialInputs:
-    """Collect q (by joint name), dq, base and foot wrenches of a :class:`~impactlog.store.Trial`.
-
-    Args:
-        robot: the model whose joint names the joint signal's columns use (or its mapping's aliases).
-        trial: the trial.
-        joints: the joint signal to use ("q" measured, "q_ref" commanded).
-
-    Raises:
-        UnknownSignalError: the trial has no ``joints`` signal (lists what it has).
-        ModelError: a column is not a joint of the robot (lists the joints).
-    """
-
-    sig = trial[joints]
-    idx = robot.joint_index(list(sig.columns))
-    q = np.tile(robot.half_sitting(), (sig.rows, 1))
-    q[:, idx] = sig.values
-    dq = None
-    d = trial.get(names.DQ)
-    if d is not None and joints == names.Q and np.array_equal(d.t_ns, sig.t_ns) and set(d.columns) == set(sig.columns):
-        dq = np.zeros_like(q)
-        dq[:, robot.joint_index(list(d.columns))] = d.values
-    base = None
-    b = trial.get(names.BASE)
-    if b is not None:
-        base = _on_clock(b.select(names.POSE_COLUMNS), sig.t_ns)
-        base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
-    wrenches = {}
-    for sole in robot.soles.values():
-        if sole.sensor and names.wrench(sole.sensor) in trial:
-            w = trial[names.wrench(sole.sensor)].select(names.WRENCH_COLUMNS)
-            wrenches[sole.sensor] = _on_clock(w, sig.t_ns)
-    missing = tuple(n for i, n in enumerate(robot.joint_names) if i not in set(idx.tolist()))
-    return TrialInputs(sig.t_ns, q, dq, base, wrenches, missing)
-
-
 def trial_dynamics(
     robot: RobotModel,
     trial,
@@ -772,7 +707,7 @@ def trial_dynamics(
     # which the array functions above (the benchmarks, the simulator) never need
     from impactlog.store import Signal
 
-    inp = trial_inputs(robot, trial, joints=joints)
+    inp = trial_on_robot_clock(robot, trial, joints=joints)
     t_s = (inp.t_ns - inp.t_ns[0]) / names.NS_PER_S
     frame = "world"
 

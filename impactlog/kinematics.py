@@ -28,6 +28,7 @@ import numpy as np
 from impactlog.errors import ModelError
 from impactlog.robot.model import RobotModel
 from impactlog.spatial import (
+    as_poses,
     as_samples,
     cross_columns,
     matmul_columns,
@@ -197,14 +198,7 @@ def _inputs(
     robot: RobotModel, q: np.ndarray, base: np.ndarray | None, foot: str
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     q2, single = as_samples(q, robot.nj, "q")
-    if base is None:
-        b2 = base_from_feet(robot, q2, foot=foot)
-    else:
-        b2, _ = as_samples(base, 7, "base")
-        if len(b2) == 1 and len(q2) > 1:
-            b2 = np.broadcast_to(b2, (len(q2), 7))
-        if len(b2) != len(q2):
-            raise ModelError(f"base has {len(b2)} samples but q has {len(q2)}; expected one pose per sample")
+    b2 = base_from_feet(robot, q2, foot=foot) if base is None else as_poses(base, len(q2))
     return q2, b2, single
 
 
@@ -426,12 +420,13 @@ def frame_jacobian(
     return out[0] if single else out
 
 
-def _check_times(t: np.ndarray, n: int) -> None:
+def _check_times(t: np.ndarray, n: int, what: str) -> None:
+    """A ModelError naming ``what`` (the caller) unless ``t`` holds >= 3 increasing times, one per sample."""
     if len(t) < 3 or n != len(t):
-        raise ModelError(f"differentiate: need >= 3 samples with one time each; found {len(t)} times, {n} samples")
+        raise ModelError(f"{what}: need >= 3 samples with one time each; found {len(t)} times, {n} samples")
     dt = np.diff(t)
     if np.any(dt <= 0):
-        raise ModelError(f"differentiate: times must increase strictly; sample {int(np.argmin(dt)) + 1} does not")
+        raise ModelError(f"{what}: times must increase strictly; sample {int(np.argmin(dt)) + 1} does not")
 
 
 def _butter_lowpass(order: int, wn: float) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
@@ -494,14 +489,14 @@ def lowpass(t_s: np.ndarray, x: np.ndarray, cutoff_hz: float) -> np.ndarray:
     """
     t = np.asarray(t_s, dtype=float)
     y = np.asarray(x, dtype=float)
-    _check_times(t, len(y))
+    _check_times(t, len(y), "lowpass")
     dt = np.diff(t)
     h = float(np.median(dt))
     if np.max(np.abs(dt - h)) > 0.01 * h:
-        raise ModelError("differentiate: a cutoff needs uniform sampling (within 1 %); resample first")
+        raise ModelError("lowpass: a cutoff needs uniform sampling (within 1 %); resample first")
     nyq = 0.5 / h
     if not 0 < cutoff_hz < nyq:
-        raise ModelError(f"differentiate: cutoff {cutoff_hz} Hz must be in (0, {nyq:g}) Hz (Nyquist)")
+        raise ModelError(f"lowpass: cutoff {cutoff_hz} Hz must be in (0, {nyq:g}) Hz (Nyquist)")
     poles, gain, b, a = _butter_lowpass(4, cutoff_hz / nyq)
     radius = float(np.max(np.abs(poles)))
     pad = min(len(y) - 1, max(3 * max(len(a), len(b)), int(round(3.0 / (cutoff_hz * h)))))
@@ -532,7 +527,7 @@ def differentiate(t_s: np.ndarray, x: np.ndarray, *, cutoff_hz: float | None = N
     """
     t = np.asarray(t_s, dtype=float)
     y = np.asarray(x, dtype=float)
-    _check_times(t, len(y))
+    _check_times(t, len(y), "differentiate")
     if cutoff_hz is not None:
         y = lowpass(t, y, cutoff_hz)
     for _ in range(order):

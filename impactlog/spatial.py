@@ -44,6 +44,20 @@ def as_samples(a: np.ndarray, width: int, what: str) -> tuple[np.ndarray, bool]:
     return arr, single
 
 
+def as_poses(base: np.ndarray, n: int) -> np.ndarray:
+    """Base poses ``x y z qx qy qz qw`` as a float (n, 7) array: one pose (7,) or (1, 7) serves all ``n``.
+
+    Raises:
+        ModelError: not (n, 7), (1, 7) or (7,).
+    """
+    b2, _ = as_samples(base, 7, "base")
+    if len(b2) == 1 and n > 1:
+        return np.broadcast_to(b2, (n, 7))
+    if len(b2) != n:
+        raise ModelError(f"base has {len(b2)} samples but q has {n}; expected one pose per sample")
+    return b2
+
+
 def samples_last(x: np.ndarray) -> np.ndarray:
     """Sample-first (n, ...) -> contiguous sample-last (..., n)."""
     return np.ascontiguousarray(np.moveaxis(x, 0, -1))

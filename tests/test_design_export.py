@@ -125,8 +125,7 @@ def test_cli_refuses_limit_breaking_motion_without_force(tmp_path, capsys):
 def test_choreonoid_and_mcap_read_back(nailing, tmp_path):
     """The .seq (Choreonoid BodyMotion) and .mcap (ROS 2) outputs read back with the designed joints."""
     out = write_outputs(nailing, tmp_path, outputs=("choreonoid-seq", "ros2-mcap"))
-    if out.skipped:
-        pytest.skip(f"writer not available: {out.skipped}")
+    assert [f.name for f in out.files] == ["nailing.seq", "nailing.mcap"]
     des = nailing.trial
     seq = parsers.read(tmp_path / "nailing.seq")
     np.testing.assert_array_equal(seq["q"].values, des["q"].values)

@@ -342,3 +342,26 @@ def test_nailing_head_stays_in_front_of_the_wall(nailing):
     assert x[:i].max() < 0.53
     assert np.all(np.diff(x[i0 + 1 : i + 1]) > 0)
     assert np.abs(tr[TOOL_VELOCITY].values[i, 2]) < 1e-3  # arriving level, not from above or below
+
+
+def test_unloadable_collision_shapes_fail_the_check(tmp_path):
+    """A collision mesh Pinocchio cannot load is a DesignError naming the model, not a skipped check."""
+    from impactlog.robot import RobotModel
+    from impactlog.robot.loader import SHIPPED_DIR
+
+    src = SHIPPED_DIR / "tetsu" / "tetsu.urdf"
+    text = src.read_text()
+    cut = text.index("<collision>")
+    end = text.index("</collision>", cut) + len("</collision>")
+    broken = tmp_path / "tetsu.urdf"
+    broken.write_text(
+        text[:cut] + '<collision><geometry><mesh filename="missing.stl"/></geometry></collision>' + text[end:]
+    )
+    robot = RobotModel(broken, src.with_suffix(".toml"))
+    with pytest.raises(
+        DesignError,
+        match=r"^self-collision check: the robot's collision shapes cannot be loaded \(Mesh missing\.stl could not "
+        r"be found\.\); fix the model.s <collision> elements, or turn the check off with self_collision = false "
+        r"under \[checks\]: " + str(broken),
+    ):
+        design(load_task(EXAMPLES / "nailing.toml"), robot=robot)

@@ -10,6 +10,7 @@ from scipy.spatial import ConvexHull
 from impactlog import dynamics, kinematics
 from impactlog.errors import ModelError
 from impactlog.robot import load_robot
+from impactlog.robot.trial_samples import trial_on_robot_clock
 
 
 @pytest.fixture(scope="module")
@@ -360,7 +361,7 @@ def test_trial_dynamics(robot) -> None:
             "wrench/lfsensor": Signal.canonical("wrench/lfsensor", t_ns, w, names.WRENCH_COLUMNS),
         }
     )
-    inp = dynamics.trial_inputs(robot, trial)
+    inp = trial_on_robot_clock(robot, trial)
     np.testing.assert_array_equal(inp.q, q)
     np.testing.assert_array_equal(inp.dq, dq)
     assert inp.missing == ("RLEG_JOINT0",) and inp.base is None

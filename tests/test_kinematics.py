@@ -180,6 +180,12 @@ def test_differentiate_exact_for_quadratic_and_errors() -> None:
         kinematics.differentiate(t, x, cutoff_hz=10.0)
     with pytest.raises(ModelError, match=r"cutoff 600.0 Hz must be in \(0, 500\) Hz"):
         kinematics.differentiate(np.arange(10) * 1e-3, np.zeros(10), cutoff_hz=600.0)
+    with pytest.raises(ModelError, match=r"^differentiate: need >= 3 samples"):
+        kinematics.differentiate(t[:2], x[:2])
+    with pytest.raises(ModelError, match=r"^lowpass: need >= 3 samples"):  # the filter names itself
+        kinematics.lowpass(t[:2], x[:2], 10.0)
+    with pytest.raises(ModelError, match=r"^lowpass: a cutoff needs uniform sampling"):
+        kinematics.lowpass(t, x, 10.0)
 
 
 def test_kinematics_errors(robot) -> None:

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from scipy.signal import butter, sosfilt, sosfilt_zi
 
-from impactlog import names
+from impactlog import dynamics, kinematics, names
 from impactlog.analysis.compare import (
     DesignComparison,
     ZmpComparison,
@@ -27,10 +27,9 @@ from impactlog.analysis.events import swing_phases
 from impactlog.analysis.metrics import force_metrics, kinetic_energy_j, zmp_metrics
 from impactlog.analysis.report import Impact, ImpactReport
 from impactlog.errors import AnalysisError, ImpactlogError, ModelError
+from impactlog.robot.model import RobotModel
+from impactlog.robot.trial_samples import base_on_clock, hold_on_clock, joints_on_clock
 from impactlog.store import Signal, Trial
-
-if TYPE_CHECKING:
-    from impactlog.robot import RobotModel
 
 
 @dataclass(frozen=True)
@@ -284,36 +283,15 @@ def _lowpass_causal(x: np.ndarray, fs: float, cutoff: float, *, backward: bool =
 
 
 def _joints_full(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.ndarray:
-    """(n, nj) joint values of ``sig`` on clock ``t_ns`` in the robot's order (others at half-sitting)."""
+    """(n, nj) joint values of ``sig`` on clock ``t_ns`` (:func:`~impactlog.robot.trial_samples.joints_on_clock`),
+    a joint signal that does not fit the robot an AnalysisError that says what to do."""
     try:
-        idx = np.asarray(robot.joint_index(list(sig.columns)), dtype=np.int64)
+        return joints_on_clock(robot, sig, t_ns)
     except ModelError as exc:
         raise AnalysisError(
             f"signal '{sig.name}' does not match robot '{robot.name}' ({exc}); give the robot of this log with "
             "--robot MODEL, or analyse without one (--no-robot)"
         ) from exc
-    res = sig.resample(t_ns, method="linear").values
-    res = np.where(np.isnan(res), sig.values[0] if sig.rows else 0.0, res)  # hold the first sample before it
-    if sig.rows:
-        late = t_ns > sig.t_ns[-1]
-        res[late] = sig.values[-1]
-    base = np.broadcast_to(np.asarray(robot.half_sitting(), float), (t_ns.shape[0], len(robot.joint_names)))
-    if sig.kind == names.KIND_JOINT_VELOCITY:
-        base = np.zeros_like(base)
-    out = np.array(base, dtype=np.float64)
-    out[:, idx] = res
-    return out
-
-
-def _base(trial: Trial, t_ns: np.ndarray) -> np.ndarray | None:
-    b = trial.get(names.BASE)
-    if b is None:
-        return None
-    v = b.select(names.POSE_COLUMNS).resample(t_ns, method="linear").values
-    if np.isnan(v).any():
-        v = np.where(np.isnan(v), b.values[0], v)
-    v[:, 3:] /= np.linalg.norm(v[:, 3:], axis=1, keepdims=True)
-    return v
 
 
 def trial_arrays(
@@ -342,10 +320,8 @@ def trial_arrays(
     elif q is None:
         notes.append(f"no measured joints ('{names.Q}'): force kept in the sensor frame, no tool speed")
     else:
-        from impactlog import kinematics  # robot-dependent parts, imported only when used
-
         qf = _joints_full(robot, q, t_ns)
-        base = _base(trial, t_ns)
+        base = base_on_clock(trial, t_ns)
         sensors = robot.sensors
         if sensor in sensors:
             rot = kinematics.frame_pose(robot, sensors[sensor].frame, qf, base)[:, :3, :3]
@@ -384,7 +360,7 @@ def trial_arrays(
             dq_bwd = _lowpass_causal(dqf, fs, p.dq_cutoff_hz, backward=True)
             vel = kinematics.frame_velocity(robot, tl.frame, qf, dq_fwd, base, bt_fwd)[:, :3]
             vel_after = kinematics.frame_velocity(robot, tl.frame, qf, dq_bwd, base, bt_bwd)[:, :3]
-            mass = _link_mass(robot, tl.link)
+            mass = robot.link_mass(tl.link)
             if p.tool_mass_kg is not None:
                 mass = p.tool_mass_kg
             elif mass is None:
@@ -440,18 +416,15 @@ def _zmp(
     feet = {s: trial.get(names.wrench(s)) for s in names.FOOT_SENSORS}
     have_feet = all(v is not None for v in feet.values())
     if robot is not None and q is not None:
-        from impactlog import dynamics
-
         qf = _joints_full(robot, q, t_ns)
-        base = _base(trial, t_ns)
+        base = base_on_clock(trial, t_ns)
         wrenches = None
         if have_feet:
             wrenches = {
-                s: sig.select(names.WRENCH_COLUMNS).resample(t_ns, method="linear").values
+                s: np.nan_to_num(hold_on_clock(sig.select(names.WRENCH_COLUMNS), t_ns))  # damaged samples: 0
                 for s, sig in feet.items()
                 if sig is not None
             }
-            wrenches = {s: np.nan_to_num(v) for s, v in wrenches.items()}
 
         def polygon_at(i: int) -> np.ndarray:
             return _support_polygon(
@@ -483,24 +456,6 @@ def _zmp(
     return None, None, "", notes
 
 
-def _link_mass(robot: RobotModel, link: str) -> float | None:
-    """Mass [kg] of one URDF link (its ``<inertial><mass>``), None when absent or unreadable."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(robot.urdf_path).getroot()
-    except (OSError, ET.ParseError):
-        return None
-    for el in root.iter("link"):
-        if el.get("name") == link:
-            m = el.find("inertial/mass")
-            try:
-                return float(m.get("value", "")) if m is not None else None
-            except ValueError:
-                return None
-    return None
-
-
 DESIGN_TOOL_VELOCITY = "tool_velocity"  # = impactlog.design.motion.TOOL_VELOCITY (not imported: the IK stack)
 
 
@@ -513,8 +468,6 @@ def _support_polygon(
     Raises:
         AnalysisError: no foot in contact there.
     """
-    from impactlog import dynamics
-
     hull = dynamics.support_polygon(robot, q[:1], None if base is None else base[:1], wrenches)[0]
     if hull.shape[0] < 3:
         raise AnalysisError(
@@ -634,8 +587,6 @@ def compare_design(
         k = int(np.clip(np.searchsorted(tv.t_ns, round(t_des * names.NS_PER_S), side="right") - 1, 0, tv.rows - 1))
         v_des = float(np.linalg.norm(tv.values[k, :3]))  # the designer's own tool velocity at contact
     if v_des is None and robot is not None and t_des is not None and robot.tools:
-        from impactlog import kinematics
-
         tl = next(iter(robot.tools.values()))
         t_ns = np.array([round(t_des * names.NS_PER_S)], dtype=np.int64)
         qd = _joints_full(robot, dq, dq.t_ns)

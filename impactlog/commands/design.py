@@ -100,14 +100,11 @@ def run(args: argparse.Namespace) -> int:
     out = sys.stderr if getattr(args, "stdout", False) else sys.stdout  # stdout carries the recording
     if args.json:
         s = d.summary(files=res.files)
-        s["skipped_outputs"] = res.skipped
         print(json.dumps(s, indent=2, allow_nan=False, default=_json_default), file=out)
     else:
         print(report(d), file=out)
         for f in res.files:
             print(f"wrote {f}", file=out)
-        for name, why in res.skipped.items():
-            print(f"skipped {name}: {why}", file=sys.stderr)
         if where:
             print(f"preview: {where}", file=out)
     return 0

@@ -18,6 +18,7 @@ from typing import Any
 from impactlog.design.motion import Design, JointReport, Violation, design
 from impactlog.design.profile import ImpactProfile, impact_profile, quintic, rest_to_rest, swing_back
 from impactlog.design.task import Task, load_task, parse_task
+from impactlog.robot import load_robot
 from impactlog.store import Trial
 
 
@@ -30,8 +31,6 @@ def design_trial(path: str | os.PathLike[str], *, robot: Any = None) -> Trial:
     """
     task = load_task(os.fspath(path))
     if isinstance(robot, str | os.PathLike):
-        from impactlog.robot import load_robot
-
         robot = load_robot(os.fspath(robot))
     d = design(task, robot=robot)
     trial = d.trial

@@ -13,9 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import impactlog.parsers as parsers
 from impactlog import names
 from impactlog.design.motion import TOOL_POSE, Design
-from impactlog.errors import DesignError, FormatError, ImpactlogError
+from impactlog.errors import DesignError
 from impactlog.spatial import matrix_to_rpy, quat_to_matrix
 from impactlog.store import Signal, Trial, is_trial_dir
 
@@ -29,11 +30,9 @@ class Outputs:
 
     Attributes:
         files: paths written (a trial directory counts as one path).
-        skipped: output name -> why it was not written (a writer that is not available...).
     """
 
     files: list[Path] = field(default_factory=list)
-    skipped: dict[str, str] = field(default_factory=dict)
 
 
 def pattern_trial(d: Design) -> Trial:
@@ -80,8 +79,8 @@ def write_outputs(
         recording: a Rerun RecordingStream to stream the preview into instead of ``<basename>.rrd``.
 
     Returns:
-        The files written and the outputs skipped with the reason (a writer not available in this
-        installation is skipped, not fatal).
+        The files written. A writer that fails (a FormatError for a writer missing from this
+        installation included) fails the whole export: nothing is written then.
 
     Raises:
         DesignError: an unknown output name.
@@ -93,8 +92,6 @@ def write_outputs(
     out.mkdir(parents=True, exist_ok=True)
     stem = basename or d.task.name
     res = Outputs()
-    from impactlog import parsers
-
     if "trial" in outputs:
         dest = out / f"{stem}.trial"
         if dest.exists() and not (dest.is_dir() and (is_trial_dir(dest) or not any(dest.iterdir()))):
@@ -107,10 +104,7 @@ def write_outputs(
         if "trial" in outputs:
             written.append(d.trial.save(tmp / f"{stem}.trial"))
         if "hrpsys-seq" in outputs:
-            try:
-                written += parsers.write(pattern_trial(d), tmp / stem, format="hrpsys-seq")
-            except FormatError as exc:
-                res.skipped["hrpsys-seq"] = str(exc)
+            written += parsers.write(pattern_trial(d), tmp / stem, format="hrpsys-seq")
         tr = d.trial
         subsets = {
             "choreonoid-seq": ("seq", tr.with_signals([tr[names.Q], tr[names.BASE], tr[names.ZMP_REF]])),
@@ -118,15 +112,9 @@ def write_outputs(
         }
         for name, (ext, sub) in subsets.items():
             if name in outputs:
-                try:
-                    written += parsers.write(sub, tmp / f"{stem}.{ext}", format=name)
-                except FormatError as exc:  # a writer not built into this installation
-                    res.skipped[name] = str(exc)
+                written += parsers.write(sub, tmp / f"{stem}.{ext}", format=name)
         if "rrd" in outputs:
-            try:
-                written += preview(d, tmp / f"{stem}.rrd", recording=recording)
-            except ImpactlogError as exc:
-                res.skipped["rrd"] = str(exc)
+            written += preview(d, tmp / f"{stem}.rrd", recording=recording)
         for w in written:
             final = out / w.name
             if final.is_dir():
@@ -144,6 +132,9 @@ def preview(d: Design, path: str | os.PathLike[str] | None = None, *, recording:
     Returns:
         ``[path]`` when a file was written, else ``[]``.
     """
+    # technical debt: the preview is the streamer's work and the streamer sits above design (layers:
+    # design -> stream); imported here so that the layers stay one-way at import time. It belongs with
+    # the stream package, where `impactlog design --outputs rrd` should find it.
     from impactlog import blueprints
     from impactlog.stream import rrd_file, stream_trials
 

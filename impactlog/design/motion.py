@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+import impactlog.design.ik as ikm
 import impactlog.parsers as parsers
 from impactlog import dynamics, kinematics, names, spatial
-from impactlog.design import ik as ikm
 from impactlog.design.profile import check_impact_feasibility, impact_profile, quintic
 from impactlog.design.task import HALF_SITTING, MeasuredVelocity, Posture, Target, Task
 from impactlog.dynamics import zmp_margin
@@ -608,8 +608,13 @@ def _self_collisions(ctx: _Context, q: np.ndarray, base: np.ndarray, t_s: np.nda
         return []
     try:
         geom = pin.buildGeomFromUrdf(ctx.model, str(urdf), pin.GeometryType.COLLISION)
-    except Exception:  # noqa: BLE001 (a model without usable collision shapes: nothing to check)
-        return []
+    except ValueError as exc:  # Pinocchio (coal) cannot load a collision shape: say so, never skip the check
+        lines = str(exc).splitlines() or ["no reason given"]
+        why = next((ln.removeprefix("message: ") for ln in lines if ln.startswith("message: ")), lines[0])
+        raise DesignError(
+            f"self-collision check: the robot's collision shapes cannot be loaded ({why}); fix the model's "
+            f"<collision> elements, or turn the check off with self_collision = false under [checks]: {urdf}"
+        ) from exc
     if geom.ngeoms == 0:
         return []
     geom = _filtered_pairs(ctx, geom, str(urdf))

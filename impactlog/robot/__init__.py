@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
-from impactlog.robot.model import DEFAULT_ROBOT, RobotModel, Sensor, Sole, Tool, load_robot
+from impactlog.robot.loader import DEFAULT_ROBOT, load_robot
+from impactlog.robot.model import RobotModel, Sensor, Sole, Tool
 
 __all__ = ["DEFAULT_ROBOT", "RobotModel", "Sensor", "Sole", "Tool", "load_robot"]

@@ -45,10 +45,8 @@ import numpy as np
 
 from impactlog.errors import ModelError
 from impactlog.names import FORCE_SENSORS, GSENSOR, GYROMETER
-from impactlog.spatial import as_samples
+from impactlog.spatial import as_poses, as_samples
 
-SHIPPED_DIR = Path(__file__).parent / "data"
-DEFAULT_ROBOT = "tetsu"
 DEFAULT_SOLE_HALF = (0.12, 0.068)  # [m] half length/width of a sole without a mapping
 
 
@@ -121,6 +119,8 @@ class RobotModel:
     """
 
     def __init__(self, urdf_path: str | Path, mapping: str | Path | dict[str, Any] | None = None) -> None:
+        # pinocchio here and in the methods below, not at the top: importing it takes 0.3 s (-X importtime)
+        # and the parsers import this module for joint names without building a model
         import pinocchio as pin
 
         path = Path(urdf_path)
@@ -299,26 +299,26 @@ class RobotModel:
 
     @cached_property
     def _half_base(self) -> np.ndarray:
-        from impactlog.kinematics import frame_pose
+        import pinocchio as pin
 
         base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
         if self.soles:
-            z = min(frame_pose(self, s.frame, self._half[None], base[None])[0, 2, 3] for s in self.soles.values())
+            data = self.model.createData()
+            pin.framesForwardKinematics(self.model, data, self.configuration(self._half, base))
+            z = min(float(data.oMf[self.frame_id(s.frame)].translation[2]) for s in self.soles.values())
             base[2] = -z
         base.setflags(write=False)
         return base
 
-    def configuration(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
-        """Pinocchio configurations (n, nq) from canonical joints (n, nj) and base poses (n, 7).
+    def configuration(self, q: np.ndarray, base: np.ndarray) -> np.ndarray:
+        """Pinocchio configurations (n, nq) from canonical joints (n, nj) and base poses (n, 7) (one pose
+        (7,) serves every sample).
 
-        The base quaternion is normalised; continuous joints become (cos, sin) pairs.
-
-        ``base`` None: the right sole flat at its half-sitting place (:func:`kinematics.base_from_feet`).
-        A 1-D ``q`` gives a 1-D result.
+        The base quaternion is normalised; continuous joints become (cos, sin) pairs. A 1-D ``q`` gives
+        a 1-D result. The feet-flat base of a motion is :func:`impactlog.kinematics.base_from_feet`.
         """
-        from impactlog.kinematics import _inputs  # here: kinematics imports this module
-
-        q2, b2, single = _inputs(self, q, base, "rsole")
+        q2, single = as_samples(q, self.nj, "q")
+        b2 = as_poses(base, len(q2))
         out = np.zeros((len(q2), self.nq))
         out[:, :7] = b2
         norm = np.linalg.norm(b2[:, 3:7], axis=1)
@@ -468,6 +468,17 @@ class RobotModel:
                 out[c.get("link", "")] = p.get("link", "")
         return out
 
+    def link_mass(self, link: str) -> float | None:
+        """Mass [kg] of one URDF link (its ``<inertial><mass>``), None when the link has none or it is not a number."""
+        for e in self._root.findall("link"):
+            if e.get("name") == link:
+                m = e.find("inertial/mass")
+                try:
+                    return float(m.get("value", "")) if m is not None else None
+                except ValueError:
+                    return None
+        return None
+
     def _is_massless(self, link: str) -> bool:
         for e in self._root.findall("link"):
             if e.get("name") == link:
@@ -569,38 +580,3 @@ def _read_mapping(path: Path) -> dict[str, Any]:
         return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"malformed mapping TOML: {exc}: {path}") from exc
-
-
-_CACHE: dict[tuple[str, str], RobotModel] = {}
-
-
-def load_robot(model: str | Path | None = None, *, mapping: str | Path | None = None) -> RobotModel:
-    """Load a robot: a shipped name ("tetsu", the default), a URDF path, or an OpenHRP VRML (.wrl) path.
-
-    Loaded models are cached by (path, mapping); a RobotModel is not modified by impactlog after loading.
-
-    Raises:
-        ModelError: unknown name, missing or malformed file.
-    """
-    if model is None:
-        model = DEFAULT_ROBOT
-    text = str(model)
-    shipped = sorted(p.name for p in SHIPPED_DIR.iterdir() if (p / f"{p.name}.urdf").is_file())
-    if text in shipped:
-        path = SHIPPED_DIR / text / f"{text}.urdf"
-    else:
-        path = Path(text)
-        if path.suffix.lower() == ".wrl":
-            try:
-                from impactlog.robot import vrml
-            except ImportError as exc:  # VRML import lives in its own module
-                raise ModelError(f"VRML import is not available ({exc}): {path}") from exc
-            return vrml.load_vrml(path)  # type: ignore[attr-defined]
-        if not path.exists():
-            raise ModelError(
-                f"unknown robot {text!r}: not a shipped model ({_valid(shipped)}) and no such file: {path}"
-            )
-    key = (str(path.resolve()), str(mapping))
-    if key not in _CACHE:
-        _CACHE[key] = RobotModel(path, mapping)
-    return _CACHE[key]

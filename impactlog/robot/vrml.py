@@ -32,6 +32,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import hashlib
 import math
 import os
 import shutil
@@ -45,6 +46,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from impactlog.errors import ImpactlogError, ModelError, ParseError
+from impactlog.robot.model import RobotModel
 from impactlog.robot.vrml_parser import Field, Node, Proto, new_loader, parse_file, resolve_url
 from impactlog.spatial import axis_angle_to_matrix, matrix_to_rpy, quat_to_matrix
 
@@ -1288,7 +1290,7 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "impactlog" / "vrml"
 
 
-def load_vrml(path: str | Path, *, out_dir: str | Path | None = None) -> Any:
+def load_vrml(path: str | Path, *, out_dir: str | Path | None = None) -> RobotModel:
     """Load an OpenHRP VRML model as a :class:`~impactlog.robot.RobotModel` (what ``load_robot("x.wrl")``
     returns).
 
@@ -1299,10 +1301,6 @@ def load_vrml(path: str | Path, *, out_dir: str | Path | None = None) -> Any:
     Raises:
         ParseError, ModelError: The VRML cannot be read or converted.
     """
-    import hashlib
-
-    from impactlog.robot.model import RobotModel
-
     model = read_vrml(path)
     h = hashlib.sha256(EXPORT_VERSION.encode())
     for f in model.files:
