@@ -50,10 +50,10 @@ def sample():
         time.sleep(0.05)
 threading.Thread(target=sample, daemon=True).start()
 t0 = time.perf_counter()
-from impactlog.commands.common import open_input
+from impactlog import parsers
 from impactlog.stream import convert_to_rrd
 t1, c1 = time.perf_counter(), time.process_time()
-trial = open_input(sys.argv[1])
+trial = parsers.read(sys.argv[1])
 t2, c2 = time.perf_counter(), time.process_time()
 convert_to_rrd([trial], sys.argv[2])
 t3, c3 = time.perf_counter(), time.process_time()

@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impactlog import names
+from impactlog import names, parsers
 from impactlog.analysis import analyze_trial
-from impactlog.commands.common import open_input
 from impactlog.robot import load_robot
 
 SAMPLES = Path(__file__).parents[1] / "sample_logs"
@@ -26,14 +25,14 @@ def robot():
 
 def simulator_contacts() -> np.ndarray:
     """The simulator's own head-contact times [s] from the trial sample's events."""
-    ev = open_input(SAMPLES / "nailing_trial")[names.EVENTS]
+    ev = parsers.read(SAMPLES / "nailing_trial")[names.EVENTS]
     return ev.t_s[ev.values[:, 0] == ev.attrs["codes"].index("impact")]
 
 
 @pytest.mark.parametrize("sample", NAILING)
 def test_three_blows_found_in_every_format(robot, sample: str) -> None:
     """Trial, DataLogger and MCAP samples: the three blows within one 5 ms sample of the simulator's contacts."""
-    rep = analyze_trial(open_input(SAMPLES / sample), robot=robot)
+    rep = analyze_trial(parsers.read(SAMPLES / sample), robot=robot)
     contacts = simulator_contacts()
     assert len(rep.impacts) == contacts.size == 3
     for imp, t_sim in zip(rep.impacts, contacts, strict=True):
@@ -46,13 +45,13 @@ def test_three_blows_found_in_every_format(robot, sample: str) -> None:
 
 def test_swing_without_nail_has_no_impact_and_differs_from_the_nailing(robot) -> None:
     """The swing in the air has no impact; aligned on the first blow, its ZMP response differs by > 1 cm."""
-    swing = open_input(SAMPLES / "swing_no_nail" / "swing")
+    swing = parsers.read(SAMPLES / "swing_no_nail" / "swing")
     assert analyze_trial(swing, robot=robot).impacts == ()
     rep = analyze_trial(
-        open_input(SAMPLES / "nailing_trial"),
+        parsers.read(SAMPLES / "nailing_trial"),
         robot=robot,
         no_contact=swing,
-        design=open_input(SAMPLES / "nailing_design"),
+        design=parsers.read(SAMPLES / "nailing_design"),
     )
     assert rep.no_contact is not None and rep.no_contact.max_difference_m > 0.01
     assert rep.design is not None and abs(rep.design.contact_time_offset_s) <= 0.005
@@ -65,8 +64,8 @@ def test_zmp_excursion_along_the_swing_on_both_samples(robot) -> None:
     contact, as its reaction pushes the robot back; the swing_no_nail README says these very figures."""
     from impactlog.analysis import format_text
 
-    swing = open_input(SAMPLES / "swing_no_nail" / "swing")
-    nailing = open_input(SAMPLES / "nailing_trial")
+    swing = parsers.read(SAMPLES / "swing_no_nail" / "swing")
+    nailing = parsers.read(SAMPLES / "nailing_trial")
     rep = analyze_trial(nailing, robot=robot, no_contact=swing)
     z = rep.no_contact
     assert z is not None and z.axis_source == "tool motion at contact" and z.axis[0] > 0.99

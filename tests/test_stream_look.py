@@ -21,6 +21,7 @@ from impactlog.stream import (
     NAIL_LENGTH_M,
     TORQUE_MODEL_RGBA,
     WALL_PANEL_M,
+    RrdOptions,
     convert_to_rrd,
     stream_trials,
 )
@@ -147,12 +148,10 @@ def test_ghost_covering_the_trial_is_never_hidden(robot, tmp_path):
 
 def test_at_zooms_every_plot_on_the_window(robot, tmp_path):
     """convert_to_rrd with --at: every plot's and the event lanes' x range is the looped selection [ns]."""
-    import argparse
-
     from test_blueprints import read_blueprint
 
     trial = _simulated(robot)
-    out = convert_to_rrd([trial], tmp_path / "at.rrd", argparse.Namespace(at="0.3", blueprint="stability"))
+    out = convert_to_rrd([trial], tmp_path / "at.rrd", RrdOptions(at="0.3", blueprint="stability"))
     reader = RrdReader(out)
     ranges = []
     for chunk in reader.stream(store=reader.blueprints()[0]):

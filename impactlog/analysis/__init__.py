@@ -7,6 +7,7 @@
 - ``report``: the frozen ``Impact`` / ``ImpactReport`` values and their JSON, table and Markdown forms.
 - ``trial``: ``analyze_trial`` (a Trial and a robot model) and ``analyze_arrays`` (no robot).
 - ``source``: ``analyze_source`` (one input path -> its report: what ``impactlog analyze`` runs).
+- ``time_at``: where to open a recording (``--at impact:2`` or ``--at 0.655``) and the events it knows.
 - ``plots``: matplotlib PNGs (Agg) for the Markdown report.
 """
 
@@ -21,7 +22,7 @@ from impactlog.analysis.compare import (
     tracking_errors,
 )
 from impactlog.analysis.detection import ContactWindow, Detection, DetectionParams, Rejected, detect_impacts
-from impactlog.analysis.events import EVENT_CODES, events_signal, merge_events, swing_phases
+from impactlog.analysis.events import EVENT_CODES, event_labels, events_signal, merge_events, swing_phases
 from impactlog.analysis.metrics import (
     ForceMetrics,
     ZmpMetrics,
@@ -33,6 +34,7 @@ from impactlog.analysis.metrics import (
 )
 from impactlog.analysis.report import Impact, ImpactReport, format_markdown, format_text
 from impactlog.analysis.source import SourceOptions, analyze_source, choose_robot
+from impactlog.analysis.time_at import TimeAt, resolve_at, trial_events, with_detected_events
 from impactlog.analysis.trial import (
     AnalysisParams,
     TrialArrays,
@@ -55,6 +57,7 @@ __all__ = [
     "JointTracking",
     "Rejected",
     "SourceOptions",
+    "TimeAt",
     "TrialArrays",
     "ZmpComparison",
     "ZmpMetrics",
@@ -67,15 +70,19 @@ __all__ = [
     "convex_margin",
     "design_offset_s",
     "detect_impacts",
+    "event_labels",
     "events_signal",
     "format_markdown",
     "format_text",
     "force_metrics",
     "kinetic_energy_j",
     "merge_events",
+    "resolve_at",
     "swing_phases",
     "tracking_errors",
     "trial_arrays",
+    "trial_events",
+    "with_detected_events",
     "zmp_delay",
     "zmp_metrics",
 ]

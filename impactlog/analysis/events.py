@@ -14,7 +14,7 @@ One row per event at its start time, columns ``names.EVENT_COLUMNS`` (``code``, 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -85,6 +85,21 @@ def swing_phases(
             r1 = 0
         end = t[w.i_end + 1 + r1] if r1 is not None else t[hi]
         out.append((float(start), float(end)))
+    return out
+
+
+def event_labels(events: Signal) -> list[str]:
+    """The code name of every row of an ``events`` signal (``attrs["codes"]``: a list indexed by the
+    code, or a mapping from the code, as a string or a number); the number itself where none is given."""
+    codes = events.attrs.get("codes", [])
+    out = []
+    for c in events.column("code").astype(int):
+        if isinstance(codes, list | tuple) and 0 <= c < len(codes):
+            out.append(str(codes[c]))
+        elif isinstance(codes, Mapping):
+            out.append(str(codes.get(str(c), codes.get(c, c))))
+        else:
+            out.append(str(c))
     return out
 
 

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from impactlog import names
-from impactlog.commands.common import add_input_options, open_input
-from impactlog.store import Trial, is_trial_dir
+from impactlog.commands.common import add_input_options
+from impactlog.store import Trial
 
 if TYPE_CHECKING:  # impactlog.analysis imports SciPy: imported in run(), not by `impactlog analyze --help`
     from impactlog.analysis import AnalysisParams, ImpactReport
@@ -18,21 +18,6 @@ if TYPE_CHECKING:  # impactlog.analysis imports SciPy: imported in run(), not by
 
 # DetectionParams().min_peak_force_n, spelled here for the same reason; tests/test_cli.py checks they agree
 MIN_FORCE_HELP_N = 5.0
-
-
-def open_design(path: str, *, robot: str | None = None) -> Trial:
-    """A designed motion: a saved trial, a task file (``.toml``, designed here) or any motion file the
-    parsers read (SequencePlayer ``.pos`` ...)."""
-    p = Path(path)
-    if is_trial_dir(p):
-        return Trial.load(p)
-    if p.suffix.lower() == ".toml":
-        from impactlog.analysis.source import choose_robot
-        from impactlog.design.motion import design
-        from impactlog.design.task import load_task
-
-        return design(load_task(p), robot=None if robot is None else choose_robot(robot, Trial())).trial
-    return open_input(p, robot=robot)
 
 
 def _options(args: argparse.Namespace) -> SourceOptions:
@@ -66,12 +51,14 @@ def analyze_path(
 
 def run(args: argparse.Namespace) -> int:
     """Analyse every INPUT; print a table, JSON, or write a Markdown report with plots."""
+    from impactlog import parsers
     from impactlog.analysis import events_signal, format_markdown, format_text, trial_arrays
     from impactlog.analysis.events import merge_events
+    from impactlog.design import load_design
 
     reports: list[ImpactReport] = []
-    design = open_design(args.design, robot=args.robot) if args.design else None  # once for every INPUT
-    other = open_input(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None
+    design = load_design(args.design, robot=args.robot) if args.design else None  # once for every INPUT
+    other = parsers.read(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None
     for i, path in enumerate(args.inputs):
         report, trial, robot = analyze_path(path, args, design=design, other=other)
         reports.append(report)

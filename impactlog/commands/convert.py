@@ -2,7 +2,7 @@
 
 OUT is a trial directory (default), an ``.mcap``, a ``.seq``, a ``.csv``/``.tsv``, a pattern basename
 (``--to hrpsys-seq``), a DataLogger basename (``--to datalogger``) or a Rerun ``.rrd`` recording (written
-by ``impactlog.stream.convert_to_rrd``).
+by ``impactlog.stream.convert_to_rrd`` with ``RrdOptions`` from the command line).
 """
 
 from __future__ import annotations
@@ -10,43 +10,57 @@ from __future__ import annotations
 import argparse
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from impactlog.commands.common import add_input_options, open_input
+from impactlog.commands.common import add_input_options
+from impactlog.commands.view import add_rrd_options
 from impactlog.errors import FormatError
-from impactlog.store import Trial
+
+if TYPE_CHECKING:
+    from impactlog.stream import RrdOptions
 
 
-def read_inputs(paths: list[str], *, robot: str | None, lenient: bool, mapping: str | None) -> Trial:
-    """One Trial from the inputs: one path (file, basename, trial directory) or several files of one set."""
-    from impactlog import parsers
+def rrd_options(args: argparse.Namespace) -> RrdOptions:
+    """``convert``'s ``.rrd`` options (``add_rrd_options``) as the streamer's ``RrdOptions``."""
+    from impactlog.stream import RrdOptions, scene_rate_hz
 
-    if len(paths) == 1 and mapping is None:
-        return open_input(paths[0], robot=robot, lenient=lenient)
-    return parsers.read(paths if len(paths) > 1 else paths[0], robot=robot, lenient=lenient, mapping=mapping)
+    return RrdOptions(
+        blueprint=args.blueprint,
+        speed=args.speed,
+        at=args.at,
+        design=args.design,
+        design_offset_s=args.design_offset,
+        scene_rate_hz=scene_rate_hz(args.scene_rate),
+        robot=args.robot,
+        lenient=args.lenient,
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Read the inputs, write OUT, print what was written."""
+    # the library here, not at the top: `impactlog convert --help` loads neither Rerun nor the readers'
+    # numerics (tests/test_cli.py)
     from impactlog import parsers
 
-    if getattr(args, "each", False):  # one recording per input (stream helper): OUT dir or merged .rrd
+    if args.each:  # one recording per input: OUT a directory or a merged .rrd
         from impactlog.stream import convert_each_to_rrd
 
-        for p in convert_each_to_rrd(args.inputs, args.output, args, jobs=args.jobs):
+        for p in convert_each_to_rrd(args.inputs, args.output, rrd_options(args), jobs=args.jobs):
             print(f"wrote {p}")
         return 0
     with warnings.catch_warnings():  # the notes are printed below; no second copy on stderr
         warnings.simplefilter("ignore", parsers.ParserWarning)
-        trial = read_inputs(args.inputs, robot=args.robot, lenient=args.lenient, mapping=args.mapping)
+        trial = parsers.read(
+            args.inputs if len(args.inputs) > 1 else args.inputs[0],
+            robot=args.robot,
+            lenient=args.lenient,
+            mapping=args.mapping,
+        )
     out = str(args.output)
     if out.endswith(".rrd") or args.to == "rrd":
-        # --- .rrd output: the stream helper's converter (Rerun lives there, not in the parsers) ---
-        try:
-            from impactlog.stream import convert_to_rrd  # type: ignore[attr-defined]
-        except ImportError as exc:
-            raise FormatError(f"cannot write '{out}': the Rerun streamer is not available ({exc})") from exc
-        written = convert_to_rrd([trial], Path(out), args)
-        paths = [Path(p) for p in (written or [out])] if isinstance(written, list | tuple) else [Path(out)]
+        from impactlog.stream import convert_to_rrd  # Rerun lives in the streamer, not in the parsers
+
+        paths = [convert_to_rrd([trial], Path(out), rrd_options(args))]
     else:
         options = {}
         if args.robot_prefix is not None:
@@ -83,7 +97,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="RobotHardware instance name for --to datalogger (default RobotHardware0)",
     )
     add_input_options(p)
-    from impactlog.commands.view import add_rrd_options  # .rrd options (stream helper)
-
     add_rrd_options(p)
     p.set_defaults(func=run)

@@ -17,14 +17,7 @@ import argparse
 import json
 from pathlib import Path
 
-from impactlog.commands.view import (
-    add_view_options,
-    at_note,
-    open_sink,
-    resolve_at,
-    serve_until_interrupted,
-    stream_args,
-)
+from impactlog.commands.view import add_view_options, at_note, open_sink, serve_until_interrupted, stream_args
 from impactlog.errors import ViewerError
 from impactlog.names import ROLE_DESIGNED
 from impactlog.store import MANIFEST, Trial, is_trial_dir
@@ -86,6 +79,7 @@ def demo_trials() -> tuple[list[Trial], str]:
 def run(args: argparse.Namespace) -> int:
     """Stream the demo trials to the viewer (or to demo.rrd without a display)."""
     from impactlog import blueprints
+    from impactlog.analysis import resolve_at
     from impactlog.stream import stream_trials
 
     trials, origin = demo_trials()

@@ -6,7 +6,8 @@ import argparse
 import json
 from typing import Any
 
-from impactlog.commands.common import add_input_options, open_input
+from impactlog import parsers
+from impactlog.commands.common import add_input_options
 from impactlog.names import NS_PER_S
 from impactlog.store import Trial
 
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the summary of every PATH."""
     out = {}
     for path in args.paths:
-        out[path] = describe(open_input(path, robot=args.robot, lenient=args.lenient))
+        out[path] = describe(parsers.read(path, robot=args.robot, lenient=args.lenient))
     if args.json:
         print(json.dumps(out[args.paths[0]] if len(args.paths) == 1 else out, indent=2))
     else:

@@ -9,16 +9,18 @@ put exactly on the event, paused. The events are the trial's ``events`` signal, 
 Takes Rerun's standard flags (``--save FILE.rrd``, ``--connect [--url URL]``, ``--serve``,
 ``--headless``, ``--stdout``). Without any of them a viewer is spawned; on a machine with no
 display the recording is written to ``<input>.rrd`` instead, with a one-line message.
+
+The library (Rerun ~0.7 s, Pinocchio, SciPy) is imported inside the functions that run, not at the
+top: ``impactlog view --help`` and ``impactlog demo --help`` then need none of it (0.57-0.70 s instead
+of 0.8-0.9 s, measured when the layouts became lazy; tests/test_cli.py checks that none is loaded).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,167 +28,16 @@ import numpy as np
 
 from impactlog import blueprints, names
 from impactlog import entities as E
-from impactlog.commands.common import add_input_options, add_rerun_args, open_input
-from impactlog.errors import ImpactlogError, ViewerError
-from impactlog.names import ROLE_DESIGNED
-from impactlog.store import Trial
+from impactlog.commands.common import add_input_options, add_rerun_args
+from impactlog.errors import ViewerError
 
 if TYPE_CHECKING:
     import rerun as rr
 
-AT_BEFORE_S = 0.25
-"""``--at``: the time selection starts this long before the event [s]."""
-AT_AFTER_S = 0.35
-"""``--at``: the time selection ends this long after the end of the event [s]."""
+    from impactlog.analysis import TimeAt
+
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 """Where ``RecordingStream.spawn()`` / ``connect_grpc()`` find the viewer by default."""
-_AT_EVENT = re.compile(r"([A-Za-z_][\w-]*)(?::(\d+))?")
-_AT_SECONDS = re.compile(r"([-+]?\d+(?:\.\d*)?|[-+]?\.\d+)\s*s?")
-
-
-@dataclass(frozen=True)
-class TimeAt:
-    """Where ``--at`` opens a recording.
-
-    Args:
-        t_s: the time cursor [s] on the ``time`` timeline (the trial's clock).
-        label: what is there, e.g. "impact 2 of 3 at 3.300 s (events signal)".
-        selection_s: (start, end) [s] of the time selection around it (within the trial).
-    """
-
-    t_s: float
-    label: str
-    selection_s: tuple[float, float]
-
-
-def _code_labels(ev: Any) -> list[str]:
-    """Event code names of every row of an ``events`` signal (``attrs["codes"]`` list or mapping)."""
-    codes = ev.attrs.get("codes", [])
-    out = []
-    for c in ev.column("code").astype(int):
-        if isinstance(codes, list | tuple) and 0 <= c < len(codes):
-            out.append(str(codes[c]))
-        elif isinstance(codes, dict):
-            out.append(str(codes.get(str(c), codes.get(c, c))))
-        else:
-            out.append(str(c))
-    return out
-
-
-def trial_events(
-    trial: Trial, *, robot: Any = None, detect: bool = False
-) -> tuple[list[tuple[str, float, float]], str]:
-    """The events of a trial as (code, start [s], duration [s]) rows in time order, and their origin.
-
-    Args:
-        trial: the trial; its ``events`` signal is used when it has one.
-        robot: RobotModel for the analysis (tool speed: swing phases); None: forces only.
-        detect: run ``impactlog.analysis`` detection even if the trial has events (rows of the codes the
-            trial does not have are added).
-
-    Raises:
-        ViewerError: no events signal and the analysis fails (its message is included).
-    """
-    rows: list[tuple[str, float, float]] = []
-    origin = []
-    ev = trial.get(names.EVENTS)
-    if ev is not None and ev.rows:
-        dur = ev.column("duration_s") if "duration_s" in ev.columns else np.zeros(ev.rows)
-        rows += [(c, float(t), float(d)) for c, t, d in zip(_code_labels(ev), ev.t_s, dur, strict=True)]
-        origin.append("events signal")
-    if detect or not rows:
-        from impactlog.analysis import analyze_trial, events_signal
-
-        try:
-            if robot is None and names.Q in trial:  # the tool speed gives the swing phases
-                from impactlog.robot import load_robot
-
-                robot = load_robot(trial.robot or "tetsu")
-            rep = analyze_trial(trial, robot=robot if names.Q in trial else None)
-        except ImpactlogError as exc:
-            if rows:
-                return sorted(rows, key=lambda r: r[1]), " + ".join(origin)
-            raise ViewerError(
-                f"--at: the trial has no '{names.EVENTS}' signal and the impact analysis failed: {exc}"
-            ) from None
-        found = events_signal(rep.impacts, sensor=rep.sensor)
-        if found.rows:
-            dur = found.column("duration_s")
-            have = {r[0] for r in rows}  # the trial's own events win over detected ones of the same code
-            rows += [
-                (c, float(t), float(d))
-                for c, t, d in zip(_code_labels(found), found.t_s, dur, strict=True)
-                if c not in have
-            ]
-        origin.append(f"impact analysis on {rep.sensor}")
-    return sorted(rows, key=lambda r: r[1]), " + ".join(origin)
-
-
-def with_detected_events(trial: Trial, *, robot: Any = None) -> Trial:
-    """The trial, plus the impacts and phases ``impactlog.analysis`` finds when it has no events.
-
-    A DataLogger or MCAP log carries no events; without this the viewer's event lanes and markers
-    stay empty. Nothing is added (and a note is printed) when the analysis cannot run on the trial.
-    """
-    if names.EVENTS in trial:
-        return trial
-    from impactlog.analysis import analyze_trial, events_signal
-
-    try:
-        if robot is None and names.Q in trial:  # the tool speed gives the swing phases
-            from impactlog.robot import load_robot
-
-            robot = load_robot(trial.robot or "tetsu")
-        rep = analyze_trial(trial, robot=robot if names.Q in trial else None)
-    except ImpactlogError as exc:
-        print(f"  no events drawn: the impact analysis could not run ({exc})")
-        return trial
-    found = events_signal(rep.impacts, sensor=rep.sensor)
-    if not found.rows:
-        return trial
-    out = trial.with_signals([*trial, found])
-    out.notes.append(f"events: {len(rep.impacts)} impact(s) detected on {rep.sensor} by impactlog.analysis")
-    print(f"  events: {len(rep.impacts)} impact(s) and their phases detected on {rep.sensor}")
-    return out
-
-
-def resolve_at(trial: Trial, spec: str, *, robot: Any = None) -> TimeAt:
-    """Where ``--at SPEC`` puts the time cursor in ``trial``: ``EVENT[:N]`` (N-th, from 1) or ``SECONDS``.
-
-    Raises:
-        ViewerError: the spec does not parse, the event is not there (the message lists the events
-            the trial has, with their counts), or the time is outside the trial.
-    """
-    t0, t1 = trial.t_start_ns / names.NS_PER_S, trial.t_end_ns / names.NS_PER_S
-    text = str(spec).strip()
-    if m := _AT_SECONDS.fullmatch(text):
-        t, dur, label = float(m.group(1)), 0.0, f"{float(m.group(1)):.3f} s"
-    elif m := _AT_EVENT.fullmatch(text):
-        code, n = m.group(1), int(m.group(2) or 1)
-        rows, origin = trial_events(trial, robot=robot)
-        from impactlog.analysis import EVENT_CODES
-
-        hits = [r for r in rows if r[0] == code]
-        if not hits and code in EVENT_CODES and "analysis" not in origin:
-            rows, origin = trial_events(trial, robot=robot, detect=True)
-            hits = [r for r in rows if r[0] == code]
-        if not 1 <= n <= len(hits):
-            counts = {c: sum(1 for r in rows if r[0] == c) for c in dict.fromkeys(r[0] for r in rows)}
-            have = ", ".join(f"{c} ({k})" for c, k in counts.items()) or "none"
-            what = f"no '{code}' event" if not hits else f"only {len(hits)} '{code}' event(s), not {n}"
-            raise ViewerError(f"--at {text}: {what} in the trial ({origin}); its events: {have}")
-        _, t, dur = hits[n - 1]
-        label = f"{code} {n} of {len(hits)} at {t:.3f} s ({origin})"
-    else:
-        raise ViewerError(
-            f"--at: expected EVENT[:N] (e.g. impact:2, the 2nd impact) or SECONDS (e.g. 0.655), found '{text}'"
-        )
-    if not t0 <= t <= t1:
-        raise ViewerError(f"--at {text}: {t:.3f} s is outside the trial, which runs from {t0:.3f} to {t1:.3f} s")
-    sel = (max(t0, t - AT_BEFORE_S), min(t1, t + max(dur, 0.0) + AT_AFTER_S))
-    if not sel[1] > sel[0]:
-        sel = (t0, t1 if t1 > t0 else t0 + 1e-3)
-    return TimeAt(t_s=float(t), label=label, selection_s=(float(sel[0]), float(sel[1])))
 
 
 def seek_viewer(url: str | None, recording_id: str, t_s: float, *, timeout_s: float = 10.0) -> str:
@@ -274,36 +125,6 @@ def open_sink(
     return rec, "spawned a viewer"
 
 
-def load_design(path: str, robot: str | None) -> Trial:
-    """The designed motion: a task file (``.toml``, run through the designer) or any trial/log."""
-    p = Path(path)
-    if p.suffix == ".toml":
-        from impactlog.design import design_trial
-
-        trial = design_trial(p, robot=robot)
-    else:
-        trial = open_input(p, robot=robot)
-    if trial.role != ROLE_DESIGNED:
-        trial.role = ROLE_DESIGNED
-    return trial
-
-
-def scene_rate(value: float | None) -> float | None:
-    """``stream_trials``' ``scene_rate_hz`` from ``--scene-rate HZ``: None (not given) = the default
-    200 Hz, 0 = every sample.
-
-    Raises:
-        ViewerError: a negative or non-finite rate.
-    """
-    from impactlog.stream import SCENE_RATE_HZ
-
-    if value is None:
-        return SCENE_RATE_HZ
-    if not (value >= 0 and value < float("inf")):
-        raise ViewerError(f"--scene-rate must be a rate in Hz >= 0 (0 = every sample), found {value}")
-    return None if value == 0 else float(value)
-
-
 def add_scene_rate_option(p: argparse.ArgumentParser) -> None:
     """``--scene-rate HZ``: the highest rate of the 3-D scene (the plots of logged signals stay at full rate)."""
     p.add_argument(
@@ -319,8 +140,10 @@ def add_scene_rate_option(p: argparse.ArgumentParser) -> None:
 
 def stream_args(args: argparse.Namespace) -> dict[str, Any]:
     """Keyword arguments of ``stream_trials`` from the command line."""
+    from impactlog.stream import scene_rate_hz  # Rerun: not for `--help` (see the module docstring)
+
     out: dict[str, Any] = {"design_offset_s": args.design_offset}
-    out["scene_rate_hz"] = scene_rate(getattr(args, "scene_rate", None))
+    out["scene_rate_hz"] = scene_rate_hz(getattr(args, "scene_rate", None))
     if args.force_scale is not None:
         out["force_scale"] = args.force_scale
     if args.torque_scale is not None:
@@ -338,6 +161,11 @@ def at_note(args: argparse.Namespace, at: TimeAt, recording_id: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Open every INPUT (one recording each) with the chosen layout."""
+    # the library (Rerun, Pinocchio, SciPy) here, not at the top: see the module docstring
+    from impactlog import parsers
+    from impactlog.analysis import resolve_at, with_detected_events
+    from impactlog.design import load_design
+    from impactlog.robot import load_robot
     from impactlog.stream import stream_trials
 
     bp = blueprints.get(args.blueprint, speed=args.speed)
@@ -353,19 +181,17 @@ def run(args: argparse.Namespace) -> int:
             f"--save/--serve/--stdout take one INPUT, found {len(args.inputs)}; "
             f"use `impactlog convert INPUT... -o OUT.rrd` for several files"
         )
-    design = load_design(args.design, args.robot) if args.design else None
-    trials = [open_input(p, robot=args.robot, lenient=args.lenient) for p in args.inputs]
-    robot = None
-    if args.robot:
-        from impactlog.robot import load_robot
-
-        robot = load_robot(args.robot)
+    design = load_design(args.design, robot=args.robot) if args.design else None
+    trials = [parsers.read(p, robot=args.robot, lenient=args.lenient) for p in args.inputs]
+    robot = load_robot(args.robot) if args.robot else None
     ats = [resolve_at(t, args.at, robot=robot) if args.at else None for t in trials]  # errors before any output
     for path, trial, at in zip(args.inputs, trials, ats, strict=True):
         stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
         tbp = bp if at is None else blueprints.get(args.blueprint, speed=args.speed, selection_s=at.selection_s)
         rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")
-        trial = with_detected_events(trial, robot=robot)
+        trial, events_note = with_detected_events(trial, robot=robot)
+        if events_note:
+            print(f"  {events_note}")
         summary = stream_trials([trial], recording=rec, robot=robot, design=design, **stream_args(args))
         rec.flush()
         if not args.serve:

@@ -29,10 +29,9 @@ import impactlog.design.ik as ikm
 import impactlog.parsers as parsers
 from impactlog import dynamics, kinematics, names, spatial
 from impactlog.design.profile import check_impact_feasibility, impact_profile, quintic
-from impactlog.design.task import HALF_SITTING, MeasuredVelocity, Posture, Target, Task
+from impactlog.design.task import HALF_SITTING, MeasuredVelocity, Posture, Target, Task, task_robot
 from impactlog.dynamics import zmp_margin
 from impactlog.errors import DesignError, ModelError
-from impactlog.robot import load_robot
 from impactlog.store import Signal, Trial
 
 TOOL_POSE = "tool_pose"
@@ -204,15 +203,6 @@ class Design:
 def _finite(x: float) -> float | None:
     """``x``, or None for an unbounded limit (JSON has no infinity)."""
     return float(x) if np.isfinite(x) and abs(x) < 1e300 else None
-
-
-def _load_robot(task: Task) -> Any:
-    spec = task.robot
-    if task.path is not None and ("/" in spec or spec.endswith((".urdf", ".wrl"))):
-        p = Path(spec)
-        if not p.is_absolute():
-            spec = str((task.path.parent / p).resolve())
-    return load_robot(spec)
 
 
 def _ancestor_joints(model: pin.Model, frame: str) -> list[str]:
@@ -685,7 +675,7 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
             (per joint, with the numbers and what to change).
         ModelError: unknown joints, frames, soles or tools.
     """
-    robot = robot if robot is not None else _load_robot(task)
+    robot = robot if robot is not None else task_robot(task)
     ctx = _Context(task, robot)
     imp = task.impact
     adjust = task.impact.adjust_start if adjust_start is None else adjust_start

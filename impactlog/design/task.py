@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from impactlog.errors import DesignError
+from impactlog.robot import load_robot
 
 HALF_SITTING = "half_sitting"
 """Built-in posture name: the robot's half-sitting posture with the feet where the task puts them."""
@@ -542,3 +543,13 @@ def load_task(path: str | Path) -> Task:
     except tomllib.TOMLDecodeError as exc:
         raise DesignError(f"invalid TOML ({exc}): {p}") from exc
     return parse_task(data, file=str(p), path=p)
+
+
+def task_robot(task: Task) -> Any:
+    """The RobotModel a task names: a shipped name, or a model path (relative to the task file)."""
+    spec = task.robot
+    if task.path is not None and ("/" in spec or spec.endswith((".urdf", ".wrl"))):
+        p = Path(spec)
+        if not p.is_absolute():
+            spec = str((task.path.parent / p).resolve())
+    return load_robot(spec)

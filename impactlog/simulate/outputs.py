@@ -12,10 +12,12 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from impactlog import names
+from impactlog.design.load import read_design
 from impactlog.errors import SimulationError
+from impactlog.robot import load_robot
 from impactlog.simulate.scene import NailScene
 from impactlog.store import Trial
 
@@ -48,21 +50,10 @@ def datalogger_prefix(robot: RobotModel) -> str:
     return f"{robot.name}(Robot)0"
 
 
-def task_robot(task: Any) -> Any:
-    """The RobotModel a task names (a shipped name, or a model path relative to the task file)."""
-    from impactlog.robot import load_robot
-
-    spec = str(task.robot)
-    if task.path is not None and ("/" in spec or spec.endswith((".urdf", ".wrl"))):
-        p = Path(spec)
-        if not p.is_absolute():
-            spec = str((Path(task.path).parent / p).resolve())
-    return load_robot(spec)
-
-
 def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None) -> MotionInput:
     """A designed motion from a task file (``.toml``, designed here with ``impactlog.design``) or from
-    anything ``impactlog`` reads (a trial directory, a pattern set ``.pos``, a DataLogger set, MCAP).
+    anything ``impactlog`` reads (a trial directory, a pattern set ``.pos``, a DataLogger set, MCAP),
+    through ``impactlog.design.read_design``.
 
     Args:
         path: the task file or the motion.
@@ -72,37 +63,23 @@ def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None
         SimulationError: the input has no joint trajectory; DesignError / ParseError from the designer
             or the parsers.
     """
-    from impactlog.robot import load_robot
-
-    p = Path(path)
-    if p.suffix.lower() == ".toml":
-        from impactlog.design.motion import design
-        from impactlog.design.task import load_task
-
-        task = load_task(p)
-        robot = task_robot(task) if robot is None else robot
-        d = design(task, robot=robot)
-        target = task.posture(task.impact.target)
+    loaded = read_design(path, robot=robot)
+    trial = loaded.trial
+    if loaded.task is not None:
+        target = loaded.task.posture(loaded.task.impact.target)
         point = target.tool.position if target.tool is not None else None
         scene = NailScene(nail_point=point) if point is not None else None
-        return MotionInput(motion=d.trial, scene=scene, source=str(p), robot=robot)
-    from impactlog.store import is_trial_dir
-
-    robot = load_robot() if robot is None else robot
-    if is_trial_dir(p):
-        trial = Trial.load(p)
-    else:
-        from impactlog import parsers  # the parsers name the joint columns after the robot's
-
-        trial = parsers.read(p, robot=list(robot.joint_names))
+        return MotionInput(motion=trial, scene=scene, source=str(Path(path)), robot=loaded.robot)
     if names.Q_REF not in trial and names.Q not in trial:
         raise SimulationError(
-            f"'{p}' holds no joint trajectory (expected a signal 'q_ref' or 'q'; it has: "
+            f"'{Path(path)}' holds no joint trajectory (expected a signal 'q_ref' or 'q'; it has: "
             f"{', '.join(trial.signals) or '(none)'})"
         )
     point = trial.meta.get("nail_point")
     scene = NailScene(nail_point=tuple(point)) if point is not None else None
-    return MotionInput(motion=trial, scene=scene, source=str(p), robot=robot)
+    return MotionInput(
+        motion=trial, scene=scene, source=str(Path(path)), robot=load_robot() if robot is None else robot
+    )
 
 
 def datalogger_trial(trial: Trial) -> Trial:

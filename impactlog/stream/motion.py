@@ -1,0 +1,128 @@
+"""The motion of one robot copy: joints in the robot's order, velocities, base pose, scene samples."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from impactlog import kinematics, names
+from impactlog.errors import ViewerError
+from impactlog.store import Signal, Trial
+from impactlog.stream.context import StreamContext
+from impactlog.stream.scene_rate import scene_step
+
+
+@dataclass(frozen=True)
+class Motion:
+    label: str
+    t_ns: np.ndarray
+    q: np.ndarray  # (n, nj) in robot.joint_names order
+    base: np.ndarray  # (n, 7)
+    dq: np.ndarray | None
+    present: tuple[bool, ...]  # per robot joint: was it in the trial?
+
+    def every(self, k: int) -> Motion:
+        """Every ``k``-th sample (exact samples, no resampling)."""
+        if k <= 1:
+            return self
+        return replace(
+            self, t_ns=self.t_ns[::k], q=self.q[::k], base=self.base[::k], dq=None if self.dq is None else self.dq[::k]
+        )
+
+
+def joint_signal(trial: Trial) -> str:
+    """``q``, or for a designed motion that only has the command, ``q_ref``."""
+    return names.Q if names.Q in trial else names.Q_REF
+
+
+def _joints_on(sig: Signal, joint_names: Sequence[str], t_ns: np.ndarray, same_clock: bool) -> np.ndarray:
+    """(n, nj) values of ``sig`` in the robot's joint order on the clock ``t_ns`` (0 where absent)."""
+    out = np.zeros((t_ns.shape[0], len(joint_names)))
+    cols = [j for j in joint_names if j in sig.columns]
+    part = sig.select(cols)
+    vals = part.values if same_clock else part.resample(t_ns, method="linear").values
+    out[:, [list(joint_names).index(j) for j in cols]] = np.nan_to_num(vals)
+    return out
+
+
+def prepare_motion(
+    ctx: StreamContext,
+    trial: Trial,
+    label: str,
+    *,
+    signal: str = names.Q,
+    scene_rate_hz: float | None = None,
+    velocities: bool = True,
+) -> tuple[Motion, Motion]:
+    """The joint motion of ``trial`` at full rate (no base) and its 3-D scene samples (with the base).
+
+    Joints are put in the robot's order (missing ones held at 0, noted); the base pose is the trial's
+    ``base`` (interpolated onto the scene samples) or, without one, the feet-flat assumption. The
+    velocities are the trial's ``dq`` or the derivative of the joints (not computed with
+    ``velocities=False``: a copy that only draws joints).
+    """
+    robot = ctx.robot
+    sig = trial[signal]
+    joint_names = list(robot.joint_names)
+    unknown = [c for c in sig.columns if c not in joint_names]
+    if unknown:
+        raise ViewerError(
+            f"{label} '{signal}' has joints the robot '{robot.name}' does not have: "
+            f"{', '.join(unknown[:8])}{'...' if len(unknown) > 8 else ''}; the model has: "
+            f"{', '.join(joint_names[:6])}... ({len(joint_names)} joints); a log of another robot "
+            f"needs its model: --robot MODEL (URDF or OpenHRP .wrl)"
+        )
+    present = [j in sig.columns for j in joint_names]
+    if tuple(sig.columns) == tuple(joint_names):
+        q = sig.values  # already in the robot's order: no copy
+    else:
+        q = np.zeros((sig.rows, len(joint_names)))
+        cols = [sig.columns.index(j) for j in joint_names if j in sig.columns]
+        q[:, np.flatnonzero(present)] = sig.values[:, cols]
+    missing = [j for j, p in zip(joint_names, present, strict=True) if not p]
+    if missing:
+        ctx.notes.append(
+            f"{label}: {len(missing)} joints not in '{signal}' held at 0 rad: {', '.join(missing[:6])}"
+            f"{'...' if len(missing) > 6 else ''}"
+        )
+    dq = None
+    if signal == names.Q and names.DQ in trial:
+        dsig = trial[names.DQ]
+        same_clock = dsig.rows == sig.rows and np.array_equal(dsig.t_ns, sig.t_ns)
+        if same_clock and tuple(dsig.columns) == tuple(joint_names) and np.isfinite(dsig.values).all():
+            dq = dsig.values
+        else:
+            dq = _joints_on(dsig, joint_names, sig.t_ns, same_clock)
+    elif velocities and sig.rows > 2:
+        dq = kinematics.differentiate(sig.t_s, q)
+    full = Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present))
+    k = scene_step(sig.t_ns, scene_rate_hz)
+    scene = replace(full.every(k), base=np.zeros((0, 7)))
+    if k > 1:
+        ctx.notes.append(
+            f"{label}: 3-D scene and derived quantities at one sample in {k} (at most {scene_rate_hz:g} Hz); "
+            f"logged signals plotted at full rate"
+        )
+    if names.BASE in trial:
+        b = trial[names.BASE].select(names.POSE_COLUMNS)
+        base = b.resample(scene.t_ns, method="linear").values
+        bad = np.isnan(base).any(axis=1)
+        if bad.any():  # outside the base signal's span: hold its ends
+            base[bad] = b.resample(scene.t_ns[bad], method="previous").values
+            still = np.isnan(base).any(axis=1)
+            base[still] = b.values[0]
+        base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
+    else:
+        base = kinematics.base_from_feet(robot, scene.q, foot="rsole")
+        ctx.notes.append(f"{label}: no '{names.BASE}' signal; base placed with the right sole flat on the floor")
+    return full, replace(scene, base=np.asarray(base, dtype=np.float64))
+
+
+def motion_at(m: Motion, t_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles and base pose of motion ``m`` at the times ``t_ns`` (zero-order hold)."""
+    if t_ns.shape == m.t_ns.shape and np.array_equal(t_ns, m.t_ns):
+        return m.q, m.base
+    idx = np.clip(np.searchsorted(m.t_ns, t_ns, side="right") - 1, 0, m.t_ns.shape[0] - 1)
+    return m.q[idx], m.base[idx]

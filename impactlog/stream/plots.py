@@ -1,0 +1,92 @@
+"""Plots: the joints (measured, designed, their error), the tool speed, the joint velocities against
+their limits, and every other signal of the trial under its own name."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impactlog import entities as E
+from impactlog import kinematics, names
+from impactlog.store import Signal, Trial
+from impactlog.stream.context import StreamContext
+from impactlog.stream.motion import Motion
+
+
+def _present_cols(q: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """``q[:, sel]``, without a copy when ``sel`` is every column."""
+    return q if sel.shape[0] == q.shape[1] else q[:, sel]
+
+
+def stream_joint_plots(ctx: StreamContext, m: Motion | None, d: Motion | None) -> None:
+    jn = list(ctx.robot.joint_names)
+    if m is not None:
+        sel = np.flatnonzero(m.present)
+        ctx.scalars(E.JOINTS_MEASURED, m.t_ns, _present_cols(m.q, sel), [f"{jn[i]} measured" for i in sel])
+    if d is not None:
+        sel = np.flatnonzero(d.present)
+        ctx.scalars(E.JOINTS_DESIGNED, d.t_ns, _present_cols(d.q, sel), [f"{jn[i]} {d.label}" for i in sel])
+    if m is not None and d is not None:
+        sel = np.flatnonzero(np.asarray(m.present) & np.asarray(d.present))
+        if not sel.size:
+            return
+        if d.t_ns.shape == m.t_ns.shape and np.array_equal(d.t_ns, m.t_ns):  # e.g. q_ref of the same log
+            t_err, err = m.t_ns, _present_cols(d.q, sel) - _present_cols(m.q, sel)
+        else:
+            inside = (m.t_ns >= d.t_ns[0]) & (m.t_ns <= d.t_ns[-1])
+            if not inside.any():
+                return
+            des = Signal("d", d.t_ns, d.q[:, sel], tuple(jn[i] for i in sel))
+            t_err = m.t_ns[inside]
+            err = des.resample(t_err, method="linear").values - m.q[inside][:, sel]
+        ctx.scalars(E.JOINTS_ERROR, t_err, err, [f"{jn[i]} error" for i in sel])
+
+
+def stream_tool_speed(ctx: StreamContext, m: Motion) -> None:
+    if m.dq is None:
+        return
+    for tool in ctx.robot.tools.values():
+        v = np.asarray(kinematics.frame_velocity(ctx.robot, tool.frame, m.q, m.dq, m.base))
+        speed = np.linalg.norm(v[:, :3], axis=1)
+        ctx.scalars(
+            f"{E.TOOL_SPEED}/{tool.name}",
+            m.t_ns,
+            np.column_stack([speed, v[:, :3]]),
+            [f"{tool.name} speed", f"{tool.name} vx", f"{tool.name} vy", f"{tool.name} vz"],
+            [(255, 255, 255), (230, 80, 80), (80, 200, 80), (80, 120, 255)],
+        )
+
+
+def stream_velocity_limits(ctx: StreamContext, m: Motion) -> None:
+    if m.dq is None:
+        return
+    limit = np.asarray(ctx.robot.velocity_limit, dtype=np.float64)
+    sel = np.flatnonzero(np.asarray(m.present) & np.isfinite(limit) & (limit > 0))
+    if not sel.size:
+        return
+    jn = list(ctx.robot.joint_names)
+    ratio = m.dq[:, sel] / limit[sel]
+    ctx.scalars(f"{E.JOINT_VELOCITY}/{m.label}", m.t_ns, ratio, [f"{jn[i]} dq/limit" for i in sel])
+    ones = np.ones((2, 2))
+    ctx.scalars(
+        f"{E.JOINT_VELOCITY}/limits",
+        m.t_ns[[0, -1]],
+        ones * [1.0, -1.0],
+        ["+limit", "-limit"],
+        [(255, 60, 60), (255, 60, 60)],
+    )
+
+
+def stream_other_signals(ctx: StreamContext, trial: Trial, *, drawn_as_design: str | None = None) -> None:
+    """Every signal not drawn above, under its own name, one series per column."""
+    consumed = {names.Q, names.EVENTS, drawn_as_design}
+    for sig in trial:
+        if sig.name in consumed or sig.name.startswith(names.WRENCH_PREFIX) and _has_sensor(ctx, sig.name):
+            continue
+        if sig.rows == 0:
+            continue
+        ctx.scalars(E.signal_plot(sig.name), sig.t_ns, sig.values, [f"{sig.name} {c}" for c in sig.columns])
+
+
+def _has_sensor(ctx: StreamContext, name: str) -> bool:
+    s = ctx.robot.sensors.get(name[len(names.WRENCH_PREFIX) :])
+    return s is not None and s.kind == "force"

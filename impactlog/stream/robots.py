@@ -1,0 +1,263 @@
+"""Robot copies in the recording: the meshes once, the kinematic tree as a transform row per sample.
+
+Each copy (``measured``, ``torque_model``, ``designed``) is drawn from the robot's URDF: meshes by
+Rerun's own URDF importer (static), and one nested entity per joint
+(``/<copy>/kin/<root>/<joint>/<joint>/...``) carrying its joint transform (origin times joint motion;
+fixed joints static), so that the viewer chains the transforms on the entity-path frames.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import rerun as rr
+from rerun.urdf import UrdfTree
+
+from impactlog import entities as E
+from impactlog import names
+from impactlog.errors import ViewerError
+from impactlog.stream.columns import transform_columns, vec_column
+from impactlog.stream.context import StreamContext
+from impactlog.stream.motion import Motion
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
+
+
+GHOST_RGBA = (90, 160, 255, 90)
+"""Colour of the designed robot (alpha 90/255)."""
+TORQUE_MODEL_RGBA = (200, 200, 200, 110)
+"""Colour of the torque model: see-through, so that the torque arrows at the ankle and wrist sensors,
+which sit inside the foot and forearm meshes, show."""
+
+
+@dataclass(frozen=True)
+class RobotEntities:
+    """Where one robot copy lives in the recording.
+
+    Args:
+        copy: ``measured``, ``torque_model`` or ``designed``.
+        links: link name -> entity path of its kinematic frame.
+        visuals: link name -> entity paths of its visual geometry.
+        joints: joint name -> entity path carrying its transform (movable joints only).
+        rows: number of temporal transform rows per movable joint (= samples streamed).
+        rgba: the override colour of the meshes (None: the URDF's colours).
+    """
+
+    copy: str
+    links: Mapping[str, str]
+    visuals: Mapping[str, tuple[str, ...]]
+    joints: Mapping[str, str]
+    rows: int
+    rgba: tuple[int, int, int, int] | None
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of xyzw quaternions, broadcast over leading axes."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
+
+
+def _quat_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(n, 4) xyzw quaternions of rotations by ``angle`` [rad] about the unit ``axis``."""
+    h = 0.5 * np.asarray(angle, dtype=np.float64)
+    s = np.sin(h)[:, None]
+    return np.concatenate([s * axis[None, :], np.cos(h)[:, None]], axis=1)
+
+
+def _quat_rpy(rpy: Sequence[float]) -> np.ndarray:
+    """xyzw quaternion of URDF roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r))."""
+    r, p, y = rpy
+    qx = _quat_axis_angle(np.array([1.0, 0, 0]), np.array([r]))
+    qy = _quat_axis_angle(np.array([0, 1.0, 0]), np.array([p]))
+    qz = _quat_axis_angle(np.array([0, 0, 1.0]), np.array([y]))
+    return _quat_mul(qz, _quat_mul(qy, qx))[0]
+
+
+def _urdf_tree(robot: RobotModel, copy: str) -> UrdfTree:
+    mesh_dir = getattr(robot, "mesh_dir", None)
+    if mesh_dir:  # package:// URIs resolve through ROS_PACKAGE_PATH in this process
+        pkg_root = str(Path(mesh_dir).resolve().parent.parent)
+        cur = os.environ.get("ROS_PACKAGE_PATH", "")
+        if pkg_root not in cur.split(os.pathsep):
+            os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join([p for p in (cur, pkg_root) if p])
+    return UrdfTree.from_file_path(
+        str(robot.urdf_path),
+        entity_path_prefix=copy,
+        frame_prefix=f"{copy}/",
+        static_transform_entity_path=f"{copy}/tf_static",
+    )
+
+
+def stream_robot(
+    ctx: StreamContext,
+    copy: str,
+    m: Motion,
+    rgba: tuple[int, int, int, int] | None,
+    *,
+    moved_by: RobotEntities | None = None,
+) -> RobotEntities:
+    """One robot copy: its meshes (static) and its kinematic tree (a transform row per sample), or,
+    with ``moved_by``, meshes that ride on another copy's kinematic frames (no transforms of its own)."""
+    rec, robot = ctx.rec, ctx.robot
+    tree = _urdf_tree(robot, copy)
+    root = tree.root_link().name
+    kin = E.kinematic_root(copy)
+    links = {root: f"{kin}/{root}"} if moved_by is None else dict(moved_by.links)
+    pending = list(tree.joints()) if moved_by is None else []
+    while pending:  # parents before children, whatever the URDF's order
+        rest = [j for j in pending if j.parent_link not in links]
+        for j in pending:
+            if j.parent_link in links:
+                links[j.child_link] = f"{links[j.parent_link]}/{j.name}"
+        if len(rest) == len(pending):
+            raise ViewerError(
+                f"URDF {robot.urdf_path}: joints {', '.join(j.name for j in rest)} hang from links "
+                f"not connected to the root '{root}'"
+            )
+        pending = rest
+
+    # meshes once (static), without the importer's joint transforms and without collision shapes
+    chunks = [c for c in tree.stream(include_joint_transforms=False) if "/collision_geometries" not in c.entity_path]
+    rr.send_chunks(chunks, recording=rec)
+    geometry_kinds: dict[str, str] = {}
+    for c in chunks:
+        for n in c.to_record_batch().schema.names:
+            arch = n.split(":", 1)[0]
+            if arch in ("Asset3D", "Boxes3D", "Ellipsoids3D", "Cylinders3D", "Capsules3D", "Mesh3D"):
+                geometry_kinds[c.entity_path] = arch
+    rec.log(f"/{copy}/{tree.name}", rr.CoordinateFrame("tf#" + links[root]), static=True)
+    visuals: dict[str, tuple[str, ...]] = {}
+    for link, path in links.items():
+        vis = tuple(tree.get_visual_geometry_paths(link))
+        visuals[link] = vis
+        for g in vis:
+            rec.log(g, rr.CoordinateFrame("tf#" + path), static=True)
+            if rgba is not None:
+                rec.log(g, _recolor(geometry_kinds.get(g, "Asset3D"), rgba), static=True)
+
+    if moved_by is not None:
+        return RobotEntities(
+            copy=copy, links=links, visuals=visuals, joints=dict(moved_by.joints), rows=moved_by.rows, rgba=rgba
+        )
+
+    # the floating base
+    t = m.t_ns
+    ctx.send(
+        links[root],
+        t,
+        transform_columns,
+        tr=np.ascontiguousarray(m.base[:, :3]),
+        qu=np.ascontiguousarray(m.base[:, 3:]),
+    )
+
+    # one entity per joint: static origin, temporal motion
+    index = {n: i for i, n in enumerate(robot.joint_names)}
+    joints: dict[str, str] = {}
+    for j in tree.joints():
+        path = links[j.child_link]
+        xyz = np.asarray(j.origin_xyz, dtype=np.float64)
+        q0 = _quat_rpy(j.origin_rpy)
+        value = _joint_value(j, index, m)
+        if j.joint_type in ("revolute", "continuous") and value is not None:
+            axis = np.asarray(j.axis, dtype=np.float64)
+            axis = axis / np.linalg.norm(axis)
+            # every temporal row carries the whole transform: the viewer does not combine a temporal
+            # rotation with a static translation of the same entity (checked in the 0.41 transform graph)
+            # q0 (x) (sin(h) axis, cos(h)) = cos(h) q0 + sin(h) (q0 (x) (axis, 0)): two columns of products
+            # (in float32, what Rerun stores: no float64 rows to build and convert)
+            h = 0.5 * np.asarray(value, dtype=np.float64)
+            u = _quat_mul(q0, np.append(axis, 0.0)).astype(np.float32)
+            cos_h, sin_h = np.cos(h).astype(np.float32)[:, None], np.sin(h).astype(np.float32)[:, None]
+            tr, quat = np.tile(xyz.astype(np.float32), (t.shape[0], 1)), cos_h * q0.astype(np.float32) + sin_h * u
+            ctx.send(path, t, transform_columns, tr=tr, qu=quat)
+            joints[j.name] = path
+        elif j.joint_type == "prismatic" and value is not None:
+            axis = np.asarray(j.axis, dtype=np.float64)
+            axis = axis / np.linalg.norm(axis)
+            rot = _quat_rotate(q0, axis)
+            ctx.send(
+                path,
+                t,
+                transform_columns,
+                tr=xyz[None, :] + value[:, None] * rot,
+                qu=np.tile(q0, (t.shape[0], 1)),
+            )
+            joints[j.name] = path
+        else:  # fixed (or a movable joint the trial does not drive): its origin only
+            rec.log(path, rr.Transform3D.from_fields(translation=xyz, quaternion=rr.Quaternion(xyzw=q0)), static=True)
+    return RobotEntities(copy=copy, links=links, visuals=visuals, joints=joints, rows=int(t.shape[0]), rgba=rgba)
+
+
+HIDDEN_SCALE = 1e-5
+"""Scale of a hidden robot copy (a 1.6 m robot becomes 16 um: nothing is drawn); not 0: the 0.41 viewer
+rejects a singular transform ("invalid transform for component Transform3D:scale")."""
+
+
+def hide_outside(ctx: StreamContext, copy: RobotEntities, m: Motion, clock_ns: np.ndarray) -> None:
+    """Hide robot ``copy`` (moving as ``m``) where the recording's ``clock_ns`` runs outside ``m``'s span.
+
+    Its kinematic root (``/<copy>/kin``, the parent of the base link's frame, which has no transform
+    of its own) is scaled to ``HIDDEN_SCALE`` before its first and after its last sample, and back to
+    1 at its first sample: a designed motion shorter than the measured trial would otherwise hold its
+    last pose to the end (or stand at the origin in the zero pose before it starts).
+    """
+    if m.t_ns.shape[0] == 0 or clock_ns.shape[0] == 0:
+        return
+    t0, t1 = int(m.t_ns[0]), int(m.t_ns[-1])
+    rows: list[tuple[int, float]] = []
+    if int(clock_ns[0]) < t0:
+        rows.append((int(clock_ns[0]), HIDDEN_SCALE))
+    rows.append((t0, 1.0))
+    if int(clock_ns[-1]) > t1:
+        rows.append((t1 + 1, HIDDEN_SCALE))
+    if len(rows) == 1:
+        return
+    t = np.array([r[0] for r in rows], dtype=np.int64)
+    scale = np.repeat(np.array([r[1] for r in rows])[:, None], 3, axis=1)
+    path = E.kinematic_root(copy.copy)
+    ctx.rec.send_columns(path, indexes=ctx.index(t), columns=[vec_column(rr.Transform3D.descriptor_scale(), scale)])
+    ctx.entities[path] = len(rows)
+    ctx.notes.append(
+        f"{copy.copy} robot shown only during its motion ({t0 / names.NS_PER_S:.3f} .. {t1 / names.NS_PER_S:.3f} s)"
+    )
+
+
+def _joint_value(j: Any, index: Mapping[str, int], m: Motion) -> np.ndarray | None:
+    if j.joint_type not in ("revolute", "continuous", "prismatic"):
+        return None
+    mimic = j.mimic
+    if mimic is not None and mimic.joint in index:
+        return m.q[:, index[mimic.joint]] * mimic.multiplier + mimic.offset
+    if j.name in index:
+        return m.q[:, index[j.name]]
+    return None
+
+
+def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def _recolor(kind: str, rgba: tuple[int, int, int, int]) -> Any:
+    if kind == "Asset3D":
+        return rr.Asset3D.from_fields(albedo_factor=list(rgba))
+    if kind == "Mesh3D":
+        return rr.Mesh3D.from_fields(albedo_factor=list(rgba))
+    cls = getattr(rr, kind)
+    return cls.from_fields(colors=[list(rgba)])

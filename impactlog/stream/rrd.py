@@ -1,0 +1,192 @@
+"""Recordings in ``.rrd`` files: written under a temporary name and renamed, one input or many.
+
+``convert_to_rrd`` writes trials with a layout (``RrdOptions``: blueprint, speed, where to open,
+a designed motion as the ghost, arrow scales, scene rate); ``convert_each_to_rrd`` does it for many
+inputs (in worker processes), into a directory or merged into one file.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import tempfile
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import rerun as rr
+import rerun_cli
+from tqdm import tqdm
+
+from impactlog import blueprints, parsers
+from impactlog.analysis.time_at import resolve_at
+from impactlog.design.load import load_design
+from impactlog.errors import ViewerError
+from impactlog.robot import load_robot
+from impactlog.store import Trial
+from impactlog.stream.scene_rate import SCENE_RATE_HZ
+from impactlog.stream.trials import stream_trials
+from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
+
+
+@dataclass(frozen=True)
+class RrdOptions:
+    """How ``convert_to_rrd`` writes a recording (every field has the viewer's default).
+
+    Args:
+        blueprint: the layout embedded as the default (``impactlog.blueprints.names()``).
+        speed: its default playback speed (1 = real time).
+        at: open at an event (``impact:2``) or a time (``0.655`` s): a looped time selection around it
+            (``impactlog.analysis.resolve_at``); None: from the start, paused.
+        design: a designed motion drawn as the ghost: a task file, a motion file (see
+            ``impactlog.design.read_design``) or a Trial; None: none (the ghost shows ``q_ref``).
+        design_offset_s: shift of the designed motion on the log's clock [s]; None: aligned by the
+            joint velocities.
+        force_scale: force arrow length per newton [m/N].
+        torque_scale: torque arrow length per newton metre [m/(N m)].
+        scene_rate_hz: highest rate of the 3-D scene [Hz]; None: every sample
+            (``impactlog.stream.scene_rate_hz`` turns ``--scene-rate`` into this).
+        robot: the robot model: a RobotModel, a shipped name or a model path; None: the trial's robot.
+            ``convert_each_to_rrd`` with several jobs needs a name or a path (sent to the workers).
+        lenient: ``convert_each_to_rrd``: read damaged inputs leniently (rows skipped, counted).
+    """
+
+    blueprint: str = blueprints.DEFAULT
+    speed: float = blueprints.DEFAULT_SPEED
+    at: str | None = None
+    design: str | os.PathLike[str] | Trial | None = None
+    design_offset_s: float | None = None
+    force_scale: float = DEFAULT_FORCE_SCALE
+    torque_scale: float = DEFAULT_TORQUE_SCALE
+    scene_rate_hz: float | None = SCENE_RATE_HZ
+    robot: str | os.PathLike[str] | RobotModel | None = None
+    lenient: bool = False
+
+
+def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions | None = None) -> Path:
+    """Write ``trials`` (a measured one and optionally a designed one) to the ``.rrd`` file ``out``.
+
+    ``options.blueprint`` is embedded as the default layout. The file is written to a temporary name
+    and renamed, so a failure leaves nothing behind.
+
+    Args:
+        trials: the trials of one recording.
+        out: the ``.rrd`` path; its stem is the recording id.
+        options: layout, where to open, the designed motion, scales, scene rate, robot (see
+            ``RrdOptions``); None: the defaults.
+
+    Returns:
+        ``out``.
+    """
+    opt = RrdOptions() if options is None else options
+    out = Path(out)
+    selection_s = None
+    if opt.at and trials:  # --at EVENT[:N]|SECONDS: open there (a looped time selection)
+        selection_s = resolve_at(trials[0], opt.at).selection_s
+    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=selection_s)
+    robot = _robot_model(opt.robot)
+    trials = list(trials)
+    if opt.design is not None:
+        trials.append(opt.design if isinstance(opt.design, Trial) else load_design(opt.design, robot=robot))
+    with rrd_file(out, out.stem, bp) as rec:
+        stream_trials(
+            trials,
+            recording=rec,
+            robot=robot,
+            design_offset_s=opt.design_offset_s,
+            force_scale=float(opt.force_scale),
+            torque_scale=float(opt.torque_scale),
+            scene_rate_hz=opt.scene_rate_hz,
+        )
+    return out
+
+
+@contextmanager
+def rrd_file(out: str | Path, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:
+    """A recording written to the ``.rrd`` file ``out`` with ``blueprint`` as its default layout.
+
+    The file is written under a temporary name and renamed when the block ends without error, so a
+    failure leaves nothing behind (and an older file of that name untouched).
+    """
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
+    rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=recording_id)
+    try:
+        rec.save(str(tmp), default_blueprint=blueprint)
+        yield rec
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, out)
+    except BaseException:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _convert_one(path: str, out: str, options: RrdOptions) -> str:
+    """One input -> one ``.rrd`` (a worker of ``convert_each_to_rrd``)."""
+    trial = parsers.read(path, robot=options.robot, lenient=options.lenient)
+    return str(convert_to_rrd([trial], out, options))
+
+
+def convert_each_to_rrd(
+    inputs: Sequence[str], out: str | Path, options: RrdOptions | None = None, *, jobs: int = 1
+) -> list[Path]:
+    """Convert every input (a log or a trial directory) to its own recording.
+
+    Args:
+        inputs: the inputs, one recording each (recording id = the input's file stem).
+        out: a directory (created): one ``<stem>.rrd`` per input; or a ``.rrd`` path: every
+            recording merged into that one file (``rerun rrd merge``; the viewer lists them).
+        options: the options of ``convert_to_rrd`` (and ``lenient`` for reading the inputs).
+        jobs: worker processes (inputs are independent).
+
+    Raises:
+        ViewerError: two inputs with the same stem, or the merge fails (its message is included).
+    """
+    opt = RrdOptions() if options is None else options
+    out = Path(out)
+    merged = out.suffix == ".rrd"
+    stems = [Path(str(p).rstrip("/")).name.split(".")[0] or "recording" for p in inputs]
+    dupes = sorted({s for s in stems if stems.count(s) > 1})
+    if dupes:
+        raise ViewerError(f"inputs with the same name would write the same recording: {', '.join(dupes)}")
+    with tempfile.TemporaryDirectory(prefix="impactlog-rrd-", dir=out.parent if merged else None) as tmp:
+        target = Path(tmp) if merged else out
+        target.mkdir(parents=True, exist_ok=True)
+        outs = [str(target / f"{s}.rrd") for s in stems]
+        bar = tqdm(total=len(inputs), unit="file", disable=len(inputs) < 2, desc="rrd")
+        if jobs > 1 and len(inputs) > 1:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futures = [pool.submit(_convert_one, str(p), o, opt) for p, o in zip(inputs, outs, strict=True)]
+                for f in futures:
+                    f.result()
+                    bar.update()
+        else:
+            for p, o in zip(inputs, outs, strict=True):
+                _convert_one(str(p), o, opt)
+                bar.update()
+        bar.close()
+        if not merged:
+            return [Path(o) for o in outs]
+        exe = Path(rerun_cli.__file__).parent / "rerun"
+        part = out.with_name(f".{out.name}.{os.getpid()}.part")
+        res = subprocess.run([str(exe), "rrd", "merge", *outs, "-o", str(part)], capture_output=True, text=True)
+        if res.returncode != 0:
+            part.unlink(missing_ok=True)
+            raise ViewerError(f"rerun rrd merge failed for {out}: {res.stderr.strip().splitlines()[-1:]}")
+        os.replace(part, out)
+        return [out]
+
+
+def _robot_model(robot: str | os.PathLike[str] | RobotModel | None) -> RobotModel | None:
+    """The RobotModel of ``RrdOptions.robot`` (a name or path is loaded)."""
+    if robot is None or not isinstance(robot, str | os.PathLike):
+        return robot
+    return load_robot(os.fspath(robot))

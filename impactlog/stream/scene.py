@@ -1,0 +1,101 @@
+"""The task's scene of a simulated trial: the wall, the balsa block and the nail (moving as it is driven)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import rerun as rr
+
+from impactlog import entities as E
+from impactlog.store import Trial
+from impactlog.stream.columns import vec_column
+from impactlog.stream.context import StreamContext
+
+WALL_RGB = (200, 200, 185)
+BLOCK_RGB = (222, 184, 135)
+NAIL_RGB = (170, 175, 185)
+NAIL_LENGTH_M = 0.045
+"""Length of the drawn nail, head included [m] (2.5 x 45 mm, as ``impactlog.simulate.scene``)."""
+WALL_PANEL_M = 0.6
+"""Side of the piece of wall drawn around the nail [m] (the simulated wall is 3 m x 2.4 m: drawn whole,
+it stands between the camera and the robot and shows only as two stray edges)."""
+NAIL_DEPTH_SIGNAL = "nail_depth"
+"""The simulator's signal of how far the nail was driven [m] (``simulate.scene.NAIL_DEPTH_SENSOR``)."""
+
+
+def stream_task_scene(ctx: StreamContext, trial: Trial) -> bool:
+    """The wall, balsa block and nail a simulated trial states in ``meta["scene"]`` (``NailScene``'s
+    fields); the nail moves by the trial's ``nail_depth`` signal. Returns whether a scene was drawn.
+
+    The geometry follows ``impactlog.simulate.scene.add_scene`` (block face = nail point + head
+    thickness + protrusion, wall behind the block); it is recomputed here rather than imported
+    because importing ``impactlog.simulate`` loads MuJoCo (0.8 s before the viewer shows anything).
+    """
+    spec = trial.meta.get("scene") if isinstance(trial.meta, Mapping) else None
+    if not isinstance(spec, Mapping) or spec.get("nail_point") is None:
+        return False
+    try:
+        px, py, pz = (float(v) for v in spec["nail_point"])
+        head_t = float(spec.get("head_thickness_m", 0.0015))
+        head_d = float(spec.get("head_diameter_m", 0.006))
+        shank_d = float(spec.get("shank_diameter_m", 0.0025))
+        protrusion = float(spec.get("protrusion_m", 0.010))
+        wall_t = float(spec.get("wall_thickness_m", 0.02))
+        bx, by, bz = (float(v) for v in spec.get("block_size_m", (0.05, 0.10, 0.10)))
+    except (TypeError, ValueError) as exc:
+        ctx.notes.append(f"scene in the trial's meta not drawn: {exc} (found {dict(spec)})")
+        return False
+    has_nail = bool(spec.get("nail", True))
+    block_face_x = px + head_t + protrusion
+    wall_face_x = block_face_x + bx  # the wall stays where the block's back is, with or without the nail
+    rec = ctx.rec
+    rec.log(
+        E.SCENE_WALL,
+        rr.Boxes3D(
+            centers=[[wall_face_x + wall_t / 2, py, pz]],
+            half_sizes=[[wall_t / 2, WALL_PANEL_M / 2, WALL_PANEL_M / 2]],
+            colors=[WALL_RGB],
+            radii=0.002,
+            fill_mode="majorwireframe",
+            labels=["wall"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    if not has_nail:
+        return True
+    rec.log(
+        E.SCENE_BLOCK,
+        rr.Boxes3D(
+            centers=[[block_face_x + bx / 2, py, pz]],
+            half_sizes=[[bx / 2, by / 2, bz / 2]],
+            colors=[BLOCK_RGB],
+            fill_mode="solid",
+            labels=["balsa block"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    # head then shank, along +x (cylinders lie along their local z: +90 deg about y)
+    shank = NAIL_LENGTH_M - head_t
+    rec.log(
+        f"{E.SCENE_NAIL}/parts",
+        rr.Cylinders3D(
+            lengths=[head_t, shank],
+            radii=[head_d / 2, shank_d / 2],
+            centers=[[px + head_t / 2, py, pz], [px + head_t + shank / 2, py, pz]],
+            rotation_axis_angles=[rr.RotationAxisAngle(axis=[0.0, 1.0, 0.0], degrees=90.0)] * 2,
+            colors=[NAIL_RGB],
+            fill_mode="solid",
+            labels=["nail head", "nail"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    depth = trial.get(NAIL_DEPTH_SIGNAL)
+    if depth is not None and depth.rows and depth.values.shape[1] >= 1:
+        tr = np.zeros((depth.rows, 3))
+        tr[:, 0] = np.nan_to_num(depth.values[:, 0])
+        ctx.send(E.SCENE_NAIL, depth.t_ns, lambda tr: [vec_column(rr.Transform3D.descriptor_translation(), tr)], tr=tr)
+    return True
