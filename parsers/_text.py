@@ -12,10 +12,14 @@ the first bad line, or with ``lenient`` skips and counts every bad line.
 
 from __future__ import annotations
 
+import bisect
 import math
 import os
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 import pyarrow as pa
@@ -54,12 +58,149 @@ def skipped_notes(name: str, skipped: list[tuple[int, str]]) -> list[str]:
     return out
 
 
-def _first_line(path: Path) -> bytes:
-    with open(path, "rb") as f:
-        for line in f:
-            if line.strip():
-                return line
-    return b""
+#: a text line longer than this is an error (a DataLogger line of 100 joints is under 3 kB); it is found
+#: by a bounded ``readline`` and never held whole
+MAX_LINE_BYTES = 1 << 20
+#: more values than this on one line is an error (before any reader sizes a table by it)
+MAX_FIELDS = 100_000
+#: lines looked at to choose the width (the most common value count wins)
+SURVEY_LINES = 200
+BOM = b"\xef\xbb\xbf"
+TOO_LONG = f"line longer than {MAX_LINE_BYTES} bytes (the limit for one line of a text log)"
+
+
+def bounded_lines(f: BinaryIO, *, limit: int = MAX_LINE_BYTES) -> Iterator[tuple[int, bytes | None]]:
+    """(line number, line with its end of line) of a binary file, at most ``limit`` + 1 bytes read per
+    step; a longer line is read past in blocks (never held whole) and yields ``None``."""
+    lineno = 0
+    while True:
+        line = f.readline(limit + 1)
+        if not line:
+            return
+        lineno += 1
+        if len(line) > limit and not line.endswith(b"\n"):
+            while True:
+                rest = f.readline(1 << 20)
+                if not rest or rest.endswith(b"\n"):
+                    break
+            yield lineno, None
+            continue
+        yield lineno, line
+
+
+def shown(text: bytes | str, limit: int = 40) -> str:
+    """A token or line as quoted in a message: at most ``limit`` characters (never a whole long line)."""
+    t = text.decode(errors="replace") if isinstance(text, bytes) else text
+    return t if len(t) <= limit else t[:limit] + f"... ({len(t)} characters)"
+
+
+@dataclass
+class CarefulRows:
+    """What the line-by-line pass kept: ``values`` (n, width), the time tokens (when a time column is
+    given), the 1-based line number of each row, and every line left out with its reason."""
+
+    values: np.ndarray
+    times: list[str]
+    lines: np.ndarray
+    skipped: list[tuple[int, str]]
+
+
+def careful_rows(
+    path: Path,
+    lines: Iterable[tuple[int, bytes | None]],
+    *,
+    width: int,
+    tcol: int | None,
+    lenient: bool,
+    count_reason: Callable[[int], str],
+    time_reason: Callable[[str, bool], str],
+    skipped: list[tuple[int, str]] | None = None,
+    comment: bytes | None = None,
+) -> CarefulRows:
+    """The one careful line reader: every line of ``width`` numbers kept, the first bad line an error
+    (or, with ``lenient``, each skipped with its reason). Runs only for damaged or irregular files.
+
+    Args:
+        path: the file, for messages.
+        lines: (line number, line) pairs; ``None`` for a line over ``MAX_LINE_BYTES``.
+        width: numbers per line (the time column included).
+        tcol: index of the time column (must be a finite number; its token is kept exactly), or None.
+        lenient: skip bad lines instead of failing.
+        count_reason: the message for a line of ``k`` tokens.
+        time_reason: the message for time token ``tok``; second argument: True when it is a number
+            but not finite.
+        skipped: lines already left out (appended to).
+        comment: lines starting with this are skipped silently (``%`` headers).
+    """
+    skipped = [] if skipped is None else skipped
+    rows: list[list[float]] = []
+    times: list[str] = []
+    kept: list[int] = []
+    for lineno, line in lines:
+        reason = None
+        if line is None:
+            reason = TOO_LONG
+        else:
+            toks = line.split()
+            if not toks or (comment is not None and toks[0].startswith(comment)):
+                continue
+            if len(toks) != width:
+                reason = count_reason(len(toks))
+            else:
+                try:
+                    row = [float(x) for x in toks]
+                except ValueError:
+                    j = next(j for j, x in enumerate(toks) if not is_float(x))
+                    reason = (
+                        time_reason(shown(toks[j]), False)
+                        if j == tcol
+                        else f"column {j + 1}: '{shown(toks[j])}' is not a number"
+                    )
+                else:
+                    if tcol is not None and not math.isfinite(row[tcol]):
+                        reason = time_reason(shown(toks[tcol]), True)
+        if reason is not None:
+            if not lenient:
+                raise parse_error(path, lineno, reason + " (use --lenient to skip bad lines)")
+            skipped.append((lineno, reason))
+            continue
+        rows.append(row)
+        kept.append(lineno)
+        if tcol is not None:
+            times.append(toks[tcol].decode())
+    values = np.asarray(rows, dtype=np.float64).reshape(len(rows), width)
+    return CarefulRows(values, times, np.asarray(kept, dtype=np.int64), skipped)
+
+
+def increasing_rows(t: np.ndarray) -> np.ndarray:
+    """Which rows to keep so that ``t`` increases strictly, keeping as many as possible: the longest
+    strictly increasing subsequence (an isolated spike or dip costs its own row only; a clock that
+    jumps back keeps the longer run). Rows already in order cost one vectorised pass."""
+    keep = np.ones(t.size, dtype=bool)
+    bad = np.flatnonzero(t[1:] <= t[:-1])
+    if not bad.size:
+        return keep
+    # patience sorting (O(n log n)), only for a file whose clock is out of order; run from the end on
+    # the negated times, so that of equally long runs the one with the earlier rows is kept
+    vals = (-t[::-1]).tolist()
+    tails: list[int] = []  # tails[k]: index of the smallest last value of a run of length k + 1
+    tail_vals: list[int] = []
+    prev = [-1] * len(vals)
+    for i, v in enumerate(vals):
+        k = bisect.bisect_left(tail_vals, v)
+        prev[i] = tails[k - 1] if k else -1
+        if k == len(tails):
+            tails.append(i)
+            tail_vals.append(v)
+        else:
+            tails[k] = i
+            tail_vals[k] = v
+    keep[:] = False
+    i = tails[-1]
+    while i >= 0:
+        keep[t.size - 1 - i] = True
+        i = prev[i]
+    return keep
 
 
 def _ends_with_newline(path: Path) -> tuple[bool, int]:
@@ -69,6 +210,42 @@ def _ends_with_newline(path: Path) -> tuple[bool, int]:
     with open(path, "rb") as f:
         f.seek(size - 1)
         return f.read(1) == b"\n", size
+
+
+def _survey(path: Path, width: int | None, lenient: bool) -> tuple[bytes, int, bool]:
+    """The first data line, the width (``width``, else the most common value count of the first
+    ``SURVEY_LINES`` lines, so that one odd line 1 does not set it) and whether the width is the
+    first line's."""
+    first = b""
+    counts: Counter[int] = Counter()
+    with open(path, "rb") as f:
+        for lineno, line in bounded_lines(f):
+            if line is None:
+                if not lenient:
+                    raise parse_error(path, lineno, TOO_LONG + " (use --lenient to skip bad lines)")
+                continue
+            toks = line.split()
+            if not toks:
+                continue
+            if not first:
+                first = line
+            if len(toks) > MAX_FIELDS + 1:
+                if not lenient:
+                    raise parse_error(
+                        path, lineno, f"{len(toks)} values on one line (the limit is {MAX_FIELDS}; use --lenient)"
+                    )
+                continue
+            counts[len(toks) - 1] += 1
+            if sum(counts.values()) >= SURVEY_LINES:
+                break
+    if not first:
+        return b"", 0, True
+    if width is not None:
+        return first, width, len(first.split()) == width + 1
+    if not counts:
+        return first, 0, False
+    ncols = counts.most_common(1)[0][0]
+    return first, ncols, len(first.split()) == ncols + 1
 
 
 def read_numeric_text(
@@ -97,22 +274,20 @@ def read_numeric_text(
         ParseError: empty file, or (not lenient) the first bad line with its number.
     """
     path = Path(path)
-    first = _first_line(path)
+    first, ncols, first_fits = _survey(path, width, lenient)
     if not first.strip():
         raise ParseError(f"empty file (no samples): {path}")
-    tokens = first.split()
-    ncols = len(tokens) - 1 if width is None else width
-    if ncols < 0 or not tokens:
-        raise parse_error(path, 1, f"expected a time and {what}, found an empty line")
-    origin = " (as on the first line)" if width is None else ""
+    if ncols <= 0 and width is None:
+        raise ParseError(f"no line with a time and {what} among the first {SURVEY_LINES} lines: {path}")
+    origin = " (as on most lines)" if width is None else ""
     complete, size = _ends_with_newline(path)
     text_line = first.rstrip(b"\r\n")
-    regular = b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
+    regular = first_fits and b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
     trailing = text_line.endswith(b" ")
     result = None
-    if regular and len(tokens) == ncols + 1 and time_scale_ns == 1_000_000_000 and size >= SCAN_MIN_BYTES:
+    if regular and time_scale_ns == 1_000_000_000 and size >= SCAN_MIN_BYTES:
         result = _compiled(path, ncols, complete, size)
-    if result is None and regular and len(tokens) == ncols + 1:
+    if result is None and regular:
         result = _fast(path, ncols, trailing, complete, time_scale_ns)
     if result is None:
         result = _careful(path, ncols, lenient, time_scale_ns, what, origin)
@@ -216,49 +391,45 @@ def _rfind_newline(path: Path) -> int:
 
 
 def _careful(path: Path, ncols: int, lenient: bool, scale: int, what: str, origin: str) -> NumericText:
-    """Line by line: every bad line is found with its number (only for damaged or irregular files)."""
-    raw = path.read_bytes()
-    complete = raw.endswith(b"\n")
-    lines = raw.split(b"\n")
-    if lines and lines[-1] == b"":
-        lines.pop()
+    """Line by line, each line read with a bounded ``readline`` (only for damaged or irregular files)."""
+
+    def time_reason(tok: str, number: bool) -> str:
+        return f"column 1: time '{tok}' is not a {'finite ' if number else ''}number"
+
     skipped: list[tuple[int, str]] = []
-    if not complete and lines:
-        skipped.append((len(lines), "truncated last line (no end of line)"))
-        lines.pop()
-    times: list[str] = []
-    rows: list[list[float]] = []
-    for lineno, line in enumerate(lines, start=1):
-        toks = line.split()
-        if not toks:
-            continue
-        reason = None
-        if len(toks) != ncols + 1:
-            reason = f"expected a time and {ncols} {what}{origin}, found a time and {len(toks) - 1}"
-        else:
-            try:
-                row = [float(x) for x in toks[1:]]
-            except ValueError:
-                bad = next(i for i, x in enumerate(toks[1:]) if not is_float(x))
-                reason = f"column {bad + 2}: '{toks[bad + 1].decode(errors='replace')}' is not a number"
-            else:
-                tt = toks[0].decode(errors="replace")
-                if not is_float(toks[0]):
-                    reason = f"column 1: time '{tt}' is not a number"
-                elif not math.isfinite(float(toks[0])):
-                    reason = f"column 1: time '{tt}' is not a finite number"
-        if reason is not None:
-            if not lenient:
-                raise parse_error(path, lineno, reason + " (use --lenient to skip bad lines)")
-            skipped.append((lineno, reason))
-            continue
-        times.append(tt)
-        rows.append(row)
-    t = parse_time_ns(times, scale_ns=scale) if times else np.zeros(0, np.int64)
-    values = np.asarray(rows, dtype=np.float64).reshape(len(rows), ncols)
-    lineno_arr = np.array([i for i, ln in enumerate(lines, start=1) if ln.split()], dtype=np.int64)
-    kept = np.setdiff1d(lineno_arr, np.array([s[0] for s in skipped], dtype=np.int64))
-    return _WithLines(t, values, skipped, kept)
+    with open(path, "rb") as f:
+        lines = list_complete(path, bounded_lines(f), skipped)
+        got = careful_rows(
+            path,
+            lines,
+            width=ncols + 1,
+            tcol=0,
+            lenient=lenient,
+            count_reason=lambda k: f"expected a time and {ncols} {what}{origin}, found a time and {k - 1}",
+            time_reason=time_reason,
+            skipped=skipped,
+        )
+    t = parse_time_ns(got.times, scale_ns=scale) if got.times else np.zeros(0, np.int64)
+    return _WithLines(t, got.values[:, 1:], sorted(got.skipped), got.lines)
+
+
+def list_complete(
+    path: Path, lines: Iterator[tuple[int, bytes | None]], skipped: list[tuple[int, str]]
+) -> Iterator[tuple[int, bytes | None]]:
+    """``lines`` without the last one when it has no end of line (a writer that stopped mid-line: it
+    is reported in ``skipped``, never trusted)."""
+    held: tuple[int, bytes | None] | None = None
+    for item in lines:
+        if held is not None:
+            yield held
+        held = item
+    if held is not None:
+        lineno, line = held
+        if line is not None and not line.endswith(b"\n"):
+            if line.strip():
+                skipped.append((lineno, "truncated last line (no end of line)"))
+            return
+        yield held
 
 
 @dataclass(frozen=True)
@@ -267,7 +438,7 @@ class _WithLines(NumericText):
 
 
 def _check_time(path: Path, r: NumericText, lenient: bool) -> NumericText:
-    """Times must increase strictly; with ``lenient`` every row not after all earlier rows is dropped."""
+    """Times must increase strictly; with ``lenient`` the fewest rows are dropped (``increasing_rows``)."""
     t = r.t_ns
     if t.shape[0] < 2:
         if t.shape[0] == 0:
@@ -287,10 +458,10 @@ def _check_time(path: Path, r: NumericText, lenient: bool) -> NumericText:
             f"time {_fmt(t[i])} s is not after the previous line's {_fmt(t[i - 1])} s "
             "(time must increase; use --lenient to skip such lines)",
         )
-    prev_max = np.maximum.accumulate(t)
-    keep = np.ones(t.shape[0], dtype=bool)
-    keep[1:] = t[1:] > prev_max[:-1]
-    skipped = list(r.skipped) + [(int(lines[i]), "time not after the previous line's") for i in np.flatnonzero(~keep)]
+    keep = increasing_rows(t)
+    skipped = list(r.skipped) + [
+        (int(lines[i]), "time out of order (not after the rows kept)") for i in np.flatnonzero(~keep)
+    ]
     skipped.sort()
     return NumericText(t[keep], r.values[keep], skipped)
 

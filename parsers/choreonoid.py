@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 from impactlog.parsers._common import NS_PER_S, AtomicOutput, JointNaming, base_at, format_time_s, point_to_world, warn
+from impactlog.parsers._text import shown
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
@@ -97,7 +98,7 @@ def _flow(text: str, where: str) -> Any:
             continue
         elif tok.strip():
             if cur is None:
-                raise ParseError(f"text outside a flow sequence '{tok.strip()}': {where}")
+                raise ParseError(f"text outside a flow sequence '{shown(tok.strip())}': {where}")
             cur.append(_scalar(tok))
     if cur is not None or out is None:
         raise ParseError(f"unterminated flow sequence (expected ']'): {where}")
@@ -153,7 +154,7 @@ def _yaml_load(text: str, path: Path) -> Any:
             lineno, _, content = lines[k]
             m = re.match(r'^("[^"]*"|\'[^\']*\'|[^:]+?)\s*:(?:\s+(.*))?$', content)
             if not m:
-                raise ParseError(f"expected 'key: value', found '{content}': {path}:{lineno}")
+                raise ParseError(f"expected 'key: value', found '{shown(content)}': {path}:{lineno}")
             key = m.group(1).strip("\"'")
             rest = (m.group(2) or "").strip()
             k += 1
@@ -184,7 +185,7 @@ def _yaml_load(text: str, path: Path) -> Any:
         raise ParseError(f"empty file (no body motion): {path}")
     doc, k = block(0, lines[0][1])
     if k < len(lines):
-        raise ParseError(f"unexpected indentation of '{lines[k][2]}': {path}:{lines[k][0]}")
+        raise ParseError(f"unexpected indentation of '{shown(lines[k][2])}': {path}:{lines[k][0]}")
     return doc
 
 
@@ -232,7 +233,7 @@ def _number(value: Any, key: str, where: str, path: Path, kind: type = float) ->
             raise ValueError
         return kind(value) if kind is not Fraction else Fraction(str(value))
     except (TypeError, ValueError, ZeroDivisionError):
-        raise ParseError(f"{where}: '{key}' must be a number, found '{value}': {path}") from None
+        raise ParseError(f"{where}: '{key}' must be a number, found '{shown(str(value))}': {path}") from None
 
 
 def _get(d: dict[str, Any], *keys: str, default: Any = None) -> Any:
@@ -259,9 +260,11 @@ def read_body_motion(path: str | os.PathLike[str], *, naming: JointNaming, lenie
     """
     path = Path(path)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParseError(f"cannot read ({exc}): {path}") from exc
+        text = path.read_text(encoding="utf-8-sig")  # a BOM (which YAML allows) is not part of the text
+    except OSError as exc:
+        raise ParseError(f"cannot read ({exc.strerror}): {path}") from None
+    except UnicodeDecodeError as exc:
+        raise ParseError(f"not a text file (byte {exc.start + 1} is not UTF-8; a binary file?): {path}") from None
     doc = _yaml_load(text, path)
     if not isinstance(doc, dict):
         raise ParseError(f"expected a mapping at the top of a BodyMotion file, found {type(doc).__name__}: {path}")

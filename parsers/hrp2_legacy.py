@@ -21,9 +21,9 @@ frame is decided from the data (``zmp_frame="auto"``, see ``read_hrp2_legacy``).
 from __future__ import annotations
 
 import io
-import math
 import os
 import re
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,12 +37,20 @@ from impactlog.parsers._common import (
     AtomicOutput,
     JointNaming,
     format_time_s,
-    is_float,
     parse_error,
     parse_time_ns,
     point_to_world,
     read_mapping,
     warn,
+)
+from impactlog.parsers._text import (
+    BOM,
+    MAX_FIELDS,
+    MAX_LINE_BYTES,
+    SURVEY_LINES,
+    TOO_LONG,
+    careful_rows,
+    increasing_rows,
 )
 
 from impactlog import names
@@ -159,12 +167,14 @@ class _Rows:
     skipped: list[tuple[int, str]]
 
 
-def _header(raw: bytes) -> tuple[list[str] | None, int, int]:
-    """Labels of the first ``%`` line with any (None if none), its line number, and the token count
-    of the first data line (0 if there is none)."""
+def _header(raw: bytes) -> tuple[list[str] | None, int, int, int]:
+    """Labels of the first ``%`` line with any (None if none), its line number, the most common token
+    count of the first ``SURVEY_LINES`` data lines (0 if there is none; one odd first line does not set
+    it) and the line number of the first data line."""
     labels: list[str] | None = None
     header_line = 0
-    width = 0
+    first = 0
+    counts: Counter[int] = Counter()
     for lineno, line in enumerate(io.BytesIO(raw), start=1):
         s = line.strip()
         if not s:
@@ -174,9 +184,21 @@ def _header(raw: bytes) -> tuple[list[str] | None, int, int]:
             if labels is None and toks:
                 labels, header_line = [t.decode(errors="replace") for t in toks], lineno
             continue
-        width = len(s.split())
-        break
-    return labels, header_line, width
+        first = first or lineno
+        counts[len(s.split())] += 1
+        if sum(counts.values()) >= SURVEY_LINES:
+            break
+    width = counts.most_common(1)[0][0] if counts else 0
+    return labels, header_line, width, first
+
+
+def _longest_line(raw: bytes) -> tuple[int, int]:
+    """(length [bytes], 1-based line number) of the longest line of ``raw``: one vectorised pass."""
+    nl = np.flatnonzero(np.frombuffer(raw, dtype=np.uint8) == 10)
+    ends = np.append(nl, len(raw))
+    lengths = np.diff(np.concatenate([[-1], ends])) - 1
+    i = int(np.argmax(lengths))
+    return int(lengths[i]), i + 1
 
 
 def _single_spaced(raw: bytes) -> bytes:
@@ -302,37 +324,27 @@ def _careful(
     path: Path, raw: bytes, width: int, tcol: int | None, what: str, lenient: bool, skipped: list[tuple[int, str]]
 ) -> _Rows:
     """Line by line (only for a damaged file): the first bad line is an error, or every one is skipped."""
-    rows: list[list[float]] = []
-    times: list[str] = []
-    kept: list[int] = []
-    for lineno, line in enumerate(raw.split(b"\n"), start=1):
-        toks = line.split()
-        if not toks or toks[0].startswith(b"%"):
-            continue
-        reason = None
-        if len(toks) != width:
-            reason = f"expected {width} values ({what}), found {len(toks)}"
-        else:
-            try:
-                row = [float(x) for x in toks]
-            except ValueError:
-                j = next(j for j, x in enumerate(toks) if not is_float(x))
-                reason = f"column {j + 1}: '{toks[j].decode(errors='replace')}' is not a number"
-            else:
-                if tcol is not None and not math.isfinite(row[tcol]):
-                    reason = f"column {tcol + 1} (clockv2): time '{toks[tcol].decode()}' is not a finite number"
-        if reason is not None:
-            if not lenient:
-                raise parse_error(path, lineno, reason + " (use --lenient to skip bad lines)")
-            skipped.append((lineno, reason))
-            continue
-        rows.append(row)
-        kept.append(lineno)
-        if tcol is not None:
-            times.append(toks[tcol].decode())
-    values = np.asarray(rows, dtype=np.float64).reshape(len(rows), width)
-    t = parse_time_ns(times) if tcol is not None and times else (np.zeros(0, np.int64) if tcol is not None else None)
-    return _Rows(values, t, np.asarray(kept, dtype=np.int64), skipped)
+
+    def time_reason(tok: str, number: bool) -> str:
+        if number:
+            return f"column {(tcol or 0) + 1} (clockv2): time '{tok}' is not a finite number"
+        return f"column {(tcol or 0) + 1}: '{tok}' is not a number"
+
+    got = careful_rows(
+        path,
+        ((i, None if len(ln) > MAX_LINE_BYTES else ln) for i, ln in enumerate(raw.split(b"\n"), start=1)),
+        width=width,
+        tcol=tcol,
+        lenient=lenient,
+        count_reason=lambda k: f"expected {width} values ({what}), found {k}",
+        time_reason=time_reason,
+        skipped=skipped,
+        comment=b"%",
+    )
+    t = parse_time_ns(got.times) if tcol is not None and got.times else None
+    if tcol is not None and t is None:
+        t = np.zeros(0, np.int64)
+    return _Rows(got.values, t, got.lines, got.skipped)
 
 
 def _check_clock(path: Path, r: _Rows, lenient: bool) -> _Rows:
@@ -354,9 +366,8 @@ def _check_clock(path: Path, r: _Rows, lenient: bool) -> _Rows:
             f"clockv2 {this} s is not after the previous line's {prev} s (time must increase; use --lenient "
             "to skip such lines)",
         )
-    keep = np.ones(t.size, dtype=bool)
-    keep[1:] = t[1:] > np.maximum.accumulate(t)[:-1]
-    skipped = sorted(r.skipped + [(int(ln), "clockv2 not after the previous line's") for ln in r.lines[~keep]])
+    keep = increasing_rows(t)
+    skipped = sorted(r.skipped + [(int(ln), "clockv2 out of order (not after the rows kept)") for ln in r.lines[~keep]])
     return _Rows(r.values[keep], t[keep], r.lines[keep], skipped)
 
 
@@ -509,9 +520,15 @@ def _read_file(f: Path, role: str, lenient: bool, notes: list[str]) -> tuple[lis
         raw = f.read_bytes()
     except OSError as exc:
         raise ParseError(f"cannot read the legacy HRP-2 log ({exc.strerror}): {f}") from None
-    labels, header_line, width = _header(raw)
+    raw = raw.removeprefix(BOM)  # a BOM before the % header (an editor's save) is not a character of it
+    longest, at = _longest_line(raw)
+    if longest > MAX_LINE_BYTES and not lenient:
+        raise parse_error(f, at, TOO_LONG + " (use --lenient to skip bad lines)")
+    labels, header_line, width, first_data = _header(raw)
     if width == 0:
         raise ParseError(f"empty file (no data lines): {f}")
+    if width > MAX_FIELDS:
+        raise parse_error(f, first_data, f"{width} values on one line (the limit is {MAX_FIELDS})")
     if width == WIDTH[role]:
         if labels is not None and len(labels) == width and labels != layout_labels(role):
             notes.append(
@@ -524,7 +541,7 @@ def _read_file(f: Path, role: str, lenient: bool, notes: list[str]) -> tuple[lis
             raise parse_error(
                 f,
                 header_line,
-                f"the % header names {len(labels)} columns but the first data line has {width} values",
+                f"the % header names {len(labels)} columns but most data lines have {width} values",
             )
         kinds = _classify(labels)
         what = "one per header label"

@@ -167,8 +167,7 @@ def test_wrong_column_count_error_and_lenient(tmp_path: Path) -> None:
     f = tmp_path / "e.RobotHardware0_q"
     f.write_text(text)
     msg = (
-        f"expected a time and 30 values (as on the first line), found a time and 2 "
-        f"(use --lenient to skip bad lines): {f}:2"
+        f"expected a time and 30 values (as on most lines), found a time and 2 (use --lenient to skip bad lines): {f}:2"
     )
     with pytest.raises(ParseError, match=re.escape(msg)):
         read_datalogger(tmp_path / "e", naming=NAMING)

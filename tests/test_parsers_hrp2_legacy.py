@@ -157,7 +157,7 @@ def test_choreonoid_label_variant(tmp_path: Path) -> None:
 def test_label_count_mismatch(tmp_path: Path) -> None:
     """A header naming 3 columns over lines of 4 values: file:line of the header, both counts."""
     (tmp_path / "x.log").write_text("%JA0 JA1 clockv2\n0.1 0.2 0.3 1.0\n")
-    with pytest.raises(ParseError, match=r"names 3 columns but the first data line has 4 values: .*x.log:1$"):
+    with pytest.raises(ParseError, match=r"names 3 columns but most data lines have 4 values: .*x.log:1$"):
         read_hrp2_legacy(tmp_path / "x.log", naming=HRP2)
 
 

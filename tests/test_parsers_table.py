@@ -53,7 +53,9 @@ def test_table_errors(tmp_path: Path) -> None:
     ):
         read_table(f, naming=NAMING)
     f.write_text("t,a\n0,1\n1,x\n")
-    with pytest.raises(ParseError, match=re.escape(f"column 'a': 'x' is not a number: {f}:3")):
+    with pytest.raises(
+        ParseError, match=re.escape(f"column 'a': 'x' is not a number (use --lenient to skip bad rows): {f}:3")
+    ):
         read_table(f, naming=NAMING)
     f.write_text("t,a\n0,1\n1,2\n")
     with pytest.raises(
