@@ -22,7 +22,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from impactlog import names
+from impactlog import atomic, names
 from impactlog.errors import StoreError, UnknownSignalError, ValidationError
 
 MANIFEST = "trial.json"
@@ -408,6 +408,15 @@ class Trial:
         if dest.exists() and not (dest.is_dir() and ((dest / MANIFEST).exists() or not any(dest.iterdir()))):
             raise StoreError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
         dest.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            with atomic.target_lock(dest):
+                atomic.clean_leftovers(dest)  # an interrupted earlier save: its copies go (or the old one back)
+                self._save_into(dest)
+        except atomic.OutputBusy as exc:
+            raise StoreError(f"{exc}; try again when it has finished") from None
+        return dest
+
+    def _save_into(self, dest: Path) -> None:
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
         umask = os.umask(0)
         os.umask(umask)
@@ -441,17 +450,10 @@ class Trial:
             except (TypeError, ValueError) as exc:
                 raise StoreError(f"trial metadata is not JSON-serialisable: {exc}") from exc
             (tmp / MANIFEST).write_text(text + "\n", encoding="utf-8")
-            if dest.exists():
-                old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
-                os.replace(dest, old)
-                os.replace(tmp, dest)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(tmp, dest)
+            atomic.replace_dir(tmp, dest)  # one step: the name holds the old trial or the new one
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        return dest
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trial:
@@ -459,19 +461,20 @@ class Trial:
         root = Path(path)
         mpath = root / MANIFEST
         if not mpath.is_file():
-            raise StoreError(f"not a saved trial (no {MANIFEST}): {root}")
+            aside = [p for p in atomic.leftovers(root) if p.name.startswith(f".{root.name}.old-")]
+            hint = (
+                f"; an interrupted save left the previous trial at {aside[-1]} (saving again restores it)"
+                if aside
+                else ""
+            )
+            raise StoreError(f"not a saved trial (no {MANIFEST}){hint}: {root}")
         try:
             manifest = json.loads(mpath.read_text(encoding="utf-8"))
-            entries = manifest["signals"]
-        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
-            raise StoreError(f"damaged trial manifest ({exc}): {mpath}") from exc
-        if manifest.get("format") != "impactlog-trial" or manifest.get("version") != FORMAT_VERSION:
-            raise StoreError(
-                f"unsupported manifest: expected format 'impactlog-trial' version {FORMAT_VERSION}, "
-                f"found {manifest.get('format')!r} version {manifest.get('version')!r}: {mpath}"
-            )
+        except (json.JSONDecodeError, UnicodeDecodeError, OSError) as exc:
+            raise StoreError(f"damaged trial manifest ({exc}): {mpath}") from None
+        _check_manifest(manifest, mpath)
         sigs: dict[str, Signal] = {}
-        for e in entries:
+        for e in manifest["signals"]:
             fpath = root / e["file"]
             t, v = _read_parquet(fpath, e["columns"])
             if t.shape[0] != e["rows"]:
@@ -489,15 +492,18 @@ class Trial:
                 )
             except ValidationError as exc:
                 raise StoreError(f"damaged signal file ({exc}): {fpath}") from exc
-        return cls(
-            signals=sigs,
-            role=manifest["role"],
-            robot=manifest["robot"],
-            sources=manifest["sources"],
-            start_ns=manifest["start_ns"],
-            notes=manifest["notes"],
-            meta=manifest["meta"],
-        )
+        try:
+            return cls(
+                signals=sigs,
+                role=manifest["role"],
+                robot=manifest["robot"],
+                sources=manifest["sources"],
+                start_ns=manifest["start_ns"],
+                notes=manifest["notes"],
+                meta=manifest["meta"],
+            )
+        except ValidationError as exc:
+            raise StoreError(f"damaged trial manifest ({exc}): {mpath}") from None
 
     def __repr__(self) -> str:
         return (
@@ -521,16 +527,99 @@ def _file_name(name: str, used: set[str]) -> str:
     return fname
 
 
+#: the manifest's schema: key -> (accepted types, what a message calls them); every key is required
+_TOP: dict[str, tuple[tuple[type, ...], str]] = {
+    "format": ((str,), "a string"),
+    "version": ((int,), "an integer"),
+    "role": ((str,), "a string"),
+    "robot": ((str,), "a string"),
+    "sources": ((list,), "a list of strings"),
+    "start_ns": ((int, type(None)), "an integer or null"),
+    "notes": ((list,), "a list of strings"),
+    "meta": ((dict,), "an object"),
+    "signals": ((list,), "a list of signal entries"),
+}
+_ENTRY: dict[str, tuple[tuple[type, ...], str]] = {
+    "name": ((str,), "a string"),
+    "file": ((str,), "a string"),
+    "rows": ((int,), "an integer"),
+    "columns": ((list,), "a list of strings"),
+    "unit": ((str,), "a string"),
+    "frame": ((str,), "a string"),
+    "kind": ((str,), "a string"),
+}
+
+
+def _check_manifest(m: Any, mpath: Path) -> None:
+    """The one schema of ``trial.json``: types, required keys, unique names and files, and every
+    ``file`` a plain name inside the trial directory (no absolute path, no ``..``, no subfolder)."""
+
+    def bad(where: str, what: str) -> StoreError:
+        return StoreError(f"damaged trial manifest: {where} {what}: {mpath}")
+
+    def kind(v: Any) -> str:
+        return (
+            "null"
+            if v is None
+            else {dict: "an object", list: "a list", str: "a string", bool: "a boolean"}.get(type(v), type(v).__name__)
+        )
+
+    def check(obj: dict, schema: dict, prefix: str) -> None:
+        for key, (types, what) in schema.items():
+            if key not in obj:
+                raise bad(f"{prefix}'{key}'", "is missing")
+            v = obj[key]
+            if isinstance(v, bool) or not isinstance(v, types):
+                raise bad(f"{prefix}'{key}'", f"must be {what}, found {kind(v)}")
+
+    if not isinstance(m, dict):
+        raise bad("the top level", f"must be an object, found {kind(m)}")
+    if m.get("format") != "impactlog-trial" or m.get("version") != FORMAT_VERSION:
+        raise StoreError(
+            f"unsupported manifest: expected format 'impactlog-trial' version {FORMAT_VERSION}, "
+            f"found {m.get('format')!r} version {m.get('version')!r}: {mpath}"
+        )
+    check(m, _TOP, "")
+    for key in ("sources", "notes"):
+        if not all(isinstance(x, str) for x in m[key]):
+            raise bad(f"'{key}'", "must be a list of strings")
+    names_seen: set[str] = set()
+    files_seen: set[str] = set()
+    for i, e in enumerate(m["signals"]):
+        where = f"signals[{i}]"
+        if not isinstance(e, dict):
+            raise bad(where, f"must be an object, found {kind(e)}")
+        check(e, _ENTRY, f"{where}.")
+        if "attrs" in e and not isinstance(e["attrs"], dict):
+            raise bad(f"{where}.'attrs'", f"must be an object, found {kind(e['attrs'])}")
+        if not all(isinstance(c, str) for c in e["columns"]):
+            raise bad(f"{where}.'columns'", "must be a list of strings")
+        if e["rows"] < 0:
+            raise bad(f"{where}.'rows'", f"must not be negative, found {e['rows']}")
+        if e["name"] in names_seen:
+            raise bad(f"{where}.'name'", f"'{e['name']}' is given twice")
+        f = e["file"]
+        if f in ("", ".", "..") or "/" in f or "\\" in f or "\0" in f or Path(f).is_absolute():
+            raise bad(f"{where}.'file'", f"'{f}' is not a file name inside the trial directory")
+        if f.lower() in files_seen:
+            raise bad(f"{where}.'file'", f"'{f}' is given twice")
+        names_seen.add(e["name"])
+        files_seen.add(f.lower())
+
+
 def _write_parquet(sig: Signal, path: Path) -> None:
     # Dictionary encoding would hash floats (merging NaN payloads and -0.0/0.0); plain keeps bits.
+    # Page CRCs (pyarrow >= 15) so that a damaged page is found on load (``page_checksum_verification``).
     arrays = [pa.array(sig.t_ns, type=pa.int64())] + [pa.array(sig.values[:, j]) for j in range(sig.values.shape[1])]
     table = pa.Table.from_arrays(arrays, names=[TIME_COLUMN, *sig.columns])
-    pq.write_table(table, path, use_dictionary=False, compression="snappy", write_statistics=False)
+    pq.write_table(
+        table, path, use_dictionary=False, compression="snappy", write_statistics=False, write_page_checksum=True
+    )
 
 
 def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
     try:
-        table = pq.read_table(path, use_threads=True)
+        table = pq.read_table(path, use_threads=True, page_checksum_verification=True)
     except (OSError, pa.ArrowException) as exc:
         raise StoreError(f"damaged or missing signal file ({exc}): {path}") from exc
     if table.column_names != [TIME_COLUMN, *columns]:

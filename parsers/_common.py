@@ -20,6 +20,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from impactlog import atomic
 from impactlog.errors import FormatError, ModelError, ParseError
 from impactlog.spatial import quat_to_matrix
 
@@ -248,20 +249,48 @@ def resolve_robot(robot: Any) -> JointNaming:
 
 # --- atomic multi-file output --------------------------------------------------------------------------
 class AtomicOutput:
-    """Files written under temporary names and renamed only when every one succeeded.
+    """Files written under temporary names and put in place only when every one succeeded, as a whole.
 
-    ``with AtomicOutput() as out: tmp = out.path(final); write(tmp)``; on an exception every temporary
-    file is removed and no final file is touched.
+    ``with AtomicOutput(group=base, replaces=old_members) as out: tmp = out.path(final); write(tmp)``.
+    One writer per target at a time (``impactlog.atomic.target_lock`` on ``group``, else on the first
+    final; a second writer waits, then gets a FormatError); leftovers of an interrupted earlier write
+    are cleaned first. On success a single file is renamed into place; a set (several files, or
+    members of the old set in ``replaces`` that the new one lacks, which are removed) is committed
+    through a journal (``impactlog.atomic.commit_files``), so a crash leaves the old set or the new
+    one. On an exception every temporary file is removed and no final file is touched.
+
+    Args:
+        group: the set's base path (``dir/basename``); readers call ``recover(group)`` first.
+        replaces: files of the previous output that the new one replaces (any not rewritten is removed).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, *, group: str | os.PathLike[str] | None = None, replaces: Iterable[Path] = ()) -> None:
         self._pending: list[tuple[Path, Path]] = []
+        self._group = Path(group) if group is not None else None
+        self._replaces = [Path(p) for p in replaces]
+        self._lock: Any = None
+
+    def _take_lock(self, key: Path) -> None:
+        if self._lock is not None or not key.parent.is_dir():
+            return
+        cm = atomic.target_lock(key)
+        try:
+            cm.__enter__()
+        except atomic.OutputBusy as exc:
+            raise FormatError(f"{exc}; try again when it has finished") from None
+        self._lock = cm
+        if self._group is not None:
+            atomic.roll_forward(self._group)
+        atomic.clean_leftovers(key)
 
     def path(self, final: str | os.PathLike[str]) -> Path:
         """The temporary path to write for ``final``."""
         final = Path(final)
         if any(f == final for _, f in self._pending):
             raise FormatError(f"two outputs would be written to the same file: {final}")
+        self._take_lock(self._group if self._group is not None else final)
+        if self._group is not None:
+            atomic.clean_leftovers(final)  # a member's temporary file from an interrupted write
         tmp = final.with_name(f".{final.name}.tmp{os.getpid()}")
         self._pending.append((tmp, final))
         return tmp
@@ -275,12 +304,38 @@ class AtomicOutput:
         return self
 
     def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
-        if et is None:
-            for tmp, final in self._pending:
-                os.replace(tmp, final)
-        else:
-            for tmp, _ in self._pending:
-                tmp.unlink(missing_ok=True)
+        try:
+            if et is None:
+                finals = set(self.finals)
+                stale = [p for p in self._replaces if p not in finals and p.exists()]
+                if len(self._pending) == 1 and not stale:
+                    os.replace(*self._pending[0])
+                elif self._pending or stale:
+                    atomic.commit_files(self._group or self._pending[0][1], self._pending, stale)
+            else:
+                for tmp, _ in self._pending:
+                    tmp.unlink(missing_ok=True)
+        finally:
+            if self._lock is not None:
+                self._lock.__exit__(None, None, None)
+
+
+def recover(group: str | os.PathLike[str]) -> None:
+    """Before reading the set ``group.*``: complete a write of it that a crash interrupted.
+
+    Raises:
+        ParseError: the journal is there but cannot be completed (a read-only directory...).
+    """
+    base = Path(group)
+    if not atomic.journal_path(base).exists():
+        return
+    try:
+        atomic.roll_forward(base)
+    except (OSError, ValueError, KeyError) as exc:
+        raise ParseError(
+            f"an interrupted write of this set left {atomic.journal_path(base)} and it cannot be completed "
+            f"({exc}); rerun the write: {base}"
+        ) from None
 
 
 def safe_suffix(name: str) -> str:

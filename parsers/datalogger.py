@@ -25,6 +25,7 @@ from impactlog.parsers._common import (
     base_at,
     point_to_base,
     point_to_world,
+    recover,
     safe_suffix,
     warn,
 )
@@ -86,8 +87,8 @@ def find_set(path: str | os.PathLike[str]) -> tuple[str, list[Path]]:
         base = str(p.with_name(stem))
     else:
         base = str(p)
-    files = sorted(Path(f) for f in glob.glob(glob.escape(base) + ".*"))
-    files = [f for f in files if f.is_file() and is_port_file(f.name[len(Path(base).name) + 1 :])]
+    recover(base)  # a save that a crash interrupted is completed first
+    files = _members(Path(base))
     if not files:
         raise ParseError(
             f"no DataLogger files match '{Path(base).name}.*' (looked for <basename>.<port> such as "
@@ -95,6 +96,12 @@ def find_set(path: str | os.PathLike[str]) -> tuple[str, list[Path]]:
             f"{Path(base).parent.resolve()})"
         )
     return base, files
+
+
+def _members(base: Path) -> list[Path]:
+    """The DataLogger files of the set ``base.*``."""
+    files = sorted(Path(f) for f in glob.glob(glob.escape(str(base)) + ".*"))
+    return [f for f in files if f.is_file() and is_port_file(f.name[len(base.name) + 1 :])]
 
 
 def is_port_file(port: str) -> bool:
@@ -400,7 +407,8 @@ def write_datalogger(
         raise FormatError(f"two signals would be written to the same DataLogger port: {', '.join(dup)}")
     # the compiled printer pays off for the whole set (numba loads once), not file by file
     compiled = sum(v.size + v.shape[0] for _, _, v in plan) >= COMPILED_MIN_VALUES
-    with AtomicOutput() as out:
+    # the set replaces the previous one as a whole: ports the new set lacks are removed
+    with AtomicOutput(group=base_path, replaces=_members(base_path)) as out:
         for port, t, v in plan:
             final = base_path.with_name(f"{base_path.name}.{port}")
             _write_port(out.path(final), t + np.int64(origin), v, precision, compiled=compiled)

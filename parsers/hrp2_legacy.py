@@ -41,6 +41,7 @@ from impactlog.parsers._common import (
     parse_time_ns,
     point_to_world,
     read_mapping,
+    recover,
     warn,
 )
 from impactlog.parsers._text import (
@@ -133,6 +134,7 @@ def find_pair(path: str | os.PathLike[str]) -> tuple[str, dict[str, Path]]:
         if p.is_file():
             return str(p.with_suffix("")), {ASTATE: p}
         base = p
+    recover(base)  # a write that a crash interrupted is completed first
     found = {r: base.with_name(base.name + s) for r, s in SUFFIX.items()}
     found = {r: f for r, f in found.items() if f.is_file()}
     if not found:
@@ -883,7 +885,8 @@ def write_hrp2_legacy(
         plans.append((out_base.with_name(out_base.name + SUFFIX[role]), labels, columns))
     if not plans:
         raise FormatError(f"nothing to write: the legacy HRP-2 layout needs '{names.Q}' and / or '{names.Q_REF}'")
-    with AtomicOutput() as atomic:
+    old = [out_base.with_name(out_base.name + suf) for suf in SUFFIX.values()]
+    with AtomicOutput(group=out_base, replaces=old) as atomic:  # the pair replaces the old pair as a whole
         for final, labels, columns in plans:
             fmt = " ".join("%s" if lab == "clockv2" else "%r" for lab in labels)
             with open(atomic.path(final), "w", encoding="ascii", newline="\n") as fh:

@@ -21,6 +21,7 @@ from impactlog.parsers._common import (
     format_time_s,
     point_to_base,
     point_to_world,
+    recover,
     warn,
 )
 from impactlog.parsers._text import read_numeric_text, skipped_notes
@@ -42,6 +43,7 @@ def find_pattern(path: str | os.PathLike[str]) -> tuple[str, list[Path]]:
     """
     p = Path(path)
     base = p.with_suffix("") if p.suffix.lstrip(".") in EXTENSIONS else p
+    recover(base)  # a write that a crash interrupted is completed first
     files = [base.with_name(f"{base.name}.{e}") for e in EXTENSIONS]
     files = [f for f in files if f.is_file()]
     if not files:
@@ -220,7 +222,8 @@ def write_pattern(
             f"nothing to write as a pattern: the trial has none of q, q_ref, base, zmp_ref, zmp, tau, "
             f"wrench/*, imu/*/acc (it has: {', '.join(trial.signals) or 'no signals'})"
         )
-    with AtomicOutput() as out:
+    old = [base_path.with_name(f"{base_path.name}.{e}") for e in EXTENSIONS]
+    with AtomicOutput(group=base_path, replaces=old) as out:  # files of the old pattern not rewritten go
         for ext, t, v in plan:
             _write_rows(out.path(base_path.with_name(f"{base_path.name}.{ext}")), t, v)
     return out.finals
