@@ -17,6 +17,8 @@ Layout of a recording::
     /events/markers                                        impact markers (Points3D) at the tool
     /events/state/<kind>                                   StateChange lanes, one per kind of event
     /plots/...                                             every time series (Scalars)
+    /blows/<key>/...                                       `view --catalog`: one robot per blow
+    /plots/blows/<quantity>/<key>                          ... and its force, tool speed, ZMP (t=0: contact)
 """
 
 from __future__ import annotations
@@ -138,6 +140,25 @@ def zmp_plot(axis: str) -> str:
 def signal_plot(name: str) -> str:
     """Entity of any other signal, under its own (store) name."""
     return f"{SIGNALS}/{name}"
+
+
+# --- blows of a catalog (``impactlog view --catalog``) ----------------------------------------------
+BLOWS = "/blows"
+"""The robot of each selected blow: ``/blows/<key>/...`` (a robot copy named ``blows/<key>``)."""
+BLOW_PLOTS = "/plots/blows"
+"""The overlaid series of the selected blows, time 0 = contact: ``/plots/blows/<quantity>/<key>``."""
+BLOW_QUANTITIES = ("force", "tool_speed", "zmp_x", "zmp_y")
+"""What is overlaid per blow: wrist force magnitude [N], tool speed [m/s], ZMP x and y [m]."""
+
+
+def blow_copy(key: str) -> str:
+    """Robot copy name of blow ``key`` (``blows/b01``; its entities are under ``/blows/b01``)."""
+    return f"{BLOWS.lstrip('/')}/{key}"
+
+
+def blow_plot(quantity: str, key: str) -> str:
+    """Entity of one overlaid series: ``quantity`` (one of ``BLOW_QUANTITIES``) of blow ``key``."""
+    return f"{BLOW_PLOTS}/{quantity}/{key}"
 
 
 # --- timelines -----------------------------------------------------------------------------------

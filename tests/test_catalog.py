@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from impactlog import parsers
-from impactlog.catalog import BuildOptions, build_catalog, discover, query, scatter
+from impactlog.catalog import BuildOptions, build_catalog, discover, publish, query, scatter
 from impactlog.cli import main
 from impactlog.cluster import cluster_client
 from impactlog.errors import CatalogError
@@ -256,3 +256,41 @@ def test_cli_build_query_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert capsys.readouterr().out.strip() == f"wrote {png} (measured 2, simulated 1)"
     assert main(["catalog", "query", str(cat), "SELEC 1"]) == 1
     assert capsys.readouterr().err.startswith("impactlog: error: catalog query failed: Parser Error")
+
+
+def test_publish_to_object_storage_and_query_it_there(
+    archive: tuple[Path, Path, dict[str, str]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A catalog copied to an fsspec memory:// store and to a file:// URI answers the same SQL as the original."""
+    _, cat, _ = archive
+    written = publish(cat, "memory://lab/nailing")
+    assert written[-1] == "/lab/nailing/catalog.json" and len(written) == 1 + 2 + 3 + 1  # errors, trials x3, impacts x2
+    sql = "SELECT * FROM impacts ORDER BY source, blow"
+    assert query("memory://lab/nailing", sql) == query(cat, sql)
+    assert main(["catalog", "publish", str(cat), (tmp_path / "pub").as_uri()]) == 0
+    assert "7 files" in capsys.readouterr().out
+    assert query((tmp_path / "pub").as_uri(), "SELECT * FROM errors") == query(cat, "SELECT * FROM errors")
+    assert not (tmp_path / "pub" / "cache").exists() and not (tmp_path / "pub" / "store").exists()
+    with pytest.raises(CatalogError, match=r"not a catalog \(no catalog.json.*\): memory://lab/none"):
+        query("memory://lab/none", "SELECT 1")
+
+
+def test_select_blows_aligns_each_at_its_contact(archive: tuple[Path, Path, dict[str, str]]) -> None:
+    """The blows an SQL condition selects, cut to -0.4..0.6 s around their contact, at most the limit."""
+    from impactlog.catalog.blows import select_blows
+
+    root, cat, _ = archive
+    sel = select_blows(cat, "t.role = 'simulated'", limit=2)
+    assert (sel.matched, len(sel.blows)) == (4, 2)  # the DataLogger set's 3 blows + the trial dir's 1, by source
+    rows = _rows(cat, "SELECT source, blow, t_contact_s, t_peak_s, t_end_s FROM impacts WHERE role = 'simulated' "
+                 "ORDER BY source, blow")[:2]  # fmt: skip
+    for b, r in zip(sel.blows, rows, strict=True):
+        assert (b.source, b.blow, b.t_contact_s) == (r["source"], r["blow"], r["t_contact_s"])
+        assert b.t_s[0] == pytest.approx(-0.4, abs=0.006) and b.t_s[-1] == pytest.approx(0.6, abs=0.006)  # 1 sample
+        peak = b.t_s[np.argmax(b.force_n)]
+        assert r["t_contact_s"] - 0.005 <= peak + r["t_contact_s"] <= r["t_end_s"] + 0.005  # the pulse is at t=0
+        assert b.trial.t_start_ns >= -400_000_000 and b.trial.t_end_ns <= 600_000_000
+        assert b.tool_speed_mps is not None and b.zmp_xy is not None and b.zmp_xy.shape == (b.t_s.size, 2)
+    assert [b.key for b in sel.blows] == ["b01", "b02"]
+    with pytest.raises(CatalogError, match=r"no impact matches \"t.role = 'designed'\" \(the catalog has 8 impacts\)"):
+        select_blows(cat, "t.role = 'designed'")

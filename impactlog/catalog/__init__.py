@@ -15,10 +15,11 @@
 from __future__ import annotations
 
 from impactlog.catalog.build import BuildOptions, BuildResult, build_catalog, process_source, source_id
-from impactlog.catalog.datasets import DATASETS, IMPACTS, TRIALS, read_manifest
+from impactlog.catalog.datasets import DATASETS, IMPACTS, TRIALS
 from impactlog.catalog.plot import ScatterResult, scatter
 from impactlog.catalog.query import connect, query
 from impactlog.catalog.sources import Source, discover
+from impactlog.catalog.storage import publish, read_manifest
 
 __all__ = [
     "DATASETS",
@@ -32,6 +33,7 @@ __all__ = [
     "connect",
     "discover",
     "process_source",
+    "publish",
     "query",
     "read_manifest",
     "scatter",

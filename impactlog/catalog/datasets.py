@@ -150,30 +150,3 @@ def write_datasets(catalog: Path, tables: dict[str, pa.Table], manifest: dict[st
     tmp_m = catalog / f".{CATALOG_MANIFEST}.{tag}.tmp"
     tmp_m.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
     os.replace(tmp_m, catalog / CATALOG_MANIFEST)
-
-
-def read_manifest(catalog: str | os.PathLike[str]) -> dict[str, Any]:
-    """The manifest of a built catalog.
-
-    Raises:
-        CatalogError: not a catalog directory, or a damaged manifest.
-    """
-    p = Path(catalog) / CATALOG_MANIFEST
-    if not p.is_file():
-        raise CatalogError(
-            f"not a catalog (no {CATALOG_MANIFEST}; build one with `impactlog catalog build`): {catalog}"
-        )
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except ValueError as exc:
-        raise CatalogError(f"damaged catalog manifest ({exc}): {p}") from exc
-    if not isinstance(data, dict) or data.get("format") != CATALOG_FORMAT:
-        raise CatalogError(f"not an impactlog catalog manifest (expected format '{CATALOG_FORMAT}'): {p}")
-    if data.get("version") != CATALOG_VERSION:
-        raise CatalogError(f"catalog version {data.get('version')} (this impactlog reads {CATALOG_VERSION}): {p}")
-    return data
-
-
-def dataset_files(catalog: str | os.PathLike[str], name: str) -> list[Path]:
-    """The Parquet files of one dataset (empty when it has no rows)."""
-    return sorted((Path(catalog) / name).rglob("*.parquet"))

@@ -3,19 +3,20 @@
 >>> from impactlog.catalog import query
 >>> query("catalog", "SELECT role, count(*) AS n, avg(peak_force_n) FROM impacts GROUP BY role").to_pylist()
 
-The views read the Parquet datasets in place (``read_parquet(..., hive_partitioning = true)``); a
-dataset with no rows is an empty table of its schema, so every query sees all three views.
+The views scan the Parquet datasets in place (pyarrow datasets, hive partitions as columns, from a
+directory or object storage); a dataset with no rows is an empty table of its schema, so every query
+sees all three views.
 """
 
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 
-from impactlog.catalog.datasets import DATASETS, SCHEMAS, dataset_files, read_manifest
+from impactlog.catalog.datasets import DATASETS, SCHEMAS
+from impactlog.catalog.storage import open_dataset, read_manifest
 from impactlog.errors import CatalogError
 
 DUCKDB_INSTALL = "pip install 'duckdb>=2.0,<3'"
@@ -29,32 +30,20 @@ def _duckdb() -> Any:
     return duckdb
 
 
-def _quote(path: Path) -> str:
-    return "'" + str(path).replace("'", "''") + "'"
-
-
 def connect(catalog: str | os.PathLike[str]) -> Any:
     """An in-memory DuckDB connection with the catalog's views ``trials``, ``impacts`` and ``errors``.
 
+    ``catalog`` is a directory or a URI (``s3://``, ``gs://``, ``file://``, an fsspec scheme: see
+    ``impactlog.catalog.storage``); the datasets are scanned in place through pyarrow.
+
     Raises:
-        CatalogError: not a catalog (no manifest) or DuckDB missing.
+        CatalogError: not a catalog (no manifest), a damaged dataset, or DuckDB missing.
     """
     duckdb = _duckdb()
     read_manifest(catalog)
     con = duckdb.connect(":memory:")
     for name in DATASETS:
-        files = dataset_files(catalog, name)
-        if not files:
-            con.register(f"_{name}_empty", SCHEMAS[name].empty_table())
-            con.execute(f"CREATE VIEW {name} AS SELECT * FROM _{name}_empty")
-            continue
-        hive = "true" if name != "errors" else "false"
-        root = Path(catalog).resolve() / name
-        glob = root / ("**/*.parquet" if name != "errors" else "*.parquet")
-        con.execute(
-            f"CREATE VIEW {name} AS SELECT * FROM read_parquet({_quote(glob)}, hive_partitioning = {hive}, "
-            "union_by_name = true)"
-        )
+        con.register(name, open_dataset(catalog, name))
     return con
 
 

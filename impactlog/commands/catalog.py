@@ -102,6 +102,15 @@ def run_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_publish(args: argparse.Namespace) -> int:
+    """Copy the datasets and the manifest to a URI (object storage) or another directory."""
+    from impactlog.catalog import publish
+
+    written = publish(args.catalog, args.destination)
+    print(f"published {args.catalog} to {args.destination}: {len(written)} files (query it there with the same SQL)")
+    return 0
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "catalog",
@@ -132,7 +141,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     b.set_defaults(func=run_build)
 
     q = cs.add_parser("query", help="run SQL over the views trials, impacts, errors (DuckDB)")
-    q.add_argument("catalog", metavar="CATALOG")
+    q.add_argument("catalog", metavar="CATALOG", help="catalog directory or URI (s3://bucket/path, ...)")
     q.add_argument("sql", metavar="SQL")
     fmt = q.add_mutually_exclusive_group()
     fmt.add_argument("--json", action="store_true", help="rows as a JSON list of objects")
@@ -147,3 +156,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("--where", metavar="SQL", help="condition on the impacts (i.) and trials (t.)")
     pl.add_argument("-o", "--output", metavar="PNG", help="output file (default Y_vs_X.png)")
     pl.set_defaults(func=run_plot)
+
+    pu = cs.add_parser("publish", help="copy the datasets to object storage (s3://, gs://, file://, fsspec URIs)")
+    pu.add_argument("catalog", metavar="CATALOG")
+    pu.add_argument("destination", metavar="URI")
+    pu.set_defaults(func=run_publish)
