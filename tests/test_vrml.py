@@ -12,6 +12,7 @@ import yourdfpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from impactlog import cli
 from impactlog.errors import ModelError, ParseError
 from impactlog.robot import vrml
 from impactlog.robot.vrml import UNBOUNDED, export_urdf, find_soles, read_vrml
@@ -593,7 +594,7 @@ def test_multi_file_robot_model(multi: Path, tmp_path: Path) -> None:
 
 def test_inline_parsed_once(multi: Path, monkeypatch) -> None:
     """A file Inlined twice (leg.wrl) is parsed once."""
-    from impactlog.robot import vrml_parser
+    from impactlog.robot.vrml import parser as vrml_parser
 
     calls = []
     real = vrml_parser._parse_text
@@ -891,23 +892,30 @@ def test_random_chains_roundtrip(tmp_path: Path, joints: list[dict], seed: int) 
 
 
 @needs_sample
-def test_module_cli(tmp_path: Path, capsys) -> None:
-    """python -m impactlog.robot.vrml sample.wrl --export-urdf DIR prints the table and writes the URDF."""
-    assert vrml.main([str(SAMPLE), "--export-urdf", str(tmp_path)]) == 0
+def test_robot_command_exports_urdf(tmp_path: Path, capsys) -> None:
+    """impactlog robot sample.wrl --export-urdf DIR writes the URDF and its mapping; the model has the
+    sample robot's 29 joints, 30 links, 130.8 kg, 49 shapes from 1 file, RLEG_KNEE unbounded about +y."""
+    m = read_vrml(SAMPLE)
+    assert (len(m.joint_names), len(m.joints), len(m.visuals), len(m.files)) == (29, 30, 49, 1)
+    assert f"{m.total_mass:.3f}" == "130.800"
+    knee = next(j for j in m.movable if j.name == "RLEG_KNEE")
+    lim = m.limits()
+    k = m.movable.index(knee)
+    assert (knee.joint_id, knee.type, tuple(knee.axis)) == (3, "rotate", (0.0, 1.0, 0.0))
+    assert (lim["lower"][k], lim["upper"][k]) == (-math.inf, math.inf)
+    assert cli.main(["robot", str(SAMPLE), "--export-urdf", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "29 joints, 30 links, total mass 130.800 kg, 49 shapes, 1 file(s)" in out
-    assert "   3  RLEG_KNEE             rotate  +0.00 +1.00 +0.00         -inf          inf" in out
     assert out.rstrip().endswith(f"wrote {tmp_path / 'sample.urdf'}")
     assert (tmp_path / "sample.toml").is_file()
 
 
-def test_module_cli_error(tmp_path: Path, capsys) -> None:
+def test_robot_command_export_error(tmp_path: Path, capsys) -> None:
     """A bad file gives exit code 1 and a one-line error."""
     path = tmp_path / "x.wrl"
     path.write_text("#VRML V2.0 utf8\nFoo { }\n")
-    assert vrml.main([str(path)]) == 1
+    assert cli.main(["robot", str(path), "--export-urdf", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err
     assert err == (
-        f"error: unknown node type or PROTO 'Foo' at line 2, column 1 in {path.resolve()}; "
+        f"impactlog: error: unknown node type or PROTO 'Foo' at line 2, column 1 in {path.resolve()}; "
         "PROTOs declared before this point: none\n"
     )

@@ -1,4 +1,4 @@
-"""Tests of the VRML97 syntax layer (impactlog.robot.vrml_parser): tokens, values, PROTOs, errors."""
+"""Tests of the VRML97 syntax layer (impactlog.robot.vrml.parser): tokens, values, PROTOs, errors."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from impactlog.errors import ParseError
-from impactlog.robot.vrml_parser import parse_file, parse_string
+from impactlog.robot.vrml.parser import parse_file, parse_string
 
 H = "#VRML V2.0 utf8\n"
 
