@@ -18,7 +18,8 @@ from impactlog import entities as E
 from impactlog.errors import ViewerError
 from impactlog.robot import load_robot
 from impactlog.store import Signal, Trial
-from impactlog.stream import ZMP_CUTOFF_HZ, StreamSummary, align_offset_ns, convert_to_rrd, stream_trials
+from impactlog.stream import EVENT_TICK_S, ZMP_CUTOFF_HZ, StreamSummary, align_offset_ns, convert_to_rrd, stream_trials
+from impactlog.stream.wrenches import FORCE_FIT_M, TORQUE_FIT_M, nice_scale
 
 N = 150  # samples of the measured trial
 DT_NS = 5_000_000  # 200 Hz
@@ -186,27 +187,72 @@ def test_link_poses_in_the_file_equal_kinematics(robot, streamed, contents):
 
 
 def test_force_and_torque_arrows_equal_scaled_world_wrenches(robot, streamed, contents):
-    """Arrows are the sensor wrench rotated to the world and scaled; tail (hands) or head (feet) at the sensor."""
+    """Arrows are the sensor wrench rotated to the world and scaled per kind; feet end at their CoP, the hammer hand
+    at the hammer head, the other hand starts at its sensor."""
     summary, _, measured, _ = streamed
     _, temporal = contents
     q = measured["q"].values
     base = kinematics.base_from_feet(robot, q)
+    wrenches = {s: measured[names.wrench(s)].values for s in names.FOOT_SENSORS}
+    cops = dynamics.foot_cops(robot, q, base, wrenches)  # the library's CoP: an independent oracle
+    cop_of = {sole.sensor: cops[name] for name, sole in robot.soles.items()}
+    hammer = kinematics.frame_pose(robot, "hammer_head", q, base)[:, :3, 3]
+    scales = summary.arrow_scales
     for sensor in names.FORCE_SENSORS:
+        kind = "feet" if sensor in names.FOOT_SENSORS else "hands"
         w = measured[names.wrench(sensor)].values
         pose = kinematics.frame_pose(robot, sensor, q, base)
-        f = np.einsum("nij,nj->ni", pose[:, :3, :3], w[:, :3]) * summary.force_scale
-        tau = np.einsum("nij,nj->ni", pose[:, :3, :3], w[:, 3:]) * summary.torque_scale
+        f = np.einsum("nij,nj->ni", pose[:, :3, :3], w[:, :3]) * scales.force[kind]
+        tau = np.einsum("nij,nj->ni", pose[:, :3, :3], w[:, 3:]) * scales.torque[kind]
         t, vecs = temporal[E.force_arrow(sensor)]["Arrows3D:vectors"]
         _, origins = temporal[E.force_arrow(sensor)]["Arrows3D:origins"]
         assert len(vecs) == N and t[5] == 5 * DT_NS
         for k in (0, 33, 101, N - 1):
             assert np.allclose(vecs[k][0], f[k], atol=1e-6)
-            head_at_sensor = sensor in names.FOOT_SENSORS
-            expected_origin = pose[k, :3, 3] - f[k] if head_at_sensor else pose[k, :3, 3]
-            assert np.allclose(origins[k][0], expected_origin, atol=1e-6)
+            if kind == "feet":
+                head = np.asarray(origins[k][0]) + np.asarray(vecs[k][0])
+                assert np.allclose(head, cop_of[sensor][k], atol=1e-5), (sensor, k)
+            elif sensor == "rhsensor":
+                assert np.allclose(np.asarray(origins[k][0]) + f[k], hammer[k], atol=1e-5)
+            else:
+                assert np.allclose(origins[k][0], pose[k, :3, 3], atol=1e-6)
             _, tv = temporal[E.torque_arrows(sensor)]["Arrows3D:vectors"]
             assert np.allclose(np.asarray(tv[k]), np.diag(tau[k]), atol=1e-6)  # three orthogonal arrows
-        assert summary.force_scale == pytest.approx(0.001)
+    assert summary.force_scale == scales.force["feet"]
+
+
+def test_longest_arrow_of_each_kind_fits_and_is_readable(robot, streamed, contents):
+    """Fitted scales: per kind, the longest force arrow is 0.2-0.5 m and the longest torque arrow 0.12-0.3 m."""
+    _, temporal = contents
+    for kind, sensors in (("feet", names.FOOT_SENSORS), ("hands", ("rhsensor", "lhsensor"))):
+        f = max(
+            np.linalg.norm(np.array([v[0] for v in temporal[E.force_arrow(s)]["Arrows3D:vectors"][1]]), axis=1).max()
+            for s in sensors
+        )
+        t = max(np.abs(np.array(temporal[E.torque_arrows(s)]["Arrows3D:vectors"][1])).max() for s in sensors)
+        assert 0.2 <= f <= FORCE_FIT_M + 1e-9, (kind, f)
+        assert 0.12 <= t <= TORQUE_FIT_M + 1e-9, (kind, t)
+
+
+def test_given_scales_override_the_fit(robot, tmp_path):
+    """--force-scale/--torque-scale apply to every sensor."""
+    rec = rr.RecordingStream("t", recording_id="t")
+    rec.save(str(tmp_path / "s.rrd"))
+    summary = stream_trials(_measured(robot), recording=rec, robot=robot, force_scale=0.003, torque_scale=0.05)
+    rec.flush()
+    rec.disconnect()
+    assert dict(summary.arrow_scales.force) == {"feet": 0.003, "hands": 0.003}
+    assert dict(summary.arrow_scales.torque) == {"feet": 0.05, "hands": 0.05}
+
+
+def test_nice_scale_is_the_largest_1_2_5_step_that_fits():
+    """nice_scale(0.5 m, 570 N) = 0.0005 m/N (0.285 m); 0.5 m for 100 N -> 0.005."""
+    assert nice_scale(0.5, 570.0) == pytest.approx(0.0005)
+    assert nice_scale(0.5, 100.0) == pytest.approx(0.005)
+    assert nice_scale(0.3, 7.0) == pytest.approx(0.02)
+    for peak in (0.3, 7.0, 123.0, 9999.0):
+        sc = nice_scale(0.5, peak)
+        assert 0.2 <= sc * peak <= 0.5 + 1e-12
 
 
 def test_floor_points_equal_dynamics(robot, streamed, contents):
@@ -284,8 +330,30 @@ def test_plots_events_and_other_signals(streamed, contents):
     assert np.allclose(np.asarray(acc), measured["imu/gsensor/acc"].values)
     st_t, states = temporal[f"{E.EVENT_STATE}/impact"]["StateChange:state"]
     assert states == [["impact"], []]  # the lane from the impact, cleared by an empty row...
-    assert st_t.tolist() == [int(0.4e9), int(0.55e9)]  # ...0.15 s later (a 45 ms event is shown that long)
+    assert st_t.tolist() == [int(0.4e9), int(0.445e9)]  # ...45 ms later: the lane shows its true duration
     assert E.signal_plot("q") not in temporal  # q is drawn as the robot and the joint plots
+
+
+def test_zero_length_event_is_a_tick(robot, tmp_path):
+    """A zero-length event's lane lasts EVENT_TICK_S (3 ms), a 7 ms one 7 ms."""
+    m = _measured(robot)
+    m.add(
+        Signal.canonical(
+            "events",
+            np.array([int(0.2e9), int(0.4e9)]),
+            np.array([[0.0, 0.0, 0.0], [1.0, 0.007, 0.0]]),
+            names.EVENT_COLUMNS,
+            attrs={"codes": ["designed_impact", "impact"]},
+        ),
+        replace_existing=True,
+    )
+    out = tmp_path / "ev.rrd"
+    convert_to_rrd([m], out)
+    _, temporal = read_rrd(out)
+    t_tick, _ = temporal[f"{E.EVENT_STATE}/designed_impact"]["StateChange:state"]
+    t_imp, _ = temporal[f"{E.EVENT_STATE}/impact"]["StateChange:state"]
+    assert np.diff(t_tick).tolist() == [int(EVENT_TICK_S * 1e9)] and EVENT_TICK_S == 0.003
+    assert np.diff(t_imp).tolist() == [7_000_000]
 
 
 def test_blueprint_embedded_with_views_and_speed(streamed):

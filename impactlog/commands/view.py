@@ -270,14 +270,15 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="M_PER_N",
-        help="force arrow length per newton [m/N] (default 0.001)",
+        help="force arrow length per newton [m/N] for every sensor (default: fitted per kind, feet and "
+        "hands, so that the trial's longest arrow fits the view)",
     )
     p.add_argument(
         "--torque-scale",
         type=float,
         default=None,
         metavar="M_PER_NM",
-        help="torque arrow length per newton metre [m/(N m)] (default 0.02)",
+        help="torque arrow length per newton metre [m/(N m)] for every sensor (default: fitted per kind)",
     )
     p.add_argument(
         "--at",

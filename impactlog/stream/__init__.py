@@ -35,14 +35,14 @@ Example::
 from __future__ import annotations
 
 from impactlog.stream.context import CHUNK_ROWS
-from impactlog.stream.events import EVENT_MARKER_MAX_S, EVENT_MARKER_S
+from impactlog.stream.events import EVENT_MARKER_MAX_S, EVENT_MARKER_S, EVENT_TICK_S
 from impactlog.stream.floor import ZMP_CUTOFF_HZ
 from impactlog.stream.robots import GHOST_RGBA, HIDDEN_SCALE, TORQUE_MODEL_RGBA, RobotEntities
 from impactlog.stream.rrd import RrdOptions, convert_each_to_rrd, convert_to_rrd, rrd_file
 from impactlog.stream.scene import NAIL_LENGTH_M, WALL_PANEL_M
 from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_step
 from impactlog.stream.trials import StreamSummary, align_offset_ns, stream_trials
-from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE
+from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE, ArrowScales, arrow_scales
 
 __all__ = [
     "CHUNK_ROWS",
@@ -50,6 +50,7 @@ __all__ = [
     "DEFAULT_TORQUE_SCALE",
     "EVENT_MARKER_MAX_S",
     "EVENT_MARKER_S",
+    "EVENT_TICK_S",
     "GHOST_RGBA",
     "HIDDEN_SCALE",
     "NAIL_LENGTH_M",
@@ -57,10 +58,12 @@ __all__ = [
     "TORQUE_MODEL_RGBA",
     "WALL_PANEL_M",
     "ZMP_CUTOFF_HZ",
+    "ArrowScales",
     "RobotEntities",
     "RrdOptions",
     "StreamSummary",
     "align_offset_ns",
+    "arrow_scales",
     "convert_each_to_rrd",
     "convert_to_rrd",
     "rrd_file",

@@ -15,7 +15,10 @@ from impactlog.stream.context import StreamContext
 from impactlog.stream.motion import Motion, motion_at
 
 EVENT_MARKER_S = 0.15
-"""How long an event marker stays visible after an instantaneous event [s]."""
+"""How long an event's marker in the 3-D views stays visible after an instantaneous event [s]."""
+EVENT_TICK_S = 0.003
+"""Width of a zero-length event on its lane [s]: a tick, about the narrowest the 0.41 viewer draws in the
+0.6 s window of `--at` (a 1 ms bar did not show); the lanes otherwise show true durations."""
 EVENT_MARKER_MAX_S = 0.25
 """Events up to this long (impacts) get a marker in the 3-D views; longer ones (phases) only a lane [s]."""
 EVENT_COLOR = (255, 80, 200)
@@ -36,10 +39,11 @@ def stream_events(ctx: StreamContext, trial: Trial, m: Motion) -> None:
         else str(c)
         for c in code_col
     ]
-    # state timeline: one lane per kind of event, its name from the start to the end (at least
-    # EVENT_MARKER_S, so that an instantaneous event shows); at equal times a clear comes first
+    # state timeline: one lane per kind of event, its name from the start to the end (its true
+    # duration; a zero-length event a tick of EVENT_TICK_S); at equal times a clear comes first
     t0 = ev.t_ns
-    t1 = t0 + np.maximum(np.round(dur * names.NS_PER_S).astype(np.int64), int(EVENT_MARKER_S * names.NS_PER_S))
+    dur = np.nan_to_num(np.asarray(dur, dtype=np.float64), nan=0.0).clip(min=0.0)
+    t1 = t0 + np.maximum(np.round(dur * names.NS_PER_S).astype(np.int64), int(EVENT_TICK_S * names.NS_PER_S))
     lab_arr = np.array(labels, dtype=object)
     for label in dict.fromkeys(labels):
         sel = np.flatnonzero(lab_arr == label)

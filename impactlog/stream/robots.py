@@ -29,8 +29,9 @@ if TYPE_CHECKING:
     from impactlog.robot import RobotModel
 
 
-GHOST_RGBA = (90, 160, 255, 90)
-"""Colour of the designed robot (alpha 90/255)."""
+GHOST_RGBA = (255, 150, 30, 120)
+"""Colour of the designed robot beside a measured one: orange, see-through (alpha 120/255), so it stands
+out from the grey measured robot however close the tracking."""
 TORQUE_MODEL_RGBA = (200, 200, 200, 110)
 """Colour of the torque model: see-through, so that the torque arrows at the ankle and wrist sensors,
 which sit inside the foot and forearm meshes, show."""
@@ -208,23 +209,32 @@ HIDDEN_SCALE = 1e-5
 rejects a singular transform ("invalid transform for component Transform3D:scale")."""
 
 
-def hide_outside(ctx: StreamContext, copy: RobotEntities, m: Motion, clock_ns: np.ndarray) -> None:
-    """Hide robot ``copy`` (moving as ``m``) where the recording's ``clock_ns`` runs outside ``m``'s span.
+def hide_outside(
+    ctx: StreamContext,
+    copy: RobotEntities,
+    m: Motion,
+    clock_ns: np.ndarray,
+    spans: Sequence[tuple[int, int]] | None = None,
+) -> None:
+    """Hide robot ``copy`` (moving as ``m``) where the recording's ``clock_ns`` runs outside its motion.
 
     Its kinematic root (``/<copy>/kin``, the parent of the base link's frame, which has no transform
-    of its own) is scaled to ``HIDDEN_SCALE`` before its first and after its last sample, and back to
-    1 at its first sample: a designed motion shorter than the measured trial would otherwise hold its
-    last pose to the end (or stand at the origin in the zero pose before it starts).
+    of its own) is scaled to ``HIDDEN_SCALE`` before its first and after its last sample (and between
+    ``spans``: (first, last) sample times [ns] of the copies of a design repeated at every blow), and
+    back to 1 at the start of each span: a designed motion shorter than the measured trial would
+    otherwise hold its last pose to the end (or stand at the origin in the zero pose before it starts).
     """
     if m.t_ns.shape[0] == 0 or clock_ns.shape[0] == 0:
         return
-    t0, t1 = int(m.t_ns[0]), int(m.t_ns[-1])
+    spans = sorted(spans) if spans else [(int(m.t_ns[0]), int(m.t_ns[-1]))]
     rows: list[tuple[int, float]] = []
-    if int(clock_ns[0]) < t0:
+    if int(clock_ns[0]) < spans[0][0]:
         rows.append((int(clock_ns[0]), HIDDEN_SCALE))
-    rows.append((t0, 1.0))
-    if int(clock_ns[-1]) > t1:
-        rows.append((t1 + 1, HIDDEN_SCALE))
+    for k, (t0, t1) in enumerate(spans):
+        rows.append((int(t0), 1.0))
+        nxt = spans[k + 1][0] if k + 1 < len(spans) else int(clock_ns[-1]) + 1
+        if t1 + 1 < nxt:
+            rows.append((int(t1) + 1, HIDDEN_SCALE))
     if len(rows) == 1:
         return
     t = np.array([r[0] for r in rows], dtype=np.int64)
@@ -232,9 +242,8 @@ def hide_outside(ctx: StreamContext, copy: RobotEntities, m: Motion, clock_ns: n
     path = E.kinematic_root(copy.copy)
     ctx.rec.send_columns(path, indexes=ctx.index(t), columns=[vec_column(rr.Transform3D.descriptor_scale(), scale)])
     ctx.entities[path] = len(rows)
-    ctx.notes.append(
-        f"{copy.copy} robot shown only during its motion ({t0 / names.NS_PER_S:.3f} .. {t1 / names.NS_PER_S:.3f} s)"
-    )
+    shown = ", ".join(f"{a / names.NS_PER_S:.3f} .. {b / names.NS_PER_S:.3f}" for a, b in spans)
+    ctx.notes.append(f"{copy.copy} robot shown only during its motion ({shown} s)")
 
 
 def _joint_value(j: Any, index: Mapping[str, int], m: Motion) -> np.ndarray | None:

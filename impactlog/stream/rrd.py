@@ -29,7 +29,6 @@ from impactlog.robot import load_robot
 from impactlog.store import Trial
 from impactlog.stream.scene_rate import SCENE_RATE_HZ
 from impactlog.stream.trials import stream_trials
-from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -48,8 +47,8 @@ class RrdOptions:
             ``impactlog.design.read_design``) or a Trial; None: none (the ghost shows ``q_ref``).
         design_offset_s: shift of the designed motion on the log's clock [s]; None: aligned by the
             joint velocities.
-        force_scale: force arrow length per newton [m/N].
-        torque_scale: torque arrow length per newton metre [m/(N m)].
+        force_scale: force arrow length per newton [m/N]; None: fitted per kind of sensor to the trial.
+        torque_scale: torque arrow length per newton metre [m/(N m)]; None: fitted likewise.
         scene_rate_hz: highest rate of the 3-D scene [Hz]; None: every sample
             (``impactlog.stream.scene_rate_hz`` turns ``--scene-rate`` into this).
         robot: the robot model: a RobotModel, a shipped name or a model path; None: the trial's robot.
@@ -62,8 +61,8 @@ class RrdOptions:
     at: str | None = None
     design: str | os.PathLike[str] | Trial | None = None
     design_offset_s: float | None = None
-    force_scale: float = DEFAULT_FORCE_SCALE
-    torque_scale: float = DEFAULT_TORQUE_SCALE
+    force_scale: float | None = None
+    torque_scale: float | None = None
     scene_rate_hz: float | None = SCENE_RATE_HZ
     robot: str | os.PathLike[str] | RobotModel | None = None
     lenient: bool = False
@@ -100,8 +99,8 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
             recording=rec,
             robot=robot,
             design_offset_s=opt.design_offset_s,
-            force_scale=float(opt.force_scale),
-            torque_scale=float(opt.torque_scale),
+            force_scale=opt.force_scale,
+            torque_scale=opt.torque_scale,
             scene_rate_hz=opt.scene_rate_hz,
         )
     return out

@@ -19,10 +19,12 @@ from tqdm import tqdm
 
 from impactlog import entities as E
 from impactlog import names
+from impactlog.analysis.time_at import with_detected_events
 from impactlog.analysis.trial import design_offset_s
 from impactlog.errors import AnalysisError, ViewerError
 from impactlog.robot import load_robot
 from impactlog.store import Trial
+from impactlog.stream.blows import blow_offsets_ns, repeat_design
 from impactlog.stream.context import CHUNK_ROWS, StreamContext
 from impactlog.stream.events import stream_events
 from impactlog.stream.floor import Floor, compute_floor, stream_designed_zmp, stream_floor
@@ -31,7 +33,7 @@ from impactlog.stream.plots import stream_joint_plots, stream_other_signals, str
 from impactlog.stream.robots import GHOST_RGBA, TORQUE_MODEL_RGBA, RobotEntities, hide_outside, stream_robot
 from impactlog.stream.scene import stream_task_scene
 from impactlog.stream.scene_rate import SCENE_RATE_HZ
-from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE, stream_wrenches
+from impactlog.stream.wrenches import ArrowScales, arrow_scales, stream_wrenches
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -49,8 +51,8 @@ class StreamSummary:
         robots: per robot copy, its entities.
         entities: every entity path that received temporal data, with its row count.
         design_offset_ns: shift applied to the designed trial to align it with the measured one.
-        force_scale: force arrow scale [m/N].
-        torque_scale: torque arrow scale [m/(N m)].
+        force_scale: force arrow scale of the feet [m/N] (``arrow_scales`` has every kind's).
+        torque_scale: torque arrow scale of the feet [m/(N m)].
         notes: what was skipped or assumed, one line each.
     """
 
@@ -60,6 +62,7 @@ class StreamSummary:
     force_scale: float
     torque_scale: float
     notes: tuple[str, ...] = ()
+    arrow_scales: ArrowScales | None = None
 
 
 def stream_trials(
@@ -69,8 +72,8 @@ def stream_trials(
     robot: RobotModel | None = None,
     design: Trial | None = None,
     design_offset_s: float | None = None,
-    force_scale: float = DEFAULT_FORCE_SCALE,
-    torque_scale: float = DEFAULT_TORQUE_SCALE,
+    force_scale: float | None = None,
+    torque_scale: float | None = None,
     ghost_rgba: tuple[int, int, int, int] = GHOST_RGBA,
     torque_model: bool = True,
     scene_rate_hz: float | None = SCENE_RATE_HZ,
@@ -86,8 +89,9 @@ def stream_trials(
         design: the designed motion (same as passing it in ``trials`` with role ``designed``).
         design_offset_s: shift of the designed trial on the measured clock [s]; default: found by
             ``align_offset_ns`` (least squares on the joint velocities; ``q_ref`` if the log has it).
-        force_scale: force arrow length per newton [m/N].
-        torque_scale: torque arrow length per newton metre [m/(N m)].
+        force_scale: force arrow length per newton [m/N] for every sensor; None: per kind of sensor (feet,
+            hands), fitted so that the trial's longest arrow of that kind is at most ``FORCE_FIT_M``.
+        torque_scale: torque arrow length per newton metre [m/(N m)]; None: fitted likewise.
         ghost_rgba: colour of the designed robot when it is drawn beside a measured one (alpha < 255).
         torque_model: draw the second copy of the measured robot that carries the torque arrows.
         scene_rate_hz: highest rate of the 3-D scene and of what is computed from the motion (robot
@@ -105,7 +109,7 @@ def stream_trials(
         ViewerError: no trial, two trials of the same kind, or a trial without joint angles.
     """
     measured, designed = _pick(trials, design)
-    if not force_scale > 0 or not torque_scale > 0:
+    if (force_scale is not None and not force_scale > 0) or (torque_scale is not None and not torque_scale > 0):
         raise ViewerError(f"arrow scales must be > 0, found force_scale={force_scale}, torque_scale={torque_scale}")
     if len(ghost_rgba) != 4 or not all(0 <= int(c) <= 255 for c in ghost_rgba):
         raise ViewerError(f"ghost_rgba must be 4 integers in 0..255 (r, g, b, alpha), found {tuple(ghost_rgba)}")
@@ -123,6 +127,8 @@ def stream_trials(
         ctx.bar = tqdm(total=8 if measured is not None else 2, desc="rrd", unit="stage", leave=False)
     recording.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     offset_ns: int | None = None
+    spans: list[tuple[int, int]] | None = None
+    scales = arrow_scales(robot, primary, force_scale, torque_scale)
     robots: dict[str, RobotEntities] = {}
     if measured is not None:
         if designed is not None:
@@ -131,8 +137,8 @@ def stream_trials(
                 if design_offset_s is not None
                 else align_offset_ns(measured, designed)
             )
-            designed = designed.shifted(offset_ns)
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
+            designed, spans = _at_every_blow(ctx, measured, designed, offset_ns)
         m, ms = prepare_motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
         floor = _in_thread(compute_floor, robot, measured, ms)
         # the logged signals' plots first: Rerun encodes and writes their chunks in its own threads while
@@ -152,7 +158,7 @@ def stream_trials(
                 ctx, designed, "designed", signal=joint_signal(designed), scene_rate_hz=scene_rate_hz
             )
             robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
-            hide_outside(ctx, robots[E.DESIGNED], ds, ms.t_ns)
+            hide_outside(ctx, robots[E.DESIGNED], ds, ms.t_ns, spans)
             stream_designed_zmp(ctx, ds)
             stream_velocity_limits(ctx, d)
         elif names.Q_REF in measured:
@@ -165,7 +171,7 @@ def stream_trials(
         ctx.step("ghost")
         stream_joint_plots(ctx, m, d)  # 1 kHz plots too: before the floor's computations, as above
         ctx.step("joint plots")
-        stream_wrenches(ctx, measured, ms, force_scale, torque_scale, scene_rate_hz)
+        stream_wrenches(ctx, measured, ms, scales, scene_rate_hz)
         ctx.step("wrenches")
         stream_floor(ctx, floor.result())
         ctx.step("floor")
@@ -189,17 +195,33 @@ def stream_trials(
         stream_task_scene(ctx, designed)
         stream_other_signals(ctx, designed)
         ctx.step("signals")
-    _log_notes(ctx, measured, designed, force_scale, torque_scale)
+    _log_notes(ctx, measured, designed)
     if ctx.bar is not None:
         ctx.bar.close()
     return StreamSummary(
         robots=robots,
         entities=dict(ctx.entities),
         design_offset_ns=offset_ns,
-        force_scale=float(force_scale),
-        torque_scale=float(torque_scale),
+        force_scale=scales.force["feet"],
+        torque_scale=scales.torque["feet"],
         notes=tuple(ctx.notes),
+        arrow_scales=scales,
     )
+
+
+def _at_every_blow(
+    ctx: StreamContext, measured: Trial, designed: Trial, offset_ns: int
+) -> tuple[Trial, list[tuple[int, int]] | None]:
+    """The design shifted onto the log's clock, repeated at each of the log's impacts (``stream.blows``);
+    a log without events gets those ``impactlog.analysis`` detects."""
+    if names.EVENTS not in measured:
+        measured, _ = with_detected_events(measured, robot=ctx.robot)
+    offsets, note = blow_offsets_ns(measured, designed, offset_ns)
+    if note is None:
+        return designed.shifted(offset_ns), None
+    ctx.notes.append(note)
+    keep = [joint_signal(designed), names.DQ, names.BASE]
+    return repeat_design(designed, offsets, keep)
 
 
 def _in_thread(fn: Callable[..., Floor], robot: RobotModel, *args: Any) -> Future[Floor]:
@@ -256,7 +278,7 @@ def _pick(trials: Trial | Sequence[Trial], design: Trial | None) -> tuple[Trial 
     return (measured[0] if measured else None), (designed[0] if designed else None)
 
 
-def _log_notes(ctx: StreamContext, measured: Trial | None, designed: Trial | None, fs: float, ts: float) -> None:
+def _log_notes(ctx: StreamContext, measured: Trial | None, designed: Trial | None) -> None:
     lines = ["# impactlog recording", ""]
     for label, t in (("measured", measured), ("designed", designed)):
         if t is not None:
@@ -265,7 +287,6 @@ def _log_notes(ctx: StreamContext, measured: Trial | None, designed: Trial | Non
                 f"{t.duration_s:.3f} s, {len(t)} signals"
             )
     lines.append(f"* robot: {ctx.robot.name}")
-    lines.append(f"* force arrows {fs:g} m/N, torque arrows {ts:g} m/(N m)")
     lines += [f"* {n}" for n in ctx.notes]
     for t in (measured, designed):
         if t is not None:

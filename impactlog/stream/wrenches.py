@@ -4,6 +4,8 @@ world axis) on the torque model, and the sensor-frame components as plots."""
 from __future__ import annotations
 
 import colorsys
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,26 +24,109 @@ if TYPE_CHECKING:
 
 
 DEFAULT_FORCE_SCALE = 0.001
-"""Force arrow length per newton [m/N]: the weight of a 58 kg robot on one foot (~570 N) is 0.57 m."""
+"""A common force arrow scale [m/N] (``--force-scale 0.001``: the weight of a 58 kg robot on one foot,
+~570 N, is 0.57 m). Not the default: the default is fitted per kind of sensor (``arrow_scales``)."""
 DEFAULT_TORQUE_SCALE = 0.02
-"""Torque arrow length per newton metre [m/(N m)]: 10 N m (an ankle while standing) is 0.2 m, out of
-the foot; at 0.01 the ankle arrows of a standing robot (1-10 N m) stayed inside the foot mesh."""
+"""A common torque arrow scale [m/(N m)] (``--torque-scale 0.02``: 10 N m is 0.2 m). Not the default."""
+FORCE_FIT_M = 0.5
+"""The longest force arrow of each kind (feet, hands) over the trial is at most this long [m]: it fits
+a view that frames the 1.6 m robot."""
+TORQUE_FIT_M = 0.3
+"""The longest torque arrow of each kind over the trial is at most this long [m]."""
 
-# component colours: one hue per sensor; x, y, z of its force/torque as dark, mid, light shades
+# component colours: x red, y green, z blue everywhere (plots and torque arrows); each sensor's force
+# arrow has its own hue
 SENSOR_HUES = {"rfsensor": 0.03, "lfsensor": 0.13, "rhsensor": 0.83, "lhsensor": 0.52}
-AXIS_LIGHTNESS = (0.38, 0.55, 0.72)
+AXIS_RGB = ((235, 70, 70), (70, 200, 90), (80, 140, 255))
+"""x, y, z: red, green, blue (the plots' and the torque arrows' colour rule)."""
 
 
-def _sensor_rgb(sensor: str, axis: int | None = None) -> tuple[int, int, int]:
+def _sensor_rgb(sensor: str) -> tuple[int, int, int]:
     hue = SENSOR_HUES.get(sensor, (hash(sensor) % 100) / 100.0)
-    light = 0.55 if axis is None else AXIS_LIGHTNESS[axis]
-    r, g, b = colorsys.hls_to_rgb(hue, light, 0.85)
+    r, g, b = colorsys.hls_to_rgb(hue, 0.55, 0.85)
     return int(r * 255), int(g * 255), int(b * 255)
 
 
+def axis_rgb(axis: int, *, designed: bool = False) -> tuple[int, int, int]:
+    """The colour of component ``axis`` (0 x red, 1 y green, 2 z blue); lighter for a designed series."""
+    c = AXIS_RGB[axis]
+    return tuple(int(v + 0.55 * (255 - v)) for v in c) if designed else c  # type: ignore[return-value]
+
+
+def nice_scale(target_m: float, peak: float) -> float:
+    """The largest 1-2-5 x 10^k scale [m per unit] that draws ``peak`` at most ``target_m`` long."""
+    if not peak > 0 or not np.isfinite(peak):
+        return target_m / 100.0  # nothing to fit (all zeros): 100 units per target length
+    raw = target_m / peak
+    k = np.floor(np.log10(raw))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10**k <= raw * (1 + 1e-12):
+            return float(m * 10**k)
+    return float(10**k)
+
+
+@dataclass(frozen=True)
+class ArrowScales:
+    """Arrow scales of one recording, per kind of sensor (``feet``, ``hands``).
+
+    Args:
+        force: kind -> force arrow length per newton [m/N].
+        torque: kind -> torque arrow length per newton metre [m/(N m)].
+        fitted: True where the scale was fitted to the trial's peak (not given).
+    """
+
+    force: Mapping[str, float]
+    torque: Mapping[str, float]
+    fitted: bool
+
+    def of(self, kind: str) -> tuple[float, float]:
+        return self.force[kind], self.torque[kind]
+
+
+def sensor_kind(robot: RobotModel, sensor: str) -> str:
+    """``feet`` for a sensor under a sole, else ``hands``."""
+    return "feet" if sensor in _foot_sensor_names(robot) else "hands"
+
+
+def arrow_scales(
+    robot: RobotModel, trial: Trial, force_scale: float | None = None, torque_scale: float | None = None
+) -> ArrowScales:
+    """Per kind of F/T sensor (feet, hands), the scales that draw the trial's longest arrow of that kind at
+    ``FORCE_FIT_M`` / ``TORQUE_FIT_M`` at most (1-2-5 steps); a given scale is used for every kind."""
+    peaks: dict[str, list[float]] = {"feet": [0.0, 0.0], "hands": [0.0, 0.0]}
+    for s in robot.sensors.values():
+        sig = trial.get(names.wrench(s.name)) if s.kind == "force" else None
+        if sig is None or sig.rows == 0:
+            continue
+        w = wrench_values(sig)
+        kind = sensor_kind(robot, s.name)
+        with np.errstate(invalid="ignore"):
+            # norms are frame-free: a world component is never longer than the vector
+            peaks[kind][0] = max(peaks[kind][0], float(np.nanmax(np.linalg.norm(w[:, :3], axis=1), initial=0.0)))
+            peaks[kind][1] = max(peaks[kind][1], float(np.nanmax(np.linalg.norm(w[:, 3:], axis=1), initial=0.0)))
+    force = {k: force_scale if force_scale is not None else nice_scale(FORCE_FIT_M, p[0]) for k, p in peaks.items()}
+    torque = {k: torque_scale if torque_scale is not None else nice_scale(TORQUE_FIT_M, p[1]) for k, p in peaks.items()}
+    return ArrowScales(force, torque, fitted=force_scale is None or torque_scale is None)
+
+
+def _tool_of(robot: RobotModel, sensor_link: str) -> str | None:
+    """The frame of a tool carried below ``sensor_link`` (the hammer below the right wrist), if any."""
+    parents = getattr(robot, "_parent_link", {})  # child link -> parent link of the URDF
+    for tool in robot.tools.values():
+        link, seen = tool.link, 0
+        while link and seen < 64:
+            if link == sensor_link:
+                return tool.frame
+            link, seen = parents.get(link, ""), seen + 1
+    return None
+
+
 def stream_wrenches(
-    ctx: StreamContext, trial: Trial, m: Motion, force_scale: float, torque_scale: float, scene_rate_hz: float | None
+    ctx: StreamContext, trial: Trial, m: Motion, scales: ArrowScales, scene_rate_hz: float | None
 ) -> None:
+    """Force arrows (the force the environment applies to the robot, ending at its point of application:
+    a foot's centre of pressure on the floor, the tool a hand carries; else starting at the sensor),
+    three torque arrows per sensor, the sensor-frame plots and the scale chips."""
     robot, rec = ctx.robot, ctx.rec
     sensors = [s for s in robot.sensors.values() if s.kind == "force"]
     shown = []
@@ -51,7 +136,9 @@ def stream_wrenches(
         for s in sensors
         if (g := trial.get(names.wrench(s.name))) is not None and _same_scene_clock(g.t_ns, m.t_ns, scene_rate_hz)
     }
-    poses = kinematics.link_poses(robot, m.q, m.base, links=sorted(on_scene)) if on_scene else {}
+    tools = {s.name: _tool_of(robot, s.link) for s in sensors if s.name not in _foot_sensor_names(robot)}
+    frames = sorted(on_scene | {f for f in tools.values() if f})
+    poses = kinematics.link_poses(robot, m.q, m.base, links=frames) if frames else {}
     for s in sensors:
         sig = trial.get(names.wrench(s.name))
         if sig is None:
@@ -59,7 +146,8 @@ def stream_wrenches(
         w_full = wrench_values(sig)
         k = scene_step(sig.t_ns, scene_rate_hz)
         t_scene, w = sig.t_ns[::k], w_full[::k]
-        if s.frame in poses:
+        on_clock = s.frame in on_scene
+        if on_clock:
             pose = poses[s.frame]
         else:
             q, base = motion_at(m, t_scene)
@@ -67,16 +155,24 @@ def stream_wrenches(
         rot, pos = pose[:, :3, :3], np.ascontiguousarray(pose[:, :3, 3])
         f_world = np.einsum("nij,nj->ni", rot, w[:, :3])
         t_world = np.einsum("nij,nj->ni", rot, w[:, 3:])
+        kind = sensor_kind(robot, s.name)
+        force_scale, torque_scale = scales.of(kind)
         color = _sensor_rgb(s.name)
         rec.log(
             E.force_arrow(s.name),
-            rr.Arrows3D.from_fields(colors=[color], radii=0.006, labels=[s.name], show_labels=False),
+            rr.Arrows3D.from_fields(colors=[color], radii=0.008, labels=[s.name], show_labels=False),
             static=True,
         )
-        # hands: tail at the sensor; feet: head at the sensor (the floor pushing up), else the arrow
-        # would run inside the leg
         vec_f = f_world * force_scale
-        orig_f = pos - vec_f if s.name in _foot_sensor_names(robot) else pos
+        if kind == "feet":
+            # head at the centre of pressure on the floor: the floor pushes up into the sole (an arrow from
+            # below, its head visible under the foot, not inside it)
+            head = _foot_point(robot, s.name, pos, rot, w)
+            orig_f = head - vec_f
+        elif tools.get(s.name) and on_clock:
+            orig_f = np.ascontiguousarray(poses[tools[s.name]][:, :3, 3]) - vec_f  # head at the tool it carries
+        else:
+            orig_f = pos
         ctx.send(
             E.force_arrow(s.name),
             t_scene,
@@ -85,7 +181,7 @@ def stream_wrenches(
                 vec_column(rr.Arrows3D.descriptor_origins(), o),
             ],
             v=vec_f,
-            o=orig_f,
+            o=np.ascontiguousarray(orig_f),
         )
         # three orthogonal arrows: the world-frame torque components, right-hand rule
         n = t_scene.shape[0]
@@ -95,10 +191,7 @@ def stream_wrenches(
         rec.log(
             E.torque_arrows(s.name),
             rr.Arrows3D.from_fields(
-                colors=[_sensor_rgb(s.name, a) for a in range(3)],
-                radii=0.005,
-                labels=[f"{s.name} t{c}" for c in "xyz"],
-                show_labels=False,
+                colors=list(AXIS_RGB), radii=0.007, labels=[f"{s.name} t{c}" for c in "xyz"], show_labels=False
             ),
             static=True,
         )
@@ -112,59 +205,75 @@ def stream_wrenches(
             v=vec * torque_scale,
             o=orig,
         )
-        # plots: the raw sensor-frame components, in the sensor's colours
+        # plots: the raw sensor-frame components, x red, y green, z blue
         ctx.scalars(
             f"{E.wrench_component_plot(s.name, 'force')}",
             sig.t_ns,
             w_full[:, :3],
             [f"{s.name} {c}" for c in ("fx", "fy", "fz")],
-            [_sensor_rgb(s.name, a) for a in range(3)],
+            list(AXIS_RGB),
         )
         ctx.scalars(
             f"{E.wrench_component_plot(s.name, 'torque')}",
             sig.t_ns,
             w_full[:, 3:],
             [f"{s.name} {c}" for c in ("tx", "ty", "tz")],
-            [_sensor_rgb(s.name, a) for a in range(3)],
+            list(AXIS_RGB),
         )
         shown.append(s.name)
-    # the scale, drawn in both 3-D views: a reference arrow beside the feet
     if shown:
-        ref_n, ref_nm = 100.0, 10.0
-        rec.log(
-            f"{E.FORCES}/scale",
-            rr.Arrows3D(
-                vectors=[[0, 0, ref_n * force_scale]],
-                origins=[[0.0, -0.45, 0.0]],
-                colors=[(200, 200, 200)],
-                radii=0.004,
-                labels=[f"{ref_n:g} N = {ref_n * force_scale:.3g} m"],
-            ),
-            static=True,
-        )
-        rec.log(
-            f"{E.TORQUES}/scale",
-            rr.Arrows3D(
-                vectors=[[0, 0, ref_nm * torque_scale]],
-                origins=[[0.0, -0.45, 0.0]],
-                colors=[(200, 200, 200)],
-                radii=0.004,
-                labels=[f"{ref_nm:g} N m = {ref_nm * torque_scale:.3g} m"],
-            ),
-            static=True,
-        )
-        rec.log(
-            E.WRENCH_SCALE_NOTE,
-            rr.TextDocument(
-                f"force arrows: {force_scale:g} m/N ({1 / force_scale:g} N per metre), tail at the sensor\n"
-                f"torque arrows: {torque_scale:g} m/(N m), one per world axis, right-hand rule\n"
-                f"sensors: {', '.join(shown)}"
-            ),
-            static=True,
-        )
+        _log_scale_chips(ctx, scales, {sensor_kind(robot, s) for s in shown})
     missing = [s.name for s in sensors if s.name not in shown]
     if missing:
         ctx.notes.append(f"no wrench signal for sensor(s) {', '.join(missing)}: no arrows there")
+
+
+def _foot_point(robot: RobotModel, sensor: str, pos: np.ndarray, rot: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(n, 3) where a foot sensor's force acts: its centre of pressure on the floor (``dynamics.foot_cops``'
+    formula, one foot), the sensor's point on the floor where the foot is in the air."""
+    f = np.einsum("nij,nj->ni", rot, w[:, :3])
+    tau = np.einsum("nij,nj->ni", rot, w[:, 3:])
+    out = pos.copy()
+    out[:, 2] = 0.0
+    fz = f[:, 2]
+    ok = fz > 20.0  # N: the foot bears weight
+    h = pos[ok, 2]
+    out[ok, 0] = pos[ok, 0] - (tau[ok, 1] + h * f[ok, 0]) / fz[ok]
+    out[ok, 1] = pos[ok, 1] + (tau[ok, 0] - h * f[ok, 1]) / fz[ok]
+    # a CoP far outside the foot (a tiny fz) is noise: keep the sensor's point
+    far = np.linalg.norm(out[:, :2] - pos[:, :2], axis=1) > 0.3
+    out[far, :2] = pos[far, :2]
+    return out
+
+
+def _log_scale_chips(ctx: StreamContext, scales: ArrowScales, kinds: set[str]) -> None:
+    """Reference arrows beside the feet, one per kind, labelled with their scale, in both 3-D views."""
+    rec = ctx.rec
+    how = "fitted to this trial's peaks" if scales.fitted else "as given"
+    for group, per_kind, unit in ((E.FORCES, scales.force, "N"), (E.TORQUES, scales.torque, "N m")):
+        vec, orig, labels = [], [], []
+        for i, kind in enumerate(sorted(kinds)):
+            sc = per_kind[kind]
+            ref = nice_scale(0.2, 1.0) / sc  # a round value drawn 10-20 cm long
+            ref = float(f"{ref:.1g}")
+            vec.append([0.0, 0.0, ref * sc])
+            orig.append([0.15 * i, -0.45, 0.0])
+            labels.append(f"{kind}: {ref:g} {unit} = {ref * sc * 100:.3g} cm")
+        rec.log(
+            f"{group}/scale",
+            rr.Arrows3D(vectors=vec, origins=orig, colors=[(220, 220, 220)], radii=0.006, labels=labels),
+            static=True,
+        )
+    lines = [
+        f"force arrows [m/N] ({how}): " + ", ".join(f"{k} {scales.force[k]:g}" for k in sorted(kinds)),
+        "  the force the environment applies to the robot; feet: ending at the centre of pressure, "
+        "hands: ending at the tool (else starting at the sensor)",
+        f"torque arrows [m/(N m)] ({how}): " + ", ".join(f"{k} {scales.torque[k]:g}" for k in sorted(kinds)),
+        "  one per world axis (x red, y green, z blue), right-hand rule, at the sensor",
+    ]
+    rec.log(E.WRENCH_SCALE_NOTE, rr.TextDocument("\n".join(lines)), static=True)
+    ctx.notes.append(lines[0])
+    ctx.notes.append(lines[2])
 
 
 def _same_scene_clock(t_ns: np.ndarray, scene_t_ns: np.ndarray, scene_rate_hz: float | None) -> bool:
