@@ -17,6 +17,8 @@ ZMP = "zmp"  # measured ZMP [m], world
 ZMP_REF = "zmp_ref"  # reference ZMP [m], world unless frame says otherwise
 COM = "com"  # centre of mass [m], world
 EVENTS = "events"  # impacts, phases: see EVENT_COLUMNS
+TOOL_POSE = "tool_pose"  # designed: world pose of the tool frame, x y z qx qy qz qw
+TOOL_VELOCITY = "tool_velocity"  # designed: world-aligned tool twist at its origin, vx vy vz wx wy wz [m/s, rad/s]
 
 WRENCH_PREFIX = "wrench/"
 IMU_PREFIX = "imu/"

@@ -13,7 +13,6 @@ import pytest
 
 from impactlog import kinematics, names
 from impactlog.design import design, load_task
-from impactlog.design.motion import TOOL_POSE, TOOL_VELOCITY
 from impactlog.errors import DesignError
 from impactlog.robot import load_robot
 
@@ -34,11 +33,11 @@ def _fast(task, **checks):
 def test_nailing_head_speed_and_position(nailing):
     """The paper's designed hammer-head speed along Xb at impact, 1.33 +- 0.05 m/s, head at the nail (< 1 mm)."""
     tr = nailing.trial
-    i = int(np.flatnonzero(tr[TOOL_POSE].t_ns == round(nailing.impact_time_s * names.NS_PER_S))[0])
-    v = tr[TOOL_VELOCITY].values[i]
+    i = int(np.flatnonzero(tr[names.TOOL_POSE].t_ns == round(nailing.impact_time_s * names.NS_PER_S))[0])
+    v = tr[names.TOOL_VELOCITY].values[i]
     assert v[0] == pytest.approx(1.33, abs=0.05)
     assert nailing.tool_speed_at_impact_mps == pytest.approx(1.33, abs=0.05)
-    head = tr[TOOL_POSE].values[i, :3]
+    head = tr[names.TOOL_POSE].values[i, :3]
     assert np.linalg.norm(head - [0.53, 0.23, 1.5]) < 1e-3
     assert nailing.tool_position_error_m < 1e-3
     # independent check with the robot module's kinematics: v_head = v_f + w_f x r
@@ -214,7 +213,7 @@ def test_swing_back_from_measured_velocity(tmp_path):
     task = load_task(EXAMPLES / "nailing.toml")
     sb = dc.replace(task.swing_back, start_velocity=MeasuredVelocity(str(tmp_path / "run42"), 0.7))
     d = design(_fast(dc.replace(task, swing_back=sb)))
-    from impactlog.design.motion import quintic
+    from impactlog.design.profile import quintic
 
     i = int(round(d.impact_time_s * task.rate_hz))
     idx = [d.trial["q"].columns.index(j) for j in joints]
@@ -255,7 +254,7 @@ def test_push_example_left_hand_without_tool():
     d = design(_fast(load_task(EXAMPLES / "push.toml")))
     assert d.ok and d.tool_position_error_m < 1e-3
     tr = d.trial
-    assert TOOL_POSE not in tr  # no tool
+    assert names.TOOL_POSE not in tr  # no tool
     i = int(round(d.impact_time_s * d.task.rate_hz))
     robot = load_robot()
     v = kinematics.frame_velocity(robot, "LARM_JOINT5", tr["q"].values[i][None], tr["dq"].values[i][None],
@@ -338,10 +337,10 @@ def test_nailing_head_stays_in_front_of_the_wall(nailing):
     tr = nailing.trial
     i = int(round(nailing.impact_time_s * nailing.task.rate_hz))
     i0 = int(round(tr.meta["impact_start_s"] * nailing.task.rate_hz))
-    x = tr[TOOL_POSE].values[:, 0]
+    x = tr[names.TOOL_POSE].values[:, 0]
     assert x[:i].max() < 0.53
     assert np.all(np.diff(x[i0 + 1 : i + 1]) > 0)
-    assert np.abs(tr[TOOL_VELOCITY].values[i, 2]) < 1e-3  # arriving level, not from above or below
+    assert np.abs(tr[names.TOOL_VELOCITY].values[i, 2]) < 1e-3  # arriving level, not from above or below
 
 
 def test_unloadable_collision_shapes_fail_the_check(tmp_path):

@@ -456,9 +456,6 @@ def _zmp(
     return None, None, "", notes
 
 
-DESIGN_TOOL_VELOCITY = "tool_velocity"  # = impactlog.design.motion.TOOL_VELOCITY (not imported: the IK stack)
-
-
 def _support_polygon(
     robot: RobotModel, q: np.ndarray, base: np.ndarray | None, wrenches: dict[str, np.ndarray] | None
 ) -> np.ndarray:
@@ -582,7 +579,7 @@ def compare_design(
         window_s=swing,
     )
     v_des = None
-    tv = design.get(DESIGN_TOOL_VELOCITY)
+    tv = design.get(names.TOOL_VELOCITY)
     if tv is not None and t_des is not None and tv.rows:
         k = int(np.clip(np.searchsorted(tv.t_ns, round(t_des * names.NS_PER_S), side="right") - 1, 0, tv.rows - 1))
         v_des = float(np.linalg.norm(tv.values[k, :3]))  # the designer's own tool velocity at contact

@@ -15,7 +15,7 @@ from typing import Any
 
 import impactlog.parsers as parsers
 from impactlog import names
-from impactlog.design.motion import TOOL_POSE, Design
+from impactlog.design.motion import Design
 from impactlog.errors import DesignError
 from impactlog.spatial import matrix_to_rpy, quat_to_matrix
 from impactlog.store import Signal, Trial, is_trial_dir
@@ -54,7 +54,7 @@ def mcap_trial(d: Design) -> Trial:
     and ``tool_position`` (PointStamped, the tool frame's origin in the world)."""
     tr = d.trial
     sigs = [tr[names.Q], tr[names.DQ], tr[names.BASE], tr[names.COM], tr[names.ZMP_REF]]
-    pose = tr.get(TOOL_POSE)
+    pose = tr.get(names.TOOL_POSE)
     if pose is not None:
         sigs.append(Signal("tool_position", pose.t_ns, pose.values[:, :3], names.XYZ, unit="m", frame="world",
                            kind=names.KIND_POINT, attrs=dict(pose.attrs)))  # fmt: skip

@@ -1,0 +1,288 @@
+"""Checks of a designed motion: joint position, velocity and acceleration limits, the ZMP margin, and
+self-collision of the model's collision shapes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from impactlog.design.posture import TaskContext
+from impactlog.errors import DesignError
+
+POSITION_TOL = 1e-4  # [rad] a joint this far past a limit counts as over it (leg corrections round)
+
+
+@dataclass(frozen=True)
+class JointReport:
+    """One joint over the whole motion.
+
+    Attributes:
+        name: joint name.
+        dq_impact: velocity at impact [rad/s] (0 for joints outside the impact limb).
+        t_rise_s: rise time ti [s] of the impact profile (None for rest-to-rest joints).
+        peak_velocity: max |q̇| [rad/s].
+        velocity_limit: the model's limit × the task's scale [rad/s].
+        peak_acceleration: max |q̈| [rad/s²].
+        acceleration_limit: the task's limit [rad/s²].
+        q_min, q_max: range reached [rad].
+        lower, upper: position limits [rad].
+    """
+
+    name: str
+    dq_impact: float
+    t_rise_s: float | None
+    peak_velocity: float
+    velocity_limit: float
+    peak_acceleration: float
+    acceleration_limit: float
+    q_min: float
+    q_max: float
+    lower: float
+    upper: float
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A broken limit.
+
+    Attributes:
+        kind: ``position``, ``velocity``, ``acceleration``, ``zmp`` or ``collision``.
+        what: joint name, ``zmp`` or the colliding pair.
+        time_s: first time it happens [s].
+        value: worst value (|q̇| for velocity; margin for the ZMP...).
+        limit: the limit broken.
+        message: one line with where and by how much.
+    """
+
+    kind: str
+    what: str
+    time_s: float
+    value: float
+    limit: float
+    message: str
+
+
+_PAIR_CACHE: dict[str, list[tuple[int, int]]] = {}
+COLLISION_SAMPLES = 300
+"""Random postures used to find the pairs of collision shapes that overlap in normal motion."""
+
+
+def _filtered_pairs(ctx: TaskContext, geom: pin.GeometryModel, key: str) -> pin.GeometryModel:
+    """The geometry model with the pairs worth checking: every pair except those on the same or
+    adjacent joints, those touching in half-sitting, and those touching in at least 5 % of random
+    postures within the limits (primitive shapes overlapping around a joint; MoveIt's "default
+    collision matrix" rule). The pair list is cached per model."""
+    model = ctx.model
+    if key not in _PAIR_CACHE:
+        geom.addAllCollisionPairs()
+        data = model.createData()
+        gdata = pin.GeometryData(geom)
+        npairs = len(geom.collisionPairs)
+        counts = np.zeros(npairs)
+        rng = np.random.default_rng(0)
+        lo, hi = np.maximum(ctx.ix.lower, -np.pi), np.minimum(ctx.ix.upper, np.pi)  # unbounded joints: one turn
+        samples = [ctx.q_half] + [rng.uniform(lo, hi) for _ in range(COLLISION_SAMPLES)]
+        touching_half = np.zeros(npairs, dtype=bool)
+        for s_i, qs in enumerate(samples):
+            qp = ctx.ix.to_pin(qs, np.array([0, 0, 0.7, 0, 0, 0, 1.0]))
+            pin.computeCollisions(model, data, geom, gdata, qp, False)
+            hit = np.array([gdata.collisionResults[k].isCollision() for k in range(npairs)])
+            if s_i == 0:
+                touching_half = hit
+            else:
+                counts += hit
+        pairs = []
+        for k, cp in enumerate(geom.collisionPairs):
+            j1 = int(geom.geometryObjects[cp.first].parentJoint)
+            j2 = int(geom.geometryObjects[cp.second].parentJoint)
+            adjacent = j1 == j2 or model.parents[j1] == j2 or model.parents[j2] == j1
+            if adjacent or touching_half[k] or counts[k] >= 0.05 * COLLISION_SAMPLES:
+                continue
+            pairs.append((int(cp.first), int(cp.second)))
+        _PAIR_CACHE[key] = pairs
+        geom.removeAllCollisionPairs()
+    for a, b in _PAIR_CACHE[key]:
+        geom.addCollisionPair(pin.CollisionPair(a, b))
+    return geom
+
+
+def self_collisions(ctx: TaskContext, q: np.ndarray, base: np.ndarray, t_s: np.ndarray, stride: int) -> list[Violation]:
+    """Self-collisions between link collision shapes (pairs touching in half-sitting and parent/child
+    pairs excluded), checked every ``stride`` samples."""
+    urdf = getattr(ctx.robot, "urdf_path", None)
+    if urdf is None:
+        return []
+    try:
+        geom = pin.buildGeomFromUrdf(ctx.model, str(urdf), pin.GeometryType.COLLISION)
+    except ValueError as exc:  # Pinocchio (coal) cannot load a collision shape: say so, never skip the check
+        lines = str(exc).splitlines() or ["no reason given"]
+        why = next((ln.removeprefix("message: ") for ln in lines if ln.startswith("message: ")), lines[0])
+        raise DesignError(
+            f"self-collision check: the robot's collision shapes cannot be loaded ({why}); fix the model's "
+            f"<collision> elements, or turn the check off with self_collision = false under [checks]: {urdf}"
+        ) from exc
+    if geom.ngeoms == 0:
+        return []
+    geom = _filtered_pairs(ctx, geom, str(urdf))
+    model = ctx.model
+    # a pair whose relative pose never changes (no joint between its two links moves) has the same
+    # status all along: check it once, the others every `stride` samples
+    moving = {int(model.getJointId(n)) for j, n in enumerate(ctx.names) if np.ptp(q[:, j]) > 1e-9}
+
+    def chain(j: int) -> set[int]:
+        out = set()
+        while j > 0:
+            out.add(j)
+            j = model.parents[j]
+        return out
+
+    static: list[Any] = []  # pinocchio CollisionPair objects
+    dynamic: list[Any] = []
+    for cp in geom.collisionPairs:
+        j1 = int(geom.geometryObjects[cp.first].parentJoint)
+        j2 = int(geom.geometryObjects[cp.second].parentJoint)
+        (dynamic if (chain(j1) ^ chain(j2)) & moving else static).append(cp)
+    data = model.createData()
+    hits: dict[str, tuple[float, int]] = {}
+    for pairs, rows in ((static, range(0, len(t_s), len(t_s))), (dynamic, range(0, len(t_s), stride))):
+        if not pairs:
+            continue
+        geom.removeAllCollisionPairs()
+        for cp in pairs:
+            geom.addCollisionPair(cp)
+        gdata = pin.GeometryData(geom)
+        for i in rows:
+            qp = ctx.ix.to_pin(q[i], base[i])
+            if not pin.computeCollisions(model, data, geom, gdata, qp, False):
+                continue
+            for k, cp in enumerate(geom.collisionPairs):
+                if gdata.collisionResults[k].isCollision():
+                    key = f"{geom.geometryObjects[cp.first].name} / {geom.geometryObjects[cp.second].name}"
+                    t0, cnt = hits.get(key, (float(t_s[i]), 0))
+                    # a static pair in contact is in contact for the whole motion
+                    hits[key] = (t0, cnt + (len(range(0, len(t_s), stride)) if pairs is static else 1))
+    return [
+        Violation(
+            "collision",
+            k,
+            t0,
+            float(cnt * stride) / ctx.task.rate_hz,
+            0.0,
+            f"self-collision {k} from t = {t0:.3f} s (about {cnt * stride / ctx.task.rate_hz:.3f} s in contact)",
+        )
+        for k, (t0, cnt) in hits.items()
+    ]
+
+
+# --- the designer ----------------------------------------------------------------------------------
+
+
+def check_joints(
+    ctx: TaskContext,
+    t: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+    velocity_limit: np.ndarray,
+    acceleration_limit: float,
+    rise_s: np.ndarray,
+    dq_impact: np.ndarray,
+) -> tuple[list[JointReport], list[Violation]]:
+    """Per-joint reports and the position (beyond ``POSITION_TOL``), velocity and acceleration limits broken.
+
+    Args:
+        ctx: the task's context (joint names and limits).
+        t: (n,) times [s]; q, dq, ddq: (n, nj) the motion [rad, rad/s, rad/s^2].
+        velocity_limit: (nj,) [rad/s] (the model's, scaled); acceleration_limit: [rad/s^2].
+        rise_s: (nj,) rise times of the impact profile [s] (nan: rest-to-rest); dq_impact: (nj,) [rad/s].
+    """
+    reports: list[JointReport] = []
+    violations: list[Violation] = []
+    for j, name in enumerate(ctx.names):
+        av = np.abs(dq[:, j])
+        aa = np.abs(ddq[:, j])
+        reports.append(
+            JointReport(
+                name,
+                float(dq_impact[j]),
+                None if np.isnan(rise_s[j]) else float(rise_s[j]),
+                float(av.max()),
+                float(velocity_limit[j]),
+                float(aa.max()),
+                acceleration_limit,
+                float(q[:, j].min()),
+                float(q[:, j].max()),
+                float(ctx.ix.lower[j]),
+                float(ctx.ix.upper[j]),
+            )
+        )
+        lo, hi = ctx.ix.lower[j], ctx.ix.upper[j]
+        over = np.flatnonzero((q[:, j] < lo - POSITION_TOL) | (q[:, j] > hi + POSITION_TOL))
+        if over.size:
+            i = int(over[0])
+            worst = float(max(lo - q[:, j].min(), q[:, j].max() - hi))
+            violations.append(
+                Violation(
+                    "position",
+                    name,
+                    float(t[i]),
+                    float(q[i, j]),
+                    float(lo if q[i, j] < lo else hi),
+                    f"{name} leaves its limits [{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg "
+                    f"from t = {t[i]:.3f} s "
+                    f"by up to {math.degrees(worst):.2f} deg",
+                )
+            )
+        over = np.flatnonzero(av > velocity_limit[j] + 1e-9)
+        if over.size:
+            i = int(over[0])
+            violations.append(
+                Violation(
+                    "velocity",
+                    name,
+                    float(t[i]),
+                    float(av.max()),
+                    float(velocity_limit[j]),
+                    f"{name} velocity {av.max():.3f} rad/s exceeds its limit {velocity_limit[j]:.3f} rad/s by "
+                    f"{av.max() - velocity_limit[j]:.3f} rad/s, from t = {t[i]:.3f} s "
+                    f"(peak at t = {t[int(av.argmax())]:.3f} s)",
+                )
+            )
+        over = np.flatnonzero(aa > acceleration_limit + 1e-9)
+        if over.size:
+            i = int(over[0])
+            violations.append(
+                Violation(
+                    "acceleration",
+                    name,
+                    float(t[i]),
+                    float(aa.max()),
+                    acceleration_limit,
+                    f"{name} acceleration {aa.max():.2f} rad/s^2 exceeds {acceleration_limit:g} rad/s^2 "
+                    f"from t = {t[i]:.3f} s (peak at t = {t[int(aa.argmax())]:.3f} s)",
+                )
+            )
+    return reports, violations
+
+
+def check_zmp_margin(t: np.ndarray, margin: np.ndarray, min_margin_m: float) -> Violation | None:
+    """The ZMP margin violation (first time below ``min_margin_m`` [m], the worst value), or None."""
+    imin = int(margin.argmin())
+    if margin[imin] < min_margin_m:
+        i = int(np.flatnonzero(margin < min_margin_m)[0])
+        return Violation(
+            "zmp",
+            "zmp",
+            float(t[i]),
+            float(margin[imin]),
+            min_margin_m,
+            f"ZMP margin {margin[imin] * 1000:.1f} mm at t = {t[imin]:.3f} s is below the required "
+            f"{min_margin_m * 1000:.1f} mm (first at t = {t[i]:.3f} s; "
+            "negative = outside the support polygon)",
+        )
+    return None
