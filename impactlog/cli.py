@@ -33,6 +33,7 @@ COMMANDS: dict[str, str] = {
     "simulate": "simulate a designed motion in MuJoCo (closed loop) and record a trial",
     "analyze": "find every impact and measure it (force, impulse, tool speed, ZMP); compare with the design",
     "catalog": "a lab's archive: catalog every trial and impact under directories, query it with SQL, plot it",
+    "optimize": "optimise an impact motion with the simulator in the loop (CMA-ES over the task's [optimize] table)",
 }
 
 

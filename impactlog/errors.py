@@ -60,3 +60,7 @@ class ClusterError(ImpactlogError):
 
 class CatalogError(ImpactlogError):
     """A catalog cannot be built, read or queried (bad SQL, unknown column, damaged dataset)."""
+
+
+class OptimizeError(ImpactlogError):
+    """An optimisation cannot run or found nothing feasible (bad [optimize] table, resume mismatch)."""

@@ -129,7 +129,7 @@ HEAVY = ("rerun", "pinocchio", "scipy", "mujoco")
 # view and demo (and convert, whose .rrd options come from commands/view.py) import Rerun at module
 # top: commands/view.py belongs to the viewer's work; commands.common.add_rerun_args is the cheap
 # replacement for rr.script_add_args there. Listed here when they are cheap.
-CHEAP_HELP = ("", "info", "robot", "design", "simulate", "analyze", "view", "demo", "convert")
+CHEAP_HELP = ("", "info", "robot", "design", "simulate", "analyze", "view", "demo", "convert", "optimize")
 
 
 @pytest.mark.parametrize("command", CHEAP_HELP)

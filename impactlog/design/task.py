@@ -348,6 +348,7 @@ _TOP = (
     "swing_back",
     "ik",
     "checks",
+    "optimize",  # read by impactlog.optimize.spec; the designer ignores it
 )
 _TARGET = ("position", "rpy_deg")
 _POSTURE = ("hand", "tool", "waist", "joints_deg")
@@ -525,11 +526,11 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
     )
 
 
-def load_task(path: str | Path) -> Task:
-    """Read and validate a TOML task file.
+def read_task_file(path: str | Path) -> dict[str, Any]:
+    """The parsed TOML of a task file (not validated; ``parse_task`` does that).
 
     Raises:
-        DesignError: a TOML syntax error (with line and column) or an invalid key (named).
+        DesignError: the file cannot be read, is not UTF-8, or has a TOML syntax error (line and column).
     """
     p = Path(path)
     try:
@@ -537,12 +538,21 @@ def load_task(path: str | Path) -> Task:
     except OSError as exc:
         raise DesignError(f"cannot read task file ({exc.strerror}): {p}") from exc
     try:
-        data = tomllib.loads(text.decode("utf-8"))
+        return tomllib.loads(text.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise DesignError(f"task file is not UTF-8 text (byte {exc.start}): {p}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise DesignError(f"invalid TOML ({exc}): {p}") from exc
-    return parse_task(data, file=str(p), path=p)
+
+
+def load_task(path: str | Path) -> Task:
+    """Read and validate a TOML task file.
+
+    Raises:
+        DesignError: a TOML syntax error (with line and column) or an invalid key (named).
+    """
+    p = Path(path)
+    return parse_task(read_task_file(p), file=str(p), path=p)
 
 
 def task_robot(task: Task) -> Any:
