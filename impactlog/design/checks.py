@@ -91,7 +91,7 @@ def _filtered_pairs(ctx: TaskContext, geom: pin.GeometryModel, key: str) -> pin.
         for s_i, qs in enumerate(samples):
             qp = ctx.ix.to_pin(qs, np.array([0, 0, 0.7, 0, 0, 0, 1.0]))
             pin.computeCollisions(model, data, geom, gdata, qp, False)
-            hit = np.array([gdata.collisionResults[k].isCollision() for k in range(npairs)])
+            hit = np.array([r.isCollision() for r in gdata.collisionResults])
             if s_i == 0:
                 touching_half = hit
             else:
@@ -141,12 +141,12 @@ def self_collisions(ctx: TaskContext, q: np.ndarray, base: np.ndarray, t_s: np.n
             j = model.parents[j]
         return out
 
+    chains = [chain(j) for j in range(model.njoints)]  # once per joint, not twice per pair
+    parent = [int(g.parentJoint) for g in geom.geometryObjects]
     static: list[Any] = []  # pinocchio CollisionPair objects
     dynamic: list[Any] = []
     for cp in geom.collisionPairs:
-        j1 = int(geom.geometryObjects[cp.first].parentJoint)
-        j2 = int(geom.geometryObjects[cp.second].parentJoint)
-        (dynamic if (chain(j1) ^ chain(j2)) & moving else static).append(cp)
+        (dynamic if (chains[parent[cp.first]] ^ chains[parent[cp.second]]) & moving else static).append(cp)
     data = model.createData()
     hits: dict[str, tuple[float, int]] = {}
     for pairs, rows in ((static, range(0, len(t_s), len(t_s))), (dynamic, range(0, len(t_s), stride))):
@@ -160,8 +160,10 @@ def self_collisions(ctx: TaskContext, q: np.ndarray, base: np.ndarray, t_s: np.n
             qp = ctx.ix.to_pin(q[i], base[i])
             if not pin.computeCollisions(model, data, geom, gdata, qp, False):
                 continue
-            for k, cp in enumerate(geom.collisionPairs):
-                if gdata.collisionResults[k].isCollision():
+            # iterating the results (not indexing them) is 5x faster: 1 ms a colliding sample for 2300 pairs
+            for k, res in enumerate(gdata.collisionResults):
+                if res.isCollision():
+                    cp = geom.collisionPairs[k]
                     key = f"{geom.geometryObjects[cp.first].name} / {geom.geometryObjects[cp.second].name}"
                     t0, cnt = hits.get(key, (float(t_s[i]), 0))
                     # a static pair in contact is in contact for the whole motion

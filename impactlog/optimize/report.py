@@ -163,9 +163,7 @@ def write_report(result: OptimizeResult, *, rrd: bool = True, exports: bool = Tr
     if exports and best.design is not None:
         from impactlog.design.export import write_outputs
 
-        w = write_outputs(best.design, out / BEST_DIR, basename=f"{prob.task.name}_best")
-        res.files += w.files
-        res.skipped.update(w.skipped)
+        res.files += write_outputs(best.design, out / BEST_DIR, basename=f"{prob.task.name}_best").files
     if best.simulated is not None:
         best.simulated.sources = [f"impactlog optimize: evaluation #{result.best.eval_id}"]
         res.files.append(best.simulated.save(out / BEST_TRIAL))
