@@ -115,8 +115,8 @@ class Evaluator:
     """
 
     def __init__(self, problem: Problem, *, robot: Any = None) -> None:
+        from impactlog.design import task_robot
         from impactlog.simulate import NailScene, build_model
-        from impactlog.simulate.outputs import task_robot
 
         self.problem = problem
         self.task = problem.task
