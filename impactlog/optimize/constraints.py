@@ -19,7 +19,7 @@ import numpy as np
 from impactlog.optimize.spec import Constraints
 
 if TYPE_CHECKING:
-    from impactlog.design.motion import Violation
+    from impactlog.design.checks import Violation
 
 FAILED = math.inf
 """Violation of a candidate that could not be measured (design error, fall)."""
