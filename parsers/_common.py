@@ -59,9 +59,13 @@ def decimal_chars_to_ns(chars: np.ndarray, digits: int = 9) -> np.ndarray | None
         d = c - np.uint8(48)  # wraps below '0': one test catches every non-digit
         if np.any(d[:, :p] > 9) or np.any(d[:, p + 1 :] > 9):
             return None
+        if p + digits > 19:  # more digits than int64 ns hold
+            return None
         ns = np.zeros(c.shape[0], dtype=np.int64)
         for j in range(p):
             ns = ns * 10 + d[:, j]
+        if np.any(ns > (2**63 - 1) // 10**digits - 1):  # beyond int64 ns: the general path says so
+            return None
         frac = np.zeros(c.shape[0], dtype=np.int64)
         nf = length - p - 1
         for j in range(digits):
@@ -141,7 +145,18 @@ def parse_time_ns(text: pa.Array | pa.ChunkedArray | Sequence[str], *, scale_ns:
     if digits is not None and ok.any():
         sec = pc.struct_field(parts, "sec")
         frac = pc.fill_null(pc.struct_field(parts, "frac"), "")
-        sec_np = pc.cast(pc.fill_null(sec, "0"), pa.int64()).to_numpy(zero_copy_only=False)
+        sec_s = pc.fill_null(sec, "0")
+        n_dig = pc.utf8_length(sec_s)
+        big = pc.or_(pc.greater(n_dig, 19), pc.and_(pc.equal(n_dig, 19), pc.greater(sec_s, "9223372036854775807")))
+        long_sec = pc.fill_null(big, False).to_numpy(zero_copy_only=False)
+        if long_sec.any():  # more digits than int64 holds: the range check below names it
+            ok = ok & ~long_sec
+            sec_s = pc.if_else(pa.array(long_sec), "0", sec_s)
+        sec_np = pc.cast(sec_s, pa.int64()).to_numpy(zero_copy_only=False)
+        over = ok & (sec_np > (2**63 - 1) // scale_ns - 1)
+        if over.any():
+            i = int(np.argmax(over))
+            raise ValueError(f"'{arr[i].as_py()}' is beyond the int64 ns range (about 292 years)", i)
         ns = sec_np * np.int64(scale_ns)
         if digits:
             f = pc.utf8_rpad(pc.utf8_slice_codeunits(frac, 0, digits), digits, "0")
@@ -160,6 +175,8 @@ def parse_time_ns(text: pa.Array | pa.ChunkedArray | Sequence[str], *, scale_ns:
                 raise ValueError(f"'{s}' is not a time", i) from None
             if not np.isfinite(v):
                 raise ValueError(f"'{s}' is not a finite time", i)
+            if abs(v * scale_ns) >= 2**63:
+                raise ValueError(f"'{s}' is beyond the int64 ns range (about 292 years)", i)
             out[i] = round(v * scale_ns)  # float fallback keeps its own sign
     return np.where(ok & neg.to_numpy(zero_copy_only=False), -out, out)
 

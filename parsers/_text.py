@@ -172,6 +172,29 @@ def careful_rows(
     return CarefulRows(values, times, np.asarray(kept, dtype=np.int64), skipped)
 
 
+def careful_times(path: Path, got: CarefulRows, *, scale: int, lenient: bool) -> tuple[CarefulRows, np.ndarray]:
+    """The kept rows' time tokens as int64 [ns]; a time beyond the int64 range is an error naming its
+    line, or (lenient) that row is skipped too."""
+    rows = got
+    while True:
+        try:
+            t = parse_time_ns(rows.times, scale_ns=scale) if rows.times else np.zeros(0, np.int64)
+            return rows, t
+        except ValueError as exc:
+            i = int(exc.args[1])
+            lineno = int(rows.lines[i])
+            if not lenient:
+                raise parse_error(path, lineno, f"time {exc.args[0]} (use --lenient to skip bad lines)") from None
+            keep = np.ones(len(rows.times), dtype=bool)
+            keep[i] = False
+            rows = CarefulRows(
+                rows.values[keep],
+                [x for j, x in enumerate(rows.times) if j != i],
+                rows.lines[keep],
+                sorted([*rows.skipped, (lineno, f"time {exc.args[0]}")]),
+            )
+
+
 def increasing_rows(t: np.ndarray) -> np.ndarray:
     """Which rows to keep so that ``t`` increases strictly, keeping as many as possible: the longest
     strictly increasing subsequence (an isolated spike or dip costs its own row only; a clock that
@@ -409,7 +432,7 @@ def _careful(path: Path, ncols: int, lenient: bool, scale: int, what: str, origi
             time_reason=time_reason,
             skipped=skipped,
         )
-    t = parse_time_ns(got.times, scale_ns=scale) if got.times else np.zeros(0, np.int64)
+    got, t = careful_times(path, got, scale=scale, lenient=lenient)
     return _WithLines(t, got.values[:, 1:], sorted(got.skipped), got.lines)
 
 

@@ -51,6 +51,7 @@ from impactlog.parsers._text import (
     SURVEY_LINES,
     TOO_LONG,
     careful_rows,
+    careful_times,
     increasing_rows,
 )
 
@@ -343,9 +344,9 @@ def _careful(
         skipped=skipped,
         comment=b"%",
     )
-    t = parse_time_ns(got.times) if tcol is not None and got.times else None
-    if tcol is not None and t is None:
-        t = np.zeros(0, np.int64)
+    t = None
+    if tcol is not None:
+        got, t = careful_times(path, got, scale=NS_PER_S, lenient=lenient)
     return _Rows(got.values, t, got.lines, got.skipped)
 
 

@@ -89,7 +89,12 @@ def read_pattern(
         r = read_numeric_text(f, lenient=lenient, width=WIDTH.get(ext), what="values")
         notes.extend(skipped_notes(f.name, r.skipped))
         skipped += len(r.skipped)
-        raw[ext] = (r.t_ns - r.t_ns[0], r.values, f)
+        raw[ext] = (r.t_ns, r.values, f)
+    # one origin for the set (the earliest first time), kept in the metadata: a row skipped at the top of
+    # a file (lenient) does not shift the times of the rows after it
+    origin = min(int(t[0]) for t, _, _ in raw.values())
+    raw = {ext: (t - np.int64(origin), v, f) for ext, (t, v, f) in raw.items()}
+    trial.meta["time_origin_ns"] = origin
     trial.meta["skipped_rows"] = skipped
     if skipped:
         warn(notes, f"{skipped} row(s) skipped in the pattern files")

@@ -215,3 +215,15 @@ def test_legacy_long_line(tmp_path: Path) -> None:
     with pytest.warns(parsers.ParserWarning):
         trial = read_hrp2_legacy(tmp_path / "x.log", naming=JointNaming(("J0", "J1"), "toy"), lenient=True)
     assert trial["q"].values.tolist() == [[0.1, 0.2], [0.3, 0.4]]
+
+
+def test_time_beyond_int64_ns_is_an_error(tmp_path: Path) -> None:
+    """A time of 1e30 s (or 10^10 s written out) is an error naming the line, not an OverflowError or a
+    silently wrapped int64."""
+    f = _csv(tmp_path, "time,a\n0.0,1\n1e30,2\n")
+    with pytest.raises(ParseError, match=r"column 'time': '1e30' is beyond the int64 ns range .*t\.csv:3$"):
+        read_table(f, naming=NAMING)
+    g = tmp_path / "w.RobotHardware0_gyrometer"
+    g.write_text("1.000000 0 0 0 \n9300000000.000000 0 0 1 \n")
+    with pytest.raises(ParseError, match=r"9300000000\.000000' is beyond the int64 ns range"):
+        read_datalogger(tmp_path / "w", naming=NAMING)

@@ -1,0 +1,248 @@
+"""Damage fuzzing of the readers: one valid file per reader, a mutation (truncation, byte flip, byte
+insertion), and the oracle the issue states. Shared by the hypothesis tests (``test_parsers_fuzz``) and
+``benchmarks/fuzz_readers.py`` (thousands of cases per reader).
+
+The oracle, per read (strict and lenient):
+
+* a ``ParseError`` whose message names the file: a **clear error**;
+* a trial whose every row (signal, absolute time [ns], float64 values bit for bit) is a row of the
+  intact file: **exact**;
+* for text formats only, a row that differs is allowed when it is exactly what the mutated line says,
+  read independently here with ``float`` (a flipped digit is still a valid number: no text reader can
+  tell it from the original): **mutated line read as written**;
+* anything else (another exception, a row from nowhere, a truncated last line read as a number) is a
+  failure: **other**.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from impactlog.parsers._common import JointNaming, parse_time_ns
+from impactlog.parsers.datalogger import read_datalogger
+from impactlog.parsers.hrp2_legacy import read_hrp2_legacy
+from impactlog.parsers.ros2_mcap import read_mcap, write_mcap
+from impactlog.parsers.seqplay import read_pattern
+from impactlog.parsers.table import read_table
+
+from impactlog import names
+from impactlog.errors import ParseError
+from impactlog.store import Signal, Trial
+
+NAMING = JointNaming(("A", "B", "C"), "toy")
+Row = tuple[str, int, bytes]
+
+
+@dataclass(frozen=True)
+class Reader:
+    """One reader under test: the file it reads, how to read it, and how a text line reads as rows."""
+
+    name: str
+    file: str  # the file name the mutated bytes are written to
+    make: Callable[[], bytes]  # the intact file's bytes
+    read: Callable[[Path, bool], Trial]  # (the file, lenient)
+    line_rows: Callable[[bytes], list[Row]] | None  # text formats: rows a line gives when read as written
+
+
+def _num_rows(n: int, width: int, rng: np.random.Generator) -> np.ndarray:
+    return np.round(rng.normal(size=(n, width)), 6)
+
+
+def _text_rows(line: bytes, signal: str, tcol: int, width: int, sep: bytes | None = None) -> list[Row]:
+    toks = line.split(sep) if sep else line.split()
+    if len(toks) != width:
+        return []
+    try:
+        vals = [float(x) for x in toks]
+        t = int(parse_time_ns([toks[tcol].decode()])[0])
+    except (ValueError, UnicodeDecodeError):
+        return []
+    v = np.array([x for j, x in enumerate(vals) if j != tcol], dtype=np.float64)
+    return [(signal, t, v.tobytes())]
+
+
+def _datalogger() -> bytes:
+    rng = np.random.default_rng(1)
+    v = _num_rows(40, 3, rng)
+    return "".join(
+        f"{1 + 0.005 * i:.6f} " + "".join(f"{x:.6f} " for x in row) + "\n" for i, row in enumerate(v)
+    ).encode()
+
+
+def _pattern() -> bytes:
+    rng = np.random.default_rng(2)
+    v = _num_rows(40, 3, rng)
+    return "".join(f"{0.002 * i:.3f} " + " ".join(f"{x:.6f}" for x in row) + "\n" for i, row in enumerate(v)).encode()
+
+
+def _csv() -> bytes:
+    rng = np.random.default_rng(3)
+    v = _num_rows(40, 2, rng)
+    return (
+        "time,A,B\n" + "".join(f"{0.01 * i:.2f},{float(a)!r},{float(b)!r}\n" for i, (a, b) in enumerate(v))
+    ).encode()
+
+
+def _csv_rows(line: bytes) -> list[Row]:
+    cells = line.rstrip(b"\r\n").split(b",")
+    if len(cells) != 3:
+        return []
+    try:
+        t = int(parse_time_ns([cells[0].decode().strip()])[0])
+        out = []
+        for name, c in zip(("A", "B"), cells[1:], strict=True):
+            if c.strip():
+                out.append((name, t, np.array([float(c)]).tobytes()))
+        return out
+    except (ValueError, UnicodeDecodeError):
+        return []
+
+
+def _legacy() -> bytes:
+    rng = np.random.default_rng(4)
+    v = _num_rows(40, 2, rng)
+    body = "".join(f"{a:.6f} {b:.6f} {1 + 0.005 * i:.6f}\n" for i, (a, b) in enumerate(v))
+    return ("%JA0 JA1 clockv2\n" + body).encode()
+
+
+def _mcap() -> bytes:
+    import tempfile
+
+    rng = np.random.default_rng(5)
+    t = np.arange(120, dtype=np.int64) * 1_000_000
+    trial = Trial(start_ns=1_403_256_789_000_000_000)
+    trial.add(Signal.canonical("q", t, rng.normal(size=(120, 3)), NAMING.names))
+    trial.add(Signal.canonical("wrench/rfsensor", t, rng.normal(size=(120, 6)), names.WRENCH_COLUMNS))
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "f.mcap"
+        write_mcap(trial, out, chunk_size=2048)
+        return out.read_bytes()
+
+
+READERS: dict[str, Reader] = {
+    r.name: r
+    for r in (
+        Reader(
+            "datalogger",
+            "run.RobotHardware0_q",
+            _datalogger,
+            lambda p, lenient: read_datalogger(p.with_name("run"), naming=NAMING, lenient=lenient),
+            lambda line: _text_rows(line, "q", 0, 4),
+        ),
+        Reader(
+            "seqplay",
+            "p.pos",
+            _pattern,
+            lambda p, lenient: read_pattern(p, naming=NAMING, lenient=lenient),
+            lambda line: _text_rows(line, "q", 0, 4),
+        ),
+        Reader(
+            "table",
+            "t.csv",
+            _csv,
+            lambda p, lenient: read_table(p, naming=NAMING, lenient=lenient),
+            _csv_rows,
+        ),
+        Reader(
+            "hrp2-legacy",
+            "x.log",
+            _legacy,
+            lambda p, lenient: read_hrp2_legacy(p, naming=JointNaming(("A", "B"), "toy"), lenient=lenient),
+            lambda line: _text_rows(line, "q", 2, 3),
+        ),
+        Reader("ros2-mcap", "f.mcap", _mcap, lambda p, lenient: read_mcap(p, naming=NAMING, lenient=lenient), None),
+    )
+}
+_INTACT: dict[str, bytes] = {}
+
+
+def intact(name: str) -> bytes:
+    """The reader's valid file (made once)."""
+    if name not in _INTACT:
+        _INTACT[name] = READERS[name].make()
+    return _INTACT[name]
+
+
+def rows_of(trial: Trial) -> set[Row]:
+    """Every row of every signal: (name, absolute time [ns], values as bytes)."""
+    origin = trial.start_ns if trial.start_ns is not None else int(trial.meta.get("time_origin_ns", 0))
+    out: set[Row] = set()
+    for s in trial:
+        t = (s.t_ns + np.int64(origin)).tolist()
+        v = np.ascontiguousarray(s.values)
+        out.update((s.name, ti, v[i].tobytes()) for i, ti in enumerate(t))
+    return out
+
+
+def mutate(data: bytes, kind: str, at: int, payload: bytes) -> tuple[bytes, tuple[int, int] | None]:
+    """``data`` truncated at ``at``, with the byte at ``at`` xor ``payload[0]`` (a flip), or with
+    ``payload`` inserted at ``at``; and the damaged byte span in the result (None for a truncation)."""
+    at = at % max(1, len(data))
+    if kind == "truncate":
+        return data[:at], None
+    if kind == "flip":
+        b = bytearray(data)
+        b[at] ^= payload[0] or 1
+        return bytes(b), (at, at + 1)
+    return data[:at] + payload + data[at:], (at, at + len(payload))
+
+
+def _lines_touching(data: bytes, span: tuple[int, int]) -> list[bytes]:
+    lo = data.rfind(b"\n", 0, span[0]) + 1
+    hi = data.find(b"\n", span[1])
+    return data[lo : len(data) if hi < 0 else hi + 1].split(b"\n")
+
+
+def check(name: str, tmp: Path, kind: str, at: int, payload: bytes, lenient: bool) -> str:
+    """Read one mutated file; ``"clear error"``, ``"exact"`` or ``"mutated line read as written"``, or
+    raise AssertionError describing what broke the oracle."""
+    r = READERS[name]
+    good = intact(name)
+    data, span = mutate(good, kind, at, payload)
+    path = tmp / r.file
+    for p in tmp.iterdir():
+        p.unlink()
+    path.write_bytes(data)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            trial = r.read(path, lenient)
+    except ParseError as exc:
+        msg = str(exc)
+        assert "\n" not in msg and (str(tmp) in msg or path.name in msg), f"error without the file: {msg!r}"
+        return "clear error"
+    except Exception as exc:  # noqa: BLE001 - the point: no other exception may escape
+        raise AssertionError(f"{name} {kind}@{at} {payload!r} lenient={lenient}: {type(exc).__name__}: {exc}") from exc
+    ref = _REFS.get(name)
+    if ref is None:
+        good_path = tmp / ("good-" + r.file)
+        ref_dir = tmp / "ref"
+        ref_dir.mkdir(exist_ok=True)
+        good_path = ref_dir / r.file
+        good_path.write_bytes(good)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = _REFS[name] = rows_of(r.read(good_path, False))
+        good_path.unlink()
+        ref_dir.rmdir()
+    got = rows_of(trial)
+    extra = got - ref
+    if not extra:
+        return "exact"
+    if r.line_rows is not None and span is not None:
+        allowed = {row for line in _lines_touching(data, span) for row in r.line_rows(line)}
+        if data.find(b"\n") >= span[0]:  # the header line: a label read as written renames a column (or,
+            # for clockv2, takes the time column away: frames at the documented rate); values stay the file's
+            values = {x for _, _, v2 in ref for x in np.frombuffer(v2).tolist()} | {float(t2) / 1e9 for _, t2, _ in ref}
+            allowed |= {(n, t, v) for n, t, v in got if set(np.frombuffer(v).tolist()) <= values}
+        if extra <= allowed:
+            return "mutated line read as written"
+    sample = sorted(extra)[:2]
+    raise AssertionError(f"{name} {kind}@{at} {payload!r} lenient={lenient}: rows not in the intact file: {sample}")
+
+
+_REFS: dict[str, set[Row]] = {}
