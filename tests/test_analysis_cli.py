@@ -97,8 +97,6 @@ def test_design_given_as_a_task_file(capsys: pytest.CaptureFixture[str]) -> None
     """--design TASK.toml designs the motion on the fly and compares: the sample's contact within 10 ms of it."""
     root = Path(__file__).parents[1]
     sample, task = root / "sample_logs" / "nailing_trial", root / "examples" / "nailing.toml"
-    if not (sample.is_dir() and task.is_file()):
-        pytest.skip("sample_logs/nailing_trial or examples/nailing.toml not present")
     assert main(["analyze", str(sample), "--design", str(task), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)["design"]
     assert d["aligned_by"].startswith("joint velocities least squares")

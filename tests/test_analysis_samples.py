@@ -14,8 +14,6 @@ from impactlog.robot import load_robot
 SAMPLES = Path(__file__).parents[1] / "sample_logs"
 NAILING = ["nailing_trial", "nailing_datalogger/nailing", "nailing_mcap/nailing.mcap"]
 
-pytestmark = pytest.mark.skipif(not (SAMPLES / "nailing_trial").is_dir(), reason="sample_logs not present")
-
 
 @pytest.fixture(scope="module")
 def robot():

@@ -104,10 +104,9 @@ def test_non_editable_install_has_parsers_and_blueprints(tmp_path: Path) -> None
         assert (target / rel).exists(), f"{rel.parent} is missing from the wheel: add it to pyproject packages"
 
 
-SAMPLE_WRL = REPO.parent / "shared" / "data" / "openhrp-samplerobot" / "sample.wrl"
+SAMPLE_WRL = REPO / "sample_logs" / "openhrp_samplerobot" / "sample.wrl"
 
 
-@pytest.mark.skipif(not SAMPLE_WRL.exists(), reason="shared data not present")
 def test_robot_export_urdf_loads_in_pinocchio(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """`impactlog robot sample.wrl --export-urdf DIR` writes a URDF that Pinocchio loads with 29 joints + root."""
     import pinocchio as pin

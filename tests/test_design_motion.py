@@ -263,10 +263,9 @@ def test_push_example_left_hand_without_tool():
     assert d.tool_speed_at_impact_mps == pytest.approx(0.6, abs=2e-3)
 
 
-SAMPLE_WRL = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot" / "sample.wrl"
+SAMPLE_WRL = Path(__file__).parents[1] / "sample_logs" / "openhrp_samplerobot" / "sample.wrl"
 
 
-@pytest.mark.skipif(not SAMPLE_WRL.is_file(), reason="shared OpenHRP sample robot not available")
 def test_design_on_the_openhrp_sample_robot(tmp_path):
     """The designer runs on an imported VRML robot (other joint names, unbounded limits, no tool)."""
     text = (EXAMPLES / "push.toml").read_text()

@@ -15,7 +15,7 @@ from impactlog.cli import main
 from impactlog.errors import FormatError
 from impactlog.store import Signal, Trial
 
-DATA = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot"
+DATA = Path(__file__).parents[1] / "sample_logs" / "openhrp_samplerobot"
 J4 = ("A0", "A1", "A2", "A3")
 
 
@@ -120,7 +120,6 @@ def test_cli_info_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "Traceback" not in err
 
 
-@pytest.mark.skipif(not (DATA / "samplerobot-gopos000.pos").exists(), reason="shared data absent")
 def test_cli_info_real_pattern(capsys: pytest.CaptureFixture[str]) -> None:
     """impactlog info on the real samplerobot pattern prints its signals and the joint-count note."""
     assert main(["info", str(DATA / "samplerobot-gopos000")]) == 0

@@ -17,11 +17,10 @@ from impactlog.errors import FormatError, ParseError
 from impactlog.spatial import matrix_to_quat, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
-DATA = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot"
+DATA = Path(__file__).parents[1] / "sample_logs" / "openhrp_samplerobot"
 J29 = tuple(f"J{i}" for i in range(29))
 
 
-@pytest.mark.skipif(not (DATA / "samplerobot-gopos000.pos").exists(), reason="shared data absent")
 def test_real_samplerobot_pattern() -> None:
     """The real hrpsys samplerobot-gopos000 files: 1999 rows at 2 ms, waist pose, ZMP on the floor."""
     trial = parsers.read(DATA / "samplerobot-gopos000", robot=list(J29))
@@ -38,7 +37,6 @@ def test_real_samplerobot_pattern() -> None:
     assert np.all(np.abs(zmp.values[:, 2]) < 2e-3)
 
 
-@pytest.mark.skipif(not (DATA / "samplerobot-gopos000.pos").exists(), reason="shared data absent")
 def test_real_pattern_other_robot_warns() -> None:
     """The 29-joint sample robot against the shipped 30-joint humanoid: warning, j0..j28."""
     with pytest.warns(parsers.ParserWarning, match="has 30 joints but 'samplerobot-gopos000.pos' has 29"):
@@ -142,7 +140,6 @@ def test_hip_gsens_torque_optionaldata(tmp_path: Path) -> None:
     assert sorted(f.suffix for f in files) == [".gsens", ".hip", ".optionaldata", ".torque", ".waist"]
 
 
-@pytest.mark.skipif(not (DATA / "sample.wrl").exists(), reason="shared data absent")
 def test_real_pattern_with_its_own_robot() -> None:
     """With --robot sample.wrl (the OpenHRP sample robot, 29 joints) the pattern's joints get the model's names."""
     import warnings

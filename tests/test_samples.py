@@ -52,9 +52,10 @@ def test_every_sample_folder_is_there_with_a_readme() -> None:
 
 
 def test_readme_checksums_match_the_files() -> None:
-    """The README of each folder lists every file in it with its size and SHA-256."""
+    """The README of each folder lists every file in it with its size and SHA-256 (the made samples and the
+    shipped third-party OpenHRP sample robot)."""
     row = re.compile(r"^\| `(?P<name>[^`]+)` \| (?P<size>\d+) \| `(?P<sha>[0-9a-f]{64})` \|$", re.M)
-    for name in FOLDERS:
+    for name in (*FOLDERS, "openhrp_samplerobot"):
         folder = SAMPLES / name
         listed = {m["name"]: (int(m["size"]), m["sha"]) for m in row.finditer((folder / "README.md").read_text())}
         files = {p.name: p for p in _files(folder) if p.name != "README.md"}

@@ -261,9 +261,7 @@ def test_zmp_outside_the_polygon_is_reported() -> None:
 
 def test_the_openhrp_sample_robot_stands() -> None:
     """Another robot (the OpenHRP sample robot, 29 joints, 131 kg, from its VRML) stands 2 s within 5 mm."""
-    wrl = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot" / "sample.wrl"
-    if not wrl.is_file():
-        pytest.skip(f"no {wrl}")
+    wrl = Path(__file__).parents[1] / "sample_logs" / "openhrp_samplerobot" / "sample.wrl"
     r = load_robot(wrl)
     q = r.half_sitting()
     n = int(2.0 * RATE) + 1

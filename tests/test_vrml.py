@@ -17,9 +17,8 @@ from impactlog.errors import ModelError, ParseError
 from impactlog.robot import vrml
 from impactlog.robot.vrml import UNBOUNDED, export_urdf, find_soles, read_vrml
 
-DATA = Path(__file__).parents[2] / "shared" / "data" / "openhrp-samplerobot"
+DATA = Path(__file__).parents[1] / "sample_logs" / "openhrp_samplerobot"
 SAMPLE = DATA / "sample.wrl"
-needs_sample = pytest.mark.skipif(not SAMPLE.is_file(), reason=f"real data not found: {SAMPLE}")
 
 # The OpenHRP PROTOs, as a model file declares them (trimmed to the fields the tests use).
 PROTOS = """#VRML V2.0 utf8
@@ -115,9 +114,7 @@ def _random_state(rng: np.random.Generator, n: int, nj: int) -> tuple[np.ndarray
 
 @pytest.fixture(scope="module")
 def sample() -> vrml.VrmlModel:
-    """The OpenHRP sample robot, read once."""
-    if not SAMPLE.is_file():
-        pytest.skip(f"real data not found: {SAMPLE}")
+    """The OpenHRP sample robot (shipped in sample_logs/openhrp_samplerobot), read once."""
     return read_vrml(SAMPLE)
 
 
@@ -280,7 +277,6 @@ def _multibody_zmp(urdf: Path, t_s: np.ndarray, q: np.ndarray, names: list[str],
     return out
 
 
-@needs_sample
 def test_gopos000_multibody_zmp_vs_pattern(sample, tmp_path: Path) -> None:
     """The real gopos000 walk on sample.wrl: multibody ZMP vs the pattern's .zmp, RMS 31.3 / 7.1 mm (x / y).
 
@@ -307,7 +303,6 @@ def test_gopos000_multibody_zmp_vs_pattern(sample, tmp_path: Path) -> None:
     assert np.abs(d - d.mean(axis=0)).max() < 0.03  # never more than 3 cm of dynamic error
 
 
-@needs_sample
 def test_gopos000_zmp_agrees_with_dynamics(sample, tmp_path: Path, monkeypatch) -> None:
     """impactlog.dynamics.zmp_multibody on load_robot("sample.wrl") gives this test's Pinocchio ZMP to 1e-5 m
     (interior samples; the first and last two use one-sided differences that the two routes take differently)."""
@@ -323,7 +318,6 @@ def test_gopos000_zmp_agrees_with_dynamics(sample, tmp_path: Path, monkeypatch) 
     np.testing.assert_allclose(theirs[2:-2, :2], ours[2:-2], atol=1e-5, rtol=0)
 
 
-@needs_sample
 def test_gopos000_in_rerun_with_the_vrml_robot(tmp_path: Path, monkeypatch) -> None:
     """`impactlog view gopos000.pos --robot sample.wrl --save x.rrd`: the recording, read back with Rerun's
     reader, draws the 49 shapes of the file; the foot box has the file's 0.25 x 0.14 x 0.01 m size."""
@@ -891,7 +885,6 @@ def test_random_chains_roundtrip(tmp_path: Path, joints: list[dict], seed: int) 
 # ----------------------------------------------------------------------------------- command line
 
 
-@needs_sample
 def test_robot_command_exports_urdf(tmp_path: Path, capsys) -> None:
     """impactlog robot sample.wrl --export-urdf DIR writes the URDF and its mapping; the model has the
     sample robot's 29 joints, 30 links, 130.8 kg, 49 shapes from 1 file, RLEG_KNEE unbounded about +y."""

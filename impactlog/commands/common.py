@@ -41,3 +41,30 @@ def add_rerun_args(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="Log data to standard output, to be piped into a Rerun Viewer",
     )
+
+
+def add_viewer_address_args(p: argparse.ArgumentParser) -> None:
+    """``--bind --grpc-port --web-port``: where a spawned or served viewer listens (``impactlog.viewer``)."""
+    from impactlog import viewer  # the standard library only
+
+    p.add_argument(
+        "--bind",
+        metavar="ADDR",
+        default=viewer.BIND,
+        help=f"address the spawned viewer and --serve listen on (default {viewer.BIND}: this machine only; "
+        "0.0.0.0 or :: for every interface)",
+    )
+    p.add_argument(
+        "--grpc-port",
+        type=int,
+        default=viewer.GRPC_PORT,
+        metavar="PORT",
+        help=f"gRPC port of the spawned viewer or of --serve (default {viewer.GRPC_PORT})",
+    )
+    p.add_argument(
+        "--web-port",
+        type=int,
+        default=viewer.WEB_PORT,
+        metavar="PORT",
+        help=f"--serve: port of the web viewer (default {viewer.WEB_PORT})",
+    )

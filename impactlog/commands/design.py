@@ -13,7 +13,7 @@ import json
 import sys
 from typing import TYPE_CHECKING, Any
 
-from impactlog.commands.common import add_rerun_args
+from impactlog.commands.common import add_rerun_args, add_viewer_address_args
 from impactlog.errors import DesignError
 
 if TYPE_CHECKING:
@@ -48,6 +48,7 @@ def add_parser(sub: Any) -> None:
         help=f"comma-separated outputs to write (default: all of {OUTPUTS_HELP})",
     )
     add_rerun_args(p)
+    add_viewer_address_args(p)
     p.set_defaults(func=run)
 
 

@@ -18,6 +18,7 @@ of 0.8-0.9 s, measured when the layouts became lazy; tests/test_cli.py checks th
 from __future__ import annotations
 
 import argparse
+import atexit
 import os
 import sys
 import time
@@ -26,9 +27,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from impactlog import blueprints, names
+from impactlog import blueprints, names, viewer
 from impactlog import entities as E
-from impactlog.commands.common import add_input_options, add_rerun_args
+from impactlog.commands.common import add_input_options, add_rerun_args, add_viewer_address_args
 from impactlog.errors import ViewerError
 
 if TYPE_CHECKING:
@@ -106,9 +107,11 @@ def open_sink(
         rec.stdout(default_blueprint=blueprint)
         return rec, "stdout"
     if args.serve:
-        url = rec.serve_grpc(default_blueprint=blueprint)
-        rr.serve_web_viewer(open_browser=False, connect_to=url)
-        return rec, f"serving the web viewer (gRPC {url})"
+        served = viewer.serve_web_viewer(
+            rec, blueprint=blueprint, bind=args.bind, grpc_port=args.grpc_port, web_port=args.web_port
+        )
+        atexit.register(served.stop)
+        return rec, f"serving on {args.bind}: open {served.web_url} (gRPC {served.grpc_url})"
     if args.connect:
         rec.connect_grpc(args.url, default_blueprint=blueprint)
         return rec, f"connected to {args.url or 'the default viewer'}"
@@ -121,8 +124,15 @@ def open_sink(
         rec.save(str(fallback_save), default_blueprint=blueprint)
         msg = f"no display (DISPLAY/WAYLAND_DISPLAY unset): wrote {fallback_save} instead"
         return rec, f"{msg}; open it with `rerun {fallback_save}`"
-    rec.spawn(default_blueprint=blueprint)
-    return rec, "spawned a viewer"
+    exe = viewer.find_viewer()
+    if exe is None:
+        rec.save(str(fallback_save), default_blueprint=blueprint)
+        return (
+            rec,
+            f"no Rerun viewer executable (not beside {sys.executable}, not on PATH): wrote {fallback_save} instead",
+        )
+    served = viewer.spawn_viewer(rec, blueprint=blueprint, bind=args.bind, port=args.grpc_port, executable=exe)
+    return rec, f"spawned a viewer on {args.bind}:{args.grpc_port}" if served.process else f"sent to {served.grpc_url}"
 
 
 def add_scene_rate_option(p: argparse.ArgumentParser) -> None:
@@ -155,7 +165,8 @@ def at_note(args: argparse.Namespace, at: TimeAt, recording_id: str) -> str:
     """Move a reachable viewer's cursor to ``at`` (spawned or ``--connect``); the line to print."""
     sel = f"selection {at.selection_s[0]:.3f}-{at.selection_s[1]:.3f} s playing in a loop"
     if args.connect or (wants_spawn(args) and has_display()):
-        return f"{at.label}; {sel}; " + seek_viewer(args.url if args.connect else None, recording_id, at.t_s)
+        url = args.url if args.connect else viewer.grpc_url(args.bind, args.grpc_port)
+        return f"{at.label}; {sel}; " + seek_viewer(url, recording_id, at.t_s)
     return f"{at.label}; {sel} when opened (a blueprint cannot hold the cursor position)"
 
 
@@ -207,10 +218,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def serve_until_interrupted() -> None:
-    """Keep the process (and so the served web viewer) alive until Ctrl-C."""
+    """Keep the process (and so the served web viewer) alive until Ctrl-C (or SIGTERM)."""
+    import signal
     import time
 
-    print("serving; press Ctrl-C to stop")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # exit handlers stop the served viewer
+    print("serving; press Ctrl-C to stop", flush=True)
     try:
         while True:
             time.sleep(1)
@@ -296,6 +309,7 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
         help="also write the layout as a .rbl file (rerun run.rrd FILE.rbl applies it)",
     )
     add_rerun_args(p)
+    add_viewer_address_args(p)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
