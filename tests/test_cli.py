@@ -118,10 +118,55 @@ def test_robot_export_urdf_loads_in_pinocchio(tmp_path: Path, capsys: pytest.Cap
     assert model.njoints - 2 == 29  # universe and the free root
 
 
-def test_export_urdf_needs_a_vrml_model(capsys: pytest.CaptureFixture[str]) -> None:
-    """--export-urdf on a URDF or no model is a one-line error."""
-    assert main(["robot", "--export-urdf", "x"]) == 1
-    assert "converts an OpenHRP VRML model (.wrl); found 'None'" in capsys.readouterr().err
+def _described(urdf: Path) -> dict[str, Any]:
+    from impactlog.commands.robot import describe
+    from impactlog.robot import load_robot
+
+    d = describe(load_robot(urdf))
+    d.pop("urdf")
+    return d
+
+
+def test_export_urdf_of_the_shipped_robot_and_any_urdf(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--export-urdf DIR for the shipped robot, a URDF whose meshes are package:// references and the VRML
+    model's exported URDF: a folder that loads, moved anywhere, as the same robot (joints, limits, mass,
+    half-sitting CoM, sensors, soles, tools), with its meshes beside it."""
+    import shutil
+
+    from impactlog.commands.robot import describe
+    from impactlog.robot import load_robot
+
+    shipped = describe(load_robot())
+    shipped.pop("urdf")
+    assert main(["robot", "--export-urdf", str(tmp_path / "a")]) == 0
+    assert capsys.readouterr().out == f"wrote {tmp_path / 'a' / 'tetsu.urdf'}\n"
+    shutil.move(tmp_path / "a", tmp_path / "moved")  # self-contained
+    assert _described(tmp_path / "moved" / "tetsu.urdf") == shipped
+    assert len(list((tmp_path / "moved" / "meshes").glob("*.stl"))) == 32
+    # a URDF in a ROS-style package, meshes named package://tetsu_description/meshes/...
+    pkg = tmp_path / "ws" / "tetsu_description"
+    shutil.copytree(tmp_path / "moved" / "meshes", pkg / "meshes")
+    text = (
+        (tmp_path / "moved" / "tetsu.urdf")
+        .read_text()
+        .replace('filename="meshes/', 'filename="package://tetsu_description/meshes/')
+    )
+    (pkg / "urdf").mkdir()
+    (pkg / "urdf" / "tetsu.urdf").write_text(text)
+    shutil.copy(tmp_path / "moved" / "tetsu.toml", pkg / "urdf" / "tetsu.toml")
+    assert main(["robot", str(pkg / "urdf" / "tetsu.urdf"), "--export-urdf", str(tmp_path / "b")]) == 0
+    assert 'filename="meshes/RLEG_LINK0.stl"' in (tmp_path / "b" / "tetsu.urdf").read_text()
+    shutil.rmtree(tmp_path / "ws")
+    assert _described(tmp_path / "b" / "tetsu.urdf") == shipped
+    # the VRML model: once through the converter, then its URDF exported again
+    assert main(["robot", str(SAMPLE_WRL), "--export-urdf", str(tmp_path / "c")]) == 0
+    assert main(["robot", str(tmp_path / "c" / "sample.urdf"), "--export-urdf", str(tmp_path / "d")]) == 0
+    assert _described(tmp_path / "d" / "sample.urdf") == _described(tmp_path / "c" / "sample.urdf")
+
+
+def test_export_urdf_of_a_missing_model_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["robot", str(tmp_path / "nope.urdf"), "--export-urdf", str(tmp_path / "x")]) == 1
+    assert "unknown robot" in capsys.readouterr().err and not (tmp_path / "x").exists()
 
 
 HEAVY = ("rerun", "pinocchio", "scipy", "mujoco")

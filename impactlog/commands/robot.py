@@ -1,4 +1,4 @@
-"""``impactlog robot [MODEL] [--json]``: describe a robot model (the shipped humanoid by default)."""
+"""``impactlog robot [MODEL] [--json] [--export-urdf DIR]``: describe a robot model (default: the shipped one)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from impactlog.errors import ModelError
 from impactlog.robot import RobotModel, load_robot
 
 
@@ -28,7 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--export-urdf",
         metavar="DIR",
         default=None,
-        help="for an OpenHRP VRML model: write DIR/<name>.urdf, its mapping .toml and meshes/",
+        help="write the model (shipped, URDF or VRML) as DIR/<name>.urdf, its mapping .toml and meshes/",
     )
     p.set_defaults(func=run)
 
@@ -129,13 +128,11 @@ def format_text(d: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the description of ``args.model`` (or export a VRML model as URDF)."""
+    """Print the description of ``args.model`` (or export it as a URDF folder)."""
     if args.export_urdf:
-        if not (args.model and str(args.model).lower().endswith(".wrl")):
-            raise ModelError(f"--export-urdf converts an OpenHRP VRML model (.wrl); found '{args.model}'")
-        from impactlog.robot.vrml import export_urdf
+        from impactlog.robot.export import export_urdf
 
-        print(f"wrote {export_urdf(args.model, args.export_urdf)}")
+        print(f"wrote {export_urdf(args.model, args.export_urdf, mapping=args.mapping)}")
         return 0
     robot = load_robot(args.model, mapping=args.mapping)
     d = describe(robot)
