@@ -19,7 +19,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from impactlog.robot.model import RobotModel, load_robot
+from impactlog.robot import RobotModel, load_robot
 
 
 def _toml_str(x: str) -> str:
