@@ -27,6 +27,8 @@ NOT_RUN = {
     "ruff check . && ruff format --check . && mypy": "the dev extra's linters, run before every landing",
     "python benchmarks/bench_store.py": "a benchmark (minutes); docs/performance.md has its figures",
     "python scripts/make_samples.py": "tests/test_samples.py regenerates the samples and compares them",
+    "impactlog optimize examples/nailing_optimize.toml -o opt/ --jobs 2": "60 design+simulate+analyze evaluations "
+    "(minutes on 2 cores); tests/test_optimize.py runs the optimizer and the command",
 }
 # `python -m` of a package module writes into the installed (editable: this) tree, so these two are checked
 # by regenerating into a temporary folder and comparing with the shipped files:
