@@ -12,6 +12,7 @@ def blueprint(
     *,
     speed: float = C.DEFAULT_SPEED,
     selection_s: tuple[float, float] | None = None,
+    designed_only: bool = False,
 ) -> rrb.Blueprint:
     """The designed robot with ZMP / GCoM / polygon, beside the ZMP margin, joint velocities vs limits and
     the tool speed.
@@ -19,18 +20,20 @@ def blueprint(
     Args:
         speed: default playback speed (1.0 = real time).
         selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
+        designed_only: the recording holds a designed motion alone (accepted by every layout; this one
+            shows the designed robot either way).
     """
     robot = rrb.Spatial3DView(
         name="designed motion",
         origin="/",
         contents=[
-            f"+ {E.robot_root(E.DESIGNED)}/**",
-            f"+ {E.robot_root(E.MEASURED)}/**",
+            f"+ {E.robot_root(E.DESIGNED)}/**",  # the designed motion only (not a measured robot)
             f"+ {E.FLOOR}/**",
             f"+ {E.EVENT_MARKERS}",
             C.SCENE_CONTENTS,
+            C.NO_FLOOR_SCALE,  # with the nail target
         ],
-        overrides=C.floor_trails(),
+        overrides=C.quiet_floor_labels(),
         eye_controls=C.side_eye(),
     )
     plots = rrb.Vertical(
@@ -43,7 +46,7 @@ def blueprint(
             origin=E.JOINT_VELOCITY,
             plot_legend=rrb.PlotLegend(visible=False),
         ),
-        rrb.TimeSeriesView(axis_x=C.plot_axis(selection_s), name="tool speed [m/s]", origin=E.TOOL_SPEED),
+        C.xyz_plot("tool speed [m/s]", E.TOOL_SPEED, selection_s, note="white |v|"),
         C.events_view(selection_s),
         row_shares=[3, 3, 2, 3],  # the event lanes: four kinds (a DataLogger sample's detected phases) need ~210 px
     )

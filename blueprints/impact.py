@@ -16,6 +16,7 @@ def blueprint(
     speed: float = C.DEFAULT_SPEED,
     selection_s: tuple[float, float] | None = None,
     sensors: Sequence[str] = FORCE_SENSORS,
+    designed_only: bool = False,
 ) -> rrb.Blueprint:
     """Two 3-D views of the measured robot (force arrows | torque arrows) beside the wrench plots.
 
@@ -23,37 +24,40 @@ def blueprint(
         speed: default playback speed (1.0 = real time; 0.0625 = 1/16 for the impact phase).
         selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
         sensors: F/T sensor names whose components are plotted.
+        designed_only: the recording holds a designed motion alone (``.pos``, ``.seq``, a task): the
+            views draw its robot (else the measured one, without the ghost).
     """
+    robot = E.robot_root(E.DESIGNED if designed_only else E.MEASURED)
     force = rrb.Spatial3DView(
         name="force model",
         origin="/",
         contents=[
-            f"+ {E.robot_root(E.MEASURED)}/**",
+            f"+ {robot}/**",
             f"+ {E.FORCES}/**",
             f"+ {E.FLOOR}/**",
             f"+ {E.EVENT_MARKERS}",
             C.SCENE_CONTENTS,
+            C.NO_FLOOR_SCALE,
             f"+ {E.WRENCH_SCALE_NOTE}",
         ],
-        overrides=C.floor_trails(),
+        overrides=C.quiet_floor_labels(),
         eye_controls=C.side_eye(),
     )
     torque = rrb.Spatial3DView(
         name="torque model",
         origin="/",
         contents=[
-            f"+ {E.robot_root(E.TORQUE_MODEL)}/**",
+            f"+ {E.robot_root(E.DESIGNED) if designed_only else E.robot_root(E.TORQUE_MODEL)}/**",
             f"+ {E.TORQUES}/**",
             f"+ {E.FOOTPRINTS}",
             f"+ {E.EVENT_MARKERS}",
             C.SCENE_CONTENTS,
+            C.NO_FLOOR_SCALE,
         ],
         eye_controls=C.side_eye(),
     )
     grid = [
-        rrb.TimeSeriesView(
-            axis_x=C.plot_axis(selection_s), name=f"{s} {group} [{unit}]", origin=E.wrench_component_plot(s, group)
-        )
+        C.xyz_plot(f"{s} {group} [{unit}]", E.wrench_component_plot(s, group), selection_s)
         for s in sensors
         for group, unit in (("force", "N"), ("torque", "N m"))
     ]

@@ -78,6 +78,17 @@ ZMP_DESIGNED = "/floor/zmp_designed"
 """ZMP of the designed motion (multibody)."""
 GCOM = "/floor/gcom"
 """Ground projection of the centre of mass."""
+FLOOR_SCALE = "/floor/scale"
+"""A 10 cm scale bar on the floor (LineStrips3D, labelled)."""
+FLOOR_LEGEND = "/floor/legend"
+"""What the floor markers are (TextDocument)."""
+
+
+def trail(point: str) -> str:
+    """Entity of the fading trail (LineStrips3D) of a floor point (``/floor/zmp_ft`` -> ``/floor/zmp_ft_trail``)."""
+    return f"{point}_trail"
+
+
 SUPPORT_POLYGON = "/floor/support_polygon"
 """Convex hull of the feet in contact (LineStrips3D, closed)."""
 FOOTPRINTS = "/floor/footprints"
@@ -93,6 +104,8 @@ SCENE_WALL = "/scene/wall"
 SCENE_BLOCK = "/scene/block"
 """The balsa block the nail is driven into."""
 SCENE_NAIL = "/scene/nail"
+SCENE_TARGET = "/scene/target"
+"""The task's nail target (the designed point of impact), a labelled marker."""
 """The nail (head and shank); its transform moves it by the simulated ``nail_depth``."""
 
 # --- events --------------------------------------------------------------------------------------
@@ -109,6 +122,29 @@ JOINT_PLOTS = "/plots/joints"
 JOINTS_MEASURED = "/plots/joints/measured"
 JOINTS_DESIGNED = "/plots/joints/designed"
 JOINTS_ERROR = "/plots/joints/error"
+LIMBS = ("rleg", "lleg", "rarm", "larm", "torso")
+"""Joint plots are split by limb (``limb_of``): one entity per limb below each of the three above."""
+
+
+def limb_of(joint: str) -> str:
+    """The limb of a joint name (``RLEG_JOINT3`` -> ``rleg``; ``left_knee_joint`` -> ``lleg``; else ``torso``)."""
+    n = joint.lower()
+    for limb in LIMBS[:4]:
+        if n.startswith(limb):
+            return limb
+    side = "r" if n.startswith(("r_", "right")) else "l" if n.startswith(("l_", "left")) else ""
+    if side and any(k in n for k in ("leg", "hip", "knee", "ankle", "foot")):
+        return side + "leg"
+    if side and any(k in n for k in ("arm", "shoulder", "elbow", "wrist", "hand", "gripper")):
+        return side + "arm"
+    return "torso"
+
+
+def joint_limb_plot(series: str, limb: str) -> str:
+    """Entity of one limb's joints in ``JOINTS_MEASURED``, ``JOINTS_DESIGNED`` or ``JOINTS_ERROR``."""
+    return f"{series}/{limb}"
+
+
 """Designed minus measured joint angle [rad], one series per joint."""
 JOINT_VELOCITY = "/plots/joint_velocity"
 """Joint velocity of the designed motion and its limits [rad/s]."""

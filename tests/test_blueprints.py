@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from impactlog.blueprints._common import ZMP_COLOUR_KEY  # noqa: E402
 from rerun.chunk import RrdReader
 
 from impactlog import blueprints
@@ -15,20 +16,22 @@ EXPECTED = {
     "impact": {
         ("force model", "3D"),
         ("torque model", "3D"),
-        ("rfsensor force [N]", "TimeSeries"),
-        ("lhsensor torque [N m]", "TimeSeries"),
+        ("rfsensor force [N] (xyz: RGB)", "TimeSeries"),
+        ("lhsensor torque [N m] (xyz: RGB)", "TimeSeries"),
         ("events", "StateTimeline"),
     },
     "stability": {
         ("floor (top-down)", "3D"),
-        ("ZMP x [m] and polygon bounds", "TimeSeries"),
-        ("ZMP y [m] and polygon bounds", "TimeSeries"),
+        (f"ZMP x [m] and polygon bounds: {ZMP_COLOUR_KEY}", "TimeSeries"),
+        (f"ZMP y [m] and polygon bounds: {ZMP_COLOUR_KEY}", "TimeSeries"),
         ("ZMP margin [m] (negative: outside)", "TimeSeries"),
     },
     "compare": {
         ("designed (ghost) over measured", "3D"),
-        ("joint tracking error: designed - measured [rad]", "TimeSeries"),
-        ("joints: designed vs measured [rad]", "TimeSeries"),
+        ("tracking error [rad]: rarm", "TimeSeries"),
+        ("tracking error [rad]: lleg", "TimeSeries"),
+        ("joints, designed (light) vs measured [rad]: rarm", "TimeSeries"),
+        ("joints, designed (light) vs measured [rad]: torso", "TimeSeries"),
     },
     "design": {
         ("designed motion", "3D"),
@@ -86,7 +89,31 @@ def test_impact_views_show_the_right_robot_copies(tmp_path):
     assert f"+ {E.robot_root(E.MEASURED)}/**" in force and f"+ {E.FORCES}/**" in force
     assert f"+ {E.robot_root(E.TORQUE_MODEL)}/**" in torque and f"+ {E.TORQUES}/**" in torque
     assert E.DESIGNED not in force + torque and E.TORQUES not in force
-    assert by_name["rfsensor force [N]"]["origin"] == E.wrench_component_plot("rfsensor", "force")
+    assert by_name["rfsensor force [N] (xyz: RGB)"]["origin"] == E.wrench_component_plot("rfsensor", "force")
+
+
+def test_impact_layout_of_a_designed_trial_draws_the_designed_robot(tmp_path):
+    """designed_only=True: both 3-D views of the impact layout draw the designed copy (a .pos or .seq alone)."""
+    bp = read_blueprint(blueprints.save("impact", tmp_path / "d.rbl", designed_only=True))
+    views = [v for v in bp["views"] if v["class"] == "3D"]
+    assert len(views) == 2 and all(f"+ {E.robot_root(E.DESIGNED)}/**" in " ".join(v["contents"]) for v in views)
+
+
+def test_design_layout_shows_the_design_alone_with_its_scene(tmp_path):
+    """The design layout's 3-D view draws the designed robot and the task scene (nail target), not a measured robot."""
+    bp = read_blueprint(blueprints.save("design", tmp_path / "d.rbl"))
+    text = " ".join(next(v for v in bp["views"] if v["class"] == "3D")["contents"])
+    assert f"+ {E.robot_root(E.DESIGNED)}/**" in text and f"+ {E.SCENE}/**" in text
+    assert E.robot_root(E.MEASURED) not in text
+
+
+def test_plots_share_one_time_range():
+    """Every plot axis is linked to the global range without --at, and zoomed on the same window with it."""
+    from impactlog.blueprints import _common as C
+
+    assert C.plot_axis(None).link is not None
+    a, b = C.plot_axis((1.0, 1.5)), C.plot_axis((1.0, 1.5))
+    assert a.view_range == b.view_range and a.view_range is not None
 
 
 def test_compare_shows_ghost_and_measured(tmp_path):

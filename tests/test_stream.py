@@ -273,7 +273,8 @@ def test_floor_points_equal_dynamics(robot, streamed, contents):
         t, pts = temporal[path]["Points3D:positions"]
         ok = np.isfinite(ref).all(axis=1)
         assert len(pts) == int(ok.sum()) and len(pts) > N // 2, path
-        assert np.allclose(np.asarray([p[0] for p in pts]), ref[ok], atol=1e-6), path
+        lift = np.array([0.0, 0.0, 0.004 if path == E.GCOM else 0.0])  # the GCoM is drawn just above the ZMPs
+        assert np.allclose(np.asarray([p[0] for p in pts]), ref[ok] + lift, atol=1e-6), path
         assert np.array_equal(t, measured["q"].t_ns[ok])
 
 
@@ -312,7 +313,7 @@ def test_design_is_aligned_on_the_measured_clock(robot, streamed):
     assert abs(align_offset_ns(measured, designed) - DESIGN_OFFSET_S * 1e9) <= DT_NS
 
 
-def test_plots_events_and_other_signals(streamed, contents):
+def test_plots_events_and_other_signals(robot, streamed, contents):
     """Wrench components, joints (measured, designed, error), events and every other signal are plotted."""
     _, _, measured, _ = streamed
     static, temporal = contents
@@ -323,8 +324,13 @@ def test_plots_events_and_other_signals(streamed, contents):
         "rfsensor fy",
         "rfsensor fz",
     ]
-    assert len(temporal[E.JOINTS_MEASURED]["Scalars:scalars"][1][0]) == 30
-    err_t, err = temporal[E.JOINTS_ERROR]["Scalars:scalars"]
+    limbs = {E.limb_of(j) for j in robot.joint_names}
+    widths = {
+        limb: len(temporal[E.joint_limb_plot(E.JOINTS_MEASURED, limb)]["Scalars:scalars"][1][0]) for limb in limbs
+    }
+    assert sum(widths.values()) == 30 and widths["rarm"] == sum(E.limb_of(j) == "rarm" for j in robot.joint_names)
+    assert static[E.joint_limb_plot(E.JOINTS_MEASURED, "rarm")]["SeriesLines:names"][0] == "RARM_JOINT0 measured"
+    err_t, err = temporal[E.joint_limb_plot(E.JOINTS_ERROR, "rarm")]["Scalars:scalars"]
     assert len(err) > 50 and np.max(np.abs(np.asarray(err))) < 0.05  # aligned: small tracking error
     _, acc = temporal[E.signal_plot("imu/gsensor/acc")]["Scalars:scalars"]
     assert np.allclose(np.asarray(acc), measured["imu/gsensor/acc"].values)
@@ -361,7 +367,8 @@ def test_blueprint_embedded_with_views_and_speed(streamed):
     _, out, _, _ = streamed
     views, speed = _blueprint_views(out)
     assert ("force model", "3D") in views and ("torque model", "3D") in views
-    assert ("rfsensor force [N]", "TimeSeries") in views and ("lhsensor torque [N m]", "TimeSeries") in views
+    assert ("rfsensor force [N] (xyz: RGB)", "TimeSeries") in views
+    assert ("lhsensor torque [N m] (xyz: RGB)", "TimeSeries") in views
     assert ("events", "StateTimeline") in views
     assert speed == pytest.approx(0.125)
 
@@ -457,7 +464,7 @@ def test_fast_logs_show_the_scene_at_the_scene_rate(robot, tmp_path):
     assert len(rows) == n // 5 and np.array_equal(t, t_ns[::5])
     assert len(temporal[E.force_arrow("rfsensor")]["Arrows3D:vectors"][1]) == n // 5
     assert len(temporal[E.wrench_component_plot("rfsensor", "force")]["Scalars:scalars"][1]) == n
-    assert len(temporal[E.JOINTS_MEASURED]["Scalars:scalars"][1]) == n
+    assert len(temporal[E.joint_limb_plot(E.JOINTS_MEASURED, "rleg")]["Scalars:scalars"][1]) == n
 
 
 def test_support_polygon_equals_dynamics(robot, streamed, contents):

@@ -117,7 +117,7 @@ def test_convert_single_rrd_with_layout(tmp_path):
         == 0
     )
     views, speed = _views(out)
-    assert "joint tracking error: designed - measured [rad]" in views and speed == pytest.approx(0.125)
+    assert "tracking error [rad]: rarm" in views and speed == pytest.approx(0.125)
 
 
 def test_demo_save(tmp_path, capsys):

@@ -168,8 +168,8 @@ def test_at_zooms_every_plot_on_the_window(robot, tmp_path):
 
 
 def test_without_at_plots_show_the_whole_trial():
-    """Without a selection no view gets an x range (the whole trial is shown)."""
-    assert blueprints._common.plot_axis(None) is None
+    """Without a selection no view gets an x range (the whole trial is shown), only the link."""
+    assert blueprints._common.plot_axis(None).view_range is None
 
 
 def test_malformed_scene_is_noted_not_drawn(robot, tmp_path):

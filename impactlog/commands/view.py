@@ -198,7 +198,17 @@ def run(args: argparse.Namespace) -> int:
     ats = [resolve_at(t, args.at, robot=robot) if args.at else None for t in trials]  # errors before any output
     for path, trial, at in zip(args.inputs, trials, ats, strict=True):
         stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
-        tbp = bp if at is None else blueprints.get(args.blueprint, speed=args.speed, selection_s=at.selection_s)
+        alone = design is None and trial.role == names.ROLE_DESIGNED  # the layouts then draw the designed robot
+        tbp = (
+            bp
+            if at is None and not alone
+            else blueprints.get(
+                args.blueprint,
+                speed=args.speed,
+                selection_s=None if at is None else at.selection_s,
+                designed_only=alone,
+            )
+        )
         rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")
         trial, events_note = with_detected_events(trial, robot=robot)
         if events_note:

@@ -77,6 +77,9 @@ def read_design(path: str | os.PathLike[str], *, robot: Any = None) -> LoadedDes
         d = design(task, robot=model)
         trial = d.trial
         trial.notes.extend(v.message for v in d.violations)
+        target = task.posture(task.impact.target)
+        if target.tool is not None and target.tool.position is not None:  # the task's nail: the viewer draws it
+            trial.meta.setdefault("scene", {"nail_point": [float(v) for v in target.tool.position], "nail": True})
         loaded = LoadedDesign(trial=trial, source=str(p), design=d, robot=model)
     else:
         loaded = LoadedDesign(trial=parsers.read(p, robot=robot), source=str(p))

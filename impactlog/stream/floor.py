@@ -17,6 +17,7 @@ from impactlog.store import Trial
 from impactlog.stream.columns import vec_column
 from impactlog.stream.context import StreamContext
 from impactlog.stream.motion import Motion
+from impactlog.stream.scene_rate import scene_step
 from impactlog.stream.wrenches import wrench_values
 
 if TYPE_CHECKING:
@@ -45,14 +46,61 @@ def _foot_wrenches(trial: Trial, robot: RobotModel, t_ns: np.ndarray) -> dict[st
 
 
 def _points(
-    ctx: StreamContext, path: str, t_ns: np.ndarray, xyz: np.ndarray, color: Sequence[int], radius: float, label: str
+    ctx: StreamContext,
+    path: str,
+    t_ns: np.ndarray,
+    xyz: np.ndarray,
+    color: Sequence[int],
+    radius: float,
+    label: str,
+    *,
+    lift_m: float = 0.0,
 ) -> None:
+    """A labelled marker moving over the floor (the current point) and its fading trail (``_trail``)."""
     ok = np.isfinite(xyz).all(axis=1)
+    pts = np.ascontiguousarray(xyz[ok])
+    if lift_m:
+        pts = pts.copy()
+        pts[:, 2] += lift_m
     ctx.rec.log(
-        path, rr.Points3D.from_fields(colors=[color], radii=radius, labels=[label], show_labels=False), static=True
+        path, rr.Points3D.from_fields(colors=[color], radii=radius, labels=[label], show_labels=True), static=True
     )
+    ctx.send(path, t_ns[ok], lambda p: [vec_column(rr.Points3D.descriptor_positions(), p)], p=pts)
+    _trail(ctx, E.trail(path), t_ns[ok], pts, color)
+
+
+TRAIL_RATE_HZ = 50.0
+"""Rate of the trail rows (each row: the last ``E.TRAIL_S`` of the point as a fading line)."""
+TRAIL_SEGMENTS = (40, 90, 160, 230)
+"""Alpha of the trail's segments, oldest first: the line fades out behind the point."""
+
+
+def _trail(ctx: StreamContext, path: str, t_ns: np.ndarray, xyz: np.ndarray, color: Sequence[int]) -> None:
+    """The last ``E.TRAIL_S`` of a moving point as a line in ``len(TRAIL_SEGMENTS)`` segments of rising
+    opacity, one row per 1/``TRAIL_RATE_HZ`` s (the samples themselves, no resampling)."""
+    n = t_ns.shape[0]
+    if n < 2:
+        return
+    k = scene_step(t_ns, TRAIL_RATE_HZ)
+    h = float(np.median(np.diff(t_ns))) * k
+    per = max(2, int(round(E.TRAIL_S * names.NS_PER_S / h / len(TRAIL_SEGMENTS))))  # points per segment - 1
+    rows = np.arange(0, n, k)
+    total = per * len(TRAIL_SEGMENTS) + 1
+    back = (np.arange(total)[::-1] * k)[None, :]  # oldest first
+    idx = np.clip(rows[:, None] - back, 0, n - 1)  # before the start: the first sample (a point, nothing drawn)
+    line = xyz[idx]  # (rows, total, 3)
+    segs = np.stack([line[:, s * per : s * per + per + 1] for s in range(len(TRAIL_SEGMENTS))], axis=1)
+    ctx.rec.log(
+        path,
+        rr.LineStrips3D.from_fields(colors=[(*color[:3], a) for a in TRAIL_SEGMENTS], radii=0.003),
+        static=True,
+    )
+    nseg = len(TRAIL_SEGMENTS)
     ctx.send(
-        path, t_ns[ok], lambda p: [vec_column(rr.Points3D.descriptor_positions(), p)], p=np.ascontiguousarray(xyz[ok])
+        path,
+        t_ns[rows],
+        lambda s: rr.LineStrips3D.columns(strips=s.reshape(-1, per + 1, 3)).partition(np.full(s.shape[0], nseg)),
+        s=np.ascontiguousarray(segs, dtype=np.float32),
     )
 
 
@@ -183,9 +231,9 @@ def compute_floor(robot: RobotModel, trial: Trial, m: Motion) -> Floor:
 
 
 ZMP_LOOK = {
-    "ft": (E.ZMP_FT, 0.014, "ZMP (F/T)"),
-    "multibody": (E.ZMP_MULTIBODY, 0.012, "ZMP (multibody)"),
-    "logged": (E.ZMP_LOGGED, 0.010, "ZMP (log)"),
+    "ft": (E.ZMP_FT, 0.012, "ZMP F/T"),
+    "multibody": (E.ZMP_MULTIBODY, 0.010, "ZMP multibody"),
+    "logged": (E.ZMP_LOGGED, 0.009, "ZMP log"),
 }
 """Entity, point radius [m] and label of each kind of ZMP on the floor."""
 
@@ -194,7 +242,8 @@ def stream_floor(ctx: StreamContext, f: Floor) -> None:
     """Send what ``compute_floor`` computed: GCoM, ZMPs, footprints, polygon, the ZMP plots and margins."""
     rec, t = ctx.rec, f.t_ns
     ctx.notes.extend(f.notes)
-    _points(ctx, E.GCOM, t, f.gcom, GCOM_COLOR, 0.012, "GCoM")
+    _points(ctx, E.GCOM, t, f.gcom, GCOM_COLOR, 0.016, "GCoM", lift_m=0.004)  # above the ZMPs: never hidden
+    _floor_scale(ctx, f)
     for key, z in f.zmps.items():
         path, radius, label = ZMP_LOOK[key]
         _points(ctx, path, t, z, ZMP_COLORS[key], radius, label)
@@ -229,6 +278,34 @@ def stream_floor(ctx: StreamContext, f: Floor) -> None:
         ctx.scalars(f"{E.ZMP_MARGIN}/{key}", t, margin, [f"margin ZMP {key}"], [ZMP_COLORS[key]])
 
 
+SCALE_BAR_M = 0.1
+"""Length of the scale bar drawn on the floor [m]."""
+
+
+def _floor_scale(ctx: StreamContext, f: Floor) -> None:
+    """A 10 cm bar with end and middle ticks on the floor behind the feet, labelled, and a legend of the markers."""
+    x0, y0, z = -0.25, 0.0, 0.002
+    if f.footprints is not None and f.footprints[1].shape[0]:
+        c = f.footprints[1][0]  # (soles, 3) where the feet stand first
+        x0, y0 = float(c[:, 0].min()) - 0.22, float(c[:, 1].mean()) - SCALE_BAR_M / 2
+    # along y (across the view from above, x up): the bar lies left to right in the top-down picture
+    bar = [[x0, y0, z], [x0, y0 + SCALE_BAR_M, z]]
+    ticks = [[[x0 - 0.01, y, z], [x0 + 0.01, y, z]] for y in (y0, y0 + SCALE_BAR_M / 2, y0 + SCALE_BAR_M)]
+    ctx.rec.log(
+        E.FLOOR_SCALE,
+        rr.LineStrips3D(
+            [bar, *ticks],
+            colors=[(230, 230, 230)],
+            radii=0.002,
+            labels=[f"{SCALE_BAR_M * 100:g} cm", "", "", ""],
+            show_labels=True,
+        ),
+        static=True,
+    )
+    legend = ["GCoM (green)", "ZMP F/T (red)", "ZMP multibody (yellow)", "ZMP log (violet)", "ZMP designed (blue)"]
+    ctx.rec.log(E.FLOOR_LEGEND, rr.TextDocument("floor markers: " + ", ".join(legend)), static=True)
+
+
 def _cutoff(m: Motion) -> float | None:
     """The low-pass cutoff for a measured motion's multibody ZMP (None for a designed one, or when the
     sampling is not uniform enough or too slow to filter)."""
@@ -245,6 +322,6 @@ def stream_designed_zmp(ctx: StreamContext, d: Motion) -> None:
     if d.t_ns.shape[0] <= 4:
         return
     z = np.asarray(dynamics.zmp_multibody(ctx.robot, d.t_ns / names.NS_PER_S, d.q, d.base))
-    _points(ctx, E.ZMP_DESIGNED, d.t_ns, z, ZMP_COLORS["designed"], 0.010, "ZMP (designed)")
+    _points(ctx, E.ZMP_DESIGNED, d.t_ns, z, ZMP_COLORS["designed"], 0.010, "ZMP designed")
     for a, axis in enumerate("xy"):
         ctx.scalars(f"{E.zmp_plot(axis)}/designed", d.t_ns, z[:, a], [f"ZMP designed {axis}"], [ZMP_COLORS["designed"]])

@@ -10,6 +10,7 @@ from impactlog import kinematics, names
 from impactlog.store import Signal, Trial
 from impactlog.stream.context import StreamContext
 from impactlog.stream.motion import Motion
+from impactlog.stream.wrenches import AXIS_RGB
 
 
 def _present_cols(q: np.ndarray, sel: np.ndarray) -> np.ndarray:
@@ -17,14 +18,50 @@ def _present_cols(q: np.ndarray, sel: np.ndarray) -> np.ndarray:
     return q if sel.shape[0] == q.shape[1] else q[:, sel]
 
 
+JOINT_PALETTE = (
+    (235, 70, 70),
+    (70, 200, 90),
+    (80, 140, 255),
+    (240, 200, 40),
+    (200, 90, 230),
+    (60, 210, 210),
+    (255, 140, 30),
+    (180, 180, 180),
+)
+"""Colours of the joints of one limb, in order (a limb has at most 8 joints in the shipped humanoid)."""
+
+
+def _lighter(c: tuple[int, int, int]) -> tuple[int, int, int]:
+    return (int(c[0] + 0.5 * (255 - c[0])), int(c[1] + 0.5 * (255 - c[1])), int(c[2] + 0.5 * (255 - c[2])))
+
+
+def _by_limb(
+    ctx: StreamContext, series: str, t_ns: np.ndarray, values: np.ndarray, joints: list[str], suffix: str, light: bool
+) -> None:
+    """One entity per limb (``entities.limb_of``), each joint its colour within the limb (lighter: designed)."""
+    limbs: dict[str, list[int]] = {}
+    for i, j in enumerate(joints):
+        limbs.setdefault(E.limb_of(j), []).append(i)
+    for limb, cols in limbs.items():
+        colors = [JOINT_PALETTE[k % len(JOINT_PALETTE)] for k in range(len(cols))]
+        ctx.scalars(
+            E.joint_limb_plot(series, limb),
+            t_ns,
+            values[:, cols],
+            [f"{joints[i]} {suffix}" for i in cols],
+            [_lighter(c) for c in colors] if light else colors,
+        )
+
+
 def stream_joint_plots(ctx: StreamContext, m: Motion | None, d: Motion | None) -> None:
+    """Measured and designed joints and their error, one entity per limb (designed: lighter colours)."""
     jn = list(ctx.robot.joint_names)
     if m is not None:
         sel = np.flatnonzero(m.present)
-        ctx.scalars(E.JOINTS_MEASURED, m.t_ns, _present_cols(m.q, sel), [f"{jn[i]} measured" for i in sel])
+        _by_limb(ctx, E.JOINTS_MEASURED, m.t_ns, _present_cols(m.q, sel), [jn[i] for i in sel], "measured", False)
     if d is not None:
         sel = np.flatnonzero(d.present)
-        ctx.scalars(E.JOINTS_DESIGNED, d.t_ns, _present_cols(d.q, sel), [f"{jn[i]} {d.label}" for i in sel])
+        _by_limb(ctx, E.JOINTS_DESIGNED, d.t_ns, _present_cols(d.q, sel), [jn[i] for i in sel], d.label, True)
     if m is not None and d is not None:
         sel = np.flatnonzero(np.asarray(m.present) & np.asarray(d.present))
         if not sel.size:
@@ -38,7 +75,7 @@ def stream_joint_plots(ctx: StreamContext, m: Motion | None, d: Motion | None) -
             des = Signal("d", d.t_ns, d.q[:, sel], tuple(jn[i] for i in sel))
             t_err = m.t_ns[inside]
             err = des.resample(t_err, method="linear").values - m.q[inside][:, sel]
-        ctx.scalars(E.JOINTS_ERROR, t_err, err, [f"{jn[i]} error" for i in sel])
+        _by_limb(ctx, E.JOINTS_ERROR, t_err, err, [jn[i] for i in sel], "error", False)
 
 
 def stream_tool_speed(ctx: StreamContext, m: Motion) -> None:
@@ -52,7 +89,7 @@ def stream_tool_speed(ctx: StreamContext, m: Motion) -> None:
             m.t_ns,
             np.column_stack([speed, v[:, :3]]),
             [f"{tool.name} speed", f"{tool.name} vx", f"{tool.name} vy", f"{tool.name} vz"],
-            [(255, 255, 255), (230, 80, 80), (80, 200, 80), (80, 120, 255)],
+            [(255, 255, 255), *AXIS_RGB],
         )
 
 

@@ -21,7 +21,7 @@ import rerun as rr
 import rerun_cli
 from tqdm import tqdm
 
-from impactlog import blueprints, parsers
+from impactlog import blueprints, names, parsers
 from impactlog.analysis.time_at import resolve_at
 from impactlog.design.load import load_design
 from impactlog.errors import ViewerError
@@ -88,9 +88,10 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
     selection_s = None
     if opt.at and trials:  # --at EVENT[:N]|SECONDS: open there (a looped time selection)
         selection_s = resolve_at(trials[0], opt.at).selection_s
-    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=selection_s)
-    robot = _robot_model(opt.robot)
     trials = list(trials)
+    designed_only = opt.design is None and all(t.role == names.ROLE_DESIGNED for t in trials)
+    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=selection_s, designed_only=designed_only)
+    robot = _robot_model(opt.robot)
     if opt.design is not None:
         trials.append(opt.design if isinstance(opt.design, Trial) else load_design(opt.design, robot=robot))
     with rrd_file(out, out.stem, bp) as rec:

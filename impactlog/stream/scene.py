@@ -15,6 +15,7 @@ from impactlog.stream.context import StreamContext
 WALL_RGB = (200, 200, 185)
 BLOCK_RGB = (222, 184, 135)
 NAIL_RGB = (170, 175, 185)
+TARGET_RGB = (255, 60, 200)
 NAIL_LENGTH_M = 0.045
 """Length of the drawn nail, head included [m] (2.5 x 45 mm, as ``impactlog.simulate.scene``)."""
 WALL_PANEL_M = 0.6
@@ -25,14 +26,17 @@ NAIL_DEPTH_SIGNAL = "nail_depth"
 
 
 def stream_task_scene(ctx: StreamContext, trial: Trial) -> bool:
-    """The wall, balsa block and nail a simulated trial states in ``meta["scene"]`` (``NailScene``'s
-    fields); the nail moves by the trial's ``nail_depth`` signal. Returns whether a scene was drawn.
+    """The wall, balsa block, nail and the nail target a trial states in ``meta["scene"]`` (``NailScene``'s
+    fields: a simulated trial, a designed task) or ``meta["nail_point"]``; the nail moves by the trial's
+    ``nail_depth`` signal. Returns whether a scene was drawn.
 
     The geometry follows ``impactlog.simulate.scene.add_scene`` (block face = nail point + head
     thickness + protrusion, wall behind the block); it is recomputed here rather than imported
     because importing ``impactlog.simulate`` loads MuJoCo (0.8 s before the viewer shows anything).
     """
     spec = trial.meta.get("scene") if isinstance(trial.meta, Mapping) else None
+    if not isinstance(spec, Mapping) and isinstance(trial.meta, Mapping) and trial.meta.get("nail_point") is not None:
+        spec = {"nail_point": trial.meta["nail_point"]}  # a motion file's meta (as ``simulate`` reads it)
     if not isinstance(spec, Mapping) or spec.get("nail_point") is None:
         return False
     try:
@@ -47,6 +51,11 @@ def stream_task_scene(ctx: StreamContext, trial: Trial) -> bool:
         ctx.notes.append(f"scene in the trial's meta not drawn: {exc} (found {dict(spec)})")
         return False
     has_nail = bool(spec.get("nail", True))
+    ctx.rec.log(
+        E.SCENE_TARGET,
+        rr.Points3D([[px, py, pz]], colors=[TARGET_RGB], radii=0.012, labels=["nail target"], show_labels=True),
+        static=True,
+    )
     block_face_x = px + head_t + protrusion
     wall_face_x = block_face_x + bx  # the wall stays where the block's back is, with or without the nail
     rec = ctx.rec

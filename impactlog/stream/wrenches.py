@@ -257,7 +257,7 @@ def _log_scale_chips(ctx: StreamContext, scales: ArrowScales, kinds: set[str]) -
             ref = nice_scale(0.2, 1.0) / sc  # a round value drawn 10-20 cm long
             ref = float(f"{ref:.1g}")
             vec.append([0.0, 0.0, ref * sc])
-            orig.append([0.15 * i, -0.45, 0.0])
+            orig.append([-0.2 + 0.7 * i, -0.45, 0.0])  # feet: behind the robot; hands: under the target
             labels.append(f"{kind}: {ref:g} {unit} = {ref * sc * 100:.3g} cm")
         rec.log(
             f"{group}/scale",
