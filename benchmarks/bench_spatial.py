@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
+import timeit
 from collections.abc import Callable
 
 import numpy as np
@@ -28,12 +28,7 @@ from impactlog import spatial
 
 def best(fn: Callable[[], object], repeat: int) -> float:
     """Best wall time of ``repeat`` calls [s]."""
-    out = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return min(out)
+    return min(timeit.repeat(fn, number=1, repeat=repeat))
 
 
 def main() -> None:

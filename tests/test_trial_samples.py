@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from impactlog import names
-from impactlog.analysis.trial import trial_arrays
+from impactlog.analysis.trial_arrays import trial_arrays
 from impactlog.errors import ModelError
 from impactlog.robot import load_robot
 from impactlog.robot.trial_samples import base_on_clock, joints_on_clock, trial_on_robot_clock

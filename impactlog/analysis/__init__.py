@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+from impactlog.analysis.arrays import AnalysisParams, analyze_arrays
 from impactlog.analysis.compare import (
     DesignComparison,
     JointTracking,
@@ -21,6 +22,7 @@ from impactlog.analysis.compare import (
     compare_zmp_responses,
     tracking_errors,
 )
+from impactlog.analysis.design_comparison import design_offset_s
 from impactlog.analysis.detection import ContactWindow, Detection, DetectionParams, Rejected, detect_impacts
 from impactlog.analysis.events import EVENT_CODES, event_labels, events_signal, merge_events, swing_phases
 from impactlog.analysis.metrics import (
@@ -35,14 +37,8 @@ from impactlog.analysis.metrics import (
 from impactlog.analysis.report import Impact, ImpactReport, format_markdown, format_text
 from impactlog.analysis.source import SourceOptions, analyze_source, choose_robot
 from impactlog.analysis.time_at import TimeAt, resolve_at, trial_events, with_detected_events
-from impactlog.analysis.trial import (
-    AnalysisParams,
-    TrialArrays,
-    analyze_arrays,
-    analyze_trial,
-    design_offset_s,
-    trial_arrays,
-)
+from impactlog.analysis.trial import analyze_trial
+from impactlog.analysis.trial_arrays import TrialArrays, trial_arrays
 
 __all__ = [
     "EVENT_CODES",

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from impactlog.analysis.report import ImpactReport
-from impactlog.analysis.trial import TrialArrays
+from impactlog.analysis.trial_arrays import TrialArrays
 from impactlog.errors import ImpactlogError
 
 

@@ -11,9 +11,10 @@ import os
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
+from impactlog.analysis.arrays import AnalysisParams
 from impactlog.analysis.detection import DetectionParams
 from impactlog.analysis.report import ImpactReport
-from impactlog.analysis.trial import AnalysisParams, analyze_trial
+from impactlog.analysis.trial import analyze_trial
 from impactlog.errors import ImpactlogError
 from impactlog.store import Trial
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from impactlog.analysis.source import SourceOptions, choose_robot
-from impactlog.analysis.trial import trial_arrays
+from impactlog.analysis.trial_arrays import trial_arrays
 from impactlog.catalog.query import query
 from impactlog.catalog.storage import read_manifest
 from impactlog.errors import CatalogError, ImpactlogError

@@ -184,6 +184,12 @@ def self_collisions(ctx: TaskContext, q: np.ndarray, base: np.ndarray, t_s: np.n
 # --- the designer ----------------------------------------------------------------------------------
 
 
+def _first_over(x: np.ndarray, limit: float) -> int | None:
+    """Index of the first sample of ``x`` above ``limit`` (1e-9 of slack for rounding), or None."""
+    over = np.flatnonzero(x > limit + 1e-9)
+    return int(over[0]) if over.size else None
+
+
 def check_joints(
     ctx: TaskContext,
     t: np.ndarray,
@@ -240,33 +246,31 @@ def check_joints(
                     f"by up to {math.degrees(worst):.2f} deg",
                 )
             )
-        over = np.flatnonzero(av > velocity_limit[j] + 1e-9)
-        if over.size:
-            i = int(over[0])
+        vl = float(velocity_limit[j])
+        first = _first_over(av, vl)
+        if first is not None:
             violations.append(
                 Violation(
                     "velocity",
                     name,
-                    float(t[i]),
+                    float(t[first]),
                     float(av.max()),
-                    float(velocity_limit[j]),
-                    f"{name} velocity {av.max():.3f} rad/s exceeds its limit {velocity_limit[j]:.3f} rad/s by "
-                    f"{av.max() - velocity_limit[j]:.3f} rad/s, from t = {t[i]:.3f} s "
-                    f"(peak at t = {t[int(av.argmax())]:.3f} s)",
+                    vl,
+                    f"{name} velocity {av.max():.3f} rad/s exceeds its limit {vl:.3f} rad/s by "
+                    f"{av.max() - vl:.3f} rad/s, from t = {t[first]:.3f} s (peak at t = {t[int(av.argmax())]:.3f} s)",
                 )
             )
-        over = np.flatnonzero(aa > acceleration_limit + 1e-9)
-        if over.size:
-            i = int(over[0])
+        first = _first_over(aa, acceleration_limit)
+        if first is not None:
             violations.append(
                 Violation(
                     "acceleration",
                     name,
-                    float(t[i]),
+                    float(t[first]),
                     float(aa.max()),
                     acceleration_limit,
                     f"{name} acceleration {aa.max():.2f} rad/s^2 exceeds {acceleration_limit:g} rad/s^2 "
-                    f"from t = {t[i]:.3f} s (peak at t = {t[int(aa.argmax())]:.3f} s)",
+                    f"from t = {t[first]:.3f} s (peak at t = {t[int(aa.argmax())]:.3f} s)",
                 )
             )
     return reports, violations

@@ -19,8 +19,8 @@ from tqdm import tqdm
 
 from impactlog import entities as E
 from impactlog import names
+from impactlog.analysis.design_comparison import design_offset_s
 from impactlog.analysis.time_at import with_detected_events
-from impactlog.analysis.trial import design_offset_s
 from impactlog.errors import AnalysisError, ViewerError
 from impactlog.robot import load_robot
 from impactlog.store import Trial
@@ -239,7 +239,7 @@ def _in_thread(fn: Callable[..., Floor], robot: RobotModel, *args: Any) -> Futur
 def align_offset_ns(measured: Trial, designed: Trial) -> int:
     """Shift [ns] that puts the designed motion on the measured clock (designed t = 0 at this time).
 
-    The analysis' alignment, ``impactlog.analysis.trial.design_offset_s``: least squares on the joint
+    The analysis' alignment, ``impactlog.analysis.design_comparison.design_offset_s``: least squares on the joint
     velocities of the joints both trials have (``q_ref`` on the measured side when the log has it).
 
     Raises:
