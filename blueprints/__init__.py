@@ -26,10 +26,10 @@ APPLICATION_ID = "impactlog"
 """Application id of every recording the streamer writes; a ``.rbl`` applies to recordings with this id."""
 DEFAULT_SPEED = 1.0
 """Default playback speed of a layout (× real time)."""
-LAYOUTS: tuple[str, ...] = ("impact", "stability", "compare", "design")
+LAYOUTS: tuple[str, ...] = ("impact", "stability", "compare", "design", "blows")
 """The layouts, each the module of that name here. ``impact`` is the default of ``impactlog view`` and
-``impactlog demo``. The modules (and Rerun) load when a layout is built, so that the commands' help,
-which lists these names, does not load Rerun."""
+``impactlog demo``; ``blows`` is the layout of ``impactlog view --catalog``. The modules (and Rerun)
+load when a layout is built, so that the commands' help, which lists these names, does not load Rerun."""
 
 DEFAULT = "impact"
 RBL_DIR = Path(__file__).parent

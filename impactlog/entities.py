@@ -17,7 +17,7 @@ Layout of a recording::
     /events/markers                                        impact markers (Points3D) at the tool
     /events/state/<kind>                                   StateChange lanes, one per kind of event
     /plots/...                                             every time series (Scalars)
-    /blows/<key>/...                                       `view --catalog`: one robot per blow
+    /blow_<key>/...                                        `view --catalog`: one robot per blow
     /plots/blows/<quantity>/<key>                          ... and its force, tool speed, ZMP (t=0: contact)
 """
 
@@ -179,8 +179,9 @@ def signal_plot(name: str) -> str:
 
 
 # --- blows of a catalog (``impactlog view --catalog``) ----------------------------------------------
-BLOWS = "/blows"
-"""The robot of each selected blow: ``/blows/<key>/...`` (a robot copy named ``blows/<key>``)."""
+BLOW_COPY_PREFIX = "blow_"
+"""The robot of each selected blow is a copy named ``blow_<key>`` (``/blow_b01/...``): one entity-path
+part, as Rerun's URDF importer takes its prefix."""
 BLOW_PLOTS = "/plots/blows"
 """The overlaid series of the selected blows, time 0 = contact: ``/plots/blows/<quantity>/<key>``."""
 BLOW_QUANTITIES = ("force", "tool_speed", "zmp_x", "zmp_y")
@@ -188,8 +189,8 @@ BLOW_QUANTITIES = ("force", "tool_speed", "zmp_x", "zmp_y")
 
 
 def blow_copy(key: str) -> str:
-    """Robot copy name of blow ``key`` (``blows/b01``; its entities are under ``/blows/b01``)."""
-    return f"{BLOWS.lstrip('/')}/{key}"
+    """Robot copy name of blow ``key`` (``blow_b01``; its entities are under ``/blow_b01``)."""
+    return f"{BLOW_COPY_PREFIX}{key}"
 
 
 def blow_plot(quantity: str, key: str) -> str:

@@ -36,17 +36,18 @@ SOURCES = {"impactlog": "impactlog", "impactlog.parsers": "parsers", "impactlog.
 PACKAGE = "impactlog"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "names", "spatial", "entities"),
+    ("errors", "names", "spatial", "entities", "cluster"),
     ("store", "impactlog"),
     ("robot", "parsers"),
     ("kinematics", "dynamics"),
-    ("analysis", "design", "simulate"),
+    ("analysis", "design", "simulate", "catalog"),
     ("stream", "blueprints"),
     ("commands", "cli", "__main__"),
 )
 """The layers, lowest first; each unit may import its own layer and the ones before it. ``impactlog``
 is the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial``); ``entities`` holds
-the entity paths the streamer and the blueprints share."""
+the entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is
+imported inside it); ``catalog`` (an archive of trials and impacts) builds on ``analysis`` and ``cluster``."""
 COMMAND_UNITS = ("commands", "cli", "__main__")
 """The command line: nothing else may import these."""
 

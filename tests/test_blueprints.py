@@ -38,6 +38,13 @@ EXPECTED = {
         ("ZMP margin [m] (negative: outside)", "TimeSeries"),
         ("joint velocity / limit (|x| > 1 is over the limit)", "TimeSeries"),
     },
+    "blows": {
+        ("robots (one per blow: show it in the blueprint panel)", "3D"),
+        ("wrist force |F| [N]", "TimeSeries"),
+        ("tool speed [m/s]", "TimeSeries"),
+        ("ZMP x [m]", "TimeSeries"),
+        ("ZMP y [m]", "TimeSeries"),
+    },
 }
 
 

@@ -37,6 +37,9 @@ if TYPE_CHECKING:
 
     from impactlog.analysis import TimeAt
 
+MAX_BLOWS = 12
+"""Default of ``--max-blows`` (``impactlog.catalog.blows.DEFAULT_MAX_BLOWS``, spelled here so that ``--help``
+does not import the catalog; tests/test_catalog_view.py checks they agree)."""
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 """Where ``RecordingStream.spawn()`` / ``connect_grpc()`` find the viewer by default."""
 
@@ -179,6 +182,10 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.robot import load_robot
     from impactlog.stream import stream_trials
 
+    if args.catalog:
+        return run_catalog(args)
+    if args.where is not None:
+        raise ViewerError("--where selects blows of a catalog: give it with --catalog CATALOG")
     bp = blueprints.get(args.blueprint, speed=args.speed)
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
@@ -222,6 +229,36 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {note}")
         if at is not None:
             print(f"  --at {args.at}: {at_note(args, at, stem)}")
+    if args.serve:
+        serve_until_interrupted()
+    return 0
+
+
+def run_catalog(args: argparse.Namespace) -> int:
+    """``--catalog CATALOG [--where SQL]``: the selected blows overlaid, time 0 = contact, one recording."""
+    from impactlog.catalog.blows import select_blows
+    from impactlog.stream.catalog_blows import stream_blows
+
+    if args.inputs:
+        raise ViewerError(
+            f"--catalog shows the blows of a catalog; give no INPUT with it (found {', '.join(args.inputs)})"
+        )
+    sel = select_blows(args.catalog, args.where, limit=args.max_blows)
+    bp = blueprints.get("blows", speed=args.speed, blows=[b.key for b in sel.blows])
+    if args.save_blueprint:
+        bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
+        print(f"wrote blueprint {args.save_blueprint}")
+    rec, where = open_sink(args, recording_id="blows", blueprint=bp, fallback_save="blows.rrd")
+    summary = stream_blows(sel, recording=rec, scene_rate_hz=stream_args(args)["scene_rate_hz"])
+    rec.flush()
+    if not args.serve:
+        rec.disconnect()
+    more = f" (the first {len(sel.blows)}: --max-blows N for more)" if sel.matched > len(sel.blows) else ""
+    print(f"{args.catalog}: {sel.matched} blows match{more}; {where}")
+    for label in summary.labels:
+        print(f"  {label}")
+    for note in summary.notes:
+        print(f"  {note}")
     if args.serve:
         serve_until_interrupted()
     return 0
@@ -343,6 +380,28 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="SECONDS",
         help="shift of the designed motion on the log's clock (default: least squares on the joint velocities)",
+    )
+    cat = p.add_argument_group("blows of a catalog (impactlog catalog build)")
+    cat.add_argument(
+        "--catalog",
+        metavar="CATALOG",
+        default=None,
+        help="overlay the blows of a catalog, aligned at contact (time 0): wrist force, tool speed, ZMP, "
+        "and a robot per blow (layout 'blows'; INPUT is not given)",
+    )
+    cat.add_argument(
+        "--where",
+        metavar="SQL",
+        default=None,
+        help="SQL condition selecting the blows (i. = impacts, t. = trials), e.g. "
+        "\"i.tool_speed_before_mps > 1 AND t.role = 'measured'\"",
+    )
+    cat.add_argument(
+        "--max-blows",
+        type=int,
+        default=MAX_BLOWS,
+        metavar="N",
+        help=f"show at most N blows, the first by source and blow number (default {MAX_BLOWS})",
     )
     add_view_options(p)
     add_input_options(p)

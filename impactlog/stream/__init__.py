@@ -20,7 +20,8 @@ One module per concept: ``trials`` (``stream_trials``: the order of the stages),
 ``motion`` (a robot copy's joints and base on its clock), ``robots`` (the copies), ``wrenches``
 (force/torque arrows and plots), ``floor`` (GCoM, ZMPs, footprints, support polygon), ``plots``
 (joints, tool speed, velocity limits, other signals), ``events`` (lanes, log, markers), ``scene``
-(the simulated task's wall, block and nail), ``rrd`` (``.rrd`` files).
+(the simulated task's wall, block and nail), ``rrd`` (``.rrd`` files), ``blows`` (the design repeated at every
+blow of a log), ``catalog_blows`` (the blows of a catalog overlaid at their contact, ``view --catalog``).
 
 Example::
 
