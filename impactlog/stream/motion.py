@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from impactlog import kinematics, names
 from impactlog.errors import ViewerError
-from impactlog.store import Signal, Trial
+from impactlog.robot.trial_samples import base_on_clock, joints_on_clock
+from impactlog.store import Trial
 from impactlog.stream.context import StreamContext
 from impactlog.stream.scene_rate import scene_step
 
@@ -37,16 +37,6 @@ def joint_signal(trial: Trial) -> str:
     return names.Q if names.Q in trial else names.Q_REF
 
 
-def _joints_on(sig: Signal, joint_names: Sequence[str], t_ns: np.ndarray, same_clock: bool) -> np.ndarray:
-    """(n, nj) values of ``sig`` in the robot's joint order on the clock ``t_ns`` (0 where absent)."""
-    out = np.zeros((t_ns.shape[0], len(joint_names)))
-    cols = [j for j in joint_names if j in sig.columns]
-    part = sig.select(cols)
-    vals = part.values if same_clock else part.resample(t_ns, method="linear").values
-    out[:, [list(joint_names).index(j) for j in cols]] = np.nan_to_num(vals)
-    return out
-
-
 def prepare_motion(
     ctx: StreamContext,
     trial: Trial,
@@ -58,8 +48,9 @@ def prepare_motion(
 ) -> tuple[Motion, Motion]:
     """The joint motion of ``trial`` at full rate (no base) and its 3-D scene samples (with the base).
 
-    Joints are put in the robot's order (missing ones held at 0, noted); the base pose is the trial's
-    ``base`` (interpolated onto the scene samples) or, without one, the feet-flat assumption. The
+    Joints are put in the robot's order and the base pose (interpolated onto the scene samples, its ends
+    held) is the trial's ``base`` by the one adapter's rules (:mod:`impactlog.robot.trial_samples`:
+    missing joints at half-sitting, noted), or without a base, the feet-flat assumption. The
     velocities are the trial's ``dq`` or the derivative of the joints (not computed with
     ``velocities=False``: a copy that only draws joints).
     """
@@ -78,13 +69,11 @@ def prepare_motion(
     if tuple(sig.columns) == tuple(joint_names):
         q = sig.values  # already in the robot's order: no copy
     else:
-        q = np.zeros((sig.rows, len(joint_names)))
-        cols = [sig.columns.index(j) for j in joint_names if j in sig.columns]
-        q[:, np.flatnonzero(present)] = sig.values[:, cols]
+        q = joints_on_clock(robot, sig, sig.t_ns, velocity=False)
     missing = [j for j, p in zip(joint_names, present, strict=True) if not p]
     if missing:
         ctx.notes.append(
-            f"{label}: {len(missing)} joints not in '{signal}' held at 0 rad: {', '.join(missing[:6])}"
+            f"{label}: {len(missing)} joints not in '{signal}' held at half-sitting: {', '.join(missing[:6])}"
             f"{'...' if len(missing) > 6 else ''}"
         )
     dq = None
@@ -94,7 +83,7 @@ def prepare_motion(
         if same_clock and tuple(dsig.columns) == tuple(joint_names) and np.isfinite(dsig.values).all():
             dq = dsig.values
         else:
-            dq = _joints_on(dsig, joint_names, sig.t_ns, same_clock)
+            dq = np.nan_to_num(joints_on_clock(robot, dsig, sig.t_ns, velocity=True))
     elif velocities and sig.rows > 2:
         dq = kinematics.differentiate(sig.t_s, q)
     full = Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present))
@@ -105,16 +94,8 @@ def prepare_motion(
             f"{label}: 3-D scene and derived quantities at one sample in {k} (at most {scene_rate_hz:g} Hz); "
             f"logged signals plotted at full rate"
         )
-    if names.BASE in trial:
-        b = trial[names.BASE].select(names.POSE_COLUMNS)
-        base = b.resample(scene.t_ns, method="linear").values
-        bad = np.isnan(base).any(axis=1)
-        if bad.any():  # outside the base signal's span: hold its ends
-            base[bad] = b.resample(scene.t_ns[bad], method="previous").values
-            still = np.isnan(base).any(axis=1)
-            base[still] = b.values[0]
-        base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
-    else:
+    base = base_on_clock(trial, scene.t_ns)
+    if base is None:
         base = kinematics.base_from_feet(robot, scene.q, foot="rsole")
         ctx.notes.append(f"{label}: no '{names.BASE}' signal; base placed with the right sole flat on the floor")
     return full, replace(scene, base=np.asarray(base, dtype=np.float64))

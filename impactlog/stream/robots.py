@@ -19,7 +19,7 @@ import rerun as rr
 from rerun.urdf import UrdfTree
 
 from impactlog import entities as E
-from impactlog import names
+from impactlog import names, spatial
 from impactlog.errors import ViewerError
 from impactlog.stream.columns import transform_columns, vec_column
 from impactlog.stream.context import StreamContext
@@ -58,35 +58,13 @@ class RobotEntities:
     rgba: tuple[int, int, int, int] | None
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of xyzw quaternions, broadcast over leading axes."""
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
-
-
-def _quat_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(n, 4) xyzw quaternions of rotations by ``angle`` [rad] about the unit ``axis``."""
-    h = 0.5 * np.asarray(angle, dtype=np.float64)
-    s = np.sin(h)[:, None]
-    return np.concatenate([s * axis[None, :], np.cos(h)[:, None]], axis=1)
-
-
 def _quat_rpy(rpy: Sequence[float]) -> np.ndarray:
     """xyzw quaternion of URDF roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r))."""
     r, p, y = rpy
-    qx = _quat_axis_angle(np.array([1.0, 0, 0]), np.array([r]))
-    qy = _quat_axis_angle(np.array([0, 1.0, 0]), np.array([p]))
-    qz = _quat_axis_angle(np.array([0, 0, 1.0]), np.array([y]))
-    return _quat_mul(qz, _quat_mul(qy, qx))[0]
+    qx = spatial.axis_angle_to_quat(np.array([1.0, 0, 0]), np.array([r]))
+    qy = spatial.axis_angle_to_quat(np.array([0, 1.0, 0]), np.array([p]))
+    qz = spatial.axis_angle_to_quat(np.array([0, 0, 1.0]), np.array([y]))
+    return spatial.quat_multiply(qz, spatial.quat_multiply(qy, qx))[0]
 
 
 def _urdf_tree(robot: RobotModel, copy: str) -> UrdfTree:
@@ -182,7 +160,7 @@ def stream_robot(
             # q0 (x) (sin(h) axis, cos(h)) = cos(h) q0 + sin(h) (q0 (x) (axis, 0)): two columns of products
             # (in float32, what Rerun stores: no float64 rows to build and convert)
             h = 0.5 * np.asarray(value, dtype=np.float64)
-            u = _quat_mul(q0, np.append(axis, 0.0)).astype(np.float32)
+            u = spatial.quat_multiply(q0, np.append(axis, 0.0)).astype(np.float32)
             cos_h, sin_h = np.cos(h).astype(np.float32)[:, None], np.sin(h).astype(np.float32)[:, None]
             tr, quat = np.tile(xyz.astype(np.float32), (t.shape[0], 1)), cos_h * q0.astype(np.float32) + sin_h * u
             ctx.send(path, t, transform_columns, tr=tr, qu=quat)
