@@ -66,7 +66,7 @@ def stream_blows(
         missing = [q for q in E.BLOW_QUANTITIES if series.get(q) is None]
         if missing:
             notes.append(f"{b.label}: no {', '.join(missing)} (analysed without them)")
-        notes += [f"{b.label}: {n}" for n in ctx.notes if "held at 0" in n or "no 'base'" in n]
+        notes += [f"{b.label}: {n}" for n in ctx.notes if "held at half-sitting" in n or "no 'base'" in n]
     text = [
         f"{len(selection.blows)} of {selection.matched} blows matching {selection.where or '(all)'}"
         + (f" (at most {selection.limit}: --max-blows)" if selection.matched > len(selection.blows) else ""),
