@@ -33,6 +33,11 @@ ZMP_CONTENTS = ("ZMP", "RelativeZMP", "RelativeZmp", "ZMPSeq")
 
 
 # --- a small YAML subset reader -----------------------------------------------------------------------
+# Kept instead of PyYAML for a measured reason (benchmarks/bench_seq_yaml.py, 2026-12, load ~9 on 2 cores):
+# 10k frames x 30 joints (6.3 MB) read whole in 0.65 s here (frames parsed as one numpy block), while
+# yaml.load with libyaml's CSafeLoader takes 10.8 s to parse alone (16.7x). Debt: the subset covers what
+# Choreonoid writes (block mappings/sequences, flow lists, scalars, JSON); anchors, tags and multi-line
+# strings are not read. A file it cannot parse is a ParseError naming the line, never a wrong value.
 class _Frames:
     """The ``frames`` block: the flow rows as text lines, parsed to numpy on demand."""
 
