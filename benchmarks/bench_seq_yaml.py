@@ -11,25 +11,19 @@ reason the reader does not use PyYAML (issue 14).
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
-from impactlog.parsers._common import JointNaming
-from impactlog.parsers.choreonoid import read_body_motion, write_body_motion
 
-from impactlog.store import Signal, Trial
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_parsers import _best  # noqa: E402  (the benchmarks' best-of-n timer)
+from impactlog.parsers._common import JointNaming  # noqa: E402
+from impactlog.parsers.choreonoid import read_body_motion, write_body_motion  # noqa: E402
 
-
-def _best(fn, k: int = 3) -> float:  # noqa: ANN001
-    b = float("inf")
-    for _ in range(k):
-        t0 = time.perf_counter()
-        fn()
-        b = min(b, time.perf_counter() - t0)
-    return b
+from impactlog.store import Signal, Trial  # noqa: E402
 
 
 def main() -> None:

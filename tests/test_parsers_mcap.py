@@ -273,18 +273,29 @@ def test_truncated_single_chunk_recovers_messages(tmp_path: Path, compression: s
     assert np.array_equal(trial["q"].values, ref["q"].values[:n])
 
 
-def test_flipped_byte_in_chunk_is_a_crc_error(tmp_path: Path) -> None:
-    """One flipped byte in a compressed chunk: a CRC (or decompression) error naming the chunk's byte;
-    lenient skips that chunk whole and keeps every other message exactly."""
+def _damaged_chunk(tmp_path: Path, edit: object) -> tuple[Path, Path, object]:
+    """A 200-sample bag of 4 KiB chunks, and a copy whose 6th chunk ``edit(data, chunk_index)`` damaged."""
     full = tmp_path / "full.mcap"
     _bag(full, n=200, chunk_size=4096)
     data = bytearray(full.read_bytes())
     with open(full, "rb") as f:
         summary = make_reader(f).get_summary()
     ci = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[5]
-    data[ci.chunk_start_offset + ci.chunk_length - 40] ^= 0x10
+    edit(data, ci)  # type: ignore[operator]
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
+    return full, bad, ci
+
+
+def test_flipped_byte_in_chunk_is_a_crc_error(tmp_path: Path) -> None:
+    """One flipped byte in a compressed chunk: a CRC (or decompression) error naming the chunk's byte;
+    lenient skips that chunk whole and keeps every other message exactly."""
+    full, bad, ci = _damaged_chunk(
+        tmp_path,
+        lambda d, c: d.__setitem__(
+            c.chunk_start_offset + c.chunk_length - 40, d[c.chunk_start_offset + c.chunk_length - 40] ^ 0x10
+        ),
+    )
     with pytest.raises(
         ParseError,
         match=rf"corrupt MCAP: chunk at byte {ci.chunk_start_offset}(: CRC mismatch \(stored [0-9a-f]{{8}}, computed "
@@ -302,16 +313,12 @@ def test_flipped_byte_in_chunk_is_a_crc_error(tmp_path: Path) -> None:
 
 def test_corrupt_chunk(tmp_path: Path) -> None:
     """Garbage inside a chunk: an error naming the chunk; lenient keeps the messages of the other chunks."""
-    full = tmp_path / "full.mcap"
-    _bag(full, n=200, chunk_size=4096)
-    data = bytearray(full.read_bytes())
-    with open(full, "rb") as f:
-        summary = make_reader(f).get_summary()
-    ci = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[5]
-    mid = ci.chunk_start_offset + ci.chunk_length // 2
-    data[mid : mid + 64] = b"\xff" * 64
-    bad = tmp_path / "bad.mcap"
-    bad.write_bytes(bytes(data))
+
+    def garbage(d: bytearray, c: object) -> None:
+        mid = c.chunk_start_offset + c.chunk_length // 2  # type: ignore[attr-defined]
+        d[mid : mid + 64] = b"\xff" * 64
+
+    full, bad, ci = _damaged_chunk(tmp_path, garbage)
     with pytest.raises(ParseError, match=rf"corrupt MCAP: chunk at byte {ci.chunk_start_offset}.*--lenient recovers"):
         read_mcap(bad, naming=NAMING)
     with pytest.warns(parsers.ParserWarning, match="its messages were skipped"):
