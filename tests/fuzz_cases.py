@@ -46,6 +46,9 @@ class Reader:
     make: Callable[[], bytes]  # the intact file's bytes
     read: Callable[[Path, bool], Trial]  # (the file, lenient)
     line_rows: Callable[[bytes], list[Row]] | None  # text formats: rows a line gives when read as written
+    #: the mutations that apply: binary formats without checksums take truncations only (a flipped
+    #: float in an unchecked record is undetectable by any reader)
+    kinds: tuple[str, ...] = ("truncate", "flip", "insert")
 
 
 def _num_rows(n: int, width: int, rng: np.random.Generator) -> np.ndarray:
@@ -123,6 +126,33 @@ def _mcap() -> bytes:
         return out.read_bytes()
 
 
+def _mc_rtc() -> bytes:
+    from test_parsers_mc_rtc import _frame, _v1_records
+
+    return _frame(_v1_records(30), 1)
+
+
+def _worldlog() -> bytes:
+    from test_parsers_choreonoid_worldlog import _simulation
+
+    w, _ = _simulation(60)
+    return bytes(w.data)
+
+
+def _read_mc_rtc(p: Path, lenient: bool) -> Trial:
+    from impactlog.parsers._common import resolve_robot
+    from impactlog.parsers.mc_rtc import read_mc_rtc
+
+    return read_mc_rtc(p, naming=resolve_robot(None), lenient=lenient)
+
+
+def _read_worldlog(p: Path, lenient: bool) -> Trial:
+    from impactlog.parsers._common import resolve_robot
+    from impactlog.parsers.choreonoid_worldlog import read_worldlog
+
+    return read_worldlog(p, naming=resolve_robot(None), lenient=lenient)
+
+
 READERS: dict[str, Reader] = {
     r.name: r
     for r in (
@@ -155,6 +185,8 @@ READERS: dict[str, Reader] = {
             lambda line: _text_rows(line, "q", 2, 3),
         ),
         Reader("ros2-mcap", "f.mcap", _mcap, lambda p, lenient: read_mcap(p, naming=NAMING, lenient=lenient), None),
+        Reader("mc-rtc", "mc-control-x.bin", _mc_rtc, _read_mc_rtc, None, ("truncate",)),
+        Reader("choreonoid-worldlog", "w.log", _worldlog, _read_worldlog, None, ("truncate",)),
     )
 }
 _INTACT: dict[str, bytes] = {}
@@ -202,6 +234,7 @@ def check(name: str, tmp: Path, kind: str, at: int, payload: bytes, lenient: boo
     raise AssertionError describing what broke the oracle."""
     r = READERS[name]
     good = intact(name)
+    kind = kind if kind in r.kinds else r.kinds[0]
     data, span = mutate(good, kind, at, payload)
     path = tmp / r.file
     for p in tmp.iterdir():
