@@ -120,7 +120,11 @@ def convergence_plot(result: OptimizeResult, path: str | os.PathLike[str]) -> Pa
     if math.isfinite(init):
         ax.axhline(init, color="tab:orange", ls="--", lw=1, label="initial design")
     ax.set_xlabel("evaluation")
-    ax.set_ylabel(result.problem.spec.objective_text())
+    spec = result.problem.spec
+    units = {"nail_depth": "m", "impulse": "N s", "peak_force": "N", "head_speed": "m/s", "zmp_margin": "m",
+             "peak_torque": "N m"}  # fmt: skip
+    one = spec.objective[0][0] if len(spec.objective) == 1 and spec.objective[0][1] == 1.0 else None
+    ax.set_ylabel(f"{one} [{units[one]}] ({spec.sense})" if one else spec.objective_text())
     ax.set_title(f"{result.problem.task.name}: {len(recs)} evaluations, {int(feas.sum())} feasible")
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
