@@ -16,7 +16,6 @@ move with it, the CPU times much less.
 from __future__ import annotations
 
 import argparse
-import resource
 import tempfile
 import time
 from dataclasses import replace
@@ -31,11 +30,6 @@ def load() -> str:
     """The 1, 5 and 15 minute load averages."""
     p = Path("/proc/loadavg")
     return " ".join(p.read_text().split()[:3]) if p.exists() else "?"
-
-
-def cpu_children() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
 
 
 def stages(task_path: Path, samples: int) -> None:
@@ -100,20 +94,22 @@ def whole_run(task_path: Path, budget: int, jobs: int) -> None:
 
     prob = load_problem(task_path)
     with tempfile.TemporaryDirectory(prefix="bench-optimize-") as tmp:
-        c_self, c_kids = time.process_time(), cpu_children()
+        c_self = time.process_time()
         t0 = time.perf_counter()
         with make_executor(jobs=jobs) as ex:
             res = optimize(prob, Path(tmp) / "run", budget=budget, executor=ex, progress=False)
         wall = time.perf_counter() - t0
-        cpu = time.process_time() - c_self + cpu_children() - c_kids
+        # the workers are the fork server's children, not ours (RUSAGE_CHILDREN misses them): add what
+        # each evaluation measured in its own process
+        cpu = time.process_time() - c_self + sum(r.evaluation.cpu_s for r in res.records if r.kind == "cma")
     recs = res.records
     per = [r.evaluation.cpu_s for r in recs]
     n_feas = sum(r.evaluation.feasible for r in recs)
     b = res.best.evaluation
     print(
         f"optimize {task_path.name}: {len(recs)} evaluations ({n_feas} feasible) on {res.executor} in "
-        f"{wall:.1f} s wall ({len(recs) / wall:.2f} eval/s), {cpu:.1f} CPU-s in all; CPU per evaluation median "
-        f"{np.median(per):.3f} s, max {max(per):.3f} s; stopped: {res.stopped}"
+        f"{wall:.1f} s wall ({len(recs) / wall:.2f} eval/s), {cpu:.1f} CPU-s in all ({cpu / jobs:.0f} s on {jobs} "
+        f"idle cores); CPU per evaluation median {np.median(per):.3f} s, max {max(per):.3f} s; stopped: {res.stopped}"
     )
     print(
         f"  best #{res.best.eval_id}: {prob.spec.objective_text()} = {b.objective:.6g} "
