@@ -89,7 +89,7 @@ def test_best_is_feasible_and_at_least_the_initial(run: OptimizeResult) -> None:
 
 
 def test_every_row_of_the_table_reloads(run: OptimizeResult) -> None:
-    """The Parquet table holds one row per evaluation; pandas and the table reader give back every value."""
+    """The Parquet table holds one row per evaluation; pandas, DuckDB and the table reader give back every value."""
     df = read_evaluations(run.out_dir)
     assert list(df["eval_id"]) == list(range(1, BUDGET + 1))
     assert list(df["kind"]) == ["initial"] + ["cma"] * (BUDGET - 1)
@@ -103,6 +103,15 @@ def test_every_row_of_the_table_reloads(run: OptimizeResult) -> None:
         assert row["cpu_s"] == e.cpu_s > 0.0
     table = EvaluationTable(run.out_dir, ("t_f", "speed_scale"), run.problem.fingerprint)
     same_rows(table.load(), run.records, ("t_f", "speed_scale"))
+    duckdb = pytest.importorskip("duckdb")
+    path = run.out_dir / "evaluations.parquet"
+    rows = duckdb.sql(f"SELECT eval_id, objective, feasible FROM '{path}' ORDER BY eval_id").fetchall()
+    assert [r[0] for r in rows] == list(range(1, BUDGET + 1))
+    for (_, obj, feas), rec in zip(rows, run.records, strict=True):
+        e = rec.evaluation
+        assert feas == e.feasible and (
+            obj == e.objective or (obj is None or math.isnan(obj)) and math.isnan(e.objective)
+        )
 
 
 def test_resume_continues_without_evaluating_again(run: OptimizeResult, tmp_path: Path) -> None:
