@@ -44,7 +44,7 @@ from impactlog.spatial import (
     transposed_matvec_columns,
 )
 
-GRAVITY = 9.80665  # [m/s^2]
+GRAVITY = names.GRAVITY  # [m/s^2], the one constant (impactlog.names)
 
 
 def _body_com_world(robot: RobotModel, m) -> list[np.ndarray]:

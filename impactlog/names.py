@@ -100,3 +100,7 @@ ROLE_DESIGNED, ROLE_MEASURED, ROLE_SIMULATED = "designed", "measured", "simulate
 ROLES = (ROLE_DESIGNED, ROLE_MEASURED, ROLE_SIMULATED)
 
 NS_PER_S = 1_000_000_000
+
+# --- physical constants ------------------------------------------------------------------------
+#: standard gravity [m/s^2] (CGPM 1901): the one value the dynamics, the designer and the MuJoCo model use
+GRAVITY = 9.80665

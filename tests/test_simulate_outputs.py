@@ -57,7 +57,7 @@ def test_datalogger_parses_back_into_the_same_trial(tmp_path: Path) -> None:
             vb = vb.copy()
             vb[flip, 3:] *= -1
             tol = 2e-6
-        elif name == names.ZMP:  # printed in the base-link frame, converted back with the printed base
+        elif name in (names.ZMP, names.ZMP_REF):  # printed in the base-link frame, back with the printed base
             tol = 1e-5
         else:
             tol = 5.0000001e-7  # half the last printed digit

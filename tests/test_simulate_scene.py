@@ -9,30 +9,41 @@ from impactlog.errors import SimulationError
 from impactlog.simulate.scene import BLOCK, NAIL_HEAD, WALL, NailScene, add_scene, free_strike
 
 
-def test_free_strike_drives_the_nail_a_fraction_of_a_millimetre() -> None:
-    """A free 0.44 kg head at 1.3 m/s (no arm behind it) drives the default nail 0.1-0.3 mm."""
-    r = free_strike(NailScene())
-    assert 0.1e-3 < r.depth_m < 0.3e-3
-    assert 200.0 < r.peak_force_n < 1000.0
-    assert 0.001 <= r.contact_s <= 0.010
+def test_free_strike_drives_the_nail_within_its_energy() -> None:
+    """A free 0.44 kg head at 1.3 m/s (no arm behind it) drives the nail a few millimetres, no further than
+    its kinetic energy over the smallest resistance allows, and bounces back."""
+    scene = NailScene()
+    r = free_strike(scene)
+    energy = 0.5 * 0.44 * 1.3**2
+    assert 1e-3 < r.depth_m < energy / scene.resistance_at(0.0)
+    assert r.peak_force_n > scene.resistance_at(0.0)  # it moved, so the head pushed harder than the wood holds
+    assert 0.001 <= r.contact_s <= 0.030
     assert r.rebound_mps < 0.0  # the hammer bounces back, it does not go on through the nail
+
+
+def test_resistance_grows_with_the_embedded_length() -> None:
+    """The balsa holds the nail by friction along the embedded shank: linear in the embedded length."""
+    s = NailScene(resistance_n_per_m=1000.0, embedded_m=0.035)
+    assert s.resistance_at(0.0) == pytest.approx(35.0)
+    assert s.resistance_at(0.010) == pytest.approx(45.0)  # fully driven: 45 mm in the wood
+    assert s.resistance_n == pytest.approx(35.0)
 
 
 def test_resistance_orders_the_depth() -> None:
     """A harder wood (more resistance) and a slower blow both drive the nail less."""
-    soft = free_strike(NailScene(resistance_n=100.0, damping_ns_per_m=1000.0)).depth_m
-    hard = free_strike(NailScene(resistance_n=500.0, damping_ns_per_m=8000.0)).depth_m
+    default = free_strike(NailScene()).depth_m
+    hard = free_strike(NailScene(resistance_n_per_m=3000.0)).depth_m
     slow = free_strike(NailScene(), speed_mps=0.49).depth_m
-    assert soft > hard > 0.0
-    assert 0.0 < slow < free_strike(NailScene()).depth_m / 2
+    assert default > hard > 0.0
+    assert 0.0 < slow < default / 2
 
 
 def test_nail_stops_at_the_block() -> None:
-    """A blow that drives a long nail 2 mm drives one with 0.3 mm left exactly 0.3 mm (the stop)."""
+    """A blow that drives a long nail several mm drives one with 0.3 mm left no more than 0.3 mm (the stop)."""
     free = free_strike(NailScene(), speed_mps=1.0, hammer_mass_kg=5.0).depth_m
     stopped = free_strike(NailScene(protrusion_m=0.0003), speed_mps=1.0, hammer_mass_kg=5.0).depth_m
-    assert free > 0.0015
-    assert stopped == pytest.approx(0.0003, abs=2e-5)
+    assert free > 0.003
+    assert 0.00015 < stopped < 0.0003 + 2e-5
 
 
 def test_scene_layout() -> None:
@@ -64,8 +75,8 @@ def test_no_nail_scene_has_no_nail_and_no_block() -> None:
 
 def test_bad_scene_parameters() -> None:
     """Bad scene numbers are refused with the parameter's name and the value found."""
-    with pytest.raises(SimulationError, match=r"resistance_n must be > 0, found -1"):
-        NailScene(resistance_n=-1)
+    with pytest.raises(SimulationError, match=r"resistance_n_per_m must be > 0, found -1"):
+        NailScene(resistance_n_per_m=-1)
     with pytest.raises(SimulationError, match=r"nail_point must be three finite numbers \[m\], found \(1, 2\)"):
         NailScene(nail_point=(1, 2))  # type: ignore[arg-type]
     with pytest.raises(SimulationError, match=r"above the floor \(z > 0\), found z = -0.1 m"):
@@ -74,7 +85,7 @@ def test_bad_scene_parameters() -> None:
 
 def test_scene_from_task() -> None:
     """The task's nail point and scene table set the scene."""
-    s = NailScene.from_task({"nail_point": [0.6, 0.2, 1.3], "scene": {"resistance_n": 250.0}}, nail=False)
+    s = NailScene.from_task({"nail_point": [0.6, 0.2, 1.3], "scene": {"resistance_n_per_m": 2500.0}}, nail=False)
     assert s.nail_point == (0.6, 0.2, 1.3)
-    assert s.resistance_n == 250.0
+    assert s.resistance_n == pytest.approx(2500.0 * 0.035)
     assert not s.nail

@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         noise=not args.no_noise,
         start_s=_start_time(args.start, inp.motion),
+        stabilizer=args.stabilizer == "on",
+        swing_back=(args.swing_back or inp.swing_back).replace("-", "_"),
         progress=not args.quiet,
     )
     t0 = time.perf_counter()
@@ -49,12 +51,23 @@ def run(args: argparse.Namespace) -> int:
     if args.mcap:
         paths += write_mcap(trial, args.mcap)
     ev = trial["events"]
-    impacts = ev.values[ev.column("code") == EVENT_CODES.index("impact")]
+
+    def impacts_of(ev, code: str):
+        return ev.values[ev.column("code") == EVENT_CODES.index(code)]
+
+    impacts = impacts_of(ev, "impact")
     print(
         f"simulated {trial.duration_s:.2f} s in {wall:.2f} s ({trial.duration_s / wall:.1f}x real time): "
         f"{args.blows} blow(s), {impacts.shape[0]} impact(s)"
         + (f", peak forces {', '.join(f'{v:.0f}' for v in impacts[:, 2])} N" if impacts.size else "")
     )
+    for note in trial.notes:
+        if note.startswith("self-collision"):
+            print(note)
+    sat = impacts_of(ev, "torque_saturation")
+    if sat.size:
+        joints = sorted({trial["events"].attrs["joints"][int(j)] for j in sat[:, 2]})
+        print(f"torque saturation: {sat.shape[0]} interval(s), joints {', '.join(joints)}")
     if NAIL_DEPTH in trial:
         print(f"nail driven {1e3 * float(np.max(trial[NAIL_DEPTH].values)):.2f} mm")
     for p in paths:
@@ -117,5 +130,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="nail head position in the world [m] (default: the task's impact target)",
     )
     p.add_argument("--robot", default=None, metavar="MODEL", help="robot model (default: the task's robot, else tetsu)")
+    p.add_argument(
+        "--stabilizer",
+        choices=("on", "off"),
+        default="on",
+        help="the balance controller (hrpsys Stabilizer class: TPCC + ankle damping control) in the loop (default on)",
+    )
+    p.add_argument(
+        "--swing-back",
+        choices=("on-contact", "timed"),
+        default=None,
+        help="start the swing-back when the wrist F/T detects the contact, or at the designed time "
+        "(default: the task's [swing_back] trigger, else timed)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

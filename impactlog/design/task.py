@@ -141,12 +141,15 @@ class SwingBack:
             for a partly elastic blow), or a MeasuredVelocity: the joint velocities a measured trial
             had just after its impact (TOML: ``start_velocity = { trial = "run42", time_s = 0.70 }``).
         hold_s: time to hold the final posture [s].
+        trigger: when the robot starts it: ``timed`` (at the designed impact time, the original tool)
+            or ``on_contact`` (when the wrist F/T sensor detects the contact: ``impactlog simulate``).
     """
 
     target: str
     duration_s: float = 1.0
     start_velocity: str | float | MeasuredVelocity = "zero"
     hold_s: float = 0.5
+    trigger: str = "timed"
 
 
 @dataclass(frozen=True)
@@ -455,7 +458,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
             at.number("hold_s", 0.2, lo=0.0),
         )
     # swing-back
-    st = top.table("swing_back", ("target", "duration_s", "start_velocity", "hold_s"), required=True)
+    st = top.table("swing_back", ("target", "duration_s", "start_velocity", "hold_s", "trigger"), required=True)
     assert st is not None
     sv_raw = st.raw("start_velocity", "zero")
     sv: str | float | MeasuredVelocity
@@ -472,6 +475,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         st.number("duration_s", 1.0, lo=0.0, lo_open=True),
         sv,
         st.number("hold_s", 0.5, lo=0.0),
+        st.string("trigger", "timed", choices=("timed", "on_contact")),
     )
     # options
     ik = IkOptions()

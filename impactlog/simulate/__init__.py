@@ -13,15 +13,24 @@
 from __future__ import annotations
 
 from impactlog.simulate.blow import Blow, simple_blow
-from impactlog.simulate.model import ServoGains, SimModel, build_model, hrpsys_gains
+from impactlog.simulate.collision import CollisionPair, self_collision_pairs
+from impactlog.simulate.model import RIGID, Compliance, ServoGains, SimModel, build_model, hrpsys_gains
 from impactlog.simulate.outputs import MotionInput, load_motion, write_datalogger, write_mcap
-from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH, SimulationOptions, simulate
+from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH, STABILIZER, Push, SimulationOptions, simulate
 from impactlog.simulate.scene import NailScene, StrikeResult, free_strike
+from impactlog.simulate.stabilizer import CONTROL_RATE_HZ, StabilizerGains
 
 __all__ = [
+    "CONTROL_RATE_HZ",
     "EVENT_CODES",
     "NAIL_DEPTH",
+    "RIGID",
+    "STABILIZER",
     "Blow",
+    "CollisionPair",
+    "Compliance",
+    "Push",
+    "StabilizerGains",
     "MotionInput",
     "NailScene",
     "ServoGains",
@@ -31,6 +40,7 @@ __all__ = [
     "build_model",
     "free_strike",
     "hrpsys_gains",
+    "self_collision_pairs",
     "load_motion",
     "simple_blow",
     "simulate",

@@ -54,7 +54,7 @@ class Blow:
 def simple_blow(
     robot: RobotModel,
     *,
-    shoulder_deg: float = -60.0,
+    shoulder_deg: float = -70.0,
     elbow_deg: float = -50.0,
     wrist_velocity_mps: tuple[float, float, float] = (0.3, 0.0, 0.0),
     wrist_rate_dps: tuple[float, float, float] = (0.0, 254.0, 0.0),
@@ -64,6 +64,7 @@ def simple_blow(
     swing_back_s: float = 0.8,
     end_hold_s: float = 0.4,
     rate_hz: float = 200.0,
+    raise_fraction: float = 0.55,
 ) -> Blow:
     """A hammer blow of ``robot`` (the shipped humanoid's joint names) in joint space.
 
@@ -79,6 +80,8 @@ def simple_blow(
         swing_back_s: impact posture back to the raised posture [s].
         end_hold_s: hold at the end [s].
         rate_hz: sample rate of the motion [Hz].
+        raise_fraction: the raised posture is ``q_impact - raise_fraction tf dq_f`` (0.5 < f < 1: the
+            rise time is ti = 2 (1 - f) tf).
     """
     from impactlog.kinematics import base_from_feet, frame_jacobian, frame_pose
 
@@ -97,7 +100,9 @@ def simple_blow(
     twist = np.concatenate([wrist_velocity_mps, np.radians(wrist_rate_dps)])
     dq_f = np.linalg.solve(jac, twist)
     q_raise = q_imp.copy()
-    q_raise[arm] = q_imp[arm] - 0.75 * tf_s * dq_f
+    if not 0.5 < raise_fraction < 1.0:
+        raise SimulationError(f"raise_fraction must be in (0.5, 1), found {raise_fraction}")
+    q_raise[arm] = q_imp[arm] - raise_fraction * tf_s * dq_f
     lo, hi = robot.lower[arm], robot.upper[arm]
     bad = [f"{ARM[i]} {np.degrees(q_raise[arm][i]):.0f} deg" for i in range(6) if not lo[i] <= q_raise[arm][i] <= hi[i]]
     if bad:

@@ -36,18 +36,23 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from impactlog import names
 from impactlog.errors import SimulationError
+from impactlog.simulate.collision import CollisionPair
 from impactlog.simulate.scene import (
     FOOT_BIT,
     HAMMER_BIT,
     IMPACT_SOLIMP,
     IMPACT_SOLREF,
     NAIL_DEPTH_SENSOR,
+    NAIL_JOINT,
     NAIL_TOUCH_SENSOR,
+    SELF_BIT,
     NailScene,
     add_floor,
     add_scene,
 )
+from impactlog.simulate.urdf_edit import split_at_sensor
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -55,6 +60,7 @@ if TYPE_CHECKING:
 HAMMER_HEAD_GEOM = "hammer_head"
 HAMMER_TOUCH_SITE = "hammer_touch"
 HAMMER_TOUCH_SENSOR = "hammer_touch"
+GRIP_JOINT = "grip"
 SOLE_THICKNESS_M = 0.01
 SOLE_SOLREF = (0.005, 1.0)  # stiff rubber sole: 5 ms time constant, critically damped
 
@@ -142,6 +148,10 @@ class SimModel:
     hammer_touch_adr: int | None = None
     nail_depth_adr: int | None = None
     nail_touch_adr: int | None = None
+    nail_dof: int | None = None
+    compliance: Compliance | None = None
+    self_pairs: tuple[CollisionPair, ...] = ()  # link pairs that collide (collision.configure_self_collision)
+    hand_links: dict[str, str] = field(default_factory=dict)  # hand link cut at a wrist sensor -> sensor frame
 
     @property
     def timestep_s(self) -> float:
@@ -196,16 +206,27 @@ class SimModel:
         return np.concatenate([qpos[:, b : b + 3], qpos[:, [b + 4, b + 5, b + 6, b + 3]]], axis=1)
 
 
-def _urdf_for_mujoco(urdf_path: Path) -> str:
-    """The URDF text with meshes dropped and MuJoCo's compiler told to keep fixed links as bodies."""
+def _urdf_for_mujoco(robot: RobotModel, hand_sensors: list[str]) -> tuple[str, dict[str, str]]:
+    """The URDF text with visuals dropped (collision primitives kept, for self-collision; meshes
+    dropped), each hand F/T sensor's link cut at the sensor (``urdf_edit.split_at_sensor``), and MuJoCo's
+    compiler told to keep fixed links as bodies. Returns the text and {hand link: sensor frame}."""
+    urdf_path = Path(robot.urdf_path)
     try:
         root = ET.parse(urdf_path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise SimulationError(f"cannot read the robot URDF ({exc}): {urdf_path}") from exc
     for link in root.iter("link"):
-        for tag in ("visual", "collision"):
-            for e in link.findall(tag):
+        for e in link.findall("visual"):
+            link.remove(e)
+        for e in link.findall("collision"):
+            g = e.find("geometry")
+            if g is None or g.find("mesh") is not None or len(g) == 0:
                 link.remove(e)
+    split = {}
+    for name in hand_sensors:
+        hand = split_at_sensor(root, robot.sensors[name].frame)
+        if hand is not None:
+            split[hand] = robot.sensors[name].frame
     for e in root.findall("mujoco"):
         root.remove(e)
     mj = ET.SubElement(root, "mujoco")
@@ -219,7 +240,7 @@ def _urdf_for_mujoco(urdf_path: Path) -> str:
         boundinertia="1e-8",
         balanceinertia="true",
     )
-    return ET.tostring(root, encoding="unicode")
+    return ET.tostring(root, encoding="unicode"), split
 
 
 def _frame_in_body(robot: RobotModel, frame: str, body: str) -> pin.SE3:
@@ -258,17 +279,54 @@ def _quat_wxyz(rot: np.ndarray) -> list[float]:
     return [q.w, q.x, q.y, q.z]
 
 
-def _add_site(robot: RobotModel, spec: mujoco.MjSpec, name: str, frame: str, body: str) -> None:
-    placement = _frame_in_body(robot, frame, body)
-    site = spec.body(body).add_site()
-    site.name = name
-    site.pos = placement.translation.tolist()
-    site.quat = _quat_wxyz(placement.rotation)
-
-
 def _is_massless_leaf(spec: mujoco.MjSpec, body: str) -> bool:
     b = spec.body(body)
     return b.first_body() is None and b.first_geom() is None and float(b.mass) < 1e-6
+
+
+@dataclass(frozen=True)
+class Compliance:
+    """Passive compliances of the robot where HRP-2 has them (approximations, see docs/simulate.md).
+
+    Args:
+        sole_stiffness_nm_per_rad: rotational stiffness of each foot's rubber bush about the sole's x
+            and y axes (between the ankle F/T sensor and the sole, as on HRP-2) [N m/rad]; 0 = rigid.
+        sole_damping_nms_per_rad: its damping [N m s/rad].
+        grip_stiffness_nm_per_rad: rotational stiffness of the hand's grip on the hammer handle about
+            the swing axis (the hand frame's y) [N m/rad]; 0 = the hammer is welded to the hand.
+        grip_damping_nms_per_rad: its damping [N m s/rad].
+        grip_point: the grip axis's point in the tool link's frame [m] (where the fingers hold it).
+    """
+
+    sole_stiffness_nm_per_rad: float = 6000.0
+    sole_damping_nms_per_rad: float = 150.0
+    grip_stiffness_nm_per_rad: float = 450.0
+    grip_damping_nms_per_rad: float = 2.0
+    grip_point: tuple[float, float, float] = (0.055, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in (
+            "sole_stiffness_nm_per_rad",
+            "sole_damping_nms_per_rad",
+            "grip_stiffness_nm_per_rad",
+            "grip_damping_nms_per_rad",
+        ):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v < 0:
+                raise SimulationError(f"compliance {name} must be >= 0, found {getattr(self, name)!r}")
+
+
+RIGID = Compliance(0.0, 0.0, 0.0, 0.0)
+BUSH_ARMATURE = 0.02  # [kg m^2] reflected inertia of a sole bush (keeps its mode near 90 Hz: stable at 1 kHz)
+GRIP_ARMATURE = 1e-4  # [kg m^2] of the grip hinge (the hammer about its grip: ~0.01 kg m^2 of its own)
+SELF_SOLREF = (0.005, 1.0)  # self-collision contacts: 5 ms, critically damped (links are hard shells)
+
+
+def _placement(robot: RobotModel, frame: str, body: str, split: dict[str, str]) -> pin.SE3:
+    """Placement of frame ``frame`` in MuJoCo body ``body`` (a URDF link, or a hand link cut at a sensor)."""
+    if body in split:
+        return _frame_in_body(robot, frame, split[body])
+    return _frame_in_body(robot, frame, body)
 
 
 def build_model(
@@ -276,6 +334,8 @@ def build_model(
     scene: NailScene | None = None,
     *,
     gains: ServoGains | None = None,
+    compliance: Compliance | None = None,
+    self_collision: bool = True,
     timestep_s: float = 0.001,
     hammer_radius_m: float = 0.017,
     hammer_length_m: float = 0.075,
@@ -287,28 +347,49 @@ def build_model(
         robot: a ``RobotModel`` (URDF, joint names, effort limits, sensors, soles, tools, pinocchio model).
         scene: the nailing scene; None for a floor only.
         gains: servo gains; default ``hrpsys_gains(robot)``.
+        compliance: passive sole and grip compliance; default ``Compliance()``, ``RIGID`` for none.
+        self_collision: the links' collision solids collide with each other (``collision.py``).
         timestep_s: physics step [s] (1 ms is the reference rate).
         hammer_radius_m: radius of the hammer head's contact cylinder [m].
         hammer_length_m: length of the hammer head's contact cylinder [m].
         hammer_strike_axis: outward normal of the striking face in the tool frame. The tool frame's
             origin is the centre of the striking face; the head's cylinder lies behind it.
     """
+    from impactlog.simulate.collision import configure_self_collision
+
     gains = hrpsys_gains(robot) if gains is None else gains
+    compliance = Compliance() if compliance is None else compliance
     nj = len(robot.joint_names)
     if gains.kp.shape[0] != nj:
         raise SimulationError(f"servo gains for {gains.kp.shape[0]} joints, robot '{robot.name}' has {nj}")
+    sole_sensors = {s.sensor for s in robot.soles.values() if s.sensor is not None}
+    hand_sensors = [n for n, s in robot.sensors.items() if s.kind == "force" and n not in sole_sensors]
+    text, split = _urdf_for_mujoco(robot, hand_sensors)
     try:
-        spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(Path(robot.urdf_path)))
+        spec = mujoco.MjSpec.from_string(text)
     except ValueError as exc:
         raise SimulationError(f"MuJoCo cannot load the URDF ({exc}): {robot.urdf_path}") from exc
     spec.option.timestep = timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.gravity = [0.0, 0.0, -names.GRAVITY]
 
     root = spec.worldbody.first_body()
     if root is None:
         raise SimulationError(f"the URDF has no links: {robot.urdf_path}")
     root.add_freejoint(name="base")
+    robot_bodies = [b.name for b in spec.bodies if b.name != "world"]
+    # the links' collision solids: self-collision only (their own bit; the floor and the scene do not see them)
+    for bname in robot_bodies:
+        for k, g in enumerate(spec.body(bname).geoms):
+            g.name = f"{bname}/{k}"
+            g.contype = SELF_BIT if self_collision else 0
+            g.conaffinity = SELF_BIT if self_collision else 0
+            g.condim = 3
+            g.solref = list(SELF_SOLREF)
+            g.mass = 0.0
+            g.density = 0.0
+            g.group = 3
 
     mj_joints = {j.name: j for j in spec.joints}
     missing = [n for n in robot.joint_names if n not in mj_joints]
@@ -334,13 +415,15 @@ def build_model(
     # soles: a box under each sole rectangle, bottom face on the sole plane. It goes on the body of the
     # foot's F/T sensor frame when that is a leaf link fixed to the foot, so that the sensor's subtree
     # is the sole and the sensor measures the floor's wrench, as a sensor between ankle and sole does.
+    # The rubber bush (HRP-2's foot compliance) is two hinges (sole x, y) on that body at the sensor.
     for sole in robot.soles.values():
         body = _body_of_frame(robot, spec, sole.frame)
+        on_sensor = False
         if sole.sensor is not None and sole.sensor in robot.sensors:
             sensor_body = _body_of_frame(robot, spec, robot.sensors[sole.sensor].frame)
             sb = spec.body(sensor_body)
             if sb.first_body() is None and float(sb.mass) < 1e-6 and sb.parent.name == spec.body(body).parent.name:
-                body = sensor_body
+                body, on_sensor = sensor_body, True
         placement = _frame_in_body(robot, sole.frame, body)
         corners = np.asarray(sole.corners, dtype=np.float64)
         lo, hi = corners[:, :2].min(axis=0), corners[:, :2].max(axis=0)
@@ -357,6 +440,15 @@ def build_model(
         g.solref = list(SOLE_SOLREF)
         g.mass = 0.0
         g.density = 0.0
+        if on_sensor and compliance.sole_stiffness_nm_per_rad > 0:
+            for ax, axis in (("x", placement.rotation[:, 0]), ("y", placement.rotation[:, 1])):
+                j = spec.body(body).add_joint()
+                j.name = f"bush_{sole.name}_{ax}"
+                j.type = mujoco.mjtJoint.mjJNT_HINGE
+                j.axis = axis.tolist()
+                j.stiffness = [compliance.sole_stiffness_nm_per_rad, 0.0, 0.0]
+                j.damping = [compliance.sole_damping_nms_per_rad, 0.0, 0.0]
+                j.armature = BUSH_ARMATURE
 
     # hammer head
     tool = robot.tools.get("hammer") if getattr(robot, "tools", None) else None
@@ -377,7 +469,7 @@ def build_model(
         g.quat = _quat_wxyz(rot)
         g.contype = HAMMER_BIT
         g.conaffinity = 0
-        g.solref = list(IMPACT_SOLREF)
+        g.solref = [scene.contact_timeconst_s, 1.0] if scene is not None else list(IMPACT_SOLREF)
         g.solimp = list(IMPACT_SOLIMP)
         g.mass = 0.0
         g.density = 0.0
@@ -392,17 +484,31 @@ def build_model(
         s.type = mujoco.mjtSensor.mjSENS_TOUCH
         s.objtype = mujoco.mjtObj.mjOBJ_SITE
         s.objname = HAMMER_TOUCH_SITE
+        # the grip: the tool link turns on a compliant hinge about the hand's y axis at the grip point
+        link = spec.body(tool.link) if tool.link in robot_bodies else None
+        if link is not None and compliance.grip_stiffness_nm_per_rad > 0 and link.first_joint() is None:
+            j = link.add_joint()
+            j.name = GRIP_JOINT
+            j.type = mujoco.mjtJoint.mjJNT_HINGE
+            j.axis = [0.0, 1.0, 0.0]
+            j.pos = list(compliance.grip_point)
+            j.stiffness = [compliance.grip_stiffness_nm_per_rad, 0.0, 0.0]
+            j.damping = [compliance.grip_damping_nms_per_rad, 0.0, 0.0]
+            j.armature = GRIP_ARMATURE
 
     # F/T and IMU sensors
     for sensor in robot.sensors.values():
         body = _body_of_frame(robot, spec, sensor.frame)
         if sensor.kind == "force":
             # a sensor frame on a massless leaf link measures nothing: put the site on the link that
-            # carries it, whose subtree is the distal side of the sensor
+            # carries it, whose subtree is the distal side of the sensor (a hand link cut at the sensor)
             while _is_massless_leaf(spec, body) and spec.body(body).parent.name != "world":
                 body = spec.body(body).parent.name
-        site = f"site_{sensor.name}"
-        _add_site(robot, spec, site, sensor.frame, body)
+        site = spec.body(body).add_site()
+        site.name = f"site_{sensor.name}"
+        placement = _placement(robot, sensor.frame, body, split)
+        site.pos = placement.translation.tolist()
+        site.quat = _quat_wxyz(placement.rotation)
         pairs = ((mujoco.mjtSensor.mjSENS_FORCE, "force"), (mujoco.mjtSensor.mjSENS_TORQUE, "torque"))
         if sensor.kind != "force":
             pairs = ((mujoco.mjtSensor.mjSENS_ACCELEROMETER, "acc"), (mujoco.mjtSensor.mjSENS_GYRO, "gyro"))
@@ -411,7 +517,7 @@ def build_model(
             s.name = f"{sensor.name}_{suffix}"
             s.type = typ
             s.objtype = mujoco.mjtObj.mjOBJ_SITE
-            s.objname = site
+            s.objname = site.name
 
     if scene is None:
         add_floor(spec)
@@ -421,6 +527,9 @@ def build_model(
         model = spec.compile()
     except ValueError as exc:
         raise SimulationError(f"MuJoCo cannot compile the model of '{robot.name}': {exc}") from exc
+    pairs = ()
+    if self_collision:
+        model, pairs = configure_self_collision(robot, spec, model, robot_bodies, split)
 
     joint_qpos = np.array([model.joint(n).qposadr[0] for n in robot.joint_names], dtype=np.intp)
     joint_dof = np.array([model.joint(n).dofadr[0] for n in robot.joint_names], dtype=np.intp)
@@ -445,6 +554,10 @@ def build_model(
         except KeyError:
             return None
 
+    try:
+        nail_dof = int(model.joint(NAIL_JOINT).dofadr[0])
+    except KeyError:
+        nail_dof = None
     return SimModel(
         robot=robot,
         scene=scene,
@@ -460,4 +573,8 @@ def build_model(
         hammer_touch_adr=adr(HAMMER_TOUCH_SENSOR),
         nail_depth_adr=adr(NAIL_DEPTH_SENSOR),
         nail_touch_adr=adr(NAIL_TOUCH_SENSOR),
+        nail_dof=nail_dof,
+        compliance=compliance,
+        self_pairs=pairs,
+        hand_links=dict(split),
     )

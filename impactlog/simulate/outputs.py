@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from impactlog.robot import RobotModel
 
 #: signals that go into a DataLogger set (hrpsys ports); the rest stays in the trial / MCAP
-DATALOGGER_SIGNALS = (names.Q, names.DQ, names.TAU, names.Q_REF, names.BASE, names.ZMP)
+DATALOGGER_SIGNALS = (names.Q, names.DQ, names.TAU, names.Q_REF, names.BASE, names.ZMP, names.ZMP_REF)
 
 
 @dataclass(frozen=True)
@@ -37,12 +37,14 @@ class MotionInput:
         scene: the scene from the task (its nail point), or None when the input does not say.
         source: what it was read from.
         robot: the RobotModel (the task's robot for a task file, unless one was given).
+        swing_back: the task's swing-back trigger (``timed`` or ``on_contact``; ``timed`` for other inputs).
     """
 
     motion: Trial
     scene: NailScene | None
     source: str
     robot: RobotModel | None = None
+    swing_back: str = "timed"
 
 
 def datalogger_prefix(robot: RobotModel) -> str:
@@ -69,7 +71,8 @@ def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None
         target = loaded.task.posture(loaded.task.impact.target)
         point = target.tool.position if target.tool is not None else None
         scene = NailScene(nail_point=point) if point is not None else None
-        return MotionInput(motion=trial, scene=scene, source=str(Path(path)), robot=loaded.robot)
+        trigger = str(getattr(loaded.task.swing_back, "trigger", "timed"))
+        return MotionInput(motion=trial, scene=scene, source=str(Path(path)), robot=loaded.robot, swing_back=trigger)
     if names.Q_REF not in trial and names.Q not in trial:
         raise SimulationError(
             f"'{Path(path)}' holds no joint trajectory (expected a signal 'q_ref' or 'q'; it has: "

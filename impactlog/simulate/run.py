@@ -23,7 +23,7 @@ The run is deterministic: the same inputs and seed give the same Trial, bit for 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -31,15 +31,20 @@ import numpy as np
 
 from impactlog import names
 from impactlog.errors import SimulationError
+from impactlog.simulate.collision import pair_lookup
 from impactlog.simulate.model import SimModel, build_model
 from impactlog.simulate.scene import NailScene
+from impactlog.simulate.stabilizer import CONTROL_RATE_HZ, Stabilizer, StabilizerGains
 from impactlog.store import Signal, Trial
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
 
 NAIL_DEPTH = "nail_depth"
-EVENT_CODES = ("blow", "impact", "designed_impact")
+EVENT_CODES = ("blow", "impact", "designed_impact", "swing_back_start", "self_collision", "torque_saturation")
+SWING_BACK_MODES = ("timed", "on_contact")
+STABILIZER = "stabilizer"  # the stabilizer's state signal
+ZMP_REF_CUTOFF_HZ = 10.0  # low-pass of the reference motion before its ZMP is differentiated
 PREROLL_S = 0.2  # unrecorded settling of the feet on the floor before t = 0 [s]
 CONTACT_THRESHOLD_N = 1.0  # hammer-head normal force above which it touches something [N]
 IMPACT_MERGE_S = 0.02  # contacts closer than this to the previous one are its rebounds [s]
@@ -47,6 +52,30 @@ ACC_SENSORS = frozenset({"gsensor", "accelerometer"})
 GYRO_SENSORS = frozenset({"gyrometer", "gyro"})
 ACC_COLUMNS = ("ax", "ay", "az")  # as the parsers name them (hrpsys TimedAcceleration3D)
 GYRO_COLUMNS = ("wx", "wy", "wz")  # hrpsys TimedAngularVelocity3D
+
+
+@dataclass(frozen=True)
+class Push:
+    """An external wrench on a link (a push of the chest), constant over its duration.
+
+    Args:
+        t_s: start [s] on the run's clock (t = 0 at the start of the recording).
+        duration_s: how long [s].
+        force_n: force (world) at the link's centre of mass [N].
+        torque_nm: torque (world) [N m].
+        link: the link pushed.
+    """
+
+    t_s: float
+    duration_s: float
+    force_n: tuple[float, float, float]
+    torque_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    link: str = "CHEST_LINK1"
+
+    @property
+    def impulse_ns(self) -> float:
+        """Magnitude of the linear impulse [N s]."""
+        return float(np.linalg.norm(self.force_n) * self.duration_s)
 
 
 @dataclass(frozen=True)
@@ -75,6 +104,19 @@ class SimulationOptions:
             or outside) this long [s]: the feet are tipping. (A ZMP measured by the foot sensors cannot
             leave the polygon of the contacts; a tipping foot holds it on the edge.)
         zmp_edge_m: width of that edge band [m].
+        stabilizer: run the balance controller (``impactlog.simulate.stabilizer``) between the reference
+            and the servos; False: the servos get the designed reference as it is.
+        stabilizer_gains: its gains.
+        swing_back: ``timed`` (the swing-back starts at the designed time, the original tool) or
+            ``on_contact`` (when the wrist F/T sensor detects the contact; if it does not within
+            ``max_extension_s`` after the designed impact, at the end of that window: a miss).
+        contact_threshold_n: the detector fires when the force the hand side feels against the strike
+            direction rises by more than this between two control steps (5 ms) [N].
+        max_extension_s: how long the impact's constant-velocity phase may go on after the designed impact
+            while waiting for the contact (``on_contact``) [s].
+        follow_nail: each blow after the first aims at where the nail head is (the designed impact point
+            moved by the depth driven so far, through the arm's Jacobian), as an operator re-aiming would.
+        pushes: external wrenches (a push test).
         progress: show a tqdm progress bar.
     """
 
@@ -92,6 +134,13 @@ class SimulationOptions:
     fall_tilt_deg: float = 30.0
     zmp_outside_s: float = 0.25
     zmp_edge_m: float = 0.005
+    stabilizer: bool = True
+    stabilizer_gains: StabilizerGains = StabilizerGains()
+    swing_back: str = "timed"
+    contact_threshold_n: float = 40.0
+    max_extension_s: float = 0.1
+    follow_nail: bool = True
+    pushes: tuple[Push, ...] = ()
     progress: bool = False
 
     def __post_init__(self) -> None:
@@ -105,6 +154,18 @@ class SimulationOptions:
             v = float(getattr(self, name))
             if not np.isfinite(v) or v < 0:
                 raise SimulationError(f"{name} must be >= 0, found {getattr(self, name)!r}")
+        if self.swing_back not in SWING_BACK_MODES:
+            raise SimulationError(f"swing_back must be one of {', '.join(SWING_BACK_MODES)}, found {self.swing_back!r}")
+        for name in ("contact_threshold_n", "max_extension_s"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v < 0:
+                raise SimulationError(f"{name} must be >= 0, found {getattr(self, name)!r}")
+        kc = 1.0 / (CONTROL_RATE_HZ * self.timestep_s)
+        if abs(kc - round(kc)) > 1e-9 or round(kc) < 1:
+            raise SimulationError(
+                f"the control period 1/{CONTROL_RATE_HZ:g} Hz must be a whole number of physics steps of "
+                f"{self.timestep_s:g} s"
+            )
         k = 1.0 / (self.rate_hz * self.timestep_s)
         if abs(k - round(k)) > 1e-9 or round(k) < 1:
             raise SimulationError(
@@ -116,6 +177,11 @@ class SimulationOptions:
     def steps_per_sample(self) -> int:
         """Physics steps per recorded sample."""
         return int(round(1.0 / (self.rate_hz * self.timestep_s)))
+
+    @property
+    def steps_per_control(self) -> int:
+        """Physics steps per control step (the stabilizer's and the contact detector's period)."""
+        return int(round(1.0 / (CONTROL_RATE_HZ * self.timestep_s)))
 
 
 NOISE = {"force": 0.5, "torque": 0.02, "acc": 0.02, "gyro": 0.002}
@@ -134,6 +200,14 @@ class Schedule:
         designed_impacts_s: (k,) designed impact times over the whole run [s].
         repeat_from_s: motion time the blows after the first replay from [s].
         start_s: motion time the first blow starts from [s].
+        blow_start_idx, blow_end_idx: (blows,) physics steps where each repetition starts and ends.
+        transition_idx: (blows,) physics step where the transition before each repetition starts (its
+            start for the first).
+        impact_idx: (blows,) physics step of each repetition's designed impact (-1: none).
+        swing_back: (L, nj) the designed reference from the impact to the motion's final posture.
+        impact_velocity: (nj,) the reference joint velocity just before the designed impact [rad/s].
+        impact_cols: joints that move in the impact segment (the striking arm).
+        extension_steps: steps the impact may be extended while waiting for the contact (on_contact).
     """
 
     q_ref: np.ndarray
@@ -144,6 +218,14 @@ class Schedule:
     designed_impacts_s: np.ndarray
     repeat_from_s: float
     start_s: float = 0.0
+    blow_start_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    blow_end_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    transition_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    impact_idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    swing_back: np.ndarray | None = None
+    impact_velocity: np.ndarray | None = None
+    impact_cols: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    extension_steps: int = 0
 
 
 def _smoothstep(n: int) -> np.ndarray:
@@ -247,6 +329,36 @@ def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions)
     q_ref = x[:, :nj]
     t_imp = _event_times(motion, "impact")
     designed = [s + t - off for s, off in zip(starts, offsets, strict=True) for t in t_imp if t >= off]
+    start_idx = np.array([int(round(s_ / dt)) for s_ in starts], dtype=np.int64)
+    end_idx = start_idx + np.array([int(round(d_ / dt)) for d_ in durations], dtype=np.int64)
+    trans_idx = np.array([start_idx[0]] + [int(e) + 1 for e in end_idx[:-1]], dtype=np.int64)
+    impact_idx = np.full(options.blows, -1, dtype=np.int64)
+    sb = v_imp = None
+    cols = np.zeros(0, dtype=np.int64)
+    n_ext = 0
+    first_imp = t_imp[t_imp >= 0.0]
+    if first_imp.size:
+        i_m = min(int(round(first_imp[0] / dt)), n_motion - 1)
+        for k, (s0, off) in enumerate(zip(start_idx, offsets, strict=True)):
+            if first_imp[0] >= off - 1e-9:
+                impact_idx[k] = s0 + int(round((first_imp[0] - off) / dt))
+        settled = np.flatnonzero(np.abs(q_motion[i_m:] - q_motion[-1]).max(axis=1) < 1e-6)
+        i_final = i_m + int(settled[0]) if settled.size else n_motion - 1
+        sb = q_motion[i_m : i_final + 1].copy()
+        v_imp = (q_motion[i_m] - q_motion[max(i_m - 1, 0)]) / dt
+        starts_imp = _event_times(motion, "impact_start")
+        i_is = int(round(starts_imp[0] / dt)) if starts_imp.size and starts_imp[0] < first_imp[0] else max(i_m - 500, 0)
+        cols = np.flatnonzero(np.abs(q_motion[i_m] - q_motion[i_is]) > 1e-3)
+        if options.swing_back == "on_contact":
+            hold = int(min(end_idx[k] - i - (sb.shape[0] - 1) for k, i in enumerate(impact_idx) if i >= 0))
+            n_ext = max(0, min(int(round(options.max_extension_s / dt)), hold))
+            for k, i in enumerate(impact_idx):
+                if i < 0:
+                    continue
+                j = np.arange(1, n_ext + 1)
+                q_ref[i + 1 : i + n_ext + 1] = q_ref[i]
+                q_ref[i + 1 : i + n_ext + 1, cols] = q_ref[i, cols] + v_imp[cols] * (j[:, None] * dt)
+                write_swing_back(q_ref, sb, cols, i + n_ext, q_ref[i + n_ext].copy(), int(end_idx[k]))
     return Schedule(
         q_ref=q_ref,
         dq_ref=np.gradient(q_ref, dt, axis=0),
@@ -256,7 +368,32 @@ def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions)
         designed_impacts_s=np.array(designed),
         repeat_from_s=i_rep * dt,
         start_s=i_start * dt,
+        blow_start_idx=start_idx,
+        blow_end_idx=end_idx,
+        transition_idx=trans_idx,
+        impact_idx=impact_idx,
+        swing_back=sb,
+        impact_velocity=v_imp,
+        impact_cols=cols,
+        extension_steps=n_ext,
     )
+
+
+def write_swing_back(
+    q_ref: np.ndarray, sb: np.ndarray, cols: np.ndarray, i0: int, q_start: np.ndarray, end: int
+) -> None:
+    """Write the designed swing-back ``sb`` into ``q_ref`` from step ``i0`` on, starting from ``q_start``
+    on the striking joints ``cols`` (blended into the designed segment by a quintic ramp over it), then
+    hold the final posture up to step ``end`` (inclusive)."""
+    n = min(sb.shape[0], q_ref.shape[0] - i0)
+    if n <= 0:
+        return
+    seg = sb[:n].copy()
+    fade = 1.0 - _smoothstep(sb.shape[0])[:n, None]
+    seg[:, cols] += (q_start[cols] - sb[0, cols]) * fade
+    q_ref[i0 : i0 + n] = seg
+    if i0 + n <= end:
+        q_ref[i0 + n : end + 1] = sb[-1]
 
 
 def _repeat_from(motion: Trial, ref: Signal, options: SimulationOptions) -> float:
@@ -333,69 +470,270 @@ def simulate(
     if abs(sim.timestep_s - options.timestep_s) > 1e-12:
         raise SimulationError(f"the model's step is {sim.timestep_s} s, the options ask for {options.timestep_s} s")
     sched = build_schedule(robot, motion, options)
-    m = sim.model
-    q0 = sched.q_ref[0]
-    base0 = _initial_base(robot, motion, q0, sched.start_s)
-    d = sim.make_data(q0, base0)
-    ctrl = sim.ctrl_from_reference(sched.q_ref, sched.dq_ref)
-    # pre-roll (not recorded): let the soles settle into the floor's soft contact
-    d.ctrl[:] = ctrl[0]
-    mujoco.mj_step(m, d, nstep=max(1, int(round(PREROLL_S / options.timestep_s))))
-    d.time = 0.0
-    k = options.steps_per_sample
-    n_steps = (sched.q_ref.shape[0] - 1) // k * k
-    n_rec = n_steps // k + 1
-    nsd = m.nsensordata
-    sens = np.empty((n_steps + 1, nsd))
-    qpos = np.empty((n_rec, m.nq))
-    qvel = np.empty((n_rec, m.nv))
-    tau = np.empty((n_rec, m.nu))
-    sens[0] = d.sensordata
-    qpos[0], qvel[0], tau[0] = d.qpos, d.qvel, d.actuator_force
-    b = sim.base_qpos
-    bref = sched.base_ref
-    cos_tilt = float(np.cos(np.radians(options.fall_tilt_deg)))
-    bar = None
-    if options.progress:
-        from tqdm import tqdm
+    run = _Run(robot, sim, scene, motion, options, sched)
+    run.step_all()
+    return _record(robot, sim, scene, options, sched, run)
 
-        bar = tqdm(
-            total=round(n_steps * options.timestep_s, 3),
-            unit="sim s",
-            desc="simulate",
-            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
-        )
-    step = mujoco.mj_step
-    update_every = max(1, int(round(0.1 / (k * options.timestep_s))))
-    try:
-        i = 0
-        for r in range(1, n_rec):
-            for _ in range(k):
-                d.ctrl[:] = ctrl[i]
-                step(m, d)
-                i += 1
-                sens[i] = d.sensordata
-            qpos[r], qvel[r], tau[r] = d.qpos, d.qvel, d.actuator_force
-            cos_now = _tilt_cos(d.qpos[b + 3 : b + 7], bref[i, 1:])
-            drop = bref[i, 0] - d.qpos[b + 2]
-            if drop > options.fall_drop_m or cos_now < cos_tilt:
-                tilt = np.degrees(np.arccos(np.clip(cos_now, -1.0, 1.0)))
-                raise SimulationError(
-                    _fall_message(
-                        d.time,
-                        sched,
-                        f"the base is {drop:.3f} m below and {tilt:.0f} deg tilted from the designed base "
-                        f"(limits {options.fall_drop_m:g} m, {options.fall_tilt_deg:g} deg)",
-                    )
-                )
-            if not np.all(np.isfinite(d.qacc)):
-                raise SimulationError(_fall_message(d.time, sched, "the physics diverged (non-finite accelerations)"))
-            if bar is not None and r % update_every == 0:
-                bar.update(round(update_every * k * options.timestep_s, 6))
-    finally:
-        if bar is not None:
-            bar.close()
-    return _record(robot, sim, scene, options, sched, sens, qpos, qvel, tau)
+
+class _Run:
+    """The stepping loop and what it records (see ``simulate``)."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        sim: SimModel,
+        scene: NailScene,
+        motion: Trial,
+        options: SimulationOptions,
+        sched: Schedule,
+    ) -> None:
+        self.robot, self.sim, self.scene, self.options, self.sched = robot, sim, scene, options, sched
+        m = sim.model
+        dt = options.timestep_s
+        q0 = sched.q_ref[0]
+        self.base0 = _initial_base(robot, motion, q0, sched.start_s)
+        self.d = sim.make_data(q0, self.base0)
+        g = sim.gains
+        self.ratio = np.divide(g.kd, g.kp, out=np.zeros_like(g.kd), where=g.kp > 0)
+        n = sched.q_ref.shape[0]
+        self.shift = np.zeros_like(sched.q_ref)  # re-aiming at the driven nail (follow_nail)
+        self.kc = options.steps_per_control
+        self.k = options.steps_per_sample
+        self.n_steps = (n - 1) // self.k * self.k
+        n_ticks = self.n_steps // self.kc + 1
+        # the reference on the control clock, for the stabilizer (world as the run's)
+        ticks = np.arange(n_ticks) * self.kc
+        q_c = sched.q_ref[ticks]
+        self.base_c = _world_bases(robot, q_c, self.base0, q0)
+        self.zmp_ref = _zmp_reference(robot, motion, sched, q_c, self.base_c, ticks * dt, options)
+        self.st = None
+        if options.stabilizer:
+            self.st = Stabilizer(sim, q_c, self.base_c, self.zmp_ref, options.stabilizer_gains, self.kc * dt)
+            self.st_state = np.zeros((n_ticks, self.st.state().shape[0]))
+        self.st_offset = np.zeros(m.nu)
+        self.zmp_act = np.zeros((n_ticks, 2))
+        self.tick_zmp_ok = False
+        self.events: list[tuple[float, str, float, float]] = []  # t, code, duration, value
+        self.lookup = pair_lookup(m, sim.self_pairs) if sim.self_pairs else None
+        self.self_hits: list[tuple[int, int, float]] = []  # step, pair, penetration [m]
+        self.nail_dof = sim.nail_dof
+        self.hand = next((s for s in ("rhsensor",) if s in sim.force_sensors), None)
+        self.strike = np.array([1.0, 0.0, 0.0])
+        self.fired = np.zeros(sched.blow_start_s.size, dtype=bool)
+        self.prev_push = None
+        self.push_body = [int(m.body(p.link).id) for p in options.pushes]
+        self.prev_force = None
+        if self.nail_dof is not None:
+            m.dof_frictionloss[self.nail_dof] = scene.resistance_at(0.0)
+
+    # --- per control step ------------------------------------------------------------------------
+    def control(self, i: int) -> None:
+        """Control step at physics step ``i``: nail resistance, pushes, stabilizer, contact detector."""
+        d, m, o, sched = self.d, self.sim.model, self.options, self.sched
+        c = i // self.kc
+        if self.nail_dof is not None and self.sim.nail_depth_adr is not None:
+            m.dof_frictionloss[self.nail_dof] = self.scene.resistance_at(float(d.sensordata[self.sim.nail_depth_adr]))
+        if self.st is not None:
+            off = self.st.update(d, c)
+            self.st_offset[self.sim.actuator] = off
+            self.st_state[c] = self.st.state()
+            self.zmp_act[c] = self.st.zmp
+        # follow the nail: at the start of each transition to the next blow, re-aim by the depth so far
+        if o.follow_nail and self.sim.nail_depth_adr is not None and sched.impact_cols.size:
+            tr = sched.transition_idx[1:]
+            for k in np.flatnonzero((tr >= i) & (tr < i + self.kc)) + 1:
+                self._reaim(int(k), float(d.sensordata[self.sim.nail_depth_adr]))
+        if o.swing_back == "on_contact" and self.hand is not None and sched.swing_back is not None:
+            self._detect(i)
+
+    def _reaim(self, k: int, depth: float) -> None:
+        from impactlog.kinematics import frame_jacobian
+
+        sched, robot = self.sched, self.robot
+        i_imp = int(sched.impact_idx[k])
+        tool = robot.tools.get("hammer")
+        if i_imp < 0 or tool is None:
+            return
+        q_imp = sched.q_ref[i_imp][None]
+        base = _world_bases(robot, q_imp, self.base0, sched.q_ref[0])
+        cols = sched.impact_cols
+        jac = frame_jacobian(robot, tool.frame, q_imp, base)[0][:, 6 + cols]
+        target = np.zeros(6)
+        target[:3] = self.strike * depth
+        dq = np.linalg.lstsq(jac, target, rcond=None)[0]
+        i0, i1 = int(sched.transition_idx[k]), int(sched.blow_start_idx[k])
+        new = self.shift[i0].copy()
+        new[cols] = dq
+        ramp = _smoothstep(i1 - i0 + 1)[:, None]
+        self.shift[i0 : i1 + 1] = self.shift[i0] + ramp * (new - self.shift[i0])
+        self.shift[i1 + 1 :] = new
+
+    def _detect(self, i: int) -> None:
+        """The wrist F/T contact detector (``on_contact``): armed from the blow's start to the end of its
+        impact extension; fires the swing-back at this control step when the force against the strike
+        rose by more than the threshold since the previous control step."""
+        sched, d = self.sched, self.d
+        k = int(np.searchsorted(sched.blow_start_idx, i, side="right")) - 1
+        if k < 0 or self.fired[k] or sched.impact_idx[k] < 0:
+            self.prev_force = None
+            return
+        i_imp = int(sched.impact_idx[k])
+        i_last = i_imp + sched.extension_steps
+        if i > i_last:
+            self.fired[k] = True
+            self.events.append((i_last * self.options.timestep_s, "swing_back_start", 0.0, 2.0))
+            self.prev_force = None
+            return
+        fa, _ = self.sim.force_sensors[self.hand]
+        rot = d.site_xmat[self.sim.model.site(f"site_{self.hand}").id].reshape(3, 3)
+        f_robot = -rot @ d.sensordata[fa : fa + 3]
+        push = float(-f_robot @ self.strike)  # the nail pushing the hand side back
+        prev, self.prev_force = self.prev_force, push
+        if prev is None or push - prev <= self.options.contact_threshold_n:
+            return
+        self.fired[k] = True
+        q_meas = d.qpos[self.sim.joint_qpos] - self.shift[i]
+        write_swing_back(sched.q_ref, sched.swing_back, sched.impact_cols, i, q_meas, int(sched.blow_end_idx[k]))
+        lo = max(i - 2, 0)
+        hi = min(int(sched.blow_end_idx[k]) + 2, sched.q_ref.shape[0])
+        sched.dq_ref[lo:hi] = np.gradient(sched.q_ref[lo:hi], self.options.timestep_s, axis=0)
+        self.events.append((i * self.options.timestep_s, "swing_back_start", 0.0, 1.0))
+
+    def _self_contacts(self, i: int) -> None:
+        """Record the self-collision contacts at step ``i`` (checked every control step, 5 ms)."""
+        d = self.d
+        if not d.ncon:
+            return
+        g = d.contact.geom
+        pk = self.lookup[g[:, 0], g[:, 1]]
+        if pk.max() >= 0:
+            dist = d.contact.dist
+            for c in np.flatnonzero(pk >= 0):
+                self.self_hits.append((i, int(pk[c]), float(-dist[c])))
+
+    def _push_wrench(self, i: int) -> None:
+        d, dt = self.d, self.options.timestep_s
+        d.xfrc_applied[:] = 0.0
+        t = i * dt
+        for p, body in zip(self.options.pushes, self.push_body, strict=True):
+            if p.t_s <= t < p.t_s + p.duration_s:
+                d.xfrc_applied[body, :3] += p.force_n
+                d.xfrc_applied[body, 3:] += p.torque_nm
+
+    # --- the loop ----------------------------------------------------------------------------------
+    def step_all(self) -> None:
+        m, d, o, sched, sim = self.sim.model, self.d, self.options, self.sched, self.sim
+        dt = o.timestep_s
+        act = sim.actuator
+        # pre-roll (not recorded): let the soles settle into the floor's soft contact
+        d.ctrl[act] = sched.q_ref[0] + self.ratio * sched.dq_ref[0]
+        mujoco.mj_step(m, d, nstep=max(1, int(round(PREROLL_S / dt))))
+        d.time = 0.0
+        k, kc = self.k, self.kc
+        n_steps = self.n_steps
+        n_rec = n_steps // k + 1
+        self.sens = sens = np.empty((n_steps + 1, m.nsensordata))
+        self.qpos = np.empty((n_rec, m.nq))
+        self.qvel = np.empty((n_rec, m.nv))
+        self.tau = np.empty((n_rec, m.nu))
+        sens[0] = d.sensordata
+        self.qpos[0], self.qvel[0], self.tau[0] = d.qpos, d.qvel, d.actuator_force
+        b = sim.base_qpos
+        bref = sched.base_ref
+        cos_tilt = float(np.cos(np.radians(o.fall_tilt_deg)))
+        bar = None
+        if o.progress:
+            from tqdm import tqdm
+
+            bar = tqdm(
+                total=round(n_steps * dt, 3),
+                unit="sim s",
+                desc="simulate",
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
+            )
+        step = mujoco.mj_step
+        lookup = self.lookup
+        pushes = bool(o.pushes)
+        update_every = max(1, int(round(0.1 / (k * dt))))
+        ctrl = np.empty((kc, m.nu))
+        q_ref, dq_ref, shift = sched.q_ref, sched.dq_ref, self.shift
+        # MuJoCo's arrays as numpy views, taken once (each attribute access builds a new view)
+        d_ctrl, d_sens, d_qpos, d_qvel, d_force = d.ctrl, d.sensordata, d.qpos, d.qvel, d.actuator_force
+        qpos_rec, qvel_rec, tau_rec = self.qpos, self.qvel, self.tau
+        try:
+            i = 0
+            r = 0
+            while i < n_steps:
+                self.control(i)
+                if lookup is not None:
+                    self._self_contacts(i)
+                hi = min(i + kc, n_steps)
+                nb = hi - i
+                ctrl[:nb] = self.st_offset
+                ctrl[:nb, act] += q_ref[i:hi] + shift[i:hi] + self.ratio * dq_ref[i:hi]
+                for j in range(nb):
+                    if pushes:
+                        self._push_wrench(i)
+                    d_ctrl[:] = ctrl[j]
+                    step(m, d)
+                    i += 1
+                    sens[i] = d_sens
+                    if i % k == 0:
+                        r = i // k
+                        qpos_rec[r], qvel_rec[r], tau_rec[r] = d_qpos, d_qvel, d_force
+                        cos_now = _tilt_cos(d_qpos[b + 3 : b + 7], bref[i, 1:])
+                        drop = bref[i, 0] - d_qpos[b + 2]
+                        if drop > o.fall_drop_m or cos_now < cos_tilt:
+                            tilt = np.degrees(np.arccos(np.clip(cos_now, -1.0, 1.0)))
+                            raise SimulationError(
+                                _fall_message(
+                                    d.time,
+                                    sched,
+                                    f"the base is {drop:.3f} m below and {tilt:.0f} deg tilted from the designed "
+                                    f"base (limits {o.fall_drop_m:g} m, {o.fall_tilt_deg:g} deg)",
+                                )
+                            )
+                        if not np.all(np.isfinite(d.qacc)):
+                            raise SimulationError(
+                                _fall_message(d.time, sched, "the physics diverged (non-finite accelerations)")
+                            )
+                        if bar is not None and r % update_every == 0:
+                            bar.update(round(update_every * k * dt, 6))
+        finally:
+            if bar is not None:
+                bar.close()
+
+
+def _world_bases(robot: RobotModel, q: np.ndarray, base0: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """Base poses (n, 7) for joint references ``q`` with the right sole fixed where ``base0`` (the start
+    pose, with ``q0``) puts it: the feet-flat base moved by the start's offset."""
+    from impactlog.kinematics import base_from_feet
+
+    flat = np.asarray(base_from_feet(robot, q, foot=next(iter(robot.soles))), dtype=np.float64)
+    flat0 = np.asarray(base_from_feet(robot, q0[None], foot=next(iter(robot.soles))), dtype=np.float64)[0]
+    flat[:, :3] += base0[:3] - flat0[:3]
+    return flat
+
+
+def _zmp_reference(
+    robot: RobotModel,
+    motion: Trial,
+    sched: Schedule,
+    q: np.ndarray,
+    base: np.ndarray,
+    t_s: np.ndarray,
+    options: SimulationOptions,
+) -> np.ndarray:
+    """(n, 2) reference ZMP on the control clock: the multibody ZMP of the reference motion as scheduled
+    (the designer's ``zmp_ref`` is the same quantity for the designed motion; computing it from the
+    schedule follows the repetitions, transitions and the swing-back as run)."""
+    from impactlog.dynamics import zmp_multibody
+
+    if q.shape[0] < 3:
+        return np.tile(base[0, :2], (q.shape[0], 1))
+    # low-passed (10 Hz) before differentiation: a rest-start swing-back jumps the reference velocity
+    z = np.asarray(zmp_multibody(robot, t_s, q, base, cutoff_hz=ZMP_REF_CUTOFF_HZ), dtype=np.float64)[:, :2]
+    return z
 
 
 def _fall_message(t_s: float, sched: Schedule, what: str) -> str:
@@ -435,11 +773,9 @@ def _record(
     scene: NailScene,
     options: SimulationOptions,
     sched: Schedule,
-    sens: np.ndarray,
-    qpos: np.ndarray,
-    qvel: np.ndarray,
-    tau: np.ndarray,
+    run: _Run,
 ) -> Trial:
+    sens, qpos, qvel, tau = run.sens, run.qpos, run.qvel, run.tau
     k = options.steps_per_sample
     dt = options.timestep_s
     n_rec = qpos.shape[0]
@@ -450,7 +786,7 @@ def _record(
         Signal.canonical(names.Q, t_ns, qpos[:, sim.joint_qpos], jn),
         Signal.canonical(names.DQ, t_ns, qvel[:, sim.joint_dof], jn),
         Signal.canonical(names.TAU, t_ns, tau[:, sim.actuator], jn),
-        Signal.canonical(names.Q_REF, t_ns, sched.q_ref[: (n_rec - 1) * k + 1 : k], jn),
+        Signal.canonical(names.Q_REF, t_ns, (sched.q_ref + run.shift)[: (n_rec - 1) * k + 1 : k], jn),
         Signal.canonical(names.BASE, t_ns, sim.base_pose(qpos), names.POSE_COLUMNS, frame="world"),
     ]
     mean = _block_mean(sens, k)
@@ -492,8 +828,39 @@ def _record(
                 attrs={"meaning": "how far the nail has been driven"},
             )
         )
+    # the stabilizer's reference ZMP and state, held from its control steps onto the recording clock
+    tick = np.minimum(np.arange(n_rec) * k // run.kc, run.zmp_ref.shape[0] - 1)
+    sigs.append(
+        Signal.canonical(
+            names.ZMP_REF,
+            t_ns,
+            np.column_stack([run.zmp_ref[tick], np.zeros(n_rec)]),
+            names.XYZ,
+            frame="world",
+            attrs={"source": "multibody ZMP of the reference as scheduled (what the stabilizer tracks)"},
+        )
+    )
+    if run.st is not None:
+        sigs.append(
+            Signal(
+                STABILIZER,
+                t_ns,
+                run.st_state[tick],
+                run.st.state_columns(),
+                unit="m, rad",
+                frame="world",
+                kind=names.KIND_OTHER,
+                attrs={
+                    "meaning": "stabilizer state: TPCC CoM offset [m], body roll/pitch offset [rad], each sole's "
+                    "damping-control roll/pitch [rad]",
+                    "gains": asdict(options.stabilizer_gains),
+                    "rate_hz": CONTROL_RATE_HZ,
+                },
+            )
+        )
     # events on the physics clock
     ev: list[tuple[float, float, float, float]] = []  # t, code, duration, value
+    code = {c: float(i) for i, c in enumerate(EVENT_CODES)}
     for j, (s, dur) in enumerate(zip(sched.blow_start_s, sched.blow_duration_s, strict=True)):
         ev.append((float(s), 0.0, float(dur), float(j + 1)))
     if sim.hammer_touch_adr is not None:
@@ -501,6 +868,15 @@ def _record(
             ev.append((s, 1.0, dur, peak))
     for s in sched.designed_impacts_s:
         ev.append((float(s), 2.0, 0.0, 0.0))
+    if options.swing_back == "timed":
+        for i in sched.impact_idx[sched.impact_idx >= 0]:
+            if i <= run.n_steps:
+                ev.append((float(i) * dt, code["swing_back_start"], 0.0, 0.0))
+    ev += [(t, code[c], dur, v) for t, c, dur, v in run.events]
+    collisions = _self_collision_events(run.self_hits, dt, run.kc * dt)
+    ev += [(t, code["self_collision"], dur, float(p)) for t, dur, p, _ in collisions]
+    saturations = _saturation_events(tau[:, sim.actuator], np.asarray(robot.effort_limit, dtype=np.float64), k * dt)
+    ev += [(t, code["torque_saturation"], dur, float(j)) for t, dur, j in saturations]
     ev.sort()
     ev_t = np.array([int(round(e[0] * names.NS_PER_S)) for e in ev], dtype=np.int64)
     # simultaneous events: nudge by 1 ns to keep the time strictly increasing
@@ -508,12 +884,32 @@ def _record(
         if ev_t[j] <= ev_t[j - 1]:
             ev_t[j] = ev_t[j - 1] + 1
     ev_v = np.array([e[1:] for e in ev], dtype=np.float64).reshape(-1, 3)
-    sigs.append(Signal.canonical(names.EVENTS, ev_t, ev_v, names.EVENT_COLUMNS, attrs={"codes": list(EVENT_CODES)}))
+    ev_attrs = {
+        "codes": list(EVENT_CODES),
+        "values": {
+            "blow": "repetition index",
+            "impact": "peak normal force [N]",
+            "swing_back_start": "0 timed, 1 triggered by the contact detector, 2 no contact detected (miss)",
+            "self_collision": "index into self_collision_pairs",
+            "torque_saturation": "index into joints",
+        },
+        "self_collision_pairs": [p.label for p in sim.self_pairs],
+        "self_collision_depth_m": [float(x) for *_, x in collisions],
+        "joints": list(robot.joint_names),
+    }
+    sigs.append(Signal.canonical(names.EVENTS, ev_t, ev_v, names.EVENT_COLUMNS, attrs=ev_attrs))
     notes = [
         f"simulated in MuJoCo {mujoco.__version__}: {options.blows} blow(s), physics step {dt * 1e3:g} ms, "
         f"recorded at {options.rate_hz:g} Hz (F/T and IMU averaged over each period)",
         "scene: " + ("nail in a balsa block" if scene.nail else "no nail (swing in the air)"),
+        "stabilizer: " + ("on (TPCC + body posture + ankle damping control, 200 Hz)" if options.stabilizer else "off"),
+        f"swing-back: {options.swing_back}",
     ]
+    for t, dur, p, depth in collisions:
+        notes.append(
+            f"self-collision {sim.self_pairs[p].label} at t = {t:.3f} s for {dur * 1e3:.0f} ms "
+            f"(deepest {depth * 1e3:.1f} mm)"
+        )
     if zmp is not None:
         _check_zmp(robot, q_rec, base_rec, zmp, feet, t_ns, options, sched)
     meta = {
@@ -526,6 +922,38 @@ def _record(
         "start_s": float(sched.start_s),
     }
     return Trial(signals={s.name: s for s in sigs}, role=names.ROLE_SIMULATED, robot=robot.name, notes=notes, meta=meta)
+
+
+def _self_collision_events(
+    hits: list[tuple[int, int, float]], dt: float, step_s: float
+) -> list[tuple[float, float, int, float]]:
+    """(start [s], duration [s], pair, deepest penetration [m]) of each run of contact steps of a pair
+    (gaps shorter than ``IMPACT_MERGE_S`` joined)."""
+    out = []
+    by_pair: dict[int, list[tuple[int, float]]] = {}
+    for i, p, depth in hits:
+        by_pair.setdefault(p, []).append((i, depth))
+    gap = max(1, int(round(IMPACT_MERGE_S / dt)))  # contacts are sampled every control step (5 ms)
+    for p, rows in by_pair.items():
+        steps = np.array([r[0] for r in rows])
+        depth = np.array([r[1] for r in rows])
+        cut = np.flatnonzero(np.diff(steps) > gap) + 1
+        for a, b in zip(np.r_[0, cut], np.r_[cut, steps.size], strict=True):
+            out.append((steps[a] * dt, (steps[b - 1] - steps[a]) * dt + step_s, p, float(depth[a:b].max())))
+    return sorted(out)
+
+
+def _saturation_events(tau: np.ndarray, limit: np.ndarray, period: float) -> list[tuple[float, float, int]]:
+    """(start [s], duration [s], joint) of each run of recorded samples where a joint's servo torque is at
+    its effort limit."""
+    out = []
+    ok = np.isfinite(limit) & (limit > 0)
+    at = np.abs(tau) >= np.where(ok, limit * (1.0 - 1e-6), np.inf)
+    for j in np.flatnonzero(at.any(axis=0)):
+        e = np.diff(np.concatenate([[False], at[:, j], [False]]).astype(np.int8))
+        for a, b in zip(np.flatnonzero(e == 1), np.flatnonzero(e == -1), strict=True):
+            out.append((a * period, (b - a) * period, int(j)))
+    return sorted(out)
 
 
 def _zmp(robot: RobotModel, q: np.ndarray, base: np.ndarray, feet: dict[str, np.ndarray]) -> np.ndarray:

@@ -30,6 +30,7 @@ from impactlog.errors import SimulationError
 
 FOOT_BIT = 1
 HAMMER_BIT = 2
+SELF_BIT = 4  # the robot's link shapes, with each other only (self-collision)
 
 # names of the scene's MuJoCo elements (the recorder looks them up)
 FLOOR = "floor"
@@ -45,6 +46,7 @@ NAIL_TOUCH_SENSOR = "nail_touch"
 # stiff contacts for the hammer blow: time constant 2 ms (>= 2 physics steps at 1 kHz), near-rigid
 IMPACT_SOLREF = (0.002, 1.0)
 IMPACT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+FRICTION_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,9 @@ class NailScene:
         nail_point: P_t, centre of the nail head's striking face [m].
         nail: False for the swing in the air (no nail, no block: the paper's "without collision").
         protrusion_m: length of nail still out of the block, i.e. how far it can be driven [m].
-        resistance_n: Coulomb resistance of the balsa on the shank [N].
+        resistance_n_per_m: Coulomb resistance of the balsa on the shank per metre of embedded shank
+            [N/m]: the force needed to drive the nail grows with how deep it is (friction along the shank).
+        embedded_m: shank already in the wood at the start (the study pre-drove the nail 35 mm by hand) [m].
         damping_ns_per_m: viscous resistance of the balsa [N s/m].
         nail_inertia_kg: effective inertia of the driven nail along its axis [kg].
         nail_mass_kg: mass of the nail (2.5 x 45 mm steel) [kg].
@@ -65,14 +69,18 @@ class NailScene:
         block_size_m: balsa block (depth along Xb, width along Yb, height along Zb) [m].
         wall_thickness_m: the wall behind the block [m].
         floor_friction: sliding friction coefficient of the soles on the floor.
+        contact_timeconst_s: time constant of the hammer head / nail head contact (MuJoCo ``solref``,
+            critically damped) [s]: the compliance of the head, the nail and the wood under it.
+        balsa_timeconst_s: time constant of a contact with the balsa block's face [s] (soft wood).
     """
 
     nail_point: tuple[float, float, float] = (0.53, 0.23, 1.5)
     nail: bool = True
     protrusion_m: float = 0.010
-    resistance_n: float = 300.0
-    damping_ns_per_m: float = 3500.0
-    nail_inertia_kg: float = 0.1
+    resistance_n_per_m: float = 1000.0
+    embedded_m: float = 0.035
+    damping_ns_per_m: float = 300.0
+    nail_inertia_kg: float = 0.02
     nail_mass_kg: float = 0.0017
     head_diameter_m: float = 0.006
     head_thickness_m: float = 0.0015
@@ -80,6 +88,8 @@ class NailScene:
     block_size_m: tuple[float, float, float] = (0.05, 0.10, 0.10)
     wall_thickness_m: float = 0.02
     floor_friction: float = 1.0
+    contact_timeconst_s: float = 0.004
+    balsa_timeconst_s: float = 0.01
 
     def __post_init__(self) -> None:
         p = tuple(float(v) for v in self.nail_point)
@@ -88,7 +98,7 @@ class NailScene:
         object.__setattr__(self, "nail_point", p)
         for name in (
             "protrusion_m",
-            "resistance_n",
+            "resistance_n_per_m",
             "nail_inertia_kg",
             "nail_mass_kg",
             "head_diameter_m",
@@ -96,12 +106,27 @@ class NailScene:
             "shank_diameter_m",
             "wall_thickness_m",
             "floor_friction",
+            "contact_timeconst_s",
+            "balsa_timeconst_s",
         ):
             v = float(getattr(self, name))
             if not np.isfinite(v) or v <= 0:
                 raise SimulationError(f"scene parameter {name} must be > 0, found {getattr(self, name)!r}")
         if p[2] <= 0:
             raise SimulationError(f"nail_point must be above the floor (z > 0), found z = {p[2]} m")
+        for name in ("embedded_m", "damping_ns_per_m"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v < 0:
+                raise SimulationError(f"scene parameter {name} must be >= 0, found {getattr(self, name)!r}")
+
+    def resistance_at(self, depth_m: float) -> float:
+        """Coulomb resistance [N] of the balsa when the nail has been driven ``depth_m`` [m]."""
+        return self.resistance_n_per_m * (self.embedded_m + max(depth_m, 0.0))
+
+    @property
+    def resistance_n(self) -> float:
+        """Resistance at the start [N]."""
+        return self.resistance_at(0.0)
 
     @property
     def block_face_x(self) -> float:
@@ -131,7 +156,8 @@ class NailScene:
             point = section.get("nail_point", task.get("nail_point", task.get("target")))
             for key in (
                 "protrusion_m",
-                "resistance_n",
+                "resistance_n_per_m",
+                "embedded_m",
                 "damping_ns_per_m",
                 "nail_inertia_kg",
                 "block_size_m",
@@ -186,7 +212,7 @@ def add_scene(spec: mujoco.MjSpec, scene: NailScene) -> None:
     block.contype = 0
     block.conaffinity = HAMMER_BIT
     block.rgba = [0.87, 0.72, 0.53, 1.0]
-    block.solref = list(IMPACT_SOLREF)
+    block.solref = [scene.balsa_timeconst_s, 1.0]
     block.solimp = list(IMPACT_SOLIMP)
 
     # nail body origin = centre of the head's striking face; cylinders lie along their local z,
@@ -201,11 +227,15 @@ def add_scene(spec: mujoco.MjSpec, scene: NailScene) -> None:
     j.axis = [0.0, 0.0, 1.0]
     j.range = [0.0, scene.protrusion_m]
     j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-    j.frictionloss = scene.resistance_n
+    j.frictionloss = scene.resistance_at(0.0)  # the run updates it as the nail goes in
     j.damping = [scene.damping_ns_per_m, 0.0, 0.0]
     j.armature = scene.nail_inertia_kg
+    # a hard dry friction: the impedance near 1 (MuJoCo's default 0.9 lets a light body creep through its
+    # frictionloss under a fraction of it: the 1.7 g nail slid under 50 N against 315 N)
     j.solref_friction = list(IMPACT_SOLREF)
+    j.solimp_friction = list(FRICTION_SOLIMP)
     j.solref_limit = list(IMPACT_SOLREF)
+    j.solimp_limit = list(FRICTION_SOLIMP)
     head = body.add_geom()
     head.name = NAIL_HEAD
     head.type = mujoco.mjtGeom.mjGEOM_CYLINDER
@@ -218,7 +248,7 @@ def add_scene(spec: mujoco.MjSpec, scene: NailScene) -> None:
     head.mass = scene.nail_mass_kg * 0.1
     head.contype = 0
     head.conaffinity = HAMMER_BIT
-    head.solref = list(IMPACT_SOLREF)
+    head.solref = [scene.contact_timeconst_s, 1.0]
     head.solimp = list(IMPACT_SOLIMP)
     head.rgba = [0.6, 0.6, 0.65, 1.0]
     shank_len = 0.045
@@ -317,7 +347,9 @@ def free_strike(
     depth_adr = int(model.sensor(NAIL_DEPTH_SENSOR).adr[0])
     touch_adr = int(model.sensor(NAIL_TOUCH_SENSOR).adr[0])
     touch = np.empty(n)
+    dof_n = int(model.joint(NAIL_JOINT).dofadr[0])
     for i in range(n):  # a calibration experiment of 100 steps, not a hot path
+        model.dof_frictionloss[dof_n] = scene.resistance_at(float(data.sensordata[depth_adr]))
         mujoco.mj_step(model, data)
         touch[i] = data.sensordata[touch_adr]
     return StrikeResult(
