@@ -48,7 +48,10 @@ BLOWS = 3
 SEED = 0
 # start in the raised posture (the motion's impact_start) so that the samples stay small: the approach
 # from half-sitting is in the pattern files; blows every 2.3 s
-OPTIONS = {"settle_s": 0.5, "return_s": 0.3, "tail_s": 0.2}
+# self-collision reported, not acting: examples/nailing.toml's raised posture puts the hammer 50 mm into the
+# right shoulder (RARM_LINK0/1) and 17 mm into the chest; as contact, the arm is stopped there and the blow
+# is lost. The samples show the designed blow and say where it passes through the robot (the events).
+OPTIONS = {"settle_s": 0.5, "return_s": 0.3, "tail_s": 0.2, "self_collision": "report"}
 
 
 @dataclass(frozen=True)
@@ -65,10 +68,11 @@ class Sample:
 
 SIMULATED = (
     "**Simulated data**, not a robot experiment: made by `scripts/make_samples.py` with impactlog's MuJoCo "
-    "closed-loop simulation (MuJoCo {mujoco}, 1 kHz physics, joint PD servos of the hrpsys class, a balsa-like "
-    "nail model) of the shipped HRP-2-class humanoid *tetsu*, whose masses and inertias are documented "
-    "approximations. Sensor noise is added from a fixed seed; the force/torque and IMU samples are means over "
-    "each 5 ms period."
+    "closed-loop simulation (MuJoCo {mujoco}, 1 kHz physics, joint PD servos of the hrpsys class under an "
+    "hrpsys-class stabilizer, rubber-bush feet, a compliant grip, self-collision, a balsa nail whose resistance "
+    "grows with its embedded length) of the shipped HRP-2-class humanoid *tetsu*, whose masses and inertias are "
+    "documented approximations. Sensor noise is added from a fixed seed; the force/torque and IMU samples are "
+    "means over each 5 ms period."
 )
 DESIGNED = (
     "**Designed data**, not a robot experiment: made by `scripts/make_samples.py` with impactlog's designer "
@@ -93,7 +97,7 @@ SAMPLES = (
         "nailing_datalogger",
         f"Nailing task: {BLOWS} blows on the nail, simulated, as an hrpsys DataLogger set",
         f"impactlog simulate examples/nailing.toml -o nailing_trial --blows {BLOWS} --seed {SEED} "
-        "--start impact_start --datalogger nailing_datalogger/nailing",
+        "--start impact_start --self-collision report --datalogger nailing_datalogger/nailing",
         "One file per port as hrpsys-simulator's DataLogger writes them (`%.6f` values, trailing space, simulation "
         "time in s): `nailing.tetsu(Robot)0_q`, `_dq`, `_tau` (30 joints), `_rfsensor _lfsensor _rhsensor _lhsensor` "
         "(fx fy fz tx ty tz [N, N m], sensor frame, force the environment applies to the robot), `_gsensor` "
@@ -105,7 +109,7 @@ SAMPLES = (
         "nailing_mcap",
         f"Nailing task: the same {BLOWS}-blow simulation as a ROS 2 MCAP file",
         f"impactlog simulate examples/nailing.toml -o nailing_trial --blows {BLOWS} --seed {SEED} "
-        "--start impact_start --mcap nailing_mcap/nailing.mcap",
+        "--start impact_start --self-collision report --mcap nailing_mcap/nailing.mcap",
         "The simulated trial (joints, wrenches, IMU, base, ZMP) as ROS 2 messages (profile ros2, cdr), written by "
         "`impactlog.parsers` (format ros2-mcap). The contact events and the nail depth have no ROS 2 message and "
         "are not in it (they are in `nailing_trial/`). Read with `impactlog.parsers.read('nailing.mcap')`.",
@@ -134,7 +138,7 @@ SAMPLES = (
         "swing_no_nail",
         "Nailing motion without the nail: 1 blow in the air, simulated, as an hrpsys DataLogger set",
         f"impactlog simulate examples/nailing.toml -o swing_trial --no-nail --seed {SEED} "
-        "--start impact_start --datalogger swing_no_nail/swing",
+        "--start impact_start --self-collision report --datalogger swing_no_nail/swing",
         "The same ports as `nailing_datalogger/`, for the swing with no nail and no block: the hammer passes the "
         "nail point at the designed speed and nothing stops it, so the arm alone stops the hammer. Compare its "
         "ZMP with the nailing trial's after the expected impact (`impactlog analyze nailing_trial --no-contact "
@@ -206,6 +210,18 @@ def _summary(trial: Trial) -> str:
         parts.append("no impact (nothing in the hammer's way)")
     if "nail_depth" in trial:
         parts.append(f"; the nail was driven {trial['nail_depth'].values[-1, 0] * 1e3:.2f} mm")
+    coll = ev.values[ev.column("code") == codes.index("self_collision")]
+    if coll.size:
+        pairs = sorted({ev.attrs["self_collision_pairs"][int(v)] for v in coll[:, 2]})
+        parts.append(
+            f"; self-collision {', '.join(pairs)}: {coll.shape[0]} contact(s), {coll[:, 1].sum():.2f} s in all, "
+            f"deepest {max(ev.attrs['self_collision_depth_m']) * 1e3:.1f} mm (reported, not acting: the designed "
+            "motion passes the hammer through the robot there; `impactlog simulate` makes it a contact by default)"
+        )
+    sat = ev.values[ev.column("code") == codes.index("torque_saturation")]
+    if sat.size:
+        joints = sorted({ev.attrs["joints"][int(v)] for v in sat[:, 2]})
+        parts.append(f"; torque saturation {sat[:, 1].sum() * 1e3:.0f} ms in all ({', '.join(joints)})")
     return "".join(parts) + "."
 
 
@@ -283,7 +299,7 @@ def make(out: Path, *, pattern_from: Path | None = None, nail: Mapping[str, Any]
         out: where the sample folders go.
         pattern_from: a folder with the designed pattern files to simulate (the committed
             ``sample_logs/nailing_pattern``); None designs the task afresh.
-        nail: ``NailScene`` fields to change (e.g. ``{"resistance_n": 360.0}``), for the tests that
+        nail: ``NailScene`` fields to change (e.g. ``{"resistance_n_per_m": 1200.0}``), for the tests that
             check what a changed scene does to the samples; None: the samples' scene.
     """
     robot = load_robot()

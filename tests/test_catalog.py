@@ -83,7 +83,7 @@ def test_discover_finds_one_source_per_log(archive: tuple[Path, Path, dict[str, 
     root, _, expected = archive
     assert {s.path: s.format for s in discover([root])} == expected
     dl = next(s for s in discover([root]) if s.format == "datalogger")
-    assert len(dl.files) == 12 and all(Path(f).name.startswith("nailing.") for f in dl.files)
+    assert len(dl.files) == 13 and all(Path(f).name.startswith("nailing.") for f in dl.files)
 
 
 def test_counts_and_metrics_equal_analyze_json(

@@ -90,7 +90,7 @@ def test_nailing_datalogger_opens_with_the_impacts() -> None:
     assert len(designed) == 3
     for td in designed:
         window = (t > td - 0.01) & (t < td + 0.06)
-        assert fx[window].min() < -50.0
+        assert fx[window].min() < -20.0  # the nail pushes the hand back (a gentle blow: balsa holds it with 35-45 N)
     fz = trial[names.wrench("rfsensor")].column("fz") + trial[names.wrench("lfsensor")].column("fz")
     assert np.median(fz) == pytest.approx(sum(i.mass for i in robot.model.inertias) * 9.81, rel=0.05)
 
@@ -298,7 +298,7 @@ def test_a_changed_nail_fails_the_comparison(tmp_path: Path) -> None:
         tmp_path / "nm", pattern_from=SAMPLES / "nailing_pattern", nail={"nail_point": (p[0] + 1e-9, p[1], p[2])}
     )
     assert compare_samples(tmp_path / "nm", SAMPLES, data_only=True) == []
-    script.make(tmp_path / "harder", pattern_from=SAMPLES / "nailing_pattern", nail={"resistance_n": 315.0})
+    script.make(tmp_path / "harder", pattern_from=SAMPLES / "nailing_pattern", nail={"resistance_n_per_m": 1050.0})
     problems = compare_samples(tmp_path / "harder", SAMPLES)
     assert "nailing_trial/trial.json: the manifest differs (metadata, signal list, scene)" in problems
     data = compare_samples(tmp_path / "harder", SAMPLES, data_only=True)

@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
         noise=not args.no_noise,
         start_s=_start_time(args.start, inp.motion),
         stabilizer=args.stabilizer == "on",
+        self_collision=args.self_collision,
         swing_back=(args.swing_back or inp.swing_back).replace("-", "_"),
         progress=not args.quiet,
     )
@@ -142,6 +143,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="start the swing-back when the wrist F/T detects the contact, or at the designed time "
         "(default: the task's [swing_back] trigger, else timed)",
+    )
+    p.add_argument(
+        "--self-collision",
+        choices=("contact", "report", "off"),
+        default="contact",
+        help="the links collide (contact), their contacts are only reported as events (report), or off",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

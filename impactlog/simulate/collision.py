@@ -27,6 +27,7 @@ from impactlog.errors import SimulationError
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
 
+SELF_COLLISION_MODES = ("contact", "report", "off")
 TOUCH_AT_HALF_SITTING_M = 0.0  # shapes closer than this in half-sitting are a permanent overlap [m]
 
 

@@ -152,6 +152,8 @@ class SimModel:
     compliance: Compliance | None = None
     self_pairs: tuple[CollisionPair, ...] = ()  # link pairs that collide (collision.configure_self_collision)
     hand_links: dict[str, str] = field(default_factory=dict)  # hand link cut at a wrist sensor -> sensor frame
+    self_collision: str = "contact"  # contact, report or off (build_model)
+    checker: SimModel | None = None  # report: the kinematic copy with self-collision that checks the motion
 
     @property
     def timestep_s(self) -> float:
@@ -335,7 +337,7 @@ def build_model(
     *,
     gains: ServoGains | None = None,
     compliance: Compliance | None = None,
-    self_collision: bool = True,
+    self_collision: bool | str = True,
     timestep_s: float = 0.001,
     hammer_radius_m: float = 0.017,
     hammer_length_m: float = 0.075,
@@ -348,15 +350,24 @@ def build_model(
         scene: the nailing scene; None for a floor only.
         gains: servo gains; default ``hrpsys_gains(robot)``.
         compliance: passive sole and grip compliance; default ``Compliance()``, ``RIGID`` for none.
-        self_collision: the links' collision solids collide with each other (``collision.py``).
+        self_collision: ``contact`` (or True): the links' collision solids collide with each other
+            (``collision.py``); ``report``: they do not collide, but the recorded motion is checked
+            against the same pairs after the run (a kinematic copy of the model with self-collision, every
+            recorded sample) and each penetration reported, to see where a motion passes through the
+            robot; ``off`` (False).
         timestep_s: physics step [s] (1 ms is the reference rate).
         hammer_radius_m: radius of the hammer head's contact cylinder [m].
         hammer_length_m: length of the hammer head's contact cylinder [m].
         hammer_strike_axis: outward normal of the striking face in the tool frame. The tool frame's
             origin is the centre of the striking face; the head's cylinder lies behind it.
     """
-    from impactlog.simulate.collision import configure_self_collision
+    from impactlog.simulate.collision import SELF_COLLISION_MODES, configure_self_collision
 
+    mode = {True: "contact", False: "off"}.get(self_collision, self_collision)  # type: ignore[call-overload]
+    if mode not in SELF_COLLISION_MODES:
+        raise SimulationError(
+            f"self_collision must be one of {', '.join(SELF_COLLISION_MODES)}, found {self_collision!r}"
+        )
     gains = hrpsys_gains(robot) if gains is None else gains
     compliance = Compliance() if compliance is None else compliance
     nj = len(robot.joint_names)
@@ -383,8 +394,8 @@ def build_model(
     for bname in robot_bodies:
         for k, g in enumerate(spec.body(bname).geoms):
             g.name = f"{bname}/{k}"
-            g.contype = SELF_BIT if self_collision else 0
-            g.conaffinity = SELF_BIT if self_collision else 0
+            g.contype = SELF_BIT if mode == "contact" else 0
+            g.conaffinity = SELF_BIT if mode == "contact" else 0
             g.condim = 3
             g.solref = list(SELF_SOLREF)
             g.mass = 0.0
@@ -527,9 +538,13 @@ def build_model(
         model = spec.compile()
     except ValueError as exc:
         raise SimulationError(f"MuJoCo cannot compile the model of '{robot.name}': {exc}") from exc
-    pairs = ()
-    if self_collision:
+    pairs: tuple[CollisionPair, ...] = ()
+    checker = None
+    if mode == "contact":
         model, pairs = configure_self_collision(robot, spec, model, robot_bodies, split)
+    elif mode == "report":
+        checker = build_model(robot, None, gains=gains, compliance=compliance, timestep_s=timestep_s)
+        pairs = checker.self_pairs
 
     joint_qpos = np.array([model.joint(n).qposadr[0] for n in robot.joint_names], dtype=np.intp)
     joint_dof = np.array([model.joint(n).dofadr[0] for n in robot.joint_names], dtype=np.intp)
@@ -577,4 +592,6 @@ def build_model(
         compliance=compliance,
         self_pairs=pairs,
         hand_links=dict(split),
+        self_collision=mode,
+        checker=checker,
     )

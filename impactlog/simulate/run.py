@@ -117,6 +117,9 @@ class SimulationOptions:
         follow_nail: each blow after the first aims at where the nail head is (the designed impact point
             moved by the depth driven so far, through the arm's Jacobian), as an operator re-aiming would.
         pushes: external wrenches (a push test).
+        self_collision: ``contact`` (the links collide), ``report`` (their contacts are found and reported as
+            events but do not act: to see where a motion passes through the robot) or ``off``; used when
+            ``simulate`` builds the model (a given ``sim`` has its own).
         progress: show a tqdm progress bar.
     """
 
@@ -141,6 +144,7 @@ class SimulationOptions:
     max_extension_s: float = 0.1
     follow_nail: bool = True
     pushes: tuple[Push, ...] = ()
+    self_collision: str = "contact"
     progress: bool = False
 
     def __post_init__(self) -> None:
@@ -154,6 +158,8 @@ class SimulationOptions:
             v = float(getattr(self, name))
             if not np.isfinite(v) or v < 0:
                 raise SimulationError(f"{name} must be >= 0, found {getattr(self, name)!r}")
+        if self.self_collision not in ("contact", "report", "off"):
+            raise SimulationError(f"self_collision must be one of contact, report, off, found {self.self_collision!r}")
         if self.swing_back not in SWING_BACK_MODES:
             raise SimulationError(f"swing_back must be one of {', '.join(SWING_BACK_MODES)}, found {self.swing_back!r}")
         for name in ("contact_threshold_n", "max_extension_s"):
@@ -466,12 +472,14 @@ def simulate(
         scene = sim.scene if sim is not None and sim.scene is not None else NailScene()
     elif sim is not None and sim.scene is not None and sim.scene != scene:
         raise SimulationError("the model was built for another scene than the one given; pass one of them")
-    sim = build_model(robot, scene, timestep_s=options.timestep_s) if sim is None else sim
+    if sim is None:
+        sim = build_model(robot, scene, timestep_s=options.timestep_s, self_collision=options.self_collision)
     if abs(sim.timestep_s - options.timestep_s) > 1e-12:
         raise SimulationError(f"the model's step is {sim.timestep_s} s, the options ask for {options.timestep_s} s")
     sched = build_schedule(robot, motion, options)
     run = _Run(robot, sim, scene, motion, options, sched)
     run.step_all()
+    run.check_recorded()
     return _record(robot, sim, scene, options, sched, run)
 
 
@@ -514,7 +522,7 @@ class _Run:
         self.zmp_act = np.zeros((n_ticks, 2))
         self.tick_zmp_ok = False
         self.events: list[tuple[float, str, float, float]] = []  # t, code, duration, value
-        self.lookup = pair_lookup(m, sim.self_pairs) if sim.self_pairs else None
+        self.lookup = pair_lookup(m, sim.self_pairs) if sim.self_pairs and sim.self_collision == "contact" else None
         self.self_hits: list[tuple[int, int, float]] = []  # step, pair, penetration [m]
         self.nail_dof = sim.nail_dof
         self.hand = next((s for s in ("rhsensor",) if s in sim.force_sensors), None)
@@ -598,6 +606,29 @@ class _Run:
         hi = min(int(sched.blow_end_idx[k]) + 2, sched.q_ref.shape[0])
         sched.dq_ref[lo:hi] = np.gradient(sched.q_ref[lo:hi], self.options.timestep_s, axis=0)
         self.events.append((i * self.options.timestep_s, "swing_back_start", 0.0, 1.0))
+
+    def check_recorded(self) -> None:
+        """``report`` mode: check every recorded sample's posture against the self-collision pairs with the
+        kinematic copy of the model (``SimModel.checker``)."""
+        chk = self.sim.checker
+        if chk is None or not chk.self_pairs:
+            return
+        m = chk.model
+        d = mujoco.MjData(m)
+        lookup = pair_lookup(m, chk.self_pairs)
+        src = self.sim
+        for r in range(self.qpos.shape[0]):
+            d.qpos[chk.base_qpos : chk.base_qpos + 7] = self.qpos[r, src.base_qpos : src.base_qpos + 7]
+            d.qpos[chk.joint_qpos] = self.qpos[r, src.joint_qpos]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_collision(m, d)
+            if not d.ncon:
+                continue
+            g = d.contact.geom
+            pk = lookup[g[:, 0], g[:, 1]]
+            dist = d.contact.dist
+            for c in np.flatnonzero((pk >= 0) & (dist < 0)):
+                self.self_hits.append((r * self.k, int(pk[c]), float(-dist[c])))
 
     def _self_contacts(self, i: int) -> None:
         """Record the self-collision contacts at step ``i`` (checked every control step, 5 ms)."""
@@ -873,7 +904,7 @@ def _record(
             if i <= run.n_steps:
                 ev.append((float(i) * dt, code["swing_back_start"], 0.0, 0.0))
     ev += [(t, code[c], dur, v) for t, c, dur, v in run.events]
-    collisions = _self_collision_events(run.self_hits, dt, run.kc * dt)
+    collisions = _self_collision_events(run.self_hits, dt, (k if sim.self_collision == "report" else run.kc) * dt)
     ev += [(t, code["self_collision"], dur, float(p)) for t, dur, p, _ in collisions]
     saturations = _saturation_events(tau[:, sim.actuator], np.asarray(robot.effort_limit, dtype=np.float64), k * dt)
     ev += [(t, code["torque_saturation"], dur, float(j)) for t, dur, j in saturations]
@@ -894,7 +925,7 @@ def _record(
             "torque_saturation": "index into joints",
         },
         "self_collision_pairs": [p.label for p in sim.self_pairs],
-        "self_collision_depth_m": [float(x) for *_, x in collisions],
+        "self_collision_depth_m": [round(float(x), 6) for *_, x in collisions],  # to the micrometre
         "joints": list(robot.joint_names),
     }
     sigs.append(Signal.canonical(names.EVENTS, ev_t, ev_v, names.EVENT_COLUMNS, attrs=ev_attrs))
@@ -902,6 +933,8 @@ def _record(
         f"simulated in MuJoCo {mujoco.__version__}: {options.blows} blow(s), physics step {dt * 1e3:g} ms, "
         f"recorded at {options.rate_hz:g} Hz (F/T and IMU averaged over each period)",
         "scene: " + ("nail in a balsa block" if scene.nail else "no nail (swing in the air)"),
+        f"self-collision: {sim.self_collision}"
+        + (" (contacts found and reported, not acting)" if sim.self_collision == "report" else ""),
         "stabilizer: " + ("on (TPCC + body posture + ankle damping control, 200 Hz)" if options.stabilizer else "off"),
         f"swing-back: {options.swing_back}",
     ]
