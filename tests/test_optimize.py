@@ -32,7 +32,9 @@ SHORT = 5  # the initial design and the first 4 candidates: the parallel runs' b
 
 # The paper's nailing design (examples/nailing.toml) with two variables. Its raised posture puts the
 # hammer head into the shoulder's collision shapes (the designer warns about it), so self-collision is
-# allowed here: the initial design is then feasible and the search must do at least as well.
+# allowed here: the initial design is then feasible and the search must do at least as well. In the
+# simulation (issue 18) the shoulder's shapes are a contact that stops the arm and the wrist and elbow
+# servos saturate (and the rest-start swing-back saturates the elbow): torque saturation is allowed too.
 SPEC = {
     "objective": "nail_depth",
     "budget": BUDGET,
@@ -40,7 +42,7 @@ SPEC = {
     "population": 3,
     "sigma0": 0.4,
     "variables": {"t_f": [0.45, 0.55], "speed_scale": [0.9, 1.15]},
-    "constraints": {"self_collision": False, "min_zmp_margin_mm": 10.0},
+    "constraints": {"self_collision": False, "min_zmp_margin_mm": 10.0, "max_torque_ratio": False},
     "simulation": {"blows": 1, "settle_s": 0.1},
 }
 
