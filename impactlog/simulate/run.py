@@ -515,7 +515,11 @@ class _Run:
         self.base_c = _world_bases(robot, q_c, self.base0, q0)
         self.zmp_ref = _zmp_reference(robot, motion, sched, q_c, self.base_c, ticks * dt, options)
         self.st = None
-        if options.stabilizer:
+        feet_sensed = any(s.sensor in sim.force_sensors for s in robot.soles.values() if s.sensor is not None)
+        self.st_note = "on (TPCC + body posture + ankle damping control, 200 Hz)" if options.stabilizer else "off"
+        if options.stabilizer and not feet_sensed:
+            self.st_note = "off: the robot has no foot F/T sensors for it"
+        if options.stabilizer and feet_sensed:
             self.st = Stabilizer(sim, q_c, self.base_c, self.zmp_ref, options.stabilizer_gains, self.kc * dt)
             self.st_state = np.zeros((n_ticks, self.st.state().shape[0]))
         self.st_offset = np.zeros(m.nu)
@@ -935,7 +939,7 @@ def _record(
         "scene: " + ("nail in a balsa block" if scene.nail else "no nail (swing in the air)"),
         f"self-collision: {sim.self_collision}"
         + (" (contacts found and reported, not acting)" if sim.self_collision == "report" else ""),
-        "stabilizer: " + ("on (TPCC + body posture + ankle damping control, 200 Hz)" if options.stabilizer else "off"),
+        f"stabilizer: {run.st_note}",
         f"swing-back: {options.swing_back}",
     ]
     for t, dur, p, depth in collisions:
