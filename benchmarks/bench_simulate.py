@@ -53,11 +53,12 @@ def main() -> None:
         opts = SimulationOptions(
             blows=args.blows, rate_hz=200.0, timestep_s=0.001, seed=0, stabilizer=stabilizer, swing_back=mode
         )
-        runs = []
+        runs, cpu = [], []
         for _ in range(3):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             trial = simulate(robot, blow.motion, scene=scene, options=opts, sim=sim)
             runs.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         wall = float(np.median(runs))
         sim_s = trial.duration_s + 0.2  # + the unrecorded pre-roll
         ev = trial["events"]
@@ -67,7 +68,8 @@ def main() -> None:
             f"simulate(), stabilizer {'on ' if stabilizer else 'off'}, swing-back {mode}: {args.blows} blows, "
             f"{sim_s:.2f} simulated s (1 kHz physics, 200 Hz recording) in {wall:.3f} s wall (median of 3, "
             f"best {min(runs):.3f}) = {sim_s / wall:.1f}x real time (best {sim_s / min(runs):.1f}x); {n_imp} "
-            f"impacts, nail driven {depth * 1e3:.2f} mm"
+            f"impacts, nail driven {depth * 1e3:.2f} mm; CPU {float(np.median(cpu)):.3f} s = "
+            f"{sim_s / float(np.median(cpu)):.1f}x real time per CPU-second (what one free core gives)"
         )
     opts = SimulationOptions(blows=args.blows, rate_hz=200.0, timestep_s=0.001, seed=0)
     t0 = time.perf_counter()
