@@ -92,3 +92,28 @@ def _options(design: Trial):
     from impactlog.stream import RrdOptions
 
     return RrdOptions(blueprint="compare", design=design, scene_rate_hz=None)
+
+
+def test_design_preview_checks_the_designers_own_zmp(robot, tmp_path):
+    """A designed trial alone: the drawn ZMP and its margin are the design's zmp_ref (not a re-differentiated
+    multibody ZMP, which a velocity step at the impact throws off), and a note says so."""
+    from impactlog import dynamics, kinematics
+
+    d = _design(robot)
+    t_ns = d["q"].t_ns
+    zmp = np.column_stack([np.full(t_ns.shape, 0.1), np.full(t_ns.shape, 0.48), np.zeros(t_ns.shape)])
+    d.add(Signal.canonical(names.ZMP_REF, t_ns, zmp, names.XYZ, frame="world"))
+    d.meta["impact_time_s"] = 0.3
+    out = tmp_path / "design.rrd"
+    convert_to_rrd([d], out)
+    static, temporal = read_rrd(out)
+    assert E.ZMP_MULTIBODY not in temporal
+    _, pts = temporal[E.ZMP_DESIGNED]["Points3D:positions"]
+    np.testing.assert_allclose(np.array([p[0] for p in pts]), zmp, atol=1e-6)
+    q = d["q"].values
+    base = kinematics.base_from_feet(robot, q, foot="rsole")
+    poly = dynamics.support_polygon(robot, q, base)
+    _, margin = temporal[f"{E.ZMP_MARGIN}/designed"]["Scalars:scalars"]
+    np.testing.assert_allclose(np.asarray(margin)[:, 0], dynamics.zmp_margin(zmp[:, :2], poly), atol=1e-9)
+    notes = static[E.NOTES]["TextDocument:text"][0]
+    assert "design's own 'zmp_ref'" in notes and "t = 0.300 s" in notes

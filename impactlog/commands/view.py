@@ -213,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
                 args.blueprint,
                 speed=args.speed,
                 selection_s=None if at is None else at.selection_s,
-                designed_only=alone,
+                **({"designed_only": True} if alone else {}),
             )
         )
         rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")

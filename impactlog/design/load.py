@@ -7,14 +7,18 @@ The one place that decides between the two (``impactlog view --design``, ``impac
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tqdm import tqdm
+
 from impactlog import parsers
 from impactlog.design.motion import Design, design
 from impactlog.design.task import Task, load_task, task_robot
+from impactlog.errors import ImpactlogError
 from impactlog.names import ROLE_DESIGNED
 from impactlog.robot import load_robot
 from impactlog.store import Trial
@@ -88,6 +92,66 @@ def read_design(path: str | os.PathLike[str], *, robot: Any = None) -> LoadedDes
     return loaded
 
 
-def load_design(path: str | os.PathLike[str], *, robot: Any = None) -> Trial:
-    """The designed Trial of ``path`` (a task file or a motion file); see ``read_design``."""
-    return read_design(path, robot=robot).trial
+DESIGN_CACHE_VERSION = "1"
+"""Bump when a designed trial for the same task and code would differ (the key also hashes the designer's code)."""
+
+
+def design_cache_dir() -> Path:
+    """Where ``load_design`` keeps designed tasks: ``$IMPACTLOG_CACHE_DIR/design``, else
+    ``$XDG_CACHE_HOME/impactlog/design``, else ``~/.cache/impactlog/design``."""
+    env = os.environ.get("IMPACTLOG_CACHE_DIR")
+    if env:
+        return Path(env) / "design"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "impactlog" / "design"
+
+
+def _design_key(task_file: Path, robot: Any) -> str | None:
+    """SHA-256 of the task file's bytes, the robot (name, or its URDF's bytes) and the designer's code;
+    None when the robot cannot be named (an in-memory model without a file)."""
+    h = hashlib.sha256(DESIGN_CACHE_VERSION.encode())
+    h.update(task_file.read_bytes())
+    if robot is None or isinstance(robot, str | os.PathLike):
+        h.update(repr(None if robot is None else os.fspath(robot)).encode())
+        if robot is not None and Path(os.fspath(robot)).is_file():
+            h.update(Path(os.fspath(robot)).read_bytes())
+    else:
+        urdf = getattr(robot, "urdf_path", None)
+        if not urdf or not Path(urdf).is_file():
+            return None
+        h.update(Path(urdf).read_bytes())
+    code = Path(__file__).resolve().parent
+    for f in sorted(code.rglob("*.py")):  # a change to the designer is a new design
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:24]
+
+
+def load_design(path: str | os.PathLike[str], *, robot: Any = None, cache: bool = True) -> Trial:
+    """The designed Trial of ``path`` (a task file or a motion file); see ``read_design``.
+
+    A task file's design is kept in ``design_cache_dir()`` under a hash of the file's content, the robot
+    and the designer's code (``cache=False``: design again and keep nothing): an unchanged task opens
+    at once (``impactlog view LOG --design TASK.toml``: 8 s -> under 1 s), any edit designs it again.
+    """
+    p = Path(path)
+    key = _design_key(p, robot) if cache and is_task_file(p) and p.is_file() else None
+    if key is None:
+        return read_design(path, robot=robot).trial
+    entry = design_cache_dir() / key
+    if entry.is_dir():
+        try:
+            trial = Trial.load(entry)
+            trial.notes.append(f"design of {p.name} from the cache ({entry})")
+            return trial
+        except ImpactlogError:  # a damaged entry: design again and replace it
+            pass
+    with tqdm(total=1, desc=f"design {p.name}", unit="task", leave=False, disable=None) as bar:
+        trial = read_design(path, robot=robot).trial
+        bar.update()
+    try:
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        trial.save(entry)
+    except (OSError, ImpactlogError):  # a read-only cache costs only the time
+        pass
+    return trial

@@ -190,7 +190,11 @@ def compute_floor(robot: RobotModel, trial: Trial, m: Motion) -> Floor:
         zmps["ft"] = np.asarray(dynamics.zmp_from_wrenches(robot, m.q, m.base, wrenches, poses=poses))
     elif wrenches and len(wrenches) != len(foot_sensors):
         notes.append(f"ZMP from F/T needs every foot sensor ({', '.join(foot_sensors)}); found {', '.join(wrenches)}")
-    if t.shape[0] > 4:
+    own = designer_zmp(trial, t)
+    if own is not None:  # a design: its own ZMP, so the preview's margin is the designer's (see designer_zmp)
+        zmps["designed"] = own
+        notes.append(designer_zmp_note(trial))
+    elif t.shape[0] > 4:
         zmps["multibody"] = np.asarray(
             dynamics.zmp_multibody(robot, m.t_ns / names.NS_PER_S, m.q, m.base, cutoff_hz=_cutoff(m))
         )
@@ -234,6 +238,7 @@ ZMP_LOOK = {
     "ft": (E.ZMP_FT, 0.012, "ZMP F/T"),
     "multibody": (E.ZMP_MULTIBODY, 0.010, "ZMP multibody"),
     "logged": (E.ZMP_LOGGED, 0.009, "ZMP log"),
+    "designed": (E.ZMP_DESIGNED, 0.010, "ZMP designed"),
 }
 """Entity, point radius [m] and label of each kind of ZMP on the floor."""
 
@@ -318,10 +323,45 @@ def _cutoff(m: Motion) -> float | None:
     return ZMP_CUTOFF_HZ
 
 
-def stream_designed_zmp(ctx: StreamContext, d: Motion) -> None:
+def designer_zmp(trial: Trial, t_ns: np.ndarray) -> np.ndarray | None:
+    """(n, 3) the ZMP a designed trial carries (``zmp_ref``, world x y z: what the designer computed from
+    its own joint accelerations and checked), on the samples ``t_ns``; None for any other trial.
+
+    The preview draws and checks this one rather than differentiating the joints again: at the impact
+    instant the designed joint velocity steps (the impact profile ends at the target velocity, the
+    swing-back starts from rest), and a numerical second derivative across that step put the preview's
+    multibody ZMP 0.1 m outside the polygon where the designer reported a 66.6 mm margin.
+    """
+    sig = trial.get(names.ZMP_REF) if trial.role == names.ROLE_DESIGNED else None
+    if sig is None or sig.frame not in ("", "world") or not all(c in sig.columns for c in names.XYZ):
+        return None
+    xyz = sig.select(names.XYZ)
+    if xyz.rows == t_ns.shape[0] and np.array_equal(xyz.t_ns, t_ns):
+        return np.asarray(xyz.values, dtype=np.float64)
+    return np.asarray(xyz.resample(t_ns, method="previous").values, dtype=np.float64)
+
+
+def designer_zmp_note(trial: Trial) -> str:
+    """What the preview's designed ZMP is, and how the impact instant is handled."""
+    t_imp = trial.meta.get("impact_time_s") if isinstance(trial.meta, dict) else None
+    at = f" at t = {float(t_imp):.3f} s" if isinstance(t_imp, int | float) else ""
+    return (
+        f"designed ZMP and margin: the design's own '{names.ZMP_REF}' (the designer's accelerations), on the "
+        f"samples shown; the joint-velocity step of the impact{at} is not differentiated again"
+    )
+
+
+def stream_designed_zmp(ctx: StreamContext, d: Motion, trial: Trial | None = None) -> None:
+    """The designed ZMP beside a measured trial: the design's ``zmp_ref`` (``designer_zmp``), else the
+    multibody ZMP of its motion."""
     if d.t_ns.shape[0] <= 4:
         return
-    z = np.asarray(dynamics.zmp_multibody(ctx.robot, d.t_ns / names.NS_PER_S, d.q, d.base))
+    own = designer_zmp(trial, d.t_ns) if trial is not None else None
+    if own is not None:
+        z = own
+        ctx.notes.append(designer_zmp_note(trial))  # type: ignore[arg-type]
+    else:
+        z = np.asarray(dynamics.zmp_multibody(ctx.robot, d.t_ns / names.NS_PER_S, d.q, d.base))
     _points(ctx, E.ZMP_DESIGNED, d.t_ns, z, ZMP_COLORS["designed"], 0.010, "ZMP designed")
     for a, axis in enumerate("xy"):
         ctx.scalars(f"{E.zmp_plot(axis)}/designed", d.t_ns, z[:, a], [f"ZMP designed {axis}"], [ZMP_COLORS["designed"]])

@@ -90,7 +90,8 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
         selection_s = resolve_at(trials[0], opt.at).selection_s
     trials = list(trials)
     designed_only = opt.design is None and all(t.role == names.ROLE_DESIGNED for t in trials)
-    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=selection_s, designed_only=designed_only)
+    alone = {"designed_only": True} if designed_only else {}  # the layouts that draw a robot take it
+    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=selection_s, **alone)
     robot = _robot_model(opt.robot)
     if opt.design is not None:
         trials.append(opt.design if isinstance(opt.design, Trial) else load_design(opt.design, robot=robot))

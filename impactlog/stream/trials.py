@@ -159,7 +159,7 @@ def stream_trials(
             )
             robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
             hide_outside(ctx, robots[E.DESIGNED], ds, ms.t_ns, spans)
-            stream_designed_zmp(ctx, ds)
+            stream_designed_zmp(ctx, ds, designed)
             stream_velocity_limits(ctx, d)
         elif names.Q_REF in measured:
             # the commanded ghost draws joints only (no tool speed, no velocity limits): no dq to differentiate
@@ -220,7 +220,7 @@ def _at_every_blow(
     if note is None:
         return designed.shifted(offset_ns), None
     ctx.notes.append(note)
-    keep = [joint_signal(designed), names.DQ, names.BASE]
+    keep = [joint_signal(designed), names.DQ, names.BASE, names.ZMP_REF]
     return repeat_design(designed, offsets, keep)
 
 

@@ -1,0 +1,33 @@
+"""``load_design`` keeps a designed task in a cache keyed by the task file's content."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from impactlog.design.load import design_cache_dir, load_design
+
+TASK = Path(__file__).resolve().parent.parent / "examples" / "nailing.toml"
+
+
+def test_unchanged_task_comes_from_the_cache_and_an_edit_designs_again(tmp_path, monkeypatch):
+    """Second load: same trial from the cache, fast; a changed byte in the task: a new entry."""
+    monkeypatch.setenv("IMPACTLOG_CACHE_DIR", str(tmp_path / "cache"))
+    task = tmp_path / "nailing.toml"
+    task.write_bytes(TASK.read_bytes())
+    t0 = time.perf_counter()
+    first = load_design(task)
+    t_design = time.perf_counter() - t0
+    assert len(list(design_cache_dir().iterdir())) == 1
+    t0 = time.perf_counter()
+    again = load_design(task)
+    t_cached = time.perf_counter() - t0
+    assert np.array_equal(again["q"].values, first["q"].values) and again.meta["scene"] == first.meta["scene"]
+    assert any("from the cache" in n for n in again.notes)
+    assert t_cached < t_design / 3, (t_cached, t_design)
+    task.write_text(TASK.read_text() + "\n# edited\n")
+    load_design(task)
+    assert len(list(design_cache_dir().iterdir())) == 2
+    assert not any("from the cache" in n for n in load_design(task, cache=False).notes)
