@@ -227,12 +227,16 @@ def test_plot_scatter_by_role(archive: tuple[Path, Path, dict[str, str]], tmp_pa
 
 
 def test_query_errors_are_one_line(archive: tuple[Path, Path, dict[str, str]], tmp_path: Path) -> None:
-    """Bad SQL and a directory that is not a catalog: a CatalogError saying what and where."""
+    """Bad SQL, a directory that is not a catalog, --jobs 0, a missing root: a CatalogError saying what and where."""
     _, cat, _ = archive
     with pytest.raises(CatalogError, match=r'catalog query failed: .*"peak_froce_n".*; trials: trial_id'):
         query(cat, "SELECT peak_froce_n FROM impacts")
     with pytest.raises(CatalogError, match=r"not a catalog \(no catalog.json"):
         query(tmp_path, "SELECT 1")
+    with pytest.raises(CatalogError, match=r"worker processes must be at least 1, got --jobs 0"):
+        build_catalog([tmp_path], tmp_path / "c", BuildOptions(jobs=0))
+    with pytest.raises(CatalogError, match=r"no such directory to catalog: .*nowhere"):
+        build_catalog([tmp_path / "nowhere"], tmp_path / "c")
 
 
 def test_cli_build_query_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -207,6 +207,8 @@ def build_catalog(
     """
     t0 = time.perf_counter()
     o = options or BuildOptions()
+    if o.jobs < 1:
+        raise CatalogError(f"the number of worker processes must be at least 1, got --jobs {o.jobs}")
     out = Path(catalog)
     if out.exists() and not out.is_dir():
         raise CatalogError(f"the catalog must be a directory, found a file: {out}")
