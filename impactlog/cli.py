@@ -15,7 +15,9 @@ import argparse
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from impactlog import __version__
 from impactlog.errors import ImpactlogError
@@ -70,6 +72,24 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _note_once(show: Callable[..., None]) -> Callable[..., None]:
+    """A ``warnings.showwarning`` that prints impactlog's warnings (ParserWarning and the other
+    UserWarnings raised inside impactlog) as one ``note:`` line on stderr, each text once, without the
+    Python source line; other warnings go to ``show``."""
+    seen: set[str] = set()
+
+    def note(message: Any, category: type[Warning], filename: str, lineno: int, *rest: Any, **kw: Any) -> None:
+        if not (issubclass(category, UserWarning) and category.__module__.startswith("impactlog")):
+            show(message, category, filename, lineno, *rest, **kw)
+            return
+        text = str(message)
+        if text not in seen:
+            seen.add(text)
+            print(f"note: {text}", file=sys.stderr)
+
+    return note
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -79,7 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _note_once(warnings.showwarning)
+            return int(args.func(args) or 0)
     except ImpactlogError as exc:
         if args.debug:
             raise

@@ -182,7 +182,15 @@ def detect(path: str | os.PathLike[str]) -> Format:
     if ext == "log" and p.is_file():
         return FORMATS["choreonoid-worldlog"]
     if p.is_file():
-        return FORMATS["datalogger"]
+        check_not_lfs_pointer(p)
+        first = _first_line(p)
+        if first is None or _is_number(first.split()[0]):  # <basename>.<port>: lines of numbers
+            return FORMATS["datalogger"]
+        raise FormatError(
+            f"unknown format: {p} ('{p.suffix or p.name}' is no known extension, and the file is not a "
+            f"DataLogger port <basename>.<port> of numbers: its first line is '{first[:40]}'); "
+            f"known formats: {known_formats()}"
+        )
     from impactlog.parsers import datalogger, seqplay
 
     pattern = [p.with_name(f"{p.name}.{e}") for e in seqplay.EXTENSIONS]
@@ -194,6 +202,54 @@ def detect(path: str | os.PathLike[str]) -> Format:
         f"nothing to read at '{p}': no such file, trial directory, DataLogger set '{p.name}.<port>' "
         f"or pattern set '{p.name}.pos/.zmp/.waist/...' (looked in {p.parent.resolve()})"
     )
+
+
+LFS_POINTER = b"version https://git-lfs.github.com/spec/v1"
+
+
+def check_not_lfs_pointer(path: str | os.PathLike[str]) -> None:
+    """Raise when ``path`` is a Git LFS pointer file (the large file was never pulled)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(len(LFS_POINTER))
+    except OSError:
+        return  # the reader says what is wrong with it
+    if head == LFS_POINTER:
+        raise ParseError(f"a Git LFS pointer, not the file: run git lfs pull: {path}")
+
+
+def known_formats() -> str:
+    """The readable formats, with their extensions, for messages: ``hrpsys-seq (.pos .zmp ...), ...``."""
+    parts = []
+    for f in FORMATS.values():
+        if f.reader is None and f.name != "trial":
+            continue
+        how = " ".join(f".{e}" for e in f.extensions) or {
+            "datalogger": "<basename>.<port> such as run42.sh_qOut",
+            "hrp2-legacy": "<name>-astate.log, %-label .log",
+            "choreonoid-worldlog": ".log",
+            "trial": "a directory with trial.json",
+        }.get(f.name, "")
+        parts.append(f"{f.name} ({how})")
+    return ", ".join(parts)
+
+
+def _first_line(p: Path) -> str | None:
+    """The first non-blank line of a text file's first 4 kB (None: blank)."""
+    with open(p, "rb") as f:
+        head = f.read(4096)
+    for line in head.splitlines():
+        if line.strip():
+            return line.decode("utf-8", "replace").strip()
+    return None
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
 
 
 def read(
@@ -239,6 +295,8 @@ def read(
     for p in paths:  # a file named by its extension must exist (file sets are looked up by their readers)
         if Path(p).suffix.lstrip(".").lower() in fmt.extensions and not Path(p).exists():
             raise ParseError(f"no such file (to read as {fmt.name}): {p}")
+        if Path(p).is_file():
+            check_not_lfs_pointer(p)
     fn = fmt.load(fmt.reader)
     naming: JointNaming = resolve_robot(robot)
     target: Any = paths[0] if len(paths) == 1 else paths
@@ -247,7 +305,18 @@ def read(
         kwargs["mapping"] = mapping
     elif fmt.name in ("ros2-mcap", "table"):
         kwargs["mapping"] = None
-    return fn(target, **kwargs)
+    trial = fn(target, **kwargs)
+    if not trial.signals:
+        where = ", ".join(str(p) for p in paths)
+        raise ParseError(f"nothing read from {where} (no signal in it{_unread_hint(trial)})")
+    return trial
+
+
+def _unread_hint(trial: Trial) -> str:
+    unknown = trial.meta.get("unknown_topics")
+    if unknown:
+        return f"; topics of unknown types: {', '.join(f'{k} [{v}]' for k, v in unknown.items())}"
+    return ""
 
 
 def write(trial: Trial, out: str | os.PathLike[str], *, format: str | None = None, **options: Any) -> list[Path]:

@@ -41,6 +41,7 @@ except ImportError as exc:  # soft dependency: the registry reports the pip line
     ) from exc
 
 from impactlog.parsers._mcap_messages import (  # noqa: E402 - after the soft-dependency check
+    _KNOWN,
     BASE_FRAMES,
     FOXGLOVE,
     IMU,
@@ -132,6 +133,13 @@ def read_mcap(
         warn(notes, f"MCAP damaged: {what}")
     if got.damage:
         trial.meta["recovered_messages"] = got.messages
+    mapped = [(info[0], info[1]) for info in unknown.values() if topics.topics.get(info[0])]
+    if mapped:
+        topic, kind = mapped[0]
+        raise ParseError(
+            f"topic {topic} is mapped to '{topics.topics[topic]}' but impactlog cannot read its message type "
+            f"{kind} (readable: {', '.join(sorted(_KNOWN | set(FOXGLOVE)))}): {path}"
+        )
     if unknown:
         listed = "; ".join(f"{info[0]} [{info[1]}] {info[2]} messages" for info in unknown.values())
         warn(notes, f"not read (unknown message types): {listed}")

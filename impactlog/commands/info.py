@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import warnings
 from typing import Any
 
 from impactlog import parsers
@@ -64,7 +65,9 @@ def run(args: argparse.Namespace) -> int:
     """Print the summary of every PATH."""
     out = {}
     for path in args.paths:
-        out[path] = describe(parsers.read(path, robot=args.robot, lenient=args.lenient))
+        with warnings.catch_warnings():  # the notes are in the summary; no second copy on stderr
+            warnings.simplefilter("ignore", parsers.ParserWarning)
+            out[path] = describe(parsers.read(path, robot=args.robot, lenient=args.lenient))
     if args.json:
         print(json.dumps(out[args.paths[0]] if len(args.paths) == 1 else out, indent=2))
     else:
