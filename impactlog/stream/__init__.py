@@ -41,7 +41,7 @@ from impactlog.stream.floor import ZMP_CUTOFF_HZ
 from impactlog.stream.robots import GHOST_RGBA, HIDDEN_SCALE, TORQUE_MODEL_RGBA, RobotEntities
 from impactlog.stream.rrd import RrdOptions, convert_each_to_rrd, convert_to_rrd, rrd_file
 from impactlog.stream.scene import NAIL_LENGTH_M, WALL_PANEL_M
-from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_step
+from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_samples, scene_step
 from impactlog.stream.trials import StreamSummary, align_offset_ns, stream_trials
 from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE, ArrowScales, arrow_scales
 
@@ -69,6 +69,7 @@ __all__ = [
     "convert_to_rrd",
     "rrd_file",
     "scene_rate_hz",
+    "scene_samples",
     "scene_step",
     "stream_trials",
 ]

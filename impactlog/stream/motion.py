@@ -11,7 +11,7 @@ from impactlog.errors import ViewerError
 from impactlog.robot.trial_samples import base_on_clock, joints_on_clock
 from impactlog.store import Trial
 from impactlog.stream.context import StreamContext
-from impactlog.stream.scene_rate import scene_step
+from impactlog.stream.scene_rate import scene_samples
 
 
 @dataclass(frozen=True)
@@ -23,12 +23,12 @@ class Motion:
     dq: np.ndarray | None
     present: tuple[bool, ...]  # per robot joint: was it in the trial?
 
-    def every(self, k: int) -> Motion:
-        """Every ``k``-th sample (exact samples, no resampling)."""
-        if k <= 1:
+    def take(self, sel: slice | np.ndarray) -> Motion:
+        """The samples ``sel`` (a numpy index, e.g. ``scene_samples``': exact samples, no resampling)."""
+        if isinstance(sel, slice) and sel == slice(None):
             return self
         return replace(
-            self, t_ns=self.t_ns[::k], q=self.q[::k], base=self.base[::k], dq=None if self.dq is None else self.dq[::k]
+            self, t_ns=self.t_ns[sel], q=self.q[sel], base=self.base[sel], dq=None if self.dq is None else self.dq[sel]
         )
 
 
@@ -87,12 +87,11 @@ def prepare_motion(
     elif velocities and sig.rows > 2:
         dq = kinematics.differentiate(sig.t_s, q)
     full = Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present))
-    k = scene_step(sig.t_ns, scene_rate_hz)
-    scene = replace(full.every(k), base=np.zeros((0, 7)))
-    if k > 1:
+    scene = replace(full.take(scene_samples(sig.t_ns, scene_rate_hz)), base=np.zeros((0, 7)))
+    if scene.t_ns.shape[0] < sig.rows:
         ctx.notes.append(
-            f"{label}: 3-D scene and derived quantities at one sample in {k} (at most {scene_rate_hz:g} Hz); "
-            f"logged signals plotted at full rate"
+            f"{label}: 3-D scene and derived quantities at {scene.t_ns.shape[0]} of {sig.rows} samples, picked by "
+            f"time (at most {scene_rate_hz:g} Hz); logged signals plotted at full rate"
         )
     base = base_on_clock(trial, scene.t_ns)
     if base is None:

@@ -17,7 +17,7 @@ from impactlog.store import Signal, Trial
 from impactlog.stream.columns import vec_column
 from impactlog.stream.context import StreamContext
 from impactlog.stream.motion import Motion, motion_at
-from impactlog.stream.scene_rate import scene_step
+from impactlog.stream.scene_rate import scene_samples
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -144,8 +144,8 @@ def stream_wrenches(
         if sig is None:
             continue
         w_full = wrench_values(sig)
-        k = scene_step(sig.t_ns, scene_rate_hz)
-        t_scene, w = sig.t_ns[::k], w_full[::k]
+        sel = scene_samples(sig.t_ns, scene_rate_hz)
+        t_scene, w = sig.t_ns[sel], w_full[sel]
         on_clock = s.frame in on_scene
         if on_clock:
             pose = poses[s.frame]
@@ -278,7 +278,7 @@ def _log_scale_chips(ctx: StreamContext, scales: ArrowScales, kinds: set[str]) -
 
 def _same_scene_clock(t_ns: np.ndarray, scene_t_ns: np.ndarray, scene_rate_hz: float | None) -> bool:
     """True when a signal sampled at ``t_ns`` lands exactly on the scene samples ``scene_t_ns``."""
-    sub = t_ns[:: scene_step(t_ns, scene_rate_hz)]
+    sub = t_ns[scene_samples(t_ns, scene_rate_hz)]
     return sub.shape == scene_t_ns.shape and np.array_equal(sub, scene_t_ns)
 
 
