@@ -33,6 +33,9 @@ MAX_CHUNK_ROWS = 200_000
 
 @dataclass
 class StreamContext:
+    """What every stage of one ``stream_trials`` call shares: the recording, the robot, the trial's
+    absolute start (the ``log_time`` timeline), the block size, and what was written and noted."""
+
     rec: rr.RecordingStream
     robot: RobotModel
     start_ns: int | None

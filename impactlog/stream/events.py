@@ -68,7 +68,7 @@ def stream_events(ctx: StreamContext, trial: Trial, m: Motion) -> None:
     if short.size == 0:
         return
     tools = list(ctx.robot.tools.values())
-    q, base = motion_at(m, t0[short])
+    q, base = motion_at(ctx.robot, trial, m, t0[short])
     pos = kinematics.frame_pose(ctx.robot, tools[0].frame, q, base)[:, :3, 3] if tools else base[:, :3]
     shown_ns = np.maximum(np.round(dur[short] * names.NS_PER_S).astype(np.int64), int(EVENT_MARKER_S * names.NS_PER_S))
     mt = np.concatenate([t0[short], t0[short] + shown_ns])

@@ -13,6 +13,7 @@ import rerun as rr
 from impactlog import dynamics, kinematics, names, spatial
 from impactlog import entities as E
 from impactlog.errors import ViewerError
+from impactlog.robot.trial_samples import hold_on_clock
 from impactlog.store import Trial
 from impactlog.stream.columns import vec_column
 from impactlog.stream.context import StreamContext
@@ -34,6 +35,8 @@ FOOTPRINT_COLOR = (150, 150, 150)
 
 
 def _foot_wrenches(trial: Trial, robot: RobotModel, t_ns: np.ndarray) -> dict[str, np.ndarray]:
+    """The soles' sensor wrenches (n, 6) at ``t_ns``: their own rows where the clocks meet, else the
+    adapter's rule (``robot.trial_samples.hold_on_clock``: linear, ends held)."""
     out: dict[str, np.ndarray] = {}
     for sole in robot.soles.values():
         sig = trial.get(names.wrench(sole.sensor)) if sole.sensor else None
@@ -41,7 +44,7 @@ def _foot_wrenches(trial: Trial, robot: RobotModel, t_ns: np.ndarray) -> dict[st
             if np.array_equal(sig.t_ns, t_ns):
                 out[sole.sensor] = wrench_values(sig)
             else:
-                out[sole.sensor] = sig.select(names.WRENCH_COLUMNS).resample(t_ns, method="previous").values
+                out[sole.sensor] = hold_on_clock(sig.select(names.WRENCH_COLUMNS), t_ns)
     return out
 
 

@@ -3,25 +3,32 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from impactlog import kinematics, names
-from impactlog.errors import ViewerError
+from impactlog.errors import ModelError, ViewerError
 from impactlog.robot.trial_samples import base_on_clock, joints_on_clock
 from impactlog.store import Trial
 from impactlog.stream.context import StreamContext
 from impactlog.stream.scene_rate import scene_samples
 
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
+
 
 @dataclass(frozen=True)
 class Motion:
+    """The motion of one robot copy on its clock (``prepare_motion``), at full rate or on the scene samples."""
+
     label: str
     t_ns: np.ndarray
     q: np.ndarray  # (n, nj) in robot.joint_names order
     base: np.ndarray  # (n, 7)
     dq: np.ndarray | None
     present: tuple[bool, ...]  # per robot joint: was it in the trial?
+    signal: str = names.Q  # the trial's joint signal it was made from
 
     def take(self, sel: slice | np.ndarray) -> Motion:
         """The samples ``sel`` (a numpy index, e.g. ``scene_samples``': exact samples, no resampling)."""
@@ -48,16 +55,17 @@ def prepare_motion(
 ) -> tuple[Motion, Motion]:
     """The joint motion of ``trial`` at full rate (no base) and its 3-D scene samples (with the base).
 
-    Joints are put in the robot's order and the base pose (interpolated onto the scene samples, its ends
-    held) is the trial's ``base`` by the one adapter's rules (:mod:`impactlog.robot.trial_samples`:
-    missing joints at half-sitting, noted), or without a base, the feet-flat assumption. The
-    velocities are the trial's ``dq`` or the derivative of the joints (not computed with
+    Joints, velocities and the base pose follow the one adapter's rules
+    (``impactlog.robot.trial_samples``): joints by name in the robot's order, a missing joint held at
+    half-sitting (noted), the trial's ``dq`` on the joints' clock (missing joints at 0), the ``base``
+    interpolated onto the scene samples with its ends held; without a ``base`` the feet-flat
+    assumption. Without ``dq`` the velocities are the derivative of the joints (not computed with
     ``velocities=False``: a copy that only draws joints).
     """
     robot = ctx.robot
     sig = trial[signal]
     joint_names = list(robot.joint_names)
-    unknown = [c for c in sig.columns if c not in joint_names]
+    unknown = [c for c in sig.columns if not _is_joint(robot, c)]
     if unknown:
         raise ViewerError(
             f"{label} '{signal}' has joints the robot '{robot.name}' does not have: "
@@ -65,9 +73,10 @@ def prepare_motion(
             f"{', '.join(joint_names[:6])}... ({len(joint_names)} joints); a log of another robot "
             f"needs its model: --robot MODEL (URDF or OpenHRP .wrl)"
         )
-    present = [j in sig.columns for j in joint_names]
+    have = set(robot.joint_index(list(sig.columns)).tolist())
+    present = [i in have for i in range(len(joint_names))]
     if tuple(sig.columns) == tuple(joint_names):
-        q = sig.values  # already in the robot's order: no copy
+        q = sig.values  # already in the robot's order, nothing missing: the adapter's result without its copy
     else:
         q = joints_on_clock(robot, sig, sig.t_ns, velocity=False)
     missing = [j for j, p in zip(joint_names, present, strict=True) if not p]
@@ -81,12 +90,12 @@ def prepare_motion(
         dsig = trial[names.DQ]
         same_clock = dsig.rows == sig.rows and np.array_equal(dsig.t_ns, sig.t_ns)
         if same_clock and tuple(dsig.columns) == tuple(joint_names) and np.isfinite(dsig.values).all():
-            dq = dsig.values
-        else:
+            dq = dsig.values  # the adapter's result without its copy
+        else:  # non-finite velocities (a damaged log) are drawn as 0, not as a tool speed of NaN
             dq = np.nan_to_num(joints_on_clock(robot, dsig, sig.t_ns, velocity=True))
     elif velocities and sig.rows > 2:
         dq = kinematics.differentiate(sig.t_s, q)
-    full = Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present))
+    full = Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present), signal)
     scene = replace(full.take(scene_samples(sig.t_ns, scene_rate_hz)), base=np.zeros((0, 7)))
     if scene.t_ns.shape[0] < sig.rows:
         ctx.notes.append(
@@ -100,9 +109,31 @@ def prepare_motion(
     return full, replace(scene, base=np.asarray(base, dtype=np.float64))
 
 
-def motion_at(m: Motion, t_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Joint angles and base pose of motion ``m`` at the times ``t_ns`` (zero-order hold)."""
+def _is_joint(robot: RobotModel, name: str) -> bool:
+    """True when ``name`` is one of the robot's joints (or a mapping alias of one)."""
+    try:
+        robot.joint_index([name])
+    except ModelError:
+        return False
+    return True
+
+
+def motion_at(robot: RobotModel, trial: Trial, m: Motion, t_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles and base pose of motion ``m`` (of ``trial``) at the times ``t_ns``: its own samples
+    where the clocks meet, else the trial's signals by the adapter's rule (linear, ends held)."""
     if t_ns.shape == m.t_ns.shape and np.array_equal(t_ns, m.t_ns):
         return m.q, m.base
-    idx = np.clip(np.searchsorted(m.t_ns, t_ns, side="right") - 1, 0, m.t_ns.shape[0] - 1)
-    return m.q[idx], m.base[idx]
+    q = joints_on_clock(robot, trial[m.signal], t_ns, velocity=False)
+    base = base_on_clock(trial, t_ns)
+    if base is None:  # as the motion's own base: the right sole flat on the floor
+        base = kinematics.base_from_feet(robot, q, foot="rsole")
+    return q, base
+
+
+def _is_joint(robot: RobotModel, name: str) -> bool:
+    """True when ``name`` is one of the robot's joints (or a mapping alias of one)."""
+    try:
+        robot.joint_index([name])
+    except ModelError:
+        return False
+    return True

@@ -58,12 +58,12 @@ class RobotEntities:
     rgba: tuple[int, int, int, int] | None
 
 
-def _quat_rpy(rpy: Sequence[float]) -> np.ndarray:
-    """xyzw quaternion of URDF roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r))."""
-    r, p, y = rpy
-    qx = spatial.axis_angle_to_quat(np.array([1.0, 0, 0]), np.array([r]))
-    qy = spatial.axis_angle_to_quat(np.array([0, 1.0, 0]), np.array([p]))
-    qz = spatial.axis_angle_to_quat(np.array([0, 0, 1.0]), np.array([y]))
+def _origin_quat(rpy: Sequence[float]) -> np.ndarray:
+    """xyzw quaternion of a URDF origin's roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r))."""
+    r, p, y = (np.array([float(v)]) for v in rpy)
+    qx = spatial.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), r)
+    qy = spatial.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), p)
+    qz = spatial.axis_angle_to_quat(np.array([0.0, 0.0, 1.0]), y)
     return spatial.quat_multiply(qz, spatial.quat_multiply(qy, qx))[0]
 
 
@@ -150,7 +150,7 @@ def stream_robot(
     for j in tree.joints():
         path = links[j.child_link]
         xyz = np.asarray(j.origin_xyz, dtype=np.float64)
-        q0 = _quat_rpy(j.origin_rpy)
+        q0 = _origin_quat(j.origin_rpy)
         value = _joint_value(j, index, m)
         if j.joint_type in ("revolute", "continuous") and value is not None:
             axis = np.asarray(j.axis, dtype=np.float64)
@@ -168,7 +168,7 @@ def stream_robot(
         elif j.joint_type == "prismatic" and value is not None:
             axis = np.asarray(j.axis, dtype=np.float64)
             axis = axis / np.linalg.norm(axis)
-            rot = _quat_rotate(q0, axis)
+            rot = spatial.rotate_rows(q0[None, :], axis[None, :])[0]
             ctx.send(
                 path,
                 t,
@@ -233,12 +233,6 @@ def _joint_value(j: Any, index: Mapping[str, int], m: Motion) -> np.ndarray | No
     if j.name in index:
         return m.q[:, index[j.name]]
     return None
-
-
-def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    x, y, z, w = q
-    u = np.array([x, y, z])
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
 def _recolor(kind: str, rgba: tuple[int, int, int, int]) -> Any:

@@ -12,7 +12,7 @@ import numpy as np
 import rerun as rr
 
 from impactlog import entities as E
-from impactlog import kinematics, names
+from impactlog import kinematics, names, spatial
 from impactlog.store import Signal, Trial
 from impactlog.stream.columns import vec_column
 from impactlog.stream.context import StreamContext
@@ -150,11 +150,11 @@ def stream_wrenches(
         if on_clock:
             pose = poses[s.frame]
         else:
-            q, base = motion_at(m, t_scene)
+            q, base = motion_at(robot, trial, m, t_scene)
             pose = kinematics.frame_pose(robot, s.frame, q, base)  # (n, 4, 4) world
         rot, pos = pose[:, :3, :3], np.ascontiguousarray(pose[:, :3, 3])
-        f_world = np.einsum("nij,nj->ni", rot, w[:, :3])
-        t_world = np.einsum("nij,nj->ni", rot, w[:, 3:])
+        f_world = spatial.matvec_rows(rot, w[:, :3])
+        t_world = spatial.matvec_rows(rot, w[:, 3:])
         kind = sensor_kind(robot, s.name)
         force_scale, torque_scale = scales.of(kind)
         color = _sensor_rgb(s.name)
@@ -231,8 +231,8 @@ def stream_wrenches(
 def _foot_point(robot: RobotModel, sensor: str, pos: np.ndarray, rot: np.ndarray, w: np.ndarray) -> np.ndarray:
     """(n, 3) where a foot sensor's force acts: its centre of pressure on the floor (``dynamics.foot_cops``'
     formula, one foot), the sensor's point on the floor where the foot is in the air."""
-    f = np.einsum("nij,nj->ni", rot, w[:, :3])
-    tau = np.einsum("nij,nj->ni", rot, w[:, 3:])
+    f = spatial.matvec_rows(rot, w[:, :3])
+    tau = spatial.matvec_rows(rot, w[:, 3:])
     out = pos.copy()
     out[:, 2] = 0.0
     fz = f[:, 2]
