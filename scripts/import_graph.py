@@ -36,20 +36,20 @@ SOURCES = {"impactlog": "impactlog", "impactlog.parsers": "parsers", "impactlog.
 PACKAGE = "impactlog"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "names", "spatial", "entities", "cluster", "atomic"),
+    ("errors", "names", "spatial", "entities", "cluster"),
     ("store", "impactlog"),
     ("robot", "parsers"),
     ("kinematics", "dynamics"),
     ("analysis", "design", "simulate", "catalog"),
-    ("stream", "blueprints"),
+    ("stream", "blueprints", "optimize"),
     ("commands", "cli", "__main__"),
 )
 """The layers, lowest first; each unit may import its own layer and the ones before it. ``impactlog``
 is the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial``); ``entities`` holds
 the entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is
-imported inside it); ``atomic`` the whole-output replacement (lock, directory exchange, set journal)
-the store's and the parsers' writers use; ``catalog`` (an archive of trials and impacts) builds on
-``analysis`` and ``cluster``."""
+imported inside it); ``catalog`` (an archive of trials and impacts) builds on ``analysis`` and
+``cluster``; ``optimize`` designs, simulates, analyses and records the best blow (so it sits with the
+streamer)."""
 COMMAND_UNITS = ("commands", "cli", "__main__")
 """The command line: nothing else may import these."""
 
@@ -216,6 +216,9 @@ def violations(edges: Iterable[Edge], layers: Iterable[Iterable[str]] = LAYERS) 
             )
     for c in cycles(edges):
         problems.append("import cycle: " + " -> ".join(c))
+    unit_graph = [Edge(u, t, "", 0) for u, ts in unit_edges(edges).items() for t in ts]
+    for c in cycles(unit_graph):
+        problems.append("package cycle: " + " -> ".join(c) + " (each imports the other; no module cycle needed)")
     return problems
 
 
@@ -231,9 +234,30 @@ def unit_edges(edges: Iterable[Edge]) -> dict[str, set[str]]:
     return out
 
 
-def mermaid(edges: Iterable[Edge], layers: Iterable[Iterable[str]] = LAYERS) -> str:
-    """The unit graph as a Mermaid flowchart, one subgraph per layer (highest first), edges sorted."""
+def reduced(graph: Mapping[str, set[str]]) -> dict[str, set[str]]:
+    """The transitive reduction of an acyclic unit graph: an edge u -> v is left out when v is reached
+    from u through another unit (the picture then shows each dependency once, by its shortest story)."""
+
+    def reach(start: str, skip: tuple[str, str]) -> set[str]:
+        seen: set[str] = set()
+        todo = [start]
+        while todo:
+            u = todo.pop()
+            for t in graph[u]:
+                if (u, t) != skip and t not in seen:
+                    seen.add(t)
+                    todo.append(t)
+        return seen
+
+    return {u: {v for v in vs if v not in reach(u, (u, v))} for u, vs in graph.items()}
+
+
+def mermaid(edges: Iterable[Edge], layers: Iterable[Iterable[str]] = LAYERS, *, full: bool = False) -> str:
+    """The unit graph as a Mermaid flowchart, one subgraph per layer (highest first), edges sorted;
+    transitively reduced (an import implied by a chain of others is not drawn) unless ``full``."""
     graph = unit_edges(edges)
+    if not full:
+        graph = reduced(graph)
     lines = ["flowchart TD"]
     for i, units in reversed(list(enumerate(layers))):
         present = [u for u in units if u in graph]
@@ -255,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="check the layer rules and cycles; exit 1 on a violation")
     ap.add_argument("--modules", action="store_true", help="print every module-to-module edge")
+    ap.add_argument("--full", action="store_true", help="draw every unit-to-unit import (not the reduction)")
     a = ap.parse_args(argv)
     edges = module_edges()
     if a.check:
@@ -267,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
         for e in edges:
             print(f"{e.source} -> {e.target}  ({e.path}:{e.line})")
         return 0
-    sys.stdout.write(mermaid(edges))
+    sys.stdout.write(mermaid(edges, full=a.full))
     return 0
 
 

@@ -15,6 +15,7 @@ from impactlog.design import design, load_task
 from impactlog.design.export import pattern_trial, write_outputs
 from impactlog.errors import DesignError
 from impactlog.store import Trial
+from impactlog.stream import design_preview
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
@@ -59,7 +60,7 @@ def test_pattern_trial_hip_is_base_rpy(nailing):
 
 def test_trial_and_rrd_outputs(nailing, tmp_path):
     """The saved trial loads identical; the .rrd preview is a real Rerun recording with the designed robot."""
-    out = write_outputs(nailing, tmp_path, outputs=("trial", "rrd"))
+    out = write_outputs(nailing, tmp_path, outputs=("trial", "rrd"), preview=design_preview)
     loaded = Trial.load(tmp_path / "nailing.trial")
     assert loaded.identical(nailing.trial)
     rrd = tmp_path / "nailing.rrd"
@@ -151,3 +152,10 @@ def test_outputs_do_not_clobber_other_data(nailing, tmp_path):
     again = write_outputs(nailing, tmp_path / "again", outputs=("trial", "hrpsys-seq"))  # replaces its own
     assert [p.name for p in again.files] == [p.name for p in out.files]
     assert sorted(p.name for p in (tmp_path / "again").iterdir()) == sorted(p.name for p in out.files)
+
+
+def test_rrd_output_needs_the_streamer(nailing, tmp_path):
+    """The designer does not import the streamer: 'rrd' without a preview is refused, and nothing is written."""
+    with pytest.raises(DesignError, match=r"pass preview=impactlog.stream.design_preview"):
+        write_outputs(nailing, tmp_path / "out", outputs=("trial", "rrd"))
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

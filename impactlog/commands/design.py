@@ -95,7 +95,10 @@ def run(args: argparse.Namespace) -> int:
             args, recording_id=f"design-{task.name}", blueprint=blueprints.get("design"),
             fallback_save=f"{args.out}/{task.name}.rrd",
         )  # fmt: skip
-    res = export.write_outputs(d, args.out, outputs=outputs, recording=recording)
+    preview = None
+    if "rrd" in outputs:  # the streamer (Rerun, ~0.7 s) only when a preview is asked for
+        from impactlog.stream import design_preview as preview
+    res = export.write_outputs(d, args.out, outputs=outputs, recording=recording, preview=preview)
     if recording is not None:
         recording.flush()
     out = sys.stderr if getattr(args, "stdout", False) else sys.stdout  # stdout carries the recording

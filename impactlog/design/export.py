@@ -1,7 +1,8 @@
 """Outputs of a designed motion: the store, hrpsys SequencePlayer files, Choreonoid .seq, MCAP, Rerun.
 
 The file formats are the parsers' (``impactlog.parsers.write``); the preview is the streamer's
-(``impactlog.stream.stream_trials``) with the ``design`` blueprint. Nothing here knows a format.
+(``impactlog.stream.design_preview``, passed in as ``preview``: the streamer sits above the designer).
+Nothing here knows a format.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import impactlog.parsers as parsers
 from impactlog import names
@@ -19,6 +20,14 @@ from impactlog.design.motion import Design
 from impactlog.errors import DesignError
 from impactlog.spatial import matrix_to_rpy, quat_to_matrix
 from impactlog.store import Signal, Trial, is_trial_dir
+
+
+class Preview(Protocol):
+    """Writes a designed trial's Rerun preview into ``recording``, or else into the ``.rrd`` file ``path``;
+    returns the files written (``impactlog.stream.design_preview``)."""
+
+    def __call__(self, trial: Trial, path: Path | None, *, recording_id: str, recording: Any = None) -> list[Path]: ...
+
 
 OUTPUTS = ("trial", "hrpsys-seq", "choreonoid-seq", "ros2-mcap", "rrd")
 """Every output ``write_outputs`` can produce, by name."""
@@ -68,6 +77,7 @@ def write_outputs(
     basename: str | None = None,
     outputs: tuple[str, ...] = OUTPUTS,
     recording: Any = None,
+    preview: Preview | None = None,
 ) -> Outputs:
     """Write the designed motion into ``out_dir``.
 
@@ -77,17 +87,24 @@ def write_outputs(
         basename: file stem (default: the task name).
         outputs: which of ``OUTPUTS`` to write.
         recording: a Rerun RecordingStream to stream the preview into instead of ``<basename>.rrd``.
+        preview: what writes the ``rrd`` output (``impactlog.stream.design_preview``: the streamer sits
+            above the designer, so it is passed in, not imported); needed when ``outputs`` has ``rrd``.
 
     Returns:
         The files written. A writer that fails (a FormatError for a writer missing from this
         installation included) fails the whole export: nothing is written then.
 
     Raises:
-        DesignError: an unknown output name.
+        DesignError: an unknown output name, or ``rrd`` without a ``preview``.
     """
     bad = [o for o in outputs if o not in OUTPUTS]
     if bad:
         raise DesignError(f"unknown output(s) {', '.join(bad)}; expected some of: {', '.join(OUTPUTS)}")
+    if "rrd" in outputs and preview is None:
+        raise DesignError(
+            "the 'rrd' output is the streamer's: pass preview=impactlog.stream.design_preview "
+            "(or leave 'rrd' out of the outputs)"
+        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stem = basename or d.task.name
@@ -113,8 +130,8 @@ def write_outputs(
         for name, (ext, sub) in subsets.items():
             if name in outputs:
                 written += parsers.write(sub, tmp / f"{stem}.{ext}", format=name)
-        if "rrd" in outputs:
-            written += preview(d, tmp / f"{stem}.rrd", recording=recording)
+        if "rrd" in outputs and preview is not None:  # (None with "rrd" was refused above)
+            written += preview(d.trial, tmp / f"{stem}.rrd", recording_id=f"design-{d.task.name}", recording=recording)
         for w in written:
             final = out / w.name
             if final.is_dir():
@@ -124,27 +141,3 @@ def write_outputs(
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return res
-
-
-def preview(d: Design, path: str | os.PathLike[str] | None = None, *, recording: Any = None) -> list[Path]:
-    """The Rerun preview with the ``design`` blueprint: into ``recording`` if given, else the file ``path``.
-
-    Returns:
-        ``[path]`` when a file was written, else ``[]``.
-    """
-    # technical debt: the preview is the streamer's work and the streamer sits above design (layers:
-    # design -> stream); imported here so that the layers stay one-way at import time. It belongs with
-    # the stream package, where `impactlog design --outputs rrd` should find it.
-    from impactlog import blueprints
-    from impactlog.stream import rrd_file, stream_trials
-
-    bp = blueprints.get("design")
-    if recording is not None:
-        stream_trials([d.trial], recording=recording)
-        return []
-    if path is None:
-        raise DesignError("preview: give a .rrd path or a recording")
-    p = Path(path)
-    with rrd_file(p, f"design-{d.task.name}", bp) as rec:
-        stream_trials([d.trial], recording=rec)
-    return [p]

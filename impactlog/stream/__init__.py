@@ -39,7 +39,7 @@ from impactlog.stream.context import CHUNK_ROWS
 from impactlog.stream.events import EVENT_MARKER_MAX_S, EVENT_MARKER_S, EVENT_TICK_S
 from impactlog.stream.floor import ZMP_CUTOFF_HZ
 from impactlog.stream.robots import GHOST_RGBA, HIDDEN_SCALE, TORQUE_MODEL_RGBA, RobotEntities
-from impactlog.stream.rrd import RrdOptions, convert_each_to_rrd, convert_to_rrd, rrd_file
+from impactlog.stream.rrd import RrdOptions, convert_each_to_rrd, convert_to_rrd, design_preview, rrd_file
 from impactlog.stream.scene import NAIL_LENGTH_M, WALL_PANEL_M
 from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_samples, scene_step
 from impactlog.stream.trials import StreamSummary, align_offset_ns, stream_trials
@@ -67,6 +67,7 @@ __all__ = [
     "arrow_scales",
     "convert_each_to_rrd",
     "convert_to_rrd",
+    "design_preview",
     "rrd_file",
     "scene_rate_hz",
     "scene_samples",

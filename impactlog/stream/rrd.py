@@ -130,6 +130,29 @@ def rrd_file(out: str | Path, recording_id: str, blueprint: Any) -> Iterator[rr.
         raise
 
 
+def design_preview(
+    trial: Trial, path: str | Path | None = None, *, recording_id: str = "design", recording: Any = None
+) -> list[Path]:
+    """The Rerun preview of a designed trial with the ``design`` layout: into ``recording`` if given,
+    else into the ``.rrd`` file ``path`` (``impactlog.design.export.write_outputs``' ``preview``).
+
+    Returns:
+        ``[path]`` when a file was written, else ``[]``.
+
+    Raises:
+        ViewerError: neither a path nor a recording.
+    """
+    if recording is not None:
+        stream_trials([trial], recording=recording)
+        return []
+    if path is None:
+        raise ViewerError("design preview: give a .rrd path or a recording")
+    p = Path(path)
+    with rrd_file(p, recording_id, blueprints.get("design")) as rec:
+        stream_trials([trial], recording=rec)
+    return [p]
+
+
 def _convert_one(path: str, out: str, options: RrdOptions) -> str:
     """One input -> one ``.rrd`` (a worker of ``convert_each_to_rrd``)."""
     trial = parsers.read(path, robot=options.robot, lenient=options.lenient)

@@ -1,0 +1,145 @@
+"""The house is one-way: layers, no import cycle, the library never imports the CLI (scripts/import_graph.py)."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "architecture.md"
+MAX_LINES = 650
+"""A library module longer than this must be listed in docs/architecture.md ("about 600 lines")."""
+
+
+def _load_checker() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("import_graph", ROOT / "scripts" / "import_graph.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses look their module up by name
+    spec.loader.exec_module(mod)
+    return mod
+
+
+ig = _load_checker()
+
+
+@pytest.fixture(scope="module")
+def edges() -> list:
+    return ig.module_edges(ROOT)
+
+
+def _block(name: str) -> str:
+    text = DOC.read_text(encoding="utf-8")
+    m = re.search(rf"<!-- {name}:begin -->\n(.*?)<!-- {name}:end -->", text, re.S)
+    assert m is not None, f"docs/architecture.md has no <!-- {name}:begin/end --> block"
+    return m.group(1)
+
+
+def test_the_package_keeps_its_layers_and_has_no_cycle(edges) -> None:
+    """No import of a higher layer, no library module importing impactlog.commands, no cycle, every unit placed."""
+    assert ig.violations(edges) == []
+
+
+def test_the_walk_sees_every_kind_of_import(tmp_path: Path) -> None:
+    """Top-level, function-local, TYPE_CHECKING and relative imports all count; a library import of the CLI fails."""
+    pkg = tmp_path / "impactlog"
+    (pkg / "commands").mkdir(parents=True)
+    (pkg / "stream").mkdir()
+    for f in ("__init__.py", "commands/__init__.py", "commands/view.py", "stream/__init__.py", "names.py"):
+        (pkg / f).write_text("")
+    (pkg / "store.py").write_text(
+        "from typing import TYPE_CHECKING\n"
+        "from . import names\n"  # relative
+        "if TYPE_CHECKING:\n"
+        "    from impactlog.stream import x\n"  # type-only, and upward
+        "def f():\n"
+        "    from impactlog.commands.view import run\n"  # function-local, and the CLI
+    )
+    edges = ig.module_edges(tmp_path)
+    found = {(e.source, e.target, e.line) for e in edges}
+    assert found == {
+        ("impactlog.store", "impactlog.names", 2),
+        ("impactlog.store", "impactlog.stream", 4),
+        ("impactlog.store", "impactlog.commands.view", 6),
+    }
+    problems = ig.violations(edges)
+    assert (
+        "impactlog/store.py:6: library module impactlog.store imports the command line (impactlog.commands.view)"
+        in (problems)
+    )
+    assert any(
+        p.startswith("impactlog/store.py:4: impactlog.store (layer 1, store) imports impactlog.stream")
+        for p in problems
+    )
+
+
+def test_the_checker_fails_on_each_kind_of_violation() -> None:
+    """A synthetic graph with a cycle, an upward import, a CLI import and an unplaced unit gives one line each."""
+    e = ig.Edge
+    graph = [
+        e("impactlog.kinematics", "impactlog.robot.model", "impactlog/kinematics.py", 3),
+        e("impactlog.robot.model", "impactlog.kinematics", "impactlog/robot/model.py", 9),  # cycle + upward
+        e("impactlog.design.load", "impactlog.commands.common", "impactlog/design/load.py", 5),
+        e("impactlog.gizmo", "impactlog.errors", "impactlog/gizmo.py", 1),
+        e("impactlog.analysis.a", "impactlog.design.b", "impactlog/analysis/a.py", 1),  # a package cycle only:
+        e("impactlog.design.c", "impactlog.analysis.d", "impactlog/design/c.py", 1),  # no module cycle
+    ]
+    problems = ig.violations(graph)
+    assert problems == [
+        "unit 'impactlog.gizmo' has no layer: add it to LAYERS in scripts/import_graph.py "
+        "(and to the table in docs/architecture.md)",
+        "impactlog/robot/model.py:9: impactlog.robot.model (layer 2, robot) imports impactlog.kinematics "
+        "(layer 3, kinematics): a lower layer may not import a higher one",
+        "impactlog/design/load.py:5: library module impactlog.design.load imports the command line "
+        "(impactlog.commands.common)",
+        "import cycle: impactlog.kinematics -> impactlog.robot.model -> impactlog.kinematics",
+        "package cycle: analysis -> design -> analysis (each imports the other; no module cycle needed)",
+        "package cycle: kinematics -> robot -> kinematics (each imports the other; no module cycle needed)",
+    ]
+    assert ig.violations(graph[2:3] + graph[3:4])[1:] == [problems[2]]  # the CLI import alone still fails
+
+
+def test_cycles_are_found_however_long() -> None:
+    """A three-module ring is one cycle; a diamond (two paths, no way back) is none."""
+    e = ig.Edge
+    ring = [
+        e("impactlog.a", "impactlog.b", "", 0),
+        e("impactlog.b", "impactlog.c", "", 0),
+        e("impactlog.c", "impactlog.a", "", 0),
+    ]
+    assert ig.cycles(ring) == [["impactlog.a", "impactlog.b", "impactlog.c", "impactlog.a"]]
+    diamond = [e("x.a", "x.b", "", 0), e("x.a", "x.c", "", 0), e("x.b", "x.d", "", 0), e("x.c", "x.d", "", 0)]
+    assert ig.cycles(diamond) == []
+    assert ig.reduced({"a": {"b", "c", "d"}, "b": {"d"}, "c": {"d"}, "d": set()}) == {
+        "a": {"b", "c"},
+        "b": {"d"},
+        "c": {"d"},
+        "d": set(),
+    }
+
+
+def test_the_picture_in_the_docs_is_the_code(edges) -> None:
+    """docs/architecture.md's Mermaid block is what scripts/import_graph.py prints for the tree today."""
+    want = "```mermaid\n" + ig.mermaid(edges) + "```\n"
+    assert _block("import-graph") == want, (
+        "docs/architecture.md's picture is out of date: paste the output of "
+        "`python scripts/import_graph.py` into its mermaid block"
+    )
+
+
+def test_large_modules_are_the_listed_ones() -> None:
+    """Every library module over ~600 lines is listed (with its reason) in docs/architecture.md, and only those."""
+    listed = set(re.findall(r"^\| `([^`]+\.py)` \|", _block("large-modules"), re.M))
+    big = set()
+    for folder in ig.SOURCES.values():
+        for f in (ROOT / folder).rglob("*.py"):
+            n = len(f.read_text(encoding="utf-8").splitlines())
+            if n > MAX_LINES:
+                big.add(str(f.relative_to(ROOT)))
+    assert big - listed == set(), f"modules over {MAX_LINES} lines not listed in docs/architecture.md: {big - listed}"
+    assert listed - big == set(), f"listed in docs/architecture.md but now {MAX_LINES} lines or fewer: {listed - big}"
