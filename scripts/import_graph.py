@@ -36,7 +36,7 @@ SOURCES = {"impactlog": "impactlog", "impactlog.parsers": "parsers", "impactlog.
 PACKAGE = "impactlog"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "names", "spatial", "entities", "cluster"),
+    ("errors", "names", "spatial", "entities", "cluster", "atomic"),
     ("store", "impactlog"),
     ("robot", "parsers"),
     ("kinematics", "dynamics"),
@@ -47,9 +47,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 """The layers, lowest first; each unit may import its own layer and the ones before it. ``impactlog``
 is the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial``); ``entities`` holds
 the entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is
-imported inside it); ``catalog`` (an archive of trials and impacts) builds on ``analysis`` and
-``cluster``; ``optimize`` designs, simulates, analyses and records the best blow (so it sits with the
-streamer)."""
+imported inside it); ``atomic`` the outputs replaced as a whole (lock files, directory swaps, file-set
+journals); ``catalog`` (an archive of trials and impacts) builds on ``analysis`` and ``cluster``;
+``optimize`` designs, simulates, analyses and records the best blow (so it sits with the streamer)."""
 COMMAND_UNITS = ("commands", "cli", "__main__")
 """The command line: nothing else may import these."""
 
