@@ -3,6 +3,7 @@
     .venv/bin/python scripts/import_graph.py            # the package graph as a Mermaid flowchart
     .venv/bin/python scripts/import_graph.py --check    # the layer rules: exit 1 and list what breaks them
     .venv/bin/python scripts/import_graph.py --modules  # every module-to-module edge, one a line
+    .venv/bin/python scripts/import_graph.py --update-doc  # rewrite the picture in docs/architecture.md
 
 Every ``import`` statement counts, wherever it stands (module top, inside a function, under
 ``if TYPE_CHECKING:``): a function-local import still ties the two modules together. The three
@@ -275,11 +276,26 @@ def _node(unit: str) -> str:
     return unit.strip("_") or unit
 
 
+DOC = ROOT / "docs" / "architecture.md"
+DOC_BEGIN, DOC_END = "<!-- import-graph:begin -->\n", "<!-- import-graph:end -->"
+
+
+def update_doc(picture: str, doc: Path = DOC) -> bool:
+    """Put ``picture`` (Mermaid) between the markers of ``doc``; returns whether the file changed."""
+    text = doc.read_text(encoding="utf-8")
+    a, b = text.index(DOC_BEGIN) + len(DOC_BEGIN), text.index(DOC_END)
+    new = text[:a] + "```mermaid\n" + picture + "```\n" + text[b:]
+    if new != text:
+        doc.write_text(new, encoding="utf-8")
+    return new != text
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="check the layer rules and cycles; exit 1 on a violation")
     ap.add_argument("--modules", action="store_true", help="print every module-to-module edge")
     ap.add_argument("--full", action="store_true", help="draw every unit-to-unit import (not the reduction)")
+    ap.add_argument("--update-doc", action="store_true", help="rewrite the picture in docs/architecture.md")
     a = ap.parse_args(argv)
     edges = module_edges()
     if a.check:
@@ -291,6 +307,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.modules:
         for e in edges:
             print(f"{e.source} -> {e.target}  ({e.path}:{e.line})")
+        return 0
+    if a.update_doc:
+        changed = update_doc(mermaid(edges))
+        print(f"{DOC}: {'picture updated' if changed else 'picture already up to date'}")
         return 0
     sys.stdout.write(mermaid(edges, full=a.full))
     return 0

@@ -127,8 +127,7 @@ def test_the_picture_in_the_docs_is_the_code(edges) -> None:
     """docs/architecture.md's Mermaid block is what scripts/import_graph.py prints for the tree today."""
     want = "```mermaid\n" + ig.mermaid(edges) + "```\n"
     assert _block("import-graph") == want, (
-        "docs/architecture.md's picture is out of date: paste the output of "
-        "`python scripts/import_graph.py` into its mermaid block"
+        "docs/architecture.md's picture is out of date: run `python scripts/import_graph.py --update-doc`"
     )
 
 
