@@ -166,8 +166,11 @@ def write_report(result: OptimizeResult, *, rrd: bool = True, exports: bool = Tr
     # the best's motion in every format the designer writes
     if exports and best.design is not None:
         from impactlog.design.export import write_outputs
+        from impactlog.stream import design_preview  # the designer is given the streamer's preview
 
-        res.files += write_outputs(best.design, out / BEST_DIR, basename=f"{prob.task.name}_best").files
+        res.files += write_outputs(
+            best.design, out / BEST_DIR, basename=f"{prob.task.name}_best", preview=design_preview
+        ).files
     if best.simulated is not None:
         best.simulated.sources = [f"impactlog optimize: evaluation #{result.best.eval_id}"]
         res.files.append(best.simulated.save(out / BEST_TRIAL))
