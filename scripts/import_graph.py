@@ -42,7 +42,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("robot", "parsers"),
     ("kinematics", "dynamics"),
     ("analysis", "design", "simulate", "catalog"),
-    ("stream", "blueprints", "optimize"),
+    ("stream", "blueprints", "viewer", "optimize"),
     ("commands", "cli", "__main__"),
 )
 """The layers, lowest first; each unit may import its own layer and the ones before it. ``impactlog``
@@ -50,7 +50,8 @@ is the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial`
 the entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is
 imported inside it); ``atomic`` the outputs replaced as a whole (lock files, directory swaps, file-set
 journals); ``catalog`` (an archive of trials and impacts) builds on ``analysis`` and ``cluster``;
-``optimize`` designs, simulates, analyses and records the best blow (so it sits with the streamer)."""
+``viewer`` starts the Rerun viewer processes (bound to 127.0.0.1 unless asked); ``optimize`` designs,
+simulates, analyses and records the best blow (so it sits with the streamer)."""
 COMMAND_UNITS = ("commands", "cli", "__main__")
 """The command line: nothing else may import these."""
 
