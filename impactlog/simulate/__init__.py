@@ -13,8 +13,16 @@
 from __future__ import annotations
 
 from impactlog.simulate.blow import Blow, simple_blow
-from impactlog.simulate.collision import CollisionPair, self_collision_pairs
-from impactlog.simulate.model import RIGID, Compliance, ServoGains, SimModel, build_model, hrpsys_gains
+from impactlog.simulate.collision import CollisionPair
+from impactlog.simulate.model import (
+    RIGID,
+    Compliance,
+    ServoGains,
+    SimModel,
+    build_model,
+    hrpsys_gains,
+    self_collision_pairs,
+)
 from impactlog.simulate.outputs import MotionInput, load_motion, write_datalogger, write_mcap
 from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH, STABILIZER, Push, SimulationOptions, simulate
 from impactlog.simulate.scene import NailScene, StrikeResult, free_strike

@@ -9,7 +9,7 @@ shapes except
   a permanent overlap of the approximate shapes, not a collision (the SRDF "default" rule of MoveIt).
 
 What is left are the pairs that can meet: hammer and arm links against torso, head, legs and the other
-arm, arm against arm, leg against leg. ``self_collision_pairs(robot)`` lists them by URDF link name so
+arm, arm against arm, leg against leg. ``simulate.model.self_collision_pairs(robot)`` lists them by link so
 that a designer's check (coal / hpp-fcl on the same URDF) uses the same pairs; the simulator reports
 each contact of such a pair as a ``self_collision`` event (start, duration, deepest penetration).
 """
@@ -122,10 +122,3 @@ def pair_lookup(model: mujoco.MjModel, pairs: tuple[CollisionPair, ...]) -> np.n
             if k is not None:
                 out[g1, g2] = k
     return out
-
-
-def self_collision_pairs(robot: RobotModel) -> tuple[CollisionPair, ...]:
-    """The robot's link pairs that can collide (see the module docstring), as the simulator uses them."""
-    from impactlog.simulate.model import build_model
-
-    return build_model(robot, None).self_pairs

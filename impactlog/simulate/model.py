@@ -595,3 +595,9 @@ def build_model(
         self_collision=mode,
         checker=checker,
     )
+
+
+def self_collision_pairs(robot: RobotModel) -> tuple[CollisionPair, ...]:
+    """The robot's link pairs that can collide (``impactlog.simulate.collision``), as the simulator uses
+    them (here, beside ``build_model``, so that collision.py need not import this module back)."""
+    return build_model(robot, None).self_pairs
