@@ -1,4 +1,5 @@
-"""Test configuration: hypothesis runs derandomized unless IMPACTLOG_HYPOTHESIS_RANDOM=1, so every run (CI included) is reproducible."""
+"""Test configuration: hypothesis runs derandomized unless IMPACTLOG_HYPOTHESIS_RANDOM=1, so every run
+(CI included) is reproducible."""
 
 from __future__ import annotations
 
