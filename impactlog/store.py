@@ -169,6 +169,10 @@ class Signal:
                 extrapolation.
         """
         t = np.asarray(t_ns, dtype=np.int64)
+        if method not in ("previous", "linear"):
+            raise ValidationError(f"unknown resample method '{method}'; expected 'previous' or 'linear'")
+        if t.shape[0] == self.rows and np.array_equal(t, self.t_ns):
+            return replace(self, t_ns=t, values=self.values.copy())  # same clock: every sample as it is
         out = np.full((t.shape[0], self.values.shape[1]), np.nan)
         if self.rows == 0:
             return replace(self, t_ns=t, values=out)

@@ -10,7 +10,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import correlate
 
 from impactlog.analysis.metrics import REF_S
 from impactlog.errors import AnalysisError
@@ -166,6 +165,8 @@ def align_offset_s(
     # sum over the design of (vm[n + lag] - vd[n])^2 = energy of vm under the design - 2 corr + const
     c = np.zeros(gm.size + gd.size - 1)
     ones = np.ones(gd.size)
+    from scipy.signal import correlate  # lazy: see trial_arrays._lowpass_causal
+
     for j in range(qm.shape[1]):  # one FFT correlation per joint
         c += 2 * correlate(vm[:, j], vd[:, j], mode="full", method="fft")
         c -= correlate(vm[:, j] ** 2, ones, mode="full", method="fft")

@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.ndimage import median_filter
-from scipy.signal import savgol_filter
 
 from impactlog.errors import AnalysisError
 
@@ -340,6 +339,8 @@ def detect_impacts(
     Raises:
         AnalysisError: too few samples, non-finite force, or shapes that do not match.
     """
+    from scipy.signal import savgol_filter  # lazy: see trial_arrays._lowpass_causal
+
     p = params or DetectionParams()
     t = np.asarray(t_s, dtype=np.float64)
     n = t.shape[0]

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from impactlog.analysis.detection import ContactWindow
 from impactlog.errors import AnalysisError
@@ -206,6 +205,8 @@ def zmp_delay(
     Returns:
         The delay [s], or None when the ZMP is flat or unknown around the impact.
     """
+    from scipy.signal import savgol_filter  # lazy: see trial_arrays._lowpass_causal
+
     t = np.asarray(t_s, dtype=np.float64)
     seg = np.asarray(force, dtype=np.float64)[window.i_start : window.i_end + 1]  # only the contact's samples
     mag = np.linalg.norm(seg, axis=1) if seg.ndim == 2 else np.abs(seg)

@@ -7,7 +7,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, sosfilt, sosfilt_zi
 
 from impactlog import dynamics, kinematics, names
 from impactlog.analysis.arrays import AnalysisParams, PolygonAt
@@ -68,6 +67,12 @@ def pick_sensor(trial: Trial, sensor: str | None = None) -> str:
 
 def _lowpass_causal(x: np.ndarray, fs: float, cutoff: float, *, backward: bool = False) -> np.ndarray:
     """2nd-order Butterworth low-pass along axis 0, forward (causal) or backward in time."""
+    # scipy.signal imported where used (here and in compare, detection, metrics), not at module top: it
+    # pulls scipy.stats, ~1.6 s and ~50 MB of start-up (`python -c 'import impactlog.analysis'` 3.1 s ->
+    # 1.5 s, 186 -> 135 MB, medians of 3 alternated runs at load ~6 on 2 cores; issue 22). `analyze` still
+    # pays it once, in detect_impacts; `view`, `convert` and the catalog no longer do unless they filter.
+    from scipy.signal import butter, sosfilt, sosfilt_zi
+
     if cutoff <= 0 or cutoff >= 0.5 * fs:
         return x
     sos = butter(2, cutoff, btype="low", fs=fs, output="sos")
