@@ -272,5 +272,7 @@ def serve_web_viewer(
     except Exception:
         proc.terminate()
         raise
-    web = f"http://{_host(bind)}:{web_port}/?url={quote(url, safe='')}"
+    # theme=dark: the web viewer otherwise opens light, where the arrows' scale chips are nearly invisible
+    # (the query parameter is honoured by Rerun 0.41's web viewer: checked in headless Chromium)
+    web = f"http://{_host(bind)}:{web_port}/?url={quote(url, safe='')}&theme=dark"
     return Served(grpc_url=url, web_url=web, process=proc)

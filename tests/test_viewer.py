@@ -103,7 +103,7 @@ def test_serve_listens_on_loopback_only_and_prints_the_url(tmp_path: Path) -> No
             lines.append(line)
             if line.startswith("serving;"):
                 break
-        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&theme=dark"
         assert (
             next(ln for ln in lines if ln.startswith(f"{trial}:"))
             == f"{trial}: serving on 127.0.0.1: open {url} (gRPC rerun+http://127.0.0.1:{grpc}/proxy)\n"

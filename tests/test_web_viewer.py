@@ -1,4 +1,5 @@
-"""The served web viewer in a real browser: headless Chromium loads `impactlog demo --serve` and draws the robot."""
+"""The served web viewer in a real browser: headless Chromium loads `impactlog demo --serve` (dark theme) and draws
+the robot."""
 
 from __future__ import annotations
 
@@ -40,16 +41,19 @@ def _free_port() -> int:
 
 
 def _robot_drawn(png: bytes) -> tuple[bool, float, float]:
-    """Whether the left 3-D view shows the robot: a light background with mid-grey robot pixels in its middle."""
+    """Whether the left 3-D view shows the robot: a uniform background (dark or light theme) with grey link
+    pixels in its middle that stand out from it by more than 60 levels."""
     from PIL import Image
 
     rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
     h, w, _ = rgb.shape
-    region = rgb[int(0.25 * h) : int(0.75 * h), int(0.04 * w) : int(0.26 * w)]
-    light = (region.min(axis=2) > 225).mean()  # the 3-D view's background
+    region = rgb[int(0.25 * h) : int(0.9 * h), int(0.04 * w) : int(0.26 * w)]
+    level = region.mean(axis=2)
+    background = float(np.median(level))
+    plain = (np.abs(level - background) < 12).mean()  # the 3-D view's background (grid lines aside)
     spread = region.max(axis=2) - region.min(axis=2)
-    grey = ((region.max(axis=2) < 205) & (region.min(axis=2) > 60) & (spread < 40)).mean()  # the robot's links
-    return bool(light > 0.3 and grey > 0.03), float(light), float(grey)
+    grey = ((np.abs(level - background) > 60) & (spread < 40)).mean()  # the robot's links: grey, unlike the UI
+    return bool(plain > 0.3 and grey > 0.03), float(plain), float(grey)
 
 
 async def _screenshot_until_drawn(ws_url: str, url: str, deadline: float) -> tuple[bytes, str]:
@@ -75,7 +79,7 @@ async def _screenshot_until_drawn(ws_url: str, url: str, deadline: float) -> tup
             shot = await call("Page.captureScreenshot", format="png")
             png = base64.b64decode(shot["result"]["data"])
             drawn, light, grey = _robot_drawn(png)
-            why = f"background {light:.0%}, robot-grey {grey:.1%} of the 3-D view's middle"
+            why = f"background {light:.0%}, robot grey {grey:.1%} of the 3-D view's middle"
             if drawn:
                 return png, why
         return png, why
@@ -159,7 +163,8 @@ def test_served_demo_draws_the_robot_in_chromium(tmp_path: Path) -> None:
 
 
 def test_robot_detector_tells_a_blank_page_from_the_robot() -> None:
-    """The pixel check refuses a blank white page and a dark loading screen (so the browser test can fail)."""
+    """The pixel check refuses a blank page and a uniform loading screen in either theme (so the browser test can
+    fail) and accepts a grey body on a dark or light background."""
     from PIL import Image
 
     def png_of(array: np.ndarray) -> bytes:
@@ -167,10 +172,11 @@ def test_robot_detector_tells_a_blank_page_from_the_robot() -> None:
         Image.fromarray(array.astype(np.uint8)).save(out, format="PNG")
         return out.getvalue()
 
-    white = np.full((1000, 1600, 3), 250)
-    dark = np.full((1000, 1600, 3), 30)
-    robot = white.copy()
-    robot[350:700, 150:300] = 150  # a grey body in the 3-D view's middle
-    assert not _robot_drawn(png_of(white))[0]
-    assert not _robot_drawn(png_of(dark))[0]
-    assert _robot_drawn(png_of(robot))[0]
+    for background, body in ((250, 150), (15, 200)):
+        blank = np.full((1000, 1600, 3), background)
+        robot = blank.copy()
+        robot[400:800, 150:300] = body  # a grey body in the 3-D view's middle
+        assert not _robot_drawn(png_of(blank))[0]
+        assert _robot_drawn(png_of(robot))[0]
+    noise = np.random.default_rng(0).integers(0, 256, size=(1000, 1600, 3))
+    assert not _robot_drawn(png_of(noise))[0]
