@@ -127,14 +127,29 @@ def report(d: Design) -> str:
         f"tool speed at impact {d.tool_speed_at_impact_mps:.3f} m/s along the impact direction; "
         f"tool {d.tool_position_error_m * 1000:.3f} mm from its target",
         f"minimum ZMP margin {d.min_zmp_margin_m * 1000:.1f} mm",
-        "impact joints:  dq_impact [rad/s]  ti [s]  peak |dq| / limit [rad/s]",
+        "impact joints:  dq_impact [rad/s]  ti [s]  peak |dq| / limit [rad/s]  peak |tau| / limit [N m]",
     ]
     for j in d.joints:
         if j.name in d.impact_joints:
             ti = "rest" if j.t_rise_s is None else f"{j.t_rise_s:.3f}"
             lines.append(
                 f"  {j.name:<14} {j.dq_impact:+8.3f}  {ti:>6}  {j.peak_velocity:6.3f} / {j.velocity_limit:.3f}"
+                f"  {j.peak_torque:7.1f} / {j.torque_limit:.1f}"
             )
+    worst = max(d.joints, key=lambda j: j.peak_torque / j.torque_limit if j.torque_limit > 0 else 0.0, default=None)
+    if worst is not None:
+        lines.append(
+            f"torques (inverse dynamics, feet on the floor): highest share of its limit {worst.name} "
+            f"{worst.peak_torque:.1f} / {worst.torque_limit:.1f} N m"
+        )
+    for v in d.velocity_steps:
+        lines.append(
+            f"impact step: {v.joint} {v.before:+.3f} -> {v.after:+.3f} rad/s at t = {v.time_s:.3f} s "
+            f"({v.step:+.3f} rad/s in one sample, {v.implied_acceleration:.0f} rad/s^2 implied vs the "
+            f"{v.acceleration_limit:g} rad/s^2 limit of the smooth motion): the instantaneous impact the design models"
+        )
+    for c in d.changes:
+        lines.append(f"changed from the task: {c['message']}")
     for n in d.notes:
         lines.append(f"note: {n}")
     for v in d.violations:

@@ -31,6 +31,8 @@ class JointReport:
         acceleration_limit: the task's limit [rad/s²].
         q_min, q_max: range reached [rad].
         lower, upper: position limits [rad].
+        peak_torque: max |τ| by inverse dynamics [N m] (nan: not computed).
+        torque_limit: the model's effort limit [N m] (inf: none).
     """
 
     name: str
@@ -44,6 +46,52 @@ class JointReport:
     q_max: float
     lower: float
     upper: float
+    peak_torque: float = math.nan
+    torque_limit: float = math.inf
+
+
+@dataclass(frozen=True)
+class VelocityStep:
+    """The velocity step of one impact joint at tf: the designed velocity drops (or jumps) in one sample
+    from the impact velocity to the swing-back's start velocity, the instantaneous impact it models.
+
+    Attributes:
+        joint: joint name.
+        time_s: the impact time [s].
+        before, after: q̇ at tf (the impact velocity) and the swing-back's start velocity [rad/s].
+        step: after - before [rad/s].
+        implied_acceleration: |step| × rate [rad/s²] (what a controller tracking it sample by sample sees).
+        acceleration_limit: the task's limit [rad/s²] (the smooth parts are checked against it; the step
+            is the collision, reported, not checked).
+    """
+
+    joint: str
+    time_s: float
+    before: float
+    after: float
+    step: float
+    implied_acceleration: float
+    acceleration_limit: float
+
+
+def velocity_steps(
+    names_: tuple[str, ...] | list[str],
+    t_impact: float,
+    dq_before: np.ndarray,
+    dq_after: np.ndarray,
+    rate_hz: float,
+    acceleration_limit: float,
+) -> list[VelocityStep]:
+    """The steps of the joints whose velocity changes at the impact (|step| > 1e-9 rad/s)."""
+    out = []
+    for n, b, a in zip(names_, dq_before, dq_after, strict=True):
+        if abs(a - b) > 1e-9:
+            out.append(
+                VelocityStep(
+                    n, float(t_impact), float(b), float(a), float(a - b), abs(a - b) * rate_hz, acceleration_limit
+                )
+            )
+    return out
 
 
 @dataclass(frozen=True)
@@ -51,7 +99,7 @@ class Violation:
     """A broken limit.
 
     Attributes:
-        kind: ``position``, ``velocity``, ``acceleration``, ``zmp`` or ``collision``.
+        kind: ``position``, ``velocity``, ``acceleration``, ``torque``, ``zmp`` or ``collision``.
         what: joint name, ``zmp`` or the colliding pair.
         time_s: first time it happens [s].
         value: worst value (|q̇| for velocity; margin for the ZMP...).
@@ -292,3 +340,108 @@ def check_zmp_margin(t: np.ndarray, margin: np.ndarray, min_margin_m: float) -> 
             "negative = outside the support polygon)",
         )
     return None
+
+
+# --- torques (inverse dynamics) --------------------------------------------------------------------
+
+
+def base_velocity_acceleration(t_s: np.ndarray, base: np.ndarray, split: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """The free-flyer part of Pinocchio's v and v̇ (n, 6): the base's body twist (linear and angular
+    velocity in the base frame) by central differences of the poses, and its time derivative, one-sided
+    on both sides of sample ``split`` (the impact)."""
+    n = len(t_s)
+    v = np.zeros((n, 6))
+    for i in range(n):
+        a, b = max(i - 1, 0), min(i + 1, n - 1)
+        if split is not None and i <= split < b:
+            b = i
+        if split is not None and a <= split < i:
+            a = i
+        if b == a:
+            a, b = (i, i + 1) if i + 1 < n else (i - 1, i)
+        m0 = pin.XYZQUATToSE3(base[a])
+        m1 = pin.XYZQUATToSE3(base[b])
+        # log of the relative motion in the frame of sample i (pose i is between a and b)
+        mi = pin.XYZQUATToSE3(base[i])
+        w = pin.log6(m0.actInv(m1)).vector / (t_s[b] - t_s[a])
+        # the twist of the interval, expressed at sample i's frame
+        v[i] = (mi.actInv(m0)).act(pin.Motion(w)).vector
+    dv = np.empty_like(v)
+    if split is None or split <= 2 or split >= n - 3:
+        dv[:] = np.gradient(v, t_s, axis=0, edge_order=2)
+    else:
+        dv[: split + 1] = np.gradient(v[: split + 1], t_s[: split + 1], axis=0, edge_order=2)
+        dv[split + 1 :] = np.gradient(v[split + 1 :], t_s[split + 1 :], axis=0, edge_order=2)
+    return v, dv
+
+
+def joint_torques(
+    ctx: TaskContext,
+    t_s: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+    base: np.ndarray,
+    split: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint torques (n, nj) [N m] of the designed motion by inverse dynamics, with the feet on the floor.
+
+    Pinocchio's RNEA on the floating-base model gives ``τ = M(q) v̇ + h(q, v)`` for the designed joint
+    q, q̇, q̈ and the base motion (the base follows the anchor sole; its twist and acceleration are
+    differentiated from the poses). Its six base rows are the wrench the floor must supply; that wrench
+    is split between the soles as the least-norm pair of sole wrenches ``f`` with ``J_cb^T f = τ_base``
+    (no friction cone or unilaterality), and the joint torques are ``τ_joints - J_cj^T f``. Joints outside
+    the legs (arms, chest, head) carry no contact term: their torques are RNEA's, whatever the split.
+
+    Returns:
+        (joint torques (n, nj), total floor wrench (n, 6) in the base frame [N, N m]).
+    """
+    model = ctx.model
+    data = model.createData()
+    vb, ab = base_velocity_acceleration(t_s, base, split)
+    n = len(t_s)
+    tau = np.empty((n, len(ctx.names)))
+    wrench = np.empty((n, 6))
+    fids = [model.getFrameId(f.frame) for f in ctx.feet]
+    iv = ctx.ix.iv
+    for i in range(n):
+        qp = ctx.ix.to_pin(q[i], base[i])
+        v = np.zeros(model.nv)
+        a = np.zeros(model.nv)
+        v[:6], a[:6] = vb[i], ab[i]
+        v[iv], a[iv] = dq[i], ddq[i]
+        t_full = pin.rnea(model, data, qp, v, a)
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        jc = np.vstack([pin.getFrameJacobian(model, data, fid, pin.LOCAL) for fid in fids])
+        f = np.linalg.lstsq(jc[:, :6].T, t_full[:6], rcond=None)[0]
+        tau[i] = (t_full - jc.T @ f)[iv]
+        wrench[i] = t_full[:6]
+    return tau, wrench
+
+
+def check_torques(
+    ctx: TaskContext, t: np.ndarray, tau: np.ndarray, effort_limit: np.ndarray
+) -> tuple[np.ndarray, list[Violation]]:
+    """Peak |τ| per joint (nj,) and the torque limits broken (joint, first time, peak, limit)."""
+    peak = np.abs(tau).max(axis=0) if len(t) else np.zeros(len(ctx.names))
+    out: list[Violation] = []
+    for j, name in enumerate(ctx.names):
+        lim = float(effort_limit[j])
+        if not np.isfinite(lim) or lim <= 0:
+            continue
+        at = np.abs(tau[:, j])
+        first = _first_over(at, lim)
+        if first is not None:
+            out.append(
+                Violation(
+                    "torque",
+                    name,
+                    float(t[first]),
+                    float(at.max()),
+                    lim,
+                    f"{name} torque {at.max():.1f} N m exceeds its limit {lim:.1f} N m by {at.max() - lim:.1f} N m, "
+                    f"from t = {t[first]:.3f} s (peak at t = {t[int(at.argmax())]:.3f} s; inverse dynamics)",
+                )
+            )
+    return peak, out

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +27,17 @@ import numpy as np
 import impactlog.design.ik as ikm
 from impactlog import dynamics, kinematics, spatial
 from impactlog.design.assembly import designed_trial
-from impactlog.design.checks import JointReport, Violation, check_joints, check_zmp_margin, self_collisions
+from impactlog.design.checks import (
+    JointReport,
+    VelocityStep,
+    Violation,
+    check_joints,
+    check_torques,
+    check_zmp_margin,
+    joint_torques,
+    self_collisions,
+    velocity_steps,
+)
 from impactlog.design.posture import KeyPostures, TaskContext, ancestor_joints, frame_jacobian, solve_posture
 from impactlog.design.profile import ImpactProfile, check_impact_feasibility, impact_profile, quintic
 from impactlog.design.swing_back import swing_back
@@ -64,6 +74,10 @@ class Design:
         warnings: findings that do not block the output: self-collisions of the model's collision
             primitives (unless ``checks.collision_is_error``).
         notes: remarks (start posture moved into the feasible band, segment durations snapped...).
+        velocity_steps: the impact joints' velocity steps at tf (impact velocity -> swing-back start
+            velocity in one sample), the instantaneous impact the design models.
+        changes: what the designer changed from the task and why (``{"what", "message", ...}``; the
+            start posture moved into the feasible bands: per joint, the hand's displacement).
     """
 
     task: Task
@@ -81,6 +95,8 @@ class Design:
     violations: tuple[Violation, ...]
     warnings: tuple[Violation, ...] = field(default_factory=tuple)
     notes: tuple[str, ...] = field(default_factory=tuple)
+    velocity_steps: tuple[VelocityStep, ...] = field(default_factory=tuple)
+    changes: tuple[dict[str, Any], ...] = field(default_factory=tuple)
 
     @property
     def ok(self) -> bool:
@@ -110,6 +126,8 @@ class Design:
                     "velocity_limit": _finite(j.velocity_limit),
                     "peak_acceleration": j.peak_acceleration,
                     "acceleration_limit": _finite(j.acceleration_limit),
+                    "peak_torque": _finite(j.peak_torque),
+                    "torque_limit": _finite(j.torque_limit),
                 }
                 for j in self.joints
             ],
@@ -137,6 +155,19 @@ class Design:
                 for v in self.warnings
             ],
             "notes": list(self.notes),
+            "velocity_step_at_impact": [
+                {
+                    "joint": v.joint,
+                    "time_s": v.time_s,
+                    "before_rad_s": v.before,
+                    "after_rad_s": v.after,
+                    "step_rad_s": v.step,
+                    "implied_acceleration_rad_s2": v.implied_acceleration,
+                    "acceleration_limit_rad_s2": _finite(v.acceleration_limit),
+                }
+                for v in self.velocity_steps
+            ],
+            "changes": [dict(c) for c in self.changes],
             "files": [str(f) for f in files],
         }
 
@@ -337,6 +368,7 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     imp = task.impact
     adjust = task.impact.adjust_start if adjust_start is None else adjust_start
     notes: list[str] = []
+    changes: list[dict[str, Any]] = []
     k_tf = imp.duration_s * task.rate_hz
     if abs(k_tf - round(k_tf)) > 1e-6:
         raise DesignError(
@@ -346,11 +378,11 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     postures = KeyPostures(ctx)
     p_start = postures.get(imp.start)
     p_target = postures.get(imp.target, init=p_start)
-    prof, dqf, p_start = _impact_profile(ctx, postures, p_start, p_target, adjust, notes)
+    prof, dqf, p_start = _impact_profile(ctx, postures, p_start, p_target, adjust, notes, changes)
     tl = timeline(ctx, postures, p_target, notes)
     jidx = np.array([ctx.ix.index(j) for j in imp.joints])
     q, dq, ddq = _approach_and_impact(ctx, tl, p_start, p_target, prof, jidx)
-    swing_back(ctx, tl, p_target, dqf, jidx, q, dq, ddq, notes)
+    dq_after = swing_back(ctx, tl, p_target, dqf, jidx, q, dq, ddq, notes)
     q, base = _feet_on_the_floor(ctx, tl, q, dq, ddq, notes)
     dyn = _dynamics(ctx, tl.t, q, dq, ddq, base)
     hull = _support_polygon(ctx)
@@ -364,6 +396,18 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     dq_impact[jidx] = prof.dq_final
     vlim = np.asarray(robot.velocity_limit, dtype=float) * ck.velocity_scale
     joints_rep, violations = check_joints(ctx, tl.t, q, dq, ddq, vlim, ck.acceleration_limit_rad_s2, rise, dq_impact)
+    # torques by inverse dynamics (RNEA, floating base, floor wrench split between the soles)
+    tau, _ = joint_torques(ctx, tl.t, q, dq, ddq, base, split=tl.i_impact)
+    peak_tau, torque_over = check_torques(ctx, tl.t, tau, np.asarray(robot.effort_limit, dtype=float))
+    violations.extend(torque_over)
+    elim = np.asarray(robot.effort_limit, dtype=float)
+    joints_rep = [
+        replace(r, peak_torque=float(peak_tau[j]), torque_limit=float(elim[j]) if elim[j] > 0 else math.inf)
+        for j, r in enumerate(joints_rep)
+    ]
+    steps = velocity_steps(
+        imp.joints, tl.t_impact, dq[tl.i_impact, jidx], dq_after[jidx], task.rate_hz, ck.acceleration_limit_rad_s2
+    )
     zmp_low = check_zmp_margin(tl.t, margin, ck.min_zmp_margin_m)
     if zmp_low is not None:
         violations.append(zmp_low)
@@ -407,6 +451,8 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
         violations=tuple(violations),
         warnings=tuple(warnings),
         notes=tuple(notes),
+        velocity_steps=tuple(steps),
+        changes=tuple(changes),
     )
 
 
@@ -417,6 +463,7 @@ def _impact_profile(
     p_target: ikm.IkResult,
     adjust: bool,
     notes: list[str],
+    changes: list[dict[str, Any]] | None = None,
 ) -> tuple[ImpactProfile, np.ndarray, ikm.IkResult]:
     """The impact limb's velocity-domain profile from the start to the target posture.
 
@@ -480,8 +527,54 @@ def _impact_profile(
             f"start posture '{imp.start}' re-solved with the impact joints inside their feasible bands "
             f"({'; '.join(moved)}): it is now {worst * 1000:.1f} mm and {worst_o:.1f} deg from its targets"
         )
+        if changes is not None:
+            changes.append(_start_change(ctx, imp.start, requested, p_start, report, bands))
     prof = impact_profile(p_start.q[jidx], p_target.q[jidx], dqf, tf, names=imp.joints)
     return prof, dqf, p_start
+
+
+def _start_change(
+    ctx: TaskContext,
+    name: str,
+    requested: ikm.IkResult,
+    used: ikm.IkResult,
+    report: Sequence[Any],
+    bands: dict[str, tuple[float, float]],
+) -> dict[str, Any]:
+    """The report of a start posture moved into the feasible bands: why (the infeasible joints), per
+    joint the angle requested and used, and how far the hand (O_r5) moved and turned."""
+    _, m_req = frame_jacobian(ctx, requested.q, requested.base, ctx.hand_frame)
+    _, m_use = frame_jacobian(ctx, used.q, used.base, ctx.hand_frame)
+    moved_m = float(np.linalg.norm(m_use.translation - m_req.translation))
+    turned_deg = math.degrees(float(np.linalg.norm(spatial.matrix_to_rotvec(m_req.rotation.T @ m_use.rotation))))
+    why = [r.message for r in report if not r.feasible]
+    joints = [
+        {
+            "name": n,
+            "requested_deg": math.degrees(float(requested.q[ctx.ix.index(n)])),
+            "used_deg": math.degrees(float(used.q[ctx.ix.index(n)])),
+            "band_deg": [math.degrees(bands[n][0]), math.degrees(bands[n][1])] if n in bands else None,
+        }
+        for n in ctx.task.impact.joints
+    ]
+    p0, p1 = m_req.translation, m_use.translation
+    return {
+        "what": "start_moved",
+        "posture": name,
+        "why": why,
+        "hand_frame": ctx.hand_frame,
+        "hand_requested_m": [float(x) for x in p0],
+        "hand_used_m": [float(x) for x in p1],
+        "hand_moved_m": moved_m,
+        "hand_turned_deg": turned_deg,
+        "joints": joints,
+        "message": (
+            f"start posture '{name}' moved: {ctx.hand_frame} from ({p0[0]:.3f}, {p0[1]:.3f}, {p0[2]:.3f}) to "
+            f"({p1[0]:.3f}, {p1[1]:.3f}, {p1[2]:.3f}) m ({moved_m * 1000:.0f} mm, turned {turned_deg:.1f} deg), "
+            f"because from the requested start the impact profile is infeasible for "
+            f"{', '.join(r.name for r in report if not r.feasible)}"
+        ),
+    }
 
 
 def _approach_and_impact(

@@ -65,9 +65,12 @@ def swing_back(
     dq: np.ndarray,
     ddq: np.ndarray,
     notes: list[str],
-) -> None:
+) -> np.ndarray:
     """Fill the swing-back rows of q, q̇, q̈ in place: a quintic from the impact posture to the return
-    posture that starts with zero, the impact, a fraction of the impact, or a measured velocity, then a hold."""
+    posture that starts with zero, the impact, a fraction of the impact, or a measured velocity, then a hold.
+
+    Returns:
+        the swing-back's start velocity (nj,) [rad/s] (the post-impact velocity the step at tf models)."""
     task = ctx.task
     sb, imp = task.swing_back, task.impact
     t = tl.t
@@ -87,3 +90,4 @@ def swing_back(
     q[m], dq[m], ddq[m] = quintic(p_target.q, tl.p_end.q, tl.t_sb, dq0=dq0).evaluate(t[m] - tl.t_impact)
     m = t >= tl.t_impact + tl.t_sb - eps
     q[m] = tl.p_end.q
+    return dq0
