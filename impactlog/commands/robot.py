@@ -46,7 +46,8 @@ def describe(robot: RobotModel) -> dict[str, Any]:
     """The robot's description as a JSON-ready dict (the ``--json`` output).
 
     Keys: name, dof, mass_kg, joints [{name, axis, lower, upper, velocity, effort}] (limits in rad,
-    rad/s, N m; null when the model has none), half_sitting {waist_z_m, com_m, q_rad},
+    rad/s, N m; null when the model has none), half_sitting {pose, waist_z_m, com_m, q_rad} (pose:
+    "half-sitting" when the model's mapping defines one, else "zero pose"),
     sensors [{name, frame, kind, link}], tools [{name, frame, link}],
     soles [{name, frame, sensor, corners_m}], base_link, urdf.
     """
@@ -76,6 +77,7 @@ def describe(robot: RobotModel) -> dict[str, Any]:
             for i, n in enumerate(robot.joint_names)
         ],
         "half_sitting": {
+            "pose": robot.standard_pose,
             "waist_z_m": float(base[2]),
             "com_m": [float(v) for v in com],
             "q_rad": [float(v) for v in q],
@@ -93,14 +95,15 @@ def describe(robot: RobotModel) -> dict[str, Any]:
 
 def format_text(d: dict[str, Any]) -> str:
     """Human-readable table of :func:`describe`'s dict."""
+    w = max([len("joint"), *(len(j["name"]) for j in d["joints"])])  # the longest joint name
     lines = [
         f"robot {d['name']}: {d['dof']} DOF, {d['mass_kg']:.2f} kg, base link {d['base_link']}",
         f"  urdf: {d['urdf']}",
-        f"  half-sitting: waist z = {d['half_sitting']['waist_z_m']:.4f} m, CoM = "
+        f"  {d['half_sitting']['pose']}: waist z = {d['half_sitting']['waist_z_m']:.4f} m, CoM = "
         f"({', '.join(f'{v:.4f}' for v in d['half_sitting']['com_m'])}) m",
         "",
-        f"  {'id':>3} {'joint':<16} {'axis':<6} {'lower':>8} {'upper':>8} {'vel':>6} {'effort':>7}",
-        f"  {'':>3} {'':<16} {'':<6} {'[deg]':>8} {'[deg]':>8} {'[r/s]':>6} {'[N m]':>7}",
+        f"  {'id':>3} {'joint':<{w}} {'axis':<6} {'lower':>8} {'upper':>8} {'vel':>6} {'effort':>7}",
+        f"  {'':>3} {'':<{w}} {'':<6} {'[deg]':>8} {'[deg]':>8} {'[r/s]':>6} {'[N m]':>7}",
     ]
 
     def deg(x: float | None) -> str:
@@ -111,7 +114,7 @@ def format_text(d: dict[str, Any]) -> str:
 
     for i, j in enumerate(d["joints"]):
         lines.append(
-            f"  {i:>3} {j['name']:<16} {j['axis']:<6} {deg(j['lower']):>8} {deg(j['upper']):>8} "
+            f"  {i:>3} {j['name']:<{w}} {j['axis']:<6} {deg(j['lower']):>8} {deg(j['upper']):>8} "
             f"{val(j['velocity'], '.2f'):>6} {val(j['effort'], '.1f'):>7}"
         )
     lines.append("")

@@ -216,6 +216,8 @@ class RobotModel:
         self.soles: dict[str, Sole] = self._read_soles(where)
         self.tools: dict[str, Tool] = self._read_tools(where)
         hs = self._mapping.get("half_sitting_deg", {})
+        #: what :meth:`half_sitting` is: "half-sitting" when the mapping defines it, else "zero pose"
+        self.standard_pose: str = "half-sitting" if hs else "zero pose"
         self._half = np.zeros(len(self.joint_names))
         for n, deg in hs.items():
             self._half[self.joint_index([n])[0]] = math.radians(float(deg))

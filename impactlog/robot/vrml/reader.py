@@ -373,7 +373,7 @@ def read_vrml(path: str | Path) -> VrmlModel:
     if humanoid is not None:
         where = str(humanoid.loc)
         t_top = t_top @ _transform_node(humanoid)
-        name = humanoid.opt("name", "") or path.stem
+        name = humanoid.opt("name", "") or humanoid.def_name or path.stem  # the Humanoid names the robot
         info = tuple(humanoid.opt("info", []))
         body = [reader.expand(n) for n in humanoid.get("humanoidBody")]
         roots = [n for n in body if n.proto is not None and n.type == "Joint"]
