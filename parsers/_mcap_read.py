@@ -507,13 +507,13 @@ def _read_indexed(r: _Reader, s: _Summary) -> None:
     for cid, ch in chans.items():
         want = counts.get(cid)
         if want is not None and want != ch.count:
-            d = McapDamage(
+            damage = McapDamage(
                 f"the statistics count {want} messages on {ch.topic}, the chunk indexes {ch.count} (a damaged index)",
                 0,
             )
             if not r.lenient:
-                raise d
-            r.damaged(d, "the messages the indexes give were kept")
+                raise damage
+            r.damaged(damage, "the messages the indexes give were kept")
 
 
 def _recover_chunk(r: _Reader, offset: int, d: McapDamage) -> None:

@@ -154,11 +154,11 @@ def read_table(
         notes.extend(skipped_notes(path.name, skipped))
     if table.num_rows == 0 or t is None:
         raise ParseError(f"no rows after the header{' (all skipped)' if skipped else ''}: {path}")
-    bad = np.flatnonzero(np.diff(t) <= 0)
+    steps_back = np.flatnonzero(np.diff(t) <= 0)
     keep = np.ones(t.size, dtype=bool)
-    if bad.size:
+    if steps_back.size:
         if not lenient:
-            i = int(bad[0]) + 1
+            i = int(steps_back[0]) + 1
             raise ParseError(
                 f"time {t[i]} ns is not after the previous row's {t[i - 1]} ns (time must increase; use "
                 f"--lenient to skip such rows): {path}:{i + 2}"

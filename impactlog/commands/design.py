@@ -142,11 +142,12 @@ def report(d: Design) -> str:
             f"torques (inverse dynamics, feet on the floor): highest share of its limit {worst.name} "
             f"{worst.peak_torque:.1f} / {worst.torque_limit:.1f} N m"
         )
-    for v in d.velocity_steps:
+    for step in d.velocity_steps:
         lines.append(
-            f"impact step: {v.joint} {v.before:+.3f} -> {v.after:+.3f} rad/s at t = {v.time_s:.3f} s "
-            f"({v.step:+.3f} rad/s in one sample, {v.implied_acceleration:.0f} rad/s^2 implied vs the "
-            f"{v.acceleration_limit:g} rad/s^2 limit of the smooth motion): the instantaneous impact the design models"
+            f"impact step: {step.joint} {step.before:+.3f} -> {step.after:+.3f} rad/s at t = {step.time_s:.3f} s "
+            f"({step.step:+.3f} rad/s in one sample, {step.implied_acceleration:.0f} rad/s^2 implied vs the "
+            f"{step.acceleration_limit:g} rad/s^2 limit of the smooth motion): "
+            "the instantaneous impact the design models"
         )
     for c in d.changes:
         lines.append(f"changed from the task: {c['message']}")

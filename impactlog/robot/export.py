@@ -61,10 +61,10 @@ def mapping_toml(robot: RobotModel) -> str:
     lines += ["", "[sensors]"]
     for s in robot.sensors.values():
         lines.append(f"{_key(s.name)} = {{ frame = {_toml_str(s.frame)}, kind = {_toml_str(s.kind)} }}")
-    for s in robot.soles.values():
-        corners = ", ".join("[" + ", ".join(_num(v) for v in c) + "]" for c in s.corners)
-        lines += ["", f"[soles.{_key(s.name)}]", f"frame = {_toml_str(s.frame)}"]
-        lines += [f"sensor = {_toml_str(s.sensor)}"] if s.sensor is not None else []
+    for sole in robot.soles.values():
+        corners = ", ".join("[" + ", ".join(_num(v) for v in c) + "]" for c in sole.corners)
+        lines += ["", f"[soles.{_key(sole.name)}]", f"frame = {_toml_str(sole.frame)}"]
+        lines += [f"sensor = {_toml_str(sole.sensor)}"] if sole.sensor is not None else []
         lines += [f"corners = [{corners}]"]
     if not robot.soles:
         lines += ["", "[soles]"]  # none: not the default soles a mapping-less model would get

@@ -118,7 +118,7 @@ def pair_lookup(model: mujoco.MjModel, pairs: tuple[CollisionPair, ...]) -> np.n
         index[(model.body(p.body_b).id, model.body(p.body_a).id)] = k
     for g1 in np.flatnonzero(self_geom):
         for g2 in np.flatnonzero(self_geom):
-            k = index.get((int(body_of[g1]), int(body_of[g2])))
-            if k is not None:
-                out[g1, g2] = k
+            pair = index.get((int(body_of[g1]), int(body_of[g2])))
+            if pair is not None:
+                out[g1, g2] = pair
     return out

@@ -520,10 +520,10 @@ def build_model(
         placement = _placement(robot, sensor.frame, body, split)
         site.pos = placement.translation.tolist()
         site.quat = _quat_wxyz(placement.rotation)
-        pairs = ((mujoco.mjtSensor.mjSENS_FORCE, "force"), (mujoco.mjtSensor.mjSENS_TORQUE, "torque"))
+        channels = ((mujoco.mjtSensor.mjSENS_FORCE, "force"), (mujoco.mjtSensor.mjSENS_TORQUE, "torque"))
         if sensor.kind != "force":
-            pairs = ((mujoco.mjtSensor.mjSENS_ACCELEROMETER, "acc"), (mujoco.mjtSensor.mjSENS_GYRO, "gyro"))
-        for typ, suffix in pairs:
+            channels = ((mujoco.mjtSensor.mjSENS_ACCELEROMETER, "acc"), (mujoco.mjtSensor.mjSENS_GYRO, "gyro"))
+        for typ, suffix in channels:
             s = spec.add_sensor()
             s.name = f"{sensor.name}_{suffix}"
             s.type = typ

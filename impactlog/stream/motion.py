@@ -128,12 +128,3 @@ def motion_at(robot: RobotModel, trial: Trial, m: Motion, t_ns: np.ndarray) -> t
     if base is None:  # as the motion's own base: the right sole flat on the floor
         base = kinematics.base_from_feet(robot, q, foot="rsole")
     return q, base
-
-
-def _is_joint(robot: RobotModel, name: str) -> bool:
-    """True when ``name`` is one of the robot's joints (or a mapping alias of one)."""
-    try:
-        robot.joint_index([name])
-    except ModelError:
-        return False
-    return True
