@@ -20,7 +20,8 @@ if TYPE_CHECKING:  # impactlog.analysis imports SciPy: imported in run(), not by
 MIN_FORCE_HELP_N = 5.0
 
 
-def _options(args: argparse.Namespace) -> SourceOptions:
+def source_options(args: argparse.Namespace) -> SourceOptions:
+    """The analysis options of the flags `analyze` and `catalog build` share (robot, sensor, tool, thresholds)."""
     from impactlog.analysis.source import SourceOptions
 
     return SourceOptions(
@@ -36,7 +37,7 @@ def _options(args: argparse.Namespace) -> SourceOptions:
 
 
 def _params(args: argparse.Namespace) -> AnalysisParams:
-    return _options(args).params()
+    return source_options(args).params()
 
 
 def analyze_path(
@@ -46,7 +47,9 @@ def analyze_path(
     opened --design and --no-contact, shared by every INPUT)."""
     from impactlog.analysis.source import analyze_source
 
-    return analyze_source(path, _options(args), design=design, design_offset_s=args.design_offset, no_contact=other)
+    return analyze_source(
+        path, source_options(args), design=design, design_offset_s=args.design_offset, no_contact=other
+    )
 
 
 def run(args: argparse.Namespace) -> int:

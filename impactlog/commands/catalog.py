@@ -9,24 +9,10 @@ import sys
 from datetime import datetime
 from typing import Any
 
+from impactlog.commands import analyze
 from impactlog.commands.common import add_input_options
 
 HELP = "a lab's archive: catalog every trial and impact under directories, query it with SQL, plot it"
-
-
-def _analysis_options(args: argparse.Namespace) -> Any:
-    from impactlog.analysis.source import SourceOptions
-
-    return SourceOptions(
-        robot=args.robot,
-        no_robot=args.no_robot,
-        sensor=args.sensor,
-        tool=args.tool,
-        tool_mass_kg=args.tool_mass,
-        min_force_n=args.min_force,
-        direction_check=not args.no_direction_check,
-        lenient=args.lenient,
-    )
 
 
 def run_build(args: argparse.Namespace) -> int:
@@ -34,7 +20,7 @@ def run_build(args: argparse.Namespace) -> int:
     from impactlog.catalog import BuildOptions, build_catalog
 
     opts = BuildOptions(
-        jobs=args.jobs, cluster=args.cluster, analysis=_analysis_options(args), store_trials=not args.no_store
+        jobs=args.jobs, cluster=args.cluster, analysis=analyze.source_options(args), store_trials=not args.no_store
     )
 
     def progress(done: int, total: int, rec: dict[str, Any]) -> None:
