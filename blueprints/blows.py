@@ -8,11 +8,15 @@ the force plot): wrist force magnitude, tool speed, ZMP x and ZMP y.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import rerun.blueprint as rrb
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
+
+if TYPE_CHECKING:
+    from rerun.encodings import EntityPathLike
 
 TITLES = {"force": "wrist force |F| [N]", "tool_speed": "tool speed [m/s]", "zmp_x": "ZMP x [m]", "zmp_y": "ZMP y [m]"}
 
@@ -33,7 +37,9 @@ def blueprint(
         shown: keys whose robot is visible at first (default: the first blow's).
     """
     visible = set(blows[:1] if shown is None else shown)
-    hidden = {E.robot_root(E.blow_copy(k)): rrb.EntityBehavior(visible=False) for k in blows if k not in visible}
+    hidden: dict[EntityPathLike, rrb.EntityBehavior] = {
+        E.robot_root(E.blow_copy(k)): rrb.EntityBehavior(visible=False) for k in blows if k not in visible
+    }
     robots = rrb.Spatial3DView(
         name="robots (one per blow: show it in the blueprint panel)",
         origin="/",

@@ -533,12 +533,12 @@ def _foxglove(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: 
             return [(target, list(names.XYZ), str(m.get("frame_id", "")), ts(m, log_t), row)]
         if ch.type == "foxglove.JointStates":
             t = ts(m, log_t)
-            got = []
+            joint_rows: list[tuple[str, list[str], str, int, Any]] = []
             for fld, sig in (("position", names.Q), ("velocity", names.DQ), ("effort", names.TAU)):
                 js = {str(j["name"]): float(j[fld]) for j in m["joints"] if j.get(fld) is not None}
                 if js:
-                    got.append((sig, [], "", t, js))
-            return got
+                    joint_rows.append((sig, [], "", t, js))
+            return joint_rows
         return []
 
     target = topics.topics.get(ch.topic) or _leaf(ch.topic)

@@ -162,12 +162,20 @@ def process_source(task: Task) -> dict[str, Any]:
         "bytes": sum(max(s.size, 0) for s in stamps),
     }
     impacts = []
-    for imp in [] if report is None else report["impacts"]:
-        extra = {k: report[k] for k in ("robot", "sensor", "force_frame", "tool", "tool_mass_kg")}
-        extra |= {"speed_source": report["speed_source"], "zmp_source": report["zmp_source"]}
-        impacts.append(
-            {"trial_id": task.source_id, "blow": imp["index"], "source": src.path, "role": trial.role, **extra, **imp}
-        )
+    if report is not None:
+        for imp in report["impacts"]:
+            extra = {k: report[k] for k in ("robot", "sensor", "force_frame", "tool", "tool_mass_kg")}
+            extra |= {"speed_source": report["speed_source"], "zmp_source": report["zmp_source"]}
+            impacts.append(
+                {
+                    "trial_id": task.source_id,
+                    "blow": imp["index"],
+                    "source": src.path,
+                    "role": trial.role,
+                    **extra,
+                    **imp,
+                }
+            )
     return {
         **base,
         "status": "ok" if not errors else "error",

@@ -95,9 +95,11 @@ def run(args: argparse.Namespace) -> int:
             args, recording_id=f"design-{task.name}", blueprint=blueprints.get("design"),
             fallback_save=f"{args.out}/{task.name}.rrd",
         )  # fmt: skip
-    preview = None
+    preview: export.Preview | None = None
     if "rrd" in outputs:  # the streamer (Rerun, ~0.7 s) only when a preview is asked for
-        from impactlog.stream import design_preview as preview
+        from impactlog.stream import design_preview
+
+        preview = design_preview
     res = export.write_outputs(d, args.out, outputs=outputs, recording=recording, preview=preview)
     if recording is not None:
         recording.flush()

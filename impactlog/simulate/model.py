@@ -363,7 +363,10 @@ def build_model(
     """
     from impactlog.simulate.collision import SELF_COLLISION_MODES, configure_self_collision
 
-    mode = {True: "contact", False: "off"}.get(self_collision, self_collision)  # type: ignore[call-overload]
+    if isinstance(self_collision, bool):
+        mode = "contact" if self_collision else "off"
+    else:
+        mode = self_collision
     if mode not in SELF_COLLISION_MODES:
         raise SimulationError(
             f"self_collision must be one of {', '.join(SELF_COLLISION_MODES)}, found {self_collision!r}"

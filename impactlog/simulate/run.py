@@ -364,7 +364,7 @@ def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions)
                 j = np.arange(1, n_ext + 1)
                 q_ref[i + 1 : i + n_ext + 1] = q_ref[i]
                 q_ref[i + 1 : i + n_ext + 1, cols] = q_ref[i, cols] + v_imp[cols] * (j[:, None] * dt)
-                write_swing_back(q_ref, sb, cols, i + n_ext, q_ref[i + n_ext].copy(), int(end_idx[k]))
+                write_swing_back(q_ref, sb, cols, int(i) + n_ext, q_ref[i + n_ext].copy(), int(end_idx[k]))
     return Schedule(
         q_ref=q_ref,
         dq_ref=np.gradient(q_ref, dt, axis=0),
@@ -534,7 +534,7 @@ class _Run:
         self.fired = np.zeros(sched.blow_start_s.size, dtype=bool)
         self.prev_push = None
         self.push_body = [int(m.body(p.link).id) for p in options.pushes]
-        self.prev_force = None
+        self.prev_force: float | None = None
         if self.nail_dof is not None:
             m.dof_frictionloss[self.nail_dof] = scene.resistance_at(0.0)
 
@@ -556,7 +556,7 @@ class _Run:
             for k in np.flatnonzero((tr >= i) & (tr < i + self.kc)) + 1:
                 self._reaim(int(k), float(d.sensordata[self.sim.nail_depth_adr]))
         if o.swing_back == "on_contact" and self.hand is not None and sched.swing_back is not None:
-            self._detect(i)
+            self._detect(i, self.hand, sched.swing_back)
 
     def _reaim(self, k: int, depth: float) -> None:
         from impactlog.kinematics import frame_jacobian
@@ -580,7 +580,7 @@ class _Run:
         self.shift[i0 : i1 + 1] = self.shift[i0] + ramp * (new - self.shift[i0])
         self.shift[i1 + 1 :] = new
 
-    def _detect(self, i: int) -> None:
+    def _detect(self, i: int, hand: str, swing_back: np.ndarray) -> None:
         """The wrist F/T contact detector (``on_contact``): armed from the blow's start to the end of its
         impact extension; fires the swing-back at this control step when the force against the strike
         rose by more than the threshold since the previous control step."""
@@ -596,8 +596,8 @@ class _Run:
             self.events.append((i_last * self.options.timestep_s, "swing_back_start", 0.0, 2.0))
             self.prev_force = None
             return
-        fa, _ = self.sim.force_sensors[self.hand]
-        rot = d.site_xmat[self.sim.model.site(f"site_{self.hand}").id].reshape(3, 3)
+        fa, _ = self.sim.force_sensors[hand]
+        rot = d.site_xmat[self.sim.model.site(f"site_{hand}").id].reshape(3, 3)
         f_robot = -rot @ d.sensordata[fa : fa + 3]
         push = float(-f_robot @ self.strike)  # the nail pushing the hand side back
         prev, self.prev_force = self.prev_force, push
@@ -605,7 +605,7 @@ class _Run:
             return
         self.fired[k] = True
         q_meas = d.qpos[self.sim.joint_qpos] - self.shift[i]
-        write_swing_back(sched.q_ref, sched.swing_back, sched.impact_cols, i, q_meas, int(sched.blow_end_idx[k]))
+        write_swing_back(sched.q_ref, swing_back, sched.impact_cols, i, q_meas, int(sched.blow_end_idx[k]))
         lo = max(i - 2, 0)
         hi = min(int(sched.blow_end_idx[k]) + 2, sched.q_ref.shape[0])
         sched.dq_ref[lo:hi] = np.gradient(sched.q_ref[lo:hi], self.options.timestep_s, axis=0)
@@ -634,13 +634,14 @@ class _Run:
             for c in np.flatnonzero((pk >= 0) & (dist < 0)):
                 self.self_hits.append((r * self.k, int(pk[c]), float(-dist[c])))
 
-    def _self_contacts(self, i: int) -> None:
-        """Record the self-collision contacts at step ``i`` (checked every control step, 5 ms)."""
+    def _self_contacts(self, i: int, lookup: np.ndarray) -> None:
+        """Record the self-collision contacts at step ``i`` (checked every control step, 5 ms); ``lookup``:
+        the pair index of each geom pair (``pair_lookup``)."""
         d = self.d
         if not d.ncon:
             return
         g = d.contact.geom
-        pk = self.lookup[g[:, 0], g[:, 1]]
+        pk = lookup[g[:, 0], g[:, 1]]
         if pk.max() >= 0:
             dist = d.contact.dist
             for c in np.flatnonzero(pk >= 0):
@@ -701,7 +702,7 @@ class _Run:
             while i < n_steps:
                 self.control(i)
                 if lookup is not None:
-                    self._self_contacts(i)
+                    self._self_contacts(i, lookup)
                 hi = min(i + kc, n_steps)
                 nb = hi - i
                 ctrl[:nb] = self.st_offset
@@ -942,10 +943,10 @@ def _record(
         f"stabilizer: {run.st_note}",
         f"swing-back: {options.swing_back}",
     ]
-    for t, dur, p, depth in collisions:
+    for t, dur, p, deepest in collisions:
         notes.append(
             f"self-collision {sim.self_pairs[p].label} at t = {t:.3f} s for {dur * 1e3:.0f} ms "
-            f"(deepest {depth * 1e3:.1f} mm)"
+            f"(deepest {deepest * 1e3:.1f} mm)"
         )
     if zmp is not None:
         _check_zmp(robot, q_rec, base_rec, zmp, feet, t_ns, options, sched)
@@ -968,8 +969,8 @@ def _self_collision_events(
     (gaps shorter than ``IMPACT_MERGE_S`` joined)."""
     out = []
     by_pair: dict[int, list[tuple[int, float]]] = {}
-    for i, p, depth in hits:
-        by_pair.setdefault(p, []).append((i, depth))
+    for i, p, hit_depth in hits:
+        by_pair.setdefault(p, []).append((i, hit_depth))
     gap = max(1, int(round(IMPACT_MERGE_S / dt)))  # contacts are sampled every control step (5 ms)
     for p, rows in by_pair.items():
         steps = np.array([r[0] for r in rows])

@@ -169,8 +169,8 @@ def stream_wrenches(
             # below, its head visible under the foot, not inside it)
             head = _foot_point(robot, s.name, pos, rot, w)
             orig_f = head - vec_f
-        elif tools.get(s.name) and on_clock:
-            orig_f = np.ascontiguousarray(poses[tools[s.name]][:, :3, 3]) - vec_f  # head at the tool it carries
+        elif (tool_frame := tools.get(s.name)) and on_clock:
+            orig_f = np.ascontiguousarray(poses[tool_frame][:, :3, 3]) - vec_f  # head at the tool it carries
         else:
             orig_f = pos
         ctx.send(
