@@ -259,6 +259,7 @@ def read(
     lenient: bool = False,
     format: str | None = None,
     mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    clock: str | None = None,
 ) -> Trial:
     """Read any supported input into a Trial.
 
@@ -272,6 +273,8 @@ def read(
             instead of failing.
         format: force a format by name (see ``formats()``); default: detected.
         mapping: topic / column mapping (a dict or a TOML file) for MCAP and tables.
+        clock: MCAP only: ``"auto"`` (default), ``"header"`` or ``"log"``, the clock of every channel
+            (see ``parsers._mcap_clock``). The other formats have one time per row.
 
     Returns:
         The Trial, with ``sources`` and ``notes`` filled.
@@ -297,6 +300,11 @@ def read(
             raise ParseError(f"no such file (to read as {fmt.name}): {p}")
         if Path(p).is_file():
             check_not_lfs_pointer(p)
+    if clock not in (None, "auto") and fmt.name != "ros2-mcap":
+        raise FormatError(
+            f"--clock {clock} applies to MCAP files (header stamps or log time); {paths[0]} is {fmt.name}, "
+            "which has one time per row"
+        )
     fn = fmt.load(fmt.reader)
     naming: JointNaming = resolve_robot(robot)
     target: Any = paths[0] if len(paths) == 1 else paths
@@ -305,6 +313,8 @@ def read(
         kwargs["mapping"] = mapping
     elif fmt.name in ("ros2-mcap", "table"):
         kwargs["mapping"] = None
+    if clock is not None and fmt.name == "ros2-mcap":
+        kwargs["clock"] = clock
     trial = fn(target, **kwargs)
     if not trial.signals:
         where = ", ".join(str(p) for p in paths)

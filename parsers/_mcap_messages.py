@@ -115,6 +115,7 @@ class TopicMapping:
 
     topics: Mapping[str, str] = field(default_factory=dict)
     base_frames: tuple[str, ...] = BASE_FRAMES
+    clock: str = "auto"  # "auto" / "header" / "log" (``_mcap_clock``); the handlers see "header" or "log"
 
 
 def load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> TopicMapping:
@@ -127,7 +128,7 @@ def load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> 
         return TopicMapping()
     if isinstance(mapping, TopicMapping):
         return mapping
-    data, src = read_mapping(mapping, ("topics", "base_frame", "base_frames"), "topic mapping")
+    data, src = read_mapping(mapping, ("topics", "base_frame", "base_frames", "clock"), "topic mapping")
     topics = data.get("topics", {})
     if not isinstance(topics, Mapping) or not all(isinstance(v, str) for v in topics.values()):
         raise ParseError(f"'topics' must map topic names to strings: {src}")
@@ -136,7 +137,10 @@ def load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> 
         frames = (str(data["base_frame"]),)
     if "base_frames" in data:
         frames = tuple(str(x) for x in data["base_frames"])
-    return TopicMapping(dict(topics), frames)
+    clock = data.get("clock", "auto")
+    if clock not in ("auto", "header", "log"):
+        raise ParseError(f'\'clock\' must be "auto", "header" or "log", found {clock!r}: {src}')
+    return TopicMapping(dict(topics), frames, clock)
 
 
 # --- per-channel accumulation ------------------------------------------------------------------------
@@ -367,11 +371,11 @@ def _leaf(topic: str) -> str:
     return topic.rstrip("/").rsplit("/", 1)[-1] or topic
 
 
-def _stamp(g: _Group) -> np.ndarray:
-    t = g.time_ns()
-    if t.size and not t.any():
+def _stamp(g: _Group, topics: TopicMapping, prefix: str = "header.stamp.") -> np.ndarray:
+    """The times of a group's rows on the trial's clock (``topics.clock``, chosen by ``_mcap_clock``)."""
+    if topics.clock == "log":
         return np.concatenate(g.log_t).astype(np.int64)
-    return t
+    return g.time_ns(prefix)
 
 
 def _joint_state(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: TopicMapping) -> None:
@@ -388,7 +392,7 @@ def _joint_state(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topic
     order = list(naming.names or ())
     for g in ch.groups:
         jn = [g.strings.get(f"name.{i}", f"j{i}") for i in range(g.counts.get("name", 0))]
-        t = _stamp(g)
+        t = _stamp(g, topics)
         for fld, sig in fields.items():
             vals = g.column(fld)
             if vals.shape[1] == 0:
@@ -433,7 +437,7 @@ def _wrench(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: To
         sensor = topics.topics.get(ch.topic) or (fid if fid in names.FORCE_SENSORS else _leaf(ch.topic))
         v = np.hstack([_xyz(g, "wrench.force"), _xyz(g, "wrench.torque")])
         r = out.setdefault(names.wrench(sensor), _Rows(list(names.WRENCH_COLUMNS), frame=fid or sensor))
-        r.t.append(_stamp(g))
+        r.t.append(_stamp(g, topics))
         r.v.append(v)
         r.topics.add(ch.topic)
 
@@ -442,7 +446,7 @@ def _imu(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: Topic
     for g in ch.groups:
         fid = g.strings.get("header.frame_id", "")
         sensor = topics.topics.get(ch.topic) or _leaf(ch.topic)
-        t = _stamp(g)
+        t = _stamp(g, topics)
         parts = (
             ("linear_acceleration", names.imu_acc(sensor), ("ax", "ay", "az")),
             ("angular_velocity", names.imu_gyro(sensor), ("wx", "wy", "wz")),
@@ -473,9 +477,7 @@ def _tf(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: TopicM
             p = f"transforms.{i}."
             child = g.strings.get(p + "child_frame_id", "")
             parent = g.strings.get(p + "header.frame_id", "")
-            t = g.time_ns(p + "header.stamp.")
-            if t.size and not t.any():
-                t = np.concatenate(g.log_t).astype(np.int64)
+            t = _stamp(g, topics, p + "header.stamp.")
             v = np.hstack(
                 [_xyz(g, p + "transform.translation"), *(g.column(f"{p}transform.rotation.{a}") for a in "xyzw")]
             )
@@ -487,7 +489,7 @@ def _point(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: Top
     for g in ch.groups:
         name = topics.topics.get(ch.topic) or _leaf(ch.topic)
         r = out.setdefault(name, _Rows(list(names.XYZ), frame=g.strings.get("header.frame_id", "")))
-        r.t.append(_stamp(g))
+        r.t.append(_stamp(g, topics))
         r.v.append(_xyz(g, "point"))
         r.topics.add(ch.topic)
 
@@ -496,7 +498,7 @@ def _pose(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: Topi
     for g in ch.groups:
         name = topics.topics.get(ch.topic) or _leaf(ch.topic)
         v = np.hstack([_xyz(g, "pose.position"), *(g.column(f"pose.orientation.{a}") for a in "xyzw")])
-        _pose_rows(out, name, g.strings.get("header.frame_id", ""), ch.topic, _stamp(g), v)
+        _pose_rows(out, name, g.strings.get("header.frame_id", ""), ch.topic, _stamp(g, topics), v)
 
 
 def _foxglove(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: TopicMapping) -> None:
@@ -507,7 +509,7 @@ def _foxglove(ch: _Channel, out: dict[str, _Rows], naming: JointNaming, topics: 
 
     def ts(m: Mapping[str, Any], log_t: int) -> int:
         st = m.get("timestamp")
-        return int(st["sec"]) * NS_PER_S + int(st["nsec"]) if st else log_t
+        return int(st["sec"]) * NS_PER_S + int(st["nsec"]) if st and topics.clock != "log" else log_t
 
     def pose_of(tr: Mapping[str, Any], rot: Mapping[str, Any]) -> list[float]:
         return [float(v) for v in (tr["x"], tr["y"], tr["z"], rot["x"], rot["y"], rot["z"], rot["w"])]

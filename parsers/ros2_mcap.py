@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,7 @@ except ImportError as exc:  # soft dependency: the registry reports the pip line
         "mcap is needed for MCAP files: pip install 'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<0.7'", name="mcap"
     ) from exc
 
+from impactlog.parsers._mcap_clock import choose_clock  # noqa: E402
 from impactlog.parsers._mcap_messages import (  # noqa: E402 - after the soft-dependency check
     _KNOWN,
     BASE_FRAMES,
@@ -84,6 +86,7 @@ def read_mcap(
     naming: JointNaming,
     lenient: bool = False,
     mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    clock: str | None = None,
 ) -> Trial:
     """Read a ROS 2 MCAP file into a measured Trial.
 
@@ -96,17 +99,22 @@ def read_mcap(
             at the next intact chunk) and skip messages that do not decode, each reported in the notes
             with its byte offset or log time, instead of failing.
         mapping: topic mapping (see the module docstring).
+        clock: ``"auto"`` (default, or the mapping's ``clock``), ``"header"`` or ``"log"``: which of the
+            messages' two times the trial uses, for every channel alike (``_mcap_clock``). The choice
+            and its reason are a note and ``meta["clock"]``.
 
     Returns:
-        Signals named as the store expects; times are header stamps (the log time when a message has no
-        header), relative to the earliest one.
+        Signals named as the store expects, on one clock, relative to the earliest time.
 
     Raises:
         ParseError: not an MCAP, only the magic, nothing intact; not lenient: a truncated or corrupt file
-            (the record and its byte offset), a message that does not decode (its topic and log time).
+            (the record and its byte offset), a message that does not decode (its topic and log time);
+            ``clock="header"`` on channels without usable stamps or on clocks more than 1 s apart.
     """
     path = Path(path)
     topics = load_mapping(mapping)
+    if clock is not None:
+        topics = replace(topics, clock=clock)
     notes: list[str] = []
     if not path.is_file():
         raise ParseError(f"no such MCAP file: {path}")
@@ -144,7 +152,13 @@ def read_mcap(
         listed = "; ".join(f"{info[0]} [{info[1]}] {info[2]} messages" for info in unknown.values())
         warn(notes, f"not read (unknown message types): {listed}")
         trial.meta["unknown_topics"] = {info[0]: info[1] for info in unknown.values()}
-    sigs = _assemble(channels, naming, topics, notes)
+    chosen, why = choose_clock(channels, topics.clock, str(path))
+    if chosen == "log" and topics.clock == "auto" and "different clocks" in why:
+        warn(notes, why)
+    else:
+        notes.append(why)
+    trial.meta["clock"] = chosen
+    sigs = _assemble(channels, naming, replace(topics, clock=chosen), notes)
     bad = [(ch.topic, ch.undecodable) for ch in channels.values() if ch.undecodable]
     for topic, times in bad:
         warn(notes, f"{topic}: {len(times)} message(s) that do not decode skipped (first at log time {times[0]} ns)")

@@ -159,7 +159,7 @@ def test_mapping_toml(tmp_path: Path) -> None:
     with pytest.raises(
         ParseError,
         match=re.escape(
-            f"unknown key(s) topic in the topic mapping; valid keys: topics, base_frame, base_frames: {bad}"
+            f"unknown key(s) topic in the topic mapping; valid keys: topics, base_frame, base_frames, clock: {bad}"
         ),
     ):
         parsers.read(tmp_path / "b.mcap", mapping=bad)

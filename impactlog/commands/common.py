@@ -18,6 +18,17 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_clock_option(p: argparse.ArgumentParser) -> None:
+    """``--clock auto|header|log``: the clock of an MCAP input (``impactlog.parsers._mcap_clock``)."""
+    p.add_argument(
+        "--clock",
+        choices=("auto", "header", "log"),
+        default=None,
+        help="MCAP: the time of every channel: header stamps or the recorder's log time (default auto: "
+        "header stamps when every channel has them on one clock, else log time; the choice is a note)",
+    )
+
+
 def add_rerun_args(p: argparse.ArgumentParser) -> None:
     """Rerun's standard flags (``--headless --connect --serve --url --save --stdout``) without importing Rerun.
 

@@ -12,7 +12,7 @@ import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from impactlog.commands.common import add_input_options
+from impactlog.commands.common import add_clock_option, add_input_options
 from impactlog.commands.view import add_rrd_options
 from impactlog.errors import FormatError
 
@@ -43,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
     from impactlog import parsers
 
     if args.each:  # one recording per input: OUT a directory or a merged .rrd
+        if args.clock is not None:
+            raise FormatError("--clock is not taken with --each yet: convert each MCAP on its own")
         from impactlog.stream import convert_each_to_rrd
 
         for p in convert_each_to_rrd(args.inputs, args.output, rrd_options(args), jobs=args.jobs):
@@ -55,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
             robot=args.robot,
             lenient=args.lenient,
             mapping=args.mapping,
+            clock=args.clock,
         )
     out = str(args.output)
     if out.endswith(".rrd") or args.to == "rrd":
@@ -97,5 +100,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="RobotHardware instance name for --to datalogger (default RobotHardware0)",
     )
     add_input_options(p)
+    add_clock_option(p)
     add_rrd_options(p)
     p.set_defaults(func=run)

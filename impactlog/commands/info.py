@@ -8,7 +8,7 @@ import warnings
 from typing import Any
 
 from impactlog import parsers
-from impactlog.commands.common import add_input_options
+from impactlog.commands.common import add_clock_option, add_input_options
 from impactlog.names import NS_PER_S
 from impactlog.store import Trial
 
@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     for path in args.paths:
         with warnings.catch_warnings():  # the notes are in the summary; no second copy on stderr
             warnings.simplefilter("ignore", parsers.ParserWarning)
-            out[path] = describe(parsers.read(path, robot=args.robot, lenient=args.lenient))
+            out[path] = describe(parsers.read(path, robot=args.robot, lenient=args.lenient, clock=args.clock))
     if args.json:
         print(json.dumps(out[args.paths[0]] if len(args.paths) == 1 else out, indent=2))
     else:
@@ -86,4 +86,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("paths", nargs="+", metavar="PATH")
     p.add_argument("--json", action="store_true", help="print one JSON object (keyed by path when several)")
     add_input_options(p)
+    add_clock_option(p)
     p.set_defaults(func=run)

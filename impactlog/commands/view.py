@@ -29,7 +29,7 @@ import numpy as np
 
 from impactlog import blueprints, names, viewer
 from impactlog import entities as E
-from impactlog.commands.common import add_input_options, add_rerun_args, add_viewer_address_args
+from impactlog.commands.common import add_clock_option, add_input_options, add_rerun_args, add_viewer_address_args
 from impactlog.errors import ViewerError
 
 if TYPE_CHECKING:
@@ -200,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
             f"use `impactlog convert INPUT... -o OUT.rrd` for several files"
         )
     design = load_design(args.design, robot=args.robot) if args.design else None
-    trials = [parsers.read(p, robot=args.robot, lenient=args.lenient) for p in args.inputs]
+    trials = [parsers.read(p, robot=args.robot, lenient=args.lenient, clock=args.clock) for p in args.inputs]
     robot = load_robot(args.robot) if args.robot else None
     ats = [resolve_at(t, args.at, robot=robot) if args.at else None for t in trials]  # errors before any output
     for path, trial, at in zip(args.inputs, trials, ats, strict=True):
@@ -405,4 +405,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     add_view_options(p)
     add_input_options(p)
+    add_clock_option(p)
     p.set_defaults(func=run)
