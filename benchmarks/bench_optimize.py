@@ -6,8 +6,10 @@ Run: ``.venv/bin/python benchmarks/bench_optimize.py [--task examples/nailing_op
 1. One evaluation (design + 1-blow simulation + analysis + checks) on ``--samples`` candidates drawn
    uniformly in the task's bounds (seeded): CPU seconds of each stage (median, max), the designer's
    self-collision check separately, and ``Evaluator.evaluate`` as a whole. Targets: <= 1 CPU-s.
-2. ``optimize`` with ``--budget`` evaluations on ``--jobs`` local processes: wall time, CPU of every
-   process, evaluations per second. Target: 200 evaluations in <= 5 minutes with 2 jobs.
+2. ``optimize`` with ``--budget`` evaluations on ``--jobs`` local processes (``--start-method``: fork,
+   the default, or forkserver): wall time, CPU of this process and of the workers (their evaluations
+   and the rest: start-up, IPC), evaluations per second. Target: 200 evaluations in <= 5 minutes
+   with 2 jobs.
 
 The machine's load (``/proc/loadavg``) is printed before and after: on a shared box the wall times
 move with it, the CPU times much less.
@@ -88,29 +90,40 @@ def stages(task_path: Path, samples: int) -> None:
     print(f"  load {load()}")
 
 
-def whole_run(task_path: Path, budget: int, jobs: int) -> None:
+def whole_run(task_path: Path, budget: int, jobs: int, start_method: str | None) -> None:
     """``optimize`` with ``budget`` evaluations on ``jobs`` processes."""
-    from impactlog.optimize import load_problem, make_executor, optimize
+    import resource
+
+    from impactlog.optimize import ProcessExecutor, load_problem, make_executor, optimize
 
     prob = load_problem(task_path)
     with tempfile.TemporaryDirectory(prefix="bench-optimize-") as tmp:
         c_self = time.process_time()
+        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        with make_executor(jobs=jobs) as ex:
+        ex = ProcessExecutor(jobs, start_method=start_method) if jobs > 1 else make_executor(jobs=1)
+        with ex:
             res = optimize(prob, Path(tmp) / "run", budget=budget, executor=ex, progress=False)
         wall = time.perf_counter() - t0
-        # the workers are the fork server's children, not ours (RUSAGE_CHILDREN misses them): add what
-        # each evaluation measured in its own process
-        cpu = time.process_time() - c_self + sum(r.evaluation.cpu_s for r in res.records if r.kind == "cma")
+        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the workers, reaped by the executor's close
+        main_cpu = time.process_time() - c_self
+        workers_cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
     recs = res.records
-    per = [r.evaluation.cpu_s for r in recs]
+    per = [r.evaluation.cpu_s for r in recs if r.kind == "cma"]
     n_feas = sum(r.evaluation.feasible for r in recs)
     b = res.best.evaluation
+    method = f" ({getattr(ex, 'start_method', 'in process')})"
     print(
-        f"optimize {task_path.name}: {len(recs)} evaluations ({n_feas} feasible) on {res.executor} in "
-        f"{wall:.1f} s wall ({len(recs) / wall:.2f} eval/s), {cpu:.1f} CPU-s in all ({cpu / jobs:.0f} s on {jobs} "
-        f"idle cores); CPU per evaluation median {np.median(per):.3f} s, max {max(per):.3f} s; stopped: {res.stopped}"
+        f"optimize {task_path.name}: {len(recs)} evaluations ({n_feas} feasible) on {res.executor}{method} in "
+        f"{wall:.1f} s wall ({len(recs) / wall:.2f} eval/s)"
     )
+    print(
+        f"  CPU: this process {main_cpu:.1f} s (the initial design, CMA-ES, the table), workers {workers_cpu:.1f} s "
+        f"(of which their evaluations {sum(per):.1f} s); in all {main_cpu + workers_cpu:.1f} CPU-s = "
+        f"{(main_cpu + workers_cpu) / jobs:.0f} s on {jobs} idle cores"
+    )
+    print(f"  CPU per candidate evaluation: median {np.median(per):.3f} s, max {max(per):.3f} s")
+    print(f"  stopped: {res.stopped}")
     print(
         f"  best #{res.best.eval_id}: {prob.spec.objective_text()} = {b.objective:.6g} "
         f"(initial {res.initial.evaluation.objective:.6g}, feasible {res.initial.evaluation.feasible}); "
@@ -126,11 +139,14 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=200)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--skip-run", action="store_true", help="only the per-evaluation figures")
+    ap.add_argument("--skip-stages", action="store_true", help="only the whole run")
+    ap.add_argument("--start-method", choices=("fork", "forkserver"), default=None, help="of the --jobs workers")
     args = ap.parse_args()
     print(f"load {load()}")
-    stages(args.task, args.samples)
+    if not args.skip_stages:
+        stages(args.task, args.samples)
     if not args.skip_run:
-        whole_run(args.task, args.budget, args.jobs)
+        whole_run(args.task, args.budget, args.jobs, args.start_method)
 
 
 if __name__ == "__main__":

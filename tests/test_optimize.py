@@ -219,7 +219,37 @@ def test_dask_local_cluster_gives_the_jobs_1_evaluations(run: OptimizeResult, tm
 
 
 def test_local_processes_give_the_jobs_1_evaluations(run: OptimizeResult, tmp_path: Path) -> None:
-    """--jobs 2 (two spawned processes) gives the same evaluations as --jobs 1."""
+    """--jobs 2 (two processes forked from this one, its Evaluator built) gives the same evaluations as --jobs 1."""
     with ProcessExecutor(2) as ex:
+        assert ex.start_method == "fork"
         res = optimize(problem(), tmp_path / "jobs2", budget=SHORT, executor=ex, progress=False)
     same_rows(res.records, run.records[:SHORT], ("t_f", "speed_scale"))
+    workers = {r.evaluation.worker.rsplit(":", 1)[1] for r in res.records if r.kind == "cma"}
+    assert str(os.getpid()) not in workers and 1 <= len(workers) <= 2
+
+
+def test_stabilizer_gains_reach_the_simulation() -> None:
+    """Two candidates that differ only in a stabilizer gain share one design (not designed again) and are
+    simulated with their own gains: the simulator logs them, and the stabilizer acts differently."""
+    from impactlog.optimize import Evaluator
+    from impactlog.simulate import STABILIZER
+
+    spec = parse_spec(
+        {**SPEC, "variables": {"speed_scale": [0.9, 1.15], "stabilizer_ankle_damping_nms_per_rad": [50.0, 400.0]}}
+    )
+    ev = Evaluator(Problem(load_task(NAILING), spec, "gains"))
+    soft = ev.run({"speed_scale": 1.0, "stabilizer_ankle_damping_nms_per_rad": 50.0})
+    stiff = ev.run({"speed_scale": 1.0, "stabilizer_ankle_damping_nms_per_rad": 400.0})
+    assert soft.design is not None and soft.design is stiff.design
+    states = []
+    for out, damping in ((soft, 50.0), (stiff, 400.0)):
+        assert out.simulated is not None, out.evaluation.reason
+        assert out.evaluation.applied["stabilizer_ankle_damping_nms_per_rad"] == damping
+        st = out.simulated[STABILIZER]
+        assert st.attrs["gains"]["ankle_damping_nms_per_rad"] == damping
+        assert st.attrs["gains"]["k_dcm"] == 2.0  # the others keep the stabilizer's defaults
+        states.append(st.values)
+    # the ankle damping control integrates (tau - tau_ref) / D: 8x the damping, a smaller sole rotation
+    sole = [i for i, c in enumerate(soft.simulated[STABILIZER].columns) if c.endswith("_dpitch") and i >= 4]
+    peak_soft, peak_stiff = (float(np.abs(s[:, sole]).max()) for s in states)
+    assert peak_stiff < 0.5 * peak_soft

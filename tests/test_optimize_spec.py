@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -23,12 +24,26 @@ TASK = load_task(NAILING)
 
 
 def test_example_task_loads_and_designs_ignore_the_table() -> None:
-    """examples/nailing_optimize.toml is the nailing task plus a valid [optimize] table."""
+    """examples/nailing_optimize.toml is the nailing task (its raised hand pitched up 30 deg, clear of the
+    shoulder) plus a valid [optimize] table."""
     prob = load_problem(REPO / "examples" / "nailing_optimize.toml")
-    assert prob.spec.names == ("t_f", "speed_scale", "start_pitch_deg")
+    assert prob.spec.names == (
+        "t_f",
+        "speed_scale",
+        "start_pitch_deg",
+        "stabilizer_k_dcm",
+        "stabilizer_ankle_damping_nms_per_rad",
+    )
     assert prob.spec.objective == (("nail_depth", 1.0),) and prob.spec.sense == "maximize"
     assert prob.spec.constraints.self_collision and prob.spec.constraints.min_zmp_margin_m == pytest.approx(0.01)
-    assert prob.task.postures == TASK.postures and prob.task.impact == TASK.impact  # the task is nailing.toml's
+    assert prob.task.impact == TASK.impact and prob.task.feet == TASK.feet and prob.task.swing_back == TASK.swing_back
+    raised, paper = prob.task.postures["raised"], TASK.postures["raised"]
+    assert raised.hand is not None and paper.hand is not None and paper.hand.rpy_deg is not None
+    assert raised.hand.position == paper.hand.position
+    assert raised.hand.rpy_deg == (0.0, paper.hand.rpy_deg[1] + 30.0, 0.0)
+    assert {k: v for k, v in prob.task.postures.items() if k != "raised"} == {
+        k: v for k, v in TASK.postures.items() if k != "raised"
+    }
     assert len(prob.fingerprint) == 16
 
 
@@ -120,6 +135,7 @@ def test_contact_window_and_torque_checks() -> None:
     """A blow without a contact, or a late one, or a saturated joint fails its check with a violation > 0."""
     c = Constraints()
     kw = {"blows": 2, "zmp_margin_m": 0.05, "q_excess_rad": 0.0, "dq_ratio": 0.5, "torque_ratio": 0.5}
+    kw["saturation_s"] = 0.0
     ok = {k.name: k for k in simulation_checks(c, **kw, contact_offsets_s=[0.002, -0.01], impacts_per_blow=[1, 1])}
     assert all(k.ok and k.violation == 0 for k in ok.values())
     bad = {k.name: k for k in simulation_checks(c, **kw, contact_offsets_s=[0.002, math.nan], impacts_per_blow=[1, 0])}
@@ -127,9 +143,17 @@ def test_contact_window_and_torque_checks() -> None:
     assert not bad["impacts"].ok and bad["impacts"].violation == 1.0
     late = {k.name: k for k in simulation_checks(c, **kw, contact_offsets_s=[0.075, 0.0], impacts_per_blow=[1, 1])}
     assert late["contact_window"].violation == pytest.approx(0.025 / 0.1)
-    kw["torque_ratio"] = 1.0
+    kw["torque_ratio"], kw["saturation_s"] = 1.0, 0.005
     sat = {k.name: k for k in simulation_checks(c, **kw, contact_offsets_s=[0.0, 0.0], impacts_per_blow=[1, 1])}
-    assert not sat["torque"].ok and "1.000 x its effort limit" in sat["torque"].message
+    assert not sat["torque"].ok and "1.000 x its effort limit for 5 ms (allowed 0.999)" in sat["torque"].message
+    # a saturation allowed for 10 ms: 5 ms passes, 20 ms fails by (20 - 10) / 10
+    c10 = replace(c, max_saturation_s=0.01)
+    short = {k.name: k for k in simulation_checks(c10, **kw, contact_offsets_s=[0.0, 0.0], impacts_per_blow=[1, 1])}
+    assert short["torque"].ok and short["torque"].violation == 0.0
+    kw["saturation_s"] = 0.02
+    long = {k.name: k for k in simulation_checks(c10, **kw, contact_offsets_s=[0.0, 0.0], impacts_per_blow=[1, 1])}
+    assert not long["torque"].ok and long["torque"].violation == pytest.approx(1.0 + 1e-3)
+    assert "for 20 ms (allowed 0.999 for 10 ms)" in long["torque"].message
 
 
 def _rec(i: int, feasible: bool, objective: float, violation: float) -> Record:
@@ -154,3 +178,33 @@ def test_feasibility_ranking_never_prefers_an_infeasible_design() -> None:
     best = best_record(prob, recs)
     assert best is not None and best.eval_id == 3  # not #1 with the higher objective: it is infeasible
     assert best_record(prob, [recs[0], recs[3]]) is None
+
+
+def test_stabilizer_gains_are_simulation_variables() -> None:
+    """stabilizer_<gain> variables: one per StabilizerGains field, initial = its default, ignored by the
+    task, turned into the simulator's gains; a range the stabilizer refuses is an error naming the key."""
+    from dataclasses import fields
+
+    from impactlog.optimize.variables import VARIABLES, stabilizer_gains, task_values
+    from impactlog.simulate import StabilizerGains
+
+    assert {f"stabilizer_{f.name}" for f in fields(StabilizerGains)} <= set(VARIABLES)
+    spec = parse_spec({"variables": {"t_f": [0.4, 0.6], "stabilizer_k_dcm": [0.5, 4.0]}}, file="t.toml")
+    assert spec.simulation.stabilizer
+    values = {"t_f": 0.5, "stabilizer_k_dcm": 3.25}
+    task, applied = apply_variables(TASK, values)
+    assert task == TASK and applied == {"t_f": 0.5}  # the gains do not change the task (nor its design)
+    assert task_values(values) == {"t_f": 0.5}
+    gains, applied = stabilizer_gains(values)
+    assert gains == StabilizerGains(k_dcm=3.25) and applied == {"stabilizer_k_dcm": 3.25}
+    with pytest.raises(OptimizeError) as exc:
+        parse_spec({"variables": {"t_f": [0.4, 0.6], "stabilizer_k_tpcc_p": [-0.1, 0.5]}}, file="t.toml")
+    assert str(exc.value).startswith("task key 'optimize.variables.stabilizer_k_tpcc_p': the range [-0.1, 0.5]")
+    assert "k_tpcc_p must be >= 0, found -0.1" in str(exc.value) and str(exc.value).endswith(": t.toml")
+    with pytest.raises(OptimizeError, match="'optimize.variables.stabilizer_k_brot_tc': the range \\[0, 2\\]"):
+        parse_spec({"variables": {"t_f": [0.4, 0.6], "stabilizer_k_brot_tc": [0.0, 2.0]}}, file="t.toml")
+    with pytest.raises(OptimizeError, match="'optimize.simulation.stabilizer': the variables stabilizer_k_dcm are"):
+        parse_spec(
+            {"variables": {"t_f": [0.4, 0.6], "stabilizer_k_dcm": [0.5, 4.0]}, "simulation": {"stabilizer": False}},
+            file="t.toml",
+        )

@@ -95,6 +95,7 @@ def simulation_checks(
     q_excess_rad: float,
     dq_ratio: float,
     torque_ratio: float,
+    saturation_s: float,
     contact_offsets_s: Sequence[float],
     impacts_per_blow: Sequence[int],
 ) -> list[Check]:
@@ -107,6 +108,7 @@ def simulation_checks(
         q_excess_rad: largest excursion of a joint past its limits [rad] (0 inside).
         dq_ratio: largest |dq| / velocity limit.
         torque_ratio: largest |tau| / effort limit.
+        saturation_s: longest time a joint spends above ``c.max_torque_ratio`` x its effort limit [s].
         contact_offsets_s: first hammer contact of each blow minus its designed impact [s] (NaN: none).
         impacts_per_blow: impacts the analysis found in each blow.
     """
@@ -145,17 +147,24 @@ def simulation_checks(
             )
         )
     if c.max_torque_ratio is not None:
-        ok = torque_ratio <= c.max_torque_ratio
+        over = torque_ratio > c.max_torque_ratio
+        ok = not over or saturation_s <= c.max_saturation_s + 1e-9
+        if c.max_saturation_s > 0:
+            allowed = f"allowed {c.max_torque_ratio:g} for {c.max_saturation_s * 1e3:g} ms"
+            size = (saturation_s - c.max_saturation_s) / c.max_saturation_s
+        else:
+            allowed = f"allowed {c.max_torque_ratio:g}"
+            size = (torque_ratio - c.max_torque_ratio) / c.max_torque_ratio
         out.append(
             Check(
                 "torque",
                 torque_ratio,
                 ok,
-                0.0 if ok else (torque_ratio - c.max_torque_ratio) / c.max_torque_ratio + 1e-3,
+                0.0 if ok else size + 1e-3,
                 ""
                 if ok
-                else f"a simulated joint torque reaches {torque_ratio:.3f} x its effort limit "
-                f"(allowed {c.max_torque_ratio:g})",
+                else f"a simulated joint torque reaches {torque_ratio:.3f} x its effort limit for "
+                f"{saturation_s * 1e3:.0f} ms ({allowed})",
             )
         )
     if c.contact_window_s is not None:

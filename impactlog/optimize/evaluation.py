@@ -26,7 +26,7 @@ from impactlog import names
 from impactlog.errors import ImpactlogError, OptimizeError
 from impactlog.optimize import constraints as cons
 from impactlog.optimize.spec import METRICS, Problem
-from impactlog.optimize.variables import apply_variables, check_variables
+from impactlog.optimize.variables import apply_variables, check_variables, stabilizer_gains, task_values
 
 if TYPE_CHECKING:
     from impactlog.analysis import ImpactReport
@@ -37,6 +37,7 @@ EXTRA_METRICS: dict[str, str] = {
     "designed_tool_speed": "tool speed along the impact direction the design gives at impact [m/s]",
     "designed_zmp_margin": "smallest designed (multibody) ZMP margin [m]",
     "torque_ratio": "largest simulated |tau| / effort limit",
+    "saturation_s": "longest time a joint's simulated |tau| stays above max_torque_ratio x its effort limit [s]",
     "n_impacts": "impacts found by the analysis over the run",
 }
 """Measured besides ``spec.METRICS`` (the report shows them; an objective cannot weigh them)."""
@@ -129,6 +130,18 @@ class Evaluator:
         point = target.tool.position if target.tool is not None else None
         self.scene = NailScene(nail_point=point) if point is not None else NailScene()
         self.sim = build_model(self.robot, self.scene)
+        self._designs: dict[tuple[tuple[str, float], ...], Design | str] = {}
+        self.warmed = False
+        """True once a candidate went through the designer here (its per-robot tables are built)."""
+
+    DESIGN_CACHE = 8
+    """Designs kept (by the values they depend on): the initial design evaluated again for the report,
+    candidates that differ only in the stabilizer gains."""
+
+    def _remember(self, key: tuple[tuple[str, float], ...], value: Design | str) -> None:
+        if len(self._designs) >= self.DESIGN_CACHE:
+            self._designs.pop(next(iter(self._designs)))
+        self._designs[key] = value
 
     def initial_values(self) -> dict[str, float]:
         """The variables at the task's own values (or the spec's ``initial``)."""
@@ -172,16 +185,26 @@ class Evaluator:
         c = spec.constraints
         metrics = _nan_metrics()
         task, applied = apply_variables(self.task, values)
+        gains, applied_gains = stabilizer_gains(values)
+        applied.update(applied_gains)
 
         def stop(stage: str, reason: str, checks: dict[str, float], violation: float, **kw: Any) -> Outcome:
             ev = Evaluation(values, applied, False, reason, stage, math.nan, metrics, checks, violation)
             return Outcome(ev, task=task, **kw)
 
-        # --- design
-        try:
-            d = design(task, robot=self.robot)
-        except ImpactlogError as exc:
-            return stop("design", f"design: {exc}", {}, cons.FAILED)
+        # --- design (the same for candidates that differ only in what the simulation gets)
+        key = tuple(sorted(task_values(applied).items()))
+        cached = self._designs.get(key)
+        if cached is None:
+            try:
+                cached = design(task, robot=self.robot)
+            except ImpactlogError as exc:
+                cached = f"design: {exc}"
+            self.warmed = True
+            self._remember(key, cached)
+        if isinstance(cached, str):
+            return stop("design", cached, {}, cons.FAILED)
+        d = cached
         metrics["designed_tool_speed"] = d.tool_speed_at_impact_mps
         metrics["designed_zmp_margin"] = d.min_zmp_margin_m
         collisions = [v for v in (*d.violations, *d.warnings) if v.kind == "collision"]
@@ -201,6 +224,8 @@ class Evaluator:
             settle_s=sim.settle_s,
             tail_s=sim.tail_s,
             start_s=start_s,
+            stabilizer=sim.stabilizer,
+            stabilizer_gains=gains,
         )
         try:
             trial = simulate(self.robot, d.trial, scene=self.scene, options=options, sim=self.sim)
@@ -221,6 +246,7 @@ class Evaluator:
             q_excess_rad=m["q_excess"],
             dq_ratio=m["dq_ratio"],
             torque_ratio=metrics["torque_ratio"],
+            saturation_s=metrics["saturation_s"],
             contact_offsets_s=m["contact_offsets"],
             impacts_per_blow=m["impacts_per_blow"],
         )
@@ -271,6 +297,12 @@ class Evaluator:
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(np.isfinite(eff) & (eff > 0), np.abs(tau).max(axis=0) / eff, 0.0)
         out["torque_ratio"] = float(ratio.max())
+        limit = self.problem.spec.constraints.max_torque_ratio
+        t_tau = trial[names.TAU].t_s
+        period = float(np.median(np.diff(t_tau))) if t_tau.size > 1 else 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            over = np.abs(tau) > (0.999 if limit is None else limit) * np.where(eff > 0, eff, np.inf)
+        out["saturation_s"] = float(over.sum(axis=0).max(initial=0) * period)
         out["n_impacts"] = float(len(imps))
         lo, hi = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
         q_excess = float(np.maximum(lo - q, q - hi).max(initial=0.0))

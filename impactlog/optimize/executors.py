@@ -2,8 +2,9 @@
 
 Every executor takes a batch of candidates (one CMA-ES generation) and yields each result as it
 finishes, tagged with its key; the optimiser sorts them back into candidate order, so the run does
-not depend on where or in which order they were evaluated. A worker process builds its ``Evaluator``
-(robot, MuJoCo model) on its first candidate and keeps it (``evaluation.evaluator_for``).
+not depend on where or in which order they were evaluated. A worker process keeps its ``Evaluator``
+(robot, MuJoCo model, recent designs: ``evaluation.evaluator_for``); local workers are forked from
+this process with it built (``ProcessExecutor``), Dask workers build it on their first candidate.
 """
 
 from __future__ import annotations
@@ -40,34 +41,77 @@ class Executor:
         self.close()
 
 
-PRELOAD = ("impactlog.optimize.evaluation", "impactlog.design.motion", "impactlog.simulate.run", "impactlog.analysis")
-"""Modules the fork server imports once, so that each worker starts as a fork of an interpreter that has
-Pinocchio, MuJoCo and SciPy loaded (spawned workers took 2-4 CPU-seconds each to import them)."""
+PRELOAD = (
+    "impactlog.optimize.evaluation",
+    "impactlog.design.motion",
+    "impactlog.simulate.run",
+    "impactlog.analysis",
+    "scipy.signal",  # the analysis imports it on its first call (about 1 CPU-s)
+)
+"""Modules a worker needs: imported in this process before the workers fork from it (or by the fork
+server: each spawned worker took 2-4 CPU-seconds to import them)."""
+
+
+def _warm(problem: Problem) -> None:
+    """Make this process ready to evaluate ``problem`` at no further cost: the modules, the Evaluator
+    (robot, MuJoCo scene), the designer's per-robot tables (one design)."""
+    import importlib
+
+    from impactlog.optimize.evaluation import evaluator_for
+
+    for m in PRELOAD:
+        importlib.import_module(m)
+    ev = evaluator_for(problem)
+    if not ev.warmed:
+        ev.evaluate(ev.initial_values())
 
 
 class ProcessExecutor(Executor):
-    """``jobs`` local worker processes, forked from a fresh server process (``forkserver``): no state
-    of this process (threads, open files, a Rerun recording) is copied into them.
+    """``jobs`` local worker processes.
+
+    With the ``fork`` start method (the default where the platform has it) the workers are forked from
+    this process once it is ready for the problem (``_warm``: modules imported, the Evaluator and the
+    designer's tables built; the optimiser has just evaluated the initial design here), so a worker
+    evaluates its first candidate as fast as its hundredth: no interpreter start, no imports, no model
+    build. They are forked on the first ``run`` (before any Rerun recording or report exists here).
+    With ``forkserver`` they are forked from a fresh server process that imported ``PRELOAD``: nothing
+    of this process is copied, and each worker builds its Evaluator on its first candidate.
 
     Args:
         jobs: number of processes (>= 2; 1 is the plain ``Executor``).
+        start_method: ``fork`` or ``forkserver`` (default: ``fork`` where available).
     """
 
-    def __init__(self, jobs: int) -> None:
+    def __init__(self, jobs: int, *, start_method: str | None = None) -> None:
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
 
         if jobs < 1:
             raise OptimizeError(f"--jobs must be >= 1, found {jobs}")
+        methods = multiprocessing.get_all_start_methods()
+        self.start_method = start_method or ("fork" if "fork" in methods else "forkserver")
+        if self.start_method not in ("fork", "forkserver", "spawn") or self.start_method not in methods:
+            raise OptimizeError(f"start method {self.start_method!r} is not available here ({', '.join(methods)})")
+        self.jobs = jobs
         self.name = f"{jobs} local processes"
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(list(PRELOAD))  # no effect once this process' fork server runs
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+        self.pool: Any = None
+
+    def _start(self, problem: Problem) -> Any:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context(self.start_method)
+        if self.start_method == "fork":
+            _warm(problem)  # what the workers inherit
+        elif self.start_method == "forkserver":
+            ctx.set_forkserver_preload(list(PRELOAD))  # no effect once this process' fork server runs
+        self.pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
+        return self.pool
 
     def run(self, problem: Problem, batch: Batch) -> Iterator[tuple[int, Evaluation]]:
         from concurrent.futures import as_completed
 
-        futures = {self.pool.submit(evaluate_point, problem, values): key for key, values in batch}
+        pool = self.pool or self._start(problem)
+        futures = {pool.submit(evaluate_point, problem, values): key for key, values in batch}
         try:
             for f in as_completed(futures):
                 yield futures[f], f.result()
@@ -76,7 +120,9 @@ class ProcessExecutor(Executor):
                 f.cancel()
 
     def close(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
 
 
 class DaskExecutor(Executor):

@@ -77,6 +77,9 @@ class Constraints:
         joint_limits: the simulated joint angles stay within their limits and the speeds within theirs.
         max_torque_ratio: largest accepted |tau| / effort limit of any joint in the simulation (the
             servos saturate at 1.0: a ratio of 1 means a saturated joint).
+        max_saturation_s: how long a joint may stay above ``max_torque_ratio`` (its recorded samples
+            times the sample period, the worst joint) [s]; 0: not at all. The servos of the arm that
+            holds the hammer saturate for a sample or two when the nail stops the head.
         contact_window_s: (lo, hi): the first hammer contact of each blow must come within
             [designed impact + lo, designed impact + hi] [s]; None: any contact will do.
         min_impacts: impacts the analysis must find per simulated blow (1: every blow hits).
@@ -89,6 +92,7 @@ class Constraints:
     min_zmp_margin_m: float | None = 0.01
     joint_limits: bool = True
     max_torque_ratio: float | None = 0.999
+    max_saturation_s: float = 0.0
     contact_window_s: tuple[float, float] | None = (-0.05, 0.05)
     min_impacts: int = 1
 
@@ -103,6 +107,8 @@ class SimulationSettings:
         settle_s: standing time before the first blow [s].
         tail_s: time recorded after the last blow [s].
         noise: sensor noise (seeded by the optimisation's seed).
+        stabilizer: run the simulator's balance controller (its gains: the ``stabilizer_*`` variables,
+            else its defaults).
     """
 
     blows: int = 1
@@ -110,6 +116,7 @@ class SimulationSettings:
     settle_s: float = 0.2
     tail_s: float = 0.0
     noise: bool = False
+    stabilizer: bool = True
 
 
 @dataclass(frozen=True)
@@ -166,10 +173,11 @@ _CONSTRAINTS = (
     "min_zmp_margin_mm",
     "joint_limits",
     "max_torque_ratio",
+    "max_saturation_s",
     "contact_window_s",
     "min_impacts",
 )
-_SIMULATION = ("blows", "start", "settle_s", "tail_s", "noise")
+_SIMULATION = ("blows", "start", "settle_s", "tail_s", "noise", "stabilizer")
 
 
 class _Keys:
@@ -229,7 +237,7 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
     Raises:
         OptimizeError: a missing or invalid key (named, with what was expected and found, then the file).
     """
-    from impactlog.optimize.variables import VARIABLES
+    from impactlog.optimize.variables import VARIABLES, check_bound, is_gain
 
     top = _Keys(dict(table), "optimize", file, _TOP)
     # objective
@@ -270,6 +278,11 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
             if not lo < hi:
                 raise vk.error(name, f"expected lower < upper, found [{lo:g}, {hi:g}]")
             initial = b.number("initial", 0.0) if "initial" in b.t else None
+            if initial is not None and not lo <= initial <= hi:
+                raise b.error("initial", f"expected a value in [{lo:g}, {hi:g}], found {initial:g}")
+        why = check_bound(name, lo, hi)
+        if why:
+            raise vk.error(name, why)
         bounds.append(Bound(name, lo, hi, initial))
     if len(bounds) < 2:
         raise top.error("variables", f"CMA-ES needs at least 2 variables, found {len(bounds)} ({', '.join(vt)})")
@@ -291,6 +304,7 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
         min_zmp_margin_m=zmp,
         joint_limits=ct.boolean("joint_limits", c.joint_limits),
         max_torque_ratio=torque,
+        max_saturation_s=ct.number("max_saturation_s", c.max_saturation_s, lo=0.0),
         contact_window_s=window,
         min_impacts=ct.integer("min_impacts", c.min_impacts, lo=0),
     )
@@ -306,7 +320,12 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
         settle_s=st.number("settle_s", s.settle_s, lo=0.0),
         tail_s=st.number("tail_s", s.tail_s, lo=0.0),
         noise=st.boolean("noise", s.noise),
+        stabilizer=st.boolean("stabilizer", s.stabilizer),
     )
+    gains = [b.name for b in bounds if is_gain(b.name)]
+    if gains and not simulation.stabilizer:
+        what = f"the variables {', '.join(gains)} are stabilizer gains: expected true, found false"
+        raise st.error("stabilizer", what)
     return OptimizeSpec(
         objective=tuple(objective),
         variables=tuple(bounds),

@@ -13,20 +13,38 @@ runs on it unchanged); ``initial_value`` reads the task's own value (offsets 0, 
 | ``feet_dx_m``, ``feet_dy_m`` | m | move both soles in Σb (the placement; the nail stays where it is) |
 | ``swing_back_s`` | s | ``swing_back.duration_s`` (snapped to the grid) |
 | ``swing_back_velocity`` | 1 | ``swing_back.start_velocity`` as a fraction r of the impact velocity, in [-1, 1] |
+| ``stabilizer_<gain>`` | the gain's | one field of the simulator's ``StabilizerGains`` (``stabilizer_k_dcm``, ...) |
 
-The simulator's stabilizer gains become variables once the simulator has them.
+The ``stabilizer_*`` variables change the simulation, not the task (``stabilizer_gains``); the others
+change the task (``apply_variables``), so a candidate that differs from another only in the gains has
+the same design (``task_values`` is what the design depends on).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from impactlog.design.task import HALF_SITTING, MeasuredVelocity, Posture, Target, Task
-from impactlog.errors import OptimizeError
+from impactlog.errors import OptimizeError, SimulationError
+from impactlog.simulate.stabilizer import StabilizerGains
+
+STABILIZER_PREFIX = "stabilizer_"
+"""Variables named ``stabilizer_<field>`` set that field of the simulator's ``StabilizerGains``."""
+_GAIN_DOCS: dict[str, tuple[str, str]] = {
+    "k_tpcc_p": ("1/s", "TPCC ZMP feedback gain"),
+    "k_tpcc_x": ("1/s", "TPCC CoM feedback gain"),
+    "k_brot_p": ("1/s", "body rotation feedback gain"),
+    "k_brot_tc": ("s", "body rotation offset time constant"),
+    "k_dcm": ("1", "DCM feedback gain of the commanded ZMP"),
+    "ankle_damping_nms_per_rad": ("N m s/rad", "ankle damping control's damping D"),
+    "ankle_time_const_s": ("s", "ankle damping control's return time constant T"),
+    "max_dcom_m": ("m", "limit of the stabilizer's CoM offset"),
+    "max_rot_rad": ("rad", "limit of the stabilizer's body and sole rotation offsets"),
+}
 
 
 @dataclass(frozen=True)
@@ -59,8 +77,23 @@ VARIABLES: dict[str, Variable] = {
         Variable("feet_dy_m", "m", "Yb offset of both soles"),
         Variable("swing_back_s", "s", "swing-back duration (swing_back.duration_s), snapped to the grid"),
         Variable("swing_back_velocity", "1", "swing-back start velocity as a fraction of the impact velocity"),
+        *(
+            Variable(
+                STABILIZER_PREFIX + f.name,
+                _GAIN_DOCS.get(f.name, ("", ""))[0] or "see StabilizerGains",
+                f"stabilizer: {_GAIN_DOCS.get(f.name, ('', f.name))[1]} "
+                f"(StabilizerGains.{f.name}, default {f.default:g})",
+            )
+            for f in fields(StabilizerGains)
+        ),
     )
 }
+"""Every variable by name; the ``stabilizer_*`` ones follow the fields of ``StabilizerGains``."""
+
+
+def is_gain(name: str) -> bool:
+    """``name`` is a stabilizer-gain variable (it changes the simulation, not the task)."""
+    return name.startswith(STABILIZER_PREFIX) and name in VARIABLES
 
 
 def _start_posture(task: Task, name: str) -> tuple[Posture, str]:
@@ -91,6 +124,8 @@ def initial_value(task: Task, name: str) -> float:
     """
     if name not in VARIABLES:
         raise OptimizeError(f"unknown variable {name!r}; the variables are: {', '.join(VARIABLES)}")
+    if is_gain(name):
+        return float(getattr(StabilizerGains(), name.removeprefix(STABILIZER_PREFIX)))
     if name == "t_f":
         return task.impact.duration_s
     if name == "speed_scale":
@@ -116,6 +151,45 @@ def check_variables(task: Task, names: tuple[str, ...]) -> None:
         initial_value(task, n)
 
 
+def check_bound(name: str, lower: float, upper: float) -> str:
+    """Why ``[lower, upper]`` is not a valid range for variable ``name`` ('' when it is): a stabilizer
+    gain's range must hold only values the stabilizer accepts (its own validation decides)."""
+    if not is_gain(name):
+        return ""
+    field_name = name.removeprefix(STABILIZER_PREFIX)
+    for x in (lower, upper):
+        try:
+            StabilizerGains(**{field_name: x})
+        except SimulationError as exc:
+            return f"the range [{lower:g}, {upper:g}] holds a value the stabilizer refuses ({exc})"
+    return ""
+
+
+def task_values(values: Mapping[str, float]) -> dict[str, float]:
+    """The values the design depends on (every variable but the stabilizer gains)."""
+    return {n: float(x) for n, x in values.items() if not is_gain(n)}
+
+
+def stabilizer_gains(
+    values: Mapping[str, float], base: StabilizerGains | None = None
+) -> tuple[StabilizerGains, dict[str, float]]:
+    """The simulator's stabilizer gains with the ``stabilizer_*`` variables of ``values`` set.
+
+    Returns:
+        (gains, applied): ``applied`` holds the gain variables as given.
+
+    Raises:
+        OptimizeError: a gain the stabilizer refuses (names the variable).
+    """
+    base = StabilizerGains() if base is None else base
+    changes = {n.removeprefix(STABILIZER_PREFIX): float(x) for n, x in values.items() if is_gain(n)}
+    try:
+        gains = replace(base, **changes) if changes else base
+    except SimulationError as exc:
+        raise OptimizeError(f"stabilizer gain variables {changes}: {exc}") from exc
+    return gains, {STABILIZER_PREFIX + k: v for k, v in changes.items()}
+
+
 def _snap(x: float, rate_hz: float) -> float:
     return round(x * rate_hz) / rate_hz
 
@@ -135,7 +209,8 @@ def _with_target(p: Posture, which: str, t: Target) -> Posture:
 
 
 def apply_variables(task: Task, values: Mapping[str, float]) -> tuple[Task, dict[str, float]]:
-    """The task with the variables set to ``values``.
+    """The task with the variables set to ``values`` (the stabilizer gains are ignored here: they go to
+    the simulation, ``stabilizer_gains``).
 
     Returns:
         (task, applied): ``applied`` holds the values the task really got (``t_f`` and
@@ -147,7 +222,7 @@ def apply_variables(task: Task, values: Mapping[str, float]) -> tuple[Task, dict
     applied: dict[str, float] = {}
     for n in values:
         initial_value(task, n)  # names checked, and the task can take them
-    v = {n: float(x) for n, x in values.items()}
+    v = task_values(values)
     imp, sb = task.impact, task.swing_back
     if "t_f" in v:
         applied["t_f"] = max(_snap(v["t_f"], task.rate_hz), 1.0 / task.rate_hz)
