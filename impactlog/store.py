@@ -22,8 +22,9 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from impactlog import atomic, names
+from impactlog.atomic import OutputBusy, clean_leftovers, leftovers, replace_dir, target_lock
 from impactlog.errors import StoreError, UnknownSignalError, ValidationError
+from impactlog.names import KIND_OTHER, NS_PER_S, ROLE_MEASURED, ROLES, canonical_unit_kind
 
 MANIFEST = "trial.json"
 FORMAT_VERSION = 1
@@ -52,7 +53,7 @@ class Signal:
     columns: tuple[str, ...]
     unit: str = ""
     frame: str = ""
-    kind: str = names.KIND_OTHER
+    kind: str = KIND_OTHER
     attrs: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -100,7 +101,7 @@ class Signal:
     @classmethod
     def canonical(cls, name: str, t_ns: np.ndarray, values: np.ndarray, columns: Iterable[str], **kw: Any) -> Signal:
         """A signal whose unit and kind default to the canonical ones for ``name``."""
-        unit, kind = names.canonical_unit_kind(name)
+        unit, kind = canonical_unit_kind(name)
         kw.setdefault("unit", unit)
         kw.setdefault("kind", kind)
         return cls(name, t_ns, values, tuple(columns), **kw)
@@ -114,14 +115,14 @@ class Signal:
     @property
     def t_s(self) -> np.ndarray:
         """Sample times [s] as float64."""
-        return self.t_ns / names.NS_PER_S
+        return self.t_ns / NS_PER_S
 
     @property
     def rate_hz(self) -> float:
         """Median sample rate [Hz]; nan with fewer than two samples."""
         if self.rows < 2:
             return float("nan")
-        return float(names.NS_PER_S / np.median(np.diff(self.t_ns)))
+        return float(NS_PER_S / np.median(np.diff(self.t_ns)))
 
     def column(self, name: str) -> np.ndarray:
         """Values of one column (a view)."""
@@ -244,7 +245,7 @@ class Trial:
     """
 
     signals: dict[str, Signal] = field(default_factory=dict)
-    role: str = names.ROLE_MEASURED
+    role: str = ROLE_MEASURED
     robot: str = ""
     sources: list[str] = field(default_factory=list)
     start_ns: int | None = None
@@ -252,8 +253,8 @@ class Trial:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.role not in names.ROLES:
-            raise ValidationError(f"unknown trial role '{self.role}'; expected one of: {', '.join(names.ROLES)}")
+        if self.role not in ROLES:
+            raise ValidationError(f"unknown trial role '{self.role}'; expected one of: {', '.join(ROLES)}")
         if isinstance(self.signals, Mapping):
             sigs = dict(self.signals)
         else:
@@ -315,7 +316,7 @@ class Trial:
     @property
     def duration_s(self) -> float:
         """Time between the first and the last sample of any signal [s]."""
-        return (self.t_end_ns - self.t_start_ns) / names.NS_PER_S
+        return (self.t_end_ns - self.t_start_ns) / NS_PER_S
 
     # --- time operations -----------------------------------------------------------------------
     def window(self, t0_ns: int | None = None, t1_ns: int | None = None) -> Trial:
@@ -413,10 +414,10 @@ class Trial:
             raise StoreError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
         dest.parent.mkdir(parents=True, exist_ok=True)
         try:
-            with atomic.target_lock(dest):
-                atomic.clean_leftovers(dest)  # an interrupted earlier save: its copies go (or the old one back)
+            with target_lock(dest):
+                clean_leftovers(dest)  # an interrupted earlier save: its copies go (or the old one back)
                 self._save_into(dest)
-        except atomic.OutputBusy as exc:
+        except OutputBusy as exc:
             raise StoreError(f"{exc}; try again when it has finished") from None
         return dest
 
@@ -454,7 +455,7 @@ class Trial:
             except (TypeError, ValueError) as exc:
                 raise StoreError(f"trial metadata is not JSON-serialisable: {exc}") from exc
             (tmp / MANIFEST).write_text(text + "\n", encoding="utf-8")
-            atomic.replace_dir(tmp, dest)  # one step: the name holds the old trial or the new one
+            replace_dir(tmp, dest)  # one step: the name holds the old trial or the new one
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -465,7 +466,7 @@ class Trial:
         root = Path(path)
         mpath = root / MANIFEST
         if not mpath.is_file():
-            aside = [p for p in atomic.leftovers(root) if p.name.startswith(f".{root.name}.old-")]
+            aside = [p for p in leftovers(root) if p.name.startswith(f".{root.name}.old-")]
             hint = (
                 f"; an interrupted save left the previous trial at {aside[-1]} (saving again restores it)"
                 if aside

@@ -16,6 +16,17 @@ runs: counting that would make every package a cycle with its own modules); ``fr
 names`` is an edge to the module ``impactlog.names``; ``from impactlog.analysis import analyze_trial`` an
 edge to ``impactlog.analysis`` (its ``__init__``).
 
+One more edge, for cycles only: a module that reads a module through a package's namespace (``from
+impactlog.catalog import cache``, ``from impactlog import names``, ``import impactlog.design.ik as ikm``:
+Python's IMPORT_FROM takes the attribute of the package) depends on that package's ``__init__``, so it is
+also an edge to the ``__init__`` (``kind="namespace"``). If that ``__init__`` imports the module back,
+eagerly or inside a function (the lazy PEP 562 ``__getattr__`` of ``impactlog``), it is a cycle, which a
+half-initialised package survives only through ``sys.modules``. ``from impactlog.catalog.cache import x``
+and a plain ``import impactlog.catalog.cache`` read nothing from ``impactlog.catalog``: no such edge.
+Namespace edges take part in the cycle search only (not in the layer rules nor the picture): the
+``__init__`` of ``impactlog`` is on layer 1, but a layer-0 module importing ``names`` through it uses
+``names``, not the store.
+
 A *unit* is a top-level module or sub-package of ``impactlog`` (``impactlog.store``,
 ``impactlog.stream``...). ``LAYERS`` puts every unit on a layer; a unit may import units of its own
 layer or of a lower one, never of a higher one (``check``). Cycles are looked for between modules.
@@ -58,12 +69,15 @@ COMMAND_UNITS = ("commands", "cli", "__main__")
 
 @dataclass(frozen=True)
 class Edge:
-    """One import: ``source`` imports ``target`` at ``path:line``."""
+    """One import: ``source`` imports ``target`` at ``path:line``. ``kind``: ``import`` (the module
+    reads ``target``) or ``namespace`` (it reads a sibling module through the package ``target``'s
+    ``__init__``; counted for cycles only)."""
 
     source: str
     target: str
     path: str
     line: int
+    kind: str = "import"
 
 
 def module_files(root: Path = ROOT) -> dict[str, Path]:
@@ -103,6 +117,12 @@ def module_edges(root: Path = ROOT) -> list[Edge]:
             targets: list[str] = []
             if isinstance(node, ast.Import):
                 targets = [a.name for a in node.names]
+                for a in node.names:  # `import p.q.m as x` reads q from p and m from p.q (IMPORT_FROM)
+                    parts = a.name.split(".") if a.asname else []  # plain `import p.q.m` reads nothing
+                    for k in range(1, len(parts)):
+                        pkg = ".".join(parts[:k])
+                        if pkg in modules and pkg != mod:
+                            edges.append(Edge(mod, pkg, rel, node.lineno, "namespace"))
             elif isinstance(node, ast.ImportFrom):
                 if node.level:  # relative: from the module's package
                     pkg = mod.split(".") if is_pkg else mod.split(".")[:-1]
@@ -112,6 +132,9 @@ def module_edges(root: Path = ROOT) -> list[Edge]:
                     base = node.module or ""
                 # `from a import b`: b may be a module of a (an edge to a.b) or a name in a (to a)
                 targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
+                if base in modules and base != mod and any(t != base for t in targets):
+                    # a sibling read through its package's namespace: the package's __init__ must have run
+                    edges.append(Edge(mod, base, rel, node.lineno, "namespace"))
             for t in targets:
                 hit = _resolve(t, modules)
                 if hit is not None and hit != mod:
@@ -196,6 +219,8 @@ def violations(edges: Iterable[Edge], layers: Iterable[Iterable[str]] = LAYERS) 
     """What breaks the rules, one line each: a unit with no layer, a library module importing the
     command line, an import of a higher layer, and every import cycle."""
     edges = list(edges)
+    every = edges  # the cycle search sees namespace edges too
+    edges = [e for e in edges if e.kind == "import"]
     level = layer_of(layers)
     problems: list[str] = []
     units = sorted({unit_of(m) for e in edges for m in (e.source, e.target)})
@@ -216,7 +241,7 @@ def violations(edges: Iterable[Edge], layers: Iterable[Iterable[str]] = LAYERS) 
                 f"{e.path}:{e.line}: {e.source} (layer {level[su]}, {su}) imports {e.target} "
                 f"(layer {level[tu]}, {tu}): a lower layer may not import a higher one"
             )
-    for c in cycles(edges):
+    for c in cycles(every):
         problems.append("import cycle: " + " -> ".join(c))
     unit_graph = [Edge(u, t, "", 0) for u, ts in unit_edges(edges).items() for t in ts]
     for c in cycles(unit_graph):
@@ -228,6 +253,8 @@ def unit_edges(edges: Iterable[Edge]) -> dict[str, set[str]]:
     """Unit -> the other units it imports."""
     out: dict[str, set[str]] = {}
     for e in edges:
+        if e.kind != "import":
+            continue
         su, tu = unit_of(e.source), unit_of(e.target)
         out.setdefault(su, set())
         out.setdefault(tu, set())
@@ -307,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1 if problems else 0
     if a.modules:
         for e in edges:
-            print(f"{e.source} -> {e.target}  ({e.path}:{e.line})")
+            print(f"{e.source} -> {e.target}  ({e.path}:{e.line})" + ("  [namespace]" if e.kind != "import" else ""))
         return 0
     if a.update_doc:
         changed = update_doc(mermaid(edges))

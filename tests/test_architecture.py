@@ -61,7 +61,10 @@ def test_the_walk_sees_every_kind_of_import(tmp_path: Path) -> None:
         "    from impactlog.commands.view import run\n"  # function-local, and the CLI
     )
     edges = ig.module_edges(tmp_path)
-    found = {(e.source, e.target, e.line) for e in edges}
+    found = {(e.source, e.target, e.line) for e in edges if e.kind == "import"}
+    assert {(e.source, e.target, e.line) for e in edges if e.kind == "namespace"} == {
+        ("impactlog.store", "impactlog", 2)  # `from . import names` reads names from impactlog's namespace
+    }
     assert found == {
         ("impactlog.store", "impactlog.names", 2),
         ("impactlog.store", "impactlog.stream", 4),
@@ -76,6 +79,34 @@ def test_the_walk_sees_every_kind_of_import(tmp_path: Path) -> None:
         p.startswith("impactlog/store.py:4: impactlog.store (layer 1, store) imports impactlog.stream")
         for p in problems
     )
+
+
+def test_a_lazy_import_in_a_package_init_is_a_cycle(tmp_path: Path) -> None:
+    """A package ``__init__`` importing its module inside a function (PEP 562 ``__getattr__``), while the
+    module reads a sibling through the package (``from pkg import x``, ``import pkg.x as y``), is a cycle;
+    ``from pkg.x import name`` is not."""
+    pkg = tmp_path / "impactlog"
+    (pkg / "catalog").mkdir(parents=True)
+    (pkg / "names.py").write_text("")
+    (pkg / "catalog" / "cache.py").write_text("")
+    (pkg / "__init__.py").write_text("def __getattr__(name):\n    from impactlog import store\n    return store\n")
+    (pkg / "catalog" / "__init__.py").write_text("from impactlog.catalog.build import run\n")
+    cases = [  # (store.py, catalog/build.py, a cycle)
+        ("from impactlog import names\n", "from impactlog.catalog import cache\n", True),
+        ("import impactlog.names as names\n", "import impactlog.catalog.cache as cache\n", True),
+        ("from impactlog.names import NS\n", "from impactlog.catalog.cache import x\n", False),
+        ("import impactlog.names\n", "import impactlog.catalog.cache\n", False),  # reads nothing at import
+    ]
+    for store, build, cycle in cases:
+        (pkg / "store.py").write_text(store)
+        (pkg / "catalog" / "build.py").write_text(build)
+        problems = ig.violations(ig.module_edges(tmp_path), [("names", "store", "impactlog", "catalog")])
+        want = (
+            ["import cycle: impactlog -> impactlog.store -> impactlog",
+             "import cycle: impactlog.catalog -> impactlog.catalog.build -> impactlog.catalog"]
+            if cycle else []
+        )  # fmt: skip
+        assert problems == want, (store, build)
 
 
 def test_the_checker_fails_on_each_kind_of_violation() -> None:

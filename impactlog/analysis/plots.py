@@ -12,6 +12,8 @@ from impactlog.errors import ImpactlogError
 
 
 def _pyplot():  # noqa: ANN202 - matplotlib.pyplot module
+    # here, not at the top: matplotlib.pyplot costs 1.8 s after impactlog.analysis (measured at load 7),
+    # paid only by `analyze --plots` and `catalog plot`
     import matplotlib
 
     matplotlib.use("Agg", force=True)  # files only: never opens a window

@@ -11,11 +11,13 @@ import os
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
+import impactlog.parsers as parsers
 from impactlog.analysis.arrays import AnalysisParams
 from impactlog.analysis.detection import DetectionParams
 from impactlog.analysis.report import ImpactReport
 from impactlog.analysis.trial import analyze_trial
 from impactlog.errors import ImpactlogError
+from impactlog.robot import load_robot
 from impactlog.store import Trial
 
 if TYPE_CHECKING:
@@ -56,15 +58,8 @@ class SourceOptions:
         return AnalysisParams(detection=det, tool_mass_kg=self.tool_mass_kg)
 
 
-def choose_robot(name: str | None, trial: Trial) -> RobotModel | None:
-    """The robot model: ``name``, else the trial's robot if it is a shipped one, else the default.
-
-    None when the robot package cannot load (Pinocchio missing): the analysis then runs on force only.
-    """
-    try:
-        from impactlog.robot import load_robot
-    except ImportError:
-        return None
+def choose_robot(name: str | None, trial: Trial) -> RobotModel:
+    """The robot model: ``name``, else the trial's robot if it is a shipped one, else the default."""
     if name:
         return load_robot(name)
     try:
@@ -75,8 +70,6 @@ def choose_robot(name: str | None, trial: Trial) -> RobotModel | None:
 
 def read_source(path: str | os.PathLike[str], *, robot: str | None = None, lenient: bool = False) -> Trial:
     """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``)."""
-    import impactlog.parsers as parsers  # parsers know formats (and saved trials)
-
     return parsers.read(path, robot=robot, lenient=lenient)
 
 

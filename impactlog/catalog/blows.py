@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+import impactlog.parsers as parsers
 from impactlog.analysis.source import SourceOptions, choose_robot
 from impactlog.analysis.trial_arrays import trial_arrays
 from impactlog.catalog.query import query
@@ -87,8 +88,7 @@ def _open_trial(row: dict[str, Any], o: SourceOptions) -> Trial:
     path = row["trial_path"]
     if path and is_trial_dir(path):
         return Trial.load(path)
-    import impactlog.parsers as parsers  # built with --no-store: read the source again
-
+    # built with --no-store: read the source again
     return parsers.read(row["source"], format=row["format"], robot=o.robot, lenient=o.lenient)
 
 

@@ -22,8 +22,20 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import impactlog.parsers as parsers
 from impactlog.analysis.source import SourceOptions, analyze_source
-from impactlog.catalog import cache
+from impactlog.catalog.cache import (
+    CACHE_DIR,
+    FileStamp,
+    hashed,
+    load_record,
+    same_content,
+    same_stat,
+    save_record,
+    stamps_from_json,
+    stamps_to_json,
+    stat_files,
+)
 from impactlog.catalog.datasets import DATASETS, table, write_datasets
 from impactlog.catalog.sources import Source, discover
 from impactlog.cluster import cluster_client, map_unordered
@@ -85,8 +97,8 @@ class Task:
     catalog: str
     options: SourceOptions
     store_trials: bool
-    stamps: tuple[cache.FileStamp, ...]
-    previous: tuple[cache.FileStamp, ...] | None
+    stamps: tuple[FileStamp, ...]
+    previous: tuple[FileStamp, ...] | None
 
 
 def source_id(path: str) -> str:
@@ -107,17 +119,15 @@ def process_source(task: Task) -> dict[str, Any]:
     """
     t0 = time.perf_counter()
     src, o = task.source, task.options
-    stamps = cache.hashed(task.stamps)
+    stamps = hashed(task.stamps)
     base: dict[str, Any] = {
         "source": src.path,
         "format": src.format,
         "source_id": task.source_id,
-        "stamps": cache.stamps_to_json(stamps),
+        "stamps": stamps_to_json(stamps),
     }
-    if task.previous is not None and cache.same_content(task.previous, stamps):
+    if task.previous is not None and same_content(task.previous, stamps):
         return {**base, "status": "same"}
-    import impactlog.parsers as parsers
-
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
@@ -188,7 +198,7 @@ def process_source(task: Task) -> dict[str, Any]:
 
 def _forget(catalog: Path, keep: set[str]) -> None:
     """Drop the cache records and stored trials of sources that are gone."""
-    for p in (catalog / cache.CACHE_DIR).glob("*.json") if (catalog / cache.CACHE_DIR).is_dir() else ():
+    for p in (catalog / CACHE_DIR).glob("*.json") if (catalog / CACHE_DIR).is_dir() else ():
         if p.stem not in keep:
             p.unlink(missing_ok=True)
             shutil.rmtree(catalog / STORE_DIR / p.stem, ignore_errors=True)
@@ -226,10 +236,10 @@ def build_catalog(
     tasks: list[Task] = []
     for src in sources:
         sid = source_id(src.path)
-        stamps = cache.stat_files(src.files)
-        rec = cache.load_record(out, sid)
-        prev = cache.stamps_from_json(rec["stamps"]) if rec else None
-        if rec is not None and prev is not None and cache.same_stat(prev, stamps):
+        stamps = stat_files(src.files)
+        rec = load_record(out, sid)
+        prev = stamps_from_json(rec["stamps"]) if rec else None
+        if rec is not None and prev is not None and same_stat(prev, stamps):
             records[sid] = rec
         else:
             tasks.append(Task(src, sid, str(out), o.analysis, o.store_trials, stamps, prev))
@@ -240,12 +250,12 @@ def build_catalog(
         for done, (i, res) in enumerate(results, start=1):
             sid = tasks[i].source_id
             if res["status"] == "same":
-                old = cache.load_record(out, sid) or {}
+                old = load_record(out, sid) or {}
                 res = {**old, "stamps": res["stamps"]}
                 rehashed.append(tasks[i].source.path)
             else:
                 redone.append(tasks[i].source.path)
-            cache.save_record(out, sid, res)
+            save_record(out, sid, res)
             records[sid] = res
             if progress is not None:
                 progress(done, len(tasks), res)

@@ -75,7 +75,7 @@ def scatter(
     Raises:
         CatalogError: unknown columns, a non-numeric X or Y, or bad SQL.
     """
-    import matplotlib
+    import matplotlib  # here: 1.8 s of start-up (see analysis.plots._pyplot), for `catalog plot` only
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

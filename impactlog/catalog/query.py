@@ -24,7 +24,7 @@ DUCKDB_INSTALL = "pip install 'duckdb>=2.0,<3'"
 
 def _duckdb() -> Any:
     try:
-        import duckdb
+        import duckdb  # here: 0.15 s after impactlog.catalog (load 7) that `catalog build` need not pay
     except ImportError as exc:
         raise CatalogError(f"catalog queries need DuckDB; install it with: {DUCKDB_INSTALL}") from exc
     return duckdb

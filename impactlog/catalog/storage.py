@@ -45,7 +45,7 @@ def filesystem(location: str | os.PathLike[str]) -> tuple[pafs.FileSystem, str]:
     except OSError as exc:
         raise CatalogError(f"cannot reach the storage of {loc}: {exc}") from exc
     try:
-        import fsspec
+        import fsspec  # here: 0.12 s after impactlog.catalog (load 7), only for a scheme pyarrow lacks
 
         fs, path = fsspec.core.url_to_fs(loc)
     except (ImportError, ValueError) as exc:

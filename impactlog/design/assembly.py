@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-import impactlog.design.ik as ikm
 from impactlog import names
+from impactlog.design.ik import IkResult
 from impactlog.design.posture import TaskContext
 from impactlog.design.task import Task
 from impactlog.store import Signal, Trial
@@ -27,8 +27,8 @@ def designed_trial(
     margin: np.ndarray,
     t_impact: float,
     t_imp: float,
-    p_start: ikm.IkResult,
-    p_target: ikm.IkResult,
+    p_start: IkResult,
+    p_target: IkResult,
     hull: np.ndarray,
 ) -> Trial:
     """The designed Trial: ``q dq ddq base com zmp_ref zmp_margin``, with a tool ``tool_pose tool_velocity``,

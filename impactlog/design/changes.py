@@ -9,16 +9,16 @@ from typing import Any
 
 import numpy as np
 
-import impactlog.design.ik as ikm
 from impactlog import spatial
+from impactlog.design.ik import IkResult
 from impactlog.design.posture import TaskContext, frame_jacobian
 
 
 def start_change(
     ctx: TaskContext,
     name: str,
-    requested: ikm.IkResult,
-    used: ikm.IkResult,
+    requested: IkResult,
+    used: IkResult,
     report: Sequence[Any],
     bands: dict[str, tuple[float, float]],
 ) -> dict[str, Any]:

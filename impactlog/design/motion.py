@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 
-import impactlog.design.ik as ikm
 from impactlog import dynamics, kinematics, spatial
 from impactlog.design.assembly import designed_trial
 from impactlog.design.changes import start_change
@@ -39,6 +38,7 @@ from impactlog.design.checks import (
     self_collisions,
     velocity_steps,
 )
+from impactlog.design.ik import IkResult
 from impactlog.design.posture import KeyPostures, TaskContext, ancestor_joints, frame_jacobian, solve_posture
 from impactlog.design.profile import ImpactProfile, check_impact_feasibility, impact_profile, quintic
 from impactlog.design.swing_back import swing_back
@@ -83,7 +83,7 @@ class Design:
 
     task: Task
     trial: Trial
-    postures: dict[str, ikm.IkResult]
+    postures: dict[str, IkResult]
     impact_time_s: float
     impact_joints: tuple[str, ...]
     dq_impact: np.ndarray
@@ -460,12 +460,12 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
 def _impact_profile(
     ctx: TaskContext,
     postures: KeyPostures,
-    p_start: ikm.IkResult,
-    p_target: ikm.IkResult,
+    p_start: IkResult,
+    p_target: IkResult,
     adjust: bool,
     notes: list[str],
     changes: list[dict[str, Any]] | None = None,
-) -> tuple[ImpactProfile, np.ndarray, ikm.IkResult]:
+) -> tuple[ImpactProfile, np.ndarray, IkResult]:
     """The impact limb's velocity-domain profile from the start to the target posture.
 
     The impact velocities ``q̇f`` from the task's twist at the target posture; when the profile is
@@ -537,8 +537,8 @@ def _impact_profile(
 def _approach_and_impact(
     ctx: TaskContext,
     tl: Timeline,
-    p_start: ikm.IkResult,
-    p_target: ikm.IkResult,
+    p_start: IkResult,
+    p_target: IkResult,
     prof: ImpactProfile,
     jidx: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -584,7 +584,7 @@ def _feet_on_the_floor(
 def _impact_numbers(
     ctx: TaskContext,
     i_imp: int,
-    p_target: ikm.IkResult,
+    p_target: IkResult,
     q: np.ndarray,
     dq: np.ndarray,
     base: np.ndarray,

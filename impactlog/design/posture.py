@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-import impactlog.design.ik as ikm
 from impactlog import spatial
+from impactlog.design.ik import FrameTarget, IkResult, _Indexer, frame_id, locked_values, place_base, solve_ik
 from impactlog.design.task import HALF_SITTING, Posture, Target, Task
 from impactlog.errors import DesignError, ModelError
 
@@ -25,7 +25,7 @@ LEG_POSTURE_FACTOR = 10.0  # the posture task holds the legs this much harder th
 
 def ancestor_joints(model: pin.Model, frame: str) -> list[str]:
     """Names of the actuated joints between the base and ``frame``."""
-    jid = model.frames[ikm.frame_id(model, frame)].parentJoint
+    jid = model.frames[frame_id(model, frame)].parentJoint
     out = []
     while jid > 1:  # 0 = universe, 1 = the free flyer
         out.append(model.names[jid])
@@ -52,7 +52,7 @@ class TaskContext:
         self.task, self.robot = task, robot
         self.model: pin.Model = robot.model
         self.names: tuple[str, ...] = tuple(robot.joint_names)
-        self.ix = ikm._Indexer(robot)
+        self.ix = _Indexer(robot)
         for j in task.impact.joints:
             self.ix.index(j)  # ModelError listing the model's joints
         if task.tool:
@@ -65,15 +65,15 @@ class TaskContext:
         else:
             self.tool_frame = None
         self.hand_frame = task.hand_frame or task.impact.joints[-1]
-        ikm.frame_id(self.model, self.hand_frame)
-        self.feet: list[ikm.FrameTarget] = []
+        frame_id(self.model, self.hand_frame)
+        self.feet: list[FrameTarget] = []
         for f in task.feet:
             if f.name not in robot.soles:
                 raise ModelError(
                     f"task '{task.name}': unknown sole '{f.name}'; the robot has: {', '.join(robot.soles)}"
                 )
             self.feet.append(
-                ikm.FrameTarget(
+                FrameTarget(
                     f.name,
                     robot.soles[f.name].frame,
                     np.array([f.position[0], f.position[1], 0.0]),
@@ -101,7 +101,7 @@ class TaskContext:
 
     def base_for(self, q: np.ndarray) -> np.ndarray:
         a = self.anchor
-        return ikm.place_base(self.robot, q, a.frame, pin.SE3(a.rotation, a.position))
+        return place_base(self.robot, q, a.frame, pin.SE3(a.rotation, a.position))
 
 
 def solve_posture(
@@ -114,7 +114,7 @@ def solve_posture(
     bounds: dict[str, tuple[float, float]] | None = None,
     raise_on_failure: bool = True,
     free: Sequence[str] | None = None,
-) -> ikm.IkResult:
+) -> IkResult:
     """One posture of the task by IK with the feet fixed: its hand/tool/waist targets, locked joints, the
     legs held to ``q_ref`` harder than the rest (``LEG_POSTURE_FACTOR``), the CoM over the feet.
 
@@ -123,24 +123,22 @@ def solve_posture(
     """
     task = ctx.task
     locked = dict(posture.joints_deg)
-    q0 = ikm.locked_values(ctx.robot, q_init, locked)
-    ref = ikm.locked_values(ctx.robot, q_ref, locked)
+    q0 = locked_values(ctx.robot, q_init, locked)
+    ref = locked_values(ctx.robot, q_ref, locked)
     targets = list(ctx.feet)
     if posture.hand is not None:
-        targets.append(ikm.FrameTarget("hand", ctx.hand_frame, _position(posture.hand), _rotation(posture.hand)))
+        targets.append(FrameTarget("hand", ctx.hand_frame, _position(posture.hand), _rotation(posture.hand)))
     if posture.tool is not None:
         if ctx.tool_frame is None:
             raise DesignError(f"posture '{posture.name}' has a tool target but the task has no tool (key 'tool')")
-        targets.append(ikm.FrameTarget("tool", ctx.tool_frame, _position(posture.tool), _rotation(posture.tool)))
+        targets.append(FrameTarget("tool", ctx.tool_frame, _position(posture.tool), _rotation(posture.tool)))
     if posture.waist is not None:
-        targets.append(
-            ikm.FrameTarget("waist", ctx.robot.base_link, _position(posture.waist), _rotation(posture.waist))
-        )
+        targets.append(FrameTarget("waist", ctx.robot.base_link, _position(posture.waist), _rotation(posture.waist)))
     free = [n for n in (ctx.free_default if free is None else free) if n not in locked]
     o = task.ik
     pw = np.full(len(ctx.names), o.posture_weight)
     pw[ctx.leg_mask] *= LEG_POSTURE_FACTOR
-    return ikm.solve_ik(
+    return solve_ik(
         ctx.robot,
         targets,
         q_init=q0,
@@ -166,7 +164,7 @@ def frame_jacobian(ctx: TaskContext, q: np.ndarray, base: np.ndarray, frame: str
     qp = ctx.ix.to_pin(q, base)
     pin.computeJointJacobians(ctx.model, data, qp)
     pin.updateFramePlacements(ctx.model, data)
-    fid = ikm.frame_id(ctx.model, frame)
+    fid = frame_id(ctx.model, frame)
     jac = pin.getFrameJacobian(ctx.model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
     return jac, data.oMf[fid]
 
@@ -179,9 +177,9 @@ class KeyPostures:
         self.ctx = ctx
         hs_base = ctx.base_for(ctx.q_half)
         self.half = solve_posture(ctx, Posture(HALF_SITTING, joints_deg=()), ctx.q_half, hs_base, ctx.q_half)
-        self.solved: dict[str, ikm.IkResult] = {HALF_SITTING: self.half}
+        self.solved: dict[str, IkResult] = {HALF_SITTING: self.half}
 
-    def get(self, name: str, init: ikm.IkResult | None = None) -> ikm.IkResult:
+    def get(self, name: str, init: IkResult | None = None) -> IkResult:
         """Posture ``name``, solved on first use."""
         if name not in self.solved:
             p = self.ctx.task.posture(name)

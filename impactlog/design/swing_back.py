@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-import impactlog.design.ik as ikm
 import impactlog.parsers as parsers
 from impactlog import names
+from impactlog.design.ik import IkResult
 from impactlog.design.posture import TaskContext
 from impactlog.design.profile import quintic
 from impactlog.design.task import MeasuredVelocity
@@ -58,7 +58,7 @@ def measured_velocity(spec: MeasuredVelocity, joints: Sequence[str], task_path: 
 def swing_back(
     ctx: TaskContext,
     tl: Timeline,
-    p_target: ikm.IkResult,
+    p_target: IkResult,
     dqf: np.ndarray,
     jidx: np.ndarray,
     q: np.ndarray,

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import impactlog.design.ik as ikm
 from impactlog import names
+from impactlog.design.ik import IkResult
 from impactlog.design.posture import KeyPostures, TaskContext
 
 
@@ -24,11 +24,11 @@ class Timeline:
     t_impact: float
     t_sb: float
     i_impact: int
-    p_app: ikm.IkResult
-    p_end: ikm.IkResult
+    p_app: IkResult
+    p_end: IkResult
 
 
-def timeline(ctx: TaskContext, postures: KeyPostures, p_target: ikm.IkResult, notes: list[str]) -> Timeline:
+def timeline(ctx: TaskContext, postures: KeyPostures, p_target: IkResult, notes: list[str]) -> Timeline:
     """Segment durations snapped to the sample grid (each snap noted), and the clock of the motion."""
     task = ctx.task
     dt = ctx.dt

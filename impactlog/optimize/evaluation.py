@@ -24,7 +24,7 @@ import numpy as np
 
 from impactlog import names
 from impactlog.errors import ImpactlogError, OptimizeError
-from impactlog.optimize import constraints as cons
+from impactlog.optimize.constraints import FAILED, Check, design_checks, simulation_checks
 from impactlog.optimize.spec import METRICS, Problem
 from impactlog.optimize.variables import apply_variables, check_variables, stabilizer_gains, task_values
 
@@ -97,7 +97,7 @@ class Outcome:
     notes: list[str] = field(default_factory=list)
 
 
-def _reason(bad: list[cons.Check], then: str = "") -> str:
+def _reason(bad: list[Check], then: str = "") -> str:
     """The failing checks' messages (and what stopped the evaluation), as one line."""
     parts = [f"{k.name}: {k.message}" for k in bad]
     return "; ".join([*parts, then] if then else parts)
@@ -203,12 +203,12 @@ class Evaluator:
             self.warmed = True
             self._remember(key, cached)
         if isinstance(cached, str):
-            return stop("design", cached, {}, cons.FAILED)
+            return stop("design", cached, {}, FAILED)
         d = cached
         metrics["designed_tool_speed"] = d.tool_speed_at_impact_mps
         metrics["designed_zmp_margin"] = d.min_zmp_margin_m
         collisions = [v for v in (*d.violations, *d.warnings) if v.kind == "collision"]
-        checks = cons.design_checks(c, d.violations, collisions)
+        checks = design_checks(c, d.violations, collisions)
         bad = [k for k in checks if not k.ok]
         table = {k.name: k.value for k in checks}
         if bad and not full:
@@ -230,16 +230,16 @@ class Evaluator:
         try:
             trial = simulate(self.robot, d.trial, scene=self.scene, options=options, sim=self.sim)
         except ImpactlogError as exc:
-            return stop("simulation", _reason(bad, f"simulation: {exc}"), table, cons.FAILED, design=d)
+            return stop("simulation", _reason(bad, f"simulation: {exc}"), table, FAILED, design=d)
         # --- analysis
         try:
             rep = analyze_trial(trial, robot=self.robot, tool=task.tool or None)
         except ImpactlogError as exc:
             reason = _reason(bad, f"analysis: {exc}")
-            return stop("analysis", reason, table, cons.FAILED, design=d, simulated=trial)
+            return stop("analysis", reason, table, FAILED, design=d, simulated=trial)
         m = self._measure(trial, rep)
         metrics.update(m["metrics"])
-        checks += cons.simulation_checks(
+        checks += simulation_checks(
             c,
             blows=sim.blows,
             zmp_margin_m=metrics["zmp_margin"],
