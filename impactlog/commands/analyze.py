@@ -5,15 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from impactlog import names
 from impactlog.commands.common import add_input_options
-from impactlog.store import Trial
 
 if TYPE_CHECKING:  # impactlog.analysis imports SciPy: imported in run(), not by `impactlog analyze --help`
-    from impactlog.analysis import AnalysisParams, ImpactReport
     from impactlog.analysis.source import SourceOptions
 
 # DetectionParams().min_peak_force_n, spelled here for the same reason; tests/test_cli.py checks they agree
@@ -22,7 +18,7 @@ MIN_FORCE_HELP_N = 5.0
 
 def source_options(args: argparse.Namespace) -> SourceOptions:
     """The analysis options of the flags `analyze` and `catalog build` share (robot, sensor, tool, thresholds)."""
-    from impactlog.analysis.source import SourceOptions
+    from impactlog.analysis.source import SourceOptions  # SciPy: not for `--help` (see run)
 
     return SourceOptions(
         robot=args.robot,
@@ -36,66 +32,25 @@ def source_options(args: argparse.Namespace) -> SourceOptions:
     )
 
 
-def _params(args: argparse.Namespace) -> AnalysisParams:
-    return source_options(args).params()
-
-
-def analyze_path(
-    path: str, args: argparse.Namespace, *, design: Trial | None = None, other: Trial | None = None
-) -> tuple[ImpactReport, Trial, Any]:
-    """The report of one INPUT, with the trial and the robot used (``design`` and ``other``: the
-    opened --design and --no-contact, shared by every INPUT)."""
-    from impactlog.analysis.source import analyze_source
-
-    return analyze_source(
-        path, source_options(args), design=design, design_offset_s=args.design_offset, no_contact=other
-    )
-
-
 def run(args: argparse.Namespace) -> int:
     """Analyse every INPUT; print a table, JSON, or write a Markdown report with plots."""
+    # the library here, not at the top: `impactlog analyze --help` loads no numeric library (the
+    # analysis, 2.5 s at load 7; tests/test_cli.py checks it)
     from impactlog import parsers
-    from impactlog.analysis import events_signal, format_markdown, format_text, trial_arrays
-    from impactlog.analysis.events import merge_events
+    from impactlog.analysis import format_text
+    from impactlog.analysis.outputs import AnalyzeOptions, analyze_inputs
     from impactlog.design import load_design
 
-    reports: list[ImpactReport] = []
-    design = load_design(args.design, robot=args.robot) if args.design else None  # once for every INPUT
-    other = parsers.read(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None
-    for i, path in enumerate(args.inputs):
-        report, trial, robot = analyze_path(path, args, design=design, other=other)
-        reports.append(report)
-        plot_dir = None
-        if args.plots or args.markdown:
-            plot_dir = (
-                Path(args.plots)
-                if args.plots
-                else Path(args.markdown).with_suffix("").parent / (Path(args.markdown).stem + "_plots")
-            )
-            if len(args.inputs) > 1:
-                plot_dir = plot_dir / f"{i + 1:02d}_{Path(path).name}"
-        images: list[Path] = []
-        if plot_dir is not None:
-            from impactlog.analysis.plots import write_plots
-
-            arr = trial_arrays(trial, robot=robot, sensor=args.sensor, tool=args.tool, params=_params(args))
-            images = write_plots(report, arr, plot_dir)
-        if args.events_out:
-            out = Path(args.events_out)
-            if len(args.inputs) > 1:
-                out = out / Path(path).name
-            with_events = trial.with_signals(list(trial))
-            ev = merge_events(trial.get(names.EVENTS), events_signal(report.impacts, sensor=report.sensor))
-            with_events.add(ev, replace_existing=True)
-            with_events.save(out)
-            print(f"wrote {out} (events: {len(report.impacts)} impacts)", file=sys.stderr)
-        if args.markdown:
-            md = Path(args.markdown)
-            text = format_markdown(report, images, relative_to=md.parent)
-            mode = "w" if i == 0 else "a"
-            md.parent.mkdir(parents=True, exist_ok=True)
-            with md.open(mode, encoding="utf-8") as fh:
-                fh.write(("\n" if i else "") + text)
+    options = AnalyzeOptions(
+        source=source_options(args),
+        design=load_design(args.design, robot=args.robot) if args.design else None,
+        design_offset_s=args.design_offset,
+        no_contact=parsers.read(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None,
+        plots_dir=args.plots or None,
+        markdown=args.markdown or None,
+        events_out=args.events_out or None,
+    )
+    reports = analyze_inputs(args.inputs, options, note=lambda line: print(line, file=sys.stderr))
     if args.json:
         data = reports[0].to_dict() if len(reports) == 1 else {"reports": [r.to_dict() for r in reports]}
         print(json.dumps(data, indent=2, allow_nan=False))

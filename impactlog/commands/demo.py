@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 from impactlog.commands.view import add_view_options, at_note, open_sink, serve_until_interrupted, stream_args
 from impactlog.errors import ViewerError
@@ -59,6 +60,7 @@ def demo_trials() -> tuple[list[Trial], str]:
         trials = [Trial.load(measured)] + ([Trial.load(designed)] if designed is not None else [])
         shown = ", ".join(str(p.relative_to(SAMPLE_DIR.parent)) for p in (measured, designed) if p is not None)
         return trials, f"sample: {shown}"
+    # MuJoCo and the simulator (3.9 s at load 7) only without sample_logs/ (an installed wheel)
     from impactlog.robot import load_robot
     from impactlog.simulate import NailScene, SimulationOptions, simulate
     from impactlog.simulate.blow import simple_blow
@@ -78,6 +80,7 @@ def demo_trials() -> tuple[list[Trial], str]:
 
 def run(args: argparse.Namespace) -> int:
     """Stream the demo trials to the viewer (or to demo.rrd without a display)."""
+    # the library (Rerun, SciPy) here, not at the top: `impactlog demo --help` loads neither (see view)
     from impactlog import blueprints
     from impactlog.analysis import resolve_at
     from impactlog.stream import stream_trials
@@ -96,8 +99,9 @@ def run(args: argparse.Namespace) -> int:
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
     rec, where = open_sink(args, recording_id="demo", blueprint=bp, fallback_save="demo.rrd")
-    args.design_offset = None
-    summary = stream_trials(trials, recording=rec, **stream_args(args))
+    # the samples' designed motion is aligned by its joints: the demo takes no --design-offset
+    kwargs: dict[str, Any] = {**stream_args(args), "design_offset_s": None}
+    summary = stream_trials(trials, recording=rec, **kwargs)
     rec.flush()
     if not args.serve:
         rec.disconnect()
