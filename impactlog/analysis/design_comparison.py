@@ -18,7 +18,7 @@ from impactlog.analysis.report import ImpactReport
 from impactlog.analysis.trial_arrays import joints_for_analysis
 from impactlog.errors import AnalysisError
 from impactlog.robot.model import RobotModel
-from impactlog.store import Trial
+from impactlog.store import Signal, Trial
 
 
 def _design_contact_s(design: Trial) -> float | None:
@@ -38,6 +38,17 @@ def _design_contact_s(design: Trial) -> float | None:
     return None
 
 
+def _designed_joints(design: Trial) -> Signal:
+    """The design's joint trajectory (``q``, else ``q_ref``)."""
+    dq = design.get(names.Q) or design.get(names.Q_REF)
+    if dq is None:
+        raise AnalysisError(
+            f"the design has no joint trajectory ('{names.Q}' or '{names.Q_REF}'); it has: "
+            f"{', '.join(sorted(design.signals)) or '(none)'}"
+        )
+    return dq
+
+
 def design_offset_s(measured: Trial, design: Trial) -> tuple[float, str]:
     """Time on the measured clock of the designed motion's t = 0 [s], from the joints of both trials.
 
@@ -53,12 +64,7 @@ def design_offset_s(measured: Trial, design: Trial) -> tuple[float, str]:
     Raises:
         AnalysisError: a trial has no joints, they share none, or the design does not move.
     """
-    dq = design.get(names.Q) or design.get(names.Q_REF)
-    if dq is None:
-        raise AnalysisError(
-            f"the design has no joint trajectory ('{names.Q}' or '{names.Q_REF}'); it has: "
-            f"{', '.join(sorted(design.signals)) or '(none)'}"
-        )
+    dq = _designed_joints(design)
     mq = measured.get(names.Q_REF) or measured.get(names.Q)
     if mq is None:
         raise AnalysisError(
@@ -85,12 +91,7 @@ def compare_design(
 ) -> tuple[DesignComparison, list[str]]:
     """Designed vs measured: alignment, contact time offset, tool speeds, joint tracking over the swing."""
     notes: list[str] = []
-    dq = design.get(names.Q) or design.get(names.Q_REF)
-    if dq is None:
-        raise AnalysisError(
-            f"the design has no joint trajectory ('{names.Q}' or '{names.Q_REF}'); it has: "
-            f"{', '.join(sorted(design.signals)) or '(none)'}"
-        )
+    dq = _designed_joints(design)
     mq = measured.get(names.Q_REF) or measured.get(names.Q)
     meas_q = measured.get(names.Q)
     if mq is None or meas_q is None:

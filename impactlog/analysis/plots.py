@@ -11,6 +11,14 @@ from impactlog.analysis.trial_arrays import TrialArrays
 from impactlog.errors import ImpactlogError
 
 
+def _save(plt, fig, path: Path) -> Path:  # noqa: ANN001 - pyplot and its Figure
+    """Lay ``fig`` out, write it to ``path`` (110 dpi) and close it; returns ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _pyplot():  # noqa: ANN202 - matplotlib.pyplot module
     # here, not at the top: matplotlib.pyplot costs 1.8 s after impactlog.analysis (measured at load 7),
     # paid only by `analyze --plots` and `catalog plot`
@@ -57,10 +65,7 @@ def write_plots(
     ax.set_xlabel("time [s]")
     ax.set_ylabel("|F| [N]")
     ax.set_title(f"{report.sensor}: force magnitude, {len(report.impacts)} impact(s)")
-    fig.tight_layout()
-    paths.append(out / "overview.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(_save(plt, fig, out / "overview.png"))
 
     for imp in report.impacts:
         sel = (t >= imp.t_contact_s - around_s) & (t <= imp.t_end_s + around_s)
@@ -81,10 +86,7 @@ def write_plots(
             f"{imp.impulse_ns:.3f} N s"
         )
         ax.legend(fontsize=7, ncol=4)
-        fig.tight_layout()
-        paths.append(out / f"impact_{imp.index}_force.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(_save(plt, fig, out / f"impact_{imp.index}_force.png"))
 
     if arrays.zmp_xy is not None and np.isfinite(arrays.zmp_xy).any():
         z = arrays.zmp_xy
@@ -108,10 +110,7 @@ def write_plots(
         ax.set_ylabel("y [m]")
         ax.set_title(f"ZMP ({arrays.zmp_source})")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        paths.append(out / "zmp.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(_save(plt, fig, out / "zmp.png"))
 
         # the ZMP around each impact over time, with the force peak and the delay found
         for imp in report.impacts:
@@ -134,10 +133,7 @@ def write_plots(
                 f"impact {imp.index}: ZMP, margin {_mm(imp.zmp_margin_min_m)}, max distance {_mm(imp.zmp_excursion_m)}"
             )
             ax.legend(fontsize=7)
-            fig.tight_layout()
-            paths.append(out / f"impact_{imp.index}_zmp.png")
-            fig.savefig(paths[-1], dpi=110)
-            plt.close(fig)
+            paths.append(_save(plt, fig, out / f"impact_{imp.index}_zmp.png"))
 
     if arrays.tool_velocity is not None:
         v = arrays.tool_velocity
@@ -161,8 +157,5 @@ def write_plots(
         ax.set_ylabel("speed [m/s]")
         ax.set_title(f"tool speed ({report.tool or 'tool'})")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        paths.append(out / "speed.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(_save(plt, fig, out / "speed.png"))
     return paths

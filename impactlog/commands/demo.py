@@ -16,9 +16,16 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
 
-from impactlog.commands.view import add_view_options, at_note, open_sink, serve_until_interrupted, stream_args
+from impactlog.commands.view import (
+    add_view_options,
+    at_note,
+    close_sink,
+    open_sink,
+    print_lines,
+    serve_until_interrupted,
+    stream_args,
+)
 from impactlog.errors import ViewerError
 from impactlog.names import ROLE_DESIGNED
 from impactlog.store import MANIFEST, Trial, is_trial_dir
@@ -99,15 +106,10 @@ def run(args: argparse.Namespace) -> int:
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
     rec, where = open_sink(args, recording_id="demo", blueprint=bp, fallback_save="demo.rrd")
-    # the samples' designed motion is aligned by its joints: the demo takes no --design-offset
-    kwargs: dict[str, Any] = {**stream_args(args), "design_offset_s": None}
-    summary = stream_trials(trials, recording=rec, **kwargs)
-    rec.flush()
-    if not args.serve:
-        rec.disconnect()
-    print(f"impactlog demo: {origin}; {where}")
-    for note in summary.notes:
-        print(f"  {note}")
+    # the samples' designed motion is aligned by its joints (the demo has no --design-offset)
+    summary = stream_trials(trials, recording=rec, design_offset_s=None, **stream_args(args))
+    close_sink(args, rec)
+    print_lines(f"impactlog demo: {origin}; {where}", summary.notes)
     if at is not None:
         print(f"  --at {spec}: {at_note(args, at, 'demo')}")
     if args.serve:

@@ -22,6 +22,7 @@ import atexit
 import os
 import sys
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -152,16 +153,29 @@ def add_scene_rate_option(p: argparse.ArgumentParser) -> None:
 
 
 def stream_args(args: argparse.Namespace) -> dict[str, Any]:
-    """Keyword arguments of ``stream_trials`` from the command line."""
+    """Keyword arguments of ``stream_trials`` from the view options (``add_view_options``)."""
     from impactlog.stream import scene_rate_hz  # Rerun: not for `--help` (see the module docstring)
 
-    out: dict[str, Any] = {"design_offset_s": args.design_offset}
-    out["scene_rate_hz"] = scene_rate_hz(getattr(args, "scene_rate", None))
+    out: dict[str, Any] = {"scene_rate_hz": scene_rate_hz(args.scene_rate)}
     if args.force_scale is not None:
         out["force_scale"] = args.force_scale
     if args.torque_scale is not None:
         out["torque_scale"] = args.torque_scale
     return out
+
+
+def close_sink(args: argparse.Namespace, rec: Any) -> None:
+    """Flush the recording; disconnect it unless ``--serve`` keeps serving it."""
+    rec.flush()
+    if not args.serve:
+        rec.disconnect()
+
+
+def print_lines(head: str, lines: Iterable[str]) -> None:
+    """``head``, then each line indented by two spaces (a command's summary)."""
+    print(head)
+    for line in lines:
+        print(f"  {line}")
 
 
 def at_note(args: argparse.Namespace, at: TimeAt, recording_id: str) -> str:
@@ -220,13 +234,11 @@ def run(args: argparse.Namespace) -> int:
         trial, events_note = with_detected_events(trial, robot=robot)
         if events_note:
             print(f"  {events_note}")
-        summary = stream_trials([trial], recording=rec, robot=robot, design=design, **stream_args(args))
-        rec.flush()
-        if not args.serve:
-            rec.disconnect()
-        print(f"{path}: {where}")
-        for note in summary.notes:
-            print(f"  {note}")
+        summary = stream_trials(
+            [trial], recording=rec, robot=robot, design=design, design_offset_s=args.design_offset, **stream_args(args)
+        )
+        close_sink(args, rec)
+        print_lines(f"{path}: {where}", summary.notes)
         if at is not None:
             print(f"  --at {args.at}: {at_note(args, at, stem)}")
     if args.serve:
@@ -250,15 +262,9 @@ def run_catalog(args: argparse.Namespace) -> int:
         print(f"wrote blueprint {args.save_blueprint}")
     rec, where = open_sink(args, recording_id="blows", blueprint=bp, fallback_save="blows.rrd")
     summary = stream_blows(sel, recording=rec, scene_rate_hz=stream_args(args)["scene_rate_hz"])
-    rec.flush()
-    if not args.serve:
-        rec.disconnect()
+    close_sink(args, rec)
     more = f" (the first {len(sel.blows)}: --max-blows N for more)" if sel.matched > len(sel.blows) else ""
-    print(f"{args.catalog}: {sel.matched} blows match{more}; {where}")
-    for label in summary.labels:
-        print(f"  {label}")
-    for note in summary.notes:
-        print(f"  {note}")
+    print_lines(f"{args.catalog}: {sel.matched} blows match{more}; {where}", [*summary.labels, *summary.notes])
     if args.serve:
         serve_until_interrupted()
     return 0
