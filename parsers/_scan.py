@@ -187,14 +187,21 @@ def _pieces(buf: np.ndarray, size: int, stop: int) -> list[tuple[int, int]]:
 
 
 def scan(
-    path: str | os.PathLike[str], ncols: int, stop: int, *, threads: int | None = None, piece_bytes: int | None = None
+    path: str | os.PathLike[str],
+    ncols: int,
+    stop: int,
+    *,
+    start: int = 0,
+    threads: int | None = None,
+    piece_bytes: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Times [ns] and values of the complete lines in the first ``stop`` bytes of ``path``.
+    """Times [ns] and values of the complete lines in bytes ``[start, stop)`` of ``path``.
 
     Args:
         path: the file.
         ncols: values per line after the time.
-        stop: bytes to parse; ``buf[stop - 1]`` must be the line end of the last line taken.
+        stop: end of the bytes to parse; ``buf[stop - 1]`` must be the line end of the last line taken.
+        start: where to begin: 0 or just after a line end (a block of a file read in windows).
         threads: parallel pieces at a time (default: the CPUs this process may use).
         piece_bytes: about how many bytes one thread parses at a time.
 
@@ -202,13 +209,13 @@ def scan(
         ``(t_ns (n,) int64, values (n, ncols) float64 in Fortran order)``, or None when any line is
         outside what this scanner parses (the caller falls back to the general reader).
     """
-    if stop <= 0:
+    if stop <= start:
         return None
-    buf = np.memmap(Path(path), dtype=np.uint8, mode="r", shape=(stop,))
-    if buf[stop - 1] != 10:
+    buf = np.memmap(Path(path), dtype=np.uint8, mode="r", offset=start, shape=(stop - start,))
+    if buf[stop - start - 1] != 10:
         raise ValueError(f"scan: byte {stop - 1} of {path} is not a line end")
     try:
-        pieces = _pieces(buf, piece_bytes or _PIECE_BYTES, stop)
+        pieces = _pieces(buf, piece_bytes or _PIECE_BYTES, stop - start)
         return _scan(buf, ncols, pieces, threads or len(os.sched_getaffinity(0)))
     finally:
         del buf

@@ -492,3 +492,101 @@ def _check_time(path: Path, r: NumericText, lenient: bool) -> NumericText:
 def _fmt(t_ns: int) -> str:
     s, f = divmod(abs(int(t_ns)), 1_000_000_000)
     return ("-" if t_ns < 0 else "") + f"{s}.{f:09d}".rstrip("0").rstrip(".")
+
+
+BLOCK_BYTES = 32 << 20
+"""Bytes of a file ``NumericBlocks`` parses at a time (about 100 s of a 30-joint port at 1 kHz)."""
+
+
+class NumericBlocks:
+    """A ``time v1 ... vN`` file read in blocks of whole lines, in order (a long log read in windows).
+
+    Each block goes to the compiled scanner (``_scan``); a file it does not take (irregular spacing, a bad
+    line, times out of order, numba missing) is read whole by ``read_numeric_text`` at that point, which
+    names the bad line or, with ``lenient``, skips it, and its rows after those already given are given
+    next. So the values and errors are ``read_numeric_text``'s; only the memory is a block's.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        lenient: bool = False,
+        what: str = "values",
+        block_bytes: int | None = None,
+    ) -> None:
+        self.path = Path(path)
+        self.lenient, self.what = lenient, what
+        self.block_bytes = int(BLOCK_BYTES if block_bytes is None else block_bytes)
+        first, ncols, first_fits = _survey(self.path, None, lenient)
+        if not first.strip():
+            raise ParseError(f"empty file (no samples): {self.path}")
+        if ncols <= 0:
+            raise ParseError(f"no line with a time and {what} among the first {SURVEY_LINES} lines: {self.path}")
+        self.ncols = ncols
+        complete, size = _ends_with_newline(self.path)
+        text_line = first.rstrip(b"\r\n")
+        regular = first_fits and b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
+        self.truncated = not complete
+        self.stop = size if complete else _rfind_newline(self.path) + 1
+        self.pos = 0
+        self.rows = 0
+        self.last_t: int | None = None
+        self.skipped: list[tuple[int, str]] = []
+        self._whole: NumericText | None = None
+        self._done = False
+        if not regular:
+            self._read_whole()
+
+    def _read_whole(self) -> None:
+        r = read_numeric_text(self.path, lenient=self.lenient, what=self.what)
+        after = 0 if self.last_t is None else int(np.searchsorted(r.t_ns, self.last_t, side="right"))
+        keep = slice(after, None)
+        self._whole = NumericText(r.t_ns[keep], r.values[keep], r.skipped)
+        self.skipped = list(r.skipped)
+
+    def next(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The next block's times [ns] (strictly increasing, after the previous block's) and values; None at the end."""
+        if self._done:
+            return None
+        if self._whole is not None:
+            got = self._whole
+            self._whole, self._done = None, True
+            return (got.t_ns, got.values) if got.t_ns.shape[0] else None
+        if self.pos >= self.stop:
+            self._done = True
+            if self.truncated:
+                self.skipped.append((self.rows + 1, "truncated last line (no end of line)"))
+            return None
+        end = self._line_end(min(self.stop, self.pos + self.block_bytes))
+        got = None
+        if end is not None:
+            try:
+                from impactlog.parsers._scan import scan
+            except (ImportError, RuntimeError):  # numba missing or unable to compile here: read whole
+                scan = None
+            got = scan(self.path, self.ncols, end, start=self.pos) if scan is not None else None
+        if got is not None:
+            t = got[0]
+            if (t.shape[0] > 1 and not bool(np.all(t[1:] > t[:-1]))) or (
+                self.last_t is not None and t.shape[0] and int(t[0]) <= self.last_t
+            ):
+                got = None
+        if got is None:
+            self._read_whole()
+            return self.next()
+        self.pos = end
+        self.rows += int(got[0].shape[0])
+        if got[0].shape[0]:
+            self.last_t = int(got[0][-1])
+        return got
+
+    def _line_end(self, at: int) -> int | None:
+        """Just after the first line end at or after byte ``at - 1`` (None: none within ``MAX_LINE_BYTES``)."""
+        if at >= self.stop:
+            return self.stop
+        with open(self.path, "rb") as f:
+            f.seek(at - 1)
+            chunk = f.read(MAX_LINE_BYTES + 1)
+        i = chunk.find(b"\n")
+        return None if i < 0 else at + i

@@ -30,7 +30,7 @@ from impactlog.parsers._common import (
     warn,
 )
 from impactlog.parsers._printf import COMPILED_MIN_VALUES, write_rows
-from impactlog.parsers._text import NumericText, read_numeric_text, skipped_notes
+from impactlog.parsers._text import NumericBlocks, NumericText, read_numeric_text, skipped_notes
 
 from impactlog import names
 from impactlog.errors import FormatError, ParseError
@@ -193,6 +193,112 @@ def read_datalogger(
     for s in sigs:
         trial.add(s)
     return trial
+
+
+def iter_datalogger(
+    path: str | os.PathLike[str],
+    *,
+    naming: JointNaming,
+    window_ns: int,
+    margin_ns: int,
+    lenient: bool = False,
+    ports: Callable[[str], bool] | None = None,
+) -> Iterator[tuple[int, int, Trial]]:
+    """One DataLogger save read in time windows: ``(lo, hi, trial)`` per window of ``window_ns``.
+
+    ``trial`` is what ``read_datalogger`` gives, restricted to the samples at ``lo - margin_ns <= t <
+    hi + margin_ns`` (t on the whole save's clock, t = 0 at its first sample): the margins let what is
+    derived near a window's edges (filters, differences, trails) come out as from the whole log. Each
+    file is parsed in blocks (``_text.NumericBlocks``), so the memory is a few windows', not the log's.
+    The last window's ``hi`` is past every sample. ``ports``: read only the ports whose leaf name (the
+    port without its RobotHardware prefix) it accepts.
+    """
+    base, files = find_set(path)
+    stem = Path(base).name
+    if ports is not None:
+        files = [f for f in files if ports(_split(f.name[len(stem) + 1 :])[1])]
+    if not files:
+        raise ParseError(f"no DataLogger port of '{stem}' to read here: {Path(base).parent}")
+    blocks: dict[str, NumericBlocks] = {}
+    pending: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for f in files:
+        try:
+            blocks[f.name[len(stem) + 1 :]] = NumericBlocks(f, lenient=lenient)
+        except ParseError as exc:
+            if lenient and "empty file" in str(exc):
+                continue
+            raise
+    if not blocks:
+        raise ParseError(f"no readable DataLogger files in the set '{stem}.*': {Path(base).parent}")
+    for port, b in blocks.items():
+        got = b.next()
+        pending[port] = [got] if got is not None and got[0].shape[0] else []
+    firsts = [int(v[0][0][0]) for v in pending.values() if v]
+    if not firsts:
+        raise ParseError(f"no samples in the DataLogger set '{stem}.*': {Path(base).parent}")
+    t0 = min(firsts)
+    start_ns = t0 if t0 >= EPOCH_2000_NS else None
+    simulated = any(_split(p)[0] not in (None, DEFAULT_PREFIX) for p in blocks)
+    warned: set[str] = set()
+    said: set[str] = set()
+    lo = 0
+    while True:
+        hi = lo + int(window_ns)
+        need = t0 + hi + int(margin_ns)  # absolute: rows before this time, and one past it, are in hand
+        raw: dict[str, tuple[np.ndarray, np.ndarray, Path]] = {}
+        more = False
+        for port, b in blocks.items():
+            parts = pending[port]
+            while not parts or int(parts[-1][0][-1]) < need:
+                got = b.next()
+                if got is None:
+                    break
+                if got[0].shape[0]:
+                    parts.append(got)
+            if len(parts) > 1:
+                parts[:] = [(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))]
+            if not parts:
+                continue
+            t, v = parts[0]
+            a, z = np.searchsorted(t, [t0 + lo - int(margin_ns), need], side="left")
+            if z > a:
+                raw[port] = (t[a:z], v[a:z], b.path)
+            if z < t.shape[0] or not b._done:
+                more = True
+            keep = int(np.searchsorted(t, t0 + hi - int(margin_ns), side="left"))  # what the next window needs
+            parts[:] = [(t[keep:], v[keep:])] if keep < t.shape[0] else []
+        notes: list[str] = []
+        if not more:
+            for b in blocks.values():
+                notes.extend(skipped_notes(b.path.name, b.skipped))
+                if b.skipped:
+                    warn(notes, f"{b.path}: {len(b.skipped)} line(s) skipped")
+                    notes.pop()
+        trial = Trial(
+            role=names.ROLE_SIMULATED if simulated else names.ROLE_MEASURED,
+            robot=naming.robot,
+            sources=[str(b.path) for b in blocks.values()],
+            start_ns=start_ns,
+            notes=notes,
+        )
+        if start_ns is None:
+            trial.meta["time_origin_ns"] = t0
+        trial.meta["format"] = "datalogger"
+        trial.meta["skipped_rows"] = sum(len(b.skipped) for b in blocks.values())
+        if raw:
+            mapped: list[str] = []
+            for sig in _map_ports(raw, t0, naming, mapped, warned):
+                trial.add(sig)
+            trial.notes.extend(n for n in mapped if n not in said)
+            said.update(mapped)
+        yield lo, (hi if more else max(hi, _last_ns(trial) + 1)), trial
+        if not more:
+            return
+        lo = hi
+
+
+def _last_ns(trial: Trial) -> int:
+    return max((int(s.t_ns[-1]) for s in trial if s.rows), default=0)
 
 
 def _one_ahead(fn: Callable[[Path], NumericText | ParseError], files: list[Path]) -> Iterator[NumericText | ParseError]:

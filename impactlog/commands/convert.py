@@ -33,6 +33,7 @@ def rrd_options(args: argparse.Namespace) -> RrdOptions:
         scene_rate_hz=scene_rate_hz(args.scene_rate),
         robot=args.robot,
         lenient=args.lenient,
+        window_s=getattr(args, "window", None),
     )
 
 
@@ -50,6 +51,17 @@ def run(args: argparse.Namespace) -> int:
         for p in convert_each_to_rrd(args.inputs, args.output, rrd_options(args), jobs=args.jobs):
             print(f"wrote {p}")
         return 0
+    out = str(args.output)
+    if (out.endswith(".rrd") or args.to == "rrd") and len(args.inputs) == 1:
+        from impactlog.stream import convert_log_to_rrd  # long logs in windows, at bounded memory
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", parsers.ParserWarning)
+            path, notes = convert_log_to_rrd(args.inputs[0], Path(out), rrd_options(args), mapping=args.mapping)
+        for note in notes:
+            print(f"note: {note}")
+        print(f"wrote {path}")
+        return 0
     with warnings.catch_warnings():  # the notes are printed below; no second copy on stderr
         warnings.simplefilter("ignore", parsers.ParserWarning)
         trial = parsers.read(
@@ -59,7 +71,6 @@ def run(args: argparse.Namespace) -> int:
             mapping=args.mapping,
             clock=args.clock,
         )
-    out = str(args.output)
     if out.endswith(".rrd") or args.to == "rrd":
         from impactlog.stream import convert_to_rrd  # Rerun lives in the streamer, not in the parsers
 
@@ -98,6 +109,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="RTC",
         help="RobotHardware instance name for --to datalogger (default RobotHardware0)",
+    )
+    p.add_argument(
+        "--window",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="to .rrd: read and stream the log in windows of SECONDS (bounded memory; default: DataLogger "
+        "sets from 64 MB, 30 s windows); 0: read it whole",
     )
     add_input_options(p)
     add_clock_option(p)

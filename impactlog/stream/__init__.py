@@ -20,7 +20,8 @@ One module per concept: ``trials`` (``stream_trials``: the order of the stages),
 ``motion`` (a robot copy's joints and base on its clock), ``robots`` (the copies), ``wrenches``
 (force/torque arrows and plots), ``floor`` (GCoM, ZMPs, footprints, support polygon), ``plots``
 (joints, tool speed, velocity limits, other signals), ``events`` (lanes, log, markers), ``scene``
-(the simulated task's wall, block and nail), ``rrd`` (``.rrd`` files), ``blows`` (the design repeated at every
+(the simulated task's wall, block and nail), ``rrd`` (``.rrd`` files), ``windows`` (a long log window by
+window, at bounded memory), ``blows`` (the design repeated at every
 blow of a log), ``catalog_blows`` (the blows of a catalog overlaid at their contact, ``view --catalog``).
 
 Example::
@@ -39,10 +40,18 @@ from impactlog.stream.context import CHUNK_ROWS
 from impactlog.stream.events import EVENT_MARKER_MAX_S, EVENT_MARKER_S, EVENT_TICK_S
 from impactlog.stream.floor import ZMP_CUTOFF_HZ
 from impactlog.stream.robots import GHOST_RGBA, HIDDEN_SCALE, TORQUE_MODEL_RGBA, RobotEntities
-from impactlog.stream.rrd import RrdOptions, convert_each_to_rrd, convert_to_rrd, design_preview, rrd_file
+from impactlog.stream.rrd import (
+    RrdOptions,
+    convert_each_to_rrd,
+    convert_log_to_rrd,
+    convert_to_rrd,
+    design_preview,
+    rrd_file,
+)
 from impactlog.stream.scene import NAIL_LENGTH_M, WALL_PANEL_M
 from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_samples, scene_step
 from impactlog.stream.trials import StreamSummary, align_offset_ns, stream_trials
+from impactlog.stream.windows import stream_windows
 from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE, ArrowScales, arrow_scales
 
 __all__ = [
@@ -66,6 +75,7 @@ __all__ = [
     "align_offset_ns",
     "arrow_scales",
     "convert_each_to_rrd",
+    "convert_log_to_rrd",
     "convert_to_rrd",
     "design_preview",
     "rrd_file",
@@ -73,4 +83,5 @@ __all__ = [
     "scene_samples",
     "scene_step",
     "stream_trials",
+    "stream_windows",
 ]

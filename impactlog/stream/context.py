@@ -17,11 +17,14 @@ import rerun as rr
 
 from impactlog import entities as E
 from impactlog.stream.columns import TimeSlice, scalar_column
+from impactlog.stream.scene_rate import SceneClock, scene_samples
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
 
 
+SCENE_CLOCK = "/scene"
+"""``StreamContext.clocks`` key of the measured 3-D scene's samples (the floor's trails pick rows on it)."""
 CHUNK_ROWS = 10_000
 """Rows per ``send_columns`` block at least: the viewer loads chunks on demand, so moderate chunks open fast."""
 CHUNK_BYTES = 2 << 20
@@ -43,6 +46,11 @@ class StreamContext:
     entities: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     bar: Any = None
+    window: tuple[int, int] | None = None
+    """A windowed conversion's window ``[lo, hi)`` [ns]: only rows in it are sent (the trial holds a margin
+    around it, so that what is derived near its edges is what the whole log gives); None: every row."""
+    clocks: dict[str, SceneClock] = field(default_factory=dict)
+    """Per signal name, its whole clock (``scene_rate.SceneClock``), for a window's scene samples."""
     # time columns of the last few whole time arrays sent (by id; the array is kept so the id stays its own)
     _times: dict[int, tuple[np.ndarray, list[tuple[str, pa.Array]]]] = field(default_factory=dict)
 
@@ -52,10 +60,25 @@ class StreamContext:
             self.bar.set_postfix_str(done, refresh=False)
             self.bar.update()
 
+    def scene_samples(self, signal: str, t_ns: np.ndarray, max_rate_hz: float | None) -> slice | np.ndarray:
+        """``scene_rate.scene_samples`` of the signal named ``signal`` (on its whole clock in a window)."""
+        return scene_samples(t_ns, max_rate_hz, clock=self.clocks.get(signal))
+
+    def rows(self, t_ns: np.ndarray) -> slice:
+        """The rows of the sorted times ``t_ns`` that this context sends (the window's, else all)."""
+        if self.window is None:
+            return slice(None)
+        a, b = np.searchsorted(t_ns, self.window, side="left")
+        return slice(int(a), int(b))
+
     def send(self, path: str, t_ns: np.ndarray, build: Callable[..., Iterable[Any]], **arrays: Any) -> None:
-        """``send_columns`` in blocks: ``build(**block)`` makes the columns of one block of rows."""
-        n = int(t_ns.shape[0])
-        if n == 0:
+        """``send_columns`` in blocks: ``build(**block)`` makes the columns of one block of rows (in a window,
+        of the rows inside it)."""
+        lo, n = 0, int(t_ns.shape[0])
+        if self.window is not None:
+            r = self.rows(t_ns)
+            lo, n = int(r.start), int(r.stop)
+        if n <= lo:
             return
         cached = self._times.get(id(t_ns))
         if cached is None or cached[0] is not t_ns:
@@ -66,12 +89,12 @@ class StreamContext:
             self._times[id(t_ns)] = cached
         row_bytes = sum(v.nbytes // max(1, v.shape[0]) for v in arrays.values() if isinstance(v, np.ndarray))
         step = max(self.chunk_rows, min(MAX_CHUNK_ROWS, CHUNK_BYTES // max(1, row_bytes)))
-        for a in range(0, n, step):
+        for a in range(lo, n, step):
             b = min(n, a + step)
             block = {k: (v[a:b] if isinstance(v, np.ndarray | list) else v) for k, v in arrays.items()}
             index = [TimeSlice(nm, col.slice(a, b - a)) for nm, col in cached[1]]
             self.rec.send_columns(path, indexes=index, columns=build(**block))
-        self.entities[path] = self.entities.get(path, 0) + n
+        self.entities[path] = self.entities.get(path, 0) + n - lo
 
     def index(self, t_ns: np.ndarray) -> list[rr.TimeColumn]:
         """The ``time`` (and ``log_time``) columns of samples at ``t_ns``."""

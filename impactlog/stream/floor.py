@@ -16,9 +16,9 @@ from impactlog.errors import ViewerError
 from impactlog.robot.trial_samples import hold_on_clock
 from impactlog.store import Trial
 from impactlog.stream.columns import vec_column
-from impactlog.stream.context import StreamContext
+from impactlog.stream.context import SCENE_CLOCK, StreamContext
 from impactlog.stream.motion import Motion
-from impactlog.stream.scene_rate import scene_step
+from impactlog.stream.scene_rate import scene_samples, scene_step
 from impactlog.stream.wrenches import wrench_values
 
 if TYPE_CHECKING:
@@ -84,10 +84,12 @@ def _trail(ctx: StreamContext, path: str, t_ns: np.ndarray, xyz: np.ndarray, col
     n = t_ns.shape[0]
     if n < 2:
         return
-    k = scene_step(t_ns, TRAIL_RATE_HZ)
-    h = float(np.median(np.diff(t_ns))) * k
+    clock = ctx.clocks.get(SCENE_CLOCK)  # a window: the rows the whole scene clock gives
+    step = float(np.median(np.diff(t_ns))) if clock is None else clock[1]
+    k = scene_step(t_ns, TRAIL_RATE_HZ, step_ns=step)
+    h = step * k
     per = max(2, int(round(E.TRAIL_S * names.NS_PER_S / h / len(TRAIL_SEGMENTS))))  # points per segment - 1
-    rows = np.arange(0, n, k)
+    rows = np.arange(n)[scene_samples(t_ns, TRAIL_RATE_HZ, clock=clock)]  # by time: every k-th on exact clocks
     total = per * len(TRAIL_SEGMENTS) + 1
     back = (np.arange(total)[::-1] * k)[None, :]  # oldest first
     idx = np.clip(rows[:, None] - back, 0, n - 1)  # before the start: the first sample (a point, nothing drawn)
@@ -142,6 +144,10 @@ def _send_polygons(
     if n > 1:
         v = np.nan_to_num(pts, nan=1e9)
         keep[1:] = np.abs(np.diff(v, axis=0)).max(axis=(1, 2)) > 1e-6
+    inside = ctx.rows(t_ns)  # a window's rows only (what changed is judged on its margin too)
+    keep[: inside.start or 0] = False
+    if inside.stop is not None:
+        keep[inside.stop :] = False
     rows = np.flatnonzero(keep)
     for a in range(0, rows.shape[0], ctx.chunk_rows):
         r = rows[a : a + ctx.chunk_rows]

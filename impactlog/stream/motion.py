@@ -12,7 +12,6 @@ from impactlog.errors import ModelError, ViewerError
 from impactlog.robot.trial_samples import base_on_clock, joints_on_clock
 from impactlog.store import Trial
 from impactlog.stream.context import StreamContext
-from impactlog.stream.scene_rate import scene_samples
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -96,7 +95,7 @@ def prepare_motion(
     elif velocities and sig.rows > 2:
         dq = kinematics.differentiate(sig.t_s, q)
     full = Motion(label, sig.t_ns, q, np.zeros((0, 7)), dq, tuple(present), signal)
-    scene = replace(full.take(scene_samples(sig.t_ns, scene_rate_hz)), base=np.zeros((0, 7)))
+    scene = replace(full.take(ctx.scene_samples(signal, sig.t_ns, scene_rate_hz)), base=np.zeros((0, 7)))
     if scene.t_ns.shape[0] < sig.rows:
         ctx.notes.append(
             f"{label}: 3-D scene and derived quantities at {scene.t_ns.shape[0]} of {sig.rows} samples, picked by "

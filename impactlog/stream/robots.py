@@ -112,7 +112,7 @@ def stream_robot(
 
     # meshes once (static), without the importer's joint transforms and without collision shapes
     chunks = [c for c in tree.stream(include_joint_transforms=False) if "/collision_geometries" not in c.entity_path]
-    rr.send_chunks(chunks, recording=rec)
+    rec.send_chunks(chunks)  # (a windowed conversion's later windows drop static data)
     geometry_kinds: dict[str, str] = {}
     for c in chunks:
         for n in c.to_record_batch().schema.names:

@@ -54,6 +54,8 @@ class RrdOptions:
         robot: the robot model: a RobotModel, a shipped name or a model path; None: the trial's robot.
             ``convert_each_to_rrd`` with several jobs needs a name or a path (sent to the workers).
         lenient: ``convert_each_to_rrd``: read damaged inputs leniently (rows skipped, counted).
+        window_s: ``convert_log_to_rrd``: read and stream a log in windows of this many seconds (bounded
+            memory; ``impactlog.stream.windows``); None: for logs from ``WINDOWED_FROM_BYTES``, 0: never.
     """
 
     blueprint: str = blueprints.DEFAULT
@@ -66,6 +68,76 @@ class RrdOptions:
     scene_rate_hz: float | None = SCENE_RATE_HZ
     robot: str | os.PathLike[str] | RobotModel | None = None
     lenient: bool = False
+    window_s: float | None = None
+
+
+WINDOWED_FROM_BYTES = 64 << 20
+"""DataLogger sets from this size (about 40 s of a 1 kHz humanoid) are converted in windows by default."""
+
+
+def convert_log_to_rrd(
+    path: str | os.PathLike[str], out: str | Path, options: RrdOptions | None = None, *, mapping: Any = None
+) -> tuple[Path, list[str]]:
+    """Read the log ``path`` and write it to the ``.rrd`` file ``out``: in time windows (memory bounded by a
+    window: ``impactlog.stream.windows``) when it is a DataLogger set of at least ``WINDOWED_FROM_BYTES``
+    or ``options.window_s`` asks for it, and the options need no whole log (no design, no ``at``); else read
+    whole and written by ``convert_to_rrd``.
+
+    Returns:
+        ``out`` and the notes of the read (skipped lines, assumptions), one line each.
+    """
+    from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows, windowed
+    from impactlog.stream.windows import is_wrench_port, log_wrench_peaks, stream_windows
+
+    opt = RrdOptions() if options is None else options
+    out = Path(out)
+    wanted = opt.window_s is None or opt.window_s > 0
+    if (
+        not wanted
+        or opt.design is not None
+        or opt.at
+        or not windowed(path)
+        or (opt.window_s is None and _set_bytes(path) < WINDOWED_FROM_BYTES)
+    ):
+        trial = parsers.read(path, robot=opt.robot, lenient=opt.lenient, mapping=mapping)
+        return convert_to_rrd([trial], out, opt), list(trial.notes)
+    window_s = float(opt.window_s) if opt.window_s else WINDOW_S
+    robot = _robot_model(opt.robot)
+    if robot is None:
+        robot = load_robot(parsers.resolve_robot(None).robot or "tetsu")
+    read = {"robot": opt.robot if opt.robot is not None else robot, "lenient": opt.lenient}
+    peaks = None
+    if opt.force_scale is None or opt.torque_scale is None:  # arrows fitted to the whole log: its F/T ports first
+        peaks = log_wrench_peaks(
+            robot, read_windows(path, window_s=window_s, margin_s=0.0, ports=is_wrench_port, **read)
+        )
+    notes: list[str] = []
+
+    def windows() -> Any:
+        for w in read_windows(path, window_s=window_s, margin_s=MARGIN_S, **read):
+            notes.extend(n for n in w.trial.notes if n not in notes)
+            yield w
+
+    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=None)
+    with rrd_file(out, out.stem, bp) as rec:
+        stream_windows(
+            windows(),
+            recording=rec,
+            robot=robot,
+            peaks=peaks,
+            force_scale=opt.force_scale,
+            torque_scale=opt.torque_scale,
+            scene_rate_hz=opt.scene_rate_hz,
+            progress=True,
+        )
+    return out, notes
+
+
+def _set_bytes(path: str | os.PathLike[str]) -> int:
+    """Bytes of the DataLogger set ``path``."""
+    from impactlog.parsers.datalogger import find_set
+
+    return sum(f.stat().st_size for f in find_set(path)[1])
 
 
 def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions | None = None) -> Path:
@@ -154,9 +226,8 @@ def design_preview(
 
 
 def _convert_one(path: str, out: str, options: RrdOptions) -> str:
-    """One input -> one ``.rrd`` (a worker of ``convert_each_to_rrd``)."""
-    trial = parsers.read(path, robot=options.robot, lenient=options.lenient)
-    return str(convert_to_rrd([trial], out, options))
+    """One input -> one ``.rrd`` (a worker of ``convert_each_to_rrd``; long logs in windows)."""
+    return str(convert_log_to_rrd(path, out, options)[0])
 
 
 def convert_each_to_rrd(

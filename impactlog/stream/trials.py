@@ -139,48 +139,17 @@ def stream_trials(
             )
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
             designed, spans = _at_every_blow(ctx, measured, designed, offset_ns)
-        m, ms = prepare_motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
-        floor = _in_thread(compute_floor, robot, measured, ms)
-        # the logged signals' plots first: Rerun encodes and writes their chunks in its own threads while
-        # the scene below is computed (sent last, they were still being written after the scene was done)
-        stream_other_signals(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
-        ctx.step("joints")
-        robots[E.MEASURED] = stream_robot(ctx, E.MEASURED, ms, None)
-        ctx.step("robot")
-        if torque_model:  # its meshes ride on the measured copy's frames: no second set of transforms
-            robots[E.TORQUE_MODEL] = stream_robot(
-                ctx, E.TORQUE_MODEL, ms, TORQUE_MODEL_RGBA, moved_by=robots[E.MEASURED]
-            )
-        d = None
-        ghost = (int(ghost_rgba[0]), int(ghost_rgba[1]), int(ghost_rgba[2]), int(ghost_rgba[3]))
-        if designed is not None:
-            d, ds = prepare_motion(
-                ctx, designed, "designed", signal=joint_signal(designed), scene_rate_hz=scene_rate_hz
-            )
-            robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
-            hide_outside(ctx, robots[E.DESIGNED], ds, ms.t_ns, spans)
-            stream_designed_zmp(ctx, ds, designed)
-            stream_velocity_limits(ctx, d)
-        elif names.Q_REF in measured:
-            # the commanded ghost draws joints only (no tool speed, no velocity limits): no dq to differentiate
-            d, ds = prepare_motion(
-                ctx, measured, "commanded", signal=names.Q_REF, scene_rate_hz=scene_rate_hz, velocities=False
-            )
-            robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
-            ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
-        ctx.step("ghost")
-        stream_joint_plots(ctx, m, d)  # 1 kHz plots too: before the floor's computations, as above
-        ctx.step("joint plots")
-        stream_wrenches(ctx, measured, ms, scales, scene_rate_hz)
-        ctx.step("wrenches")
-        stream_floor(ctx, floor.result())
-        ctx.step("floor")
-        stream_tool_speed(ctx, ms)
-        ctx.step("tool")
-        stream_events(ctx, measured, ms)
-        if not stream_task_scene(ctx, measured) and designed is not None:
-            stream_task_scene(ctx, designed)
-        ctx.step("signals")
+        _stream_measured(
+            ctx,
+            robots,
+            measured,
+            designed,
+            spans,
+            scales,
+            scene_rate_hz,
+            torque_model=torque_model,
+            ghost_rgba=ghost_rgba,
+        )
     else:
         assert designed is not None
         d, ds = prepare_motion(ctx, designed, "designed", signal=joint_signal(designed), scene_rate_hz=scene_rate_hz)
@@ -207,6 +176,61 @@ def stream_trials(
         notes=tuple(ctx.notes),
         arrow_scales=scales,
     )
+
+
+def _stream_measured(
+    ctx: StreamContext,
+    robots: dict[str, RobotEntities],
+    measured: Trial,
+    designed: Trial | None,
+    spans: list[tuple[int, int]] | None,
+    scales: ArrowScales,
+    scene_rate_hz: float | None,
+    *,
+    torque_model: bool,
+    ghost_rgba: tuple[int, int, int, int],
+) -> None:
+    """The stages of a measured (or simulated) trial, with a designed one aligned on its clock or not
+    (``stream_trials``; ``impactlog.stream.windows`` runs them once per window of a long log)."""
+    robot = ctx.robot
+    m, ms = prepare_motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
+    floor = _in_thread(compute_floor, robot, measured, ms)
+    # the logged signals' plots first: Rerun encodes and writes their chunks in its own threads while
+    # the scene below is computed (sent last, they were still being written after the scene was done)
+    stream_other_signals(ctx, measured, drawn_as_design=names.Q_REF if designed is None else None)
+    ctx.step("joints")
+    robots[E.MEASURED] = stream_robot(ctx, E.MEASURED, ms, None)
+    ctx.step("robot")
+    if torque_model:  # its meshes ride on the measured copy's frames: no second set of transforms
+        robots[E.TORQUE_MODEL] = stream_robot(ctx, E.TORQUE_MODEL, ms, TORQUE_MODEL_RGBA, moved_by=robots[E.MEASURED])
+    d = None
+    ghost = (int(ghost_rgba[0]), int(ghost_rgba[1]), int(ghost_rgba[2]), int(ghost_rgba[3]))
+    if designed is not None:
+        d, ds = prepare_motion(ctx, designed, "designed", signal=joint_signal(designed), scene_rate_hz=scene_rate_hz)
+        robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
+        hide_outside(ctx, robots[E.DESIGNED], ds, ms.t_ns, spans)
+        stream_designed_zmp(ctx, ds, designed)
+        stream_velocity_limits(ctx, d)
+    elif names.Q_REF in measured:
+        # the commanded ghost draws joints only (no tool speed, no velocity limits): no dq to differentiate
+        d, ds = prepare_motion(
+            ctx, measured, "commanded", signal=names.Q_REF, scene_rate_hz=scene_rate_hz, velocities=False
+        )
+        robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
+        ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
+    ctx.step("ghost")
+    stream_joint_plots(ctx, m, d)  # 1 kHz plots too: before the floor's computations, as above
+    ctx.step("joint plots")
+    stream_wrenches(ctx, measured, ms, scales, scene_rate_hz)
+    ctx.step("wrenches")
+    stream_floor(ctx, floor.result())
+    ctx.step("floor")
+    stream_tool_speed(ctx, ms)
+    ctx.step("tool")
+    stream_events(ctx, measured, ms)
+    if not stream_task_scene(ctx, measured) and designed is not None:
+        stream_task_scene(ctx, designed)
+    ctx.step("signals")
 
 
 def _at_every_blow(

@@ -17,7 +17,6 @@ from impactlog.store import Signal, Trial
 from impactlog.stream.columns import vec_column
 from impactlog.stream.context import StreamContext
 from impactlog.stream.motion import Motion, motion_at
-from impactlog.stream.scene_rate import scene_samples
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -88,12 +87,9 @@ def sensor_kind(robot: RobotModel, sensor: str) -> str:
     return "feet" if sensor in _foot_sensor_names(robot) else "hands"
 
 
-def arrow_scales(
-    robot: RobotModel, trial: Trial, force_scale: float | None = None, torque_scale: float | None = None
-) -> ArrowScales:
-    """Per kind of F/T sensor (feet, hands), the scales that draw the trial's longest arrow of that kind at
-    ``FORCE_FIT_M`` / ``TORQUE_FIT_M`` at most (1-2-5 steps); a given scale is used for every kind."""
-    peaks: dict[str, list[float]] = {"feet": [0.0, 0.0], "hands": [0.0, 0.0]}
+def wrench_peaks(robot: RobotModel, trial: Trial) -> dict[str, tuple[float, float]]:
+    """Per kind of F/T sensor (feet, hands), the longest force and torque of the trial (norms [N], [N m])."""
+    peaks: dict[str, tuple[float, float]] = {"feet": (0.0, 0.0), "hands": (0.0, 0.0)}
     for s in robot.sensors.values():
         sig = trial.get(names.wrench(s.name)) if s.kind == "force" else None
         if sig is None or sig.rows == 0:
@@ -102,8 +98,25 @@ def arrow_scales(
         kind = sensor_kind(robot, s.name)
         with np.errstate(invalid="ignore"):
             # norms are frame-free: a world component is never longer than the vector
-            peaks[kind][0] = max(peaks[kind][0], float(np.nanmax(np.linalg.norm(w[:, :3], axis=1), initial=0.0)))
-            peaks[kind][1] = max(peaks[kind][1], float(np.nanmax(np.linalg.norm(w[:, 3:], axis=1), initial=0.0)))
+            f = float(np.nanmax(np.linalg.norm(w[:, :3], axis=1), initial=0.0))
+            t = float(np.nanmax(np.linalg.norm(w[:, 3:], axis=1), initial=0.0))
+        peaks[kind] = (max(peaks[kind][0], f), max(peaks[kind][1], t))
+    return peaks
+
+
+def arrow_scales(
+    robot: RobotModel,
+    trial: Trial | None,
+    force_scale: float | None = None,
+    torque_scale: float | None = None,
+    *,
+    peaks: dict[str, tuple[float, float]] | None = None,
+) -> ArrowScales:
+    """Per kind of F/T sensor (feet, hands), the scales that draw the trial's longest arrow of that kind at
+    ``FORCE_FIT_M`` / ``TORQUE_FIT_M`` at most (1-2-5 steps); a given scale is used for every kind.
+    ``peaks``: the trial's ``wrench_peaks`` if known (a log read in windows: the largest over them)."""
+    if peaks is None:
+        peaks = wrench_peaks(robot, trial) if trial is not None else {"feet": (0.0, 0.0), "hands": (0.0, 0.0)}
     force = {k: force_scale if force_scale is not None else nice_scale(FORCE_FIT_M, p[0]) for k, p in peaks.items()}
     torque = {k: torque_scale if torque_scale is not None else nice_scale(TORQUE_FIT_M, p[1]) for k, p in peaks.items()}
     return ArrowScales(force, torque, fitted=force_scale is None or torque_scale is None)
@@ -134,7 +147,8 @@ def stream_wrenches(
     on_scene = {
         s.frame
         for s in sensors
-        if (g := trial.get(names.wrench(s.name))) is not None and _same_scene_clock(g.t_ns, m.t_ns, scene_rate_hz)
+        if (g := trial.get(names.wrench(s.name))) is not None
+        and _same_scene_clock(ctx, s.name, g.t_ns, m.t_ns, scene_rate_hz)
     }
     tools = {s.name: _tool_of(robot, s.link) for s in sensors if s.name not in _foot_sensor_names(robot)}
     frames = sorted(on_scene | {f for f in tools.values() if f})
@@ -144,7 +158,7 @@ def stream_wrenches(
         if sig is None:
             continue
         w_full = wrench_values(sig)
-        sel = scene_samples(sig.t_ns, scene_rate_hz)
+        sel = ctx.scene_samples(names.wrench(s.name), sig.t_ns, scene_rate_hz)
         t_scene, w = sig.t_ns[sel], w_full[sel]
         on_clock = s.frame in on_scene
         if on_clock:
@@ -276,9 +290,11 @@ def _log_scale_chips(ctx: StreamContext, scales: ArrowScales, kinds: set[str]) -
     ctx.notes.append(lines[2])
 
 
-def _same_scene_clock(t_ns: np.ndarray, scene_t_ns: np.ndarray, scene_rate_hz: float | None) -> bool:
-    """True when a signal sampled at ``t_ns`` lands exactly on the scene samples ``scene_t_ns``."""
-    sub = t_ns[scene_samples(t_ns, scene_rate_hz)]
+def _same_scene_clock(
+    ctx: StreamContext, sensor: str, t_ns: np.ndarray, scene_t_ns: np.ndarray, scene_rate_hz: float | None
+) -> bool:
+    """True when the wrench of ``sensor``, sampled at ``t_ns``, lands exactly on the scene samples ``scene_t_ns``."""
+    sub = t_ns[ctx.scene_samples(names.wrench(sensor), t_ns, scene_rate_hz)]
     return sub.shape == scene_t_ns.shape and np.array_equal(sub, scene_t_ns)
 
 
