@@ -121,8 +121,8 @@ def test_windowed_recording_equals_the_whole_log(logset, tmp_path, monkeypatch):
     """Every temporal row of every entity (robots, arrows, ZMPs, polygon, trails, plots) and every static
     one (meshes, styles, arrow scales) is the whole-log conversion's; only the notes say it was windowed."""
     monkeypatch.setattr(_text, "BLOCK_BYTES", 200_000)
-    whole_rrd, _ = convert_log_to_rrd(logset, tmp_path / "whole.rrd", RrdOptions(window_s=0))
-    win_rrd, _ = convert_log_to_rrd(logset, tmp_path / "win.rrd", RrdOptions(window_s=0.7))
+    whole_rrd, _ = convert_log_to_rrd(logset, tmp_path / "whole.rrd", RrdOptions(window_s=0, full=True))
+    win_rrd, _ = convert_log_to_rrd(logset, tmp_path / "win.rrd", RrdOptions(window_s=0.7, full=True))
     s_whole, t_whole = read_rrd(whole_rrd)
     s_win, t_win = read_rrd(win_rrd)
     assert set(t_win) == set(t_whole)
@@ -146,3 +146,27 @@ def test_windowed_recording_equals_the_whole_log(logset, tmp_path, monkeypatch):
     assert "windows" in str(notes)
     # the arrows were scaled to the whole log's peak, not the first window's
     assert s_win == s_win and str(s_whole[E.WRENCH_SCALE_NOTE]) == str(s_win[E.WRENCH_SCALE_NOTE])
+
+
+def test_default_recording_leaves_out_what_a_review_does_without(logset, tmp_path):
+    """Issue 22 item 2: without a design, no commanded ghost and the joint error at the scene rate; every
+    logged signal still at its own rate (q and q_ref joint plots, wrenches, IMU at 1 kHz); --full has all."""
+    cut, _ = convert_log_to_rrd(logset, tmp_path / "cut.rrd", RrdOptions(window_s=0))
+    full, _ = convert_log_to_rrd(logset, tmp_path / "full.rrd", RrdOptions(window_s=0, full=True))
+    _, t_cut = read_rrd(cut)
+    _, t_full = read_rrd(full)
+    n = 4000
+    designed_kin = [e for e in t_full if e.startswith(E.kinematic_root(E.DESIGNED))]
+    assert len(designed_kin) > 20 and not [e for e in t_cut if e.startswith(E.kinematic_root(E.DESIGNED))]
+    for limb in ("rarm", "lleg"):
+        for kind in (E.JOINTS_MEASURED, E.JOINTS_DESIGNED):
+            for t in (t_cut, t_full):
+                assert len(t[E.joint_limb_plot(kind, limb)]["Scalars:scalars"][1]) == n
+        err_cut = t_cut[E.joint_limb_plot(E.JOINTS_ERROR, limb)]["Scalars:scalars"]
+        err_full = t_full[E.joint_limb_plot(E.JOINTS_ERROR, limb)]["Scalars:scalars"]
+        assert len(err_full[1]) == n and len(err_cut[1]) == n // 5  # 1 kHz -> 200 Hz, the same samples
+        keep = np.isin(err_full[0], err_cut[0])
+        assert np.array_equal(np.asarray(err_full[1])[keep], np.asarray(err_cut[1]))
+    for sig in ("imu/gsensor/acc", "tau", "dq", "zmp_ref"):
+        assert len(t_cut[E.signal_plot(sig)]["Scalars:scalars"][1]) == n, sig
+    assert (tmp_path / "cut.rrd").stat().st_size < 0.9 * (tmp_path / "full.rrd").stat().st_size  # 0.85 here

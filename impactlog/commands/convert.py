@@ -34,6 +34,7 @@ def rrd_options(args: argparse.Namespace) -> RrdOptions:
         robot=args.robot,
         lenient=args.lenient,
         window_s=getattr(args, "window", None),
+        full=bool(getattr(args, "full", False)),
     )
 
 
@@ -57,7 +58,9 @@ def run(args: argparse.Namespace) -> int:
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", parsers.ParserWarning)
-            path, notes = convert_log_to_rrd(args.inputs[0], Path(out), rrd_options(args), mapping=args.mapping)
+            path, notes = convert_log_to_rrd(
+                args.inputs[0], Path(out), rrd_options(args), mapping=args.mapping, clock=args.clock
+            )
         for note in notes:
             print(f"note: {note}")
         print(f"wrote {path}")
@@ -117,6 +120,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="SECONDS",
         help="to .rrd: read and stream the log in windows of SECONDS (bounded memory; default: DataLogger "
         "sets from 64 MB, 30 s windows); 0: read it whole",
+    )
+    p.add_argument(
+        "--full",
+        action="store_true",
+        help="to .rrd: also the commanded joints (q_ref) as a ghost robot when no --design is given, and the "
+        "joint error at every sample (default: at the scene rate; logged signals are always at their own rate)",
     )
     add_input_options(p)
     add_clock_option(p)

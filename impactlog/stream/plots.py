@@ -53,8 +53,11 @@ def _by_limb(
         )
 
 
-def stream_joint_plots(ctx: StreamContext, m: Motion | None, d: Motion | None) -> None:
-    """Measured and designed joints and their error, one entity per limb (designed: lighter colours)."""
+def stream_joint_plots(
+    ctx: StreamContext, m: Motion | None, d: Motion | None, *, error_rate_hz: float | None = None
+) -> None:
+    """Measured and designed joints and their error, one entity per limb (designed: lighter colours).
+    The error (derived) at most at ``error_rate_hz`` (the scene's rule: exact samples picked by time)."""
     jn = list(ctx.robot.joint_names)
     if m is not None:
         sel = np.flatnonzero(m.present)
@@ -75,6 +78,9 @@ def stream_joint_plots(ctx: StreamContext, m: Motion | None, d: Motion | None) -
             des = Signal("d", d.t_ns, d.q[:, sel], tuple(jn[i] for i in sel))
             t_err = m.t_ns[inside]
             err = des.resample(t_err, method="linear").values - m.q[inside][:, sel]
+        if error_rate_hz is not None:
+            pick = ctx.scene_samples(m.signal, t_err, error_rate_hz)
+            t_err, err = t_err[pick], err[pick]
         _by_limb(ctx, E.JOINTS_ERROR, t_err, err, [jn[i] for i in sel], "error", False)
 
 

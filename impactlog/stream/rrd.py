@@ -56,6 +56,8 @@ class RrdOptions:
         lenient: ``convert_each_to_rrd``: read damaged inputs leniently (rows skipped, counted).
         window_s: ``convert_log_to_rrd``: read and stream a log in windows of this many seconds (bounded
             memory; ``impactlog.stream.windows``); None: for logs from ``WINDOWED_FROM_BYTES``, 0: never.
+        full: what a review does without too (``stream_trials``' ``full``: the commanded ghost, the joint
+            error at every sample).
     """
 
     blueprint: str = blueprints.DEFAULT
@@ -69,6 +71,7 @@ class RrdOptions:
     robot: str | os.PathLike[str] | RobotModel | None = None
     lenient: bool = False
     window_s: float | None = None
+    full: bool = False
 
 
 WINDOWED_FROM_BYTES = 64 << 20
@@ -76,12 +79,17 @@ WINDOWED_FROM_BYTES = 64 << 20
 
 
 def convert_log_to_rrd(
-    path: str | os.PathLike[str], out: str | Path, options: RrdOptions | None = None, *, mapping: Any = None
+    path: str | os.PathLike[str],
+    out: str | Path,
+    options: RrdOptions | None = None,
+    *,
+    mapping: Any = None,
+    clock: str | None = None,
 ) -> tuple[Path, list[str]]:
     """Read the log ``path`` and write it to the ``.rrd`` file ``out``: in time windows (memory bounded by a
     window: ``impactlog.stream.windows``) when it is a DataLogger set of at least ``WINDOWED_FROM_BYTES``
     or ``options.window_s`` asks for it, and the options need no whole log (no design, no ``at``); else read
-    whole and written by ``convert_to_rrd``.
+    whole and written by ``convert_to_rrd``. ``mapping``, ``clock``: as for ``impactlog.parsers.read``.
 
     Returns:
         ``out`` and the notes of the read (skipped lines, assumptions), one line each.
@@ -99,7 +107,7 @@ def convert_log_to_rrd(
         or not windowed(path)
         or (opt.window_s is None and _set_bytes(path) < WINDOWED_FROM_BYTES)
     ):
-        trial = parsers.read(path, robot=opt.robot, lenient=opt.lenient, mapping=mapping)
+        trial = parsers.read(path, robot=opt.robot, lenient=opt.lenient, mapping=mapping, clock=clock)
         return convert_to_rrd([trial], out, opt), list(trial.notes)
     window_s = float(opt.window_s) if opt.window_s else WINDOW_S
     robot = _robot_model(opt.robot)
@@ -129,6 +137,7 @@ def convert_log_to_rrd(
             torque_scale=opt.torque_scale,
             scene_rate_hz=opt.scene_rate_hz,
             progress=True,
+            full=opt.full,
         )
     return out, notes
 
@@ -176,6 +185,7 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
             force_scale=opt.force_scale,
             torque_scale=opt.torque_scale,
             scene_rate_hz=opt.scene_rate_hz,
+            full=opt.full,
         )
     return out
 

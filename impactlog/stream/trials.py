@@ -79,6 +79,7 @@ def stream_trials(
     scene_rate_hz: float | None = SCENE_RATE_HZ,
     chunk_rows: int = CHUNK_ROWS,
     progress: bool | None = None,
+    full: bool = False,
 ) -> StreamSummary:
     """Send a measured (or simulated) trial and/or a designed one to ``recording``.
 
@@ -101,6 +102,9 @@ def stream_trials(
         chunk_rows: rows per ``send_columns`` block.
         progress: show a progress bar over the stages on stderr; None: for trials of more than
             ``PROGRESS_ROWS`` samples.
+        full: also what a review does without (issue 22's size cut): a log's commanded joints (``q_ref``)
+            drawn as a ghost robot when no design is given, and the joint error plotted at every sample
+            (default: at the scene rate; every logged signal is plotted at its own rate either way).
 
     Returns:
         A summary of the entities written (paths, row counts, alignment offset, notes).
@@ -149,6 +153,7 @@ def stream_trials(
             scene_rate_hz,
             torque_model=torque_model,
             ghost_rgba=ghost_rgba,
+            full=full,
         )
     else:
         assert designed is not None
@@ -189,6 +194,7 @@ def _stream_measured(
     *,
     torque_model: bool,
     ghost_rgba: tuple[int, int, int, int],
+    full: bool = False,
 ) -> None:
     """The stages of a measured (or simulated) trial, with a designed one aligned on its clock or not
     (``stream_trials``; ``impactlog.stream.windows`` runs them once per window of a long log)."""
@@ -216,10 +222,18 @@ def _stream_measured(
         d, ds = prepare_motion(
             ctx, measured, "commanded", signal=names.Q_REF, scene_rate_hz=scene_rate_hz, velocities=False
         )
-        robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
-        ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
+        if full:
+            robots[E.DESIGNED] = stream_robot(ctx, E.DESIGNED, ds, ghost)
+            ctx.notes.append("no designed motion given: the ghost shows the commanded joints (q_ref)")
+        else:  # q_ref follows q within millimetres: a second robot of transforms was 1/5 of the file
+            ctx.notes.append(
+                "no designed motion given: no ghost; the commanded joints (q_ref) are plotted beside the measured "
+                "ones (full: the commanded ghost too)"
+            )
     ctx.step("ghost")
-    stream_joint_plots(ctx, m, d)  # 1 kHz plots too: before the floor's computations, as above
+    stream_joint_plots(
+        ctx, m, d, error_rate_hz=None if full else scene_rate_hz
+    )  # 1 kHz plots too: before the floor's computations, as above
     ctx.step("joint plots")
     stream_wrenches(ctx, measured, ms, scales, scene_rate_hz)
     ctx.step("wrenches")

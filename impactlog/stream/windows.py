@@ -69,6 +69,7 @@ def stream_windows(
     chunk_rows: int = CHUNK_ROWS,
     progress: bool = False,
     total_s: float | None = None,
+    full: bool = False,
 ) -> StreamSummary:
     """Send a measured (or simulated) log, given as windows, to ``recording`` (see the module).
 
@@ -78,7 +79,7 @@ def stream_windows(
         robot: the robot model; default ``load_robot(trial.robot or "tetsu")``.
         peaks: the log's ``wrench_peaks`` (``log_wrench_peaks`` over the windows); None: the first
             window's (arrows of a later, larger force may then be longer than ``FORCE_FIT_M``).
-        force_scale, torque_scale, ghost_rgba, torque_model, scene_rate_hz, chunk_rows: as for
+        force_scale, torque_scale, ghost_rgba, torque_model, scene_rate_hz, chunk_rows, full: as for
             ``stream_trials``.
         progress: a progress bar over the log's seconds on stderr.
         total_s: the log's length for the bar [s], if known.
@@ -130,6 +131,7 @@ def stream_windows(
             scene_rate_hz,
             torque_model=torque_model,
             ghost_rgba=ghost_rgba,
+            full=full,
         )
         for path, n in ctx.entities.items():
             entities[path] = entities.get(path, 0) + n
