@@ -228,6 +228,12 @@ def test_local_processes_give_the_jobs_1_evaluations(run: OptimizeResult, tmp_pa
     assert str(os.getpid()) not in workers and 1 <= len(workers) <= 2
 
 
+def test_start_method_must_exist() -> None:
+    """An unknown start method for the --jobs workers is refused, naming the ones there are."""
+    with pytest.raises(OptimizeError, match=r"start method 'threads' is not available here \(.*fork"):
+        ProcessExecutor(2, start_method="threads")
+
+
 def test_stabilizer_gains_reach_the_simulation() -> None:
     """Two candidates that differ only in a stabilizer gain share one design (not designed again) and are
     simulated with their own gains: the simulator logs them, and the stabilizer acts differently."""

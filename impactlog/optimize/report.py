@@ -30,7 +30,7 @@ from impactlog.errors import ImpactlogError
 from impactlog.optimize.evaluation import EXTRA_METRICS, Outcome, evaluator_for
 from impactlog.optimize.optimizer import OptimizeResult, better, in_bounds, reasons_summary
 from impactlog.optimize.spec import METRICS
-from impactlog.optimize.variables import VARIABLES
+from impactlog.optimize.variables import VARIABLES, is_gain
 
 REPORT = "report.md"
 CONVERGENCE = "convergence.png"
@@ -273,6 +273,13 @@ def markdown(result: OptimizeResult, files: ReportFiles | None = None) -> str:
             f"| `{v.name}` | {VARIABLES[v.name].unit} | [{v.lower:g}, {v.upper:g}] | {i.values[v.name]:.6g} | "
             f"{b.values[v.name]:.6g} ({applied:.6g}) |"
         )
+    if any(is_gain(v.name) for v in spec.variables):
+        lines += [
+            "",
+            "The `stabilizer_*` variables are gains of the simulator's balance controller (StabilizerGains): "
+            "they shape the simulated blow, not the designed motion, so the exports in `best/` do not hold them "
+            "(`best.json` does).",
+        ]
     c = spec.constraints
     lines += [
         "",
@@ -283,7 +290,12 @@ def markdown(result: OptimizeResult, files: ReportFiles | None = None) -> str:
         "- simulated ZMP margin >= "
         + (f"{c.min_zmp_margin_m * 1e3:g} mm" if c.min_zmp_margin_m is not None else "(off)")
         + f"; simulated joint limits: {'on' if c.joint_limits else 'off'}; |tau| / effort limit <= "
-        + (f"{c.max_torque_ratio:g}" if c.max_torque_ratio is not None else "(off)"),
+        + (f"{c.max_torque_ratio:g}" if c.max_torque_ratio is not None else "(off)")
+        + (
+            f" (or above it for at most {c.max_saturation_s * 1e3:g} ms)"
+            if c.max_torque_ratio is not None and c.max_saturation_s > 0
+            else ""
+        ),
         "- first contact within "
         + (
             f"[{c.contact_window_s[0] * 1e3:+g}, {c.contact_window_s[1] * 1e3:+g}] ms of the designed impact"
