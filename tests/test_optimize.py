@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from impactlog.cli import main
-from impactlog.design.task import load_task
+from impactlog.design.task import load_task, read_task_file
 from impactlog.errors import OptimizeError
 from impactlog.optimize import (
     DaskExecutor,
@@ -27,29 +27,30 @@ from impactlog.optimize.table import EvaluationTable, row_of
 
 REPO = Path(__file__).resolve().parents[1]
 NAILING = REPO / "examples" / "nailing.toml"
+EXAMPLE = REPO / "examples" / "nailing_optimize.toml"
 BUDGET = 8
 SHORT = 5  # the initial design and the first 4 candidates: the parallel runs' budget
 
-# The paper's nailing design (examples/nailing.toml) with two variables. Its raised posture puts the
-# hammer head into the shoulder's collision shapes (the designer warns about it), so self-collision is
-# allowed here: the initial design is then feasible and the search must do at least as well. In the
-# simulation (issue 18) the shoulder's shapes are a contact that stops the arm and the wrist and elbow
-# servos saturate (and the rest-start swing-back saturates the elbow): torque saturation is allowed too.
+# The nailing task of examples/nailing_optimize.toml (nailing.toml with the raised hand clear of the
+# shoulder) with two of its variables and ALL its constraints: no self-collision, every designed and
+# simulated joint limit, the simulated ZMP 10 mm inside the feet, no joint saturated longer than the
+# 10 ms the nail's stop takes, contact within 50 ms of the designed impact, no fall. Its initial design
+# (the paper's tf and v_f, w_f) is feasible, so the search must do at least as well.
 SPEC = {
+    **{k: v for k, v in read_task_file(EXAMPLE)["optimize"].items() if k == "constraints"},
     "objective": "nail_depth",
     "budget": BUDGET,
     "seed": 3,
     "population": 3,
     "sigma0": 0.4,
     "variables": {"t_f": [0.45, 0.55], "speed_scale": [0.9, 1.15]},
-    "constraints": {"self_collision": False, "min_zmp_margin_mm": 10.0, "max_torque_ratio": False},
     "simulation": {"blows": 1, "settle_s": 0.1},
 }
 
 
 def problem(**changes: object) -> Problem:
-    spec = parse_spec({**SPEC, **changes}, file=str(NAILING))
-    return Problem(load_task(NAILING), spec, f"test-{sorted(changes.items())!r}")
+    spec = parse_spec({**SPEC, **changes}, file=str(EXAMPLE))
+    return Problem(load_task(EXAMPLE), spec, f"test-{sorted(changes.items())!r}")
 
 
 def same_rows(a: list, b: list, names: tuple[str, ...]) -> None:
@@ -80,6 +81,13 @@ def test_best_is_feasible_and_at_least_the_initial(run: OptimizeResult) -> None:
     assert run.initial.eval_id == 1 and init.values == {"t_f": 0.5, "speed_scale": 1.0}
     assert init.feasible, init.reason
     assert best.feasible and best.reason == ""
+    # its measured constraint values, against the limits of the table (not the checks' own verdicts)
+    c = run.problem.spec.constraints
+    assert c.self_collision and best.checks["self_collision"] == 0.0 and best.checks["design_limits"] == 0.0
+    assert c.min_zmp_margin_m == 0.01 and best.metrics["zmp_margin"] >= 0.01
+    assert best.metrics["saturation_s"] <= 0.01 + 1e-9 and best.checks["joint_velocity"] <= 1.0
+    assert abs(best.checks["contact_window"]) <= 0.05 and best.metrics["n_impacts"] >= 1
+    assert any(not r.evaluation.feasible for r in run.records)  # the constraints do bite in these bounds
     assert 0.45 <= best.values["t_f"] <= 0.55 and 0.9 <= best.values["speed_scale"] <= 1.15
     assert best.objective >= init.objective > 0.0
     feasible = [r.evaluation.objective for r in run.records if r.evaluation.feasible]
@@ -243,7 +251,7 @@ def test_stabilizer_gains_reach_the_simulation() -> None:
     spec = parse_spec(
         {**SPEC, "variables": {"speed_scale": [0.9, 1.15], "stabilizer_ankle_damping_nms_per_rad": [50.0, 400.0]}}
     )
-    ev = Evaluator(Problem(load_task(NAILING), spec, "gains"))
+    ev = Evaluator(Problem(load_task(EXAMPLE), spec, "gains"))
     soft = ev.run({"speed_scale": 1.0, "stabilizer_ankle_damping_nms_per_rad": 50.0})
     stiff = ev.run({"speed_scale": 1.0, "stabilizer_ankle_damping_nms_per_rad": 400.0})
     assert soft.design is not None and soft.design is stiff.design
