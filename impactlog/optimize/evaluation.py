@@ -267,8 +267,7 @@ class Evaluator:
     def _measure(self, trial: Trial, rep: ImpactReport) -> dict[str, Any]:
         """Metrics and raw check inputs of a simulated run."""
         from impactlog.dynamics import support_polygon, zmp_margin
-        from impactlog.simulate import NAIL_DEPTH
-        from impactlog.simulate.run import EVENT_CODES
+        from impactlog.simulate import EVENT_CODES, NAIL_DEPTH
 
         robot = self.robot
         q = trial[names.Q].values

@@ -44,7 +44,7 @@ class Executor:
 PRELOAD = (
     "impactlog.optimize.evaluation",
     "impactlog.design.motion",
-    "impactlog.simulate.run",
+    "impactlog.simulate",
     "impactlog.analysis",
     "scipy.signal",  # the analysis imports it on its first call (about 1 CPU-s)
 )
