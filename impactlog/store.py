@@ -15,16 +15,18 @@ import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from impactlog.atomic import OutputBusy, clean_leftovers, leftovers, replace_dir, target_lock
 from impactlog.errors import StoreError, UnknownSignalError, ValidationError
 from impactlog.names import KIND_OTHER, NS_PER_S, ROLE_MEASURED, ROLES, canonical_unit_kind
+
+if TYPE_CHECKING:  # pandas costs ~0.5 s to import: only the DataFrame methods load it
+    import pandas as pd
 
 MANIFEST = "trial.json"
 FORMAT_VERSION = 1
@@ -201,6 +203,8 @@ class Signal:
     # --- pandas --------------------------------------------------------------------------------
     def to_dataframe(self) -> pd.DataFrame:
         """A DataFrame indexed by ``t_ns`` with one column per signal column."""
+        import pandas as pd
+
         return pd.DataFrame(self.values, index=pd.Index(self.t_ns, name=TIME_COLUMN), columns=list(self.columns))
 
     @classmethod
@@ -362,6 +366,8 @@ class Trial:
         Where a signal has no sample at a time the cell is NaN; use ``resample`` first for a
         common clock.
         """
+        import pandas as pd
+
         chosen = list(self.signals) if names_ is None else list(names_)
         frames = {n: self[n].to_dataframe() for n in chosen}
         if not frames:
@@ -373,6 +379,8 @@ class Trial:
     @classmethod
     def from_dataframe(cls, df: pd.DataFrame, **meta: Any) -> Trial:
         """The inverse of ``to_dataframe``; rows where a signal is all NaN are taken as absent."""
+        import pandas as pd
+
         if not isinstance(df.columns, pd.MultiIndex) or df.columns.nlevels != 2:
             raise ValidationError("expected a DataFrame with (signal, column) MultiIndex columns")
         sigs = []
@@ -622,9 +630,32 @@ def _write_parquet(sig: Signal, path: Path) -> None:
     )
 
 
+_ARROW_BLOCK_MIN_VALUES = 2_000_000
+"""From this many values a signal file is converted through Arrow's multithreaded block conversion (pandas);
+below, column by column (as fast there, and without pandas' ~0.5 s import)."""
+
+
+def _column_numpy(col: pa.ChunkedArray) -> np.ndarray:
+    """A numeric column without nulls as numpy, straight from its Arrow buffers (``to_numpy`` on a chunk
+    imports pandas, ~0.5 s, through pyarrow's pandas shim); other columns through ``to_numpy``."""
+    if col.null_count or not (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)):
+        return col.to_numpy()
+    dtype = np.dtype(col.type.to_pandas_dtype())
+    parts = [
+        np.frombuffer(ch.buffers()[1], dtype=dtype, count=len(ch), offset=ch.offset * dtype.itemsize)
+        for ch in col.chunks
+        if len(ch)
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    return np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
+
+
 def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
     try:
-        table = pq.read_table(path, use_threads=True, page_checksum_verification=True)
+        # ParquetFile, not read_table: the same table of the one file, without importing pyarrow.dataset (~0.35 s)
+        with pq.ParquetFile(path, page_checksum_verification=True) as pf:
+            table = pf.read(use_threads=True)
     except (OSError, pa.ArrowException) as exc:
         raise StoreError(f"damaged or missing signal file ({exc}): {path}") from exc
     if table.column_names != [TIME_COLUMN, *columns]:
@@ -638,11 +669,15 @@ def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarra
                 f"damaged signal file: column '{name}' is {col.type} with {col.null_count} "
                 f"nulls, expected float64 without nulls: {path}"
             )
-    t = table.column(0).to_numpy()
+    t = _column_numpy(table.column(0))
     # Arrow's multithreaded conversion into one (m, n) block, as pandas.read_parquet does; the
     # frame's values are that block transposed: the (n, m) Fortran-order array, no further copy.
-    if columns:
+    if columns and table.num_rows * len(columns) >= _ARROW_BLOCK_MIN_VALUES:
         v = table.drop_columns([TIME_COLUMN]).to_pandas(split_blocks=False).to_numpy()
+    elif columns:  # small: column by column into the same Fortran-order block, without importing pandas
+        v = np.empty((len(t), len(columns)), order="F")
+        for j in range(len(columns)):
+            v[:, j] = _column_numpy(table.column(j + 1))
     else:
         v = np.empty((len(t), 0))
     return t, v

@@ -147,3 +147,44 @@ def test_the_designed_nailing_task_hits_its_nail() -> None:
     assert designed.size == 1 and impacts.size == 1
     assert abs(impacts[0] - designed[0]) < 0.02
     assert trial["nail_depth"].values[-1, 0] > 0.3e-3
+
+
+def test_a_task_is_simulated_from_its_cached_design(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The second load of an unchanged task reads the design from the cache (keyed by the file's content) and
+    gives the same motion, nail and trigger as designing it again; an edited task is designed again."""
+    monkeypatch.setenv("IMPACTLOG_CACHE_DIR", str(tmp_path / "cache"))
+    task = tmp_path / "nailing.toml"
+    src = (Path(__file__).parents[1] / "examples" / "nailing.toml").read_text()
+    task.write_text(src)
+    fresh = load_motion(task, cache=False)
+    load_motion(task)  # fills the cache
+    cached = load_motion(task)
+    assert any("from the cache" in n for n in cached.motion.notes)
+    assert not any("from the cache" in n for n in fresh.motion.notes)
+    assert cached.scene == fresh.scene and cached.swing_back == fresh.swing_back
+    assert cached.robot is not None and fresh.robot is not None and cached.robot.name == fresh.robot.name
+    assert cached.motion.role == names.ROLE_DESIGNED
+    for name in (names.Q_REF if names.Q_REF in fresh.motion else names.Q, names.BASE):
+        np.testing.assert_array_equal(cached.motion[name].values, fresh.motion[name].values)
+        np.testing.assert_array_equal(cached.motion[name].t_ns, fresh.motion[name].t_ns)
+    task.write_text(src + "\n# edited\n")
+    edited = load_motion(task)
+    assert not any("from the cache" in n for n in edited.motion.notes)
+
+
+def test_the_simulate_command_imports_no_designer_solver_nor_pandas(tmp_path: Path) -> None:
+    """What the whole ``simulate`` command pays before it runs (issue 22: >= 5x real time end to end): with a
+    cached design it needs neither scipy.optimize (the designer's IK solver, ~0.75 s), pandas (~0.5 s) nor
+    pyarrow.dataset (~0.35 s); imported by the command's own path, they would be paid on every run."""
+    import subprocess
+    import sys
+
+    _sim().save(tmp_path / "trial")
+    code = (
+        "import sys, impactlog.cli, impactlog.commands.simulate as c, impactlog.simulate, impactlog.simulate.outputs;"
+        "from impactlog.store import Trial;"
+        f"Trial.load({str(tmp_path / 'trial')!r});"
+        "print(' '.join(m for m in ('scipy.optimize', 'pandas', 'pyarrow.dataset') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "", f"imported on the simulate command's path: {out}"

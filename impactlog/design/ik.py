@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import lsq_linear
 
 from impactlog.errors import DesignError, ModelError
 
@@ -289,6 +288,8 @@ def solve_ik(
         ub = np.concatenate([np.full(6, max_step), np.minimum(hi_j - qj, max_step)])
         lb = np.minimum(lb, 0.0)
         ub = np.maximum(ub, 0.0)
+        from scipy.optimize import lsq_linear  # 0.75 s to import: only when a posture is solved
+
         sol = lsq_linear(a, b, bounds=(lb, ub + 1e-300), method="bvls", lsmr_tol=None)
         dv = np.zeros(model.nv)
         dv[cols] = sol.x

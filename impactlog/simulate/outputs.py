@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from impactlog import names
-from impactlog.design.load import read_design
+from impactlog.design.load import is_task_file, load_design, read_design
+from impactlog.design.task import load_task, task_robot
 from impactlog.errors import SimulationError
 from impactlog.robot import load_robot
 from impactlog.simulate.scene import NailScene
@@ -52,7 +53,7 @@ def datalogger_prefix(robot: RobotModel) -> str:
     return f"{robot.name}(Robot)0"
 
 
-def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None) -> MotionInput:
+def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None, cache: bool = True) -> MotionInput:
     """A designed motion from a task file (``.toml``, designed here with ``impactlog.design``) or from
     anything ``impactlog`` reads (a trial directory, a pattern set ``.pos``, a DataLogger set, MCAP),
     through ``impactlog.design.read_design``.
@@ -60,19 +61,25 @@ def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None
     Args:
         path: the task file or the motion.
         robot: the RobotModel; None: the task's robot (task files) or the shipped humanoid.
+        cache: a task file's design is taken from ``impactlog.design.load_design``'s cache (keyed by the
+            hash of the task file's content, the robot and the designer's code); False: design again.
 
     Raises:
         SimulationError: the input has no joint trajectory; DesignError / ParseError from the designer
             or the parsers.
     """
-    loaded = read_design(path, robot=robot)
-    trial = loaded.trial
-    if loaded.task is not None:
-        target = loaded.task.posture(loaded.task.impact.target)
+    if is_task_file(path) and Path(path).is_file():
+        task = load_task(path)
+        model = task_robot(task) if robot is None else robot
+        trial = load_design(path, robot=model, cache=cache)
+        if trial.role != names.ROLE_DESIGNED:
+            trial.role = names.ROLE_DESIGNED
+        target = task.posture(task.impact.target)
         point = target.tool.position if target.tool is not None else None
         scene = NailScene(nail_point=point) if point is not None else None
-        trigger = str(getattr(loaded.task.swing_back, "trigger", "timed"))
-        return MotionInput(motion=trial, scene=scene, source=str(Path(path)), robot=loaded.robot, swing_back=trigger)
+        trigger = str(getattr(task.swing_back, "trigger", "timed"))
+        return MotionInput(motion=trial, scene=scene, source=str(Path(path)), robot=model, swing_back=trigger)
+    trial = read_design(path, robot=robot).trial
     if names.Q_REF not in trial and names.Q not in trial:
         raise SimulationError(
             f"'{Path(path)}' holds no joint trajectory (expected a signal 'q_ref' or 'q'; it has: "

@@ -23,6 +23,7 @@ The run is deterministic: the same inputs and seed give the same Trial, bit for 
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
@@ -440,9 +441,10 @@ def _initial_base(robot: RobotModel, motion: Trial, q0: np.ndarray, start_s: flo
 
 def _tilt_cos(qpos_quat_wxyz: np.ndarray, zaxis_ref: np.ndarray) -> float:
     """cos of the angle between the base z axis of a MuJoCo orientation (w x y z) and ``zaxis_ref``."""
-    w, x, y, z = qpos_quat_wxyz
-    zax = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
-    return float(zax @ zaxis_ref / max(np.linalg.norm(zaxis_ref), 1e-12))
+    w, x, y, z = qpos_quat_wxyz.tolist()
+    rx, ry, rz = zaxis_ref.tolist()
+    dot = 2 * (x * z + w * y) * rx + 2 * (y * z - w * x) * ry + (1 - 2 * (x * x + y * y)) * rz
+    return dot / max(math.sqrt(rx * rx + ry * ry + rz * rz), 1e-12)
 
 
 def simulate(

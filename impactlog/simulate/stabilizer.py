@@ -23,6 +23,8 @@ state (``dc``, ``dr``, each foot's ``dth``) is logged as the ``stabilizer`` sign
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -76,11 +78,11 @@ class StabilizerGains:
                 raise SimulationError(f"stabilizer parameter {name} must be > 0, found {getattr(self, name)!r}")
 
 
-def _rpy_of_quat_wxyz(q: np.ndarray) -> tuple[float, float]:
-    w, x, y, z = q
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    return float(roll), float(pitch)
+def _rpy_of_quat_wxyz(q: Sequence[float]) -> tuple[float, float]:
+    w, x, y, z = (float(v) for v in q)
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(min(max(2 * (w * y - z * x), -1.0), 1.0))
+    return roll, pitch
 
 
 class Stabilizer:
@@ -150,109 +152,148 @@ class Stabilizer:
         self.drot = np.zeros(2)  # roll, pitch
         self.dth = np.zeros((len(self.feet), 2))  # per foot: about x (roll), about y (pitch)
         self.nj = q_ref.shape[1]
-        self.zmp = np.zeros(2)
-        self.c_prev: np.ndarray | None = None
-        self.dc = np.zeros(2)
         from impactlog import names
 
         self.omega = float(np.sqrt(names.GRAVITY / max(float(np.mean(com(robot, q_ref[:1], base_ref[:1])[:, 2])), 0.1)))
         self.dcom_ref_vel = np.gradient(self.com_ref, dt, axis=0)
-        self.pcmd = np.zeros(2)
+        self._pcmd: tuple[float, float] = (0.0, 0.0)
+        self._zmp: tuple[float, float] = (0.0, 0.0)
+        self._dc: tuple[float, float] = (0.0, 0.0)
+        self._c_prev: tuple[float, float] | None = None
+        # the references per control sample as Python floats (see _measure)
+        self._zmp_ref = self.zmp_ref.tolist()
+        self._com_ref = self.com_ref.tolist()
+        self._rot_ref = self.rot_ref.tolist()
+        self._dcom_ref_vel = self.dcom_ref_vel.tolist()
+        for foot in self.feet:
+            foot["rel_c"] = (foot["rel"] + np.einsum("nij,j->ni", foot["sole_rot"], foot["centre_local"])).tolist()
+            foot["rel_f"] = foot["rel"].tolist()
+            foot["half_f"] = tuple(float(v) for v in foot["half"])
+        self._feet_list = list(self.feet)
 
     def measured_zmp(self, d: mujoco.MjData) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
         """ZMP on z = 0 [m] from the foot sensors, and per foot (force, moment about the site, site pos), world."""
+        zmp, feet = self._measure(d)
+        return np.array(zmp), [(np.array(f), np.array(t), np.array(p)) for f, t, p in feet]
+
+    def _measure(
+        self, d: mujoco.MjData
+    ) -> tuple[tuple[float, float], list[tuple[list[float], list[float], list[float]]]]:
+        """``measured_zmp`` in Python floats (the control step's inner arithmetic: a 3-vector through numpy
+        costs ~1 us per operation, a float ~50 ns)."""
         nx = ny = fz_total = 0.0
         feet = []
+        sd, xmat, xpos = d.sensordata, d.site_xmat, d.site_xpos
         for foot in self.feet:
             fa, ta = foot["adr"]
-            rot = d.site_xmat[foot["site"]].reshape(3, 3)
-            f = -rot @ d.sensordata[fa : fa + 3]
-            tau = -rot @ d.sensordata[ta : ta + 3]
-            p = d.site_xpos[foot["site"]]
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = xmat[foot["site"]].tolist()
+            s0, s1, s2 = sd[fa : fa + 3].tolist()
+            m0, m1, m2 = sd[ta : ta + 3].tolist()
+            f = [-(r0 * s0 + r1 * s1 + r2 * s2), -(r3 * s0 + r4 * s1 + r5 * s2), -(r6 * s0 + r7 * s1 + r8 * s2)]
+            tau = [-(r0 * m0 + r1 * m1 + r2 * m2), -(r3 * m0 + r4 * m1 + r5 * m2), -(r6 * m0 + r7 * m1 + r8 * m2)]
+            p = xpos[foot["site"]].tolist()
             feet.append((f, tau, p))
             if f[2] <= CONTACT_FZ_N:
                 continue
             nx += -tau[1] - p[2] * f[0] + p[0] * f[2]
             ny += tau[0] - p[2] * f[1] + p[1] * f[2]
             fz_total += f[2]
-        zmp = np.array([nx / fz_total, ny / fz_total]) if fz_total > 0 else self.zmp
-        self.zmp = zmp
+        zmp = (nx / fz_total, ny / fz_total) if fz_total > 0 else self._zmp
+        self._zmp = zmp
         return zmp, feet
+
+    @property
+    def zmp(self) -> np.ndarray:
+        """The last measured ZMP [m, world] (x, y)."""
+        return np.array(self._zmp)
 
     def update(self, d: mujoco.MjData, k: int) -> np.ndarray:
         """One control step at control sample ``k``: read the sensors in ``d``, update the state, and
         return the joint reference offsets (nj,) [rad] for the legs."""
         g, dt = self.gains, self.dt
-        zmp, feet = self.measured_zmp(d)
-        c = d.subtree_com[self.root]
-        zr0 = self.zmp_ref[k]
-        cr = self.com_ref[k]
+        (zx, zy), feet = self._measure(d)
+        cx, cy = d.subtree_com[self.root, :2].tolist()
+        zr0x, zr0y = self._zmp_ref[k]
+        crx, cry = self._com_ref[k]
         # CoM velocity: difference over the control step, low-passed (30 Hz)
-        if self.c_prev is not None:
+        dcx, dcy = self._dc
+        if self._c_prev is not None:
             a_f = min(1.0, dt * 2 * np.pi * 30.0)
-            self.dc += a_f * ((c[:2] - self.c_prev) / dt - self.dc)
-        self.c_prev = c[:2].copy()
-        xi_err = (c[:2] - cr) + (self.dc - self.dcom_ref_vel[k]) / self.omega
-        zr = zr0 + g.k_dcm * xi_err
-        self.pcmd = zr
+            dcx += a_f * ((cx - self._c_prev[0]) / dt - dcx)
+            dcy += a_f * ((cy - self._c_prev[1]) / dt - dcy)
+            self._dc = (dcx, dcy)
+        self._c_prev = (cx, cy)
+        vrx, vry = self._dcom_ref_vel[k]
+        zrx = zr0x + g.k_dcm * ((cx - crx) + (dcx - vrx) / self.omega)
+        zry = zr0y + g.k_dcm * ((cy - cry) + (dcy - vry) / self.omega)
+        self._pcmd = (zrx, zry)
         lim = g.max_dcom_m
-        for a in (0, 1):
-            v = self.dcom[a] + dt * (-g.k_tpcc_p * (zr0[a] - zmp[a]) + g.k_tpcc_x * (cr[a] - c[a]))
-            self.dcom[a] = min(max(v, -lim), lim)
+        dcom = self.dcom
+        v = dcom[0] + dt * (-g.k_tpcc_p * (zr0x - zx) + g.k_tpcc_x * (crx - cx))
+        dcom0 = min(max(v, -lim), lim)
+        v = dcom[1] + dt * (-g.k_tpcc_p * (zr0y - zy) + g.k_tpcc_x * (cry - cy))
+        dcom1 = min(max(v, -lim), lim)
+        dcom[0], dcom[1] = dcom0, dcom1
         b = self.sim.base_qpos
-        roll, pitch = _rpy_of_quat_wxyz(d.qpos[b + 3 : b + 7])
-        rr = self.rot_ref[k]
+        roll, pitch = _rpy_of_quat_wxyz(d.qpos[b + 3 : b + 7].tolist())
+        rr0, rr1 = self._rot_ref[k]
         lim = g.max_rot_rad
-        for a, act in ((0, roll), (1, pitch)):
-            v = self.drot[a] + dt * (g.k_brot_p * (rr[a] - act) - self.drot[a] / g.k_brot_tc)
-            self.drot[a] = min(max(v, -lim), lim)
+        drot = self.drot
+        v = drot[0] + dt * (g.k_brot_p * (rr0 - roll) - drot[0] / g.k_brot_tc)
+        dr0 = min(max(v, -lim), lim)
+        v = drot[1] + dt * (g.k_brot_p * (rr1 - pitch) - drot[1] / g.k_brot_tc)
+        dr1 = min(max(v, -lim), lim)
+        drot[0], drot[1] = dr0, dr1
         # the feet's reference CoPs: the reference ZMP moved by each foot's offset from the force-weighted
         # mean of the sole centres, clipped to the sole
-        nf = len(self.feet)
-        rel_c = [self.feet[i]["rel"][k] + self.feet[i]["sole_rot"][k] @ self.feet[i]["centre_local"] for i in range(nf)]
-        fz = [max(float(f[2]), 0.0) for f, _, _ in feet]
+        rel_c = [foot["rel_c"][k] for foot in self._feet_list]
+        fz = [max(f[2], 0.0) for f, _, _ in feet]
         total = sum(fz)
-        w = self._waist(d)
+        wx, wy, wz = d.qpos[b : b + 3].tolist()
         out = np.zeros(self.nj)
+        mx = my = 0.0
         if total > 0:
-            mx = sum(fz[i] * rel_c[i][0] for i in range(nf)) / total
-            my = sum(fz[i] * rel_c[i][1] for i in range(nf)) / total
-        dr0, dr1 = self.drot
+            mx = sum(fz[i] * rel_c[i][0] for i in range(len(fz))) / total
+            my = sum(fz[i] * rel_c[i][1] for i in range(len(fz))) / total
+        a_t = 1.0 - dt / g.ankle_time_const_s
+        damp = g.ankle_damping_nms_per_rad
         for i, (foot, (f, tau, p)) in enumerate(zip(self.feet, feet, strict=True)):
-            th = self.dth[i]
+            th0, th1 = self.dth[i].tolist()
             if total > 0 and f[2] > CONTACT_FZ_N:
-                hx, hy = foot["half"]
-                ox = min(max(zr[0] - w[0] - mx, -hx), hx)
-                oy = min(max(zr[1] - w[1] - my, -hy), hy)
-                r = p - w - rel_c[i]  # site minus sole centre
-                mx_meas = tau[0] + r[1] * f[2] - r[2] * f[1]  # floor moment about the sole centre
-                my_meas = tau[1] + r[2] * f[0] - r[0] * f[2]
+                hx, hy = foot["half_f"]
+                ox = min(max(zrx - wx - mx, -hx), hx)
+                oy = min(max(zry - wy - my, -hy), hy)
+                rc = rel_c[i]
+                r0, r1, r2 = p[0] - wx - rc[0], p[1] - wy - rc[1], p[2] - wz - rc[2]  # site minus sole centre
+                mx_meas = tau[0] + r1 * f[2] - r2 * f[1]  # floor moment about the sole centre
+                my_meas = tau[1] + r2 * f[0] - r0 * f[2]
                 ex = mx_meas - f[2] * oy
                 ey = my_meas + f[2] * ox
-                th[0] += dt * (ex / g.ankle_damping_nms_per_rad - th[0] / g.ankle_time_const_s)
-                th[1] += dt * (ey / g.ankle_damping_nms_per_rad - th[1] / g.ankle_time_const_s)
+                th0 += dt * (ex / damp - th0 / g.ankle_time_const_s)
+                th1 += dt * (ey / damp - th1 / g.ankle_time_const_s)
             else:
-                th *= 1.0 - dt / g.ankle_time_const_s
-            th[0] = min(max(th[0], -lim), lim)
-            th[1] = min(max(th[1], -lim), lim)
-            rel = foot["rel"][k]
+                th0 *= a_t
+                th1 *= a_t
+            th0 = min(max(th0, -lim), lim)
+            th1 = min(max(th1, -lim), lim)
+            self.dth[i, 0], self.dth[i, 1] = th0, th1
+            rel = foot["rel_f"][k]
             # waist shift dcom and rotation drot with the sole fixed = the sole moving by their opposite
-            dx = np.array(
-                [
-                    -self.dcom[0] - dr1 * rel[2],
-                    -self.dcom[1] + dr0 * rel[2],
-                    -(dr0 * rel[1] - dr1 * rel[0]),
-                    th[0] - dr0,
-                    th[1] - dr1,
-                    0.0,
-                ]
+            dx = (
+                -dcom0 - dr1 * rel[2],
+                -dcom1 + dr0 * rel[2],
+                -(dr0 * rel[1] - dr1 * rel[0]),
+                th0 - dr0,
+                th1 - dr1,
+                0.0,
             )
             out[foot["cols"]] += foot["jinv"][k] @ dx
         return out
 
-    def _waist(self, d: mujoco.MjData) -> np.ndarray:
-        b = self.sim.base_qpos
-        return d.qpos[b : b + 3]
+    @property
+    def pcmd(self) -> np.ndarray:
+        """The ZMP commanded to the feet's damping control at the last step [m, world]."""
+        return np.array(self._pcmd)
 
     def state(self) -> np.ndarray:
         """The state logged each control step: dcom_x dcom_y droll dpitch, then each foot's roll, pitch."""
