@@ -25,7 +25,7 @@ from impactlog.atomic import OutputBusy, clean_leftovers, leftovers, replace_dir
 from impactlog.errors import StoreError, UnknownSignalError, ValidationError
 from impactlog.names import KIND_OTHER, NS_PER_S, ROLE_MEASURED, ROLES, canonical_unit_kind
 
-if TYPE_CHECKING:  # pandas costs ~0.5 s to import: only the DataFrame methods load it
+if TYPE_CHECKING:  # pandas (~0.5 s to import) is loaded by the DataFrame methods only
     import pandas as pd
 
 MANIFEST = "trial.json"
@@ -630,30 +630,18 @@ def _write_parquet(sig: Signal, path: Path) -> None:
     )
 
 
-_ARROW_BLOCK_MIN_VALUES = 2_000_000
-"""From this many values a signal file is converted through Arrow's multithreaded block conversion (pandas);
-below, column by column (as fast there, and without pandas' ~0.5 s import)."""
-
-
 def _column_numpy(col: pa.ChunkedArray) -> np.ndarray:
-    """A numeric column without nulls as numpy, straight from its Arrow buffers (``to_numpy`` on a chunk
-    imports pandas, ~0.5 s, through pyarrow's pandas shim); other columns through ``to_numpy``."""
+    """A numeric column without nulls as numpy from its Arrow buffers (``to_numpy`` imports pandas)."""
     if col.null_count or not (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)):
         return col.to_numpy()
-    dtype = np.dtype(col.type.to_pandas_dtype())
-    parts = [
-        np.frombuffer(ch.buffers()[1], dtype=dtype, count=len(ch), offset=ch.offset * dtype.itemsize)
-        for ch in col.chunks
-        if len(ch)
-    ]
-    if len(parts) == 1:
-        return parts[0]
-    return np.concatenate(parts) if parts else np.empty(0, dtype=dtype)
+    dt = np.dtype(col.type.to_pandas_dtype())
+    parts = [np.frombuffer(c.buffers()[1], dt, len(c), c.offset * dt.itemsize) for c in col.chunks if len(c)]
+    return parts[0] if len(parts) == 1 else np.concatenate([np.empty(0, dt), *parts])
 
 
 def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
     try:
-        # ParquetFile, not read_table: the same table of the one file, without importing pyarrow.dataset (~0.35 s)
+        # ParquetFile, not read_table: the same table without importing pyarrow.dataset (~0.35 s)
         with pq.ParquetFile(path, page_checksum_verification=True) as pf:
             table = pf.read(use_threads=True)
     except (OSError, pa.ArrowException) as exc:
@@ -669,15 +657,6 @@ def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarra
                 f"damaged signal file: column '{name}' is {col.type} with {col.null_count} "
                 f"nulls, expected float64 without nulls: {path}"
             )
-    t = _column_numpy(table.column(0))
-    # Arrow's multithreaded conversion into one (m, n) block, as pandas.read_parquet does; the
-    # frame's values are that block transposed: the (n, m) Fortran-order array, no further copy.
-    if columns and table.num_rows * len(columns) >= _ARROW_BLOCK_MIN_VALUES:
-        v = table.drop_columns([TIME_COLUMN]).to_pandas(split_blocks=False).to_numpy()
-    elif columns:  # small: column by column into the same Fortran-order block, without importing pandas
-        v = np.empty((len(t), len(columns)), order="F")
-        for j in range(len(columns)):
-            v[:, j] = _column_numpy(table.column(j + 1))
-    else:
-        v = np.empty((len(t), 0))
+    t = _column_numpy(table.column(0))  # (n, m) Fortran-order values, from the Arrow buffers (no pandas)
+    v = np.array([_column_numpy(table.column(j + 1)) for j in range(len(columns))]).reshape(len(columns), len(t)).T
     return t, v
