@@ -39,7 +39,7 @@ import numpy as np
 from impactlog import names
 from impactlog.robot import load_robot
 from impactlog.simulate import NailScene, SimulationOptions, load_motion, simulate, write_datalogger, write_mcap
-from impactlog.simulate.run import _event_times
+from impactlog.simulate.schedule import _event_times
 from impactlog.store import Signal, Trial
 
 ROOT = Path(__file__).resolve().parents[1]

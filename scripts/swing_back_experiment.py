@@ -27,7 +27,7 @@ from impactlog.dynamics import support_polygon, zmp_margin
 from impactlog.kinematics import frame_pose
 from impactlog.robot import load_robot
 from impactlog.simulate import NailScene, SimulationOptions, simple_blow, simulate
-from impactlog.simulate.run import EVENT_CODES
+from impactlog.simulate.options import EVENT_CODES
 
 OFFSETS_MM = (-20, -10, 0, 10, 20)
 

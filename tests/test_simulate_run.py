@@ -203,7 +203,7 @@ def test_bad_motion_and_options() -> None:
 
 def test_schedule_repeats_from_the_impact_start() -> None:
     """Blows after the first replay from the raised posture (impact_start), with the designed impacts."""
-    from impactlog.simulate.run import build_schedule
+    from impactlog.simulate.schedule import build_schedule
 
     b = _blow()
     opts = SimulationOptions(blows=3, settle_s=0.5, return_s=0.25, tail_s=0.5)
@@ -226,7 +226,7 @@ def test_schedule_repeats_from_the_impact_start() -> None:
 def test_bad_schedule_and_gains() -> None:
     """Start or repeat times outside the motion, bad servo gains and negative durations are refused."""
     from impactlog.simulate.model import ServoGains
-    from impactlog.simulate.run import build_schedule
+    from impactlog.simulate.schedule import build_schedule
 
     b = _blow()
     with pytest.raises(SimulationError, match=r"start_s = 9 s is outside the motion \(0 to 3.5 s\)"):

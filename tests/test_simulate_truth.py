@@ -22,8 +22,9 @@ from impactlog.simulate import (
     simple_blow,
     simulate,
 )
-from impactlog.simulate.run import EVENT_CODES, _smoothstep
+from impactlog.simulate.options import EVENT_CODES
 from impactlog.simulate.scene import NailScene
+from impactlog.simulate.schedule import _smoothstep
 from impactlog.store import Signal, Trial
 
 RATE = 200.0

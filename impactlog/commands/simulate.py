@@ -16,8 +16,8 @@ def run(args: argparse.Namespace) -> int:
 
     from impactlog.robot import load_robot
     from impactlog.simulate import NailScene, SimulationOptions, simulate
+    from impactlog.simulate.options import EVENT_CODES, NAIL_DEPTH
     from impactlog.simulate.outputs import load_motion, write_datalogger, write_mcap
-    from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH
 
     inp = load_motion(args.motion, robot=load_robot(args.robot) if args.robot else None)
     robot = inp.robot if inp.robot is not None else load_robot()
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _start_time(text: str, motion: Trial) -> float:
     """``--start``: seconds, or the name of an event of the motion (its first occurrence)."""
-    from impactlog.simulate.run import _event_times
+    from impactlog.simulate.schedule import _event_times
 
     try:
         return float(text)

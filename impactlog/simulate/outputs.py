@@ -69,7 +69,7 @@ def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None
             or the parsers.
     """
     if is_task_file(path) and Path(path).is_file():
-        task = load_task(path)
+        task = load_task(Path(path))
         model = task_robot(task) if robot is None else robot
         trial = load_design(path, robot=model, cache=cache)
         if trial.role != names.ROLE_DESIGNED:
