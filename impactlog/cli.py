@@ -12,6 +12,7 @@ without importing any of them, and ``impactlog info ...`` imports ``impactlog.co
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
@@ -90,6 +91,17 @@ def _note_once(show: Callable[..., None]) -> Callable[..., None]:
     return note
 
 
+def _robot_options(args: argparse.Namespace) -> Any:
+    """The ``--robot-mapping --strict --allow-outside-paths`` of a command as ``robot_options`` for its run."""
+    if not hasattr(args, "robot_mapping"):
+        return contextlib.nullcontext()
+    from impactlog.robot.loader import robot_options
+
+    return robot_options(
+        mapping=args.robot_mapping, strict=bool(args.strict), allow_outside_paths=bool(args.allow_outside_paths)
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -101,7 +113,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _note_once(warnings.showwarning)
-            return int(args.func(args) or 0)
+            with _robot_options(args):
+                return int(args.func(args) or 0)
     except ImpactlogError as exc:
         if args.debug:
             raise

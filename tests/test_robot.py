@@ -193,7 +193,7 @@ def test_mesh_paths_resolve(other) -> None:
     assert robot.mesh_dir == root / "meshes"
     urdf = robot.urdf()
     assert len(urdf.scene.geometry) == 3
-    with pytest.raises(ModelError, match=r"mesh 'package://nope/x.stl' not found \(tried: "):
+    with pytest.raises(ModelError, match=r"mesh .package://nope/x.stl. not found; searched: "):
         robot.resolve_mesh("package://nope/x.stl")
 
 

@@ -16,6 +16,27 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--lenient", action="store_true", help="skip damaged rows or records (counted and reported) instead of failing"
     )
+    add_robot_options(p)
+
+
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    """``--robot-mapping --strict --allow-outside-paths``: how every robot model of the command is loaded
+    (``cli.main`` runs the command inside ``impactlog.robot.robot_options`` with them)."""
+    p.add_argument(
+        "--robot-mapping",
+        metavar="FILE",
+        default=None,
+        help="robot mapping TOML (sensors, soles, tools, joint names; default: <model>.toml beside the URDF)",
+    )
+    if "--strict" not in p._option_string_actions:  # catalog build's --strict (exit 1 on a failed source) covers it
+        p.add_argument(
+            "--strict", action="store_true", help="a robot visual that cannot be resolved or read is an error"
+        )
+    p.add_argument(
+        "--allow-outside-paths",
+        action="store_true",
+        help="let the robot model's meshes lie outside its folder and package roots (refused by default)",
+    )
 
 
 def add_clock_option(p: argparse.ArgumentParser) -> None:

@@ -13,7 +13,7 @@ import json
 import sys
 from typing import TYPE_CHECKING, Any
 
-from impactlog.commands.common import add_rerun_args, add_viewer_address_args
+from impactlog.commands.common import add_rerun_args, add_robot_options, add_viewer_address_args
 from impactlog.errors import DesignError
 
 if TYPE_CHECKING:
@@ -37,6 +37,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--force", action="store_true", help="write the motion even if it breaks a limit")
     p.add_argument("--robot", metavar="MODEL", default=None, help="robot model (overrides the task's 'robot')")
+    add_robot_options(p)
     p.add_argument(
         "--adjust-start",
         action="store_true",

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from impactlog.commands.common import add_robot_options
 from impactlog.robot import RobotModel, load_robot
 
 
@@ -22,6 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("model", nargs="?", default=None, help="URDF or VRML file, or a shipped name (default: tetsu)")
     p.add_argument("--mapping", default=None, help="mapping TOML (default: <model>.toml beside the URDF)")
+    add_robot_options(p)
     p.add_argument("--json", action="store_true", help="print JSON (keys documented in the README)")
     p.add_argument(
         "--export-urdf",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from impactlog.commands.common import add_robot_options
 from impactlog.errors import SimulationError
 from impactlog.store import Trial
 
@@ -131,6 +132,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="nail head position in the world [m] (default: the task's impact target)",
     )
     p.add_argument("--robot", default=None, metavar="MODEL", help="robot model (default: the task's robot, else tetsu)")
+    add_robot_options(p)
     p.add_argument(
         "--stabilizer",
         choices=("on", "off"),

@@ -8,7 +8,7 @@
 
 from __future__ import annotations
 
-from impactlog.robot.loader import DEFAULT_ROBOT, load_robot
+from impactlog.robot.loader import DEFAULT_ROBOT, load_robot, robot_options
 from impactlog.robot.model import RobotModel, Sensor, Sole, Tool
 
-__all__ = ["DEFAULT_ROBOT", "RobotModel", "Sensor", "Sole", "Tool", "load_robot"]
+__all__ = ["DEFAULT_ROBOT", "RobotModel", "Sensor", "Sole", "Tool", "load_robot", "robot_options"]

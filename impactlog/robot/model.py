@@ -31,9 +31,12 @@ gsensor gyrometer``), ``rsole``/``lsole`` (0.24 x 0.136 m rectangle) and ``hamme
 
 from __future__ import annotations
 
+import atexit
 import math
-import os
+import shutil
+import tempfile
 import tomllib
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -45,6 +48,7 @@ import numpy as np
 
 from impactlog.errors import ModelError
 from impactlog.names import FORCE_SENSORS, GSENSOR, GYROMETER
+from impactlog.robot.meshes import MeshResolver, MeshWarning, Visual, resolve_visuals, resolved_urdf_text
 from impactlog.spatial import as_poses, as_samples
 
 DEFAULT_SOLE_HALF = (0.12, 0.068)  # [m] half length/width of a sole without a mapping
@@ -113,12 +117,23 @@ class RobotModel:
         urdf_path: the URDF file.
         mapping: a mapping file path, an already parsed mapping dict, or None to use ``<stem>.toml``
             beside the URDF when it exists.
+        strict: a visual that cannot be resolved or read is an error (else a :class:`MeshWarning`).
+        allow_outside_paths: meshes may lie outside the model's folder and package roots
+            (:mod:`impactlog.robot.meshes`).
 
     Raises:
-        ModelError: missing or malformed file, unknown frame or joint in the mapping.
+        ModelError: missing or malformed file, unknown frame or joint in the mapping; with ``strict``, a
+            visual that cannot be drawn.
     """
 
-    def __init__(self, urdf_path: str | Path, mapping: str | Path | dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        urdf_path: str | Path,
+        mapping: str | Path | dict[str, Any] | None = None,
+        *,
+        strict: bool = False,
+        allow_outside_paths: bool = False,
+    ) -> None:
         # pinocchio here and in the methods below, not at the top: importing it takes 0.3 s (-X importtime)
         # and the parsers import this module for joint names without building a model
         import pinocchio as pin
@@ -143,6 +158,8 @@ class RobotModel:
         except Exception as exc:  # pinocchio raises ValueError/RuntimeError with its own text
             raise ModelError(f"cannot build a Pinocchio model: {exc}: {self.urdf_path}") from exc
         self.data = self.model.createData()
+        #: remarks on how the model was completed (soles found from geometry...), also issued as warnings
+        self.notes: list[str] = []
 
         robot_tbl = self._mapping.get("robot", {})
         self.name: str = str(robot_tbl.get("name", self._root.get("name") or self.urdf_path.stem))
@@ -211,6 +228,17 @@ class RobotModel:
         self.effort_limit: np.ndarray = eff
         for a in (self.lower, self.upper, self.velocity_limit, self.effort_limit):
             a.setflags(write=False)
+
+        self._meshes = MeshResolver(
+            self.urdf_path,
+            tuple(e.get("filename", "") for e in self._root.iter("mesh")),
+            allow_outside=allow_outside_paths,
+        )
+        #: every ``<visual>`` of the URDF, its mesh resolved by the one resolver (:mod:`impactlog.robot.meshes`)
+        self.visuals: tuple[Visual, ...] = resolve_visuals(self._meshes, self._root)
+        #: every ``<collision>`` geometry, resolved the same way
+        self.collisions: tuple[Visual, ...] = resolve_visuals(self._meshes, self._root, "collision")
+        self._report_meshes(strict)
 
         self.sensors: dict[str, Sensor] = self._read_sensors(where)
         self.soles: dict[str, Sole] = self._read_soles(where)
@@ -396,49 +424,65 @@ class RobotModel:
         return k, np.array(f.placement.homogeneous)
 
     # --- meshes -----------------------------------------------------------------------------------------
+    def _report_meshes(self, strict: bool) -> None:
+        """Warn about (``strict``: refuse) each visual that cannot be drawn, and each refused collision mesh."""
+        bad = [(v, "visual") for v in self.visuals if v.problem is not None]
+        bad += [(c, "collision") for c in self.collisions if c.problem is not None and c.problem.startswith("refused")]
+        texts = [
+            f"robot {self.name}: {what} {v.index} of link {v.link!r}"
+            f"{f' ({v.reference})' if v.reference is not None else ''} {v.problem}: {self.urdf_path}"
+            for v, what in bad
+        ]
+        if strict and texts:
+            more = f" (and {len(texts) - 1} more)" if len(texts) > 1 else ""
+            raise ModelError(f"{texts[0]}{more} [--strict]")
+        for text in texts:
+            warnings.warn(MeshWarning(text), stacklevel=3)
+            self.notes.append(text)
+
     @cached_property
     def mesh_dir(self) -> Path:
-        """Directory of the visual meshes (that of the first mesh, or ``<urdf dir>/meshes``)."""
-        for e in self._root.iter("mesh"):
-            p = self.resolve_mesh(e.get("filename", ""))
-            return p.parent
+        """Directory of the visual meshes (that of the first resolved mesh, or ``<urdf dir>/meshes``)."""
+        for v in self.visuals:
+            if v.path is not None:
+                return v.path.parent
         return self.urdf_path.parent / "meshes"
 
-    def resolve_mesh(self, filename: str) -> Path:
-        """Path on disk of a URDF mesh reference: ``package://pkg/...``, ``file://``, relative or absolute.
+    @property
+    def mesh_resolver(self) -> MeshResolver:
+        """The resolver of this model's mesh references (:mod:`impactlog.robot.meshes`)."""
+        return self._meshes
 
-        ``package://pkg/rest`` resolves against ``ROS_PACKAGE_PATH`` entries, then against an ancestor
-        directory of the URDF named ``pkg``, then against the URDF's directory.
+    @cached_property
+    def resolved_urdf_path(self) -> Path:
+        """A copy of the URDF whose mesh references are the resolved absolute paths, without the geometry
+        that cannot be drawn (what Rerun's URDF importer and yourdfpy read: they resolve nothing
+        themselves). Written once per model into a temporary folder removed at exit."""
+        folder = Path(tempfile.mkdtemp(prefix="impactlog-urdf-"))
+        atexit.register(shutil.rmtree, folder, True)
+        out = folder / self.urdf_path.name
+        out.write_text(resolved_urdf_text(self._root, self.visuals, self.collisions))
+        return out
+
+    def resolve_mesh(self, filename: str) -> Path:
+        """Path on disk of a URDF mesh reference (``package://``, ``package:///``, ``file://``, relative or
+        absolute), by the one resolver (:mod:`impactlog.robot.meshes`: search order and confinement).
 
         Raises:
-            ModelError: the file does not exist (names the reference and the URDF).
+            ModelError: the file is not found (names the reference, the places searched and the URDF),
+                or lies outside the model's folder and package roots.
         """
-        cands: list[Path] = []
-        if filename.startswith("package://"):
-            pkg, _, rest = filename[len("package://") :].partition("/")
-            for root in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
-                cands.append(Path(root) / pkg / rest)
-            for anc in self.urdf_path.parents:
-                if anc.name == pkg:
-                    cands.append(anc / rest)
-            cands += [self.urdf_path.parent / rest, self.urdf_path.parent.parent / rest]
-        elif filename.startswith("file://"):
-            cands.append(Path(filename[len("file://") :]))
-        else:
-            p = Path(filename)
-            cands.append(p if p.is_absolute() else self.urdf_path.parent / p)
-        for c in cands:
-            if c.is_file():
-                return c
-        raise ModelError(f"mesh {filename!r} not found (tried: {', '.join(str(c) for c in cands)}): {self.urdf_path}")
+        found = self._meshes.lookup(filename)
+        if found.path is None:
+            raise ModelError(f"mesh {filename!r} {found.why()}: {self.urdf_path}")
+        return found.path
 
     def urdf(self):  # -> yourdfpy.URDF
-        """The URDF as a ``yourdfpy.URDF`` with meshes loaded (resolved by :meth:`resolve_mesh`)."""
+        """The URDF as a ``yourdfpy.URDF`` with meshes loaded (those :attr:`visuals` resolved)."""
         import yourdfpy
 
         return yourdfpy.URDF.load(
-            str(self.urdf_path),
-            filename_handler=lambda fname: str(self.resolve_mesh(fname)),
+            str(self.resolved_urdf_path),
             build_collision_scene_graph=False,
             load_collision_meshes=False,
         )

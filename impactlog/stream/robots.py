@@ -8,10 +8,9 @@ fixed joints static), so that the viewer chains the transforms on the entity-pat
 
 from __future__ import annotations
 
-import os
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,6 +20,7 @@ from rerun.urdf import UrdfTree
 from impactlog import entities as E
 from impactlog import names, spatial
 from impactlog.errors import ViewerError
+from impactlog.robot.meshes import MeshWarning
 from impactlog.stream.columns import transform_columns, vec_column
 from impactlog.stream.context import StreamContext
 from impactlog.stream.motion import Motion
@@ -68,14 +68,11 @@ def _origin_quat(rpy: Sequence[float]) -> np.ndarray:
 
 
 def _urdf_tree(robot: RobotModel, copy: str) -> UrdfTree:
-    mesh_dir = getattr(robot, "mesh_dir", None)
-    if mesh_dir:  # package:// URIs resolve through ROS_PACKAGE_PATH in this process
-        pkg_root = str(Path(mesh_dir).resolve().parent.parent)
-        cur = os.environ.get("ROS_PACKAGE_PATH", "")
-        if pkg_root not in cur.split(os.pathsep):
-            os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join([p for p in (cur, pkg_root) if p])
+    """Rerun's importer on the model's resolved URDF copy (``RobotModel.resolved_urdf_path``): every mesh
+    reference already an absolute path found by the one resolver, undrawable geometry removed (with
+    the loader's warning), so the importer resolves nothing itself."""
     return UrdfTree.from_file_path(
-        str(robot.urdf_path),
+        str(robot.resolved_urdf_path),
         entity_path_prefix=copy,
         frame_prefix=f"{copy}/",
         static_transform_entity_path=f"{copy}/tf_static",
@@ -121,14 +118,24 @@ def stream_robot(
                 geometry_kinds[c.entity_path] = arch
     rec.log(f"/{copy}/{tree.name}", rr.CoordinateFrame("tf#" + links[root]), static=True)
     visuals: dict[str, tuple[str, ...]] = {}
+    unread = []
     for link, path in links.items():
         vis = tuple(tree.get_visual_geometry_paths(link))
         visuals[link] = vis
+        unread += [g for g in vis if g not in geometry_kinds]
         for g in vis:
             rec.log(g, rr.CoordinateFrame("tf#" + path), static=True)
             if rgba is not None:
                 rec.log(g, _recolor(geometry_kinds.get(g, "Asset3D"), rgba), static=True)
 
+    if unread and moved_by is None:  # resolved and checked by the loader, yet the importer made nothing of it
+        warnings.warn(
+            MeshWarning(
+                f"robot {robot.name}: Rerun's URDF importer drew nothing for {len(unread)} visual(s): "
+                f"{', '.join(unread[:6])}{'...' if len(unread) > 6 else ''}: {robot.urdf_path}"
+            ),
+            stacklevel=2,
+        )
     if moved_by is not None:
         return RobotEntities(
             copy=copy, links=links, visuals=visuals, joints=dict(moved_by.joints), rows=moved_by.rows, rgba=rgba

@@ -12,7 +12,7 @@ from impactlog.robot.vrml.export import _safe, export_urdf
 from impactlog.robot.vrml.reader import read_vrml
 
 EXPORT_VERSION = "2"  # bump when the URDF written for a given VRML changes (2: rpy from impactlog.spatial)
-_LOADED: dict[tuple[str, str], Any] = {}
+_LOADED: dict[tuple[str, str, str, bool, bool], Any] = {}
 
 
 def cache_dir() -> Path:
@@ -25,13 +25,22 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "impactlog" / "vrml"
 
 
-def load_vrml(path: str | Path, *, out_dir: str | Path | None = None) -> RobotModel:
+def load_vrml(
+    path: str | Path,
+    *,
+    out_dir: str | Path | None = None,
+    mapping: str | Path | None = None,
+    strict: bool = False,
+    allow_outside_paths: bool = False,
+) -> RobotModel:
     """Load an OpenHRP VRML model as a :class:`~impactlog.robot.RobotModel` (what ``load_robot("x.wrl")``
     returns).
 
     The model is converted with :func:`export_urdf` into ``out_dir``, by default a cache directory
     (:func:`cache_dir`) named after the model and a hash of every file it reads, so a changed file or
-    Inline part gives a fresh conversion and an unchanged one is converted once.
+    Inline part gives a fresh conversion and an unchanged one is converted once. ``mapping`` replaces
+    the mapping the conversion writes beside the URDF; ``strict`` and ``allow_outside_paths`` are those
+    of :class:`~impactlog.robot.RobotModel`.
 
     Raises:
         ParseError, ModelError: The VRML cannot be read or converted.
@@ -43,12 +52,12 @@ def load_vrml(path: str | Path, *, out_dir: str | Path | None = None) -> RobotMo
         h.update(Path(f).read_bytes())
     digest = h.hexdigest()[:16]
     target = Path(out_dir) if out_dir is not None else cache_dir() / f"{_safe(model.name) or 'robot'}-{digest}"
-    key = (str(target.resolve()), digest)
+    key = (str(target.resolve()), digest, str(mapping), strict, allow_outside_paths)
     if key in _LOADED:
         return _LOADED[key]
     urdf = target / f"{_safe(model.name) or 'robot'}.urdf"
     if out_dir is not None or not urdf.is_file():
         urdf = export_urdf(model, target)
-    robot = RobotModel(urdf)
+    robot = RobotModel(urdf, mapping, strict=strict, allow_outside_paths=allow_outside_paths)
     _LOADED[key] = robot
     return robot
