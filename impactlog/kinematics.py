@@ -268,6 +268,7 @@ def base_from_feet(robot: RobotModel, q: np.ndarray, foot: str = "rsole") -> np.
     Raises:
         ModelError: unknown sole (lists the robot's soles).
     """
+    robot.require_soles("the feet-flat base (no base signal)")
     if foot not in robot.soles:
         raise ModelError(
             f"unknown sole {foot!r} for the feet-flat assumption; robot {robot.name} has: "

@@ -395,9 +395,14 @@ def test_no_soles_errors(tmp_path) -> None:
     robot = RobotModel(urdf)
     q, base = np.zeros((2, 1)), np.tile([0, 0, 1.0, 0, 0, 0, 1], (2, 1))
     np.testing.assert_allclose(dynamics.com(robot, q, base), [[0, 0, 1.25]] * 2, atol=1e-15)
-    with pytest.raises(ModelError, match="unknown sole 'rsole' for the feet-flat assumption; robot m has: no soles"):
+    with pytest.raises(
+        ModelError,
+        match=r"the feet-flat base \(no base signal\) needs the robot.s soles, and robot m has none .*\[soles.rsole\]",
+    ):
         dynamics.com(robot, q)
-    with pytest.raises(ModelError, match=r"robot m has no soles, so no support polygon; name them in the mapping"):
+    with pytest.raises(
+        ModelError, match=r"the support polygon \(ZMP margin\) needs the robot's soles, and robot m has none"
+    ):
         dynamics.support_polygon(robot, q, base)
     with pytest.raises(ModelError, match=r"convex_hulls: expected \(n, P, 2\) points, found shape \(3, 2\)"):
         dynamics.convex_hulls(np.zeros((3, 2)))

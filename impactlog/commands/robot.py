@@ -57,7 +57,8 @@ def describe(robot: RobotModel) -> dict[str, Any]:
 
     tree = robot.tree
     axes = {robot.joint_names[int(c)]: (tree.axis[k], bool(tree.prismatic[k])) for k, c in enumerate(tree.column)}
-    q, base = robot.half_sitting(), robot.half_sitting_base()
+    q = robot.half_sitting()
+    base = robot.half_sitting_base() if robot.soles else np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     com = dynamics.com(robot, q, base)
 
     def num(x: float) -> float | None:
@@ -80,16 +81,24 @@ def describe(robot: RobotModel) -> dict[str, Any]:
         ],
         "half_sitting": {
             "pose": robot.standard_pose,
-            "waist_z_m": float(base[2]),
+            "waist_z_m": float(base[2]) if robot.soles else None,  # None: no soles, nothing to stand on
             "com_m": [float(v) for v in com],
             "q_rad": [float(v) for v in q],
         },
         "sensors": [{"name": s.name, "frame": s.frame, "kind": s.kind, "link": s.link} for s in robot.sensors.values()],
         "tools": [{"name": t.name, "frame": t.frame, "link": t.link} for t in robot.tools.values()],
         "soles": [
-            {"name": s.name, "frame": s.frame, "sensor": s.sensor, "corners_m": s.corners.tolist()}
+            {
+                "name": s.name,
+                "frame": s.frame,
+                "sensor": s.sensor,
+                "corners_m": s.corners.tolist(),
+                "source": s.source,
+                "link": s.link,
+            }
             for s in robot.soles.values()
         ],
+        "notes": list(robot.notes),
         "base_link": robot.base_link,
         "urdf": str(robot.urdf_path),
     }
@@ -101,8 +110,13 @@ def format_text(d: dict[str, Any]) -> str:
     lines = [
         f"robot {d['name']}: {d['dof']} DOF, {d['mass_kg']:.2f} kg, base link {d['base_link']}",
         f"  urdf: {d['urdf']}",
-        f"  {d['half_sitting']['pose']}: waist z = {d['half_sitting']['waist_z_m']:.4f} m, CoM = "
-        f"({', '.join(f'{v:.4f}' for v in d['half_sitting']['com_m'])}) m",
+        f"  {d['half_sitting']['pose']}: waist z = "
+        + (
+            f"{d['half_sitting']['waist_z_m']:.4f} m, CoM = "
+            if d["half_sitting"]["waist_z_m"] is not None
+            else "- (no soles: base at the origin), CoM = "
+        )
+        + f"({', '.join(f'{v:.4f}' for v in d['half_sitting']['com_m'])}) m",
         "",
         f"  {'id':>3} {'joint':<{w}} {'axis':<6} {'lower':>8} {'upper':>8} {'vel':>6} {'effort':>7}",
         f"  {'':>3} {'':<{w}} {'':<6} {'[deg]':>8} {'[deg]':>8} {'[r/s]':>6} {'[N m]':>7}",
@@ -124,7 +138,16 @@ def format_text(d: dict[str, Any]) -> str:
         "  sensors: " + (", ".join(f"{s['name']} ({s['kind']}, on {s['link']})" for s in d["sensors"]) or "none")
     )
     lines.append(
-        "  soles:   " + (", ".join(f"{s['name']} (sensor {s['sensor'] or '-'})" for s in d["soles"]) or "none")
+        "  soles:   "
+        + (
+            ", ".join(
+                f"{s['name']} (sensor {s['sensor'] or '-'}"
+                + (f", {s['source']} on {s['link']}" if s["source"] != "frame" and s["link"] else "")
+                + ")"
+                for s in d["soles"]
+            )
+            or "none"
+        )
     )
     lines.append(
         "  tools:   " + (", ".join(f"{t['name']} (frame {t['frame']} on {t['link']})" for t in d["tools"]) or "none")

@@ -158,11 +158,7 @@ def support_polygon(
     poses (n, 4, 4) of frames already computed for these samples (sole and sensor frames), used as given;
     the missing ones come from one recursion over their chains.
     """
-    if not robot.soles:
-        raise ModelError(
-            f"robot {robot.name} has no soles, so no support polygon; name them in the mapping file "
-            f"([soles.rsole] frame = ...): {robot.urdf_path}"
-        )
+    robot.require_soles("the support polygon (ZMP margin)")
     q2, b2, _ = _inputs(robot, q, base, foot)
     n = len(q2)
     frames = [s.frame for s in robot.soles.values()]

@@ -19,7 +19,10 @@ import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
+
 from impactlog.robot import RobotModel, load_robot
+from impactlog.spatial import matrix_to_rpy
 
 
 def _toml_str(x: str) -> str:
@@ -64,6 +67,11 @@ def mapping_toml(robot: RobotModel) -> str:
     for sole in robot.soles.values():
         corners = ", ".join("[" + ", ".join(_num(v) for v in c) + "]" for c in sole.corners)
         lines += ["", f"[soles.{_key(sole.name)}]", f"frame = {_toml_str(sole.frame)}"]
+        if sole.link is not None and sole.placement is not None:  # a frame impactlog added: where it is
+            rpy = matrix_to_rpy(np.asarray(sole.placement[:3, :3]))
+            lines += [f"link = {_toml_str(sole.link)}"]
+            lines += ["offset = [" + ", ".join(_num(v) for v in sole.placement[:3, 3]) + "]"]
+            lines += ["rpy = [" + ", ".join(_num(v) for v in rpy) + "]"]
         lines += [f"sensor = {_toml_str(sole.sensor)}"] if sole.sensor is not None else []
         lines += [f"corners = [{corners}]"]
     if not robot.soles:

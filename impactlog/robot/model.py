@@ -16,6 +16,10 @@ impactlog needs when a robot's own names differ::
     frame = "r_sole"
     sensor = "rfsensor"
     corners = [[0.1, -0.05, 0], [0.1, 0.05, 0], [-0.1, 0.05, 0], [-0.1, -0.05, 0]]   # or size = [0.2, 0.1]
+    [soles.lsole]                  # or a sole the URDF has no frame for: a frame on a link, at an offset
+    link = "l_ankle"               # the link the sole is fixed on (frame "lsole" is added to the model)
+    offset = [0.02, 0.0, -0.105]   # [m] sole centre in that link's frame (rpy = [r, p, y] optional)
+    points = [[0.1, 0.05, 0], [-0.1, 0.05, 0], [-0.1, -0.05, 0], [0.1, -0.05, 0]]  # contact points, or size/corners
     [tools.hammer]
     frame = "tool0"
     [joints]
@@ -27,6 +31,10 @@ impactlog needs when a robot's own names differ::
 
 Without a mapping, frames named like the hrpsys sensors (``rfsensor lfsensor rhsensor lhsensor
 gsensor gyrometer``), ``rsole``/``lsole`` (0.24 x 0.136 m rectangle) and ``hammer_head`` are found by name.
+A URDF without sole frames gets its soles from its feet's geometry (lowest faces,
+:mod:`impactlog.robot.soles`) with a note; a robot with none is refused for what needs soles
+(:meth:`RobotModel.require_soles` names what to add). The mesh references resolve by the one resolver
+(:mod:`impactlog.robot.meshes`).
 """
 
 from __future__ import annotations
@@ -49,9 +57,8 @@ import numpy as np
 from impactlog.errors import ModelError
 from impactlog.names import FORCE_SENSORS, GSENSOR, GYROMETER
 from impactlog.robot.meshes import MeshResolver, MeshWarning, Visual, resolve_visuals, resolved_urdf_text
+from impactlog.robot.soles import Sole, read_soles
 from impactlog.spatial import as_poses, as_samples
-
-DEFAULT_SOLE_HALF = (0.12, 0.068)  # [m] half length/width of a sole without a mapping
 
 
 @dataclass(frozen=True)
@@ -62,17 +69,6 @@ class Sensor:
     frame: str
     kind: str
     link: str
-
-
-@dataclass(frozen=True, eq=False)
-class Sole:
-    """A foot sole: ``frame`` at the sole centre (z up), ``corners`` (4, 3) [m] in that frame, CCW seen
-    from above; ``sensor`` the F/T sensor of that foot (or None)."""
-
-    name: str
-    frame: str
-    corners: np.ndarray
-    sensor: str | None
 
 
 @dataclass(frozen=True)
@@ -160,6 +156,8 @@ class RobotModel:
         self.data = self.model.createData()
         #: remarks on how the model was completed (soles found from geometry...), also issued as warnings
         self.notes: list[str] = []
+        #: why the robot has no soles (set when none was found), for :meth:`require_soles`
+        self.no_soles_reason: str | None = None
 
         robot_tbl = self._mapping.get("robot", {})
         self.name: str = str(robot_tbl.get("name", self._root.get("name") or self.urdf_path.stem))
@@ -240,9 +238,6 @@ class RobotModel:
         self.collisions: tuple[Visual, ...] = resolve_visuals(self._meshes, self._root, "collision")
         self._report_meshes(strict)
 
-        self.sensors: dict[str, Sensor] = self._read_sensors(where)
-        self.soles: dict[str, Sole] = self._read_soles(where)
-        self.tools: dict[str, Tool] = self._read_tools(where)
         hs = self._mapping.get("half_sitting_deg", {})
         #: what :meth:`half_sitting` is: "half-sitting" when the mapping defines it, else "zero pose"
         self.standard_pose: str = "half-sitting" if hs else "zero pose"
@@ -250,6 +245,9 @@ class RobotModel:
         for n, deg in hs.items():
             self._half[self.joint_index([n])[0]] = math.radians(float(deg))
         self._half.setflags(write=False)
+        self.sensors: dict[str, Sensor] = self._read_sensors(where)
+        self.soles: dict[str, Sole] = self._read_soles(where)
+        self.tools: dict[str, Tool] = self._read_tools(where)
 
     # --- names ------------------------------------------------------------------------------------
     @property
@@ -322,9 +320,12 @@ class RobotModel:
     def half_sitting_base(self) -> np.ndarray:
         """Base pose (7,) x y z qx qy qz qw in half-sitting: waist above the origin, soles on z = 0.
 
-        The base is upright at x = y = 0 and at the height that puts the lowest sole frame on the floor
-        (the first sole; the base link's origin if the robot has no soles).
+        The base is upright at x = y = 0 and at the height that puts the lowest sole frame on the floor.
+
+        Raises:
+            ModelError: the robot has no soles (:meth:`require_soles` names what to add).
         """
+        self.require_soles("standing on the floor (the half-sitting base)")
         return self._half_base.copy()
 
     @cached_property
@@ -332,7 +333,7 @@ class RobotModel:
         import pinocchio as pin
 
         base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-        if self.soles:
+        if self.soles:  # (checked by half_sitting_base)
             data = self.model.createData()
             pin.framesForwardKinematics(self.model, data, self.configuration(self._half, base))
             z = min(float(data.oMf[self.frame_id(s.frame)].translation[2]) for s in self.soles.values())
@@ -551,41 +552,33 @@ class RobotModel:
         return out
 
     def _read_soles(self, where: str) -> dict[str, Sole]:
-        tbl = self._mapping.get("soles")
-        hx, hy = DEFAULT_SOLE_HALF
-        rect = np.array([[hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0]])
-        mapped = tbl is not None
-        if tbl is None:
-            tbl = {
-                n: {"frame": n, "sensor": s}
-                for n, s in (("rsole", "rfsensor"), ("lsole", "lfsensor"))
-                if self.model.getFrameId(n) < self.model.nframes
-            }
-        out: dict[str, Sole] = {}
-        for n, spec in tbl.items():
-            frame = str(spec.get("frame", n))
-            self._check_frame(frame, f"[soles.{n}]", where)
-            sensor = spec.get("sensor")
-            if sensor is not None and sensor not in self.sensors:
-                if not mapped:
-                    sensor = None
-                else:
-                    raise ModelError(
-                        f"[soles.{n}] sensor {sensor!r} is not a sensor of the model; sensors: "
-                        f"{_valid(self.sensors)}{where}"
-                    )
-            if "corners" in spec:
-                c = np.asarray(spec["corners"], dtype=float)
-                if c.shape != (4, 3):
-                    raise ModelError(f"[soles.{n}] corners: expected 4 points x y z, found shape {c.shape}{where}")
-            elif "size" in spec:
-                sx, sy = (float(v) / 2 for v in spec["size"])
-                c = np.array([[sx, -sy, 0.0], [sx, sy, 0.0], [-sx, sy, 0.0], [-sx, -sy, 0.0]])
-            else:
-                c = rect.copy()
-            c.setflags(write=False)
-            out[n] = Sole(n, frame, c, sensor)
-        return out
+        return read_soles(self, self._mapping.get("soles"), where)
+
+    def add_frame(self, frame: str, link: str, place: np.ndarray) -> None:
+        """Add an operational frame ``frame`` at ``place`` (4, 4) in ``link``'s frame to the Pinocchio model
+        (sole frames defined by a mapping offset or found from geometry)."""
+        import pinocchio as pin
+
+        body = self.model.getFrameId(link, pin.BODY)
+        f = self.model.frames[body]
+        placement = f.placement * pin.SE3(place[:3, :3].copy(), place[:3, 3].copy())
+        self.model.addFrame(pin.Frame(frame, f.parentJoint, body, placement, pin.FrameType.OP_FRAME))
+        self.data = self.model.createData()
+
+    def require_soles(self, what: str) -> None:
+        """Refuse ``what`` (e.g. "the ZMP margin") for a robot without soles, naming what to add.
+
+        Raises:
+            ModelError: the robot has no soles.
+        """
+        if self.soles:
+            return
+        why = self.no_soles_reason or "its mapping's [soles] table is empty"
+        raise ModelError(
+            f"{what} needs the robot's soles, and robot {self.name} has none ({why}); add them to the mapping: "
+            '[soles.rsole] link = "<right foot link>", offset = [x, y, z] (sole centre in that link\'s frame), '
+            f"size = [length, width] (or corners / points), the same for lsole (--robot-mapping FILE): {self.urdf_path}"
+        )
 
     def _read_tools(self, where: str) -> dict[str, Tool]:
         tbl = self._mapping.get("tools")
