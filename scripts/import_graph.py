@@ -51,7 +51,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "names", "spatial", "entities", "cluster", "atomic"),
     ("store", "impactlog"),
     ("robot", "parsers"),
-    ("kinematics", "dynamics"),
+    ("kinematics", "dynamics", "contacts"),
     ("analysis", "design", "simulate", "catalog"),
     ("stream", "blueprints", "viewer", "optimize"),
     ("commands", "cli", "__main__"),
@@ -61,6 +61,7 @@ is the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial`
 the entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is
 imported inside it); ``atomic`` the outputs replaced as a whole (lock files, directory swaps, file-set
 journals); ``catalog`` (an archive of trials and impacts) builds on ``analysis`` and ``cluster``;
+``contacts`` estimates the floating base of a motion without one from its soles' contacts;
 ``viewer`` starts the Rerun viewer processes (bound to 127.0.0.1 unless asked); ``optimize`` designs,
 simulates, analyses and records the best blow (so it sits with the streamer)."""
 COMMAND_UNITS = ("commands", "cli", "__main__")

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from impactlog import kinematics, names
+from impactlog.contacts import contact_base_of_trial
 from impactlog.errors import ModelError, ViewerError
 from impactlog.robot.trial_samples import base_on_clock, joints_on_clock
 from impactlog.store import Trial
@@ -57,9 +58,10 @@ def prepare_motion(
     Joints, velocities and the base pose follow the one adapter's rules
     (``impactlog.robot.trial_samples``): joints by name in the robot's order, a missing joint held at
     half-sitting (noted), the trial's ``dq`` on the joints' clock (missing joints at 0), the ``base``
-    interpolated onto the scene samples with its ends held; without a ``base`` the feet-flat
-    assumption. Without ``dq`` the velocities are the derivative of the joints (not computed with
-    ``velocities=False``: a copy that only draws joints).
+    interpolated onto the scene samples with its ends held; without a ``base`` the base estimated
+    from the soles' contacts (``impactlog.contacts``, its rule in the note). Without ``dq`` the
+    velocities are the derivative of the joints (not computed with ``velocities=False``: a copy that
+    only draws joints).
     """
     robot = ctx.robot
     sig = trial[signal]
@@ -102,9 +104,10 @@ def prepare_motion(
             f"time (at most {scene_rate_hz:g} Hz); logged signals plotted at full rate"
         )
     base = base_on_clock(trial, scene.t_ns)
-    if base is None:
-        base = kinematics.base_from_feet(robot, scene.q, foot="rsole")
-        ctx.notes.append(f"{label}: no '{names.BASE}' signal; base placed with the right sole flat on the floor")
+    if base is None:  # estimated from the soles' contacts (impactlog.contacts: the rule is in the note)
+        est = contact_base_of_trial(robot, trial, scene.t_ns, scene.q)
+        base = est.base
+        ctx.notes.append(f"{label}: {est.rule}")
     return full, replace(scene, base=np.asarray(base, dtype=np.float64))
 
 
@@ -124,6 +127,6 @@ def motion_at(robot: RobotModel, trial: Trial, m: Motion, t_ns: np.ndarray) -> t
         return m.q, m.base
     q = joints_on_clock(robot, trial[m.signal], t_ns, velocity=False)
     base = base_on_clock(trial, t_ns)
-    if base is None:  # as the motion's own base: the right sole flat on the floor
-        base = kinematics.base_from_feet(robot, q, foot="rsole")
+    if base is None:  # as the motion's own base: estimated from the contacts
+        base = contact_base_of_trial(robot, trial, t_ns, q).base
     return q, base

@@ -1,0 +1,243 @@
+"""The floating base of a motion that has none, estimated from its contacts (walking patterns, joint logs).
+
+A joint trajectory without a base pose (a ``.pos`` pattern without ``.waist``, Choreonoid's
+``SR1WalkPattern*.seq``, a log of joint encoders only) does not say where the robot is. Keeping one
+sole glued to the floor (the old "feet-flat on the right sole") makes a walking robot drag its left
+foot through the floor. The rule here, stated in the note :func:`base_from_contacts` returns:
+
+1. **Double support** is where the two soles are planted together: their relative pose (in the base
+   frame) stays still (translation below :data:`PLANTED_SPEED_M_S`, rotation below
+   :data:`PLANTED_TURN_RAD_S`) while the two are level with each other (height difference below
+   :data:`LEVEL_M`, relative tilt below :data:`LEVEL_TILT_RAD`). Everything else is single support.
+2. **The support foot of a single-support phase** is the sole the ZMP reference is in for most of
+   the phase (``zmp_ref``, in the base frame, or in the world through a first estimate by rule 3),
+   else **the lower sole** (its mean height in the base frame over the phase).
+3. **The base** keeps the support sole where it is on the floor: ``base = W_support * sole_in_base^-1``.
+   The first support sole (the right one when the motion starts in double support) is at its
+   half-sitting place, flat on z = 0. The support **switches in double support**, to the foot that
+   carries the next single-support phase, at the first sample where the ZMP reference is in that
+   sole (else the middle of the double support), taking that sole's pose at that sample, **flattened**
+   (z = 0, no roll or pitch, yaw and x y kept). A switch with no double support before it (a flight
+   phase, or feet never level) happens at the phase change, flattened too, and is counted in the note.
+
+A motion that never leaves double support gets exactly the feet-flat base of
+:func:`impactlog.kinematics.base_from_feet` on its first sole.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from impactlog import names
+from impactlog.errors import ModelError
+from impactlog.kinematics import _sole_home, base_from_feet, frame_pose
+from impactlog.spatial import matrix_to_quat, quat_to_matrix
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
+
+PLANTED_SPEED_M_S = 0.02
+PLANTED_TURN_RAD_S = 0.1
+LEVEL_M = 0.005
+LEVEL_TILT_RAD = np.radians(2.0)
+
+
+@dataclass(frozen=True, eq=False)
+class ContactBase:
+    """A base estimated from contacts.
+
+    Attributes:
+        base: (n, 7) ``x y z qx qy qz qw``.
+        support: (n,) the sole the base is kept on at each sample.
+        double: (n,) bool, double support (rule 1).
+        switches: (sample, sole) of each change of support sole.
+        unplanned: switches without double support before them (rule 3, last sentence).
+        rule: the note stating the rule and what it found.
+    """
+
+    base: np.ndarray
+    support: np.ndarray
+    double: np.ndarray
+    switches: list[tuple[int, str]] = field(default_factory=list)
+    unplanned: int = 0
+    rule: str = ""
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
+    """(start, stop, value) of the runs of equal values of a boolean array."""
+    if mask.size == 0:
+        return []
+    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
+    starts = np.r_[0, edges]
+    stops = np.r_[edges, mask.size]
+    return [(int(a), int(b), bool(mask[a])) for a, b in zip(starts, stops, strict=True)]
+
+
+def _inv(t: np.ndarray) -> np.ndarray:
+    out = np.zeros_like(t)
+    rt = np.swapaxes(t[..., :3, :3], -1, -2)
+    out[..., :3, :3] = rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", rt, t[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _flatten(t: np.ndarray) -> np.ndarray:
+    """The pose flat on the floor: z = 0, roll and pitch removed, yaw and x y kept."""
+    yaw = np.arctan2(t[1, 0], t[0, 0])
+    out = np.eye(4)
+    out[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    out[:2, 3] = t[:2, 3]
+    return out
+
+
+def _inside(points_xy: np.ndarray, sole_pose: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(n,) bool: each point (n, 2) inside the sole (corners (k, 3) CCW in the sole frame, pose (n, 4, 4))."""
+    world = np.einsum("nij,kj->nki", sole_pose[:, :3, :3], corners) + sole_pose[:, None, :3, 3]
+    a = world[:, :, :2]
+    b = np.roll(a, -1, axis=1)
+    p = points_xy[:, None, :]
+    cross = (b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (p[..., 0] - a[..., 0])
+    return np.all(cross >= 0, axis=1) | np.all(cross <= 0, axis=1)
+
+
+def base_from_contacts(
+    robot: RobotModel,
+    t_s: np.ndarray,
+    q: np.ndarray,
+    *,
+    zmp_ref: np.ndarray | None = None,
+    zmp_frame: str = "base_link",
+) -> ContactBase:
+    """The base of joint motion ``q`` (n, nj) at times ``t_s`` (n,) [s] by the module's rule.
+
+    Args:
+        zmp_ref: (n, 3) reference ZMP on the same samples, or None (the lower-sole rule).
+        zmp_frame: ``zmp_ref``'s frame: ``world``, or the base link (``base_link``, ``WAIST``...).
+
+    Raises:
+        ModelError: the robot has no soles (names what to add), or shapes that do not match.
+    """
+    robot.require_soles("the floating base of a motion without one")
+    q = np.asarray(q, dtype=np.float64)
+    t_s = np.asarray(t_s, dtype=np.float64)
+    n = len(q)
+    if t_s.shape != (n,):
+        raise ModelError(f"t_s has {t_s.shape} samples but q has {n}; expected one time per sample")
+    soles = list(robot.soles.values())
+    first = robot.soles.get("rsole", soles[0])
+    pair = [first, *[s for s in soles if s is not first][:1]]
+    if len(pair) < 2 or n < 2:
+        base = base_from_feet(robot, q, foot=first.name)
+        why = "one sole" if len(pair) < 2 else "a single sample"
+        return ContactBase(
+            base, np.full(n, first.name), np.zeros(n, dtype=bool), rule=f"base kept on {first.name} ({why})"
+        )
+    ident = np.zeros((n, 7))
+    ident[:, 6] = 1.0
+    rel = {s.name: frame_pose(robot, s.frame, q, ident) for s in pair}  # soles in the base frame
+    a, b = (s.name for s in pair)
+    d = np.einsum("nij,njk->nik", _inv(rel[a]), rel[b])  # b in a's frame
+    dt = np.maximum(np.diff(t_s), 1e-9)
+    speed = np.linalg.norm(np.diff(d[:, :3, 3], axis=0), axis=1) / dt
+    turn_cos = (np.einsum("nij,nij->n", d[1:, :3, :3], d[:-1, :3, :3]) - 1.0) / 2.0
+    turn = np.arccos(np.clip(turn_cos, -1.0, 1.0)) / dt
+    still = (speed < PLANTED_SPEED_M_S) & (turn < PLANTED_TURN_RAD_S)
+    still = np.r_[still[:1], still] & np.r_[still, still[-1:]]  # a sample is still if both its steps are
+    level = (np.abs(d[:, 2, 3]) < LEVEL_M) & (np.arccos(np.clip(d[:, 2, 2], -1.0, 1.0)) < LEVEL_TILT_RAD)
+    double = still & level
+
+    def estimate(zmp_base: np.ndarray | None) -> ContactBase:
+        runs = _runs(double)
+        support_of: dict[int, str] = {}  # single-support run index -> its support sole
+        for k, (i0, i1, dbl) in enumerate(runs):
+            if dbl:
+                continue
+            if zmp_base is not None:
+                votes = {s.name: int(_inside(zmp_base[i0:i1, :2], rel[s.name][i0:i1], s.corners).sum()) for s in pair}
+                if max(votes.values()) > 0:
+                    support_of[k] = max(votes, key=lambda s: votes[s])
+                    continue
+            support_of[k] = min((a, b), key=lambda s: float(rel[s][i0:i1, 2, 3].mean()))
+        label = np.empty(n, dtype=object)
+        switch_at: list[tuple[int, str, bool]] = []  # (sample, sole, planned)
+        cur = support_of[0] if 0 in support_of else a
+        for k, (i0, i1, dbl) in enumerate(runs):
+            if dbl:
+                nxt = support_of.get(k + 1, cur)
+                if nxt != cur:
+                    j = (i0 + i1) // 2
+                    if zmp_base is not None:
+                        s = robot.soles[nxt]
+                        hit = np.flatnonzero(_inside(zmp_base[i0:i1, :2], rel[nxt][i0:i1], s.corners))
+                        j = i0 + int(hit[0]) if hit.size else j
+                    label[i0:j], label[j:i1] = cur, nxt
+                    switch_at.append((j, nxt, True))
+                    cur = nxt
+                else:
+                    label[i0:i1] = cur
+            else:
+                sup = support_of[k]
+                if sup != cur:
+                    switch_at.append((i0, sup, False))
+                    cur = sup
+                label[i0:i1] = cur
+        poses = np.empty((n, 4, 4))
+        anchor = str(label[0])
+        world = _flatten(_sole_home(robot, robot.soles[anchor].frame))
+        start = 0
+        for j, sole, _planned in [*switch_at, (n, "", True)]:
+            poses[start:j] = world @ _inv(rel[anchor][start:j])
+            if j < n:  # the new sole where the old support puts it at the switch, flattened
+                world = _flatten(world @ _inv(rel[anchor][j]) @ rel[sole][j])
+                anchor, start = sole, j
+        base = np.concatenate([poses[:, :3, 3], matrix_to_quat(poses[:, :3, :3])], axis=1)
+        return ContactBase(
+            base, label.astype(str), double, [(j, s) for j, s, _ in switch_at], sum(not p for *_, p in switch_at)
+        )
+
+    how = "the lower sole"
+    zmp_base = None
+    if zmp_ref is not None:
+        z = np.asarray(zmp_ref, dtype=np.float64)
+        if z.shape != (n, 3):
+            raise ModelError(f"zmp_ref: expected shape ({n}, 3), found {z.shape}")
+        if zmp_frame == "world":  # into the base frame through the lower-sole estimate
+            first_pass = estimate(None).base
+            r = quat_to_matrix(first_pass[:, 3:])
+            zmp_base = np.einsum("nji,nj->ni", r, z - first_pass[:, :3])
+            how = "the ZMP reference (world, through a lower-sole first estimate)"
+        else:
+            zmp_base = z
+            how = "the ZMP reference (base frame)"
+    est = estimate(zmp_base)
+    if not est.switches:
+        est = ContactBase(base_from_feet(robot, q, foot=str(est.support[0])), est.support, est.double, rule="")
+    phases = len([r for r in _runs(double) if r[2]])
+    rule = (
+        f"no 'base' signal: base estimated from contacts ({len(est.switches)} support switches, {phases} double "
+        f"support phases): the support sole flat on the floor, support foot from {how}, switching in double "
+        f"support; first support {est.support[0]} at its half-sitting place"
+    )
+    if est.unplanned:
+        rule += f"; {est.unplanned} switches without double support (the base jumps there)"
+    return ContactBase(est.base, est.support, est.double, est.switches, est.unplanned, rule)
+
+
+def contact_base_of_trial(robot: RobotModel, trial: Any, t_ns: np.ndarray, q: np.ndarray) -> ContactBase:
+    """:func:`base_from_contacts` for joints ``q`` (n, nj) of ``trial`` at ``t_ns``, with the trial's
+    ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one."""
+    from impactlog.robot.trial_samples import hold_on_clock
+
+    zsig = trial.get(names.ZMP_REF)
+    zmp = None
+    frame = "base_link"
+    if zsig is not None and zsig.rows and all(c in zsig.columns for c in names.XYZ):
+        zmp = hold_on_clock(zsig.select(names.XYZ), np.asarray(t_ns, dtype=np.int64))
+        frame = "world" if (zsig.frame or "world") == "world" else "base_link"
+    return base_from_contacts(
+        robot, (np.asarray(t_ns, dtype=np.int64) - int(t_ns[0])) / names.NS_PER_S, q, zmp_ref=zmp, zmp_frame=frame
+    )

@@ -1,0 +1,172 @@
+"""The floating base of a base-less walking pattern, from its contacts (issue 15 item 3).
+
+The pattern is generated here from the shipped robot's own feet: three steps with the base shifted
+over the support foot in double support, the legs solved by a Newton IK (Pinocchio) from the true base
+and feet. The base is then dropped; the estimate must keep both soles on (never under) the floor, put
+the multibody ZMP inside the support polygon, and give back the true base.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from impactlog import dynamics, kinematics, names
+from impactlog.contacts import base_from_contacts
+from impactlog.robot import load_robot
+from impactlog.spatial import matrix_to_quat
+from impactlog.store import Signal, Trial
+
+RATE_HZ = 100.0
+DOUBLE_S, SINGLE_S = 1.2, 0.9
+STEP_M, LIFT_M, SHIFT_M = 0.1, 0.03, 0.07
+
+
+def _smooth(u: np.ndarray) -> np.ndarray:
+    """Minimum-jerk blend 0 -> 1 (zero velocity and acceleration at both ends)."""
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10 - 15 * u + 6 * u**2)
+
+
+def _plan(robot):
+    """World poses of the base (n, 4, 4) and soles {name: (n, 4, 4)}: double support, right step, double,
+    left step, double, right step (closing), double."""
+    q0, b0 = robot.half_sitting(), robot.half_sitting_base()
+    home = {s: kinematics.frame_pose(robot, s, q0, b0) for s in ("rsole", "lsole")}
+    foot_x = {"rsole": [0.0, STEP_M, 2 * STEP_M], "lsole": [0.0, 2 * STEP_M]}
+    phases = [("double", "lsole"), ("single", "rsole"), ("double", "rsole"), ("single", "lsole")]
+    phases += [("double", "lsole"), ("single", "rsole"), ("double", None)]
+    t = np.arange(int(round((4 * DOUBLE_S + 3 * SINGLE_S) * RATE_HZ)) + 1) / RATE_HZ
+    n = len(t)
+    base_xy = np.zeros((n, 2))
+    feet = {s: np.repeat(home[s][None, :3, 3], n, axis=0) for s in home}
+    steps = {"rsole": 0, "lsole": 0}
+    bx, by = 0.0, 0.0
+    t0 = 0.0
+    for kind, foot in phases:
+        dur = DOUBLE_S if kind == "double" else SINGLE_S
+        m = t >= t0 - 1e-12
+        u = _smooth((t[m] - t0) / dur)
+        if kind == "double":  # the base over the coming support foot (or back between the feet)
+            tx = feet["rsole"][-1, 0] / 2 + feet["lsole"][-1, 0] / 2 if foot is None else feet[foot][-1, 0]
+            ty = 0.0 if foot is None else (SHIFT_M if foot == "lsole" else -SHIFT_M)
+            tx -= home["rsole"][0, 3]  # the base is behind the sole centres at half-sitting
+            base_xy[m] = np.c_[bx + (tx - bx) * u, by + (ty - by) * u]
+            bx, by = tx, ty
+        else:  # swing foot: forward one step, up and down
+            steps[foot] += 1
+            x0, x1 = foot_x[foot][steps[foot] - 1], foot_x[foot][steps[foot]]
+            feet[foot][m, 0] = home[foot][0, 3] + x0 + (x1 - x0) * u
+            feet[foot][m, 2] = LIFT_M * np.sin(np.pi * u) ** 2
+            base_xy[m] = (bx, by)
+        t0 += dur
+    base = np.repeat(np.eye(4)[None], n, axis=0)
+    base[:, :2, 3], base[:, 2, 3] = base_xy, b0[2]
+    soles = {}
+    for s in home:
+        soles[s] = np.repeat(home[s][None], n, axis=0)
+        soles[s][:, :3, 3] = feet[s]
+    return t, base, soles
+
+
+def _leg_ik(robot, base: np.ndarray, soles: dict[str, np.ndarray]) -> np.ndarray:
+    """Joint angles (n, nj) putting each sole at its world pose for that base (Newton on each leg)."""
+    q = np.tile(robot.half_sitting(), (len(base), 1))
+    ident = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    data = robot.model.createData()
+    legs = {"rsole": robot.joint_index([f"RLEG_JOINT{k}" for k in range(6)])}
+    legs["lsole"] = robot.joint_index([f"LLEG_JOINT{k}" for k in range(6)])
+    cur = robot.half_sitting()
+    for i in range(len(base)):
+        for sole, idx in legs.items():
+            fid = robot.frame_id(sole)
+            target = pin.SE3(np.linalg.inv(base[i]) @ soles[sole][i])
+            for _ in range(30):
+                cfg = robot.configuration(cur, ident)
+                pin.framesForwardKinematics(robot.model, data, cfg)
+                err = pin.log6(data.oMf[fid].actInv(target)).vector
+                if np.linalg.norm(err) < 1e-12:
+                    break
+                jac = pin.computeFrameJacobian(robot.model, data, cfg, fid, pin.LOCAL)[:, robot._vidx[idx]]
+                cur[idx] += np.linalg.solve(jac, err)
+        q[i] = cur
+    return q
+
+
+@pytest.fixture(scope="module")
+def walk():
+    robot = load_robot()
+    t, base, soles = _plan(robot)
+    q = _leg_ik(robot, base, soles)
+    pose = np.concatenate([base[:, :3, 3], matrix_to_quat(base[:, :3, :3])], axis=1)
+    return robot, t, q, pose
+
+
+def _lowest_corner(robot, q, base) -> float:
+    low = np.inf
+    for s in robot.soles.values():
+        pose = kinematics.frame_pose(robot, s.frame, q, base)
+        z = (np.einsum("nij,kj->nki", pose[:, :3, :3], s.corners) + pose[:, None, :3, 3])[..., 2]
+        low = min(low, float(z.min()))
+    return low
+
+
+def _check(robot, t, q, est, true_base) -> None:
+    assert _lowest_corner(robot, q, est.base) > -1e-3  # never under the floor by more than 1 mm
+    np.testing.assert_allclose(est.base[:, :3], true_base[:, :3], atol=1e-6)  # the true base, back
+    zmp = dynamics.zmp_multibody(robot, t, q, est.base)
+    poly = dynamics.support_polygon(robot, q, est.base)
+    margin = dynamics.zmp_margin(zmp[:, :2], poly)
+    assert margin.min() > 0.005, f"ZMP {margin.min():.4f} m from the support polygon's edge"
+
+
+def test_walking_pattern_lower_sole_rule(walk) -> None:
+    """Without a ZMP reference: 3 steps = 3 support switches, made in double support; soles on the floor,
+    ZMP inside; the old rule (right sole glued) puts the left sole 3 cm under the floor."""
+    robot, t, q, true_base = walk
+    est = base_from_contacts(robot, t, q)
+    assert [s for _, s in est.switches] == ["lsole", "rsole", "lsole"] and est.unplanned == 0
+    assert all(est.double[j] for j, _ in est.switches)
+    assert "base estimated from contacts (3 support switches" in est.rule and "the lower sole" in est.rule
+    _check(robot, t, q, est, true_base)
+    glued = kinematics.base_from_feet(robot, q, foot="rsole")
+    assert _lowest_corner(robot, q, glued) < -0.02
+
+
+def test_walking_pattern_zmp_reference(walk) -> None:
+    """With the pattern's ZMP reference (in the base frame, as a .zmp file): the same base, switches at
+    the first double-support sample where the ZMP is in the coming support sole."""
+    robot, t, q, true_base = walk
+    zmp_world = dynamics.zmp_multibody(robot, t, q, true_base)
+    r = kinematics.frame_pose(robot, robot.base_link, q, true_base)[:, :3, :3]
+    zmp_base = np.einsum("nji,nj->ni", r, zmp_world - true_base[:, :3])
+    est = base_from_contacts(robot, t, q, zmp_ref=zmp_base)
+    assert "the ZMP reference (base frame)" in est.rule and len(est.switches) == 3
+    _check(robot, t, q, est, true_base)
+    world = base_from_contacts(robot, t, q, zmp_ref=zmp_world, zmp_frame="world")
+    assert [j for j, _ in world.switches] == [j for j, _ in est.switches]
+
+
+def test_a_standing_motion_keeps_the_feet_flat_base(walk) -> None:
+    """Never out of double support: bit for bit the feet-flat base on the right sole, as before."""
+    robot = walk[0]
+    q = np.tile(robot.half_sitting(), (50, 1))
+    q[:, robot.joint_index(["RARM_JOINT0"])[0]] += np.linspace(0, 1, 50)
+    est = base_from_contacts(robot, np.arange(50) / 100, q)
+    assert est.switches == []
+    np.testing.assert_array_equal(est.base, kinematics.base_from_feet(robot, q, foot="rsole"))
+
+
+def test_view_of_a_baseless_pattern_notes_the_rule(walk, tmp_path, capsys) -> None:
+    """`view` of the base-less pattern draws it with the estimated base and says so."""
+    from impactlog.cli import main
+
+    robot, t, q, _ = walk
+    trial = Trial({names.Q: Signal.canonical(names.Q, (t * 1e9).astype(np.int64), q, robot.joint_names)})
+    trial.save(tmp_path / "walk")
+    out = tmp_path / "walk.rrd"
+    assert main(["view", str(tmp_path / "walk"), "--save", str(out)]) == 0
+    assert out.stat().st_size > 0
+    said = capsys.readouterr().out
+    assert "measured: no 'base' signal: base estimated from contacts (3 support switches" in said, said
