@@ -158,8 +158,7 @@ class MeshResolver:
         for site in sys.path:
             if site and (Path(site) / "cmeel.prefix").is_dir():
                 out.append(Path(site) / "cmeel.prefix" / "share" / pkg)
-        seen: set[Path] = set()
-        return [p for p in map(_norm, out) if not (p in seen or seen.add(p))]
+        return list(dict.fromkeys(map(_norm, out)))
 
     @cached_property
     def model_folders(self) -> tuple[Path, ...]:

@@ -100,7 +100,7 @@ def shape_points(shape: ET.Element, item: Visual) -> np.ndarray | None:
         except Exception:  # an unreadable mesh: no points (the loader has warned about the file)
             return None
         scale = np.array([float(v) for v in shape.get("scale", "1 1 1").split()])
-        return np.asarray(mesh.vertices, dtype=np.float64) * scale
+        return np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64) * scale
     return None
 
 
