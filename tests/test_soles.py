@@ -36,7 +36,7 @@ def _joint(name: str, parent: str, child: str, xyz: tuple[float, float, float]) 
     )
 
 
-def _biped(feet: bool = True) -> str:
+def _biped(feet: bool = True, mirror: bool = False) -> str:
     """A pelvis with two 3-pitch-joint legs; each foot a collision box BOX at BOX_AT (a visual sphere too),
     no sole frame."""
     box = (
@@ -46,6 +46,7 @@ def _biped(feet: bool = True) -> str:
     )
     parts = ['<robot name="geo">', _link("pelvis", '<visual><geometry><box size="0.2 0.3 0.1"/></geometry></visual>')]
     for side, y in (("r", -HIP[1]), ("l", HIP[1])):
+        y = -y if mirror else y  # a base frame turned half a turn (iCub's x points backwards)
         parts += [_link(f"{side}_thigh"), _link(f"{side}_shin"), _link(f"{side}_foot", box if feet else "")]
         parts.append(_joint(f"{side}_hip", "pelvis", f"{side}_thigh", (HIP[0], y, HIP[2])))
         parts.append(_joint(f"{side}_knee", f"{side}_thigh", f"{side}_shin", (0, 0, -L)))
@@ -89,6 +90,16 @@ def test_soles_from_the_feet_collision_boxes_with_a_note(geo: Path) -> None:
         np.testing.assert_allclose(pose[:3, 3], [BOX_AT[0], y, 0.0], atol=1e-12)
     z = dynamics.com(robot, q, base)[2]
     assert z > 0.3  # the CoM above the floor, not below it as with a base at z = 0
+
+
+def test_feet_named_right_and_left_win_over_the_side(tmp_path: Path) -> None:
+    """A base frame whose y axis points to the robot's right (iCub's root link): the soles follow the
+    foot links' names (r_foot is the right foot), not the sign of y."""
+    urdf = tmp_path / "mirror.urdf"
+    urdf.write_text(_biped(mirror=True))
+    with pytest.warns(SoleWarning, match="rsole on r_foot .*lsole on l_foot"):
+        robot = RobotModel(urdf)
+    assert robot.soles["rsole"].link == "r_foot" and robot.soles["lsole"].link == "l_foot"
 
 
 def test_mapping_offset_puts_the_half_sitting_where_it_says(geo: Path, tmp_path: Path) -> None:

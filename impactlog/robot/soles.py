@@ -8,8 +8,8 @@ Used by :class:`~impactlog.robot.RobotModel` when the mapping has no ``[soles]``
    corners, cylinders by 2 x 32 rim points, meshes by their vertices (spheres and capsules have no
    flat face; they only count for the lowest point).
 2. The feet are the links whose lowest point is within :data:`FOOT_BAND_M` of the robot's lowest point;
-   the right foot is the lowest such link with its face centre at y < 0 in the base frame, the left at
-   y > 0.
+   the right foot is the lowest such link whose name says right (``r_``, ``right``, ``RLEG``...), else
+   whose face centre is at y < 0 in the base frame; the left likewise (``l_``, ``left``, y > 0).
 3. A foot's sole is its lowest face: the points within :data:`FACE_TOL_M` of its lowest one; the sole
    frame sits at the centre of their bounding rectangle (axes of the base frame at the standard pose,
    z up) and the rectangle is the sole. A face narrower than :data:`MIN_SIDE_M` is no sole.
@@ -17,6 +17,7 @@ Used by :class:`~impactlog.robot.RobotModel` when the mapping has no ``[soles]``
 
 from __future__ import annotations
 
+import re
 import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -104,6 +105,18 @@ def shape_points(shape: ET.Element, item: Visual) -> np.ndarray | None:
     return None
 
 
+def _side_by_name(link: str) -> str | None:
+    """``rsole``/``lsole`` when the link's name says right or left (``r_foot``, ``RightFoot``,
+    ``leg_left_6_link``, ``RLEG_LINK5``...), else None."""
+    words = [w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+", link)]
+    for w in words:
+        if w in ("r", "right", "rleg", "rfoot", "rankle"):
+            return "rsole"
+        if w in ("l", "left", "lleg", "lfoot", "lankle"):
+            return "lsole"
+    return None
+
+
 def find_soles(
     root: ET.Element,
     visuals: tuple[Visual, ...],
@@ -141,7 +154,7 @@ def find_soles(
             continue
         face = p[p[:, 2] <= z0 + FACE_TOL_M]
         faces[link] = face
-        side = "rsole" if float(face[:, 1].mean()) < 0 else "lsole"
+        side = _side_by_name(link) or ("rsole" if float(face[:, 1].mean()) < 0 else "lsole")
         if side not in feet or z0 < feet[side][0]:
             feet[side] = (z0, link)
     out: list[FoundSole] = []
