@@ -48,10 +48,9 @@ BLOWS = 3
 SEED = 0
 # start in the raised posture (the motion's impact_start) so that the samples stay small: the approach
 # from half-sitting is in the pattern files; blows every 2.3 s
-# self-collision reported, not acting: examples/nailing.toml's raised posture puts the hammer 50 mm into the
-# right shoulder (RARM_LINK0/1) and 17 mm into the chest; as contact, the arm is stopped there and the blow
-# is lost. The samples show the designed blow and say where it passes through the robot (the events).
-OPTIONS = {"settle_s": 0.5, "return_s": 0.3, "tail_s": 0.2, "self_collision": "report"}
+# self-collision acts as contact (the simulator's default): the designer keeps the motion free of it
+# (examples/nailing.toml's start is chosen in the feasible bands with 5 mm clearance)
+OPTIONS = {"settle_s": 0.5, "return_s": 0.3, "tail_s": 0.2}
 
 
 @dataclass(frozen=True)
@@ -97,7 +96,7 @@ SAMPLES = (
         "nailing_datalogger",
         f"Nailing task: {BLOWS} blows on the nail, simulated, as an hrpsys DataLogger set",
         f"impactlog simulate examples/nailing.toml -o nailing_trial --blows {BLOWS} --seed {SEED} "
-        "--start impact_start --self-collision report --datalogger nailing_datalogger/nailing",
+        "--start impact_start --datalogger nailing_datalogger/nailing",
         "One file per port as hrpsys-simulator's DataLogger writes them (`%.6f` values, trailing space, simulation "
         "time in s): `nailing.tetsu(Robot)0_q`, `_dq`, `_tau` (30 joints), `_rfsensor _lfsensor _rhsensor _lhsensor` "
         "(fx fy fz tx ty tz [N, N m], sensor frame, force the environment applies to the robot), `_gsensor` "
@@ -109,7 +108,7 @@ SAMPLES = (
         "nailing_mcap",
         f"Nailing task: the same {BLOWS}-blow simulation as a ROS 2 MCAP file",
         f"impactlog simulate examples/nailing.toml -o nailing_trial --blows {BLOWS} --seed {SEED} "
-        "--start impact_start --self-collision report --mcap nailing_mcap/nailing.mcap",
+        "--start impact_start --mcap nailing_mcap/nailing.mcap",
         "The simulated trial (joints, wrenches, IMU, base, ZMP) as ROS 2 messages (profile ros2, cdr), written by "
         "`impactlog.parsers` (format ros2-mcap). The contact events and the nail depth have no ROS 2 message and "
         "are not in it (they are in `nailing_trial/`). Read with `impactlog.parsers.read('nailing.mcap')`.",
@@ -138,7 +137,7 @@ SAMPLES = (
         "swing_no_nail",
         "Nailing motion without the nail: 1 blow in the air, simulated, as an hrpsys DataLogger set",
         f"impactlog simulate examples/nailing.toml -o swing_trial --no-nail --seed {SEED} "
-        "--start impact_start --self-collision report --datalogger swing_no_nail/swing",
+        "--start impact_start --datalogger swing_no_nail/swing",
         "The same ports as `nailing_datalogger/`, for the swing with no nail and no block: the hammer passes the "
         "nail point at the designed speed and nothing stops it, so the arm alone stops the hammer. Compare its "
         "ZMP with the nailing trial's after the expected impact (`impactlog analyze nailing_trial --no-contact "

@@ -48,11 +48,12 @@ def _recordings(tmp: Path) -> dict[str, tuple[Path, float]]:
     from impactlog import parsers
     from impactlog.analysis import resolve_at, with_detected_events
     from impactlog.design import load_design
+    from impactlog.simulate import self_collision_pairs
     from impactlog.stream import RrdOptions, convert_to_rrd
 
     sim = parsers.read(str(ROOT / "sample_logs/nailing_trial"))
     log, _ = with_detected_events(parsers.read(str(ROOT / "sample_logs/nailing_datalogger/nailing")))
-    design = load_design(str(ROOT / "examples/nailing.toml"))
+    design = load_design(str(ROOT / "examples/nailing.toml"), collision_pairs=self_collision_pairs)
     out: dict[str, tuple[Path, float]] = {}
     at1 = resolve_at(sim, "impact:1")
     for name in ("impact", "stability"):

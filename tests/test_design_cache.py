@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 
 import numpy as np
 
-from impactlog.design.load import design_cache_dir, load_design
+from impactlog.design.load import design_cache_dir
+from impactlog.design.load import load_design as _load_design
+from impactlog.simulate import self_collision_pairs
+
+load_design = functools.partial(_load_design, collision_pairs=self_collision_pairs)
+
 
 TASK = Path(__file__).resolve().parent.parent / "examples" / "nailing.toml"
 

@@ -4,6 +4,7 @@ of what the designer changed from the task (issue 19, items 3 and 4)."""
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import json
 from pathlib import Path
 
@@ -12,10 +13,14 @@ import pinocchio as pin
 import pytest
 
 from impactlog import kinematics, names
-from impactlog.design import design, load_task
+from impactlog.design import design as _design
+from impactlog.design import load_task
 from impactlog.design.checks import base_velocity_acceleration, joint_torques
 from impactlog.design.posture import TaskContext
 from impactlog.design.task import task_robot
+from impactlog.simulate import self_collision_pairs
+
+design = functools.partial(_design, collision_pairs=self_collision_pairs)
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 

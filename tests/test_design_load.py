@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import shutil
 from pathlib import Path
 
@@ -9,11 +10,16 @@ import numpy as np
 import pytest
 
 from impactlog import names
-from impactlog.design import load_design, read_design
+from impactlog.design import load_design as _load_design
+from impactlog.design import read_design as _read_design
 from impactlog.design.load import is_task_file
 from impactlog.errors import DesignError, FormatError
 from impactlog.robot import load_robot
+from impactlog.simulate import self_collision_pairs
 from impactlog.store import Signal, Trial
+
+load_design = functools.partial(_load_design, collision_pairs=self_collision_pairs)
+read_design = functools.partial(_read_design, collision_pairs=self_collision_pairs)
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

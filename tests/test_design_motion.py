@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import json
 import math
 from pathlib import Path
@@ -12,9 +13,13 @@ import pinocchio as pin
 import pytest
 
 from impactlog import kinematics, names
-from impactlog.design import design, load_task
+from impactlog.design import design as _design
+from impactlog.design import load_task
 from impactlog.errors import DesignError
 from impactlog.robot import load_robot
+from impactlog.simulate import self_collision_pairs
+
+design = functools.partial(_design, collision_pairs=self_collision_pairs)
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
@@ -132,8 +137,7 @@ def test_nailing_summary_keys(nailing):
     assert j["peak_velocity"] == pytest.approx(abs(j["dq_impact"]))  # the constant phase is the peak
     assert s["files"] == ["a.pos"]
     assert nailing.ok, [v.message for v in nailing.violations]
-    for w in s["warnings"]:  # self-collisions of the collision primitives are reported with times
-        assert w["kind"] == "collision" and w["message"].startswith("self-collision ")
+    assert s["self_collision"]["distance_m"] > 0 and s["self_collision"]["pairs"] > 400
     assert 0.005 <= s["min_zmp_margin_m"] < 0.12
 
 
@@ -161,7 +165,7 @@ def test_infeasible_start_without_adjust():
     msg = str(exc.value)
     assert msg.startswith("task 'nailing': impact profile infeasible for ")
     assert "joint RARM_JOINT0: rise time ti = 2 (tf dq_f - dq)/(dq_f - dq_s) = " in msg
-    assert "set impact.adjust_start = true" in msg
+    assert "impact.adjust_start = true" in msg and "impact.backswing = true" in msg
 
 
 def test_swing_back_from_impact_velocity_is_continuous():
@@ -332,13 +336,16 @@ def test_unreachable_posture_fails_with_the_residual():
 
 
 def test_nailing_head_stays_in_front_of_the_wall(nailing):
-    """Before impact the head never passes the nail's plane (x = 0.53 m) and it moves forward all along the swing."""
+    """Before impact the head never passes the nail's plane (x = 0.53 m); in the swing it goes back less than
+    1 mm (the wrist's rise) and then moves forward all the way to the nail."""
     tr = nailing.trial
     i = int(round(nailing.impact_time_s * nailing.task.rate_hz))
     i0 = int(round(tr.meta["impact_start_s"] * nailing.task.rate_hz))
     x = tr[names.TOOL_POSE].values[:, 0]
     assert x[:i].max() < 0.53
-    assert np.all(np.diff(x[i0 + 1 : i + 1]) > 0)
+    k = i0 + int(np.argmin(x[i0 : i + 1]))
+    assert x[i0] - x[k] < 1e-3 and (k - i0) / nailing.task.rate_hz <= 0.1
+    assert np.all(np.diff(x[k : i + 1]) > 0)
     assert np.abs(tr[names.TOOL_VELOCITY].values[i, 2]) < 1e-3  # arriving level, not from above or below
 
 

@@ -94,7 +94,7 @@ def test_minimal_defaults(tmp_path):
         ),
         (
             ('[swing_back]\ntarget = "a"', '[swing_back]\ntarget = "a"\nstart_velocity = "fast"'),
-            "task key 'swing_back.start_velocity': expected one of zero, impact, found 'fast'",
+            "task key 'swing_back.start_velocity': expected one of zero, impact, follow_through, found 'fast'",
         ),
         (
             ('[swing_back]\ntarget = "a"', '[swing_back]\ntarget = "a"\nstart_velocity = 2.0'),

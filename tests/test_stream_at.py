@@ -137,12 +137,12 @@ def test_layout_selection_must_be_a_range():
 
 
 def test_demo_opens_at_the_first_impact_in_slow_motion(tmp_path, capsys):
-    """Plain ``demo``: the first impact (1.001 s, 16 ms) selected from -0.25 s to +0.35 s, at 1/8 speed."""
+    """Plain ``demo``: the first impact (1.002 s, 16 ms) selected from -0.25 s to +0.35 s, at 1/8 speed."""
     out = tmp_path / "demo.rrd"
     assert main(["demo", "--save", str(out)]) == 0
-    assert "--at impact: impact 1 of 3 at 1.001 s" in capsys.readouterr().out
+    assert "--at impact: impact 1 of 3 at 1.002 s" in capsys.readouterr().out
     tp = _time_panel(out)
-    assert tp["time_selection"] == {"min": 751_000_000, "max": 1_367_000_000}  # the event lasts 16 ms
+    assert tp["time_selection"] == {"min": 752_000_000, "max": 1_368_000_000}  # the event lasts 16 ms
     assert tp["playback_speed"] == pytest.approx(0.125) and tp["play_state"] == PLAYING
 
 

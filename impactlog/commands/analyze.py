@@ -40,10 +40,13 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.analysis import format_text
     from impactlog.analysis.outputs import AnalyzeOptions, analyze_inputs
     from impactlog.design import load_design
+    from impactlog.simulate import self_collision_pairs
 
     options = AnalyzeOptions(
         source=source_options(args),
-        design=load_design(args.design, robot=args.robot) if args.design else None,
+        design=load_design(args.design, robot=args.robot, collision_pairs=self_collision_pairs)
+        if args.design
+        else None,
         design_offset_s=args.design_offset,
         no_contact=parsers.read(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None,
         plots_dir=args.plots or None,

@@ -66,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     """Design, check, write, print."""
     from impactlog.design import export, load_task
     from impactlog.design.motion import design
+    from impactlog.simulate import self_collision_pairs
 
     task = load_task(args.task)
     robot = None
@@ -73,7 +74,12 @@ def run(args: argparse.Namespace) -> int:
         from impactlog.robot import load_robot
 
         robot = load_robot(args.robot)
-    d = design(task, robot=robot, adjust_start=True if args.adjust_start else None)
+    d = design(
+        task,
+        robot=robot,
+        adjust_start=True if args.adjust_start else None,
+        collision_pairs=self_collision_pairs,
+    )
     outputs = export.OUTPUTS if args.outputs is None else tuple(o.strip() for o in args.outputs.split(",") if o.strip())
     if getattr(args, "headless", False):
         outputs = tuple(o for o in outputs if o != "rrd")
@@ -151,6 +157,19 @@ def report(d: Design) -> str:
             f"({step.step:+.3f} rad/s in one sample, {step.implied_acceleration:.0f} rad/s^2 implied vs the "
             f"{step.acceleration_limit:g} rad/s^2 limit of the smooth motion): "
             "the instantaneous impact the design models"
+        )
+    sc = d.closest_approach
+    if sc is not None:
+        lines.append(
+            f"self-collision: none over {sc['pairs']} link pairs (the simulator's); closest "
+            f"{sc['links'][0]} / {sc['links'][1]} at {sc['distance_m'] * 1000:.1f} mm"
+            if sc["distance_m"] > 0
+            else f"self-collision: {sc['links'][0]} / {sc['links'][1]} overlap by {-sc['distance_m'] * 1000:.1f} mm"
+        )
+    ft = float(d.trial.meta.get("follow_through_s", 0.0))
+    if ft > 0:
+        lines.append(
+            f"follow-through: {ft:.3f} s after the impact to rest (no velocity step at tf), then the swing-back"
         )
     for c in d.changes:
         lines.append(f"changed from the task: {c['message']}")

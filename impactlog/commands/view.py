@@ -194,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.analysis import resolve_at, with_detected_events
     from impactlog.design import load_design
     from impactlog.robot import load_robot
+    from impactlog.simulate import self_collision_pairs
     from impactlog.stream import stream_trials
 
     if args.catalog:
@@ -213,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
             f"--save/--serve/--stdout take one INPUT, found {len(args.inputs)}; "
             f"use `impactlog convert INPUT... -o OUT.rrd` for several files"
         )
-    design = load_design(args.design, robot=args.robot) if args.design else None
+    design = load_design(args.design, robot=args.robot, collision_pairs=self_collision_pairs) if args.design else None
     trials = [parsers.read(p, robot=args.robot, lenient=args.lenient, clock=args.clock) for p in args.inputs]
     robot = load_robot(args.robot) if args.robot else None
     ats = [resolve_at(t, args.at, robot=robot) if args.at else None for t in trials]  # errors before any output

@@ -13,9 +13,11 @@ motion file).
 
 from __future__ import annotations
 
+from impactlog.design.checks import JointReport, Violation
 from impactlog.design.load import LoadedDesign, load_design, read_design
-from impactlog.design.motion import Design, JointReport, Violation, design
+from impactlog.design.motion import design
 from impactlog.design.profile import ImpactProfile, impact_profile, quintic, rest_to_rest, swing_back
+from impactlog.design.result import Design
 from impactlog.design.task import Task, load_task, parse_task, task_robot
 
 __all__ = [

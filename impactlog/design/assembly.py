@@ -32,7 +32,7 @@ def designed_trial(
     hull: np.ndarray,
 ) -> Trial:
     """The designed Trial: ``q dq ddq base com zmp_ref zmp_margin``, with a tool ``tool_pose tool_velocity``,
-    and ``events`` (impact start and impact)."""
+    and ``events`` (impact start: the limb leaves the start posture, with a backswing if any; and impact)."""
     cols = ctx.names
     sigs = [
         Signal.canonical(names.Q, t_ns, q, cols, frame="joint"),
@@ -89,7 +89,7 @@ def designed_trial(
         Signal.canonical(
             names.EVENTS,
             ev_t,
-            np.array([[0, task.impact.duration_s, 0.0], [1, 0.0, 0.0]]),
+            np.array([[0, t_impact - t_imp, 0.0], [1, 0.0, 0.0]]),
             names.EVENT_COLUMNS,
             attrs={"codes": codes},
         )

@@ -1,18 +1,16 @@
-"""Checks of a designed motion: joint position, velocity and acceleration limits, the ZMP margin, and
-self-collision of the model's collision shapes.
+"""Checks of a designed motion: joint position, velocity, acceleration and torque limits and the ZMP
+margin (self-collision: ``impactlog.design.collision``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from impactlog.design.posture import TaskContext
-from impactlog.errors import DesignError
 
 POSITION_TOL = 1e-4  # [rad] a joint this far past a limit counts as over it (leg corrections round)
 
@@ -113,120 +111,6 @@ class Violation:
     value: float
     limit: float
     message: str
-
-
-_PAIR_CACHE: dict[str, list[tuple[int, int]]] = {}
-COLLISION_SAMPLES = 300
-"""Random postures used to find the pairs of collision shapes that overlap in normal motion."""
-
-
-def _filtered_pairs(ctx: TaskContext, geom: pin.GeometryModel, key: str) -> pin.GeometryModel:
-    """The geometry model with the pairs worth checking: every pair except those on the same or
-    adjacent joints, those touching in half-sitting, and those touching in at least 5 % of random
-    postures within the limits (primitive shapes overlapping around a joint; MoveIt's "default
-    collision matrix" rule). The pair list is cached per model."""
-    model = ctx.model
-    if key not in _PAIR_CACHE:
-        geom.addAllCollisionPairs()
-        data = model.createData()
-        gdata = pin.GeometryData(geom)
-        npairs = len(geom.collisionPairs)
-        counts = np.zeros(npairs)
-        rng = np.random.default_rng(0)
-        lo, hi = np.maximum(ctx.ix.lower, -np.pi), np.minimum(ctx.ix.upper, np.pi)  # unbounded joints: one turn
-        samples = [ctx.q_half] + [rng.uniform(lo, hi) for _ in range(COLLISION_SAMPLES)]
-        touching_half = np.zeros(npairs, dtype=bool)
-        for s_i, qs in enumerate(samples):
-            qp = ctx.ix.to_pin(qs, np.array([0, 0, 0.7, 0, 0, 0, 1.0]))
-            pin.computeCollisions(model, data, geom, gdata, qp, False)
-            hit = np.array([r.isCollision() for r in gdata.collisionResults])
-            if s_i == 0:
-                touching_half = hit
-            else:
-                counts += hit
-        pairs = []
-        for k, cp in enumerate(geom.collisionPairs):
-            j1 = int(geom.geometryObjects[cp.first].parentJoint)
-            j2 = int(geom.geometryObjects[cp.second].parentJoint)
-            adjacent = j1 == j2 or model.parents[j1] == j2 or model.parents[j2] == j1
-            if adjacent or touching_half[k] or counts[k] >= 0.05 * COLLISION_SAMPLES:
-                continue
-            pairs.append((int(cp.first), int(cp.second)))
-        _PAIR_CACHE[key] = pairs
-        geom.removeAllCollisionPairs()
-    for a, b in _PAIR_CACHE[key]:
-        geom.addCollisionPair(pin.CollisionPair(a, b))
-    return geom
-
-
-def self_collisions(ctx: TaskContext, q: np.ndarray, base: np.ndarray, t_s: np.ndarray, stride: int) -> list[Violation]:
-    """Self-collisions between link collision shapes (pairs touching in half-sitting and parent/child
-    pairs excluded), checked every ``stride`` samples."""
-    urdf = getattr(ctx.robot, "urdf_path", None)
-    if urdf is None:
-        return []
-    try:
-        geom = pin.buildGeomFromUrdf(ctx.model, str(urdf), pin.GeometryType.COLLISION)
-    except ValueError as exc:  # Pinocchio (coal) cannot load a collision shape: say so, never skip the check
-        lines = str(exc).splitlines() or ["no reason given"]
-        why = next((ln.removeprefix("message: ") for ln in lines if ln.startswith("message: ")), lines[0])
-        raise DesignError(
-            f"self-collision check: the robot's collision shapes cannot be loaded ({why}); fix the model's "
-            f"<collision> elements, or turn the check off with self_collision = false under [checks]: {urdf}"
-        ) from exc
-    if geom.ngeoms == 0:
-        return []
-    geom = _filtered_pairs(ctx, geom, str(urdf))
-    model = ctx.model
-    # a pair whose relative pose never changes (no joint between its two links moves) has the same
-    # status all along: check it once, the others every `stride` samples
-    moving = {int(model.getJointId(n)) for j, n in enumerate(ctx.names) if np.ptp(q[:, j]) > 1e-9}
-
-    def chain(j: int) -> set[int]:
-        out = set()
-        while j > 0:
-            out.add(j)
-            j = model.parents[j]
-        return out
-
-    chains = [chain(j) for j in range(model.njoints)]  # once per joint, not twice per pair
-    parent = [int(g.parentJoint) for g in geom.geometryObjects]
-    static: list[Any] = []  # pinocchio CollisionPair objects
-    dynamic: list[Any] = []
-    for cp in geom.collisionPairs:
-        (dynamic if (chains[parent[cp.first]] ^ chains[parent[cp.second]]) & moving else static).append(cp)
-    data = model.createData()
-    hits: dict[str, tuple[float, int]] = {}
-    for pairs, rows in ((static, range(0, len(t_s), len(t_s))), (dynamic, range(0, len(t_s), stride))):
-        if not pairs:
-            continue
-        geom.removeAllCollisionPairs()
-        for cp in pairs:
-            geom.addCollisionPair(cp)
-        gdata = pin.GeometryData(geom)
-        for i in rows:
-            qp = ctx.ix.to_pin(q[i], base[i])
-            if not pin.computeCollisions(model, data, geom, gdata, qp, False):
-                continue
-            # iterating the results (not indexing them) is 5x faster: 1 ms a colliding sample for 2300 pairs
-            for k, res in enumerate(gdata.collisionResults):
-                if res.isCollision():
-                    cp = geom.collisionPairs[k]
-                    key = f"{geom.geometryObjects[cp.first].name} / {geom.geometryObjects[cp.second].name}"
-                    t0, cnt = hits.get(key, (float(t_s[i]), 0))
-                    # a static pair in contact is in contact for the whole motion
-                    hits[key] = (t0, cnt + (len(range(0, len(t_s), stride)) if pairs is static else 1))
-    return [
-        Violation(
-            "collision",
-            k,
-            t0,
-            float(cnt * stride) / ctx.task.rate_hz,
-            0.0,
-            f"self-collision {k} from t = {t0:.3f} s (about {cnt * stride / ctx.task.rate_hz:.3f} s in contact)",
-        )
-        for k, (t0, cnt) in hits.items()
-    ]
 
 
 # --- the designer ----------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ Angles are in the robot's canonical joint order (``robot.joint_names``); the bas
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -190,6 +190,7 @@ def solve_ik(
     name: str = "posture",
     raise_on_failure: bool = True,
     bounds: Mapping[str, tuple[float, float]] | None = None,
+    extra_rows: Callable[[Any, np.ndarray], tuple[list[np.ndarray], list[np.ndarray]]] | None = None,
 ) -> IkResult:
     """Solve a whole-body posture.
 
@@ -212,6 +213,9 @@ def solve_ik(
         damping: Levenberg-Marquardt damping.
         max_step: trust region per iteration [rad, m].
         name: posture name for messages.
+        extra_rows: more least-squares rows, ``f(data, cols) -> (rows, rhs)`` at every iteration (``data``
+            with the forward kinematics and joint Jacobians; ``cols`` the velocity columns solved for):
+            the designer's self-collision clearance.
         bounds: joint name -> (lower, upper) [rad] replacing the model's limits for this solve (the
             designer uses it to keep impact joints inside their feasible bands).
         raise_on_failure: raise DesignError when a target is not reached (else return converged=False).
@@ -261,6 +265,10 @@ def solve_ik(
             if t.rotation is not None:
                 rows.append(t.weight * jac[3:])
                 rhs.append(t.weight * pin.log3(t.rotation @ m.rotation.T))
+        if extra_rows is not None:
+            er, eb = extra_rows(data, cols)
+            rows.extend(er)
+            rhs.extend(eb)
         pe, oe = residuals()
         com_err = 0.0
         if com_xy is not None and com_weight > 0:

@@ -57,13 +57,15 @@ def is_task_file(path: str | os.PathLike[str]) -> bool:
     return Path(path).suffix.lower() == TASK_SUFFIX
 
 
-def read_design(path: str | os.PathLike[str], *, robot: Any = None) -> LoadedDesign:
+def read_design(path: str | os.PathLike[str], *, robot: Any = None, collision_pairs: Any = None) -> LoadedDesign:
     """The designed motion of ``path``: a task file designed here, or a motion the parsers read.
 
     Args:
         path: a task file (``.toml``) or a motion (a trial directory, ``.pos`` pattern set, ...).
         robot: a RobotModel, a model name or path, or None: for a task, the task's robot; for a
             motion file, the model that names its joint columns (None: the shipped humanoid).
+        collision_pairs: for a task, the simulator's self-collision pairs (or the function giving them,
+            ``impactlog.simulate.self_collision_pairs``), required while its ``checks.self_collision`` is on.
 
     Returns:
         The motion, role ``designed`` (whatever the file said); limits a task breaks are listed in the
@@ -78,7 +80,7 @@ def read_design(path: str | os.PathLike[str], *, robot: Any = None) -> LoadedDes
         if isinstance(robot, str | os.PathLike):
             robot = load_robot(os.fspath(robot))
         model = task_robot(task) if robot is None else robot
-        d = design(task, robot=model)
+        d = design(task, robot=model, collision_pairs=collision_pairs)
         trial = d.trial
         trial.notes.extend(v.message for v in d.violations)
         target = task.posture(task.impact.target)
@@ -127,7 +129,9 @@ def _design_key(task_file: Path, robot: Any) -> str | None:
     return h.hexdigest()[:24]
 
 
-def load_design(path: str | os.PathLike[str], *, robot: Any = None, cache: bool = True) -> Trial:
+def load_design(
+    path: str | os.PathLike[str], *, robot: Any = None, cache: bool = True, collision_pairs: Any = None
+) -> Trial:
     """The designed Trial of ``path`` (a task file or a motion file); see ``read_design``.
 
     A task file's design is kept in ``design_cache_dir()`` under a hash of the file's content, the robot
@@ -137,7 +141,7 @@ def load_design(path: str | os.PathLike[str], *, robot: Any = None, cache: bool 
     p = Path(path)
     key = _design_key(p, robot) if cache and is_task_file(p) and p.is_file() else None
     if key is None:
-        return read_design(path, robot=robot).trial
+        return read_design(path, robot=robot, collision_pairs=collision_pairs).trial
     entry = design_cache_dir() / key
     if entry.is_dir():
         try:
@@ -147,7 +151,7 @@ def load_design(path: str | os.PathLike[str], *, robot: Any = None, cache: bool 
         except ImpactlogError:  # a damaged entry: design again and replace it
             pass
     with tqdm(total=1, desc=f"design {p.name}", unit="task", leave=False, disable=None) as bar:
-        trial = read_design(path, robot=robot).trial
+        trial = read_design(path, robot=robot, collision_pairs=collision_pairs).trial
         bar.update()
     try:
         entry.parent.mkdir(parents=True, exist_ok=True)

@@ -18,167 +18,37 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from impactlog import dynamics, kinematics, spatial
 from impactlog.design.assembly import designed_trial
+from impactlog.design.backswing import backswing_change, backswing_duration, clear_in_bands
 from impactlog.design.changes import start_change
 from impactlog.design.checks import (
-    JointReport,
-    VelocityStep,
     Violation,
     check_joints,
     check_torques,
     check_zmp_margin,
     joint_torques,
-    self_collisions,
     velocity_steps,
 )
+from impactlog.design.collision import PairSource, SelfCollision, check_clearance, self_collision_model
 from impactlog.design.ik import IkResult
 from impactlog.design.posture import KeyPostures, TaskContext, ancestor_joints, frame_jacobian, solve_posture
 from impactlog.design.profile import ImpactProfile, check_impact_feasibility, impact_profile, quintic
-from impactlog.design.swing_back import swing_back
+from impactlog.design.result import Design
+from impactlog.design.swing_back import follow_through_duration, swing_back
 from impactlog.design.task import Task, task_robot
 from impactlog.design.timeline import Timeline, timeline
 from impactlog.dynamics import zmp_margin
 from impactlog.errors import DesignError
-from impactlog.store import Trial
 
 ZERO_VELOCITY_TOL = 1e-6  # |q̇f| below this [rad/s]: the joint moves rest-to-rest
 
-# --- results ---------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class Design:
-    """A designed impact motion and its report.
-
-    Attributes:
-        task: the task.
-        trial: the designed Trial (q, dq, ddq, base, com, zmp_ref, tool_pose, tool_velocity, events).
-        postures: the solved key postures (the impact start posture as actually used).
-        impact_time_s: time of the impact in the trial [s].
-        impact_joints: the impact limb's joints.
-        dq_impact: their impact velocities [rad/s].
-        t_rise_s: their rise times [s] (nan: rest-to-rest).
-        twist_impact: tool-frame (or hand) twist the design gives at impact, world [m/s, rad/s].
-        tool_velocity_at_impact: (6,) tool twist at impact (world-aligned, at the tool origin).
-        tool_speed_at_impact_mps: tool speed along the direction of the task's impact velocity.
-        tool_position_error_m: distance of the tool frame to its impact target at tf.
-        min_zmp_margin_m: smallest signed distance of the ZMP inside the support polygon [m].
-        joints: per-joint report.
-        violations: broken limits (a motion with any is written only with ``--force``).
-        warnings: findings that do not block the output: self-collisions of the model's collision
-            primitives (unless ``checks.collision_is_error``).
-        notes: remarks (start posture moved into the feasible band, segment durations snapped...).
-        velocity_steps: the impact joints' velocity steps at tf (impact velocity -> swing-back start
-            velocity in one sample), the instantaneous impact the design models.
-        changes: what the designer changed from the task and why (``{"what", "message", ...}``; the
-            start posture moved into the feasible bands: per joint, the hand's displacement).
-    """
-
-    task: Task
-    trial: Trial
-    postures: dict[str, IkResult]
-    impact_time_s: float
-    impact_joints: tuple[str, ...]
-    dq_impact: np.ndarray
-    t_rise_s: np.ndarray
-    tool_velocity_at_impact: np.ndarray
-    tool_speed_at_impact_mps: float
-    tool_position_error_m: float
-    min_zmp_margin_m: float
-    joints: tuple[JointReport, ...]
-    violations: tuple[Violation, ...]
-    warnings: tuple[Violation, ...] = field(default_factory=tuple)
-    notes: tuple[str, ...] = field(default_factory=tuple)
-    velocity_steps: tuple[VelocityStep, ...] = field(default_factory=tuple)
-    changes: tuple[dict[str, Any], ...] = field(default_factory=tuple)
-
-    @property
-    def ok(self) -> bool:
-        """No limit is broken."""
-        return not self.violations
-
-    def summary(self, files: Sequence[str | Path] = ()) -> dict[str, Any]:
-        """The JSON summary (stable keys: impact_time_s, tool_speed_at_impact_mps, min_zmp_margin_m,
-        joints[{name, dq_impact, t_rise_s, peak_velocity, velocity_limit}], files)."""
-        return {
-            "task": self.task.name,
-            "robot": self.trial.robot,
-            "ok": self.ok,
-            "impact_time_s": self.impact_time_s,
-            "duration_s": self.trial.duration_s,
-            "rate_hz": self.task.rate_hz,
-            "tool_speed_at_impact_mps": self.tool_speed_at_impact_mps,
-            "tool_velocity_at_impact": [float(x) for x in self.tool_velocity_at_impact],
-            "tool_position_error_m": self.tool_position_error_m,
-            "min_zmp_margin_m": self.min_zmp_margin_m,
-            "joints": [
-                {
-                    "name": j.name,
-                    "dq_impact": j.dq_impact,
-                    "t_rise_s": j.t_rise_s,
-                    "peak_velocity": j.peak_velocity,
-                    "velocity_limit": _finite(j.velocity_limit),
-                    "peak_acceleration": j.peak_acceleration,
-                    "acceleration_limit": _finite(j.acceleration_limit),
-                    "peak_torque": _finite(j.peak_torque),
-                    "torque_limit": _finite(j.torque_limit),
-                }
-                for j in self.joints
-            ],
-            "postures": {
-                n: {
-                    "iterations": r.iterations,
-                    "max_position_error_m": r.max_position_error_m,
-                    "max_orientation_error_deg": r.max_orientation_error_deg,
-                }
-                for n, r in self.postures.items()
-            },
-            "violations": [
-                {
-                    "kind": v.kind,
-                    "what": v.what,
-                    "time_s": v.time_s,
-                    "value": v.value,
-                    "limit": v.limit,
-                    "message": v.message,
-                }
-                for v in self.violations
-            ],
-            "warnings": [
-                {"kind": v.kind, "what": v.what, "time_s": v.time_s, "value": v.value, "message": v.message}
-                for v in self.warnings
-            ],
-            "notes": list(self.notes),
-            "velocity_step_at_impact": [
-                {
-                    "joint": v.joint,
-                    "time_s": v.time_s,
-                    "before_rad_s": v.before,
-                    "after_rad_s": v.after,
-                    "step_rad_s": v.step,
-                    "implied_acceleration_rad_s2": v.implied_acceleration,
-                    "acceleration_limit_rad_s2": _finite(v.acceleration_limit),
-                }
-                for v in self.velocity_steps
-            ],
-            "changes": [dict(c) for c in self.changes],
-            "files": [str(f) for f in files],
-        }
-
-
 # --- helpers ---------------------------------------------------------------------------------------
-
-
-def _finite(x: float) -> float | None:
-    """``x``, or None for an unbounded limit (JSON has no infinity)."""
-    return float(x) if np.isfinite(x) and abs(x) < 1e300 else None
 
 
 def impact_velocity(
@@ -344,7 +214,13 @@ def _support_polygon(ctx: TaskContext) -> np.ndarray:
     return p[hull.vertices]
 
 
-def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -> Design:
+def design(
+    task: Task,
+    *,
+    robot: Any = None,
+    adjust_start: bool | None = None,
+    collision_pairs: PairSource | Sequence[Any] | None = None,
+) -> Design:
     """Design the impact motion of ``task``.
 
     The steps, each a function below: the key postures (:class:`~impactlog.design.posture.KeyPostures`),
@@ -358,6 +234,8 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
         robot: a RobotModel; default: the task's robot.
         adjust_start: move the impact limb's start angles into their feasible bands when the requested
             start posture makes the profile infeasible (default: the task's ``impact.adjust_start``).
+        collision_pairs: the simulator's self-collision pairs or the function giving them for a robot
+            (``impactlog.simulate.self_collision_pairs``); required while ``checks.self_collision`` is on.
 
     Raises:
         DesignError: an unreachable posture (residual, limiting joints, target), an infeasible profile
@@ -376,13 +254,30 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
             f"impact.duration_s = {imp.duration_s:g} s must be a multiple of the sample period "
             f"{1.0 / task.rate_hz:g} s (rate_hz = {task.rate_hz:g}), so that the impact falls on a sample"
         )
+    sc = self_collision_model(ctx, collision_pairs)
+    ctx.collision = sc  # the IK keeps the clearance (impactlog.design.posture.solve_posture)
+    if sc is None:
+        notes.append("self-collision NOT checked (checks.self_collision = false)")
+    clearance = task.checks.min_clearance_m
     postures = KeyPostures(ctx)
     p_start = postures.get(imp.start)
+    check_clearance(sc, imp.start, p_start.q, p_start.base, clearance)
     p_target = postures.get(imp.target, init=p_start)
-    prof, dqf, p_start = _impact_profile(ctx, postures, p_start, p_target, adjust, notes, changes)
-    tl = timeline(ctx, postures, p_target, notes)
+    check_clearance(sc, imp.target, p_target.q, p_target.base, clearance)
+    prof, dqf, p_start, p_prof = _impact_profile(ctx, postures, p_start, p_target, adjust, notes, changes, sc)
     jidx = np.array([ctx.ix.index(j) for j in imp.joints])
-    q, dq, ddq = _approach_and_impact(ctx, tl, p_start, p_target, prof, jidx)
+    t_bs = backswing_duration(ctx, p_start.q[jidx], p_prof.q[jidx], jidx) if p_prof is not p_start else 0.0
+    t_ft = (
+        follow_through_duration(dqf, task.checks.acceleration_limit_rad_s2, ctx.dt)
+        if task.swing_back.start_velocity == "follow_through"
+        else 0.0
+    )
+    tl = timeline(ctx, postures, p_target, notes, backswing_s=t_bs, follow_through_s=t_ft)
+    for name, p in ((task.approach.start, tl.p_app), (task.swing_back.target, tl.p_end)):
+        check_clearance(sc, name, p.q, p.base, clearance)
+    if t_bs > 0:
+        changes.append(backswing_change(ctx, tl, p_start, p_prof, jidx, sc))
+    q, dq, ddq = _approach_and_impact(ctx, tl, p_start, p_prof, p_target, prof, jidx)
     dq_after = swing_back(ctx, tl, p_target, dqf, jidx, q, dq, ddq, notes)
     q, base = _feet_on_the_floor(ctx, tl, q, dq, ddq, notes)
     dyn = _dynamics(ctx, tl.t, q, dq, ddq, base)
@@ -413,17 +308,28 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
     if zmp_low is not None:
         violations.append(zmp_low)
     warnings: list[Violation] = []
-    if ck.self_collision:
-        hits = self_collisions(ctx, q, base, tl.t, stride=max(1, round(task.rate_hz / 50)))
-        (violations if ck.collision_is_error else warnings).extend(hits)
+    closest = None
+    if sc is not None:
+        hits, near = sc.check_motion(tl.t, q, base, stride=max(1, round(task.rate_hz / 100)))
+        violations.extend(hits)
+        closest = {
+            "links": [near.link_a, near.link_b],
+            "distance_m": near.distance_m,
+            "pairs": len(sc.link_pairs),
+            "clearance_m": clearance,
+        }
     # --- the trial
     trial = designed_trial(
-        ctx, task, tl.t_ns, q, dq, ddq, base, dyn, margin, tl.t_impact, tl.t_imp, p_start, p_target, hull
+        ctx, task, tl.t_ns, q, dq, ddq, base, dyn, margin, tl.t_impact, tl.t_start, p_start, p_target, hull
     )
     trial.meta.update(
         {
             "impact_time_s": tl.t_impact,
-            "impact_start_s": tl.t_imp,
+            "impact_start_s": tl.t_start,
+            "profile_start_s": tl.t_imp,
+            "backswing_s": tl.t_backswing,
+            "follow_through_s": tl.t_ft,
+            "swing_back_start_s": tl.t_sb_start,
             "tool": task.tool,
             "tool_frame": ctx.tool_frame,
             "hand_frame": ctx.hand_frame,
@@ -454,6 +360,7 @@ def design(task: Task, *, robot: Any = None, adjust_start: bool | None = None) -
         notes=tuple(notes),
         velocity_steps=tuple(steps),
         changes=tuple(changes),
+        closest_approach=closest,
     )
 
 
@@ -465,15 +372,19 @@ def _impact_profile(
     adjust: bool,
     notes: list[str],
     changes: list[dict[str, Any]] | None = None,
-) -> tuple[ImpactProfile, np.ndarray, IkResult]:
+    sc: SelfCollision | None = None,
+) -> tuple[ImpactProfile, np.ndarray, IkResult, IkResult]:
     """The impact limb's velocity-domain profile from the start to the target posture.
 
     The impact velocities ``q̇f`` from the task's twist at the target posture; when the profile is
-    infeasible from the requested start, either a DesignError (per joint, what to change) or, with
-    ``adjust``, the start posture re-solved with the limb inside its feasible bands.
+    infeasible from the requested start, either a DesignError (per joint, what to change), or, with
+    ``impact.backswing``, the start kept and a backswing posture in the feasible bands chosen for the
+    profile to start from, or, with ``adjust``, the start posture re-solved with the limb inside its
+    feasible bands. A backswing or moved start keeps the task's clearance (``sc``).
 
     Returns:
-        (the profile, q̇f of the impact joints [rad/s], the start posture as used).
+        (the profile, q̇f of the impact joints [rad/s], the start posture as used, the posture the profile
+        starts from: the start posture, or the backswing's).
     """
     task, imp = ctx.task, ctx.task.impact
     jidx = np.array([ctx.ix.index(j) for j in imp.joints])
@@ -488,19 +399,35 @@ def _impact_profile(
     tf = imp.duration_s
     qs_arm = p_start.q[jidx]
     report = check_impact_feasibility(qs_arm, p_target.q[jidx], dqf, tf, names=imp.joints)
+    p_prof = p_start
     if any(not r.feasible for r in report):
-        if not adjust:
+        if not (adjust or imp.backswing):
             msgs = [r.message for r in report if not r.feasible]
             raise DesignError(
                 f"task '{task.name}': impact profile infeasible for {len(msgs)} joint(s) (tf = {tf:g} s):\n  "
                 + "\n  ".join(msgs)
-                + "\n  (or set impact.adjust_start = true to move the start posture into the feasible bands)"
+                + "\n  (or set impact.backswing = true to swing back into the feasible bands first, or "
+                "impact.adjust_start = true to move the start posture into them)"
             )
         bands = feasible_bands(p_target.q[jidx], dqf, tf, ctx.ix.lower[jidx], ctx.ix.upper[jidx], imp.joints)
         q0 = p_start.q.copy()
         for n, (lo, hi) in bands.items():
             j = ctx.ix.index(n)
             q0[j] = min(max(q0[j], lo), hi)
+        if imp.backswing:
+            q_bs = clear_in_bands(ctx, sc, q0, p_start.base, bands, task.checks.min_clearance_m, "backswing")
+            p_prof = replace(p_start, q=q_bs, base=ctx.base_for(q_bs), residuals=(), limiting_joints=())
+            moved = [
+                f"{n} {math.degrees(p_start.q[ctx.ix.index(n)]):+.1f} -> {math.degrees(q_bs[ctx.ix.index(n)]):+.1f} deg"
+                for n in imp.joints
+                if abs(p_start.q[ctx.ix.index(n)] - q_bs[ctx.ix.index(n)]) > 1e-4
+            ]
+            notes.append(
+                f"backswing: the limb leaves '{imp.start}' rest-to-rest into its feasible bands ({'; '.join(moved)}) "
+                "before the impact profile; the start posture is the task's"
+            )
+            prof = impact_profile(q_bs[jidx], p_target.q[jidx], dqf, tf, names=imp.joints)
+            return prof, dqf, p_start, p_prof
         requested = p_start
         # the body keeps the posture solved for the requested targets; the limb gets as close as its
         # bands allow (re-solving the whole body bends the waist far over to chase the hand target)
@@ -514,36 +441,47 @@ def _impact_profile(
             raise_on_failure=False,
             free=list(imp.joints),
         )
+        cleared = ""
+        if sc is not None and sc.closest(p_start.q, p_start.base).distance_m < task.checks.min_clearance_m:
+            near = sc.closest(p_start.q, p_start.base)
+            q_c = clear_in_bands(ctx, sc, p_start.q, p_start.base, bands, task.checks.min_clearance_m, imp.start)
+            p_start = replace(p_start, q=q_c, base=ctx.base_for(q_c), residuals=())
+            cleared = (
+                f"; then moved within the bands to keep {task.checks.min_clearance_m * 1000:.1f} mm from the body "
+                f"({near.link_a} and {near.link_b} were at {near.distance_m * 1000:.1f} mm)"
+            )
         postures.solved[imp.start] = p_start
+        p_prof = p_start
         moved = [
             f"{n} {math.degrees(requested.q[ctx.ix.index(n)]):+.1f} -> "
             f"{math.degrees(p_start.q[ctx.ix.index(n)]):+.1f} deg"
             for n in imp.joints
             if abs(requested.q[ctx.ix.index(n)] - p_start.q[ctx.ix.index(n)]) > 1e-4
         ]
-        hand = [r for r in p_start.residuals if r.label not in ctx.robot.soles]
-        worst = max((r.position_error_m for r in hand), default=0.0)
-        worst_o = max((r.orientation_error_deg for r in hand), default=0.0)
+        change = start_change(ctx, imp.start, requested, p_start, report, bands)
         notes.append(
             f"start posture '{imp.start}' re-solved with the impact joints inside their feasible bands "
-            f"({'; '.join(moved)}): it is now {worst * 1000:.1f} mm and {worst_o:.1f} deg from its targets"
+            f"({'; '.join(moved)}){cleared}: the hand moved {change['hand_moved_m'] * 1000:.1f} mm and turned "
+            f"{change['hand_turned_deg']:.1f} deg"
         )
         if changes is not None:
-            changes.append(start_change(ctx, imp.start, requested, p_start, report, bands))
-    prof = impact_profile(p_start.q[jidx], p_target.q[jidx], dqf, tf, names=imp.joints)
-    return prof, dqf, p_start
+            changes.append(change)
+    prof = impact_profile(p_prof.q[jidx], p_target.q[jidx], dqf, tf, names=imp.joints)
+    return prof, dqf, p_start, p_prof
 
 
 def _approach_and_impact(
     ctx: TaskContext,
     tl: Timeline,
     p_start: IkResult,
+    p_prof: IkResult,
     p_target: IkResult,
     prof: ImpactProfile,
     jidx: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q, q̇, q̈ (n, nj) of the approach (quintic rest-to-rest, then a hold) and of the impact (the limb on
-    its profile, every other joint quintic rest-to-rest); the swing-back rows are left for :func:`_swing_back`."""
+    """q, q̇, q̈ (n, nj) of the approach (quintic rest-to-rest, then a hold), the backswing (the limb
+    rest-to-rest from the start to ``p_prof``, the rest held) and the impact (the limb on its profile from
+    ``p_prof``, every other joint quintic rest-to-rest); the swing-back rows are left for :func:`swing_back`."""
     t = tl.t
     nj = len(ctx.names)
     q = np.empty((len(t), nj))
@@ -553,8 +491,13 @@ def _approach_and_impact(
     m = t < tl.t_app - eps
     if tl.t_app > 0:
         q[m], dq[m], ddq[m] = quintic(tl.p_app.q, p_start.q, tl.t_app).evaluate(t[m])
-    m = (t >= tl.t_app - eps) & (t < tl.t_imp - eps)
+    m = (t >= tl.t_app - eps) & (t < tl.t_start - eps)
     q[m] = p_start.q
+    m = (t >= tl.t_start - eps) & (t < tl.t_imp - eps)
+    if m.any():
+        q[m] = p_start.q
+        qa, va, aa = quintic(p_start.q[jidx], p_prof.q[jidx], tl.t_backswing).evaluate(t[m] - tl.t_start)
+        q[np.ix_(m, jidx)], dq[np.ix_(m, jidx)], ddq[np.ix_(m, jidx)] = qa, va, aa
     m = (t >= tl.t_imp - eps) & (t <= tl.t_impact + eps)
     tt = t[m] - tl.t_imp
     q_b, v_b, a_b = quintic(p_start.q, p_target.q, tl.tf).evaluate(tt)

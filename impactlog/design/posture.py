@@ -98,6 +98,17 @@ class TaskContext:
         self.leg_mask = np.array([n in legs for n in self.names])
         self.q_half = np.asarray(robot.half_sitting(), dtype=np.float64)
         self.dt = 1.0 / task.rate_hz
+        self.collision: Any = None  # the task's SelfCollision (impactlog.design.collision), set by design()
+        self._collision_by_free: dict[tuple[str, ...], Any] = {}
+
+    def collision_for(self, free: Sequence[str]) -> Any:
+        """The self-collision check on the pairs ``free`` joints move (None without a check)."""
+        if self.collision is None:
+            return None
+        key = tuple(sorted(free))
+        if key not in self._collision_by_free:
+            self._collision_by_free[key] = self.collision.moved_by(list(key))
+        return self._collision_by_free[key]
 
     def base_for(self, q: np.ndarray) -> np.ndarray:
         a = self.anchor
@@ -125,6 +136,36 @@ def solve_posture(
     locked = dict(posture.joints_deg)
     q0 = locked_values(ctx.robot, q_init, locked)
     ref = locked_values(ctx.robot, q_ref, locked)
+    free = [n for n in (ctx.free_default if free is None else free) if n not in locked]
+    o = task.ik
+    pw = np.full(len(ctx.names), o.posture_weight)
+    pw[ctx.leg_mask] *= LEG_POSTURE_FACTOR
+    targets = _targets(ctx, posture)
+    sc = ctx.collision_for(free)
+    if sc is not None:
+        # the IK keeps the clearance: shape pairs closer than it push apart (a soft task beside the targets),
+        # through the upper body's joints only (the legs and the base stay with the posture and the CoM)
+        target = task.checks.min_clearance_m + IK_CLEARANCE_MARGIN_M
+        movable = np.zeros(ctx.model.nv, dtype=bool)
+        movable[ctx.ix.iv[~ctx.leg_mask]] = True
+
+        def rows(data: Any, cols: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+            return sc.ik_rows(data, cols, target, IK_CLEARANCE_WEIGHT, movable)
+
+        res = _solve(ctx, posture, targets, q0, base_init, free, ref, pw, bounds, False, rows)
+        if res.converged:
+            return res
+        # the targets themselves force the links together: solve without, the clearance check names them
+    return _solve(ctx, posture, targets, q0, base_init, free, ref, pw, bounds, raise_on_failure, None)
+
+
+IK_CLEARANCE_MARGIN_M = 0.002
+"""The IK pushes shape pairs apart up to the task's clearance plus this [m]."""
+IK_CLEARANCE_WEIGHT = 3.0
+"""Weight of the clearance rows (the hand and tool targets have 1, the feet 100)."""
+
+
+def _targets(ctx: TaskContext, posture: Posture) -> list[FrameTarget]:
     targets = list(ctx.feet)
     if posture.hand is not None:
         targets.append(FrameTarget("hand", ctx.hand_frame, _position(posture.hand), _rotation(posture.hand)))
@@ -134,10 +175,23 @@ def solve_posture(
         targets.append(FrameTarget("tool", ctx.tool_frame, _position(posture.tool), _rotation(posture.tool)))
     if posture.waist is not None:
         targets.append(FrameTarget("waist", ctx.robot.base_link, _position(posture.waist), _rotation(posture.waist)))
-    free = [n for n in (ctx.free_default if free is None else free) if n not in locked]
-    o = task.ik
-    pw = np.full(len(ctx.names), o.posture_weight)
-    pw[ctx.leg_mask] *= LEG_POSTURE_FACTOR
+    return targets
+
+
+def _solve(
+    ctx: TaskContext,
+    posture: Posture,
+    targets: list[FrameTarget],
+    q0: np.ndarray,
+    base_init: np.ndarray,
+    free: list[str],
+    ref: np.ndarray,
+    pw: np.ndarray,
+    bounds: dict[str, tuple[float, float]] | None,
+    raise_on_failure: bool,
+    extra: Any,
+) -> IkResult:
+    o = ctx.task.ik
     return solve_ik(
         ctx.robot,
         targets,
@@ -155,6 +209,7 @@ def solve_posture(
         name=posture.name,
         bounds=bounds,
         raise_on_failure=raise_on_failure,
+        extra_rows=extra,
     )
 
 

@@ -23,7 +23,7 @@ from impactlog.robot import load_robot
 HALF_SITTING = "half_sitting"
 """Built-in posture name: the robot's half-sitting posture with the feet where the task puts them."""
 VELOCITY_FRAMES = ("hand", "tool")
-START_VELOCITIES = ("zero", "impact")
+START_VELOCITIES = ("zero", "impact", "follow_through")
 DEFAULT_ARM = tuple(f"RARM_JOINT{i}" for i in range(6))
 
 
@@ -103,6 +103,11 @@ class Impact:
         angular_velocity_rad_s: ω_f in Σb [rad/s] (the file gives ``angular_velocity_dps`` in deg/s).
         adjust_start: when the start posture makes a joint's profile infeasible, move that joint's start
             angle to the nearest angle in its feasible band (the report says how far the hand moved).
+        backswing: keep the start posture and, when it makes a joint's profile infeasible, insert a
+            rest-to-rest backswing of the limb from the start into its feasible bands before the profile
+            (the motion then starts where the task says; the report gives the backswing's posture).
+        backswing_s: the backswing's duration [s] (None: the shortest within the velocity and
+            acceleration limits, with a 25 % margin).
     """
 
     start: str
@@ -113,6 +118,8 @@ class Impact:
     joints: tuple[str, ...] = DEFAULT_ARM
     velocity_frame: str = "hand"
     adjust_start: bool = False
+    backswing: bool = False
+    backswing_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -138,7 +145,9 @@ class SwingBack:
         duration_s: swing-back time [s].
         start_velocity: ``zero`` (the original tool: zero velocity after impact), ``impact`` (continue
             from the impact velocity: no jump), a float r: start at r × the impact velocity (r = 0.3
-            for a partly elastic blow), or a MeasuredVelocity: the joint velocities a measured trial
+            for a partly elastic blow), ``follow_through`` (no velocity step: the limb decelerates from the
+            impact velocity to rest within the acceleration limit, as it must when it meets no nail, and
+            swings back from there), or a MeasuredVelocity: the joint velocities a measured trial
             had just after its impact (TOML: ``start_velocity = { trial = "run42", time_s = 0.70 }``).
         hold_s: time to hold the final posture [s].
         trigger: when the robot starts it: ``timed`` (at the designed impact time, the original tool)
@@ -181,16 +190,20 @@ class Checks:
         velocity_scale: fraction of the model's velocity limits allowed.
         acceleration_limit_rad_s2: joint acceleration limit [rad/s²] (the model has none).
         min_zmp_margin_m: smallest accepted distance of the ZMP inside the support polygon [m].
-        self_collision: check self-collision when the model has collision shapes (reported with times).
-        collision_is_error: a self-collision blocks the output like a broken limit (default: a warning,
-            since collision primitives are conservative approximations of the links).
+        self_collision: check self-collision on the simulator's link pairs (coal on the model's collision
+            shapes): a contact anywhere in the motion is a violation naming the links, the time and the
+            depth; false turns the check off (the report says so).
+        collision_is_error: always true (self-collision is a hard constraint; false is refused).
+        min_clearance_m: the distance the key postures (and a backswing or moved start) keep between the
+            links of every pair [m].
     """
 
     velocity_scale: float = 1.0
     acceleration_limit_rad_s2: float = 60.0
     min_zmp_margin_m: float = 0.01
     self_collision: bool = True
-    collision_is_error: bool = False
+    collision_is_error: bool = True
+    min_clearance_m: float = 0.005
 
 
 @dataclass(frozen=True)
@@ -426,6 +439,8 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
             "linear_velocity_mps",
             "angular_velocity_dps",
             "adjust_start",
+            "backswing",
+            "backswing_s",
         ),
         required=True,
     )
@@ -445,7 +460,11 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         joints=tuple(joints),
         velocity_frame=it.string("velocity_frame", "hand", VELOCITY_FRAMES),
         adjust_start=it.boolean("adjust_start", False),
+        backswing=it.boolean("backswing", False),
+        backswing_s=it.number("backswing_s", lo=0.0, lo_open=True) if it.raw("backswing_s") is not None else None,
     )
+    if impact.adjust_start and impact.backswing:
+        raise it.error("backswing", "adjust_start and backswing exclude each other: keep one")
     if impact.start == impact.target:
         raise it.error("target", f"the impact target must differ from the start posture, both are {impact.start!r}")
     # approach
@@ -502,7 +521,14 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
     checks = Checks()
     ct = top.table(
         "checks",
-        ("velocity_scale", "acceleration_limit_rad_s2", "min_zmp_margin_m", "self_collision", "collision_is_error"),
+        (
+            "velocity_scale",
+            "acceleration_limit_rad_s2",
+            "min_zmp_margin_m",
+            "self_collision",
+            "collision_is_error",
+            "min_clearance_m",
+        ),
     )
     if ct is not None:
         checks = Checks(
@@ -511,7 +537,13 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
             ct.number("min_zmp_margin_m", checks.min_zmp_margin_m),
             ct.boolean("self_collision", checks.self_collision),
             ct.boolean("collision_is_error", checks.collision_is_error),
+            ct.number("min_clearance_m", checks.min_clearance_m, lo=0.0),
         )
+        if not checks.collision_is_error:
+            raise ct.error(
+                "collision_is_error",
+                "self-collision is a hard constraint; set self_collision = false to design without the check",
+            )
     return Task(
         name=name,
         description=top.string("description", ""),

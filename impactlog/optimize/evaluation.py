@@ -179,7 +179,7 @@ class Evaluator:
     def _run(self, values: dict[str, float], full: bool) -> Outcome:
         from impactlog.analysis import analyze_trial
         from impactlog.design import design
-        from impactlog.simulate import SimulationOptions, simulate
+        from impactlog.simulate import SimulationOptions, self_collision_pairs, simulate
 
         spec = self.problem.spec
         c = spec.constraints
@@ -197,7 +197,7 @@ class Evaluator:
         cached = self._designs.get(key)
         if cached is None:
             try:
-                cached = design(task, robot=self.robot)
+                cached = design(task, robot=self.robot, collision_pairs=self_collision_pairs)
             except ImpactlogError as exc:
                 cached = f"design: {exc}"
             self.warmed = True

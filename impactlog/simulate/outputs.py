@@ -19,6 +19,7 @@ from impactlog.design.load import is_task_file, load_design, read_design
 from impactlog.design.task import load_task, task_robot
 from impactlog.errors import SimulationError
 from impactlog.robot import load_robot
+from impactlog.simulate.model import self_collision_pairs
 from impactlog.simulate.scene import NailScene
 from impactlog.store import Trial
 
@@ -71,7 +72,7 @@ def load_motion(path: str | os.PathLike[str], *, robot: RobotModel | None = None
     if is_task_file(path) and Path(path).is_file():
         task = load_task(Path(path))
         model = task_robot(task) if robot is None else robot
-        trial = load_design(path, robot=model, cache=cache)
+        trial = load_design(path, robot=model, cache=cache, collision_pairs=self_collision_pairs)
         if trial.role != names.ROLE_DESIGNED:
             trial.role = names.ROLE_DESIGNED
         target = task.posture(task.impact.target)

@@ -26,6 +26,7 @@ from impactlog.analysis.time_at import resolve_at
 from impactlog.design.load import load_design
 from impactlog.errors import ViewerError
 from impactlog.robot import load_robot
+from impactlog.simulate import self_collision_pairs
 from impactlog.store import Trial
 from impactlog.stream.scene_rate import SCENE_RATE_HZ
 from impactlog.stream.trials import stream_trials
@@ -175,7 +176,11 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
     bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=selection_s, **alone)
     robot = _robot_model(opt.robot)
     if opt.design is not None:
-        trials.append(opt.design if isinstance(opt.design, Trial) else load_design(opt.design, robot=robot))
+        trials.append(
+            opt.design
+            if isinstance(opt.design, Trial)
+            else load_design(opt.design, robot=robot, collision_pairs=self_collision_pairs)
+        )
     with rrd_file(out, out.stem, bp) as rec:
         stream_trials(
             trials,

@@ -1,0 +1,286 @@
+"""Self-collision of a designed motion: coal (through Pinocchio) on the model's collision geometry, on the
+link pairs the simulator collides.
+
+The pair list is NOT made here: it is the simulator's (``impactlog.simulate.model.self_collision_pairs``,
+links rigidly fixed together, adjacent links and links touching in half-sitting left out). The simulator
+imports the designer (it simulates designed tasks), so the designer cannot import it back: the caller
+passes the simulator's function (``design(task, collision_pairs=self_collision_pairs)``). Each link pair
+is expanded to every pair of its links' collision shapes in the URDF; a pair's distance is the smallest
+signed distance of its shapes (negative: the depth of the overlap).
+
+:class:`SelfCollision` gives the distances at one posture (:meth:`SelfCollision.closest`) and checks a
+whole motion (:meth:`SelfCollision.check_motion`): every contact is a violation naming the two links,
+the time it starts and ends and the deepest overlap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from impactlog.design.checks import Violation
+from impactlog.design.posture import TaskContext
+from impactlog.errors import DesignError
+
+PairSource = Callable[[Any], Iterable[Any]]
+"""robot -> its link pairs that can collide (objects with ``link_a`` / ``link_b``, or (a, b) tuples)."""
+
+DEFAULT_CLEARANCE_M = 0.005
+"""Smallest distance the designer keeps between two links of a pair in its key postures [m]."""
+
+
+@dataclass(frozen=True)
+class Closest:
+    """The closest link pair at one posture: the two links and their signed distance [m] (< 0: overlap)."""
+
+    link_a: str
+    link_b: str
+    distance_m: float
+
+
+def _link_pair(p: Any) -> tuple[str, str]:
+    if isinstance(p, tuple | list) and len(p) == 2:
+        return str(p[0]), str(p[1])
+    return str(p.link_a), str(p.link_b)
+
+
+class SelfCollision:
+    """The robot's collision shapes and the simulator's link pairs, for distance queries.
+
+    Args:
+        ctx: the task's context (robot, joint indexer).
+        pairs: the link pairs (``CollisionPair`` objects or (link_a, link_b) tuples).
+
+    Raises:
+        DesignError: the collision shapes cannot be loaded, or a pair names a link without shapes.
+    """
+
+    def __init__(self, ctx: TaskContext, pairs: Iterable[Any]):
+        self.ctx = ctx
+        self._pairs_in = list(pairs)
+        pairs = self._pairs_in
+        urdf = getattr(ctx.robot, "urdf_path", None)
+        if urdf is None:
+            raise DesignError(
+                f"self-collision check: the robot '{ctx.robot.name}' has no URDF with collision shapes; "
+                "turn the check off with self_collision = false under [checks]"
+            )
+        try:
+            geom = pin.buildGeomFromUrdf(ctx.model, str(urdf), pin.GeometryType.COLLISION)
+        except ValueError as exc:  # Pinocchio (coal) cannot load a collision shape: say so, never skip the check
+            lines = str(exc).splitlines() or ["no reason given"]
+            why = next((ln.removeprefix("message: ") for ln in lines if ln.startswith("message: ")), lines[0])
+            raise DesignError(
+                f"self-collision check: the robot's collision shapes cannot be loaded ({why}); fix the model's "
+                f"<collision> elements, or turn the check off with self_collision = false under [checks]: {urdf}"
+            ) from exc
+        by_link: dict[str, list[int]] = {}
+        for i, g in enumerate(geom.geometryObjects):
+            by_link.setdefault(ctx.model.frames[g.parentFrame].name, []).append(i)
+        self.link_pairs: list[tuple[str, str]] = []
+        owner: list[int] = []  # geometry pair -> link pair
+        unique = dict.fromkeys(tuple(sorted(_link_pair(p))) for p in pairs)  # a hand cut at its sensor: twice
+        for a, b in unique:
+            missing = [x for x in (a, b) if x not in by_link]
+            if missing:
+                raise DesignError(
+                    f"self-collision check: the pair {a} / {b} names a link without collision shapes in {urdf} "
+                    f"({', '.join(missing)}); the links with shapes: {', '.join(sorted(by_link))}"
+                )
+            k = len(self.link_pairs)
+            self.link_pairs.append((a, b))
+            for ga in by_link[a]:
+                for gb in by_link[b]:
+                    geom.addCollisionPair(pin.CollisionPair(ga, gb))
+                    owner.append(k)
+        if len(geom.collisionPairs) != len(owner):
+            raise DesignError(f"self-collision check: a shape pair is listed twice in {urdf}")
+        self.geom = geom
+        self.owner = np.asarray(owner, dtype=np.int64)
+        self.data = ctx.model.createData()
+        self.gdata = pin.GeometryData(geom)
+        self._chains = self._joint_chains()
+        self._pair_joints = [
+            (self._joint_of(a), self._joint_of(b)) for a, b in self.link_pairs
+        ]  # parent joints of the two links
+
+    def moved_by(self, joints: Sequence[str]) -> SelfCollision:
+        """The same check on the pairs whose relative pose ``joints`` change (one link below one of them,
+        the other not below it): what a posture search over those joints needs to look at."""
+        model = self.ctx.model
+        jids = {int(model.getJointId(j)) for j in joints}
+        keep = [
+            (a, b)
+            for (a, b), (ja, jb) in zip(self.link_pairs, self._pair_joints, strict=True)
+            if (self._chains[ja] ^ self._chains[jb]) & jids
+        ]
+        return SelfCollision(self.ctx, keep)
+
+    def ik_rows(
+        self, data: Any, cols: np.ndarray, target_m: float, weight: float, movable: np.ndarray | None = None
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Least-squares rows that push apart every shape pair closer than ``target_m`` (for the IK's
+        Gauss-Newton step; ``data`` holds the IK's forward kinematics and joint Jacobians): the distance's
+        rate ``n . (v2 - v1)`` at coal's nearest points, asked to close the gap to ``target_m``, through
+        the velocity columns ``movable`` (nv booleans; None: all) only."""
+        model = self.ctx.model
+        pin.updateGeometryPlacements(model, data, self.geom, self.gdata)
+        pin.computeDistances(self.geom, self.gdata)
+        rows: list[np.ndarray] = []
+        rhs: list[np.ndarray] = []
+        for k, r in enumerate(self.gdata.distanceResults):
+            d = r.min_distance
+            if d >= target_m:
+                continue
+            cp = self.geom.collisionPairs[k]
+            n = np.asarray(r.normal)  # from shape 1 to shape 2
+            jd = np.zeros(model.nv)
+            for g, p, sign in ((cp.first, r.getNearestPoint1(), -1.0), (cp.second, r.getNearestPoint2(), 1.0)):
+                jid = int(self.geom.geometryObjects[g].parentJoint)
+                jac = pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                arm = np.asarray(p) - data.oMi[jid].translation
+                jd += sign * (n @ (jac[:3] - pin.skew(arm) @ jac[3:]))
+            if movable is not None:
+                jd[~movable] = 0.0
+            rows.append(weight * jd[cols][None, :])
+            rhs.append(np.array([weight * (target_m - d)]))
+        return rows, rhs
+
+    def _joint_of(self, link: str) -> int:
+        return int(self.ctx.model.frames[self.ctx.model.getFrameId(link)].parentJoint)
+
+    def _joint_chains(self) -> list[set[int]]:
+        model = self.ctx.model
+        out = []
+        for j in range(model.njoints):
+            s = set()
+            while j > 0:
+                s.add(j)
+                j = model.parents[j]
+            out.append(s)
+        return out
+
+    def distances(self, q: np.ndarray, base: np.ndarray) -> np.ndarray:
+        """(npairs,) signed distance of each link pair at one posture [m] (< 0: the overlap's depth)."""
+        pin.computeDistances(self.ctx.model, self.data, self.geom, self.gdata, self.ctx.ix.to_pin(q, base))
+        d = np.array([r.min_distance for r in self.gdata.distanceResults])
+        out = np.full(len(self.link_pairs), np.inf)
+        np.minimum.at(out, self.owner, d)
+        return out
+
+    def closest(self, q: np.ndarray, base: np.ndarray) -> Closest:
+        """The closest link pair at one posture."""
+        d = self.distances(q, base)
+        k = int(np.argmin(d))
+        return Closest(*self.link_pairs[k], float(d[k]))
+
+    def moving_pairs(self, q: np.ndarray) -> np.ndarray:
+        """Indices of the link pairs whose relative pose changes in the motion ``q`` (n, nj): a joint that
+        moves lies between the two links."""
+        model = self.ctx.model
+        moving = {int(model.getJointId(n)) for j, n in enumerate(self.ctx.names) if np.ptp(q[:, j]) > 1e-9}
+        return np.array(
+            [k for k, (ja, jb) in enumerate(self._pair_joints) if (self._chains[ja] ^ self._chains[jb]) & moving],
+            dtype=np.int64,
+        )
+
+    def check_motion(
+        self, t_s: np.ndarray, q: np.ndarray, base: np.ndarray, *, stride: int = 1
+    ) -> tuple[list[Violation], Closest]:
+        """Every contact of a pair in the motion (every ``stride``-th sample, the last one included; the
+        pairs that do not move relative to each other at the first sample only).
+
+        Returns:
+            (one ``collision`` Violation per contact interval: the two links, from/to, the deepest
+            overlap [m] and when, the closest approach of the whole motion).
+        """
+        n = len(t_s)
+        rows = sorted(set(range(0, n, max(1, stride))) | {n - 1})
+        moving = set(self.moving_pairs(q).tolist())
+        dist = np.full((len(rows), len(self.link_pairs)), np.inf)
+        for r, i in enumerate(rows):
+            d = self.distances(q[i], base[i])
+            if r == 0:
+                dist[:, [k for k in range(len(self.link_pairs)) if k not in moving]] = d[
+                    [k for k in range(len(self.link_pairs)) if k not in moving]
+                ]
+            dist[r, sorted(moving)] = d[sorted(moving)]
+        t_rows = np.asarray(t_s)[rows]
+        out: list[Violation] = []
+        for k, (a, b) in enumerate(self.link_pairs):
+            col = dist[:, k]
+            for lo, hi in _runs(col < 0.0):
+                deepest = lo + int(np.argmin(col[lo:hi]))
+                depth = -float(col[deepest])
+                t0, t1, td = float(t_rows[lo]), float(t_rows[hi - 1]), float(t_rows[deepest])
+                out.append(
+                    Violation(
+                        "collision",
+                        f"{a} / {b}",
+                        t0,
+                        depth,
+                        0.0,
+                        f"self-collision: {a} and {b} overlap from t = {t0:.3f} s to {t1:.3f} s, "
+                        f"{depth * 1000:.1f} mm deep at t = {td:.3f} s",
+                    )
+                )
+        i_min, k_min = np.unravel_index(int(np.argmin(dist)), dist.shape)
+        closest = Closest(*self.link_pairs[int(k_min)], float(dist[i_min, k_min]))
+        return sorted(out, key=lambda v: v.time_s), closest
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[lo, hi) index ranges where ``mask`` is true."""
+    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(m.astype(np.int8)))
+    return [(int(edges[i]), int(edges[i + 1])) for i in range(0, len(edges), 2)]
+
+
+def self_collision_model(ctx: TaskContext, source: PairSource | Sequence[Any] | None) -> SelfCollision | None:
+    """The self-collision model of the task, or None when the task turns the check off.
+
+    Raises:
+        DesignError: the check is on but no pair source was given (the designer never skips it silently).
+    """
+    if not ctx.task.checks.self_collision:
+        return None
+    if source is None:
+        raise DesignError(
+            f"task '{ctx.task.name}': the self-collision check needs the simulator's link pairs: call "
+            "design(task, collision_pairs=impactlog.simulate.self_collision_pairs), or set "
+            "self_collision = false under [checks] to design without it"
+        )
+    pairs = source(ctx.robot) if callable(source) else source
+    return SelfCollision(ctx, pairs)
+
+
+def check_clearance(
+    sc: SelfCollision | None, name: str, q: np.ndarray, base: np.ndarray, clearance_m: float
+) -> Closest | None:
+    """A key posture keeps ``clearance_m`` between the links of every pair, else a DesignError naming every
+    pair closer than that (the deepest first) and by how much.
+
+    Returns:
+        the closest pair (None without a self-collision model)."""
+    if sc is None:
+        return None
+    d = sc.distances(q, base)
+    close = np.flatnonzero(d < clearance_m)
+    if close.size:
+        parts = []
+        for k in close[np.argsort(d[close])]:
+            a, b = sc.link_pairs[int(k)]
+            x = float(d[k])
+            parts.append(
+                f"{a} and {b} overlap by {-x * 1000:.1f} mm" if x < 0 else f"{a} and {b} are {x * 1000:.1f} mm apart"
+            )
+        raise DesignError(
+            f"posture '{name}': {'; '.join(parts)} (self-collision; the designer keeps {clearance_m * 1000:.1f} mm, "
+            "checks.min_clearance_m): move the posture's hand or tool target away from the body"
+        )
+    k = int(np.argmin(d))
+    return Closest(*sc.link_pairs[k], float(d[k]))
