@@ -303,3 +303,23 @@ def test_chest_as_a_design_variable_and_the_ik_keeps_the_clearance(robot):
             qp[model.joints[model.getJointId(jn)].idx_q] = v
         pin.computeDistances(model, data, geom, gdata, qp)
         assert min(r.min_distance for r in gdata.distanceResults) >= task.checks.min_clearance_m - 1e-4, name
+
+
+def test_auto_placement_finds_where_the_feet_belong(robot):
+    """downward_blow with its feet moved 0.2 m forward and placement = "auto": the designer moves them back
+    0.2 m (the grid's best: the start 1.4 deg outside the bands there, 28 deg where they were put), says so,
+    and the designed soles (Pinocchio FK of the trial) stand where it says."""
+    from impactlog.design.placement import shifted
+
+    task = load_task(EXAMPLES / "downward_blow.toml")
+    away = dc.replace(shifted(task, 0.2, 0.0), placement="auto")
+    d = design(away, robot=robot, collision_pairs=self_collision_pairs)
+    where = next(c for c in d.changes if c["what"] == "placement")
+    assert where["shift_m"] == pytest.approx([-0.2, 0.0])
+    assert where["score_deg"] < where["score_at_task_placement_deg"]
+    assert where["message"].startswith("placement auto: feet moved by (-0.20, +0.00) m to rsole")
+    for f in task.feet:  # back where the example puts them
+        assert where["feet_m"][f.name] == pytest.approx(list(f.position), abs=1e-9)
+        m = _frame(robot, _pin_q(robot, d.trial, 0), robot.soles[f.name].frame)
+        assert m.translation[:2] == pytest.approx(list(f.position), abs=1e-6)
+    assert d.ok, [v.message for v in d.violations]

@@ -37,7 +37,15 @@ from impactlog.design.checks import (
 )
 from impactlog.design.collision import PairSource, SelfCollision, check_clearance, self_collision_model
 from impactlog.design.ik import IkResult
-from impactlog.design.posture import KeyPostures, TaskContext, ancestor_joints, frame_jacobian, solve_posture
+from impactlog.design.placement import auto_placement
+from impactlog.design.posture import (
+    KeyPostures,
+    TaskContext,
+    ancestor_joints,
+    frame_jacobian,
+    impact_velocity,
+    solve_posture,
+)
 from impactlog.design.profile import ImpactProfile, check_impact_feasibility, impact_profile, quintic
 from impactlog.design.result import Design
 from impactlog.design.swing_back import follow_through_duration, swing_back
@@ -49,31 +57,6 @@ from impactlog.errors import DesignError
 ZERO_VELOCITY_TOL = 1e-6  # |q̇f| below this [rad/s]: the joint moves rest-to-rest
 
 # --- helpers ---------------------------------------------------------------------------------------
-
-
-def impact_velocity(
-    ctx: TaskContext, q: np.ndarray, base: np.ndarray, joints: Sequence[str], frame: str, twist: np.ndarray
-) -> tuple[np.ndarray, float]:
-    """Joint velocities q̇f = J⁻¹ twist of ``joints`` (J: 6 × len(joints), ``frame`` at posture q).
-
-    With 6 joints this is the paper's J⁻¹; with more the minimum-norm solution, with fewer the least
-    squares one. Returns q̇f and the twist residual norm.
-    """
-    jac, _ = frame_jacobian(ctx, q, base, frame)
-    cols = ctx.ix.iv[[ctx.ix.index(j) for j in joints]]
-    ja = jac[:, cols]
-    if ja.shape[1] == 6:
-        cond = np.linalg.cond(ja)
-        if not np.isfinite(cond) or cond > 1e8:
-            raise DesignError(
-                f"the {frame} Jacobian of {', '.join(joints)} is singular at the impact posture "
-                f"(condition number {cond:.3g}): move the impact posture away from full extension or "
-                "aligned joint axes"
-            )
-        dq = np.linalg.solve(ja, twist)
-    else:
-        dq = np.linalg.lstsq(ja, twist, rcond=None)[0]
-    return dq, float(np.linalg.norm(ja @ dq - twist))
 
 
 MIN_RISE_FRACTION = 0.2
@@ -243,11 +226,15 @@ def design(
         ModelError: unknown joints, frames, soles or tools.
     """
     robot = robot if robot is not None else task_robot(task)
+    notes: list[str] = []
+    changes: list[dict[str, Any]] = []
+    if task.placement == "auto":
+        task, where = auto_placement(task, robot)
+        changes.append(where)
+        notes.append(where["message"])
     ctx = TaskContext(task, robot)
     imp = task.impact
     adjust = task.impact.adjust_start if adjust_start is None else adjust_start
-    notes: list[str] = []
-    changes: list[dict[str, Any]] = []
     k_tf = imp.duration_s * task.rate_hz
     if abs(k_tf - round(k_tf)) > 1e-6:
         raise DesignError(

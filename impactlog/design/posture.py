@@ -241,3 +241,28 @@ class KeyPostures:
             start = init or self.half
             self.solved[name] = solve_posture(self.ctx, p, start.q, start.base, start.q)
         return self.solved[name]
+
+
+def impact_velocity(
+    ctx: TaskContext, q: np.ndarray, base: np.ndarray, joints: Sequence[str], frame: str, twist: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """Joint velocities q̇f = J⁻¹ twist of ``joints`` (J: 6 × len(joints), ``frame`` at posture q).
+
+    With 6 joints this is the paper's J⁻¹; with more the minimum-norm solution, with fewer the least
+    squares one. Returns q̇f and the twist residual norm.
+    """
+    jac, _ = frame_jacobian(ctx, q, base, frame)
+    cols = ctx.ix.iv[[ctx.ix.index(j) for j in joints]]
+    ja = jac[:, cols]
+    if ja.shape[1] == 6:
+        cond = np.linalg.cond(ja)
+        if not np.isfinite(cond) or cond > 1e8:
+            raise DesignError(
+                f"the {frame} Jacobian of {', '.join(joints)} is singular at the impact posture "
+                f"(condition number {cond:.3g}): move the impact posture away from full extension or "
+                "aligned joint axes"
+            )
+        dq = np.linalg.solve(ja, twist)
+    else:
+        dq = np.linalg.lstsq(ja, twist, rcond=None)[0]
+    return dq, float(np.linalg.norm(ja @ dq - twist))

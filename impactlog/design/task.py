@@ -24,6 +24,7 @@ HALF_SITTING = "half_sitting"
 """Built-in posture name: the robot's half-sitting posture with the feet where the task puts them."""
 VELOCITY_FRAMES = ("hand", "tool")
 START_VELOCITIES = ("zero", "impact", "follow_through")
+PLACEMENTS = ("fixed", "auto")
 DEFAULT_ARM = tuple(f"RARM_JOINT{i}" for i in range(6))
 
 
@@ -218,6 +219,9 @@ class Task:
         tool: the robot's tool (``robot.tools`` key).
         hand_frame: model frame of the hand (O_r5); empty: the frame of the impact limb's last joint.
         feet: the fixed contacts.
+        placement: ``fixed`` (the feet where ``feet`` puts them) or ``auto`` (the designer shifts both
+            feet together to where the impact profile is feasible from the start posture, or least
+            infeasible, and reports where: ``impactlog.design.placement``).
         postures: key postures by name.
         approach, impact, swing_back: the three segments.
         ik, checks: options.
@@ -234,6 +238,7 @@ class Task:
     rate_hz: float = 200.0
     tool: str = "hammer"
     hand_frame: str = ""
+    placement: str = "fixed"
     approach: Approach = field(default_factory=Approach)
     ik: IkOptions = field(default_factory=IkOptions)
     checks: Checks = field(default_factory=Checks)
@@ -357,6 +362,7 @@ _TOP = (
     "rate_hz",
     "tool",
     "hand_frame",
+    "placement",
     "feet",
     "postures",
     "approach",
@@ -551,6 +557,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         rate_hz=top.number("rate_hz", 200.0, lo=0.0, lo_open=True),
         tool=top.string("tool", "hammer"),
         hand_frame=top.string("hand_frame", ""),
+        placement=top.string("placement", "fixed", choices=PLACEMENTS),
         feet=tuple(feet),
         postures=postures,
         approach=approach,
