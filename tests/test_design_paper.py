@@ -186,6 +186,11 @@ def test_no_nail_follow_through_within_every_limit(paper, robot):
     j_end = i + int(round(t_ft * rate))
     assert 0 < t_ft < 0.5
     assert paper.velocity_steps == ()
+    ft = next(c for c in paper.changes if c["what"] == "follow_through")
+    assert (
+        ft["duration_s"] == pytest.approx(t_ft)
+        and ft["peak_acceleration_rad_s2"] <= paper.task.checks.acceleration_limit_rad_s2
+    )
     names_ = list(tr["q"].columns)
     dq, ddq = tr["dq"].values, tr["ddq"].values
     acc = paper.task.checks.acceleration_limit_rad_s2

@@ -264,6 +264,21 @@ def design(
         check_clearance(sc, name, p.q, p.base, clearance)
     if t_bs > 0:
         changes.append(backswing_change(ctx, tl, p_start, p_prof, jidx, sc))
+    if tl.t_ft > 0:
+        peak = 1.5 * float(np.max(np.abs(dqf))) / tl.t_ft
+        changes.append(
+            {
+                "what": "follow_through",
+                "from_s": tl.t_impact,
+                "duration_s": tl.t_ft,
+                "peak_acceleration_rad_s2": peak,
+                "message": (
+                    f"follow-through designed: after the impact the limb decelerates to rest in {tl.t_ft:g} s "
+                    f"(peak {peak:.1f} rad/s^2 of the {task.checks.acceleration_limit_rad_s2:g} allowed), as it does "
+                    "when it meets no nail; no velocity step at tf; the swing-back starts from that rest state"
+                ),
+            }
+        )
     q, dq, ddq = _approach_and_impact(ctx, tl, p_start, p_prof, p_target, prof, jidx)
     dq_after = swing_back(ctx, tl, p_target, dqf, jidx, q, dq, ddq, notes)
     q, base = _feet_on_the_floor(ctx, tl, q, dq, ddq, notes)
