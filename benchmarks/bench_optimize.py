@@ -39,7 +39,7 @@ def stages(task_path: Path, samples: int) -> None:
     from impactlog.analysis import analyze_trial
     from impactlog.design import design
     from impactlog.optimize import Evaluator, apply_variables, load_problem
-    from impactlog.simulate import SimulationOptions, simulate
+    from impactlog.simulate import SimulationOptions, self_collision_pairs, simulate
 
     prob = load_problem(task_path)
     ev = Evaluator(prob)
@@ -55,7 +55,7 @@ def stages(task_path: Path, samples: int) -> None:
         task, _ = apply_variables(ev.task, v)
         c = time.process_time()
         try:
-            d = design(task, robot=ev.robot)
+            d = design(task, robot=ev.robot, collision_pairs=self_collision_pairs)
         except Exception:  # noqa: BLE001 (a refused candidate: counted by evaluate below)
             d = None
         rows["design"].append(time.process_time() - c)
