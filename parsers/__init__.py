@@ -93,6 +93,14 @@ FORMATS: dict[str, Format] = {
             "write_body_motion",
         ),
         Format(
+            "choreonoid-pseq",
+            "Choreonoid PoseSeq .pseq key poses, interpolated as Choreonoid does (read)",
+            ("pseq",),
+            "choreonoid_pseq",
+            "read_pose_seq",
+            None,
+        ),
+        Format(
             "ros2-mcap",
             "ROS 2 MCAP (cdr JointState, WrenchStamped, Imu, TFMessage, PointStamped; Foxglove JSON) (read, write)",
             ("mcap",),

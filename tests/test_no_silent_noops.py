@@ -41,12 +41,14 @@ def _port(path: Path, width: int = 2) -> None:
 
 
 def test_unknown_extension_is_an_error_listing_the_known_formats(tmp_path: Path) -> None:
-    (tmp_path / "walk.pseq").write_text(PSEQ)
+    """A Choreonoid key-pose file under a foreign extension (``.pseq`` itself is read now)."""
+    (tmp_path / "walk.yaml").write_text(PSEQ)
     with pytest.raises(FormatError) as e:
-        parsers.read(tmp_path / "walk.pseq")
+        parsers.read(tmp_path / "walk.yaml")
     msg = str(e.value)
-    assert msg.startswith(f"unknown format: {tmp_path / 'walk.pseq'} ('.pseq' is no known extension")
+    assert msg.startswith(f"unknown format: {tmp_path / 'walk.yaml'} ('.yaml' is no known extension")
     assert "its first line is 'type: PoseSeq'" in msg
+    assert "choreonoid-pseq (.pseq)" in msg
     for name in (
         "hrpsys-seq (.pos .zmp",
         "choreonoid-seq (.seq)",
