@@ -64,3 +64,20 @@ class CatalogError(ImpactlogError):
 
 class OptimizeError(ImpactlogError):
     """An optimisation cannot run or found nothing feasible (bad [optimize] table, resume mismatch)."""
+
+
+#: the first line of a Git LFS pointer file (what a clone without ``git lfs pull`` holds)
+LFS_POINTER = b"version https://git-lfs.github.com/spec/v1"
+
+
+def check_not_lfs_pointer(path: object, head: bytes | None = None) -> None:
+    """Raise ``ParseError`` when ``path`` (or its first bytes ``head``) is a Git LFS pointer file: the
+    large file was never pulled. Every reader calls this on every file it opens."""
+    if head is None:
+        try:
+            with open(str(path), "rb") as f:
+                head = f.read(len(LFS_POINTER))
+        except OSError:
+            return  # the reader says what is wrong with it
+    if head.startswith(LFS_POINTER):
+        raise ParseError(f"a Git LFS pointer, not the file: run git lfs pull: {path}")

@@ -27,10 +27,20 @@ from typing import Any
 
 from impactlog.parsers._common import JointNaming, ParserWarning, resolve_robot
 
-from impactlog.errors import FormatError, ParseError
+from impactlog.errors import FormatError, ParseError, check_not_lfs_pointer
 from impactlog.store import Trial, is_trial_dir
 
-__all__ = ["FORMATS", "Format", "ParserWarning", "detect", "formats", "read", "resolve_robot", "write"]
+__all__ = [
+    "FORMATS",
+    "Format",
+    "ParserWarning",
+    "check_not_lfs_pointer",
+    "detect",
+    "formats",
+    "read",
+    "resolve_robot",
+    "write",
+]
 
 
 @dataclass(frozen=True)
@@ -210,20 +220,6 @@ def detect(path: str | os.PathLike[str]) -> Format:
         f"nothing to read at '{p}': no such file, trial directory, DataLogger set '{p.name}.<port>' "
         f"or pattern set '{p.name}.pos/.zmp/.waist/...' (looked in {p.parent.resolve()})"
     )
-
-
-LFS_POINTER = b"version https://git-lfs.github.com/spec/v1"
-
-
-def check_not_lfs_pointer(path: str | os.PathLike[str]) -> None:
-    """Raise when ``path`` is a Git LFS pointer file (the large file was never pulled)."""
-    try:
-        with open(path, "rb") as f:
-            head = f.read(len(LFS_POINTER))
-    except OSError:
-        return  # the reader says what is wrong with it
-    if head == LFS_POINTER:
-        raise ParseError(f"a Git LFS pointer, not the file: run git lfs pull: {path}")
 
 
 def known_formats() -> str:

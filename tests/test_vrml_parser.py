@@ -159,14 +159,13 @@ def test_syntax_errors(body: str, message: str) -> None:
 
 
 def test_not_vrml97(tmp_path: Path) -> None:
-    """A file without the VRML97 header (e.g. VRML 1.0) is refused with the header found."""
+    """A file without the VRML97 header (e.g. VRML 1.0) is refused, naming the version found."""
     p = tmp_path / "old.wrl"
     p.write_text("#VRML V1.0 ascii\nSeparator { }\n")
     with pytest.raises(ParseError) as e:
         parse_file(p)
     assert str(e.value) == (
-        f"not a VRML97 file: the first line must start with '#VRML V2.0', found '#VRML V1.0 ascii' "
-        f"at line 1, column 1 in {p.resolve()}"
+        f"a VRML 1.0 file (its first line is '#VRML V1.0 ...'); VRML97 (V2.0) is read: {p.resolve()}"
     )
 
 

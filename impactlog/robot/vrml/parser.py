@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from impactlog.errors import ParseError
+from impactlog.errors import ParseError, check_not_lfs_pointer
 
 __all__ = [
     "STANDARD_NODES",
@@ -31,6 +31,15 @@ __all__ = [
     "parse_file",
     "parse_string",
 ]
+
+#: a VRML file larger than this is refused before it is read (OpenHRP models are a few MB; the largest
+#: mesh-heavy ones tens of MB)
+MAX_FILE_BYTES = 128 * 1024 * 1024
+#: all the files of one model together (main, Inlines, EXTERNPROTOs)
+MAX_MODEL_BYTES = 512 * 1024 * 1024
+#: nodes nested deeper than this in one file are refused (a humanoid nests about 40 deep; Python's
+#: recursion limit is reached near 250)
+MAX_NESTING = 150
 
 # The 54 node types of VRML97 (ISO/IEC 14772-1:1997, section 6).
 STANDARD_NODES = frozenset(
@@ -458,6 +467,7 @@ class _Parser:
         self.routes = 0
         self.files: list[Path] = []
         self._tok: tuple[str, str, int] | None = None
+        self.depth = 0  # node nesting
 
     # ----------------------------------------------------------------- tokens
     def loc(self, pos: int) -> Loc:
@@ -650,6 +660,15 @@ class _Parser:
                 f"unknown node type or PROTO {tname!r} at {loc}; PROTOs declared before this point: {declared}"
             )
         self.expect("{", f"after node type {tname}")
+        self.depth += 1
+        if self.depth > MAX_NESTING:
+            raise ParseError(f"nodes nested more than {MAX_NESTING} deep at {loc} ({tname})")
+        try:
+            return self._node_body(scope, tname, loc, proto)
+        finally:
+            self.depth -= 1
+
+    def _node_body(self, scope: _Scope, tname: str, loc: Loc, proto: Proto | None) -> Node:
         node = Node(tname, {}, loc, proto=proto, base_dir=self.base_dir)
         if tname == "Inline":
             node.visible = scope.protos
@@ -829,6 +848,7 @@ class _Loader:
     def __init__(self) -> None:
         self.cache: dict[tuple[Path, tuple[int, ...]], Scene] = {}
         self.stack: list[Path] = []
+        self.bytes_read = 0
 
     def load(self, path: Path, protos: dict[str, Proto]) -> Scene:
         path = path.resolve()
@@ -838,12 +858,7 @@ class _Loader:
         if path in self.stack:
             chain = " -> ".join(str(p) for p in [*self.stack, path])
             raise ParseError(f"Inline/EXTERNPROTO cycle: {chain}")
-        try:
-            text = path.read_text(encoding="utf-8", errors="strict")
-        except FileNotFoundError:
-            raise ParseError(f"VRML file not found: {path}") from None
-        except UnicodeDecodeError as e:
-            raise ParseError(f"VRML file is not UTF-8 text (byte {e.start}): {path}") from None
+        text = self._read(path)
         self.stack.append(path)
         try:
             scene = _parse_text(text, str(path), path.parent, self, protos)
@@ -853,17 +868,61 @@ class _Loader:
         self.cache[key] = scene
         return scene
 
+    def _read(self, path: Path) -> str:
+        """The text of a VRML file: a regular file within the size bounds whose first bytes are the VRML97
+        header. Nothing of a file that is not VRML is read beyond its first bytes, nor shown."""
+        try:
+            st = path.stat()
+        except FileNotFoundError:
+            raise ParseError(f"VRML file not found: {path}") from None
+        except OSError as e:
+            raise ParseError(f"cannot read the VRML file ({e.strerror}): {path}") from None
+        import stat
+
+        if not stat.S_ISREG(st.st_mode):
+            raise ParseError(f"not a regular file (a VRML model is a .wrl file): {path}")
+        if st.st_size > MAX_FILE_BYTES:
+            raise ParseError(
+                f"VRML file too large: {st.st_size} bytes, over the {MAX_FILE_BYTES // 2**20} MiB a model file may "
+                f"have: {path}"
+            )
+        if self.bytes_read + st.st_size > MAX_MODEL_BYTES:
+            raise ParseError(
+                f"the model's VRML files exceed {MAX_MODEL_BYTES // 2**20} MiB together "
+                f"({self.bytes_read} bytes read before this one): {path}"
+            )
+        try:
+            with open(path, "rb") as f:
+                head = f.read(64)
+                _check_header(head.removeprefix(b"\xef\xbb\xbf"), str(path))
+                data = head + f.read(MAX_FILE_BYTES + 1 - len(head))
+        except OSError as e:
+            raise ParseError(f"cannot read the VRML file ({e.strerror}): {path}") from None
+        if len(data) > MAX_FILE_BYTES:  # it grew since stat
+            raise ParseError(f"VRML file too large: over {MAX_FILE_BYTES // 2**20} MiB: {path}")
+        self.bytes_read += len(data)
+        try:
+            return data.decode("utf-8", errors="strict")
+        except UnicodeDecodeError as e:
+            raise ParseError(f"VRML file is not UTF-8 text (byte {e.start}): {path}") from None
+
+
+def _check_header(head: bytes, label: str) -> None:
+    """The first line must be the VRML97 header. The message never quotes a file that is not VRML (an
+    Inline may name any file: ``/etc/passwd``); a VRML 1.0 header, which is VRML, is named."""
+    if head.startswith(b"#VRML V2.0"):
+        return
+    check_not_lfs_pointer(label, head)
+    if head.startswith(b"#VRML V1.0"):
+        raise ParseError(f"a VRML 1.0 file (its first line is '#VRML V1.0 ...'); VRML97 (V2.0) is read: {label}")
+    raise ParseError(f"not a VRML97 file: the first line does not start with '#VRML V2.0': {label}")
+
 
 def _parse_text(
     text: str, label: str, base_dir: Path | None, loader: _Loader | None, protos: dict[str, Proto]
 ) -> Scene:
     text = text.removeprefix("\ufeff")
-    first = text.split("\n", 1)[0].strip()
-    if not first.startswith("#VRML V2.0"):
-        raise ParseError(
-            f"not a VRML97 file: the first line must start with '#VRML V2.0', found {first[:40]!r} "
-            f"at line 1, column 1 in {label}"
-        )
+    _check_header(text[:64].encode("utf-8", "replace"), label)
     p = _Parser(text, label, base_dir, loader)
     nodes, scope = p.parse_scene(dict(protos))
     return Scene(Path(label), nodes, scope.protos, scope.defs, p.routes, [Path(label), *p.files])

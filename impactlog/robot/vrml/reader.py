@@ -27,6 +27,19 @@ from impactlog.robot.vrml.model import (
 from impactlog.robot.vrml.parser import Field, Node, Proto, new_loader, parse_file, resolve_url
 from impactlog.robot.vrml.triangulation import _faceset
 
+#: Inline chains deeper than this are refused (OpenHRP models Inline one level of part files)
+MAX_INLINE_DEPTH = 16
+#: the node tree walked, across Inlines (Python's recursion limit is reached near 300)
+MAX_WALK_DEPTH = 250
+#: plausibility bounds of a Segment's mass properties (a humanoid link weighs 0.01-50 kg)
+MAX_SEGMENT_MASS_KG = 1.0e4
+MAX_COM_OFFSET_M = 100.0
+MAX_INERTIA_KGM2 = 1.0e4
+
+
+def _field_loc(node: Node, name: str) -> str:
+    return str(node.fields[name].loc if name in node.fields else node.loc)
+
 
 @dataclass
 class _Link:
@@ -47,6 +60,8 @@ class _Reader:
         self.sensors: list[dict[str, Any]] = []
         self.keep: list[Node] = []
         self._expanding = 0
+        self.inlining: list[Path] = []  # the chain of Inline'd files being walked
+        self.depth = 0  # walk nesting, across Inlines
 
     def note(self, msg: str) -> None:
         if msg not in self.notes:
@@ -63,6 +78,15 @@ class _Reader:
         return node
 
     def walk(self, node: Node, t: np.ndarray, link: _Link) -> None:
+        self.depth += 1
+        try:
+            if self.depth > MAX_WALK_DEPTH:
+                raise ParseError(f"nodes nested more than {MAX_WALK_DEPTH} deep (across Inlines) at {node.loc}")
+            self._walk(node, t, link)
+        finally:
+            self.depth -= 1
+
+    def _walk(self, node: Node, t: np.ndarray, link: _Link) -> None:
         node = self.expand(node)
         kind = node.type
         if node.proto is not None:
@@ -96,14 +120,19 @@ class _Reader:
             if levels:
                 self.walk(levels[0], t, link)
         elif kind == "Inline":
-            for top in self.inline(node):
-                self.walk(top, t, link)
+            path, nodes = self.inline(node)
+            self.inlining.append(path)
+            try:
+                for top in nodes:
+                    self.walk(top, t, link)
+            finally:
+                self.inlining.pop()
         elif kind == "Shape":
             link.visuals.append((t, node, str(node.loc)))
         elif kind not in _NO_GEOMETRY:
             self.note(f"{kind} at {node.loc} is not converted")
 
-    def inline(self, node: Node) -> list[Node]:
+    def inline(self, node: Node) -> tuple[Path, list[Node]]:
         urls = node.get("url")
         tried = []
         for url in urls:
@@ -112,14 +141,23 @@ class _Reader:
                 tried.append(f"{url} (not a local file)")
                 continue
             tried.append(str(p))
-            if p.is_file():
+            if p.exists() and not p.is_dir():  # a device or fifo is refused by parse_file, not "not found"
+                chain = [self.path.resolve(), *self.inlining]
+                if p.resolve() in chain:
+                    shown = " -> ".join(str(x) for x in [*chain[chain.index(p.resolve()) :], p.resolve()])
+                    raise ParseError(f"Inline cycle: {shown} (the Inline is at {node.loc})")
+                if len(self.inlining) >= MAX_INLINE_DEPTH:
+                    raise ParseError(
+                        f"Inlines nested more than {MAX_INLINE_DEPTH} files deep: "
+                        f"{' -> '.join(str(x) for x in [*chain, p.resolve()])} (the Inline is at {node.loc})"
+                    )
                 scene = parse_file(p, protos=_visible_protos(node), loader=self.loader)
                 for f in scene.files:
                     if f not in self.files:
                         self.files.append(f)
                 if scene.routes:
                     self.note(f"{scene.routes} ROUTE statement(s) in {p} ignored")
-                return scene.nodes
+                return p.resolve(), scene.nodes
         if not urls:
             raise ParseError(f"Inline without url at {node.loc}")
         raise ParseError(f"Inline file not found: tried {', '.join(tried)}; the Inline is at {node.loc}")
@@ -223,8 +261,25 @@ class _Reader:
         mass = float(node.opt("mass", 0.0))
         if mass < 0:
             raise ParseError(f"malformed field 'mass' of Segment {node.def_name!r}: negative ({mass}) at {where}")
+        if not math.isfinite(mass) or mass > MAX_SEGMENT_MASS_KG:
+            raise ParseError(
+                f"malformed field 'mass' of Segment {node.def_name!r}: {mass} kg is not a plausible mass "
+                f"(expected a finite value up to {MAX_SEGMENT_MASS_KG:g} kg) at {_field_loc(node, 'mass')}"
+            )
         com = np.asarray(node.opt("centerOfMass", (0.0, 0.0, 0.0)), dtype=np.float64)
+        if not np.isfinite(com).all() or np.abs(com).max(initial=0.0) > MAX_COM_OFFSET_M:
+            raise ParseError(
+                f"malformed field 'centerOfMass' of Segment {node.def_name!r}: {com.tolist()} is not a plausible "
+                f"centre of mass (finite, within {MAX_COM_OFFSET_M:g} m of the segment) at "
+                f"{_field_loc(node, 'centerOfMass')}"
+            )
         inertia = np.asarray(node.opt("momentsOfInertia", np.zeros(9)), dtype=np.float64)
+        if not np.isfinite(inertia).all() or np.abs(inertia).max(initial=0.0) > MAX_INERTIA_KGM2:
+            raise ParseError(
+                f"malformed field 'momentsOfInertia' of Segment {node.def_name!r}: {inertia.tolist()} is not a "
+                f"plausible inertia (finite, entries up to {MAX_INERTIA_KGM2:g} kg m^2) at "
+                f"{_field_loc(node, 'momentsOfInertia')}"
+            )
         if inertia.size != 9:
             loc = node.fields["momentsOfInertia"].loc if "momentsOfInertia" in node.fields else node.loc
             raise ParseError(
@@ -236,6 +291,12 @@ class _Reader:
             raise ParseError(
                 f"malformed field 'momentsOfInertia' of Segment {node.def_name!r}: not symmetric "
                 f"({inertia.tolist()}) at {node.fields['momentsOfInertia'].loc}"
+            )
+        eig = np.linalg.eigvalsh(inertia)
+        if eig.min() < -1e-9 * max(1.0, float(np.abs(eig).max())):
+            raise ParseError(
+                f"malformed field 'momentsOfInertia' of Segment {node.def_name!r}: not positive semi-definite "
+                f"(principal moments {eig.tolist()}) at {_field_loc(node, 'momentsOfInertia')}"
             )
         r = t[:3, :3]
         link.masses.append((mass, t[:3, :3] @ com + t[:3, 3], r @ inertia @ r.T))
@@ -317,23 +378,30 @@ def _find_humanoid(nodes: list[Node], reader: _Reader) -> tuple[Node | None, lis
     """The Humanoid (with the transform above it), else the top-level Joints."""
     joints: list[Node] = []
 
-    def search(ns: list[Node], t: np.ndarray) -> tuple[Node, np.ndarray] | None:
+    def search(ns: list[Node], t: np.ndarray, depth: int = 0) -> tuple[Node, np.ndarray] | None:
         for n in ns:
+            if depth > MAX_WALK_DEPTH:
+                raise ParseError(f"nodes nested more than {MAX_WALK_DEPTH} deep (across Inlines) at {n.loc}")
             n = reader.expand(n)
             if n.proto is not None and n.type == "Humanoid":
                 return n, t
             if n.proto is not None and n.type == "Joint":
                 joints.append(n)
             elif n.proto is None and n.type == "Transform":
-                found = search(n.get("children"), t @ _transform_node(n))
+                found = search(n.get("children"), t @ _transform_node(n), depth + 1)
                 if found:
                     return found
             elif n.proto is None and n.type in ("Group", "Collision", "Anchor"):
-                found = search(n.get("children"), t)
+                found = search(n.get("children"), t, depth + 1)
                 if found:
                     return found
             elif n.proto is None and n.type == "Inline":
-                found = search(reader.inline(n), t)
+                path, inlined = reader.inline(n)
+                reader.inlining.append(path)
+                try:
+                    found = search(inlined, t, depth + 1)
+                finally:
+                    reader.inlining.pop()
                 if found:
                     return found
         return None
