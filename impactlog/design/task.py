@@ -26,6 +26,13 @@ VELOCITY_FRAMES = ("hand", "tool")
 START_VELOCITIES = ("zero", "impact", "follow_through")
 PLACEMENTS = ("fixed", "auto")
 DEFAULT_ARM = tuple(f"RARM_JOINT{i}" for i in range(6))
+#: upper bounds on what a task file may ask for (issue 16): the rate (hrpsys runs at 200-1000 Hz), each
+#: phase's duration or hold, the frames of the whole motion (2e6 frames x 30 joints = 0.5 GB of q, dq,
+#: ddq), and the IK iterations
+MAX_RATE_HZ = 10_000.0
+MAX_PHASE_S = 600.0
+MAX_FRAMES = 2_000_000
+MAX_IK_ITERATIONS = 100_000
 
 
 @dataclass(frozen=True)
@@ -317,10 +324,12 @@ class _Reader:
             raise self.error(k, f"expected a number <= {hi:g}, found {v:g}")
         return v
 
-    def integer(self, k: str, default: int, *, lo: int = 1) -> int:
+    def integer(self, k: str, default: int, *, lo: int = 1, hi: int | None = None) -> int:
         v = self.t.get(k, default)
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise self.error(k, f"expected an integer >= {lo}, found {v!r}")
+        if hi is not None and v > hi:
+            raise self.error(k, f"expected an integer <= {hi}, found {v!r}")
         return int(v)
 
     def boolean(self, k: str, default: bool) -> bool:
@@ -460,7 +469,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
     impact = Impact(
         start=posture_ref(it, "start"),
         target=posture_ref(it, "target"),
-        duration_s=it.number("duration_s", lo=0.0, lo_open=True),
+        duration_s=it.number("duration_s", lo=0.0, lo_open=True, hi=MAX_PHASE_S),
         linear_velocity_mps=it.vector("linear_velocity_mps", 3),  # type: ignore[arg-type]
         angular_velocity_rad_s=tuple(math.radians(x) for x in w),  # type: ignore[arg-type]
         joints=tuple(joints),
@@ -479,8 +488,8 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
     if at is not None:
         approach = Approach(
             posture_ref(at, "start", HALF_SITTING),
-            at.number("duration_s", 2.0, lo=0.0),
-            at.number("hold_s", 0.2, lo=0.0),
+            at.number("duration_s", 2.0, lo=0.0, hi=MAX_PHASE_S),
+            at.number("hold_s", 0.2, lo=0.0, hi=MAX_PHASE_S),
         )
     # swing-back
     st = top.table("swing_back", ("target", "duration_s", "start_velocity", "hold_s", "trigger"), required=True)
@@ -497,9 +506,9 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         sv = st.number("start_velocity", lo=-1.0, hi=1.0)
     swing = SwingBack(
         posture_ref(st, "target"),
-        st.number("duration_s", 1.0, lo=0.0, lo_open=True),
+        st.number("duration_s", 1.0, lo=0.0, lo_open=True, hi=MAX_PHASE_S),
         sv,
-        st.number("hold_s", 0.5, lo=0.0),
+        st.number("hold_s", 0.5, lo=0.0, hi=MAX_PHASE_S),
         st.string("trigger", "timed", choices=("timed", "on_contact")),
     )
     # options
@@ -519,7 +528,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         ik = IkOptions(
             ikt.number("position_tolerance_m", ik.position_tolerance_m, lo=0.0, lo_open=True),
             ikt.number("orientation_tolerance_deg", ik.orientation_tolerance_deg, lo=0.0, lo_open=True),
-            ikt.integer("max_iterations", ik.max_iterations),
+            ikt.integer("max_iterations", ik.max_iterations, hi=MAX_IK_ITERATIONS),
             ikt.number("damping", ik.damping, lo=0.0),
             ikt.number("com_weight", ik.com_weight, lo=0.0),
             ikt.number("posture_weight", ik.posture_weight, lo=0.0),
@@ -550,11 +559,19 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
                 "collision_is_error",
                 "self-collision is a hard constraint; set self_collision = false to design without the check",
             )
+    rate_hz = top.number("rate_hz", 200.0, lo=0.0, lo_open=True, hi=MAX_RATE_HZ)
+    total_s = approach.duration_s + approach.hold_s + impact.duration_s + swing.duration_s + swing.hold_s
+    if rate_hz * total_s > MAX_FRAMES:
+        raise top.error(
+            "rate_hz",
+            f"{rate_hz:g} Hz over the {total_s:g} s of the motion is {rate_hz * total_s:.3g} frames, more than the "
+            f"{MAX_FRAMES:.0e} a task may ask for",
+        )
     return Task(
         name=name,
         description=top.string("description", ""),
         robot=top.string("robot", "tetsu"),
-        rate_hz=top.number("rate_hz", 200.0, lo=0.0, lo_open=True),
+        rate_hz=rate_hz,
         tool=top.string("tool", "hammer"),
         hand_frame=top.string("hand_frame", ""),
         placement=top.string("placement", "fixed", choices=PLACEMENTS),

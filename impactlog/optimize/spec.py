@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from impactlog.design.task import Task, parse_task, read_task_file
+from impactlog.design.task import MAX_PHASE_S, Task, parse_task, read_task_file
 from impactlog.errors import OptimizeError
 
 METRICS: dict[str, str] = {
@@ -166,6 +166,11 @@ class OptimizeSpec:
 
 # --- reading ---------------------------------------------------------------------------------------
 
+#: upper bounds on what an [optimize] table may ask for (issue 16): blows per simulation, evaluations,
+#: CMA-ES population
+MAX_BLOWS = 100
+MAX_BUDGET = 100_000
+MAX_POPULATION = 10_000
 _TOP = ("objective", "sense", "budget", "seed", "population", "sigma0", "variables", "constraints", "simulation")
 _CONSTRAINTS = (
     "design_limits",
@@ -196,18 +201,24 @@ class _Keys:
         key = f"{self.where}.{k}" if k else self.where
         return OptimizeError(f"task key '{key}': {what}: {self.file}")
 
-    def number(self, k: str, default: float, *, lo: float | None = None, lo_open: bool = False) -> float:
+    def number(
+        self, k: str, default: float, *, lo: float | None = None, lo_open: bool = False, hi: float | None = None
+    ) -> float:
         v = self.t.get(k, default)
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise self.error(k, f"expected a finite number, found {v!r}")
         if lo is not None and (v < lo or (lo_open and v == lo)):
             raise self.error(k, f"expected a number {'>' if lo_open else '>='} {lo:g}, found {v:g}")
+        if hi is not None and v > hi:
+            raise self.error(k, f"expected a number <= {hi:g}, found {v:g}")
         return float(v)
 
-    def integer(self, k: str, default: int, *, lo: int) -> int:
+    def integer(self, k: str, default: int, *, lo: int, hi: int | None = None) -> int:
         v = self.t.get(k, default)
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise self.error(k, f"expected an integer >= {lo}, found {v!r}")
+        if hi is not None and v > hi:
+            raise self.error(k, f"expected an integer <= {hi}, found {v!r}")
         return int(v)
 
     def boolean(self, k: str, default: bool) -> bool:
@@ -315,10 +326,10 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
     if start not in ("impact_start", "start"):
         raise st.error("start", f"expected 'impact_start' or 'start', found {start!r}")
     simulation = SimulationSettings(
-        blows=st.integer("blows", s.blows, lo=1),
+        blows=st.integer("blows", s.blows, lo=1, hi=MAX_BLOWS),
         start=start,
-        settle_s=st.number("settle_s", s.settle_s, lo=0.0),
-        tail_s=st.number("tail_s", s.tail_s, lo=0.0),
+        settle_s=st.number("settle_s", s.settle_s, lo=0.0, hi=MAX_PHASE_S),
+        tail_s=st.number("tail_s", s.tail_s, lo=0.0, hi=MAX_PHASE_S),
         noise=st.boolean("noise", s.noise),
         stabilizer=st.boolean("stabilizer", s.stabilizer),
     )
@@ -332,9 +343,9 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
         sense=sense,
         constraints=constraints,
         simulation=simulation,
-        budget=top.integer("budget", 60, lo=1),
+        budget=top.integer("budget", 60, lo=1, hi=MAX_BUDGET),
         seed=top.integer("seed", 0, lo=0),
-        population=top.integer("population", 0, lo=0),
+        population=top.integer("population", 0, lo=0, hi=MAX_POPULATION),
         sigma0=top.number("sigma0", 0.3, lo=0.0, lo_open=True),
     )
 
