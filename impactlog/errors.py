@@ -70,9 +70,9 @@ class OptimizeError(ImpactlogError):
 LFS_POINTER = b"version https://git-lfs.github.com/spec/v1"
 
 
-def check_not_lfs_pointer(path: object, head: bytes | None = None) -> None:
-    """Raise ``ParseError`` when ``path`` (or its first bytes ``head``) is a Git LFS pointer file: the
-    large file was never pulled. Every reader calls this on every file it opens."""
+def check_not_lfs_pointer(path: object, head: bytes | None = None, error: type[ImpactlogError] = ParseError) -> None:
+    """Raise ``error`` when ``path`` (or its first bytes ``head``) is a Git LFS pointer file: the large
+    file was never pulled. Every reader calls this on every file it opens."""
     if head is None:
         try:
             with open(str(path), "rb") as f:
@@ -80,4 +80,4 @@ def check_not_lfs_pointer(path: object, head: bytes | None = None) -> None:
         except OSError:
             return  # the reader says what is wrong with it
     if head.startswith(LFS_POINTER):
-        raise ParseError(f"a Git LFS pointer, not the file: run git lfs pull: {path}")
+        raise error(f"a Git LFS pointer, not the file: run git lfs pull: {path}")

@@ -22,7 +22,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from impactlog.atomic import OutputBusy, clean_leftovers, leftovers, replace_dir, target_lock
-from impactlog.errors import StoreError, UnknownSignalError, ValidationError
+from impactlog.errors import StoreError, UnknownSignalError, ValidationError, check_not_lfs_pointer
 from impactlog.names import KIND_OTHER, NS_PER_S, ROLE_MEASURED, ROLES, canonical_unit_kind
 
 if TYPE_CHECKING:  # pandas (~0.5 s to import) is loaded by the DataFrame methods only
@@ -640,6 +640,7 @@ def _column_numpy(col: pa.ChunkedArray) -> np.ndarray:
 
 
 def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    check_not_lfs_pointer(path, error=StoreError)
     try:
         # ParquetFile, not read_table: the same table without importing pyarrow.dataset (~0.35 s)
         with pq.ParquetFile(path, page_checksum_verification=True) as pf:

@@ -26,7 +26,7 @@ from impactlog.parsers._text import (
     increasing_rows,
 )
 
-from impactlog.errors import ParseError
+from impactlog.errors import ParseError, check_not_lfs_pointer
 
 
 @dataclass(frozen=True)
@@ -126,6 +126,7 @@ def _comment_and_blank_lines(data: bytes) -> list[tuple[int, int]]:
 
 def _read_rows(path: Path, raw: bytes, width: int, tcol: int | None, what: str, lenient: bool) -> _Rows:
     """Every data line of ``raw`` as ``width`` numbers; the column ``tcol`` parsed to exact ns too."""
+    check_not_lfs_pointer(path, raw[:64])  # both files of the pair
     skipped: list[tuple[int, str]] = []
     if not raw.endswith(b"\n"):  # a writer that stopped mid-line: the last line is never trusted
         cut = raw.rfind(b"\n") + 1

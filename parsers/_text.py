@@ -26,7 +26,7 @@ import pyarrow as pa
 import pyarrow.csv as pcsv
 from impactlog.parsers._common import is_float, parse_error, parse_time_ns
 
-from impactlog.errors import ParseError
+from impactlog.errors import ParseError, check_not_lfs_pointer
 
 
 @dataclass(frozen=True)
@@ -297,6 +297,7 @@ def read_numeric_text(
         ParseError: empty file, or (not lenient) the first bad line with its number.
     """
     path = Path(path)
+    check_not_lfs_pointer(path)  # every file of a set, not only the one given
     first, ncols, first_fits = _survey(path, width, lenient)
     if not first.strip():
         raise ParseError(f"empty file (no samples): {path}")

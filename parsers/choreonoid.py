@@ -23,7 +23,7 @@ from impactlog.parsers._common import NS_PER_S, AtomicOutput, JointNaming, base_
 from impactlog.parsers._text import shown
 
 from impactlog import names
-from impactlog.errors import FormatError, ParseError
+from impactlog.errors import FormatError, ParseError, check_not_lfs_pointer
 from impactlog.spatial import matrix_to_quat, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
@@ -200,6 +200,16 @@ def _frames_array(frames: Any, per_frame: int | None, path: Path, what: str) -> 
         return np.zeros((0, per_frame or 0))
     if isinstance(frames, _Frames):
         rows = frames.rows
+        for i, r in enumerate(rows):  # each frame one closed flow list: a cut last line is not a frame
+            t = r.strip()
+            flat_t = t.replace("[", " ").replace("]", " ")
+            if not (t.startswith("[") and t.endswith("]") and t.count("[") == t.count("]")) or (
+                "," in flat_t and not all(x.strip() for x in flat_t.split(","))
+            ):
+                raise ParseError(
+                    f"{what}: frame {i} is not one list '[ v1, v2, ... ]' (found '{shown(t)}'; a cut file?): "
+                    f"{path}:{frames.lineno + i}"
+                )
         text = " ".join(rows).replace("[", " ").replace("]", " ").replace(",", " ")
         try:
             flat = np.array(text.split(), dtype=np.float64)
@@ -270,6 +280,7 @@ def read_body_motion(path: str | os.PathLike[str], *, naming: JointNaming, lenie
         raise ParseError(f"cannot read ({exc.strerror}): {path}") from None
     except UnicodeDecodeError as exc:
         raise ParseError(f"not a text file (byte {exc.start + 1} is not UTF-8; a binary file?): {path}") from None
+    check_not_lfs_pointer(path, text[:64].encode())
     doc = _yaml_load(text, path)
     if not isinstance(doc, dict):
         raise ParseError(f"expected a mapping at the top of a BodyMotion file, found {type(doc).__name__}: {path}")

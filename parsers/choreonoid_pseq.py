@@ -47,7 +47,7 @@ from impactlog.parsers._common import NS_PER_S, JointNaming, warn
 from impactlog.parsers.choreonoid import _yaml_load
 
 from impactlog import names
-from impactlog.errors import ParseError
+from impactlog.errors import ParseError, check_not_lfs_pointer
 from impactlog.spatial import matrix_to_quat, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
@@ -260,6 +260,7 @@ def read_pose_seq(path: str | os.PathLike[str], *, naming: JointNaming, lenient:
         raise ParseError(f"cannot read ({exc.strerror}): {path}") from None
     except UnicodeDecodeError as exc:
         raise ParseError(f"not a text file (byte {exc.start + 1} is not UTF-8; a binary file?): {path}") from None
+    check_not_lfs_pointer(path, text[:64].encode())
     doc = _yaml_load(text, path)
     if not isinstance(doc, dict) or doc.get("type") != "PoseSeq":
         found = doc.get("type") if isinstance(doc, dict) else type(doc).__name__
@@ -320,6 +321,12 @@ def read_pose_seq(path: str | os.PathLike[str], *, naming: JointNaming, lenient:
         for lk in p.links:
             keys = by_link.setdefault(lk["name"], [])
             index_of[lk["name"]] = lk["index"]
+            same = [n for n, i in index_of.items() if i == lk["index"] and i >= 0 and n != lk["name"]]
+            if same:
+                raise ParseError(
+                    f"key at {p.time:g} s: IK link {lk['name']!r} has index {lk['index']}, as {same[0]!r} has "
+                    f"(one link under two names): {path}"
+                )
             _append(keys, _Key(p.time, lk["xyzrpy"].copy(), lk["end"]), p.transition)
     for name, keys in by_link.items():
         xyzrpy = _interpolate(keys, t, angular_from=3)

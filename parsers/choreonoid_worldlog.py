@@ -24,7 +24,7 @@ import numpy as np
 from impactlog.parsers._common import NS_PER_S, JointNaming, read_mapping, warn
 
 from impactlog import names
-from impactlog.errors import ParseError
+from impactlog.errors import ParseError, check_not_lfs_pointer
 from impactlog.store import Signal, Trial
 
 BODY_STATE, LINK_POSITIONS, JOINT_POSITIONS, DEVICE_STATES = 0, 1, 2, 3
@@ -234,6 +234,7 @@ def read_worldlog(
         buf = path.read_bytes()
     except OSError as exc:
         raise ParseError(f"cannot read the world log ({exc.strerror}): {path}") from None
+    check_not_lfs_pointer(path, buf[:64])
     notes: list[str] = []
     try:
         bodies, first = read_header(buf)

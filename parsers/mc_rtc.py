@@ -27,7 +27,7 @@ import numpy as np
 from impactlog.parsers._common import NS_PER_S, JointNaming, read_mapping, warn
 
 from impactlog import names
-from impactlog.errors import ParseError
+from impactlog.errors import ParseError, check_not_lfs_pointer
 from impactlog.spatial import matrix_to_quat
 from impactlog.store import Signal, Trial
 
@@ -131,6 +131,7 @@ def read_mc_rtc(
         buf = path.read_bytes()
     except OSError as exc:
         raise ParseError(f"cannot read the mc_rtc log ({exc.strerror}): {path}") from None
+    check_not_lfs_pointer(path, buf[:64])
     if len(buf) < 4 or buf[:3] != MAGIC:
         raise ParseError(
             f"not an mc_rtc log: expected the magic 'ANN' + a version byte (41 4E 4E 45/46), found "

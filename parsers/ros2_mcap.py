@@ -31,7 +31,7 @@ from typing import Any
 from impactlog.parsers._common import NS_PER_S, JointNaming, warn
 
 from impactlog import names
-from impactlog.errors import ParseError
+from impactlog.errors import ParseError, check_not_lfs_pointer
 from impactlog.store import Trial
 
 try:
@@ -120,6 +120,7 @@ def read_mcap(
         raise ParseError(f"no such MCAP file: {path}")
     if path.stat().st_size == 0:
         raise ParseError(f"empty file (not an MCAP): {path}")
+    check_not_lfs_pointer(path)
     try:
         with open(path, "rb") as f:
             got = read_channels(f, str(path), topics, lenient=lenient)

@@ -50,7 +50,7 @@ from impactlog.parsers._text import (
 )
 
 from impactlog import names
-from impactlog.errors import FormatError, ParseError
+from impactlog.errors import FormatError, ParseError, check_not_lfs_pointer
 from impactlog.store import Signal, Trial
 
 TIME_NAMES = {
@@ -93,6 +93,7 @@ def read_table(
             non-numeric cell (with its line), time going backwards (with its line).
     """
     path = Path(path)
+    check_not_lfs_pointer(path)
     cfg, src = _load_mapping(mapping)
     header_line, complete, nlines = _text_survey(path)
     if not header_line.strip():

@@ -49,6 +49,9 @@ class Reader:
     #: the mutations that apply: binary formats without checksums take truncations only (a flipped
     #: float in an unchecked record is undetectable by any reader)
     kinds: tuple[str, ...] = ("truncate", "flip", "insert")
+    #: formats whose rows are not lines (YAML key poses, frames whose time is their index): True when
+    #: the trial read is what the damaged file says, checked here independently of the reader
+    verify: Callable[[bytes, Trial], bool] | None = None
 
 
 def _num_rows(n: int, width: int, rng: np.random.Generator) -> np.ndarray:
@@ -153,6 +156,104 @@ def _read_worldlog(p: Path, lenient: bool) -> Trial:
     return read_worldlog(p, naming=resolve_robot(None), lenient=lenient)
 
 
+def _seq() -> bytes:
+    """A Choreonoid BodyMotion (.seq) of 40 frames of 3 joints at 100 Hz, as our writer writes it."""
+    import tempfile
+
+    from impactlog.parsers.choreonoid import write_body_motion
+
+    rng = np.random.default_rng(6)
+    trial = Trial(role=names.ROLE_DESIGNED)
+    trial.add(Signal.canonical("q", np.arange(40, dtype=np.int64) * 10_000_000, _num_rows(40, 3, rng), NAMING.names))
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "m.seq"
+        write_body_motion(trial, out)
+        return out.read_bytes()
+
+
+def _read_seq(p: Path, lenient: bool) -> Trial:
+    from impactlog.parsers.choreonoid import read_body_motion
+
+    return read_body_motion(p, naming=NAMING, lenient=lenient)
+
+
+def _verify_seq(data: bytes, trial: Trial) -> bool:
+    """Frames are rows by their index: a damaged header moves every time (frame rate, offset), a split or
+    joined line moves the rows after it. So: every row's values are a frame of the damaged file as written
+    (read here with ``float``), and the times are one uniform grid."""
+    frames = set()
+    for line in data.split(b"\n"):
+        t = line.strip()
+        if t.startswith(b"- [") and t.endswith(b"]"):
+            try:
+                frames.add(np.array([float(x) for x in t[3:-1].split(b",")], dtype=np.float64).tobytes())
+            except ValueError:
+                pass
+    for sig in trial:  # a damaged 'content' keeps the frames under the name as written
+        dt = np.diff(sig.t_ns)
+        if dt.size and not np.all(dt == dt[0]):
+            return False
+        if not all(np.ascontiguousarray(v).tobytes() in frames for v in sig.values):
+            return False
+    return bool(trial.signals)
+
+
+PSEQ_KEYS = [(0.0, 0.0, None), (0.25, 0.4, None), (0.6, -0.3, 0.2), (1.0, 0.1, None), (1.2, 0.1, None)]
+
+
+def _pseq() -> bytes:
+    """A PoseSeq of 5 keys of 3 joints (a reversal, a transition time, a hold), a base link and a ZMP."""
+    out = ["type: PoseSeq", 'name: "f"', 'targetBody: "toy"', "refs: "]
+    for i, (t, q, trans) in enumerate(PSEQ_KEYS):
+        out += ["  - ", f"    time: {t}"] + ([f"    maxTransitionTime: {trans}"] if trans else [])
+        out += ["    refer: ", "      type: Pose", '      name: ""', "      joints: [ 0, 1, 2 ]"]
+        out += [f"      q: [ {q}, {-q}, {0.5 * i} ]", "      ikLinks: ", "        - ", "          name: WAIST"]
+        out += ["          index: 0", "          isBaseLink: true", f"          translation: [ {0.01 * i}, 0, 0.7 ]"]
+        out += ["          rotation: [ 1, 0, 0, 0, 1, 0, 0, 0, 1 ]", f"      zmp: [ {0.02 * i}, 0, 0 ]"]
+    return ("\n".join(out) + "\n").encode()
+
+
+def _read_pseq(p: Path, lenient: bool) -> Trial:
+    from impactlog.parsers.choreonoid_pseq import read_pose_seq
+
+    return read_pose_seq(p, naming=NAMING, lenient=lenient)
+
+
+def _verify_pseq(data: bytes, trial: Trial) -> bool:
+    """The damaged key poses as written (read here by regular expressions, not the reader's YAML), and
+    at every key time on the 1 ms grid the joints it keys are exactly its values (the interpolation
+    starts at a key's value): q is what the damaged file says at its keys, and finite everywhere."""
+    import re
+
+    text = data.decode("utf-8", "replace")
+    q = trial.get("q")
+    if q is None or not np.isfinite(q.values).all():
+        return False
+    keys: dict[float, dict[int, float]] = {}
+    for block in re.split(r"\n  - \n", text)[1:]:
+        tm = re.search(r"^    time: (\S+)$", block, re.M)
+        jm = re.search(r"^      joints: \[([^\]]*)\]", block, re.M)
+        qm = re.search(r"^      q: \[([^\]]*)\]", block, re.M)
+        if not (tm and jm and qm):
+            continue
+        try:
+            t = float(tm.group(1))
+            ids = [int(x) for x in jm.group(1).split(",")]
+            vals = [float(x) for x in qm.group(1).split(",")]
+        except ValueError:
+            continue
+        if len(ids) == len(vals):
+            keys[t] = dict(zip(ids, vals, strict=True))  # the later of equal times wins, as in the reader
+    for t, js in keys.items():
+        k = round(t * 1000)
+        if abs(k - t * 1000) > 1e-9 or not 0 <= k < q.rows:
+            continue
+        for j, v in js.items():
+            if j < q.values.shape[1] and q.values[k, j] != v:
+                return False
+    return bool(keys)
+
+
 READERS: dict[str, Reader] = {
     r.name: r
     for r in (
@@ -187,6 +288,8 @@ READERS: dict[str, Reader] = {
         Reader("ros2-mcap", "f.mcap", _mcap, lambda p, lenient: read_mcap(p, naming=NAMING, lenient=lenient), None),
         Reader("mc-rtc", "mc-control-x.bin", _mc_rtc, _read_mc_rtc, None, ("truncate",)),
         Reader("choreonoid-worldlog", "w.log", _worldlog, _read_worldlog, None, ("truncate",)),
+        Reader("choreonoid-seq", "m.seq", _seq, _read_seq, None, verify=_verify_seq),
+        Reader("choreonoid-pseq", "m.pseq", _pseq, _read_pseq, None, verify=_verify_pseq),
     )
 }
 _INTACT: dict[str, bytes] = {}
@@ -274,6 +377,8 @@ def check(name: str, tmp: Path, kind: str, at: int, payload: bytes, lenient: boo
             allowed |= {(n, t, v) for n, t, v in got if set(np.frombuffer(v).tolist()) <= values}
         if extra <= allowed:
             return "mutated line read as written"
+    if r.verify is not None and r.verify(data, trial):
+        return "mutated line read as written"
     sample = sorted(extra)[:2]
     raise AssertionError(f"{name} {kind}@{at} {payload!r} lenient={lenient}: rows not in the intact file: {sample}")
 

@@ -142,3 +142,27 @@ def test_cli_prints_impactlog_warnings_as_notes_once(capsys: pytest.CaptureFixtu
         warnings.warn("a foreign one", DeprecationWarning, stacklevel=1)
     assert capsys.readouterr().err == "note: q: 3 columns, robot has 2 joints\n"
     assert shown == ["a foreign one"]
+
+
+def test_git_lfs_pointer_anywhere_in_a_set_or_a_trial(tmp_path: Path) -> None:
+    """Every file a reader opens is checked, not only the one given: another port of a DataLogger set,
+    the second file of a pattern set, a signal file of a saved trial."""
+    _port(tmp_path / "run.sh_qOut")
+    (tmp_path / "run.rhsensor").write_text(LFS)
+    with pytest.raises(ParseError, match=re.escape(f"a Git LFS pointer, not the file: run git lfs pull: {tmp_path}")):
+        parsers.read(tmp_path / "run.sh_qOut", robot=["a", "b"])
+    with pytest.raises(ParseError, match=r"a Git LFS pointer, not the file: run git lfs pull: .*run\.rhsensor$"):
+        parsers.read(tmp_path / "run", robot=["a", "b"])
+    _port(tmp_path / "walk.pos")
+    (tmp_path / "walk.zmp").write_text(LFS)
+    with pytest.raises(ParseError, match=r"a Git LFS pointer, not the file: run git lfs pull: .*walk\.zmp$"):
+        parsers.read(tmp_path / "walk.pos", robot=["a", "b"])
+    from impactlog.errors import StoreError
+
+    (tmp_path / "run.rhsensor").unlink()
+    trial = parsers.read(tmp_path / "run.sh_qOut", robot=["a", "b"])
+    saved = trial.save(tmp_path / "t.trial")
+    part = next(saved.glob("*.parquet"))
+    part.write_text(LFS)
+    with pytest.raises(StoreError, match=re.escape(f"a Git LFS pointer, not the file: run git lfs pull: {part}")):
+        parsers.read(saved)

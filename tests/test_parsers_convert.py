@@ -34,7 +34,7 @@ def _trial() -> Trial:
 def test_formats_and_detection(tmp_path: Path) -> None:
     """formats() lists every reader and writer; detect() picks them by extension or file set."""
     fm = {f["name"]: f for f in parsers.formats()}
-    read_only = {"mc-rtc", "choreonoid-worldlog"}
+    read_only = {"mc-rtc", "choreonoid-worldlog", "choreonoid-pseq"}
     assert (
         set(fm)
         == {"datalogger", "hrpsys-seq", "choreonoid-seq", "ros2-mcap", "table", "hrp2-legacy", "trial"} | read_only
@@ -48,8 +48,8 @@ def test_formats_and_detection(tmp_path: Path) -> None:
     with pytest.raises(
         FormatError,
         match=re.escape(
-            "unknown format 'hdf5'; known formats: datalogger, hrpsys-seq, choreonoid-seq, ros2-mcap, table, "
-            "hrp2-legacy, mc-rtc, choreonoid-worldlog, trial"
+            "unknown format 'hdf5'; known formats: datalogger, hrpsys-seq, choreonoid-seq, choreonoid-pseq, "
+            "ros2-mcap, table, hrp2-legacy, mc-rtc, choreonoid-worldlog, trial"
         ),
     ):
         parsers.read(tmp_path / "run", format="hdf5")

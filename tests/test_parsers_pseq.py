@@ -270,3 +270,38 @@ def test_damaged_pose_seq_is_an_error_naming_the_key(tmp_path: Path, text: str, 
     with pytest.raises(ParseError) as e:
         parsers.read(tmp_path / "m.pseq", robot=["a", "b"])
     assert str(e.value).startswith(message) and str(e.value).endswith(str(tmp_path / "m.pseq"))
+
+
+def test_one_link_under_two_names_is_an_error(tmp_path: Path) -> None:
+    """Found by the fuzzer: two IK links with index 0 gave two 'base' signals (a ValidationError)."""
+    eye = np.eye(3)
+    path = _pseq(
+        tmp_path / "m.pseq",
+        [
+            {"time": 0, "joints": {0: 0.0}, "links": [("WAIST", 0, (0, 0, 0.7), eye, ["isBaseLink"])]},
+            {"time": 1, "joints": {0: 0.1}, "links": [("WAIST2", 0, (0, 0, 0.7), eye, ["isBaseLink"])]},
+        ],
+    )
+    with pytest.raises(ParseError, match=r"^key at 1 s: IK link 'WAIST2' has index 0, as 'WAIST' has \(one link"):
+        parsers.read(path, robot=["a"])
+
+
+@pytest.mark.parametrize(
+    ("last", "found"),
+    [("      - [ 0.3, -0.2, 2.001", "[ 0.3, -0.2, 2.001"), ("      - [ 0.3, , 1.5 ]", "[ 0.3, , 1.5 ]")],
+)
+def test_seq_frame_cut_or_with_an_empty_value_is_an_error(tmp_path: Path, last: str, found: str) -> None:
+    """Found by the fuzzer (.seq): a file cut inside its last frame read the cut number (2.001 for
+    2.001xxx), and '0.3, , -1.5' lost a value's sign ('-' flipped to ','): both are errors now."""
+    body = (
+        "type: CompositeSeq\ncontent: BodyMotion\nformat_version: 4\nframe_rate: 100\nnum_frames: 2\n"
+        "components:\n  -\n    type: MultiValueSeq\n    content: JointDisplacement\n    frame_rate: 100\n"
+        "    num_frames: 2\n    num_parts: 3\n    frames:\n      - [ 0.1, 0.2, 0.3 ]\n"
+    )
+    (tmp_path / "m.seq").write_text(body + last)
+    with pytest.raises(ParseError) as e:
+        parsers.read(tmp_path / "m.seq", robot=["a", "b", "c"])
+    assert str(e.value) == (
+        f"component 0 (JointDisplacement): frame 1 is not one list '[ v1, v2, ... ]' (found '{found}'; a cut "
+        f"file?): {tmp_path / 'm.seq'}:15"
+    )
