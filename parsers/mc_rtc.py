@@ -125,14 +125,13 @@ def read_mc_rtc(
         ParseError: wrong magic or version, a truncated or undecodable record (its index and byte
             offset), values not matching the key list, ``t`` missing or not increasing.
     """
-    path = Path(path)
-    rename = _load_mapping(mapping)
+    path, rename = Path(path), _load_mapping(mapping)
     try:
         buf = path.read_bytes()
     except OSError as exc:
         raise ParseError(f"cannot read the mc_rtc log ({exc.strerror}): {path}") from None
-    check_not_lfs_pointer(path, buf[:64])
     if len(buf) < 4 or buf[:3] != MAGIC:
+        check_not_lfs_pointer(path, buf[:64])
         raise ParseError(
             f"not an mc_rtc log: expected the magic 'ANN' + a version byte (41 4E 4E 45/46), found "
             f"{buf[:4].hex(' ').upper() or 'an empty file'}: {path}"
