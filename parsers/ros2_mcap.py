@@ -149,6 +149,10 @@ def read_mcap(
             f"topic {topic} is mapped to '{topics.topics[topic]}' but impactlog cannot read its message type "
             f"{kind} (readable: {', '.join(sorted(_KNOWN | set(FOXGLOVE)))}): {path}"
         )
+    present = {ch.topic for ch in channels.values()} | {info[0] for info in unknown.values()}
+    absent = [t for t, target in topics.topics.items() if target and t not in present]
+    if absent:
+        warn(notes, f"mapped topic(s) not in the bag: {', '.join(f'{t} (-> {topics.topics[t]})' for t in absent)}")
     if unknown:
         listed = "; ".join(f"{info[0]} [{info[1]}] {info[2]} messages" for info in unknown.values())
         warn(notes, f"not read (unknown message types): {listed}")

@@ -166,3 +166,16 @@ def test_git_lfs_pointer_anywhere_in_a_set_or_a_trial(tmp_path: Path) -> None:
     part.write_text(LFS)
     with pytest.raises(StoreError, match=re.escape(f"a Git LFS pointer, not the file: run git lfs pull: {part}")):
         parsers.read(saved)
+
+
+def test_mapped_topic_absent_from_the_bag_is_a_warning(tmp_path: Path) -> None:
+    """A mapping that names a topic the bag does not have (a typo, a renamed topic) used to say
+    nothing; now a note names it (the topics that are there still read)."""
+    from test_mcap_clock import _bag
+
+    _bag(tmp_path / "b.mcap", js_offset=0, imu_offset=0)
+    with pytest.warns(
+        parsers.ParserWarning, match=re.escape("mapped topic(s) not in the bag: /ft/rigth (-> rfsensor)")
+    ):
+        trial = parsers.read(tmp_path / "b.mcap", robot=["A0"], mapping={"topics": {"/ft/rigth": "rfsensor"}})
+    assert "q" in trial and any(n.startswith("mapped topic(s) not in the bag") for n in trial.notes)
