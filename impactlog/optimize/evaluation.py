@@ -121,8 +121,10 @@ class Evaluator:
 
         self.problem = problem
         self.task = problem.task
-        if not problem.spec.constraints.self_collision and not self.task.checks.collision_is_error:
-            # nobody reads the designer's self-collision findings: skip the check (about half a design's time)
+        if not problem.spec.constraints.self_collision:
+            # self-collision allowed by [optimize.constraints]: nobody reads the designer's findings
+            # (design_checks leaves collisions out of its limits), so its check is skipped (a third of a
+            # design's time), whatever the task's [checks] say
             self.task = replace(self.task, checks=replace(self.task.checks, self_collision=False))
         check_variables(self.task, problem.spec.names)
         self.robot = task_robot(self.task) if robot is None else robot
