@@ -551,9 +551,9 @@ class NumericBlocks:
         if self._done:
             return None
         if self._whole is not None:
-            got = self._whole
+            whole = self._whole
             self._whole, self._done = None, True
-            return (got.t_ns, got.values) if got.t_ns.shape[0] else None
+            return (whole.t_ns, whole.values) if whole.t_ns.shape[0] else None
         if self.pos >= self.stop:
             self._done = True
             if self.truncated:
@@ -576,6 +576,7 @@ class NumericBlocks:
         if got is None:
             self._read_whole()
             return self.next()
+        assert end is not None  # a block was scanned up to it
         self.pos = end
         self.rows += int(got[0].shape[0])
         if got[0].shape[0]:

@@ -143,6 +143,7 @@ def stream_windows(
     bar.close()
     if first is None:
         raise ViewerError("nothing to stream: the log has no joint samples")
+    assert robot is not None and scales is not None  # set with the first window
     notes.append(
         f"read and streamed in {count} windows (derived quantities continuous across their edges); 3-D scene at "
         + ("every sample" if scene_rate_hz is None else f"at most {scene_rate_hz:g} Hz")
