@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 
 import rerun as rr
 import rerun.blueprint as rrb
@@ -76,19 +77,104 @@ def wrench_contents(group: str, sensors: Sequence[str] = FORCE_SENSORS) -> list[
     return [f"+ {E.wrench_component_plot(s, group)}" for s in sensors]
 
 
-def plot_axis(selection_s: tuple[float, float] | None) -> rrb.TimeAxis:
-    """The x axis of every time series and event view: the stacked plots share one time range, so the
-    cursor sits at the same place in each. Zoomed on ``selection_s`` (start, end) [s] (an event, ``--at``),
-    the window the time panel loops over, in every view (the 0.41 viewer's ``LinkToGlobal`` would drop
-    the views' own range); None: the whole trial, linked (``LinkToGlobal``: zooming one zooms all)."""
-    if selection_s is None:
-        return rrb.TimeAxis(link="LinkToGlobal")
+REFERENCE_WINDOW_PX = (1600, 1000)
+"""The viewer window (points) the layouts are sized for: the screenshots' size. The time windows below
+keep their tick labels in windows down to ``WINDOW_FIT`` times this width (and in any wider one)."""
+WINDOW_FIT = 0.85
+LABEL_SPACING_PX = 80.0
+"""How far apart (points) the 0.41 viewer's time axis draws tick labels at full strength (egui_plot's x
+label spacing 60..80 px). Its ticks are powers of ten of a second only (10 ms, 100 ms, 1 s, 10 s) and a
+tick is labelled only when the next one is that far away: a 0.6 s window in a 300 px plot gets one label
+("+1s"), a 0.3 s window three ("+900 ms  +1s  +100 ms"). So every layout picks its plots' time window
+from the width of its narrowest plot: at most ``width / LABEL_SPACING_PX`` ticks."""
+AT_TICK_S = 0.1
+"""Tick of the zoomed window of ``--at`` (an event) [s]."""
+FOLLOW_TICK_S = 1.0
+"""Tick of the window that follows the cursor without ``--at`` [s]."""
+
+
+def window_ticks(plot_px: float) -> int:
+    """How many labelled ticks fit across a plot ``plot_px`` points wide (at the reference window, with
+    ``WINDOW_FIT`` to spare), at least 2."""
+    return max(2, int(WINDOW_FIT * float(plot_px) / LABEL_SPACING_PX))
+
+
+def at_window(selection_s: tuple[float, float], focus_s: float | None = None, *, plot_px: float) -> tuple[float, float]:
+    """The plots' time window [s] with ``--at``: ``window_ticks(plot_px)`` ticks of ``AT_TICK_S`` inside
+    (at most the selection's length), about a third of it before ``focus_s`` (the event; None: 40 % into
+    the selection). Each end is a quarter tick beyond the outermost tick inside, so that the ticks just
+    outside (drawn by the viewer up to a label's half-width into the plot) stay hidden."""
     t0, t1 = (float(x) for x in selection_s)
-    return rrb.TimeAxis(
-        view_range=rr.TimeRange(
-            start=rrb.TimeRangeBoundary.absolute(seconds=t0), end=rrb.TimeRangeBoundary.absolute(seconds=t1)
-        ),
-    )
+    focus = t0 + 0.4 * (t1 - t0) if focus_s is None else float(focus_s)
+    n = min(window_ticks(plot_px), max(2, round((t1 - t0) / AT_TICK_S)))
+    tick_ms = round(AT_TICK_S * 1e3)
+    length_ms = (n - 0.5) * tick_ms
+    start_ms = math.floor((focus * 1e3 - length_ms / 3.0 - 0.75 * tick_ms) / tick_ms) * tick_ms + 0.75 * tick_ms
+    return start_ms / 1e3, (start_ms + length_ms) / 1e3
+
+
+def follow_window(plot_px: float) -> tuple[float, float]:
+    """The plots' time window without ``--at``, relative to the cursor [s]: ``window_ticks(plot_px)``
+    seconds, a third of them before the cursor (a whole 10-s trial would get a single "+0s" label)."""
+    n = window_ticks(plot_px)
+    before = max(1, round(n / 3))
+    return -before * FOLLOW_TICK_S, (n - before) * FOLLOW_TICK_S
+
+
+def plot_axis(selection_s: tuple[float, float] | None, focus_s: float | None = None, *, plot_px: float) -> rrb.TimeAxis:
+    """The x axis of every time series and event view of a layout: one window for all of them, so the
+    cursor sits at the same place in each, sized so that the axis carries labelled ticks in seconds
+    (``LABEL_SPACING_PX``) in plots ``plot_px`` points wide (the layout's narrowest plot in the reference
+    window). With ``selection_s`` (``--at``: an event): the fixed window ``at_window`` around ``focus_s``
+    (100 ms ticks; the time panel still loops over the whole selection). Without: ``follow_window``, a
+    window that moves with the cursor (1 s ticks). Each view holds the range itself (0.41's
+    ``LinkToGlobal`` would drop a view's own range); the user's zoom applies to one plot."""
+    if selection_s is None:
+        a, b = follow_window(plot_px)
+        start = rrb.TimeRangeBoundary.cursor_relative(seconds=a)
+        end = rrb.TimeRangeBoundary.cursor_relative(seconds=b)
+    else:
+        t0, t1 = at_window(selection_s, focus_s, plot_px=plot_px)
+        start, end = rrb.TimeRangeBoundary.absolute(seconds=t0), rrb.TimeRangeBoundary.absolute(seconds=t1)
+    return rrb.TimeAxis(view_range=rr.TimeRange(start=start, end=end))
+
+
+Y_LABEL_PX = 25.0
+"""How far apart (points) the 0.41 viewer's value axis ticks must be for their labels to be read: half
+strength (egui_plot fades y labels in from 20 to 30 px apart); its value ticks are powers of ten only."""
+
+
+def readable_range(lo: float, hi: float, height_px: float) -> tuple[float, float]:
+    """A y range for data from ``lo`` to ``hi`` in a plot ``height_px`` points high with at least two labelled
+    ticks: the data with 5 % margins, widened to the next multiple of the tick the viewer labels when only
+    one (or none) falls inside. A 12 N m spike over a flat baseline at 0 in a 110 px plot: the viewer's
+    own range gets a single label ("0"); this one adds -10 (or 10), so the spike's size can be read.
+
+    Raises:
+        ViewerError: ``lo`` or ``hi`` not finite, or ``height_px`` not > 0.
+    """
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not height_px > 0:
+        raise ViewerError(f"plot range: expected finite lo, hi and height > 0, found {lo}, {hi}, {height_px}")
+    lo, hi = min(lo, hi), max(lo, hi)
+    span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.1
+    lo, hi = lo - 0.05 * span, hi + 0.05 * span
+    step = 10.0 ** math.ceil(math.log10(Y_LABEL_PX * (hi - lo) / height_px))  # the labelled tick
+    k0, k1 = math.ceil(lo / step), math.floor(hi / step)
+    while k1 - k0 < 1:  # fewer than two labelled ticks inside: reach the nearer next one
+        if lo - (k0 - 1) * step <= (k1 + 1) * step - hi:
+            k0 -= 1
+            lo = (k0 - 0.1) * step
+        else:
+            k1 += 1
+            hi = (k1 + 0.1) * step
+    return lo, hi
+
+
+def y_axis(origin: str, y_extents: Mapping[str, tuple[float, float]] | None, height_px: float) -> rrb.ScalarAxis | None:
+    """The y axis of the plot of ``origin``: ``readable_range`` of its data extent (``y_extents``, from the
+    streamer, e.g. ``stream.wrench_plot_extents``); None (the viewer's own range) when its extent is not known."""
+    ext = (y_extents or {}).get(origin)
+    return None if ext is None else rrb.ScalarAxis(range=readable_range(ext[0], ext[1], height_px))
 
 
 XYZ_COLOURS = "xyz: RGB"
@@ -96,18 +182,22 @@ XYZ_COLOURS = "xyz: RGB"
 are hidden: they covered the start of the plot)."""
 
 
-def xyz_plot(name: str, origin: str, selection_s: tuple[float, float] | None, *, note: str = "") -> rrb.TimeSeriesView:
-    """A time series view of x/y/z components: the colour rule in its title, no legend over the data."""
+def xyz_plot(
+    name: str, origin: str, axis: rrb.TimeAxis, *, note: str = "", axis_y: rrb.ScalarAxis | None = None
+) -> rrb.TimeSeriesView:
+    """A time series view of x/y/z components on the layout's time ``axis`` (``plot_axis``) and value axis
+    ``axis_y`` (``y_axis``; None: the viewer's): the colour rule in its title, no legend over the data."""
     return rrb.TimeSeriesView(
         name=f"{name} ({note + ', ' if note else ''}{XYZ_COLOURS})",
         origin=origin,
-        axis_x=plot_axis(selection_s),
+        axis_x=axis,
+        axis_y=axis_y,
         plot_legend=rrb.PlotLegend(visible=False),
     )
 
 
 def limb_plots(
-    title: str, series: Sequence[str], selection_s: tuple[float, float] | None, limbs: Sequence[str] = E.LIMBS
+    title: str, series: Sequence[str], axis: rrb.TimeAxis, limbs: Sequence[str] = E.LIMBS
 ) -> list[rrb.TimeSeriesView]:
     """One time series view per limb of joint ``series`` (``entities.JOINTS_*``), each with its legend in
     the top-left corner (a limb has at most 8 joints)."""
@@ -116,7 +206,7 @@ def limb_plots(
             name=f"{title}: {limb}",
             origin=E.JOINT_PLOTS,
             contents=[f"+ {E.joint_limb_plot(s, limb)}" for s in series],
-            axis_x=plot_axis(selection_s),
+            axis_x=axis,
             plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True),
         )
         for limb in limbs
@@ -127,9 +217,34 @@ SCENE_CONTENTS = f"+ {E.SCENE}/**"
 """View contents: the task's wall, block, nail and nail target."""
 
 
-def events_view(selection_s: tuple[float, float] | None = None) -> rrb.StateTimelineView:
-    """The state timeline of events (impacts, phases), zoomed like the plots (``plot_axis``)."""
-    return rrb.StateTimelineView(name="events", origin=E.EVENT_STATE, time_view=plot_axis(selection_s))
+CONTENT_PX = 935.0
+"""Height (points) of the views' column in the reference window: 1000 less the top bar and the collapsed
+time panel."""
+EVENT_LANE_PX = 41.0
+"""Height (points) of one lane of the 0.41 state timeline (its entity path, then its bar), measured in a render."""
+EVENT_HEADER_PX = 72.0
+"""The event view's title bar and time axis, and a margin below the last lane (points)."""
+EVENT_LANES = 6
+"""Lanes the event view has room for: one per kind of event; the simulated samples have 6 (blow,
+designed_impact, impact, self_collision, swing_back_start, torque_saturation)."""
+
+
+def events_px(lanes: int = EVENT_LANES) -> float:
+    """Height (points) the event view needs to show ``lanes`` lanes without scrolling."""
+    return EVENT_HEADER_PX + lanes * EVENT_LANE_PX
+
+
+def with_events_row(shares: Sequence[float], lanes: int = EVENT_LANES) -> list[float]:
+    """Row shares of a column of ``shares`` views above the event view: the event view gets ``events_px(lanes)``
+    of the ``CONTENT_PX`` column, the others the rest in their proportions."""
+    ev = events_px(lanes)
+    total = float(sum(shares))
+    return [round((CONTENT_PX - ev) * float(x) / total, 1) for x in shares] + [ev]
+
+
+def events_view(axis: rrb.TimeAxis) -> rrb.StateTimelineView:
+    """The state timeline of events (impacts, phases) on the layout's time ``axis``, like its plots."""
+    return rrb.StateTimelineView(name="events", origin=E.EVENT_STATE, time_view=axis)
 
 
 NO_FLOOR_SCALE = f"- {E.FLOOR_SCALE}"

@@ -7,7 +7,7 @@ the force plot): wrist force magnitude, tool speed, ZMP x and ZMP y.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import rerun.blueprint as rrb
@@ -18,6 +18,13 @@ from impactlog import entities as E
 if TYPE_CHECKING:
     from rerun.encodings import EntityPathLike
 
+PLOT_PX = 440
+"""Width (points) of a plot in the reference window (``_common.REFERENCE_WINDOW_PX``): 3 of 5 columns,
+two plots side by side."""
+
+BLOW_WINDOW_S = (-0.4, 0.6)
+"""The window of every blow around its contact at 0 [s] (``impactlog.catalog.blows.DEFAULT_WINDOW_S``)."""
+
 TITLES = {"force": "wrist force |F| [N]", "tool_speed": "tool speed [m/s]", "zmp_x": "ZMP x [m]", "zmp_y": "ZMP y [m]"}
 
 
@@ -25,16 +32,24 @@ def blueprint(
     *,
     speed: float = C.DEFAULT_SPEED,
     selection_s: tuple[float, float] | None = None,
+    focus_s: float | None = None,
     blows: Sequence[str] = (),
     shown: Sequence[str] | None = None,
+    window_s: tuple[float, float] = BLOW_WINDOW_S,
+    y_extents: Mapping[str, tuple[float, float]] | None = None,
 ) -> rrb.Blueprint:
     """The robots of the blows beside the four overlaid plots.
 
     Args:
         speed: default playback speed (1.0 = real time).
         selection_s: (start, end) [s] around the contact to open playing in a loop; None: paused.
+        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
         blows: the blows' keys (``b01``...); their robots are listed in the 3-D view.
         shown: keys whose robot is visible at first (default: the first blow's).
+        window_s: (start, end) [s] of the blows' samples around their contact at 0: without a selection
+            the plots show a part of it about the contact (labelled 100 ms ticks, ``_common.at_window``).
+        y_extents: (min, max) of plots' data by entity (``stream.wrench_plot_extents``): accepted by every
+            layout; this one has no plot they apply to.
     """
     visible = set(blows[:1] if shown is None else shown)
     hidden: dict[EntityPathLike, rrb.EntityBehavior] = {
@@ -47,11 +62,14 @@ def blueprint(
         overrides=hidden,
         eye_controls=C.side_eye(),
     )
+    axis = C.plot_axis(
+        window_s if selection_s is None else selection_s, 0.0 if selection_s is None else focus_s, plot_px=PLOT_PX
+    )
     plots = [  # one legend (the colours are the same in the four plots), where the force plot is empty
         rrb.TimeSeriesView(
             name=TITLES[q],
             origin=f"{E.BLOW_PLOTS}/{q}",
-            axis_x=C.plot_axis(selection_s),
+            axis_x=axis,
             plot_legend=rrb.PlotLegend("RightTop", visible=True) if i == 0 else rrb.PlotLegend(visible=False),
         )
         for i, q in enumerate(E.BLOW_QUANTITIES)

@@ -2,25 +2,36 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import rerun.blueprint as rrb
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
+
+PLOT_PX = 300
+"""Width (points) of a tracking-error plot in the reference window (``_common.REFERENCE_WINDOW_PX``): 2 of
+5 columns, two plots side by side."""
 
 
 def blueprint(
     *,
     speed: float = C.DEFAULT_SPEED,
     selection_s: tuple[float, float] | None = None,
+    focus_s: float | None = None,
     designed_only: bool = False,
+    y_extents: Mapping[str, tuple[float, float]] | None = None,
 ) -> rrb.Blueprint:
     """Ghost over measured robot beside the joint error (designed - measured) and both joint angles.
 
     Args:
         speed: default playback speed (1.0 = real time).
         selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
+        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
         designed_only: the recording holds a designed motion alone (accepted by every layout; this one
             shows the designed robot either way).
+        y_extents: (min, max) of plots' data by entity (``stream.wrench_plot_extents``): accepted by every
+            layout; this one has no plot they apply to.
     """
     overlay = rrb.Spatial3DView(
         name="designed (ghost) over measured",
@@ -36,20 +47,19 @@ def blueprint(
         overrides=C.quiet_floor_labels(),
         eye_controls=C.side_eye(),
     )
+    axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
     limbs = ("rarm", "larm", "rleg", "lleg")
-    error = rrb.Grid(*C.limb_plots("tracking error [rad]", [E.JOINTS_ERROR], selection_s, limbs), grid_columns=2)
+    error = rrb.Grid(*C.limb_plots("tracking error [rad]", [E.JOINTS_ERROR], axis, limbs), grid_columns=2)
     joints = rrb.Tabs(
-        *C.limb_plots(
-            "joints, designed (light) vs measured [rad]", [E.JOINTS_DESIGNED, E.JOINTS_MEASURED], selection_s
-        ),
+        *C.limb_plots("joints, designed (light) vs measured [rad]", [E.JOINTS_DESIGNED, E.JOINTS_MEASURED], axis),
         active_tab=0,
     )
     plots = rrb.Vertical(
         error,
         joints,
-        C.xyz_plot("tool speed [m/s]", E.TOOL_SPEED, selection_s, note="white |v|"),
-        C.events_view(selection_s),
-        row_shares=[4, 3, 2, 3],  # the event lanes: four kinds (a DataLogger sample's detected phases) need ~210 px
+        C.xyz_plot("tool speed [m/s]", E.TOOL_SPEED, axis, note="white |v|"),
+        C.events_view(axis),
+        row_shares=C.with_events_row([4, 3, 2]),
     )
     return rrb.Blueprint(
         rrb.Horizontal(overlay, plots, column_shares=[3, 2]),

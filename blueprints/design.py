@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import rerun.blueprint as rrb
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
+
+PLOT_PX = 600
+"""Width (points) of the plots in the reference window (``_common.REFERENCE_WINDOW_PX``): 2 of 5 columns."""
 
 
 def blueprint(
     *,
     speed: float = C.DEFAULT_SPEED,
     selection_s: tuple[float, float] | None = None,
+    focus_s: float | None = None,
     designed_only: bool = False,
+    y_extents: Mapping[str, tuple[float, float]] | None = None,
 ) -> rrb.Blueprint:
     """The designed robot with ZMP / GCoM / polygon, beside the ZMP margin, joint velocities vs limits and
     the tool speed.
@@ -20,8 +27,11 @@ def blueprint(
     Args:
         speed: default playback speed (1.0 = real time).
         selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
+        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
         designed_only: the recording holds a designed motion alone (accepted by every layout; this one
             shows the designed robot either way).
+        y_extents: (min, max) of plots' data by entity (``stream.wrench_plot_extents``): accepted by every
+            layout; this one has no plot they apply to.
     """
     robot = rrb.Spatial3DView(
         name="designed motion",
@@ -36,19 +46,18 @@ def blueprint(
         overrides=C.quiet_floor_labels(),
         eye_controls=C.side_eye(),
     )
+    axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
     plots = rrb.Vertical(
+        rrb.TimeSeriesView(axis_x=axis, name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN),
         rrb.TimeSeriesView(
-            axis_x=C.plot_axis(selection_s), name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN
-        ),
-        rrb.TimeSeriesView(
-            axis_x=C.plot_axis(selection_s),
+            axis_x=axis,
             name="joint velocity / limit (|x| > 1 is over the limit)",
             origin=E.JOINT_VELOCITY,
             plot_legend=rrb.PlotLegend(visible=False),
         ),
-        C.xyz_plot("tool speed [m/s]", E.TOOL_SPEED, selection_s, note="white |v|"),
-        C.events_view(selection_s),
-        row_shares=[3, 3, 2, 3],  # the event lanes: four kinds (a DataLogger sample's detected phases) need ~210 px
+        C.xyz_plot("tool speed [m/s]", E.TOOL_SPEED, axis, note="white |v|"),
+        C.events_view(axis),
+        row_shares=C.with_events_row([3, 3, 2]),
     )
     return rrb.Blueprint(
         rrb.Horizontal(robot, plots, column_shares=[3, 2]),

@@ -2,25 +2,35 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import rerun.blueprint as rrb
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
+
+PLOT_PX = 760
+"""Width (points) of the plots in the reference window (``_common.REFERENCE_WINDOW_PX``): half of it."""
 
 
 def blueprint(
     *,
     speed: float = C.DEFAULT_SPEED,
     selection_s: tuple[float, float] | None = None,
+    focus_s: float | None = None,
     designed_only: bool = False,
+    y_extents: Mapping[str, tuple[float, float]] | None = None,
 ) -> rrb.Blueprint:
     """The floor seen from above with the ZMP / GCoM trails, beside ZMP x, y (with bounds) and the margin.
 
     Args:
         speed: default playback speed (1.0 = real time).
         selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
+        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
         designed_only: the recording holds a designed motion alone (accepted by every layout; this one
             shows the designed robot either way).
+        y_extents: (min, max) of plots' data by entity (``stream.wrench_plot_extents``): accepted by every
+            layout; this one has no plot they apply to.
     """
     floor = rrb.Spatial3DView(
         name="floor (top-down)",
@@ -41,10 +51,11 @@ def blueprint(
         overrides=C.quiet_floor_labels(),
         eye_controls=C.side_eye(2.3),
     )
+    axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
     plots = rrb.Vertical(
         *(
             rrb.TimeSeriesView(
-                axis_x=C.plot_axis(selection_s),
+                axis_x=axis,
                 name=f"ZMP {a} [m] and polygon bounds: {C.ZMP_COLOUR_KEY}",
                 origin=E.zmp_plot(a),
                 plot_legend=rrb.PlotLegend(visible=False),
@@ -52,13 +63,13 @@ def blueprint(
             for a in "xy"
         ),
         rrb.TimeSeriesView(
-            axis_x=C.plot_axis(selection_s),
+            axis_x=axis,
             name="ZMP margin [m] (negative: outside)",
             origin=E.ZMP_MARGIN,
             plot_legend=rrb.PlotLegend(visible=False),
         ),
-        C.events_view(selection_s),
-        row_shares=[3, 3, 2, 3],  # the event lanes: four kinds (a DataLogger sample's detected phases) need ~210 px
+        C.events_view(axis),
+        row_shares=C.with_events_row([3, 3, 2]),
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(floor, robot, row_shares=[3, 2]), plots, column_shares=[1, 1]),

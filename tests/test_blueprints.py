@@ -114,15 +114,6 @@ def test_design_layout_shows_the_design_alone_with_its_scene(tmp_path):
     assert E.robot_root(E.MEASURED) not in text
 
 
-def test_plots_share_one_time_range():
-    """Every plot axis is linked to the global range without --at, and zoomed on the same window with it."""
-    from impactlog.blueprints import _common as C
-
-    assert C.plot_axis(None).link is not None
-    a, b = C.plot_axis((1.0, 1.5)), C.plot_axis((1.0, 1.5))
-    assert a.view_range == b.view_range and a.view_range is not None
-
-
 def test_compare_shows_ghost_and_measured(tmp_path):
     """The compare overlay draws both the measured robot and the designed ghost."""
     bp = read_blueprint(blueprints.save("compare", tmp_path / "c.rbl"))

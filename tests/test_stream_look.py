@@ -167,11 +167,6 @@ def test_at_zooms_every_plot_on_the_window(robot, tmp_path):
     assert t0 < 300_000_000 < t1
 
 
-def test_without_at_plots_show_the_whole_trial():
-    """Without a selection no view gets an x range (the whole trial is shown), only the link."""
-    assert blueprints._common.plot_axis(None).view_range is None
-
-
 def test_malformed_scene_is_noted_not_drawn(robot, tmp_path):
     """A meta["scene"] whose nail point has two numbers is skipped with a note saying what was found."""
     bad = dict(SCENE, nail_point=[0.53, 0.23])

@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     # the library (Rerun, SciPy) here, not at the top: `impactlog demo --help` loads neither (see view)
     from impactlog import blueprints
     from impactlog.analysis import resolve_at
-    from impactlog.stream import stream_trials
+    from impactlog.stream import stream_trials, wrench_plot_extents
 
     trials, origin = demo_trials()
     at = None
@@ -102,7 +102,13 @@ def run(args: argparse.Namespace) -> int:
             if args.at is not None:
                 raise
             print(f"impactlog demo: not opening at the first impact: {exc}")
-    bp = blueprints.get(args.blueprint, speed=args.speed, selection_s=None if at is None else at.selection_s)
+    bp = blueprints.get(
+        args.blueprint,
+        speed=args.speed,
+        selection_s=None if at is None else at.selection_s,
+        focus_s=None if at is None else at.t_s,
+        y_extents=wrench_plot_extents(trials),
+    )
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
     rec, where = open_sink(args, recording_id="demo", blueprint=bp, fallback_save="demo.rrd")

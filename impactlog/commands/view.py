@@ -195,7 +195,7 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.design import load_design
     from impactlog.robot import load_robot
     from impactlog.simulate import self_collision_pairs
-    from impactlog.stream import stream_trials
+    from impactlog.stream import stream_trials, wrench_plot_extents
 
     if args.catalog:
         return run_catalog(args)
@@ -221,15 +221,13 @@ def run(args: argparse.Namespace) -> int:
     for path, trial, at in zip(args.inputs, trials, ats, strict=True):
         stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
         alone = design is None and trial.role == names.ROLE_DESIGNED  # the layouts then draw the designed robot
-        tbp = (
-            bp
-            if at is None and not alone
-            else blueprints.get(
-                args.blueprint,
-                speed=args.speed,
-                selection_s=None if at is None else at.selection_s,
-                **({"designed_only": True} if alone else {}),
-            )
+        tbp = blueprints.get(
+            args.blueprint,
+            speed=args.speed,
+            selection_s=None if at is None else at.selection_s,
+            focus_s=None if at is None else at.t_s,
+            y_extents=wrench_plot_extents([trial]),
+            **({"designed_only": True} if alone else {}),
         )
         rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")
         trial, events_note = with_detected_events(trial, robot=robot)

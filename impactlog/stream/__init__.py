@@ -52,7 +52,13 @@ from impactlog.stream.scene import NAIL_LENGTH_M, WALL_PANEL_M
 from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_samples, scene_step
 from impactlog.stream.trials import StreamSummary, align_offset_ns, stream_trials
 from impactlog.stream.windows import stream_windows
-from impactlog.stream.wrenches import DEFAULT_FORCE_SCALE, DEFAULT_TORQUE_SCALE, ArrowScales, arrow_scales
+from impactlog.stream.wrenches import (
+    DEFAULT_FORCE_SCALE,
+    DEFAULT_TORQUE_SCALE,
+    ArrowScales,
+    arrow_scales,
+    wrench_plot_extents,
+)
 
 __all__ = [
     "CHUNK_ROWS",
@@ -74,6 +80,7 @@ __all__ = [
     "StreamSummary",
     "align_offset_ns",
     "arrow_scales",
+    "wrench_plot_extents",
     "convert_each_to_rrd",
     "convert_log_to_rrd",
     "convert_to_rrd",

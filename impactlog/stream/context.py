@@ -112,9 +112,11 @@ class StreamContext:
         series: Sequence[str],
         colors: Sequence[Sequence[int]] | None = None,
     ) -> None:
-        """A (n, m) array as m named series of one entity."""
+        """A (n, m) array as m named series of one entity. Where the viewer draws several samples per
+        pixel it keeps their min and max (``MinMax``; its default averages them: the sample's -7.5 N m wrist torque
+        spike showed as -3 N m in a whole-trial plot)."""
         v = np.asarray(values, dtype=np.float64)
         if v.ndim == 1:
             v = v[:, None]
-        self.rec.log(path, rr.SeriesLines(names=list(series), colors=colors), static=True)
+        self.rec.log(path, rr.SeriesLines(names=list(series), colors=colors, aggregation_policy="MinMax"), static=True)
         self.send(path, t_ns, lambda v: [scalar_column(v)], v=v)

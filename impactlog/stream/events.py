@@ -1,5 +1,5 @@
-"""Events: one lane per kind on a state timeline, a text log, and markers at the tool for the short
-ones (impacts)."""
+"""Events: one lane per kind on a state timeline, a text log, and markers just above the tool for the
+short ones (impacts)."""
 
 from __future__ import annotations
 
@@ -22,6 +22,9 @@ EVENT_TICK_S = 0.003
 EVENT_MARKER_MAX_S = 0.25
 """Events up to this long (impacts) get a marker in the 3-D views; longer ones (phases) only a lane [s]."""
 EVENT_COLOR = (255, 80, 200)
+EVENT_MARKER_LIFT_M = 0.08
+"""The marker of an event is drawn this far above the tool [m]: at an impact the tool is at the nail,
+and the marker's label ("impact") would be written over the nail target's."""
 
 
 def stream_events(ctx: StreamContext, trial: Trial, m: Motion) -> None:
@@ -70,6 +73,7 @@ def stream_events(ctx: StreamContext, trial: Trial, m: Motion) -> None:
     tools = list(ctx.robot.tools.values())
     q, base = motion_at(ctx.robot, trial, m, t0[short])
     pos = kinematics.frame_pose(ctx.robot, tools[0].frame, q, base)[:, :3, 3] if tools else base[:, :3]
+    pos = pos + np.array([0.0, 0.0, EVENT_MARKER_LIFT_M])
     shown_ns = np.maximum(np.round(dur[short] * names.NS_PER_S).astype(np.int64), int(EVENT_MARKER_S * names.NS_PER_S))
     mt = np.concatenate([t0[short], t0[short] + shown_ns])
     order = np.argsort(mt, kind="stable")

@@ -30,6 +30,7 @@ from impactlog.simulate import self_collision_pairs
 from impactlog.store import Trial
 from impactlog.stream.scene_rate import SCENE_RATE_HZ
 from impactlog.stream.trials import stream_trials
+from impactlog.stream.wrenches import wrench_plot_extents
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -167,13 +168,21 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
     """
     opt = RrdOptions() if options is None else options
     out = Path(out)
-    selection_s = None
+    selection_s, focus_s = None, None
     if opt.at and trials:  # --at EVENT[:N]|SECONDS: open there (a looped time selection)
-        selection_s = resolve_at(trials[0], opt.at).selection_s
+        at = resolve_at(trials[0], opt.at)
+        selection_s, focus_s = at.selection_s, at.t_s
     trials = list(trials)
     designed_only = opt.design is None and all(t.role == names.ROLE_DESIGNED for t in trials)
     alone = {"designed_only": True} if designed_only else {}  # the layouts that draw a robot take it
-    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=selection_s, **alone)
+    bp = blueprints.get(
+        opt.blueprint,
+        speed=float(opt.speed),
+        selection_s=selection_s,
+        focus_s=focus_s,
+        y_extents=wrench_plot_extents(trials),
+        **alone,
+    )
     robot = _robot_model(opt.robot)
     if opt.design is not None:
         trials.append(
