@@ -65,38 +65,62 @@ def save_with_events(trial: Trial, report: ImpactReport, out: str | os.PathLike[
 
 
 def analyze_inputs(
-    inputs: Sequence[str], options: AnalyzeOptions, *, note: Callable[[str], None] | None = None
+    inputs: Sequence[str],
+    options: AnalyzeOptions,
+    *,
+    note: Callable[[str], None] | None = None,
+    progress: bool | None = None,
 ) -> list[ImpactReport]:
     """The report of every input, in order, with the files ``options`` asks for written as it goes.
 
-    ``note`` is told each trial saved with its events (``wrote DIR (events: N impacts)``).
+    ``note`` is told each trial saved with its events (``wrote DIR (events: N impacts)``). ``progress``:
+    a tqdm bar on stderr over the stages of every input (read + analysis, plots, events, Markdown: 5-9 s
+    warm for a sample with ``--markdown``); None: when stderr is a terminal.
     """
+    from tqdm import tqdm
+
     many = len(inputs) > 1
     reports: list[ImpactReport] = []
-    for i, path in enumerate(inputs):
-        report, trial, robot = analyze_source(
-            path,
-            options.source,
-            design=options.design,
-            design_offset_s=options.design_offset_s,
-            no_contact=options.no_contact,
-        )
-        reports.append(report)
-        images: list[Path] = []
-        plot_dir = _plot_dir(options, i, path, many)
-        if plot_dir is not None:
-            src = options.source
-            arr = trial_arrays(trial, robot=robot, sensor=src.sensor, tool=src.tool, params=src.params())
-            images = write_plots(report, arr, plot_dir)
-        if options.events_out is not None:
-            out = Path(options.events_out) / Path(path).name if many else Path(options.events_out)
-            save_with_events(trial, report, out)
-            if note is not None:
-                note(f"wrote {out} (events: {len(report.impacts)} impacts)")
-        if options.markdown is not None:
-            md = Path(options.markdown)
-            text = format_markdown(report, images, relative_to=md.parent)
-            md.parent.mkdir(parents=True, exist_ok=True)
-            with md.open("w" if i == 0 else "a", encoding="utf-8") as fh:
-                fh.write(("\n" if i else "") + text)
+    stages = 1 + (options.plots_dir is not None or options.markdown is not None)
+    stages += (options.events_out is not None) + (options.markdown is not None)
+    bar = tqdm(
+        total=stages * len(inputs),
+        desc="analyze",
+        unit="stage",
+        leave=False,
+        disable=None if progress is None else not progress,
+    )
+    with bar:
+        for i, path in enumerate(inputs):
+            bar.set_postfix_str(f"read+analyze {Path(path).name}", refresh=True)
+            report, trial, robot = analyze_source(
+                path,
+                options.source,
+                design=options.design,
+                design_offset_s=options.design_offset_s,
+                no_contact=options.no_contact,
+            )
+            bar.update()
+            reports.append(report)
+            images: list[Path] = []
+            plot_dir = _plot_dir(options, i, path, many)
+            if plot_dir is not None:
+                bar.set_postfix_str(f"plots {Path(path).name}", refresh=True)
+                src = options.source
+                arr = trial_arrays(trial, robot=robot, sensor=src.sensor, tool=src.tool, params=src.params())
+                images = write_plots(report, arr, plot_dir)
+                bar.update()
+            if options.events_out is not None:
+                out = Path(options.events_out) / Path(path).name if many else Path(options.events_out)
+                save_with_events(trial, report, out)
+                bar.update()
+                if note is not None:
+                    note(f"wrote {out} (events: {len(report.impacts)} impacts)")
+            if options.markdown is not None:
+                md = Path(options.markdown)
+                text = format_markdown(report, images, relative_to=md.parent)
+                md.parent.mkdir(parents=True, exist_ok=True)
+                with md.open("w" if i == 0 else "a", encoding="utf-8") as fh:
+                    fh.write(("\n" if i else "") + text)
+                bar.update()
     return reports

@@ -23,11 +23,20 @@ def run_build(args: argparse.Namespace) -> int:
         jobs=args.jobs, cluster=args.cluster, analysis=analyze.source_options(args), store_trials=not args.no_store
     )
 
-    def progress(done: int, total: int, rec: dict[str, Any]) -> None:
-        if args.verbose:
-            print(f"[{done}/{total}] {rec['status']}: {rec['source']}", file=sys.stderr)
+    from tqdm import tqdm
 
-    res = build_catalog(args.dirs, args.output, opts, progress=progress)
+    bar = tqdm(desc="catalog", unit="source", leave=False, disable=None)  # stderr; off when not a terminal
+
+    def progress(done: int, total: int, rec: dict[str, Any]) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+        if args.verbose:
+            bar.write(f"[{done}/{total}] {rec['status']}: {rec['source']}", file=sys.stderr)
+
+    try:
+        res = build_catalog(args.dirs, args.output, opts, progress=progress)
+    finally:
+        bar.close()
     from impactlog.catalog import query
 
     for row in query(res.catalog, "SELECT source, stage, message FROM errors ORDER BY source").to_pylist():

@@ -128,7 +128,13 @@ def stream_trials(
         and max(t[names.Q_REF if names.Q not in t else names.Q].rows for t in (measured, designed) if t is not None)
         > PROGRESS_ROWS
     ):
-        ctx.bar = tqdm(total=8 if measured is not None else 2, desc="rrd", unit="stage", leave=False)
+        ctx.bar = tqdm(  # on stderr; when not asked for, off when stderr is not a terminal
+            total=8 if measured is not None else 2,
+            desc="rrd",
+            unit="stage",
+            leave=False,
+            disable=None if progress is None else not progress,
+        )
     recording.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     offset_ns: int | None = None
     spans: list[tuple[int, int]] | None = None
