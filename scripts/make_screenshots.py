@@ -20,6 +20,10 @@ design      ``examples/nailing.toml`` designed, alone               its impact
 =========== ====================================================== =========================
 
 Look at the PNGs after running it: a screenshot is a review, not a checksum.
+
+``--review DIR`` renders every layout at four instants instead, as a reviewer checks a change to a
+layout or the streamer: the start (0 s), just before the impact (20 ms), at it and 50 ms after, into
+``DIR/<layout>_{start,before,at,after}.png`` (16 pictures; the docs' PNGs are not touched).
 """
 
 from __future__ import annotations
@@ -41,6 +45,10 @@ SIZE = (1600, 1000)
 SCENE_HZ = 200.0
 """The samples' 3-D scene rate: the cursor goes to the first scene sample at or after the impact (the
 viewer shows the latest sample before the cursor: at the detected instant itself, the pose just before)."""
+
+
+REVIEW_INSTANTS = {"start": -1e9, "before": -0.02, "at": 0.0, "after": 0.05}
+"""``--review``: the instants [s] from the impact (``start``: the recording's 0)."""
 
 
 def _recordings(tmp: Path) -> dict[str, tuple[Path, float]]:
@@ -132,17 +140,22 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", default=str(ROOT / "docs"), help="directory of the PNGs (default docs/)")
     p.add_argument("--only", action="append", default=None, help="render only this layout (repeatable)")
+    p.add_argument("--review", metavar="DIR", default=None, help="render each layout at 4 instants into DIR")
     args = p.parse_args(argv)
-    out = Path(args.out)
+    out = Path(args.review or args.out)
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="impactlog-shots-") as tmp:
         for name, (rrd, t_s) in _recordings(Path(tmp)).items():
             if args.only and name not in args.only:
                 continue
-            png = out / f"screenshot_{name}.png"
             t_s = float(np.ceil(t_s * SCENE_HZ - 1e-6) / SCENE_HZ)  # the first 3-D scene sample of the impact
-            render(rrd, png, t_s)
-            print(f"wrote {png} ({name} at {t_s:.3f} s)")
+            shots = {f"screenshot_{name}": t_s}
+            if args.review:
+                shots = {f"{name}_{k}": max(0.0, t_s + dt) for k, dt in REVIEW_INSTANTS.items()}
+            for stem, t in shots.items():
+                png = out / f"{stem}.png"
+                render(rrd, png, t)
+                print(f"wrote {png} ({name} at {t:.3f} s)")
     return 0
 
 
