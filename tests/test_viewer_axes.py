@@ -149,7 +149,11 @@ def test_rhsensor_torque_range_shows_spike_and_baseline(impact_rrd):
     trial, _ = impact_rrd
     ext = wrench_plot_extents([trial])[E.wrench_component_plot("rhsensor", "torque")]
     a, b = C.readable_range(*ext, 108.0)
-    assert a < -10.0 < 0.0 < b and ext[0] == pytest.approx(-7.48, abs=0.01)
+    # the oracle: the sample's own torque samples (the spike is about -7.5 N m; the value moves when the
+    # samples are regenerated, the rule does not)
+    raw = trial[names.wrench(names.RHSENSOR)].select(["tx", "ty", "tz"]).values
+    assert ext[0] == pytest.approx(float(np.nanmin(raw)), abs=0.01) and -9.0 < ext[0] < -5.0
+    assert a < -10.0 < 0.0 < b
 
 
 def test_event_view_has_room_for_every_lane_of_the_samples(impact_rrd, tmp_path):
