@@ -495,8 +495,12 @@ def _fmt(t_ns: int) -> str:
     return ("-" if t_ns < 0 else "") + f"{s}.{f:09d}".rstrip("0").rstrip(".")
 
 
-BLOCK_BYTES = 32 << 20
-"""Bytes of a file ``NumericBlocks`` parses at a time (about 100 s of a 30-joint port at 1 kHz)."""
+BLOCK_BYTES = 8 << 20
+"""Bytes of a file ``NumericBlocks`` parses at a time, at most (about 25 s of a 30-joint port at 1 kHz): a
+5-min set in 30-s windows peaked at 922 MB with 32 MB blocks (each file held up to 450 s of numbers), and
+stays at about 600 MB with 4 MB ones."""
+BLOCK_PIECE_BYTES = 2 << 20
+"""A block is parsed in pieces of this size by the compiled scanner's threads."""
 
 
 class NumericBlocks:
@@ -566,7 +570,11 @@ class NumericBlocks:
                 from impactlog.parsers._scan import scan
             except (ImportError, RuntimeError):  # numba missing or unable to compile here: read whole
                 scan = None
-            got = scan(self.path, self.ncols, end, start=self.pos) if scan is not None else None
+            got = (
+                scan(self.path, self.ncols, end, start=self.pos, piece_bytes=BLOCK_PIECE_BYTES)
+                if scan is not None
+                else None
+            )
         if got is not None:
             t = got[0]
             if (t.shape[0] > 1 and not bool(np.all(t[1:] > t[:-1]))) or (

@@ -266,7 +266,8 @@ def iter_datalogger(
             if z < t.shape[0] or not b._done:
                 more = True
             keep = int(np.searchsorted(t, t0 + hi - int(margin_ns), side="left"))  # what the next window needs
-            parts[:] = [(t[keep:], v[keep:])] if keep < t.shape[0] else []
+            # a copy, so that the block it was cut from is freed now, not when the next block is joined
+            parts[:] = [(t[keep:].copy(), v[keep:].copy(order="K"))] if keep < t.shape[0] else []
         notes: list[str] = []
         if not more:
             for b in blocks.values():

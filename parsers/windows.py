@@ -9,22 +9,32 @@ one window.
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+import shutil
+import tempfile
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
+import pyarrow.parquet as pq
 from impactlog.parsers import detect, read, resolve_robot
 
 from impactlog import names
-from impactlog.errors import ParseError
-from impactlog.store import Trial
+from impactlog.atomic import OutputBusy, clean_leftovers, replace_dir, target_lock
+from impactlog.errors import ParseError, StoreError
+from impactlog.store import FORMAT_VERSION, MANIFEST, TIME_COLUMN, Trial, _file_name
 
 WINDOW_S = 30.0
 """Default length of one window [s] (a 1 kHz DataLogger set: about 40 MB of numbers)."""
 MARGIN_S = 2.0
 """Default margin each side of a window [s]: the ZMP's 15 Hz low-pass settles to 1e-12 within ~0.5 s,
 the floor's trails reach back 0.5 s."""
+WINDOWED_FROM_BYTES = 64 << 20
+"""DataLogger sets from this size (about 40 s of a 1 kHz humanoid) are converted in windows by default."""
 ALL = (-(2**62), 2**62)
 """The window of an input read whole."""
 
@@ -94,3 +104,150 @@ def read_windows(
             yield TrialWindow(lo, hi, trial, k)
         return
     yield TrialWindow(ALL[0], ALL[1], read(path, robot=robot, lenient=lenient, mapping=mapping), 0)
+
+
+def set_bytes(path: str | os.PathLike[str]) -> int:
+    """Bytes of the DataLogger set ``path``."""
+    from impactlog.parsers.datalogger import find_set
+
+    return sum(f.stat().st_size for f in find_set(path)[1])
+
+
+def use_windows(path: str | os.PathLike[str], window_s: float | None) -> bool:
+    """Whether ``path`` is converted in windows: a DataLogger set, and ``window_s`` > 0 or (None) the set
+    has at least ``WINDOWED_FROM_BYTES``."""
+    if window_s is not None and window_s <= 0:
+        return False
+    return windowed(path) and (window_s is not None or set_bytes(path) >= WINDOWED_FROM_BYTES)
+
+
+def save_trial_windows(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    window_s: float | None = None,
+    robot: Any = None,
+    lenient: bool = False,
+) -> tuple[Path, list[str]]:
+    """``path`` read in windows (no margin) and saved as the trial directory ``out`` (``save_windows``:
+    the same directory as ``read(path).save(out)``, one window in memory at a time).
+
+    Returns:
+        ``out`` and the notes of the read.
+    """
+    notes: list[str] = []
+
+    def parts() -> Iterator[tuple[int, int, Trial]]:
+        for w in read_windows(path, window_s=window_s or WINDOW_S, margin_s=0.0, robot=robot, lenient=lenient):
+            notes.extend(n for n in w.trial.notes if n not in notes)
+            yield w.lo_ns, w.hi_ns, w.trial
+
+    return save_windows(parts(), out), notes
+
+
+def save_windows(windows: Iterable[tuple[int, int, Trial]], path: str | os.PathLike[str]) -> Path:
+    """Write a long trial given as windows ``(lo_ns, hi_ns, trial)`` to directory ``path``, as ``Trial.save``
+    would write the whole trial (the same files, signals, metadata), holding one window at a time.
+
+    Each signal's rows ``lo_ns <= t < hi_ns`` of each window are appended to its Parquet file as row groups;
+    the metadata is the first window's, with every window's notes (each once) and the last window's
+    ``meta`` (its counts cover the whole read, ``impactlog.parsers.windows``). Atomic as ``Trial.save``.
+
+    Raises:
+        StoreError: no window, a signal whose columns, unit, frame or kind change between windows, or
+            ``path`` exists and is not a saved trial.
+    """
+    dest = Path(path)
+    if dest.exists() and not (dest.is_dir() and ((dest / MANIFEST).exists() or not any(dest.iterdir()))):
+        raise StoreError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with target_lock(dest):
+            clean_leftovers(dest)
+            _save_windows_into(windows, dest)
+    except OutputBusy as exc:
+        raise StoreError(f"{exc}; try again when it has finished") from None
+    return dest
+
+
+def _save_windows_into(windows: Iterable[tuple[int, int, Trial]], dest: Path) -> None:
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)
+    writers: dict[str, tuple[pq.ParquetWriter, dict[str, Any]]] = {}
+    used: set[str] = set()
+    first: Trial | None = None
+    notes: list[str] = []
+    meta: dict[str, Any] = {}
+    try:
+        for lo, hi, trial in windows:
+            if first is None:
+                first = trial
+            notes.extend(n for n in trial.notes if n not in notes)
+            meta = dict(trial.meta)
+            for sig in trial:
+                part = sig.window(lo, hi)
+                got = writers.get(sig.name)
+                if got is None:
+                    fname = _file_name(sig.name, used)
+                    schema = pa.schema([(TIME_COLUMN, pa.int64()), *[(c, pa.float64()) for c in sig.columns]])
+                    w = pq.ParquetWriter(
+                        tmp / fname,
+                        schema,
+                        use_dictionary=False,
+                        compression="snappy",
+                        write_statistics=False,
+                        write_page_checksum=True,
+                    )
+                    entry = {
+                        "name": sig.name,
+                        "file": fname,
+                        "rows": 0,
+                        "columns": list(sig.columns),
+                        "unit": sig.unit,
+                        "frame": sig.frame,
+                        "kind": sig.kind,
+                        "attrs": dict(sig.attrs),
+                    }
+                    got = writers[sig.name] = (w, entry)
+                w, entry = got
+                if (entry["columns"], entry["unit"], entry["frame"], entry["kind"]) != (
+                    list(sig.columns),
+                    sig.unit,
+                    sig.frame,
+                    sig.kind,
+                ):
+                    raise StoreError(
+                        f"signal '{sig.name}' changes between windows: columns/unit/frame/kind "
+                        f"{entry['columns']}/{entry['unit']}/{entry['frame']}/{entry['kind']}, then "
+                        f"{list(sig.columns)}/{sig.unit}/{sig.frame}/{sig.kind}"
+                    )
+                if part.rows:
+                    arrays = [pa.array(part.t_ns, type=pa.int64())]
+                    arrays += [pa.array(part.values[:, j]) for j in range(part.values.shape[1])]
+                    w.write_table(pa.Table.from_arrays(arrays, schema=w.schema))
+                    entry["rows"] += part.rows
+        if first is None:
+            raise StoreError(f"nothing to save to '{dest}': no window")
+        for w, _ in writers.values():
+            w.close()
+        whole = replace(first, signals={}, notes=notes, meta=meta)
+        manifest = {
+            "format": "impactlog-trial",
+            "version": FORMAT_VERSION,
+            **whole._manifest_meta(),
+            "signals": [e for _, e in writers.values()],
+        }
+        try:
+            text = json.dumps(manifest, indent=2, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise StoreError(f"trial metadata is not JSON-serialisable: {exc}") from exc
+        (tmp / MANIFEST).write_text(text + "\n", encoding="utf-8")
+        replace_dir(tmp, dest)
+    except BaseException:
+        for w, _ in writers.values():
+            with contextlib.suppress(Exception):
+                w.close()
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

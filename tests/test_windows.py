@@ -8,17 +8,20 @@ velocities, trails, the scene's picks, what changed).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from impactlog.parsers import _text
 from impactlog.parsers.datalogger import write_datalogger
-from impactlog.parsers.windows import read_windows
+from impactlog.parsers.windows import read_windows, save_trial_windows
 from test_stream import read_rrd
 
 from impactlog import entities as E
 from impactlog import names, parsers
+from impactlog.cli import main
 from impactlog.errors import ParseError
 from impactlog.store import Signal, Trial
 from impactlog.stream import RrdOptions, convert_log_to_rrd, scene_samples
@@ -170,3 +173,22 @@ def test_default_recording_leaves_out_what_a_review_does_without(logset, tmp_pat
     for sig in ("imu/gsensor/acc", "tau", "dq", "zmp_ref"):
         assert len(t_cut[E.signal_plot(sig)]["Scalars:scalars"][1]) == n, sig
     assert (tmp_path / "cut.rrd").stat().st_size < 0.9 * (tmp_path / "full.rrd").stat().st_size  # 0.85 here
+
+
+def test_windowed_trial_directory_is_the_whole_save(logset, tmp_path, monkeypatch):
+    """`convert SET -o DIR` in windows (item 1, `-o trial`): the directory `parsers.read(SET).save(DIR)` writes,
+    signal for signal bit for bit, manifest for manifest."""
+    monkeypatch.setattr(_text, "BLOCK_BYTES", 50_000)
+    parsers.read(logset).save(tmp_path / "whole")
+    path, notes = save_trial_windows(logset, tmp_path / "win", window_s=0.37)
+    assert path == tmp_path / "win" and notes == []
+    whole, win = Trial.load(tmp_path / "whole"), Trial.load(tmp_path / "win")
+    assert win.identical(whole) and win[names.Q].rows == 4000
+    m_whole = json.loads((tmp_path / "whole" / "trial.json").read_text())
+    m_win = json.loads((tmp_path / "win" / "trial.json").read_text())
+    assert m_win == m_whole
+    # the command takes that path with --window, and the row groups are the windows'
+    assert main(["convert", str(logset), "-o", str(tmp_path / "cli"), "--window", "1.5"]) == 0
+    assert Trial.load(tmp_path / "cli").identical(whole)
+    q_file = next((tmp_path / "cli").glob("q.parquet"))
+    assert pq.ParquetFile(q_file).num_row_groups == 3

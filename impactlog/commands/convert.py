@@ -65,6 +65,19 @@ def run(args: argparse.Namespace) -> int:
             print(f"note: {note}")
         print(f"wrote {path}")
         return 0
+    if len(args.inputs) == 1 and _writes_trial(out, args.to) and args.robot_prefix is None and args.clock is None:
+        from impactlog.parsers.windows import save_trial_windows, use_windows
+
+        if use_windows(args.inputs[0], getattr(args, "window", None)):  # a long DataLogger set: bounded memory
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", parsers.ParserWarning)
+                path, notes = save_trial_windows(
+                    args.inputs[0], out, window_s=args.window, robot=args.robot, lenient=args.lenient
+                )
+            for note in notes:
+                print(f"note: {note}")
+            print(f"wrote {path}")
+            return 0
     with warnings.catch_warnings():  # the notes are printed below; no second copy on stderr
         warnings.simplefilter("ignore", parsers.ParserWarning)
         trial = parsers.read(
@@ -90,6 +103,16 @@ def run(args: argparse.Namespace) -> int:
     for p in paths:
         print(f"wrote {p}")
     return 0
+
+
+def _writes_trial(out: str, to: str | None) -> bool:
+    """Whether ``parsers.write`` writes ``out`` (with ``--to``) as a trial directory."""
+    from impactlog import parsers
+
+    if to is not None:
+        return to == "trial"
+    ext = Path(out).suffix.lstrip(".").lower()
+    return not any(ext and ext in f["extensions"] for f in parsers.formats())
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -118,8 +141,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=None,
         metavar="SECONDS",
-        help="to .rrd: read and stream the log in windows of SECONDS (bounded memory; default: DataLogger "
-        "sets from 64 MB, 30 s windows); 0: read it whole",
+        help="to .rrd or a trial directory: read (and stream) the log in windows of SECONDS (bounded memory; "
+        "default: DataLogger sets from 64 MB, 30 s windows); 0: read it whole",
     )
     p.add_argument(
         "--full",

@@ -57,7 +57,8 @@ class RrdOptions:
             ``convert_each_to_rrd`` with several jobs needs a name or a path (sent to the workers).
         lenient: ``convert_each_to_rrd``: read damaged inputs leniently (rows skipped, counted).
         window_s: ``convert_log_to_rrd``: read and stream a log in windows of this many seconds (bounded
-            memory; ``impactlog.stream.windows``); None: for logs from ``WINDOWED_FROM_BYTES``, 0: never.
+            memory; ``impactlog.stream.windows``); None: DataLogger sets from 64 MB
+            (``parsers.windows.use_windows``); 0: never.
         full: what a review does without too (``stream_trials``' ``full``: the commanded ghost, the joint
             error at every sample).
     """
@@ -76,10 +77,6 @@ class RrdOptions:
     full: bool = False
 
 
-WINDOWED_FROM_BYTES = 64 << 20
-"""DataLogger sets from this size (about 40 s of a 1 kHz humanoid) are converted in windows by default."""
-
-
 def convert_log_to_rrd(
     path: str | os.PathLike[str],
     out: str | Path,
@@ -89,26 +86,19 @@ def convert_log_to_rrd(
     clock: str | None = None,
 ) -> tuple[Path, list[str]]:
     """Read the log ``path`` and write it to the ``.rrd`` file ``out``: in time windows (memory bounded by a
-    window: ``impactlog.stream.windows``) when it is a DataLogger set of at least ``WINDOWED_FROM_BYTES``
+    window: ``impactlog.stream.windows``) when it is a DataLogger set of at least 64 MB
     or ``options.window_s`` asks for it, and the options need no whole log (no design, no ``at``); else read
     whole and written by ``convert_to_rrd``. ``mapping``, ``clock``: as for ``impactlog.parsers.read``.
 
     Returns:
         ``out`` and the notes of the read (skipped lines, assumptions), one line each.
     """
-    from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows, windowed
+    from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows, use_windows
     from impactlog.stream.windows import is_wrench_port, log_wrench_peaks, stream_windows
 
     opt = RrdOptions() if options is None else options
     out = Path(out)
-    wanted = opt.window_s is None or opt.window_s > 0
-    if (
-        not wanted
-        or opt.design is not None
-        or opt.at
-        or not windowed(path)
-        or (opt.window_s is None and _set_bytes(path) < WINDOWED_FROM_BYTES)
-    ):
+    if opt.design is not None or opt.at or not use_windows(path, opt.window_s):
         trial = parsers.read(path, robot=opt.robot, lenient=opt.lenient, mapping=mapping, clock=clock)
         return convert_to_rrd([trial], out, opt), list(trial.notes)
     window_s = float(opt.window_s) if opt.window_s else WINDOW_S
@@ -142,13 +132,6 @@ def convert_log_to_rrd(
             full=opt.full,
         )
     return out, notes
-
-
-def _set_bytes(path: str | os.PathLike[str]) -> int:
-    """Bytes of the DataLogger set ``path``."""
-    from impactlog.parsers.datalogger import find_set
-
-    return sum(f.stat().st_size for f in find_set(path)[1])
 
 
 def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions | None = None) -> Path:
