@@ -200,7 +200,7 @@ def _save_windows_into(windows: Iterable[tuple[int, int, Trial]], dest: Path) ->
                         write_statistics=False,
                         write_page_checksum=True,
                     )
-                    entry = {
+                    entry: dict[str, Any] = {
                         "name": sig.name,
                         "file": fname,
                         "rows": 0,
