@@ -194,6 +194,19 @@ def _yaml_load(text: str, path: Path) -> Any:
     return doc
 
 
+def read_yaml_file(path: Path) -> Any:
+    """The YAML document of a Choreonoid file (BodyMotion, PoseSeq): read as UTF-8 text (a BOM, which
+    YAML allows, is not part of the text), checked not to be a Git LFS pointer, parsed by ``_yaml_load``."""
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise ParseError(f"cannot read ({exc.strerror}): {path}") from None
+    except UnicodeDecodeError as exc:
+        raise ParseError(f"not a text file (byte {exc.start + 1} is not UTF-8; a binary file?): {path}") from None
+    check_not_lfs_pointer(path, text[:64].encode())
+    return _yaml_load(text, path)
+
+
 def _frames_array(frames: Any, per_frame: int | None, path: Path, what: str) -> np.ndarray:
     """A (n, m) float64 array from a frames block (flow rows, nested lists or JSON lists)."""
     if frames is None:
@@ -274,14 +287,7 @@ def read_body_motion(path: str | os.PathLike[str], *, naming: JointNaming, lenie
         ParseError: not a BodyMotion, version >= 5, frames that do not fit ``num_parts``.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # a BOM (which YAML allows) is not part of the text
-    except OSError as exc:
-        raise ParseError(f"cannot read ({exc.strerror}): {path}") from None
-    except UnicodeDecodeError as exc:
-        raise ParseError(f"not a text file (byte {exc.start + 1} is not UTF-8; a binary file?): {path}") from None
-    check_not_lfs_pointer(path, text[:64].encode())
-    doc = _yaml_load(text, path)
+    doc = read_yaml_file(path)
     if not isinstance(doc, dict):
         raise ParseError(f"expected a mapping at the top of a BodyMotion file, found {type(doc).__name__}: {path}")
     version = _number(_get(doc, "format_version", "formatVersion", default=1.0), "format_version", "top", path)

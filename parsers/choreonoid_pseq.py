@@ -44,10 +44,10 @@ from typing import Any
 
 import numpy as np
 from impactlog.parsers._common import NS_PER_S, JointNaming, warn
-from impactlog.parsers.choreonoid import _yaml_load
+from impactlog.parsers.choreonoid import read_yaml_file
 
 from impactlog import names
-from impactlog.errors import ParseError, check_not_lfs_pointer
+from impactlog.errors import ParseError
 from impactlog.spatial import matrix_to_quat, rpy_to_matrix
 from impactlog.store import Signal, Trial
 
@@ -254,14 +254,7 @@ def read_pose_seq(path: str | os.PathLike[str], *, naming: JointNaming, lenient:
         ParseError: not a PoseSeq, a key that does not fit the format (names ``refs[i]``), no pose.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ParseError(f"cannot read ({exc.strerror}): {path}") from None
-    except UnicodeDecodeError as exc:
-        raise ParseError(f"not a text file (byte {exc.start + 1} is not UTF-8; a binary file?): {path}") from None
-    check_not_lfs_pointer(path, text[:64].encode())
-    doc = _yaml_load(text, path)
+    doc = read_yaml_file(path)
     if not isinstance(doc, dict) or doc.get("type") != "PoseSeq":
         found = doc.get("type") if isinstance(doc, dict) else type(doc).__name__
         raise ParseError(
