@@ -37,3 +37,24 @@ def test_unchanged_task_comes_from_the_cache_and_an_edit_designs_again(tmp_path,
     load_design(task)
     assert len(list(design_cache_dir().iterdir())) == 2
     assert not any("from the cache" in n for n in load_design(task, cache=False).notes)
+
+
+def test_the_key_covers_every_module_a_design_runs():
+    """The cache key hashes every impactlog source file the designer imports (the oracle: the modules
+    Python actually loaded after a design), not only ``impactlog/design``: a change to the kinematics or
+    the collision pairs must not serve a stale design."""
+    import sys
+
+    from impactlog.design import load as L
+
+    load_design(TASK, cache=False)
+    hashed = {f.resolve() for f in L._designer_code_files()}
+    used = {
+        Path(m.__file__).resolve()
+        for name, m in list(sys.modules.items())
+        if (name == "impactlog" or name.startswith("impactlog.")) and getattr(m, "__file__", None)
+    }
+    assert used, "no impactlog module loaded?"
+    missing = sorted(str(f) for f in used - hashed)
+    assert not missing, missing
+    assert any(f.name == "kinematics.py" for f in used & hashed)

@@ -122,11 +122,19 @@ def _design_key(task_file: Path, robot: Any) -> str | None:
         if not urdf or not Path(urdf).is_file():
             return None
         h.update(Path(urdf).read_bytes())
-    code = Path(__file__).resolve().parent
-    for f in sorted(code.rglob("*.py")):  # a change to the designer is a new design
+    for f in _designer_code_files():  # a change to the designer or anything it uses is a new design
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:24]
+
+
+def _designer_code_files() -> list[Path]:
+    """Every source file a design can depend on: the whole ``impactlog`` package (the designer, and
+    the kinematics, dynamics, robot, spatial and simulate modules it calls) and the parsers (about
+    170 files, 2 MB: hashed in a few ms). Hashing only ``impactlog/design`` served a stale design after
+    a change to, e.g., the kinematics or the collision pairs."""
+    roots = {Path(__file__).resolve().parents[1], Path(parsers.__file__).resolve().parent}
+    return sorted({f for r in roots for f in r.rglob("*.py")})
 
 
 def load_design(
