@@ -41,19 +41,25 @@ def test_unchanged_task_comes_from_the_cache_and_an_edit_designs_again(tmp_path,
 
 def test_the_key_covers_every_module_a_design_runs():
     """The cache key hashes every impactlog source file the designer imports (the oracle: the modules
-    Python actually loaded after a design), not only ``impactlog/design``: a change to the kinematics or
-    the collision pairs must not serve a stale design."""
+    a fresh Python process has loaded after a design), not only ``impactlog/design``: a change to the
+    kinematics or the collision pairs must not serve a stale design."""
+    import json
+    import subprocess
     import sys
 
     from impactlog.design import load as L
 
-    load_design(TASK, cache=False)
+    probe = (
+        "import json, sys\n"
+        "from impactlog.design.load import load_design\n"
+        "from impactlog.simulate import self_collision_pairs\n"
+        f"load_design({str(TASK)!r}, cache=False, collision_pairs=self_collision_pairs)\n"
+        "print(json.dumps(sorted(m.__file__ for n, m in list(sys.modules.items())"
+        " if (n == 'impactlog' or n.startswith('impactlog.')) and getattr(m, '__file__', None))))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    used = {Path(f).resolve() for f in json.loads(out.strip().splitlines()[-1])}
     hashed = {f.resolve() for f in L._designer_code_files()}
-    used = {
-        Path(m.__file__).resolve()
-        for name, m in list(sys.modules.items())
-        if (name == "impactlog" or name.startswith("impactlog.")) and getattr(m, "__file__", None)
-    }
     assert used, "no impactlog module loaded?"
     missing = sorted(str(f) for f in used - hashed)
     assert not missing, missing
