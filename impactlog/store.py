@@ -12,7 +12,7 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -417,56 +417,17 @@ class Trial:
         crash or an error never leaves a half-written trial. An existing trial directory (or empty
         directory) at ``path`` is replaced; any other existing path is refused.
         """
-        dest = Path(path)
-        if dest.exists() and not (dest.is_dir() and ((dest / MANIFEST).exists() or not any(dest.iterdir()))):
-            raise StoreError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            with target_lock(dest):
-                clean_leftovers(dest)  # an interrupted earlier save: its copies go (or the old one back)
-                self._save_into(dest)
-        except OutputBusy as exc:
-            raise StoreError(f"{exc}; try again when it has finished") from None
-        return dest
+        return save_trial_directory(path, self._write_signals)
 
-    def _save_into(self, dest: Path) -> None:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private (0700); a trial is an ordinary directory
-        try:
-            entries = []
-            used: set[str] = set()
-            for sig in self:
-                fname = _file_name(sig.name, used)
-                _write_parquet(sig, tmp / fname)
-                entries.append(
-                    {
-                        "name": sig.name,
-                        "file": fname,
-                        "rows": sig.rows,
-                        "columns": list(sig.columns),
-                        "unit": sig.unit,
-                        "frame": sig.frame,
-                        "kind": sig.kind,
-                        "attrs": dict(sig.attrs),
-                    }
-                )
-            manifest = {
-                "format": "impactlog-trial",
-                "version": FORMAT_VERSION,
-                **self._manifest_meta(),
-                "signals": entries,
-            }
-            try:
-                text = json.dumps(manifest, indent=2, allow_nan=False)
-            except (TypeError, ValueError) as exc:
-                raise StoreError(f"trial metadata is not JSON-serialisable: {exc}") from exc
-            (tmp / MANIFEST).write_text(text + "\n", encoding="utf-8")
-            replace_dir(tmp, dest)  # one step: the name holds the old trial or the new one
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+    def _write_signals(self, tmp: Path) -> tuple[Trial, list[dict[str, Any]]]:
+        """Write every signal into ``tmp``: (the trial whose metadata the manifest takes, its entries)."""
+        entries = []
+        used: set[str] = set()
+        for sig in self:
+            fname = _file_name(sig.name, used)
+            _write_parquet(sig, tmp / fname)
+            entries.append(signal_entry(sig, fname, sig.rows))
+        return self, entries
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trial:
@@ -661,3 +622,61 @@ def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarra
     t = _column_numpy(table.column(0))  # (n, m) Fortran-order values, from the Arrow buffers (no pandas)
     v = np.array([_column_numpy(table.column(j + 1)) for j in range(len(columns))]).reshape(len(columns), len(t)).T
     return t, v
+
+
+def signal_entry(sig: Signal, fname: str, rows: int) -> dict[str, Any]:
+    """The manifest entry of ``sig`` stored in ``fname`` with ``rows`` rows."""
+    return {
+        "name": sig.name,
+        "file": fname,
+        "rows": rows,
+        "columns": list(sig.columns),
+        "unit": sig.unit,
+        "frame": sig.frame,
+        "kind": sig.kind,
+        "attrs": dict(sig.attrs),
+    }
+
+
+def save_trial_directory(
+    path: str | os.PathLike[str], write_signals: Callable[[Path], tuple[Trial, list[dict[str, Any]]]]
+) -> Path:
+    """Write a trial directory at ``path`` atomically (``Trial.save`` and the windowed save).
+
+    ``write_signals(tmp)`` writes the signal files into a temporary sibling directory and returns the
+    trial whose metadata the manifest takes and the signals' manifest entries; the manifest is written and
+    the directory renamed into place in one step, so a crash or an error never leaves a half-written
+    trial. An existing trial directory (or empty directory) at ``path`` is replaced; any other existing
+    path is refused; concurrent writers are serialised by a lock file.
+    """
+    dest = Path(path)
+    if dest.exists() and not (dest.is_dir() and ((dest / MANIFEST).exists() or not any(dest.iterdir()))):
+        raise StoreError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with target_lock(dest):
+            clean_leftovers(dest)  # an interrupted earlier save: its copies go (or the old one back)
+            tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
+            umask = os.umask(0)
+            os.umask(umask)
+            tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private (0700); a trial is an ordinary directory
+            try:
+                trial, entries = write_signals(tmp)
+                manifest = {
+                    "format": "impactlog-trial",
+                    "version": FORMAT_VERSION,
+                    **trial._manifest_meta(),
+                    "signals": entries,
+                }
+                try:
+                    text = json.dumps(manifest, indent=2, allow_nan=False)
+                except (TypeError, ValueError) as exc:
+                    raise StoreError(f"trial metadata is not JSON-serialisable: {exc}") from exc
+                (tmp / MANIFEST).write_text(text + "\n", encoding="utf-8")
+                replace_dir(tmp, dest)  # one step: the name holds the old trial or the new one
+            except BaseException:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise
+    except OutputBusy as exc:
+        raise StoreError(f"{exc}; try again when it has finished") from None
+    return dest

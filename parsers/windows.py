@@ -10,10 +10,7 @@ one window.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
-import shutil
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -24,9 +21,8 @@ import pyarrow.parquet as pq
 from impactlog.parsers import detect, read, resolve_robot
 
 from impactlog import names
-from impactlog.atomic import OutputBusy, clean_leftovers, replace_dir, target_lock
 from impactlog.errors import ParseError, StoreError
-from impactlog.store import FORMAT_VERSION, MANIFEST, TIME_COLUMN, Trial, _file_name
+from impactlog.store import TIME_COLUMN, Trial, _file_name, save_trial_directory, signal_entry
 
 WINDOW_S = 30.0
 """Default length of one window [s] (a 1 kHz DataLogger set: about 40 MB of numbers)."""
@@ -157,24 +153,14 @@ def save_windows(windows: Iterable[tuple[int, int, Trial]], path: str | os.PathL
         StoreError: no window, a signal whose columns, unit, frame or kind change between windows, or
             ``path`` exists and is not a saved trial.
     """
-    dest = Path(path)
-    if dest.exists() and not (dest.is_dir() and ((dest / MANIFEST).exists() or not any(dest.iterdir()))):
-        raise StoreError(f"refusing to overwrite '{dest}': it exists and is not a saved trial")
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        with target_lock(dest):
-            clean_leftovers(dest)
-            _save_windows_into(windows, dest)
-    except OutputBusy as exc:
-        raise StoreError(f"{exc}; try again when it has finished") from None
-    return dest
+    return save_trial_directory(path, lambda tmp: _write_windows(windows, tmp, path))
 
 
-def _save_windows_into(windows: Iterable[tuple[int, int, Trial]], dest: Path) -> None:
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o777 & ~umask)
+def _write_windows(
+    windows: Iterable[tuple[int, int, Trial]], tmp: Path, dest: str | os.PathLike[str]
+) -> tuple[Trial, list[dict[str, Any]]]:
+    """Append every window's rows of each signal to its Parquet file in ``tmp`` (one row group a window):
+    (the trial whose metadata the manifest takes, the signals' entries)."""
     writers: dict[str, tuple[pq.ParquetWriter, dict[str, Any]]] = {}
     used: set[str] = set()
     first: Trial | None = None
@@ -200,17 +186,7 @@ def _save_windows_into(windows: Iterable[tuple[int, int, Trial]], dest: Path) ->
                         write_statistics=False,
                         write_page_checksum=True,
                     )
-                    entry: dict[str, Any] = {
-                        "name": sig.name,
-                        "file": fname,
-                        "rows": 0,
-                        "columns": list(sig.columns),
-                        "unit": sig.unit,
-                        "frame": sig.frame,
-                        "kind": sig.kind,
-                        "attrs": dict(sig.attrs),
-                    }
-                    got = writers[sig.name] = (w, entry)
+                    got = writers[sig.name] = (w, signal_entry(sig, fname, 0))
                 w, entry = got
                 if (entry["columns"], entry["unit"], entry["frame"], entry["kind"]) != (
                     list(sig.columns),
@@ -230,24 +206,8 @@ def _save_windows_into(windows: Iterable[tuple[int, int, Trial]], dest: Path) ->
                     entry["rows"] += part.rows
         if first is None:
             raise StoreError(f"nothing to save to '{dest}': no window")
-        for w, _ in writers.values():
-            w.close()
-        whole = replace(first, signals={}, notes=notes, meta=meta)
-        manifest = {
-            "format": "impactlog-trial",
-            "version": FORMAT_VERSION,
-            **whole._manifest_meta(),
-            "signals": [e for _, e in writers.values()],
-        }
-        try:
-            text = json.dumps(manifest, indent=2, allow_nan=False)
-        except (TypeError, ValueError) as exc:
-            raise StoreError(f"trial metadata is not JSON-serialisable: {exc}") from exc
-        (tmp / MANIFEST).write_text(text + "\n", encoding="utf-8")
-        replace_dir(tmp, dest)
-    except BaseException:
+    finally:
         for w, _ in writers.values():
             with contextlib.suppress(Exception):
                 w.close()
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    return replace(first, signals={}, notes=notes, meta=meta), [e for _, e in writers.values()]
