@@ -93,7 +93,7 @@ def test_inline_of_a_file_that_is_not_vrml_is_not_shown(tmp_path: Path, target: 
 def test_inline_of_a_device_or_an_lfs_pointer(tmp_path: Path) -> None:
     main = _robot(tmp_path / "main.wrl", 'Inline { url "/dev/zero" }')
     with pytest.raises(ParseError, match=r"^not a regular file \(a VRML model is a \.wrl file\): /dev/zero$"):
-        read_vrml(main)
+        read_vrml(main, allow_outside_paths=True)  # outside the model's folder: refused before this without the flag
     (tmp_path / "part.wrl").write_text("version https://git-lfs.github.com/spec/v1\noid sha256:00\nsize 9\n")
     main = _robot(tmp_path / "main.wrl", 'Inline { url "part.wrl" }')
     with pytest.raises(ParseError, match=r"^a Git LFS pointer, not the file: run git lfs pull: .*part\.wrl$"):

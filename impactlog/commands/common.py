@@ -35,7 +35,8 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--allow-outside-paths",
         action="store_true",
-        help="let the robot model's meshes lie outside its folder and package roots (refused by default)",
+        help="let the robot model's meshes, VRML Inlines and EXTERNPROTOs lie outside its folder and package "
+        "roots (refused by default)",
     )
 
 

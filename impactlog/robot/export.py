@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from impactlog.robot import RobotModel, load_robot
+from impactlog.robot.loader import current_options
 from impactlog.spatial import matrix_to_rpy
 
 
@@ -98,7 +99,7 @@ def export_urdf(model: str | Path | None, out_dir: str | Path, *, mapping: str |
     if model is not None and str(model).lower().endswith(".wrl"):
         from impactlog.robot.vrml import export_urdf as export_vrml
 
-        return export_vrml(model, out_dir)
+        return export_vrml(model, out_dir, allow_outside_paths=current_options().allow_outside_paths)
     robot = load_robot(model, mapping=mapping)
     tree = ET.parse(robot.urdf_path)
     copies: dict[Path, str] = {}  # source mesh -> meshes/<name>

@@ -51,6 +51,11 @@ def robot_options(
         _OPTIONS.remove(opts)
 
 
+def current_options() -> LoadOptions:
+    """The options of the innermost :func:`robot_options` block (the defaults outside any)."""
+    return _OPTIONS[-1]
+
+
 def load_robot(
     model: str | Path | None = None,
     *,

@@ -117,6 +117,29 @@ def _package_name(folder: Path) -> str | None:
     return name.strip() if name else None
 
 
+def model_folders(model_file: Path, package_names: set[str] | frozenset[str] = frozenset()) -> tuple[Path, ...]:
+    """The folders a model file's own references (meshes, VRML Inlines and EXTERNPROTOs) may lie in:
+    the file's folder, its parent for a ``urdf/``-like folder (:data:`MODEL_FOLDER_NAMES`), and the
+    package tree the file is in (the nearest ancestor holding a ``package.xml`` or named after one of
+    ``package_names``)."""
+    model_file = _norm(model_file)
+    here = model_file.parent
+    out = [here]
+    if here.name in MODEL_FOLDER_NAMES:
+        out.append(here.parent)
+    for anc in model_file.parents:
+        if anc.name in package_names or (anc / "package.xml").is_file():
+            out.append(anc)
+            break
+    return tuple(dict.fromkeys(out))
+
+
+def inside_any(path: Path, roots: tuple[Path, ...]) -> Path | None:
+    """The first of ``roots`` that ``path`` lies in (lexically, after ``..`` is collapsed), or None."""
+    p = _norm(path)
+    return next((r for r in roots if _inside(p, _norm(r))), None)
+
+
 def split_package(reference: str) -> tuple[str, str] | None:
     """(package, rest) of a ``package://`` or ``package:///`` reference, None for anything else."""
     if not reference.startswith("package://"):
@@ -162,19 +185,9 @@ class MeshResolver:
 
     @cached_property
     def model_folders(self) -> tuple[Path, ...]:
-        """The model's folder(s): the URDF's folder, its parent for a ``urdf/``-like folder, and the
-        package tree the URDF is in (nearest ancestor with a ``package.xml`` or named after a package
-        the URDF references)."""
-        here = self.urdf_path.parent
-        out = [here]
-        if here.name in MODEL_FOLDER_NAMES:
-            out.append(here.parent)
+        """The model's folder(s) (see :func:`model_folders`), widened by the packages the URDF names."""
         pkgs = {p for r in self._references if (s := split_package(r)) is not None for p in (s[0],)}
-        for anc in self.urdf_path.parents:
-            if anc.name in pkgs or (anc / "package.xml").is_file():
-                out.append(anc)
-                break
-        return tuple(dict.fromkeys(out))
+        return model_folders(self.urdf_path, pkgs)
 
     @cached_property
     def package_roots(self) -> tuple[Path, ...]:

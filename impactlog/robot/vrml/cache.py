@@ -45,7 +45,7 @@ def load_vrml(
     Raises:
         ParseError, ModelError: The VRML cannot be read or converted.
     """
-    model = read_vrml(path)
+    model = read_vrml(path, allow_outside_paths=allow_outside_paths)
     h = hashlib.sha256(EXPORT_VERSION.encode())
     for f in model.files:
         h.update(str(f.name).encode())

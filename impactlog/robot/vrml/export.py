@@ -167,7 +167,7 @@ def _safe(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
 
 
-def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path) -> Path:
+def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path, *, allow_outside_paths: bool = False) -> Path:
     """Convert an OpenHRP VRML model to a URDF and OBJ meshes that Pinocchio and yourdfpy load.
 
     Writes ``<out_dir>/<name>.urdf``, ``<out_dir>/meshes/*.obj`` (cones, IndexedFaceSets, scaled shapes;
@@ -178,6 +178,7 @@ def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path) -> Path:
     Args:
         source: A ``.wrl`` path or a model from :func:`read_vrml`.
         out_dir: Output directory (created if missing).
+        allow_outside_paths: see :func:`read_vrml`.
 
     Returns:
         Path of the URDF.
@@ -185,7 +186,7 @@ def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path) -> Path:
     Raises:
         ParseError, ModelError: The VRML cannot be read (see :func:`read_vrml`).
     """
-    model = source if isinstance(source, VrmlModel) else read_vrml(source)
+    model = source if isinstance(source, VrmlModel) else read_vrml(source, allow_outside_paths=allow_outside_paths)
     soles = find_soles(model)
     text, meshes = urdf_text(model, soles)
     mapping = mapping_text(model, soles)

@@ -11,6 +11,7 @@ Every node and field keeps its source location, so that errors name the file, th
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from impactlog.errors import ParseError, check_not_lfs_pointer
+from impactlog.robot.meshes import inside_any, model_folders
 
 __all__ = [
     "STANDARD_NODES",
@@ -613,6 +615,8 @@ class _Parser:
                 tried.append(f"{url} (not a local file)")
                 continue
             tried.append(str(path))
+            if self.loader is not None:
+                self.loader.confine(path, f"EXTERNPROTO {name} at {loc}")
             if not path.is_file() or self.loader is None:
                 continue
             scene = self.loader.load(path, {})
@@ -843,12 +847,28 @@ def _resolve_url(url: str, base_dir: Path | None) -> Path | None:
 
 
 class _Loader:
-    """Parses files once each (Inline targets are often shared), keyed by path and inherited PROTOs."""
+    """Parses files once each (Inline targets are often shared), keyed by path and inherited PROTOs.
 
-    def __init__(self) -> None:
+    ``roots``: the folders an Inline or EXTERNPROTO target must lie in (None: anywhere, what
+    ``--allow-outside-paths`` asks for)."""
+
+    def __init__(self, roots: tuple[Path, ...] | None = None) -> None:
         self.cache: dict[tuple[Path, tuple[int, ...]], Scene] = {}
         self.stack: list[Path] = []
         self.bytes_read = 0
+        self.roots = roots
+
+    def confine(self, path: Path, what: str) -> None:
+        """Refuse ``path`` (named by ``what``, e.g. "Inline at line 3, column 1 in x.wrl") when it lies
+        outside the model's folders. The file is not opened: an Inline may name any file. A refused
+        Inline or EXTERNPROTO is an error, not a warning: it may hold joints, and a model without them
+        would be a different robot."""
+        if self.roots is None or inside_any(path, self.roots) is not None:
+            return
+        raise ParseError(
+            f"{what}: {os.path.normpath(os.path.abspath(path))} lies outside the model's folder "
+            f"({', '.join(map(str, self.roots))}); it is not read (--allow-outside-paths allows it)"
+        )
 
     def load(self, path: Path, protos: dict[str, Proto]) -> Scene:
         path = path.resolve()
@@ -934,12 +954,14 @@ def parse_string(text: str, *, path: str = "<string>", base_dir: Path | None = N
     Args:
         text: The file content, starting with ``#VRML V2.0 utf8``.
         path: Label used in error messages.
-        base_dir: Directory that relative EXTERNPROTO urls resolve against.
+        base_dir: Directory that relative EXTERNPROTO urls resolve against; EXTERNPROTO targets must lie
+            in its model folders (see :func:`~impactlog.robot.meshes.model_folders`).
 
     Raises:
         ParseError: Syntax error, unknown node type or PROTO, malformed field; with line and column.
     """
-    return _parse_text(text, path, base_dir, _Loader(), {})
+    roots = model_folders(Path(base_dir) / "_") if base_dir is not None else None
+    return _parse_text(text, path, base_dir, _Loader(roots), {})
 
 
 def parse_file(path: str | Path, *, protos: dict[str, Proto] | None = None, loader: Any = None) -> Scene:
@@ -949,18 +971,21 @@ def parse_file(path: str | Path, *, protos: dict[str, Proto] | None = None, load
         path: The ``.wrl`` file.
         protos: PROTOs visible from the start (an ``Inline``'d file sees its includer's PROTOs: OpenHRP
             model parts are often written against the main file's declarations).
-        loader: Internal cache shared across the files of one model.
+        loader: Internal cache shared across the files of one model (:func:`new_loader`); without one,
+            EXTERNPROTO targets must lie in the file's model folders.
 
     Raises:
-        ParseError: Missing file, syntax error, unknown PROTO, malformed field; with line and column.
+        ParseError: Missing file, syntax error, unknown PROTO, malformed field, a target outside the
+            model's folders; with line and column.
     """
-    loader = loader if loader is not None else _Loader()
+    loader = loader if loader is not None else _Loader(model_folders(Path(path)))
     return loader.load(Path(path), protos or {})
 
 
-def new_loader() -> Any:
-    """A file cache to share between :func:`parse_file` calls of one model."""
-    return _Loader()
+def new_loader(roots: tuple[Path, ...] | None = None) -> Any:
+    """A file cache to share between :func:`parse_file` calls of one model; Inline and EXTERNPROTO
+    targets must lie inside ``roots`` (None: anywhere)."""
+    return _Loader(roots)
 
 
 def resolve_url(url: str, base_dir: Path | None) -> Path | None:

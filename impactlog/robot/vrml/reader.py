@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from impactlog.errors import ModelError, ParseError
+from impactlog.robot.meshes import model_folders
 from impactlog.robot.vrml.geometry import _homogeneous, _is_rigid, _rotation, _transform_node
 from impactlog.robot.vrml.model import (
     _AXES,
@@ -50,9 +51,9 @@ class _Link:
 
 
 class _Reader:
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, allow_outside_paths: bool = False) -> None:
         self.path = path
-        self.loader = new_loader()
+        self.loader = new_loader(None if allow_outside_paths else model_folders(path))
         self.notes: list[str] = []
         self.files: list[Path] = []
         self.joints: list[dict[str, Any]] = []
@@ -141,6 +142,7 @@ class _Reader:
                 tried.append(f"{url} (not a local file)")
                 continue
             tried.append(str(p))
+            self.loader.confine(p, f"Inline at {node.loc}")
             if p.exists() and not p.is_dir():  # a device or fifo is refused by parse_file, not "not found"
                 chain = [self.path.resolve(), *self.inlining]
                 if p.resolve() in chain:
@@ -412,11 +414,15 @@ def _find_humanoid(nodes: list[Node], reader: _Reader) -> tuple[Node | None, lis
     return found[0], [], found[1]
 
 
-def read_vrml(path: str | Path) -> VrmlModel:
+def read_vrml(path: str | Path, *, allow_outside_paths: bool = False) -> VrmlModel:
     """Read an OpenHRP VRML97 robot model (and every file it Inlines).
 
     Args:
         path: The main ``.wrl`` file.
+        allow_outside_paths: Inline and EXTERNPROTO targets may lie outside the model's folders (by
+            default they must lie in the main file's folder, its parent for a ``models/``-like folder,
+            or its package tree: :func:`~impactlog.robot.meshes.model_folders`; one outside is an error
+            naming it, and it is not opened).
 
     Returns:
         The model: joint tree, masses, sensors, visuals.
@@ -430,7 +436,7 @@ def read_vrml(path: str | Path) -> VrmlModel:
     path = Path(path)
     if not path.is_file():
         raise ParseError(f"VRML file not found: {path}")
-    reader = _Reader(path)
+    reader = _Reader(path, allow_outside_paths)
     scene = parse_file(path, loader=reader.loader)
     reader.files.extend(f for f in scene.files if f not in reader.files)
     if scene.routes:
