@@ -38,8 +38,15 @@ import numpy as np
 
 from impactlog import names
 from impactlog.robot import load_robot
-from impactlog.simulate import NailScene, SimulationOptions, load_motion, simulate, write_datalogger, write_mcap
-from impactlog.simulate.schedule import _event_times
+from impactlog.simulate import (
+    NailScene,
+    SimulationOptions,
+    event_times,
+    load_motion,
+    simulate,
+    write_datalogger,
+    write_mcap,
+)
 from impactlog.store import Signal, Trial
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -320,7 +327,7 @@ def make(out: Path, *, pattern_from: Path | None = None, nail: Mapping[str, Any]
     if nail:
         scene = replace(scene, **nail)
     # 2./3. nailing, 3 blows from the raised posture
-    start = float(_event_times(motion, "impact_start")[0])
+    start = float(event_times(motion, "impact_start")[0])
     nailing = simulate(
         robot, motion, scene=scene, options=SimulationOptions(blows=BLOWS, seed=SEED, start_s=start, **OPTIONS)
     )
@@ -367,7 +374,7 @@ def make(out: Path, *, pattern_from: Path | None = None, nail: Mapping[str, Any]
     _save(design, out / "nailing_design")
     extras = {
         "nailing_pattern": f"Duration {motion.duration_s:.2f} s; the designed impact is at "
-        f"{', '.join(f'{t:.3f}' for t in _event_times(motion, 'impact'))} s, with the hammer head on the nail "
+        f"{', '.join(f'{t:.3f}' for t in event_times(motion, 'impact'))} s, with the hammer head on the nail "
         f"point {tuple(scene.nail_point)} m.",
         "nailing_datalogger": _summary(nailing),
         "nailing_mcap": _summary(nailing),

@@ -12,7 +12,7 @@ from impactlog import names, parsers
 from impactlog.cli import main
 from impactlog.errors import SimulationError
 from impactlog.robot import load_robot
-from impactlog.simulate import NailScene, SimulationOptions, simple_blow, simulate
+from impactlog.simulate import EVENT_CODES, NailScene, SimulationOptions, simple_blow, simulate, summarize
 from impactlog.simulate.outputs import DATALOGGER_SIGNALS, datalogger_prefix, load_motion, write_datalogger
 from impactlog.store import Signal, Trial
 
@@ -119,6 +119,14 @@ def test_cli_simulate_writes_trial_and_datalogger(tmp_path: Path, capsys: pytest
     sim = Trial.load(tmp_path / "sim")
     assert sim.role == names.ROLE_SIMULATED
     assert sim.meta["options"]["seed"] == 3
+    # the report is simulate's summary of the saved trial, its figures the trial's own
+    summary = summarize(sim)
+    assert summary.blows == 1 and len(summary.impact_s) == 1
+    ev = sim[names.EVENTS]
+    assert summary.impact_peak_n[0] == ev.values[ev.column("code") == EVENT_CODES.index("impact")][0, 2]
+    assert summary.nail_depth_m == pytest.approx(float(sim["nail_depth"].values.max()))
+    assert all(line in out for line in summary.lines()[1:])
+    assert summary.lines()[0].split(": ", 1)[1] in out
     assert (tmp_path / "dl" / "run.tetsu(Robot)0_q").is_file()
     mcap = parsers.read(tmp_path / "run.mcap")
     assert np.abs(mcap[names.Q].values - sim[names.Q].values).max() < 1e-12

@@ -376,3 +376,48 @@ def test_triggered_swing_back_with_the_nail_20_mm_nearer() -> None:
     assert t_sb2[0] - _events(timed, "impact")[0][0] > 2 * DETECTION_DELAY_S
     # pushing longer: a longer contact and a higher peak than the triggered swing-back's
     assert _events(timed, "impact")[1][0, 1] > _events(trig, "impact")[1][0, 1]
+
+
+HEAD_OFF_S = 0.15  # stated: after a triggered swing-back the head is 2 mm off the (driven) nail within this
+
+
+def test_triggered_swing_back_after_a_designed_follow_through() -> None:
+    """A design with a follow-through (examples/paper_nailing.toml: after tf the arm decelerates through where
+    the nail is, then swings back): triggered, the swing-back replays the design's swing-back proper (from
+    its meta swing_back_start_s), not the follow-through into the nail. The robot does not fall (it did: the
+    follow-through pressed the hammer into the block), and the head is 2 mm back off the driven nail within
+    HEAD_OFF_S of the contact, every blow (the kinematic oracle on the recorded joints and base)."""
+    from impactlog.simulate import event_times, load_motion
+    from impactlog.simulate.run import build_schedule
+
+    inp = load_motion("examples/paper_nailing.toml")
+    r, motion = inp.robot, inp.motion
+    assert r is not None and inp.scene is not None
+    meta = motion.meta
+    assert meta["swing_back_start_s"] > meta["impact_time_s"] + 0.05  # a follow-through is designed
+    opts = SimulationOptions(
+        start_s=float(event_times(motion, "impact_start")[0]),
+        swing_back="on_contact",
+        noise=False,
+        settle_s=0.2,
+        tail_s=0.0,
+        blows=2,
+    )
+    ref = motion[names.Q_REF] if names.Q_REF in motion else motion[names.Q]
+    sched = build_schedule(r, motion, opts)
+    i_sb = int(round((meta["swing_back_start_s"] - ref.t_s[0]) * RATE))
+    assert sched.swing_back is not None
+    np.testing.assert_allclose(sched.swing_back[0], ref.values[i_sb], atol=1e-9)
+    trial = simulate(r, motion, scene=inp.scene, options=opts)  # raises if the robot falls
+    t_c = _events(trial, "impact")[0]
+    t_sb, v_sb = _events(trial, "swing_back_start")
+    assert t_c.size == 2 and np.all(v_sb[:, 2] == 1.0)
+    assert np.all((t_sb - t_c >= 0.0) & (t_sb - t_c <= DETECTION_DELAY_S + 1e-9))
+    head = frame_pose(r, r.tools["hammer"].frame, trial[names.Q].values, trial[names.BASE].values)[:, 0, 3]
+    depth = trial["nail_depth"].values[:, 0]
+    gap = inp.scene.nail_point[0] + depth - head  # the head's striking face behind the nail's [m]
+    t = trial[names.Q].t_s
+    for c in t_c:
+        after = np.flatnonzero((t > c + 0.02) & (gap > 0.002))
+        assert after.size and t[after[0]] - c <= HEAD_OFF_S, (c, t[after[0]] - c if after.size else None)
+    assert depth[-1] > 1e-3  # both blows drove the nail

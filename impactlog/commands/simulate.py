@@ -13,11 +13,8 @@ from impactlog.store import Trial
 
 def run(args: argparse.Namespace) -> int:
     """Load the robot and the motion, simulate, write the outputs, print a summary."""
-    import numpy as np
-
     from impactlog.robot import load_robot
-    from impactlog.simulate import NailScene, SimulationOptions, simulate
-    from impactlog.simulate.options import EVENT_CODES, NAIL_DEPTH
+    from impactlog.simulate import NailScene, SimulationOptions, simulate, summarize
     from impactlog.simulate.outputs import load_motion, write_datalogger, write_mcap
 
     inp = load_motion(args.motion, robot=load_robot(args.robot) if args.robot else None)
@@ -52,26 +49,8 @@ def run(args: argparse.Namespace) -> int:
         paths += write_datalogger(trial, args.datalogger, robot=robot)
     if args.mcap:
         paths += write_mcap(trial, args.mcap)
-    ev = trial["events"]
-
-    def impacts_of(ev, code: str):
-        return ev.values[ev.column("code") == EVENT_CODES.index(code)]
-
-    impacts = impacts_of(ev, "impact")
-    print(
-        f"simulated {trial.duration_s:.2f} s in {wall:.2f} s ({trial.duration_s / wall:.1f}x real time): "
-        f"{args.blows} blow(s), {impacts.shape[0]} impact(s)"
-        + (f", peak forces {', '.join(f'{v:.0f}' for v in impacts[:, 2])} N" if impacts.size else "")
-    )
-    for note in trial.notes:
-        if note.startswith("self-collision"):
-            print(note)
-    sat = impacts_of(ev, "torque_saturation")
-    if sat.size:
-        joints = sorted({trial["events"].attrs["joints"][int(j)] for j in sat[:, 2]})
-        print(f"torque saturation: {sat.shape[0]} interval(s), joints {', '.join(joints)}")
-    if NAIL_DEPTH in trial:
-        print(f"nail driven {1e3 * float(np.max(trial[NAIL_DEPTH].values)):.2f} mm")
+    for line in summarize(trial).lines(wall):
+        print(line)
     for p in paths:
         print(f"wrote {p}")
     return 0
@@ -79,13 +58,13 @@ def run(args: argparse.Namespace) -> int:
 
 def _start_time(text: str, motion: Trial) -> float:
     """``--start``: seconds, or the name of an event of the motion (its first occurrence)."""
-    from impactlog.simulate.schedule import _event_times
+    from impactlog.simulate import event_times
 
     try:
         return float(text)
     except ValueError:
         pass
-    times = _event_times(motion, text)
+    times = event_times(motion, text)
     if times.size == 0:
         ev = motion.get("events")
         codes = ", ".join(ev.attrs.get("codes", [])) if ev is not None else ""

@@ -26,7 +26,9 @@ from impactlog.simulate.model import (
 from impactlog.simulate.outputs import MotionInput, load_motion, write_datalogger, write_mcap
 from impactlog.simulate.run import EVENT_CODES, NAIL_DEPTH, STABILIZER, Push, SimulationOptions, simulate
 from impactlog.simulate.scene import NailScene, StrikeResult, free_strike
+from impactlog.simulate.schedule import event_times
 from impactlog.simulate.stabilizer import CONTROL_RATE_HZ, StabilizerGains
+from impactlog.simulate.summary import RunSummary, summarize
 
 __all__ = [
     "CONTROL_RATE_HZ",
@@ -38,6 +40,7 @@ __all__ = [
     "CollisionPair",
     "Compliance",
     "Push",
+    "RunSummary",
     "StabilizerGains",
     "MotionInput",
     "NailScene",
@@ -46,12 +49,14 @@ __all__ = [
     "SimulationOptions",
     "StrikeResult",
     "build_model",
+    "event_times",
     "free_strike",
     "hrpsys_gains",
     "self_collision_pairs",
     "load_motion",
     "simple_blow",
     "simulate",
+    "summarize",
     "write_datalogger",
     "write_mcap",
 ]

@@ -34,7 +34,7 @@ from impactlog.simulate.model import SimModel, build_model
 from impactlog.simulate.options import EVENT_CODES, NAIL_DEPTH, STABILIZER, SWING_BACK_MODES, Push, SimulationOptions
 from impactlog.simulate.record import CONTACT_THRESHOLD_N, NOISE, _record
 from impactlog.simulate.scene import NailScene
-from impactlog.simulate.schedule import Schedule, _event_times, _smoothstep, build_schedule, motion_reference
+from impactlog.simulate.schedule import Schedule, _smoothstep, build_schedule, event_times, motion_reference
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -51,9 +51,9 @@ __all__ = [
     "Push",
     "Schedule",
     "SimulationOptions",
-    "_event_times",
     "_smoothstep",
     "build_schedule",
+    "event_times",
     "motion_reference",
     "simulate",
 ]

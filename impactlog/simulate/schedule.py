@@ -116,13 +116,30 @@ def _base_reference(robot: RobotModel, motion: Trial, t_ns: np.ndarray, q0: np.n
     return np.column_stack([v[:, 2], _zaxis(v[:, 3:7])])
 
 
-def _event_times(motion: Trial, code: str) -> np.ndarray:
-    """Times [s] from the motion's start of its events ``code`` (empty if none)."""
+def event_times(motion: Trial, code: str) -> np.ndarray:
+    """Times [s] from the motion's start of its events ``code`` (empty if none), e.g. ``impact_start``."""
     ev = motion.get(names.EVENTS)
     if ev is None or code not in list(ev.attrs.get("codes", [])):
         return np.zeros(0)
     k = float(list(ev.attrs["codes"]).index(code))
     return (ev.t_ns[ev.column("code") == k] - _motion_t0(motion)) / names.NS_PER_S
+
+
+def _follow_through_s(motion: Trial, t_impact_s: float) -> float:
+    """How long after the designed impact the design's swing-back proper starts [s]: its
+    ``meta["swing_back_start_s"]`` (after a follow-through, ``start_velocity = "follow_through"``), measured
+    from its ``meta["impact_time_s"]`` when it states one, else from ``t_impact_s``; 0 without it."""
+    meta = motion.meta or {}
+    start = meta.get("swing_back_start_s")
+    if start is None:
+        return 0.0
+    ref = meta.get("impact_time_s", t_impact_s)
+    ft = float(start) - float(ref)
+    if not np.isfinite(ft) or ft < -1e-9:
+        raise SimulationError(
+            f"the motion's meta swing_back_start_s = {float(start):g} s is before its impact ({float(ref):g} s)"
+        )
+    return max(ft, 0.0)
 
 
 def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions) -> Schedule:
@@ -162,7 +179,7 @@ def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions)
     parts.append(np.tile(x_motion[-1], (int(round(options.tail_s / dt)), 1)))
     x = np.concatenate(parts, axis=0)
     q_ref = x[:, :nj]
-    t_imp = _event_times(motion, "impact")
+    t_imp = event_times(motion, "impact")
     designed = [s + t - off for s, off in zip(starts, offsets, strict=True) for t in t_imp if t >= off]
     start_idx = np.array([int(round(s_ / dt)) for s_ in starts], dtype=np.int64)
     end_idx = start_idx + np.array([int(round(d_ / dt)) for d_ in durations], dtype=np.int64)
@@ -177,11 +194,14 @@ def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions)
         for k, (s0, off) in enumerate(zip(start_idx, offsets, strict=True)):
             if first_imp[0] >= off - 1e-9:
                 impact_idx[k] = s0 + int(round((first_imp[0] - off) / dt))
-        settled = np.flatnonzero(np.abs(q_motion[i_m:] - q_motion[-1]).max(axis=1) < 1e-6)
-        i_final = i_m + int(settled[0]) if settled.size else n_motion - 1
-        sb = q_motion[i_m : i_final + 1].copy()
+        # the swing-back proper: from the design's swing-back start (after a designed follow-through, which
+        # decelerates the arm through where the nail is and must not be replayed once it has been hit)
+        i_sb = min(i_m + int(round(_follow_through_s(motion, first_imp[0]) / dt)), n_motion - 1)
+        settled = np.flatnonzero(np.abs(q_motion[i_sb:] - q_motion[-1]).max(axis=1) < 1e-6)
+        i_final = i_sb + int(settled[0]) if settled.size else n_motion - 1
+        sb = q_motion[i_sb : i_final + 1].copy()
         v_imp = (q_motion[i_m] - q_motion[max(i_m - 1, 0)]) / dt
-        starts_imp = _event_times(motion, "impact_start")
+        starts_imp = event_times(motion, "impact_start")
         i_is = int(round(starts_imp[0] / dt)) if starts_imp.size and starts_imp[0] < first_imp[0] else max(i_m - 500, 0)
         cols = np.flatnonzero(np.abs(q_motion[i_m] - q_motion[i_is]) > 1e-3)
         if options.swing_back == "on_contact":
@@ -240,7 +260,7 @@ def _repeat_from(motion: Trial, ref: Signal, options: SimulationOptions) -> floa
                 f"repeat_from_s = {options.repeat_from_s:g} s is after the motion's end ({ref.t_s[-1]:g} s)"
             )
         return float(options.repeat_from_s)
-    starts = _event_times(motion, "impact_start")
+    starts = event_times(motion, "impact_start")
     if starts.size:
         i = int(np.searchsorted(ref.t_s, starts[0]))
         if i < ref.rows and np.abs(ref.values[i] - ref.values[-1]).max() < 1e-3:
