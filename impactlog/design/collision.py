@@ -103,6 +103,7 @@ class SelfCollision:
         self.owner = np.asarray(owner, dtype=np.int64)
         self.data = ctx.model.createData()
         self.gdata = pin.GeometryData(geom)
+        self._spheres = _BoundingSpheres(geom)
         self._chains = self._joint_chains()
         self._pair_joints = [
             (self._joint_of(a), self._joint_of(b)) for a, b in self.link_pairs
@@ -129,10 +130,12 @@ class SelfCollision:
         the velocity columns ``movable`` (nv booleans; None: all) only."""
         model = self.ctx.model
         pin.updateGeometryPlacements(model, data, self.geom, self.gdata)
-        pin.computeDistances(self.geom, self.gdata)
         rows: list[np.ndarray] = []
         rhs: list[np.ndarray] = []
-        for k, r in enumerate(self.gdata.distanceResults):
+        # only the shape pairs whose bounding spheres are closer than the target can be (exact distance >=
+        # the spheres' lower bound): the others add no row
+        for k in map(int, np.flatnonzero(self._spheres.lower_bounds(data) < target_m)):
+            r = pin.computeDistance(self.geom, self.gdata, k)
             d = r.min_distance
             if d >= target_m:
                 continue
@@ -200,15 +203,7 @@ class SelfCollision:
         """
         n = len(t_s)
         rows = sorted(set(range(0, n, max(1, stride))) | {n - 1})
-        moving = set(self.moving_pairs(q).tolist())
-        dist = np.full((len(rows), len(self.link_pairs)), np.inf)
-        for r, i in enumerate(rows):
-            d = self.distances(q[i], base[i])
-            if r == 0:
-                dist[:, [k for k in range(len(self.link_pairs)) if k not in moving]] = d[
-                    [k for k in range(len(self.link_pairs)) if k not in moving]
-                ]
-            dist[r, sorted(moving)] = d[sorted(moving)]
+        dist = self._motion_distances(q, base, rows)
         t_rows = np.asarray(t_s)[rows]
         out: list[Violation] = []
         for k, (a, b) in enumerate(self.link_pairs):
@@ -231,6 +226,107 @@ class SelfCollision:
         i_min, k_min = np.unravel_index(int(np.argmin(dist)), dist.shape)
         closest = Closest(*self.link_pairs[int(k_min)], float(dist[i_min, k_min]))
         return sorted(out, key=lambda v: v.time_s), closest
+
+
+    def _motion_distances(self, q: np.ndarray, base: np.ndarray, rows: list[int]) -> np.ndarray:
+        """(len(rows), npairs) distance of each link pair at the samples ``rows`` of the motion, exact
+        wherever it is negative (a contact) and at the motion's closest approach; +inf where it is known
+        to be positive and larger than the closest approach (the pairs that do not move relative to each
+        other: at the first row only).
+
+        A branch and bound on bounding spheres (coal's exact distance is >= the spheres' lower bound
+        ``|c1 - c2| - r1 - r2``, for overlaps too): every shape pair whose bound is below 0 is computed,
+        then the rest in increasing bound until the bound exceeds the smallest distance found. The
+        result equals the brute force over every pair and row in every contact and in the closest
+        approach (tests/test_design_collision.py), for a fraction of coal's calls.
+        """
+        model, ix = self.ctx.model, self.ctx.ix
+        npairs = len(self.geom.collisionPairs)
+        moving = np.zeros(len(self.link_pairs), dtype=bool)
+        moving[self.moving_pairs(q)] = True
+        geom_moving = moving[self.owner]
+        configs = [ix.to_pin(q[i], base[i]) for i in rows]
+        bounds = np.empty((len(rows), npairs))
+        for r, qp in enumerate(configs):
+            pin.forwardKinematics(model, self.data, qp)
+            bounds[r] = self._spheres.lower_bounds(self.data)
+            if r > 0:
+                bounds[r, ~geom_moving] = np.inf  # a fixed pair: measured once
+        exact = np.full((len(rows), npairs), np.inf)
+        placed = -1
+
+        def measure(flat: int) -> float:
+            nonlocal placed
+            r, k = divmod(flat, npairs)
+            if r != placed:
+                pin.updateGeometryPlacements(model, self.data, self.geom, self.gdata, configs[r])
+                placed = r
+            d = float(pin.computeDistance(self.geom, self.gdata, k).min_distance)
+            exact[r, k] = d
+            return d
+
+        flat_bounds = bounds.reshape(-1)
+        first = int(np.argmin(flat_bounds))
+        best = measure(first) if np.isfinite(flat_bounds[first]) else np.inf
+        # every pair that may be in contact or closer than the closest found: in increasing bound
+        candidates = np.flatnonzero(flat_bounds < max(best, 0.0))
+        for flat in candidates[np.argsort(flat_bounds[candidates], kind="stable")].tolist():
+            lb = flat_bounds[flat]
+            if lb >= 0.0 and lb >= best:
+                break
+            if flat != first:
+                best = min(best, measure(flat))
+        dist = np.full((len(rows), len(self.link_pairs)), np.inf)
+        for r in range(len(rows)):
+            np.minimum.at(dist[r], self.owner, exact[r])
+        return dist
+
+
+class _BoundingSpheres:
+    """A bounding sphere per collision shape (centre in its joint's frame, radius) and the lower bound
+    they give on each shape pair's signed distance."""
+
+    def __init__(self, geom: Any) -> None:
+        objs = geom.geometryObjects
+        self.joint = np.array([int(g.parentJoint) for g in objs], dtype=np.int64)
+        centres, radii = [], []
+        for g in objs:
+            shape = g.geometry
+            shape.computeLocalAABB()
+            local = np.asarray(shape.aabb_center, dtype=float)
+            radius = _primitive_radius(shape)
+            if radius is None:  # a mesh or convex: the sphere around its local AABB
+                radius = float(shape.aabb_radius)
+            centres.append(g.placement.rotation @ local + g.placement.translation)
+            radii.append(radius)
+        self.centre = np.array(centres).reshape(-1, 3)
+        self.radius = np.array(radii)
+        self.joints = np.unique(self.joint)
+        self.joint_ids = [int(j) for j in self.joints]
+        self.slot = np.searchsorted(self.joints, self.joint)
+        self.first = np.array([int(cp.first) for cp in geom.collisionPairs], dtype=np.int64)
+        self.second = np.array([int(cp.second) for cp in geom.collisionPairs], dtype=np.int64)
+        self.reach = self.radius[self.first] + self.radius[self.second] + 1e-9  # float round-off
+
+    def lower_bounds(self, data: Any) -> np.ndarray:
+        """(npairs,) lower bound of each shape pair's signed distance at the joint placements of ``data``."""
+        m = np.array([data.oMi[j].homogeneous for j in self.joint_ids])[self.slot]
+        world = np.einsum("gij,gj->gi", m[:, :3, :3], self.centre) + m[:, :3, 3]
+        return np.linalg.norm(world[self.first] - world[self.second], axis=1) - self.reach
+
+
+def _primitive_radius(shape: Any) -> float | None:
+    """The smallest sphere about a centred primitive's origin holding it (None: not a known primitive)."""
+    kind = type(shape).__name__
+    if kind == "Sphere":
+        return float(shape.radius)
+    if kind == "Box":
+        return float(np.linalg.norm(shape.halfSide))
+    if kind == "Cylinder":
+        return float(np.hypot(shape.radius, shape.halfLength))
+    if kind == "Capsule":
+        return float(shape.radius + shape.halfLength)
+    return None
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

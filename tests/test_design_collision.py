@@ -1,0 +1,131 @@
+"""The designer's self-collision check with its bounding-sphere broad phase gives what the brute force
+gives: every shape pair at every sample through coal (``pinocchio.computeDistances``, a second route
+that skips nothing), on motions that touch and one that does not.
+
+- the spheres' bound is below coal's signed distance for every shape pair, at random postures;
+- ``check_motion``: the same contacts (links, start, end, depth) and the same closest approach;
+- ``ik_rows``: one row for each shape pair that coal finds closer than the target, as before.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from impactlog.design import load_task
+from impactlog.design.collision import SelfCollision, _runs
+from impactlog.design.posture import TaskContext
+from impactlog.robot import load_robot
+from impactlog.simulate import self_collision_pairs
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def sc() -> SelfCollision:
+    robot = load_robot("tetsu")
+    return SelfCollision(TaskContext(load_task(EXAMPLES / "nailing.toml"), robot), self_collision_pairs(robot))
+
+
+def _random_postures(sc: SelfCollision, n: int, seed: int) -> np.ndarray:
+    """(n, nj) joint angles drawn uniformly within the model's limits (±2 rad where it has none)."""
+    robot = sc.ctx.robot
+    lo = np.nan_to_num(np.asarray(robot.lower, dtype=float), neginf=-2.0)
+    hi = np.nan_to_num(np.asarray(robot.upper, dtype=float), posinf=2.0)
+    return np.random.default_rng(seed).uniform(np.maximum(lo, -2.0), np.minimum(hi, 2.0), size=(n, len(lo)))
+
+
+BASE = np.array([0.0, 0.0, 0.7, 0.0, 0.0, 0.0, 1.0])
+
+
+def _brute(sc: SelfCollision, q: np.ndarray) -> np.ndarray:
+    """(n, nlinkpairs) distance of every link pair at every row: coal on every shape pair."""
+    out = np.full((len(q), len(sc.link_pairs)), np.inf)
+    data, gdata = sc.ctx.model.createData(), pin.GeometryData(sc.geom)
+    for i, qi in enumerate(q):
+        pin.computeDistances(sc.ctx.model, data, sc.geom, gdata, sc.ctx.ix.to_pin(qi, BASE))
+        d = np.array([r.min_distance for r in gdata.distanceResults])
+        np.minimum.at(out[i], sc.owner, d)
+    return out
+
+
+def test_sphere_bound_is_below_coal_distance(sc: SelfCollision) -> None:
+    data, gdata = sc.ctx.model.createData(), pin.GeometryData(sc.geom)
+    overlaps = 0
+    for qi in _random_postures(sc, 25, seed=1):
+        qp = sc.ctx.ix.to_pin(qi, BASE)
+        pin.computeDistances(sc.ctx.model, data, sc.geom, gdata, qp)
+        exact = np.array([r.min_distance for r in gdata.distanceResults])
+        bound = sc._spheres.lower_bounds(data)
+        assert np.all(bound <= exact + 1e-9), float(np.max(bound - exact))
+        overlaps += int(np.sum(exact < 0))
+    assert overlaps > 0  # random postures do overlap: the bound is checked for overlaps too
+
+
+def _motion(sc: SelfCollision, goal: np.ndarray, n: int = 120) -> np.ndarray:
+    hs = np.asarray(sc.ctx.robot.half_sitting(), dtype=float)
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return hs + s * (goal - hs)
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5])
+def test_check_motion_equals_the_brute_force(sc: SelfCollision, seed: int) -> None:
+    """From half-sitting to a random posture (most of them put an arm through the body or the legs
+    through each other): the contacts and the closest approach are those of every pair at every row."""
+    q = _motion(sc, _random_postures(sc, 1, seed)[0])
+    t = np.arange(len(q)) * 0.01
+    hits, near = sc.check_motion(t, q, np.tile(BASE, (len(q), 1)))
+    dist = _brute(sc, q)
+    moving = set(sc.moving_pairs(q).tolist())
+    dist[1:, [k for k in range(len(sc.link_pairs)) if k not in moving]] = np.inf  # fixed pairs: the first row
+    expected = []
+    for k, (a, b) in enumerate(sc.link_pairs):
+        for lo, hi in _runs(dist[:, k] < 0):
+            expected.append((f"{a} / {b}", t[lo], -float(np.min(dist[lo:hi, k]))))
+    got = sorted((v.what, v.time_s, v.value) for v in hits)
+    expected.sort()
+    assert [g[:2] for g in got] == [e[:2] for e in expected] and len(expected) > 0
+    # coal's GJK/EPA is warm-started from its last call on a pair: the same overlap agrees to its tolerance
+    assert [g[2] for g in got] == pytest.approx([e[2] for e in expected], abs=1e-6)
+    i, k = np.unravel_index(int(np.argmin(dist)), dist.shape)
+    assert (near.link_a, near.link_b) == sc.link_pairs[int(k)]
+    assert near.distance_m == pytest.approx(float(dist[i, k]), abs=1e-6)
+
+
+def test_check_motion_of_a_motion_without_contact(sc: SelfCollision) -> None:
+    """Half-sitting to a posture without contact: no violation, and the closest approach is exact."""
+    rng = np.random.default_rng(7)
+    hs = np.asarray(sc.ctx.robot.half_sitting(), dtype=float)
+    for _ in range(200):  # a small random move of the arms that stays clear
+        goal = hs + rng.normal(0.0, 0.15, size=hs.shape)
+        q = _motion(sc, goal, 60)
+        dist = _brute(sc, q)
+        if np.all(dist > 0):
+            break
+    else:
+        pytest.fail("no contact-free motion found")
+    t = np.arange(len(q)) * 0.01
+    hits, near = sc.check_motion(t, q, np.tile(BASE, (len(q), 1)))
+    moving = set(sc.moving_pairs(q).tolist())
+    dist[1:, [k for k in range(len(sc.link_pairs)) if k not in moving]] = np.inf
+    assert hits == []
+    assert near.distance_m == pytest.approx(float(np.min(dist)), abs=1e-6)
+
+
+def test_ik_rows_one_per_pair_closer_than_the_target(sc: SelfCollision) -> None:
+    model = sc.ctx.model
+    data = model.createData()
+    gdata = pin.GeometryData(sc.geom)
+    cols = np.arange(model.nv)
+    for qi in _random_postures(sc, 10, seed=11):
+        qp = sc.ctx.ix.to_pin(qi, BASE)
+        pin.forwardKinematics(model, data, qp)
+        pin.computeJointJacobians(model, data, qp)
+        rows, rhs = sc.ik_rows(data, cols, 0.02, 1.0)
+        pin.computeDistances(model, model.createData(), sc.geom, gdata, qp)
+        exact = np.array([r.min_distance for r in gdata.distanceResults])
+        assert len(rows) == int(np.sum(exact < 0.02))
+        assert sorted(float(b[0]) for b in rhs) == pytest.approx(sorted(0.02 - exact[exact < 0.02]), abs=1e-6)
