@@ -227,7 +227,6 @@ class SelfCollision:
         closest = Closest(*self.link_pairs[int(k_min)], float(dist[i_min, k_min]))
         return sorted(out, key=lambda v: v.time_s), closest
 
-
     def _motion_distances(self, q: np.ndarray, base: np.ndarray, rows: list[int]) -> np.ndarray:
         """(len(rows), npairs) distance of each link pair at the samples ``rows`` of the motion, exact
         wherever it is negative (a contact) and at the motion's closest approach; +inf where it is known
