@@ -25,6 +25,7 @@ from typing import Any
 
 import msgpack
 import numpy as np
+from bench_parsers import _best  # the benchmarks' best-of-n timer
 from impactlog.parsers._common import resolve_robot
 from impactlog.parsers.choreonoid_worldlog import read_worldlog
 from impactlog.parsers.hrp2_legacy import read_hrp2_legacy, write_hrp2_legacy
@@ -64,16 +65,6 @@ def make_trial(minutes: float) -> Trial:
     return tr
 
 
-def best(fn: Any, runs: int = 3) -> float:
-    """Best wall time [s] of ``runs`` calls."""
-    out = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return min(out)
-
-
 def bench_hrp2(minutes: float, d: Path) -> None:
     """Legacy pair: read_hrp2_legacy vs np.loadtxt of both files."""
     tr = make_trial(minutes)
@@ -82,8 +73,8 @@ def bench_hrp2(minutes: float, d: Path) -> None:
     wrote = time.perf_counter() - t0
     size = sum(f.stat().st_size for f in files)
     naming = resolve_robot(None)
-    ours = best(lambda: read_hrp2_legacy(d / "bench", naming=naming, zmp_frame="world"))
-    plain = best(lambda: [np.loadtxt(f, comments="%") for f in files])
+    ours = _best(lambda: read_hrp2_legacy(d / "bench", naming=naming, zmp_frame="world"))
+    plain = _best(lambda: [np.loadtxt(f, comments="%") for f in files])
     rows = tr["q"].rows
     print(f"legacy HRP-2, {minutes:g} min at {RATE_HZ} Hz: 2 files, {rows} lines each, {size / 1e6:.0f} MB")
     print(f"  write_hrp2_legacy {wrote:.2f} s")
@@ -134,8 +125,8 @@ def bench_mc_rtc(minutes: float, d: Path) -> None:
     path = d / "bench.bin"
     n = _mc_rtc_log(minutes, path)
     naming = resolve_robot(None)
-    ours = best(lambda: read_mc_rtc(path, naming=naming))
-    plain = best(lambda: _dict_per_record(path))
+    ours = _best(lambda: read_mc_rtc(path, naming=naming))
+    plain = _best(lambda: _dict_per_record(path))
     mb = path.stat().st_size / 1e6
     print(f"mc_rtc, {minutes:g} min at {RATE_HZ} Hz: {n} records, 21 keys, {mb:.0f} MB")
     print(f"  read_mc_rtc       {ours:.2f} s ({n / ours:,.0f} records/s)")
@@ -211,8 +202,8 @@ def bench_worldlog(minutes: float, d: Path) -> None:
     n = _worldlog(minutes, path)
     naming = resolve_robot(None)
     mapping = {"devices": {"HRP2": ["gsensor", "gyrometer", "rfsensor", "lfsensor", "rhsensor", "lhsensor"]}}
-    ours = best(lambda: read_worldlog(path, naming=naming, mapping=mapping))
-    plain = best(lambda: _frame_by_frame(path))
+    ours = _best(lambda: read_worldlog(path, naming=naming, mapping=mapping))
+    plain = _best(lambda: _frame_by_frame(path))
     mb = path.stat().st_size / 1e6
     print(f"Choreonoid world log, {minutes:g} min at 1 kHz: {n} frames, 2 bodies, {mb:.0f} MB")
     print(f"  read_worldlog     {ours:.2f} s ({n / ours:,.0f} frames/s)")

@@ -30,18 +30,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_parsers import JOINTS
 from impactlog.parsers.datalogger import write_datalogger
 
 from impactlog import names
 from impactlog.store import Signal, Trial
 
-JOINTS = tuple(
-    [f"RLEG_JOINT{i}" for i in range(6)]
-    + [f"LLEG_JOINT{i}" for i in range(6)]
-    + ["CHEST_JOINT0", "CHEST_JOINT1", "HEAD_JOINT0", "HEAD_JOINT1"]
-    + [f"RARM_JOINT{i}" for i in range(7)]
-    + [f"LARM_JOINT{i}" for i in range(7)]
-)
 START_NS = 1_403_256_789_123_457_000
 
 

@@ -10,22 +10,13 @@ from __future__ import annotations
 import argparse
 import shutil
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from bench_parsers import _best  # the benchmarks' best-of-n timer
 
 from impactlog.store import Signal, Trial
-
-
-def best_of(repeat: int, fn) -> float:  # noqa: ANN001
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main() -> None:
@@ -45,10 +36,10 @@ def main() -> None:
     mb = (t.nbytes + values.nbytes) / 1e6
     tmp = Path(tempfile.mkdtemp())
     try:
-        save = best_of(a.repeat, lambda: trial.save(tmp / "trial"))
-        load = best_of(a.repeat, lambda: Trial.load(tmp / "trial"))
-        pd_save = best_of(a.repeat, lambda: df.to_parquet(tmp / "pandas.parquet"))
-        pd_load = best_of(a.repeat, lambda: pd.read_parquet(tmp / "pandas.parquet"))
+        save = _best(lambda: trial.save(tmp / "trial"), a.repeat)
+        load = _best(lambda: Trial.load(tmp / "trial"), a.repeat)
+        pd_save = _best(lambda: df.to_parquet(tmp / "pandas.parquet"), a.repeat)
+        pd_load = _best(lambda: pd.read_parquet(tmp / "pandas.parquet"), a.repeat)
         assert Trial.load(tmp / "trial").identical(trial)
         size_store = sum(f.stat().st_size for f in (tmp / "trial").iterdir()) / 1e6
         size_pd = (tmp / "pandas.parquet").stat().st_size / 1e6

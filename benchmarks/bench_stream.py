@@ -68,7 +68,8 @@ print(json.dumps({"import_s": t1 - t0, "read_s": t2 - t1, "stream_s": t3 - t2, "
 def viewer_open_s(rrd: Path) -> dict:
     """Seconds from starting a headless viewer on ``rrd`` to the recording loaded, and to a first frame."""
     import rerun_cli
-    from rerun.experimental import ViewerClient
+
+    from impactlog import viewer
 
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
@@ -98,15 +99,9 @@ def viewer_open_s(rrd: Path) -> dict:
     )
     try:
         url = f"rerun+http://127.0.0.1:{port}/proxy"
-        while True:
-            try:
-                client = ViewerClient.connect(url)
-                client.get_state()
-                break
-            except Exception:
-                if time.perf_counter() - t0 > 60:
-                    raise
-                time.sleep(0.05)
+        client = viewer.connect_client(url, proc, 60.0, poll_s=0.05)
+        if client is None:
+            raise TimeoutError(f"the headless viewer did not answer at {url} in 60 s")
         while True:
             st = client.get_state()
             if [r for r in st.recordings if r.store_id.startswith("Recording:")] and not st.loading:
@@ -118,11 +113,7 @@ def viewer_open_s(rrd: Path) -> dict:
         client.take_screenshot()
         frame = time.perf_counter() - t0
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        viewer.stop_process(proc)
     return {"viewer_loaded_s": loaded, "viewer_first_frame_s": frame}
 
 

@@ -1,8 +1,9 @@
 """The ``impactlog`` command: one entry point, one module per sub-command in ``impactlog.commands``.
 
-Each command module defines ``add_parser(subparsers)`` which registers its arguments and sets
-``func(args) -> int``. Errors of impactlog are printed as one line (exit 1); ``--debug`` shows the
-traceback; argparse reports usage errors (exit 2).
+Each command module defines ``add_arguments(parser)``, which registers its arguments and sets
+``func(args) -> int``, on the parser made here from ``COMMANDS`` and ``DESCRIPTIONS``. Errors of
+impactlog are printed as one line (exit 1); ``--debug`` shows the traceback; argparse reports usage
+errors (exit 2).
 
 Only the command that runs is imported: ``impactlog --help`` lists the commands from ``COMMANDS``
 without importing any of them, and ``impactlog info ...`` imports ``impactlog.commands.info`` alone
@@ -23,9 +24,9 @@ from typing import Any
 from impactlog import __version__
 from impactlog.errors import ImpactlogError
 
-# name -> the one line of `impactlog --help` (the same text as the module's add_parser(help=...);
-# tests/test_cli.py checks they agree). Order is the order of the help. Add a command: a module in
-# impactlog/commands/ + a line here.
+# name -> the one line of `impactlog --help`, also the command's `help` (tests/test_cli.py checks the
+# parsers carry it). Order is the order of the help. Add a command: a module in impactlog/commands/
+# (`add_arguments(parser)`, `run(args)`) + a line here and one in DESCRIPTIONS.
 COMMANDS: dict[str, str] = {
     "demo": "open the bundled sample (a simulated hammer blow) in the Rerun viewer",
     "info": "summarise a saved trial or a raw log",
@@ -37,6 +38,52 @@ COMMANDS: dict[str, str] = {
     "analyze": "find every impact and measure it (force, impulse, tool speed, ZMP); compare with the design",
     "catalog": "a lab's archive: catalog every trial and impact under directories, query it with SQL, plot it",
     "optimize": "optimise an impact motion with the simulator in the loop (CMA-ES over the task's [optimize] table)",
+}
+# name -> the text of `impactlog NAME --help` below the usage; None: the command module's docstring,
+# shown as written (a longer text with a task-file example).
+DESCRIPTIONS: dict[str, str | None] = {
+    "demo": (
+        "Show the sample hammer blow with its designed motion as a ghost, the "
+        "force/torque arrows, the ZMP and the plots. Without a display it writes "
+        "demo.rrd instead."
+    ),
+    "info": (
+        "Print the signals, columns, sample counts, rates, time span, units and "
+        "metadata of each PATH (a saved trial directory or any log format read by "
+        "impactlog.parsers)."
+    ),
+    "robot": (
+        "Print the DOF, the joint table (name, axis, limits), the total mass, the CoM and waist "
+        "height in half-sitting, and the sensor, sole and tool frames of a robot model."
+    ),
+    "convert": (
+        "Read INPUT (a DataLogger basename or files, a pattern set, .seq, .mcap, .csv, a "
+        "trial directory) and write OUT: a trial directory (default), .mcap, .seq, .csv, "
+        ".rrd, or a basename with --to hrpsys-seq / --to datalogger."
+    ),
+    "view": (
+        "Stream each INPUT (any log the parsers read, or a trial directory) to "
+        "Rerun: the robot, force/torque arrows, ZMP/GCoM/support polygon, "
+        "plots and events, with the designed motion as a ghost."
+    ),
+    "design": None,
+    "simulate": (
+        "Run MOTION_OR_TASK (a task .toml, designed on the fly, or a designed trial / pattern set) "
+        "N times on the robot in MuJoCo, in the nailing scene, and record a 'simulated' trial: q dq tau q_ref, "
+        "the four wrenches, IMU, base, ZMP, contact events, nail depth."
+    ),
+    "analyze": (
+        "Find every impact in the wrist F/T signal of each INPUT (a saved trial or any log the parsers "
+        "read) and report its duration, peak force, impulse, tool speed before/after, ZMP margin and "
+        "delay; with --design compare the designed and the measured motion; with --no-contact compare "
+        "the ZMP response with a run without the collision."
+    ),
+    "catalog": (
+        "Build a catalog of every log under directories (any format impactlog reads): Parquet "
+        "datasets trials, impacts (every metric of `impactlog analyze --json`) and errors, cached per source; "
+        "query them with DuckDB SQL; plot two metrics. See docs/catalog.md."
+    ),
+    "optimize": None,
 }
 
 
@@ -69,7 +116,15 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         if argv is not None and name != wanted:
             sub.add_parser(name, help=line, add_help=False)  # listed, never parsed
             continue
-        importlib.import_module(f"impactlog.commands.{name}").add_parser(sub)
+        module = importlib.import_module(f"impactlog.commands.{name}")
+        description = DESCRIPTIONS[name]
+        p = sub.add_parser(
+            name,
+            help=line,
+            description=module.__doc__ if description is None else description,
+            formatter_class=argparse.RawDescriptionHelpFormatter if description is None else argparse.HelpFormatter,
+        )
+        module.add_arguments(p)
     return parser
 
 

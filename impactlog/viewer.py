@@ -150,14 +150,37 @@ class Served:
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Terminate the process this module started (a served viewer), waiting for it."""
-        if self.process is None or self.process.poll() is not None:
-            return
-        self.process.terminate()
+        if self.process is not None:
+            stop_process(self.process, timeout_s)
+
+
+def stop_process(proc: subprocess.Popen[Any], timeout_s: float = 10.0) -> None:
+    """Terminate ``proc`` if it still runs and wait for it; kill it when it has not ended in ``timeout_s``."""
+    if proc.poll() is not None:
+        return
+    proc.terminate()
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout_s)
+
+
+def connect_client(url: str, proc: subprocess.Popen[Any] | None, timeout_s: float, *, poll_s: float = 0.1) -> Any:
+    """A ``rerun.experimental.ViewerClient`` on the viewer at ``url`` as soon as it answers; None when
+    ``proc`` (the viewer's process, when the caller started it) ended or ``timeout_s`` passed first."""
+    from rerun.experimental import ViewerClient  # rerun: only where a client is asked for
+
+    deadline = time.monotonic() + timeout_s
+    while True:
         try:
-            self.process.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait(timeout_s)
+            client = ViewerClient.connect(url)
+            client.get_state()
+            return client
+        except Exception:  # not answering yet (the client raises its transport's errors): try again
+            if (proc is not None and proc.poll() is not None) or time.monotonic() > deadline:
+                return None
+            time.sleep(poll_s)
 
 
 def _start(cmd: list[str], ports: list[int], bind: str, *, detach: bool, what: str) -> subprocess.Popen[bytes]:

@@ -85,7 +85,8 @@ def _free_port() -> int:
 def render(rrd: Path, png: Path, t_s: float, *, timeout_s: float = 180.0) -> None:
     """Open ``rrd`` in a headless Rerun viewer, put the cursor at ``t_s`` [s] (paused) and save the window."""
     import rerun_cli
-    from rerun.experimental import ViewerClient
+
+    from impactlog import viewer
 
     exe = Path(rerun_cli.__file__).parent / "rerun"
     port = _free_port()
@@ -99,16 +100,9 @@ def render(rrd: Path, png: Path, t_s: float, *, timeout_s: float = 180.0) -> Non
         proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             deadline = time.monotonic() + timeout_s
-            client = None
-            while client is None:
-                try:
-                    client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
-                    client.get_state()
-                except Exception:
-                    client = None
-                    if proc.poll() is not None or time.monotonic() > deadline:
-                        raise SystemExit(f"make_screenshots: the viewer did not start for {rrd}") from None
-                    time.sleep(0.1)
+            client = viewer.connect_client(f"rerun+http://127.0.0.1:{port}/proxy", proc, timeout_s)
+            if client is None:
+                raise SystemExit(f"make_screenshots: the viewer did not start for {rrd}")
             while True:
                 state = client.get_state()
                 recs = [r for r in state.recordings if str(r.store_id).startswith("Recording:")]
@@ -129,11 +123,7 @@ def render(rrd: Path, png: Path, t_s: float, *, timeout_s: float = 180.0) -> Non
                 time.sleep(0.3)
             png.write_bytes(shot)
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            viewer.stop_process(proc)
 
 
 def main(argv: list[str] | None = None) -> int:

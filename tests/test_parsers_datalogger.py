@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from impactlog.parsers._common import JointNaming, parse_time_ns
+from impactlog.parsers._common import JointNaming, parse_time_ns, resolve_robot
 from impactlog.parsers.datalogger import read_datalogger, write_datalogger
 
 from impactlog import names, parsers
@@ -18,15 +18,8 @@ from impactlog.errors import FormatError, ParseError
 from impactlog.spatial import rpy_to_matrix
 from impactlog.store import Signal, Trial
 
-HRP2 = tuple(
-    [f"RLEG_JOINT{i}" for i in range(6)]
-    + [f"LLEG_JOINT{i}" for i in range(6)]
-    + ["CHEST_JOINT0", "CHEST_JOINT1"]
-    + ["HEAD_JOINT0", "HEAD_JOINT1"]
-    + [f"RARM_JOINT{i}" for i in range(7)]
-    + [f"LARM_JOINT{i}" for i in range(7)]
-)
-NAMING = JointNaming(HRP2, "hrp2")
+NAMING = JointNaming(resolve_robot(None).names, "hrp2")  # the shipped humanoid's 30 HRP-2 joints, in order
+HRP2 = NAMING.names
 
 
 def _lines(times: list[str], rows: list[list[float]] | np.ndarray, fmt: str = "%.6f") -> str:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from impactlog import blueprints, names
+from impactlog import blueprints, names, viewer
 from impactlog import entities as E
 from impactlog.cli import main
 from impactlog.errors import ViewerError
@@ -169,7 +169,6 @@ def headless_viewer():
     if not (glob.glob("/usr/share/vulkan/icd.d/*.json") or glob.glob("/etc/vulkan/icd.d/*.json")):
         pytest.skip("no Vulkan driver for a headless viewer")
     import rerun_cli
-    from rerun.experimental import ViewerClient
 
     port = _free_port()
     tmp = tempfile.mkdtemp(prefix="impactlog-viewer-")
@@ -186,24 +185,12 @@ def headless_viewer():
     )
     url = f"rerun+http://127.0.0.1:{port}/proxy"
     try:
-        deadline = time.monotonic() + 30
-        while True:
-            try:
-                client = ViewerClient.connect(url)
-                client.get_state()
-                break
-            except Exception:
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    pytest.skip("the headless viewer did not start")
-                time.sleep(0.1)
+        client = viewer.connect_client(url, proc, 30.0)
+        if client is None:
+            pytest.skip("the headless viewer did not start")
         yield url, client
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
+        viewer.stop_process(proc)
 
 
 def test_at_moves_a_connected_viewers_cursor_to_the_event(tmp_path, capsys, headless_viewer):

@@ -15,6 +15,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from impactlog.parsers import _text
+from impactlog.parsers._common import resolve_robot
 from impactlog.parsers.datalogger import write_datalogger
 from impactlog.parsers.windows import read_windows, save_trial_windows
 from test_stream import read_rrd
@@ -26,13 +27,7 @@ from impactlog.errors import ParseError
 from impactlog.store import Signal, Trial
 from impactlog.stream import RrdOptions, convert_log_to_rrd, scene_samples
 
-JOINTS = tuple(
-    [f"RLEG_JOINT{i}" for i in range(6)]
-    + [f"LLEG_JOINT{i}" for i in range(6)]
-    + ["CHEST_JOINT0", "CHEST_JOINT1", "HEAD_JOINT0", "HEAD_JOINT1"]
-    + [f"RARM_JOINT{i}" for i in range(7)]
-    + [f"LARM_JOINT{i}" for i in range(7)]
-)
+JOINTS = resolve_robot(None).names  # the shipped humanoid's 30 HRP-2 joints, in order
 
 
 def _log(seconds: float, rate_hz: int = 1000) -> Trial:

@@ -64,15 +64,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "analyze",
-        help="find every impact and measure it (force, impulse, tool speed, ZMP); compare with the design",
-        description="Find every impact in the wrist F/T signal of each INPUT (a saved trial or any log the parsers "
-        "read) and report its duration, peak force, impulse, tool speed before/after, ZMP margin and "
-        "delay; with --design compare the designed and the measured motion; with --no-contact compare "
-        "the ZMP response with a run without the collision.",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog analyze`` (its parser, help line and description: ``impactlog.cli``)."""
     p.add_argument("inputs", nargs="+", metavar="INPUT")
     p.add_argument("--design", metavar="MOTION", help="designed motion: a saved trial, a task .toml, or a .pos file")
     p.add_argument(

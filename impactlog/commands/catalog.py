@@ -12,8 +12,6 @@ from typing import Any
 from impactlog.commands import analyze
 from impactlog.commands.common import add_input_options
 
-HELP = "a lab's archive: catalog every trial and impact under directories, query it with SQL, plot it"
-
 
 def run_build(args: argparse.Namespace) -> int:
     """Build (or update) the catalog and print what was done; errors of sources are listed, not fatal."""
@@ -106,14 +104,8 @@ def run_publish(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "catalog",
-        help=HELP,
-        description="Build a catalog of every log under directories (any format impactlog reads): Parquet "
-        "datasets trials, impacts (every metric of `impactlog analyze --json`) and errors, cached per source; "
-        "query them with DuckDB SQL; plot two metrics. See docs/catalog.md.",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog catalog`` (its parser, help line and description: ``impactlog.cli``)."""
     cs = p.add_subparsers(dest="catalog_command", metavar="ACTION", required=True)
 
     b = cs.add_parser("build", help="find, convert and analyse every log under DIR... (only what changed)")

@@ -115,17 +115,11 @@ def _writes_trial(out: str, to: str | None) -> bool:
     return not any(ext and ext in f["extensions"] for f in parsers.formats())
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog convert`` (its parser, help line and description: ``impactlog.cli``)."""
     from impactlog import parsers
 
     names = ", ".join(f["name"] for f in parsers.formats() if f["write"])
-    p = sub.add_parser(
-        "convert",
-        help="convert logs and motions between formats",
-        description="Read INPUT (a DataLogger basename or files, a pattern set, .seq, .mcap, .csv, a "
-        "trial directory) and write OUT: a trial directory (default), .mcap, .seq, .csv, "
-        ".rrd, or a basename with --to hrpsys-seq / --to datalogger.",
-    )
     p.add_argument("inputs", nargs="+", metavar="INPUT")
     p.add_argument("-o", "--output", required=True, metavar="OUT")
     p.add_argument("--to", default=None, metavar="FORMAT", help=f"output format: {names}, rrd (default: from OUT)")

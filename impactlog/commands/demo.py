@@ -123,14 +123,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "demo",
-        help="open the bundled sample (a simulated hammer blow) in the Rerun viewer",
-        description="Show the sample hammer blow with its designed motion as a ghost, the "
-        "force/torque arrows, the ZMP and the plots. Without a display it writes "
-        "demo.rrd instead.",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog demo`` (its parser, help line and description: ``impactlog.cli``)."""
     add_view_options(p)
     # the demo opens on the first impact in slow motion (--at none: from the start, paused)
     p.set_defaults(func=run, speed=DEMO_SPEED)

@@ -24,14 +24,8 @@ if TYPE_CHECKING:
 OUTPUTS_HELP = "trial,hrpsys-seq,choreonoid-seq,ros2-mcap,rrd"
 
 
-def add_parser(sub: Any) -> None:
-    """Register ``impactlog design``."""
-    p = sub.add_parser(
-        "design",
-        help="design an impact motion from a TOML task file and export it",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog design`` (its parser, help line and description: ``impactlog.cli``)."""
     p.add_argument("task", metavar="TASK.toml", help="the task file (see examples/nailing.toml)")
     p.add_argument("-o", "--out", metavar="OUTDIR", required=True, help="output directory")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -75,14 +75,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "info",
-        help="summarise a saved trial or a raw log",
-        description="Print the signals, columns, sample counts, rates, time span, units and "
-        "metadata of each PATH (a saved trial directory or any log format read by "
-        "impactlog.parsers).",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog info`` (its parser, help line and description: ``impactlog.cli``)."""
     p.add_argument("paths", nargs="+", metavar="PATH")
     p.add_argument("--json", action="store_true", help="print one JSON object (keyed by path when several)")
     add_input_options(p)

@@ -12,17 +12,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
 
 
-def add_parser(sub: Any) -> None:
-    """Register ``impactlog optimize``."""
-    p = sub.add_parser(
-        "optimize",
-        help="optimise an impact motion with the simulator in the loop (CMA-ES over the task's [optimize] table)",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog optimize`` (its parser, help line and description: ``impactlog.cli``)."""
     p.add_argument("task", metavar="TASK.toml", help="a task file with an [optimize] table")
     p.add_argument("-o", "--out", metavar="DIR", required=True, help="the run's directory")
     p.add_argument("--budget", type=int, default=None, metavar="N",

@@ -13,14 +13,8 @@ from impactlog.commands.common import add_robot_options
 from impactlog.robot import RobotModel, load_robot
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register the ``robot`` sub-command."""
-    p = sub.add_parser(
-        "robot",
-        help="describe a robot model: joints, limits, mass, half-sitting CoM, sensors, soles, tools",
-        description="Print the DOF, the joint table (name, axis, limits), the total mass, the CoM and waist "
-        "height in half-sitting, and the sensor, sole and tool frames of a robot model.",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog robot`` (its parser, help line and description: ``impactlog.cli``)."""
     p.add_argument("model", nargs="?", default=None, help="URDF or VRML file, or a shipped name (default: tetsu)")
     p.add_argument("--mapping", default=None, help="mapping TOML (default: <model>.toml beside the URDF)")
     add_robot_options(p)

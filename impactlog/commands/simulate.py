@@ -74,14 +74,8 @@ def _start_time(text: str, motion: Trial) -> float:
     return float(times[0])
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "simulate",
-        help="simulate a designed motion in MuJoCo (closed loop) and record a trial",
-        description="Run MOTION_OR_TASK (a task .toml, designed on the fly, or a designed trial / pattern set) "
-        "N times on the robot in MuJoCo, in the nailing scene, and record a 'simulated' trial: q dq tau q_ref, "
-        "the four wrenches, IMU, base, ZMP, contact events, nail depth.",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog simulate`` (its parser, help line and description: ``impactlog.cli``)."""
     p.add_argument("motion", metavar="MOTION_OR_TASK")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="trial directory to write")
     p.add_argument("--blows", type=int, default=1, metavar="N", help="repetitions of the motion (default 1)")

@@ -364,14 +364,8 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
     add_viewer_address_args(p)
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "view",
-        help="show logs, simulations and designed motions in the Rerun viewer",
-        description="Stream each INPUT (any log the parsers read, or a trial directory) to "
-        "Rerun: the robot, force/torque arrows, ZMP/GCoM/support polygon, "
-        "plots and events, with the designed motion as a ghost.",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``impactlog view`` (its parser, help line and description: ``impactlog.cli``)."""
     p.add_argument("inputs", nargs="*", metavar="INPUT")
     p.add_argument(
         "--design",

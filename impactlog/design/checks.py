@@ -122,6 +122,19 @@ def _first_over(x: np.ndarray, limit: float) -> int | None:
     return int(over[0]) if over.size else None
 
 
+def _over_limit(kind: str, name: str, t: np.ndarray, x: np.ndarray, limit: float, message: str) -> Violation | None:
+    """The Violation of ``limit`` by ``x`` (>= 0) from its first sample above it, or None.
+
+    ``message`` is a ``str.format`` template with the fields ``name``, ``peak`` (the peak of ``x``),
+    ``limit``, ``excess`` (peak - limit), ``t0`` (the first time over the limit) and ``tp`` (the peak's)."""
+    first = _first_over(x, limit)
+    if first is None:
+        return None
+    peak, t0, tp = float(x.max()), float(t[first]), float(t[int(x.argmax())])
+    text = message.format(name=name, peak=peak, limit=limit, excess=peak - limit, t0=t0, tp=tp)
+    return Violation(kind, name, t0, peak, limit, text)
+
+
 def check_joints(
     ctx: TaskContext,
     t: np.ndarray,
@@ -179,32 +192,25 @@ def check_joints(
                 )
             )
         vl = float(velocity_limit[j])
-        first = _first_over(av, vl)
-        if first is not None:
-            violations.append(
-                Violation(
-                    "velocity",
-                    name,
-                    float(t[first]),
-                    float(av.max()),
-                    vl,
-                    f"{name} velocity {av.max():.3f} rad/s exceeds its limit {vl:.3f} rad/s by "
-                    f"{av.max() - vl:.3f} rad/s, from t = {t[first]:.3f} s (peak at t = {t[int(av.argmax())]:.3f} s)",
-                )
-            )
-        first = _first_over(aa, acceleration_limit)
-        if first is not None:
-            violations.append(
-                Violation(
-                    "acceleration",
-                    name,
-                    float(t[first]),
-                    float(aa.max()),
-                    acceleration_limit,
-                    f"{name} acceleration {aa.max():.2f} rad/s^2 exceeds {acceleration_limit:g} rad/s^2 "
-                    f"from t = {t[first]:.3f} s (peak at t = {t[int(aa.argmax())]:.3f} s)",
-                )
-            )
+        v = _over_limit(
+            "velocity",
+            name,
+            t,
+            av,
+            vl,
+            "{name} velocity {peak:.3f} rad/s exceeds its limit {limit:.3f} rad/s by {excess:.3f} rad/s, "
+            "from t = {t0:.3f} s (peak at t = {tp:.3f} s)",
+        )
+        a = _over_limit(
+            "acceleration",
+            name,
+            t,
+            aa,
+            acceleration_limit,
+            "{name} acceleration {peak:.2f} rad/s^2 exceeds {limit:g} rad/s^2 from t = {t0:.3f} s "
+            "(peak at t = {tp:.3f} s)",
+        )
+        violations += [x for x in (v, a) if x is not None]
     return reports, violations
 
 
@@ -314,18 +320,15 @@ def check_torques(
         lim = float(effort_limit[j])
         if not np.isfinite(lim) or lim <= 0:
             continue
-        at = np.abs(tau[:, j])
-        first = _first_over(at, lim)
-        if first is not None:
-            out.append(
-                Violation(
-                    "torque",
-                    name,
-                    float(t[first]),
-                    float(at.max()),
-                    lim,
-                    f"{name} torque {at.max():.1f} N m exceeds its limit {lim:.1f} N m by {at.max() - lim:.1f} N m, "
-                    f"from t = {t[first]:.3f} s (peak at t = {t[int(at.argmax())]:.3f} s; inverse dynamics)",
-                )
-            )
+        v = _over_limit(
+            "torque",
+            name,
+            t,
+            np.abs(tau[:, j]),
+            lim,
+            "{name} torque {peak:.1f} N m exceeds its limit {limit:.1f} N m by {excess:.1f} N m, "
+            "from t = {t0:.3f} s (peak at t = {tp:.3f} s; inverse dynamics)",
+        )
+        if v is not None:
+            out.append(v)
     return peak, out

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from impactlog.errors import DesignError
+from impactlog.errors import DesignError, ImpactlogError
 from impactlog.robot import load_robot
 
 HALF_SITTING = "half_sitting"
@@ -266,7 +266,32 @@ class Task:
 # --- reading ---------------------------------------------------------------------------------------
 
 
-class _Reader:
+class TableReader:
+    """Typed access to the keys of one TOML table ``t``; a subclass words the errors (``error``).
+
+    Shared by the task reader here and ``impactlog.optimize.spec`` (the ``[optimize]`` tables)."""
+
+    t: Mapping[str, Any]
+
+    def error(self, k: str, what: str) -> ImpactlogError:
+        raise NotImplementedError
+
+    def integer(self, k: str, default: int, *, lo: int = 1, hi: int | None = None) -> int:
+        v = self.t.get(k, default)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise self.error(k, f"expected an integer >= {lo}, found {v!r}")
+        if hi is not None and v > hi:
+            raise self.error(k, f"expected an integer <= {hi}, found {v!r}")
+        return int(v)
+
+    def boolean(self, k: str, default: bool) -> bool:
+        v = self.t.get(k, default)
+        if not isinstance(v, bool):
+            raise self.error(k, f"expected true or false, found {v!r}")
+        return v
+
+
+class _Reader(TableReader):
     """Typed access to one TOML table with the key path for messages."""
 
     def __init__(self, table: Mapping[str, Any], where: str, file: str, allowed: tuple[str, ...]):
@@ -322,20 +347,6 @@ class _Reader:
             raise self.error(k, f"expected a number {'>' if lo_open else '>='} {lo:g}, found {v:g}")
         if hi is not None and v > hi:
             raise self.error(k, f"expected a number <= {hi:g}, found {v:g}")
-        return v
-
-    def integer(self, k: str, default: int, *, lo: int = 1, hi: int | None = None) -> int:
-        v = self.t.get(k, default)
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise self.error(k, f"expected an integer >= {lo}, found {v!r}")
-        if hi is not None and v > hi:
-            raise self.error(k, f"expected an integer <= {hi}, found {v!r}")
-        return int(v)
-
-    def boolean(self, k: str, default: bool) -> bool:
-        v = self.t.get(k, default)
-        if not isinstance(v, bool):
-            raise self.error(k, f"expected true or false, found {v!r}")
         return v
 
     def vector(self, k: str, n: int, default: tuple[float, ...] | None = None) -> tuple[float, ...]:

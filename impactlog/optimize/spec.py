@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from impactlog.design.task import MAX_PHASE_S, Task, parse_task, read_task_file
+from impactlog.design.task import MAX_PHASE_S, TableReader, Task, parse_task, read_task_file
 from impactlog.errors import OptimizeError
 
 METRICS: dict[str, str] = {
@@ -185,7 +185,7 @@ _CONSTRAINTS = (
 _SIMULATION = ("blows", "start", "settle_s", "tail_s", "noise", "stabilizer")
 
 
-class _Keys:
+class _Keys(TableReader):
     """Key paths and messages for one table of ``[optimize]``."""
 
     def __init__(self, table: Any, where: str, file: str, allowed: tuple[str, ...]):
@@ -212,20 +212,6 @@ class _Keys:
         if hi is not None and v > hi:
             raise self.error(k, f"expected a number <= {hi:g}, found {v:g}")
         return float(v)
-
-    def integer(self, k: str, default: int, *, lo: int, hi: int | None = None) -> int:
-        v = self.t.get(k, default)
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise self.error(k, f"expected an integer >= {lo}, found {v!r}")
-        if hi is not None and v > hi:
-            raise self.error(k, f"expected an integer <= {hi}, found {v!r}")
-        return int(v)
-
-    def boolean(self, k: str, default: bool) -> bool:
-        v = self.t.get(k, default)
-        if not isinstance(v, bool):
-            raise self.error(k, f"expected true or false, found {v!r}")
-        return v
 
     def pair(self, k: str) -> tuple[float, float]:
         v = self.t[k]
