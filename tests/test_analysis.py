@@ -426,6 +426,9 @@ def test_detection_params_change_the_outcome() -> None:
 )
 @example(t0=0.6497217242903589, dur=0.0390625, peak=30.0, noise=1.5, rate=1000.0, seed=172)
 @example(t0=1.0, dur=0.0390625, peak=30.0, noise=1.5, rate=1000.0, seed=172)
+# a noise sample above 10 % of the peak two samples after a 4 ms pulse ended was fitted into the falling
+# edge's line: the end came 1.66 ms late (found with IMPACTLOG_HYPOTHESIS_RANDOM=1; now 1.0 ms)
+@example(t0=0.4, dur=0.004, peak=30.0, noise=1.0, rate=2000.0, seed=326)
 def test_detection_property_one_pulse_anywhere(
     t0: float, dur: float, peak: float, noise: float, rate: float, seed: int
 ) -> None:

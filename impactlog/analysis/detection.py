@@ -225,7 +225,14 @@ def _edge_time(t: np.ndarray, mag: np.ndarray, a: int, b: int, *, rising: bool) 
     seg = slice(a, b + 1)
     tt, mm = t[seg], mag[seg]
     peak = float(mag[b] if rising else mag[a])
-    sel = (mm >= 0.1 * peak) & (mm <= 0.6 * peak)
+    # the edge is the run of samples from the peak outwards down to the first one below 10 %: a noise
+    # sample above 10 % after the force has gone (which may extend the contact to the threshold
+    # crossing, see _main_pulse) is not part of the edge's line
+    low = np.flatnonzero((mm[::-1] if rising else mm) < 0.1 * peak)
+    edge = np.zeros(mm.shape[0], dtype=bool)
+    stop = int(low[0]) if low.size else mm.shape[0]
+    (edge[::-1] if rising else edge)[:stop] = True
+    sel = edge & (mm >= 0.1 * peak) & (mm <= 0.6 * peak)
     crossing = float(t[a] if rising else t[b])
     if np.count_nonzero(sel) < 2:
         # too few samples on the edge (a stiff contact of a few samples): the line through the crossing
