@@ -227,6 +227,54 @@ def base_from_contacts(
     return ContactBase(est.base, est.support, est.double, est.switches, est.unplanned, rule)
 
 
+@dataclass(frozen=True, eq=False)
+class TrialBase:
+    """The base of a trial on one clock (:func:`trial_base`).
+
+    Attributes:
+        base: (n, 7) ``x y z qx qy qz qw``.
+        foot: the sole a feet-flat base keeps still (``flat``), else the first support sole.
+        flat: the trial has no ``base`` and never leaves double support: ``base`` is exactly
+            :func:`impactlog.kinematics.base_from_feet` on ``foot`` (its twist analytic: pass
+            :attr:`given`, None, with ``foot=`` to the kinematics and dynamics).
+        note: the rule, stated for the trial's notes ("" when the trial has a ``base`` signal).
+    """
+
+    base: np.ndarray
+    foot: str = "rsole"
+    flat: bool = False
+    note: str = ""
+
+    @property
+    def given(self) -> np.ndarray | None:
+        """The ``base`` argument of :mod:`impactlog.kinematics` and :mod:`impactlog.dynamics`: None for a
+        feet-flat base (with ``foot=self.foot``: the same poses, the base twist analytic), else the poses."""
+        return None if self.flat else self.base
+
+
+def trial_base(robot: RobotModel, trial: Any, t_ns: np.ndarray, q: np.ndarray) -> TrialBase:
+    """The base of ``trial`` at ``t_ns`` with joints ``q`` (n, nj) on that clock: the one rule every
+    consumer (analysis, catalog, dynamics, streamer) follows.
+
+    Its ``base`` signal when it has one (interpolated, ends held:
+    :func:`impactlog.robot.trial_samples.base_on_clock`); else the estimate from the soles' contacts
+    (:func:`contact_base_of_trial`, the module's rule, stated in ``note``).
+
+    Raises:
+        ModelError: no ``base`` signal and a robot without soles (names what to add).
+    """
+    from impactlog.robot.trial_samples import base_on_clock
+
+    b = base_on_clock(trial, t_ns)
+    if b is not None:
+        return TrialBase(b, next(iter(robot.soles), "rsole"))
+    if len(t_ns) == 0:
+        robot.require_soles("the floating base of a motion without one")
+        return TrialBase(np.zeros((0, 7)), "rsole" if "rsole" in robot.soles else next(iter(robot.soles)), True)
+    est = contact_base_of_trial(robot, trial, t_ns, q)
+    return TrialBase(est.base, str(est.support[0]), not est.switches, est.rule)
+
+
 def contact_base_of_trial(robot: RobotModel, trial: Any, t_ns: np.ndarray, q: np.ndarray) -> ContactBase:
     """:func:`base_from_contacts` for joints ``q`` (n, nj) of ``trial`` at ``t_ns``, with the trial's
     ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one."""

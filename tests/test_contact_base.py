@@ -170,3 +170,53 @@ def test_view_of_a_baseless_pattern_notes_the_rule(walk, tmp_path, capsys) -> No
     assert out.stat().st_size > 0
     said = capsys.readouterr().out
     assert "measured: no 'base' signal: base estimated from contacts (3 support switches" in said, said
+
+
+def _walk_trial(robot, t, q) -> Trial:
+    """The base-less pattern as a 1 kHz log (joints splined from the 100 Hz pattern) with the right
+    wrist's F/T: one 10 ms blow of 80 N."""
+    from scipy.interpolate import CubicSpline
+
+    tw = np.arange(int(round(t[-1] * 1000)) + 1) / 1000.0
+    t_ns = (tw * 1e9).round().astype(np.int64)
+    w = np.zeros((len(tw), 6))
+    w[:, 0] = 80.0 * np.exp(-(((tw - 2.6) / 0.004) ** 2))
+    return Trial(
+        {
+            names.Q: Signal.canonical(names.Q, t_ns, CubicSpline(t, q)(tw), robot.joint_names),
+            names.wrench("rhsensor"): Signal.canonical(names.wrench("rhsensor"), t_ns, w, names.WRENCH_COLUMNS),
+        }
+    )
+
+
+def test_analysis_of_a_baseless_walk_uses_the_contact_base(walk) -> None:
+    """The analysis (and so `analyze` and the catalog) takes the contact base of a base-less walk: soles
+    never under the floor by more than 1 mm, the multibody ZMP inside the support polygon at every
+    force sample, the rule in the notes (the old glued right sole: ZMP outside, a sole 3 cm under)."""
+    from impactlog.analysis.trial_arrays import trial_arrays
+
+    robot, t, q, true_base = walk
+    arr = trial_arrays(_walk_trial(robot, t, q), robot=robot)
+    np.testing.assert_allclose(arr.base[::10, :3], true_base[:, :3], atol=1e-4)
+    assert any("base estimated from contacts (3 support switches" in n for n in arr.notes), arr.notes
+    assert arr.zmp_source == "multibody" and arr.base is not None and arr.polygon is not None
+    trial = _walk_trial(robot, t, q)
+    assert _lowest_corner(robot, trial[names.Q].values, arr.base) > -1e-3
+    inner = slice(200, len(arr.t_s) - 200)  # the multibody ZMP's end samples are one-sided differences
+    margins = [
+        float(dynamics.zmp_margin(arr.zmp_xy[i : i + 1], arr.polygon(i))[0]) for i in range(len(arr.t_s))[inner][::10]
+    ]
+    assert min(margins) > 0.005, f"ZMP {min(margins):.4f} m from the support polygon's edge"
+
+
+def test_analyze_of_a_baseless_walk_states_the_rule(walk, tmp_path, capsys) -> None:
+    """`impactlog analyze` of the base-less walk: exit 0, the contact rule among the report's notes."""
+    import json
+
+    from impactlog.cli import main
+
+    robot, t, q, _ = walk
+    _walk_trial(robot, t, q).save(tmp_path / "walk")
+    assert main(["analyze", str(tmp_path / "walk"), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert any(n.startswith("no 'base' signal: base estimated from contacts (3 support") for n in report["notes"])

@@ -348,8 +348,9 @@ def test_trial_dynamics(robot) -> None:
     t_ns = (t * names.NS_PER_S).round().astype(np.int64)
     cols = list(robot.joint_names[::-1][:-1])  # reversed order, RLEG_JOINT0 missing
     order = robot.joint_index(cols)
-    q[:, 0] = robot.half_sitting()[0]
-    dq[:, 0] = 0.0
+    legs = [i for i, j in enumerate(robot.joint_names) if "LEG" in j]
+    q[:, legs] = robot.half_sitting()[legs]  # feet planted: the contact rule's base is feet-flat on rsole
+    dq[:, legs] = 0.0
     weight = robot.mass * dynamics.GRAVITY
     w = np.zeros((200, 6))
     w[:, 2] = weight / 2

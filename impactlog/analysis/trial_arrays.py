@@ -10,9 +10,10 @@ import numpy as np
 
 from impactlog import dynamics, kinematics, names
 from impactlog.analysis.arrays import AnalysisParams, PolygonAt
+from impactlog.contacts import TrialBase, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError, ModelError
 from impactlog.robot.model import RobotModel
-from impactlog.robot.trial_samples import base_on_clock, hold_on_clock, joints_on_clock
+from impactlog.robot.trial_samples import hold_on_clock, joints_on_clock
 from impactlog.store import Signal, Trial
 
 
@@ -27,6 +28,8 @@ class TrialArrays:
         tool_velocity_after: (n, 3) anti-causally filtered tool velocity, or None.
         zmp_xy: (n, 2) ZMP [m], or None.
         polygon: the support polygon at any sample (``PolygonAt``, world), or None.
+        base: (n, 7) the base poses the robot quantities used (the ``base`` signal, else
+            :func:`impactlog.contacts.trial_base`'s estimate, its rule in ``notes``), or None without them.
     """
 
     t_s: np.ndarray
@@ -41,6 +44,7 @@ class TrialArrays:
     zmp_source: str = ""
     notes: tuple[str, ...] = ()
     tool: str = ""
+    base: np.ndarray | None = None
 
 
 def pick_sensor(trial: Trial, sensor: str | None = None) -> str:
@@ -115,16 +119,20 @@ def trial_arrays(
     mass = None
     speed_src = zmp_src = tool_name = ""
     q = trial.get(names.Q)
+    tb: TrialBase | None = None
     if robot is None:
         notes.append("no robot model: force kept in the sensor frame; tool speed and ZMP from the robot skipped")
     elif q is None:
         notes.append(f"no measured joints ('{names.Q}'): force kept in the sensor frame, no tool speed")
     else:
         qf = joints_for_analysis(robot, q, t_ns)
-        base = base_on_clock(trial, t_ns)
+        tb = trial_base(robot, trial, t_ns, qf)  # the base signal, else from the contacts (its rule noted)
+        if tb.note:
+            notes.append(tb.note)
+        base, foot = tb.given, tb.foot
         sensors = robot.sensors
         if sensor in sensors:
-            rot = kinematics.frame_pose(robot, sensors[sensor].frame, qf, base)[:, :3, :3]
+            rot = kinematics.frame_pose(robot, sensors[sensor].frame, qf, base, foot=foot)[:, :3, :3]
             f = np.einsum("nij,nj->ni", rot, f)
             frame = "world"
         else:
@@ -152,14 +160,14 @@ def trial_arrays(
         else:
             tl = tools[tname]
             bt_fwd = bt_bwd = None  # base None: the feet-flat twist of kinematics.frame_velocity
-            if base is not None:  # a measured base (simulation): its twist by differentiation
+            if base is not None:  # a measured or estimated base: its twist by differentiation
                 bt = kinematics.base_twist_from_poses(t, base)
                 bt_fwd = _lowpass_causal(bt, fs, p.dq_cutoff_hz)
                 bt_bwd = _lowpass_causal(bt, fs, p.dq_cutoff_hz, backward=True)
             dq_fwd = _lowpass_causal(dqf, fs, p.dq_cutoff_hz)
             dq_bwd = _lowpass_causal(dqf, fs, p.dq_cutoff_hz, backward=True)
-            vel = kinematics.frame_velocity(robot, tl.frame, qf, dq_fwd, base, bt_fwd)[:, :3]
-            vel_after = kinematics.frame_velocity(robot, tl.frame, qf, dq_bwd, base, bt_bwd)[:, :3]
+            vel = kinematics.frame_velocity(robot, tl.frame, qf, dq_fwd, base, bt_fwd, foot=foot)[:, :3]
+            vel_after = kinematics.frame_velocity(robot, tl.frame, qf, dq_bwd, base, bt_bwd, foot=foot)[:, :3]
             mass = robot.link_mass(tl.link)
             if p.tool_mass_kg is not None:
                 mass = p.tool_mass_kg
@@ -173,7 +181,8 @@ def trial_arrays(
                 notes.append(
                     "tool velocity is in the world, force in the sensor frame: force along the motion not computed"
                 )
-    zmp, poly, zmp_src, znotes = zmp_and_polygon(trial, t_ns, robot)
+    zmp, poly, zmp_src, znotes = zmp_and_polygon(trial, t_ns, robot, base=tb)
+    used_base = None if tb is None else tb.base
     notes += znotes
     if vel is not None and vel_after is not None and frame != "world":
         return TrialArrays(
@@ -189,21 +198,31 @@ def trial_arrays(
             zmp_src,
             tuple(notes),
             tool_name,
+            used_base,
         )
-    return TrialArrays(t, f, frame, vel, vel_after, zmp, poly, mass, speed_src, zmp_src, tuple(notes), tool_name)
+    return TrialArrays(
+        t, f, frame, vel, vel_after, zmp, poly, mass, speed_src, zmp_src, tuple(notes), tool_name, used_base
+    )
 
 
 def zmp_and_polygon(
-    trial: Trial, t_ns: np.ndarray, robot: RobotModel | None
+    trial: Trial, t_ns: np.ndarray, robot: RobotModel | None, *, base: TrialBase | None = None
 ) -> tuple[np.ndarray | None, PolygonAt | None, str, list[str]]:
-    """ZMP (n, 2) on ``t_ns``, the support polygon, where it came from, and notes."""
+    """ZMP (n, 2) on ``t_ns``, the support polygon, where it came from, and notes. ``base``: the trial's
+    :func:`~impactlog.contacts.trial_base` on ``t_ns`` when the caller has it (else found here, its rule
+    in the notes)."""
     notes: list[str] = []
     q = trial.get(names.Q)
     feet = {s: trial.get(names.wrench(s)) for s in names.FOOT_SENSORS}
     have_feet = all(v is not None for v in feet.values())
     if robot is not None and q is not None:
         qf = joints_for_analysis(robot, q, t_ns)
-        base = base_on_clock(trial, t_ns)
+        tb = base
+        if tb is None:
+            tb = trial_base(robot, trial, t_ns, qf)
+            if tb.note:
+                notes.append(tb.note)
+        b, foot = tb.given, tb.foot
         wrenches = None
         if have_feet:
             wrenches = {
@@ -216,8 +235,9 @@ def zmp_and_polygon(
             return _support_polygon(
                 robot,
                 qf[i : i + 1],
-                None if base is None else base[i : i + 1],
+                None if b is None else b[i : i + 1],
                 None if wrenches is None else {s: v[i : i + 1] for s, v in wrenches.items()},
+                foot,
             )
 
         poly: PolygonAt | None = None
@@ -227,11 +247,11 @@ def zmp_and_polygon(
         except ImpactlogError as exc:
             notes.append(f"no support polygon: {exc}")
         if wrenches is not None:
-            return dynamics.zmp_from_wrenches(robot, qf, base, wrenches)[:, :2], poly, "foot wrenches", notes
+            return dynamics.zmp_from_wrenches(robot, qf, b, wrenches, foot=foot)[:, :2], poly, "foot wrenches", notes
         zsig = trial.get(names.ZMP)
         if zsig is not None and zsig.frame in ("", "world"):
             return zsig.resample(t_ns, method="linear").values[:, :2], poly, "zmp signal", notes
-        z = dynamics.zmp_multibody(robot, t_ns / names.NS_PER_S, qf, base)[:, :2]
+        z = dynamics.zmp_multibody(robot, t_ns / names.NS_PER_S, qf, b, foot=foot)[:, :2]
         notes.append("ZMP from the multibody model (joint motion only; no foot wrenches in the log)")
         return z, poly, "multibody", notes
     zsig = trial.get(names.ZMP)
@@ -243,7 +263,11 @@ def zmp_and_polygon(
 
 
 def _support_polygon(
-    robot: RobotModel, q: np.ndarray, base: np.ndarray | None, wrenches: dict[str, np.ndarray] | None
+    robot: RobotModel,
+    q: np.ndarray,
+    base: np.ndarray | None,
+    wrenches: dict[str, np.ndarray] | None,
+    foot: str = "rsole",
 ) -> np.ndarray:
     """(k, 2) support polygon [m] (counter-clockwise, world) at the first sample of ``q``
     (``dynamics.support_polygon``: the soles loaded above its contact force, else those on the floor).
@@ -251,7 +275,7 @@ def _support_polygon(
     Raises:
         AnalysisError: no foot in contact there.
     """
-    hull = dynamics.support_polygon(robot, q[:1], None if base is None else base[:1], wrenches)[0]
+    hull = dynamics.support_polygon(robot, q[:1], None if base is None else base[:1], wrenches, foot=foot)[0]
     if hull.shape[0] < 3:
         raise AnalysisError(
             f"no foot in contact (vertical force < {dynamics.CONTACT_FZ_N:g} N on every sole, or soles off the floor)"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from impactlog import names
+from impactlog.contacts import trial_base
 from impactlog.dynamics.centroidal import com, zmp_multibody
 from impactlog.dynamics.contact import CONTACT_FZ_N, zmp_from_wrenches
 from impactlog.dynamics.support import support_polygon, zmp_margin
@@ -30,9 +31,11 @@ def trial_dynamics(
 
     ``derived/com`` and ``derived/gcom`` (x y z), ``derived/zmp_multibody`` (from q, with logged dq when
     on the same clock, else differentiated, low-passed at ``cutoff_hz`` when given; base from the
-    ``base`` signal or feet-flat on ``foot``), ``derived/margin_multibody``; with foot wrenches also
-    ``derived/zmp_ft`` and ``derived/margin_ft``. Margins are against the support polygon by force
-    contact when wrenches exist, by sole height otherwise. Add them with ``trial.with_signals(...)``.
+    ``base`` signal, else :func:`impactlog.contacts.trial_base`'s estimate from the soles' contacts:
+    feet-flat on the sole it stands on for a motion that never leaves double support, ``foot`` unused),
+    ``derived/margin_multibody``; with foot wrenches also ``derived/zmp_ft`` and ``derived/margin_ft``.
+    Margins are against the support polygon by force contact when wrenches exist, by sole height
+    otherwise. Add them with ``trial.with_signals(...)``.
 
     Returns:
         list of :class:`~impactlog.store.Signal`.
@@ -52,12 +55,23 @@ def trial_dynamics(
         )  # fmt: skip
 
     base = inp.base
+    estimate = ""
+    if base is None:  # no base signal: the one rule (impactlog.contacts), stated in the method
+        tb = trial_base(robot, trial, inp.t_ns, inp.q)
+        base = tb.given
+        if not tb.flat:
+            estimate = tb.note
+        else:
+            foot = tb.foot  # feet-flat on the sole the motion stands on
     c = com(robot, inp.q, base, foot=foot)
     g = c.copy()
     g[:, 2] = 0.0
     how = f"dq {'logged' if inp.dq is not None else 'differentiated'}"
     how += f", low-pass {cutoff_hz} Hz" if cutoff_hz else ""
-    how += ", base from signal" if base is not None else f", feet-flat on {foot}"
+    if estimate:
+        how += f", {estimate}"
+    else:
+        how += ", base from signal" if base is not None else f", feet-flat on {foot}"
     zmp = zmp_multibody(robot, t_s, inp.q, base, dq=inp.dq, foot=foot, cutoff_hz=cutoff_hz, floor_z=floor_z)
     poly = support_polygon(robot, inp.q, base, inp.wrenches or None, fz_min=fz_min, floor_z=floor_z, foot=foot)
     out = [

@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from impactlog import kinematics, names
-from impactlog.contacts import contact_base_of_trial
+from impactlog.contacts import trial_base
 from impactlog.errors import ModelError, ViewerError
-from impactlog.robot.trial_samples import base_on_clock, joints_on_clock
+from impactlog.robot.trial_samples import joints_on_clock
 from impactlog.store import Trial
 from impactlog.stream.context import StreamContext
 
@@ -103,12 +103,10 @@ def prepare_motion(
             f"{label}: 3-D scene and derived quantities at {scene.t_ns.shape[0]} of {sig.rows} samples, picked by "
             f"time (at most {scene_rate_hz:g} Hz); logged signals plotted at full rate"
         )
-    base = base_on_clock(trial, scene.t_ns)
-    if base is None:  # estimated from the soles' contacts (impactlog.contacts: the rule is in the note)
-        est = contact_base_of_trial(robot, trial, scene.t_ns, scene.q)
-        base = est.base
-        ctx.notes.append(f"{label}: {est.rule}")
-    return full, replace(scene, base=np.asarray(base, dtype=np.float64))
+    tb = trial_base(robot, trial, scene.t_ns, scene.q)  # the base signal, else from the soles' contacts
+    if tb.note:
+        ctx.notes.append(f"{label}: {tb.note}")
+    return full, replace(scene, base=np.asarray(tb.base, dtype=np.float64))
 
 
 def _is_joint(robot: RobotModel, name: str) -> bool:
@@ -126,7 +124,4 @@ def motion_at(robot: RobotModel, trial: Trial, m: Motion, t_ns: np.ndarray) -> t
     if t_ns.shape == m.t_ns.shape and np.array_equal(t_ns, m.t_ns):
         return m.q, m.base
     q = joints_on_clock(robot, trial[m.signal], t_ns, velocity=False)
-    base = base_on_clock(trial, t_ns)
-    if base is None:  # as the motion's own base: estimated from the contacts
-        base = contact_base_of_trial(robot, trial, t_ns, q).base
-    return q, base
+    return q, trial_base(robot, trial, t_ns, q).base  # the motion's own rule
