@@ -138,3 +138,47 @@ def test_clock_is_for_mcap_only(tmp_path: Path) -> None:
     (tmp_path / "m.toml").write_text('clock = "gps"\n')
     with pytest.raises(ParseError, match=r"'clock' must be \"auto\", \"header\" or \"log\", found 'gps'"):
         parsers.read(tmp_path / "b.mcap", mapping=tmp_path / "m.toml")
+
+
+def test_every_command_that_reads_mcap_takes_clock(tmp_path: Path, capsys) -> None:
+    """--clock on analyze, catalog build, convert (--each too), info and view: each reaches the MCAP reader
+    (--clock header on the day-apart bag: one line naming both spans, exit 1; catalog build: the error row)."""
+    import argparse
+
+    parser = cli.build_parser(None)
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    progs = {
+        q.prog
+        for p in sub.choices.values()
+        for q in [p, *(x for a in p._actions if isinstance(a, argparse._SubParsersAction) for x in a.choices.values())]
+        if "--clock" in q._option_string_actions
+    }
+    want = {"impactlog analyze", "impactlog catalog build", "impactlog convert", "impactlog info", "impactlog view"}
+    assert want <= progs, want - progs
+    bag = tmp_path / "b.mcap"
+    _bag(bag, js_offset=DAY, imu_offset=0)
+    spans = ("/imu header stamps span 1700000000.002..1700000000.492 s", "/joint_states header stamps span")
+    runs = [
+        ["info", str(bag)],
+        ["analyze", str(bag)],
+        ["convert", str(bag), "-o", str(tmp_path / "b.rrd")],
+        ["convert", "--each", str(bag), "-o", str(tmp_path / "each")],
+        ["view", str(bag), "--save", str(tmp_path / "v.rrd")],
+    ]
+    for args in runs:
+        capsys.readouterr()
+        assert cli.main([*args, "--clock", "header"]) == 1, args
+        err = capsys.readouterr().err
+        assert err.startswith("impactlog: error: --clock header: the channels' header stamps are on different"), err
+        assert all(s in err for s in spans) and err.count("\n") == 1, err
+    assert not (tmp_path / "b.rrd").exists() and not (tmp_path / "v.rrd").exists()
+    (tmp_path / "logs").mkdir()
+    bag.rename(tmp_path / "logs" / "b.mcap")
+    out = str(tmp_path / "cat")
+    assert cli.main(["catalog", "build", str(tmp_path / "logs"), "-o", out, "--clock", "header", "--strict"]) == 1
+    err = capsys.readouterr().err
+    assert "error (read): --clock header: the channels' header stamps are on different clocks" in err, err
+    assert spans[0] in err
+    # the same catalog with --clock log: the source is read again (other options), on log time
+    assert cli.main(["catalog", "build", str(tmp_path / "logs"), "-o", out, "--clock", "log"]) == 0
+    assert "error (read)" not in capsys.readouterr().err

@@ -13,7 +13,7 @@ import pytest
 from mcap_ros2.writer import Writer as Ros2Writer
 
 from impactlog import cli, parsers
-from impactlog.errors import FormatError, ParseError
+from impactlog.errors import FormatError, ModelError, ParseError
 
 # the head of a Choreonoid PoseSeq (.pseq), as its choreography tool saves it
 PSEQ = """type: PoseSeq
@@ -179,3 +179,40 @@ def test_mapped_topic_absent_from_the_bag_is_a_warning(tmp_path: Path) -> None:
     ):
         trial = parsers.read(tmp_path / "b.mcap", robot=["A0"], mapping={"topics": {"/ft/rigth": "rfsensor"}})
     assert "q" in trial and any(n.startswith("mapped topic(s) not in the bag") for n in trial.notes)
+
+
+def test_git_lfs_pointer_robot_files(tmp_path: Path, capsys) -> None:
+    """The robot loader and the mesh resolver refuse a Git LFS pointer where a URDF, its mapping, a mesh or
+    a VRML model should be, naming the file (the URDF was 'malformed at line 1', a mesh a quiet warning);
+    the command line prints it as one line and exits 1."""
+    import shutil
+
+    from impactlog.cli import main
+    from impactlog.errors import ImpactlogError
+    from impactlog.robot import load_robot
+    from impactlog.robot.data import tetsu
+
+    msg = "a Git LFS pointer, not the file: run git lfs pull: "
+    urdf = tmp_path / "bot.urdf"
+    urdf.write_text(LFS)
+    with pytest.raises(ModelError, match=re.escape(msg + str(urdf.resolve()))):
+        load_robot(str(urdf))
+    assert main(["robot", str(urdf)]) == 1
+    assert capsys.readouterr().err.strip() == f"impactlog: error: {msg}{urdf.resolve()}"
+
+    shipped = Path(tetsu.__file__).parent
+    copy = tmp_path / "tetsu"
+    shutil.copytree(shipped, copy)
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(LFS)
+    with pytest.raises(ModelError, match=re.escape(msg + str(mapping))):
+        load_robot(str(copy / "tetsu.urdf"), mapping=mapping)
+    mesh = sorted((copy / "meshes").rglob("*.*"))[0]
+    mesh.write_text(LFS)
+    with pytest.raises(ModelError, match=re.escape(msg + str(mesh))):
+        load_robot(str(copy / "tetsu.urdf"))
+
+    wrl = tmp_path / "robot.wrl"
+    wrl.write_text(LFS)
+    with pytest.raises(ImpactlogError, match=re.escape(msg) + ".*robot.wrl"):
+        load_robot(str(wrl))

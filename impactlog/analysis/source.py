@@ -37,6 +37,9 @@ class SourceOptions:
         min_force_n: smallest peak force reported as an impact [N] (None: ``DetectionParams``'s).
         direction_check: reject forces that pull the robot along the tool's motion.
         lenient: skip damaged rows (counted) instead of failing.
+        clock: the clock of an MCAP input (``impactlog.parsers.read``'s ``clock``: ``auto``, ``header``,
+            ``log``; None: auto). Given ``header`` or ``log``, an input of another format is a FormatError
+            (the catalog applies it to its MCAP sources only).
     """
 
     robot: str | None = None
@@ -47,6 +50,12 @@ class SourceOptions:
     min_force_n: float | None = None
     direction_check: bool = True
     lenient: bool = False
+    clock: str | None = None
+
+    def clock_for(self, fmt: str) -> str | None:
+        """``clock`` for an input of format ``fmt`` found in a directory (the catalog's sources): MCAP's
+        clock for an MCAP file, None for the formats with one time per row."""
+        return self.clock if fmt == "ros2-mcap" else None
 
     def params(self) -> AnalysisParams:
         """The analysis parameters these options select."""
@@ -68,9 +77,11 @@ def choose_robot(name: str | None, trial: Trial) -> RobotModel:
         return load_robot()
 
 
-def read_source(path: str | os.PathLike[str], *, robot: str | None = None, lenient: bool = False) -> Trial:
-    """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``)."""
-    return parsers.read(path, robot=robot, lenient=lenient)
+def read_source(
+    path: str | os.PathLike[str], *, robot: str | None = None, lenient: bool = False, clock: str | None = None
+) -> Trial:
+    """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``; ``clock``: MCAP's)."""
+    return parsers.read(path, robot=robot, lenient=lenient, clock=clock)
 
 
 def analyze_source(
@@ -97,7 +108,7 @@ def analyze_source(
     """
     o = options or SourceOptions()
     if trial is None:
-        trial = read_source(path, robot=o.robot, lenient=o.lenient)
+        trial = read_source(path, robot=o.robot, lenient=o.lenient, clock=o.clock)
     model = None if o.no_robot else choose_robot(o.robot, trial)
     report = analyze_trial(
         trial,

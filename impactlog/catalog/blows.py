@@ -89,7 +89,9 @@ def _open_trial(row: dict[str, Any], o: SourceOptions) -> Trial:
     if path and is_trial_dir(path):
         return Trial.load(path)
     # built with --no-store: read the source again
-    return parsers.read(row["source"], format=row["format"], robot=o.robot, lenient=o.lenient)
+    return parsers.read(
+        row["source"], format=row["format"], robot=o.robot, lenient=o.lenient, clock=o.clock_for(row["format"])
+    )
 
 
 def select_blows(

@@ -125,6 +125,7 @@ def process_source(task: Task) -> dict[str, Any]:
         "format": src.format,
         "source_id": task.source_id,
         "stamps": stamps_to_json(stamps),
+        "analysis": dict(vars(o)),  # a source is reused only under the same options (--clock, --robot...)
     }
     if task.previous is not None and same_content(task.previous, stamps):
         return {**base, "status": "same"}
@@ -132,7 +133,9 @@ def process_source(task: Task) -> dict[str, Any]:
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         try:
-            trial = parsers.read(src.path, format=src.format, robot=o.robot, lenient=o.lenient)
+            trial = parsers.read(
+                src.path, format=src.format, robot=o.robot, lenient=o.lenient, clock=o.clock_for(src.format)
+            )
         except Exception as exc:  # one bad source never stops the build: its error is a row
             return {**base, "status": "error", "trial": None, "impacts": [], "errors": [_error(src, "read", exc)]}
         trial_path = str(Path(src.path).resolve())
@@ -238,6 +241,8 @@ def build_catalog(
         sid = source_id(src.path)
         stamps = stat_files(src.files)
         rec = load_record(out, sid)
+        if rec is not None and rec.get("analysis") != dict(vars(o.analysis)):
+            rec = None  # read and analysed with other options: done again
         prev = stamps_from_json(rec["stamps"]) if rec else None
         if rec is not None and prev is not None and same_stat(prev, stamps):
             records[sid] = rec

@@ -7,7 +7,7 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
-from impactlog.commands.common import add_input_options
+from impactlog.commands.common import add_clock_option, add_input_options
 
 if TYPE_CHECKING:  # impactlog.analysis imports SciPy: imported in run(), not by `impactlog analyze --help`
     from impactlog.analysis.source import SourceOptions
@@ -29,6 +29,7 @@ def source_options(args: argparse.Namespace) -> SourceOptions:
         min_force_n=args.min_force,
         direction_check=not args.no_direction_check,
         lenient=args.lenient,
+        clock=args.clock,
     )
 
 
@@ -48,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
         if args.design
         else None,
         design_offset_s=args.design_offset,
-        no_contact=parsers.read(args.no_contact, robot=args.robot, lenient=args.lenient) if args.no_contact else None,
+        no_contact=parsers.read(args.no_contact, robot=args.robot, lenient=args.lenient, clock=args.clock)
+        if args.no_contact
+        else None,
         plots_dir=args.plots or None,
         markdown=args.markdown or None,
         events_out=args.events_out or None,
@@ -100,4 +103,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--events-out", metavar="DIR", help="save the trial with the impacts and phases added to its 'events' signal"
     )
     add_input_options(p)
+    add_clock_option(p)
     p.set_defaults(func=run)

@@ -10,7 +10,7 @@ from datetime import datetime
 from typing import Any
 
 from impactlog.commands import analyze
-from impactlog.commands.common import add_input_options
+from impactlog.commands.common import add_clock_option, add_input_options
 
 
 def run_build(args: argparse.Namespace) -> int:
@@ -125,6 +125,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     b.add_argument("--no-direction-check", action="store_true", help="as `impactlog analyze --no-direction-check`")
     b.add_argument("--no-robot", action="store_true", help="do not use a robot model (force and ZMP signal only)")
     add_input_options(b)
+    add_clock_option(b)
     b.set_defaults(func=run_build)
 
     q = cs.add_parser("query", help="run SQL over the views trials, impacts, errors (DuckDB)")

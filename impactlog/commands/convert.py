@@ -45,11 +45,9 @@ def run(args: argparse.Namespace) -> int:
     from impactlog import parsers
 
     if args.each:  # one recording per input: OUT a directory or a merged .rrd
-        if args.clock is not None:
-            raise FormatError("--clock is not taken with --each yet: convert each MCAP on its own")
         from impactlog.stream import convert_each_to_rrd
 
-        for p in convert_each_to_rrd(args.inputs, args.output, rrd_options(args), jobs=args.jobs):
+        for p in convert_each_to_rrd(args.inputs, args.output, rrd_options(args), jobs=args.jobs, clock=args.clock):
             print(f"wrote {p}")
         return 0
     out = str(args.output)

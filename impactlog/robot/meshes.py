@@ -38,6 +38,8 @@ from functools import cached_property
 from pathlib import Path
 from urllib.parse import unquote
 
+from impactlog.errors import ModelError, check_not_lfs_pointer
+
 MODEL_FOLDER_NAMES = ("urdf", "robots", "xacro", "models")
 """A URDF in a folder of one of these names has its model folder one level up."""
 
@@ -248,6 +250,10 @@ def mesh_problem(path: Path) -> str | None:
 
     STL (binary: 84-byte header and 50 bytes per triangle; or ASCII ``solid``), OBJ, COLLADA ``.dae``,
     glTF/GLB and PLY are recognised by their first bytes; other extensions are refused.
+
+    Raises:
+        ModelError: the file is a Git LFS pointer (the repository's large files were never pulled: every
+            mesh is missing, not one).
     """
     try:
         size = path.stat().st_size
@@ -255,6 +261,7 @@ def mesh_problem(path: Path) -> str | None:
             head = f.read(512)
     except OSError as exc:
         return f"cannot be read ({exc.strerror or exc})"
+    check_not_lfs_pointer(path, head, ModelError)
     if size == 0:
         return "is empty"
     ext = path.suffix.lower()

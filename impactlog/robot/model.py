@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from impactlog.errors import ModelError
+from impactlog.errors import ModelError, check_not_lfs_pointer
 from impactlog.names import FORCE_SENSORS, GSENSOR, GYROMETER
 from impactlog.robot.meshes import MeshResolver, MeshWarning, Visual, resolve_visuals, resolved_urdf_text
 from impactlog.robot.soles import Sole, read_soles
@@ -600,6 +600,7 @@ class RobotModel:
 
 
 def _parse_urdf_xml(path: Path) -> ET.Element:
+    check_not_lfs_pointer(path, error=ModelError)
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
@@ -615,6 +616,7 @@ def _parse_urdf_xml(path: Path) -> ET.Element:
 def _read_mapping(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise ModelError(f"mapping file not found (expected a TOML file): {path}")
+    check_not_lfs_pointer(path, error=ModelError)
     try:
         return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:

@@ -232,13 +232,18 @@ def design_preview(
     return [p]
 
 
-def _convert_one(path: str, out: str, options: RrdOptions) -> str:
+def _convert_one(path: str, out: str, options: RrdOptions, clock: str | None = None) -> str:
     """One input -> one ``.rrd`` (a worker of ``convert_each_to_rrd``; long logs in windows)."""
-    return str(convert_log_to_rrd(path, out, options)[0])
+    return str(convert_log_to_rrd(path, out, options, clock=clock)[0])
 
 
 def convert_each_to_rrd(
-    inputs: Sequence[str], out: str | Path, options: RrdOptions | None = None, *, jobs: int = 1
+    inputs: Sequence[str],
+    out: str | Path,
+    options: RrdOptions | None = None,
+    *,
+    jobs: int = 1,
+    clock: str | None = None,
 ) -> list[Path]:
     """Convert every input (a log or a trial directory) to its own recording.
 
@@ -248,6 +253,8 @@ def convert_each_to_rrd(
             recording merged into that one file (``rerun rrd merge``; the viewer lists them).
         options: the options of ``convert_to_rrd`` (and ``lenient`` for reading the inputs).
         jobs: worker processes (inputs are independent).
+        clock: the MCAP clock of every input (``impactlog.parsers.read``'s ``clock``; ``header`` or
+            ``log`` for an input of another format is a FormatError).
 
     Raises:
         ViewerError: two inputs with the same stem, or the merge fails (its message is included).
@@ -266,13 +273,13 @@ def convert_each_to_rrd(
         bar = tqdm(total=len(inputs), unit="file", disable=len(inputs) < 2, desc="rrd")
         if jobs > 1 and len(inputs) > 1:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = [pool.submit(_convert_one, str(p), o, opt) for p, o in zip(inputs, outs, strict=True)]
+                futures = [pool.submit(_convert_one, str(p), o, opt, clock) for p, o in zip(inputs, outs, strict=True)]
                 for f in futures:
                     f.result()
                     bar.update()
         else:
             for p, o in zip(inputs, outs, strict=True):
-                _convert_one(str(p), o, opt)
+                _convert_one(str(p), o, opt, clock)
                 bar.update()
         bar.close()
         if not merged:
