@@ -144,11 +144,24 @@ Y_LABEL_PX = 25.0
 strength (egui_plot fades y labels in from 20 to 30 px apart); its value ticks are powers of ten only."""
 
 
-def readable_range(lo: float, hi: float, height_px: float) -> tuple[float, float]:
-    """A y range for data from ``lo`` to ``hi`` in a plot ``height_px`` points high with at least two labelled
-    ticks: the data with 5 % margins, widened to the next multiple of the tick the viewer labels when only
-    one (or none) falls inside. A 12 N m spike over a flat baseline at 0 in a 110 px plot: the viewer's
-    own range gets a single label ("0"); this one adds -10 (or 10), so the spike's size can be read.
+MIN_Y_TICKS = 3
+"""Labelled value ticks every plot with a known data extent gets at least (the spike and the baseline both read)."""
+PLOT_CHROME_PX = 46.0
+"""Height (points) of a time series view that is not its data area (title bar, time axis and its labels),
+measured in a render: a 154-point view of the impact layout has a 108-point data area."""
+
+
+def data_px(view_px: float) -> float:
+    """Height (points) of the data area of a time series view ``view_px`` points high."""
+    return max(1.0, float(view_px) - PLOT_CHROME_PX)
+
+
+def readable_range(lo: float, hi: float, height_px: float, ticks: int = MIN_Y_TICKS) -> tuple[float, float]:
+    """A y range for data from ``lo`` to ``hi`` in a plot ``height_px`` points high with at least ``ticks``
+    labelled ticks: the data with 5 % margins, widened (at the nearer end each time) to the next multiple of
+    the tick the viewer labels until ``ticks`` of them are inside, each end 0.15 of a tick past the outer
+    one (its label is not cut). A 12 N m spike over a flat baseline at 0 in a 110 px plot: the viewer's
+    own range gets a single label ("0"); this one -10, 0, 10 (the viewer labels powers of ten only).
 
     Raises:
         ViewerError: ``lo`` or ``hi`` not finite, or ``height_px`` not > 0.
@@ -158,22 +171,53 @@ def readable_range(lo: float, hi: float, height_px: float) -> tuple[float, float
     lo, hi = min(lo, hi), max(lo, hi)
     span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.1
     lo, hi = lo - 0.05 * span, hi + 0.05 * span
-    step = 10.0 ** math.ceil(math.log10(Y_LABEL_PX * (hi - lo) / height_px))  # the labelled tick
-    k0, k1 = math.ceil(lo / step), math.floor(hi / step)
-    while k1 - k0 < 1:  # fewer than two labelled ticks inside: reach the nearer next one
-        if lo - (k0 - 1) * step <= (k1 + 1) * step - hi:
-            k0 -= 1
-            lo = (k0 - 0.1) * step
+    for _ in range(4 * ticks):  # each pass adds a tick (or coarsens it: then fewer passes are left to need)
+        step = label_step(lo, hi, height_px)
+        k0, k1 = math.ceil(lo / step), math.floor(hi / step)
+        if k1 - k0 + 1 >= ticks:
+            break
+        if lo - (k0 - 1) * step <= (k1 + 1) * step - hi:  # reach the nearer next tick
+            lo = (k0 - 1.15) * step
         else:
-            k1 += 1
-            hi = (k1 + 0.1) * step
+            hi = (k1 + 1.15) * step
     return lo, hi
 
 
-def y_axis(origin: str, y_extents: Mapping[str, tuple[float, float]] | None, height_px: float) -> rrb.ScalarAxis | None:
-    """The y axis of the plot of ``origin``: ``readable_range`` of its data extent (``y_extents``, from the
-    streamer, e.g. ``stream.wrench_plot_extents``); None (the viewer's own range) when its extent is not known."""
-    ext = (y_extents or {}).get(origin)
+def label_step(lo: float, hi: float, height_px: float) -> float:
+    """The value tick the 0.41 viewer labels in a range ``lo``..``hi`` drawn ``height_px`` points high: the
+    smallest power of ten at least ``Y_LABEL_PX`` points apart."""
+    return 10.0 ** math.ceil(math.log10(Y_LABEL_PX * (hi - lo) / height_px))
+
+
+def labelled_ticks(lo: float, hi: float, height_px: float) -> list[float]:
+    """The values the viewer labels on a y range ``lo``..``hi`` drawn ``height_px`` points high."""
+    step = label_step(lo, hi, height_px)
+    return [k * step for k in range(math.ceil(lo / step), math.floor(hi / step) + 1)]
+
+
+def extent_of(
+    y_extents: Mapping[str, tuple[float, float]] | None, paths: str | Sequence[str]
+) -> tuple[float, float] | None:
+    """The (min, max) over every entity of ``y_extents`` at or below any of ``paths`` (a view's origin or
+    its contents); None when none has data."""
+    roots = [paths] if isinstance(paths, str) else list(paths)
+    found = [
+        ext
+        for key, ext in (y_extents or {}).items()
+        if any(key == r or key.startswith(r.rstrip("/") + "/") for r in roots)
+    ]
+    if not found:
+        return None
+    return min(e[0] for e in found), max(e[1] for e in found)
+
+
+def y_axis(
+    paths: str | Sequence[str], y_extents: Mapping[str, tuple[float, float]] | None, height_px: float
+) -> rrb.ScalarAxis | None:
+    """The y axis of a plot of the entities at or below ``paths``: ``readable_range`` of their data extent
+    (``y_extents``: ``StreamSummary.extents``, what the streamer sent); None (the viewer's own range)
+    when it is not known (a layout built before the data, e.g. a ``.rbl`` file)."""
+    ext = extent_of(y_extents, paths)
     return None if ext is None else rrb.ScalarAxis(range=readable_range(ext[0], ext[1], height_px))
 
 
@@ -197,20 +241,38 @@ def xyz_plot(
 
 
 def limb_plots(
-    title: str, series: Sequence[str], axis: rrb.TimeAxis, limbs: Sequence[str] = E.LIMBS
+    title: str,
+    series: Sequence[str],
+    axis: rrb.TimeAxis,
+    limbs: Sequence[str] = E.LIMBS,
+    *,
+    y_extents: Mapping[str, tuple[float, float]] | None = None,
+    height_px: float = 100.0,
 ) -> list[rrb.TimeSeriesView]:
-    """One time series view per limb of joint ``series`` (``entities.JOINTS_*``), each with its legend in
-    the top-left corner (a limb has at most 8 joints)."""
-    return [
-        rrb.TimeSeriesView(
-            name=f"{title}: {limb}",
-            origin=E.JOINT_PLOTS,
-            contents=[f"+ {E.joint_limb_plot(s, limb)}" for s in series],
-            axis_x=axis,
-            plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True),
+    """One time series view per limb of joint ``series`` (``entities.JOINTS_*``), without a legend (a
+    limb's 6-8 joints, 12-16 series with the designed ones, made a legend taller than the plot: it hid
+    the data); which colour is which joint is in the ``joint_key_view``. Y ranges from ``y_extents``
+    (``y_axis``) for a data area ``height_px`` high."""
+    out = []
+    for limb in limbs:
+        contents = [E.joint_limb_plot(s, limb) for s in series]
+        out.append(
+            rrb.TimeSeriesView(
+                name=f"{title}: {limb}",
+                origin=E.JOINT_PLOTS,
+                contents=[f"+ {c}" for c in contents],
+                axis_x=axis,
+                axis_y=y_axis(contents, y_extents, height_px),
+                plot_legend=rrb.PlotLegend(visible=False),
+            )
         )
-        for limb in limbs
-    ]
+    return out
+
+
+def joint_key_view() -> rrb.TextDocumentView:
+    """The colour key of the limb plots (``entities.JOINT_KEY``, written by the streamer: per limb, its
+    joints in the palette's order): their legend, in a view of its own."""
+    return rrb.TextDocumentView(name="joint colours of the limb plots (designed: lighter)", origin=E.JOINT_KEY)
 
 
 SCENE_CONTENTS = f"+ {E.SCENE}/**"
@@ -251,6 +313,8 @@ NO_FLOOR_SCALE = f"- {E.FLOOR_SCALE}"
 """View contents: no 10 cm bar (it lies flat on the floor: a side view sees it edge-on)."""
 
 ZMP_COLOUR_KEY = "red F/T, yellow multibody, violet log, blue designed, green GCoM, white polygon"
+MARGIN_COLOUR_KEY = "red F/T, yellow multibody, violet log, blue designed"
+"""The colours of the ZMP margin plots (one series per kind of ZMP), said in their titles."""
 """The colours of the ZMP plots (and the floor markers), said in the titles instead of a legend over the data."""
 
 

@@ -48,8 +48,8 @@ def blueprint(
         shown: keys whose robot is visible at first (default: the first blow's).
         window_s: (start, end) [s] of the blows' samples around their contact at 0: without a selection
             the plots show a part of it about the contact (labelled 100 ms ticks, ``_common.at_window``).
-        y_extents: (min, max) of plots' data by entity (``stream.wrench_plot_extents``): accepted by every
-            layout; this one has no plot they apply to.
+        y_extents: (min, max) of the plots' data by entity (``BlowsSummary.extents``): y ranges with at
+            least three labelled ticks (``_common.readable_range``); None: the viewer's.
     """
     visible = set(blows[:1] if shown is None else shown)
     hidden: dict[EntityPathLike, rrb.EntityBehavior] = {
@@ -70,6 +70,7 @@ def blueprint(
             name=TITLES[q],
             origin=f"{E.BLOW_PLOTS}/{q}",
             axis_x=axis,
+            axis_y=C.y_axis(f"{E.BLOW_PLOTS}/{q}", y_extents, C.data_px(C.CONTENT_PX / 2)),
             plot_legend=rrb.PlotLegend("RightTop", visible=True) if i == 0 else rrb.PlotLegend(visible=False),
         )
         for i, q in enumerate(E.BLOW_QUANTITIES)

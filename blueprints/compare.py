@@ -12,6 +12,12 @@ from impactlog import entities as E
 PLOT_PX = 300
 """Width (points) of a tracking-error plot in the reference window (``_common.REFERENCE_WINDOW_PX``): 2 of
 5 columns, two plots side by side."""
+ROW_SHARES = (4, 3, 2)
+"""Rows above the event view: the tracking-error grid (two rows), the joints (tabs), the tool speed."""
+TAB_BAR_PX = 24.0
+"""Height (points) of a tab container's tab bar."""
+KEY_PX = 215.0
+"""Height (points) of the joint colour key below the 3-D view (a table of 5 limbs)."""
 
 
 def blueprint(
@@ -30,8 +36,8 @@ def blueprint(
         focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
         designed_only: the recording holds a designed motion alone (accepted by every layout; this one
             shows the designed robot either way).
-        y_extents: (min, max) of plots' data by entity (``stream.wrench_plot_extents``): accepted by every
-            layout; this one has no plot they apply to.
+        y_extents: (min, max) of the plots' data by entity (``StreamSummary.extents``): y ranges with at
+            least three labelled ticks (``_common.readable_range``); None: the viewer's.
     """
     overlay = rrb.Spatial3DView(
         name="designed (ghost) over measured",
@@ -49,20 +55,39 @@ def blueprint(
     )
     axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
     limbs = ("rarm", "larm", "rleg", "lleg")
-    error = rrb.Grid(*C.limb_plots("tracking error [rad]", [E.JOINTS_ERROR], axis, limbs), grid_columns=2)
+    rows = C.with_events_row(ROW_SHARES)
+    error = rrb.Grid(
+        *C.limb_plots(
+            "tracking error [rad]", [E.JOINTS_ERROR], axis, limbs, y_extents=y_extents, height_px=C.data_px(rows[0] / 2)
+        ),
+        grid_columns=2,
+    )
     joints = rrb.Tabs(
-        *C.limb_plots("joints, designed (light) vs measured [rad]", [E.JOINTS_DESIGNED, E.JOINTS_MEASURED], axis),
+        *C.limb_plots(
+            "joints, designed (light) vs measured [rad]",
+            [E.JOINTS_DESIGNED, E.JOINTS_MEASURED],
+            axis,
+            y_extents=y_extents,
+            height_px=C.data_px(rows[1] - TAB_BAR_PX),
+        ),
         active_tab=0,
     )
     plots = rrb.Vertical(
         error,
         joints,
-        C.xyz_plot("tool speed [m/s]", E.TOOL_SPEED, axis, note="white |v|"),
+        C.xyz_plot(
+            "tool speed [m/s]",
+            E.TOOL_SPEED,
+            axis,
+            note="white |v|",
+            axis_y=C.y_axis(E.TOOL_SPEED, y_extents, C.data_px(rows[2])),
+        ),
         C.events_view(axis),
-        row_shares=C.with_events_row([4, 3, 2]),
+        row_shares=rows,
     )
+    left = rrb.Vertical(overlay, C.joint_key_view(), row_shares=[C.CONTENT_PX - KEY_PX, KEY_PX])
     return rrb.Blueprint(
-        rrb.Horizontal(overlay, plots, column_shares=[3, 2]),
+        rrb.Horizontal(left, plots, column_shares=[3, 2]),
         C.time_panel(speed, selection_s),
         *C.panels(),
         collapse_panels=False,

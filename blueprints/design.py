@@ -30,8 +30,8 @@ def blueprint(
         focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
         designed_only: the recording holds a designed motion alone (accepted by every layout; this one
             shows the designed robot either way).
-        y_extents: (min, max) of plots' data by entity (``stream.wrench_plot_extents``): accepted by every
-            layout; this one has no plot they apply to.
+        y_extents: (min, max) of the plots' data by entity (``StreamSummary.extents``): y ranges with at
+            least three labelled ticks (``_common.readable_range``); None: the viewer's.
     """
     robot = rrb.Spatial3DView(
         name="designed motion",
@@ -47,17 +47,31 @@ def blueprint(
         eye_controls=C.side_eye(),
     )
     axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
+    rows = C.with_events_row([3, 3, 2])
     plots = rrb.Vertical(
-        rrb.TimeSeriesView(axis_x=axis, name="ZMP margin [m] (negative: outside)", origin=E.ZMP_MARGIN),
         rrb.TimeSeriesView(
             axis_x=axis,
+            axis_y=C.y_axis(E.ZMP_MARGIN, y_extents, C.data_px(rows[0])),
+            name=f"ZMP margin [m] (negative: outside; {C.MARGIN_COLOUR_KEY})",
+            origin=E.ZMP_MARGIN,
+            plot_legend=rrb.PlotLegend(visible=False),
+        ),
+        rrb.TimeSeriesView(
+            axis_x=axis,
+            axis_y=C.y_axis(E.JOINT_VELOCITY, y_extents, C.data_px(rows[1])),
             name="joint velocity / limit (|x| > 1 is over the limit)",
             origin=E.JOINT_VELOCITY,
             plot_legend=rrb.PlotLegend(visible=False),
         ),
-        C.xyz_plot("tool speed [m/s]", E.TOOL_SPEED, axis, note="white |v|"),
+        C.xyz_plot(
+            "tool speed [m/s]",
+            E.TOOL_SPEED,
+            axis,
+            note="white |v|",
+            axis_y=C.y_axis(E.TOOL_SPEED, y_extents, C.data_px(rows[2])),
+        ),
         C.events_view(axis),
-        row_shares=C.with_events_row([3, 3, 2]),
+        row_shares=rows,
     )
     return rrb.Blueprint(
         rrb.Horizontal(robot, plots, column_shares=[3, 2]),

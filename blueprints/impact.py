@@ -36,8 +36,8 @@ def blueprint(
         sensors: F/T sensor names whose components are plotted.
         designed_only: the recording holds a designed motion alone (``.pos``, ``.seq``, a task): the
             views draw its robot (else the measured one, without the ghost).
-        y_extents: (min, max) of each wrench plot's data by its entity (``stream.wrench_plot_extents``):
-            y ranges with at least two labelled ticks (``_common.readable_range``); None: the viewer's.
+        y_extents: (min, max) of each wrench plot's data by its entity (``StreamSummary.extents``): y ranges
+            with at least three labelled ticks (``_common.readable_range``); None: the viewer's.
     """
     robot = E.robot_root(E.DESIGNED if designed_only else E.MEASURED)
     force = rrb.Spatial3DView(

@@ -122,6 +122,8 @@ JOINT_PLOTS = "/plots/joints"
 JOINTS_MEASURED = "/plots/joints/measured"
 JOINTS_DESIGNED = "/plots/joints/designed"
 JOINTS_ERROR = "/plots/joints/error"
+JOINT_KEY = "/plots/joint_key"
+"""The colour key of the limb plots (a text: per limb, its joints in colour order), their legend."""
 LIMBS = ("rleg", "lleg", "rarm", "larm", "torso")
 """Joint plots are split by limb (``limb_of``): one entity per limb below each of the three above."""
 

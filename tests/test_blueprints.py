@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from impactlog.blueprints._common import ZMP_COLOUR_KEY  # noqa: E402
+from impactlog.blueprints._common import MARGIN_COLOUR_KEY, ZMP_COLOUR_KEY  # noqa: E402
 from rerun.chunk import RrdReader
 
 from impactlog import blueprints
@@ -24,7 +24,7 @@ EXPECTED = {
         ("floor (top-down)", "3D"),
         (f"ZMP x [m] and polygon bounds: {ZMP_COLOUR_KEY}", "TimeSeries"),
         (f"ZMP y [m] and polygon bounds: {ZMP_COLOUR_KEY}", "TimeSeries"),
-        ("ZMP margin [m] (negative: outside)", "TimeSeries"),
+        (f"ZMP margin [m] (negative: outside; {MARGIN_COLOUR_KEY})", "TimeSeries"),
     },
     "compare": {
         ("designed (ghost) over measured", "3D"),
@@ -32,10 +32,11 @@ EXPECTED = {
         ("tracking error [rad]: lleg", "TimeSeries"),
         ("joints, designed (light) vs measured [rad]: rarm", "TimeSeries"),
         ("joints, designed (light) vs measured [rad]: torso", "TimeSeries"),
+        ("joint colours of the limb plots (designed: lighter)", "TextDocument"),
     },
     "design": {
         ("designed motion", "3D"),
-        ("ZMP margin [m] (negative: outside)", "TimeSeries"),
+        (f"ZMP margin [m] (negative: outside; {MARGIN_COLOUR_KEY})", "TimeSeries"),
         ("joint velocity / limit (|x| > 1 is over the limit)", "TimeSeries"),
     },
     "blows": {

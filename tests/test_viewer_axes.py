@@ -19,7 +19,7 @@ from rerun.chunk import RrdReader
 
 from impactlog import blueprints, names, parsers
 from impactlog import entities as E
-from impactlog.stream import RrdOptions, convert_to_rrd, wrench_plot_extents
+from impactlog.stream import RrdOptions, convert_to_rrd
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "sample_logs" / "nailing_trial"
@@ -95,16 +95,32 @@ def test_at_window_arithmetic():
     ("lo", "hi", "must_hold"),
     [(-7.48, 5.12, (-10.0, 0.0)), (-0.13, 0.23, (-0.1, 0.0, 0.1, 0.2)), (274.0, 293.5, (280.0, 290.0))],
 )
-def test_readable_range_has_two_labelled_ticks(lo, hi, must_hold):
-    """The y range holds the data and at least two multiples of the power-of-ten tick the viewer labels
-    (20+ points apart in a 108-point plot): a 12 N m spike over 0 gets "-10" besides "0"."""
+def test_readable_range_has_three_labelled_ticks(lo, hi, must_hold):
+    """The y range holds the data and at least three multiples of the power-of-ten tick the viewer labels
+    (20+ points apart in a 108-point plot): a 12 N m spike over 0 gets "-10" and "10" besides "0"."""
     a, b = C.readable_range(lo, hi, 108.0)
     assert a < lo and b > hi
     for v in must_hold:
         assert a < v < b
     step = 10.0 ** math.ceil(math.log10(C.Y_LABEL_PX * (b - a) / 108.0))
     assert step * 108.0 / (b - a) >= 20.0
-    assert math.floor(b / step) - math.ceil(a / step) + 1 >= 2
+    assert math.floor(b / step) - math.ceil(a / step) + 1 >= 3
+
+
+@pytest.mark.parametrize("height", [60.0, 91.0, 108.0, 185.0, 421.0])
+def test_readable_range_three_ticks_for_any_data(height):
+    """Random extents over 12 decades, flat lines and spikes: always the data inside, >= 3 labelled ticks
+    (the viewer's rule, recomputed here from the range's own span), each 20+ points apart."""
+    rng = np.random.default_rng(7)
+    for _ in range(400):
+        scale = 10.0 ** rng.uniform(-6, 6)
+        lo = rng.normal() * scale
+        hi = lo + abs(rng.normal()) * scale * rng.choice([0.0, 1e-3, 1.0, 30.0])
+        a, b = C.readable_range(lo, hi, height)
+        assert a < lo <= hi < b
+        step = 10.0 ** math.ceil(math.log10(C.Y_LABEL_PX * (b - a) / height))
+        assert step * height / (b - a) >= 20.0
+        assert math.floor(b / step) - math.ceil(a / step) + 1 >= 3, (lo, hi, a, b)
 
 
 def test_readable_range_refuses_nan():
@@ -119,9 +135,21 @@ def impact_rrd(tmp_path_factory):
     return trial, convert_to_rrd([trial], out, RrdOptions(blueprint="impact", at="impact:1"))
 
 
-def test_wrench_plots_y_ranges_hold_the_data_with_two_labels(impact_rrd):
+def wrench_ranges(rrd: Path) -> dict[str, tuple[float, float] | None]:
+    """origin -> the y range of its view in the recording's blueprint."""
+    cols = blueprint_columns(rrd)
+    origins = dict(cols["ViewBlueprint:space_origin"])
+    ranges = {path.rsplit("/ScalarAxis", 1)[0]: r for path, r in cols["ScalarAxis:range"]}
+    out = {}
+    for p, o in origins.items():
+        r = ranges.get(p)
+        out[o[0] if isinstance(o, list) else o] = None if r is None else tuple(r[0] if isinstance(r[0], list) else r)
+    return out
+
+
+def test_wrench_plots_y_ranges_hold_the_data_with_three_labels(impact_rrd):
     """Every wrench plot of the written impact layout has a y range holding its sensor's raw extremes
-    (read from the log, not from the streamer) and >= 2 labelled ticks at its 108-point height."""
+    (read from the log, not from the streamer) and >= 3 labelled ticks at its 108-point height."""
     trial, rrd = impact_rrd
     cols = blueprint_columns(rrd)
     origins = dict(cols["ViewBlueprint:space_origin"])
@@ -139,21 +167,25 @@ def test_wrench_plots_y_ranges_hold_the_data_with_two_labels(impact_rrd):
             v = sig.select(cols6).values
             assert a < np.nanmin(v) and b > np.nanmax(v)
             step = 10.0 ** math.ceil(math.log10(C.Y_LABEL_PX * (b - a) / 108.0))
-            assert math.floor(b / step) - math.ceil(a / step) + 1 >= 2
+            assert math.floor(b / step) - math.ceil(a / step) + 1 >= 3
             checked += 1
     assert checked == 8
 
 
 def test_rhsensor_torque_range_shows_spike_and_baseline(impact_rrd):
-    """The wrist torque plot that showed only "0": its range now holds -10 and 0 (spike -7.5 N m)."""
-    trial, _ = impact_rrd
-    ext = wrench_plot_extents([trial])[E.wrench_component_plot("rhsensor", "torque")]
-    a, b = C.readable_range(*ext, 108.0)
+    """The wrist torque plot that showed only "0": its range in the recording now holds -10 and 0 (spike
+    -7.5 N m) and a third labelled tick."""
+    trial, rrd = impact_rrd
+    rng = wrench_ranges(rrd)[E.wrench_component_plot("rhsensor", "torque")]
+    assert rng is not None
+    a, b = rng
     # the oracle: the sample's own torque samples (the spike is about -7.5 N m; the value moves when the
     # samples are regenerated, the rule does not)
     raw = trial[names.wrench(names.RHSENSOR)].select(["tx", "ty", "tz"]).values
-    assert ext[0] == pytest.approx(float(np.nanmin(raw)), abs=0.01) and -9.0 < ext[0] < -5.0
+    assert -9.0 < float(np.nanmin(raw)) < -5.0
+    assert a < float(np.nanmin(raw)) and b > float(np.nanmax(raw))
     assert a < -10.0 < 0.0 < b
+    assert len(C.labelled_ticks(a, b, 108.0)) >= 3
 
 
 def test_event_view_has_room_for_every_lane_of_the_samples(impact_rrd, tmp_path):

@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     # the library (Rerun, SciPy) here, not at the top: `impactlog demo --help` loads neither (see view)
     from impactlog import blueprints
     from impactlog.analysis import resolve_at
-    from impactlog.stream import stream_trials, wrench_plot_extents
+    from impactlog.stream import send_layout, stream_trials
 
     trials, origin = demo_trials()
     at = None
@@ -102,18 +102,18 @@ def run(args: argparse.Namespace) -> int:
             if args.at is not None:
                 raise
             print(f"impactlog demo: not opening at the first impact: {exc}")
-    bp = blueprints.get(
-        args.blueprint,
-        speed=args.speed,
-        selection_s=None if at is None else at.selection_s,
-        focus_s=None if at is None else at.t_s,
-        y_extents=wrench_plot_extents(trials),
-    )
+    layout = {
+        "speed": args.speed,
+        "selection_s": None if at is None else at.selection_s,
+        "focus_s": None if at is None else at.t_s,
+    }
+    bp = blueprints.get(args.blueprint, **layout)
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
     rec, where = open_sink(args, recording_id="demo", blueprint=bp, fallback_save="demo.rrd")
     # the samples' designed motion is aligned by its joints (the demo has no --design-offset)
     summary = stream_trials(trials, recording=rec, design_offset_s=None, **stream_args(args))
+    send_layout(rec, args.blueprint, summary.extents, **layout)  # with the plots' y ranges
     close_sink(args, rec)
     print_lines(f"impactlog demo: {origin}; {where}", summary.notes)
     if at is not None:

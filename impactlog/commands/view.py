@@ -101,6 +101,10 @@ def open_sink(
 ) -> tuple[rr.RecordingStream, str]:
     """A recording attached to the sink Rerun's flags choose (``rr.script_setup`` without globals).
 
+    ``blueprint`` is the layout a live viewer (spawned, ``--connect``, ``--serve``) shows while the data
+    arrive; a file or stdout gets none here: the caller sends the final layout, with the plots' y ranges,
+    after the data (``impactlog.stream.send_layout``), so the file holds one blueprint.
+
     Returns:
         The recording and a one-line description of where it goes.
     """
@@ -108,7 +112,7 @@ def open_sink(
 
     rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id=recording_id)
     if args.stdout:
-        rec.stdout(default_blueprint=blueprint)
+        rec.stdout()
         return rec, "stdout"
     if args.serve:
         served = viewer.serve_web_viewer(
@@ -120,17 +124,17 @@ def open_sink(
         rec.connect_grpc(args.url, default_blueprint=blueprint)
         return rec, f"connected to {args.url or 'the default viewer'}"
     if args.save is not None:
-        rec.save(args.save, default_blueprint=blueprint)
+        rec.save(args.save)
         return rec, f"wrote {args.save}"
     if args.headless:
         return rec, "headless: nothing written"
     if not has_display():
-        rec.save(str(fallback_save), default_blueprint=blueprint)
+        rec.save(str(fallback_save))
         msg = f"no display (DISPLAY/WAYLAND_DISPLAY unset): wrote {fallback_save} instead"
         return rec, f"{msg}; open it with `rerun {fallback_save}`"
     exe = viewer.find_viewer()
     if exe is None:
-        rec.save(str(fallback_save), default_blueprint=blueprint)
+        rec.save(str(fallback_save))
         return (
             rec,
             f"no Rerun viewer executable (not beside {sys.executable}, not on PATH): wrote {fallback_save} instead",
@@ -195,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.design import load_design
     from impactlog.robot import load_robot
     from impactlog.simulate import self_collision_pairs
-    from impactlog.stream import stream_trials, wrench_plot_extents
+    from impactlog.stream import send_layout, stream_trials
 
     if args.catalog:
         return run_catalog(args)
@@ -221,14 +225,13 @@ def run(args: argparse.Namespace) -> int:
     for path, trial, at in zip(args.inputs, trials, ats, strict=True):
         stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
         alone = design is None and trial.role == names.ROLE_DESIGNED  # the layouts then draw the designed robot
-        tbp = blueprints.get(
-            args.blueprint,
-            speed=args.speed,
-            selection_s=None if at is None else at.selection_s,
-            focus_s=None if at is None else at.t_s,
-            y_extents=wrench_plot_extents([trial]),
+        layout: dict[str, Any] = {
+            "speed": args.speed,
+            "selection_s": None if at is None else at.selection_s,
+            "focus_s": None if at is None else at.t_s,
             **({"designed_only": True} if alone else {}),
-        )
+        }
+        tbp = blueprints.get(args.blueprint, **layout)
         rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")
         trial, events_note = with_detected_events(trial, robot=robot)
         if events_note:
@@ -236,6 +239,7 @@ def run(args: argparse.Namespace) -> int:
         summary = stream_trials(
             [trial], recording=rec, robot=robot, design=design, design_offset_s=args.design_offset, **stream_args(args)
         )
+        send_layout(rec, args.blueprint, summary.extents, **layout)  # with the plots' y ranges
         close_sink(args, rec)
         print_lines(f"{path}: {where}", summary.notes)
         if at is not None:
@@ -248,6 +252,7 @@ def run(args: argparse.Namespace) -> int:
 def run_catalog(args: argparse.Namespace) -> int:
     """``--catalog CATALOG [--where SQL]``: the selected blows overlaid, time 0 = contact, one recording."""
     from impactlog.catalog.blows import select_blows
+    from impactlog.stream import send_layout
     from impactlog.stream.catalog_blows import stream_blows
 
     if args.inputs:
@@ -261,6 +266,7 @@ def run_catalog(args: argparse.Namespace) -> int:
         print(f"wrote blueprint {args.save_blueprint}")
     rec, where = open_sink(args, recording_id="blows", blueprint=bp, fallback_save="blows.rrd")
     summary = stream_blows(sel, recording=rec, scene_rate_hz=stream_args(args)["scene_rate_hz"])
+    send_layout(rec, "blows", summary.extents, speed=args.speed, blows=[b.key for b in sel.blows])
     close_sink(args, rec)
     more = f" (the first {len(sel.blows)}: --max-blows N for more)" if sel.matched > len(sel.blows) else ""
     print_lines(f"{args.catalog}: {sel.matched} blows match{more}; {where}", [*summary.labels, *summary.notes])

@@ -28,10 +28,11 @@ Example::
 
     import rerun as rr
     from impactlog import blueprints
-    from impactlog.stream import stream_trials
+    from impactlog.stream import send_layout, stream_trials
     rec = rr.RecordingStream(blueprints.APPLICATION_ID, recording_id="run42")
-    rec.save("run42.rrd", default_blueprint=blueprints.get("impact"))
+    rec.save("run42.rrd")
     summary = stream_trials([measured, designed], recording=rec)
+    send_layout(rec, "impact", summary.extents)  # the layout, with the plots' y ranges from the data
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from impactlog.stream.rrd import (
     convert_to_rrd,
     design_preview,
     rrd_file,
+    send_layout,
 )
 from impactlog.stream.scene import NAIL_LENGTH_M, WALL_PANEL_M
 from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_samples, scene_step
@@ -57,7 +59,6 @@ from impactlog.stream.wrenches import (
     DEFAULT_TORQUE_SCALE,
     ArrowScales,
     arrow_scales,
-    wrench_plot_extents,
 )
 
 __all__ = [
@@ -80,13 +81,13 @@ __all__ = [
     "StreamSummary",
     "align_offset_ns",
     "arrow_scales",
-    "wrench_plot_extents",
     "convert_each_to_rrd",
     "convert_log_to_rrd",
     "convert_to_rrd",
     "design_preview",
     "rrd_file",
     "scene_rate_hz",
+    "send_layout",
     "scene_samples",
     "scene_step",
     "stream_trials",

@@ -8,7 +8,8 @@ the window. Nothing is computed here: the arrays are the analysis's (``trial_arr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 import rerun as rr
@@ -32,12 +33,14 @@ PALETTE: tuple[tuple[int, int, int], ...] = (
 
 @dataclass(frozen=True)
 class BlowsSummary:
-    """What was sent: the blows' keys and labels, which have a robot, and notes."""
+    """What was sent: the blows' keys and labels, which have a robot, notes, and the plots' (min, max) by
+    entity (``StreamContext.extents``: the layout's y ranges)."""
 
     keys: tuple[str, ...]
     labels: tuple[str, ...]
     robots: tuple[str, ...]
     notes: tuple[str, ...]
+    extents: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def stream_blows(
@@ -46,6 +49,7 @@ def stream_blows(
     """Send the selected blows to ``recording`` (plots at full rate, robots at ``scene_rate_hz``)."""
     notes: list[str] = []
     robots: list[str] = []
+    extents: dict[str, tuple[float, float]] = {}
     for i, b in enumerate(selection.blows):
         rgb = PALETTE[i % len(PALETTE)]
         ctx = StreamContext(rec=recording, robot=b.robot, start_ns=None, chunk_rows=CHUNK_ROWS)
@@ -67,6 +71,7 @@ def stream_blows(
         if missing:
             notes.append(f"{b.label}: no {', '.join(missing)} (analysed without them)")
         notes += [f"{b.label}: {n}" for n in ctx.notes if "held at half-sitting" in n or "no 'base'" in n]
+        extents |= ctx.extents  # one entity per blow
     text = [
         f"{len(selection.blows)} of {selection.matched} blows matching {selection.where or '(all)'}"
         + (f" (at most {selection.limit}: --max-blows)" if selection.matched > len(selection.blows) else ""),
@@ -81,4 +86,5 @@ def stream_blows(
         labels=tuple(b.label for b in selection.blows),
         robots=tuple(robots),
         notes=tuple(notes),
+        extents=extents,
     )

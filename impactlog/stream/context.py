@@ -7,6 +7,7 @@ built once and sliced per block (many entities share a clock).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -51,6 +52,9 @@ class StreamContext:
     around it, so that what is derived near its edges is what the whole log gives); None: every row."""
     clocks: dict[str, SceneClock] = field(default_factory=dict)
     """Per signal name, its whole clock (``scene_rate.SceneClock``), for a window's scene samples."""
+    extents: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Per plotted entity (``scalars``), the (min, max) of the finite values sent: the layouts' y ranges
+    (``blueprints._common.y_axis``), known once the data are sent."""
     # time columns of the last few whole time arrays sent (by id; the array is kept so the id stays its own)
     _times: dict[int, tuple[np.ndarray, list[tuple[str, pa.Array]]]] = field(default_factory=dict)
 
@@ -120,3 +124,20 @@ class StreamContext:
             v = v[:, None]
         self.rec.log(path, rr.SeriesLines(names=list(series), colors=colors, aggregation_policy="MinMax"), static=True)
         self.send(path, t_ns, lambda v: [scalar_column(v)], v=v)
+        self.note_extent(path, v[self.rows(t_ns)])
+
+    def note_extent(self, path: str, values: np.ndarray) -> None:
+        """Widen ``extents[path]`` to hold the finite ``values`` (nothing when there is none)."""
+        if not values.size:
+            return
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN block
+            lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+        if not (np.isfinite(lo) and np.isfinite(hi)):  # +-inf among the values (or all NaN): the finite ones
+            finite = values[np.isfinite(values)]
+            if not finite.size:
+                return
+            lo, hi = float(finite.min()), float(finite.max())
+        if path in self.extents:
+            lo, hi = min(lo, self.extents[path][0]), max(hi, self.extents[path][1])
+        self.extents[path] = (lo, hi)

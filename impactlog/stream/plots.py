@@ -4,6 +4,7 @@ their limits, and every other signal of the trial under its own name."""
 from __future__ import annotations
 
 import numpy as np
+import rerun as rr
 
 from impactlog import entities as E
 from impactlog import kinematics, names
@@ -29,19 +30,40 @@ JOINT_PALETTE = (
     (180, 180, 180),
 )
 """Colours of the joints of one limb, in order (a limb has at most 8 joints in the shipped humanoid)."""
+JOINT_PALETTE_NAMES = ("red", "green", "blue", "yellow", "violet", "cyan", "orange", "grey")
+"""The names of ``JOINT_PALETTE``'s colours, for the key of the limb plots."""
 
 
 def _lighter(c: tuple[int, int, int]) -> tuple[int, int, int]:
     return (int(c[0] + 0.5 * (255 - c[0])), int(c[1] + 0.5 * (255 - c[1])), int(c[2] + 0.5 * (255 - c[2])))
 
 
+def _limbs(joints: list[str]) -> dict[str, list[int]]:
+    """limb -> the indices of its joints in ``joints``, in order (``entities.limb_of``)."""
+    limbs: dict[str, list[int]] = {}
+    for i, j in enumerate(joints):
+        limbs.setdefault(E.limb_of(j), []).append(i)
+    return limbs
+
+
+def joint_key(joints: list[str]) -> str:
+    """The limb plots' colour key (Markdown): a row per limb, its joints under their colours."""
+    found = _limbs(joints)
+    limbs = {k: found[k] for k in (*E.LIMBS, *found) if k in found}  # the plots' order
+    width = max((len(c) for c in limbs.values()), default=0)
+    names_ = [JOINT_PALETTE_NAMES[k % len(JOINT_PALETTE_NAMES)] for k in range(width)]
+    rows = ["| limb | " + " | ".join(names_) + " |", "|---|" + "---|" * width]
+    for limb, cols in limbs.items():
+        cells = [joints[i] for i in cols] + [""] * (width - len(cols))
+        rows.append(f"| {limb} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 def _by_limb(
     ctx: StreamContext, series: str, t_ns: np.ndarray, values: np.ndarray, joints: list[str], suffix: str, light: bool
 ) -> None:
     """One entity per limb (``entities.limb_of``), each joint its colour within the limb (lighter: designed)."""
-    limbs: dict[str, list[int]] = {}
-    for i, j in enumerate(joints):
-        limbs.setdefault(E.limb_of(j), []).append(i)
+    limbs = _limbs(joints)
     for limb, cols in limbs.items():
         colors = [JOINT_PALETTE[k % len(JOINT_PALETTE)] for k in range(len(cols))]
         ctx.scalars(
@@ -59,6 +81,10 @@ def stream_joint_plots(
     """Measured and designed joints and their error, one entity per limb (designed: lighter colours).
     The error (derived) at most at ``error_rate_hz`` (the scene's rule: exact samples picked by time)."""
     jn = list(ctx.robot.joint_names)
+    shown = m if m is not None else d
+    if shown is not None:  # the key of the colours (the plots have no legend: it hid their data)
+        keyed = [jn[i] for i in np.flatnonzero(shown.present)]
+        ctx.rec.log(E.JOINT_KEY, rr.TextDocument(joint_key(keyed), media_type=rr.MediaType.MARKDOWN), static=True)
     if m is not None:
         sel = np.flatnonzero(m.present)
         _by_limb(ctx, E.JOINTS_MEASURED, m.t_ns, _present_cols(m.q, sel), [jn[i] for i in sel], "measured", False)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import subprocess
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -30,9 +30,10 @@ from impactlog.simulate import self_collision_pairs
 from impactlog.store import Trial
 from impactlog.stream.scene_rate import SCENE_RATE_HZ
 from impactlog.stream.trials import stream_trials
-from impactlog.stream.wrenches import wrench_plot_extents
 
 if TYPE_CHECKING:
+    import rerun.blueprint as rrb
+
     from impactlog.robot import RobotModel
 
 
@@ -118,9 +119,8 @@ def convert_log_to_rrd(
             notes.extend(n for n in w.trial.notes if n not in notes)
             yield w
 
-    bp = blueprints.get(opt.blueprint, speed=float(opt.speed), selection_s=None)
-    with rrd_file(out, out.stem, bp) as rec:
-        stream_windows(
+    with rrd_file(out, out.stem, None) as rec:
+        summary = stream_windows(
             windows(),
             recording=rec,
             robot=robot,
@@ -131,6 +131,7 @@ def convert_log_to_rrd(
             progress=True,
             full=opt.full,
         )
+        send_layout(rec, opt.blueprint, summary.extents, speed=float(opt.speed))
     return out, notes
 
 
@@ -158,14 +159,7 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
     trials = list(trials)
     designed_only = opt.design is None and all(t.role == names.ROLE_DESIGNED for t in trials)
     alone = {"designed_only": True} if designed_only else {}  # the layouts that draw a robot take it
-    bp = blueprints.get(
-        opt.blueprint,
-        speed=float(opt.speed),
-        selection_s=selection_s,
-        focus_s=focus_s,
-        y_extents=wrench_plot_extents(trials),
-        **alone,
-    )
+    blueprints.get(opt.blueprint, speed=float(opt.speed), **alone)  # a bad layout option fails before any work
     robot = _robot_model(opt.robot)
     if opt.design is not None:
         trials.append(
@@ -173,8 +167,8 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
             if isinstance(opt.design, Trial)
             else load_design(opt.design, robot=robot, collision_pairs=self_collision_pairs)
         )
-    with rrd_file(out, out.stem, bp) as rec:
-        stream_trials(
+    with rrd_file(out, out.stem, None) as rec:
+        summary = stream_trials(
             trials,
             recording=rec,
             robot=robot,
@@ -184,12 +178,33 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
             scene_rate_hz=opt.scene_rate_hz,
             full=opt.full,
         )
+        send_layout(
+            rec,
+            opt.blueprint,
+            summary.extents,
+            speed=float(opt.speed),
+            selection_s=selection_s,
+            focus_s=focus_s,
+            **alone,
+        )
     return out
+
+
+def send_layout(
+    rec: rr.RecordingStream, name: str, extents: Mapping[str, tuple[float, float]], **opts: Any
+) -> rrb.Blueprint:
+    """Send the layout ``name`` built with ``opts`` and the y ranges of what was streamed (``extents``:
+    ``StreamSummary.extents``) to ``rec`` as its default and active blueprint, once the data are sent (a
+    layout written before them cannot know the plots' ranges). Returns the blueprint."""
+    bp = blueprints.get(name, y_extents=extents, **opts)
+    rec.send_blueprint(bp, make_active=True, make_default=True)
+    return bp
 
 
 @contextmanager
 def rrd_file(out: str | Path, recording_id: str, blueprint: Any) -> Iterator[rr.RecordingStream]:
-    """A recording written to the ``.rrd`` file ``out`` with ``blueprint`` as its default layout.
+    """A recording written to the ``.rrd`` file ``out`` with ``blueprint`` as its default layout (None: none
+    yet; ``send_layout`` sends it after the data).
 
     The file is written under a temporary name and renamed when the block ends without error, so a
     failure leaves nothing behind (and an older file of that name untouched).
@@ -222,13 +237,15 @@ def design_preview(
         ViewerError: neither a path nor a recording.
     """
     if recording is not None:
-        stream_trials([trial], recording=recording)
+        summary = stream_trials([trial], recording=recording)
+        send_layout(recording, "design", summary.extents)
         return []
     if path is None:
         raise ViewerError("design preview: give a .rrd path or a recording")
     p = Path(path)
-    with rrd_file(p, recording_id, blueprints.get("design")) as rec:
-        stream_trials([trial], recording=rec)
+    with rrd_file(p, recording_id, None) as rec:
+        summary = stream_trials([trial], recording=rec)
+        send_layout(rec, "design", summary.extents)
     return [p]
 
 

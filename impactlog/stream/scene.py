@@ -3,14 +3,23 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 import rerun as rr
 
 from impactlog import entities as E
+from impactlog import kinematics, names
+from impactlog.analysis.events import event_labels
+from impactlog.contacts import contact_base_of_trial
+from impactlog.robot.trial_samples import base_on_clock, joints_on_clock
 from impactlog.store import Trial
 from impactlog.stream.columns import vec_column
 from impactlog.stream.context import StreamContext
+from impactlog.stream.motion import joint_signal
+
+if TYPE_CHECKING:
+    from impactlog.robot import RobotModel
 
 WALL_RGB = (200, 200, 185)
 BLOCK_RGB = (222, 184, 135)
@@ -25,10 +34,44 @@ NAIL_DEPTH_SIGNAL = "nail_depth"
 """The simulator's signal of how far the nail was driven [m] (``simulate.scene.NAIL_DEPTH_SENSOR``)."""
 
 
+IMPACT_EVENTS = ("impact", "designed_impact")
+"""Event codes of a design's instant of impact (where the tool meets the nail), in order of preference."""
+
+
+def designed_impact_point(robot: RobotModel, trial: Trial) -> tuple[float, float, float] | None:
+    """Where a designed motion's tool is at its first impact event (``IMPACT_EVENTS``): the nail point of
+    its task (the designer puts the tool on the task's target at that instant). None: not a design, no
+    such event, or a robot without a tool."""
+    ev = trial.get(names.EVENTS)
+    if trial.role != names.ROLE_DESIGNED or ev is None or not ev.rows or not robot.tools:
+        return None
+    labels = event_labels(ev)
+    for code in IMPACT_EVENTS:
+        hits = [int(t) for t, c in zip(ev.t_ns, labels, strict=True) if c == code]
+        if hits:
+            break
+    else:
+        return None
+    sig = trial.get(joint_signal(trial))
+    if sig is None or not sig.rows:
+        return None
+    t = np.array([hits[0]], dtype=np.int64)
+    q = joints_on_clock(robot, sig, t, velocity=False)
+    base = base_on_clock(trial, t)
+    if base is None:
+        base = contact_base_of_trial(robot, trial, t, q).base
+    tool = next(iter(robot.tools.values()))
+    p = np.asarray(kinematics.frame_pose(robot, tool.frame, q, base))[0, :3, 3]
+    if not np.isfinite(p).all():
+        return None
+    return float(p[0]), float(p[1]), float(p[2])
+
+
 def stream_task_scene(ctx: StreamContext, trial: Trial) -> bool:
     """The wall, balsa block, nail and the nail target a trial states in ``meta["scene"]`` (``NailScene``'s
-    fields: a simulated trial, a designed task) or ``meta["nail_point"]``; the nail moves by the trial's
-    ``nail_depth`` signal. Returns whether a scene was drawn.
+    fields: a simulated trial, a designed task) or ``meta["nail_point"]``, else for a design that states
+    neither (a trial directory, a motion file) at its tool's point at its impact (``designed_impact_point``);
+    the nail moves by the trial's ``nail_depth`` signal. Returns whether a scene was drawn.
 
     The geometry follows ``impactlog.simulate.scene.add_scene`` (block face = nail point + head
     thickness + protrusion, wall behind the block); it is recomputed here rather than imported
@@ -38,7 +81,14 @@ def stream_task_scene(ctx: StreamContext, trial: Trial) -> bool:
     if not isinstance(spec, Mapping) and isinstance(trial.meta, Mapping) and trial.meta.get("nail_point") is not None:
         spec = {"nail_point": trial.meta["nail_point"]}  # a motion file's meta (as ``simulate`` reads it)
     if not isinstance(spec, Mapping) or spec.get("nail_point") is None:
-        return False
+        point = designed_impact_point(ctx.robot, trial)  # a design saved as a trial directory, a .pos...
+        if point is None:
+            return False
+        spec = {"nail_point": point}
+        ctx.notes.append(
+            f"task scene: the nail at the designed tool's point at its first impact event "
+            f"({point[0]:.3f}, {point[1]:.3f}, {point[2]:.3f}) m (the design states no scene)"
+        )
     try:
         px, py, pz = (float(v) for v in spec["nail_point"])
         head_t = float(spec.get("head_thickness_m", 0.0015))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import rerun as rr
@@ -54,6 +54,9 @@ class StreamSummary:
         force_scale: force arrow scale of the feet [m/N] (``arrow_scales`` has every kind's).
         torque_scale: torque arrow scale of the feet [m/(N m)].
         notes: what was skipped or assumed, one line each.
+        arrow_scales: the arrow scales of every kind of sensor.
+        extents: per plotted entity, the (min, max) of its values (``StreamContext.extents``): the layouts'
+            y ranges (``blueprints.get(..., y_extents=summary.extents)``).
     """
 
     robots: Mapping[str, RobotEntities]
@@ -63,6 +66,7 @@ class StreamSummary:
     torque_scale: float
     notes: tuple[str, ...] = ()
     arrow_scales: ArrowScales | None = None
+    extents: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def stream_trials(
@@ -140,6 +144,7 @@ def stream_trials(
     spans: list[tuple[int, int]] | None = None
     scales = arrow_scales(robot, primary, force_scale, torque_scale)
     robots: dict[str, RobotEntities] = {}
+    task: Trial | None = None
     if measured is not None:
         if designed is not None:
             offset_ns = (
@@ -148,6 +153,7 @@ def stream_trials(
                 else align_offset_ns(measured, designed)
             )
             ctx.notes.append(f"designed motion shifted by {offset_ns / names.NS_PER_S:+.4f} s onto the measured clock")
+            task = designed  # its meta and events state the task's scene (the copies at every blow do not)
             designed, spans = _at_every_blow(ctx, measured, designed, offset_ns)
         _stream_measured(
             ctx,
@@ -160,6 +166,7 @@ def stream_trials(
             torque_model=torque_model,
             ghost_rgba=ghost_rgba,
             full=full,
+            task=task,
         )
     else:
         assert designed is not None
@@ -186,6 +193,7 @@ def stream_trials(
         torque_scale=scales.torque["feet"],
         notes=tuple(ctx.notes),
         arrow_scales=scales,
+        extents=dict(ctx.extents),
     )
 
 
@@ -201,9 +209,12 @@ def _stream_measured(
     torque_model: bool,
     ghost_rgba: tuple[int, int, int, int],
     full: bool = False,
+    task: Trial | None = None,
 ) -> None:
     """The stages of a measured (or simulated) trial, with a designed one aligned on its clock or not
-    (``stream_trials``; ``impactlog.stream.windows`` runs them once per window of a long log)."""
+    (``stream_trials``; ``impactlog.stream.windows`` runs them once per window of a long log). ``task``:
+    the designed trial as given, whose task scene is drawn when the measured one states none (default
+    ``designed``)."""
     robot = ctx.robot
     m, ms = prepare_motion(ctx, measured, "measured", scene_rate_hz=scene_rate_hz)
     floor = _in_thread(compute_floor, robot, measured, ms)
@@ -248,8 +259,9 @@ def _stream_measured(
     stream_tool_speed(ctx, ms)
     ctx.step("tool")
     stream_events(ctx, measured, ms)
-    if not stream_task_scene(ctx, measured) and designed is not None:
-        stream_task_scene(ctx, designed)
+    scene_of = task if task is not None else designed
+    if not stream_task_scene(ctx, measured) and scene_of is not None:
+        stream_task_scene(ctx, scene_of)
     ctx.step("signals")
 
 

@@ -93,6 +93,7 @@ def stream_windows(
     if (force_scale is not None and not force_scale > 0) or (torque_scale is not None and not torque_scale > 0):
         raise ViewerError(f"arrow scales must be > 0, found force_scale={force_scale}, torque_scale={torque_scale}")
     entities: dict[str, int] = {}
+    extents: dict[str, tuple[float, float]] = {}
     notes: list[str] = []
     log_notes: list[str] = []
     robots: dict[str, RobotEntities] = {}
@@ -135,6 +136,9 @@ def stream_windows(
         )
         for path, n in ctx.entities.items():
             entities[path] = entities.get(path, 0) + n
+        for path, (lo, hi) in ctx.extents.items():  # each window's rows: the whole log's extents
+            a, b = extents.get(path, (lo, hi))
+            extents[path] = (min(a, lo), max(b, hi))
         notes.extend(n for n in ctx.notes if n not in notes and "picked by time" not in n)
         recording.flush()  # Rerun's queue holds one window at most
         last_ns = max(last_ns, _last_sample(trial, w.hi_ns))
@@ -166,6 +170,7 @@ def stream_windows(
         torque_scale=scales.torque["feet"],
         notes=tuple(notes),
         arrow_scales=scales,
+        extents=extents,
     )
 
 

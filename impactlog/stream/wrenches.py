@@ -4,7 +4,7 @@ world axis) on the torque model, and the sensor-frame components as plots."""
 from __future__ import annotations
 
 import colorsys
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -13,7 +13,6 @@ import rerun as rr
 
 from impactlog import entities as E
 from impactlog import kinematics, names, spatial
-from impactlog.errors import ImpactlogError
 from impactlog.store import Signal, Trial
 from impactlog.stream.columns import vec_column
 from impactlog.stream.context import StreamContext
@@ -307,30 +306,3 @@ def _foot_sensor_names(robot: RobotModel) -> set[str]:
 def wrench_values(sig: Signal) -> np.ndarray:
     """(n, 6) ``fx fy fz tx ty tz`` of a wrench signal (its own array, no copy, when already in that order)."""
     return sig.values if tuple(sig.columns) == names.WRENCH_COLUMNS else sig.select(names.WRENCH_COLUMNS).values
-
-
-def wrench_plot_extents(trials: Sequence[Trial]) -> dict[str, tuple[float, float]]:
-    """(min, max) of what each wrench component plot draws (``entities.wrench_component_plot``), over every
-    trial's wrench signals: the layouts choose the plots' y ranges from these
-    (``blueprints._common.readable_range``)."""
-    out: dict[str, tuple[float, float]] = {}
-    for trial in trials:
-        for sig in trial:
-            if not sig.name.startswith(names.WRENCH_PREFIX) or sig.rows == 0:
-                continue
-            try:
-                w = wrench_values(sig)
-            except ImpactlogError:
-                continue  # not an fx..tz wrench: not plotted as one
-            sensor = sig.name[len(names.WRENCH_PREFIX) :]
-            for group, cols in (("force", slice(0, 3)), ("torque", slice(3, 6))):
-                v = w[:, cols]
-                v = v[np.isfinite(v)]
-                if not v.size:
-                    continue
-                key = E.wrench_component_plot(sensor, group)
-                lo, hi = float(v.min()), float(v.max())
-                if key in out:
-                    lo, hi = min(lo, out[key][0]), max(hi, out[key][1])
-                out[key] = (lo, hi)
-    return out
