@@ -311,6 +311,8 @@ def events_view(axis: rrb.TimeAxis) -> rrb.StateTimelineView:
 
 NO_FLOOR_SCALE = f"- {E.FLOOR_SCALE}"
 """View contents: no 10 cm bar (it lies flat on the floor: a side view sees it edge-on)."""
+NO_FLOOR_LABELS = f"- {E.FLOOR_LABELS}/**"
+"""View contents: no floor marker labels (offset for the top-down view; they pile up at the feet in a side view)."""
 
 ZMP_COLOUR_KEY = "red F/T, yellow multibody, violet log, blue designed, green GCoM, white polygon"
 MARGIN_COLOUR_KEY = "red F/T, yellow multibody, violet log, blue designed"

@@ -39,6 +39,7 @@ def blueprint(
         contents=[
             f"+ {E.robot_root(E.DESIGNED)}/**",  # the designed motion only (not a measured robot)
             f"+ {E.FLOOR}/**",
+            C.NO_FLOOR_LABELS,
             f"+ {E.EVENT_MARKERS}",
             C.SCENE_CONTENTS,
             C.NO_FLOOR_SCALE,  # with the nail target

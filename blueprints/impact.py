@@ -47,6 +47,7 @@ def blueprint(
             f"+ {robot}/**",
             f"+ {E.FORCES}/**",
             f"+ {E.FLOOR}/**",
+            C.NO_FLOOR_LABELS,
             f"+ {E.EVENT_MARKERS}",
             C.SCENE_CONTENTS,
             C.NO_FLOOR_SCALE,

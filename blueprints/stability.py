@@ -45,6 +45,7 @@ def blueprint(
             f"+ {E.robot_root(E.MEASURED)}/**",
             f"+ {E.robot_root(E.DESIGNED)}/**",
             f"+ {E.FLOOR}/**",
+            C.NO_FLOOR_LABELS,
             C.SCENE_CONTENTS,
             C.NO_FLOOR_SCALE,
         ],

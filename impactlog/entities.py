@@ -84,6 +84,21 @@ FLOOR_LEGEND = "/floor/legend"
 """What the floor markers are (TextDocument)."""
 
 
+FLOOR_LABELS = "/floor/labels"
+"""The floor markers' labels, each offset from its point with a leader line (top-down view only: the
+labels of points that coincide, e.g. the F/T ZMP under the GCoM, were written over each other)."""
+
+
+def floor_label(point: str) -> str:
+    """Entity of the offset label (Points3D) of a floor point (``/floor/gcom`` -> ``/floor/labels/gcom``)."""
+    return f"{FLOOR_LABELS}/{point.rsplit('/', 1)[-1]}"
+
+
+def floor_leader(point: str) -> str:
+    """Entity of the leader line (LineStrips3D) from a floor point to its label."""
+    return f"{floor_label(point)}_leader"
+
+
 def trail(point: str) -> str:
     """Entity of the fading trail (LineStrips3D) of a floor point (``/floor/zmp_ft`` -> ``/floor/zmp_ft_trail``)."""
     return f"{point}_trail"

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from impactlog.blueprints import _common as C
 from rerun.chunk import RrdReader
+from test_viewer_axes import blueprint_columns
 
 from impactlog import entities as E
 from impactlog import parsers
@@ -177,3 +178,55 @@ def test_zmp_and_design_plots_have_data_ranges(layout, tmp_path):
         rrd = convert_to_rrd([design], tmp_path / "d.rrd", RrdOptions(blueprint="design", at="impact"))
         heights = {"ZMP margin": C.data_px(rows[0]), "joint velocity": C.data_px(rows[1]), "tool": C.data_px(rows[2])}
         _check_ranges(rrd, heights, at_least=3)
+
+
+def test_windowed_conversion_gets_the_whole_conversions_layout(tmp_path):
+    """A log converted in windows (2 s windows of the 7.3 s DataLogger sample) with --at impact:2 opens
+    like the whole conversion: the same time window about the same impact (detected per window here, on
+    the whole log there) and, view by view, the same y ranges (from the data sent)."""
+    from impactlog.stream import convert_log_to_rrd
+
+    whole, _ = convert_log_to_rrd(LOG, tmp_path / "whole.rrd", RrdOptions(window_s=0, at="impact:2"))
+    win, _ = convert_log_to_rrd(LOG, tmp_path / "win.rrd", RrdOptions(window_s=2.0, at="impact:2"))
+
+    def layout(rrd: Path) -> dict[str, tuple]:
+        return {v["name"]: tuple(np.ravel(v.get("range", ()))) for v in _views(rrd).values() if "name" in v}
+
+    a, b = layout(whole), layout(win)
+    assert a.keys() == b.keys()
+    ranged = [k for k, r in a.items() if r]
+    assert len(ranged) >= 8  # the wrench plots of the impact layout
+    for k in a:
+        assert np.allclose(a[k], b[k], rtol=1e-9, atol=1e-12), (k, a[k], b[k])
+    windows = [set(blueprint_columns(p)["TimeAxis:view_range"]) for p in (whole, win)]
+    assert windows[0] == windows[1] and len(windows[0]) == 1
+    _, t0, _, t1 = next(iter(windows[0]))
+    assert t0 < 3_302_000_000 < t1  # the sample's second impact (README: 3.302 s)
+
+
+def test_floor_labels_never_overlap_and_stay_out_of_side_views(tmp_path):
+    """The top-down floor: every marker's label (GCoM, each ZMP) is drawn at its own row, at least 3 cm
+    (a label is about 2.5 cm high there) from every other label at every sample, however close the points
+    (the F/T ZMP under the GCoM wrote "ZGCoM"); the side views leave the labels out."""
+    trial = parsers.read(str(SIM))
+    rrd = convert_to_rrd([trial], tmp_path / "s.rrd", RrdOptions(blueprint="stability", at="impact:1"))
+    reader = RrdReader(rrd)
+    anchors: dict[str, np.ndarray] = {}
+    for c in reader.stream(store=reader.recordings()[0]):
+        if c.entity_path.startswith(E.FLOOR_LABELS + "/") and not c.entity_path.endswith("_leader"):
+            rb = c.to_record_batch()
+            if "Points3D:positions" in rb.schema.names and "time" in rb.schema.names:
+                pos = np.array([p[0] for p in rb.column("Points3D:positions").to_pylist()])
+                anchors[c.entity_path] = np.concatenate([anchors.get(c.entity_path, np.zeros((0, 3))), pos])
+    assert {E.floor_label(E.GCOM), E.floor_label(E.ZMP_FT), E.floor_label(E.ZMP_MULTIBODY)} <= anchors.keys()
+    keys = sorted(anchors)
+    n = min(len(v) for v in anchors.values())
+    for i, a in enumerate(keys):
+        for b in keys[i + 1 :]:
+            gap = np.linalg.norm(anchors[a][:n, :2] - anchors[b][:n, :2], axis=1)
+            assert gap.min() >= 0.03, (a, b, gap.min())
+    for v in _views(rrd).values():
+        if v.get("class") == "3D" and v.get("name") != "floor (top-down)":
+            assert f"- {E.FLOOR_LABELS}/**" in v["contents"] or not any(
+                q.startswith(f"+ {E.FLOOR}") for q in v["contents"]
+            ), v["name"]

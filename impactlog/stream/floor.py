@@ -48,6 +48,19 @@ def _foot_wrenches(trial: Trial, robot: RobotModel, t_ns: np.ndarray) -> dict[st
     return out
 
 
+LABEL_OFFSETS_M = {
+    E.GCOM: (0.075, -0.11),
+    E.ZMP_FT: (0.035, -0.11),
+    E.ZMP_MULTIBODY: (-0.005, -0.11),
+    E.ZMP_LOGGED: (-0.045, -0.11),
+    E.ZMP_DESIGNED: (-0.085, -0.11),
+}
+"""Where each floor marker's label is drawn (dx, dy) [m] from the GCoM (the top-down camera follows it):
+a column to the right of the points in the top-down view (x up, y to the left), one row per kind 4 cm
+apart (a label is about 2.5 cm high there), so the labels stay put in the picture and never overlap,
+however the points move; a leader line joins each label to its point."""
+
+
 def _points(
     ctx: StreamContext,
     path: str,
@@ -58,17 +71,37 @@ def _points(
     label: str,
     *,
     lift_m: float = 0.0,
+    label_ref: np.ndarray | None = None,
 ) -> None:
-    """A labelled marker moving over the floor (the current point) and its fading trail (``_trail``)."""
+    """A marker moving over the floor (the current point), its label at ``LABEL_OFFSETS_M`` from
+    ``label_ref`` (the GCoM on the same samples; None: the point itself) with a leader line to the
+    point, and its fading trail (``_trail``)."""
     ok = np.isfinite(xyz).all(axis=1)
     pts = np.ascontiguousarray(xyz[ok])
     if lift_m:
         pts = pts.copy()
         pts[:, 2] += lift_m
     ctx.rec.log(
-        path, rr.Points3D.from_fields(colors=[color], radii=radius, labels=[label], show_labels=True), static=True
+        path, rr.Points3D.from_fields(colors=[color], radii=radius, labels=[label], show_labels=False), static=True
     )
     ctx.send(path, t_ns[ok], lambda p: [vec_column(rr.Points3D.descriptor_positions(), p)], p=pts)
+    dx, dy = LABEL_OFFSETS_M.get(path, (0.0, -0.11))
+    ref = pts if label_ref is None else np.asarray(label_ref, dtype=np.float64)[ok]
+    anchor = np.column_stack([ref[:, 0] + dx, ref[:, 1] + dy, pts[:, 2]])
+    anchor[~np.isfinite(anchor).all(axis=1)] = pts[~np.isfinite(anchor).all(axis=1)]
+    ctx.rec.log(
+        E.floor_label(path),
+        rr.Points3D.from_fields(colors=[color], radii=0.002, labels=[label], show_labels=True),
+        static=True,
+    )
+    ctx.send(E.floor_label(path), t_ns[ok], lambda p: [vec_column(rr.Points3D.descriptor_positions(), p)], p=anchor)
+    ctx.rec.log(E.floor_leader(path), rr.LineStrips3D.from_fields(colors=[(*color[:3], 150)], radii=0.001), static=True)
+    ctx.send(
+        E.floor_leader(path),
+        t_ns[ok],
+        lambda s: rr.LineStrips3D.columns(strips=s),
+        s=np.ascontiguousarray(np.stack([pts, anchor], axis=1)),
+    )
     _trail(ctx, E.trail(path), t_ns[ok], pts, color)
 
 
@@ -260,7 +293,7 @@ def stream_floor(ctx: StreamContext, f: Floor) -> None:
     _floor_scale(ctx, f)
     for key, z in f.zmps.items():
         path, radius, label = ZMP_LOOK[key]
-        _points(ctx, path, t, z, ZMP_COLORS[key], radius, label)
+        _points(ctx, path, t, z, ZMP_COLORS[key], radius, label, label_ref=f.gcom)
     if f.footprints is not None:
         rows, c, qu, half = f.footprints
         ns = c.shape[1]

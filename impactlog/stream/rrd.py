@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import rerun as rr
 import rerun_cli
 from tqdm import tqdm
@@ -27,7 +28,7 @@ from impactlog.design.load import load_design
 from impactlog.errors import ViewerError
 from impactlog.robot import load_robot
 from impactlog.simulate import self_collision_pairs
-from impactlog.store import Trial
+from impactlog.store import Signal, Trial
 from impactlog.stream.scene_rate import SCENE_RATE_HZ
 from impactlog.stream.trials import stream_trials
 
@@ -88,8 +89,10 @@ def convert_log_to_rrd(
 ) -> tuple[Path, list[str]]:
     """Read the log ``path`` and write it to the ``.rrd`` file ``out``: in time windows (memory bounded by a
     window: ``impactlog.stream.windows``) when it is a DataLogger set of at least 64 MB
-    or ``options.window_s`` asks for it, and the options need no whole log (no design, no ``at``); else read
+    or ``options.window_s`` asks for it, and the options need no whole log (no design); else read
     whole and written by ``convert_to_rrd``. ``mapping``, ``clock``: as for ``impactlog.parsers.read``.
+    Either way the layout is the same: sent after the data with the plots' y ranges, and with ``at`` the
+    time window around the event (in windows: the log's events, else those detected in each window).
 
     Returns:
         ``out`` and the notes of the read (skipped lines, assumptions), one line each.
@@ -99,7 +102,7 @@ def convert_log_to_rrd(
 
     opt = RrdOptions() if options is None else options
     out = Path(out)
-    if opt.design is not None or opt.at or not use_windows(path, opt.window_s):
+    if opt.design is not None or not use_windows(path, opt.window_s):
         trial = parsers.read(path, robot=opt.robot, lenient=opt.lenient, mapping=mapping, clock=clock)
         return convert_to_rrd([trial], out, opt), list(trial.notes)
     window_s = float(opt.window_s) if opt.window_s else WINDOW_S
@@ -130,9 +133,23 @@ def convert_log_to_rrd(
             scene_rate_hz=opt.scene_rate_hz,
             progress=True,
             full=opt.full,
+            detect_events=bool(opt.at),
         )
-        send_layout(rec, opt.blueprint, summary.extents, speed=float(opt.speed))
+        layout: dict[str, Any] = {"speed": float(opt.speed)}
+        if opt.at:  # where to open, from what was streamed (the log's span, the events drawn)
+            at = resolve_at(_span_trial(summary), opt.at)
+            layout |= {"selection_s": at.selection_s, "focus_s": at.t_s}
+        send_layout(rec, opt.blueprint, summary.extents, **layout)
     return out, notes
+
+
+def _span_trial(summary: Any) -> Trial:
+    """A trial holding what ``resolve_at`` needs of a log streamed in windows: its events (``summary.events``)
+    and its span (two samples of a signal ``span``)."""
+    t0, t1 = summary.span_ns
+    span = Signal("span", np.array([t0, max(t1, t0 + 1)], dtype=np.int64), np.zeros((2, 1)), ("t",))
+    signals = [span] if summary.events is None else [span, summary.events]
+    return Trial(signals={s.name: s for s in signals})
 
 
 def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions | None = None) -> Path:

@@ -23,7 +23,7 @@ from impactlog.analysis.design_comparison import design_offset_s
 from impactlog.analysis.time_at import with_detected_events
 from impactlog.errors import AnalysisError, ViewerError
 from impactlog.robot import load_robot
-from impactlog.store import Trial
+from impactlog.store import Signal, Trial
 from impactlog.stream.blows import blow_offsets_ns, repeat_design
 from impactlog.stream.context import CHUNK_ROWS, StreamContext
 from impactlog.stream.events import stream_events
@@ -57,6 +57,9 @@ class StreamSummary:
         arrow_scales: the arrow scales of every kind of sensor.
         extents: per plotted entity, the (min, max) of its values (``StreamContext.extents``): the layouts'
             y ranges (``blueprints.get(..., y_extents=summary.extents)``).
+        events: a log streamed in windows (``stream_windows``): the events drawn (its own, or detected per
+            window), for ``--at`` once it is streamed; None otherwise.
+        span_ns: ``stream_windows``: the first and last sample time of the log [ns]; None otherwise.
     """
 
     robots: Mapping[str, RobotEntities]
@@ -67,6 +70,8 @@ class StreamSummary:
     notes: tuple[str, ...] = ()
     arrow_scales: ArrowScales | None = None
     extents: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    events: Signal | None = None
+    span_ns: tuple[int, int] | None = None
 
 
 def stream_trials(

@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from impactlog import entities as E
 from impactlog import names
+from impactlog.analysis.time_at import with_detected_events
 from impactlog.errors import ViewerError
 from impactlog.robot import load_robot
 from impactlog.store import Signal, Trial
@@ -70,6 +71,7 @@ def stream_windows(
     progress: bool = False,
     total_s: float | None = None,
     full: bool = False,
+    detect_events: bool = False,
 ) -> StreamSummary:
     """Send a measured (or simulated) log, given as windows, to ``recording`` (see the module).
 
@@ -83,6 +85,9 @@ def stream_windows(
             ``stream_trials``.
         progress: a progress bar over the log's seconds on stderr.
         total_s: the log's length for the bar [s], if known.
+        detect_events: a window without an ``events`` signal gets the impacts (and phases) that
+            ``impactlog.analysis`` finds in it, margins included (``with_detected_events``); each event is
+            drawn by the window it starts in (``--at impact:N`` on a long log).
 
     Returns:
         The summary of ``stream_trials`` (row counts summed over the windows).
@@ -94,6 +99,7 @@ def stream_windows(
         raise ViewerError(f"arrow scales must be > 0, found force_scale={force_scale}, torque_scale={torque_scale}")
     entities: dict[str, int] = {}
     extents: dict[str, tuple[float, float]] = {}
+    drawn_events: list[Signal] = []
     notes: list[str] = []
     log_notes: list[str] = []
     robots: dict[str, RobotEntities] = {}
@@ -122,10 +128,15 @@ def stream_windows(
         assert robot is not None and scales is not None
         rec: Any = recording if count == 0 else _RowsOnly(recording)
         ctx = StreamContext(rec, robot, first.start_ns, int(chunk_rows), window=(w.lo_ns, w.hi_ns), clocks=clocks)
+        if detect_events and names.EVENTS not in trial:
+            trial, _ = with_detected_events(trial, robot=robot)
+        inside = _events_in(trial, w.lo_ns, w.hi_ns)
+        if (ev := inside.get(names.EVENTS)) is not None and ev.rows:
+            drawn_events.append(ev)
         _stream_measured(
             ctx,
             robots,
-            _events_in(trial, w.lo_ns, w.hi_ns),
+            inside,
             None,
             None,
             scales,
@@ -171,7 +182,20 @@ def stream_windows(
         notes=tuple(notes),
         arrow_scales=scales,
         extents=extents,
+        events=_concat_events(drawn_events),
+        span_ns=(int(first.t_start_ns), int(last_ns)),
     )
+
+
+def _concat_events(parts: list[Signal]) -> Signal | None:
+    """The events of the windows as one signal (each window's start inside it: disjoint, in order)."""
+    if not parts:
+        return None
+    t = np.concatenate([p.t_ns for p in parts])
+    order = np.argsort(t, kind="stable")
+    values = np.concatenate([p.values for p in parts])[order]
+    p0 = parts[0]
+    return Signal(p0.name, t[order], values, p0.columns, unit=p0.unit, kind=p0.kind, attrs=dict(p0.attrs))
 
 
 def log_wrench_peaks(robot: RobotModel, windows: Iterable[TrialWindow]) -> dict[str, tuple[float, float]]:
