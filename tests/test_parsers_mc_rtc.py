@@ -276,7 +276,7 @@ def test_byte_templates_equal_msgpack(tmp_path: Path, monkeypatch: pytest.Monkey
     p = tmp_path / "t.bin"
     p.write_bytes(b"".join(body))
     fast = read_mc_rtc(p, naming=HRP2)
-    monkeypatch.setattr("impactlog.parsers.mc_rtc.MAX_TEMPLATES", 0)
+    monkeypatch.setattr("impactlog.parsers._mc_rtc_templates.MAX_TEMPLATES", 0)
     slow = read_mc_rtc(p, naming=HRP2)
     assert set(fast.signals) == set(slow.signals) == {"q", "counter", "neg", "flag", "v6", "com"}
     for s in slow:
