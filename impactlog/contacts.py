@@ -10,15 +10,21 @@ foot through the floor. The rule here, stated in the note :func:`base_from_conta
    :data:`PLANTED_TURN_RAD_S`) while the two are level with each other (height difference below
    :data:`LEVEL_M`, relative tilt below :data:`LEVEL_TILT_RAD`). Everything else is single support.
 2. **The support foot of a single-support phase** is the sole the ZMP reference is in for most of
-   the phase (``zmp_ref``, in the base frame, or in the world through a first estimate by rule 3),
-   else **the lower sole** (its mean height in the base frame over the phase).
+   the phase's first :data:`DECIDE_S` (``zmp_ref``, in the base frame, or in the world through a
+   first estimate by rule 3), else **the lower sole** (its mean height in the base frame over that
+   time). A walking step is shorter than that: the whole phase decides.
 3. **The base** keeps the support sole where it is on the floor: ``base = W_support * sole_in_base^-1``.
    The first support sole (the right one when the motion starts in double support) is at its
    half-sitting place, flat on z = 0. The support **switches in double support**, to the foot that
    carries the next single-support phase, at the first sample where the ZMP reference is in that
-   sole (else the middle of the double support), taking that sole's pose at that sample, **flattened**
-   (z = 0, no roll or pitch, yaw and x y kept). A switch with no double support before it (a flight
-   phase, or feet never level) happens at the phase change, flattened too, and is counted in the note.
+   sole (else the middle of the double support; of its last :data:`SWITCH_S` when it is longer than
+   twice that), taking that sole's pose at that sample, **flattened** (z = 0, no roll or pitch, yaw
+   and x y kept). A switch with no double support before it (a flight phase, or feet never level)
+   happens at the phase change, flattened too, and is counted in the note.
+
+So every decision looks at most ``SWITCH_S + DECIDE_S`` (1.5 s) ahead: a long motion read in windows
+with a longer margin (``impactlog.parsers.windows.MARGIN_S``, 2 s) gets the whole motion's base, each
+window carrying the supports decided before it (:func:`trial_base`'s ``window`` and ``carry``).
 
 A motion that never leaves double support gets exactly the feet-flat base of
 :func:`impactlog.kinematics.base_from_feet` on its first sole.
@@ -43,6 +49,14 @@ PLANTED_SPEED_M_S = 0.02
 PLANTED_TURN_RAD_S = 0.1
 LEVEL_M = 0.005
 LEVEL_TILT_RAD = np.radians(2.0)
+DECIDE_S = 1.0
+SWITCH_S = 0.5
+DECIDE_NS = int(DECIDE_S * 1e9)
+SWITCH_NS = int(SWITCH_S * 1e9)
+
+Anchor = tuple[int, str, np.ndarray | None]
+"""A support sole's pose on the floor from a sample on: (sample, sole, world pose (4, 4), None for the
+first support at its half-sitting place: the feet-flat base)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +70,9 @@ class ContactBase:
         switches: (sample, sole) of each change of support sole.
         unplanned: switches without double support before them (rule 3, last sentence).
         rule: the note stating the rule and what it found.
+        anchors: per pass (``base``; ``lower``, the first estimate a world ZMP reference goes through),
+            each support sole's pose on the floor from the sample it takes over (what a window hands the
+            next: :func:`contact_base_of_trial`'s ``carry``).
     """
 
     base: np.ndarray
@@ -64,6 +81,7 @@ class ContactBase:
     switches: list[tuple[int, str]] = field(default_factory=list)
     unplanned: int = 0
     rule: str = ""
+    anchors: dict[str, list[Anchor]] = field(default_factory=dict)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
@@ -111,12 +129,22 @@ def base_from_contacts(
     *,
     zmp_ref: np.ndarray | None = None,
     zmp_frame: str = "base_link",
+    history: dict[str, list[Anchor]] | None = None,
+    decide_from: int = 0,
+    t_ns: np.ndarray | None = None,
 ) -> ContactBase:
     """The base of joint motion ``q`` (n, nj) at times ``t_s`` (n,) [s] by the module's rule.
 
     Args:
         zmp_ref: (n, 3) reference ZMP on the same samples, or None (the lower-sole rule).
         zmp_frame: ``zmp_ref``'s frame: ``world``, or the base link (``base_link``, ``WAIST``...).
+        history: a window of a longer motion (:func:`contact_base_of_trial`'s ``carry``): the anchors the
+            previous windows decided, per pass (``ContactBase.anchors``; sample indices on this window's
+            samples, negative before its first). They hold before ``decide_from``; this call decides the
+            switches from sample ``decide_from`` on, from its own samples (a margin after the window lets
+            it see the phases that end there).
+        t_ns: the same times as integers [ns] (any origin), for the rule's time spans to be exact
+            whatever the origin (a window's); None: from ``t_s``.
 
     Raises:
         ModelError: the robot has no soles (names what to add), or shapes that do not match.
@@ -130,7 +158,7 @@ def base_from_contacts(
     soles = list(robot.soles.values())
     first = robot.soles.get("rsole", soles[0])
     pair = [first, *[s for s in soles if s is not first][:1]]
-    if len(pair) < 2 or n < 2:
+    if len(pair) < 2 or (n < 2 and not history):
         base = base_from_feet(robot, q, foot=first.name)
         why = "one sole" if len(pair) < 2 else "a single sample"
         return ContactBase(
@@ -141,90 +169,133 @@ def base_from_contacts(
     rel = {s.name: frame_pose(robot, s.frame, q, ident) for s in pair}  # soles in the base frame
     a, b = (s.name for s in pair)
     d = np.einsum("nij,njk->nik", _inv(rel[a]), rel[b])  # b in a's frame
-    dt = np.maximum(np.diff(t_s), 1e-9)
-    speed = np.linalg.norm(np.diff(d[:, :3, 3], axis=0), axis=1) / dt
-    turn_cos = (np.einsum("nij,nij->n", d[1:, :3, :3], d[:-1, :3, :3]) - 1.0) / 2.0
-    turn = np.arccos(np.clip(turn_cos, -1.0, 1.0)) / dt
-    still = (speed < PLANTED_SPEED_M_S) & (turn < PLANTED_TURN_RAD_S)
-    still = np.r_[still[:1], still] & np.r_[still, still[-1:]]  # a sample is still if both its steps are
-    level = (np.abs(d[:, 2, 3]) < LEVEL_M) & (np.arccos(np.clip(d[:, 2, 2], -1.0, 1.0)) < LEVEL_TILT_RAD)
-    double = still & level
+    tn = np.round(t_s * names.NS_PER_S).astype(np.int64) if t_ns is None else np.asarray(t_ns, dtype=np.int64)
+    if tn.shape != (n,):
+        raise ModelError(f"t_ns has {tn.shape} samples but q has {n}; expected one time per sample")
+    if n < 2:
+        double = np.ones(n, dtype=bool)  # one sample of a window: nothing to decide, the history holds
+    else:
+        dt = np.maximum(np.diff(t_s), 1e-9)
+        speed = np.linalg.norm(np.diff(d[:, :3, 3], axis=0), axis=1) / dt
+        turn_cos = (np.einsum("nij,nij->n", d[1:, :3, :3], d[:-1, :3, :3]) - 1.0) / 2.0
+        turn = np.arccos(np.clip(turn_cos, -1.0, 1.0)) / dt
+        still = (speed < PLANTED_SPEED_M_S) & (turn < PLANTED_TURN_RAD_S)
+        still = np.r_[still[:1], still] & np.r_[still, still[-1:]]  # a sample is still if both its steps are
+        level = (np.abs(d[:, 2, 3]) < LEVEL_M) & (np.arccos(np.clip(d[:, 2, 2], -1.0, 1.0)) < LEVEL_TILT_RAD)
+        double = still & level
 
-    def estimate(zmp_base: np.ndarray | None) -> ContactBase:
+    def estimate(zmp_base: np.ndarray | None, hist: list[Anchor] | None) -> ContactBase:
         runs = _runs(double)
         support_of: dict[int, str] = {}  # single-support run index -> its support sole
         for k, (i0, i1, dbl) in enumerate(runs):
             if dbl:
                 continue
+            i1 = min(i1, int(np.searchsorted(tn, tn[i0] + DECIDE_NS, side="left")))  # its first DECIDE_S
             if zmp_base is not None:
                 votes = {s.name: int(_inside(zmp_base[i0:i1, :2], rel[s.name][i0:i1], s.corners).sum()) for s in pair}
                 if max(votes.values()) > 0:
                     support_of[k] = max(votes, key=lambda s: votes[s])
                     continue
             support_of[k] = min((a, b), key=lambda s: float(rel[s][i0:i1, 2, 3].mean()))
-        label = np.empty(n, dtype=object)
+        lo = decide_from if hist else 0
+        kept = [h for h in hist if h[0] < lo] if hist else []
+        if hist and not kept:
+            kept = hist[:1]
         switch_at: list[tuple[int, str, bool]] = []  # (sample, sole, planned)
-        cur = support_of[0] if 0 in support_of else a
+        cur = kept[-1][1] if kept else (support_of[0] if 0 in support_of else a)
+        first_sole = cur
         for k, (i0, i1, dbl) in enumerate(runs):
+            if i1 <= lo or (hist and not dbl and i0 < lo):
+                continue  # decided by the history (a single support that started before the window goes on)
             if dbl:
                 nxt = support_of.get(k + 1, cur)
                 if nxt != cur:
+                    if tn[i1 - 1] - tn[i0] > 2 * SWITCH_NS:  # a long double support: its last SWITCH_S
+                        i0 = max(i0, int(np.searchsorted(tn, tn[i1 - 1] - SWITCH_NS, side="left")))
                     j = (i0 + i1) // 2
                     if zmp_base is not None:
                         s = robot.soles[nxt]
                         hit = np.flatnonzero(_inside(zmp_base[i0:i1, :2], rel[nxt][i0:i1], s.corners))
                         j = i0 + int(hit[0]) if hit.size else j
-                    label[i0:j], label[j:i1] = cur, nxt
+                    if j < lo:
+                        continue  # this double support's switch was the history's to make
                     switch_at.append((j, nxt, True))
                     cur = nxt
-                else:
-                    label[i0:i1] = cur
             else:
                 sup = support_of[k]
                 if sup != cur:
-                    switch_at.append((i0, sup, False))
+                    switch_at.append((max(i0, lo), sup, False))
                     cur = sup
-                label[i0:i1] = cur
-        poses = np.empty((n, 4, 4))
-        anchor = str(label[0])
-        world = _flatten(_sole_home(robot, robot.soles[anchor].frame))
-        start = 0
-        for j, sole, _planned in [*switch_at, (n, "", True)]:
-            poses[start:j] = world @ _inv(rel[anchor][start:j])
-            if j < n:  # the new sole where the old support puts it at the switch, flattened
-                world = _flatten(world @ _inv(rel[anchor][j]) @ rel[sole][j])
-                anchor, start = sole, j
-        base = np.concatenate([poses[:, :3, 3], matrix_to_quat(poses[:, :3, :3])], axis=1)
+        anchors: list[Anchor] = list(kept) or [(0, first_sole, None)]  # None: at its half-sitting place
+        for j, sole, _planned in switch_at:  # the new sole where the old support puts it, flattened
+            _, old, world = anchors[-1]
+            w_old = _sole_home(robot, robot.soles[old].frame) if world is None else world
+            anchors.append((j, sole, _flatten(w_old @ _inv(rel[old][j]) @ rel[sole][j])))
+        base = np.empty((n, 7))
+        label = np.empty(n, dtype=object)
+        starts = [max(0, h[0]) for h in anchors]
+        for k, (_, sole, world) in enumerate(anchors):
+            i0, i1 = (0 if k == 0 else starts[k]), (n if k + 1 == len(anchors) else starts[k + 1])
+            if i1 <= i0:
+                continue
+            label[i0:i1] = sole
+            if world is None:  # the first support: exactly the feet-flat base (whole motion or window)
+                base[i0:i1] = base_from_feet(robot, q[i0:i1], foot=sole)
+            else:
+                pose = world @ _inv(rel[sole][i0:i1])
+                base[i0:i1] = np.concatenate([pose[:, :3, 3], matrix_to_quat(pose[:, :3, :3])], axis=1)
         return ContactBase(
-            base, label.astype(str), double, [(j, s) for j, s, _ in switch_at], sum(not p for *_, p in switch_at)
+            base,
+            label.astype(str),
+            double,
+            [(j, s) for j, s, _ in switch_at],
+            sum(not p for *_, p in switch_at),
+            anchors={"": anchors},
         )
 
     how = "the lower sole"
     zmp_base = None
+    hist = history or {}
+    first_anchors: list[Anchor] | None = None
     if zmp_ref is not None:
         z = np.asarray(zmp_ref, dtype=np.float64)
         if z.shape != (n, 3):
             raise ModelError(f"zmp_ref: expected shape ({n}, 3), found {z.shape}")
         if zmp_frame == "world":  # into the base frame through the lower-sole estimate
-            first_pass = estimate(None).base
-            r = quat_to_matrix(first_pass[:, 3:])
-            zmp_base = np.einsum("nji,nj->ni", r, z - first_pass[:, :3])
+            first_pass = estimate(None, hist.get("lower") if history else None)
+            first_anchors = first_pass.anchors[""]
+            r = quat_to_matrix(first_pass.base[:, 3:])
+            zmp_base = np.einsum("nji,nj->ni", r, z - first_pass.base[:, :3])
             how = "the ZMP reference (world, through a lower-sole first estimate)"
         else:
             zmp_base = z
             how = "the ZMP reference (base frame)"
-    est = estimate(zmp_base)
-    if not est.switches:
+    est = estimate(zmp_base, hist.get("base") if history else None)
+    anchors = {"base": est.anchors[""]}
+    if first_anchors is not None:
+        anchors["lower"] = first_anchors
+    if not est.switches and not history:
         est = ContactBase(base_from_feet(robot, q, foot=str(est.support[0])), est.support, est.double, rule="")
     phases = len([r for r in _runs(double) if r[2]])
-    rule = (
-        f"no 'base' signal: base estimated from contacts ({len(est.switches)} support switches, {phases} double "
-        f"support phases): the support sole flat on the floor, support foot from {how}, switching in double "
-        f"support; first support {est.support[0]} at its half-sitting place"
-    )
+    if history is not None:  # a window of a longer motion: the counts would differ per window
+        rule = (
+            "no 'base' signal: base estimated from contacts, carried across the windows: the support sole "
+            f"flat on the floor, support foot from {how}, switching in double support"
+        )
+    else:
+        rule = (
+            f"no 'base' signal: base estimated from contacts ({len(est.switches)} support switches, {phases} double "
+            f"support phases): the support sole flat on the floor, support foot from {how}, switching in double "
+            f"support; first support {est.support[0]} at its half-sitting place"
+        )
     if est.unplanned:
         rule += f"; {est.unplanned} switches without double support (the base jumps there)"
-    return ContactBase(est.base, est.support, est.double, est.switches, est.unplanned, rule)
+    return ContactBase(est.base, est.support, est.double, est.switches, est.unplanned, rule, anchors)
+
+
+ContactCarry = dict[str, list[tuple[int, str, np.ndarray | None]]]
+"""What one window of a long motion hands the next (:func:`trial_base`'s ``carry``): per pass, the support
+soles' poses on the floor and the time [ns] each takes over, up to the window's end."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -238,12 +309,14 @@ class TrialBase:
             :func:`impactlog.kinematics.base_from_feet` on ``foot`` (its twist analytic: pass
             :attr:`given`, None, with ``foot=`` to the kinematics and dynamics).
         note: the rule, stated for the trial's notes ("" when the trial has a ``base`` signal).
+        carry: in a window (``trial_base``'s ``window``), the contact state for the next window; else None.
     """
 
     base: np.ndarray
     foot: str = "rsole"
     flat: bool = False
     note: str = ""
+    carry: ContactCarry | None = None
 
     @property
     def given(self) -> np.ndarray | None:
@@ -252,13 +325,27 @@ class TrialBase:
         return None if self.flat else self.base
 
 
-def trial_base(robot: RobotModel, trial: Any, t_ns: np.ndarray, q: np.ndarray) -> TrialBase:
+def trial_base(
+    robot: RobotModel,
+    trial: Any,
+    t_ns: np.ndarray,
+    q: np.ndarray,
+    *,
+    window: tuple[int, int] | None = None,
+    carry: ContactCarry | None = None,
+) -> TrialBase:
     """The base of ``trial`` at ``t_ns`` with joints ``q`` (n, nj) on that clock: the one rule every
     consumer (analysis, catalog, dynamics, streamer) follows.
 
     Its ``base`` signal when it has one (interpolated, ends held:
     :func:`impactlog.robot.trial_samples.base_on_clock`); else the estimate from the soles' contacts
     (:func:`contact_base_of_trial`, the module's rule, stated in ``note``).
+
+    A long motion read in windows (``impactlog.parsers.windows``: each window's samples ``[lo, hi)`` with
+    a margin each side) passes ``window=(lo, hi)`` and the previous window's ``TrialBase.carry``: the
+    supports decided before ``lo`` hold, the window decides those from ``lo`` on, and the base is the
+    whole motion's wherever every single- and double-support phase is shorter than the margin (its
+    decisions then see the same samples).
 
     Raises:
         ModelError: no ``base`` signal and a robot without soles (names what to add).
@@ -271,13 +358,38 @@ def trial_base(robot: RobotModel, trial: Any, t_ns: np.ndarray, q: np.ndarray) -
     if len(t_ns) == 0:
         robot.require_soles("the floating base of a motion without one")
         return TrialBase(np.zeros((0, 7)), "rsole" if "rsole" in robot.soles else next(iter(robot.soles)), True)
-    est = contact_base_of_trial(robot, trial, t_ns, q)
-    return TrialBase(est.base, str(est.support[0]), not est.switches, est.rule)
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    if window is None:
+        est = contact_base_of_trial(robot, trial, t_ns, q)
+        return TrialBase(est.base, str(est.support[0]), not est.switches, est.rule)
+    history = {k: [(_index(t_ns, t), sole, w) for t, sole, w in v] for k, v in (carry or {}).items()}
+    lo, hi = (int(np.searchsorted(t_ns, w, side="left")) for w in window)
+    est = contact_base_of_trial(robot, trial, t_ns, q, history=history, decide_from=lo)
+    out: ContactCarry = {}
+    for k, anchors in est.anchors.items():
+        before = [a for a in anchors if a[0] < 0][-1:]  # the support in effect at the window's first sample
+        inside = [a for a in anchors if 0 <= a[0] < hi]  # decided up to the window's end (the next decides on)
+        out[k] = [(int(t_ns[0]) - 1, s, w) for _, s, w in before] + [(int(t_ns[i]), s, w) for i, s, w in inside]
+    return TrialBase(est.base, str(est.support[0]), False, est.rule, out)
 
 
-def contact_base_of_trial(robot: RobotModel, trial: Any, t_ns: np.ndarray, q: np.ndarray) -> ContactBase:
+def _index(t_ns: np.ndarray, t: int) -> int:
+    """The sample of ``t_ns`` at time ``t`` (the first at or after it); -1 before the first sample."""
+    return -1 if t < t_ns[0] else int(np.searchsorted(t_ns, t, side="left"))
+
+
+def contact_base_of_trial(
+    robot: RobotModel,
+    trial: Any,
+    t_ns: np.ndarray,
+    q: np.ndarray,
+    *,
+    history: dict[str, list[Anchor]] | None = None,
+    decide_from: int = 0,
+) -> ContactBase:
     """:func:`base_from_contacts` for joints ``q`` (n, nj) of ``trial`` at ``t_ns``, with the trial's
-    ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one."""
+    ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one; ``history``, ``decide_from``: as
+    for :func:`base_from_contacts` (a window of a long motion: :func:`trial_base`)."""
     from impactlog.robot.trial_samples import hold_on_clock
 
     zsig = trial.get(names.ZMP_REF)
@@ -287,5 +399,12 @@ def contact_base_of_trial(robot: RobotModel, trial: Any, t_ns: np.ndarray, q: np
         zmp = hold_on_clock(zsig.select(names.XYZ), np.asarray(t_ns, dtype=np.int64))
         frame = "world" if (zsig.frame or "world") == "world" else "base_link"
     return base_from_contacts(
-        robot, (np.asarray(t_ns, dtype=np.int64) - int(t_ns[0])) / names.NS_PER_S, q, zmp_ref=zmp, zmp_frame=frame
+        robot,
+        (np.asarray(t_ns, dtype=np.int64) - int(t_ns[0])) / names.NS_PER_S,
+        q,
+        zmp_ref=zmp,
+        zmp_frame=frame,
+        history=history,
+        decide_from=decide_from,
+        t_ns=np.asarray(t_ns, dtype=np.int64),
     )

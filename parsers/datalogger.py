@@ -211,12 +211,14 @@ def iter_datalogger(
     derived near a window's edges (filters, differences, trails) come out as from the whole log. Each
     file is parsed in blocks (``_text.NumericBlocks``), so the memory is a few windows', not the log's.
     The last window's ``hi`` is past every sample. ``ports``: read only the ports whose leaf name (the
-    port without its RobotHardware prefix) it accepts.
+    port without its RobotHardware prefix) it accepts (none accepted: no window).
     """
     base, files = find_set(path)
     stem = Path(base).name
     if ports is not None:
         files = [f for f in files if ports(_split(f.name[len(stem) + 1 :])[1])]
+        if not files:
+            return  # none of the ports asked for (a log without F/T sensors): no window
     if not files:
         raise ParseError(f"no DataLogger port of '{stem}' to read here: {Path(base).parent}")
     blocks: dict[str, NumericBlocks] = {}

@@ -220,3 +220,32 @@ def test_analyze_of_a_baseless_walk_states_the_rule(walk, tmp_path, capsys) -> N
     assert main(["analyze", str(tmp_path / "walk"), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert any(n.startswith("no 'base' signal: base estimated from contacts (3 support") for n in report["notes"])
+
+
+def test_windowed_conversion_carries_the_contact_base(walk, tmp_path) -> None:
+    """A base-less walk read in windows shorter than a step (issue 15, windows of issue 22): each window
+    carries the supports decided before it, so the .rrd's base is the whole log's (to 1e-9 m; only
+    float32 storage differs) where a window-by-window estimate restarted at the half-sitting place."""
+    from impactlog.parsers.datalogger import write_datalogger
+    from test_stream import read_rrd
+
+    from impactlog import entities as E
+    from impactlog.stream import RrdOptions, convert_log_to_rrd
+
+    robot, t, q, true_base = walk
+    t_ns = (t * 1e9).round().astype(np.int64)
+    log = tmp_path / "walk"
+    write_datalogger(Trial({names.Q: Signal.canonical(names.Q, t_ns, q, robot.joint_names)}), log)
+    whole, _ = convert_log_to_rrd(log, tmp_path / "whole.rrd", RrdOptions(window_s=0))
+    win, _ = convert_log_to_rrd(log, tmp_path / "win.rrd", RrdOptions(window_s=0.8))
+    _, t_whole = read_rrd(whole)
+    _, t_win = read_rrd(win)
+    root = f"{E.kinematic_root(E.MEASURED)}/{robot.base_link}"
+    comps = t_whole[root]
+    assert {"Transform3D:translation", "Transform3D:quaternion"} <= set(comps), sorted(comps)
+    for c in ("Transform3D:translation", "Transform3D:quaternion"):
+        (ta, va), (tb, vb) = comps[c], t_win[root][c]
+        assert np.array_equal(ta, tb) and len(ta) == len(t)
+        np.testing.assert_allclose(np.asarray(vb, dtype=np.float64), np.asarray(va, dtype=np.float64), atol=1e-9)
+    got = np.asarray(comps["Transform3D:translation"][1], dtype=np.float64).reshape(-1, 3)
+    np.testing.assert_allclose(got, true_base[:, :3], atol=1e-5)  # the walk's own base (float32 in the file)

@@ -55,6 +55,9 @@ class StreamContext:
     extents: dict[str, tuple[float, float]] = field(default_factory=dict)
     """Per plotted entity (``scalars``), the (min, max) of the finite values sent: the layouts' y ranges
     (``blueprints._common.y_axis``), known once the data are sent."""
+    contacts: dict[str, Any] = field(default_factory=dict)
+    """Per robot copy (its label), the contact state a window hands the next (``impactlog.contacts``'s
+    ``TrialBase.carry``): a base estimated from contacts continues across the windows' edges."""
     # time columns of the last few whole time arrays sent (by id; the array is kept so the id stays its own)
     _times: dict[int, tuple[np.ndarray, list[tuple[str, pa.Array]]]] = field(default_factory=dict)
 

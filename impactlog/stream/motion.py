@@ -103,7 +103,10 @@ def prepare_motion(
             f"{label}: 3-D scene and derived quantities at {scene.t_ns.shape[0]} of {sig.rows} samples, picked by "
             f"time (at most {scene_rate_hz:g} Hz); logged signals plotted at full rate"
         )
-    tb = trial_base(robot, trial, scene.t_ns, scene.q)  # the base signal, else from the soles' contacts
+    # the base signal, else from the soles' contacts (continued from the previous window in a windowed one)
+    tb = trial_base(robot, trial, scene.t_ns, scene.q, window=ctx.window, carry=ctx.contacts.get(label))
+    if tb.carry is not None:
+        ctx.contacts[label] = tb.carry
     if tb.note:
         ctx.notes.append(f"{label}: {tb.note}")
     return full, replace(scene, base=np.asarray(tb.base, dtype=np.float64))
@@ -124,4 +127,14 @@ def motion_at(robot: RobotModel, trial: Trial, m: Motion, t_ns: np.ndarray) -> t
     if t_ns.shape == m.t_ns.shape and np.array_equal(t_ns, m.t_ns):
         return m.q, m.base
     q = joints_on_clock(robot, trial[m.signal], t_ns, velocity=False)
-    return q, trial_base(robot, trial, t_ns, q).base  # the motion's own rule
+    b = trial.get(names.BASE)
+    if (b is not None and b.rows) or m.t_ns.shape[0] < 2:
+        return q, trial_base(robot, trial, t_ns, q).base
+    # estimated from the contacts: the motion's own base (its clock, its window's carry), interpolated
+    poses = np.asarray(m.base, dtype=np.float64).copy()
+    flip = np.sign(np.einsum("ij,ij->i", poses[1:, 3:], poses[:-1, 3:]))  # one quaternion hemisphere
+    poses[1:, 3:] *= np.cumprod(np.where(flip == 0, 1.0, flip))[:, None]
+    t = np.clip(np.asarray(t_ns, dtype=np.int64), m.t_ns[0], m.t_ns[-1]) - m.t_ns[0]
+    base = np.column_stack([np.interp(t, m.t_ns - m.t_ns[0], poses[:, k]) for k in range(7)])
+    base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
+    return q, base

@@ -104,6 +104,7 @@ def stream_windows(
     log_notes: list[str] = []
     robots: dict[str, RobotEntities] = {}
     clocks: dict[str, SceneClock] = {}
+    contacts: dict[str, Any] = {}  # the base-less copies' contact state, window to window
     scales = None
     first: Trial | None = None
     count, last_ns = 0, 0
@@ -127,7 +128,9 @@ def stream_windows(
             recording.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         assert robot is not None and scales is not None
         rec: Any = recording if count == 0 else _RowsOnly(recording)
-        ctx = StreamContext(rec, robot, first.start_ns, int(chunk_rows), window=(w.lo_ns, w.hi_ns), clocks=clocks)
+        ctx = StreamContext(
+            rec, robot, first.start_ns, int(chunk_rows), window=(w.lo_ns, w.hi_ns), clocks=clocks, contacts=contacts
+        )
         if detect_events and names.EVENTS not in trial:
             trial, _ = with_detected_events(trial, robot=robot)
         inside = _events_in(trial, w.lo_ns, w.hi_ns)
