@@ -108,24 +108,39 @@ def test_zero_velocity_joint_moves_rest_to_rest():
     assert v[2, 1] == pytest.approx(0.0, abs=1e-12) and a[2, 1] == pytest.approx(0.0, abs=1e-12)
 
 
-def test_infeasible_too_small_displacement_message():
-    """dq/dqf < tf/2 (ti > tf) is rejected naming the joint, the numbers and the fix."""
+@pytest.mark.parametrize(
+    ("q_final", "joint", "expected"),
+    [
+        pytest.param(
+            0.2,
+            "RARM_JOINT3",
+            (
+                "impact profile infeasible for 1 joint(s) (tf = 0.5 s; needs 0 < ti <= tf)",
+                "joint RARM_JOINT3: rise time ti = 2 (tf dq_f - dq)/(dq_f - dq_s) = 0.8 s is outside (0, tf = 0.5] s",
+                "the displacement must lie in [+0.5000, +1.0000] rad",
+                "shorten tf to at most 0.2 s, lower |dq_f| to at most 0.8000 rad/s",
+            ),
+            id="too_small",
+        ),
+        pytest.param(
+            1.5,
+            "RARM_JOINT0",
+            (
+                "= -0.5 s is outside (0, tf = 0.5] s",
+                "lengthen tf to more than 0.75 s, raise |dq_f| above 3.0000 rad/s",
+            ),
+            id="too_large",
+        ),
+    ],
+)
+def test_infeasible_displacement_message(q_final: float, joint: str, expected: tuple[str, ...]):
+    """dq/dqf < tf/2 (ti > tf) is rejected naming the joint, the numbers and the fix; dq/dqf >= tf
+    (ti <= 0) with the minimum tf."""
     with pytest.raises(DesignError) as exc:
-        impact_profile([0.0], [0.2], [2.0], 0.5, names=("RARM_JOINT3",))
+        impact_profile([0.0], [q_final], [2.0], 0.5, names=(joint,))
     msg = str(exc.value)
-    assert "impact profile infeasible for 1 joint(s) (tf = 0.5 s; needs 0 < ti <= tf)" in msg
-    assert "joint RARM_JOINT3: rise time ti = 2 (tf dq_f - dq)/(dq_f - dq_s) = 0.8 s is outside (0, tf = 0.5] s" in msg
-    assert "the displacement must lie in [+0.5000, +1.0000] rad" in msg
-    assert "shorten tf to at most 0.2 s, lower |dq_f| to at most 0.8000 rad/s" in msg
-
-
-def test_infeasible_too_large_displacement_message():
-    """dq/dqf >= tf (ti <= 0) is rejected with the minimum tf."""
-    with pytest.raises(DesignError) as exc:
-        impact_profile([0.0], [1.5], [2.0], 0.5, names=("RARM_JOINT0",))
-    msg = str(exc.value)
-    assert "= -0.5 s is outside (0, tf = 0.5] s" in msg
-    assert "lengthen tf to more than 0.75 s, raise |dq_f| above 3.0000 rad/s" in msg
+    for part in expected:
+        assert part in msg
 
 
 def test_infeasible_opposite_sign_message():

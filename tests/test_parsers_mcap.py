@@ -40,30 +40,12 @@ def _bag(path: Path, n: int = 20, chunk_size: int = 1 << 20) -> None:
         for i in range(n):
             t = T0 + i * 5_000_000
             hdr = {"stamp": _stamp(t), "frame_id": ""}
-            w.write_message(
-                "/joint_states",
-                s[ros2_mcap.JOINT_STATE],
-                {
-                    "header": hdr,
-                    "name": ["A2", "A0"],
-                    "position": [2.0 + i, 0.0 + i],
-                    "velocity": [0.2, 0.0],
-                    "effort": [],
-                },
-                log_time=t,
-            )
-            w.write_message(
-                "/joint_states",
-                s[ros2_mcap.JOINT_STATE],
-                {
-                    "header": hdr,
-                    "name": ["A1", "A3"],
-                    "position": [1.0 + i, 3.0 + i],
-                    "velocity": [0.1, 0.3],
-                    "effort": [],
-                },
-                log_time=t + 1,
-            )
+            for dt, joints, position, velocity in (
+                (0, ["A2", "A0"], [2.0 + i, 0.0 + i], [0.2, 0.0]),
+                (1, ["A1", "A3"], [1.0 + i, 3.0 + i], [0.1, 0.3]),
+            ):
+                msg = {"header": hdr, "name": joints, "position": position, "velocity": velocity, "effort": []}
+                w.write_message("/joint_states", s[ros2_mcap.JOINT_STATE], msg, log_time=t + dt)
             w.write_message(
                 "/ft/right_ankle",
                 s[ros2_mcap.WRENCH_STAMPED],

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_stream import read_rrd
+from test_stream import elbow_and_foot, read_rrd
 
 from impactlog import entities as E
 from impactlog import names
 from impactlog.robot import load_robot
-from impactlog.store import Signal, Trial
 from impactlog.stream import convert_to_rrd, scene_samples
 
 
@@ -73,15 +72,7 @@ def test_jittered_log_converts_with_the_scene_at_200_hz(tmp_path):
     robot = load_robot()
     t = _jittered_clock(1_000)
     n = t.shape[0]
-    q = np.tile(robot.half_sitting(), (n, 1))
-    q[:, robot.joint_names.index("RARM_JOINT3")] -= np.linspace(0, 0.5, n)
-    w = np.tile([0.0, 0.0, 280.0, 1.0, 2.0, 0.0], (n, 1))
-    trial = Trial(
-        {
-            "q": Signal.canonical("q", t, q, robot.joint_names),
-            "wrench/rfsensor": Signal.canonical("wrench/rfsensor", t, w, names.WRENCH_COLUMNS),
-        }
-    )
+    trial = elbow_and_foot(robot, t)
     _, temporal = read_rrd(convert_to_rrd([trial], tmp_path / "jitter.rrd"))
     tt, _ = temporal["/measured/kin/WAIST_LINK/CHEST_JOINT0"]["Transform3D:quaternion"]
     assert _rate_hz(np.asarray(tt)) == pytest.approx(200.0, rel=0.01)

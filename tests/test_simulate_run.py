@@ -3,6 +3,7 @@ determinism, falls and bad inputs."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from impactlog import names
 from impactlog.dynamics import gcom, support_polygon, zmp_margin
 from impactlog.errors import SimulationError
 from impactlog.kinematics import base_from_feet, frame_pose
-from impactlog.robot import load_robot
+from impactlog.robot import RobotModel, load_robot
 from impactlog.simulate.blow import Blow, simple_blow
 from impactlog.simulate.model import build_model, hrpsys_gains
 from impactlog.simulate.run import EVENT_CODES, SimulationOptions, simulate
@@ -170,17 +171,23 @@ def test_deterministic_for_a_seed() -> None:
     assert not np.array_equal(a[names.wrench("rfsensor")].values, c[names.wrench("rfsensor")].values)
 
 
-def test_a_fall_is_reported_with_its_time() -> None:
-    """Pitching both ankles 25 deg forward tips the robot over; the error says when."""
-    r = _robot()
+def _ankle_lean(r: RobotModel, deg: float, weight: Callable[[np.ndarray], np.ndarray]) -> Trial:
+    """A designed 1 s motion from half-sitting: both ankles pitched forward by ``weight(s)`` times ``deg``
+    (s from 0 to 1 over the motion, an (n, 1) column)."""
     q = r.half_sitting()
     lean = q.copy()
-    lean[r.joint_index(["RLEG_JOINT4", "LLEG_JOINT4"])] += np.radians(25.0)
+    lean[r.joint_index(["RLEG_JOINT4", "LLEG_JOINT4"])] += np.radians(deg)
     n = int(1.0 * RATE) + 1
     s = np.linspace(0.0, 1.0, n)[:, None]
     t = np.arange(n, dtype=np.int64) * int(names.NS_PER_S / RATE)
-    sig = Signal.canonical(names.Q_REF, t, q + (lean - q) * np.minimum(3 * s, 1.0), r.joint_names)
-    motion = Trial(signals={sig.name: sig}, role=names.ROLE_DESIGNED)
+    sig = Signal.canonical(names.Q_REF, t, q + (lean - q) * weight(s), r.joint_names)
+    return Trial(signals={sig.name: sig}, role=names.ROLE_DESIGNED)
+
+
+def test_a_fall_is_reported_with_its_time() -> None:
+    """Pitching both ankles 25 deg forward tips the robot over; the error says when."""
+    r = _robot()
+    motion = _ankle_lean(r, 25.0, lambda s: np.minimum(3 * s, 1.0))
     with pytest.raises(SimulationError, match=r"the robot fell at t = \d+\.\d{3} s \(during blow 1 of 1\): "):
         simulate(r, motion, scene=NailScene(nail=False), options=SimulationOptions(settle_s=0.1, tail_s=1.0))
 
@@ -246,15 +253,7 @@ def test_bad_schedule_and_gains() -> None:
 def test_zmp_outside_the_polygon_is_reported() -> None:
     """A 3 deg lean on the ankles and back rocks the robot onto its toes: the ZMP check reports it."""
     r = _robot()
-    q = r.half_sitting()
-    lean = q.copy()
-    lean[r.joint_index(["RLEG_JOINT4", "LLEG_JOINT4"])] += np.radians(3.0)
-    n = int(1.0 * RATE) + 1
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    t = np.arange(n, dtype=np.int64) * int(names.NS_PER_S / RATE)
-    up_and_back = np.clip(np.minimum(s / 0.3, (0.6 - s) / 0.3), 0.0, 1.0)
-    sig = Signal.canonical(names.Q_REF, t, q + (lean - q) * up_and_back, r.joint_names)
-    motion = Trial(signals={sig.name: sig}, role=names.ROLE_DESIGNED)
+    motion = _ankle_lean(r, 3.0, lambda s: np.clip(np.minimum(s / 0.3, (0.6 - s) / 0.3), 0.0, 1.0))  # up and back
     with pytest.raises(
         SimulationError,
         match=r"during blow 1 of 1\): the ZMP stayed on the edge of the support "

@@ -445,19 +445,26 @@ def test_failed_conversion_leaves_nothing(robot, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_fast_logs_show_the_scene_at_the_scene_rate(robot, tmp_path):
-    """A 1 kHz log: robot poses and arrows at every 5th sample (200 Hz, exact samples), plots at 1 kHz."""
-    n = 400
-    t_ns = np.arange(n, dtype=np.int64) * 1_000_000
+def elbow_and_foot(robot, t_ns: np.ndarray) -> Trial:
+    """A log on the clock ``t_ns``: half-sitting with the right elbow bending by 0.5 rad, and a constant
+    right-foot wrench (280 N up)."""
+    n = t_ns.shape[0]
     q = np.tile(robot.half_sitting(), (n, 1))
     q[:, robot.joint_names.index("RARM_JOINT3")] -= np.linspace(0, 0.5, n)
     w = np.tile([0.0, 0.0, 280.0, 1.0, 2.0, 0.0], (n, 1))
-    trial = Trial(
+    return Trial(
         {
             "q": Signal.canonical("q", t_ns, q, robot.joint_names),
             "wrench/rfsensor": Signal.canonical("wrench/rfsensor", t_ns, w, names.WRENCH_COLUMNS),
         }
     )
+
+
+def test_fast_logs_show_the_scene_at_the_scene_rate(robot, tmp_path):
+    """A 1 kHz log: robot poses and arrows at every 5th sample (200 Hz, exact samples), plots at 1 kHz."""
+    n = 400
+    t_ns = np.arange(n, dtype=np.int64) * 1_000_000
+    trial = elbow_and_foot(robot, t_ns)
     out = convert_to_rrd([trial], tmp_path / "fast.rrd")
     _, temporal = read_rrd(out)
     t, rows = temporal["/measured/kin/WAIST_LINK/CHEST_JOINT0"]["Transform3D:quaternion"]

@@ -87,17 +87,8 @@ def add_viewer_address_args(p: argparse.ArgumentParser) -> None:
         help=f"address the spawned viewer and --serve listen on (default {viewer.BIND}: this machine only; "
         "0.0.0.0 or :: for every interface)",
     )
-    p.add_argument(
-        "--grpc-port",
-        type=int,
-        default=viewer.GRPC_PORT,
-        metavar="PORT",
-        help=f"gRPC port of the spawned viewer or of --serve (default {viewer.GRPC_PORT})",
-    )
-    p.add_argument(
-        "--web-port",
-        type=int,
-        default=viewer.WEB_PORT,
-        metavar="PORT",
-        help=f"--serve: port of the web viewer (default {viewer.WEB_PORT})",
-    )
+    for flag, port, what in (
+        ("--grpc-port", viewer.GRPC_PORT, "gRPC port of the spawned viewer or of --serve"),
+        ("--web-port", viewer.WEB_PORT, "--serve: port of the web viewer"),
+    ):
+        p.add_argument(flag, type=int, default=port, metavar="PORT", help=f"{what} (default {port})")

@@ -19,10 +19,9 @@ from pathlib import Path
 
 from impactlog.commands.view import (
     add_view_options,
-    at_note,
-    close_sink,
+    finish_stream,
+    layout_options,
     open_sink,
-    print_lines,
     serve_until_interrupted,
     stream_args,
 )
@@ -90,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     # the library (Rerun, SciPy) here, not at the top: `impactlog demo --help` loads neither (see view)
     from impactlog import blueprints
     from impactlog.analysis import resolve_at
-    from impactlog.stream import send_layout, stream_trials
+    from impactlog.stream import stream_trials
 
     trials, origin = demo_trials()
     at = None
@@ -102,22 +101,16 @@ def run(args: argparse.Namespace) -> int:
             if args.at is not None:
                 raise
             print(f"impactlog demo: not opening at the first impact: {exc}")
-    layout = {
-        "speed": args.speed,
-        "selection_s": None if at is None else at.selection_s,
-        "focus_s": None if at is None else at.t_s,
-    }
+    layout = layout_options(args, at)
     bp = blueprints.get(args.blueprint, **layout)
     if args.save_blueprint:
         bp.save(blueprints.APPLICATION_ID, args.save_blueprint)
     rec, where = open_sink(args, recording_id="demo", blueprint=bp, fallback_save="demo.rrd")
     # the samples' designed motion is aligned by its joints (the demo has no --design-offset)
     summary = stream_trials(trials, recording=rec, design_offset_s=None, **stream_args(args))
-    send_layout(rec, args.blueprint, summary.extents, **layout)  # with the plots' y ranges
-    close_sink(args, rec)
-    print_lines(f"impactlog demo: {origin}; {where}", summary.notes)
-    if at is not None:
-        print(f"  --at {spec}: {at_note(args, at, 'demo')}")
+    finish_stream(
+        args, rec, summary, layout, f"impactlog demo: {origin}; {where}", None if at is None else (at, spec, "demo")
+    )
     if args.serve:
         serve_until_interrupted()
     return 0

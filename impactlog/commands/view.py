@@ -37,6 +37,7 @@ if TYPE_CHECKING:
     import rerun as rr
 
     from impactlog.analysis import TimeAt
+    from impactlog.stream import StreamSummary
 
 MAX_BLOWS = 12
 """Default of ``--max-blows`` (``impactlog.catalog.blows.DEFAULT_MAX_BLOWS``, spelled here so that ``--help``
@@ -191,6 +192,37 @@ def at_note(args: argparse.Namespace, at: TimeAt, recording_id: str) -> str:
     return f"{at.label}; {sel} when opened (a blueprint cannot hold the cursor position)"
 
 
+def layout_options(args: argparse.Namespace, at: TimeAt | None, **more: Any) -> dict[str, Any]:
+    """The options of the ``--blueprint`` layout: ``--speed``, opening on ``at`` (a time selection around it,
+    playing in a loop) when given, and ``more`` (``designed_only``)."""
+    return {
+        "speed": args.speed,
+        "selection_s": None if at is None else at.selection_s,
+        "focus_s": None if at is None else at.t_s,
+        **more,
+    }
+
+
+def finish_stream(
+    args: argparse.Namespace,
+    rec: Any,
+    summary: StreamSummary,
+    layout: dict[str, Any],
+    head: str,
+    at: tuple[TimeAt, str, str] | None,
+) -> None:
+    """After ``stream_trials``: send the layout with the plots' y ranges (``send_layout``), close the sink
+    (``close_sink``), print ``head`` and the stream's notes, and, for ``at`` = (the time, the ``--at``
+    text, the recording id), where the recording opens (``at_note``)."""
+    from impactlog.stream import send_layout  # Rerun: not for `--help` (see the module docstring)
+
+    send_layout(rec, args.blueprint, summary.extents, **layout)  # with the plots' y ranges
+    close_sink(args, rec)
+    print_lines(head, summary.notes)
+    if at is not None:
+        print(f"  --at {at[1]}: {at_note(args, at[0], at[2])}")
+
+
 def run(args: argparse.Namespace) -> int:
     """Open every INPUT (one recording each) with the chosen layout."""
     # the library (Rerun, Pinocchio, SciPy) here, not at the top: see the module docstring
@@ -199,7 +231,7 @@ def run(args: argparse.Namespace) -> int:
     from impactlog.design import load_design
     from impactlog.robot import load_robot
     from impactlog.simulate import self_collision_pairs
-    from impactlog.stream import send_layout, stream_trials
+    from impactlog.stream import stream_trials
 
     if args.catalog:
         return run_catalog(args)
@@ -225,12 +257,7 @@ def run(args: argparse.Namespace) -> int:
     for path, trial, at in zip(args.inputs, trials, ats, strict=True):
         stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
         alone = design is None and trial.role == names.ROLE_DESIGNED  # the layouts then draw the designed robot
-        layout: dict[str, Any] = {
-            "speed": args.speed,
-            "selection_s": None if at is None else at.selection_s,
-            "focus_s": None if at is None else at.t_s,
-            **({"designed_only": True} if alone else {}),
-        }
+        layout = layout_options(args, at, **({"designed_only": True} if alone else {}))
         tbp = blueprints.get(args.blueprint, **layout)
         rec, where = open_sink(args, recording_id=stem, blueprint=tbp, fallback_save=f"{stem}.rrd")
         trial, events_note = with_detected_events(trial, robot=robot)
@@ -239,11 +266,7 @@ def run(args: argparse.Namespace) -> int:
         summary = stream_trials(
             [trial], recording=rec, robot=robot, design=design, design_offset_s=args.design_offset, **stream_args(args)
         )
-        send_layout(rec, args.blueprint, summary.extents, **layout)  # with the plots' y ranges
-        close_sink(args, rec)
-        print_lines(f"{path}: {where}", summary.notes)
-        if at is not None:
-            print(f"  --at {args.at}: {at_note(args, at, stem)}")
+        finish_stream(args, rec, summary, layout, f"{path}: {where}", None if at is None else (at, args.at, stem))
     if args.serve:
         serve_until_interrupted()
     return 0
@@ -289,15 +312,20 @@ def serve_until_interrupted() -> None:
         pass
 
 
-def add_rrd_options(p: argparse.ArgumentParser) -> None:
-    """The ``.rrd`` options of ``impactlog convert``: layout, speed, design, one recording per input, jobs."""
+def add_layout_options(p: argparse.ArgumentParser, *, layout: str, speed: str) -> None:
+    """``--blueprint`` and ``--speed``, their help lines ``layout`` (the default is added) and ``speed``."""
     p.add_argument(
         "--blueprint",
         default=blueprints.DEFAULT,
         choices=blueprints.names(),
-        help=f".rrd: embedded layout (default {blueprints.DEFAULT})",
+        help=f"{layout} (default {blueprints.DEFAULT})",
     )
-    p.add_argument("--speed", type=float, default=blueprints.DEFAULT_SPEED, help=".rrd: default playback speed")
+    p.add_argument("--speed", type=float, default=blueprints.DEFAULT_SPEED, help=speed)
+
+
+def add_rrd_options(p: argparse.ArgumentParser) -> None:
+    """The ``.rrd`` options of ``impactlog convert``: layout, speed, design, one recording per input, jobs."""
+    add_layout_options(p, layout=".rrd: embedded layout", speed=".rrd: default playback speed")
     p.add_argument(
         "--at",
         metavar="EVENT[:N]|SECONDS",
@@ -324,17 +352,8 @@ def add_rrd_options(p: argparse.ArgumentParser) -> None:
 
 def add_view_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``view`` and ``demo``: layout, speed, scales and Rerun's sink flags."""
-    p.add_argument(
-        "--blueprint",
-        default=blueprints.DEFAULT,
-        choices=blueprints.names(),
-        help=f"layout (default {blueprints.DEFAULT})",
-    )
-    p.add_argument(
-        "--speed",
-        type=float,
-        default=blueprints.DEFAULT_SPEED,
-        help="default playback speed, e.g. 0.125 for slow motion through the impact",
+    add_layout_options(
+        p, layout="layout", speed="default playback speed, e.g. 0.125 for slow motion through the impact"
     )
     p.add_argument(
         "--force-scale",
