@@ -11,7 +11,7 @@ import re
 import tomllib
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -225,6 +225,9 @@ class JointNaming:
 
     names: tuple[str, ...] | None
     robot: str = ""
+    model: Any = field(default=None, compare=False, repr=False)
+    """The RobotModel the names come from, when there is one (a reader that needs its kinematics: the
+    PoseSeq's IK links)."""
 
     def columns(self, count: int, *, source: str, notes: list[str], warned: set[str]) -> tuple[str, ...]:
         """Names for ``count`` joint columns: the robot's when the counts match, else ``j0..``.
@@ -253,7 +256,7 @@ def resolve_robot(robot: Any) -> JointNaming:
         names = tuple(str(n) for n in robot)
         return JointNaming(names, "")
     if robot is not None and hasattr(robot, "joint_names"):
-        return JointNaming(tuple(robot.joint_names), str(getattr(robot, "name", "")))
+        return JointNaming(tuple(robot.joint_names), str(getattr(robot, "name", "")), robot)
     try:
         from impactlog.robot import load_robot  # type: ignore[attr-defined]
     except ImportError:
@@ -261,7 +264,7 @@ def resolve_robot(robot: Any) -> JointNaming:
             return JointNaming(None, "")
         raise ModelError(f"cannot load robot model '{robot}': impactlog.robot.load_robot is not available") from None
     model = load_robot() if robot is None else load_robot(str(robot))
-    return JointNaming(tuple(model.joint_names), str(model.name))
+    return JointNaming(tuple(model.joint_names), str(model.name), model)
 
 
 # --- atomic multi-file output --------------------------------------------------------------------------

@@ -28,10 +28,14 @@ bar's 1000 fps): frames 0 .. int(1000 * last key time), a joint never keyed is 0
 by index, named from the robot), ``base`` (the root link, ``index`` 0, when keyed), ``link/<name>``
 (the other IK links' interpolated poses, world frame) and ``zmp_ref``.
 
-Not done: Choreonoid moves the joints between the base link and the other IK links (the legs, to
-keep the feet where the keys put them) by inverse kinematics at every frame, and its optional
-balancer, auto-ZMP and step-adjustment modes. This reader gives the interpolated keyed joint angles,
-equal to Choreonoid's at the keys; a file with such IK links gets a note saying so.
+**IK links between the keys** (``PoseSeqInterpolator``'s IK): the joints on the path from the base
+(the root link) to each other IK link (a leg: waist to ankle) are solved at every frame so that the
+link is on its interpolated pose (``impactlog.robot.link_ik.solve_links``: damped Newton on Pinocchio's
+frame Jacobian, warm-started from the previous frame; the keyed joints interpolated are the first
+guess, and are Choreonoid's at the keys). This needs the body's robot model (``robot=`` a RobotModel or
+a model path, its joints in the file's order) and a keyed root link; without them the keyed joints
+stay interpolated and a warning says why. Not done: Choreonoid's optional balancer, auto-ZMP and
+step-adjustment modes.
 """
 
 from __future__ import annotations
@@ -239,6 +243,56 @@ def _pose(i: int, ref: Any, path: Path) -> _Pose | None:
     return _Pose(t, float(trans), joints, stationary, links, zmp, _flag(refer, "isZmpStationaryPoint", where, path))
 
 
+def _solve_ik_links(
+    trial: Trial,
+    naming: JointNaming,
+    cols: tuple[str, ...],
+    link_pose: dict[str, np.ndarray],
+    index_of: dict[str, int],
+    others: list[str],
+    path: Path,
+    notes: list[str],
+) -> None:
+    """Choreonoid's IK between the keys: the joints from the base link to each other IK link solved so that
+    the link follows its interpolated pose (``impactlog.robot.link_ik``), when the robot model, the base
+    and the links are known; else the keyed joints stay interpolated, with a warning saying why."""
+    model = naming.model
+    why = ""
+    base = next((link_pose[k] for k, i in index_of.items() if i == 0), None)
+    if model is None or not hasattr(model, "frame_names"):
+        why = "no robot model"
+    elif tuple(model.joint_names) != cols:
+        why = f"the joints are not robot {model.name}'s"
+    elif base is None:
+        why = "the root link (the base) is not keyed"
+    else:
+        missing = [k for k in others if k not in set(model.frame_names)]
+        why = f"robot {model.name} has no link {', '.join(missing)}" if missing else ""
+    if why:
+        warn(
+            notes,
+            f"{path.name}: Choreonoid moves the joints between the base link and the IK links "
+            f"{', '.join(others)} by inverse kinematics between the keys; {why}, so here the keyed joint "
+            "angles are interpolated (equal at the keys), and the IK links' interpolated poses are link/<name>",
+        )
+        return
+    from impactlog.robot.link_ik import solve_links
+
+    assert base is not None  # why is set otherwise
+    q = trial[names.Q]
+    ik = solve_links(model, q.values, base, {k: link_pose[k] for k in others})
+    trial.add(
+        Signal.canonical(names.Q, q.t_ns, ik.q, q.columns, attrs={"interpolation": "choreonoid-pseq+ik"}),
+        replace_existing=True,
+    )
+    worst = max(float(r.max()) for r in ik.residual.values())
+    paths = "; ".join(f"{k}: {', '.join(v)}" for k, v in ik.joints.items())
+    notes.append(
+        f"{path.name}: between the keys the joints from the base to the IK links solved by inverse kinematics "
+        f"as Choreonoid does, each link on its interpolated pose link/<name> (largest residual {worst:.1e}; {paths})"
+    )
+
+
 def read_pose_seq(path: str | os.PathLike[str], *, naming: JointNaming, lenient: bool = False) -> Trial:
     """Read a Choreonoid PoseSeq ``.pseq`` into a designed Trial (see the module docstring).
 
@@ -321,19 +375,16 @@ def read_pose_seq(path: str | os.PathLike[str], *, naming: JointNaming, lenient:
                     f"(one link under two names): {path}"
                 )
             _append(keys, _Key(p.time, lk["xyzrpy"].copy(), lk["end"]), p.transition)
+    link_pose: dict[str, np.ndarray] = {}
     for name, keys in by_link.items():
         xyzrpy = _interpolate(keys, t, angular_from=3)
         pose = np.hstack([xyzrpy[:, :3], matrix_to_quat(rpy_to_matrix(xyzrpy[:, 3:]))])
+        link_pose[name] = pose
         sig = names.BASE if index_of[name] == 0 else f"link/{name}"
         trial.add(Signal.canonical(sig, t_ns, pose, names.POSE_COLUMNS, frame="world", attrs={"link": name}))
     others = [name for name in by_link if index_of[name] != 0]
     if others and n:
-        warn(
-            notes,
-            f"{path.name}: Choreonoid moves the joints between the base link and the IK links "
-            f"{', '.join(others)} by inverse kinematics between the keys; here the keyed joint angles are "
-            "interpolated (equal at the keys), and the IK links' interpolated poses are link/<name>",
-        )
+        _solve_ik_links(trial, naming, cols, link_pose, index_of, others, path, notes)
     if any(lk["base"] and lk["index"] != 0 for p in poses for lk in p.links):
         warn(notes, f"{path.name}: a key has a base link other than the root; the base is the root link's own keys")
 

@@ -183,19 +183,23 @@ def test_link_rotation_unwrapped_through_pi(tmp_path: Path) -> None:
 
 def test_real_choreonoid_sample_sr1_walk_pattern() -> None:
     """Choreonoid's own SR1WalkPattern2.pseq with the OpenHRP sample robot (SR1's model): 15 keys,
-    13.29 s -> 13291 frames. At every key, Pinocchio's forward kinematics of the interpolated joints and
-    base puts each keyed ankle where Choreonoid stored it (to 1e-9 m; 1e-8 in the
-    rotation, the file keeps 9 digits), and the interpolated
-    link/<ankle> is the stored pose too."""
+    13.29 s -> 13291 frames. At every key, Pinocchio's forward kinematics of the joints (the legs solved
+    for the IK links) and base puts each keyed ankle where Choreonoid stored it (to 1e-9 m; 1e-8 in the
+    rotation, the file keeps 9 digits), and the interpolated link/<ankle> is the stored pose too; between
+    the keys the ankles follow their interpolated poses to 1e-9 m (the keyed joints interpolated put a
+    foot up to 0.20 m off)."""
     from impactlog.kinematics import frame_pose
     from impactlog.robot import load_robot
     from impactlog.spatial import quat_to_matrix
 
     robot = load_robot(SAMPLE_ROBOT)
     path = DATA / "SR1WalkPattern2.pseq"
-    with pytest.warns(parsers.ParserWarning, match="by inverse kinematics between the keys"):
-        trial = parsers.read(path, robot=robot)
+    trial = parsers.read(path, robot=robot)
+    assert any("solved by inverse kinematics as Choreonoid does" in n for n in trial.notes)
     q, base = trial["q"], trial[names.BASE]
+    for name in ("RLEG_ANKLE_R", "LLEG_ANKLE_R"):
+        fk = frame_pose(robot, name, q.values, base.values)[:, :3, 3]
+        assert np.abs(fk - trial[f"link/{name}"].values[:, :3]).max() < 1e-9, name
     assert q.columns == tuple(robot.joint_names) and q.rows == 13291 and trial.meta["key_poses"] == 15
     text = path.read_text()
     keys = re.split(r"\n  - \n", text)[1:]
@@ -305,3 +309,63 @@ def test_seq_frame_cut_or_with_an_empty_value_is_an_error(tmp_path: Path, last: 
         f"component 0 (JointDisplacement): frame 1 is not one list '[ v1, v2, ... ]' (found '{found}'; a cut "
         f"file?): {tmp_path / 'm.seq'}:15"
     )
+
+
+def test_legs_follow_the_interpolated_ik_links(tmp_path: Path) -> None:
+    """A PoseSeq written here for the OpenHRP sample robot: a step of the right foot (lifted 5 cm, 16 cm
+    forward) while the base sways over the left foot, which stays touching the floor. The keys' legs are
+    solved for their feet; between the keys Choreonoid solves the legs for the interpolated IK links, and
+    so does the reader: at every frame (forward kinematics, independent of the solver) each ankle is within
+    1 mm of its interpolated pose, the left sole stays on the floor (z = 0 +- 1 mm, xy still), the right
+    sole is on the floor at both ends. Interpolating the keyed joints instead (no robot model) leaves a
+    foot millimetres off, with the warning."""
+    from impactlog.kinematics import frame_pose
+    from impactlog.robot import load_robot
+    from impactlog.robot.link_ik import solve_links
+    from impactlog.spatial import matrix_to_quat
+
+    robot = load_robot(SAMPLE_ROBOT)
+    q0 = np.zeros(robot.nj)
+    for side in "RL":
+        q0[robot.joint_index([f"{side}LEG_HIP_P", f"{side}LEG_KNEE", f"{side}LEG_ANKLE_P"])] = [-0.4, 0.8, -0.4]
+    ident = np.array([0.0, 0, 0, 0, 0, 0, 1])
+    lift = -frame_pose(robot, "rsole", q0, ident)[2, 3]  # base height with the soles on z = 0
+    base0 = np.array([0.0, 0, lift, 0, 0, 0, 1])
+    ankles = {s: frame_pose(robot, f"{s}LEG_ANKLE_R", q0, base0) for s in "RL"}
+    plan = [  # time, base (x, y, z offset), right ankle offset (x, z)
+        (0.0, (0.0, 0.0, 0.0), (0.0, 0.0)),
+        (1.0, (0.03, 0.08, -0.04), (0.08, 0.05)),
+        (2.0, (0.08, 0.0, 0.0), (0.16, 0.0)),
+    ]
+    keys = []
+    for t, (bx, by, bz), (rx, rz) in plan:
+        base = base0 + [bx, by, bz, 0, 0, 0, 0]
+        right = ankles["R"].copy()
+        right[:3, 3] += [rx, 0.0, rz]
+        target = {
+            f"{s}LEG_ANKLE_R": np.r_[m[:3, 3], matrix_to_quat(m[:3, :3])][None]
+            for s, m in (("R", right), ("L", ankles["L"]))
+        }
+        q = solve_links(robot, q0[None], base[None], target).q[0]
+        links = [("WAIST", 0, base[:3], np.eye(3), ["isBaseLink"])]
+        links += [("RLEG_ANKLE_R", 6, right[:3, 3], right[:3, :3], [] if rz else ["isTouching"])]
+        links += [("LLEG_ANKLE_R", 13, ankles["L"][:3, 3], ankles["L"][:3, :3], ["isTouching"])]
+        keys.append({"time": t, "joints": dict(enumerate(q.tolist())), "links": links})
+    path = _pseq(tmp_path / "step.pseq", keys)
+    trial = parsers.read(path, robot=robot)
+    assert any("solved by inverse kinematics as Choreonoid does" in n for n in trial.notes), trial.notes
+    q, base = trial["q"].values, trial[names.BASE].values
+    assert q.shape == (2001, robot.nj)
+    for s in "RL":
+        fk = frame_pose(robot, f"{s}LEG_ANKLE_R", q, base)
+        want = trial[f"link/{s}LEG_ANKLE_R"].values
+        assert np.abs(fk[:, :3, 3] - want[:, :3]).max() < 1e-3, s
+    left = frame_pose(robot, "lsole", q, base)[:, :3, 3]
+    assert np.abs(left[:, 2]).max() < 1e-3 and np.abs(left[:, :2] - left[0, :2]).max() < 1e-3
+    right = frame_pose(robot, "rsole", q, base)[:, :3, 3]
+    assert abs(right[0, 2]) < 1e-3 and abs(right[-1, 2]) < 1e-3 and right[1000, 2] > 0.03
+    # the keyed joints interpolated (names only: no model to solve with) put a foot off its pose
+    with pytest.warns(parsers.ParserWarning, match="no robot model, so here the keyed joint angles are interpolated"):
+        plain = parsers.read(path, robot=list(robot.joint_names))
+    off = frame_pose(robot, "LLEG_ANKLE_R", plain["q"].values, base)[:, :3, 3] - ankles["L"][:3, 3]
+    assert np.abs(off).max() > 5e-3, np.abs(off).max()
