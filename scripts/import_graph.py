@@ -48,7 +48,7 @@ SOURCES = {"impactlog": "impactlog", "impactlog.parsers": "parsers", "impactlog.
 PACKAGE = "impactlog"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "names", "spatial", "entities", "cluster", "atomic"),
+    ("errors", "names", "spatial", "entities", "cluster", "atomic", "caches"),
     ("store", "impactlog"),
     ("robot", "parsers"),
     ("kinematics", "dynamics", "contacts"),
@@ -56,14 +56,14 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("stream", "blueprints", "viewer", "optimize"),
     ("commands", "cli", "__main__"),
 )
-"""The layers, lowest first; each unit may import its own layer and the ones before it. ``impactlog``
-is the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial``); ``entities`` holds
-the entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is
-imported inside it); ``atomic`` the outputs replaced as a whole (lock files, directory swaps, file-set
-journals); ``catalog`` (an archive of trials and impacts) builds on ``analysis`` and ``cluster``;
-``contacts`` estimates the floating base of a motion without one from its soles' contacts;
-``viewer`` starts the Rerun viewer processes (bound to 127.0.0.1 unless asked); ``optimize`` designs,
-simulates, analyses and records the best blow (so it sits with the streamer)."""
+"""The layers, lowest first; each unit may import its own layer and the ones before it. ``impactlog`` is
+the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial``); ``entities`` holds the
+entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is imported
+inside it); ``caches`` where the caches live (one rule); ``atomic`` the outputs replaced as a whole
+(lock files, directory swaps, file-set journals); ``catalog`` (an archive of trials and impacts) builds
+on ``analysis`` and ``cluster``; ``contacts`` estimates the floating base of a motion without one from
+its soles' contacts; ``viewer`` starts the Rerun viewer processes (bound to 127.0.0.1 unless asked);
+``optimize`` designs, simulates, analyses and records the best blow (so it sits with the streamer)."""
 COMMAND_UNITS = ("commands", "cli", "__main__")
 """The command line: nothing else may import these."""
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 from tqdm import tqdm
 
 from impactlog import parsers
+from impactlog.caches import cache_dir
 from impactlog.design.motion import Design, design
 from impactlog.design.task import Task, load_task, task_robot
 from impactlog.errors import ImpactlogError
@@ -100,12 +101,8 @@ DESIGN_CACHE_VERSION = "1"
 
 def design_cache_dir() -> Path:
     """Where ``load_design`` keeps designed tasks: ``$IMPACTLOG_CACHE_DIR/design``, else
-    ``$XDG_CACHE_HOME/impactlog/design``, else ``~/.cache/impactlog/design``."""
-    env = os.environ.get("IMPACTLOG_CACHE_DIR")
-    if env:
-        return Path(env) / "design"
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "impactlog" / "design"
+    ``$XDG_CACHE_HOME/impactlog/design``, else ``~/.cache/impactlog/design`` (``impactlog.caches``)."""
+    return cache_dir("design")
 
 
 def _design_key(task_file: Path, robot: Any) -> str | None:

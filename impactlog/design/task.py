@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -396,6 +396,11 @@ _TARGET = ("position", "rpy_deg")
 _POSTURE = ("hand", "tool", "waist", "joints_deg")
 
 
+def _keys_of(options: type) -> tuple[str, ...]:
+    """The keys of the task table that sets the dataclass ``options``: its fields, in order."""
+    return tuple(f.name for f in fields(options))
+
+
 def _target(r: _Reader, k: str) -> Target | None:
     t = r.table(k, _TARGET)
     if t is None:
@@ -524,17 +529,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
     )
     # options
     ik = IkOptions()
-    ikt = top.table(
-        "ik",
-        (
-            "position_tolerance_m",
-            "orientation_tolerance_deg",
-            "max_iterations",
-            "damping",
-            "com_weight",
-            "posture_weight",
-        ),
-    )
+    ikt = top.table("ik", _keys_of(IkOptions))
     if ikt is not None:
         ik = IkOptions(
             ikt.number("position_tolerance_m", ik.position_tolerance_m, lo=0.0, lo_open=True),
@@ -545,17 +540,7 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
             ikt.number("posture_weight", ik.posture_weight, lo=0.0),
         )
     checks = Checks()
-    ct = top.table(
-        "checks",
-        (
-            "velocity_scale",
-            "acceleration_limit_rad_s2",
-            "min_zmp_margin_m",
-            "self_collision",
-            "collision_is_error",
-            "min_clearance_m",
-        ),
-    )
+    ct = top.table("checks", _keys_of(Checks))
     if ct is not None:
         checks = Checks(
             ct.number("velocity_scale", checks.velocity_scale, lo=0.0, lo_open=True),

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 from typing import Any
 
+from impactlog import caches
 from impactlog.robot.model import RobotModel
 from impactlog.robot.vrml.export import _safe, export_urdf
 from impactlog.robot.vrml.reader import read_vrml
@@ -17,12 +17,8 @@ _LOADED: dict[tuple[str, str, str, bool, bool], Any] = {}
 
 def cache_dir() -> Path:
     """Where :func:`load_vrml` keeps converted models: ``$IMPACTLOG_CACHE_DIR/vrml``, else
-    ``$XDG_CACHE_HOME/impactlog/vrml``, else ``~/.cache/impactlog/vrml``."""
-    env = os.environ.get("IMPACTLOG_CACHE_DIR")
-    if env:
-        return Path(env) / "vrml"
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "impactlog" / "vrml"
+    ``$XDG_CACHE_HOME/impactlog/vrml``, else ``~/.cache/impactlog/vrml`` (``impactlog.caches``)."""
+    return caches.cache_dir("vrml")
 
 
 def load_vrml(
