@@ -12,10 +12,8 @@ gives the same robot anywhere. Built in a temporary directory first: a failure l
 from __future__ import annotations
 
 import math
-import os
 import re
 import shutil
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -23,6 +21,7 @@ import numpy as np
 
 from impactlog.robot import RobotModel, load_robot
 from impactlog.robot.loader import current_options
+from impactlog.robot.vrml.export import write_model_dir
 from impactlog.spatial import matrix_to_rpy
 
 
@@ -112,22 +111,13 @@ def export_urdf(model: str | Path | None, out_dir: str | Path, *, mapping: str |
                 stem = f"{src.stem}_{n}{src.suffix}"
             copies[src] = f"meshes/{stem}"
         mesh.set("filename", copies[src])
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     name = re.sub(r"[^\w.-]", "_", robot.name) or "robot"
-    tmp = Path(tempfile.mkdtemp(prefix=".urdf-export-", dir=out))
-    try:
-        (tmp / "meshes").mkdir()
+
+    def write(tmp: Path) -> list[str]:
         for src, rel in copies.items():
             shutil.copyfile(src, tmp / rel)
         tree.write(tmp / f"{name}.urdf", encoding="unicode", xml_declaration=True)
         (tmp / f"{name}.toml").write_text(mapping_toml(robot))
-        if copies:
-            (out / "meshes").mkdir(exist_ok=True)
-        for rel in copies.values():
-            os.replace(tmp / rel, out / rel)
-        os.replace(tmp / f"{name}.toml", out / f"{name}.toml")
-        os.replace(tmp / f"{name}.urdf", out / f"{name}.urdf")
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return out / f"{name}.urdf"
+        return list(copies.values())
+
+    return write_model_dir(Path(out_dir), name, write, prefix=".urdf-export-")

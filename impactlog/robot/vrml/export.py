@@ -6,6 +6,7 @@ import math
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -190,16 +191,28 @@ def export_urdf(source: str | Path | VrmlModel, out_dir: str | Path, *, allow_ou
     soles = find_soles(model)
     text, meshes = urdf_text(model, soles)
     mapping = mapping_text(model, soles)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     name = _safe(model.name) or "robot"
-    tmp = Path(tempfile.mkdtemp(prefix=".vrml-export-", dir=out_dir))
-    try:
-        (tmp / "meshes").mkdir()
+
+    def write(tmp: Path) -> list[str]:
         for rel, (verts, faces, colors) in meshes.items():
             (tmp / rel).write_text(_obj_text(verts, faces, colors))
         (tmp / f"{name}.urdf").write_text(text)
         (tmp / f"{name}.toml").write_text(mapping)
+        return list(meshes)
+
+    return write_model_dir(Path(out_dir), name, write, prefix=".vrml-export-")
+
+
+def write_model_dir(out_dir: Path, name: str, write: Callable[[Path], list[str]], *, prefix: str) -> Path:
+    """Write a robot model folder: ``write(tmp)`` writes ``<name>.urdf``, ``<name>.toml`` and the meshes
+    (returning their paths, ``meshes/...``) into a temporary folder ``<prefix>...`` inside ``out_dir``
+    (created if missing); they are then moved into ``out_dir``, the meshes first and the URDF last, and
+    the temporary folder removed. Returns the URDF's path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=prefix, dir=out_dir))
+    try:
+        (tmp / "meshes").mkdir()
+        meshes = write(tmp)
         if meshes:
             (out_dir / "meshes").mkdir(exist_ok=True)
         for rel in meshes:
