@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import importlib
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -264,6 +264,7 @@ def read(
     format: str | None = None,
     mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
     clock: str | None = None,
+    ports: Callable[[str], bool] | None = None,
 ) -> Trial:
     """Read any supported input into a Trial.
 
@@ -279,6 +280,8 @@ def read(
         mapping: topic / column mapping (a dict or a TOML file) for MCAP and tables.
         clock: MCAP only: ``"auto"`` (default), ``"header"`` or ``"log"``, the clock of every channel
             (see ``parsers._mcap_clock``). The other formats have one time per row.
+        ports: DataLogger sets only: read only the ports whose leaf name it accepts
+            (``datalogger.read_datalogger``); a FormatError for any other format.
 
     Returns:
         The Trial, with ``sources`` and ``notes`` filled.
@@ -293,6 +296,8 @@ def read(
         if not paths:
             raise ParseError("no input path given")
     fmt = _by_name(format) if format else detect(paths[0])
+    if ports is not None and fmt.name != "datalogger":
+        raise FormatError(f"a choice of ports applies to DataLogger sets; {paths[0]} is {fmt.name}")
     if fmt.name == "trial":
         if len(paths) != 1:
             raise FormatError(f"give one trial directory at a time, found {len(paths)} paths")
@@ -319,6 +324,8 @@ def read(
         kwargs["mapping"] = None
     if clock is not None and fmt.name == "ros2-mcap":
         kwargs["clock"] = clock
+    if ports is not None:
+        kwargs["ports"] = ports
     trial = fn(target, **kwargs)
     if not trial.signals:
         where = ", ".join(str(p) for p in paths)

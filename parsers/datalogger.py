@@ -44,6 +44,9 @@ JOINT_PORTS = frozenset(
 )
 ACC_SENSORS = frozenset({"gsensor", "accelerometer"})
 GYRO_SENSORS = frozenset({"gyrometer", "gyro"})
+#: joint ports of torques and of commanded (reference) joints, which the impact analysis does not read
+TORQUE_PORTS = frozenset({"tau", "sh_tqOut", "seq_tqRef"})
+COMMAND_PORTS = frozenset({"sh_qOut", "qRef", "qOut", "seq_qRef", "ic_q", "el_q", "abc_q", "st_q"})
 #: ports that are never DataLogger ports (so that ``run42.csv`` next to ``run42.sh_qOut`` is ignored)
 _FOREIGN = frozenset(
     {
@@ -123,6 +126,7 @@ def read_datalogger(
     *,
     naming: JointNaming,
     lenient: bool = False,
+    ports: Callable[[str], bool] | None = None,
 ) -> Trial:
     """Read one DataLogger save.
 
@@ -130,6 +134,10 @@ def read_datalogger(
         path: the basename (``run42``), any one file of the set, or an explicit list of its files.
         naming: joint names of the robot (see ``parsers.resolve_robot``).
         lenient: skip and count damaged lines instead of failing.
+        ports: read only the ports whose leaf name (the port without its RobotHardware prefix) it
+            accepts; of the others only the first block is parsed, for the save's t = 0 (the earliest
+            first sample of every port, as in a whole read), and they are listed in
+            ``meta["ports_not_read"]``.
 
     Returns:
         A Trial (role "simulated" when the ports are a simulator's, ``<ROBOT>(Robot)0_*`` or
@@ -152,6 +160,20 @@ def read_datalogger(
     warned: set[str] = set()
     skipped_total = 0
     raw: dict[str, tuple[np.ndarray, np.ndarray, Path]] = {}
+    not_read: list[str] = []
+    firsts: list[int] = []
+    if ports is not None:
+        for f in [f for f in files if not ports(_split(f.name[len(stem) + 1 :])[1])]:
+            try:
+                first = NumericBlocks(f, lenient=lenient).next()
+            except ParseError as exc:
+                if lenient and "empty file" in str(exc):
+                    continue
+                raise
+            if first is not None and first[0].shape[0]:
+                firsts.append(int(first[0][0]))
+            not_read.append(f.name[len(stem) + 1 :])
+        files = [f for f in files if ports(_split(f.name[len(stem) + 1 :])[1])]
 
     def parse(f: Path) -> NumericText | ParseError:
         try:
@@ -174,7 +196,7 @@ def read_datalogger(
         raw[port] = (r.t_ns, r.values, f)
     if not raw:
         raise ParseError(f"no readable DataLogger files in the set '{stem}.*': {Path(base).parent}")
-    t0 = min(int(t[0]) for t, _, _ in raw.values())
+    t0 = min([int(t[0]) for t, _, _ in raw.values()] + firsts)
     start_ns = t0 if t0 >= EPOCH_2000_NS else None
     # a simulator's RobotHardware instance (<ROBOT>(Robot)0, RobotHardware_choreonoid0) says who logged it
     simulated = any(_split(p)[0] not in (None, DEFAULT_PREFIX) for p in raw)
@@ -189,6 +211,8 @@ def read_datalogger(
         trial.meta["time_origin_ns"] = t0
     trial.meta["format"] = "datalogger"
     trial.meta["skipped_rows"] = skipped_total
+    if ports is not None:
+        trial.meta["ports_not_read"] = not_read
     sigs = _map_ports(raw, t0, naming, notes, warned)
     for s in sigs:
         trial.add(s)

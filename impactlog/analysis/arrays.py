@@ -9,7 +9,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impactlog.analysis.detection import DetectionParams, detect_impacts, speed_before_after
+from impactlog.analysis.detection import (
+    Detection,
+    DetectionParams,
+    ForceStage,
+    detect_impacts,
+    speed_before_after,
+)
 from impactlog.analysis.events import swing_phases
 from impactlog.analysis.metrics import force_metrics, kinetic_energy_j, zmp_metrics
 from impactlog.analysis.report import Impact, ImpactReport
@@ -59,6 +65,23 @@ def _opt(x: float | None) -> float | None:
     return None if x is None or not np.isfinite(x) else float(x)
 
 
+def detect_with_motion(
+    t: np.ndarray, f: np.ndarray, vel: np.ndarray | None, params: DetectionParams, stage: ForceStage | None = None
+) -> Detection:
+    """``detect_impacts`` with the tool motion as ``analyze_arrays`` gives it: the velocity when it is in
+    the force's frame (the direction test too), else its norm (the speed test only)."""
+    same_frame = vel is not None and vel.shape[1] == f.reshape(t.shape[0], -1).shape[1] and vel.shape[1] > 1
+    speed = None if vel is None else np.linalg.norm(vel, axis=1)
+    return detect_impacts(
+        t,
+        f,
+        speed=None if same_frame else speed,
+        velocity=vel if same_frame else None,
+        params=params,
+        stage=stage,
+    )
+
+
 def analyze_arrays(
     t_s: np.ndarray,
     force: np.ndarray,
@@ -77,6 +100,7 @@ def analyze_arrays(
     speed_source: str = "",
     zmp_source: str = "",
     notes: tuple[str, ...] = (),
+    stage: ForceStage | None = None,
 ) -> ImpactReport:
     """Find and measure every impact from arrays on one clock.
 
@@ -93,6 +117,7 @@ def analyze_arrays(
         tool_mass_kg: tool mass for the energies [kg].
         params: windows and thresholds.
         source, sensor, force_frame, robot, tool, speed_source, zmp_source, notes: copied into the report.
+        stage: the detection's force stage of ``t_s``/``force`` (``detection.force_stage``), already computed.
 
     Returns:
         The report (no design comparison; see ``analyze_trial``).
@@ -113,10 +138,7 @@ def analyze_arrays(
             )
     speed = None if vel is None else np.linalg.norm(vel, axis=1)
     speed_after = None if vel_after is None else np.linalg.norm(vel_after, axis=1)
-    same_frame = vel is not None and vel.shape[1] == f.reshape(t.shape[0], -1).shape[1] and vel.shape[1] > 1
-    det = detect_impacts(
-        t, f, speed=None if same_frame else speed, velocity=vel if same_frame else None, params=p.detection
-    )
+    det = detect_with_motion(t, f, vel, p.detection, stage)
     phases = (
         swing_phases(t, speed, det.windows, speed_after=speed_after, rest_fraction=p.rest_fraction)
         if speed is not None

@@ -165,7 +165,7 @@ def align_offset_s(
     # sum over the design of (vm[n + lag] - vd[n])^2 = energy of vm under the design - 2 corr + const
     c = np.zeros(gm.size + gd.size - 1)
     ones = np.ones(gd.size)
-    from scipy.signal import correlate  # lazy: see trial_arrays._lowpass_causal
+    from scipy.signal import correlate  # lazy: with --no-contact only (see analysis.filters)
 
     for j in range(qm.shape[1]):  # one FFT correlation per joint
         c += 2 * correlate(vm[:, j], vd[:, j], mode="full", method="fft")

@@ -22,7 +22,7 @@ detector
 5. refines contact start and end to a sub-sample time by extending the edges to zero force.
 
 Every threshold is reported with the result, and every rejected candidate with the reason.
-The work is column-wise (scipy's C median filter and Savitzky-Golay filter); only the candidate
+The work is column-wise (scipy's C median filter, the Savitzky-Golay filter of ``analysis.filters``); only the candidate
 runs, a handful per log, are visited in Python.
 """
 
@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.ndimage import median_filter
 
+from impactlog.analysis.filters import savgol_filter
 from impactlog.errors import AnalysisError
 
 MAD_TO_SIGMA = 1.4826  # robust standard deviation of Gaussian noise from its median absolute deviation
@@ -320,35 +321,33 @@ def speed_before_after(
     return b, a
 
 
-def detect_impacts(
-    t_s: np.ndarray,
-    force: np.ndarray,
-    *,
-    speed: np.ndarray | None = None,
-    velocity: np.ndarray | None = None,
-    params: DetectionParams | None = None,
-) -> Detection:
-    """Find every impact in a force signal.
+@dataclass(frozen=True, eq=False)
+class ForceStage:
+    """What ``detect_impacts`` finds from the force alone (steps 1-3 and the bounds of step 4): every
+    candidate pulse and the thresholds. The speed and direction tests (and nothing else) need the tool
+    motion, and only at the candidates' samples (``pulses``), so a caller can compute it there alone.
 
     Args:
-        t_s: (n,) strictly increasing sample times [s], about uniformly spaced.
-        force: (n,) or (n, k) force [N] (the three force components of a wrench, any frame).
-        speed: optional (n,) tool speed [m/s] on the same clock; an impact must slow the tool down.
-        velocity: optional (n, k) tool velocity [m/s] in the force's frame (its norm replaces ``speed``);
-            with it an impact's force must push the robot back against the tool's motion, as a
-            collision does (the wrench is the force exerted on the robot, hrpsys's convention), while
-            the arm stopping the tool by itself pulls the robot forward.
-        params: thresholds and windows (``DetectionParams()`` when None).
-
-    Returns:
-        The impacts (possibly none), the rejected candidates, the baseline-free force and the thresholds.
-
-    Raises:
-        AnalysisError: too few samples, non-finite force, or shapes that do not match.
+        t: (n,) times [s]; f: (n, k) force [N]; dt: median sample period [s].
+        baseline: (n, k) baseline with the candidates taken out [N].
+        mag, rate: (n,) residual magnitude [N] and its Savitzky-Golay rate of change [N/s].
+        pulses: per candidate (lo, peak, hi) sample indices of its main pulse, in time order.
     """
-    from scipy.signal import savgol_filter  # lazy: see trial_arrays._lowpass_causal
 
-    p = params or DetectionParams()
+    t: np.ndarray = field(repr=False)
+    f: np.ndarray = field(repr=False)
+    dt: float
+    baseline: np.ndarray = field(repr=False)
+    mag: np.ndarray = field(repr=False)
+    rate: np.ndarray = field(repr=False)
+    pulses: tuple[tuple[int, int, int], ...]
+    high_n: float
+    low_n: float
+    rate_threshold_n_per_s: float
+    noise_n: float
+
+
+def _checked_force(t_s: np.ndarray, force: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     t = np.asarray(t_s, dtype=np.float64)
     n = t.shape[0]
     f = _as_2d(force, n)
@@ -357,19 +356,17 @@ def detect_impacts(
     if not np.isfinite(f).all():
         bad = int(np.flatnonzero(~np.isfinite(f).all(axis=1))[0])
         raise AnalysisError(f"force is not finite at sample {bad} (t={t[bad]:.6f} s); fill or cut the gap first")
-    if velocity is not None:
-        velocity = np.asarray(velocity, dtype=np.float64)
-        if velocity.ndim != 2 or velocity.shape != f.shape:
-            raise AnalysisError(f"velocity: expected shape {f.shape} like the force, found {velocity.shape}")
-        speed = np.linalg.norm(velocity, axis=1)
-    if speed is not None:
-        speed = np.asarray(speed, dtype=np.float64).reshape(-1)
-        if speed.shape[0] != n:
-            raise AnalysisError(f"speed: expected {n} samples on the force clock, found {speed.shape[0]}")
     dt = float(np.median(np.diff(t)))
     if not dt > 0:
         raise AnalysisError("force times must be strictly increasing")
+    return t, f, dt
 
+
+def force_stage(t_s: np.ndarray, force: np.ndarray, params: DetectionParams | None = None) -> ForceStage:
+    """The force-only part of :func:`detect_impacts` (see :class:`ForceStage`)."""
+    p = params or DetectionParams()
+    t, f, dt = _checked_force(t_s, force)
+    n = t.shape[0]
     win = max(3, int(round(p.baseline_window_s / dt)) | 1)
     baseline = running_median(f, win)
     residual = f - baseline
@@ -381,14 +378,13 @@ def detect_impacts(
     rwin = max(5, int(round(p.rate_window_s / dt)) | 1)
     if rwin > n:
         rwin = n if n % 2 else n - 1
-    rate = savgol_filter(mag, rwin, 2, deriv=1, delta=dt, mode="interp")
-    smooth = savgol_filter(mag, rwin, 2, mode="interp")  # the peak's time, less moved by the noise
+    rate = savgol_filter(mag, rwin, 2, deriv=1, delta=dt)
+    smooth = savgol_filter(mag, rwin, 2)  # the peak's time, less moved by the noise
     rmed, rsigma = _robust(rate)
     rate_thr = rmed + p.k_rate * rsigma
 
     above = mag > high
-    windows: list[ContactWindow] = []
-    rejected: list[Rejected] = []
+    pulses: list[tuple[int, int, int]] = []
     if above.any():
         # runs of samples above `high`, grown down to `low`; merged when they touch or nearly touch
         edges = np.flatnonzero(np.diff(np.concatenate(([0], above.astype(np.int8), [0]))))
@@ -423,10 +419,10 @@ def detect_impacts(
             a, b = max(lo - margin, 0), min(hi + margin, n - 1)
             _bridge_quadratic(clean, a, b, max(b - a, win // 4))
         sg = min(win, n if n % 2 else n - 1)
-        baseline = savgol_filter(clean, sg, 2, axis=0, mode="interp") if sg > 3 else running_median(clean, win)
+        baseline = savgol_filter(clean, sg, 2) if sg > 3 else running_median(clean, win)
         mag = np.linalg.norm(f - baseline, axis=1)
-        smooth = savgol_filter(mag, rwin, 2, mode="interp")
-        rate = savgol_filter(mag, rwin, 2, deriv=1, delta=dt, mode="interp")
+        smooth = savgol_filter(mag, rwin, 2)
+        rate = savgol_filter(mag, rwin, 2, deriv=1, delta=dt)
         for lo1, hi1, _ in cands:
             span = max(hi1 - lo1, 1)
             ip = lo1 + int(np.argmax(smooth[lo1 : hi1 + 1]))
@@ -439,43 +435,100 @@ def detect_impacts(
                 gap,
                 max(high, 0.25 * float(mag[ip])),
             )
-            peak_rate = float(np.max(rate[lo : ip + 1]))
-            rise = t[ip] - t[lo]
-            reason = ""
-            if peak_rate < rate_thr:
+            pulses.append((lo, ip, hi))
+    return ForceStage(
+        t, f, dt, baseline, mag, rate, tuple(pulses), float(high), float(low), float(rate_thr), float(sigma)
+    )
+
+
+def detect_impacts(
+    t_s: np.ndarray,
+    force: np.ndarray,
+    *,
+    speed: np.ndarray | None = None,
+    velocity: np.ndarray | None = None,
+    params: DetectionParams | None = None,
+    stage: ForceStage | None = None,
+) -> Detection:
+    """Find every impact in a force signal.
+
+    Args:
+        t_s: (n,) strictly increasing sample times [s], about uniformly spaced.
+        force: (n,) or (n, k) force [N] (the three force components of a wrench, any frame).
+        speed: optional (n,) tool speed [m/s] on the same clock; an impact must slow the tool down.
+        velocity: optional (n, k) tool velocity [m/s] in the force's frame (its norm replaces ``speed``);
+            with it an impact's force must push the robot back against the tool's motion, as a
+            collision does (the wrench is the force exerted on the robot, hrpsys's convention), while
+            the arm stopping the tool by itself pulls the robot forward.
+        params: thresholds and windows (``DetectionParams()`` when None).
+        stage: :func:`force_stage` of this force and these params, already computed (None: computed here).
+            The speed and velocity are read only within ``speed_window_s`` of its ``pulses`` (NaN
+            elsewhere is fine).
+
+    Returns:
+        The impacts (possibly none), the rejected candidates, the baseline-free force and the thresholds.
+
+    Raises:
+        AnalysisError: too few samples, non-finite force, or shapes that do not match.
+    """
+    p = params or DetectionParams()
+    if stage is None:
+        stage = force_stage(t_s, force, p)
+    t, f = stage.t, stage.f
+    n = t.shape[0]
+    if velocity is not None:
+        velocity = np.asarray(velocity, dtype=np.float64)
+        if velocity.ndim != 2 or velocity.shape != f.shape:
+            raise AnalysisError(f"velocity: expected shape {f.shape} like the force, found {velocity.shape}")
+        speed = np.linalg.norm(velocity, axis=1)
+    if speed is not None:
+        speed = np.asarray(speed, dtype=np.float64).reshape(-1)
+        if speed.shape[0] != n:
+            raise AnalysisError(f"speed: expected {n} samples on the force clock, found {speed.shape[0]}")
+    baseline, mag, rate = stage.baseline, stage.mag, stage.rate
+    rate_thr = stage.rate_threshold_n_per_s
+    windows: list[ContactWindow] = []
+    rejected: list[Rejected] = []
+    for lo, ip, hi in stage.pulses:
+        peak_rate = float(np.max(rate[lo : ip + 1]))
+        rise = t[ip] - t[lo]
+        reason = ""
+        if peak_rate < rate_thr:
+            reason = (
+                f"rate of change {peak_rate:.0f} N/s is below the threshold {rate_thr:.0f} N/s "
+                "(a slow force: inertia of the swing?)"
+            )
+        elif rise > p.max_rise_s:
+            reason = f"rise from contact to peak takes {rise:.3f} s, more than max_rise_s={p.max_rise_s} s"
+        elif speed is not None and p.min_speed_drop > 0:
+            before, after = speed_before_after(t, speed, t[lo], t[hi], p.speed_window_s)
+            if np.isfinite(before) and np.isfinite(after) and before > 0 and after > before * (1 - p.min_speed_drop):
                 reason = (
-                    f"rate of change {peak_rate:.0f} N/s is below the threshold {rate_thr:.0f} N/s "
-                    "(a slow force: inertia of the swing?)"
+                    f"tool speed does not drop across it ({before:.3f} -> {after:.3f} m/s; needs a drop "
+                    f"of {100 * p.min_speed_drop:.0f}%)"
                 )
-            elif rise > p.max_rise_s:
-                reason = f"rise from contact to peak takes {rise:.3f} s, more than max_rise_s={p.max_rise_s} s"
-            elif speed is not None and p.min_speed_drop > 0:
-                before, after = speed_before_after(t, speed, t[lo], t[hi], p.speed_window_s)
-                if (
-                    np.isfinite(before)
-                    and np.isfinite(after)
-                    and before > 0
-                    and after > before * (1 - p.min_speed_drop)
-                ):
-                    reason = (
-                        f"tool speed does not drop across it ({before:.3f} -> {after:.3f} m/s; needs a drop "
-                        f"of {100 * p.min_speed_drop:.0f}%)"
-                    )
-            if not reason and velocity is not None and p.direction_check:
-                along = _along_motion(t, velocity, f - baseline, lo, ip, p.speed_window_s)
-                if along is not None and along > 0.5 * float(mag[ip]):
-                    reason = (
-                        f"the force pulls the robot along the tool's motion ({along:+.1f} N of {mag[ip]:.1f} N): "
-                        "the arm stopping the tool (inertia), not a collision"
-                    )
-            if reason:
-                rejected.append(Rejected(float(t[lo]), float(t[ip]), float(mag[ip]), reason))
-                continue
-            t0 = _edge_time(t, mag, lo, ip, rising=True)
-            t1 = _edge_time(t, mag, ip, hi, rising=False)
-            windows.append(ContactWindow(lo, ip, hi, t0, float(t[ip]), t1, peak_rate))
+        if not reason and velocity is not None and p.direction_check:
+            along = _along_motion(t, velocity, f - baseline, lo, ip, p.speed_window_s)
+            if along is not None and along > 0.5 * float(mag[ip]):
+                reason = (
+                    f"the force pulls the robot along the tool's motion ({along:+.1f} N of {mag[ip]:.1f} N): "
+                    "the arm stopping the tool (inertia), not a collision"
+                )
+        if reason:
+            rejected.append(Rejected(float(t[lo]), float(t[ip]), float(mag[ip]), reason))
+            continue
+        t0 = _edge_time(t, mag, lo, ip, rising=True)
+        t1 = _edge_time(t, mag, ip, hi, rising=False)
+        windows.append(ContactWindow(lo, ip, hi, t0, float(t[ip]), t1, peak_rate))
 
     residual = f - baseline
     return Detection(
-        tuple(windows), tuple(rejected), residual, baseline, float(high), float(low), float(rate_thr), float(sigma)
+        tuple(windows),
+        tuple(rejected),
+        residual,
+        baseline,
+        stage.high_n,
+        stage.low_n,
+        rate_thr,
+        stage.noise_n,
     )

@@ -77,7 +77,9 @@ def swing_phases(
         r0 = _first_rest(before, rest_fraction)
         start = t[w.i_start - 1 - r0] if r0 is not None else t[lo]
         after = va[w.i_end + 1 : hi + 1]
-        swing = float(before.max()) if before.size else 0.0
+        # the swing's speed: its largest from the swing's start to contact (not from earlier motions,
+        # which a computation of the tool speed around the impacts alone would not see)
+        swing = float(before[: (r0 + 1) if r0 is not None else before.size].max()) if before.size else 0.0
         # the swing-back is a motion of its own: rest counts once the tool has moved at a tenth
         # of the swing's speed (else the tool stopped at the contact and stayed: it ends there)
         r1 = _first_rest(after, rest_fraction, SWING_BACK_MIN * swing)

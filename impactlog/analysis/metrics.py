@@ -205,7 +205,7 @@ def zmp_delay(
     Returns:
         The delay [s], or None when the ZMP is flat or unknown around the impact.
     """
-    from scipy.signal import savgol_filter  # lazy: see trial_arrays._lowpass_causal
+    from impactlog.analysis.filters import savgol_filter
 
     t = np.asarray(t_s, dtype=np.float64)
     seg = np.asarray(force, dtype=np.float64)[window.i_start : window.i_end + 1]  # only the contact's samples
@@ -224,7 +224,7 @@ def zmp_delay(
     rw = max(5, int(round(0.01 / dt)) | 1)
     if rw > zz.shape[0]:
         return None
-    vel = savgol_filter(zz, rw, 2, deriv=1, delta=dt, axis=0, mode="interp")  # (m, 2) ZMP velocity
+    vel = savgol_filter(zz, rw, 2, deriv=1, delta=dt)  # (m, 2) ZMP velocity
     tr = _span(t, window.t_contact_s - TREND_S, window.t_contact_s - 0.5 * dt)
     trs = slice(max(tr.start - lo, 0), max(tr.stop - lo, 1))
     v0 = vel[trs].mean(axis=0)

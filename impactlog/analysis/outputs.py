@@ -99,6 +99,8 @@ def analyze_inputs(
                 design=options.design,
                 design_offset_s=options.design_offset_s,
                 no_contact=options.no_contact,
+                # the whole trial only when it is saved again (with its events)
+                whole_trial=options.events_out is not None,
             )
             bar.update()
             reports.append(report)

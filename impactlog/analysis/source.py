@@ -8,6 +8,7 @@ catalog calls the same function, so its metrics are the command's, by constructi
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -77,10 +78,31 @@ def choose_robot(name: str | None, trial: Trial) -> RobotModel:
         return load_robot()
 
 
+def analysis_ports(commands: bool) -> Callable[[str], bool]:
+    """The DataLogger ports the analysis reads (by leaf name): all but the torques and the IMU, and but
+    the commanded joints unless ``commands`` (a design or a run without contact to compare). The
+    commanded ZMP stays: the floating base of a log without one is estimated with it."""
+    from impactlog.parsers.datalogger import ACC_SENSORS, COMMAND_PORTS, GYRO_SENSORS, TORQUE_PORTS
+
+    skip = TORQUE_PORTS | ACC_SENSORS | GYRO_SENSORS | (frozenset() if commands else COMMAND_PORTS)
+    return lambda leaf: leaf not in skip
+
+
 def read_source(
-    path: str | os.PathLike[str], *, robot: str | None = None, lenient: bool = False, clock: str | None = None
+    path: str | os.PathLike[str],
+    *,
+    robot: str | None = None,
+    lenient: bool = False,
+    clock: str | None = None,
+    only_analysed: bool = False,
 ) -> Trial:
-    """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``; ``clock``: MCAP's)."""
+    """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``; ``clock``: MCAP's).
+
+    ``only_analysed``: of a DataLogger set read only the ports the analysis uses (:func:`analysis_ports`
+    without the commands; the 10-min benchmark set: 572 of its 997 MB of text).
+    """
+    if only_analysed and parsers.detect(path).name == "datalogger":
+        return parsers.read(path, robot=robot, lenient=lenient, clock=clock, ports=analysis_ports(False))
     return parsers.read(path, robot=robot, lenient=lenient, clock=clock)
 
 
@@ -92,6 +114,7 @@ def analyze_source(
     design: Trial | None = None,
     design_offset_s: float | None = None,
     no_contact: Trial | None = None,
+    whole_trial: bool = True,
 ) -> tuple[ImpactReport, Trial, Any]:
     """The report of one input, with the trial and the robot model used.
 
@@ -102,13 +125,16 @@ def analyze_source(
         design: designed motion to compare with.
         design_offset_s: designed t = 0 on the measured clock [s]; None aligns by the joints.
         no_contact: a run of the same motion without the collision.
+        whole_trial: read every signal of ``path``; False: of a DataLogger set only those the analysis
+            reads (see :func:`read_source`; with ``design`` or ``no_contact`` the commands too).
 
     Returns:
         (report, trial, robot model or None).
     """
     o = options or SourceOptions()
     if trial is None:
-        trial = read_source(path, robot=o.robot, lenient=o.lenient, clock=o.clock)
+        only = not whole_trial and design is None and no_contact is None
+        trial = read_source(path, robot=o.robot, lenient=o.lenient, clock=o.clock, only_analysed=only)
     model = None if o.no_robot else choose_robot(o.robot, trial)
     report = analyze_trial(
         trial,

@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 
 from impactlog import names
-from impactlog.analysis.arrays import AnalysisParams, analyze_arrays
+from impactlog.analysis.arrays import AnalysisParams, analyze_arrays, detect_with_motion
 from impactlog.analysis.compare import (
     DesignComparison,
     ZmpComparison,
@@ -20,8 +20,10 @@ from impactlog.analysis.compare import (
     compare_zmp_responses,
 )
 from impactlog.analysis.design_comparison import compare_design
+from impactlog.analysis.detection import ForceStage, force_stage
+from impactlog.analysis.events import swing_phases
 from impactlog.analysis.report import ImpactReport
-from impactlog.analysis.trial_arrays import TrialArrays, pick_sensor, trial_arrays, zmp_and_polygon
+from impactlog.analysis.trial_arrays import ArraySource, TrialArrays, zmp_and_polygon
 from impactlog.errors import AnalysisError
 from impactlog.robot.model import RobotModel
 from impactlog.store import Trial
@@ -38,6 +40,7 @@ def analyze_trial(
     no_contact: Trial | None = None,
     params: AnalysisParams | None = None,
     source: str = "",
+    around_impacts: bool = True,
 ) -> ImpactReport:
     """Find and measure every impact of a trial; compare with a design and a run without the collision.
 
@@ -52,9 +55,20 @@ def analyze_trial(
         no_contact: a run of the same motion without the collision.
         params: windows and thresholds.
         source: name of the input for the report.
+        around_impacts: compute the tool velocity and the ZMP only where the metrics read them (around
+            each candidate impact, over its swing and swing-back; see :func:`fill_around_impacts`), not
+            over the whole log; the report is the same (False: over the whole log; always so with
+            ``no_contact``).
     """
     p = params or AnalysisParams()
-    arr = trial_arrays(trial, robot=robot, sensor=sensor, tool=tool, params=p)
+    src = ArraySource(trial, robot=robot, sensor=sensor, tool=tool, params=p)
+    stage = None
+    if around_impacts and no_contact is None:
+        stage = force_stage(src.t, src.force, p.detection)
+        fill_around_impacts(src, stage, p)
+    else:
+        src.fill_all()
+    arr = src.arrays()
     rep = analyze_arrays(
         arr.t_s,
         arr.force,
@@ -65,13 +79,14 @@ def analyze_trial(
         tool_mass_kg=arr.tool_mass_kg,
         params=p,
         source=source or (trial.sources[0] if trial.sources else "trial"),
-        sensor=pick_sensor(trial, sensor),
+        sensor=src.sensor,
         force_frame=arr.force_frame,
         robot=robot.name if robot is not None else "",
         tool=arr.tool,
         speed_source=arr.speed_source,
         zmp_source=arr.zmp_source,
         notes=arr.notes,
+        stage=stage,
     )
     notes = list(rep.notes)
     dcmp: DesignComparison | None = None
@@ -141,3 +156,59 @@ def swing_axis(arr: TrialArrays, t_contact_s: float) -> tuple[tuple[float, float
     if not np.isfinite(vi).all() or horizontal < 1e-3 or horizontal < 0.2 * float(np.linalg.norm(vi)):
         return None, "world x"
     return (float(vi[0] / horizontal), float(vi[1] / horizontal)), "tool motion at contact"
+
+
+def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisParams) -> None:
+    """Compute ``src``'s tool velocity and ZMP where the analysis of ``stage``'s candidates reads them.
+
+    Around every candidate pulse: the speed and direction windows of the detection and the metrics,
+    and the ZMP's windows (before contact, the response, the delay's lags). Then over each impact's
+    swing and swing-back: the phases are searched on what is computed, and where a phase ends on a
+    sample not computed yet (or, for a tool at rest after the contact, before the next impact is
+    reached) the span grows (doubling) and the search runs again, until every phase ends on computed
+    samples: the phases then are those of the whole log.
+    """
+    n, dt = src.n, stage.dt
+    if n == 0 or not stage.pulses:
+        return
+    p = params
+    sw = int(np.ceil(p.detection.speed_window_s / dt)) + 2
+    before = int(np.ceil((p.zmp_pre_s + 0.05) / dt)) + sw
+    spans = []
+    for lo, _, hi in stage.pulses:
+        dur = hi - lo + 1
+        after = int(np.ceil((p.zmp_post_s + p.zmp_max_lag_s + 0.05) / dt)) + 2 * dur + sw
+        spans.append((lo - before, hi + after + 1))
+    src.fill(spans)
+    if src.vel is None or src.vel_after is None:
+        return
+    v = src.arrays().tool_velocity  # as analyze_arrays gets it: world velocity, or its norm (sensor frame)
+    assert v is not None
+    det = detect_with_motion(src.t, src.force, v if v.ndim == 2 else v[:, None], p.detection, stage)
+    wins = det.windows
+    reach = [int(np.ceil(1.0 / dt))] * len(wins)  # samples to add on a side that needs more, doubling
+    for _ in range(64):
+        speed = np.linalg.norm(src.vel, axis=1)
+        speed_after = np.linalg.norm(src.vel_after, axis=1)
+        phases = swing_phases(src.t, speed, wins, speed_after=speed_after, rest_fraction=p.rest_fraction)
+        more = []
+        for k, (w, (t0, t1)) in enumerate(zip(wins, phases, strict=True)):
+            lo = wins[k - 1].i_end + 1 if k else 0
+            hi = wins[k + 1].i_start - 1 if k + 1 < len(wins) else n - 1
+            js = int(np.searchsorted(src.t, t0, side="left"))
+            je = int(np.searchsorted(src.t, t1, side="left"))
+            need_before = not src.computed[js : w.i_start].all()
+            # the tool at rest after the contact (the swing-back ends at once): true only over the whole gap
+            stays = je == w.i_end + 1
+            need_after = not src.computed[w.i_end + 1 : (hi + 1 if stays else je + 1)].all()
+            if need_before or need_after:
+                r = reach[k]
+                reach[k] = 2 * r
+                if need_before:
+                    more.append((max(js - r, lo), w.i_start))
+                if need_after:
+                    more.append((w.i_end + 1, min(max(je, w.i_end + 1) + r, hi + 1)))
+        if not more:
+            return
+        src.fill(more)
+    src.fill_all()  # never reached in practice: the spans double each time

@@ -4,12 +4,15 @@ the tool velocity from the measured joints (Jacobian x filtered dq), the ZMP and
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
 from impactlog import dynamics, kinematics, names
 from impactlog.analysis.arrays import AnalysisParams, PolygonAt
+from impactlog.analysis.filters import lowpass2
+from impactlog.analysis.rotations import frame_rotations
 from impactlog.contacts import TrialBase, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError, ModelError
 from impactlog.robot.model import RobotModel
@@ -70,20 +73,21 @@ def pick_sensor(trial: Trial, sensor: str | None = None) -> str:
 
 
 def _lowpass_causal(x: np.ndarray, fs: float, cutoff: float, *, backward: bool = False) -> np.ndarray:
-    """2nd-order Butterworth low-pass along axis 0, forward (causal) or backward in time."""
-    # scipy.signal imported where used (here and in compare, detection, metrics), not at module top: it
-    # pulls scipy.stats, ~1.6 s and ~50 MB of start-up (`python -c 'import impactlog.analysis'` 3.1 s ->
-    # 1.5 s, 186 -> 135 MB, medians of 3 alternated runs at load ~6 on 2 cores; issue 22). `analyze` still
-    # pays it once, in detect_impacts; `view`, `convert` and the catalog no longer do unless they filter.
-    from scipy.signal import butter, sosfilt, sosfilt_zi
+    """2nd-order Butterworth low-pass along axis 0, forward (causal) or backward in time (``analysis.filters``:
+    not ``scipy.signal``, whose import is 1.1 s of a 3-s analysis)."""
+    return lowpass2(x, fs, cutoff, backward=backward)
 
-    if cutoff <= 0 or cutoff >= 0.5 * fs:
-        return x
-    sos = butter(2, cutoff, btype="low", fs=fs, output="sos")
-    y = x[::-1] if backward else x
-    zi = sosfilt_zi(sos)[:, :, None] * y[0][None, None, :]
-    out, _ = sosfilt(sos, y, axis=0, zi=zi)
-    return out[::-1] if backward else out
+
+def _joints_as_they_are(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.ndarray | None:
+    """``sig``'s values themselves (read only, not copied: 144 MB at 600k samples) when they already are
+    the robot's joints in its order on clock ``t_ns``; else None."""
+    if sig.rows != t_ns.shape[0] or sig.values.shape[1] != robot.nj or not np.array_equal(sig.t_ns, t_ns):
+        return None
+    try:
+        idx = robot.joint_index(list(sig.columns))
+    except ModelError:
+        return None
+    return sig.values if list(idx) == list(range(robot.nj)) else None
 
 
 def joints_for_analysis(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.ndarray:
@@ -98,6 +102,272 @@ def joints_for_analysis(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.
         ) from exc
 
 
+def merge_spans(spans: Iterable[tuple[int, int]], n: int) -> list[tuple[int, int]]:
+    """Sample spans ``[a, b)`` clipped to ``[0, n)``, sorted, the overlapping and touching ones merged."""
+    out: list[list[int]] = []
+    for a, b in sorted((max(int(a), 0), min(int(b), n)) for a, b in spans):
+        if b <= a:
+            continue
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
+class ArraySource:
+    """A Trial's analysis arrays on its F/T sensor's clock, the costly ones over chosen sample spans.
+
+    The force (rotated into the world with a robot: the detection needs it at every sample) and the
+    base are computed at once; the tool velocity and the ZMP by :meth:`fill` over the spans asked for
+    (NaN elsewhere): what ``analyze_trial`` needs around the impacts of a long log, not over all of it.
+    Every value equals the whole-log computation's: the joints, base, wrenches and ZMP are per-sample;
+    the causal (and anti-causal) 2nd-order Butterworth filter of the joint velocities starts
+    :meth:`warmup` samples before a span (after it, backwards), where its start-up transient has decayed
+    below 1e-17 of the signal; the differences of ``q`` and of a measured base take one sample more.
+    """
+
+    def __init__(
+        self,
+        trial: Trial,
+        *,
+        robot: RobotModel | None = None,
+        sensor: str | None = None,
+        tool: str | None = None,
+        params: AnalysisParams | None = None,
+    ) -> None:
+        p = params or AnalysisParams()
+        self.params = p
+        self.trial = trial
+        self.robot = robot
+        sensor = pick_sensor(trial, sensor)
+        w = trial[names.wrench(sensor)]
+        self.t_ns = w.t_ns
+        self.t = w.t_s
+        self.n = int(self.t.shape[0])
+        f = w.select(names.WRENCH_COLUMNS[:3]).values
+        notes: list[str] = []
+        frame = w.frame or sensor
+        self.qf: np.ndarray | None = None
+        self.base: np.ndarray | None = None  # the base poses the kinematics take (None: feet flat on `foot`)
+        self.measured_base = False  # a base signal or a contact estimate with switches (not feet flat)
+        self.trial_base: TrialBase | None = None
+        self.foot = "rsole"
+        self.tool_frame = ""
+        self.mass: float | None = None
+        self.speed_src = self.tool_name = ""
+        self.fs = 0.0
+        self._dq_sig: Signal | None = None
+        q = trial.get(names.Q)
+        if robot is None:
+            notes.append("no robot model: force kept in the sensor frame; tool speed and ZMP from the robot skipped")
+        elif q is None:
+            notes.append(f"no measured joints ('{names.Q}'): force kept in the sensor frame, no tool speed")
+        else:
+            self.qf = _joints_as_they_are(robot, q, self.t_ns)
+            if self.qf is None:
+                self.qf = joints_for_analysis(robot, q, self.t_ns)
+            # the base signal, else from the contacts (its rule noted): contacts.trial_base, every consumer's rule
+            tb = trial_base(robot, trial, self.t_ns, self.qf)
+            if tb.note:
+                notes.append(tb.note)
+            self.trial_base = tb
+            self.base, self.foot = tb.given, tb.foot  # given None: feet flat on `foot` (twist analytic)
+            self.measured_base = self.base is not None
+            sensors = robot.sensors
+            if sensor in sensors:
+                # every sample (the detection reads the world force everywhere): rotations only, compiled
+                rot = frame_rotations(robot, sensors[sensor].frame, self.qf, self.base, foot=self.foot)
+                f = np.einsum("nij,nj->ni", rot, f)
+                frame = "world"
+            else:
+                notes.append(
+                    f"robot '{robot.name}' has no sensor '{sensor}' (it has: {', '.join(sensors)}); "
+                    "force kept in the sensor frame"
+                )
+            self.fs = 1.0 / float(np.median(np.diff(self.t)))
+            self._dq_sig = trial.get(names.DQ)
+            if self._dq_sig is not None:
+                self.speed_src = f"jacobian x dq (low-pass {p.dq_cutoff_hz:g} Hz)"
+            else:
+                self.speed_src = f"jacobian x differentiated q (low-pass {p.dq_cutoff_hz:g} Hz)"
+            tools = robot.tools
+            if tool is not None and tool not in tools:
+                raise AnalysisError(
+                    f"robot '{robot.name}' has no tool '{tool}'; it has: {', '.join(tools) or '(none)'}"
+                )
+            tname = tool or (next(iter(tools)) if tools else None)
+            if tname is None or tname not in tools:
+                notes.append(
+                    f"robot '{robot.name}' has no tool '{tname}' (it has: {', '.join(tools) or '(none)'}); "
+                    "no tool speed"
+                )
+                self.speed_src = ""
+            else:
+                tl = tools[tname]
+                self.tool_frame = tl.frame
+                mass = robot.link_mass(tl.link)
+                if p.tool_mass_kg is not None:
+                    mass = p.tool_mass_kg
+                elif mass is None:
+                    notes.append(
+                        f"tool '{tname}' has no mass in the robot model: energies not computed "
+                        "(give AnalysisParams.tool_mass_kg / --tool-mass)"
+                    )
+                self.mass = mass
+                self.tool_name = tname
+                if frame != "world":
+                    notes.append(
+                        "tool velocity is in the world, force in the sensor frame: force along the motion not computed"
+                    )
+        self.force = f
+        self.frame = frame
+        self.sensor = sensor
+        self._zmp_setup(notes)
+        self.notes = notes
+        has_vel = bool(self.tool_frame)
+        self.vel = np.full((self.n, 3), np.nan) if has_vel else None
+        self.vel_after = np.full((self.n, 3), np.nan) if has_vel else None
+        self.computed = np.zeros(self.n, dtype=bool)
+
+    # --- set-up -------------------------------------------------------------------------------------
+    def _kin_base(self, a: int, b: int) -> np.ndarray:
+        """The base poses over samples ``[a, b)`` (feet flat: ``trial_base``'s, exactly ``base_from_feet``'s)."""
+        assert self.trial_base is not None
+        return self.trial_base.base[a:b]
+
+    def _zmp_setup(self, notes: list[str]) -> None:
+        trial, robot = self.trial, self.robot
+        self.zmp_kind = ""
+        self.zmp_src = ""
+        self.poly: PolygonAt | None = None
+        self.zmp_xy: np.ndarray | None = None
+        self._feet: dict[str, Signal] = {}
+        if robot is not None and self.qf is not None:
+            feet = {s: trial.get(names.wrench(s)) for s in names.FOOT_SENSORS}
+            have_feet = all(v is not None for v in feet.values())
+            if have_feet:
+                self._feet = {
+                    s: sig if sig.columns == names.WRENCH_COLUMNS else sig.select(names.WRENCH_COLUMNS)
+                    for s, sig in feet.items()
+                    if sig is not None
+                }
+            qf, base, foot = self.qf, self.base, self.foot
+
+            def polygon_at(i: int) -> np.ndarray:
+                return _support_polygon(
+                    robot,
+                    qf[i : i + 1],
+                    None if base is None else base[i : i + 1],
+                    self._foot_wrenches(i, i + 1) if have_feet else None,
+                    foot,
+                )
+
+            try:
+                polygon_at(0)  # fails early (no soles, no foot loaded) with the reason
+                self.poly = PolygonAt(polygon_at)
+            except ImpactlogError as exc:
+                notes.append(f"no support polygon: {exc}")
+            if have_feet:
+                self.zmp_kind, self.zmp_src = "wrenches", "foot wrenches"
+                self.zmp_xy = np.full((self.n, 2), np.nan)
+                return
+            zsig = trial.get(names.ZMP)
+            if zsig is not None and zsig.frame in ("", "world"):
+                self.zmp_kind, self.zmp_src = "signal", "zmp signal"
+                self.zmp_xy = zsig.resample(self.t_ns, method="linear").values[:, :2]
+                return
+            self.zmp_kind, self.zmp_src = "multibody", "multibody"
+            mb = dynamics.zmp_multibody(robot, self.t_ns / names.NS_PER_S, qf, base, foot=foot)
+            self.zmp_xy = mb[:, :2]
+            notes.append("ZMP from the multibody model (joint motion only; no foot wrenches in the log)")
+            return
+        zsig = trial.get(names.ZMP)
+        if zsig is not None:
+            if zsig.frame not in ("", "world"):
+                notes.append(f"ZMP signal is in frame '{zsig.frame}', used as is (no robot to move it to the world)")
+            self.zmp_kind, self.zmp_src = "signal", "zmp signal"
+            self.zmp_xy = zsig.resample(self.t_ns, method="linear").values[:, :2]
+
+    def _foot_wrenches(self, a: int, b: int) -> dict[str, np.ndarray]:
+        # damaged samples: 0
+        return {s: np.nan_to_num(hold_on_clock(sig, self.t_ns[a:b])) for s, sig in self._feet.items()}
+
+    def warmup(self) -> int:
+        """Samples the velocity filter runs before (after, backwards) a span to start as over the whole log."""
+        cut = self.params.dq_cutoff_hz
+        if not self.fs or cut <= 0 or cut >= 0.5 * self.fs:
+            return 1
+        # the filter's poles decay as exp(-2 pi fc sin(pi/4) / fs) per sample: 80 time constants
+        return int(np.ceil(80.0 * self.fs / (2.0 * np.pi * cut * np.sin(np.pi / 4)))) + 2
+
+    # --- the spans ----------------------------------------------------------------------------------
+    def fill(self, spans: Iterable[tuple[int, int]]) -> None:
+        """Compute the tool velocity and the ZMP over ``spans`` (sample ``[a, b)``) not computed yet."""
+        for a, b in merge_spans(spans, self.n):
+            todo = np.flatnonzero(np.diff(np.concatenate(([1], self.computed[a:b].astype(np.int8), [1]))))
+            for r0, r1 in todo.reshape(-1, 2):
+                self._compute(a + int(r0), a + int(r1))
+
+    def fill_all(self) -> None:
+        """Compute everything over the whole log."""
+        self.fill([(0, self.n)])
+
+    def _compute(self, a: int, b: int) -> None:
+        robot, qf = self.robot, self.qf
+        if robot is None or qf is None or (self.zmp_kind != "wrenches" and self.vel is None):
+            self.computed[a:b] = True
+            return
+        base = self._kin_base(a, b)
+        if self.zmp_kind == "wrenches" and self.zmp_xy is not None:
+            w = self._foot_wrenches(a, b)
+            self.zmp_xy[a:b] = dynamics.zmp_from_wrenches(robot, qf[a:b], base, w, foot=self.foot)[:, :2]
+        if self.vel is not None and self.vel_after is not None:
+            p, n = self.params, self.n
+            warm = self.warmup()
+            a0, b1 = max(a - warm, 0), min(b + warm, n)
+            c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
+            t = self.t[c0:c1]
+            if self._dq_sig is not None:
+                dq = joints_for_analysis(robot, self._dq_sig, self.t_ns[c0:c1])
+            else:
+                dq = np.gradient(qf[c0:c1], t, axis=0)
+            fwd = _lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :]
+            bwd = _lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
+            q = qf[a:b]
+            if self.measured_base:
+                bt = kinematics.base_twist_from_poses(t, self._kin_base(c0, c1))
+                bt_fwd = _lowpass_causal(bt[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :]
+                bt_bwd = _lowpass_causal(bt[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
+            else:  # feet flat: the twist that keeps the sole still (kinematics.frame_velocity's own rule)
+                bt_fwd = kinematics.base_twist_from_feet(robot, q, fwd, base, self.foot)
+                bt_bwd = kinematics.base_twist_from_feet(robot, q, bwd, base, self.foot)
+            self.vel[a:b] = kinematics.frame_velocity(robot, self.tool_frame, q, fwd, base, bt_fwd)[:, :3]
+            self.vel_after[a:b] = kinematics.frame_velocity(robot, self.tool_frame, q, bwd, base, bt_bwd)[:, :3]
+        self.computed[a:b] = True
+
+    def arrays(self) -> TrialArrays:
+        """The arrays as computed so far (NaN where the velocity and the ZMP are not)."""
+        vel, vel_after = self.vel, self.vel_after
+        if vel is not None and vel_after is not None and self.frame != "world":
+            vel, vel_after = np.linalg.norm(vel, axis=1), np.linalg.norm(vel_after, axis=1)
+        return TrialArrays(
+            self.t,
+            self.force,
+            self.frame,
+            vel,
+            vel_after,
+            self.zmp_xy,
+            self.poly,
+            self.mass,
+            self.speed_src if vel is not None else "",
+            self.zmp_src,
+            tuple(self.notes),
+            self.tool_name,
+            None if self.trial_base is None else self.trial_base.base,
+        )
+
+
 def trial_arrays(
     trial: Trial,
     *,
@@ -107,102 +377,9 @@ def trial_arrays(
     params: AnalysisParams | None = None,
 ) -> TrialArrays:
     """Arrays of a Trial on its F/T sensor's clock; what needs a robot is skipped (with a note) without one."""
-    p = params or AnalysisParams()
-    sensor = pick_sensor(trial, sensor)
-    w = trial[names.wrench(sensor)]
-    t_ns = w.t_ns
-    t = w.t_s
-    f = w.select(names.WRENCH_COLUMNS[:3]).values
-    notes: list[str] = []
-    frame = w.frame or sensor
-    vel = vel_after = zmp = poly = None
-    mass = None
-    speed_src = zmp_src = tool_name = ""
-    q = trial.get(names.Q)
-    tb: TrialBase | None = None
-    if robot is None:
-        notes.append("no robot model: force kept in the sensor frame; tool speed and ZMP from the robot skipped")
-    elif q is None:
-        notes.append(f"no measured joints ('{names.Q}'): force kept in the sensor frame, no tool speed")
-    else:
-        qf = joints_for_analysis(robot, q, t_ns)
-        tb = trial_base(robot, trial, t_ns, qf)  # the base signal, else from the contacts (its rule noted)
-        if tb.note:
-            notes.append(tb.note)
-        base, foot = tb.given, tb.foot
-        sensors = robot.sensors
-        if sensor in sensors:
-            rot = kinematics.frame_pose(robot, sensors[sensor].frame, qf, base, foot=foot)[:, :3, :3]
-            f = np.einsum("nij,nj->ni", rot, f)
-            frame = "world"
-        else:
-            notes.append(
-                f"robot '{robot.name}' has no sensor '{sensor}' (it has: {', '.join(sensors)}); "
-                "force kept in the sensor frame"
-            )
-        fs = 1.0 / float(np.median(np.diff(t)))
-        dq_sig = trial.get(names.DQ)
-        if dq_sig is not None:
-            dqf = joints_for_analysis(robot, dq_sig, t_ns)
-            speed_src = f"jacobian x dq (low-pass {p.dq_cutoff_hz:g} Hz)"
-        else:
-            dqf = np.gradient(qf, t, axis=0)
-            speed_src = f"jacobian x differentiated q (low-pass {p.dq_cutoff_hz:g} Hz)"
-        tools = robot.tools
-        if tool is not None and tool not in tools:
-            raise AnalysisError(f"robot '{robot.name}' has no tool '{tool}'; it has: {', '.join(tools) or '(none)'}")
-        tname = tool or (next(iter(tools)) if tools else None)
-        if tname is None or tname not in tools:
-            notes.append(
-                f"robot '{robot.name}' has no tool '{tname}' (it has: {', '.join(tools) or '(none)'}); no tool speed"
-            )
-            speed_src = ""
-        else:
-            tl = tools[tname]
-            bt_fwd = bt_bwd = None  # base None: the feet-flat twist of kinematics.frame_velocity
-            if base is not None:  # a measured or estimated base: its twist by differentiation
-                bt = kinematics.base_twist_from_poses(t, base)
-                bt_fwd = _lowpass_causal(bt, fs, p.dq_cutoff_hz)
-                bt_bwd = _lowpass_causal(bt, fs, p.dq_cutoff_hz, backward=True)
-            dq_fwd = _lowpass_causal(dqf, fs, p.dq_cutoff_hz)
-            dq_bwd = _lowpass_causal(dqf, fs, p.dq_cutoff_hz, backward=True)
-            vel = kinematics.frame_velocity(robot, tl.frame, qf, dq_fwd, base, bt_fwd, foot=foot)[:, :3]
-            vel_after = kinematics.frame_velocity(robot, tl.frame, qf, dq_bwd, base, bt_bwd, foot=foot)[:, :3]
-            mass = robot.link_mass(tl.link)
-            if p.tool_mass_kg is not None:
-                mass = p.tool_mass_kg
-            elif mass is None:
-                notes.append(
-                    f"tool '{tname}' has no mass in the robot model: energies not computed "
-                    "(give AnalysisParams.tool_mass_kg / --tool-mass)"
-                )
-            tool_name = tname
-            if frame != "world":
-                notes.append(
-                    "tool velocity is in the world, force in the sensor frame: force along the motion not computed"
-                )
-    zmp, poly, zmp_src, znotes = zmp_and_polygon(trial, t_ns, robot, base=tb)
-    used_base = None if tb is None else tb.base
-    notes += znotes
-    if vel is not None and vel_after is not None and frame != "world":
-        return TrialArrays(
-            t,
-            f,
-            frame,
-            np.linalg.norm(vel, axis=1),
-            np.linalg.norm(vel_after, axis=1),
-            zmp,
-            poly,
-            mass,
-            speed_src,
-            zmp_src,
-            tuple(notes),
-            tool_name,
-            used_base,
-        )
-    return TrialArrays(
-        t, f, frame, vel, vel_after, zmp, poly, mass, speed_src, zmp_src, tuple(notes), tool_name, used_base
-    )
+    src = ArraySource(trial, robot=robot, sensor=sensor, tool=tool, params=params)
+    src.fill_all()
+    return src.arrays()
 
 
 def zmp_and_polygon(

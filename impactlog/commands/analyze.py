@@ -40,14 +40,19 @@ def run(args: argparse.Namespace) -> int:
     from impactlog import parsers
     from impactlog.analysis import format_text
     from impactlog.analysis.outputs import AnalyzeOptions, analyze_inputs
-    from impactlog.design import load_design
-    from impactlog.simulate import self_collision_pairs
 
+    design = None
+    if args.design:
+        # the designer and the simulator (MuJoCo) only with --design: 1.0 s of imports otherwise (the
+        # 10-min analyze: 0.96 s less CPU, `python -c 'import impactlog.design, impactlog.simulate'`
+        # 1.02 s alone at load 1.2; issue 22)
+        from impactlog.design import load_design
+        from impactlog.simulate import self_collision_pairs
+
+        design = load_design(args.design, robot=args.robot, collision_pairs=self_collision_pairs)
     options = AnalyzeOptions(
         source=source_options(args),
-        design=load_design(args.design, robot=args.robot, collision_pairs=self_collision_pairs)
-        if args.design
-        else None,
+        design=design,
         design_offset_s=args.design_offset,
         no_contact=parsers.read(args.no_contact, robot=args.robot, lenient=args.lenient, clock=args.clock)
         if args.no_contact

@@ -49,7 +49,12 @@ def joints_on_clock(robot: RobotModel, sig: Signal, t_ns: np.ndarray, *, velocit
     if velocity is None:
         velocity = sig.kind == names.KIND_JOINT_VELOCITY
     t_ns = np.asarray(t_ns, dtype=np.int64)
-    out = np.zeros((t_ns.shape[0], robot.nj)) if velocity else np.tile(robot.half_sitting(), (t_ns.shape[0], 1))
+    if sig.rows and idx.size == robot.nj and np.unique(idx).size == robot.nj:
+        out = np.empty((t_ns.shape[0], robot.nj))  # every joint given: no default to fill first (0.5 s at 600k)
+    elif velocity:
+        out = np.zeros((t_ns.shape[0], robot.nj))
+    else:
+        out = np.tile(robot.half_sitting(), (t_ns.shape[0], 1))
     if sig.rows:
         out[:, idx] = sig.values if np.array_equal(t_ns, sig.t_ns) else hold_on_clock(sig, t_ns)
     return out

@@ -1,0 +1,133 @@
+"""The two filters of the analysis without ``scipy.signal``: Savitzky-Golay (``mode="interp"``) and the
+2nd-order Butterworth low-pass, run forward or backward.
+
+``scipy.signal`` is not imported by ``impactlog analyze``: its import costs 1.1 s and 108 MB alone
+(`python -c 'import scipy.signal'` at load 1.2 on 2 cores; 0.6 s more than ``scipy.ndimage``, which
+the detection's median filter loads anyway), a third of the 3-s budget of a 10-min analysis (issue 22).
+:func:`savgol_filter` follows ``scipy.signal.savgol_filter`` step by step (the same least-squares
+coefficients, a correlation by ``scipy.ndimage.convolve1d``, the same polynomial fits at both ends)
+and agrees with it to 1e-12 (``tests/test_analysis_windows.py``). :func:`lowpass2` runs the
+Butterworth section ``scipy.signal.butter(2, ..., output="sos")`` designs, from the steady state of
+the first sample (``sosfilt_zi``), as a loop over the samples vectorised over the columns: it is for
+the short spans the analysis filters around impacts; from ``LOOP_MAX`` samples ``scipy.signal.sosfilt``
+does it (imported then, when its import is small beside the work).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+LOOP_MAX = 20_000  # samples up to which the low-pass runs as a NumPy loop (about 3 us a sample)
+
+
+def savgol_coeffs(window_length: int, polyorder: int, deriv: int = 0, delta: float = 1.0) -> np.ndarray:
+    """Savitzky-Golay convolution coefficients of an odd window (``scipy.signal.savgol_coeffs``)."""
+    if polyorder >= window_length:
+        raise ValueError("polyorder must be less than window_length.")
+    if deriv > polyorder:
+        return np.zeros(window_length)
+    pos = window_length // 2
+    x = np.arange(-pos, window_length - pos, dtype=np.float64)[::-1]
+    a = x ** np.arange(polyorder + 1, dtype=np.float64).reshape(-1, 1)
+    y = np.zeros(polyorder + 1)
+    y[deriv] = math.factorial(deriv) / (delta**deriv)
+    coeffs, *_ = np.linalg.lstsq(a, y, rcond=None)
+    return np.asarray(coeffs)
+
+
+def _fit_edge(
+    x2: np.ndarray, w0: int, w1: int, i0: int, i1: int, polyorder: int, deriv: int, delta: float
+) -> np.ndarray:
+    coeffs = np.polyfit(np.arange(0, w1 - w0, dtype=np.float64), x2[w0:w1], polyorder)
+    if deriv > 0:
+        m = coeffs.shape[0]
+        if m <= deriv:
+            coeffs = np.zeros_like(coeffs[:1])
+        else:
+            dp = coeffs[:-deriv].copy()
+            for k in range(deriv):
+                dp *= np.arange(m - k - 1, deriv - k - 1, -1, dtype=np.float64).reshape(
+                    (m - deriv,) + (1,) * (dp.ndim - 1)
+                )
+            coeffs = dp
+    i = np.arange(i0 - w0, i1 - w0, dtype=np.float64).reshape(-1, 1)
+    return np.asarray(np.polyval(coeffs, i) / (delta**deriv))
+
+
+def savgol_filter(
+    x: np.ndarray, window_length: int, polyorder: int, *, deriv: int = 0, delta: float = 1.0, axis: int = 0
+) -> np.ndarray:
+    """``scipy.signal.savgol_filter(x, window_length, polyorder, deriv, delta, axis=axis, mode="interp")``
+    for an odd ``window_length`` and ``axis`` 0 (or a 1-D ``x``)."""
+    from scipy.ndimage import convolve1d
+
+    if axis != 0:
+        raise ValueError("savgol_filter here filters along axis 0")
+    if window_length % 2 == 0:
+        raise ValueError("window_length must be odd")
+    xf = np.asarray(x, dtype=np.float64)
+    n = xf.shape[0]
+    if window_length > n:
+        raise ValueError("If mode is 'interp', window_length must be less than or equal to the size of x.")
+    coeffs = savgol_coeffs(window_length, polyorder, deriv, delta)
+    y = convolve1d(xf, coeffs, axis=0, mode="constant")
+    x2 = xf.reshape(n, -1)
+    y2 = y.reshape(n, -1)
+    half = window_length // 2
+    y2[0:half] = _fit_edge(x2, 0, window_length, 0, half, polyorder, deriv, delta)
+    y2[n - half : n] = _fit_edge(x2, n - window_length, n, n - half, n, polyorder, deriv, delta)
+    return y
+
+
+def butter2_sos(cutoff_hz: float, fs: float) -> np.ndarray:
+    """(1, 6) ``[b0 b1 b2 1 a1 a2]`` of the 2nd-order Butterworth low-pass (``butter(2, cutoff, fs=fs,
+    output="sos")``: bilinear transform of the analog prototype with the cut-off pre-warped)."""
+    k = math.tan(math.pi * cutoff_hz / fs)
+    norm = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)
+    b0 = k * k * norm
+    return np.array([[b0, 2.0 * b0, b0, 1.0, 2.0 * (k * k - 1.0) * norm, (1.0 - math.sqrt(2.0) * k + k * k) * norm]])
+
+
+def _zi(sos: np.ndarray) -> np.ndarray:
+    """Steady-state state (2,) of one section for a unit step input (``scipy.signal.sosfilt_zi``, one section)."""
+    b0, b1, b2, _, a1, a2 = sos[0]
+    # lfilter_zi: solve (I - A^T-companion) zi = B for the transposed direct form II
+    companion = np.array([[-a1, 1.0], [-a2, 0.0]])
+    rhs = np.array([b1 - a1 * b0, b2 - a2 * b0])
+    return np.asarray(np.linalg.solve(np.eye(2) - companion, rhs))
+
+
+def lowpass2(x: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = False) -> np.ndarray:
+    """2nd-order Butterworth low-pass along axis 0, forward (causal) or backward in time, started from
+    the steady state of the first sample it meets (``sosfilt`` with ``sosfilt_zi * x[0]``); ``x`` itself
+    when the cut-off is not below the Nyquist frequency."""
+    if cutoff_hz <= 0 or cutoff_hz >= 0.5 * fs:
+        return x
+    sos = butter2_sos(cutoff_hz, fs)
+    y_in = np.asarray(x, dtype=np.float64)
+    y_in = y_in[::-1] if backward else y_in
+    n = y_in.shape[0]
+    if n == 0:
+        return np.array(x, dtype=np.float64, copy=True)
+    zi = _zi(sos)
+    flat = y_in.reshape(n, -1)
+    if n > LOOP_MAX:
+        from scipy.signal import sosfilt  # a long span: its import is small beside the work
+
+        res, _ = sosfilt(sos, flat, axis=0, zi=zi[None, :, None] * flat[0][None, None, :])
+        out = res.reshape(y_in.shape)
+    else:
+        b0, b1, b2, _, a1, a2 = (float(v) for v in sos[0])
+        z0 = zi[0] * flat[0]
+        z1 = zi[1] * flat[0]
+        res = np.empty_like(flat)
+        for i in range(n):  # transposed direct form II, as scipy's sosfilt
+            xi = flat[i]
+            yi = b0 * xi + z0
+            z0 = b1 * xi - a1 * yi + z1
+            z1 = b2 * xi - a2 * yi
+            res[i] = yi
+        out = res.reshape(y_in.shape)
+    return out[::-1] if backward else out

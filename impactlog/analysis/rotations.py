@@ -1,0 +1,85 @@
+"""World orientation of one robot frame at every sample of a long log: the rotation the analysis turns
+the wrist force into the world with, at every sample (the detection reads the world force everywhere).
+
+:func:`frame_rotations` equals ``kinematics.frame_pose(robot, frame, q, base)[:, :3, :3]`` (the same
+chain, the same feet-flat base when ``base`` is None) without the positions, the base poses' quaternion
+round trip and the (3, 3, n) temporaries: on a 600k-sample log a compiled loop over the samples takes
+about 0.1 s where ``base_from_feet`` + ``frame_pose`` take 2.3 s (1.4 + 0.9 s at load 1.4, 2 cores).
+The loop is compiled by numba (a dependency of the DataLogger scanner, so already loaded when such a
+log was read); below ``COMPILED_MIN`` samples, or without numba, the NumPy kinematics are used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impactlog import kinematics
+from impactlog.robot.model import RobotModel
+
+COMPILED_MIN = 50_000  # samples from which the compiled loop is used (numba's import is ~0.5 s)
+
+
+def _chain(robot: RobotModel, frame: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The joints from the base to ``frame`` in order: q columns, fixed rotations, unit axes, revolute
+    flags, and the frame's placement rotation in its joint."""
+    k, place = robot.frame_placement(frame)
+    tree = robot.tree
+    path = []
+    j = k
+    while j >= 0:
+        path.append(j)
+        j = int(tree.parent[j])
+    path.reverse()
+    cols = np.array([int(tree.column[j]) for j in path], dtype=np.int64)
+    rot0 = np.array([tree.rot[j] for j in path], dtype=np.float64).reshape(-1, 3, 3)
+    axes = np.array([tree.axis[j] for j in path], dtype=np.float64).reshape(-1, 3)
+    revolute = np.array([not bool(tree.prismatic[j]) for j in path], dtype=np.bool_)
+    return cols, rot0, axes, revolute, np.ascontiguousarray(place[:3, :3], dtype=np.float64)
+
+
+def frame_rotations(
+    robot: RobotModel, frame: str, q: np.ndarray, base: np.ndarray | None = None, *, foot: str = "rsole"
+) -> np.ndarray:
+    """World orientation (n, 3, 3) of ``frame`` at every sample (``base`` (n, 7) or None: feet flat on ``foot``).
+
+    Raises:
+        ModelError: unknown frame or sole (``kinematics``' errors).
+    """
+    q = np.asarray(q, dtype=np.float64)  # any memory order (a signal's Fortran-order block is not copied)
+    n = q.shape[0]
+    kernel = _kernel() if n >= COMPILED_MIN else None
+    if kernel is None:
+        return kinematics.frame_pose(robot, frame, q, base, foot=foot)[:, :3, :3]
+    cols, rot0, axes, rev, place = _chain(robot, frame)
+    if base is None:
+        robot.require_soles("the feet-flat base (no base signal)")
+        if foot not in robot.soles:
+            kinematics.base_from_feet(robot, q[:1], foot=foot)  # its error names the soles
+        sole = robot.soles[foot].frame
+        s_cols, s_rot0, s_axes, s_rev, s_place = _chain(robot, sole)
+        target = kinematics._sole_home(robot, sole)[:3, :3]
+        base_r = np.empty((0, 3, 3))
+    else:
+        from impactlog.spatial import quat_to_matrix
+
+        b = np.asarray(base, dtype=np.float64)
+        base_r = np.ascontiguousarray(quat_to_matrix(np.broadcast_to(b, (n, 7))[:, 3:7]))
+        s_cols, s_rot0, s_axes, s_rev, s_place = cols[:0], rot0[:0], axes[:0], rev[:0], place
+        target = np.eye(3)
+    out = np.empty((n, 3, 3))
+    kernel(q, cols, rot0, axes, rev, place, s_cols, s_rot0, s_axes, s_rev, s_place, target, base_r, out)
+    return out
+
+
+_KERNEL: list = []
+
+
+def _kernel():  # noqa: ANN202 (a numba dispatcher)
+    """The compiled loop (``_rotations_kernel``, imported here: numba only when it is used), None without numba."""
+    if not _KERNEL:
+        try:
+            from impactlog.analysis._rotations_kernel import kernel
+        except ImportError:  # pragma: no cover - numba is a dependency
+            kernel = None
+        _KERNEL.append(kernel)
+    return _KERNEL[0]

@@ -1,0 +1,154 @@
+"""The analysis around the impacts (tool velocity and ZMP only where the metrics read them) against the
+whole-log computation: the same report, on the committed samples and on a long log with the blows far apart."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactlog import names, parsers
+from impactlog.analysis import analyze_trial
+from impactlog.analysis.arrays import AnalysisParams
+from impactlog.analysis.detection import force_stage
+from impactlog.analysis.trial import fill_around_impacts
+from impactlog.analysis.trial_arrays import ArraySource
+from impactlog.robot import load_robot
+from impactlog.store import Signal, Trial
+
+SAMPLES = Path(__file__).parents[1] / "sample_logs"
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+def assert_same(a: object, b: object, where: str = "report") -> None:
+    """Equal dicts/lists/strings, floats within 1e-9 (relative) or 1e-12 (absolute), NaN == NaN."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            assert_same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-9, abs=1e-12), (where, a, b)
+    else:
+        assert a == b, (where, a, b)
+
+
+def padded(trial: Trial, before_s: float, after_s: float) -> Trial:
+    """``trial`` with its first sample held ``before_s`` before it and its last ``after_s`` after it (the
+    robot standing still, the sensors at their rest wrench plus 0.3 N / 0.03 N m of noise), on its clock."""
+    rng = np.random.default_rng(7)
+    out = Trial(robot=trial.robot, sources=list(trial.sources))
+    for sig in trial:
+        if sig.rows < 2 or sig.name == names.EVENTS:
+            continue
+        dt = int(np.median(np.diff(sig.t_ns)))
+        k0, k1 = int(before_s * 1e9 / dt), int(after_s * 1e9 / dt)
+        t = np.concatenate(
+            [
+                sig.t_ns[0] - dt * np.arange(k0, 0, -1),
+                sig.t_ns,
+                sig.t_ns[-1] + dt * np.arange(1, k1 + 1),
+            ]
+        )
+        v = np.concatenate([np.repeat(sig.values[:1], k0, axis=0), sig.values, np.repeat(sig.values[-1:], k1, axis=0)])
+        if sig.name.startswith(names.WRENCH_PREFIX):
+            pad = np.r_[0:k0, v.shape[0] - k1 : v.shape[0]]
+            v[pad] += rng.normal(0.0, 1.0, (pad.size, 6)) * [0.3, 0.3, 0.3, 0.03, 0.03, 0.03]
+        out.add(Signal(sig.name, t - t[0], v, sig.columns, unit=sig.unit, frame=sig.frame, kind=sig.kind))
+    return out
+
+
+@pytest.mark.parametrize("sample", ["nailing_trial", "nailing_datalogger/nailing"])
+def test_around_impacts_equals_the_whole_log_on_the_samples(robot, sample: str) -> None:
+    trial = parsers.read(SAMPLES / sample)
+    windowed = analyze_trial(trial, robot=robot)
+    whole = analyze_trial(trial, robot=robot, around_impacts=False)
+    assert len(whole.impacts) == 3
+    assert_same(windowed.to_dict(), whole.to_dict())
+
+
+def test_around_impacts_computes_a_fraction_of_a_long_log_and_the_same_report(robot) -> None:
+    """Three blows with 60 s of standing before and after: the velocity and ZMP are computed over the
+    blows' swings (a few seconds), not the 130 s, and every metric and phase equals the whole log's."""
+    trial = padded(parsers.read(SAMPLES / "nailing_trial"), 60.0, 60.0)
+    whole = analyze_trial(trial, robot=robot, around_impacts=False)
+    windowed = analyze_trial(trial, robot=robot)
+    assert len(whole.impacts) == 3
+    assert_same(windowed.to_dict(), whole.to_dict())
+    p = AnalysisParams()
+    src = ArraySource(trial, robot=robot, params=p)
+    fill_around_impacts(src, force_stage(src.t, src.force, p.detection), p)
+    share = src.computed.mean()
+    assert 0.0 < share < 0.15, share
+    # the computed samples hold the whole log's values, the others none
+    full = ArraySource(trial, robot=robot, params=p)
+    full.fill_all()
+    assert src.vel is not None and full.vel is not None and src.zmp_xy is not None and full.zmp_xy is not None
+    np.testing.assert_allclose(src.vel[src.computed], full.vel[src.computed], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(src.zmp_xy[src.computed], full.zmp_xy[src.computed], rtol=1e-12, atol=1e-15)
+    assert np.isnan(src.vel[~src.computed]).all()
+
+
+def test_compiled_frame_rotations_equal_the_kinematics(robot) -> None:
+    """The compiled rotation loop (used from COMPILED_MIN samples) against kinematics.frame_pose, feet flat
+    and with a measured base, for the wrist sensor and a sole (a chain with every joint kind of the robot)."""
+    from impactlog import kinematics
+    from impactlog.analysis.rotations import COMPILED_MIN, frame_rotations
+
+    rng = np.random.default_rng(3)
+    n = COMPILED_MIN
+    q = robot.half_sitting() + 0.4 * np.sin(np.linspace(0.0, 40.0, n)[:, None] + rng.uniform(0, 6, robot.nj))
+    base = np.c_[rng.normal(0, 0.1, (n, 3)), rng.normal(0, 1, (n, 4))]
+    base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
+    for frame in (robot.sensors["rhsensor"].frame, robot.soles["lsole"].frame):
+        for b in (None, base):
+            got = frame_rotations(robot, frame, q, b)
+            want = kinematics.frame_pose(robot, frame, q, b)[:, :3, :3]
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    with pytest.raises(Exception, match="sole"):
+        frame_rotations(robot, robot.sensors["rhsensor"].frame, q, None, foot="nosole")
+
+
+def test_the_filters_equal_scipy_signals() -> None:
+    """analysis.filters (used instead of scipy.signal, whose import is a third of a long analysis) against
+    scipy.signal itself: Savitzky-Golay with mode "interp" (1-D and 2-D, value and derivative, windows up
+    to the whole signal) and the forward/backward 2nd-order Butterworth from the first sample's steady
+    state, in the loop (short) and in sosfilt (long)."""
+    from scipy.signal import butter, savgol_filter, sosfilt, sosfilt_zi
+
+    from impactlog.analysis import filters
+
+    rng = np.random.default_rng(5)
+    for n, w in ((7, 5), (7, 7), (300, 5), (3000, 251)):
+        x = rng.normal(size=(n, 3)).cumsum(axis=0)
+        for d in (0, 1):
+            want = savgol_filter(x, w, 2, deriv=d, delta=0.004, axis=0, mode="interp")
+            np.testing.assert_allclose(
+                filters.savgol_filter(x, w, 2, deriv=d, delta=0.004), want, rtol=1e-12, atol=1e-12
+            )
+        np.testing.assert_allclose(
+            filters.savgol_filter(x[:, 0], w, 2), savgol_filter(x[:, 0], w, 2, mode="interp"), rtol=1e-12, atol=1e-12
+        )
+    for fs, cut in ((1000.0, 50.0), (200.0, 50.0), (200.0, 99.0)):
+        np.testing.assert_allclose(
+            filters.butter2_sos(cut, fs), butter(2, cut, fs=fs, output="sos"), rtol=1e-13, atol=1e-15
+        )
+        for n in (50, filters.LOOP_MAX + 7):
+            x = rng.normal(size=(n, 4)).cumsum(axis=0)
+            sos = butter(2, cut, fs=fs, output="sos")
+            for backward in (False, True):
+                y = x[::-1] if backward else x
+                want, _ = sosfilt(sos, y, axis=0, zi=sosfilt_zi(sos)[:, :, None] * y[0][None, None, :])
+                got = filters.lowpass2(x, fs, cut, backward=backward)
+                np.testing.assert_allclose(got, want[::-1] if backward else want, rtol=1e-11, atol=1e-11)
+    x = rng.normal(size=(20, 2))
+    assert filters.lowpass2(x, 100.0, 50.0) is x  # at or above Nyquist: unfiltered, as before
