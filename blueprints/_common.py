@@ -159,8 +159,8 @@ def data_px(view_px: float) -> float:
 def readable_range(lo: float, hi: float, height_px: float, ticks: int = MIN_Y_TICKS) -> tuple[float, float]:
     """A y range for data from ``lo`` to ``hi`` in a plot ``height_px`` points high with at least ``ticks``
     labelled ticks: the data with 5 % margins, widened (at the nearer end each time) to the next multiple of
-    the tick the viewer labels until ``ticks`` of them are inside, each end 0.15 of a tick past the outer
-    one (its label is not cut). A 12 N m spike over a flat baseline at 0 in a 110 px plot: the viewer's
+    the tick the viewer labels until ``ticks`` of them are inside, each end at least 0.15 of a tick past
+    the outermost one inside (its label is not cut). A 12 N m spike over a flat baseline at 0 in a 110 px plot: the viewer's
     own range gets a single label ("0"); this one -10, 0, 10 (the viewer labels powers of ten only).
 
     Raises:
@@ -171,9 +171,13 @@ def readable_range(lo: float, hi: float, height_px: float, ticks: int = MIN_Y_TI
     lo, hi = min(lo, hi), max(lo, hi)
     span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.1
     lo, hi = lo - 0.05 * span, hi + 0.05 * span
-    for _ in range(4 * ticks):  # each pass adds a tick (or coarsens it: then fewer passes are left to need)
+    for _ in range(8 * ticks):  # each pass adds a tick or coarsens it (then fewer passes are left to need)
         step = label_step(lo, hi, height_px)
         k0, k1 = math.ceil(lo / step), math.floor(hi / step)
+        # an outer tick right at an end has its label half cut off: each end 0.15 tick past it
+        lo, hi = min(lo, (k0 - 0.15) * step), max(hi, (k1 + 0.15) * step)
+        if label_step(lo, hi, height_px) != step:
+            continue  # that coarsened the tick: again with the new one
         if k1 - k0 + 1 >= ticks:
             break
         if lo - (k0 - 1) * step <= (k1 + 1) * step - hi:  # reach the nearer next tick

@@ -19,7 +19,7 @@ from impactlog.errors import ViewerError
 from impactlog.robot import load_robot
 from impactlog.store import Signal, Trial
 from impactlog.stream import EVENT_TICK_S, ZMP_CUTOFF_HZ, StreamSummary, align_offset_ns, convert_to_rrd, stream_trials
-from impactlog.stream.wrenches import FORCE_FIT_M, TORQUE_FIT_M, nice_scale
+from impactlog.stream.wrenches import FOOT_ARROW_GAP_M, FORCE_FIT_M, TORQUE_FIT_M, nice_scale
 
 N = 150  # samples of the measured trial
 DT_NS = 5_000_000  # 200 Hz
@@ -211,7 +211,8 @@ def test_force_and_torque_arrows_equal_scaled_world_wrenches(robot, streamed, co
             assert np.allclose(vecs[k][0], f[k], atol=1e-6)
             if kind == "feet":
                 head = np.asarray(origins[k][0]) + np.asarray(vecs[k][0])
-                assert np.allclose(head, cop_of[sensor][k], atol=1e-5), (sensor, k)
+                below = np.array([0.0, 0.0, FOOT_ARROW_GAP_M])  # just below the sole, so its head shows
+                assert np.allclose(head + below, cop_of[sensor][k], atol=1e-5), (sensor, k)
             elif sensor == "rhsensor":
                 assert np.allclose(np.asarray(origins[k][0]) + f[k], hammer[k], atol=1e-5)
             else:

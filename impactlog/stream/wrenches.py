@@ -36,6 +36,12 @@ TORQUE_FIT_M = 0.3
 # component colours: x red, y green, z blue everywhere (plots and torque arrows); each sensor's force
 # arrow has its own hue
 SENSOR_HUES = {"rfsensor": 0.03, "lfsensor": 0.13, "rhsensor": 0.83, "lhsensor": 0.52}
+FOOT_ARROW_RADIUS_M = 0.013
+"""Radius of a foot's force arrow [m]: its head (which the viewer sizes from the radius) reads at the
+sole in a view of the whole robot (at 0.008 it was a stick ending under the foot)."""
+FOOT_ARROW_GAP_M = 0.006
+"""A foot's force arrow ends this far below its centre of pressure on the floor [m]: its head is not
+drawn into the sole."""
 AXIS_RGB = ((235, 70, 70), (70, 200, 90), (80, 140, 255))
 """x, y, z: red, green, blue (the plots' and the torque arrows' colour rule)."""
 
@@ -174,7 +180,12 @@ def stream_wrenches(
         color = _sensor_rgb(s.name)
         rec.log(
             E.force_arrow(s.name),
-            rr.Arrows3D.from_fields(colors=[color], radii=0.008, labels=[s.name], show_labels=False),
+            rr.Arrows3D.from_fields(
+                colors=[color],
+                radii=FOOT_ARROW_RADIUS_M if kind == "feet" else 0.008,
+                labels=[s.name],
+                show_labels=False,
+            ),
             static=True,
         )
         vec_f = f_world * force_scale
@@ -182,6 +193,7 @@ def stream_wrenches(
             # head at the centre of pressure on the floor: the floor pushes up into the sole (an arrow from
             # below, its head visible under the foot, not inside it)
             head = _foot_point(robot, s.name, pos, rot, w)
+            head[:, 2] -= FOOT_ARROW_GAP_M  # its head wholly below the sole, not hidden in the foot
             orig_f = head - vec_f
         elif (tool_frame := tools.get(s.name)) and on_clock:
             orig_f = np.ascontiguousarray(poses[tool_frame][:, :3, 3]) - vec_f  # head at the tool it carries
