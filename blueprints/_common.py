@@ -160,8 +160,9 @@ def readable_range(lo: float, hi: float, height_px: float, ticks: int = MIN_Y_TI
     """A y range for data from ``lo`` to ``hi`` in a plot ``height_px`` points high with at least ``ticks``
     labelled ticks: the data with 5 % margins, widened (at the nearer end each time) to the next multiple of
     the tick the viewer labels until ``ticks`` of them are inside, each end at least 0.15 of a tick past
-    the outermost one inside (its label is not cut). A 12 N m spike over a flat baseline at 0 in a 110 px plot: the viewer's
-    own range gets a single label ("0"); this one -10, 0, 10 (the viewer labels powers of ten only).
+    the outermost one inside (its label is not cut). A 12 N m spike over a flat baseline at 0 in a 110 px
+    plot: the viewer's own range gets a single label ("0"); this one -10, 0, 10 (the viewer labels powers
+    of ten only).
 
     Raises:
         ViewerError: ``lo`` or ``hi`` not finite, or ``height_px`` not > 0.
@@ -215,14 +216,35 @@ def extent_of(
     return min(e[0] for e in found), max(e[1] for e in found)
 
 
+LEGEND_ROW_PX = 23.0
+"""Height (points) of one row of a plot legend, and ``LEGEND_PAD_PX`` its frame, measured in a render."""
+LEGEND_PAD_PX = 12.0
+
+
 def y_axis(
-    paths: str | Sequence[str], y_extents: Mapping[str, tuple[float, float]] | None, height_px: float
+    paths: str | Sequence[str],
+    y_extents: Mapping[str, tuple[float, float]] | None,
+    height_px: float,
+    *,
+    legend_rows: int = 0,
 ) -> rrb.ScalarAxis | None:
     """The y axis of a plot of the entities at or below ``paths``: ``readable_range`` of their data extent
     (``y_extents``: ``StreamSummary.extents``, what the streamer sent); None (the viewer's own range)
-    when it is not known (a layout built before the data, e.g. a ``.rbl`` file)."""
+    when it is not known (a layout built before the data, e.g. a ``.rbl`` file). ``legend_rows``: the plot
+    has a legend of that many rows in a top corner: the range leaves that much room above the data, so the
+    legend hides none of it."""
     ext = extent_of(y_extents, paths)
-    return None if ext is None else rrb.ScalarAxis(range=readable_range(ext[0], ext[1], height_px))
+    if ext is None:
+        return None
+    lo, hi = ext
+    a, b = readable_range(lo, hi, height_px)
+    legend = legend_rows * LEGEND_ROW_PX + LEGEND_PAD_PX if legend_rows else 0.0
+    if legend and legend < 0.8 * height_px and hi > lo:
+        for _ in range(8):  # the top ``legend`` points free of data (the ticks may widen the range again)
+            if (b - hi) / (b - a) * height_px >= legend:
+                break
+            a, b = readable_range(lo, a + (hi - a) * height_px / (height_px - legend), height_px)
+    return rrb.ScalarAxis(range=(a, b))
 
 
 XYZ_COLOURS = "xyz: RGB"

@@ -65,12 +65,14 @@ def blueprint(
     axis = C.plot_axis(
         window_s if selection_s is None else selection_s, 0.0 if selection_s is None else focus_s, plot_px=PLOT_PX
     )
-    plots = [  # one legend (the colours are the same in the four plots), where the force plot is empty
+    plots = [  # one legend (the colours are the same in the four plots), above the force plot's data
         rrb.TimeSeriesView(
             name=TITLES[q],
             origin=f"{E.BLOW_PLOTS}/{q}",
             axis_x=axis,
-            axis_y=C.y_axis(f"{E.BLOW_PLOTS}/{q}", y_extents, C.data_px(C.CONTENT_PX / 2)),
+            axis_y=C.y_axis(
+                f"{E.BLOW_PLOTS}/{q}", y_extents, C.data_px(C.CONTENT_PX / 2), legend_rows=len(blows) if i == 0 else 0
+            ),
             plot_legend=rrb.PlotLegend("RightTop", visible=True) if i == 0 else rrb.PlotLegend(visible=False),
         )
         for i, q in enumerate(E.BLOW_QUANTITIES)

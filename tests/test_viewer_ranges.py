@@ -230,3 +230,43 @@ def test_floor_labels_never_overlap_and_stay_out_of_side_views(tmp_path):
             assert f"- {E.FLOOR_LABELS}/**" in v["contents"] or not any(
                 q.startswith(f"+ {E.FLOOR}") for q in v["contents"]
             ), v["name"]
+
+
+def test_design_preview_margin_and_polygon_are_the_designers(tmp_path):
+    """Deliver 7: the preview of examples/nailing.toml draws the polygon the designer checked against
+    (its meta) and plots the margin the designer printed: the recording's smallest designed margin equals
+    the designer's ``min_zmp_margin_m`` (the polygon found again from the designed feet flickered between
+    one and two feet: 54 mm against the printed 79 mm)."""
+    from impactlog.design import load_design
+    from impactlog.simulate import self_collision_pairs
+
+    design = load_design(TASK, collision_pairs=self_collision_pairs, cache=False)
+    rrd = convert_to_rrd([design], tmp_path / "d.rrd", RrdOptions(blueprint="design"))
+    data = _data_extents(rrd)
+    lo, _ = data[f"{E.ZMP_MARGIN}/designed"]
+    assert lo == pytest.approx(design.meta["min_zmp_margin_m"], abs=1e-9)
+    reader = RrdReader(rrd)
+    strips = [
+        c.to_record_batch().column("LineStrips3D:strips").to_pylist()
+        for c in reader.stream(store=reader.recordings()[0])
+        if c.entity_path == E.SUPPORT_POLYGON and "LineStrips3D:strips" in c.to_record_batch().schema.names
+    ]
+    rows = [r for chunk in strips for r in chunk]
+    assert len(rows) == 1  # one polygon for the whole motion (sent where it changes: never)
+    drawn = np.array(rows[0][0])[:, :2]
+    hull = np.array(design.meta["support_polygon"])
+    assert all(np.min(np.linalg.norm(hull - p, axis=1)) < 1e-6 for p in drawn)  # float32 in the file
+    assert all(np.min(np.linalg.norm(drawn - h, axis=1)) < 1e-6 for h in hull)
+
+
+@pytest.mark.parametrize("rows", [1, 3, 12])
+def test_legend_rows_get_room_above_the_data(rows):
+    """The blows' force plot has a legend of one row per blow in its top corner: its y range leaves that
+    many rows (23 points each, measured) free above the data's maximum, so the legend hides no data."""
+    h = C.data_px(C.CONTENT_PX / 2)
+    axis = C.y_axis("/p", {"/p/b01": (4.0, 45.0)}, h, legend_rows=rows)
+    assert axis is not None
+    a, b = np.ravel(axis.range.as_arrow_array().to_pylist()) if hasattr(axis.range, "as_arrow_array") else axis.range
+    top_px = (45.0 - a) / (b - a) * h  # height of the data's maximum above the plot's bottom
+    assert h - top_px >= rows * C.LEGEND_ROW_PX + C.LEGEND_PAD_PX - 1e-9
+    assert a < 4.0 and len(C.labelled_ticks(a, b, h)) >= 3

@@ -270,7 +270,12 @@ def compute_floor(robot: RobotModel, trial: Trial, m: Motion) -> Floor:
         footprints = (rows, c[rows], qu[rows], half)
 
     # support polygon and the ZMP against it
-    polygon = dynamics.support_polygon(robot, m.q, m.base, wrenches or None, poses=poses)
+    hull = designer_polygon(trial)
+    if hull is not None:  # a design: the polygon it was checked against, so the preview's margin is its own
+        polygon: Any = hull
+        notes.append("support polygon: the design's own (the feet it keeps flat), as the designer checked the ZMP")
+    else:
+        polygon = dynamics.support_polygon(robot, m.q, m.base, wrenches or None, poses=poses)
     verts, counts = _padded_polygons(polygon, t.shape[0])
     margins = {key: np.asarray(dynamics.zmp_margin(z[:, :2], polygon)) for key, z in zmps.items()}
     return Floor(t, gcom, zmps, margins, footprints, verts, counts, tuple(notes))
@@ -381,6 +386,23 @@ def designer_zmp(trial: Trial, t_ns: np.ndarray) -> np.ndarray | None:
     if xyz.rows == t_ns.shape[0] and np.array_equal(xyz.t_ns, t_ns):
         return np.asarray(xyz.values, dtype=np.float64)
     return np.asarray(xyz.resample(t_ns, method="previous").values, dtype=np.float64)
+
+
+def designer_polygon(trial: Trial) -> np.ndarray | None:
+    """(k, 2) the support polygon a designed trial was checked against (``meta["support_polygon"]``, the
+    hull of the feet it keeps flat); None for any other trial or when it states none. The preview draws and
+    checks this one: the polygon found again from the designed feet's heights flickered between one and
+    two feet, and put the preview's minimum margin at 54 mm where the designer reported 79 mm."""
+    if trial.role != names.ROLE_DESIGNED or not isinstance(trial.meta, dict):
+        return None
+    hull = trial.meta.get("support_polygon")
+    try:
+        arr = np.asarray(hull, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    if arr.ndim != 2 or arr.shape[0] < 3 or arr.shape[1] != 2 or not np.isfinite(arr).all():
+        return None
+    return arr
 
 
 def designer_zmp_note(trial: Trial) -> str:
