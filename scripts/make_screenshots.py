@@ -70,7 +70,8 @@ def _recordings(tmp: Path) -> dict[str, tuple[Path, float]]:
     opt = RrdOptions(blueprint="compare", at="impact:2", design=str(ROOT / "sample_logs/nailing_design"))
     out["compare"] = (convert_to_rrd([log], tmp / "compare.rrd", opt), at2.t_s)
     t_imp = float(design.meta.get("impact_time_s", 0.0))
-    out["design"] = (convert_to_rrd([design], tmp / "design.rrd", RrdOptions(blueprint="design")), t_imp)
+    opt = RrdOptions(blueprint="design", at="impact")  # as the designer's preview opens (stream.design_preview)
+    out["design"] = (convert_to_rrd([design], tmp / "design.rrd", opt), t_imp)
     return out
 
 

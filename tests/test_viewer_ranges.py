@@ -233,15 +233,21 @@ def test_floor_labels_never_overlap_and_stay_out_of_side_views(tmp_path):
 
 
 def test_design_preview_margin_and_polygon_are_the_designers(tmp_path):
-    """Deliver 7: the preview of examples/nailing.toml draws the polygon the designer checked against
-    (its meta) and plots the margin the designer printed: the recording's smallest designed margin equals
-    the designer's ``min_zmp_margin_m`` (the polygon found again from the designed feet flickered between
-    one and two feet: 54 mm against the printed 79 mm)."""
+    """Deliver 7: the preview of examples/nailing.toml (opened at its impact) draws the polygon the
+    designer checked against (its meta) and plots the margin the designer printed: the recording's
+    smallest designed margin equals the designer's ``min_zmp_margin_m`` (the polygon found again from the
+    designed feet flickered between one and two feet: 54 mm against the printed 79 mm)."""
     from impactlog.design import load_design
     from impactlog.simulate import self_collision_pairs
+    from impactlog.stream import design_preview
 
     design = load_design(TASK, collision_pairs=self_collision_pairs, cache=False)
-    rrd = convert_to_rrd([design], tmp_path / "d.rrd", RrdOptions(blueprint="design"))
+    (rrd,) = design_preview(design, tmp_path / "d.rrd")
+    # it opens at the impact: a fixed window of 100 ms ticks holding it (the zero-length impact a visible tick)
+    (window,) = set(blueprint_columns(rrd)["TimeAxis:view_range"])
+    t_imp = round(design.meta["impact_time_s"] * 1e9)
+    assert window[0] == window[2] == "Absolute" and window[1] < t_imp < window[3]
+    assert window[3] - window[1] < 1_000_000_000
     data = _data_extents(rrd)
     lo, _ = data[f"{E.ZMP_MARGIN}/designed"]
     assert lo == pytest.approx(design.meta["min_zmp_margin_m"], abs=1e-9)

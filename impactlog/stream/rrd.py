@@ -245,7 +245,9 @@ def design_preview(
     trial: Trial, path: str | Path | None = None, *, recording_id: str = "design", recording: Any = None
 ) -> list[Path]:
     """The Rerun preview of a designed trial with the ``design`` layout: into ``recording`` if given,
-    else into the ``.rrd`` file ``path`` (``impactlog.design.export.write_outputs``' ``preview``).
+    else into the ``.rrd`` file ``path`` (``impactlog.design.export.write_outputs``' ``preview``). It opens
+    at the design's impact (``--at impact``: 100 ms ticks, the zero-length impact a visible tick) when the
+    design has that event.
 
     Returns:
         ``[path]`` when a file was written, else ``[]``.
@@ -253,16 +255,23 @@ def design_preview(
     Raises:
         ViewerError: neither a path nor a recording.
     """
+    if recording is None and path is None:
+        raise ViewerError("design preview: give a .rrd path or a recording")
+    layout: dict[str, Any] = {}
+    if trial.get(names.EVENTS) is not None:
+        try:
+            at = resolve_at(trial, "impact")
+            layout = {"selection_s": at.selection_s, "focus_s": at.t_s}
+        except ViewerError:
+            layout = {}  # no impact event: from the start
     if recording is not None:
         summary = stream_trials([trial], recording=recording)
-        send_layout(recording, "design", summary.extents)
+        send_layout(recording, "design", summary.extents, **layout)
         return []
-    if path is None:
-        raise ViewerError("design preview: give a .rrd path or a recording")
-    p = Path(path)
+    p = Path(str(path))
     with rrd_file(p, recording_id, None) as rec:
         summary = stream_trials([trial], recording=rec)
-        send_layout(rec, "design", summary.extents)
+        send_layout(rec, "design", summary.extents, **layout)
     return [p]
 
 
