@@ -39,7 +39,7 @@ import numpy as np
 
 from impactlog import names
 from impactlog.errors import ModelError
-from impactlog.kinematics import _sole_home, base_from_feet, frame_pose
+from impactlog.kinematics import _sole_home, base_from_feet, base_keeping_sole, frame_pose
 from impactlog.spatial import matrix_to_quat, quat_to_matrix
 
 if TYPE_CHECKING:
@@ -240,7 +240,7 @@ def base_from_contacts(
                 continue
             label[i0:i1] = sole
             if world is None:  # the first support: exactly the feet-flat base (whole motion or window)
-                base[i0:i1] = base_from_feet(robot, q[i0:i1], foot=sole)
+                base[i0:i1] = base_keeping_sole(_sole_home(robot, robot.soles[sole].frame), rel[sole][i0:i1])
             else:
                 pose = world @ _inv(rel[sole][i0:i1])
                 base[i0:i1] = np.concatenate([pose[:, :3, 3], matrix_to_quat(pose[:, :3, :3])], axis=1)
@@ -274,8 +274,6 @@ def base_from_contacts(
     anchors = {"base": est.anchors[""]}
     if first_anchors is not None:
         anchors["lower"] = first_anchors
-    if not est.switches and not history:
-        est = ContactBase(base_from_feet(robot, q, foot=str(est.support[0])), est.support, est.double, rule="")
     phases = len([r for r in _runs(double) if r[2]])
     if history is not None:  # a window of a longer motion: the counts would differ per window
         rule = (

@@ -276,15 +276,19 @@ def base_from_feet(robot: RobotModel, q: np.ndarray, foot: str = "rsole") -> np.
         )
     q2, single = as_samples(q, robot.nj, "q")
     frame = robot.soles[foot].frame
-    target = _sole_home(robot, frame)
     ident = np.zeros((len(q2), 7))
     ident[:, 6] = 1.0
-    rel = frame_pose(robot, frame, q2, ident)  # sole in the base frame
+    out = base_keeping_sole(_sole_home(robot, frame), frame_pose(robot, frame, q2, ident))
+    return out[0] if single else out
+
+
+def base_keeping_sole(target: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """Base poses (n, 7) that put a sole at world pose ``target`` (4, 4), given its poses in the base frame
+    ``rel`` (n, 4, 4): :func:`base_from_feet`'s last step (the contact base reuses its sole poses)."""
     r_bs, p_bs = rel[:, :3, :3], rel[:, :3, 3]
     r_wb = np.matmul(target[:3, :3], np.transpose(r_bs, (0, 2, 1)))
     p_wb = target[:3, 3] - matvec_rows(r_wb, p_bs)
-    out = np.concatenate([p_wb, matrix_to_quat(r_wb)], axis=1)
-    return out[0] if single else out
+    return np.concatenate([p_wb, matrix_to_quat(r_wb)], axis=1)
 
 
 def _sole_home(robot: RobotModel, frame: str) -> np.ndarray:
