@@ -224,6 +224,17 @@ def test_real_choreonoid_sample_sr1_walk_pattern() -> None:
             assert np.abs(quat_to_matrix(link[3:]) - rot).max() < 1e-8
             checked += 1
     assert checked == 12  # every ankle key that falls on a frame (two keys are between frames)
+    # a real walking pattern without its base (issue 15 item 3): the estimate from the contacts walks it as
+    # Choreonoid's keys do, to 0.5 mm (the file's soles sink 0.5 mm into the floor), never under the floor
+    from impactlog.contacts import base_from_contacts
+
+    qv, bv = q.values[::10], base.values[::10]
+    est = base_from_contacts(robot, q.t_s[::10], qv)
+    assert [s for _, s in est.switches] == ["lsole", "rsole", "lsole", "rsole"] and est.unplanned == 0
+    assert np.abs(est.base[:, :3] - bv[:, :3]).max() < 1e-3
+    for sole in robot.soles.values():
+        pose = frame_pose(robot, sole.frame, qv, est.base)
+        assert (np.einsum("nij,kj->nki", pose[:, :3, :3], sole.corners) + pose[:, None, :3, 3])[..., 2].min() > -1e-3
 
 
 @pytest.mark.parametrize(
