@@ -11,7 +11,9 @@ from impactlog import spatial
 from impactlog.errors import ModelError
 
 RNG = np.random.default_rng(7)
-ROT = Rotation.random(300, rng=RNG)
+# uniform rotations: normalised Gaussian quaternions (Rotation.random's seed keyword is ``rng`` from
+# SciPy 1.15 and ``random_state`` before: this works across the whole supported range)
+ROT = Rotation.from_quat(RNG.standard_normal((300, 4)))
 # the special cases: identity, the three half turns (Shepperd's other branches), a quarter turn
 SPECIAL = np.array([[0, 0, 0, 1.0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, np.sqrt(0.5), np.sqrt(0.5)]])
 QUATS = np.r_[ROT.as_quat(), SPECIAL]
