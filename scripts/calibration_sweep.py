@@ -1,7 +1,8 @@
 """The calibration sweep of docs/simulate.md: the paper's measured blow (0.49 m/s) with the contact, grip, arm
 servo and nail parameters varied, every figure from the simulated wrist F/T sensor.
 
-Run: ``.venv/bin/python scripts/calibration_sweep.py [--rows 0,6] [--blows 13]``. Each row is one blow of
+Run: ``.venv/bin/python scripts/calibration_sweep.py [--rows 0,6] [--blows 13]`` (rows: the defaults, their
+neighbourhood of +-10-17 % in each calibrated parameter, and the session-4 defaults). Each row is one blow of
 ``simple_blow`` scaled to 0.49 m/s (as ``tests/test_simulate_truth.py``), no noise, recorded at 1 kHz. From the
 wrist force against the strike (Xb, the rhsensor rotated into the world, minus its level 80-150 ms before the
 designed impact): the contact (first sample above 10 N to the first below 10 N after the peak), the peak's delay
@@ -47,18 +48,22 @@ class Row:
 
 ROWS = (
     Row("defaults"),
-    Row("head contact 8 ms", scene={"contact_timeconst_s": 0.008}),
-    Row("grip 250 N m/rad", comp={"grip_stiffness_nm_per_rad": 250.0}),
-    Row("grip 700 N m/rad, head 7 ms", scene={"contact_timeconst_s": 0.007}, comp={"grip_stiffness_nm_per_rad": 700.0}),
-    Row("arm servos x0.5", arm=0.5),
-    Row("arm servos x0.3", arm=0.3),
-    Row("arm x0.5, head 7 ms", scene={"contact_timeconst_s": 0.007}, arm=0.5),
-    Row("arm x0.5, head 6.5 ms", scene={"contact_timeconst_s": 0.0065}, arm=0.5),
-    Row("arm x0.5, head 7.5 ms", scene={"contact_timeconst_s": 0.0075}, arm=0.5),
+    Row("arm servos x0.9", arm=0.9),
+    Row("arm servos x1.1", arm=1.1),
+    Row("grip 260 N m/rad", comp={"grip_stiffness_nm_per_rad": 260.0}),
+    Row("grip 340 N m/rad", comp={"grip_stiffness_nm_per_rad": 340.0}),
+    Row("head contact 2.5 ms", scene={"contact_timeconst_s": 0.0025}),
+    Row("head contact 3.5 ms", scene={"contact_timeconst_s": 0.0035}),
+    Row("nail 900 N/m", scene={"resistance_n_per_m": 900.0}),
+    Row("nail 1100 N/m", scene={"resistance_n_per_m": 1100.0}),
+    Row("nail 270 N s/m", scene={"damping_ns_per_m": 270.0}),
+    Row("nail 330 N s/m", scene={"damping_ns_per_m": 330.0}),
+    Row("nail 150 N s/m", scene={"damping_ns_per_m": 150.0}),
     Row(
-        "arm x0.5, head 7 ms, nail 300 N/m 3000 N s/m",
-        scene={"contact_timeconst_s": 0.007, "resistance_n_per_m": 300.0, "damping_ns_per_m": 3000.0},
-        arm=0.5,
+        "session 4 defaults (arm x2: 3000 / 30, grip 450, head 4 ms)",
+        scene={"contact_timeconst_s": 0.004},
+        comp={"grip_stiffness_nm_per_rad": 450.0},
+        arm=2.0,
     ),
 )
 
@@ -87,6 +92,7 @@ def run_row(row: Row, blows: int) -> str:
     ip = win[np.argmax(push[win])]
     i0 = win[push[win] > THRESHOLD_N][0]
     i1 = ip + np.flatnonzero(push[ip:] < THRESHOLD_N)[0]
+    at = {th: 1e3 * (t[ip + np.flatnonzero(push[ip:] < th)[0]] - t[win[push[win] > th][0]]) for th in (5.0, 15.0)}
     half = win[push[win] > push[ip] / 2]
     h0, h1 = half[0], ip + np.flatnonzero(push[ip:] < push[ip] / 2)[0]
     depth = trial["nail_depth"]
@@ -94,9 +100,11 @@ def run_row(row: Row, blows: int) -> str:
     per_blow = [float(depth.values[np.searchsorted(depth.t_s, s_) - 1, 0]) for s_ in starts[1:]]
     per_blow.append(float(depth.values[-1, 0]))
     first = 1e3 * per_blow[0]
-    total = f"{1e3 * per_blow[-1]:.2f} mm after {blows}" if blows > 1 else "-"
+    each = np.diff(np.r_[0.0, per_blow]) * 1e3
+    total = f"{1e3 * per_blow[-1]:.2f} mm ({each[0]:.2f} -> {each[-1]:.2f} mm a blow)" if blows > 1 else "-"
     return (
-        f"| {row.label} | {1e3 * (t[i1] - t[i0]):.0f} ms | {1e3 * (t[ip] - t[i0]):.0f} ms | "
+        f"| {row.label} | {1e3 * (t[i1] - t[i0]):.0f} ms ({at[5.0]:.0f} / {at[15.0]:.0f}) | "
+        f"{1e3 * (t[ip] - t[i0]):.0f} ms | "
         f"{1e3 * (t[h1] - t[h0]):.0f} ms | {push[ip]:.0f} N | {first:.2f} mm | {total} |"
     )
 
@@ -109,8 +117,8 @@ def main() -> None:
     args = ap.parse_args()
     rows = ROWS if args.rows is None else [ROWS[int(i)] for i in args.rows.split(",")]
     print(
-        "| change from the defaults | contact (> 10 N) | peak after contact | width at half the peak | peak | "
-        "1st blow | N blows |"
+        "| change from the defaults | contact > 10 N (> 5 / > 15 N) | peak after contact | width at half the peak | "
+        "peak | 1st blow | N blows |"
     )
     print("|---|---|---|---|---|---|---|")
     for row in rows:

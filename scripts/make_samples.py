@@ -36,7 +36,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from impactlog import names
+from impactlog import names, parsers
 from impactlog.robot import load_robot
 from impactlog.simulate import (
     NailScene,
@@ -257,6 +257,43 @@ def zmp_comparison_text(nailing: Trial, swing: Trial) -> str:
     )
 
 
+README_BEGIN = "<!-- make_samples: zmp -->"
+README_END = "<!-- /make_samples: zmp -->"
+
+
+def readme_zmp_paragraph(nailing: Trial, swing: Trial) -> str:
+    """The top-level README's paragraph on ``impactlog analyze``'s ZMP comparison of the bundled samples."""
+    from impactlog.analysis import analyze_trial
+
+    z = analyze_trial(nailing, robot=load_robot(), no_contact=swing).no_contact
+    assert z is not None
+    if z.opposite_sign:
+        both = "opposite signs: the nail's reaction outweighs the motion's own inertia"
+    else:
+        way = "forward" if z.excursion_along_without_m > 0 else "back"
+        both = f"both runs move {way} (the motion's own inertia, with the stabilizer in the loop)"
+    return (
+        "The last line of that report compares the ZMP with the run without the nail, signed along the hammer's\n"
+        f"motion: {both}: {z.excursion_along_with_m * 1e3:+.1f} mm with the nail, "
+        f"{z.excursion_along_without_m * 1e3:+.1f} mm without;\n"
+        f"the nail's own effect is the difference, {z.effect_along_m * 1e3:+.1f} mm"
+        + (" (pushed back)" if z.effect_along_m < 0 else "")
+        + f" {z.effect_along_at_s * 1e3:.0f} ms after contact."
+    )
+
+
+def update_readme(readme: Path, paragraph: str) -> bool:
+    """Replace the text between ``README_BEGIN`` and ``README_END`` in ``readme``; False when it has no markers."""
+    text = readme.read_text(encoding="utf-8")
+    a, b = text.find(README_BEGIN), text.find(README_END)
+    if a < 0 or b < a:
+        return False
+    new = text[: a + len(README_BEGIN)] + "\n" + paragraph + "\n" + text[b:]
+    if new != text:
+        readme.write_text(new, encoding="utf-8")
+    return True
+
+
 def _save(trial: Trial, folder: Path) -> None:
     """``Trial.save`` into an existing (empty) sample folder."""
     trial.save(folder)
@@ -264,8 +301,6 @@ def _save(trial: Trial, folder: Path) -> None:
 
 def design_pattern(folder: Path) -> None:
     """Design ``examples/nailing.toml`` and write its pattern files ``nailing.pos .waist .zmp`` into ``folder``."""
-    from impactlog import parsers
-
     inp = load_motion(TASK, robot=load_robot())
     motion = inp.motion
     pattern = motion.with_signals([motion[n] for n in (names.Q, names.BASE, names.ZMP_REF)])
@@ -275,7 +310,7 @@ def design_pattern(folder: Path) -> None:
 def pattern_motion(folder: Path) -> tuple[Trial, NailScene]:
     """The designed motion read back from the pattern files (exact: they hold shortest round-trip floats),
     with the task's ``impact_start`` and ``impact`` events and the task's nail scene."""
-    from impactlog import parsers
+
     from impactlog.design.task import load_task
 
     task = load_task(TASK)
@@ -344,7 +379,6 @@ def make(out: Path, *, pattern_from: Path | None = None, nail: Mapping[str, Any]
     )
     write_datalogger(swing, out / "swing_no_nail" / "swing", robot=robot)
     # 5. the trials the demo opens: the DataLogger set as read by the parsers + the simulator's ground truth
-    from impactlog import parsers
 
     logged = parsers.read(out / "nailing_datalogger" / "nailing")
     trial = Trial(
@@ -410,6 +444,13 @@ def main(argv: list[str] | None = None) -> int:
             shutil.move(str(f), dest)
             size = sum(p.stat().st_size for p in dest.iterdir())
             print(f"wrote {dest} ({size / 1e6:.2f} MB, {len(list(dest.iterdir()))} files)")
+    readme = args.out.parent / "README.md"
+    if readme.is_file():
+        text = readme_zmp_paragraph(
+            Trial.load(args.out / "nailing_trial"), parsers.read(args.out / "swing_no_nail" / "swing")
+        )
+        if update_readme(readme, text):
+            print(f"updated the sample figures in {readme}")
     return 0
 
 

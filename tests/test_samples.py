@@ -19,6 +19,7 @@ import pytest
 from impactlog import names, parsers
 from impactlog.kinematics import frame_pose
 from impactlog.robot import load_robot
+from impactlog.store import Trial
 
 ROOT = Path(__file__).parents[1]
 SAMPLES = ROOT / "sample_logs"
@@ -338,3 +339,15 @@ def test_a_file_size_is_compared_within_its_tolerance(tmp_path: Path) -> None:
     assert compare_samples(tmp_path / "s", SAMPLES) == [
         f"nailing_mcap/README.md: nailing.mcap is {round(size * 1.06)} bytes, committed {size} (> 5%)"
     ]
+
+
+def test_readme_sample_figures_are_the_samples_own() -> None:
+    """The top-level README's ZMP figures on the bundled samples are what scripts/make_samples.py computes from
+    the committed samples (it writes them between its markers)."""
+    mod = _script()
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    a, b = readme.index(mod.README_BEGIN) + len(mod.README_BEGIN), readme.index(mod.README_END)
+    made = mod.readme_zmp_paragraph(
+        Trial.load(SAMPLES / "nailing_trial"), parsers.read(SAMPLES / "swing_no_nail" / "swing")
+    )
+    assert readme[a:b].strip() == made

@@ -76,7 +76,7 @@ def test_model_matches_the_robot() -> None:
     assert set(sim.imu_sensors) == {"gsensor", "gyrometer"}
     g = hrpsys_gains(r)
     assert g.kp[r.joint_index(["RLEG_JOINT3"])[0]] == 30000.0
-    assert g.kp[r.joint_index(["RARM_JOINT0"])[0]] == 3000.0
+    assert g.kp[r.joint_index(["RARM_JOINT0"])[0]] == 1500.0
 
 
 def test_stands_still_for_two_seconds() -> None:

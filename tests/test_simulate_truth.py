@@ -15,9 +15,12 @@ from impactlog.kinematics import frame_pose
 from impactlog.robot import load_robot
 from impactlog.simulate import (
     RIGID,
+    Compliance,
     Push,
+    ServoGains,
     SimulationOptions,
     build_model,
+    hrpsys_gains,
     self_collision_pairs,
     simple_blow,
     simulate,
@@ -31,8 +34,8 @@ RATE = 200.0
 PUSH = Push(t_s=1.0, duration_s=0.1, force_n=(80.0, 0.0, 0.0))  # 8 N s forward on the chest
 RECOVERY_S = 0.5  # stated: the stabilizer brings the ZMP back within 10 mm of its reference in this time
 DETECTION_DELAY_S = 0.008  # stated: one control period (5 ms) + the force's rise above 40 N (< 3 ms)
-CONTACT_MS, CONTACT_TOL_MS = 45.0, 20.0  # the paper's measured impact phase, our stated tolerance
-PEAK_MS, PEAK_TOL_MS = 5.0, 7.0  # force peak after contact
+CONTACT_MS, CONTACT_TOL_MS = 45.0, 15.0  # the paper's measured impact phase, our stated tolerance
+PEAK_MS, PEAK_TOL_MS = 5.0, 3.0  # force peak after contact
 
 
 @cache
@@ -251,12 +254,16 @@ _BEFORE_Y = [
 
 
 def test_stabilizer_off_is_the_former_simulator() -> None:
-    """Stabilizer off, stiff feet and grip, no self-collision: the ZMP of the former simulator to 1 mm (the
-    only model changes left are the wrist sensor's cut and one gravity constant)."""
+    """Stabilizer off, stiff feet and grip, no self-collision and the former arm servos: the ZMP of the former
+    simulator to 1 mm (the only model changes left are the wrist sensor's cut and one gravity constant)."""
     r = _robot()
     b = simple_blow(r, shoulder_deg=-60.0, elbow_deg=-50.0, raise_fraction=0.75)
     scene = NailScene(nail_point=b.nail_point, nail=False)
-    sim = build_model(r, scene, compliance=RIGID, self_collision=False)
+    g = hrpsys_gains(r)
+    arm = np.array([n.startswith(("RARM", "LARM")) and not n.endswith("JOINT6") for n in r.joint_names])
+    kp, kd = g.kp.copy(), g.kd.copy()
+    kp[arm], kd[arm] = 3000.0, 30.0  # the former simulator's arm servos (the calibrated blow halved them)
+    sim = build_model(r, scene, gains=ServoGains(kp, kd, g.armature), compliance=RIGID, self_collision=False)
     opts = SimulationOptions(settle_s=0.2, tail_s=0.0, noise=False, stabilizer=False)
     trial = simulate(r, b.motion, sim=sim, options=opts)
     z = trial[names.ZMP].values[::10, :2] * 1e3
@@ -316,22 +323,37 @@ def test_hammer_driven_into_the_torso_is_a_self_collision_event() -> None:
     assert label in pairs and "RARM_LINK0|RARM_LINK1" not in pairs  # adjacent links are not a pair
 
 
-@cache
-def _calibrated_blow() -> tuple[Trial, float]:
+def _paper_blow():
+    """``simple_blow`` with its wrist velocities scaled so that the head meets the nail at 0.49 m/s."""
     r = _robot()
     s = 0.49 / simple_blow(r).head_speed_mps
-    b = simple_blow(r, wrist_velocity_mps=(0.3 * s, 0.0, 0.0), wrist_rate_dps=(0.0, 254.0 * s, 0.0))
-    opts = SimulationOptions(settle_s=0.2, tail_s=0.2, noise=False, rate_hz=1000.0)
-    return simulate(r, b.motion, scene=NailScene(nail_point=b.nail_point), options=opts), b.head_speed_mps
+    return simple_blow(r, wrist_velocity_mps=(0.3 * s, 0.0, 0.0), wrist_rate_dps=(0.0, 254.0 * s, 0.0))
 
 
-def test_the_calibrated_blow_at_049_mps() -> None:
-    """The paper's measured blow (0.49 m/s): from the simulated wrist F/T signal alone (1 kHz), the force
-    against the strike (Xb) lasts CONTACT_MS +- CONTACT_TOL_MS and peaks PEAK_MS +- PEAK_TOL_MS after it
-    starts; the hammer head meets the nail at 0.49 m/s; the nail goes in by a fraction of a mm."""
-    trial, speed = _calibrated_blow()
+def _calibrated_blow(arm: float = 1.0, grip: float = 1.0, head: float = 1.0) -> tuple[Trial, float]:
+    """The paper's blow on the default model, or with the arm servos, the grip stiffness and the head contact's
+    time constant scaled by ``arm``, ``grip`` and ``head`` (the calibration's neighbourhood)."""
     r = _robot()
-    assert speed == pytest.approx(0.49, abs=1e-3)
+    b = _paper_blow()
+    scene = NailScene(nail_point=b.nail_point)
+    scene = NailScene(nail_point=b.nail_point, contact_timeconst_s=scene.contact_timeconst_s * head)
+    g = hrpsys_gains(r)
+    sel = np.array([n.startswith(("RARM", "LARM")) and not n.endswith("JOINT6") for n in r.joint_names])
+    kp, kd = g.kp.copy(), g.kd.copy()
+    kp[sel] *= arm
+    kd[sel] *= arm
+    comp = Compliance()
+    comp = Compliance(grip_stiffness_nm_per_rad=comp.grip_stiffness_nm_per_rad * grip)
+    sim = build_model(r, scene, gains=ServoGains(kp, kd, g.armature), compliance=comp)
+    opts = SimulationOptions(settle_s=0.2, tail_s=0.2, noise=False, rate_hz=1000.0)
+    return simulate(r, b.motion, scene=scene, options=opts, sim=sim), b.head_speed_mps
+
+
+def _wrist_blow(trial: Trial) -> tuple[float, float]:
+    """(contact [ms], peak after contact [ms]) from the simulated wrist F/T alone (1 kHz): the force against the
+    strike (Xb, the rhsensor rotated into the world) minus its level 80-150 ms before the designed impact; the
+    contact from its first sample above 10 N to the first below 10 N after the peak."""
+    r = _robot()
     rot = frame_pose(r, "rhsensor", trial[names.Q].values, trial[names.BASE].values)[:, :3, :3]
     fx = np.einsum("nij,nj->ni", rot, trial[names.wrench("rhsensor")].values[:, :3])[:, 0]
     t = trial[names.Q].t_s
@@ -343,11 +365,24 @@ def test_the_calibrated_blow_at_049_mps() -> None:
     i0 = on[0]
     ip = win[np.argmax(push[win])]
     i1 = ip + np.flatnonzero(push[ip:] < 10.0)[0]
-    contact_ms, peak_ms = 1e3 * (t[i1] - t[i0]), 1e3 * (t[ip] - t[i0])
+    return 1e3 * (t[i1] - t[i0]), 1e3 * (t[ip] - t[i0])
+
+
+def test_the_calibrated_blow_at_049_mps() -> None:
+    """The paper's measured blow (0.49 m/s): from the simulated wrist F/T signal alone (1 kHz), the force
+    against the strike (Xb) lasts CONTACT_MS +- CONTACT_TOL_MS and peaks PEAK_MS +- PEAK_TOL_MS after it
+    starts; the hammer head meets the nail at 0.49 m/s; the nail goes in by about a mm. Robustly: with the
+    arm servos 10 % stiffer, the grip 13 % stiffer or the head contact 17 % quicker, still within tolerance."""
+    trial, speed = _calibrated_blow()
+    assert speed == pytest.approx(0.49, abs=1e-3)
+    contact_ms, peak_ms = _wrist_blow(trial)
     assert abs(contact_ms - CONTACT_MS) <= CONTACT_TOL_MS, contact_ms
     assert abs(peak_ms - PEAK_MS) <= PEAK_TOL_MS, peak_ms
     depth = trial["nail_depth"].values[-1, 0]
-    assert 0.2e-3 < depth < 2.0e-3  # the paper: 10 mm in 13 blows, 0.77 mm a blow
+    assert 0.5e-3 < depth < 1.5e-3  # the paper: 10 mm in 13 blows, 0.77 mm a blow
+    for kw in ({"arm": 1.1}, {"grip": 1.13}, {"head": 0.83}):
+        c, p = _wrist_blow(_calibrated_blow(**kw)[0])
+        assert abs(c - CONTACT_MS) <= CONTACT_TOL_MS and abs(p - PEAK_MS) <= PEAK_TOL_MS, (kw, c, p)
 
 
 @cache
@@ -421,3 +456,40 @@ def test_triggered_swing_back_after_a_designed_follow_through() -> None:
         after = np.flatnonzero((t > c + 0.02) & (gap > 0.002))
         assert after.size and t[after[0]] - c <= HEAD_OFF_S, (c, t[after[0]] - c if after.size else None)
     assert depth[-1] > 1e-3  # both blows drove the nail
+
+
+@cache
+def _repeated(blows: int, follow_nail: bool = True, embedded_m: float | None = None) -> Trial:
+    r = _robot()
+    b = _paper_blow()
+    scene = NailScene(nail_point=b.nail_point)
+    if embedded_m is not None:
+        scene = NailScene(nail_point=b.nail_point, embedded_m=embedded_m)
+    opts = SimulationOptions(settle_s=0.2, tail_s=0.1, noise=False, blows=blows, follow_nail=follow_nail)
+    return simulate(r, b.motion, scene=scene, options=opts)
+
+
+def _per_blow(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
+    """(depth driven by each blow [m], contact start minus designed impact of each blow [s])."""
+    depth = trial["nail_depth"]
+    starts = np.asarray(trial.meta["blow_start_s"])
+    at = [float(depth.values[np.searchsorted(depth.t_s, s) - 1, 0]) for s in starts[1:]] + [float(depth.values[-1, 0])]
+    t_d, t_c = _events(trial, "designed_impact")[0], _events(trial, "impact")[0]
+    lag = np.array([t_c[np.argmin(np.abs(t_c - t))] - t for t in t_d])
+    return np.diff(np.r_[0.0, at]), lag
+
+
+def test_each_blow_is_aimed_at_the_driven_nail() -> None:
+    """Four identical paper blows (0.49 m/s): each blow after the first aims at where the nail head is, so the
+    hammer meets it at the same time relative to its designed impact (within 2 ms, where the nail's 2+ mm would
+    make it 4+ ms later without the re-aim), and the 4th blow drives what a first blow does on a nail of the
+    same resistance (the resistance model's own decay; 25 % stated tolerance)."""
+    trial = _repeated(4)
+    d, lag = _per_blow(trial)
+    assert d.size == 4 and np.all(d > 0.2e-3)
+    drift = lag[1:] - lag[1]
+    assert np.abs(drift).max() < 0.002, lag
+    assert d[:3].sum() / 0.49 > 0.004  # what the contact would drift by without the re-aim [s]
+    scene = NailScene()
+    fresh, _ = _per_blow(_repeated(1, embedded_m=scene.embedded_m + float(d[:3].sum())))
+    assert abs(d[3] - fresh[0]) < 0.25 * fresh[0], (d, fresh)

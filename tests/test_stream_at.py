@@ -137,12 +137,18 @@ def test_layout_selection_must_be_a_range():
 
 
 def test_demo_opens_at_the_first_impact_in_slow_motion(tmp_path, capsys):
-    """Plain ``demo``: the first impact (1.002 s, 16 ms) selected from -0.25 s to +0.35 s, at 1/8 speed."""
+    """Plain ``demo``: the sample's first impact (its own events: start and duration) selected from 0.25 s
+    before it to 0.35 s after its end, at 1/8 speed."""
+    ev = Trial.load(Path(__file__).parents[1] / "sample_logs" / "nailing_trial")[names.EVENTS]
+    first = int(np.flatnonzero(ev.column("code") == list(ev.attrs["codes"]).index("impact"))[0])
+    t0, dur = int(ev.t_ns[first]), float(ev.column("duration_s")[first])
     out = tmp_path / "demo.rrd"
     assert main(["demo", "--save", str(out)]) == 0
-    assert "--at impact: impact 1 of 3 at 1.002 s" in capsys.readouterr().out
+    assert f"--at impact: impact 1 of 3 at {t0 / 1e9:.3f} s" in capsys.readouterr().out
     tp = _time_panel(out)
-    assert tp["time_selection"] == {"min": 752_000_000, "max": 1_368_000_000}  # the event lasts 16 ms
+    sel = tp["time_selection"]
+    assert sel["min"] == t0 - 250_000_000
+    assert abs(sel["max"] - (t0 + round(dur * 1e9) + 350_000_000)) <= 1_000  # the event's duration, to the us
     assert tp["playback_speed"] == pytest.approx(0.125) and tp["play_state"] == PLAYING
 
 

@@ -173,18 +173,18 @@ def test_wrench_plots_y_ranges_hold_the_data_with_three_labels(impact_rrd):
 
 
 def test_rhsensor_torque_range_shows_spike_and_baseline(impact_rrd):
-    """The wrist torque plot that showed only "0": its range in the recording now holds -10 and 0 (spike
-    -7.5 N m) and a third labelled tick."""
+    """The wrist torque plot that showed only "0": its range in the recording holds the impact's spike and
+    the 0 baseline, and a third labelled tick."""
     trial, rrd = impact_rrd
     rng = wrench_ranges(rrd)[E.wrench_component_plot("rhsensor", "torque")]
     assert rng is not None
     a, b = rng
-    # the oracle: the sample's own torque samples (the spike is about -7.5 N m; the value moves when the
-    # samples are regenerated, the rule does not)
+    # the oracle: the sample's own torque samples (the spike's value moves when the samples are regenerated,
+    # the rule does not)
     raw = trial[names.wrench(names.RHSENSOR)].select(["tx", "ty", "tz"]).values
-    assert -9.0 < float(np.nanmin(raw)) < -5.0
+    assert float(np.nanmin(raw)) < -2.0  # a spike, not noise
     assert a < float(np.nanmin(raw)) and b > float(np.nanmax(raw))
-    assert a < -10.0 < 0.0 < b
+    assert a < 0.0 < b
     assert len(C.labelled_ticks(a, b, 108.0)) >= 3
 
 

@@ -50,9 +50,9 @@ def swing_phases(
     """Start of the swing before, and end of the swing-back after, each impact [s].
 
     Going back in time from contact, the swing starts where the tool speed first falls below
-    ``rest_fraction`` of the largest speed met so far (the swing's speed); going forward from the
-    end of contact, the swing-back ends where the speed first falls below ``rest_fraction`` of the
-    largest speed since the contact, once that has reached a tenth of the swing's speed (a tool that
+    ``rest_fraction`` of the largest speed met so far (the swing's speed); going forward from where the
+    tool's speed stops falling after the contact, the swing-back ends where it first falls below
+    ``rest_fraction`` of the largest speed since then, once that has reached a tenth of the swing's speed (a tool that
     stops at the contact and stays there ends its swing-back at once). Both stop at the
     neighbouring impacts and at the ends of the log.
 
@@ -80,12 +80,16 @@ def swing_phases(
         # the swing's speed: its largest from the swing's start to contact (not from earlier motions,
         # which a computation of the tool speed around the impacts alone would not see)
         swing = float(before[: (r0 + 1) if r0 is not None else before.size].max()) if before.size else 0.0
+        # the tool may still be slowing down when the contact window ends: the swing-back starts where its
+        # speed stops falling (else that tail's own running maximum would make the stop a "rest")
+        rising = np.flatnonzero(np.diff(after) >= 0)
+        s0 = int(rising[0]) if rising.size else 0
         # the swing-back is a motion of its own: rest counts once the tool has moved at a tenth
         # of the swing's speed (else the tool stopped at the contact and stayed: it ends there)
-        r1 = _first_rest(after, rest_fraction, SWING_BACK_MIN * swing)
-        if r1 is None and after.size and after.max() < SWING_BACK_MIN * swing:
+        r1 = _first_rest(after[s0:], rest_fraction, SWING_BACK_MIN * swing)
+        if r1 is None and after.size and after[s0:].max() < SWING_BACK_MIN * swing:
             r1 = 0
-        end = t[w.i_end + 1 + r1] if r1 is not None else t[hi]
+        end = t[w.i_end + 1 + s0 + r1] if r1 is not None else t[hi]
         out.append((float(start), float(end)))
     return out
 

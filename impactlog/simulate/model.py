@@ -98,11 +98,14 @@ class ServoGains:
 # Approximations, not HRP-2 data (which is not public). The legs and chest must be stiff: at 8000 N m/rad
 # the nailing swing's reaction pitched the whole body back by 0.5 deg, and the hammer stopped 2 mm short
 # of the nail (the 0.5 m arm of a 1.5 m tall lever); at 30000 it reaches the nail at the designed time.
+# The arms are calibrated on the paper's measured blow (docs/simulate.md): 1500 N m/rad is 5960 N/m at the
+# hammer head, which with the grip (9800 N/m there) holds the arm's 1.41 kg (at the head) for a half period
+# pi sqrt(m / k) of 30 ms: the long impact phase; at 3000 it was 23 ms and the arm's hump, not the head's, peaked.
 _GROUP_GAINS: dict[str, tuple[float, float, float]] = {
     "LEG": (30000.0, 300.0, 0.5),
     "CHEST": (30000.0, 300.0, 0.5),
     "HEAD": (500.0, 5.0, 0.02),
-    "ARM": (3000.0, 30.0, 0.1),
+    "ARM": (1500.0, 15.0, 0.1),
     "HAND": (300.0, 3.0, 0.01),
 }
 
@@ -302,7 +305,7 @@ class Compliance:
 
     sole_stiffness_nm_per_rad: float = 6000.0
     sole_damping_nms_per_rad: float = 150.0
-    grip_stiffness_nm_per_rad: float = 450.0
+    grip_stiffness_nm_per_rad: float = 300.0
     grip_damping_nms_per_rad: float = 2.0
     grip_point: tuple[float, float, float] = (0.055, 0.0, 0.0)
 

@@ -6,11 +6,12 @@ designed motion puts the hammer head at impact.
 
 The balsa is modelled by the nail's slide joint: a Coulomb resistance (MuJoCo ``frictionloss``), a
 viscous one (``damping``, integrated implicitly) and an effective inertia (``armature``: the nail and
-the wood it drags along). The defaults are calibrated on the blow of the shipped robot (its 0.44 kg
-hammer at 1.33 m/s, driven by the arm's servos): about 1 mm per blow (1.1, 0.8, 0.7 mm over the first
-three), the order of the study's 10 mm in 13 blows (``tests/test_simulate_run.py`` measures it). A
-free 0.44 kg head at 1.3 m/s, without the arm behind it, drives the nail only about 0.25 mm
-(``free_strike``; ``tests/test_simulate_scene.py``).
+the wood it drags along). The defaults are calibrated on the paper's measured blow (0.49 m/s at the head,
+docs/simulate.md): the resistance grows from 35 N (35 mm pre-driven) to 45 N (fully driven); the hammer alone
+(0.226 kg at the head about its grip, 27 mJ at 0.49 m/s) drives a free nail 0.46 mm (``free_strike``), the arm
+behind it about 1 mm in the first blow and 8.4 mm in 13 (the study: 10 mm in 13). The head contact's 3 ms time
+constant puts the wrist force's peak 6 ms after contact. A free 0.44 kg head at 1.3 m/s drives 4.4 mm
+(``tests/test_simulate_scene.py``).
 
 Collision groups (MuJoCo ``contype``/``conaffinity`` bits), so that only the contacts that matter are
 computed: bit 0 feet <-> floor, bit 1 hammer head <-> nail head, block, wall, floor. The robot's other
@@ -70,7 +71,8 @@ class NailScene:
         wall_thickness_m: the wall behind the block [m].
         floor_friction: sliding friction coefficient of the soles on the floor.
         contact_timeconst_s: time constant of the hammer head / nail head contact (MuJoCo ``solref``,
-            critically damped) [s]: the compliance of the head, the nail and the wood under it.
+            critically damped) [s]: the compliance of the head, the nail and the wood under it; it sets how
+            fast the head stops, i.e. the wrist force's first peak (6 ms after contact at 3 ms).
         balsa_timeconst_s: time constant of a contact with the balsa block's face [s] (soft wood).
     """
 
@@ -88,7 +90,7 @@ class NailScene:
     block_size_m: tuple[float, float, float] = (0.05, 0.10, 0.10)
     wall_thickness_m: float = 0.02
     floor_friction: float = 1.0
-    contact_timeconst_s: float = 0.004
+    contact_timeconst_s: float = 0.003
     balsa_timeconst_s: float = 0.01
 
     def __post_init__(self) -> None:
