@@ -57,7 +57,7 @@ def bench_robot(seconds: float, rate_hz: float) -> None:
     q[:, arm] += 0.5 * np.sin(2 * np.pi * 0.5 * t)[:, None]
     rng = np.random.default_rng(1)
     w = np.c_[rng.normal(0, 1, (t.size, 3)), np.zeros((t.size, 3))]
-    feet = np.tile([0.0, 0.0, robot.mass * 9.81 / 2, 0.0, 0.0, 0.0], (t.size, 1))
+    feet = np.tile([0.0, 0.0, robot.mass * names.GRAVITY / 2, 0.0, 0.0, 0.0], (t.size, 1))
     sigs = [
         Signal.canonical(names.Q, t_ns, q, robot.joint_names),
         Signal.canonical(names.wrench("rhsensor"), t_ns, w, names.WRENCH_COLUMNS, frame="rhsensor"),
