@@ -59,6 +59,14 @@ def swing_eye(distance: float = 2.7) -> rrb.EyeControls3D:
     return rrb.EyeControls3D(position=[0.25, -distance, 0.85], look_target=[0.25, 0.2, 0.8], eye_up=[0.0, 0.0, 1.0])
 
 
+def oblique_eye(distance: float = 2.7) -> rrb.EyeControls3D:
+    """A camera behind the robot on its right, 45 degrees off the swing plane and a little above: for the
+    torque arrows, whose largest component in a swing in the x-z plane is about y, the axis ``swing_eye``
+    looks along (drawn there as a dot). From behind, the wall is beyond the robot, not in front of it."""
+    d = distance / math.sqrt(2.0)
+    return rrb.EyeControls3D(position=[0.15 - d, 0.1 - d, 1.3], look_target=[0.15, 0.1, 0.75], eye_up=[0.0, 0.0, 1.0])
+
+
 def side_eye(distance: float = 2.7) -> rrb.EyeControls3D:
     """The default 3-D camera: ``swing_eye``."""
     return swing_eye(distance)

@@ -67,7 +67,7 @@ def blueprint(
             C.SCENE_CONTENTS,
             C.NO_FLOOR_SCALE,
         ],
-        eye_controls=C.side_eye(),
+        eye_controls=C.oblique_eye(3.3),  # the y torques (a swing in the x-z plane) point along the side view
     )
     axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
     grid = [
