@@ -177,7 +177,7 @@ def connect_client(url: str, proc: subprocess.Popen[Any] | None, timeout_s: floa
             client = ViewerClient.connect(url)
             client.get_state()
             return client
-        except Exception:  # not answering yet (the client raises its transport's errors): try again
+        except OSError:  # not answering yet (the client raises ConnectionError "transport error"): try again
             if (proc is not None and proc.poll() is not None) or time.monotonic() > deadline:
                 return None
             time.sleep(poll_s)
