@@ -52,6 +52,9 @@ ROWS = (
     Row("arm servos x1.1", arm=1.1),
     Row("grip 260 N m/rad", comp={"grip_stiffness_nm_per_rad": 260.0}),
     Row("grip 340 N m/rad", comp={"grip_stiffness_nm_per_rad": 340.0}),
+    Row("grip damping 1.275 N m s/rad", comp={"grip_damping_nms_per_rad": 1.275}),
+    Row("grip damping 1.725 N m s/rad", comp={"grip_damping_nms_per_rad": 1.725}),
+    Row("grip damping 2 N m s/rad", comp={"grip_damping_nms_per_rad": 2.0}),
     Row("head contact 2.5 ms", scene={"contact_timeconst_s": 0.0025}),
     Row("head contact 3.5 ms", scene={"contact_timeconst_s": 0.0035}),
     Row("nail 900 N/m", scene={"resistance_n_per_m": 900.0}),
@@ -60,9 +63,9 @@ ROWS = (
     Row("nail 330 N s/m", scene={"damping_ns_per_m": 330.0}),
     Row("nail 150 N s/m", scene={"damping_ns_per_m": 150.0}),
     Row(
-        "session 4 defaults (arm x2: 3000 / 30, grip 450, head 4 ms)",
+        "session 4 defaults (arm x2: 3000 / 30, grip 450 / 2, head 4 ms)",
         scene={"contact_timeconst_s": 0.004},
-        comp={"grip_stiffness_nm_per_rad": 450.0},
+        comp={"grip_stiffness_nm_per_rad": 450.0, "grip_damping_nms_per_rad": 2.0},
         arm=2.0,
     ),
 )

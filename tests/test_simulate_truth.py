@@ -34,7 +34,7 @@ RATE = 200.0
 PUSH = Push(t_s=1.0, duration_s=0.1, force_n=(80.0, 0.0, 0.0))  # 8 N s forward on the chest
 RECOVERY_S = 0.5  # stated: the stabilizer brings the ZMP back within 10 mm of its reference in this time
 DETECTION_DELAY_S = 0.008  # stated: one control period (5 ms) + the force's rise above 40 N (< 3 ms)
-CONTACT_MS, CONTACT_TOL_MS = 45.0, 15.0  # the paper's measured impact phase, our stated tolerance
+CONTACT_MS, CONTACT_TOL_MS = 45.0, 10.0  # the paper's measured impact phase, our stated tolerance
 PEAK_MS, PEAK_TOL_MS = 5.0, 3.0  # force peak after contact
 
 

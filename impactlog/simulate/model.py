@@ -306,7 +306,7 @@ class Compliance:
     sole_stiffness_nm_per_rad: float = 6000.0
     sole_damping_nms_per_rad: float = 150.0
     grip_stiffness_nm_per_rad: float = 300.0
-    grip_damping_nms_per_rad: float = 2.0
+    grip_damping_nms_per_rad: float = 1.5
     grip_point: tuple[float, float, float] = (0.055, 0.0, 0.0)
 
     def __post_init__(self) -> None:

@@ -9,7 +9,7 @@ viscous one (``damping``, integrated implicitly) and an effective inertia (``arm
 the wood it drags along). The defaults are calibrated on the paper's measured blow (0.49 m/s at the head,
 docs/simulate.md): the resistance grows from 35 N (35 mm pre-driven) to 45 N (fully driven); the hammer alone
 (0.226 kg at the head about its grip, 27 mJ at 0.49 m/s) drives a free nail 0.46 mm (``free_strike``), the arm
-behind it about 1 mm in the first blow and 8.4 mm in 13 (the study: 10 mm in 13). The head contact's 3 ms time
+behind it 0.78 mm in the first blow and 6.4 mm in 13 (the study: 10 mm in 13). The head contact's 3 ms time
 constant puts the wrist force's peak 6 ms after contact. A free 0.44 kg head at 1.3 m/s drives 4.4 mm
 (``tests/test_simulate_scene.py``).
 
