@@ -13,8 +13,9 @@ before each:
 - ``trial``: the whole command ``impactlog convert SET -o DIR/trial``;
 - ``rrd``: the whole command ``impactlog convert SET -o DIR/x.rrd`` (windowed from 64 MB) and its size.
 
-Prints one JSON line per size and measurement. The whole-log ``read``/``trial``/``pandas`` runs hold the
-whole log in memory (about 1.3 GB per 10 minutes), so they are skipped from ``--skip-whole-from`` minutes.
+Prints one JSON line per size and measurement, with the load average before and after each. The whole-log
+``read``/``pandas`` runs hold the whole log in memory (about 1.3 GB per 10 minutes), so they are skipped from
+``--skip-whole-from`` minutes; ``trial`` and ``rrd`` read a set of 64 MB or more in windows (bounded memory).
 """
 
 from __future__ import annotations
@@ -105,7 +106,15 @@ def _run(cmd: list[str]) -> dict:
     if os.waitstatus_to_exitcode(status) != 0:
         sys.exit(f"{' '.join(cmd[:4])} failed: {err.strip().splitlines()[-1:]}")
     last = out.strip().splitlines()[-1] if out.strip() else ""
-    return {"wall_s": round(wall, 2), "peak_mb": round(ru.ru_maxrss / 1024), "out": last, "load": " ".join(load)}
+    after = open("/proc/loadavg").read().split()[:3]
+    return {
+        "wall_s": round(wall, 2),
+        "cpu_s": round(ru.ru_utime + ru.ru_stime, 2),
+        "peak_mb": round(ru.ru_maxrss / 1024),
+        "out": last,
+        "load": " ".join(load),
+        "load_after": " ".join(after),
+    }
 
 
 def main() -> None:
@@ -137,7 +146,7 @@ def main() -> None:
             runs = {
                 "pandas": [sys.executable, "-c", PANDAS, *map(str, files)] if whole else None,
                 "read": [sys.executable, "-c", READ, str(base)] if whole else None,
-                "trial": [*exe, "convert", str(base), "-o", str(Path(tmp) / "trial")] if whole else None,
+                "trial": [*exe, "convert", str(base), "-o", str(Path(tmp) / "trial")],  # windowed from 64 MB
                 "rrd": [*exe, "convert", str(base), "-o", str(Path(tmp) / "x.rrd")],
             }
             for what, cmd in runs.items():
