@@ -179,6 +179,12 @@ def test_outputs_of_the_best(run: OptimizeResult) -> None:
     sim = Trial.load(run.out_dir / "best_blow.trial")
     assert float(np.max(sim["nail_depth"].values)) == run.best.evaluation.objective
     assert (run.out_dir / "best_blow.rrd").stat().st_size > 100_000
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(run.out_dir / "best_blow.rrd")  # one layout, sent after the data: with y ranges
+    (store,) = reader.blueprints()
+    axes = [c for c in reader.stream(store=store) if c.entity_path.endswith("/ScalarAxis")]
+    assert len(axes) >= 9  # the tracking errors, joints per limb and the tool speed of the compare layout
 
 
 def test_infeasible_bounds_are_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -187,8 +187,7 @@ def write_report(result: OptimizeResult, *, rrd: bool = True, exports: bool = Tr
 
 def _recording(result: OptimizeResult, best: Outcome, init: Outcome, path: Path) -> Path:
     """The best blow (simulated) with the initial design as the ghost, aligned on the blow's start."""
-    from impactlog import blueprints
-    from impactlog.stream import rrd_file, stream_trials
+    from impactlog.stream import rrd_file, send_layout, stream_trials
 
     assert best.simulated is not None and init.design is not None
     sim = result.problem.spec.simulation
@@ -196,10 +195,11 @@ def _recording(result: OptimizeResult, best: Outcome, init: Outcome, path: Path)
     offset = sim.settle_s - init_start  # the initial design's blow starts when the best's does
     contact = best.report.impacts[0].t_contact_s if best.report is not None and best.report.impacts else None
     sel = (max(contact - 0.4, 0.0), contact + 0.4) if contact is not None else None
-    bp = blueprints.get("compare", speed=0.25, selection_s=sel)
-    with rrd_file(path, f"optimize-{result.problem.task.name}", bp) as rec:
-        stream_trials([best.simulated, init.design.trial], recording=rec, robot=evaluator_for(result.problem).robot,
-                      design_offset_s=offset)  # fmt: skip
+    with rrd_file(path, f"optimize-{result.problem.task.name}", None) as rec:
+        summary = stream_trials([best.simulated, init.design.trial], recording=rec,
+                                robot=evaluator_for(result.problem).robot, design_offset_s=offset)  # fmt: skip
+        # the layout after the data: the plots' y ranges from what was sent, the window about the contact
+        send_layout(rec, "compare", summary.extents, speed=0.25, selection_s=sel, focus_s=contact)
     return path
 
 
