@@ -355,13 +355,29 @@ def solid_mesh(s: Solid):  # -> trimesh.Trimesh
     b = np.asarray(s.b, dtype=float)
     length = float(np.linalg.norm(b - a))
     if s.kind == "capsule":
-        m = trimesh.creation.capsule(height=length, radius=s.radius, count=[14, 14])
+        m = _capsule(length, s.radius)
     elif s.kind == "cylinder":
         m = trimesh.creation.cylinder(radius=s.radius, height=length, sections=20)
     else:
         raise ValueError(f"unknown solid kind {s.kind!r}; expected box, sphere, capsule or cylinder")
     m.apply_transform(_segment_transform(a, b))
     return m
+
+
+def _capsule(height: float, radius: float, latitude: int = 14, sections: int = 14):  # -> trimesh.Trimesh
+    """A capsule along z centred at the origin (hemispheres at +-height/2), the profile revolved: the same
+    mesh on every trimesh version (``trimesh.creation.capsule``'s ``count`` meant other vertex counts
+    before 4.5, which moved the shipped model's inertias by up to 1 %)."""
+    import trimesh
+
+    theta = np.concatenate(
+        (np.linspace(-np.pi / 2.0, 0.0, latitude // 2 + 1), np.linspace(0.0, np.pi / 2.0, latitude // 2 + 1))
+    )
+    profile = np.column_stack((np.cos(theta), np.sin(theta))) * radius
+    half = len(profile) // 2
+    profile[:half, 1] -= height / 2.0
+    profile[half:, 1] += height / 2.0
+    return trimesh.creation.revolve(profile, sections=sections)
 
 
 def link_mesh(link: LinkSpec):  # -> trimesh.Trimesh
@@ -389,10 +405,10 @@ def link_inertia(link: LinkSpec) -> tuple[np.ndarray, np.ndarray]:
 def _f(x: float, exact: bool = False) -> str:
     """A number as the URDF writes it: no '-0', no '.0'; derived numbers (inertias) rounded to 1e-10 so
     that float noise does not change the file, table numbers (``exact``) written exactly."""
-    v = float(x)
-    if v == 0.0:
+    v = float(x) if exact else round(float(x), 10)
+    if v == 0.0:  # also -0.0, and a derived -1e-12 rounded to -0.0 (its sign moves with NumPy's summation order)
         v = 0.0
-    r = repr(v if exact else round(v, 10))
+    r = repr(v)
     return r[:-2] if r.endswith(".0") else r
 
 

@@ -127,7 +127,9 @@ def _column_numpy(col: pa.ChunkedArray) -> np.ndarray:
     """A numeric column without nulls as numpy from its Arrow buffers (``to_numpy`` imports pandas)."""
     if col.null_count or not (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)):
         return col.to_numpy()
-    dt = np.dtype(col.type.to_pandas_dtype())
+    # the dtype from the type's kind and width (DataType.to_pandas_dtype imports pandas on pyarrow < 19)
+    kind = "f" if pa.types.is_floating(col.type) else "i" if pa.types.is_signed_integer(col.type) else "u"
+    dt = np.dtype(f"{kind}{col.type.bit_width // 8}")
     parts = [np.frombuffer(c.buffers()[1], dt, len(c), c.offset * dt.itemsize) for c in col.chunks if len(c)]
     return parts[0] if len(parts) == 1 else np.concatenate([np.empty(0, dt), *parts])
 

@@ -12,17 +12,17 @@
     <collision><origin xyz="0.01 0 0.22"/><geometry><box size="0.16 0.22 0.24"/></geometry></collision>
   </link>
   <link name="RLEG_LINK0">
-    <inertial><origin xyz="-0 0 0.035"/><mass value="0.6"/><inertia ixx="0.0004237945" ixy="-0" ixz="0" iyy="0.0004237945" iyz="0" izz="0.0005975889"/></inertial>
+    <inertial><origin xyz="0 0 0.035"/><mass value="0.6"/><inertia ixx="0.0004237945" ixy="0" ixz="0" iyy="0.0004237945" iyz="0" izz="0.0005975889"/></inertial>
     <visual><geometry><mesh filename="meshes/RLEG_LINK0.stl"/></geometry><material name="m0"/></visual>
     <collision><origin xyz="0 0 0.035" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.045" length="0.05"/></geometry></collision>
   </link>
   <link name="RLEG_LINK1">
-    <inertial><origin xyz="0 -0 0"/><mass value="0.9"/><inertia ixx="0.0011066462" ixy="-0" ixz="0" iyy="0.0013033231" iyz="-0" izz="0.0013033231"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.9"/><inertia ixx="0.0011066462" ixy="0" ixz="0" iyy="0.0013033231" iyz="0" izz="0.0013033231"/></inertial>
     <visual><geometry><mesh filename="meshes/RLEG_LINK1.stl"/></geometry><material name="m1"/></visual>
     <collision><origin xyz="0 0 0" rpy="0 1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></collision>
   </link>
   <link name="RLEG_LINK2">
-    <inertial><origin xyz="0 -0 -0.1208420298"/><mass value="4"/><inertia ixx="0.0418506747" ixy="0" ixz="0" iyy="0.0416271934" iyz="-0" izz="0.006029897"/></inertial>
+    <inertial><origin xyz="0 0 -0.1208420298"/><mass value="4"/><inertia ixx="0.0418506747" ixy="0" ixz="0" iyy="0.0416271934" iyz="0" izz="0.006029897"/></inertial>
     <visual><geometry><mesh filename="meshes/RLEG_LINK2.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 -0.145" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.058" length="0.23"/></geometry></collision>
     <collision><origin xyz="0 0 -0.03"/><geometry><sphere radius="0.058"/></geometry></collision>
@@ -38,7 +38,7 @@
     <collision><origin xyz="0 0 -0.26"/><geometry><sphere radius="0.05"/></geometry></collision>
   </link>
   <link name="RLEG_LINK4">
-    <inertial><origin xyz="-0 -0 0"/><mass value="0.5"/><inertia ixx="0.0004634038" ixy="-0" ixz="0" iyy="0.0003934742" iyz="-0" izz="0.0004634038"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.5"/><inertia ixx="0.0004634038" ixy="0" ixz="0" iyy="0.0003934742" iyz="0" izz="0.0004634038"/></inertial>
     <visual><geometry><mesh filename="meshes/RLEG_LINK4.stl"/></geometry><material name="m0"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.04" length="0.08"/></geometry></collision>
   </link>
@@ -49,17 +49,17 @@
     <collision><origin xyz="0.02 0 -0.0875"/><geometry><box size="0.24 0.136 0.035"/></geometry></collision>
   </link>
   <link name="LLEG_LINK0">
-    <inertial><origin xyz="-0 0 0.035"/><mass value="0.6"/><inertia ixx="0.0004237945" ixy="-0" ixz="0" iyy="0.0004237945" iyz="0" izz="0.0005975889"/></inertial>
+    <inertial><origin xyz="0 0 0.035"/><mass value="0.6"/><inertia ixx="0.0004237945" ixy="0" ixz="0" iyy="0.0004237945" iyz="0" izz="0.0005975889"/></inertial>
     <visual><geometry><mesh filename="meshes/LLEG_LINK0.stl"/></geometry><material name="m0"/></visual>
     <collision><origin xyz="0 0 0.035" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.045" length="0.05"/></geometry></collision>
   </link>
   <link name="LLEG_LINK1">
-    <inertial><origin xyz="0 -0 0"/><mass value="0.9"/><inertia ixx="0.0011066462" ixy="-0" ixz="0" iyy="0.0013033231" iyz="-0" izz="0.0013033231"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.9"/><inertia ixx="0.0011066462" ixy="0" ixz="0" iyy="0.0013033231" iyz="0" izz="0.0013033231"/></inertial>
     <visual><geometry><mesh filename="meshes/LLEG_LINK1.stl"/></geometry><material name="m1"/></visual>
     <collision><origin xyz="0 0 0" rpy="0 1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.1"/></geometry></collision>
   </link>
   <link name="LLEG_LINK2">
-    <inertial><origin xyz="0 -0 -0.1208420298"/><mass value="4"/><inertia ixx="0.0418506747" ixy="0" ixz="0" iyy="0.0416271934" iyz="-0" izz="0.006029897"/></inertial>
+    <inertial><origin xyz="0 0 -0.1208420298"/><mass value="4"/><inertia ixx="0.0418506747" ixy="0" ixz="0" iyy="0.0416271934" iyz="0" izz="0.006029897"/></inertial>
     <visual><geometry><mesh filename="meshes/LLEG_LINK2.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 -0.145" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.058" length="0.23"/></geometry></collision>
     <collision><origin xyz="0 0 -0.03"/><geometry><sphere radius="0.058"/></geometry></collision>
@@ -75,7 +75,7 @@
     <collision><origin xyz="0 0 -0.26"/><geometry><sphere radius="0.05"/></geometry></collision>
   </link>
   <link name="LLEG_LINK4">
-    <inertial><origin xyz="-0 -0 0"/><mass value="0.5"/><inertia ixx="0.0004634038" ixy="-0" ixz="0" iyy="0.0003934742" iyz="-0" izz="0.0004634038"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.5"/><inertia ixx="0.0004634038" ixy="0" ixz="0" iyy="0.0003934742" iyz="0" izz="0.0004634038"/></inertial>
     <visual><geometry><mesh filename="meshes/LLEG_LINK4.stl"/></geometry><material name="m0"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.04" length="0.08"/></geometry></collision>
   </link>
@@ -86,19 +86,19 @@
     <collision><origin xyz="0.02 0 -0.0875"/><geometry><box size="0.24 0.136 0.035"/></geometry></collision>
   </link>
   <link name="CHEST_LINK0">
-    <inertial><origin xyz="0 -0 0"/><mass value="1"/><inertia ixx="0.0015050147" ixy="0" ixz="0" iyy="0.0015050147" iyz="0" izz="0.0024100295"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="1"/><inertia ixx="0.0015050147" ixy="0" ixz="0" iyy="0.0015050147" iyz="0" izz="0.0024100295"/></inertial>
     <visual><geometry><mesh filename="meshes/CHEST_LINK0.stl"/></geometry><material name="m0"/></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 -1.5707963268"/><geometry><cylinder radius="0.07" length="0.06"/></geometry></collision>
   </link>
   <link name="CHEST_LINK1">
-    <inertial><origin xyz="-0.0321453474 0 0.1451819675"/><mass value="16.2"/><inertia ixx="0.2757189656" ixy="-0" ixz="-0.0026985336" iyy="0.199341679" iyz="0" izz="0.2865788623"/></inertial>
+    <inertial><origin xyz="-0.0321453474 0 0.1451819675"/><mass value="16.2"/><inertia ixx="0.2757189656" ixy="0" ixz="-0.0026985336" iyy="0.199341679" iyz="0" izz="0.2865788623"/></inertial>
     <visual><geometry><mesh filename="meshes/CHEST_LINK1.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="-0.01 0 0.14"/><geometry><box size="0.26 0.36 0.28"/></geometry></collision>
     <collision><origin xyz="-0.13 0 0.14"/><geometry><box size="0.1 0.3 0.24"/></geometry></collision>
     <collision><origin xyz="0 0 0.19" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.05" length="0.5"/></geometry></collision>
   </link>
   <link name="HEAD_LINK0">
-    <inertial><origin xyz="-0 -0 0.025"/><mass value="0.3"/><inertia ixx="0.0001805423" ixy="0" ixz="0" iyy="0.0001805423" iyz="0" izz="0.0002360845"/></inertial>
+    <inertial><origin xyz="0 0 0.025"/><mass value="0.3"/><inertia ixx="0.0001805423" ixy="0" ixz="0" iyy="0.0001805423" iyz="0" izz="0.0002360845"/></inertial>
     <visual><geometry><mesh filename="meshes/HEAD_LINK0.stl"/></geometry><material name="m1"/></visual>
     <collision><origin xyz="0 0 0.025" rpy="0 0 -1.5707963268"/><geometry><cylinder radius="0.04" length="0.05"/></geometry></collision>
   </link>
@@ -109,24 +109,24 @@
     <collision><origin xyz="0.09 0 0.12"/><geometry><box size="0.03 0.13 0.05"/></geometry></collision>
   </link>
   <link name="RARM_LINK0">
-    <inertial><origin xyz="-0 0 0"/><mass value="0.7"/><inertia ixx="0.0011040718" ixy="-0" ixz="-0" iyy="0.001041477" iyz="-0" izz="0.0011040718"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.7"/><inertia ixx="0.0011040718" ixy="0" ixz="0" iyy="0.001041477" iyz="0" izz="0.0011040718"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK0.stl"/></geometry><material name="m0"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.055" length="0.1"/></geometry></collision>
   </link>
   <link name="RARM_LINK1">
-    <inertial><origin xyz="0 -0 -0"/><mass value="0.8"/><inertia ixx="0.0011259199" ixy="-0" ixz="0" iyy="0.0011259199" iyz="0" izz="0.0011259199"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.8"/><inertia ixx="0.0011259199" ixy="0" ixz="0" iyy="0.0011259199" iyz="0" izz="0.0011259199"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK1.stl"/></geometry><material name="m1"/></visual>
     <collision><origin xyz="0 0 0"/><geometry><sphere radius="0.06"/></geometry></collision>
   </link>
   <link name="RARM_LINK2">
-    <inertial><origin xyz="0 0 -0.125"/><mass value="1.2"/><inertia ixx="0.0064161487" ixy="0" ixz="0" iyy="0.0064161487" iyz="-0" izz="0.0013668041"/></inertial>
+    <inertial><origin xyz="0 0 -0.125"/><mass value="1.2"/><inertia ixx="0.0064161487" ixy="0" ixz="0" iyy="0.0064161487" iyz="0" izz="0.0013668041"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK2.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 -0.125" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.05" length="0.17"/></geometry></collision>
     <collision><origin xyz="0 0 -0.04"/><geometry><sphere radius="0.05"/></geometry></collision>
     <collision><origin xyz="0 0 -0.21"/><geometry><sphere radius="0.05"/></geometry></collision>
   </link>
   <link name="RARM_LINK3">
-    <inertial><origin xyz="-0 0 -0.0435168669"/><mass value="0.8"/><inertia ixx="0.0025352962" ixy="0" ixz="0" iyy="0.002475853" iyz="-0" izz="0.0007586667"/></inertial>
+    <inertial><origin xyz="0 0 -0.0435168669"/><mass value="0.8"/><inertia ixx="0.0025352962" ixy="0" ixz="0" iyy="0.002475853" iyz="0" izz="0.0007586667"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK3.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.09"/></geometry></collision>
     <collision><origin xyz="0 0 -0.075" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.042" length="0.09"/></geometry></collision>
@@ -134,14 +134,14 @@
     <collision><origin xyz="0 0 -0.12"/><geometry><sphere radius="0.042"/></geometry></collision>
   </link>
   <link name="RARM_LINK4">
-    <inertial><origin xyz="-0 0 -0.1"/><mass value="0.7"/><inertia ixx="0.0040472979" ixy="0" ixz="0" iyy="0.0040472979" iyz="-0" izz="0.0005181868"/></inertial>
+    <inertial><origin xyz="0 0 -0.1"/><mass value="0.7"/><inertia ixx="0.0040472979" ixy="0" ixz="0" iyy="0.0040472979" iyz="0" izz="0.0005181868"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK4.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 -0.1" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.04" length="0.2"/></geometry></collision>
     <collision><origin xyz="0 0 0"/><geometry><sphere radius="0.04"/></geometry></collision>
     <collision><origin xyz="0 0 -0.2"/><geometry><sphere radius="0.04"/></geometry></collision>
   </link>
   <link name="RARM_LINK5">
-    <inertial><origin xyz="0.0009376374 -0 -0.0664104321"/><mass value="0.9"/><inertia ixx="0.0035041031" ixy="-0" ixz="-5.4096e-06" iyy="0.0035511865" iyz="0" izz="0.0006052607"/></inertial>
+    <inertial><origin xyz="0.0009376374 0 -0.0664104321"/><mass value="0.9"/><inertia ixx="0.0035041031" ixy="0" ixz="-5.4096e-06" iyy="0.0035511865" iyz="0" izz="0.0006052607"/></inertial>
     <visual><geometry><mesh filename="meshes/RARM_LINK5.stl"/></geometry><material name="m1"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.035" length="0.07"/></geometry></collision>
     <collision><origin xyz="0.005 0 -0.06" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.038" length="0.03"/></geometry></collision>
@@ -153,24 +153,24 @@
     <collision><origin xyz="0 0 -0.045"/><geometry><box size="0.02 0.04 0.09"/></geometry></collision>
   </link>
   <link name="LARM_LINK0">
-    <inertial><origin xyz="-0 0 0"/><mass value="0.7"/><inertia ixx="0.0011040718" ixy="-0" ixz="-0" iyy="0.001041477" iyz="-0" izz="0.0011040718"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.7"/><inertia ixx="0.0011040718" ixy="0" ixz="0" iyy="0.001041477" iyz="0" izz="0.0011040718"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK0.stl"/></geometry><material name="m0"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.055" length="0.1"/></geometry></collision>
   </link>
   <link name="LARM_LINK1">
-    <inertial><origin xyz="0 -0 -0"/><mass value="0.8"/><inertia ixx="0.0011259199" ixy="-0" ixz="0" iyy="0.0011259199" iyz="0" izz="0.0011259199"/></inertial>
+    <inertial><origin xyz="0 0 0"/><mass value="0.8"/><inertia ixx="0.0011259199" ixy="0" ixz="0" iyy="0.0011259199" iyz="0" izz="0.0011259199"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK1.stl"/></geometry><material name="m1"/></visual>
     <collision><origin xyz="0 0 0"/><geometry><sphere radius="0.06"/></geometry></collision>
   </link>
   <link name="LARM_LINK2">
-    <inertial><origin xyz="0 0 -0.125"/><mass value="1.2"/><inertia ixx="0.0064161487" ixy="0" ixz="0" iyy="0.0064161487" iyz="-0" izz="0.0013668041"/></inertial>
+    <inertial><origin xyz="0 0 -0.125"/><mass value="1.2"/><inertia ixx="0.0064161487" ixy="0" ixz="0" iyy="0.0064161487" iyz="0" izz="0.0013668041"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK2.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 -0.125" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.05" length="0.17"/></geometry></collision>
     <collision><origin xyz="0 0 -0.04"/><geometry><sphere radius="0.05"/></geometry></collision>
     <collision><origin xyz="0 0 -0.21"/><geometry><sphere radius="0.05"/></geometry></collision>
   </link>
   <link name="LARM_LINK3">
-    <inertial><origin xyz="-0 0 -0.0435168669"/><mass value="0.8"/><inertia ixx="0.0025352962" ixy="0" ixz="0" iyy="0.002475853" iyz="-0" izz="0.0007586667"/></inertial>
+    <inertial><origin xyz="0 0 -0.0435168669"/><mass value="0.8"/><inertia ixx="0.0025352962" ixy="0" ixz="0" iyy="0.002475853" iyz="0" izz="0.0007586667"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK3.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.045" length="0.09"/></geometry></collision>
     <collision><origin xyz="0 0 -0.075" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.042" length="0.09"/></geometry></collision>
@@ -178,14 +178,14 @@
     <collision><origin xyz="0 0 -0.12"/><geometry><sphere radius="0.042"/></geometry></collision>
   </link>
   <link name="LARM_LINK4">
-    <inertial><origin xyz="-0 0 -0.1"/><mass value="0.7"/><inertia ixx="0.0040472979" ixy="0" ixz="0" iyy="0.0040472979" iyz="-0" izz="0.0005181868"/></inertial>
+    <inertial><origin xyz="0 0 -0.1"/><mass value="0.7"/><inertia ixx="0.0040472979" ixy="0" ixz="0" iyy="0.0040472979" iyz="0" izz="0.0005181868"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK4.stl"/></geometry><material name="m3"/></visual>
     <collision><origin xyz="0 0 -0.1" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.04" length="0.2"/></geometry></collision>
     <collision><origin xyz="0 0 0"/><geometry><sphere radius="0.04"/></geometry></collision>
     <collision><origin xyz="0 0 -0.2"/><geometry><sphere radius="0.04"/></geometry></collision>
   </link>
   <link name="LARM_LINK5">
-    <inertial><origin xyz="0.0009376374 -0 -0.0664104321"/><mass value="0.9"/><inertia ixx="0.0035041031" ixy="-0" ixz="-5.4096e-06" iyy="0.0035511865" iyz="0" izz="0.0006052607"/></inertial>
+    <inertial><origin xyz="0.0009376374 0 -0.0664104321"/><mass value="0.9"/><inertia ixx="0.0035041031" ixy="0" ixz="-5.4096e-06" iyy="0.0035511865" iyz="0" izz="0.0006052607"/></inertial>
     <visual><geometry><mesh filename="meshes/LARM_LINK5.stl"/></geometry><material name="m1"/></visual>
     <collision><origin xyz="0 0 0" rpy="-1.5707963268 -1.5707963268 0"/><geometry><cylinder radius="0.035" length="0.07"/></geometry></collision>
     <collision><origin xyz="0.005 0 -0.06" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.038" length="0.03"/></geometry></collision>
@@ -197,7 +197,7 @@
     <collision><origin xyz="0 0 -0.045"/><geometry><box size="0.02 0.04 0.09"/></geometry></collision>
   </link>
   <link name="HAMMER_LINK">
-    <inertial><origin xyz="0.1428932781 -0 -0.0024657369"/><mass value="0.44"/><inertia ixx="0.000745184" ixy="0" ixz="-0.0010720303" iyy="0.003389904" iyz="0" izz="0.0026841569"/></inertial>
+    <inertial><origin xyz="0.1428932781 0 -0.0024657369"/><mass value="0.44"/><inertia ixx="0.000745184" ixy="0" ixz="-0.0010720303" iyy="0.003389904" iyz="0" izz="0.0026841569"/></inertial>
     <visual><geometry><mesh filename="meshes/HAMMER_LINK.stl"/></geometry><material name="m2"/></visual>
     <collision><origin xyz="0.135 0 0" rpy="0 1.5707963268 0"/><geometry><cylinder radius="0.011" length="0.19"/></geometry></collision>
     <collision><origin xyz="0.23 0 0.0375" rpy="3.1415926536 0 1.5707963268"/><geometry><cylinder radius="0.017" length="0.075"/></geometry></collision>
