@@ -2,12 +2,13 @@
 servo and nail parameters varied, every figure from the simulated wrist F/T sensor.
 
 Run: ``.venv/bin/python scripts/calibration_sweep.py [--rows 0,6] [--blows 13]`` (rows: the defaults, their
-neighbourhood of +-10-17 % in each calibrated parameter, and the session-4 defaults). Each row is one blow of
+neighbourhood of +-10-17 % in each calibrated parameter, the nail's split between its point and its shank, and the
+session-4 defaults). Each row is one blow of
 ``simple_blow`` scaled to 0.49 m/s (as ``tests/test_simulate_truth.py``), no noise, recorded at 1 kHz. From the
 wrist force against the strike (Xb, the rhsensor rotated into the world, minus its level 80-150 ms before the
 designed impact): the contact (first sample above 10 N to the first below 10 N after the peak), the peak's delay
 after the contact, the width at half the peak, and the nail depth; with ``--blows N`` also the depth after N
-identical blows.
+identical blows, how many blows drove the first 9 mm and the depth of the first and the last of those.
 """
 
 from __future__ import annotations
@@ -57,14 +58,18 @@ ROWS = (
     Row("grip damping 2 N m s/rad", comp={"grip_damping_nms_per_rad": 2.0}),
     Row("head contact 2.5 ms", scene={"contact_timeconst_s": 0.0025}),
     Row("head contact 3.5 ms", scene={"contact_timeconst_s": 0.0035}),
-    Row("nail 900 N/m", scene={"resistance_n_per_m": 900.0}),
-    Row("nail 1100 N/m", scene={"resistance_n_per_m": 1100.0}),
+    Row("nail point 28.35 N (-10 %)", scene={"tip_resistance_n": 28.35}),
+    Row("nail point 34.65 N (+10 %)", scene={"tip_resistance_n": 34.65}),
+    Row("shank 0 N/m (point 35 N: no growth)", scene={"tip_resistance_n": 35.0, "resistance_n_per_m": 1e-6}),
+    Row("shank 200 N/m (point 28 N)", scene={"tip_resistance_n": 28.0, "resistance_n_per_m": 200.0}),
+    Row("shank 300 N/m (point 24.5 N)", scene={"tip_resistance_n": 24.5, "resistance_n_per_m": 300.0}),
+    Row("shank 1000 N/m, no point (h18's nail)", scene={"tip_resistance_n": 0.0, "resistance_n_per_m": 1000.0}),
     Row("nail 270 N s/m", scene={"damping_ns_per_m": 270.0}),
     Row("nail 330 N s/m", scene={"damping_ns_per_m": 330.0}),
     Row("nail 150 N s/m", scene={"damping_ns_per_m": 150.0}),
     Row(
-        "session 4 defaults (arm x2: 3000 / 30, grip 450 / 2, head 4 ms)",
-        scene={"contact_timeconst_s": 0.004},
+        "session 4 defaults (arm x2: 3000 / 30, grip 450 / 2, head 4 ms, shank 1000 N/m, no point)",
+        scene={"contact_timeconst_s": 0.004, "tip_resistance_n": 0.0, "resistance_n_per_m": 1000.0},
         comp={"grip_stiffness_nm_per_rad": 450.0, "grip_damping_nms_per_rad": 2.0},
         arm=2.0,
     ),
@@ -104,7 +109,11 @@ def run_row(row: Row, blows: int) -> str:
     per_blow.append(float(depth.values[-1, 0]))
     first = 1e3 * per_blow[0]
     each = np.diff(np.r_[0.0, per_blow]) * 1e3
-    total = f"{1e3 * per_blow[-1]:.2f} mm ({each[0]:.2f} -> {each[-1]:.2f} mm a blow)" if blows > 1 else "-"
+    total = "-"
+    if blows > 1:
+        n9 = int(np.searchsorted(np.asarray(per_blow), 0.009)) + 1  # blows to 9 mm (the nail is 10 mm out)
+        upto = f"{n9} blows to 9 mm, {each[0]:.2f} -> {each[n9 - 1]:.2f} mm a blow" if n9 <= blows else "< 9 mm"
+        total = f"{1e3 * per_blow[-1]:.2f} mm ({upto}; {each[0]:.2f} .. {each[-1]:.2f} mm)"
     return (
         f"| {row.label} | {1e3 * (t[i1] - t[i0]):.0f} ms ({at[5.0]:.0f} / {at[15.0]:.0f}) | "
         f"{1e3 * (t[ip] - t[i0]):.0f} ms | "

@@ -328,3 +328,17 @@ def test_auto_placement_finds_where_the_feet_belong(robot):
         m = _frame(robot, _pin_q(robot, d.trial, 0), robot.soles[f.name].frame)
         assert m.translation[:2] == pytest.approx(list(f.position), abs=1e-6)
     assert d.ok, [v.message for v in d.violations]
+
+
+def test_a_timed_follow_through_is_warned(paper, robot):
+    """The follow-through decelerates the arm through where the nail is (as when it meets none): with the
+    timed swing-back the designer warns and names the remedy; with the on-contact trigger it does not."""
+    (w,) = [v for v in paper.warnings if v.kind == "swing_back"]
+    assert paper.task.swing_back.trigger == "timed" and paper.task.swing_back.start_velocity == "follow_through"
+    assert w.value == pytest.approx(paper.trial.meta["follow_through_s"]) and w.time_s == paper.impact_time_s
+    assert 'trigger = "on_contact"' in w.message and "follow-through" in w.message
+    task = load_task(EXAMPLES / "paper_nailing.toml")
+    task = dc.replace(task, swing_back=dc.replace(task.swing_back, trigger="on_contact"))
+    assert not [
+        v for v in design(task, robot=robot, collision_pairs=self_collision_pairs).warnings if v.kind == "swing_back"
+    ]

@@ -293,15 +293,16 @@ def test_samples_match_what_the_script_makes(tmp_path: Path) -> None:
 
 
 def test_a_changed_nail_fails_the_comparison(tmp_path: Path) -> None:
-    """The nail's resistance 5 % higher changes the simulated forces and joints beyond the tolerances (the
-    swing without nail is unchanged); moving the nail by 1 nm (float-level noise) stays within them."""
+    """The nail's resistance 5 % higher (35 -> 36.75 N at the start) changes the simulated forces and joints
+    beyond the tolerances (the swing without nail is unchanged); moving the nail by 1 nm (float-level noise)
+    stays within them."""
     script = _script()
     p = script.pattern_motion(SAMPLES / "nailing_pattern")[1].nail_point
     script.make(
         tmp_path / "nm", pattern_from=SAMPLES / "nailing_pattern", nail={"nail_point": (p[0] + 1e-9, p[1], p[2])}
     )
     assert compare_samples(tmp_path / "nm", SAMPLES, data_only=True) == []
-    script.make(tmp_path / "harder", pattern_from=SAMPLES / "nailing_pattern", nail={"resistance_n_per_m": 1050.0})
+    script.make(tmp_path / "harder", pattern_from=SAMPLES / "nailing_pattern", nail={"tip_resistance_n": 33.25})
     problems = compare_samples(tmp_path / "harder", SAMPLES)
     assert "nailing_trial/trial.json: the manifest differs (metadata, signal list, scene)" in problems
     data = compare_samples(tmp_path / "harder", SAMPLES, data_only=True)

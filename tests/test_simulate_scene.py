@@ -22,11 +22,17 @@ def test_free_strike_drives_the_nail_within_its_energy() -> None:
 
 
 def test_resistance_grows_with_the_embedded_length() -> None:
-    """The balsa holds the nail by friction along the embedded shank: linear in the embedded length."""
-    s = NailScene(resistance_n_per_m=1000.0, embedded_m=0.035)
+    """The balsa resists the nail at its point (constant) and along the embedded shank (linear in the
+    embedded length); the defaults: 35 N pre-driven 35 mm, 36 N fully driven (45 mm in the wood)."""
+    s = NailScene(tip_resistance_n=0.0, resistance_n_per_m=1000.0, embedded_m=0.035)
     assert s.resistance_at(0.0) == pytest.approx(35.0)
     assert s.resistance_at(0.010) == pytest.approx(45.0)  # fully driven: 45 mm in the wood
     assert s.resistance_n == pytest.approx(35.0)
+    t = NailScene(tip_resistance_n=20.0, resistance_n_per_m=1000.0, embedded_m=0.035)
+    assert t.resistance_at(0.010) - t.resistance_at(0.0) == pytest.approx(10.0)  # the point adds, not grows
+    d = NailScene()
+    assert d.resistance_at(0.0) == pytest.approx(35.0)
+    assert d.resistance_at(0.010) == pytest.approx(36.0)
 
 
 def test_resistance_orders_the_depth() -> None:
@@ -87,5 +93,7 @@ def test_scene_from_task() -> None:
     """The task's nail point and scene table set the scene."""
     s = NailScene.from_task({"nail_point": [0.6, 0.2, 1.3], "scene": {"resistance_n_per_m": 2500.0}}, nail=False)
     assert s.nail_point == (0.6, 0.2, 1.3)
-    assert s.resistance_n == pytest.approx(2500.0 * 0.035)
+    assert s.resistance_n == pytest.approx(NailScene().tip_resistance_n + 2500.0 * 0.035)
+    t = NailScene.from_task({"nail_point": [0.6, 0.2, 1.3], "scene": {"tip_resistance_n": 10.0}})
+    assert t.resistance_n == pytest.approx(10.0 + NailScene().resistance_n_per_m * 0.035)
     assert not s.nail

@@ -11,6 +11,7 @@ import pytest
 
 from impactlog import names
 from impactlog.dynamics import support_polygon, zmp_margin
+from impactlog.errors import SimulationError
 from impactlog.kinematics import frame_pose
 from impactlog.robot import load_robot
 from impactlog.simulate import (
@@ -36,6 +37,7 @@ RECOVERY_S = 0.5  # stated: the stabilizer brings the ZMP back within 10 mm of i
 DETECTION_DELAY_S = 0.008  # stated: one control period (5 ms) + the force's rise above 40 N (< 3 ms)
 CONTACT_MS, CONTACT_TOL_MS = 45.0, 10.0  # the paper's measured impact phase, our stated tolerance
 PEAK_MS, PEAK_TOL_MS = 5.0, 3.0  # force peak after contact
+DEPTH_13_MM, DEPTH_13_TOL_MM = 10.0, 1.5  # the paper: the last 10 mm in 13 identical blows; stated tolerance
 
 
 @cache
@@ -458,6 +460,26 @@ def test_triggered_swing_back_after_a_designed_follow_through() -> None:
     assert depth[-1] > 1e-3  # both blows drove the nail
 
 
+def test_a_timed_follow_through_on_the_nail_is_warned() -> None:
+    """The same follow-through design with the timed swing-back plays the follow-through into the nail: the
+    robot falls, and the fall message says why and what to change (--swing-back on-contact); the warning is
+    given only where it applies (a nail, the timed swing-back, a designed follow-through)."""
+    from impactlog.simulate import event_times, load_motion
+    from impactlog.simulate.schedule import follow_through_warning
+
+    inp = load_motion("examples/paper_nailing.toml")
+    r, motion = inp.robot, inp.motion
+    assert r is not None and inp.scene is not None
+    start = float(event_times(motion, "impact_start")[0])
+    timed = SimulationOptions(start_s=start, swing_back="timed", noise=False, settle_s=0.2, tail_s=0.0, blows=2)
+    with pytest.raises(SimulationError, match=r"the robot fell at t = .*follow-through.*--swing-back on-contact"):
+        simulate(r, motion, scene=inp.scene, options=timed)
+    assert follow_through_warning(motion, timed, nail=False) == ""
+    triggered = SimulationOptions(start_s=start, swing_back="on_contact")
+    assert follow_through_warning(motion, triggered, nail=True) == ""
+    assert follow_through_warning(_paper_blow().motion, timed, nail=True) == ""  # no follow-through designed
+
+
 @cache
 def _repeated(blows: int, follow_nail: bool = True, embedded_m: float | None = None) -> Trial:
     r = _robot()
@@ -479,17 +501,23 @@ def _per_blow(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
     return np.diff(np.r_[0.0, at]), lag
 
 
-def test_each_blow_is_aimed_at_the_driven_nail() -> None:
-    """Four identical paper blows (0.49 m/s): each blow after the first aims at where the nail head is, so the
-    hammer meets it at the same time relative to its designed impact (within 2 ms, where the nail's 2+ mm would
-    make it 4+ ms later without the re-aim), and the 4th blow drives what a first blow does on a nail of the
-    same resistance (the resistance model's own decay; 25 % stated tolerance)."""
-    trial = _repeated(4)
+def test_thirteen_identical_blows_drive_the_last_10_mm() -> None:
+    """The paper's 13 identical blows (0.49 m/s) drive the nail's last 10 mm: DEPTH_13_MM - DEPTH_13_TOL_MM
+    (stated) up to the nail's 10 mm protrusion, read from the simulated nail's slide joint; the depth per blow
+    stays within 20 % of its mean until the nail is nearly flush (the 13th blow drives what is left). Each blow
+    after the first aims at where the nail head is, so the hammer meets it at the same time relative to its
+    designed impact (within 2 ms over the 13 blows, where the nail's 9 mm would make it 18 ms later without the
+    re-aim), and the 4th blow drives what a first blow does on a nail as deep (25 % stated tolerance)."""
+    trial = _repeated(13)
     d, lag = _per_blow(trial)
-    assert d.size == 4 and np.all(d > 0.2e-3)
+    assert d.size == 13 and np.all(d > 0.0), d
+    assert np.abs(d[:12] / d[:12].mean() - 1.0).max() < 0.2, d
+    total_mm = 1e3 * trial["nail_depth"].values[-1, 0]
+    assert DEPTH_13_MM - DEPTH_13_TOL_MM <= total_mm <= NailScene().protrusion_m * 1e3 + 1e-6, (total_mm, d)
+    assert total_mm == pytest.approx(1e3 * d.sum())
     drift = lag[1:] - lag[1]
     assert np.abs(drift).max() < 0.002, lag
-    assert d[:3].sum() / 0.49 > 0.004  # what the contact would drift by without the re-aim [s]
+    assert d[:12].sum() / 0.49 > 0.015  # what the contact would drift by without the re-aim [s]
     scene = NailScene()
     fresh, _ = _per_blow(_repeated(1, embedded_m=scene.embedded_m + float(d[:3].sum())))
     assert abs(d[3] - fresh[0]) < 0.25 * fresh[0], (d, fresh)

@@ -97,7 +97,8 @@ class Violation:
     """A broken limit.
 
     Attributes:
-        kind: ``position``, ``velocity``, ``acceleration``, ``torque``, ``zmp`` or ``collision``.
+        kind: ``position``, ``velocity``, ``acceleration``, ``torque``, ``zmp``, ``collision`` or (a warning)
+            ``swing_back`` (a follow-through with the timed swing-back).
         what: joint name, ``zmp`` or the colliding pair.
         time_s: first time it happens [s].
         value: worst value (|q̇| for velocity; margin for the ZMP...).

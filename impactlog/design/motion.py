@@ -310,6 +310,25 @@ def design(
     if zmp_low is not None:
         violations.append(zmp_low)
     warnings: list[Violation] = []
+    if tl.t_ft > 0 and task.swing_back.trigger == "timed":
+        # the follow-through decelerates the limb through where the nail is, as when it meets none: with the
+        # nail there and the swing-back at a fixed time it is replayed into the nail (impactlog simulate:
+        # examples/paper_nailing.toml, timed, falls during its second blow)
+        warnings.append(
+            Violation(
+                kind="swing_back",
+                what=task.tool,
+                time_s=tl.t_impact,
+                value=tl.t_ft,
+                limit=0.0,
+                message=(
+                    f"the follow-through ({tl.t_ft:g} s after the impact at {tl.t_impact:g} s) with the timed "
+                    "swing-back drives the tool on through where the nail is: on the nail the arm keeps pressing "
+                    'for that long and the robot may fall; use [swing_back] trigger = "on_contact" (swing back '
+                    'when the wrist F/T feels the contact) or start_velocity = "zero"'
+                ),
+            )
+        )
     closest = None
     if sc is not None:
         hits, near = sc.check_motion(tl.t, q, base, stride=max(1, round(task.rate_hz / 100)))

@@ -13,6 +13,7 @@ import numpy as np
 
 from impactlog.errors import SimulationError
 from impactlog.simulate.collision import pair_lookup
+from impactlog.simulate.model import HAMMER_HEAD_GEOM
 from impactlog.simulate.schedule import (
     Schedule,
     _fall_message,
@@ -32,6 +33,8 @@ if TYPE_CHECKING:
     from impactlog.store import Trial
 
 
+AIM_PHASE_S = 0.03  # the aim's feedback measures the head-to-nail gap this long before each designed impact [s]
+REAIM_ROT_WEIGHT_M = 0.01  # the re-aim's weight on the hammer's orientation against its position [m/rad]
 PREROLL_S = 0.2  # unrecorded settling of the feet on the floor before t = 0 [s]
 
 
@@ -96,6 +99,15 @@ class _Run:
         self.prev_force: float | None = None
         if self.nail_dof is not None:
             m.dof_frictionloss[self.nail_dof] = scene.resistance_at(0.0)
+        # the aim's feedback (follow_nail): the head's distance to the nail head along the strike AIM_PHASE_S
+        # before each designed impact, interpolated between control ticks; later blows are corrected by how
+        # much farther than the first blow's it was (integral), on top of the depth feedforward
+        head_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, HAMMER_HEAD_GEOM)
+        self.head_geom = int(head_geom) if head_geom >= 0 else None
+        self.aim_idx = np.where(sched.impact_idx >= 0, sched.impact_idx - int(round(AIM_PHASE_S / dt)), -1)
+        self.aim_gap = np.full(sched.impact_idx.size, np.nan)
+        self.aim_corr = 0.0
+        self.prev_gap: tuple[int, float] | None = None
 
     # --- per control step ------------------------------------------------------------------------
     def control(self, i: int) -> None:
@@ -111,27 +123,65 @@ class _Run:
             self.zmp_act[c] = self.st.zmp
         # follow the nail: at the start of each transition to the next blow, re-aim by the depth so far
         if o.follow_nail and self.sim.nail_depth_adr is not None and sched.impact_cols.size:
+            if self.head_geom is not None:
+                self._measure_gap(i, float(d.sensordata[self.sim.nail_depth_adr]))
             tr = sched.transition_idx[1:]
             for k in np.flatnonzero((tr >= i) & (tr < i + self.kc)) + 1:
                 self._reaim(int(k), float(d.sensordata[self.sim.nail_depth_adr]))
         if o.swing_back == "on_contact" and self.hand is not None and sched.swing_back is not None:
             self._detect(i, self.hand, sched.swing_back)
 
+    def _measure_gap(self, i: int, depth: float) -> None:
+        """Record the head's distance to the nail head along the strike at each blow's aim phase."""
+        gap = self.scene.nail_point[0] + depth - float(self.d.geom_xpos[self.head_geom, 0])
+        prev, self.prev_gap = self.prev_gap, (i, gap)
+        if prev is None:
+            return
+        for k in np.flatnonzero((self.aim_idx > prev[0]) & (self.aim_idx <= i)):
+            w = (self.aim_idx[k] - prev[0]) / (i - prev[0])
+            self.aim_gap[k] = prev[1] + w * (gap - prev[1])
+
     def _reaim(self, k: int, depth: float) -> None:
-        from impactlog.kinematics import frame_jacobian
+        from impactlog.kinematics import frame_jacobian, frame_pose
 
         sched, robot = self.sched, self.robot
         i_imp = int(sched.impact_idx[k])
         tool = robot.tools.get("hammer")
         if i_imp < 0 or tool is None:
             return
+        if np.isfinite(self.aim_gap[0]) and np.isfinite(self.aim_gap[k - 1]):
+            self.aim_corr += float(self.aim_gap[k - 1] - self.aim_gap[0])
         q_imp = sched.q_ref[i_imp][None]
         base = _world_bases(robot, q_imp, self.base0, sched.q_ref[0])
         cols = sched.impact_cols
-        jac = frame_jacobian(robot, tool.frame, q_imp, base)[0][:, 6 + cols]
-        target = np.zeros(6)
-        target[:3] = self.strike * depth
-        dq = np.linalg.lstsq(jac, target, rcond=None)[0]
+        # only the joints that move the hammer (the impact segment's legs and chest keep their reference)
+        cols = cols[np.linalg.norm(frame_jacobian(robot, tool.frame, q_imp, base)[0][:, 6 + cols], axis=0) > 1e-9]
+        v_imp = np.zeros(cols.size) if sched.impact_velocity is None else sched.impact_velocity[cols]
+        shift = float(depth + self.aim_corr)
+        # the impact posture moved by the shift along the strike, with the head's speed along the strike kept
+        # (a plain translation of the joints changes the arm's Jacobian: -2.1 % head speed at 9 mm) and the
+        # hammer's orientation kept as far as the arm's joints allow (weighted); two Newton steps
+        dq = np.zeros(cols.size)
+        eps = 1e-6
+        x0 = None
+        for _ in range(2):
+            qs = np.repeat(q_imp, cols.size + 1, axis=0)
+            qs[:, cols] += dq
+            qs[1:, cols] += eps * np.eye(cols.size)
+            jacs = frame_jacobian(robot, tool.frame, qs, np.repeat(base, cols.size + 1, axis=0))[:, :, 6 + cols]
+            pose = frame_pose(robot, tool.frame, qs[:1], base)[0]
+            if x0 is None:
+                x0, r0, speed0 = pose[:3, 3].copy(), pose[:3, :3].copy(), float(self.strike @ jacs[0, :3] @ v_imp)
+            w = pose[:3, :3] @ r0.T  # the hammer's rotation so far (world), small
+            rot = 0.5 * np.array([w[2, 1] - w[1, 2], w[0, 2] - w[2, 0], w[1, 0] - w[0, 1]])
+            dspeed = (jacs[1:, :3] @ v_imp @ self.strike - self.strike @ jacs[0, :3] @ v_imp) / eps
+            a = np.vstack([jacs[0, :3], REAIM_ROT_WEIGHT_M * jacs[0, 3:], dspeed[None]])
+            err = np.r_[
+                x0 + self.strike * shift - pose[:3, 3],
+                -REAIM_ROT_WEIGHT_M * rot,
+                speed0 - self.strike @ jacs[0, :3] @ v_imp,
+            ]
+            dq = dq + np.linalg.lstsq(a, err, rcond=1e-9)[0]
         i0, i1 = int(sched.transition_idx[k]), int(sched.blow_start_idx[k])
         new = self.shift[i0].copy()
         new[cols] = dq

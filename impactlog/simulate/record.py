@@ -200,6 +200,8 @@ def _record(
         f"stabilizer: {run.st_note}",
         f"swing-back: {options.swing_back}",
     ]
+    if sched.warning:
+        notes.append(f"warning: {sched.warning}")
     for t, dur, p, deepest in collisions:
         notes.append(
             f"self-collision {sim.self_pairs[p].label} at t = {t:.3f} s for {dur * 1e3:.0f} ms "

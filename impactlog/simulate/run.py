@@ -26,6 +26,7 @@ stepping with the controllers), ``record`` (the Trial and its events); this modu
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING
 
 from impactlog.errors import SimulationError
@@ -34,7 +35,14 @@ from impactlog.simulate.model import SimModel, build_model
 from impactlog.simulate.options import EVENT_CODES, NAIL_DEPTH, STABILIZER, SWING_BACK_MODES, Push, SimulationOptions
 from impactlog.simulate.record import CONTACT_THRESHOLD_N, NOISE, _record
 from impactlog.simulate.scene import NailScene
-from impactlog.simulate.schedule import Schedule, _smoothstep, build_schedule, event_times, motion_reference
+from impactlog.simulate.schedule import (
+    Schedule,
+    _smoothstep,
+    build_schedule,
+    event_times,
+    follow_through_warning,
+    motion_reference,
+)
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -54,6 +62,7 @@ __all__ = [
     "_smoothstep",
     "build_schedule",
     "event_times",
+    "follow_through_warning",
     "motion_reference",
     "simulate",
 ]
@@ -91,6 +100,9 @@ def simulate(
     if abs(sim.timestep_s - options.timestep_s) > 1e-12:
         raise SimulationError(f"the model's step is {sim.timestep_s} s, the options ask for {options.timestep_s} s")
     sched = build_schedule(robot, motion, options)
+    warning = follow_through_warning(motion, options, scene.nail)
+    if warning:
+        sched = dataclasses.replace(sched, warning=warning)
     run = _Run(robot, sim, scene, motion, options, sched)
     run.step_all()
     run.check_recorded()

@@ -7,9 +7,10 @@ designed motion puts the hammer head at impact.
 The balsa is modelled by the nail's slide joint: a Coulomb resistance (MuJoCo ``frictionloss``), a
 viscous one (``damping``, integrated implicitly) and an effective inertia (``armature``: the nail and
 the wood it drags along). The defaults are calibrated on the paper's measured blow (0.49 m/s at the head,
-docs/simulate.md): the resistance grows from 35 N (35 mm pre-driven) to 45 N (fully driven); the hammer alone
-(0.226 kg at the head about its grip, 27 mJ at 0.49 m/s) drives a free nail 0.46 mm (``free_strike``), the arm
-behind it 0.78 mm in the first blow and 6.4 mm in 13 (the study: 10 mm in 13). The head contact's 3 ms time
+docs/simulate.md): the resistance is the point's 31.5 N plus 100 N/m of sliding shank, 35 N pre-driven 35 mm
+and 36 N fully driven; the hammer alone (0.226 kg at the head about its grip, 27 mJ at 0.49 m/s) drives a free
+nail 0.46 mm (``free_strike``), the arm behind it 0.80 mm in the first blow and 9.8 mm in 13, the nail home
+(the study: the last 10 mm in 13). The head contact's 3 ms time
 constant puts the wrist force's peak 6 ms after contact. A free 0.44 kg head at 1.3 m/s drives 4.4 mm
 (``tests/test_simulate_scene.py``).
 
@@ -58,8 +59,12 @@ class NailScene:
         nail_point: P_t, centre of the nail head's striking face [m].
         nail: False for the swing in the air (no nail, no block: the paper's "without collision").
         protrusion_m: length of nail still out of the block, i.e. how far it can be driven [m].
-        resistance_n_per_m: Coulomb resistance of the balsa on the shank per metre of embedded shank
-            [N/m]: the force needed to drive the nail grows with how deep it is (friction along the shank).
+        resistance_n_per_m: Coulomb resistance of the balsa on the sliding shank per metre of embedded shank
+            [N/m]: the part of the driving force that grows with how deep the nail is (friction along the
+            shank while it slides; 100 N/m, a tenth of the static withdrawal resistance of balsa, see
+            docs/simulate.md: the paper's 13 identical blows allow no more than ~200 N/m).
+        tip_resistance_n: Coulomb resistance of the nail's point cutting and crushing fresh balsa [N]: the
+            part that does not grow with depth (the point always meets fresh wood in the 50 mm block).
         embedded_m: shank already in the wood at the start (the study pre-drove the nail 35 mm by hand) [m].
         damping_ns_per_m: viscous resistance of the balsa [N s/m].
         nail_inertia_kg: effective inertia of the driven nail along its axis [kg].
@@ -79,7 +84,8 @@ class NailScene:
     nail_point: tuple[float, float, float] = (0.53, 0.23, 1.5)
     nail: bool = True
     protrusion_m: float = 0.010
-    resistance_n_per_m: float = 1000.0
+    resistance_n_per_m: float = 100.0
+    tip_resistance_n: float = 31.5
     embedded_m: float = 0.035
     damping_ns_per_m: float = 300.0
     nail_inertia_kg: float = 0.02
@@ -116,14 +122,14 @@ class NailScene:
                 raise SimulationError(f"scene parameter {name} must be > 0, found {getattr(self, name)!r}")
         if p[2] <= 0:
             raise SimulationError(f"nail_point must be above the floor (z > 0), found z = {p[2]} m")
-        for name in ("embedded_m", "damping_ns_per_m"):
+        for name in ("embedded_m", "damping_ns_per_m", "tip_resistance_n"):
             v = float(getattr(self, name))
             if not np.isfinite(v) or v < 0:
                 raise SimulationError(f"scene parameter {name} must be >= 0, found {getattr(self, name)!r}")
 
     def resistance_at(self, depth_m: float) -> float:
         """Coulomb resistance [N] of the balsa when the nail has been driven ``depth_m`` [m]."""
-        return self.resistance_n_per_m * (self.embedded_m + max(depth_m, 0.0))
+        return self.tip_resistance_n + self.resistance_n_per_m * (self.embedded_m + max(depth_m, 0.0))
 
     @property
     def resistance_n(self) -> float:
@@ -159,6 +165,7 @@ class NailScene:
             for key in (
                 "protrusion_m",
                 "resistance_n_per_m",
+                "tip_resistance_n",
                 "embedded_m",
                 "damping_ns_per_m",
                 "nail_inertia_kg",

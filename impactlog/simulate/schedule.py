@@ -43,6 +43,8 @@ class Schedule:
         impact_velocity: (nj,) the reference joint velocity just before the designed impact [rad/s].
         impact_cols: joints that move in the impact segment (the striking arm).
         extension_steps: steps the impact may be extended while waiting for the contact (on_contact).
+        warning: what the run warns about its input (in the trial's notes and any fall message), e.g.
+            ``follow_through_warning``.
     """
 
     q_ref: np.ndarray
@@ -61,6 +63,7 @@ class Schedule:
     impact_velocity: np.ndarray | None = None
     impact_cols: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     extension_steps: int = 0
+    warning: str = ""
 
 
 def _smoothstep(n: int) -> np.ndarray:
@@ -140,6 +143,25 @@ def _follow_through_s(motion: Trial, t_impact_s: float) -> float:
             f"the motion's meta swing_back_start_s = {float(start):g} s is before its impact ({float(ref):g} s)"
         )
     return max(ft, 0.0)
+
+
+def follow_through_warning(motion: Trial, options: SimulationOptions, nail: bool) -> str:
+    """The warning for a designed follow-through played with the timed swing-back onto a nail ("" if none).
+
+    The follow-through (``start_velocity = "follow_through"``) decelerates the arm through where the nail is,
+    as when it meets none; timed, the arm keeps pressing into the nail for that long."""
+    t_imp = event_times(motion, "impact")
+    t_imp = t_imp[t_imp >= 0.0]
+    if not nail or options.swing_back != "timed" or not t_imp.size:
+        return ""
+    ft = _follow_through_s(motion, float(t_imp[0]))
+    if ft <= 0.0:
+        return ""
+    return (
+        f'the design\'s {ft:.3f} s follow-through (start_velocity = "follow_through") is played into the nail by '
+        "the timed swing-back: the arm keeps pressing the hammer on it; use --swing-back on-contact "
+        '([swing_back] trigger = "on_contact") or start_velocity = "zero"'
+    )
 
 
 def build_schedule(robot: RobotModel, motion: Trial, options: SimulationOptions) -> Schedule:
@@ -322,4 +344,5 @@ def _zmp_reference(
 def _fall_message(t_s: float, sched: Schedule, what: str) -> str:
     blow = int(np.searchsorted(sched.blow_start_s, t_s, side="right"))
     where = "before the first blow" if blow == 0 else f"during blow {blow} of {sched.blow_start_s.size}"
-    return f"the robot fell at t = {t_s:.3f} s ({where}): {what}"
+    hint = f"; {sched.warning}" if sched.warning else ""
+    return f"the robot fell at t = {t_s:.3f} s ({where}): {what}{hint}"

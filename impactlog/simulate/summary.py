@@ -26,6 +26,7 @@ class RunSummary:
         self_collisions: the trial's self-collision notes (one per contact interval).
         self_collision_mode: the trial's ``self-collision: ...`` note.
         nail_depth_m: how far the nail was driven in all [m] (None: no nail).
+        warnings: the trial's ``warning: ...`` notes (e.g. a follow-through played into the nail).
     """
 
     duration_s: float
@@ -37,6 +38,7 @@ class RunSummary:
     self_collisions: tuple[str, ...]
     self_collision_mode: str
     nail_depth_m: float | None
+    warnings: tuple[str, ...] = ()
 
     def lines(self, wall_s: float | None = None) -> list[str]:
         """The report, one line per figure (``wall_s``: the run's wall-clock time, for the real-time factor)."""
@@ -51,7 +53,7 @@ class RunSummary:
             out.append(f"torque saturation: {self.saturations} interval(s), joints {', '.join(self.saturated_joints)}")
         if self.nail_depth_m is not None:
             out.append(f"nail driven {1e3 * self.nail_depth_m:.2f} mm")
-        return out
+        return [*out, *self.warnings]
 
 
 def _rows(trial: Trial, code: str) -> tuple[np.ndarray, np.ndarray]:
@@ -82,4 +84,5 @@ def summarize(trial: Trial) -> RunSummary:
         self_collisions=tuple(n for n in trial.notes if n.startswith("self-collision ")),
         self_collision_mode=mode,
         nail_depth_m=float(np.max(depth.values)) if depth is not None and depth.rows else None,
+        warnings=tuple(n for n in trial.notes if n.startswith("warning: ")),
     )
