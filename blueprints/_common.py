@@ -274,6 +274,15 @@ def xyz_plot(
     )
 
 
+def tool_speed_plot(
+    axis: rrb.TimeAxis, y_extents: Mapping[str, tuple[float, float]] | None, height_px: float
+) -> rrb.TimeSeriesView:
+    """The tool's velocity components and its speed |v| (white) on the layout's time ``axis``."""
+    return xyz_plot(
+        "tool speed [m/s]", E.TOOL_SPEED, axis, note="white |v|", axis_y=y_axis(E.TOOL_SPEED, y_extents, height_px)
+    )
+
+
 def limb_plots(
     title: str,
     series: Sequence[str],

@@ -64,13 +64,7 @@ def blueprint(
             origin=E.JOINT_VELOCITY,
             plot_legend=rrb.PlotLegend(visible=False),
         ),
-        C.xyz_plot(
-            "tool speed [m/s]",
-            E.TOOL_SPEED,
-            axis,
-            note="white |v|",
-            axis_y=C.y_axis(E.TOOL_SPEED, y_extents, C.data_px(rows[2])),
-        ),
+        C.tool_speed_plot(axis, y_extents, C.data_px(rows[2])),
         C.events_view(axis),
         row_shares=rows,
     )
