@@ -122,6 +122,124 @@ def _inside(points_xy: np.ndarray, sole_pose: np.ndarray, corners: np.ndarray) -
     return np.all(cross >= 0, axis=1) | np.all(cross <= 0, axis=1)
 
 
+COMPILED_MIN = 50_000
+"""Samples from which the soles' poses come from the compiled loops (``impactlog._contacts_kernel``: the leg
+chains only, no (n, 4, 4) array over the motion; numba's import is ~0.5 s); below, or without numba, from
+:func:`impactlog.kinematics.frame_pose` (the same poses to ~1e-15)."""
+
+_KERNEL: list[Any] = []
+
+
+def _compiled(n: int) -> Any:
+    """The compiled loops' module for ``n`` samples, None below :data:`COMPILED_MIN` or without numba."""
+    if n < COMPILED_MIN:
+        return None
+    if not _KERNEL:
+        kernel: Any = None
+        try:
+            from impactlog import _contacts_kernel
+
+            kernel = _contacts_kernel
+        except ImportError:  # pragma: no cover - numba is a dependency
+            pass
+        _KERNEL.append(kernel)
+    return _KERNEL[0]
+
+
+def _sole_chain(robot: RobotModel, frame: str) -> tuple[np.ndarray, ...]:
+    """The joints from the base to ``frame`` in order (q columns, fixed rotations, axes, revolute flags,
+    translations, aligned axes) and the frame's placement (rotation, translation) in its joint: the
+    compiled loops' input."""
+    k, place = robot.frame_placement(frame)
+    tree = robot.tree
+    path = []
+    j = k
+    while j >= 0:
+        path.append(j)
+        j = int(tree.parent[j])
+    path.reverse()
+    return (
+        np.array([int(tree.column[j]) for j in path], dtype=np.int64),
+        np.array([tree.rot[j] for j in path], dtype=np.float64).reshape(-1, 3, 3),
+        np.array([tree.axis[j] for j in path], dtype=np.float64).reshape(-1, 3),
+        np.array([not bool(tree.prismatic[j]) for j in path], dtype=np.bool_),
+        np.array([tree.trans[j] for j in path], dtype=np.float64).reshape(-1, 3),
+        np.array(  # kinematics.motion's shortcut: axis +-e_i (i, else -1), its sign, rot0 the identity
+            [(float(tree.aligned[j]), float(tree.sign[j]), float(bool(tree.plain[j]))) for j in path], dtype=np.float64
+        ).reshape(-1, 3),
+        np.ascontiguousarray(place[:3, :3], dtype=np.float64),
+        np.ascontiguousarray(place[:3, 3], dtype=np.float64),
+    )
+
+
+def _blocks(i0: int, i1: int, size: int = 1 << 16) -> list[tuple[int, int]]:
+    return [(b, min(i1, b + size)) for b in range(i0, i1, size)]
+
+
+class _SolePoses:
+    """The two soles' poses in the base frame (``pair``) at the samples of ``q``, asked by sample span.
+
+    With ``kernel`` (a long motion) each span is computed when asked, along the sole's leg chain only;
+    without, both soles' (n, 4, 4) poses come from :func:`impactlog.kinematics.frame_pose` once.
+    """
+
+    def __init__(self, robot: RobotModel, pair: list[Any], q: np.ndarray, kernel: Any) -> None:
+        self.robot, self.q, self.kernel = robot, q, kernel
+        self.names = [s.name for s in pair]
+        self.frames = {s.name: s.frame for s in pair}
+        if kernel is None:
+            ident = np.zeros((len(q), 7))
+            ident[:, 6] = 1.0
+            self.full = {s.name: frame_pose(robot, s.frame, q, ident) for s in pair}
+        else:
+            self.chains = {s.name: _sole_chain(robot, s.frame) for s in pair}
+
+    def at(self, sole: str, i0: int, i1: int) -> np.ndarray:
+        """(i1 - i0, 4, 4) the sole's poses over samples ``[i0, i1)``."""
+        if self.kernel is None:
+            return self.full[sole][i0:i1]
+        out = np.empty((max(0, i1 - i0), 4, 4))
+        for b0, b1 in _blocks(i0, i1):
+            self.kernel.poses(self.q[b0:b1], *self.chains[sole], out[b0 - i0 : b1 - i0])
+        return out
+
+    def relative(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The second sole in the first's frame ``D``: its translation (n, 3), ``D[2, 2]`` (n,) and
+        ``(trace(D_i^T D_{i-1}) - 1) / 2`` (n - 1,) between consecutive samples."""
+        a, b = self.names
+        if self.kernel is None:
+            d = np.einsum("nij,njk->nik", _inv(self.full[a]), self.full[b])
+            turn_cos = (np.einsum("nij,nij->n", d[1:, :3, :3], d[:-1, :3, :3]) - 1.0) / 2.0
+            return d[:, :3, 3], d[:, 2, 2], turn_cos
+        n = len(self.q)
+        dp, d22, turn_cos = np.empty((n, 3)), np.empty(n), np.empty(max(0, n - 1))
+        for b0, b1 in _blocks(0, n):
+            s0 = max(0, b0 - 1)  # one sample back: its turn to the block's first
+            self.kernel.relative(
+                self.q[s0:b1],
+                *self.chains[a],
+                *self.chains[b],
+                dp[s0:b1],
+                d22[s0:b1],
+                turn_cos[s0 : max(s0, b1 - 1)],
+            )
+        return dp, d22, turn_cos
+
+    def base(self, sole: str, i0: int, i1: int, world: np.ndarray | None, out: np.ndarray) -> None:
+        """``out[i0:i1]`` (7 columns): the base that keeps ``sole`` at ``world`` (4, 4) over those samples;
+        None: at its half-sitting place (exactly ``kinematics.base_from_feet`` without the kernel)."""
+        home = _sole_home(self.robot, self.frames[sole]) if world is None else world
+        if self.kernel is not None:
+            home = np.ascontiguousarray(home)
+            for b0, b1 in _blocks(i0, i1):
+                self.kernel.bases(self.q[b0:b1], *self.chains[sole], home, out[b0:b1])
+        elif world is None:
+            out[i0:i1] = base_keeping_sole(home, self.full[sole][i0:i1])
+        else:
+            pose = world @ _inv(self.full[sole][i0:i1])
+            out[i0:i1] = np.concatenate([pose[:, :3, 3], matrix_to_quat(pose[:, :3, :3])], axis=1)
+
+
 def base_from_contacts(
     robot: RobotModel,
     t_s: np.ndarray,
@@ -164,11 +282,8 @@ def base_from_contacts(
         return ContactBase(
             base, np.full(n, first.name), np.zeros(n, dtype=bool), rule=f"base kept on {first.name} ({why})"
         )
-    ident = np.zeros((n, 7))
-    ident[:, 6] = 1.0
-    rel = {s.name: frame_pose(robot, s.frame, q, ident) for s in pair}  # soles in the base frame
     a, b = (s.name for s in pair)
-    d = np.einsum("nij,njk->nik", _inv(rel[a]), rel[b])  # b in a's frame
+    rel = _SolePoses(robot, pair, q, _compiled(n))  # soles in the base frame, by sample span
     tn = np.round(t_s * names.NS_PER_S).astype(np.int64) if t_ns is None else np.asarray(t_ns, dtype=np.int64)
     if tn.shape != (n,):
         raise ModelError(f"t_ns has {tn.shape} samples but q has {n}; expected one time per sample")
@@ -176,12 +291,12 @@ def base_from_contacts(
         double = np.ones(n, dtype=bool)  # one sample of a window: nothing to decide, the history holds
     else:
         dt = np.maximum(np.diff(t_s), 1e-9)
-        speed = np.linalg.norm(np.diff(d[:, :3, 3], axis=0), axis=1) / dt
-        turn_cos = (np.einsum("nij,nij->n", d[1:, :3, :3], d[:-1, :3, :3]) - 1.0) / 2.0
+        dp, d22, turn_cos = rel.relative()  # b in a's frame
+        speed = np.linalg.norm(np.diff(dp, axis=0), axis=1) / dt
         turn = np.arccos(np.clip(turn_cos, -1.0, 1.0)) / dt
         still = (speed < PLANTED_SPEED_M_S) & (turn < PLANTED_TURN_RAD_S)
         still = np.r_[still[:1], still] & np.r_[still, still[-1:]]  # a sample is still if both its steps are
-        level = (np.abs(d[:, 2, 3]) < LEVEL_M) & (np.arccos(np.clip(d[:, 2, 2], -1.0, 1.0)) < LEVEL_TILT_RAD)
+        level = (np.abs(dp[:, 2]) < LEVEL_M) & (np.arccos(np.clip(d22, -1.0, 1.0)) < LEVEL_TILT_RAD)
         double = still & level
 
     def estimate(zmp_base: np.ndarray | None, hist: list[Anchor] | None) -> ContactBase:
@@ -192,11 +307,13 @@ def base_from_contacts(
                 continue
             i1 = min(i1, int(np.searchsorted(tn, tn[i0] + DECIDE_NS, side="left")))  # its first DECIDE_S
             if zmp_base is not None:
-                votes = {s.name: int(_inside(zmp_base[i0:i1, :2], rel[s.name][i0:i1], s.corners).sum()) for s in pair}
+                votes = {
+                    s.name: int(_inside(zmp_base[i0:i1, :2], rel.at(s.name, i0, i1), s.corners).sum()) for s in pair
+                }
                 if max(votes.values()) > 0:
                     support_of[k] = max(votes, key=lambda s: votes[s])
                     continue
-            support_of[k] = min((a, b), key=lambda s: float(rel[s][i0:i1, 2, 3].mean()))
+            support_of[k] = min((a, b), key=lambda s: float(rel.at(s, i0, i1)[:, 2, 3].mean()))
         lo = decide_from if hist else 0
         kept = [h for h in hist if h[0] < lo] if hist else []
         if hist and not kept:
@@ -215,7 +332,7 @@ def base_from_contacts(
                     j = (i0 + i1) // 2
                     if zmp_base is not None:
                         s = robot.soles[nxt]
-                        hit = np.flatnonzero(_inside(zmp_base[i0:i1, :2], rel[nxt][i0:i1], s.corners))
+                        hit = np.flatnonzero(_inside(zmp_base[i0:i1, :2], rel.at(nxt, i0, i1), s.corners))
                         j = i0 + int(hit[0]) if hit.size else j
                     if j < lo:
                         continue  # this double support's switch was the history's to make
@@ -230,7 +347,7 @@ def base_from_contacts(
         for j, sole, _planned in switch_at:  # the new sole where the old support puts it, flattened
             _, old, world = anchors[-1]
             w_old = _sole_home(robot, robot.soles[old].frame) if world is None else world
-            anchors.append((j, sole, _flatten(w_old @ _inv(rel[old][j]) @ rel[sole][j])))
+            anchors.append((j, sole, _flatten(w_old @ _inv(rel.at(old, j, j + 1)[0]) @ rel.at(sole, j, j + 1)[0])))
         base = np.empty((n, 7))
         label = np.empty(n, dtype=object)
         starts = [max(0, h[0]) for h in anchors]
@@ -239,11 +356,8 @@ def base_from_contacts(
             if i1 <= i0:
                 continue
             label[i0:i1] = sole
-            if world is None:  # the first support: exactly the feet-flat base (whole motion or window)
-                base[i0:i1] = base_keeping_sole(_sole_home(robot, robot.soles[sole].frame), rel[sole][i0:i1])
-            else:
-                pose = world @ _inv(rel[sole][i0:i1])
-                base[i0:i1] = np.concatenate([pose[:, :3, 3], matrix_to_quat(pose[:, :3, :3])], axis=1)
+            # the first support (world None): the feet-flat base (whole motion or window)
+            rel.base(sole, i0, i1, world, base)
         return ContactBase(
             base,
             label.astype(str),

@@ -51,7 +51,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "names", "spatial", "entities", "cluster", "atomic", "caches"),
     ("store", "impactlog"),
     ("robot", "parsers"),
-    ("kinematics", "dynamics", "contacts"),
+    ("kinematics", "dynamics", "contacts", "_contacts_kernel"),
     ("analysis", "design", "simulate", "catalog"),
     ("stream", "blueprints", "viewer", "optimize"),
     ("commands", "cli", "__main__"),

@@ -8,6 +8,8 @@ the multibody ZMP inside the support polygon, and give back the true base.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -249,3 +251,79 @@ def test_windowed_conversion_carries_the_contact_base(walk, tmp_path) -> None:
         np.testing.assert_allclose(np.asarray(vb, dtype=np.float64), np.asarray(va, dtype=np.float64), atol=1e-9)
     got = np.asarray(comps["Transform3D:translation"][1], dtype=np.float64).reshape(-1, 3)
     np.testing.assert_allclose(got, true_base[:, :3], atol=1e-5)  # the walk's own base (float32 in the file)
+
+
+SAMPLES = Path(__file__).parents[1] / "sample_logs"
+
+
+def _both_routes(monkeypatch, run):
+    """``run()`` through the NumPy kinematics (the route before the compiled loops) and the compiled loops."""
+    from impactlog import contacts
+
+    monkeypatch.setattr(contacts, "COMPILED_MIN", 10**12)
+    slow = run()
+    monkeypatch.setattr(contacts, "COMPILED_MIN", 0)
+    fast = run()
+    return slow, fast
+
+
+def _same_estimate(slow, fast) -> None:
+    np.testing.assert_allclose(fast.base, slow.base, rtol=0, atol=1e-9)
+    assert np.array_equal(fast.double, slow.double) and np.array_equal(fast.support, slow.support)
+    assert fast.switches == slow.switches and fast.unplanned == slow.unplanned and fast.rule == slow.rule
+
+
+def test_compiled_sole_poses_equal_pinocchio(walk) -> None:
+    """The compiled leg chains (a long motion's route) give Pinocchio's sole placements, base at the origin."""
+    from impactlog import contacts
+
+    robot, _, q, _ = walk
+    ident = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    data = robot.model.createData()
+    rows = np.r_[0 : len(q) : 97, len(q) - 1]
+    poses = contacts._SolePoses(robot, list(robot.soles.values())[:2], q, contacts._compiled(contacts.COMPILED_MIN))
+    for s in poses.names:
+        got = poses.at(s, 0, len(q))[rows]
+        fid = robot.frame_id(s)
+        for g, i in zip(got, rows, strict=True):
+            pin.framesForwardKinematics(robot.model, data, robot.configuration(q[i], ident))
+            np.testing.assert_allclose(g, data.oMf[fid].homogeneous, rtol=0, atol=1e-12)
+
+
+def test_compiled_contact_base_equals_the_numpy_route_on_the_walk(walk, monkeypatch) -> None:
+    """Both ZMP frames and the lower-sole rule, whole motion and a window with history: same decisions, base to 1e-9."""
+    robot, t, q, true_base = walk
+    zmp_world = dynamics.zmp_multibody(robot, t, q, true_base)
+    lo, m = len(t) // 2, 300  # a window from sample lo - m, deciding from lo
+    for zmp in (None, zmp_world):
+        kw = {} if zmp is None else {"zmp_frame": "world"}
+        slow, fast = _both_routes(
+            monkeypatch, lambda zmp=zmp, kw=kw: base_from_contacts(robot, t, q, zmp_ref=zmp, **kw)
+        )
+        assert len(slow.switches) == 3
+        _same_estimate(slow, fast)
+        hist = {k: [(j - lo + m, s, w) for j, s, w in v if j < lo] for k, v in slow.anchors.items()}
+        zw = None if zmp is None else zmp[lo - m :]
+
+        def window(zw=zw, kw=kw, hist=hist):
+            return base_from_contacts(
+                robot, t[lo - m :] - t[lo - m], q[lo - m :], zmp_ref=zw, history=hist, decide_from=m, **kw
+            )
+
+        slow_w, fast_w = _both_routes(monkeypatch, window)
+        _same_estimate(slow_w, fast_w)
+        np.testing.assert_allclose(fast_w.base, slow.base[lo - m :], rtol=0, atol=1e-9)  # the whole motion's
+
+
+def test_compiled_contact_base_equals_the_numpy_route_on_a_sample(monkeypatch) -> None:
+    """The DataLogger sample, its base signal ignored (its zmp_ref used): the same estimate by both routes."""
+    from impactlog import parsers
+    from impactlog.analysis.trial_arrays import joints_for_analysis
+    from impactlog.contacts import contact_base_of_trial
+
+    robot = load_robot()
+    trial = parsers.read(SAMPLES / "nailing_datalogger" / "nailing")
+    t_ns = trial[names.Q].t_ns
+    q = joints_for_analysis(robot, trial[names.Q], t_ns)
+    slow, fast = _both_routes(monkeypatch, lambda: contact_base_of_trial(robot, trial, t_ns, q))
+    _same_estimate(slow, fast)

@@ -46,10 +46,11 @@ PRELOAD = (
     "impactlog.design.motion",
     "impactlog.simulate",
     "impactlog.analysis",
-    "scipy.signal",  # the analysis imports it on its first call (about 1 CPU-s)
 )
 """Modules a worker needs: imported in this process before the workers fork from it (or by the fork
-server: each spawned worker took 2-4 CPU-seconds to import them)."""
+server: each spawned worker took 2-4 CPU-seconds to import them). Not ``scipy.signal`` (1.0 CPU-s): the
+analysis no longer imports it (``impactlog.analysis.filters``; only a low-pass span of ``filters.LOOP_MAX``
+samples or more, or ``--no-contact``'s correlation, imports it when it runs)."""
 
 
 def _warm(problem: Problem) -> None:
