@@ -11,6 +11,23 @@ import numpy as np
 
 
 @nb.njit(cache=True, nogil=True)
+def axis_angle(u0, u1, u2, s, c, m):  # m = I + sin K + (1 - cos) K^2, K = [u]x (K^2 = u u^T - |u|^2 I)
+    """The rotation (3, 3) about the axis ``u`` by the angle whose sine and cosine are ``s c``, into
+    ``m`` (``kinematics.motion``'s rule; the analysis' rotation kernel uses it too)."""
+    v = 1.0 - c
+    uu = u0 * u0 + u1 * u1 + u2 * u2
+    m[0, 0] = 1.0 + v * (u0 * u0 - uu)
+    m[0, 1] = -s * u2 + v * u0 * u1
+    m[0, 2] = s * u1 + v * u0 * u2
+    m[1, 0] = s * u2 + v * u1 * u0
+    m[1, 1] = 1.0 + v * (u1 * u1 - uu)
+    m[1, 2] = -s * u0 + v * u1 * u2
+    m[2, 0] = -s * u1 + v * u2 * u0
+    m[2, 1] = s * u0 + v * u2 * u1
+    m[2, 2] = 1.0 + v * (u2 * u2 - uu)
+
+
+@nb.njit(cache=True, nogil=True)
 def sole_in_base(qi, cols, rot0, axes, rev, trans, aligned, place_r, place_p, r, p, a, m, rr, pp):
     """Pose (r (3, 3), p (3,)) of a sole in the base frame at joints ``qi``: ``kinematics.motion``'s
     recursion along the chain (p += R trans; R = R rot0 Rot(axis, q); a prismatic joint slides along
@@ -39,19 +56,7 @@ def sole_in_base(qi, cols, rot0, axes, rev, trans, aligned, place_r, place_p, r,
                 rr[x, c1] = c * a[x, c1] + s * a[x, c2]
                 rr[x, c2] = c * a[x, c2] - s * a[x, c1]
         elif rev[j]:
-            s, c = np.sin(th), np.cos(th)
-            u0, u1, u2 = axes[j, 0], axes[j, 1], axes[j, 2]
-            v = 1.0 - c
-            uu = u0 * u0 + u1 * u1 + u2 * u2
-            m[0, 0] = 1.0 + v * (u0 * u0 - uu)
-            m[0, 1] = -s * u2 + v * u0 * u1
-            m[0, 2] = s * u1 + v * u0 * u2
-            m[1, 0] = s * u2 + v * u1 * u0
-            m[1, 1] = 1.0 + v * (u1 * u1 - uu)
-            m[1, 2] = -s * u0 + v * u1 * u2
-            m[2, 0] = -s * u1 + v * u2 * u0
-            m[2, 1] = s * u0 + v * u2 * u1
-            m[2, 2] = 1.0 + v * (u2 * u2 - uu)
+            axis_angle(axes[j, 0], axes[j, 1], axes[j, 2], np.sin(th), np.cos(th), m)
             for x in range(3):
                 for y in range(3):
                     rr[x, y] = a[x, 0] * m[0, y] + a[x, 1] * m[1, y] + a[x, 2] * m[2, y]

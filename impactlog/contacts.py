@@ -39,7 +39,7 @@ import numpy as np
 
 from impactlog import names
 from impactlog.errors import ModelError
-from impactlog.kinematics import _sole_home, base_from_feet, base_keeping_sole, frame_pose
+from impactlog.kinematics import _sole_home, base_from_feet, base_keeping_sole, chain_arrays, frame_pose
 from impactlog.spatial import matrix_to_quat, quat_to_matrix
 
 if TYPE_CHECKING:
@@ -146,32 +146,6 @@ def _compiled(n: int) -> Any:
     return _KERNEL[0]
 
 
-def _sole_chain(robot: RobotModel, frame: str) -> tuple[np.ndarray, ...]:
-    """The joints from the base to ``frame`` in order (q columns, fixed rotations, axes, revolute flags,
-    translations, aligned axes) and the frame's placement (rotation, translation) in its joint: the
-    compiled loops' input."""
-    k, place = robot.frame_placement(frame)
-    tree = robot.tree
-    path = []
-    j = k
-    while j >= 0:
-        path.append(j)
-        j = int(tree.parent[j])
-    path.reverse()
-    return (
-        np.array([int(tree.column[j]) for j in path], dtype=np.int64),
-        np.array([tree.rot[j] for j in path], dtype=np.float64).reshape(-1, 3, 3),
-        np.array([tree.axis[j] for j in path], dtype=np.float64).reshape(-1, 3),
-        np.array([not bool(tree.prismatic[j]) for j in path], dtype=np.bool_),
-        np.array([tree.trans[j] for j in path], dtype=np.float64).reshape(-1, 3),
-        np.array(  # kinematics.motion's shortcut: axis +-e_i (i, else -1), its sign, rot0 the identity
-            [(float(tree.aligned[j]), float(tree.sign[j]), float(bool(tree.plain[j]))) for j in path], dtype=np.float64
-        ).reshape(-1, 3),
-        np.ascontiguousarray(place[:3, :3], dtype=np.float64),
-        np.ascontiguousarray(place[:3, 3], dtype=np.float64),
-    )
-
-
 def _blocks(i0: int, i1: int, size: int = 1 << 16) -> list[tuple[int, int]]:
     return [(b, min(i1, b + size)) for b in range(i0, i1, size)]
 
@@ -192,7 +166,7 @@ class _SolePoses:
             ident[:, 6] = 1.0
             self.full = {s.name: frame_pose(robot, s.frame, q, ident) for s in pair}
         else:
-            self.chains = {s.name: _sole_chain(robot, s.frame) for s in pair}
+            self.chains = {s.name: chain_arrays(robot, s.frame) for s in pair}
 
     def at(self, sole: str, i0: int, i1: int) -> np.ndarray:
         """(i1 - i0, 4, 4) the sole's poses over samples ``[i0, i1)``."""

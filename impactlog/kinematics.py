@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -76,6 +76,44 @@ def ancestors(robot: RobotModel, joint: int) -> np.ndarray:
         mask[k + 1] = True
         k = int(tree.parent[k])
     return mask
+
+
+class ChainArrays(NamedTuple):
+    """The joints from the base to a frame, in order, as the compiled loops take them (numba kernels of
+    ``impactlog.contacts`` and ``impactlog.analysis.rotations``), then the frame's placement in its joint."""
+
+    cols: np.ndarray  # (k,) q columns
+    rot0: np.ndarray  # (k, 3, 3) fixed rotations
+    axes: np.ndarray  # (k, 3) joint axes
+    revolute: np.ndarray  # (k,) bool
+    trans: np.ndarray  # (k, 3) fixed translations
+    aligned: np.ndarray  # (k, 3): axis +-e_i (i, else -1), its sign, rot0 the identity (motion's shortcut)
+    place_r: np.ndarray  # (3, 3)
+    place_p: np.ndarray  # (3,)
+
+
+def chain_arrays(robot: RobotModel, frame: str) -> ChainArrays:
+    """:class:`ChainArrays` of ``frame`` (the path of :func:`ancestors`, base first)."""
+    k, place = robot.frame_placement(frame)
+    tree = robot.tree
+    path = []
+    j = k
+    while j >= 0:
+        path.append(j)
+        j = int(tree.parent[j])
+    path.reverse()
+    return ChainArrays(
+        np.array([int(tree.column[j]) for j in path], dtype=np.int64),
+        np.array([tree.rot[j] for j in path], dtype=np.float64).reshape(-1, 3, 3),
+        np.array([tree.axis[j] for j in path], dtype=np.float64).reshape(-1, 3),
+        np.array([not bool(tree.prismatic[j]) for j in path], dtype=np.bool_),
+        np.array([tree.trans[j] for j in path], dtype=np.float64).reshape(-1, 3),
+        np.array(
+            [(float(tree.aligned[j]), float(tree.sign[j]), float(bool(tree.plain[j]))) for j in path], dtype=np.float64
+        ).reshape(-1, 3),
+        np.ascontiguousarray(place[:3, :3], dtype=np.float64),
+        np.ascontiguousarray(place[:3, 3], dtype=np.float64),
+    )
 
 
 def motion(

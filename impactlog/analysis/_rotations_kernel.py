@@ -8,6 +8,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from impactlog._contacts_kernel import axis_angle
+
 
 @nb.njit(cache=True, nogil=True)
 def chain(qi, cols, rot0, axes, rev, r):  # r = r @ rot0[j] @ Rodrigues(axes[j], q[cols[j]]) along the chain
@@ -19,20 +21,7 @@ def chain(qi, cols, rot0, axes, rev, r):  # r = r @ rot0[j] @ Rodrigues(axes[j],
                 a[x, y] = r[x, 0] * rot0[j, 0, y] + r[x, 1] * rot0[j, 1, y] + r[x, 2] * rot0[j, 2, y]
         if rev[j]:
             th = qi[cols[j]]
-            s, c = np.sin(th), np.cos(th)
-            u0, u1, u2 = axes[j, 0], axes[j, 1], axes[j, 2]
-            v = 1.0 - c
-            uu = u0 * u0 + u1 * u1 + u2 * u2
-            # I + sin K + (1 - cos) K^2 with K = [u]x (kinematics.motion's rule; K^2 = u u^T - |u|^2 I)
-            m[0, 0] = 1.0 + v * (u0 * u0 - uu)
-            m[0, 1] = -s * u2 + v * u0 * u1
-            m[0, 2] = s * u1 + v * u0 * u2
-            m[1, 0] = s * u2 + v * u1 * u0
-            m[1, 1] = 1.0 + v * (u1 * u1 - uu)
-            m[1, 2] = -s * u0 + v * u1 * u2
-            m[2, 0] = -s * u1 + v * u2 * u0
-            m[2, 1] = s * u0 + v * u2 * u1
-            m[2, 2] = 1.0 + v * (u2 * u2 - uu)
+            axis_angle(axes[j, 0], axes[j, 1], axes[j, 2], np.sin(th), np.cos(th), m)
             for x in range(3):
                 for y in range(3):
                     r[x, y] = a[x, 0] * m[0, y] + a[x, 1] * m[1, y] + a[x, 2] * m[2, y]

@@ -22,19 +22,8 @@ COMPILED_MIN = 50_000  # samples from which the compiled loop is used (numba's i
 def _chain(robot: RobotModel, frame: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The joints from the base to ``frame`` in order: q columns, fixed rotations, unit axes, revolute
     flags, and the frame's placement rotation in its joint."""
-    k, place = robot.frame_placement(frame)
-    tree = robot.tree
-    path = []
-    j = k
-    while j >= 0:
-        path.append(j)
-        j = int(tree.parent[j])
-    path.reverse()
-    cols = np.array([int(tree.column[j]) for j in path], dtype=np.int64)
-    rot0 = np.array([tree.rot[j] for j in path], dtype=np.float64).reshape(-1, 3, 3)
-    axes = np.array([tree.axis[j] for j in path], dtype=np.float64).reshape(-1, 3)
-    revolute = np.array([not bool(tree.prismatic[j]) for j in path], dtype=np.bool_)
-    return cols, rot0, axes, revolute, np.ascontiguousarray(place[:3, :3], dtype=np.float64)
+    c = kinematics.chain_arrays(robot, frame)
+    return c.cols, c.rot0, c.axes, c.revolute, c.place_r
 
 
 def frame_rotations(
