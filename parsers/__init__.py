@@ -34,6 +34,7 @@ __all__ = [
     "FORMATS",
     "Format",
     "ParserWarning",
+    "check_clock",
     "check_not_lfs_pointer",
     "detect",
     "formats",
@@ -178,6 +179,15 @@ def _by_name(name: str) -> Format:
         raise FormatError(f"unknown format '{name}'; known formats: {', '.join(FORMATS)}") from None
 
 
+def check_clock(clock: str | None, fmt: str, path: str | os.PathLike[str]) -> None:
+    """A ``--clock`` choice other than auto applies to MCAP files only (``FormatError`` for format ``fmt``)."""
+    if clock not in (None, "auto") and fmt != "ros2-mcap":
+        raise FormatError(
+            f"--clock {clock} applies to MCAP files (header stamps or log time); {path} is {fmt}, "
+            "which has one time per row"
+        )
+
+
 def detect(path: str | os.PathLike[str]) -> Format:
     """The format of an input path (a file, a trial directory or a DataLogger / pattern basename).
 
@@ -309,11 +319,7 @@ def read(
             raise ParseError(f"no such file (to read as {fmt.name}): {p}")
         if Path(p).is_file():
             check_not_lfs_pointer(p)
-    if clock not in (None, "auto") and fmt.name != "ros2-mcap":
-        raise FormatError(
-            f"--clock {clock} applies to MCAP files (header stamps or log time); {paths[0]} is {fmt.name}, "
-            "which has one time per row"
-        )
+    check_clock(clock, fmt.name, paths[0])
     fn = fmt.load(fmt.reader)
     naming: JointNaming = resolve_robot(robot)
     target: Any = paths[0] if len(paths) == 1 else paths

@@ -22,7 +22,7 @@ A channel is never read on one clock and another on the other: the trial has one
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from impactlog.parsers._common import NS_PER_S
@@ -42,11 +42,6 @@ class ChannelTimes:
     topic: str
     log: np.ndarray
     header: np.ndarray | None  # None: the messages have no header stamp
-
-    def offset_ns(self) -> int:
-        """Median of header stamp - log time [ns]."""
-        assert self.header is not None
-        return int(np.median(self.header - self.log))
 
 
 def channel_times(ch: _Channel) -> ChannelTimes:
@@ -90,18 +85,64 @@ def _json_stamp(m: object) -> int | None:
         return None  # the handler reports the message as undecodable
 
 
-def _span(t: np.ndarray) -> str:
-    return f"{int(t.min()) / NS_PER_S:.3f}..{int(t.max()) / NS_PER_S:.3f} s"
+@dataclass
+class ClockStats:
+    """What the clock rule reads of one channel's times, gathered part by part (``add``): the same
+    decision whether the channel's messages come at once or chunk by chunk (``_mcap_windows``)."""
+
+    topic: str
+    n: int = 0
+    stamped: bool = True  # every message read has a header stamp
+    zeros: int = 0  # header stamps equal to 0
+    offsets: list[np.ndarray] = field(default_factory=list)  # header stamp - log time per message
+    log_span: tuple[int, int] | None = None
+    header_span: tuple[int, int] | None = None
+
+    def add(self, c: ChannelTimes) -> None:
+        """The times of more of the channel's messages."""
+        if not c.log.size:
+            return
+        self.n += int(c.log.size)
+        self.log_span = _joined(self.log_span, c.log)
+        if c.header is None:
+            self.stamped = False
+        if not self.stamped:
+            self.offsets = []
+            return
+        assert c.header is not None
+        self.zeros += int(np.count_nonzero(c.header == 0))
+        self.offsets.append(c.header - c.log)
+        self.header_span = _joined(self.header_span, c.header)
+
+    def offset_ns(self) -> int:
+        """Median of header stamp - log time [ns]."""
+        return int(np.median(self.offsets[0] if len(self.offsets) == 1 else np.concatenate(self.offsets)))
 
 
-def _unstamped(c: ChannelTimes) -> str | None:
+def _joined(span: tuple[int, int] | None, t: np.ndarray) -> tuple[int, int]:
+    lo, hi = int(t.min()), int(t.max())
+    return (lo, hi) if span is None else (min(span[0], lo), max(span[1], hi))
+
+
+def _span(span: tuple[int, int] | None) -> str:
+    assert span is not None
+    return f"{span[0] / NS_PER_S:.3f}..{span[1] / NS_PER_S:.3f} s"
+
+
+def _unstamped(c: ClockStats) -> str | None:
     """Why ``c``'s header stamps cannot be used (None: they can)."""
-    if c.header is None:
+    if not c.stamped:
         return f"{c.topic} has no header stamps"
-    zero = int(np.count_nonzero(c.header == 0))
-    if zero:
-        return f"{c.topic} has zero header stamps on {zero} of {c.header.size} messages"
+    if c.zeros:
+        return f"{c.topic} has zero header stamps on {c.zeros} of {c.n} messages"
     return None
+
+
+def channel_stats(ch: _Channel) -> ClockStats:
+    """The clock statistics of every message of ``ch``."""
+    stats = ClockStats(ch.topic)
+    stats.add(channel_times(ch))
+    return stats
 
 
 def choose_clock(channels: Mapping[int, _Channel], clock: str, source: str) -> tuple[str, str]:
@@ -113,8 +154,14 @@ def choose_clock(channels: Mapping[int, _Channel], clock: str, source: str) -> t
     """
     if clock not in CLOCKS:
         raise ParseError(f"unknown clock '{clock}' (expected one of {', '.join(CLOCKS)}): {source}")
-    times = [channel_times(ch) for ch in channels.values()]
-    times = [c for c in times if c.log.size]
+    return choose_clock_of([channel_stats(ch) for ch in channels.values()], clock, source)
+
+
+def choose_clock_of(stats: list[ClockStats], clock: str, source: str) -> tuple[str, str]:
+    """``choose_clock`` from each channel's ``ClockStats``."""
+    if clock not in CLOCKS:
+        raise ParseError(f"unknown clock '{clock}' (expected one of {', '.join(CLOCKS)}): {source}")
+    times = [c for c in stats if c.n]
     if clock == "log":
         return "log", "clock: log time (--clock log), the recorder's clock for every channel"
     if not times:
@@ -128,11 +175,10 @@ def choose_clock(channels: Mapping[int, _Channel], clock: str, source: str) -> t
     lo, hi = min(offs, key=lambda x: x[0]), max(offs, key=lambda x: x[0])
     if hi[0] - lo[0] > SAME_CLOCK_NS:
         a, b = lo[1], hi[1]
-        assert a.header is not None and b.header is not None
         apart = (hi[0] - lo[0]) / NS_PER_S
         spans = (
-            f"{a.topic} header stamps span {_span(a.header)} (log time {_span(a.log)}), "
-            f"{b.topic} header stamps span {_span(b.header)} (log time {_span(b.log)}): "
+            f"{a.topic} header stamps span {_span(a.header_span)} (log time {_span(a.log_span)}), "
+            f"{b.topic} header stamps span {_span(b.header_span)} (log time {_span(b.log_span)}): "
             f"their clocks are {apart:.3f} s apart"
         )
         if clock == "header":

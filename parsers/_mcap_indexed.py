@@ -83,8 +83,20 @@ def _summary(r: _Reader, start: int, end: int) -> _Summary:
 
 
 # --- the indexed route -------------------------------------------------------------------------------
-def _gather_u64(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
-    return buf[at[:, None] + np.arange(8)].copy().view("<u8").ravel()
+#: a message record's first bytes: opcode, record length, channel, sequence, log time (packed)
+_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("sequence", "<u4"), ("log_time", "<u8")])
+
+
+def _heads(buf: np.ndarray, offs: np.ndarray) -> np.ndarray:
+    """The ``_HEAD`` of the records at ``offs`` (int64, each with ``_HEAD.itemsize`` bytes in ``buf``): one
+    strided copy when the records are evenly spaced (a block of same-size messages), else a gather."""
+    n = _HEAD.itemsize
+    if offs.size > 1 and offs[1] > offs[0] and np.all(np.diff(offs) == offs[1] - offs[0]):
+        rows = np.lib.stride_tricks.as_strided(
+            buf[int(offs[0]) :], shape=(offs.size, n), strides=(int(offs[1] - offs[0]), 1), writeable=False
+        )
+        return rows.copy().view(_HEAD).ravel()
+    return buf[offs[:, None] + np.arange(n)].view(_HEAD).ravel()
 
 
 def _index_plan(
@@ -111,12 +123,11 @@ def _index_plan(
         offs = offs.astype(np.int64)
         if offs.size == 0:
             continue
-        rec_len = _gather_u64(buf, offs + 1)
-        chan = buf[offs + 9] | (buf[offs + 10].astype(np.uint16) << 8)
-        log_t = _gather_u64(buf, offs + 9 + 2 + 4)
+        head = _heads(buf, offs)
+        rec_len, log_t = head["len"], head["log_time"]
         ok = (
-            (buf[offs] == MESSAGE)
-            & (chan == cid)
+            (head["op"] == MESSAGE)
+            & (head["channel"] == cid)
             & (log_t == pairs[:, 0])
             & (rec_len >= _MSG_FIXED)
             & (rec_len <= np.uint64(buf.size))
@@ -214,14 +225,22 @@ def _read_indexed(r: _Reader, s: _Summary) -> None:
             r.out.messages += start.size
             _take(chans[cid], buf, start, data_len, log_t)
     r.flush()
-    if damaged or not s.statistics:
+    if damaged:
         return
-    for cid, ch in chans.items():
+    check_counts(r, s, {cid: (ch.topic, ch.count) for cid, ch in chans.items()})
+
+
+def check_counts(r: _Reader, s: _Summary, got: dict[int, tuple[str, int]]) -> None:
+    """The messages read per channel (``got``: id -> (topic, count)) against the statistics' counts: a
+    mismatch is damage (an error, or lenient: a note)."""
+    if not s.statistics:
+        return
+    counts = s.statistics.channel_message_counts
+    for cid, (topic, count) in got.items():
         want = counts.get(cid)
-        if want is not None and want != ch.count:
+        if want is not None and want != count:
             damage = McapDamage(
-                f"the statistics count {want} messages on {ch.topic}, the chunk indexes {ch.count} (a damaged index)",
-                0,
+                f"the statistics count {want} messages on {topic}, the chunk indexes {count} (a damaged index)", 0
             )
             if not r.lenient:
                 raise damage

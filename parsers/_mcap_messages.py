@@ -152,6 +152,7 @@ class _Group:
     counts: dict[str, int]
     log_t: list[np.ndarray] = field(default_factory=list)
     cols: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    one: bool = False  # one message decoded by mcap_ros2 (no layout): not kept from window to window
 
     def column(self, path: str) -> np.ndarray:
         return np.concatenate(self.cols[path]) if path in self.cols else np.zeros((self.rows, 0))
@@ -202,6 +203,9 @@ class _Channel:
         self.json_rows: list[tuple[int, Any]] = []
         self.count = 0
         self.fallback_count = 0
+        #: keep only the times of the messages (their header stamps and log times), not their values
+        #: (``_mcap_windows``' first pass: the clock and the chunks' time ranges)
+        self.times_only = False
         self._decoder: Callable[[bytes], Any] | None = None
         if encoding == "cdr":
             try:
@@ -243,6 +247,16 @@ class _Channel:
         for row, t in zip(rows, times.tolist(), strict=True):  # the slow path, message by message
             self._fallback(row.tobytes(), int(t))
 
+    def clear(self) -> None:
+        """Forget the messages taken so far but keep the layouts found (and their groups, in the order they
+        were found): the next messages fall into the same groups as in a read of the whole file."""
+        kept = {id(g) for cands in self.layouts.values() for _, g in cands}
+        self.groups = [g for g in self.groups if id(g) in kept]
+        for g in self.groups:
+            g.log_t, g.cols = [], {}
+        self.json_rows = []
+        self.count = 0
+
     def _undecodable(self, log_t: int, why: str) -> None:
         """A message that does not decode: an error, or (lenient) skipped and counted."""
         if not self.lenient:
@@ -255,6 +269,8 @@ class _Channel:
     def _extract(self, lay: Layout, group: _Group, mat: np.ndarray, log_t: np.ndarray) -> None:
         group.log_t.append(log_t)
         for path, (_, _, count) in lay.numeric.items():
+            if self.times_only and not path.endswith(("header.stamp.sec", "header.stamp.nanosec")):
+                continue
             group.cols.setdefault(path, []).append(lay.column(mat, path) if count else np.zeros((mat.shape[0], 0)))
 
     def _fallback(self, data: bytes, log_t: int) -> None:
@@ -284,7 +300,7 @@ class _Channel:
         _flatten(msg, "", flat)
         strings = {k: v for k, v in flat.items() if isinstance(v, str)}
         counts = {k[: -len(".__len__")]: v for k, v in flat.items() if k.endswith(".__len__")}
-        g = _Group(strings, counts, [np.array([log_t], dtype=np.int64)])
+        g = _Group(strings, counts, [np.array([log_t], dtype=np.int64)], one=True)
         for k, v in flat.items():
             if isinstance(v, str) or k.endswith(".__len__"):
                 continue
@@ -330,8 +346,16 @@ class _Rows:
 
 
 def _assemble(
-    channels: dict[int, _Channel], naming: JointNaming, topics: TopicMapping, notes: list[str]
+    channels: dict[int, _Channel],
+    naming: JointNaming,
+    topics: TopicMapping,
+    notes: list[str],
+    *,
+    drops: dict[str, tuple[np.ndarray, list[str]]] | None = None,
 ) -> list[Signal]:
+    """The signals of the channels' messages, each sorted by time; messages repeating a time stamp are
+    dropped (first kept) and said in ``notes``, or with ``drops`` given, their times and topics put there
+    per signal (``_mcap_windows`` counts them window by window)."""
     out: dict[str, _Rows] = {}
     for ch in channels.values():
         kind = _short(ch.type) if ch.encoding == "cdr" else ch.type
@@ -357,14 +381,19 @@ def _assemble(
             else:
                 keep = np.ones(t.size, dtype=bool)
                 keep[dup + 1] = False
-                notes.append(
-                    f"{name}: {int((~keep).sum())} message(s) with a repeated time stamp on "
-                    f"{', '.join(sorted(rows.topics))} dropped (first kept)"
-                )
+                if drops is not None:
+                    drops[name] = (t[~keep], sorted(rows.topics))
+                else:
+                    notes.append(repeated_note(name, int((~keep).sum()), sorted(rows.topics)))
                 t, v = t[keep], v[keep]
         attrs = {"topics": sorted(rows.topics)}
         sigs.append(Signal.canonical(name, t, v, rows.columns, frame=rows.frame, attrs=attrs))
     return sigs
+
+
+def repeated_note(name: str, count: int, topics: list[str]) -> str:
+    """The note for ``count`` messages of signal ``name`` dropped as they repeat a time stamp."""
+    return f"{name}: {count} message(s) with a repeated time stamp on {', '.join(topics)} dropped (first kept)"
 
 
 def _leaf(topic: str) -> str:

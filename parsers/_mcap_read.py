@@ -33,6 +33,7 @@ from typing import BinaryIO
 from impactlog.parsers._mcap_indexed import (
     _footer,
     _read_indexed,
+    _Summary,
     _summary,
 )
 from impactlog.parsers._mcap_messages import TopicMapping
@@ -179,20 +180,10 @@ def read_channels(f: BinaryIO, source: str, topics: TopicMapping, *, lenient: bo
         McapDamage: not an MCAP, only the magic, or (not lenient) any damage, with its byte offset.
     """
     r = _Reader(f, source, topics, lenient)
-    magic = r.at(0, len(MAGIC))
-    if magic != MAGIC:
-        if len(magic) < len(MAGIC) and MAGIC.startswith(magic):
-            raise McapDamage(f"the file ends at byte {len(magic)}, inside the MCAP magic", 0)
-        raise McapDamage(
-            f"not an MCAP file: expected the magic 89 4d 43 41 50 30 0d 0a at byte 0, found {magic.hex(' ')}", 0
-        )
-    if r.size == len(MAGIC):
-        raise McapDamage("the file holds only the MCAP magic (no header record at byte 8)", len(MAGIC))
+    check_magic(r)
     summary = None
     try:
-        foot = _footer(r)
-        if foot is not None and foot[0]:
-            summary = _summary(r, foot[0], foot[1] or foot[2])
+        summary = read_summary(r)
     except McapDamage as d:
         if not lenient:
             raise
@@ -209,3 +200,28 @@ def read_channels(f: BinaryIO, source: str, topics: TopicMapping, *, lenient: bo
     _read_sequential(r)
     r.flush()
     return r.out
+
+
+def check_magic(r: _Reader) -> None:
+    """The file starts with the MCAP magic and holds more (``McapDamage`` else)."""
+    magic = r.at(0, len(MAGIC))
+    if magic != MAGIC:
+        if len(magic) < len(MAGIC) and MAGIC.startswith(magic):
+            raise McapDamage(f"the file ends at byte {len(magic)}, inside the MCAP magic", 0)
+        raise McapDamage(
+            f"not an MCAP file: expected the magic 89 4d 43 41 50 30 0d 0a at byte 0, found {magic.hex(' ')}", 0
+        )
+    if r.size == len(MAGIC):
+        raise McapDamage("the file holds only the MCAP magic (no header record at byte 8)", len(MAGIC))
+
+
+def read_summary(r: _Reader) -> _Summary | None:
+    """The summary section, its CRC checked; None when the file has no footer (truncated) or no summary.
+
+    Raises:
+        McapDamage: a footer or summary that is there but damaged.
+    """
+    foot = _footer(r)
+    if foot is not None and foot[0]:
+        return _summary(r, foot[0], foot[1] or foot[2])
+    return None

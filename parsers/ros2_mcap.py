@@ -23,7 +23,7 @@ Topic mapping (a dict or a TOML file)::
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -56,6 +56,7 @@ from impactlog.parsers._mcap_messages import (  # noqa: E402 - after the soft-de
     WRENCH_STAMPED,
     TopicMapping,
     _assemble,
+    _Channel,
     load_mapping,
 )
 from impactlog.parsers._mcap_read import McapDamage, read_channels  # noqa: E402
@@ -116,24 +117,15 @@ def read_mcap(
     if clock is not None:
         topics = replace(topics, clock=clock)
     notes: list[str] = []
-    if not path.is_file():
-        raise ParseError(f"no such MCAP file: {path}")
-    if path.stat().st_size == 0:
-        raise ParseError(f"empty file (not an MCAP): {path}")
-    check_not_lfs_pointer(path)
+    check_file(path)
     try:
         with open(path, "rb") as f:
             got = read_channels(f, str(path), topics, lenient=lenient)
     except McapDamage as d:
-        hint = (
-            ""
-            if lenient or d.what.startswith(("not an MCAP", "the file holds only"))
-            else ("; --lenient recovers every intact message")
-        )
-        raise ParseError(f"corrupt MCAP: {d.what}{hint}: {path}") from None
+        raise damage_error(d, path, lenient) from None
     except OSError as exc:
         raise ParseError(f"cannot read the MCAP ({exc.strerror}): {path}") from None
-    channels, unknown = got.channels, got.unknown
+    channels = got.channels
     if got.damage and got.messages == 0:
         raise ParseError(f"corrupt MCAP: no intact message found ({got.damage[0]}): {path}")
     trial = Trial(role=names.ROLE_MEASURED, robot=naming.robot, sources=[str(path)], notes=notes)
@@ -142,6 +134,48 @@ def read_mcap(
         warn(notes, f"MCAP damaged: {what}")
     if got.damage:
         trial.meta["recovered_messages"] = got.messages
+    present = {ch.topic for ch in channels.values()}
+    content_notes(trial, present, got.unknown, topics, path)
+    chosen, why = choose_clock(channels, topics.clock, str(path))
+    clock_note(trial, chosen, why, topics)
+    sigs = _assemble(channels, naming, replace(topics, clock=chosen), notes)
+    decode_notes(trial, channels.values())
+    if sigs:
+        t0 = min(int(s.t_ns[0]) for s in sigs if s.rows)
+        set_origin(trial, t0)
+        for s in sigs:
+            trial.add(s.shifted(-t0))
+    return trial
+
+
+def check_file(path: Path) -> None:
+    """The checks before an MCAP is opened: there, not empty, not a Git LFS pointer (``ParseError``)."""
+    if not path.is_file():
+        raise ParseError(f"no such MCAP file: {path}")
+    if path.stat().st_size == 0:
+        raise ParseError(f"empty file (not an MCAP): {path}")
+    check_not_lfs_pointer(path)
+
+
+def damage_error(d: McapDamage, path: Path, lenient: bool) -> ParseError:
+    """The error for damage found in ``path``."""
+    hint = (
+        ""
+        if lenient or d.what.startswith(("not an MCAP", "the file holds only"))
+        else ("; --lenient recovers every intact message")
+    )
+    return ParseError(f"corrupt MCAP: {d.what}{hint}: {path}")
+
+
+def content_notes(
+    trial: Trial, present: set[str], unknown: Mapping[int, list[Any]], topics: TopicMapping, path: Path
+) -> None:
+    """The notes (and meta) on what the bag holds: mapped topics absent, topics of unknown types.
+
+    Raises:
+        ParseError: a mapped topic whose message type impactlog cannot read.
+    """
+    notes = trial.notes
     mapped = [(info[0], info[1]) for info in unknown.values() if topics.topics.get(info[0])]
     if mapped:
         topic, kind = mapped[0]
@@ -149,7 +183,7 @@ def read_mcap(
             f"topic {topic} is mapped to '{topics.topics[topic]}' but impactlog cannot read its message type "
             f"{kind} (readable: {', '.join(sorted(_KNOWN | set(FOXGLOVE)))}): {path}"
         )
-    present = {ch.topic for ch in channels.values()} | {info[0] for info in unknown.values()}
+    present = present | {info[0] for info in unknown.values()}
     absent = [t for t, target in topics.topics.items() if target and t not in present]
     if absent:
         warn(notes, f"mapped topic(s) not in the bag: {', '.join(f'{t} (-> {topics.topics[t]})' for t in absent)}")
@@ -157,26 +191,35 @@ def read_mcap(
         listed = "; ".join(f"{info[0]} [{info[1]}] {info[2]} messages" for info in unknown.values())
         warn(notes, f"not read (unknown message types): {listed}")
         trial.meta["unknown_topics"] = {info[0]: info[1] for info in unknown.values()}
-    chosen, why = choose_clock(channels, topics.clock, str(path))
+
+
+def clock_note(trial: Trial, chosen: str, why: str, topics: TopicMapping) -> None:
+    """The clock chosen (``_mcap_clock``) as a note (a warning when two clocks were found) and ``meta``."""
     if chosen == "log" and topics.clock == "auto" and "different clocks" in why:
-        warn(notes, why)
+        warn(trial.notes, why)
     else:
-        notes.append(why)
+        trial.notes.append(why)
     trial.meta["clock"] = chosen
-    sigs = _assemble(channels, naming, replace(topics, clock=chosen), notes)
-    bad = [(ch.topic, ch.undecodable) for ch in channels.values() if ch.undecodable]
+
+
+def decode_notes(trial: Trial, channels: Iterable[_Channel]) -> None:
+    """The notes on messages skipped as they do not decode and on those decoded one by one."""
+    channels = list(channels)
+    bad = [(ch.topic, ch.undecodable) for ch in channels if ch.undecodable]
     for topic, times in bad:
-        warn(notes, f"{topic}: {len(times)} message(s) that do not decode skipped (first at log time {times[0]} ns)")
+        warn(
+            trial.notes,
+            f"{topic}: {len(times)} message(s) that do not decode skipped (first at log time {times[0]} ns)",
+        )
     if bad:
         trial.meta["undecodable_messages"] = sum(len(t) for _, t in bad)
-    if sigs:
-        t0 = min(int(s.t_ns[0]) for s in sigs if s.rows)
-        trial.start_ns = t0 if t0 >= 946_684_800 * NS_PER_S else None
-        if trial.start_ns is None:
-            trial.meta["time_origin_ns"] = t0
-        for s in sigs:
-            trial.add(s.shifted(-t0))
-    fb = sum(c.fallback_count for c in channels.values())
+    fb = sum(c.fallback_count for c in channels)
     if fb:
-        notes.append(f"{fb} message(s) decoded one by one with mcap_ros2 (no fixed layout)")
-    return trial
+        trial.notes.append(f"{fb} message(s) decoded one by one with mcap_ros2 (no fixed layout)")
+
+
+def set_origin(trial: Trial, t0: int) -> None:
+    """The trial's time origin: its absolute start when ``t0`` is a date (2000 or later), else in ``meta``."""
+    trial.start_ns = t0 if t0 >= 946_684_800 * NS_PER_S else None
+    if trial.start_ns is None:
+        trial.meta["time_origin_ns"] = t0

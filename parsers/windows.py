@@ -3,8 +3,8 @@
 ``read_windows`` gives a log as a sequence of ``TrialWindow``: each holds the samples of its window
 ``[lo, hi)`` and a margin on both sides, on the whole log's clock, so that quantities derived near a
 window's edges (low-pass filters, differences, trails) equal the whole log's once the margin is longer
-than their reach. DataLogger sets are parsed block by block; any other input is read whole and given as
-one window.
+than their reach. DataLogger sets are parsed block by block, indexed MCAP bags chunk by chunk
+(``parsers._mcap_windows``); any other input is read whole and given as one window.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
-from impactlog.parsers import detect, read, resolve_robot
+from impactlog.parsers import check_clock, detect, read, resolve_robot
 
 from impactlog import names
 from impactlog.errors import ParseError, StoreError
@@ -53,11 +53,17 @@ class TrialWindow:
 
 
 def windowed(path: str | os.PathLike[str]) -> bool:
-    """True when ``path`` is read block by block by ``read_windows`` (a DataLogger set)."""
+    """True when ``path`` is read in windows by ``read_windows``: a DataLogger set or an MCAP bag (one
+    without a summary, a damaged one read leniently, or one with Foxglove JSON channels then comes as one
+    window, read whole)."""
+    return _kind(path) in ("datalogger", "ros2-mcap")
+
+
+def _kind(path: str | os.PathLike[str]) -> str | None:
     try:
-        return detect(path).name == "datalogger"
+        return detect(path).name
     except (ParseError, OSError, ValueError):
-        return False
+        return None
 
 
 def read_windows(
@@ -68,50 +74,69 @@ def read_windows(
     robot: Any = None,
     lenient: bool = False,
     mapping: Any = None,
+    clock: str | None = None,
     ports: Callable[[str], bool] | None = None,
 ) -> Iterator[TrialWindow]:
     """``path`` in windows of ``window_s`` with ``margin_s`` each side (see ``TrialWindow``).
 
     Args:
-        path: any input ``impactlog.parsers.read`` takes; DataLogger sets are read block by block, the
-            rest whole (one window).
+        path: any input ``impactlog.parsers.read`` takes; DataLogger sets are read block by block, MCAP
+            bags chunk by chunk, the rest whole (one window).
         window_s: window length [s] (> 0).
         margin_s: margin each side [s] (>= 0).
-        robot, lenient, mapping: as for ``impactlog.parsers.read``.
-        ports: DataLogger only: read the ports whose leaf name it accepts (e.g. the F/T sensors).
+        robot, lenient, mapping, clock: as for ``impactlog.parsers.read``.
+        ports: read the ports (DataLogger) or F/T sensors (MCAP: WrenchStamped channels) whose leaf name
+            it accepts (e.g. the F/T sensors); other inputs: ignored.
 
     Raises:
         ParseError: as ``read``; a window or margin out of range.
     """
     if not (window_s > 0 and margin_s >= 0):
         raise ParseError(f"windows need a length > 0 and a margin >= 0 [s], found {window_s} and {margin_s}")
-    if windowed(path):
+    kind = _kind(path)
+    if kind is not None:
+        check_clock(clock, kind, path)
+    window_ns = int(round(window_s * names.NS_PER_S))
+    margin_ns = int(round(margin_s * names.NS_PER_S))
+    it: Iterator[tuple[int, int, Trial]]
+    if kind == "datalogger":
         from impactlog.parsers.datalogger import iter_datalogger
 
         it = iter_datalogger(
+            path, naming=resolve_robot(robot), window_ns=window_ns, margin_ns=margin_ns, lenient=lenient, ports=ports
+        )
+    elif kind == "ros2-mcap":
+        from impactlog.parsers._mcap_windows import iter_mcap
+
+        it = iter_mcap(
             path,
             naming=resolve_robot(robot),
-            window_ns=int(round(window_s * names.NS_PER_S)),
-            margin_ns=int(round(margin_s * names.NS_PER_S)),
+            window_ns=window_ns,
+            margin_ns=margin_ns,
             lenient=lenient,
+            mapping=mapping,
+            clock=clock,
             ports=ports,
         )
-        for k, (lo, hi, trial) in enumerate(it):
-            yield TrialWindow(lo, hi, trial, k)
+    else:
+        yield TrialWindow(ALL[0], ALL[1], read(path, robot=robot, lenient=lenient, mapping=mapping, clock=clock), 0)
         return
-    yield TrialWindow(ALL[0], ALL[1], read(path, robot=robot, lenient=lenient, mapping=mapping), 0)
+    for k, (lo, hi, trial) in enumerate(it):
+        yield TrialWindow(lo, hi, trial, k)
 
 
 def set_bytes(path: str | os.PathLike[str]) -> int:
-    """Bytes of the DataLogger set ``path``."""
+    """Bytes of the DataLogger set or the file ``path``."""
+    if _kind(path) != "datalogger":
+        return Path(path).stat().st_size
     from impactlog.parsers.datalogger import find_set
 
     return sum(f.stat().st_size for f in find_set(path)[1])
 
 
 def use_windows(path: str | os.PathLike[str], window_s: float | None) -> bool:
-    """Whether ``path`` is converted in windows: a DataLogger set, and ``window_s`` > 0 or (None) the set
-    has at least ``WINDOWED_FROM_BYTES``."""
+    """Whether ``path`` is converted in windows: a DataLogger set or an MCAP bag, and ``window_s`` > 0 or
+    (None) it has at least ``WINDOWED_FROM_BYTES``."""
     if window_s is not None and window_s <= 0:
         return False
     return windowed(path) and (window_s is not None or set_bytes(path) >= WINDOWED_FROM_BYTES)
@@ -124,6 +149,8 @@ def save_trial_windows(
     window_s: float | None = None,
     robot: Any = None,
     lenient: bool = False,
+    mapping: Any = None,
+    clock: str | None = None,
 ) -> tuple[Path, list[str]]:
     """``path`` read in windows (no margin) and saved as the trial directory ``out`` (``save_windows``:
     the same directory as ``read(path).save(out)``, one window in memory at a time).
@@ -134,7 +161,15 @@ def save_trial_windows(
     notes: list[str] = []
 
     def parts() -> Iterator[tuple[int, int, Trial]]:
-        for w in read_windows(path, window_s=window_s or WINDOW_S, margin_s=0.0, robot=robot, lenient=lenient):
+        for w in read_windows(
+            path,
+            window_s=window_s or WINDOW_S,
+            margin_s=0.0,
+            robot=robot,
+            lenient=lenient,
+            mapping=mapping,
+            clock=clock,
+        ):
             notes.extend(n for n in w.trial.notes if n not in notes)
             yield w.lo_ns, w.hi_ns, w.trial
 

@@ -63,14 +63,20 @@ def run(args: argparse.Namespace) -> int:
             print(f"note: {note}")
         print(f"wrote {path}")
         return 0
-    if len(args.inputs) == 1 and _writes_trial(out, args.to) and args.robot_prefix is None and args.clock is None:
+    if len(args.inputs) == 1 and _writes_trial(out, args.to) and args.robot_prefix is None:
         from impactlog.parsers.windows import save_trial_windows, use_windows
 
-        if use_windows(args.inputs[0], getattr(args, "window", None)):  # a long DataLogger set: bounded memory
+        if use_windows(args.inputs[0], getattr(args, "window", None)):  # a long log: bounded memory
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", parsers.ParserWarning)
                 path, notes = save_trial_windows(
-                    args.inputs[0], out, window_s=args.window, robot=args.robot, lenient=args.lenient
+                    args.inputs[0],
+                    out,
+                    window_s=args.window,
+                    robot=args.robot,
+                    lenient=args.lenient,
+                    mapping=args.mapping,
+                    clock=args.clock,
                 )
             for note in notes:
                 print(f"note: {note}")
@@ -134,7 +140,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="SECONDS",
         help="to .rrd or a trial directory: read (and stream) the log in windows of SECONDS (bounded memory; "
-        "default: DataLogger sets from 64 MB, 30 s windows); 0: read it whole",
+        "default: DataLogger sets and MCAP bags from 64 MB, 30 s windows); 0: read it whole",
     )
     p.add_argument(
         "--full",

@@ -109,7 +109,12 @@ def convert_log_to_rrd(
     robot = _robot_model(opt.robot)
     if robot is None:
         robot = load_robot(parsers.resolve_robot(None).robot or "tetsu")
-    read = {"robot": opt.robot if opt.robot is not None else robot, "lenient": opt.lenient}
+    read = {
+        "robot": opt.robot if opt.robot is not None else robot,
+        "lenient": opt.lenient,
+        "mapping": mapping,
+        "clock": clock,
+    }
     peaks = None
     if opt.force_scale is None or opt.torque_scale is None:  # arrows fitted to the whole log: its F/T ports first
         peaks = log_wrench_peaks(

@@ -1,0 +1,207 @@
+"""MCAP bags in time windows (issue 22 item 1): the windowed read and conversions give the whole read's.
+
+The oracle is the whole read itself (``parsers.read`` and ``convert`` with ``--window 0``) on the same
+bag. The bags have many small chunks, header stamps that jitter around their log times (and a few far
+out of order), two clocks, partial JointState messages merged by time, a JointState topic that starts
+half way, repeated stamps and an unknown topic; the windows are much shorter than the bag, and their
+edges fall inside chunks.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from impactlog.parsers import _mcap_windows
+from impactlog.parsers._common import resolve_robot
+from impactlog.parsers._mcap_messages import load_mapping
+from impactlog.parsers.ros2_mcap import JOINT_STATE, SCHEMAS, TF_MESSAGE, WRENCH_STAMPED, write_mcap
+from impactlog.parsers.windows import read_windows, save_trial_windows, use_windows
+from mcap_ros2.writer import Writer as Ros2Writer
+from test_stream import read_rrd
+from test_windows import _log
+
+from impactlog import entities as E
+from impactlog import names, parsers
+from impactlog.cli import main
+from impactlog.errors import ParseError
+from impactlog.store import Trial
+from impactlog.stream import RrdOptions, convert_log_to_rrd
+
+T0 = 1_700_000_000 * 10**9  # the recorder's clock
+DT = 5_000_000  # 200 Hz
+N = 600  # 3 s
+DAY = 86_400 * 10**9
+
+
+def _stamp(t: int) -> dict:
+    return {"sec": t // 10**9, "nanosec": t % 10**9}
+
+
+def _bag(path: Path, *, ft_offset: int) -> None:
+    """3 s of /joint_states (A0, A1; every 40th message carries A0 alone and is followed by one with A1
+    alone at the same stamp), /arm (B0, from 1.5 s), /ft (WrenchStamped, 2 ms late, its publisher's clock
+    ``ft_offset`` from the joints', three times repeated), /tf (the base) and /chatter (a type not read),
+    in chunks of ~4 kB. The joints' stamps are the robot's clock (1000 s on the recorder's 1.7e9 s) with
+    +-3 ms of jitter, and every 97th stamp is 60 ms late (out of order across chunks)."""
+    rng = np.random.default_rng(3)
+    robot = 1000 * 10**9 - T0
+    with open(path, "wb") as f, Ros2Writer(f, chunk_size=4096) as w:
+        js = w.register_msgdef(JOINT_STATE, SCHEMAS[JOINT_STATE])
+        ft = w.register_msgdef(WRENCH_STAMPED, SCHEMAS[WRENCH_STAMPED])
+        tf = w.register_msgdef(TF_MESSAGE, SCHEMAS[TF_MESSAGE])
+        chat = w.register_msgdef("std_msgs/msg/String", "string data\n")
+        for i in range(N):
+            t = T0 + i * DT
+            h = t + robot + int(rng.integers(-3_000_000, 3_000_000)) + (60_000_000 if i % 97 == 5 else 0)
+            pos = [np.sin(0.01 * i), np.cos(0.013 * i)]
+            if i % 40 == 7:
+                for j in (0, 1):
+                    msg = {"name": [f"A{j}"], "position": [pos[j]], "velocity": [0.1 * j], "effort": [2.0]}
+                    w.write_message("/joint_states", js, {"header": {"stamp": _stamp(h)}, **msg}, log_time=t)
+            else:
+                msg = {"name": ["A0", "A1"], "position": pos, "velocity": [0.1, 0.2], "effort": [1.0, 3.0]}
+                w.write_message("/joint_states", js, {"header": {"stamp": _stamp(h)}, **msg}, log_time=t)
+            if i >= N // 2:
+                arm = {"header": {"stamp": _stamp(h + 1000)}, "name": ["B0"], "position": [0.5 * pos[0]]}
+                w.write_message("/arm", js, arm, log_time=t + 1000)
+            lt = t + 2_000_000 - (DT if i in (100, 301, 450) else 0)  # 3 times repeated, on both clocks
+            ht = lt + robot + ft_offset
+            wrench = {"force": {"x": 1.0 * i, "y": 2.0, "z": 300.0 + i % 17}, "torque": {"x": 0.1, "y": 0.2, "z": 0.3}}
+            w.write_message(
+                "/ft",
+                ft,
+                {"header": {"stamp": _stamp(ht), "frame_id": "rfsensor"}, "wrench": wrench},
+                log_time=lt,
+            )
+            if i % 2 == 0:
+                tr = {
+                    "header": {"stamp": _stamp(h), "frame_id": "world"},
+                    "child_frame_id": "WAIST",
+                    "transform": {"translation": {"x": 0.001 * i, "y": 0.0, "z": 0.7}, "rotation": {"w": 1.0}},
+                }
+                w.write_message("/tf", tf, {"transforms": [tr]}, log_time=t + 3000)
+            if i % 100 == 0:
+                w.write_message("/chatter", chat, {"data": "hello"}, log_time=t)
+
+
+def _read(path: Path, **kw: object) -> Trial:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", parsers.ParserWarning)
+        return parsers.read(path, robot=["A0", "A1"], **kw)
+
+
+def _windows(path: Path, **kw: object) -> list:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", parsers.ParserWarning)
+        return list(read_windows(path, robot=["A0", "A1"], **kw))
+
+
+def _same(a: Trial, b: Trial) -> None:
+    assert list(a.signals) == list(b.signals)
+    for name, s in b.signals.items():
+        w = a[name]
+        assert (w.columns, w.frame, w.unit, w.kind, w.attrs) == (s.columns, s.frame, s.unit, s.kind, s.attrs), name
+        assert np.array_equal(w.t_ns, s.t_ns), name
+        assert np.array_equal(w.values, s.values, equal_nan=True), name
+
+
+@pytest.mark.parametrize(
+    ("ft_offset", "clock", "chosen"),
+    [(0, None, "header"), (DAY, None, "log"), (0, "log", "log")],
+    ids=["header-stamps", "two-clocks-a-day-apart", "clock-log"],
+)
+def test_windows_are_the_whole_read_with_their_margins(tmp_path, ft_offset, clock, chosen):
+    bag = tmp_path / "b.mcap"
+    _bag(bag, ft_offset=ft_offset)
+    whole = _read(bag, clock=clock)
+    assert whole.meta["clock"] == chosen and whole["q"].columns == ("A0", "A1", "B0")
+    assert any("repeated time stamp" in n for n in whole.notes) and "unknown_topics" in whole.meta
+    wins = _windows(bag, window_s=0.37, margin_s=0.05, clock=clock)
+    assert len(wins) == 9 and [w.lo_ns for w in wins[1:]] == [w.hi_ns for w in wins[:-1]]
+    assert wins[0].lo_ns <= 0 and wins[-1].hi_ns > whole.t_end_ns
+    notes: list[str] = []
+    for w in wins:
+        # each window: the whole read's rows from lo - margin to hi + margin, every signal, column, frame
+        _same(w.trial, whole.window(w.lo_ns - 50_000_000, w.hi_ns + 50_000_000))
+        assert (w.trial.start_ns, w.trial.meta, w.trial.role) == (whole.start_ns, whole.meta, whole.role)
+        notes.extend(n for n in w.trial.notes if n not in notes)
+    assert notes == whole.notes  # the repeated stamps counted once each, in the whole read's words
+    # the bag has many chunks, and most window edges inside one (its messages on both sides)
+    plan = _mcap_windows.plan_of(
+        bag, load_mapping(None) if clock is None else load_mapping({"clock": clock}), resolve_robot(["A0", "A1"]), False
+    )
+    assert plan is not None and len(plan.chunks) > 40
+    t0 = whole.start_ns if whole.start_ns is not None else whole.meta["time_origin_ns"]
+    edges = np.array([w.hi_ns for w in wins[:-1]]) + t0
+    inside = (plan.lo[None, :] < edges[:, None]) & (edges[:, None] <= plan.hi[None, :])
+    assert inside.any(axis=1).sum() >= 5  # of 8 edges
+
+
+def test_windowed_trial_directory_and_recording_are_the_whole_ones(tmp_path):
+    """`convert BAG -o DIR` and `-o x.rrd` in windows: the whole read's directory bit for bit, and every
+    row of every entity of the whole read's recording."""
+    bag = tmp_path / "log.mcap"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", parsers.ParserWarning)
+        write_mcap(_log(2.0), bag, chunk_size=20_000)
+    whole = parsers.read(bag)
+    whole.save(tmp_path / "whole")
+    path, notes = save_trial_windows(bag, tmp_path / "win", window_s=0.37)
+    assert notes == whole.notes
+    win = Trial.load(path)
+    assert win.identical(Trial.load(tmp_path / "whole")) and win[names.Q].rows == 2000
+    assert json.loads((path / "trial.json").read_text()) == json.loads((tmp_path / "whole" / "trial.json").read_text())
+    assert main(["convert", str(bag), "-o", str(tmp_path / "cli"), "--window", "0.5"]) == 0
+    assert Trial.load(tmp_path / "cli").identical(win)
+
+    whole_rrd, _ = convert_log_to_rrd(bag, tmp_path / "whole.rrd", RrdOptions(window_s=0, full=True))
+    win_rrd, _ = convert_log_to_rrd(bag, tmp_path / "win.rrd", RrdOptions(window_s=0.45, full=True))
+    s_whole, t_whole = read_rrd(whole_rrd)
+    s_win, t_win = read_rrd(win_rrd)
+    assert set(t_win) == set(t_whole) and len(t_whole) > 100
+    for ent, comps in t_whole.items():
+        assert set(t_win[ent]) == set(comps), ent
+        for c, (t, vals) in comps.items():
+            tw, vw = t_win[ent][c]
+            assert np.array_equal(tw, t), (ent, c)
+            try:
+                a, b = np.array(vals, dtype=np.float64), np.array(vw, dtype=np.float64)
+            except (TypeError, ValueError):
+                assert vw == vals, (ent, c)
+                continue
+            np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9, err_msg=f"{ent} {c}")
+    for ent in s_whole:
+        if ent not in (E.NOTES, "/__properties"):
+            assert s_win[ent] == s_whole[ent], ent
+    assert "windows" in str(s_win[E.NOTES]["TextDocument:text"])
+
+
+def test_a_bag_without_summary_or_damaged_is_read_whole_with_the_whole_reads_errors(tmp_path):
+    bag = tmp_path / "b.mcap"
+    _bag(bag, ft_offset=0)
+    assert use_windows(bag, 0.5) and not use_windows(bag, None) and not use_windows(bag, 0)
+    data = bag.read_bytes()
+    cut = tmp_path / "cut.mcap"  # a recorder that stopped: no summary, a chunk cut short
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ParseError) as whole:
+        _read(cut)
+    with pytest.raises(ParseError) as windowed:
+        _windows(cut, window_s=0.37, margin_s=0.05)
+    assert str(windowed.value) == str(whole.value) and "truncated" in str(whole.value)
+    lenient = _read(cut, lenient=True)
+    wins = _windows(cut, window_s=0.37, margin_s=0.05, lenient=True)
+    assert len(wins) == 1 and wins[0].trial.notes == lenient.notes
+    _same(wins[0].trial, lenient)
+    bad = bytearray(data)  # a chunk whose CRC fails: the summary holds, the chunk does not
+    at = data.index(b"\x06", 2000)
+    bad[at + 200] ^= 0xFF
+    (tmp_path / "bad.mcap").write_bytes(bytes(bad))
+    with pytest.raises(ParseError) as whole:
+        _read(tmp_path / "bad.mcap")
+    with pytest.raises(ParseError) as windowed:
+        _windows(tmp_path / "bad.mcap", window_s=0.37, margin_s=0.05)
+    assert str(windowed.value) == str(whole.value) and "corrupt MCAP" in str(whole.value)
