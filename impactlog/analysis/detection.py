@@ -22,7 +22,7 @@ detector
 5. refines contact start and end to a sub-sample time by extending the edges to zero force.
 
 Every threshold is reported with the result, and every rejected candidate with the reason.
-The work is column-wise (scipy's C median filter, the Savitzky-Golay filter of ``analysis.filters``); only the candidate
+The work is column-wise (the median and Savitzky-Golay filters of ``analysis.filters``); only the candidate
 runs, a handful per log, are visited in Python.
 """
 
@@ -31,9 +31,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.ndimage import median_filter
 
-from impactlog.analysis.filters import savgol_filter
+from impactlog.analysis.filters import median_filter, savgol_filter
 from impactlog.errors import AnalysisError
 
 MAD_TO_SIGMA = 1.4826  # robust standard deviation of Gaussian noise from its median absolute deviation
@@ -151,21 +150,22 @@ EXACT_MEDIAN_MAX = 63  # windows up to this many samples are filtered exactly
 def running_median(x: np.ndarray, win: int) -> np.ndarray:
     """Running median of (n, k) ``x`` over ``win`` samples along axis 0 (ends: nearest value).
 
-    Windows of up to 63 samples use scipy's exact median filter. Longer ones (a 0.25 s baseline at
-    1 kHz is 251 samples; the exact filter costs O(n win)) take the median of blocks of about
+    Windows of up to 63 samples use the exact median filter (``analysis.filters.median_filter``, equal
+    to scipy's). Longer ones (a 0.25 s baseline at 1 kHz is 251 samples; the exact filter costs
+    O(n win)) take the median of blocks of about
     ``win / 16`` samples, the running median of those block medians over the window, and linear
     interpolation back to every sample: O(n log b), a few ms per 100 k samples, and as robust to a
     short pulse (it moves at most ``ceil(pulse / b) + 1`` of the ~16 blocks in a window).
     """
     n = x.shape[0]
     if win <= EXACT_MEDIAN_MAX or n < 4 * win:
-        return median_filter(x, size=(win, 1), mode="nearest")
+        return median_filter(x, win)
     b = max(1, win // 16)
     nb = -(-n // b)
     pad = np.concatenate([x, np.repeat(x[-1:], nb * b - n, axis=0)])
     blocks = np.median(pad.reshape(nb, b, x.shape[1]), axis=1)
     bw = max(3, (win // b) | 1)
-    smooth = median_filter(blocks, size=(bw, 1), mode="nearest")
+    smooth = median_filter(blocks, bw)
     centres = (np.arange(nb) * b + 0.5 * (b - 1)).astype(np.float64)
     out = np.empty_like(x)
     idx = np.arange(n, dtype=np.float64)

@@ -1,12 +1,16 @@
-"""The two filters of the analysis without ``scipy.signal``: Savitzky-Golay (``mode="interp"``) and the
-2nd-order Butterworth low-pass, run forward or backward.
+"""The filters of the analysis without ``scipy.signal`` nor ``scipy.ndimage``: Savitzky-Golay
+(``mode="interp"``), the running median of the detection (``scipy.ndimage.median_filter`` along axis 0,
+``mode="nearest"``) and the 2nd-order Butterworth low-pass, run forward or backward.
 
-``scipy.signal`` is not imported by ``impactlog analyze``: its import costs 1.1 s and 108 MB alone
-(`python -c 'import scipy.signal'` at load 1.2 on 2 cores; 0.6 s more than ``scipy.ndimage``, which
-the detection's median filter loads anyway), a third of the 3-s budget of a 10-min analysis (issue 22).
+Neither SciPy module is imported by ``impactlog analyze``: ``scipy.signal``'s import costs 1.1 s and
+108 MB alone (`python -c 'import scipy.signal'` at load 1.2 on 2 cores), ``scipy.ndimage``'s 0.25-0.3
+CPU-s (with ``scipy._lib`` and ``scipy.special``, which nothing else of the command loads), against the
+3-s budget of a 10-min analysis (issue 22).
 :func:`savgol_filter` follows ``scipy.signal.savgol_filter`` step by step (the same least-squares
-coefficients, a correlation by ``scipy.ndimage.convolve1d``, the same polynomial fits at both ends)
-and agrees with it to 1e-12 (``tests/test_analysis_windows.py``). :func:`lowpass2` runs the
+coefficients, the same correlation, by ``numpy.convolve``, the same polynomial fits at both ends) and
+agrees with it to 1e-12; :func:`median_filter` takes the same element of each window as
+``scipy.ndimage.median_filter`` (rank ``size // 2``, the window's first sample ``size // 2`` before its
+own), so it equals it exactly (``tests/test_analysis_windows.py``). :func:`lowpass2` runs the
 Butterworth section ``scipy.signal.butter(2, ..., output="sos")`` designs, from the steady state of
 the first sample (``sosfilt_zi``), as a loop over the samples vectorised over the columns: it is for
 the short spans the analysis filters around impacts; from ``LOOP_MAX`` samples ``scipy.signal.sosfilt``
@@ -20,6 +24,40 @@ import math
 import numpy as np
 
 LOOP_MAX = 20_000  # samples up to which the low-pass runs as a NumPy loop (about 3 us a sample)
+MEDIAN_CHUNK = 1 << 22  # window elements partitioned at once by median_filter (32 MB of float64)
+
+
+def median_filter(x: np.ndarray, size: int) -> np.ndarray:
+    """``scipy.ndimage.median_filter(x, size=(size, 1), mode="nearest")`` of (n,) or (n, k) ``x``: at each
+    sample the element of rank ``size // 2`` of the ``size`` samples from ``size // 2`` before it (the
+    ends repeat the first and last samples), column by column; O(n size), in chunks of rows."""
+    xf = np.asarray(x, dtype=np.float64)
+    if size < 1:
+        raise ValueError("size must be at least 1")
+    n = xf.shape[0]
+    x2 = xf.reshape(n, -1)
+    out = np.empty_like(x2)
+    if n == 0:
+        return out.reshape(xf.shape)
+    left = size // 2
+    right = size - 1 - left
+    pad = np.concatenate([np.repeat(x2[:1], left, axis=0), x2, np.repeat(x2[-1:], right, axis=0)])
+    windows = np.lib.stride_tricks.sliding_window_view(pad, size, axis=0)  # (n, k, size), a view
+    rows = max(1, MEDIAN_CHUNK // max(1, size * x2.shape[1]))
+    for a in range(0, n, rows):
+        out[a : a + rows] = np.partition(windows[a : a + rows], left, axis=-1)[..., left]
+    return out.reshape(xf.shape)
+
+
+def _correlate(x: np.ndarray, coeffs: np.ndarray) -> np.ndarray:
+    """``scipy.ndimage.convolve1d(x, coeffs, axis=0, mode="constant")`` for an odd number of coefficients:
+    ``y[i] = sum_j coeffs[j] x[i + half - j]``, zero outside ``x``."""
+    n = x.shape[0]
+    x2 = x.reshape(n, -1)
+    y = np.empty_like(x2)
+    for j in range(x2.shape[1]):  # columns, not samples
+        y[:, j] = np.convolve(x2[:, j], coeffs, mode="same")
+    return y.reshape(x.shape)
 
 
 def savgol_coeffs(window_length: int, polyorder: int, deriv: int = 0, delta: float = 1.0) -> np.ndarray:
@@ -61,8 +99,6 @@ def savgol_filter(
 ) -> np.ndarray:
     """``scipy.signal.savgol_filter(x, window_length, polyorder, deriv, delta, axis=axis, mode="interp")``
     for an odd ``window_length`` and ``axis`` 0 (or a 1-D ``x``)."""
-    from scipy.ndimage import convolve1d
-
     if axis != 0:
         raise ValueError("savgol_filter here filters along axis 0")
     if window_length % 2 == 0:
@@ -72,7 +108,7 @@ def savgol_filter(
     if window_length > n:
         raise ValueError("If mode is 'interp', window_length must be less than or equal to the size of x.")
     coeffs = savgol_coeffs(window_length, polyorder, deriv, delta)
-    y = convolve1d(xf, coeffs, axis=0, mode="constant")
+    y = _correlate(xf, coeffs)
     x2 = xf.reshape(n, -1)
     y2 = y.reshape(n, -1)
     half = window_length // 2

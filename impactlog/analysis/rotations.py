@@ -3,8 +3,9 @@ the wrist force into the world with, at every sample (the detection reads the wo
 
 :func:`frame_rotations` equals ``kinematics.frame_pose(robot, frame, q, base)[:, :3, :3]`` (the same
 chain, the same feet-flat base when ``base`` is None) without the positions, the base poses' quaternion
-round trip and the (3, 3, n) temporaries: on a 600k-sample log a compiled loop over the samples takes
-about 0.1 s where ``base_from_feet`` + ``frame_pose`` take 2.3 s (1.4 + 0.9 s at load 1.4, 2 cores).
+round trip and the (3, 3, n) temporaries: on a 600k-sample log the compiled loop over the samples
+(``impactlog._contacts_kernel.rotations``, the chains walked over scalars) takes about 0.2 CPU-s where
+``base_from_feet`` + ``frame_pose`` take 2.3 s (1.4 + 0.9 s at load 1.4, 2 cores).
 The loop is compiled by numba (a dependency of the DataLogger scanner, so already loaded when such a
 log was read); below ``COMPILED_MIN`` samples, or without numba, the NumPy kinematics are used.
 """
@@ -17,13 +18,6 @@ from impactlog import kinematics
 from impactlog.robot.model import RobotModel
 
 COMPILED_MIN = 50_000  # samples from which the compiled loop is used (numba's import is ~0.5 s)
-
-
-def _chain(robot: RobotModel, frame: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The joints from the base to ``frame`` in order: q columns, fixed rotations, unit axes, revolute
-    flags, and the frame's placement rotation in its joint."""
-    c = kinematics.chain_arrays(robot, frame)
-    return c.cols, c.rot0, c.axes, c.revolute, c.place_r
 
 
 def frame_rotations(
@@ -39,24 +33,24 @@ def frame_rotations(
     kernel = _kernel() if n >= COMPILED_MIN else None
     if kernel is None:
         return kinematics.frame_pose(robot, frame, q, base, foot=foot)[:, :3, :3]
-    cols, rot0, axes, rev, place = _chain(robot, frame)
+    c = kinematics.chain_arrays(robot, frame)
     if base is None:
         robot.require_soles("the feet-flat base (no base signal)")
         if foot not in robot.soles:
             kinematics.base_from_feet(robot, q[:1], foot=foot)  # its error names the soles
         sole = robot.soles[foot].frame
-        s_cols, s_rot0, s_axes, s_rev, s_place = _chain(robot, sole)
-        target = kinematics._sole_home(robot, sole)[:3, :3]
+        s = kinematics.chain_arrays(robot, sole)
+        target = np.ascontiguousarray(kinematics._sole_home(robot, sole)[:3, :3])
         base_r = np.empty((0, 3, 3))
     else:
         from impactlog.spatial import quat_to_matrix
 
         b = np.asarray(base, dtype=np.float64)
         base_r = np.ascontiguousarray(quat_to_matrix(np.broadcast_to(b, (n, 7))[:, 3:7]))
-        s_cols, s_rot0, s_axes, s_rev, s_place = cols[:0], rot0[:0], axes[:0], rev[:0], place
+        s = c
         target = np.eye(3)
     out = np.empty((n, 3, 3))
-    kernel(q, cols, rot0, axes, rev, place, s_cols, s_rot0, s_axes, s_rev, s_place, target, base_r, out)
+    kernel(q, *c[:6], c.place_r, tuple(s[:6]), s.place_r, target, base_r, out)
     return out
 
 
@@ -64,10 +58,11 @@ _KERNEL: list = []
 
 
 def _kernel():  # noqa: ANN202 (a numba dispatcher)
-    """The compiled loop (``_rotations_kernel``, imported here: numba only when it is used), None without numba."""
+    """The compiled loop (``impactlog._contacts_kernel.rotations``, imported here: numba only when it is
+    used), None without numba."""
     if not _KERNEL:
         try:
-            from impactlog.analysis._rotations_kernel import kernel
+            from impactlog._contacts_kernel import rotations as kernel
         except ImportError:  # pragma: no cover - numba is a dependency
             kernel = None
         _KERNEL.append(kernel)

@@ -1,0 +1,133 @@
+"""The analysis' own filters and compiled loops against independent oracles (issue 22 item 4).
+
+``analysis.filters.median_filter`` and the Savitzky-Golay correlation replace ``scipy.ndimage`` in
+``impactlog analyze`` (its import is 0.25-0.3 CPU-s of a 3-s budget): they must equal
+``scipy.ndimage.median_filter`` / ``scipy.signal.savgol_filter`` here, where SciPy is the oracle. The
+compiled pose loops of ``impactlog._contacts_kernel`` (written over scalars) must give Pinocchio's
+placements, on a chain with every joint kind (aligned axes of both signs, an oblique axis, a fixed
+rotation, a prismatic joint) and on the shipped robot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.ndimage import median_filter as scipy_median
+from scipy.signal import savgol_filter as scipy_savgol
+
+from impactlog import kinematics
+from impactlog.analysis import filters
+
+
+@pytest.mark.parametrize("size", [1, 2, 3, 4, 7, 16, 25, 63, 64])
+def test_median_filter_equals_scipy_ndimage(size: int) -> None:
+    rng = np.random.default_rng(size)
+    for shape in ((1,), (5,), (300,), (300, 3), (1000, 2)):
+        x = rng.normal(size=shape)
+        x[::17] += 40.0  # pulses the median must ignore
+        x[5:9] = x[4 % len(x)]  # ties
+        want = scipy_median(x, size=(size,) + (1,) * (x.ndim - 1), mode="nearest")
+        got = filters.median_filter(x, size)
+        assert got.shape == x.shape
+        np.testing.assert_array_equal(got, want)
+
+
+def test_median_filter_in_chunks_equals_whole(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(2000, 3))
+    want = scipy_median(x, size=(31, 1), mode="nearest")
+    monkeypatch.setattr(filters, "MEDIAN_CHUNK", 31 * 3 * 7)  # 7 rows at a time
+    np.testing.assert_array_equal(filters.median_filter(x, 31), want)
+
+
+def test_savgol_correlation_equals_scipy_signal() -> None:
+    rng = np.random.default_rng(2)
+    x = np.cumsum(rng.normal(size=(5000, 3)), axis=0)
+    for w in (5, 11, 251, 4999):
+        for d in (0, 1):
+            want = scipy_savgol(x, w, 2, deriv=d, delta=0.001, axis=0, mode="interp")
+            got = filters.savgol_filter(x, w, 2, deriv=d, delta=0.001)
+            scale = np.abs(want).max()
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * scale)
+
+
+def _pin_model_and_chain():
+    """A 6-joint serial chain with every joint kind the kernels branch on, in Pinocchio and as
+    ``kinematics.ChainArrays`` (the arrays the kernels take)."""
+    model = pin.Model()
+    rot_y = pin.utils.rotate("y", 0.3) @ pin.utils.rotate("z", -0.7)
+    joints = [  # (joint model, fixed rotation, fixed translation, axis, aligned index, sign, revolute)
+        (pin.JointModelRX(), np.eye(3), [0.0, 0.1, -0.05], [1, 0, 0], 0, 1.0, True),
+        (pin.JointModelRevoluteUnaligned(0.0, -1.0, 0.0), np.eye(3), [0.02, 0.0, -0.3], [0, -1, 0], 1, -1.0, True),
+        (pin.JointModelRZ(), rot_y, [0.0, 0.01, -0.3], [0, 0, 1], -1, 1.0, True),  # rot0 not the identity
+        (pin.JointModelRevoluteUnaligned(0.6, 0.0, 0.8), np.eye(3), [0.1, 0.0, 0.0], [0.6, 0, 0.8], -1, 1.0, True),
+        (pin.JointModelPZ(), np.eye(3), [0.0, 0.0, -0.1], [0, 0, 1], -1, 1.0, False),
+        (pin.JointModelRZ(), np.eye(3), [0.0, -0.02, -0.05], [0, 0, 1], 2, 1.0, True),
+    ]
+    parent = 0
+    for k, (jm, r, t, *_rest) in enumerate(joints):
+        parent = model.addJoint(parent, jm, pin.SE3(r, np.array(t)), f"j{k}")
+    place = pin.SE3(pin.utils.rotate("x", 0.2), np.array([0.03, 0.0, -0.04]))
+    model.addFrame(pin.Frame("tip", parent, 0, place, pin.FrameType.OP_FRAME))
+    chain = kinematics.ChainArrays(
+        np.arange(len(joints), dtype=np.int64),
+        np.array([j[1] for j in joints], dtype=np.float64),
+        np.array([j[3] for j in joints], dtype=np.float64),
+        np.array([j[6] for j in joints], dtype=np.bool_),
+        np.array([j[2] for j in joints], dtype=np.float64),
+        np.array(
+            [(float(j[4]), j[5], 1.0 if j[4] >= 0 and np.allclose(j[1], np.eye(3)) else 0.0) for j in joints],
+            dtype=np.float64,
+        ),
+        np.ascontiguousarray(place.rotation),
+        np.ascontiguousarray(place.translation),
+    )
+    return model, chain
+
+
+def test_compiled_chain_poses_equal_pinocchio() -> None:
+    """``_contacts_kernel.poses`` / ``bases`` / ``relative`` / ``rotations`` on an every-kind chain
+    against Pinocchio's frame placements (and the base, relative pose and orientations built from them)."""
+    from impactlog import _contacts_kernel as k
+    from impactlog.spatial import matrix_to_quat
+
+    model, c = _pin_model_and_chain()
+    data = model.createData()
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1.5, 1.5, size=(200, 6))
+    want = np.empty((len(q), 4, 4))
+    for i, qi in enumerate(q):
+        pin.framesForwardKinematics(model, data, qi)
+        want[i] = data.oMf[model.getFrameId("tip")].homogeneous
+    got = np.empty_like(want)
+    k.poses(q, *c, got)
+    np.testing.assert_allclose(got, want, atol=1e-12)
+
+    world = np.eye(4)
+    world[:3, :3] = pin.utils.rotate("z", 0.4)
+    world[:3, 3] = [0.5, -0.2, 0.0]
+    base = np.empty((len(q), 7))
+    k.bases(q, *c, world, base)
+    pose = world @ np.linalg.inv(want)
+    np.testing.assert_allclose(base[:, :3], pose[:, :3, 3], atol=1e-12)
+    np.testing.assert_allclose(base[:, 3:], matrix_to_quat(pose[:, :3, :3]), atol=1e-12)
+
+    # the tip relative to itself at a shifted sample order: D = inv(A) B with B the next sample's pose
+    q2 = np.c_[q, np.roll(q, -1, axis=0)]
+    cb = c._replace(cols=c.cols + 6)
+    dp, d22, turn = np.empty((len(q), 3)), np.empty(len(q)), np.empty(len(q) - 1)
+    k.relative(q2, *c, *cb, dp, d22, turn)
+    d = np.linalg.inv(want) @ np.roll(want, -1, axis=0)
+    np.testing.assert_allclose(dp, d[:, :3, 3], atol=1e-12)
+    np.testing.assert_allclose(d22, d[:, 2, 2], atol=1e-12)
+    np.testing.assert_allclose(turn, (np.einsum("nij,nij->n", d[1:, :3, :3], d[:-1, :3, :3]) - 1) / 2, atol=1e-12)
+
+    # orientations on given base rotations, and feet flat on the chain itself as the "sole"
+    base_r = np.ascontiguousarray(np.repeat(pin.utils.rotate("y", 0.25)[None], len(q), axis=0))
+    out = np.empty((len(q), 3, 3))
+    k.rotations(q, *c[:6], c.place_r, tuple(c[:6]), c.place_r, np.eye(3), base_r, out)
+    np.testing.assert_allclose(out, base_r @ want[:, :3, :3], atol=1e-12)
+    target = np.ascontiguousarray(pin.utils.rotate("x", -0.1))
+    k.rotations(q, *c[:6], c.place_r, tuple(c[:6]), c.place_r, target, np.empty((0, 3, 3)), out)
+    np.testing.assert_allclose(out, np.repeat(target[None], len(q), axis=0), atol=1e-12)
