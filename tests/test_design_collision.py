@@ -59,7 +59,7 @@ def test_sphere_bound_is_below_coal_distance(sc: SelfCollision) -> None:
         qp = sc.ctx.ix.to_pin(qi, BASE)
         pin.computeDistances(sc.ctx.model, data, sc.geom, gdata, qp)
         exact = np.array([r.min_distance for r in gdata.distanceResults])
-        bound = sc._spheres.lower_bounds(data)
+        bound = sc._shapes.spheres.lower_bounds(data)
         assert np.all(bound <= exact + 1e-9), float(np.max(bound - exact))
         overlaps += int(np.sum(exact < 0))
     assert overlaps > 0  # random postures do overlap: the bound is checked for overlaps too
@@ -129,3 +129,59 @@ def test_ik_rows_one_per_pair_closer_than_the_target(sc: SelfCollision) -> None:
         exact = np.array([r.min_distance for r in gdata.distanceResults])
         assert len(rows) == int(np.sum(exact < 0.02))
         assert sorted(float(b[0]) for b in rhs) == pytest.approx(sorted(0.02 - exact[exact < 0.02]), abs=1e-6)
+
+
+def test_shape_tables_are_kept_per_robot_and_pair_list() -> None:
+    """The shape tables (and the simulator's pair list) are built once per robot object and pair list:
+    the same robot gets the same tables, another robot object or another pair list its own; a check built
+    on kept tables answers as one built on fresh ones."""
+    from impactlog.design.collision import _Shapes, shape_table
+    from impactlog.robot import RobotModel
+
+    robot = load_robot("tetsu")
+    pairs = self_collision_pairs(robot)
+    assert self_collision_pairs(robot) is pairs
+    other = RobotModel(robot.urdf_path)  # the same robot, another object (load_robot keeps its robots)
+    assert other is not robot and self_collision_pairs(other) is not pairs
+    assert [p.label for p in self_collision_pairs(other)] == [p.label for p in pairs]
+    table = shape_table(robot, pairs)
+    assert shape_table(robot, list(pairs)) is table
+    assert shape_table(other, pairs) is not table
+    fewer = shape_table(robot, pairs[:10])
+    assert fewer is not table and len(fewer.link_pairs) < len(table.link_pairs)
+    task = load_task(EXAMPLES / "nailing.toml")
+    kept = SelfCollision(TaskContext(task, robot), pairs)
+    assert kept._shapes is table
+    fresh = SelfCollision.__new__(SelfCollision)  # the same check on tables built now, not taken from the cache
+    fresh.__init__(TaskContext(task, robot), (), _view=_fresh_view(robot, pairs))
+    for qi in _random_postures(kept, 5, seed=21):
+        np.testing.assert_array_equal(kept.distances(qi, BASE), fresh.distances(qi, BASE))
+    q = _motion(kept, _random_postures(kept, 1, seed=4)[0], 40)
+    t = np.arange(len(q)) * 0.01
+    assert kept.check_motion(t, q, np.tile(BASE, (len(q), 1))) == fresh.check_motion(t, q, np.tile(BASE, (len(q), 1)))
+    assert isinstance(table, _Shapes)
+
+
+def _fresh_view(robot, pairs):
+    from impactlog.design.collision import _Shapes
+
+    shapes = _Shapes(robot, pairs)
+    return shapes, np.arange(len(shapes.link_pairs)), robot.model.createData(), pin.GeometryData(shapes.geom)
+
+
+def test_a_check_answers_the_same_whatever_ran_before(sc: SelfCollision) -> None:
+    """coal warm-starts a pair's query from its last one on the same working data: every check (every
+    design) has its own, so a motion checked after other queries gives what a new check gives, bit for
+    bit; the checks moved_by derives share it."""
+    q = _motion(sc, _random_postures(sc, 1, seed=5)[0], 60)
+    t = np.arange(len(q)) * 0.01
+    base = np.tile(BASE, (len(q), 1))
+    new = SelfCollision(sc.ctx, self_collision_pairs(sc.ctx.robot))
+    expected = new.check_motion(t, q, base)
+    used = SelfCollision(sc.ctx, self_collision_pairs(sc.ctx.robot))
+    arm = used.moved_by(["RARM_JOINT0", "RARM_JOINT3"])
+    assert arm.gdata is used.gdata and 0 < len(arm.link_pairs) < len(used.link_pairs)
+    for qi in _random_postures(sc, 8, seed=22):  # other queries on another check's working data
+        used.distances(qi, BASE)
+    again = SelfCollision(sc.ctx, self_collision_pairs(sc.ctx.robot))
+    assert again.check_motion(t, q, base) == expected

@@ -98,6 +98,32 @@ def test_torques_equal_mass_matrix_times_acceleration_plus_bias(nailing):
     np.testing.assert_allclose(rot @ wrench[0, :3], [0, 0, total_mass * 9.81], atol=total_mass * 0.02)
 
 
+def test_floor_split_is_the_least_norm_pair_of_sole_wrenches(nailing):
+    """The batched split (one 6x6 solve per sample, all samples at once) is SVD least squares' least-norm
+    solution of J_cb^T f = tau_base, sample by sample (numpy.linalg.lstsq, what it replaced)."""
+    task = nailing.task
+    robot = task_robot(task)
+    ctx = TaskContext(task, robot)
+    t, q, dq, ddq, base, i_imp = _motion(nailing)
+    tau, wrench = joint_torques(ctx, t, q, dq, ddq, base, split=i_imp)
+    vb, ab = base_velocity_acceleration(t, base, i_imp)
+    model = robot.model
+    data = model.createData()
+    for i in range(0, len(t), 37):
+        qp = ctx.ix.to_pin(q[i], base[i])
+        v = np.zeros(model.nv)
+        a = np.zeros(model.nv)
+        v[:6], a[:6] = vb[i], ab[i]
+        v[ctx.ix.iv], a[ctx.ix.iv] = dq[i], ddq[i]
+        full = pin.rnea(model, data, qp, v, a)
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        jc = np.vstack([pin.getFrameJacobian(model, data, model.getFrameId(f.frame), pin.LOCAL) for f in ctx.feet])
+        f = np.linalg.lstsq(jc[:, :6].T, full[:6], rcond=None)[0]
+        np.testing.assert_allclose(tau[i], (full - jc.T @ f)[ctx.ix.iv], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(wrench[i], full[:6], rtol=0, atol=1e-12)
+
+
 def test_torque_limit_violation_names_joint_time_value_limit(nailing, monkeypatch):
     """A torque limit below the shoulder's need is reported like the velocity limits: joint, first time,
     peak and limit, with the time where the independent M v̇ + h first exceeds it."""

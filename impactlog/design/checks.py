@@ -295,19 +295,26 @@ def joint_torques(
     wrench = np.empty((n, 6))
     fids = [model.getFrameId(f.frame) for f in ctx.feet]
     iv = ctx.ix.iv
+    t_full = np.empty((n, model.nv))
+    jc = np.empty((n, 6 * len(fids), model.nv))
     for i in range(n):
         qp = ctx.ix.to_pin(q[i], base[i])
         v = np.zeros(model.nv)
         a = np.zeros(model.nv)
         v[:6], a[:6] = vb[i], ab[i]
         v[iv], a[iv] = dq[i], ddq[i]
-        t_full = pin.rnea(model, data, qp, v, a)
+        t_full[i] = pin.rnea(model, data, qp, v, a)
         pin.computeJointJacobians(model, data, qp)
         pin.updateFramePlacements(model, data)
-        jc = np.vstack([pin.getFrameJacobian(model, data, fid, pin.LOCAL) for fid in fids])
-        f = np.linalg.lstsq(jc[:, :6].T, t_full[:6], rcond=None)[0]
-        tau[i] = (t_full - jc.T @ f)[iv]
-        wrench[i] = t_full[:6]
+        for k, fid in enumerate(fids):
+            jc[i, 6 * k : 6 * k + 6] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+    # the least-norm sole wrenches f with J_cb^T f = tau_base: f = J_cb (J_cb^T J_cb)^-1 tau_base (each sole's
+    # base block is an invertible adjoint, so J_cb has full column rank), all samples at once
+    jcb = jc[:, :, :6]
+    y = np.linalg.solve(np.swapaxes(jcb, 1, 2) @ jcb, t_full[:, :6, None])
+    f = jcb @ y  # (n, 6 k, 1)
+    tau[:] = (t_full - (np.swapaxes(jc, 1, 2) @ f)[:, :, 0])[:, iv]
+    wrench[:] = t_full[:, :6]
     return tau, wrench
 
 

@@ -48,29 +48,27 @@ def _link_pair(p: Any) -> tuple[str, str]:
     return str(p.link_a), str(p.link_b)
 
 
-class SelfCollision:
-    """The robot's collision shapes and the simulator's link pairs, for distance queries.
+def _sorted_pair(p: Any) -> tuple[str, str]:
+    a, b = _link_pair(p)
+    return (a, b) if a <= b else (b, a)
 
-    Args:
-        ctx: the task's context (robot, joint indexer).
-        pairs: the link pairs (``CollisionPair`` objects or (link_a, link_b) tuples).
 
-    Raises:
-        DesignError: the collision shapes cannot be loaded, or a pair names a link without shapes.
-    """
+class _Shapes:
+    """What the check needs of one robot and one pair list, built once (``shape_table``): the collision
+    shapes (a Pinocchio GeometryModel with every shape pair of the link pairs), each shape pair's link
+    pair, the bounds' tables, the parent joints and the joint chains; and the link pairs a set of joints
+    moves (:meth:`SelfCollision.moved_by`), kept by joint set."""
 
-    def __init__(self, ctx: TaskContext, pairs: Iterable[Any]):
-        self.ctx = ctx
-        self._pairs_in = list(pairs)
-        pairs = self._pairs_in
-        urdf = getattr(ctx.robot, "urdf_path", None)
+    def __init__(self, robot: Any, pairs: Iterable[Any]):
+        model = robot.model
+        urdf = getattr(robot, "urdf_path", None)
         if urdf is None:
             raise DesignError(
-                f"self-collision check: the robot '{ctx.robot.name}' has no URDF with collision shapes; "
+                f"self-collision check: the robot '{robot.name}' has no URDF with collision shapes; "
                 "turn the check off with self_collision = false under [checks]"
             )
         try:
-            geom = pin.buildGeomFromUrdf(ctx.model, str(urdf), pin.GeometryType.COLLISION)
+            geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION)
         except ValueError as exc:  # Pinocchio (coal) cannot load a collision shape: say so, never skip the check
             lines = str(exc).splitlines() or ["no reason given"]
             why = next((ln.removeprefix("message: ") for ln in lines if ln.startswith("message: ")), lines[0])
@@ -80,10 +78,10 @@ class SelfCollision:
             ) from exc
         by_link: dict[str, list[int]] = {}
         for i, g in enumerate(geom.geometryObjects):
-            by_link.setdefault(ctx.model.frames[g.parentFrame].name, []).append(i)
+            by_link.setdefault(model.frames[g.parentFrame].name, []).append(i)
         self.link_pairs: list[tuple[str, str]] = []
         owner: list[int] = []  # geometry pair -> link pair
-        unique = dict.fromkeys(tuple(sorted(_link_pair(p))) for p in pairs)  # a hand cut at its sensor: twice
+        unique = dict.fromkeys(_sorted_pair(p) for p in pairs)  # a hand cut at its sensor: twice
         for a, b in unique:
             missing = [x for x in (a, b) if x not in by_link]
             if missing:
@@ -101,25 +99,97 @@ class SelfCollision:
             raise DesignError(f"self-collision check: a shape pair is listed twice in {urdf}")
         self.geom = geom
         self.owner = np.asarray(owner, dtype=np.int64)
-        self.data = ctx.model.createData()
-        self.gdata = pin.GeometryData(geom)
-        self._spheres = _BoundingSpheres(geom)
-        self._chains = self._joint_chains()
-        self._pair_joints = [
-            (self._joint_of(a), self._joint_of(b)) for a, b in self.link_pairs
-        ]  # parent joints of the two links
+        self.spheres = _BoundingSpheres(geom)
+        chains = []
+        for j in range(model.njoints):
+            s = set()
+            while j > 0:
+                s.add(j)
+                j = model.parents[j]
+            chains.append(s)
+        self.chains = chains
+
+        def joint_of(link: str) -> int:
+            return int(model.frames[model.getFrameId(link)].parentJoint)
+
+        self.pair_joints = [(joint_of(a), joint_of(b)) for a, b in self.link_pairs]  # parent joints of the links
+        self.moved: dict[frozenset[int], np.ndarray] = {}
+
+    def moved_by(self, jids: frozenset[int]) -> np.ndarray:
+        """Indices of the link pairs whose relative pose the joints ``jids`` change."""
+        hit = self.moved.get(jids)
+        if hit is None:
+            hit = np.array(
+                [k for k, (ja, jb) in enumerate(self.pair_joints) if (self.chains[ja] ^ self.chains[jb]) & jids],
+                dtype=np.int64,
+            )
+            self.moved[jids] = hit
+        return hit
+
+
+_SHAPES: dict[tuple[int, tuple[tuple[str, str], ...]], tuple[Any, _Shapes]] = {}
+SHAPE_CACHE = 4
+"""Robots (and pair lists) whose shape tables are kept: a design builds them once per process, not once
+per design (the optimiser designs hundreds of candidates of one robot)."""
+
+
+def shape_table(robot: Any, pairs: Iterable[Any]) -> _Shapes:
+    """The shape tables of ``robot`` and the link pairs ``pairs``, built on first use and kept (by the
+    robot object and the pair list: another robot, or the same robot with other pairs, gets its own)."""
+    links = tuple(dict.fromkeys(_sorted_pair(p) for p in pairs))
+    key = (id(robot), links)
+    hit = _SHAPES.get(key)
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    table = _Shapes(robot, links)
+    if len(_SHAPES) >= SHAPE_CACHE:
+        _SHAPES.pop(next(iter(_SHAPES)))
+    _SHAPES[key] = (robot, table)  # the robot is held: its id is not reused while the entry lives
+    return table
+
+
+class SelfCollision:
+    """The robot's collision shapes and the simulator's link pairs, for distance queries.
+
+    The shape tables are the robot's (:func:`shape_table`, built once per robot and pair list); each
+    SelfCollision has its own Pinocchio/coal working data (coal warm-starts a pair's query from its last
+    one on that data: a fresh check gives the same answers whatever ran before it), shared with the
+    checks :meth:`moved_by` derives from it.
+
+    Args:
+        ctx: the task's context (robot, joint indexer).
+        pairs: the link pairs (``CollisionPair`` objects or (link_a, link_b) tuples).
+
+    Raises:
+        DesignError: the collision shapes cannot be loaded, or a pair names a link without shapes.
+    """
+
+    def __init__(self, ctx: TaskContext, pairs: Iterable[Any], *, _view: tuple[Any, ...] | None = None):
+        self.ctx = ctx
+        if _view is None:
+            shapes = shape_table(ctx.robot, pairs)
+            links = np.arange(len(shapes.link_pairs), dtype=np.int64)
+            data, gdata = ctx.model.createData(), pin.GeometryData(shapes.geom)
+        else:
+            shapes, links, data, gdata = _view
+        self._shapes = shapes
+        self._links = links  # this check's link pairs, indices into shapes.link_pairs
+        self.link_pairs = [shapes.link_pairs[k] for k in links]
+        local = np.full(len(shapes.link_pairs), -1, dtype=np.int64)
+        local[links] = np.arange(len(links))
+        self._shape_pairs = np.flatnonzero(local[shapes.owner] >= 0)  # its shape pairs, indices into geom
+        self.owner = local[shapes.owner[self._shape_pairs]]  # shape pair -> its link pair (in self.link_pairs)
+        self._pair_joints = [shapes.pair_joints[k] for k in links]
+        self.geom = shapes.geom
+        self.data = data
+        self.gdata = gdata
 
     def moved_by(self, joints: Sequence[str]) -> SelfCollision:
         """The same check on the pairs whose relative pose ``joints`` change (one link below one of them,
         the other not below it): what a posture search over those joints needs to look at."""
-        model = self.ctx.model
-        jids = {int(model.getJointId(j)) for j in joints}
-        keep = [
-            (a, b)
-            for (a, b), (ja, jb) in zip(self.link_pairs, self._pair_joints, strict=True)
-            if (self._chains[ja] ^ self._chains[jb]) & jids
-        ]
-        return SelfCollision(self.ctx, keep)
+        jids = frozenset(int(self.ctx.model.getJointId(j)) for j in joints)
+        keep = np.intersect1d(self._links, self._shapes.moved_by(jids))
+        return SelfCollision(self.ctx, (), _view=(self._shapes, keep, self.data, self.gdata))
 
     def ik_rows(
         self, data: Any, cols: np.ndarray, target_m: float, weight: float, movable: np.ndarray | None = None
@@ -132,9 +202,10 @@ class SelfCollision:
         pin.updateGeometryPlacements(model, data, self.geom, self.gdata)
         rows: list[np.ndarray] = []
         rhs: list[np.ndarray] = []
-        # only the shape pairs whose bounding spheres are closer than the target can be (exact distance >=
-        # the spheres' lower bound): the others add no row
-        for k in map(int, np.flatnonzero(self._spheres.lower_bounds(data) < target_m)):
+        # only the shape pairs whose bounds are closer than the target can be (exact distance >= the
+        # lower bound): the others add no row
+        near = self._shape_pairs[self._shapes.spheres.lower_bounds(data, self._shape_pairs) < target_m]
+        for k in near.tolist():
             r = pin.computeDistance(self.geom, self.gdata, k)
             d = r.min_distance
             if d >= target_m:
@@ -153,24 +224,17 @@ class SelfCollision:
             rhs.append(np.array([weight * (target_m - d)]))
         return rows, rhs
 
-    def _joint_of(self, link: str) -> int:
-        return int(self.ctx.model.frames[self.ctx.model.getFrameId(link)].parentJoint)
-
-    def _joint_chains(self) -> list[set[int]]:
-        model = self.ctx.model
-        out = []
-        for j in range(model.njoints):
-            s = set()
-            while j > 0:
-                s.add(j)
-                j = model.parents[j]
-            out.append(s)
-        return out
-
     def distances(self, q: np.ndarray, base: np.ndarray) -> np.ndarray:
         """(npairs,) signed distance of each link pair at one posture [m] (< 0: the overlap's depth)."""
-        pin.computeDistances(self.ctx.model, self.data, self.geom, self.gdata, self.ctx.ix.to_pin(q, base))
-        d = np.array([r.min_distance for r in self.gdata.distanceResults])
+        qp = self.ctx.ix.to_pin(q, base)
+        if len(self._shape_pairs) == len(self.geom.collisionPairs):  # every shape pair: coal's loop
+            pin.computeDistances(self.ctx.model, self.data, self.geom, self.gdata, qp)
+            d = np.array([r.min_distance for r in self.gdata.distanceResults])
+        else:
+            pin.updateGeometryPlacements(self.ctx.model, self.data, self.geom, self.gdata, qp)
+            d = np.array(
+                [pin.computeDistance(self.geom, self.gdata, k).min_distance for k in self._shape_pairs.tolist()]
+            )
         out = np.full(len(self.link_pairs), np.inf)
         np.minimum.at(out, self.owner, d)
         return out
@@ -186,8 +250,9 @@ class SelfCollision:
         moves lies between the two links."""
         model = self.ctx.model
         moving = {int(model.getJointId(n)) for j, n in enumerate(self.ctx.names) if np.ptp(q[:, j]) > 1e-9}
+        chains = self._shapes.chains
         return np.array(
-            [k for k, (ja, jb) in enumerate(self._pair_joints) if (self._chains[ja] ^ self._chains[jb]) & moving],
+            [k for k, (ja, jb) in enumerate(self._pair_joints) if (chains[ja] ^ chains[jb]) & moving],
             dtype=np.int64,
         )
 
@@ -240,7 +305,8 @@ class SelfCollision:
         approach (tests/test_design_collision.py), for a fraction of coal's calls.
         """
         model, ix = self.ctx.model, self.ctx.ix
-        npairs = len(self.geom.collisionPairs)
+        shape_pairs = self._shape_pairs
+        npairs = len(shape_pairs)
         moving = np.zeros(len(self.link_pairs), dtype=bool)
         moving[self.moving_pairs(q)] = True
         geom_moving = moving[self.owner]
@@ -248,7 +314,7 @@ class SelfCollision:
         bounds = np.empty((len(rows), npairs))
         for r, qp in enumerate(configs):
             pin.forwardKinematics(model, self.data, qp)
-            bounds[r] = self._spheres.lower_bounds(self.data)
+            bounds[r] = self._shapes.spheres.lower_bounds(self.data, shape_pairs)
             if r > 0:
                 bounds[r, ~geom_moving] = np.inf  # a fixed pair: measured once
         exact = np.full((len(rows), npairs), np.inf)
@@ -260,7 +326,7 @@ class SelfCollision:
             if r != placed:
                 pin.updateGeometryPlacements(model, self.data, self.geom, self.gdata, configs[r])
                 placed = r
-            d = float(pin.computeDistance(self.geom, self.gdata, k).min_distance)
+            d = float(pin.computeDistance(self.geom, self.gdata, int(shape_pairs[k])).min_distance)
             exact[r, k] = d
             return d
 
@@ -307,11 +373,17 @@ class _BoundingSpheres:
         self.second = np.array([int(cp.second) for cp in geom.collisionPairs], dtype=np.int64)
         self.reach = self.radius[self.first] + self.radius[self.second] + 1e-9  # float round-off
 
-    def lower_bounds(self, data: Any) -> np.ndarray:
-        """(npairs,) lower bound of each shape pair's signed distance at the joint placements of ``data``."""
+    def lower_bounds(self, data: Any, pairs: np.ndarray | None = None) -> np.ndarray:
+        """(npairs,) lower bound of each shape pair's signed distance at the joint placements of ``data``
+        (``pairs``: only those shape pairs)."""
         m = np.array([data.oMi[j].homogeneous for j in self.joint_ids])[self.slot]
         world = np.einsum("gij,gj->gi", m[:, :3, :3], self.centre) + m[:, :3, 3]
-        return np.linalg.norm(world[self.first] - world[self.second], axis=1) - self.reach
+        first, second, reach = (
+            (self.first, self.second, self.reach)
+            if pairs is None
+            else (self.first[pairs], self.second[pairs], self.reach[pairs])
+        )
+        return np.linalg.norm(world[first] - world[second], axis=1) - reach
 
 
 def _primitive_radius(shape: Any) -> float | None:

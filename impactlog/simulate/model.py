@@ -603,7 +603,21 @@ def build_model(
     )
 
 
+_PAIRS: dict[int, tuple[RobotModel, tuple[CollisionPair, ...]]] = {}
+PAIR_CACHE = 4
+"""Robots whose pair list is kept (the designer asks for it once per design)."""
+
+
 def self_collision_pairs(robot: RobotModel) -> tuple[CollisionPair, ...]:
     """The robot's link pairs that can collide (``impactlog.simulate.collision``), as the simulator uses
-    them (here, beside ``build_model``, so that collision.py need not import this module back)."""
-    return build_model(robot, None).self_pairs
+    them (here, beside ``build_model``, so that collision.py need not import this module back).
+
+    Built once per robot object (the MuJoCo model of the robot alone) and kept."""
+    hit = _PAIRS.get(id(robot))
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    pairs = build_model(robot, None).self_pairs
+    if len(_PAIRS) >= PAIR_CACHE:
+        _PAIRS.pop(next(iter(_PAIRS)))
+    _PAIRS[id(robot)] = (robot, pairs)  # the robot is held: its id is not reused while the entry lives
+    return pairs
