@@ -160,7 +160,7 @@ def _take(ch: _Channel, buf: np.ndarray, start: np.ndarray, data_len: np.ndarray
         ch.add_block(mat, log_t[sel])
 
 
-def _load_chunk(r: _Reader, ci: ChunkIndex) -> tuple[bytes, bytes] | McapDamage:
+def _load_chunk(r: _Reader, ci: ChunkIndex, crc: bool = True) -> tuple[bytes, bytes] | McapDamage:
     """A chunk's records, decompressed and CRC-checked, and its message indexes (runs in a thread:
     reads with ``os.pread``, and zstd and zlib release the GIL)."""
     fd = r.f.fileno()
@@ -175,20 +175,23 @@ def _load_chunk(r: _Reader, ci: ChunkIndex) -> tuple[bytes, bytes] | McapDamage:
             raise McapDamage(
                 f"chunk record at byte {ci.chunk_start_offset} has a damaged length", ci.chunk_start_offset
             )
-        rec, _ = _chunk_records(memoryview(raw)[9:], ci.chunk_start_offset, cut=False)
+        rec, _ = _chunk_records(memoryview(raw)[9:], ci.chunk_start_offset, cut=False, crc=crc)
         return rec, os.pread(fd, ci.message_index_length, ci.chunk_start_offset + ci.chunk_length)
     except McapDamage as d:
         return d
 
 
-def _prefetched(r: _Reader, cis: list[ChunkIndex], depth: int = 2) -> Iterator[tuple[bytes, bytes] | McapDamage]:
-    """``_load_chunk`` of every chunk index, in order, the next ``depth`` loading while one is used."""
+def _prefetched(
+    r: _Reader, cis: list[ChunkIndex], depth: int = 2, *, crc: bool = True
+) -> Iterator[tuple[bytes, bytes] | McapDamage]:
+    """``_load_chunk`` of every chunk index, in order, the next ``depth`` loading while one is used
+    (``crc=False``: chunks whose CRC this read already checked)."""
     with ThreadPoolExecutor(depth, thread_name_prefix="mcap-read") as pool:
         pending: deque[Future[tuple[bytes, bytes] | McapDamage]] = deque()
         for ci in cis:
             if len(pending) > depth:
                 yield pending.popleft().result()
-            pending.append(pool.submit(_load_chunk, r, ci))
+            pending.append(pool.submit(_load_chunk, r, ci, crc))
         while pending:
             yield pending.popleft().result()
 

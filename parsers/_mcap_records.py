@@ -159,9 +159,10 @@ def _decompress(head: _ChunkHead, payload: bytes | memoryview, offset: int, *, p
         raise McapDamage(f"chunk at byte {offset} does not decompress ({head.compression}: {exc})", offset) from None
 
 
-def _chunk_records(body: bytes | memoryview, offset: int, *, cut: bool) -> tuple[bytes, bool]:
+def _chunk_records(body: bytes | memoryview, offset: int, *, cut: bool, crc: bool = True) -> tuple[bytes, bool]:
     """A chunk record's decompressed records, checked against its size and CRC, and whether they are
-    complete. ``cut``: the file ends inside this record (its tail is missing)."""
+    complete. ``cut``: the file ends inside this record (its tail is missing). ``crc=False``: the CRC is
+    not computed (a chunk this read already checked)."""
     head = _chunk_head(body, offset)
     payload = memoryview(body)[head.payload_at : head.payload_at + head.payload_len]
     if not cut and len(payload) != head.payload_len:
@@ -175,7 +176,7 @@ def _chunk_records(body: bytes | memoryview, offset: int, *, cut: bool) -> tuple
             raise McapDamage(
                 f"chunk at byte {offset} decompressed to {len(rec)} bytes, its header says {head.usize}", offset
             )
-        if head.crc and zlib.crc32(rec) != head.crc:
+        if crc and head.crc and zlib.crc32(rec) != head.crc:
             raise McapDamage(
                 f"chunk at byte {offset}: CRC mismatch (stored {head.crc:08x}, computed {zlib.crc32(rec):08x})",
                 offset,

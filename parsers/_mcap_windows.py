@@ -287,7 +287,8 @@ def _windows(
             sel = [plan.chunks[i] for i in pick.tolist()]
             for ch in chans.values():
                 ch.clear()
-            for (ci, ids), loaded in zip(sel, _prefetched(r, [ci for ci, _ in sel]), strict=True):
+            # the plan checked every chunk's CRC; the message indexes are checked again (they give the offsets)
+            for (ci, ids), loaded in zip(sel, _prefetched(r, [ci for ci, _ in sel], crc=False), strict=True):
                 if isinstance(loaded, McapDamage):
                     raise damage_error(loaded, path, lenient)
                 rec, mi = loaded

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from impactlog.parsers import _mcap_windows
+from impactlog.parsers import windows as windows_module
 from impactlog.parsers._common import resolve_robot
 from impactlog.parsers._mcap_messages import load_mapping
 from impactlog.parsers.ros2_mcap import JOINT_STATE, SCHEMAS, TF_MESSAGE, WRENCH_STAMPED, write_mcap
@@ -160,9 +161,15 @@ def test_windowed_trial_directory_and_recording_are_the_whole_ones(tmp_path):
 
     whole_rrd, _ = convert_log_to_rrd(bag, tmp_path / "whole.rrd", RrdOptions(window_s=0, full=True))
     win_rrd, _ = convert_log_to_rrd(bag, tmp_path / "win.rrd", RrdOptions(window_s=0.45, full=True))
-    s_whole, t_whole = read_rrd(whole_rrd)
-    s_win, t_win = read_rrd(win_rrd)
-    assert set(t_win) == set(t_whole) and len(t_whole) > 100
+    _same_recording(win_rrd, whole_rrd)
+
+
+def _same_recording(win: Path, whole: Path) -> None:
+    """Every temporal row of every entity and every static one of ``whole`` is ``win``'s; only the notes
+    differ (they say the log was read in windows)."""
+    s_whole, t_whole = read_rrd(whole)
+    s_win, t_win = read_rrd(win)
+    assert set(t_win) == set(t_whole) and len(t_whole) > 80
     for ent, comps in t_whole.items():
         assert set(t_win[ent]) == set(comps), ent
         for c, (t, vals) in comps.items():
@@ -178,6 +185,20 @@ def test_windowed_trial_directory_and_recording_are_the_whole_ones(tmp_path):
         if ent not in (E.NOTES, "/__properties"):
             assert s_win[ent] == s_whole[ent], ent
     assert "windows" in str(s_win[E.NOTES]["TextDocument:text"])
+
+
+def test_view_of_a_long_bag_streams_it_in_windows(tmp_path, monkeypatch):
+    """`impactlog view BAG` of a bag from ``WINDOWED_FROM_BYTES`` reads and streams it in windows: the
+    recording it saves is the one `view` gives reading the bag whole."""
+    bag = tmp_path / "log.mcap"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", parsers.ParserWarning)
+        write_mcap(_log(1.5), bag, chunk_size=20_000)
+    assert main(["view", str(bag), "--save", str(tmp_path / "whole.rrd")]) == 0
+    monkeypatch.setattr(windows_module, "WINDOWED_FROM_BYTES", 1000)
+    monkeypatch.setattr(windows_module, "WINDOW_S", 0.4)
+    assert main(["view", str(bag), "--save", str(tmp_path / "win.rrd")]) == 0
+    _same_recording(tmp_path / "win.rrd", tmp_path / "whole.rrd")
 
 
 def test_a_bag_without_summary_or_damaged_is_read_whole_with_the_whole_reads_errors(tmp_path):

@@ -229,6 +229,7 @@ def run(args: argparse.Namespace) -> int:
     from impactlog import parsers
     from impactlog.analysis import resolve_at, with_detected_events
     from impactlog.design import load_design
+    from impactlog.parsers.windows import use_windows
     from impactlog.robot import load_robot
     from impactlog.simulate import self_collision_pairs
     from impactlog.stream import stream_trials
@@ -251,6 +252,8 @@ def run(args: argparse.Namespace) -> int:
             f"use `impactlog convert INPUT... -o OUT.rrd` for several files"
         )
     design = load_design(args.design, robot=args.robot, collision_pairs=self_collision_pairs) if args.design else None
+    if design is None and not args.at and len(args.inputs) == 1 and use_windows(args.inputs[0], None):
+        return _view_windows(args)  # a long DataLogger set or MCAP bag: read and streamed in windows
     trials = [parsers.read(p, robot=args.robot, lenient=args.lenient, clock=args.clock) for p in args.inputs]
     robot = load_robot(args.robot) if args.robot else None
     ats = [resolve_at(t, args.at, robot=robot) if args.at else None for t in trials]  # errors before any output
@@ -267,6 +270,31 @@ def run(args: argparse.Namespace) -> int:
             [trial], recording=rec, robot=robot, design=design, design_offset_s=args.design_offset, **stream_args(args)
         )
         finish_stream(args, rec, summary, layout, f"{path}: {where}", None if at is None else (at, args.at, stem))
+    if args.serve:
+        serve_until_interrupted()
+    return 0
+
+
+def _view_windows(args: argparse.Namespace) -> int:
+    """One long log read and streamed in windows (``impactlog.stream.stream_log_windows``: memory bounded by
+    a window), the impacts and phases detected window by window; the layout as for a log read whole."""
+    from impactlog.stream import RrdOptions, scene_rate_hz, stream_log_windows
+
+    path = args.inputs[0]
+    stem = Path(path.rstrip("/")).name.split(".")[0] or "recording"
+    layout = layout_options(args, None)
+    rec, where = open_sink(
+        args, recording_id=stem, blueprint=blueprints.get(args.blueprint, **layout), fallback_save=f"{stem}.rrd"
+    )
+    opt = RrdOptions(
+        robot=args.robot,
+        lenient=args.lenient,
+        force_scale=args.force_scale,
+        torque_scale=args.torque_scale,
+        scene_rate_hz=scene_rate_hz(args.scene_rate),
+    )
+    summary, _ = stream_log_windows(path, rec, opt, clock=args.clock, detect_events=True, progress=False)
+    finish_stream(args, rec, summary, layout, f"{path}: {where}", None)
     if args.serve:
         serve_until_interrupted()
     return 0

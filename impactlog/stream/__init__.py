@@ -49,6 +49,7 @@ from impactlog.stream.rrd import (
     design_preview,
     rrd_file,
     send_layout,
+    stream_log_windows,
 )
 from impactlog.stream.scene import NAIL_LENGTH_M, WALL_PANEL_M
 from impactlog.stream.scene_rate import SCENE_RATE_HZ, scene_rate_hz, scene_samples, scene_step
@@ -90,6 +91,7 @@ __all__ = [
     "send_layout",
     "scene_samples",
     "scene_step",
+    "stream_log_windows",
     "stream_trials",
     "stream_windows",
 ]

@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     import rerun.blueprint as rrb
 
     from impactlog.robot import RobotModel
+    from impactlog.stream.trials import StreamSummary
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,7 @@ def convert_log_to_rrd(
     clock: str | None = None,
 ) -> tuple[Path, list[str]]:
     """Read the log ``path`` and write it to the ``.rrd`` file ``out``: in time windows (memory bounded by a
-    window: ``impactlog.stream.windows``) when it is a DataLogger set of at least 64 MB
+    window: ``impactlog.stream.windows``) when it is a DataLogger set or an MCAP bag of at least 64 MB
     or ``options.window_s`` asks for it, and the options need no whole log (no design); else read
     whole and written by ``convert_to_rrd``. ``mapping``, ``clock``: as for ``impactlog.parsers.read``.
     Either way the layout is the same: sent after the data with the plots' y ranges, and with ``at`` the
@@ -97,14 +98,44 @@ def convert_log_to_rrd(
     Returns:
         ``out`` and the notes of the read (skipped lines, assumptions), one line each.
     """
-    from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows, use_windows
-    from impactlog.stream.windows import is_wrench_port, log_wrench_peaks, stream_windows
+    from impactlog.parsers.windows import use_windows
 
     opt = RrdOptions() if options is None else options
     out = Path(out)
     if opt.design is not None or not use_windows(path, opt.window_s):
         trial = parsers.read(path, robot=opt.robot, lenient=opt.lenient, mapping=mapping, clock=clock)
         return convert_to_rrd([trial], out, opt), list(trial.notes)
+    with rrd_file(out, out.stem, None) as rec:
+        summary, notes = stream_log_windows(path, rec, opt, mapping=mapping, clock=clock, detect_events=bool(opt.at))
+        layout: dict[str, Any] = {"speed": float(opt.speed)}
+        if opt.at:  # where to open, from what was streamed (the log's span, the events drawn)
+            at = resolve_at(_span_trial(summary), opt.at)
+            layout |= {"selection_s": at.selection_s, "focus_s": at.t_s}
+        send_layout(rec, opt.blueprint, summary.extents, **layout)
+    return out, notes
+
+
+def stream_log_windows(
+    path: str | os.PathLike[str],
+    rec: rr.RecordingStream,
+    opt: RrdOptions,
+    *,
+    mapping: Any = None,
+    clock: str | None = None,
+    detect_events: bool = False,
+    progress: bool = True,
+) -> tuple[StreamSummary, list[str]]:
+    """Read the log ``path`` in windows of ``opt.window_s`` (default ``parsers.windows.WINDOW_S``) and send
+    it to ``rec`` (``impactlog.stream.windows.stream_windows``; ``convert_log_to_rrd``'s and ``impactlog
+    view``'s route for long logs): first the F/T sensors over the whole log (the arrows' scales), then
+    every window with its margins. ``detect_events``: as for ``stream_windows``.
+
+    Returns:
+        The ``StreamSummary`` and the notes of the read, each once.
+    """
+    from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows
+    from impactlog.stream.windows import is_wrench_port, log_wrench_peaks, stream_windows
+
     window_s = float(opt.window_s) if opt.window_s else WINDOW_S
     robot = _robot_model(opt.robot)
     if robot is None:
@@ -127,25 +158,19 @@ def convert_log_to_rrd(
             notes.extend(n for n in w.trial.notes if n not in notes)
             yield w
 
-    with rrd_file(out, out.stem, None) as rec:
-        summary = stream_windows(
-            windows(),
-            recording=rec,
-            robot=robot,
-            peaks=peaks,
-            force_scale=opt.force_scale,
-            torque_scale=opt.torque_scale,
-            scene_rate_hz=opt.scene_rate_hz,
-            progress=True,
-            full=opt.full,
-            detect_events=bool(opt.at),
-        )
-        layout: dict[str, Any] = {"speed": float(opt.speed)}
-        if opt.at:  # where to open, from what was streamed (the log's span, the events drawn)
-            at = resolve_at(_span_trial(summary), opt.at)
-            layout |= {"selection_s": at.selection_s, "focus_s": at.t_s}
-        send_layout(rec, opt.blueprint, summary.extents, **layout)
-    return out, notes
+    summary = stream_windows(
+        windows(),
+        recording=rec,
+        robot=robot,
+        peaks=peaks,
+        force_scale=opt.force_scale,
+        torque_scale=opt.torque_scale,
+        scene_rate_hz=opt.scene_rate_hz,
+        progress=progress,
+        full=opt.full,
+        detect_events=detect_events,
+    )
+    return summary, notes
 
 
 def _span_trial(summary: Any) -> Trial:
