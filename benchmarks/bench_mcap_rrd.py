@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -30,7 +32,19 @@ from bench_parsers import make_trial  # noqa: E402
 from impactlog import names  # noqa: E402
 
 
+def _write(minutes: float, bag: Path) -> None:
+    """The benchmark's bag (run in a child process: see ``_bench``)."""
+    from impactlog.parsers.ros2_mcap import write_mcap
+
+    full = make_trial(minutes)
+    keep = [names.Q, names.DQ, names.TAU, *(names.wrench(s) for s in names.FORCE_SENSORS)]
+    write_mcap(full.with_signals(full[k] for k in keep), bag)
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--write"]:
+        _write(float(sys.argv[2]), Path(sys.argv[3]))
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, nargs="+", default=[10.0])
     ap.add_argument("--repeat", type=int, default=2)
@@ -48,24 +62,23 @@ def _size_mb(p: Path) -> float:
 
 
 def _bench(minutes: float, repeat: int, where: Path | None, trial: bool) -> None:
-    from impactlog.parsers.ros2_mcap import write_mcap
-
     rerun = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
     if rerun is None:
         sys.exit("no `rerun` executable (rerun-sdk) next to this Python")
     with tempfile.TemporaryDirectory(dir=where, prefix="impactlog-mcap-") as tmp:
         bag = Path(tmp) / "bench.mcap"
         t0 = time.perf_counter()
-        full = make_trial(minutes)
-        keep = [names.Q, names.DQ, names.TAU, *(names.wrench(s) for s in names.FORCE_SENSORS)]
-        write_mcap(full.with_signals(full[k] for k in keep), bag)
-        del full
+        # in a child process: a process's peak RSS passes to the commands it starts (Linux keeps the
+        # high-water mark of the memory an exec replaces), so this one must never hold the bag's data
+        subprocess.run([sys.executable, __file__, "--write", str(minutes), str(bag)], check=True)
         print(
             json.dumps(
                 {
                     "minutes": minutes,
                     "mcap_mb": round(bag.stat().st_size / 1e6),
                     "written_s": round(time.perf_counter() - t0, 1),
+                    # the floor under every peak below (see above)
+                    "bench_peak_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
                 }
             ),
             flush=True,
