@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import rerun as rr
 import rerun.blueprint as rrb
-from impactlog.blueprints import DEFAULT_SPEED
+from impactlog.blueprints import DEFAULT_SPEED, LayoutOptions
 
 from impactlog import entities as E
 from impactlog.errors import ViewerError
 from impactlog.names import FORCE_SENSORS, NS_PER_S
+
+if TYPE_CHECKING:
+    from rerun.encodings import EntityPathLike
 
 
 def time_panel(speed: float = DEFAULT_SPEED, selection_s: tuple[float, float] | None = None) -> rrb.TimePanel:
@@ -274,6 +278,29 @@ def xyz_plot(
     )
 
 
+def scalar_plot(
+    title: str, origin: str, axis: rrb.TimeAxis, y_extents: Mapping[str, tuple[float, float]] | None, height_px: float
+) -> rrb.TimeSeriesView:
+    """The series under ``origin`` on the layout's time ``axis``, no legend (the title says the colours),
+    y range from ``y_extents`` for a data area ``height_px`` high (``y_axis``)."""
+    return rrb.TimeSeriesView(
+        axis_x=axis,
+        axis_y=y_axis(origin, y_extents, height_px),
+        name=title,
+        origin=origin,
+        plot_legend=rrb.PlotLegend(visible=False),
+    )
+
+
+def zmp_margin_plot(
+    axis: rrb.TimeAxis, y_extents: Mapping[str, tuple[float, float]] | None, height_px: float
+) -> rrb.TimeSeriesView:
+    """The ZMP's margin to the support polygon (one series per kind of ZMP) on the layout's time ``axis``."""
+    return scalar_plot(
+        f"ZMP margin [m] (negative: outside; {MARGIN_COLOUR_KEY})", E.ZMP_MARGIN, axis, y_extents, height_px
+    )
+
+
 def tool_speed_plot(
     axis: rrb.TimeAxis, y_extents: Mapping[str, tuple[float, float]] | None, height_px: float
 ) -> rrb.TimeSeriesView:
@@ -363,7 +390,7 @@ MARGIN_COLOUR_KEY = "red F/T, yellow multibody, violet log, blue designed"
 """The colours of the ZMP plots (and the floor markers), said in the titles instead of a legend over the data."""
 
 
-def quiet_floor_labels() -> dict[str, object]:
+def quiet_floor_labels() -> dict[EntityPathLike, rr.Points3D]:
     """Overrides that hide the floor markers' labels in a side view (they pile up at the feet; the
     top-down view keeps them)."""
     return {
@@ -375,3 +402,23 @@ def quiet_floor_labels() -> dict[str, object]:
 def panels() -> list[rrb.BlueprintPanel | rrb.SelectionPanel]:
     """Side panels collapsed so that the views get the room."""
     return [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]
+
+
+def robot_view(
+    name: str, contents: Sequence[str], eye: rrb.EyeControls3D, *, quiet_labels: bool = True
+) -> rrb.Spatial3DView:
+    """A 3-D view from the world origin of ``contents`` and the scene (``SCENE_CONTENTS``: table, nail),
+    without the floor's scale bar; ``quiet_labels``: the floor markers' labels hidden (``quiet_floor_labels``)."""
+    return rrb.Spatial3DView(
+        name=name,
+        origin="/",
+        contents=[*contents, SCENE_CONTENTS, NO_FLOOR_SCALE],
+        overrides=quiet_floor_labels() if quiet_labels else None,
+        eye_controls=eye,
+    )
+
+
+def layout(main: rrb.Container, opts: LayoutOptions) -> rrb.Blueprint:
+    """The blueprint of a layout whose views are ``main``: the time panel of ``opts`` (speed, selection),
+    the side panels collapsed."""
+    return rrb.Blueprint(main, time_panel(opts.speed, opts.selection_s), *panels(), collapse_panels=False)

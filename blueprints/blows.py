@@ -7,10 +7,11 @@ the force plot): wrist force magnitude, tool speed, ZMP x and ZMP y.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import rerun.blueprint as rrb
+from impactlog.blueprints import LayoutOptions
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
@@ -29,28 +30,23 @@ TITLES = {"force": "wrist force |F| [N]", "tool_speed": "tool speed [m/s]", "zmp
 
 
 def blueprint(
+    opts: LayoutOptions,
     *,
-    speed: float = C.DEFAULT_SPEED,
-    selection_s: tuple[float, float] | None = None,
-    focus_s: float | None = None,
     blows: Sequence[str] = (),
     shown: Sequence[str] | None = None,
     window_s: tuple[float, float] = BLOW_WINDOW_S,
-    y_extents: Mapping[str, tuple[float, float]] | None = None,
 ) -> rrb.Blueprint:
     """The robots of the blows beside the four overlaid plots.
 
     Args:
-        speed: default playback speed (1.0 = real time).
-        selection_s: (start, end) [s] around the contact to open playing in a loop; None: paused.
-        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
+        opts: the layout's options (``selection_s`` is around the contact; ``y_extents`` from
+            ``BlowsSummary.extents``; ``designed_only`` changes nothing: the blows are measured or simulated).
         blows: the blows' keys (``b01``...); their robots are listed in the 3-D view.
         shown: keys whose robot is visible at first (default: the first blow's).
         window_s: (start, end) [s] of the blows' samples around their contact at 0: without a selection
             the plots show a part of it about the contact (labelled 100 ms ticks, ``_common.at_window``).
-        y_extents: (min, max) of the plots' data by entity (``BlowsSummary.extents``): y ranges with at
-            least three labelled ticks (``_common.readable_range``); None: the viewer's.
     """
+    selection_s, y_extents = opts.selection_s, opts.y_extents
     visible = set(blows[:1] if shown is None else shown)
     hidden: dict[EntityPathLike, rrb.EntityBehavior] = {
         E.robot_root(E.blow_copy(k)): rrb.EntityBehavior(visible=False) for k in blows if k not in visible
@@ -63,7 +59,7 @@ def blueprint(
         eye_controls=C.side_eye(),
     )
     axis = C.plot_axis(
-        window_s if selection_s is None else selection_s, 0.0 if selection_s is None else focus_s, plot_px=PLOT_PX
+        window_s if selection_s is None else selection_s, 0.0 if selection_s is None else opts.focus_s, plot_px=PLOT_PX
     )
     plots = [  # one legend (the colours are the same in the four plots), above the force plot's data
         rrb.TimeSeriesView(
@@ -79,7 +75,7 @@ def blueprint(
     ]
     return rrb.Blueprint(
         rrb.Horizontal(robots, rrb.Grid(*plots, grid_columns=2), column_shares=[2, 3]),
-        C.time_panel(speed, selection_s),
+        C.time_panel(opts.speed, selection_s),
         rrb.BlueprintPanel(state="expanded"),
         rrb.SelectionPanel(state="collapsed"),
         collapse_panels=False,

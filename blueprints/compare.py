@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import rerun.blueprint as rrb
+from impactlog.blueprints import LayoutOptions
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
@@ -20,40 +19,24 @@ KEY_PX = 215.0
 """Height (points) of the joint colour key below the 3-D view (a table of 5 limbs)."""
 
 
-def blueprint(
-    *,
-    speed: float = C.DEFAULT_SPEED,
-    selection_s: tuple[float, float] | None = None,
-    focus_s: float | None = None,
-    designed_only: bool = False,
-    y_extents: Mapping[str, tuple[float, float]] | None = None,
-) -> rrb.Blueprint:
+def blueprint(opts: LayoutOptions) -> rrb.Blueprint:
     """Ghost over measured robot beside the joint error (designed - measured) and both joint angles.
 
     Args:
-        speed: default playback speed (1.0 = real time).
-        selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
-        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
-        designed_only: the recording holds a designed motion alone (accepted by every layout; this one
-            shows the designed robot either way).
-        y_extents: (min, max) of the plots' data by entity (``StreamSummary.extents``): y ranges with at
-            least three labelled ticks (``_common.readable_range``); None: the viewer's.
+        opts: the layout's options (``designed_only``: this layout shows the designed robot either way).
     """
-    overlay = rrb.Spatial3DView(
-        name="designed (ghost) over measured",
-        origin="/",
-        contents=[
+    overlay = C.robot_view(
+        "designed (ghost) over measured",
+        [
             f"+ {E.robot_root(E.MEASURED)}/**",
             f"+ {E.robot_root(E.DESIGNED)}/**",
             f"+ {E.FOOTPRINTS}",
             f"+ {E.EVENT_MARKERS}",
-            C.SCENE_CONTENTS,
-            C.NO_FLOOR_SCALE,
         ],
-        overrides=C.quiet_floor_labels(),
-        eye_controls=C.side_eye(),
+        C.side_eye(),
     )
-    axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
+    y_extents = opts.y_extents
+    axis = C.plot_axis(opts.selection_s, opts.focus_s, plot_px=PLOT_PX)
     limbs = ("rarm", "larm", "rleg", "lleg")
     rows = C.with_events_row(ROW_SHARES)
     error = rrb.Grid(
@@ -80,9 +63,4 @@ def blueprint(
         row_shares=rows,
     )
     left = rrb.Vertical(overlay, C.joint_key_view(), row_shares=[C.CONTENT_PX - KEY_PX, KEY_PX])
-    return rrb.Blueprint(
-        rrb.Horizontal(left, plots, column_shares=[3, 2]),
-        C.time_panel(speed, selection_s),
-        *C.panels(),
-        collapse_panels=False,
-    )
+    return C.layout(rrb.Horizontal(left, plots, column_shares=[3, 2]), opts)

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import rerun.blueprint as rrb
+from impactlog.blueprints import LayoutOptions
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
@@ -18,58 +19,40 @@ PLOT_H_PX = 108
 measured in a render."""
 
 
-def blueprint(
-    *,
-    speed: float = C.DEFAULT_SPEED,
-    selection_s: tuple[float, float] | None = None,
-    focus_s: float | None = None,
-    sensors: Sequence[str] = FORCE_SENSORS,
-    designed_only: bool = False,
-    y_extents: Mapping[str, tuple[float, float]] | None = None,
-) -> rrb.Blueprint:
+def blueprint(opts: LayoutOptions, *, sensors: Sequence[str] = FORCE_SENSORS) -> rrb.Blueprint:
     """Two 3-D views of the measured robot (force arrows | torque arrows) beside the wrench plots.
 
     Args:
-        speed: default playback speed (1.0 = real time; 0.0625 = 1/16 for the impact phase).
-        selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
-        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
+        opts: the layout's options (``designed_only``: the views draw the designed robot, else the measured
+            one, without the ghost).
         sensors: F/T sensor names whose components are plotted.
-        designed_only: the recording holds a designed motion alone (``.pos``, ``.seq``, a task): the
-            views draw its robot (else the measured one, without the ghost).
-        y_extents: (min, max) of each wrench plot's data by its entity (``StreamSummary.extents``): y ranges
-            with at least three labelled ticks (``_common.readable_range``); None: the viewer's.
     """
+    designed_only, y_extents = opts.designed_only, opts.y_extents
     robot = E.robot_root(E.DESIGNED if designed_only else E.MEASURED)
-    force = rrb.Spatial3DView(
-        name="force model",
-        origin="/",
-        contents=[
+    force = C.robot_view(
+        "force model",
+        [
             f"+ {robot}/**",
             f"+ {E.FORCES}/**",
             f"+ {E.FLOOR}/**",
             C.NO_FLOOR_LABELS,
             f"+ {E.EVENT_MARKERS}",
-            C.SCENE_CONTENTS,
-            C.NO_FLOOR_SCALE,
             f"+ {E.WRENCH_SCALE_NOTE}",
         ],
-        overrides=C.quiet_floor_labels(),
-        eye_controls=C.side_eye(),
+        C.side_eye(),
     )
-    torque = rrb.Spatial3DView(
-        name="torque model",
-        origin="/",
-        contents=[
+    torque = C.robot_view(
+        "torque model",
+        [
             f"+ {E.robot_root(E.DESIGNED) if designed_only else E.robot_root(E.TORQUE_MODEL)}/**",
             f"+ {E.TORQUES}/**",
             f"+ {E.FOOTPRINTS}",
             f"+ {E.EVENT_MARKERS}",
-            C.SCENE_CONTENTS,
-            C.NO_FLOOR_SCALE,
         ],
-        eye_controls=C.oblique_eye(3.3),  # the y torques (a swing in the x-z plane) point along the side view
+        C.oblique_eye(3.3),  # the y torques (a swing in the x-z plane) point along the side view
+        quiet_labels=False,
     )
-    axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
+    axis = C.plot_axis(opts.selection_s, opts.focus_s, plot_px=PLOT_PX)
     grid = [
         C.xyz_plot(
             f"{s} {group} [{unit}]",
@@ -81,9 +64,4 @@ def blueprint(
         for group, unit in (("force", "N"), ("torque", "N m"))
     ]
     plots = rrb.Vertical(rrb.Grid(*grid, grid_columns=2), C.events_view(axis), row_shares=C.with_events_row([1]))
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Horizontal(force, torque), plots, column_shares=[3, 2]),
-        C.time_panel(speed, selection_s),
-        *C.panels(),
-        collapse_panels=False,
-    )
+    return C.layout(rrb.Horizontal(rrb.Horizontal(force, torque), plots, column_shares=[3, 2]), opts)

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import rerun.blueprint as rrb
+from impactlog.blueprints import LayoutOptions
 from impactlog.blueprints import _common as C
 
 from impactlog import entities as E
@@ -13,24 +12,11 @@ PLOT_PX = 760
 """Width (points) of the plots in the reference window (``_common.REFERENCE_WINDOW_PX``): half of it."""
 
 
-def blueprint(
-    *,
-    speed: float = C.DEFAULT_SPEED,
-    selection_s: tuple[float, float] | None = None,
-    focus_s: float | None = None,
-    designed_only: bool = False,
-    y_extents: Mapping[str, tuple[float, float]] | None = None,
-) -> rrb.Blueprint:
+def blueprint(opts: LayoutOptions) -> rrb.Blueprint:
     """The floor seen from above with the ZMP / GCoM trails, beside ZMP x, y (with bounds) and the margin.
 
     Args:
-        speed: default playback speed (1.0 = real time).
-        selection_s: (start, end) [s] to open playing in a loop (an event); None: paused.
-        focus_s: the event's time [s] in the selection (``--at``): the plots' window is placed around it.
-        designed_only: the recording holds a designed motion alone (accepted by every layout; this one
-            shows the designed robot either way).
-        y_extents: (min, max) of the plots' data by entity (``StreamSummary.extents``): y ranges with at
-            least three labelled ticks (``_common.readable_range``); None: the viewer's.
+        opts: the layout's options (``designed_only``: this layout shows the designed robot either way).
     """
     floor = rrb.Spatial3DView(
         name="floor (top-down)",
@@ -38,46 +24,27 @@ def blueprint(
         contents=[f"+ {E.FLOOR}/**", f"+ {E.EVENT_MARKERS}"],
         eye_controls=C.top_eye(),
     )
-    robot = rrb.Spatial3DView(
-        name="robot",
-        origin="/",
-        contents=[
-            f"+ {E.robot_root(E.MEASURED)}/**",
-            f"+ {E.robot_root(E.DESIGNED)}/**",
-            f"+ {E.FLOOR}/**",
-            C.NO_FLOOR_LABELS,
-            C.SCENE_CONTENTS,
-            C.NO_FLOOR_SCALE,
-        ],
-        overrides=C.quiet_floor_labels(),
-        eye_controls=C.side_eye(2.3),
+    robot = C.robot_view(
+        "robot",
+        [f"+ {E.robot_root(E.MEASURED)}/**", f"+ {E.robot_root(E.DESIGNED)}/**", f"+ {E.FLOOR}/**", C.NO_FLOOR_LABELS],
+        C.side_eye(2.3),
     )
-    axis = C.plot_axis(selection_s, focus_s, plot_px=PLOT_PX)
+    y_extents = opts.y_extents
+    axis = C.plot_axis(opts.selection_s, opts.focus_s, plot_px=PLOT_PX)
     rows = C.with_events_row([3, 3, 2])
     plots = rrb.Vertical(
         *(
-            rrb.TimeSeriesView(
-                axis_x=axis,
-                axis_y=C.y_axis(E.zmp_plot(a), y_extents, C.data_px(rows[0])),
-                name=f"ZMP {a} [m] and polygon bounds: {C.ZMP_COLOUR_KEY}",
-                origin=E.zmp_plot(a),
-                plot_legend=rrb.PlotLegend(visible=False),
+            C.scalar_plot(
+                f"ZMP {a} [m] and polygon bounds: {C.ZMP_COLOUR_KEY}",
+                E.zmp_plot(a),
+                axis,
+                y_extents,
+                C.data_px(rows[0]),
             )
             for a in "xy"
         ),
-        rrb.TimeSeriesView(
-            axis_x=axis,
-            axis_y=C.y_axis(E.ZMP_MARGIN, y_extents, C.data_px(rows[2])),
-            name=f"ZMP margin [m] (negative: outside; {C.MARGIN_COLOUR_KEY})",
-            origin=E.ZMP_MARGIN,
-            plot_legend=rrb.PlotLegend(visible=False),
-        ),
+        C.zmp_margin_plot(axis, y_extents, C.data_px(rows[2])),
         C.events_view(axis),
         row_shares=rows,
     )
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(floor, robot, row_shares=[3, 2]), plots, column_shares=[1, 1]),
-        C.time_panel(speed, selection_s),
-        *C.panels(),
-        collapse_panels=False,
-    )
+    return C.layout(rrb.Horizontal(rrb.Vertical(floor, robot, row_shares=[3, 2]), plots, column_shares=[1, 1]), opts)
