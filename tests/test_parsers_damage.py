@@ -14,6 +14,7 @@ from impactlog.parsers.choreonoid import read_body_motion
 from impactlog.parsers.datalogger import read_datalogger
 from impactlog.parsers.hrp2_legacy import read_hrp2_legacy
 from impactlog.parsers.table import read_table
+from lenient import refused_then_lenient
 
 from impactlog import parsers
 from impactlog.errors import ParseError
@@ -100,16 +101,15 @@ def test_width_from_the_majority_not_line_1(tmp_path: Path) -> None:
     rows[0] += "9 "
     f = tmp_path / "w.RobotHardware0_gyrometer"
     f.write_text(_gyro(rows))
-    with pytest.raises(
-        ParseError,
-        match=re.escape(
+    trial = refused_then_lenient(
+        read_datalogger,
+        tmp_path / "w",
+        re.escape(
             f"expected a time and 3 values (as on most lines), found a time and 4 (use --lenient to skip "
             f"bad lines): {f}:1"
         ),
-    ):
-        read_datalogger(tmp_path / "w", naming=NAMING)
-    with pytest.warns(parsers.ParserWarning):
-        trial = read_datalogger(tmp_path / "w", naming=NAMING, lenient=True)
+        naming=NAMING,
+    )
     assert trial["imu/gyrometer/gyro"].values[:, 2].tolist() == [1, 2, 3, 4]
 
 
@@ -135,16 +135,15 @@ def test_csv_bad_cell_lenient(tmp_path: Path) -> None:
 def test_csv_truncated_last_line(tmp_path: Path) -> None:
     """A last row cut mid-number (no end of line) is refused, not read as a shorter number; lenient skips it."""
     f = _csv(tmp_path, "time,a\n0.0,0.5\n0.1,0.001951748328218576\n0.2,0.001951")
-    with pytest.raises(
-        ParseError,
-        match=re.escape(
+    trial = refused_then_lenient(
+        read_table,
+        f,
+        re.escape(
             f"truncated last line (no end of line: the file may have been cut while written); use "
             f"--lenient to skip it: {f}:4"
         ),
-    ):
-        read_table(f, naming=NAMING)
-    with pytest.warns(parsers.ParserWarning):
-        trial = read_table(f, naming=NAMING, lenient=True)
+        naming=NAMING,
+    )
     assert trial["a"].values[:, 0].tolist() == [0.5, 0.001951748328218576]
 
 

@@ -12,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming, parse_time_ns, resolve_robot
 from impactlog.parsers.datalogger import read_datalogger, write_datalogger
+from lenient import refused_then_lenient
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError
@@ -187,16 +188,15 @@ def test_non_monotonic_time(tmp_path: Path) -> None:
     """A time not after the previous line's is an error naming file:line; lenient drops that row."""
     f = tmp_path / "m.RobotHardware0_gyrometer"
     f.write_text("1.000000 0 0 0 \n1.002000 0 0 1 \n1.001000 0 0 2 \n1.003000 0 0 3 \n")
-    with pytest.raises(
-        ParseError,
-        match=re.escape(
+    trial = refused_then_lenient(
+        parsers.read,
+        f,
+        re.escape(
             f"time 1.001 s is not after the previous line's 1.002 s (time must increase; use --lenient to skip such "
             f"lines): {f}:3"
         ),
-    ):
-        parsers.read(f, robot=list(HRP2))
-    with pytest.warns(parsers.ParserWarning):
-        trial = parsers.read(f, robot=list(HRP2), lenient=True)
+        robot=list(HRP2),
+    )
     assert trial["imu/gyrometer/gyro"].values[:, 2].tolist() == [0, 1, 3]
     assert trial.meta["skipped_rows"] == 1
 
@@ -416,13 +416,9 @@ def test_nan_time(tmp_path: Path) -> None:
     """A 'nan' time is an error naming file:line (lenient: skipped), never a crash."""
     f = tmp_path / "n.RobotHardware0_gsensor"
     f.write_text("1.000000 0 0 9.8 \nnan 0 0 9.8 \n1.002000 0 0 9.8 \n")
-    with pytest.raises(
-        ParseError,
-        match=re.escape(f"column 1: time 'nan' is not a finite number (use --lenient to skip bad lines): {f}:2"),
-    ):
-        read_datalogger(tmp_path / "n", naming=NAMING)
-    with pytest.warns(parsers.ParserWarning):
-        assert read_datalogger(tmp_path / "n", naming=NAMING, lenient=True)["imu/gsensor/acc"].rows == 2
+    message = f"column 1: time 'nan' is not a finite number (use --lenient to skip bad lines): {f}:2"
+    trial = refused_then_lenient(read_datalogger, tmp_path / "n", re.escape(message), naming=NAMING)
+    assert trial["imu/gsensor/acc"].rows == 2
 
 
 _tok = st.sampled_from(["0", "1.5", "-2.000000", "nan", "-inf", "1e-3", "x", "", "1.2.3", "-", "12.000001", "\t"])

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from impactlog.parsers import _mcap_messages, ros2_mcap
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.ros2_mcap import SCHEMAS, read_mcap, write_mcap
+from lenient import refused_then_lenient
 from mcap.reader import make_reader
 from mcap.writer import Writer as CoreWriter
 from mcap_ros2.decoder import DecoderFactory
@@ -206,14 +207,14 @@ def test_truncated_mcap_error_and_lenient_recovery(tmp_path: Path) -> None:
     data = full.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: len(data) * 6 // 10])
-    with pytest.raises(
-        ParseError,
-        match=r"corrupt MCAP: .* record at byte \d+ claims \d+ bytes, the file ends \d+ bytes into it \(truncated\); "
+    trial = refused_then_lenient(
+        read_mcap,
+        cut,
+        r"corrupt MCAP: .* record at byte \d+ claims \d+ bytes, the file ends \d+ bytes into it \(truncated\); "
         r"--lenient recovers every intact message: .*cut.mcap",
-    ):
-        read_mcap(cut, naming=NAMING)
-    with pytest.warns(parsers.ParserWarning, match=r"MCAP damaged: .* \(truncated\)"):
-        trial = read_mcap(cut, naming=NAMING, lenient=True)
+        warns=r"MCAP damaged: .* \(truncated\)",
+        naming=NAMING,
+    )
     n = trial["q"].rows
     assert 100 < n < 200
     ref = read_mcap(full, naming=NAMING)
@@ -391,14 +392,14 @@ def test_undecodable_message_skipped_when_lenient(tmp_path: Path) -> None:
                 "/joint_states", js, {"header": {"stamp": _stamp(t)}, "name": ["A0"], "position": [i]}, log_time=t
             )
         w._writer.add_message(w._channel_ids["/joint_states"], T0 + 9_000_000, b"\x00\x01\x00\x00\xff\xff", T0)
-    with pytest.raises(
-        ParseError,
-        match=rf"topic /joint_states: message at log time {T0 + 9_000_000} ns does not "
+    trial = refused_then_lenient(
+        read_mcap,
+        path,
+        rf"topic /joint_states: message at log time {T0 + 9_000_000} ns does not "
         r"decode as sensor_msgs/msg/JointState \(.*\) \(use --lenient to skip such messages\): .*u.mcap",
-    ):
-        read_mcap(path, naming=NAMING)
-    with pytest.warns(parsers.ParserWarning, match=r"/joint_states: 1 message\(s\) that do not decode skipped"):
-        trial = read_mcap(path, naming=NAMING, lenient=True)
+        warns=r"/joint_states: 1 message\(s\) that do not decode skipped",
+        naming=NAMING,
+    )
     assert trial["q"].values[:, 0].tolist() == [0, 1, 2, 3, 4]
     assert trial.meta["undecodable_messages"] == 1
 

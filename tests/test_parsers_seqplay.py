@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.seqplay import read_pattern, write_pattern
+from lenient import refused_then_lenient
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError
@@ -64,12 +65,8 @@ def test_bad_pattern_rows(tmp_path: Path) -> None:
     """A .waist row with 5 values is an error with file:line; lenient skips it; no files -> what was looked for."""
     f = tmp_path / "w.waist"
     f.write_text("0 0 0 0.7 0 0 0\n0.002 0 0 0.7 0 0\n0.004 0 0 0.7 0 0 0\n")
-    with pytest.raises(
-        ParseError,
-        match=re.escape(f"expected a time and 6 values, found a time and 5 (use --lenient to skip bad lines): {f}:2"),
-    ):
-        read_pattern(f, naming=JointNaming(None))
-    assert read_pattern(f, naming=JointNaming(None), lenient=True).meta["skipped_rows"] == 1
+    message = f"expected a time and 6 values, found a time and 5 (use --lenient to skip bad lines): {f}:2"
+    assert refused_then_lenient(read_pattern, f, re.escape(message), naming=JointNaming(None)).meta["skipped_rows"] == 1
     with pytest.raises(ParseError, match=r"no SequencePlayer pattern files match 'none' \(looked for .pos, .zmp"):
         read_pattern(tmp_path / "none", naming=JointNaming(None))
 
