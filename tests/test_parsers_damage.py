@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import refused_then_lenient
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers._text import MAX_LINE_BYTES, increasing_rows
 from impactlog.parsers.choreonoid import read_body_motion
 from impactlog.parsers.datalogger import read_datalogger
 from impactlog.parsers.hrp2_legacy import read_hrp2_legacy
 from impactlog.parsers.table import read_table
-from lenient import refused_then_lenient
 
 from impactlog import parsers
 from impactlog.errors import ParseError

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import refused_then_lenient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming, parse_time_ns, resolve_robot
 from impactlog.parsers.datalogger import read_datalogger, write_datalogger
-from lenient import refused_then_lenient
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError

@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import refused_then_lenient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers import _mcap_messages, ros2_mcap
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.ros2_mcap import SCHEMAS, read_mcap, write_mcap
-from lenient import refused_then_lenient
 from mcap.reader import make_reader
 from mcap.writer import Writer as CoreWriter
 from mcap_ros2.decoder import DecoderFactory

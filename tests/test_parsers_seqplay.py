@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import refused_then_lenient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.seqplay import read_pattern, write_pattern
-from lenient import refused_then_lenient
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError

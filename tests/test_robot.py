@@ -16,73 +16,64 @@ from impactlog import cli, dynamics, kinematics
 from impactlog.errors import ModelError
 from impactlog.robot import RobotModel, load_robot
 
-OTHER_URDF = """<?xml version="1.0"?>
+# fmt: off
+LINKS = (  # name, centre of mass, mass [kg], ixx, iyy, izz [kg m^2] (products 0), visual mesh
+    ("pelvis", "0 0 0.05", "4.0", "0.05", "0.04", "0.03", "package://kogata_description/meshes/pelvis.stl"),
+    ("torso", "0 0 0.15", "6.0", "0.1", "0.1", "0.05", "../meshes/torso.stl"),
+    ("z_thigh", "0 0 -0.15", "2.0", "0.02", "0.02", "0.005", "ABSOLUTE"),
+    ("a_shank", "0 0 -0.15", "1.5", "0.015", "0.015", "0.004", None),
+    ("r_foot", "0.02 0 -0.03", "0.8", "0.002", "0.003", "0.003", None),
+    ("l_leg", "0 0 -0.3", "3.0", "0.05", "0.05", "0.01", None),
+    ("spinner", "0 0.05 0", "0.5", "0.001", "0.001", "0.001", None),
+    ("slider", "0.05 0 0", "0.3", "0.001", "0.001", "0.001", None),
+)
+MOVING_JOINTS = (  # name, type, parent, child, origin xyz, origin rpy, axis, limit attributes
+    ("waist_yaw", "revolute", "pelvis", "torso", "0 0 0.1", "0 0 0", "0 0 1", 'lower="-1" upper="1" velocity="2" effort="50"'),
+    ("r_hip", "revolute", "pelvis", "z_thigh", "0 -0.08 0", "0.1 0 0", "0 -1 0", 'lower="-2" upper="1" velocity="3" effort="80"'),
+    ("r_knee", "revolute", "z_thigh", "a_shank", "0 0 -0.3", "-0.1 0 0", "0 1 0", 'lower="0" upper="2.5" velocity="4" effort="80"'),
+    ("r_ankle", "revolute", "a_shank", "r_foot", "0 0 -0.3", "0 0 0", "0.6 0.8 0", 'lower="-1" upper="1" velocity="3" effort="40"'),
+    ("l_hip", "revolute", "pelvis", "l_leg", "0 0.08 0", "0 0 0", "0 1 0", 'lower="-2" upper="1" velocity="3" effort="80"'),
+    ("head_spin", "continuous", "torso", "spinner", "0 0 0.4", "0 0 0.3", "0 0 1", 'velocity="6" effort="5"'),
+    ("arm_slide", "prismatic", "torso", "slider", "0.1 0 0.3", "0 0.2 0", "1 0 0", 'lower="0" upper="0.2" velocity="0.5" effort="100"'),
+)
+# fmt: on
+
+
+def _link(name: str, com: str, mass: str, ixx: str, iyy: str, izz: str, mesh: str | None) -> str:
+    """One link of ``OTHER_URDF`` with its inertia (diagonal in the link frame) and its visual mesh if any."""
+    visual = f'    <visual><geometry><mesh filename="{mesh}"/></geometry></visual>\n' if mesh else ""
+    inertia = f'<inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/>'
+    return f'  <link name="{name}">\n    <inertial><origin xyz="{com}"/><mass value="{mass}"/>{inertia}</inertial>\n{visual}  </link>\n'
+
+
+def _moving_joint(name: str, kind: str, parent: str, child: str, xyz: str, rpy: str, axis: str, limit: str) -> str:
+    """One moving joint of ``OTHER_URDF`` (four lines of URDF)."""
+    return (
+        f'  <joint name="{name}" type="{kind}">\n'
+        f'    <parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>\n'
+        f"    <limit {limit}/>\n"
+        "  </joint>\n"
+    )
+
+
+OTHER_URDF = (
+    """<?xml version="1.0"?>
 <robot name="kogata">
-  <link name="pelvis">
-    <inertial><origin xyz="0 0 0.05"/><mass value="4.0"/><inertia ixx="0.05" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.03"/></inertial>
-    <visual><geometry><mesh filename="package://kogata_description/meshes/pelvis.stl"/></geometry></visual>
-  </link>
-  <link name="torso">
-    <inertial><origin xyz="0 0 0.15"/><mass value="6.0"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.05"/></inertial>
-    <visual><geometry><mesh filename="../meshes/torso.stl"/></geometry></visual>
-  </link>
-  <link name="z_thigh">
-    <inertial><origin xyz="0 0 -0.15"/><mass value="2.0"/><inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.005"/></inertial>
-    <visual><geometry><mesh filename="ABSOLUTE"/></geometry></visual>
-  </link>
-  <link name="a_shank">
-    <inertial><origin xyz="0 0 -0.15"/><mass value="1.5"/><inertia ixx="0.015" ixy="0" ixz="0" iyy="0.015" iyz="0" izz="0.004"/></inertial>
-  </link>
-  <link name="r_foot">
-    <inertial><origin xyz="0.02 0 -0.03"/><mass value="0.8"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.003"/></inertial>
-  </link>
-  <link name="l_leg">
-    <inertial><origin xyz="0 0 -0.3"/><mass value="3.0"/><inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <link name="spinner">
-    <inertial><origin xyz="0 0.05 0"/><mass value="0.5"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
-  </link>
-  <link name="slider">
-    <inertial><origin xyz="0.05 0 0"/><mass value="0.3"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
-  </link>
-  <link name="r_ankle_ft"/>
+"""
+    + "".join(_link(*k) for k in LINKS)
+    + """  <link name="r_ankle_ft"/>
   <link name="r_sole_frame"/>
   <link name="l_sole_frame"/>
   <link name="tip"/>
-  <joint name="waist_yaw" type="revolute">
-    <parent link="pelvis"/><child link="torso"/><origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" velocity="2" effort="50"/>
-  </joint>
-  <joint name="r_hip" type="revolute">
-    <parent link="pelvis"/><child link="z_thigh"/><origin xyz="0 -0.08 0" rpy="0.1 0 0"/><axis xyz="0 -1 0"/>
-    <limit lower="-2" upper="1" velocity="3" effort="80"/>
-  </joint>
-  <joint name="r_knee" type="revolute">
-    <parent link="z_thigh"/><child link="a_shank"/><origin xyz="0 0 -0.3" rpy="-0.1 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="0" upper="2.5" velocity="4" effort="80"/>
-  </joint>
-  <joint name="r_ankle" type="revolute">
-    <parent link="a_shank"/><child link="r_foot"/><origin xyz="0 0 -0.3" rpy="0 0 0"/><axis xyz="0.6 0.8 0"/>
-    <limit lower="-1" upper="1" velocity="3" effort="40"/>
-  </joint>
-  <joint name="l_hip" type="revolute">
-    <parent link="pelvis"/><child link="l_leg"/><origin xyz="0 0.08 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-2" upper="1" velocity="3" effort="80"/>
-  </joint>
-  <joint name="head_spin" type="continuous">
-    <parent link="torso"/><child link="spinner"/><origin xyz="0 0 0.4" rpy="0 0 0.3"/><axis xyz="0 0 1"/>
-    <limit velocity="6" effort="5"/>
-  </joint>
-  <joint name="arm_slide" type="prismatic">
-    <parent link="torso"/><child link="slider"/><origin xyz="0.1 0 0.3" rpy="0 0.2 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="0.2" velocity="0.5" effort="100"/>
-  </joint>
-  <joint name="ft_fix" type="fixed"><parent link="r_foot"/><child link="r_ankle_ft"/><origin xyz="0 0 -0.04"/></joint>
+"""
+    + "".join(_moving_joint(*j) for j in MOVING_JOINTS)
+    + """  <joint name="ft_fix" type="fixed"><parent link="r_foot"/><child link="r_ankle_ft"/><origin xyz="0 0 -0.04"/></joint>
   <joint name="rsole_fix" type="fixed"><parent link="r_foot"/><child link="r_sole_frame"/><origin xyz="0.02 0 -0.07"/></joint>
   <joint name="lsole_fix" type="fixed"><parent link="l_leg"/><child link="l_sole_frame"/><origin xyz="0.02 0 -0.67"/></joint>
   <joint name="tip_fix" type="fixed"><parent link="slider"/><child link="tip"/><origin xyz="0.12 0 0"/></joint>
 </robot>
 """
+)
 
 MAPPING = """
 [robot]

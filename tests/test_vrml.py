@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
+from checks import message_of
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -694,9 +695,7 @@ def test_model_errors(tmp_path: Path, body: str, error: type, message: str) -> N
     """Each invalid model gives its message with the line and column."""
     path = tmp_path / "bad.wrl"
     path.write_text(_model(body))
-    with pytest.raises(error) as e:
-        read_vrml(path)
-    assert str(e.value) == message.format(path=path.resolve())
+    assert message_of(error, read_vrml, path) == message.format(path=path.resolve())
 
 
 def test_user_proto_expands_with_is_values(tmp_path: Path) -> None:
@@ -754,9 +753,7 @@ def test_faceset_bad_colour_index(tmp_path: Path) -> None:
     )
     path = tmp_path / "c.wrl"
     path.write_text(_model(body))
-    with pytest.raises(ParseError) as e:
-        read_vrml(path)
-    assert str(e.value) == (
+    assert message_of(ParseError, read_vrml, path) == (
         "malformed field 'colorIndex': index 5 is out of range for 1 colours (valid 0..0) "
         f"at line 44, column 46 in {path.resolve()}"
     )
@@ -813,9 +810,7 @@ def test_old_string_axes_and_humanoid_transform(tmp_path: Path) -> None:
     np.testing.assert_allclose(m.root_pose[:3, 3], [1.0, 2.0, 0.5], atol=1e-15)
     np.testing.assert_allclose(m.root_pose[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15)
     path.write_text(path.read_text().replace('jointAxis "Y"', 'jointAxis "W"'))
-    with pytest.raises(ParseError) as e:
-        read_vrml(path)
-    assert str(e.value) == (
+    assert message_of(ParseError, read_vrml, path) == (
         f"malformed field 'jointAxis' of joint 'A': expected \"X\", \"Y\" or \"Z\", found 'W' "
         f"at line 9, column 94 in {path.resolve()}"
     )
@@ -825,9 +820,7 @@ def test_no_humanoid(tmp_path: Path) -> None:
     """A file without a Humanoid or a top-level Joint says what it expected."""
     path = tmp_path / "empty.wrl"
     path.write_text(PROTOS + "Transform { }\n")
-    with pytest.raises(ModelError) as e:
-        read_vrml(path)
-    assert str(e.value) == (
+    assert message_of(ModelError, read_vrml, path) == (
         f"no Humanoid node and 0 top-level Joint nodes (expected a Humanoid or one root Joint) in {path}"
     )
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import message_of
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -153,39 +154,30 @@ ERRORS = [
 @pytest.mark.parametrize(("body", "message"), ERRORS)
 def test_syntax_errors(body: str, message: str) -> None:
     """Every syntax or field error names the line and column, what was expected and what was found."""
-    with pytest.raises(ParseError) as e:
-        parse_string(H + body)
-    assert str(e.value) == message
+    assert message_of(ParseError, parse_string, H + body) == message
 
 
 def test_not_vrml97(tmp_path: Path) -> None:
     """A file without the VRML97 header (e.g. VRML 1.0) is refused, naming the version found."""
     p = tmp_path / "old.wrl"
     p.write_text("#VRML V1.0 ascii\nSeparator { }\n")
-    with pytest.raises(ParseError) as e:
-        parse_file(p)
-    assert str(e.value) == (
+    assert message_of(ParseError, parse_file, p) == (
         f"a VRML 1.0 file (its first line is '#VRML V1.0 ...'); VRML97 (V2.0) is read: {p.resolve()}"
     )
 
 
 def test_missing_file_and_externproto(tmp_path: Path) -> None:
     """A missing file, and an EXTERNPROTO whose urls all fail, say what was tried."""
-    with pytest.raises(ParseError) as e:
-        parse_file(tmp_path / "nope.wrl")
-    assert str(e.value) == f"VRML file not found: {(tmp_path / 'nope.wrl').resolve()}"
+    missing = tmp_path / "nope.wrl"
+    assert message_of(ParseError, parse_file, missing) == f"VRML file not found: {missing.resolve()}"
     p = tmp_path / "m.wrl"
     p.write_text(H + 'EXTERNPROTO G [ field SFFloat x ] [ "a.wrl#G" "http://x/y.wrl#G" ]\n')
-    with pytest.raises(ParseError) as e:
-        parse_file(p)
-    assert str(e.value) == (
+    assert message_of(ParseError, parse_file, p) == (
         f"EXTERNPROTO G at line 2, column 1 in {p.resolve()}: no url can be read; tried: "
         f"{tmp_path.resolve() / 'a.wrl'}, http://x/y.wrl#G (not a local file)"
     )
     (tmp_path / "a.wrl").write_text(H + "PROTO H [ ] { Group { } }\n")
-    with pytest.raises(ParseError) as e:
-        parse_file(p)
-    assert str(e.value) == (
+    assert message_of(ParseError, parse_file, p) == (
         f"EXTERNPROTO G at line 2, column 1 in {p.resolve()}: PROTO 'G' not found in "
         f"{(tmp_path / 'a.wrl').resolve()}; it declares: H"
     )

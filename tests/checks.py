@@ -1,4 +1,4 @@
-"""The readers' damaged-input check, shared by their tests: refused strictly, read leniently with a warning."""
+"""Checks shared by the tests: a damaged input refused strictly and read leniently, an error's message."""
 
 from __future__ import annotations
 
@@ -23,3 +23,11 @@ def refused_then_lenient(
         read(path, **kw)
     with pytest.warns(parsers.ParserWarning, match=warns):
         return read(path, lenient=True, **kw)
+
+
+def message_of(kind: type[Exception], call: Callable[..., object], *args: Any, **kw: Any) -> str:
+    """The message of the ``kind`` error that ``call(*args, **kw)`` raises (the test fails if it raises none),
+    for an exact comparison."""
+    with pytest.raises(kind) as e:
+        call(*args, **kw)
+    return str(e.value)
