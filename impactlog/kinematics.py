@@ -116,6 +116,19 @@ def chain_arrays(robot: RobotModel, frame: str) -> ChainArrays:
     )
 
 
+def _rate_order(
+    nk: int, n: int, joint_rates: np.ndarray | None, base_rates: np.ndarray | None
+) -> tuple[list[Any], list[Any], np.ndarray]:
+    """One derivative order of :func:`motion`'s recursion (velocities or accelerations): the per-link
+    linear and angular lists with the base's first (``base_rates`` (n, 6) [linear, angular], zero if None)
+    and the joint rates, samples last."""
+    b = np.zeros((6, n)) if base_rates is None else samples_last(base_rates)
+    linear: list[Any] = [None] * (nk + 1)
+    angular: list[Any] = [None] * (nk + 1)
+    linear[0], angular[0] = b[:3], b[3:]
+    return linear, angular, samples_last(np.asarray(joint_rates))
+
+
 def motion(
     robot: RobotModel,
     q: np.ndarray,
@@ -153,17 +166,9 @@ def motion(
     vel = dq is not None
     acc = vel and ddq is not None
     if vel:
-        w: list[Any] = [None] * (nk + 1)
-        v: list[Any] = [None] * (nk + 1)
-        dqt = samples_last(np.asarray(dq))
-        bt = np.zeros((6, n)) if base_twist is None else samples_last(base_twist)
-        v[0], w[0] = bt[:3], bt[3:]
+        v, w, dqt = _rate_order(nk, n, dq, base_twist)
     if acc:
-        dw: list[Any] = [None] * (nk + 1)
-        a: list[Any] = [None] * (nk + 1)
-        ddqt = samples_last(np.asarray(ddq))
-        ba = np.zeros((6, n)) if base_acc is None else samples_last(base_acc)
-        a[0], dw[0] = ba[:3], ba[3:]
+        a, dw, ddqt = _rate_order(nk, n, ddq, base_acc)
     for k in range(nk):
         if not needed[k + 1]:
             continue
@@ -361,6 +366,32 @@ def base_twist_from_feet(
     return out
 
 
+def velocity_inputs(
+    robot: RobotModel,
+    q2: np.ndarray,
+    b2: np.ndarray,
+    dq: np.ndarray,
+    base: np.ndarray | None,
+    base_twist: np.ndarray | None,
+    foot: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocities (n, nj) [rad/s] and base twists (n, 6) [v, w] for the samples ``q2``, ``b2``
+    (``_inputs``): ``dq`` as given; the base twist as given, else zero when the caller gave ``base``, else
+    the feet-flat twist that keeps sole ``foot`` still (:func:`base_twist_from_feet`).
+
+    Raises:
+        ModelError: ``dq`` or ``base_twist`` of the wrong shape, or ``dq`` with another number of samples.
+    """
+    d2, _ = as_samples(dq, robot.nj, "dq")
+    if len(d2) != len(q2):
+        raise ModelError(f"dq has {len(d2)} samples but q has {len(q2)}")
+    if base_twist is not None:
+        return d2, as_samples(base_twist, 6, "base_twist")[0]
+    if base is None:
+        return d2, base_twist_from_feet(robot, q2, d2, b2, foot)
+    return d2, np.zeros((len(q2), 6))
+
+
 def frame_velocity(
     robot: RobotModel,
     frame: str,
@@ -384,13 +415,7 @@ def frame_velocity(
     """
     k, place = robot.frame_placement(frame)
     q2, b2, single = _inputs(robot, q, base, foot)
-    d2, _ = as_samples(dq, robot.nj, "dq")
-    if len(d2) != len(q2):
-        raise ModelError(f"dq has {len(d2)} samples but q has {len(q2)}")
-    if base is None and base_twist is None:
-        bt = base_twist_from_feet(robot, q2, d2, b2, foot)
-    else:
-        bt = np.zeros((len(q2), 6)) if base_twist is None else as_samples(base_twist, 6, "base_twist")[0]
+    d2, bt = velocity_inputs(robot, q2, b2, dq, base, base_twist, foot)
     mask = ancestors(robot, k)
     out = np.empty((len(q2), 6))
     for sl in _chunks(len(q2)):

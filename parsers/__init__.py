@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import importlib
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from impactlog.parsers._common import JointNaming, ParserWarning, resolve_robot
+from impactlog.parsers._common import JointNaming, MappingSource, ParserWarning, resolve_robot
 
 from impactlog.errors import FormatError, ParseError, check_not_lfs_pointer
 from impactlog.store import Trial, is_trial_dir
@@ -272,7 +272,7 @@ def read(
     robot: Any = None,
     lenient: bool = False,
     format: str | None = None,
-    mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    mapping: MappingSource = None,
     clock: str | None = None,
     ports: Callable[[str], bool] | None = None,
 ) -> Trial:

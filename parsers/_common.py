@@ -26,6 +26,9 @@ from impactlog.spatial import quat_to_matrix
 
 NS_PER_S = 1_000_000_000
 
+MappingSource = str | os.PathLike[str] | Mapping[str, Any] | None
+"""What a reader's ``mapping=`` takes: the path of a TOML file, a dict already parsed, or None (no mapping)."""
+
 
 class ParserWarning(UserWarning):
     """A parser read the input but something is worth knowing (joint count mismatch, skipped rows)."""
@@ -35,6 +38,17 @@ def warn(notes: list[str], message: str) -> None:
     """Record ``message`` in a trial's notes and emit it as a ``ParserWarning``."""
     notes.append(message)
     warnings.warn(message, ParserWarning, stacklevel=3)
+
+
+def keep_before_damage(damage: str, kept: int, unit: str, path: Path, *, lenient: bool, notes: list[str]) -> None:
+    """A binary log damaged after ``kept`` intact ``unit`` (``"frames"``, ``"records"``): strict, a
+    ParseError naming the damage and the file; lenient, a note and a ``ParserWarning`` that those are kept
+    (the caller then returns them)."""
+    if not lenient:
+        raise ParseError(f"{damage} (use --lenient to keep the {kept} {unit} before it): {path}")
+    message = f"{path.name}: {damage}; kept the {kept} {unit} before it"
+    notes.append(message)
+    warnings.warn(message, ParserWarning, stacklevel=4)  # the reader's caller, as ``warn`` from the reader
 
 
 # --- exact decimal time text <-> int64 ns ----------------------------------------------------------
@@ -364,7 +378,7 @@ def safe_suffix(name: str) -> str:
 
 
 def read_mapping(
-    mapping: str | os.PathLike[str] | Mapping[str, Any] | None, valid: Iterable[str], what: str, example: str = ""
+    mapping: MappingSource, valid: Iterable[str], what: str, example: str = ""
 ) -> tuple[dict[str, Any], str]:
     """A reader's mapping (a TOML file, or a dict already parsed) with its keys checked.
 

@@ -4,13 +4,13 @@ and the reader's options (force sensor order, the reference ZMP's frame)."""
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from impactlog.parsers._common import (
     NS_PER_S,
+    MappingSource,
     read_mapping,
     recover,
 )
@@ -123,7 +123,7 @@ class _Options:
 
 
 def _options(
-    mapping: str | os.PathLike[str] | Mapping[str, Any] | None,
+    mapping: MappingSource,
     force_sensors: Sequence[str] | None,
     zmp_frame: str | None,
 ) -> _Options:

@@ -15,13 +15,12 @@ than a Python loop over its values. A frame of another layout gets its own templ
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from impactlog.parsers._common import NS_PER_S, JointNaming, read_mapping, warn
+from impactlog.parsers._common import NS_PER_S, JointNaming, MappingSource, keep_before_damage, read_mapping, warn
 
 from impactlog import names
 from impactlog.errors import ParseError, check_not_lfs_pointer
@@ -152,9 +151,7 @@ def _frames(buf: bytes, first: int, path: Path, lenient: bool, notes: list[str])
             elif p + FRAME_HEADER + n > end:
                 damage = f"frame {k} at byte {p}: truncated ({end - p - FRAME_HEADER} of {n} data bytes)"
         if damage:
-            if not lenient:
-                raise ParseError(f"{damage} (use --lenient to keep the {k} frames before it): {path}")
-            warn(notes, f"{path.name}: {damage}; kept the {k} frames before it")
+            keep_before_damage(damage, k, "frames", path, lenient=lenient, notes=notes)
             return np.asarray(starts, dtype=np.int64), np.asarray(sizes, dtype=np.int64), 1
         # frames of one size follow each other: check the size fields of a window of them at once
         step = FRAME_HEADER + n
@@ -199,18 +196,14 @@ def _matching(a: np.ndarray, starts: np.ndarray, fixed: np.ndarray, ref: np.ndar
     return ok
 
 
-def _load_devices(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> dict[str, list[str]]:
+def _load_devices(mapping: MappingSource) -> dict[str, list[str]]:
     example = ' ([devices] HRP2 = ["gsensor", "gyrometer", "rfsensor", ...], in the body file\'s device order)'
     cfg, _ = read_mapping(mapping, sorted(_MAP_KEYS), "world-log mapping", example)
     return {str(b): [str(d) for d in v] for b, v in dict(cfg.get("devices", {})).items()}
 
 
 def read_worldlog(
-    path: str | os.PathLike[str],
-    *,
-    naming: JointNaming,
-    lenient: bool = False,
-    mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    path: str | os.PathLike[str], *, naming: JointNaming, lenient: bool = False, mapping: MappingSource = None
 ) -> Trial:
     """Read a Choreonoid world log.
 

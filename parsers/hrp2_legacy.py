@@ -21,7 +21,7 @@ frame is decided from the data (``zmp_frame="auto"``, see ``read_hrp2_legacy``).
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ import numpy as np
 from impactlog.parsers._common import (
     NS_PER_S,
     JointNaming,
+    MappingSource,
     parse_error,
     warn,
 )
@@ -87,7 +88,7 @@ def read_hrp2_legacy(
     *,
     naming: JointNaming,
     lenient: bool = False,
-    mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    mapping: MappingSource = None,
     force_sensors: Sequence[str] | None = None,
     zmp_frame: str | None = None,
 ) -> Trial:

@@ -17,13 +17,12 @@ Python work beyond MessagePack's own decoding.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import msgpack
 import numpy as np
-from impactlog.parsers._common import NS_PER_S, JointNaming, read_mapping, warn
+from impactlog.parsers._common import NS_PER_S, JointNaming, MappingSource, keep_before_damage, read_mapping, warn
 from impactlog.parsers._mc_rtc_templates import _decode_steady, _Epoch
 
 from impactlog import names
@@ -79,18 +78,14 @@ SENSOR_NAMES = {
 _MAP_KEYS = {"signals"}
 
 
-def _load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> dict[str, str]:
+def _load_mapping(mapping: MappingSource) -> dict[str, str]:
     example = ' (signals = { RightFootForceSensor = "wrench/rfsensor" })'
     cfg, _ = read_mapping(mapping, sorted(_MAP_KEYS), "mc_rtc mapping", example)
     return {str(k): str(v) for k, v in dict(cfg.get("signals", {})).items()}
 
 
 def read_mc_rtc(
-    path: str | os.PathLike[str],
-    *,
-    naming: JointNaming,
-    lenient: bool = False,
-    mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    path: str | os.PathLike[str], *, naming: JointNaming, lenient: bool = False, mapping: MappingSource = None
 ) -> Trial:
     """Read an mc_rtc ``.bin`` log (version 0 or 1).
 
@@ -216,9 +211,7 @@ def _framing(buf: bytes, path: Path, lenient: bool, notes: list[str]) -> tuple[n
             if pos + 8 + size > end:
                 damage = f"{where}: truncated ({end - pos - 8} of {size} bytes)"
         if damage:
-            if not lenient:
-                raise ParseError(f"{damage} (use --lenient to keep the {rec} records before it): {path}")
-            warn(notes, f"{path.name}: {damage}; kept the {rec} records before it")
+            keep_before_damage(damage, rec, "records", path, lenient=lenient, notes=notes)
             return np.asarray(starts, dtype=np.int64), np.asarray(sizes, dtype=np.int64), 1
         starts.append(pos + 8)
         sizes.append(size)

@@ -32,6 +32,7 @@ from impactlog.parsers._common import (
     NS_PER_S,
     AtomicOutput,
     JointNaming,
+    MappingSource,
     parse_error,
     parse_time_ns,
     read_mapping,
@@ -69,16 +70,12 @@ UNITS = {"s": NS_PER_S, "ms": 1_000_000, "us": 1_000, "ns": 1}
 _MAP_KEYS = {"time", "time_unit", "delimiter", "signals"}
 
 
-def _load_mapping(mapping: str | os.PathLike[str] | Mapping[str, Any] | None) -> tuple[dict[str, Any], str]:
+def _load_mapping(mapping: MappingSource) -> tuple[dict[str, Any], str]:
     return read_mapping(mapping, sorted(_MAP_KEYS), "column mapping")
 
 
 def read_table(
-    path: str | os.PathLike[str],
-    *,
-    naming: JointNaming,
-    lenient: bool = False,
-    mapping: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    path: str | os.PathLike[str], *, naming: JointNaming, lenient: bool = False, mapping: MappingSource = None
 ) -> Trial:
     """Read a CSV / TSV table into a Trial.
 

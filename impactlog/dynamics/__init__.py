@@ -22,8 +22,17 @@ of a point to it (positive inside).
 
 from __future__ import annotations
 
-from impactlog.dynamics.centroidal import GRAVITY, centroidal, com, gcom, momentum, zmp_from_centroidal, zmp_multibody
-from impactlog.dynamics.contact import CONTACT_FZ_N, CONTACT_HEIGHT_M, foot_cops, zmp_from_wrenches
+from impactlog.dynamics.centroidal import (
+    GRAVITY,
+    CentroidalInputs,
+    centroidal,
+    com,
+    gcom,
+    momentum,
+    zmp_from_centroidal,
+    zmp_multibody,
+)
+from impactlog.dynamics.contact import CONTACT_FZ_N, CONTACT_HEIGHT_M, CopOptions, foot_cops, zmp_from_wrenches
 from impactlog.dynamics.support import SupportPolygon, convex_hulls, support_polygon, zmp_margin
 from impactlog.dynamics.trial import DERIVED_PREFIX, trial_dynamics
 
@@ -32,6 +41,8 @@ __all__ = [
     "CONTACT_HEIGHT_M",
     "DERIVED_PREFIX",
     "GRAVITY",
+    "CentroidalInputs",
+    "CopOptions",
     "SupportPolygon",
     "centroidal",
     "com",

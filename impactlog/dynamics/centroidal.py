@@ -8,6 +8,8 @@ Array conventions: :mod:`impactlog.dynamics`.
 
 from __future__ import annotations
 
+from typing import TypedDict, Unpack
+
 import numpy as np
 
 from impactlog import names
@@ -21,6 +23,7 @@ from impactlog.kinematics import (
     differentiate,
     lowpass,
     motion,
+    velocity_inputs,
 )
 from impactlog.robot.model import RobotModel
 from impactlog.spatial import (
@@ -110,18 +113,6 @@ def _centroidal_chunk(robot: RobotModel, m, with_acc: bool) -> dict[str, np.ndar
     return out
 
 
-def _twist_inputs(robot, q2, b2, dq, base, base_twist, foot):
-
-    d2 = np.asarray(dq, dtype=float).reshape(len(q2), robot.nj)
-    if base_twist is not None:
-        bt = np.asarray(base_twist, dtype=float).reshape(len(q2), 6)
-    elif base is None:
-        bt = base_twist_from_feet(robot, q2, d2, b2, foot)
-    else:
-        bt = np.zeros((len(q2), 6))
-    return d2, bt
-
-
 def momentum(
     robot: RobotModel,
     q: np.ndarray,
@@ -141,7 +132,7 @@ def momentum(
             ``base`` is None.
     """
     q2, b2, single = _inputs(robot, q, base, foot)
-    d2, bt = _twist_inputs(robot, q2, b2, dq, base, base_twist, foot)
+    d2, bt = velocity_inputs(robot, q2, b2, dq, base, base_twist, foot)
     out = np.empty((len(q2), 6))
     for sl in _chunks(len(q2)):
         m = motion(robot, q2[sl], b2[sl], dq=d2[sl], base_twist=bt[sl])
@@ -261,20 +252,34 @@ def zmp_from_centroidal(
     return out
 
 
+class CentroidalInputs(TypedDict, total=False):
+    """The optional keywords of :func:`centroidal`, which :func:`zmp_multibody` passes on.
+
+    Args:
+        dq, ddq: joint velocities [rad/s] and accelerations [rad/s^2]; None = differentiated from ``q``.
+        base_twist, base_acc: (n, 6) base velocity/acceleration [v, w] / [a, dw], world axes at the
+            base origin; None = differentiated from ``base`` (or from the feet-flat assumption).
+        foot: the sole that stays still when ``base`` is None (default ``"rsole"``).
+        cutoff_hz: low-pass cutoff applied before numerical differentiation (None = no filter).
+    """
+
+    dq: np.ndarray | None
+    ddq: np.ndarray | None
+    base_twist: np.ndarray | None
+    base_acc: np.ndarray | None
+    foot: str
+    cutoff_hz: float | None
+
+
 def zmp_multibody(
     robot: RobotModel,
     t_s: np.ndarray,
     q: np.ndarray,
     base: np.ndarray | None = None,
     *,
-    dq: np.ndarray | None = None,
-    ddq: np.ndarray | None = None,
-    base_twist: np.ndarray | None = None,
-    base_acc: np.ndarray | None = None,
-    foot: str = "rsole",
-    cutoff_hz: float | None = None,
     floor_z: float = 0.0,
     gravity: float = GRAVITY,
+    **inputs: Unpack[CentroidalInputs],
 ) -> np.ndarray:
     """ZMP (n, 3) [m] of the whole multibody system on the floor plane, from its motion.
 
@@ -287,15 +292,10 @@ def zmp_multibody(
         t_s: (n,) sample times [s] (used for the derivatives that are not given).
         q: (n, nj) joint angles [rad].
         base: (n, 7) base poses; None = the feet-flat assumption on ``foot``.
-        dq, ddq: joint velocities [rad/s] and accelerations [rad/s^2]; None = differentiated from ``q``.
-        base_twist, base_acc: (n, 6) base velocity/acceleration [v, w] / [a, dw], world axes at the
-            base origin; None = differentiated from ``base`` (or from the feet-flat assumption).
-        cutoff_hz: low-pass cutoff applied before numerical differentiation (None = no filter).
         floor_z: floor height [m]; gravity [m/s^2].
+        inputs: ``dq``, ``ddq``, ``base_twist``, ``base_acc``, ``foot``, ``cutoff_hz``: what is given of
+            the motion's derivatives, passed to :func:`centroidal` (:class:`CentroidalInputs`).
     """
-    c = centroidal(
-        robot, t_s, q, base, dq=dq, ddq=ddq, base_twist=base_twist, base_acc=base_acc, foot=foot,
-        cutoff_hz=cutoff_hz,
-    )  # fmt: skip
+    c = centroidal(robot, t_s, q, base, **inputs)
     out = zmp_from_centroidal(c["com"], c["ddcom"], c["dL"], robot.mass, floor_z=floor_z, gravity=gravity)
     return out[0] if np.ndim(q) == 1 else out

@@ -7,6 +7,8 @@ standing robot's ankle sensors read fz > 0 (their frames are parallel to the sol
 
 from __future__ import annotations
 
+from typing import TypedDict, Unpack
+
 import numpy as np
 
 from impactlog.errors import ModelError
@@ -112,16 +114,30 @@ def foot_cops(
     return out
 
 
+class CopOptions(TypedDict, total=False):
+    """The optional keywords of :func:`foot_cops` besides the floor height, which :func:`zmp_from_wrenches`
+    passes on.
+
+    Args:
+        fz_min: vertical force [N] a foot in contact exceeds (default ``CONTACT_FZ_N``).
+        foot: the sole that stays still when ``base`` is None (default ``"rsole"``).
+        poses: world poses (n, 4, 4) of frames already computed for these samples (e.g. by
+            :func:`kinematics.link_poses`), used for the sensor frames they contain.
+    """
+
+    fz_min: float
+    foot: str
+    poses: dict[str, np.ndarray] | None
+
+
 def zmp_from_wrenches(
     robot: RobotModel,
     q: np.ndarray,
     base: np.ndarray | None,
     wrenches: dict[str, np.ndarray],
     *,
-    fz_min: float = CONTACT_FZ_N,
     floor_z: float = 0.0,
-    foot: str = "rsole",
-    poses: dict[str, np.ndarray] | None = None,
+    **options: Unpack[CopOptions],
 ) -> np.ndarray:
     """ZMP (n, 3) [m] from the foot F/T sensors: per-foot CoP (:func:`foot_cops`), then their mean
     weighted by vertical force over the feet in contact (fz > ``fz_min`` [N]); NaN with no foot in contact.
@@ -131,9 +147,10 @@ def zmp_from_wrenches(
         q: (n, nj) joint angles [rad]; base: (n, 7) or None (feet-flat on ``foot``).
         wrenches: sensor name -> (n, 6) ``fx fy fz tx ty tz`` [N, N m] (arrays or Signals); hand sensors
             are ignored (the ZMP is that of the foot reactions).
-        poses: world poses (n, 4, 4) of frames already computed for these samples (see :func:`foot_cops`).
+        floor_z: floor height [m].
+        options: ``fz_min``, ``foot``, ``poses``, passed to :func:`foot_cops` (:class:`CopOptions`).
     """
-    cops = foot_cops(robot, q, base, wrenches, fz_min=fz_min, floor_z=floor_z, foot=foot, poses=poses)
+    cops = foot_cops(robot, q, base, wrenches, floor_z=floor_z, **options)
     soles = [k for k in cops if "/" not in k]
     num = np.zeros((len(cops[soles[0]]), 2))
     den = np.zeros(len(num))
