@@ -1,6 +1,7 @@
 """Benchmark of the whole ``impactlog analyze`` command on long DataLogger sets (issue 22, item 4).
 
     .venv/bin/python benchmarks/bench_analyze.py [--minutes 1 10] [--repeat 2] [--baseline-exe EXE] [--dir DIR]
+        [--set BASE] [--no-inner]
 
 For each size it writes the size sweep's 1 kHz HRP-2 set (``bench_sizes.write_set``: 11 files, about
 1.7 MB of text per logged second, into a temporary directory) and runs ``impactlog analyze SET`` in
@@ -9,9 +10,10 @@ cold processes, alternating this tree and, with ``--baseline-exe``, another tree
 system) and peak RSS from ``wait4``, the load average before and after each run. Then, in this
 process, the inner loop alone (``analyze_trial`` of the trial already read, around the impacts and over
 the whole log) and the read (``read_source`` of the ports the analysis uses, and of the whole set).
-Prints one JSON line per run. The set's wrist force has no impact (noise on 300 N): the detection runs
-on every sample, the tool velocity and the ZMP around its candidates (none), as on a long log whose
-blows are rare.
+``--set BASE`` analyses an existing set (e.g. one ``bench_sizes.write_set`` wrote before) instead of
+writing one per size. Prints one JSON line per run. The set's wrist force has no impact (noise on
+300 N): the detection runs on every sample, the tool velocity and the ZMP around its candidates
+(none), as on a long log whose blows are rare.
 """
 
 from __future__ import annotations
@@ -88,23 +90,33 @@ def main() -> None:
     ap.add_argument("--baseline-exe", default=None, help="another tree's impactlog executable, run alternately")
     ap.add_argument("--dir", type=Path, default=None, help="work directory (a temporary one inside it)")
     ap.add_argument("--no-inner", action="store_true", help="skip the in-process figures")
+    ap.add_argument("--set", type=Path, default=None, help="an existing DataLogger set (its base path) to analyse")
     a = ap.parse_args()
     exes = {"this": [sys.executable, "-m", "impactlog"]}
     if a.baseline_exe:
         exes["baseline"] = [a.baseline_exe]
+    if a.set is not None:
+        _sweep(a, exes, a.set, None)
+        return
     for minutes in a.minutes:
         with tempfile.TemporaryDirectory(dir=a.dir, prefix="impactlog-analyze-") as tmp:
             base = Path(tmp) / "bench"
-            files = write_set(base, minutes)
-            mb = sum(f.stat().st_size for f in files) / 1e6
-            print(json.dumps({"minutes": minutes, "files": len(files), "text_mb": round(mb)}), flush=True)
-            for k in range(a.repeat):
-                for name, exe in exes.items():
-                    r = _run([*exe, "analyze", str(base)])
-                    print(json.dumps({"minutes": minutes, "run": k, "tree": name, **r}), flush=True)
-            if not a.no_inner:
-                for r in _inner(base):
-                    print(json.dumps({"minutes": minutes, **r}), flush=True)
+            write_set(base, minutes)
+            _sweep(a, exes, base, minutes)
+
+
+def _sweep(a: argparse.Namespace, exes: dict[str, list[str]], base: Path, minutes: float | None) -> None:
+    """The cold runs of every tree alternated ``a.repeat`` times on the set at ``base``, then the inner loop."""
+    files = sorted(base.parent.glob(base.name + ".*"))
+    mb = sum(f.stat().st_size for f in files) / 1e6
+    print(json.dumps({"set": str(base), "minutes": minutes, "files": len(files), "text_mb": round(mb)}), flush=True)
+    for k in range(a.repeat):
+        for name, exe in exes.items():
+            r = _run([*exe, "analyze", str(base)])
+            print(json.dumps({"minutes": minutes, "run": k, "tree": name, **r}), flush=True)
+    if not a.no_inner:
+        for r in _inner(base):
+            print(json.dumps({"minutes": minutes, **r}), flush=True)
 
 
 if __name__ == "__main__":

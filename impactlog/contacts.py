@@ -123,27 +123,34 @@ def _inside(points_xy: np.ndarray, sole_pose: np.ndarray, corners: np.ndarray) -
 
 
 COMPILED_MIN = 50_000
-"""Samples from which the soles' poses come from the compiled loops (``impactlog._contacts_kernel``: the leg
-chains only, no (n, 4, 4) array over the motion; numba's import is ~0.5 s); below, or without numba, from
+"""Samples from which the soles' poses come from the compiled loops (:func:`compiled_loops`: the leg
+chains only, no (n, 4, 4) array over the motion); below, or without them, from
 :func:`impactlog.kinematics.frame_pose` (the same poses to ~1e-15)."""
 
 _KERNEL: list[Any] = []
 
 
-def _compiled(n: int) -> Any:
-    """The compiled loops' module for ``n`` samples, None below :data:`COMPILED_MIN` or without numba."""
-    if n < COMPILED_MIN:
-        return None
+def compiled_loops() -> Any:
+    """The compiled pose loops (``poses relative bases rotations``): C (``impactlog._contacts_c``) when a C
+    compiler works here, else numba's (``impactlog._contacts_kernel``), else None."""
     if not _KERNEL:
-        kernel: Any = None
-        try:
-            from impactlog import _contacts_kernel
+        from impactlog import _contacts_c
 
-            kernel = _contacts_kernel
-        except ImportError:  # pragma: no cover - numba is a dependency
-            pass
+        kernel: Any = _contacts_c.kernel()
+        if kernel is None:
+            try:
+                from impactlog import _contacts_kernel
+
+                kernel = _contacts_kernel
+            except ImportError:  # pragma: no cover - numba is a dependency
+                pass
         _KERNEL.append(kernel)
     return _KERNEL[0]
+
+
+def _compiled(n: int) -> Any:
+    """The compiled loops for ``n`` samples (:func:`compiled_loops`), None below :data:`COMPILED_MIN`."""
+    return None if n < COMPILED_MIN else compiled_loops()
 
 
 def _blocks(i0: int, i1: int, size: int = 1 << 16) -> list[tuple[int, int]]:

@@ -79,7 +79,7 @@ def ancestors(robot: RobotModel, joint: int) -> np.ndarray:
 
 
 class ChainArrays(NamedTuple):
-    """The joints from the base to a frame, in order, as the compiled loops take them (numba kernels of
+    """The joints from the base to a frame, in order, as the compiled loops take them (C / numba loops of
     ``impactlog.contacts`` and ``impactlog.analysis.rotations``), then the frame's placement in its joint."""
 
     cols: np.ndarray  # (k,) q columns

@@ -48,10 +48,10 @@ SOURCES = {"impactlog": "impactlog", "impactlog.parsers": "parsers", "impactlog.
 PACKAGE = "impactlog"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "names", "spatial", "entities", "cluster", "atomic", "caches"),
+    ("errors", "names", "spatial", "entities", "cluster", "atomic", "caches", "_native"),
     ("store", "impactlog"),
     ("robot", "parsers"),
-    ("kinematics", "dynamics", "contacts", "_contacts_kernel"),
+    ("kinematics", "dynamics", "contacts", "_contacts_kernel", "_contacts_c"),
     ("analysis", "design", "simulate", "catalog"),
     ("stream", "blueprints", "viewer", "optimize"),
     ("commands", "cli", "__main__"),

@@ -3,9 +3,9 @@
 ``analysis.filters.median_filter`` and the Savitzky-Golay correlation replace ``scipy.ndimage`` in
 ``impactlog analyze`` (its import is 0.25-0.3 CPU-s of a 3-s budget): they must equal
 ``scipy.ndimage.median_filter`` / ``scipy.signal.savgol_filter`` here, where SciPy is the oracle. The
-compiled pose loops of ``impactlog._contacts_kernel`` (written over scalars) must give Pinocchio's
-placements, on a chain with every joint kind (aligned axes of both signs, an oblique axis, a fixed
-rotation, a prismatic joint) and on the shipped robot.
+compiled pose loops, C (``impactlog._contacts_c``) and numba (``impactlog._contacts_kernel``), must give
+Pinocchio's placements on a chain with every joint kind (aligned axes of both signs, an oblique axis, a
+fixed rotation, a prismatic joint), and each other's bits on the shipped robot's chains.
 """
 
 from __future__ import annotations
@@ -16,8 +16,20 @@ import pytest
 from scipy.ndimage import median_filter as scipy_median
 from scipy.signal import savgol_filter as scipy_savgol
 
-from impactlog import kinematics
+from impactlog import _contacts_c, kinematics
 from impactlog.analysis import filters
+from impactlog.robot import load_robot
+
+
+def _loops(name: str):
+    if name == "c":
+        loops = _contacts_c.kernel()
+        if loops is None:
+            pytest.skip("no working C compiler here")
+        return loops
+    from impactlog import _contacts_kernel
+
+    return _contacts_kernel
 
 
 @pytest.mark.parametrize("size", [1, 2, 3, 4, 7, 16, 25, 63, 64])
@@ -86,12 +98,13 @@ def _pin_model_and_chain():
     return model, chain
 
 
-def test_compiled_chain_poses_equal_pinocchio() -> None:
-    """``_contacts_kernel.poses`` / ``bases`` / ``relative`` / ``rotations`` on an every-kind chain
-    against Pinocchio's frame placements (and the base, relative pose and orientations built from them)."""
-    from impactlog import _contacts_kernel as k
+@pytest.mark.parametrize("loops", ["c", "numba"])
+def test_compiled_chain_poses_equal_pinocchio(loops: str) -> None:
+    """``poses`` / ``bases`` / ``relative`` / ``rotations`` on an every-kind chain against Pinocchio's
+    frame placements (and the base, relative pose and orientations built from them)."""
     from impactlog.spatial import matrix_to_quat
 
+    k = _loops(loops)
     model, c = _pin_model_and_chain()
     data = model.createData()
     rng = np.random.default_rng(3)
@@ -131,3 +144,62 @@ def test_compiled_chain_poses_equal_pinocchio() -> None:
     target = np.ascontiguousarray(pin.utils.rotate("x", -0.1))
     k.rotations(q, *c[:6], c.place_r, tuple(c[:6]), c.place_r, target, np.empty((0, 3, 3)), out)
     np.testing.assert_allclose(out, np.repeat(target[None], len(q), axis=0), atol=1e-12)
+
+
+def test_c_loops_equal_numba_loops_bit_for_bit() -> None:
+    """The C loops and the numba loops on the shipped robot's soles and wrist sensor, C- and
+    Fortran-order joints, a given base and feet flat: the same bits."""
+    c, nb = _loops("c"), _loops("numba")
+    robot = load_robot()
+    rng = np.random.default_rng(4)
+    q = robot.half_sitting() + rng.normal(scale=0.3, size=(3000, len(robot.half_sitting())))
+    ca = kinematics.chain_arrays(robot, robot.soles["rsole"].frame)
+    cb = kinematics.chain_arrays(robot, robot.soles["lsole"].frame)
+    cw = kinematics.chain_arrays(robot, robot.sensors["rhsensor"].frame)
+    home = np.ascontiguousarray(kinematics._sole_home(robot, robot.soles["lsole"].frame))
+    base_r = np.ascontiguousarray(np.repeat(home[None, :3, :3], len(q), axis=0))
+    for qq in (np.ascontiguousarray(q), np.asfortranarray(q)):
+        m = len(qq)
+        got = []
+        for k in (c, nb):
+            dp, d22, turn = np.empty((m, 3)), np.empty(m), np.empty(m - 1)
+            k.relative(qq, *ca, *cb, dp, d22, turn)
+            pose, base = np.empty((m, 4, 4)), np.empty((m, 7))
+            k.poses(qq, *cb, pose)
+            k.bases(qq, *cb, home, base)
+            flat, given = np.empty((m, 3, 3)), np.empty((m, 3, 3))
+            k.rotations(
+                qq, *cw[:6], cw.place_r, tuple(cb[:6]), cb.place_r, home[:3, :3].copy(), np.empty((0, 3, 3)), flat
+            )
+            k.rotations(qq, *cw[:6], cw.place_r, tuple(cw[:6]), cw.place_r, np.eye(3), base_r, given)
+            got.append((dp, d22, turn, pose, base, flat, given))
+        for a, b in zip(*got, strict=True):
+            assert a.view(np.int64).tolist() == b.view(np.int64).tolist()
+
+
+def test_c_build_failure_is_remembered(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A source the compiler rejects gives None (the callers take numba's loops), once: the failure is
+    kept in the cache, so the next run does not compile again; a good source builds once and loads."""
+    from impactlog import _native
+
+    monkeypatch.setenv("IMPACTLOG_CACHE_DIR", str(tmp_path / "cache"))
+    if _native.compiler() is None:
+        pytest.skip("no C compiler here")
+    bad = tmp_path / "bad.c"
+    bad.write_text("int f(void) { return }\n")
+    assert _native.shared_library(bad, "kernels") is None
+    assert len(list((tmp_path / "cache" / "kernels").glob("bad-*.failed"))) == 1
+    monkeypatch.setenv("CC", "/bin/false")  # a second attempt would fail differently: it is not made
+    assert _native.shared_library(bad, "kernels") is None
+    monkeypatch.delenv("CC")
+    good = tmp_path / "good.c"
+    good.write_text("#include <math.h>\ndouble il_twice(double x) { return 2.0 * sqrt(x); }\n")
+    lib = _native.shared_library(good, "kernels")
+    assert lib is not None
+    import ctypes
+
+    lib.il_twice.argtypes, lib.il_twice.restype = [ctypes.c_double], ctypes.c_double
+    assert lib.il_twice(16.0) == 8.0
+    assert len(list((tmp_path / "cache" / "kernels").glob("good-*.so"))) == 1
+    monkeypatch.setenv("IMPACTLOG_KERNELS", "numba")
+    assert _contacts_c.kernel() is None

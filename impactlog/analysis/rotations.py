@@ -4,10 +4,11 @@ the wrist force into the world with, at every sample (the detection reads the wo
 :func:`frame_rotations` equals ``kinematics.frame_pose(robot, frame, q, base)[:, :3, :3]`` (the same
 chain, the same feet-flat base when ``base`` is None) without the positions, the base poses' quaternion
 round trip and the (3, 3, n) temporaries: on a 600k-sample log the compiled loop over the samples
-(``impactlog._contacts_kernel.rotations``, the chains walked over scalars) takes about 0.2 CPU-s where
+(``rotations`` of ``impactlog.contacts.compiled_loops()``, the chains walked over scalars) takes about 0.2 CPU-s where
 ``base_from_feet`` + ``frame_pose`` take 2.3 s (1.4 + 0.9 s at load 1.4, 2 cores).
-The loop is compiled by numba (a dependency of the DataLogger scanner, so already loaded when such a
-log was read); below ``COMPILED_MIN`` samples, or without numba, the NumPy kinematics are used.
+The loop is C (built once into the cache) where a C compiler works, else numba's
+(``impactlog.contacts.compiled_loops``); below ``COMPILED_MIN`` samples, or without either, the NumPy
+kinematics are used.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from impactlog import kinematics
 from impactlog.robot.model import RobotModel
 
-COMPILED_MIN = 50_000  # samples from which the compiled loop is used (numba's import is ~0.5 s)
+COMPILED_MIN = 50_000  # samples from which the compiled loop is used
 
 
 def frame_rotations(
@@ -54,16 +55,9 @@ def frame_rotations(
     return out
 
 
-_KERNEL: list = []
+def _kernel():  # noqa: ANN202 (a compiled loop)
+    """The compiled loop (``rotations`` of ``impactlog.contacts.compiled_loops()``: C, else numba), or None."""
+    from impactlog.contacts import compiled_loops
 
-
-def _kernel():  # noqa: ANN202 (a numba dispatcher)
-    """The compiled loop (``impactlog._contacts_kernel.rotations``, imported here: numba only when it is
-    used), None without numba."""
-    if not _KERNEL:
-        try:
-            from impactlog._contacts_kernel import rotations as kernel
-        except ImportError:  # pragma: no cover - numba is a dependency
-            kernel = None
-        _KERNEL.append(kernel)
-    return _KERNEL[0]
+    loops = compiled_loops()
+    return None if loops is None else loops.rotations
