@@ -52,17 +52,83 @@ def _brute(sc: SelfCollision, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def test_sphere_bound_is_below_coal_distance(sc: SelfCollision) -> None:
+def test_bound_is_below_coal_distance(sc: SelfCollision) -> None:
+    """The capsule/sphere bound is below coal's signed distance of every shape pair at random postures
+    (overlaps included), and tighter than the spheres' alone."""
     data, gdata = sc.ctx.model.createData(), pin.GeometryData(sc.geom)
-    overlaps = 0
+    b = sc._shapes.bounds
+    overlaps = tighter = 0
     for qi in _random_postures(sc, 25, seed=1):
         qp = sc.ctx.ix.to_pin(qi, BASE)
         pin.computeDistances(sc.ctx.model, data, sc.geom, gdata, qp)
         exact = np.array([r.min_distance for r in gdata.distanceResults])
-        bound = sc._shapes.spheres.lower_bounds(data)
-        assert np.all(bound <= exact + 1e-9), float(np.max(bound - exact))
+        bound = b.lower_bounds(data)
+        assert np.all(bound <= exact), float(np.max(bound - exact))
         overlaps += int(np.sum(exact < 0))
+        m = np.array([data.oMi[int(j)].homogeneous for j in b.joint])
+        spheres = np.linalg.norm(
+            (np.einsum("gij,gj->gi", m[:, :3, :3], b.centre) + m[:, :3, 3])[b.first]
+            - (np.einsum("gij,gj->gi", m[:, :3, :3], b.centre) + m[:, :3, 3])[b.second],
+            axis=1,
+        ) - (b.radius[b.first] + b.radius[b.second])
+        tighter += int(np.sum((spheres < 0) & (bound >= 0)))  # the spheres overlap, the capsules do not
     assert overlaps > 0  # random postures do overlap: the bound is checked for overlaps too
+    assert tighter > 100
+
+
+def test_segment_distance_against_a_dense_search() -> None:
+    """Segment to segment distance (points, parallel and crossing segments included) equals the minimum
+    over a fine sampling of both segments, within its spacing (and is never above it)."""
+    from impactlog.design.collision import segment_distance
+
+    rng = np.random.default_rng(3)
+    n = 600
+    p1, q1, p2, q2 = (rng.normal(size=(n, 3)) for _ in range(4))
+    q1[:100] = p1[:100]  # a point and a segment
+    q2[100:200] = p2[100:200]
+    q1[200:250], q2[200:250] = p1[200:250], p2[200:250]  # two points
+    q2[250:350] = p2[250:350] + (q1[250:350] - p1[250:350]) * rng.uniform(-2, 2, (100, 1))  # parallel
+    d = segment_distance(p1, q1, p2, q2)
+    s = np.linspace(0.0, 1.0, 401)
+    for i in range(n):
+        a = p1[i] + np.outer(s, q1[i] - p1[i])
+        c = p2[i] + np.outer(s, q2[i] - p2[i])
+        dense = float(np.sqrt(((a[:, None] - c[None]) ** 2).sum(-1)).min())
+        spacing = (np.linalg.norm(q1[i] - p1[i]) + np.linalg.norm(q2[i] - p2[i])) / 400
+        assert dense - spacing <= d[i] <= dense + 1e-12
+
+
+def test_motion_bounds_equal_the_posture_bounds(sc: SelfCollision) -> None:
+    """The bounds of a whole motion (joints placed by kinematics.motion for all samples at once) are those
+    of each posture placed by Pinocchio."""
+    q = _random_postures(sc, 7, seed=8)
+    base = np.tile(BASE, (len(q), 1))
+    base[:, 0] = np.linspace(-0.2, 0.3, len(q))
+    got = sc._motion_bounds(q, base)
+    for i in range(len(q)):
+        pin.forwardKinematics(sc.ctx.model, sc.data, sc.ctx.ix.to_pin(q[i], base[i]))
+        np.testing.assert_allclose(got[i], sc._shapes.bounds.lower_bounds(sc.data), rtol=0, atol=1e-12)
+
+
+def test_near_closest_and_clear_equal_the_brute_force(sc: SelfCollision) -> None:
+    """The branch and bound queries of one posture give what coal on every shape pair gives."""
+    arm = sc.moved_by(["RARM_JOINT0", "RARM_JOINT1", "RARM_JOINT2", "RARM_JOINT3"])
+    for check in (sc, arm):
+        for qi in _random_postures(sc, 12, seed=9):
+            full = check.distances(qi, BASE)
+            k = int(np.argmin(full))
+            near = check.closest(qi, BASE)
+            assert near.distance_m == pytest.approx(float(full[k]), abs=1e-6)
+            assert check.distances(qi, BASE)[check.link_pairs.index((near.link_a, near.link_b))] == pytest.approx(
+                near.distance_m, abs=1e-6
+            )
+            for upto in (-0.01, 0.0, 0.02, 0.1):
+                d, c = check.near(qi, BASE, upto)
+                want = np.where(full < upto, full, np.inf)
+                assert np.array_equal(np.isfinite(d), np.isfinite(want))
+                np.testing.assert_allclose(d[np.isfinite(d)], want[np.isfinite(want)], rtol=0, atol=1e-6)
+                assert c.distance_m == pytest.approx(near.distance_m, abs=1e-6)
+                assert check.clear(qi, BASE, upto) == bool(full.min() >= upto)
 
 
 def _motion(sc: SelfCollision, goal: np.ndarray, n: int = 120) -> np.ndarray:
@@ -163,25 +229,40 @@ def test_shape_tables_are_kept_per_robot_and_pair_list() -> None:
 
 
 def _fresh_view(robot, pairs):
-    from impactlog.design.collision import _Shapes
+    from impactlog.design.collision import _Shapes, history_free
 
     shapes = _Shapes(robot, pairs)
-    return shapes, np.arange(len(shapes.link_pairs)), robot.model.createData(), pin.GeometryData(shapes.geom)
+    data, gdata = robot.model.createData(), history_free(pin.GeometryData(shapes.geom))
+    return shapes, np.arange(len(shapes.link_pairs)), data, gdata
 
 
 def test_a_check_answers_the_same_whatever_ran_before(sc: SelfCollision) -> None:
-    """coal warm-starts a pair's query from its last one on the same working data: every check (every
-    design) has its own, so a motion checked after other queries gives what a new check gives, bit for
-    bit; the checks moved_by derives share it."""
+    """coal's queries are history-free (Pinocchio's default warm-starts each pair's query from its last
+    answer, which moves an overlap's depth by up to 1e-5 m): the checks of one thread share their working
+    data and a motion checked after other queries gives what a check on new working data gives, bit for
+    bit (a design's answers do not depend on what was designed before it)."""
+
+    robot = sc.ctx.robot
     q = _motion(sc, _random_postures(sc, 1, seed=5)[0], 60)
     t = np.arange(len(q)) * 0.01
     base = np.tile(BASE, (len(q), 1))
-    new = SelfCollision(sc.ctx, self_collision_pairs(sc.ctx.robot))
-    expected = new.check_motion(t, q, base)
-    used = SelfCollision(sc.ctx, self_collision_pairs(sc.ctx.robot))
+    fresh = SelfCollision(sc.ctx, (), _view=_fresh_view(robot, self_collision_pairs(robot)))
+    expected = fresh.check_motion(t, q, base)
+    used = SelfCollision(sc.ctx, self_collision_pairs(robot))
     arm = used.moved_by(["RARM_JOINT0", "RARM_JOINT3"])
     assert arm.gdata is used.gdata and 0 < len(arm.link_pairs) < len(used.link_pairs)
-    for qi in _random_postures(sc, 8, seed=22):  # other queries on another check's working data
+    for qi in _random_postures(sc, 8, seed=22):  # other queries on the shared working data first
         used.distances(qi, BASE)
-    again = SelfCollision(sc.ctx, self_collision_pairs(sc.ctx.robot))
-    assert again.check_motion(t, q, base) == expected
+        arm.closest(qi, BASE)
+    assert used.check_motion(t, q, base) == expected
+    # without history_free the same queries do depend on the history (what the setting is for)
+    model, data = robot.model, robot.model.createData()
+    last = _random_postures(sc, 1, seed=23)[0]
+    answers = []
+    for history in (0, 6):
+        gdata = pin.GeometryData(used.geom)
+        for qi in _random_postures(sc, history, seed=24):
+            pin.computeDistances(model, data, used.geom, gdata, used.ctx.ix.to_pin(qi, BASE))
+        pin.computeDistances(model, data, used.geom, gdata, used.ctx.ix.to_pin(last, BASE))
+        answers.append(np.array([r.min_distance for r in gdata.distanceResults]))
+    assert np.max(np.abs(answers[0] - answers[1])) > 1e-9

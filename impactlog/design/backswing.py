@@ -57,7 +57,7 @@ def clear_in_bands(
     for k in np.argsort(cost, kind="stable"):  # the nearest first: the first that keeps the clearance wins
         q = q0.copy()
         q[idx] = cand[k]
-        if sc.closest(q, base).distance_m >= clearance_m:
+        if sc.clear(q, base, clearance_m):
             best = q
             break
     if best is None:

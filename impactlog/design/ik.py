@@ -250,7 +250,9 @@ def solve_ik(
             oe.append(float(np.linalg.norm(pin.log3(t.rotation @ m.rotation.T))) if t.rotation is not None else 0.0)
         return pe, oe
 
-    for it in range(1, max_iterations + 1):  # noqa: B007 (used after the loop)
+    states: list[np.ndarray] = []  # phase 1: the states after its last iterations (a cycle's)
+    while it < max_iterations:
+        it += 1
         soft = it <= phase1
         pin.forwardKinematics(model, data, qp)
         pin.computeJointJacobians(model, data, qp)
@@ -308,6 +310,12 @@ def solve_ik(
             phase1 = it  # the soft problem has converged: polish now
         elif not soft and step < 1e-10:
             break  # the hard targets cannot get closer (a compromise, or reached)
+        elif soft:
+            jump = _cycle(states, qp, phase1 - it)
+            if jump is not None:  # phase 1 would go round this cycle until phase1: polish from where it would end
+                qp, it = jump, phase1
+            states.append(qp.copy())
+            del states[:-CYCLE_MAX]
     pin.framesForwardKinematics(model, data, qp)
     pe, oe = residuals()
     q, base = ix.from_pin(qp)
@@ -330,6 +338,28 @@ def solve_ik(
             failure_message(name, all_targets, result, position_tolerance_m, orientation_tolerance_deg, com_tolerance_m)
         )
     return result
+
+
+CYCLE_MAX = 4
+"""Longest cycle of the soft phase recognised (a Gauss-Newton step bounded by the trust region can
+alternate between two postures for good: the soft phase then ends where its iteration budget would
+have left it, without running the rest of the budget)."""
+CYCLE_TOL = 1e-12
+"""States this close (max abs over q) are the same state of a cycle."""
+
+
+def _cycle(states: list[np.ndarray], qp: np.ndarray, left: int) -> np.ndarray | None:
+    """The state the soft phase would reach ``left`` iterations from ``qp`` if ``qp`` closes a cycle with
+    ``states`` (the states after the previous iterations, the last one last), else None.
+
+    With ``qp`` equal to the state p iterations back the iteration (deterministic in the state) repeats
+    the p states from there on: ``left`` iterations more end on ``states[-p + left % p]`` (``qp`` when
+    ``left % p == 0``)."""
+    for p in range(1, min(CYCLE_MAX, len(states)) + 1):
+        if float(np.max(np.abs(qp - states[-p]))) <= CYCLE_TOL:
+            r = left % p
+            return qp if r == 0 else states[-p + r].copy()
+    return None
 
 
 def _xyz(v: np.ndarray) -> tuple[float, float, float]:
