@@ -32,6 +32,9 @@ A motion that never leaves double support gets exactly the feet-flat base of
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -153,8 +156,26 @@ def _compiled(n: int) -> Any:
     return None if n < COMPILED_MIN else compiled_loops()
 
 
-def _blocks(i0: int, i1: int, size: int = 1 << 16) -> list[tuple[int, int]]:
+def sample_blocks(i0: int, i1: int, size: int = 1 << 16) -> list[tuple[int, int]]:
+    """``[i0, i1)`` in blocks of ``size`` samples (the compiled loops run block by block)."""
     return [(b, min(i1, b + size)) for b in range(i0, i1, size)]
+
+
+_POOL: list[ThreadPoolExecutor] = []
+
+
+def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) -> None:
+    """``fn(b0, b1)`` for every block, on two threads when there are several blocks and two cores: the
+    compiled loops release the GIL (``ctypes`` calls, numba's ``nogil``) and each block writes its own rows,
+    so the result is the same bits as one thread's."""
+    if len(blocks) < 2 or (os.cpu_count() or 1) < 2:
+        for b0, b1 in blocks:
+            fn(b0, b1)
+        return
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(max_workers=2, thread_name_prefix="impactlog-loops"))
+    for _ in _POOL[0].map(lambda b: fn(*b), blocks):
+        pass
 
 
 class _SolePoses:
@@ -180,8 +201,10 @@ class _SolePoses:
         if self.kernel is None:
             return self.full[sole][i0:i1]
         out = np.empty((max(0, i1 - i0), 4, 4))
-        for b0, b1 in _blocks(i0, i1):
-            self.kernel.poses(self.q[b0:b1], *self.chains[sole], out[b0 - i0 : b1 - i0])
+        chain = self.chains[sole]
+        map_blocks(
+            lambda b0, b1: self.kernel.poses(self.q[b0:b1], *chain, out[b0 - i0 : b1 - i0]), sample_blocks(i0, i1)
+        )
         return out
 
     def relative(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,16 +217,16 @@ class _SolePoses:
             return d[:, :3, 3], d[:, 2, 2], turn_cos
         n = len(self.q)
         dp, d22, turn_cos = np.empty((n, 3)), np.empty(n), np.empty(max(0, n - 1))
-        for b0, b1 in _blocks(0, n):
-            s0 = max(0, b0 - 1)  # one sample back: its turn to the block's first
-            self.kernel.relative(
-                self.q[s0:b1],
-                *self.chains[a],
-                *self.chains[b],
-                dp[s0:b1],
-                d22[s0:b1],
-                turn_cos[s0 : max(s0, b1 - 1)],
-            )
+        ca, cb = self.chains[a], self.chains[b]
+
+        def block(b0: int, b1: int) -> None:
+            self.kernel.relative(self.q[b0:b1], *ca, *cb, dp[b0:b1], d22[b0:b1], turn_cos[b0 : max(b0, b1 - 1)])
+            if b0 > 0:  # the turn from the previous block's last sample to this one's first
+                edge = np.empty(1)
+                self.kernel.relative(self.q[b0 - 1 : b0 + 1], *ca, *cb, np.empty((2, 3)), np.empty(2), edge)
+                turn_cos[b0 - 1] = edge[0]
+
+        map_blocks(block, sample_blocks(0, n))
         return dp, d22, turn_cos
 
     def base(self, sole: str, i0: int, i1: int, world: np.ndarray | None, out: np.ndarray) -> None:
@@ -212,8 +235,8 @@ class _SolePoses:
         home = _sole_home(self.robot, self.frames[sole]) if world is None else world
         if self.kernel is not None:
             home = np.ascontiguousarray(home)
-            for b0, b1 in _blocks(i0, i1):
-                self.kernel.bases(self.q[b0:b1], *self.chains[sole], home, out[b0:b1])
+            chain = self.chains[sole]
+            map_blocks(lambda b0, b1: self.kernel.bases(self.q[b0:b1], *chain, home, out[b0:b1]), sample_blocks(i0, i1))
         elif world is None:
             out[i0:i1] = base_keeping_sole(home, self.full[sole][i0:i1])
         else:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from impactlog import kinematics
+from impactlog.contacts import compiled_loops, map_blocks, sample_blocks
 from impactlog.robot.model import RobotModel
 
 COMPILED_MIN = 50_000  # samples from which the compiled loop is used
@@ -51,13 +52,16 @@ def frame_rotations(
         s = c
         target = np.eye(3)
     out = np.empty((n, 3, 3))
-    kernel(q, *c[:6], c.place_r, tuple(s[:6]), s.place_r, target, base_r, out)
+    s_chain = tuple(s[:6])
+
+    def block(b0: int, b1: int) -> None:
+        kernel(q[b0:b1], *c[:6], c.place_r, s_chain, s.place_r, target, base_r[b0:b1], out[b0:b1])
+
+    map_blocks(block, sample_blocks(0, n))
     return out
 
 
 def _kernel():  # noqa: ANN202 (a compiled loop)
     """The compiled loop (``rotations`` of ``impactlog.contacts.compiled_loops()``: C, else numba), or None."""
-    from impactlog.contacts import compiled_loops
-
     loops = compiled_loops()
     return None if loops is None else loops.rotations
