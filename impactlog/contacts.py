@@ -43,7 +43,7 @@ import numpy as np
 from impactlog import names
 from impactlog.errors import ModelError
 from impactlog.kinematics import _sole_home, base_from_feet, base_keeping_sole, chain_arrays, frame_pose
-from impactlog.spatial import matrix_to_quat, quat_to_matrix
+from impactlog.spatial import matrix_to_quat, quat_to_matrix, row_norms
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -296,7 +296,7 @@ def base_from_contacts(
     else:
         dt = np.maximum(np.diff(t_s), 1e-9)
         dp, d22, turn_cos = rel.relative()  # b in a's frame
-        speed = np.linalg.norm(np.diff(dp, axis=0), axis=1) / dt
+        speed = row_norms(np.diff(dp, axis=0)) / dt
         turn = np.arccos(np.clip(turn_cos, -1.0, 1.0)) / dt
         still = (speed < PLANTED_SPEED_M_S) & (turn < PLANTED_TURN_RAD_S)
         still = np.r_[still[:1], still] & np.r_[still, still[-1:]]  # a sample is still if both its steps are

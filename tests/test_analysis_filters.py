@@ -203,3 +203,19 @@ def test_c_build_failure_is_remembered(tmp_path, monkeypatch: pytest.MonkeyPatch
     assert len(list((tmp_path / "cache" / "kernels").glob("good-*.so"))) == 1
     monkeypatch.setenv("IMPACTLOG_KERNELS", "numba")
     assert _contacts_c.kernel() is None
+
+
+def test_row_norms_equal_numpy_linalg_norm_bit_for_bit() -> None:
+    from impactlog.spatial import row_norms
+
+    rng = np.random.default_rng(5)
+    for shape in ((0, 3), (1, 1), (50, 2), (5000, 3), (300, 6)):
+        x = rng.normal(size=shape) * rng.choice([1e-200, 1.0, 1e160], size=shape)
+        x[::7, :1] = np.nan
+        x[::11, -1:] = -np.inf
+        want = np.linalg.norm(x, axis=1)
+        got = row_norms(x)
+        assert got.shape == want.shape
+        assert got.view(np.int64).tolist() == want.view(np.int64).tolist()
+    with pytest.raises(ValueError, match="expected an"):
+        row_norms(np.ones(3))

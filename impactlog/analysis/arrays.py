@@ -20,6 +20,7 @@ from impactlog.analysis.events import swing_phases
 from impactlog.analysis.metrics import force_metrics, kinetic_energy_j, zmp_metrics
 from impactlog.analysis.report import Impact, ImpactReport
 from impactlog.errors import AnalysisError, ImpactlogError
+from impactlog.spatial import row_norms
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,7 @@ def detect_with_motion(
     """``detect_impacts`` with the tool motion as ``analyze_arrays`` gives it: the velocity when it is in
     the force's frame (the direction test too), else its norm (the speed test only)."""
     same_frame = vel is not None and vel.shape[1] == f.reshape(t.shape[0], -1).shape[1] and vel.shape[1] > 1
-    speed = None if vel is None else np.linalg.norm(vel, axis=1)
+    speed = None if vel is None else row_norms(vel)
     return detect_impacts(
         t,
         f,
@@ -136,8 +137,8 @@ def analyze_arrays(
             raise AnalysisError(
                 f"{nm}: expected {t.shape[0]} samples on the force clock, found {np.asarray(arr).shape[0]}"
             )
-    speed = None if vel is None else np.linalg.norm(vel, axis=1)
-    speed_after = None if vel_after is None else np.linalg.norm(vel_after, axis=1)
+    speed = None if vel is None else row_norms(vel)
+    speed_after = None if vel_after is None else row_norms(vel_after)
     det = detect_with_motion(t, f, vel, p.detection, stage)
     phases = (
         swing_phases(t, speed, det.windows, speed_after=speed_after, rest_fraction=p.rest_fraction)

@@ -34,6 +34,7 @@ import numpy as np
 
 from impactlog.analysis.filters import median_filter, savgol_filter
 from impactlog.errors import AnalysisError
+from impactlog.spatial import row_norms
 
 MAD_TO_SIGMA = 1.4826  # robust standard deviation of Gaussian noise from its median absolute deviation
 
@@ -141,7 +142,7 @@ class Detection:
     @property
     def magnitude(self) -> np.ndarray:
         """(n,) residual force magnitude [N]."""
-        return np.linalg.norm(self.residual, axis=1)
+        return row_norms(self.residual)
 
 
 EXACT_MEDIAN_MAX = 63  # windows up to this many samples are filtered exactly
@@ -370,7 +371,7 @@ def force_stage(t_s: np.ndarray, force: np.ndarray, params: DetectionParams | No
     win = max(3, int(round(p.baseline_window_s / dt)) | 1)
     baseline = running_median(f, win)
     residual = f - baseline
-    mag = np.linalg.norm(residual, axis=1)
+    mag = row_norms(residual)
     med, sigma = _robust(mag)
     high = max(med + p.k_high * sigma, p.min_peak_force_n)
     low = min(med + p.k_low * sigma, 0.5 * high)
@@ -420,7 +421,7 @@ def force_stage(t_s: np.ndarray, force: np.ndarray, params: DetectionParams | No
             _bridge_quadratic(clean, a, b, max(b - a, win // 4))
         sg = min(win, n if n % 2 else n - 1)
         baseline = savgol_filter(clean, sg, 2) if sg > 3 else running_median(clean, win)
-        mag = np.linalg.norm(f - baseline, axis=1)
+        mag = row_norms(f - baseline)
         smooth = savgol_filter(mag, rwin, 2)
         rate = savgol_filter(mag, rwin, 2, deriv=1, delta=dt)
         for lo1, hi1, _ in cands:
@@ -480,7 +481,7 @@ def detect_impacts(
         velocity = np.asarray(velocity, dtype=np.float64)
         if velocity.ndim != 2 or velocity.shape != f.shape:
             raise AnalysisError(f"velocity: expected shape {f.shape} like the force, found {velocity.shape}")
-        speed = np.linalg.norm(velocity, axis=1)
+        speed = row_norms(velocity)
     if speed is not None:
         speed = np.asarray(speed, dtype=np.float64).reshape(-1)
         if speed.shape[0] != n:

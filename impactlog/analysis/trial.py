@@ -26,6 +26,7 @@ from impactlog.analysis.report import ImpactReport
 from impactlog.analysis.trial_arrays import ArraySource, TrialArrays, zmp_and_polygon
 from impactlog.errors import AnalysisError
 from impactlog.robot.model import RobotModel
+from impactlog.spatial import row_norms
 from impactlog.store import Trial
 
 
@@ -188,8 +189,8 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
     wins = det.windows
     reach = [int(np.ceil(1.0 / dt))] * len(wins)  # samples to add on a side that needs more, doubling
     for _ in range(64):
-        speed = np.linalg.norm(src.vel, axis=1)
-        speed_after = np.linalg.norm(src.vel_after, axis=1)
+        speed = row_norms(src.vel)
+        speed_after = row_norms(src.vel_after)
         phases = swing_phases(src.t, speed, wins, speed_after=speed_after, rest_fraction=p.rest_fraction)
         more = []
         for k, (w, (t0, t1)) in enumerate(zip(wins, phases, strict=True)):

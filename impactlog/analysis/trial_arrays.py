@@ -17,6 +17,7 @@ from impactlog.contacts import TrialBase, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError, ModelError
 from impactlog.robot.model import RobotModel
 from impactlog.robot.trial_samples import hold_on_clock, joints_on_clock
+from impactlog.spatial import row_norms
 from impactlog.store import Signal, Trial
 
 
@@ -350,7 +351,7 @@ class ArraySource:
         """The arrays as computed so far (NaN where the velocity and the ZMP are not)."""
         vel, vel_after = self.vel, self.vel_after
         if vel is not None and vel_after is not None and self.frame != "world":
-            vel, vel_after = np.linalg.norm(vel, axis=1), np.linalg.norm(vel_after, axis=1)
+            vel, vel_after = row_norms(vel), row_norms(vel_after)
         return TrialArrays(
             self.t,
             self.force,
