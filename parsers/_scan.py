@@ -1,175 +1,194 @@
 """Compiled scanner for ``time v1 ... vN`` text lines: the fast path of the DataLogger reader.
 
-A numba loop over the file's bytes (memory-mapped, split at line ends into pieces parsed by several
-threads without the GIL). It parses exactly what hrpsys writes and nothing else:
+The file is memory-mapped, cut at line ends into pieces, and each piece parsed by a compiled kernel
+on several threads without the GIL, straight into the arrays the signals keep (no copy). The kernel
+parses exactly what hrpsys writes and nothing else (exact int64 ns times, correctly rounded values by
+Clinger's fast path: see ``_scan.c``); any other line makes :func:`scan` return None and the general
+reader (``_text``) parses the file and names the first bad line. So the scanner only ever makes a
+correct file faster; it never decides what an error says.
 
-- the time as an exact decimal: integer digit arithmetic straight to int64 ns (up to 9 decimals);
-- values as plain decimals (``-12.345678``, optional exponent, ``nan``/``inf``) by Clinger's fast path:
-  with a mantissa of at most 2^53 (15-16 significant digits) ``m`` and ``10^k`` (k <= 22) are exact doubles, so
-  one IEEE division ``m / 10^k`` (or product) is the correctly rounded value, the same bits as any
-  correct parser (pyarrow, ``float()``);
-- fields separated by spaces or tabs, a trailing space, ``\\r\\n`` line ends.
+Two kernels, the same parser line for line (``tests/test_parsers_scan.py`` checks them bit for bit):
 
-Anything else (more digits, blank lines, a wrong field count, a non-number) makes :func:`scan` return
-None without explaining: the general reader then parses the file and names the first bad line. So this
-module only ever makes a correct file faster; it never decides what an error says.
+- ``_scan.c``, compiled once with the C compiler (``$CC``, Python's, else ``cc``) into the cache
+  (``caches.cache_dir("scan")``, keyed by the source and the command) and loaded with ``ctypes``: about
+  0.2 CPU-s to build once after an install or an edit, then nothing to load (a ``dlopen``), so it pays
+  off for the smallest file;
+- ``_scan_numba.py``, where no C compiler works: numba's import and first dispatch cost about 1 CPU-s
+  per process (and the first run after an install compiles it, 9-15 CPU-s), so ``_text`` sends only
+  files from ``SCAN_MIN_BYTES`` to it.
+
+``IMPACTLOG_SCANNER=numba`` skips the C kernel, ``=none`` both (pyarrow then reads every file): for
+benchmarks and for a C kernel that ever misbehaves.
 """
 
 from __future__ import annotations
 
+import ctypes
+import hashlib
+import importlib
 import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sysconfig
+import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
-import numba as nb
 import numpy as np
 
-#: exact powers of ten as doubles (10^22 is the largest exactly representable)
-_POW10 = np.array([10.0**k for k in range(23)], dtype=np.float64)
+from impactlog.caches import cache_dir
+
 #: a piece per thread and then some, so that a slow thread does not hold up the rest
 _PIECE_BYTES = 8 << 20
+#: flags of the C kernel: optimised, position independent, every value one rounded IEEE operation
+C_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+_SOURCE = Path(__file__).with_name("_scan.c")
 
 
-@nb.njit(nogil=True, cache=True)
-def _count_lines(buf: np.ndarray, start: int, stop: int) -> int:  # pragma: no cover - compiled
-    n = 0
-    for i in range(nb.uint64(start), nb.uint64(stop)):
-        n += buf[i] == 10
-    return n
+@dataclass(frozen=True)
+class Kernel:
+    """A compiled kernel: ``count(buf, start, stop)`` line ends, ``parse(buf, start, stop, ncols, t,
+    values, row)`` rows parsed into ``t[row:]``, ``values[row:]`` (-1: a line it does not take)."""
+
+    name: str
+    count: Callable[[np.ndarray, int, int], int]
+    parse: Callable[[np.ndarray, int, int, int, np.ndarray, np.ndarray, int], int]
 
 
-@nb.njit(nogil=True, cache=True)
-def _parse_piece(
-    buf: np.ndarray,
-    start: int,
-    stop: int,
-    ncols: int,
-    t_out: np.ndarray,
-    v_out: np.ndarray,
-    row: int,
-    pow10: np.ndarray,
-) -> int:  # pragma: no cover - compiled
-    """Parse the lines of ``buf[start:stop]`` (``buf[stop - 1]`` is a line end) into rows ``row...``.
+_lock = threading.Lock()
+_kernels: dict[str, Kernel | None] = {}
 
-    Returns the number of rows, or -1 at the first line this scanner does not take. Every loop stops
-    at the line end, so no read goes past ``stop - 1`` and the indices need no checks (unsigned: numba
-    then emits no wrap-around test either).
-    """
-    one = nb.uint64(1)
-    pos = nb.uint64(start)
-    end = nb.uint64(stop)
-    first_row = row
-    while pos < end:
-        # --- time: [-+]digits[.digits] -> exact int64 ns
-        c = buf[pos]
-        neg = c == 45  # '-'
-        if c == 45 or c == 43:
-            pos += one
-            c = buf[pos]
-        sec = 0
-        nint = 0
-        while 48 <= c <= 57:
-            sec = sec * 10 + (c - 48)
-            nint += 1
-            pos += one
-            c = buf[pos]
-        frac = 0
-        nfrac = 0
-        if c == 46:  # '.'
-            pos += one
-            c = buf[pos]
-            while 48 <= c <= 57:
-                if nfrac == 9:
-                    return -1  # sub-ns digits: the general reader rounds and says so
-                frac = frac * 10 + (c - 48)
-                nfrac += 1
-                pos += one
-                c = buf[pos]
-        if nint + nfrac == 0 or nint > 10 or sec > 9_000_000_000:
-            return -1  # no digits, or beyond int64 ns (year 2255)
-        for _ in range(9 - nfrac):
-            frac *= 10
-        t = sec * 1_000_000_000 + frac
-        t_out[row] = -t if neg else t
-        # --- values
-        for j in range(ncols):
-            if c != 32 and c != 9:
-                return -1  # no separator: a short line or a glued token
-            while c == 32 or c == 9:
-                pos += one
-                c = buf[pos]
-            neg = c == 45
-            if c == 45 or c == 43:
-                pos += one
-                c = buf[pos]
-            m = 0
-            ndig = 0
-            nfrac = 0
-            while 48 <= c <= 57:
-                m = m * 10 + (c - 48)
-                ndig += 1
-                pos += one
-                c = buf[pos]
-            if c == 46:
-                pos += one
-                c = buf[pos]
-                while 48 <= c <= 57:
-                    m = m * 10 + (c - 48)
-                    ndig += 1
-                    nfrac += 1
-                    pos += one
-                    c = buf[pos]
-            if ndig == 0:  # nan / inf in any case, as printf writes them
-                c1 = buf[pos + one] | 32 if (c | 32) in (110, 105) else 0
-                if (c | 32) == 110 and c1 == 97 and (buf[pos + nb.uint64(2)] | 32) == 110:
-                    v_out[row, j] = np.nan
-                elif (c | 32) == 105 and c1 == 110 and (buf[pos + nb.uint64(2)] | 32) == 102:
-                    v_out[row, j] = -np.inf if neg else np.inf
-                else:
-                    return -1
-                pos += nb.uint64(3)
-                c = buf[pos]
-                continue
-            if ndig > 18 or m > 9007199254740992:
-                return -1  # the mantissa is not an exact double (> 2^53)
-            exp10 = -nfrac
-            if (c | 32) == 101:  # 'e'
-                pos += one
-                c = buf[pos]
-                eneg = c == 45
-                if c == 45 or c == 43:
-                    pos += one
-                    c = buf[pos]
-                e = 0
-                ne = 0
-                while 48 <= c <= 57:
-                    e = e * 10 + (c - 48)
-                    ne += 1
-                    pos += one
-                    c = buf[pos]
-                if ne == 0 or ne > 4:
-                    return -1
-                exp10 += -e if eneg else e
-            if m == 0:
-                v = 0.0
-            elif exp10 < 0:
-                if exp10 < -22:
-                    return -1
-                v = m / pow10[-exp10]
+
+def _choice() -> str:
+    return os.environ.get("IMPACTLOG_SCANNER", "auto").strip().lower() or "auto"
+
+
+def c_kernel() -> Kernel | None:
+    """The C kernel, built into the cache on first use; None when no compiler works here (or
+    ``IMPACTLOG_SCANNER`` is ``numba``/``none``)."""
+    if _choice() in ("numba", "none"):
+        return None
+    with _lock:
+        if "c" not in _kernels:
+            _kernels["c"] = _load_c()
+        return _kernels["c"]
+
+
+def numba_kernel() -> Kernel | None:
+    """The numba kernel; None when numba cannot load (not installed, no cache to compile into) or
+    ``IMPACTLOG_SCANNER=none``."""
+    if _choice() == "none":
+        return None
+    with _lock:
+        if "numba" not in _kernels:
+            try:
+                k = importlib.import_module("impactlog.parsers._scan_numba")
+            except (ImportError, RuntimeError):
+                _kernels["numba"] = None
             else:
-                if exp10 > 22:
-                    return -1
-                v = m * pow10[exp10]
-            v_out[row, j] = -v if neg else v
-        # --- end of line: trailing blanks, optional \r, then \n
-        while c == 32 or c == 9 or c == 13:
-            pos += one
-            c = buf[pos]
-        if c != 10:
-            return -1
-        pos += one
-        row += 1
-    return row - first_row
+                pow10 = k._POW10
+                _kernels["numba"] = Kernel(
+                    "numba",
+                    k._count_lines,
+                    lambda buf, a, b, ncols, t, v, row: k._parse_piece(buf, a, b, ncols, t, v, row, pow10),
+                )
+        return _kernels["numba"]
+
+
+def best_kernel() -> Kernel | None:
+    """The kernel :func:`scan` uses by default: C, else numba, else None."""
+    return c_kernel() or numba_kernel()
+
+
+def _compiler() -> list[str] | None:
+    """The C compiler command: ``$CC``, else the one Python was built with, else ``cc``/``gcc``/``clang``."""
+    for cmd in (os.environ.get("CC"), sysconfig.get_config_var("CC")):
+        if cmd:
+            parts = shlex.split(cmd)
+            if parts and shutil.which(parts[0]):
+                return parts
+    for name in ("cc", "gcc", "clang"):
+        if shutil.which(name):
+            return [name]
+    return None
+
+
+def _load_c() -> Kernel | None:
+    try:
+        src = _SOURCE.read_bytes()
+    except OSError:
+        return None
+    cc = _compiler()
+    if cc is None:
+        return None
+    cmd = [*cc, *C_FLAGS]
+    key = hashlib.sha256(src + repr((cmd, platform.machine(), platform.system())).encode()).hexdigest()[:16]
+    where = cache_dir("scan")
+    lib_path = where / f"_scan-{key}.so"
+    failed = where / f"_scan-{key}.failed"
+    try:
+        if not lib_path.exists():
+            if failed.exists():
+                return None  # this compiler failed on this source before: do not pay for it every run
+            where.mkdir(parents=True, exist_ok=True)
+            tmp = where / f"_scan-{key}.{os.getpid()}.{threading.get_ident()}.tmp"
+            try:
+                run = subprocess.run(
+                    [*cmd, "-o", str(tmp), str(_SOURCE)], capture_output=True, text=True, timeout=300, check=False
+                )
+                if run.returncode != 0 or not tmp.exists():
+                    failed.write_text(f"{shlex.join(cmd)}\n{run.stderr}")
+                    return None
+                os.replace(tmp, lib_path)  # whole or not at all: two processes building at once both succeed
+            finally:
+                tmp.unlink(missing_ok=True)
+        lib = ctypes.CDLL(str(lib_path))  # ctypes releases the GIL during each call
+    except (OSError, subprocess.SubprocessError):
+        return None
+    i64, ptr = ctypes.c_int64, ctypes.c_void_p
+    count_fn = lib.il_count_lines
+    count_fn.argtypes, count_fn.restype = [ptr, i64, i64], i64
+    parse_fn = lib.il_parse_piece
+    parse_fn.argtypes, parse_fn.restype = [ptr, i64, i64, i64, ptr, ptr, i64, i64, i64], i64
+
+    def count(buf: np.ndarray, start: int, stop: int) -> int:
+        return int(count_fn(buf.ctypes.data, start, stop))
+
+    def parse(buf: np.ndarray, start: int, stop: int, ncols: int, t: np.ndarray, v: np.ndarray, row: int) -> int:
+        if t.dtype != np.int64 or v.dtype != np.float64 or v.ndim != 2 or v.shape[1] != ncols:
+            raise ValueError("scan: t must be int64 (n,), values float64 (n, ncols)")
+        rs, cs = v.strides[0] // 8, v.strides[1] // 8
+        return int(parse_fn(buf.ctypes.data, start, stop, ncols, t.ctypes.data, v.ctypes.data, rs, cs, row))
+
+    k = Kernel("c", count, parse)
+    return k if _self_check(k) else None
+
+
+#: values a miscompiled kernel (fast math, contracted operations, a wrong table) would get wrong
+_CHECK = b"1403256789.123457 0.1 -2.5e-7 9007199254740992 1.7976931348623157e308 -0.000000 nan -INF 7e22 \n"
+
+
+def _self_check(k: Kernel) -> bool:
+    """The kernel gives Python's ``float()`` bits and the exact ns on a line of awkward values."""
+    buf = np.frombuffer(_CHECK, dtype=np.uint8)
+    toks = _CHECK.split()
+    n = len(toks) - 1
+    t = np.zeros(1, dtype=np.int64)
+    v = np.zeros((1, n), dtype=np.float64, order="F")
+    if k.count(buf, 0, buf.size) != 1 or k.parse(buf, 0, buf.size, n, t, v, 0) != -1:
+        return False  # 1.79e308 has 17 digits: declined
+    short = _CHECK.replace(b" 1.7976931348623157e308", b"")
+    buf = np.frombuffer(short, dtype=np.uint8)
+    toks = short.split()
+    v = np.zeros((1, len(toks) - 1), dtype=np.float64, order="F")
+    if k.parse(buf, 0, buf.size, len(toks) - 1, t, v, 0) != 1:
+        return False
+    want = np.array([float(x) for x in toks[1:]])
+    return int(t[0]) == 1403256789_123457000 and v[0].view(np.int64).tolist() == want.view(np.int64).tolist()
 
 
 def _pieces(buf: np.ndarray, size: int, stop: int) -> list[tuple[int, int]]:
@@ -194,6 +213,7 @@ def scan(
     start: int = 0,
     threads: int | None = None,
     piece_bytes: int | None = None,
+    kernel: Kernel | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Times [ns] and values of the complete lines in bytes ``[start, stop)`` of ``path``.
 
@@ -204,39 +224,44 @@ def scan(
         start: where to begin: 0 or just after a line end (a block of a file read in windows).
         threads: parallel pieces at a time (default: the CPUs this process may use).
         piece_bytes: about how many bytes one thread parses at a time.
+        kernel: the kernel (default :func:`best_kernel`: C, else numba).
 
     Returns:
         ``(t_ns (n,) int64, values (n, ncols) float64 in Fortran order)``, or None when any line is
-        outside what this scanner parses (the caller falls back to the general reader).
+        outside what the scanner parses, or no kernel loads here (the caller falls back to the general
+        reader).
     """
     if stop <= start:
+        return None
+    k = kernel if kernel is not None else best_kernel()
+    if k is None:
         return None
     buf = np.memmap(Path(path), dtype=np.uint8, mode="r", offset=start, shape=(stop - start,))
     if buf[stop - start - 1] != 10:
         raise ValueError(f"scan: byte {stop - 1} of {path} is not a line end")
     try:
         pieces = _pieces(buf, piece_bytes or _PIECE_BYTES, stop - start)
-        return _scan(buf, ncols, pieces, threads or len(os.sched_getaffinity(0)))
+        return _scan(k, buf, ncols, pieces, threads or len(os.sched_getaffinity(0)))
     finally:
         del buf
 
 
 def _scan(
-    buf: np.ndarray, ncols: int, pieces: list[tuple[int, int]], threads: int
+    k: Kernel, buf: np.ndarray, ncols: int, pieces: list[tuple[int, int]], threads: int
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        counts = list(pool.map(lambda p: _count_lines(buf, p[0], p[1]), pieces))
-        n = int(sum(counts))
-        t = np.empty(n, dtype=np.int64)
-        # Fortran order: each value column one contiguous run, as the store writes it
-        values = np.empty((n, ncols), dtype=np.float64)
-        first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        got = list(
-            pool.map(
-                lambda k: _parse_piece(buf, pieces[k][0], pieces[k][1], ncols, t, values, int(first[k]), _POW10),
-                range(len(pieces)),
-            )
-        )
+    def run(fn: Callable[[int], int]) -> list[int]:
+        if len(pieces) == 1 or threads < 2:
+            return [fn(i) for i in range(len(pieces))]
+        with ThreadPoolExecutor(max_workers=min(threads, len(pieces))) as pool:
+            return list(pool.map(fn, range(len(pieces))))
+
+    counts = run(lambda i: k.count(buf, pieces[i][0], pieces[i][1]))
+    n = int(sum(counts))
+    t = np.empty(n, dtype=np.int64)
+    # Fortran order: each value column one contiguous run, as the store writes it and pyarrow's route gives
+    values = np.empty((ncols, n), dtype=np.float64).T
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    got = run(lambda i: k.parse(buf, pieces[i][0], pieces[i][1], ncols, t, values, int(first[i])))
     if any(g != c for g, c in zip(got, counts, strict=True)):
         return None
     return t, values

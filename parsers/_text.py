@@ -1,8 +1,9 @@
 """Fast, exact reading of whitespace-separated numeric text: ``time v1 ... vN`` per line.
 
-Files from ``SCAN_MIN_BYTES`` go first to a compiled scanner (``_scan``: exact ns times, correctly rounded
-values, several threads), which takes the plain DataLogger layout and declines anything else.
-The fast path hands the file to pyarrow's multi-threaded CSV reader (single-space separator, the time
+Every regular file goes first to the compiled scanner (``_scan``: exact ns times, correctly rounded
+values, several threads), which takes the plain DataLogger layout and declines anything else: its C
+kernel for every size, or, where no C compiler works, its numba kernel for files from ``SCAN_MIN_BYTES``.
+The next path hands the file to pyarrow's multi-threaded CSV reader (single-space separator, the time
 column read as an exact decimal whose unscaled integers are the ns, values parsed as float64 with
 correct rounding). A pandas-based variant was measured and dropped: pandas 3's reader is as fast, but
 the exact time column then needs a second pass over the bytes.
@@ -25,6 +26,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pcsv
 from impactlog.parsers._common import is_float, parse_error, parse_time_ns
+from impactlog.parsers._scan import Kernel, c_kernel, numba_kernel, scan
 
 from impactlog.errors import ParseError, check_not_lfs_pointer
 
@@ -45,8 +47,9 @@ class NumericText:
 
 
 MAX_LISTED = 20
-#: files from this size go to the compiled scanner (about 1.5 GB/s on 2 cores, against about 0.4 GB/s for
-#: pyarrow here); loading numba costs about 0.5 s once per process, which a smaller file would not repay
+#: without the C kernel, files from this size go to the numba kernel (about 1.5 GB/s on 2 cores, against
+#: about 0.4 GB/s for pyarrow here); loading numba costs about 1 CPU-s once per process, which a smaller
+#: file would not repay. The C kernel (nothing to load) takes every size.
 SCAN_MIN_BYTES = 32 << 20
 
 
@@ -309,8 +312,10 @@ def read_numeric_text(
     regular = first_fits and b"  " not in text_line and b"\t" not in text_line and not text_line.startswith(b" ")
     trailing = text_line.endswith(b" ")
     result = None
-    if regular and time_scale_ns == 1_000_000_000 and size >= SCAN_MIN_BYTES:
-        result = _compiled(path, ncols, complete, size)
+    if regular and time_scale_ns == 1_000_000_000:
+        kernel = c_kernel() or (numba_kernel() if size >= SCAN_MIN_BYTES else None)
+        if kernel is not None:
+            result = _compiled(path, ncols, complete, size, kernel)
     if result is None and regular:
         result = _fast(path, ncols, trailing, complete, time_scale_ns)
     if result is None:
@@ -318,15 +323,10 @@ def read_numeric_text(
     return _check_time(path, result, lenient)
 
 
-def _compiled(path: Path, ncols: int, complete: bool, size: int) -> NumericText | None:
+def _compiled(path: Path, ncols: int, complete: bool, size: int, kernel: Kernel) -> NumericText | None:
     """The compiled scanner (``_scan``) on every complete line; None when it does not take the file."""
-    try:  # numba loads only for files big enough to repay it
-        from impactlog.parsers._scan import scan
-    except (ImportError, RuntimeError):  # numba missing, or unable to compile or cache here: pyarrow reads
-        return None
-
     stop = size if complete else _rfind_newline(path) + 1
-    got = scan(path, ncols, stop)
+    got = scan(path, ncols, stop, kernel=kernel)
     if got is None:
         return None
     t, values = got
@@ -507,7 +507,7 @@ class NumericBlocks:
     """A ``time v1 ... vN`` file read in blocks of whole lines, in order (a long log read in windows).
 
     Each block goes to the compiled scanner (``_scan``); a file it does not take (irregular spacing, a bad
-    line, times out of order, numba missing) is read whole by ``read_numeric_text`` at that point, which
+    line, times out of order, no kernel here) is read whole by ``read_numeric_text`` at that point, which
     names the bad line or, with ``lenient``, skips it, and its rows after those already given are given
     next. So the values and errors are ``read_numeric_text``'s; only the memory is a block's.
     """
@@ -565,16 +565,8 @@ class NumericBlocks:
             return None
         end = self._line_end(min(self.stop, self.pos + self.block_bytes))
         got = None
-        if end is not None:
-            try:
-                from impactlog.parsers._scan import scan
-            except (ImportError, RuntimeError):  # numba missing or unable to compile here: read whole
-                scan = None
-            got = (
-                scan(self.path, self.ncols, end, start=self.pos, piece_bytes=BLOCK_PIECE_BYTES)
-                if scan is not None
-                else None
-            )
+        if end is not None:  # None also without a kernel (no C compiler, no numba): read whole
+            got = scan(self.path, self.ncols, end, start=self.pos, piece_bytes=BLOCK_PIECE_BYTES)
         if got is not None:
             t = got[0]
             if (t.shape[0] > 1 and not bool(np.all(t[1:] > t[:-1]))) or (
