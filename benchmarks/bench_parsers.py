@@ -1,14 +1,19 @@
 """Parser benchmarks: DataLogger text vs pandas.read_csv(engine="c"), MCAP column-wise vs mcap_ros2.
 
-    .venv/bin/python benchmarks/bench_parsers.py [--minutes 10] [--only datalogger|mcap] [--dir DIR]
+    .venv/bin/python benchmarks/bench_parsers.py [--minutes 0.1667 1 10] [--only datalogger|mcap] [--dir DIR]
+        [--runs 5]
 
-1. DataLogger: a ``--minutes`` long 1 kHz save (q, dq, tau, sh_qOut for 30 joints, 4 F/T sensors,
-   gsensor, gyrometer, sh_zmpOut), written with ``write_datalogger``; ``read_datalogger`` and
-   ``pandas.read_csv(sep=" ", header=None, engine="c")`` read the same files side by side (best of 5
-   interleaved runs), pandas both dropping each DataFrame at once (the ratio the target is stated in)
-   and keeping them all (what a reader that returns the data pays: fresh memory for every file).
-   Peak memory of our read is measured in a child process (ru_maxrss above the post-import baseline)
-   and compared with the parsed numeric size.
+1. DataLogger, in one process, for each ``--minutes``: a 1 kHz save (q, dq, tau, sh_qOut for 30 joints,
+   4 F/T sensors, gsensor, gyrometer, sh_zmpOut), written with ``write_datalogger``. First the reader's
+   first call in the process, cold (``parsers.read``: it loads the robot model that names the joints and
+   the modules it imports on demand), against pandas' first ``read_csv`` of the process. Then ``--runs``
+   rounds, alternated (ours first in odd rounds, pandas first in even ones): ``read_datalogger`` against
+   ``pandas.read_csv(sep=" ", header=None, engine="c")`` of the same files, pandas both dropping each
+   DataFrame at once and keeping them all (what a reader that returns the data pays: fresh memory for
+   every file). Each run prints its wall and CPU time (``process_time``: every thread of the process) and
+   the load before and after; the summary gives the medians and ours / pandas (below 1: ours is faster).
+   Peak memory of our read is measured in a child process (VmHWM above the post-import baseline) and
+   compared with the parsed numeric size.
 2. MCAP: the same duration of JointState (30 joints) at 1 kHz + 4 WrenchStamped topics at 1 kHz,
    written with our numpy CDR serialiser; our reader vs plain ``mcap_ros2`` decoding
    (``make_reader(..., decoder_factories=[DecoderFactory()]).iter_decoded_messages()`` with the
@@ -83,21 +88,49 @@ def _best(fn, repeat: int = 3) -> float:  # noqa: ANN001
     return best
 
 
-def bench_datalogger(d: Path, minutes: float) -> dict:
+def _timed(fn) -> dict:  # noqa: ANN001
+    """Wall and CPU time of ``fn()`` (CPU: every thread of this process), with the load before and after."""
+    load = open("/proc/loadavg").read().split()[0]
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return {
+        "wall_s": round(time.perf_counter() - t0, 3),
+        "cpu_s": round(time.process_time() - c0, 3),
+        "load": float(load),
+        "load_after": float(open("/proc/loadavg").read().split()[0]),
+    }
+
+
+def bench_datalogger(d: Path, minutes: float, runs: int = 5) -> dict:
     """Write the set, then time our reader and pandas side by side; measure our peak memory."""
-    base = d / "bench"
+    base = d / f"bench{round(minutes * 60)}s"
     if not Path(f"{base}.RobotHardware0_q").exists():
         t0 = time.perf_counter()
         trial = make_trial(minutes)
         files = write_datalogger(trial, base)
+        del trial
         print(
             f"wrote {len(files)} files ({sum(f.stat().st_size for f in files) / 1e6:.0f} MB) in "
             f"{time.perf_counter() - t0:.1f} s",
             flush=True,
         )
-    files = sorted(d.glob("bench.*[!p]"))  # not bench.mcap
+    files = sorted(d.glob(f"{base.name}.*"))
     size_mb = sum(f.stat().st_size for f in files) / 1e6
     naming = JointNaming(JOINTS, "hrp2")
+    # the first read of each in a fresh process: ours loads the robot model and its on-demand modules
+    first = {}
+    for who, code in (
+        ("ours", f"from impactlog import parsers\nparsers.read({str(base)!r})"),
+        ("pandas", f"[pd.read_csv(f, sep=' ', header=None, engine='c') for f in {[str(f) for f in files]!r}]"),
+    ):
+        pre = "from impactlog import parsers" if who == "ours" else "import pandas as pd"
+        child = (
+            f"import json, time\n{pre}\nt0, c0 = time.perf_counter(), time.process_time()\n{code}\n"
+            "print(json.dumps([time.perf_counter() - t0, time.process_time() - c0]))\n"
+        )
+        out = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, check=True).stdout
+        wall, cpu = json.loads(out.strip().splitlines()[-1])
+        first[who] = {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3)}
 
     def ours() -> None:
         read_datalogger(base, naming=naming)
@@ -110,13 +143,21 @@ def bench_datalogger(d: Path, minutes: float) -> dict:
         frames = [pd.read_csv(f, sep=" ", header=None, engine="c") for f in files]
         del frames
 
-    triples = []
-    for _ in range(5):  # interleaved: the box is shared, so the load changes between runs
-        triples.append((_best(ours, 1), _best(pandas_c, 1), _best(pandas_keep, 1)))
-    t_ours = min(p[0] for p in triples)
-    t_pd = min(p[1] for p in triples)
-    t_pd_keep = min(p[2] for p in triples)
-    pair_ratio = float(np.median([p[1] / p[0] for p in triples]))
+    ours()  # warm: modules imported, the compiled kernel loaded, as for every read after the first
+    pandas_keep()
+    rounds = []
+    for k in range(runs):  # alternated: the box is shared, so the load changes between runs
+        order = [("ours", ours), ("pandas", pandas_c), ("pandas_keep", pandas_keep)]
+        got = {name: _timed(fn) for name, fn in (order if k % 2 == 0 else order[::-1])}
+        rounds.append(got)
+        print("DataLogger run:", json.dumps({"minutes": minutes, "round": k, **got}), flush=True)
+
+    def med(who: str, what: str) -> float:
+        return round(float(np.median([r[who][what] for r in rounds])), 3)
+
+    def ratio(who: str, what: str) -> float:  # ours / baseline, per round, median
+        return round(float(np.median([r["ours"][what] / r[who][what] for r in rounds])), 2)
+
     trial = read_datalogger(base, naming=naming)
     numeric = sum(s.values.nbytes + s.t_ns.nbytes for s in trial)
     # child process: warm up on a tiny set first (loads pyarrow's code pages), then measure the peak RSS
@@ -138,18 +179,22 @@ def bench_datalogger(d: Path, minutes: float) -> dict:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     before, after = json.loads(out.strip().splitlines()[-1])
     peak = (after - before) * 1024
+    loads = [r[w][k] for r in rounds for w in r for k in ("load", "load_after")]
     res = {
+        "minutes": minutes,
         "files": len(files),
         "text_MB": round(size_mb, 1),
         "rows_per_file": trial["q"].rows,
-        "ours_s": round(t_ours, 3),
-        "pandas_c_s": round(t_pd, 3),
-        "pandas_c_keep_s": round(t_pd_keep, 3),
-        "speed_ratio_ours_vs_pandas": round(t_pd / t_ours, 2),
-        "speed_ratio_ours_vs_pandas_keep": round(t_pd_keep / t_ours, 2),
-        "median_ratio_of_runs": round(pair_ratio, 2),
-        "runs_s_ours_pandas_pandas_keep": [[round(x, 2) for x in p] for p in triples],
-        "throughput_MB_s": round(size_mb / t_ours, 1),
+        "first_read_in_process": first,
+        "first_read_ours_over_pandas_cpu": round(first["ours"]["cpu_s"] / first["pandas"]["cpu_s"], 2),
+        "median_s_cpu": {w: med(w, "cpu_s") for w in ("ours", "pandas", "pandas_keep")},
+        "median_s_wall": {w: med(w, "wall_s") for w in ("ours", "pandas", "pandas_keep")},
+        "ours_over_pandas_keep_cpu": ratio("pandas_keep", "cpu_s"),
+        "ours_over_pandas_keep_wall": ratio("pandas_keep", "wall_s"),
+        "ours_over_pandas_cpu": ratio("pandas", "cpu_s"),
+        "ours_over_pandas_wall": ratio("pandas", "wall_s"),
+        "load_1min_range": [min(loads), max(loads)],
+        "throughput_MB_s": round(size_mb / med("ours", "wall_s"), 1),
         "numeric_MB": round(numeric / 1e6, 1),
         "peak_rss_above_baseline_MB": round(peak / 1e6, 1),
         "rss_kb": [before, after],
@@ -234,7 +279,8 @@ def bench_mcap(d: Path, minutes: float) -> dict:
 def main() -> None:
     """Run the benchmarks and print the figures."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument("--minutes", type=float, nargs="+", default=[10.0])
+    ap.add_argument("--runs", type=int, default=5, help="alternated rounds per size (DataLogger)")
     ap.add_argument("--only", choices=["datalogger", "mcap"], default=None)
     ap.add_argument("--dir", type=Path, default=None, help="keep the generated inputs here (reused if present)")
     args = ap.parse_args()
@@ -243,9 +289,10 @@ def main() -> None:
     d.mkdir(parents=True, exist_ok=True)
     try:
         if args.only in (None, "datalogger"):
-            bench_datalogger(d, args.minutes)
+            for minutes in args.minutes:
+                bench_datalogger(d, minutes, args.runs)
         if args.only in (None, "mcap"):
-            bench_mcap(d, args.minutes)
+            bench_mcap(d, args.minutes[0])
     finally:
         if ctx:
             ctx.cleanup()

@@ -203,7 +203,7 @@ def detect(path: str | os.PathLike[str]) -> Format:
     for f in FORMATS.values():
         if ext and ext in f.extensions:
             return f
-    from impactlog.parsers.hrp2_legacy import looks_like_legacy
+    from impactlog.parsers._legacy_layout import looks_like_legacy  # not hrp2_legacy: its reader imports pyarrow.csv
 
     if looks_like_legacy(p):
         return FORMATS["hrp2-legacy"]

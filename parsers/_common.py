@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 
 from impactlog import atomic
 from impactlog.errors import FormatError, ModelError, ParseError
@@ -151,6 +150,10 @@ def parse_time_ns(text: pa.Array | pa.ChunkedArray | Sequence[str], *, scale_ns:
         fast = _decimal_ns_fast(arr, digits)
         if fast is not None:
             return fast
+    # here, not at the top: pyarrow.compute costs ~0.04 CPU-s to import (session 6, min of 5 cold
+    # processes), which every read paid while only this rarely taken path needs it
+    import pyarrow.compute as pc
+
     neg = pc.fill_null(pc.starts_with(arr, "-"), False)
     body = pc.utf8_ltrim(arr, "-+")
     parts = pc.extract_regex(body, _DECIMAL)

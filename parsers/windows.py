@@ -22,7 +22,7 @@ from impactlog.parsers import check_clock, detect, read, resolve_robot
 
 from impactlog import names
 from impactlog.errors import ParseError, StoreError
-from impactlog.store import TIME_COLUMN, Trial, _file_name, save_trial_directory, signal_entry
+from impactlog.store import TIME_COLUMN, Trial, _file_name, arrow_column, save_trial_directory, signal_entry
 
 WINDOW_S = 30.0
 """Default length of one window [s] (a 1 kHz DataLogger set: about 40 MB of numbers)."""
@@ -235,8 +235,8 @@ def _write_windows(
                         f"{list(sig.columns)}/{sig.unit}/{sig.frame}/{sig.kind}"
                     )
                 if part.rows:
-                    arrays = [pa.array(part.t_ns, type=pa.int64())]
-                    arrays += [pa.array(part.values[:, j]) for j in range(part.values.shape[1])]
+                    arrays = [arrow_column(part.t_ns)]  # not pa.array: it imports pandas
+                    arrays += [arrow_column(part.values[:, j]) for j in range(part.values.shape[1])]
                     w.write_table(pa.Table.from_arrays(arrays, schema=w.schema))
                     entry["rows"] += part.rows
         if first is None:

@@ -282,3 +282,33 @@ def test_saved_directory_has_ordinary_permissions(tmp_path: Path) -> None:
     umask = os.umask(0)
     os.umask(umask)
     assert out.stat().st_mode & 0o777 == 0o777 & ~umask
+
+
+def test_arrow_column_same_bytes_as_pa_array_and_no_pandas(tmp_path: Path) -> None:
+    """store.arrow_column gives pa.array's column (NaN payloads, -0.0, strided input), and saving a trial
+    does not import pandas (pa.array on a NumPy array would: ~0.4 CPU-s of a convert -o trial)."""
+    import subprocess
+    import sys
+
+    import pyarrow as pa
+
+    from impactlog.store import arrow_column
+
+    v = np.array([[1.5, -0.0], [np.nan, 2.0], [np.inf, -np.inf]])
+    v[1, 0] = np.frombuffer(np.uint64(0x7FF8000000000123).tobytes(), np.float64)[0]  # a NaN with a payload
+    for col in (v[:, 0], v[:, 1], np.arange(5, dtype=np.int64)):  # C order: strided columns
+        got, want = arrow_column(col), pa.array(col)
+        assert got.type == want.type and got.null_count == want.null_count == 0
+        bits = np.asarray(got).view(np.int64).tolist()
+        assert bits == np.asarray(want).view(np.int64).tolist() == np.ascontiguousarray(col).view(np.int64).tolist()
+    code = (
+        "import sys, numpy as np\n"
+        "from impactlog.store import Signal, Trial\n"
+        "t = Trial()\n"
+        "t.add(Signal('x', np.arange(3, dtype=np.int64), np.ones((3, 2)), ('a', 'b')))\n"
+        f"t.save({str(tmp_path / 'trial')!r})\n"
+        "print('pandas' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+    assert Trial.load(tmp_path / "trial")["x"].values.tolist() == [[1.0, 1.0]] * 3

@@ -11,7 +11,7 @@ manifest's schema, the Parquet files). Every public name is importable from ``im
 
 from __future__ import annotations
 
-from impactlog.store.files import FORMAT_VERSION, MANIFEST, _file_name, is_trial_dir, signal_entry
+from impactlog.store.files import FORMAT_VERSION, MANIFEST, _file_name, arrow_column, is_trial_dir, signal_entry
 from impactlog.store.signal import TIME_COLUMN, ResampleMethod, Signal
 from impactlog.store.trial import Trial, save_trial_directory
 
@@ -27,6 +27,7 @@ __all__ = [
     "Signal",
     "Trial",
     "_file_name",
+    "arrow_column",
     "is_trial_dir",
     "save_trial_directory",
     "signal_entry",

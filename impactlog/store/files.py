@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from impactlog.errors import StoreError, check_not_lfs_pointer
 from impactlog.store.signal import TIME_COLUMN, Signal
@@ -113,10 +112,26 @@ def _check_manifest(m: Any, mpath: Path) -> None:
         files_seen.add(f.lower())
 
 
+_ARROW_TYPES = {np.dtype(np.int64): pa.int64(), np.dtype(np.float64): pa.float64()}
+
+
+def arrow_column(a: np.ndarray) -> pa.Array:
+    """A 1-D int64 or float64 array as an Arrow array over the same bytes (copied only when strided).
+
+    Not ``pa.array``: for a NumPy argument it imports pandas (to test for a pandas Series), ~0.4 CPU-s
+    that a ``convert -o trial`` paid for nothing (session 6, -X importtime). The bytes are the same, NaN
+    payloads and -0.0 included, with no nulls.
+    """
+    a = np.ascontiguousarray(a)
+    return pa.Array.from_buffers(_ARROW_TYPES[a.dtype], a.shape[0], [None, pa.py_buffer(a)])
+
+
 def _write_parquet(sig: Signal, path: Path) -> None:
     # Dictionary encoding would hash floats (merging NaN payloads and -0.0/0.0); plain keeps bits.
     # Page CRCs (pyarrow >= 15) so that a damaged page is found on load (``page_checksum_verification``).
-    arrays = [pa.array(sig.t_ns, type=pa.int64())] + [pa.array(sig.values[:, j]) for j in range(sig.values.shape[1])]
+    import pyarrow.parquet as pq  # here, not at the top: a read of a raw log never needs it (~0.02 CPU-s)
+
+    arrays = [arrow_column(sig.t_ns)] + [arrow_column(sig.values[:, j]) for j in range(sig.values.shape[1])]
     table = pa.Table.from_arrays(arrays, names=[TIME_COLUMN, *sig.columns])
     pq.write_table(
         table, path, use_dictionary=False, compression="snappy", write_statistics=False, write_page_checksum=True
@@ -135,6 +150,8 @@ def _column_numpy(col: pa.ChunkedArray) -> np.ndarray:
 
 
 def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    import pyarrow.parquet as pq  # here, not at the top (see _write_parquet)
+
     check_not_lfs_pointer(path, error=StoreError)
     try:
         # ParquetFile, not read_table: the same table without importing pyarrow.dataset (~0.35 s)
