@@ -9,10 +9,10 @@ correct file faster; it never decides what an error says.
 
 Two kernels, the same parser line for line (``tests/test_parsers_scan.py`` checks them bit for bit):
 
-- ``_scan.c``, compiled once with the C compiler (``$CC``, Python's, else ``cc``) into the cache
-  (``caches.cache_dir("scan")``, keyed by the source and the command) and loaded with ``ctypes``: about
-  0.2 CPU-s to build once after an install or an edit, then nothing to load (a ``dlopen``), so it pays
-  off for the smallest file;
+- ``_scan.c``, compiled once with the C compiler into the cache (``_native.shared_library``:
+  ``caches.cache_dir("scan")``, keyed by the source and the command) and loaded with ``ctypes``: about
+  0.1 CPU-s to build once after an install or an edit, then nothing to load (a ``dlopen``), so it pays
+  off for the smallest file; checked on a line of awkward values against ``float()`` when loaded;
 - ``_scan_numba.py``, where no C compiler works: numba's import and first dispatch cost about 1 CPU-s
   per process (and the first run after an install compiles it, 9-15 CPU-s), so ``_text`` sends only
   files from ``SCAN_MIN_BYTES`` to it.
@@ -24,14 +24,8 @@ benchmarks and for a C kernel that ever misbehaves.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import importlib
 import os
-import platform
-import shlex
-import shutil
-import subprocess
-import sysconfig
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -40,12 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from impactlog.caches import cache_dir
+from impactlog._native import shared_library
 
 #: a piece per thread and then some, so that a slow thread does not hold up the rest
 _PIECE_BYTES = 8 << 20
-#: flags of the C kernel: optimised, position independent, every value one rounded IEEE operation
-C_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 _SOURCE = Path(__file__).with_name("_scan.c")
 
 
@@ -104,50 +96,9 @@ def best_kernel() -> Kernel | None:
     return c_kernel() or numba_kernel()
 
 
-def _compiler() -> list[str] | None:
-    """The C compiler command: ``$CC``, else the one Python was built with, else ``cc``/``gcc``/``clang``."""
-    for cmd in (os.environ.get("CC"), sysconfig.get_config_var("CC")):
-        if cmd:
-            parts = shlex.split(cmd)
-            if parts and shutil.which(parts[0]):
-                return parts
-    for name in ("cc", "gcc", "clang"):
-        if shutil.which(name):
-            return [name]
-    return None
-
-
 def _load_c() -> Kernel | None:
-    try:
-        src = _SOURCE.read_bytes()
-    except OSError:
-        return None
-    cc = _compiler()
-    if cc is None:
-        return None
-    cmd = [*cc, *C_FLAGS]
-    key = hashlib.sha256(src + repr((cmd, platform.machine(), platform.system())).encode()).hexdigest()[:16]
-    where = cache_dir("scan")
-    lib_path = where / f"_scan-{key}.so"
-    failed = where / f"_scan-{key}.failed"
-    try:
-        if not lib_path.exists():
-            if failed.exists():
-                return None  # this compiler failed on this source before: do not pay for it every run
-            where.mkdir(parents=True, exist_ok=True)
-            tmp = where / f"_scan-{key}.{os.getpid()}.{threading.get_ident()}.tmp"
-            try:
-                run = subprocess.run(
-                    [*cmd, "-o", str(tmp), str(_SOURCE)], capture_output=True, text=True, timeout=300, check=False
-                )
-                if run.returncode != 0 or not tmp.exists():
-                    failed.write_text(f"{shlex.join(cmd)}\n{run.stderr}")
-                    return None
-                os.replace(tmp, lib_path)  # whole or not at all: two processes building at once both succeed
-            finally:
-                tmp.unlink(missing_ok=True)
-        lib = ctypes.CDLL(str(lib_path))  # ctypes releases the GIL during each call
-    except (OSError, subprocess.SubprocessError):
+    lib = shared_library(_SOURCE, "scan")
+    if lib is None:
         return None
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     count_fn = lib.il_count_lines

@@ -16,6 +16,7 @@ from impactlog.parsers._common import JointNaming
 from impactlog.parsers._scan import scan
 from impactlog.parsers.datalogger import read_datalogger
 
+from impactlog import _native
 from impactlog.errors import ParseError
 
 NAMING = JointNaming(tuple(f"j{i}" for i in range(3)))
@@ -26,7 +27,7 @@ SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 def kernel(request: pytest.FixtureRequest) -> _scan.Kernel:
     """Each kernel of the scanner. The C one is skipped only where no C compiler exists at all."""
     if request.param == "c":
-        if _scan._compiler() is None:
+        if _native.compiler() is None:
             pytest.skip("no C compiler here (the numba kernel and pyarrow read instead)")
         k = _scan.c_kernel()
     else:
@@ -147,7 +148,7 @@ def test_without_any_kernel_the_same_trial(tmp_path: Path, monkeypatch: pytest.M
     with_scanner = read_datalogger(base, naming=NAMING)
     monkeypatch.setattr(_scan, "_kernels", {})
     monkeypatch.setenv("CC", "impactlog-no-such-compiler")
-    monkeypatch.setattr(_scan.shutil, "which", lambda name: None)  # no compiler on the PATH
+    monkeypatch.setattr(_native.shutil, "which", lambda name: None)  # no compiler on the PATH
     monkeypatch.setitem(sys.modules, "impactlog.parsers._scan_numba", None)  # import now raises ImportError
     monkeypatch.setitem(sys.modules, "impactlog.parsers._printf_kernel", None)
     monkeypatch.setattr(_text, "SCAN_MIN_BYTES", 0)
@@ -169,7 +170,7 @@ def test_without_any_kernel_the_same_trial(tmp_path: Path, monkeypatch: pytest.M
 def test_c_kernel_built_once_into_the_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The C kernel is built into the cache directory once; a compiler that fails is remembered there
     (not retried every run) and the reader falls back to the same trial."""
-    if _scan._compiler() is None:
+    if _native.compiler() is None:
         pytest.skip("no C compiler here")
     body = "".join(f"{10 + i / 200:.6f} {i * 0.25:.6f} {-i:.6f} {i % 7:.6f} \n" for i in range(40))
     base = _write_set(tmp_path, body)
@@ -189,7 +190,7 @@ def test_c_kernel_built_once_into_the_cache(tmp_path: Path, monkeypatch: pytest.
     (failed,) = (tmp_path / "cache" / "scan").glob("_scan-*.failed")
     assert failed.read_text().startswith("false ")
     monkeypatch.setattr(_scan, "_kernels", {})
-    monkeypatch.setattr(_scan.subprocess, "run", lambda *a, **kw: pytest.fail("built again"))
+    monkeypatch.setattr(_native.subprocess, "run", lambda *a, **kw: pytest.fail("built again"))
     assert _scan.c_kernel() is None  # the failure is remembered
     assert read_datalogger(base, naming=NAMING).identical(via_c)
 
@@ -220,7 +221,7 @@ ROUTES = ["c", "numba", "arrow"]
 
 def _route(monkeypatch: pytest.MonkeyPatch, route: str) -> None:
     """Send every file, however small, to one route: the C kernel, the numba kernel, or pyarrow (no kernel)."""
-    if route == "c" and _scan._compiler() is None:
+    if route == "c" and _native.compiler() is None:
         pytest.skip("no C compiler here")
     monkeypatch.setenv("IMPACTLOG_SCANNER", {"c": "auto", "numba": "numba", "arrow": "none"}[route])
     monkeypatch.setattr(_text, "SCAN_MIN_BYTES", 0)
