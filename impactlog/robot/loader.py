@@ -9,7 +9,6 @@ from pathlib import Path
 
 from impactlog.errors import ModelError
 from impactlog.robot.model import RobotModel, _valid
-from impactlog.robot.vrml import load_vrml
 
 SHIPPED_DIR = Path(__file__).parent / "data"
 DEFAULT_ROBOT = "tetsu"
@@ -88,6 +87,8 @@ def load_robot(
     else:
         path = Path(text)
         if path.suffix.lower() == ".wrl":
+            from impactlog.robot.vrml import load_vrml  # the VRML reader and exporter only for a VRML model
+
             return load_vrml(
                 path, mapping=opts.mapping, strict=opts.strict, allow_outside_paths=opts.allow_outside_paths
             )
