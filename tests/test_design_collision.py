@@ -266,3 +266,16 @@ def test_a_check_answers_the_same_whatever_ran_before(sc: SelfCollision) -> None
         pin.computeDistances(model, data, used.geom, gdata, used.ctx.ix.to_pin(last, BASE))
         answers.append(np.array([r.min_distance for r in gdata.distanceResults]))
     assert np.max(np.abs(answers[0] - answers[1])) > 1e-9
+
+
+def test_first_clear_is_the_first_posture_the_brute_force_clears(sc: SelfCollision) -> None:
+    """first_clear (bounds of a block of postures at once) picks the posture a loop over coal's distance
+    of every shape pair picks: the first one at least the clearance from the body, or None."""
+    rng = np.random.default_rng(12)
+    hs = np.asarray(sc.ctx.robot.half_sitting(), dtype=float)
+    qs = np.vstack([_random_postures(sc, 90, seed=13), hs + rng.normal(0.0, 0.05, size=(40, len(hs)))])
+    for clearance in (0.0, 0.005, 0.0095):
+        brute = [i for i, qi in enumerate(qs) if sc.distances(qi, BASE).min() >= clearance]
+        assert brute and brute[0] > 0  # the first postures overlap: the search goes past them
+        assert sc.first_clear(qs, BASE, clearance) == brute[0]
+        assert sc.first_clear(qs[: brute[0]], BASE, clearance) is None

@@ -53,13 +53,10 @@ def clear_in_bands(
     width = np.array([bands[n][1] - bands[n][0] for n in wide])
     cand = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, len(idx))
     cost = np.sum(((cand - q0[idx]) / width) ** 2, axis=1)
-    best: np.ndarray | None = None
-    for k in np.argsort(cost, kind="stable"):  # the nearest first: the first that keeps the clearance wins
-        q = q0.copy()
-        q[idx] = cand[k]
-        if sc.clear(q, base, clearance_m):
-            best = q
-            break
+    qs = np.repeat(q0[None, :], len(cand), axis=0)
+    qs[:, idx] = cand[np.argsort(cost, kind="stable")]  # the nearest first: the first that keeps the clearance wins
+    k = sc.first_clear(qs, base, clearance_m)
+    best = None if k is None else qs[k]
     if best is None:
         raise DesignError(
             f"{what}: no posture of {', '.join(wide) or 'the limb'} inside the feasible bands keeps "

@@ -345,6 +345,29 @@ class SelfCollision:
         close = close[lb[close] < clearance_m]
         return all(self._exact(k) >= clearance_m for k in close[np.argsort(lb[close], kind="stable")].tolist())
 
+    def first_clear(self, qs: np.ndarray, base: np.ndarray, clearance_m: float) -> int | None:
+        """The index of the first posture of ``qs`` (m, nj), all on the base ``base`` (7,), that is
+        :meth:`clear` by ``clearance_m``, or None: the bounds of a block of ``CLEAR_BLOCK`` postures at
+        once, coal on the pairs they cannot clear, posture by posture in order."""
+        b, pairs = self._shapes.bounds, self._shape_pairs
+        model = self.ctx.model
+        for lo in range(0, len(qs), CLEAR_BLOCK):
+            block = qs[lo : lo + CLEAR_BLOCK]
+            centre, ends = self._motion_world(block, np.tile(base, (len(block), 1)))
+            lb = b.spheres(centre, pairs)
+            r, k = np.nonzero(lb < clearance_m)
+            lb[r, k] = np.maximum(lb[r, k], b.capsules(ends, (r, pairs[k])))
+            for i in range(len(block)):
+                close = np.flatnonzero(lb[i] < clearance_m)
+                if close.size:
+                    pin.forwardKinematics(model, self.data, self.ctx.ix.to_pin(block[i], base))
+                    pin.updateGeometryPlacements(model, self.data, self.geom, self.gdata)
+                    order = close[np.argsort(lb[i, close], kind="stable")].tolist()
+                    if not all(self._exact(j) >= clearance_m for j in order):
+                        continue
+                return lo + i
+        return None
+
     def moving_pairs(self, q: np.ndarray) -> np.ndarray:
         """Indices of the link pairs whose relative pose changes in the motion ``q`` (n, nj): a joint that
         moves lies between the two links."""
@@ -564,6 +587,8 @@ class _Bounds:
         return out
 
 
+CLEAR_BLOCK = 64
+"""Postures whose bounds :meth:`SelfCollision.first_clear` computes together."""
 BOUND_SLACK_M = 1e-5
 """Taken off the bounds: coal's GJK stops within its tolerance (1e-6 m) of the exact distance."""
 
