@@ -42,6 +42,20 @@ def _field_loc(node: Node, name: str) -> str:
     return str(node.fields[name].loc if name in node.fields else node.loc)
 
 
+def _node_name(node: Node, kind: str, what: str, where: str) -> str:
+    """The name of a Joint or sensor ``node``: its DEF name, else its ``name`` field (SFString).
+
+    Raises:
+        ModelError: neither (``kind`` at ``where``; OpenHRP names ``what`` by DEF).
+    """
+    if node.def_name:
+        return node.def_name
+    label = node.get("name") if node.field_type("name") == "SFString" else ""
+    if not label:
+        raise ModelError(f"{kind} without a DEF name at {where}; OpenHRP names {what} by DEF")
+    return str(label)
+
+
 @dataclass
 class _Link:
     joint: str
@@ -166,12 +180,7 @@ class _Reader:
 
     def joint(self, node: Node, t_parent: np.ndarray, parent: str | None) -> None:
         where = str(node.loc)
-        name = node.def_name
-        if not name:
-            label = node.get("name") if node.field_type("name") == "SFString" else ""
-            if not label:
-                raise ModelError(f"Joint without a DEF name at {where}; OpenHRP names joints by DEF")
-            name = label
+        name = _node_name(node, "Joint", "joints", where)
         if any(j["name"] == name for j in self.joints):
             raise ModelError(f"duplicate joint name {name!r} at {where} (a Joint USEd twice, or two DEFs)")
         jtype = str(node.get("jointType")).strip()
@@ -308,12 +317,7 @@ class _Reader:
 
     def sensor(self, node: Node, t: np.ndarray, link: _Link) -> None:
         where = str(node.loc)
-        name = node.def_name
-        if not name:
-            label = node.get("name") if node.field_type("name") == "SFString" else ""
-            if not label:
-                raise ModelError(f"{node.type} without a DEF name at {where}; OpenHRP names sensors by DEF")
-            name = label
+        name = _node_name(node, node.type, "sensors", where)
         if not _is_rigid(t):
             raise ModelError(f"sensor {name!r} sits under a scaled Transform at {where}")
         pose = t @ _homogeneous(
