@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import re
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +33,16 @@ T0 = 1403256789_123457000
 
 def _stamp(t: int) -> dict:
     return {"sec": t // 10**9, "nanosec": t % 10**9}
+
+
+@contextmanager
+def _core_writer(path: Path, *, profile: str) -> Iterator[CoreWriter]:
+    """An MCAP file written with the core writer (schemas and channels registered by hand), finished on exit."""
+    with open(path, "wb") as f:
+        w = CoreWriter(f)
+        w.start(profile=profile, library="test")
+        yield w
+        w.finish()
 
 
 def _bag(path: Path, n: int = 20, chunk_size: int = 1 << 20) -> None:
@@ -151,9 +163,7 @@ def test_mapping_toml(tmp_path: Path) -> None:
 def test_foxglove_json_channels(tmp_path: Path) -> None:
     """JSON channels with Foxglove schemas (and a schemaless one) are read."""
     path = tmp_path / "j.mcap"
-    with open(path, "wb") as f:
-        w = CoreWriter(f)
-        w.start(profile="", library="test")
+    with _core_writer(path, profile="") as w:
         s_tf = w.register_schema("foxglove.FrameTransform", "jsonschema", b"{}")
         s_pt = w.register_schema("foxglove.Point3InFrame", "jsonschema", b"{}")
         c_tf = w.register_channel("/tf_json", "json", s_tf)
@@ -183,7 +193,6 @@ def test_foxglove_json_channels(tmp_path: Path) -> None:
                 t,
             )
             w.add_message(c_free, t, b'{"a": 1}', t)
-        w.finish()
     with pytest.warns(parsers.ParserWarning, match=r"/free \[schemaless json\]"):
         trial = read_mcap(path, naming=NAMING)
     assert trial["base"].values[3].tolist() == [3, 0, 0.7, 0, 0, 0, 1]
@@ -511,13 +520,10 @@ def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Tr
 def test_idl_schema_listed_not_decoded(tmp_path: Path) -> None:
     """A JointState channel with a ros2idl schema (which mcap_ros2 cannot decode) is listed, not an error."""
     path = tmp_path / "idl.mcap"
-    with open(path, "wb") as f:
-        w = CoreWriter(f)
-        w.start(profile="ros2", library="test")
+    with _core_writer(path, profile="ros2") as w:
         sid = w.register_schema("sensor_msgs/msg/JointState", "ros2idl", b"module sensor_msgs { };")
         cid = w.register_channel("/joint_states", "cdr", sid)
         w.add_message(cid, T0, b"\x00\x01\x00\x00", T0)
-        w.finish()
     with pytest.warns(
         parsers.ParserWarning,
         match=re.escape("/joint_states [sensor_msgs/msg/JointState (ros2idl schema, cdr messages)] 1 messages"),
