@@ -347,6 +347,17 @@ def _found(f: Field) -> str:
     return "[]"
 
 
+_SF_ONE = {
+    "SFBool": ("bools", "TRUE or FALSE"),
+    "SFString": ("strings", 'one "string"'),
+    "SFNode": ("nodes", "one node or NULL"),
+}
+"""Single-valued types other than numbers: the parsed kind of their one (unbracketed) value, and what a
+message says was expected."""
+_MF_OF = {"MFString": ("strings", '"strings"'), "MFNode": ("nodes", "nodes")}
+"""Multi-valued types other than numbers: the parsed kind of their values, and what was expected."""
+
+
 def convert(f: Field, ftype: str, name: str, node: Node | None = None) -> Any:
     """Check a parsed field value against its VRML type and return it typed (see :meth:`Node.get`).
 
@@ -389,30 +400,18 @@ def convert(f: Field, ftype: str, name: str, node: Node | None = None) -> Any:
                 raise bad("integers")
             return ints
         return arr
-    if ftype == "SFBool":
-        if f.kind != "bools" or len(f.value) != 1 or f.bracketed:
-            raise bad("TRUE or FALSE")
+    if ftype in _SF_ONE:
+        kind, expected = _SF_ONE[ftype]
+        if f.kind != kind or len(f.value) != 1 or f.bracketed:
+            raise bad(expected)
         return f.value[0]
-    if ftype == "SFString":
-        if f.kind != "strings" or len(f.value) != 1 or f.bracketed:
-            raise bad('one "string"')
-        return f.value[0]
-    if ftype == "MFString":
+    if ftype in _MF_OF:
+        kind, expected = _MF_OF[ftype]
         if f.kind == "empty":
             return []
-        if f.kind != "strings":
-            raise bad('"strings"')
-        return list(f.value)
-    if ftype == "SFNode":
-        if f.kind != "nodes" or len(f.value) != 1 or f.bracketed:
-            raise bad("one node or NULL")
-        return f.value[0]
-    if ftype == "MFNode":
-        if f.kind == "empty":
-            return []
-        if f.kind != "nodes":
-            raise bad("nodes")
-        return [n for n in f.value if n is not None]
+        if f.kind != kind:
+            raise bad(expected)
+        return [v for v in f.value if v is not None]  # an MFNode's NULL entries are dropped
     if ftype == "SFImage":
         if f.kind != "numbers":
             raise bad("width height components pixels")
