@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import rerun as rr
@@ -67,6 +67,34 @@ def designed_impact_point(robot: RobotModel, trial: Trial) -> tuple[float, float
     return float(p[0]), float(p[1]), float(p[2])
 
 
+def _box(
+    rec: rr.RecordingStream,
+    path: str,
+    label: str,
+    centre: tuple[float, float, float],
+    half_size: tuple[float, float, float],
+    rgb: tuple[int, int, int],
+    *,
+    fill_mode: Literal["majorwireframe", "solid"],
+    radii: float | None = None,
+) -> None:
+    """One static box of the task scene [m], its label hidden (the views name it on hover); ``fill_mode``
+    and ``radii`` (of its edges, None: the viewer's) as in ``rr.Boxes3D``."""
+    rec.log(
+        path,
+        rr.Boxes3D(
+            centers=[list(centre)],
+            half_sizes=[list(half_size)],
+            colors=[rgb],
+            labels=[label],
+            show_labels=False,
+            fill_mode=fill_mode,
+            radii=radii,
+        ),
+        static=True,
+    )
+
+
 def stream_task_scene(ctx: StreamContext, trial: Trial) -> bool:
     """The wall, balsa block, nail and the nail target a trial states in ``meta["scene"]`` (``NailScene``'s
     fields: a simulated trial, a designed task) or ``meta["nail_point"]``, else for a design that states
@@ -109,33 +137,12 @@ def stream_task_scene(ctx: StreamContext, trial: Trial) -> bool:
     block_face_x = px + head_t + protrusion
     wall_face_x = block_face_x + bx  # the wall stays where the block's back is, with or without the nail
     rec = ctx.rec
-    rec.log(
-        E.SCENE_WALL,
-        rr.Boxes3D(
-            centers=[[wall_face_x + wall_t / 2, py, pz]],
-            half_sizes=[[wall_t / 2, WALL_PANEL_M / 2, WALL_PANEL_M / 2]],
-            colors=[WALL_RGB],
-            radii=0.002,
-            fill_mode="majorwireframe",
-            labels=["wall"],
-            show_labels=False,
-        ),
-        static=True,
-    )
+    wall = ((wall_face_x + wall_t / 2, py, pz), (wall_t / 2, WALL_PANEL_M / 2, WALL_PANEL_M / 2))  # centre, half size
+    _box(rec, E.SCENE_WALL, "wall", *wall, WALL_RGB, fill_mode="majorwireframe", radii=0.002)
     if not has_nail:
         return True
-    rec.log(
-        E.SCENE_BLOCK,
-        rr.Boxes3D(
-            centers=[[block_face_x + bx / 2, py, pz]],
-            half_sizes=[[bx / 2, by / 2, bz / 2]],
-            colors=[BLOCK_RGB],
-            fill_mode="solid",
-            labels=["balsa block"],
-            show_labels=False,
-        ),
-        static=True,
-    )
+    block = ((block_face_x + bx / 2, py, pz), (bx / 2, by / 2, bz / 2))
+    _box(rec, E.SCENE_BLOCK, "balsa block", *block, BLOCK_RGB, fill_mode="solid")
     # head then shank, along +x (cylinders lie along their local z: +90 deg about y)
     shank = NAIL_LENGTH_M - head_t
     rec.log(
