@@ -6,11 +6,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from impactlog import parsers
 from impactlog.errors import ParseError
-from impactlog.store import Trial
+from impactlog.store import Signal, Trial
 
 
 def refused_then_lenient(
@@ -31,3 +32,12 @@ def message_of(kind: type[Exception], call: Callable[..., object], *args: Any, *
     with pytest.raises(kind) as e:
         call(*args, **kw)
     return str(e.value)
+
+
+def assert_bit_exact(got: Signal, want: Signal, *same: str) -> None:
+    """``got`` has ``want``'s times and its values bit for bit (the float64 bit patterns), and the same
+    attributes ``same`` (``"columns"``, ``"frame"``...): what a write -> read identity asserts per signal."""
+    assert np.array_equal(got.t_ns, want.t_ns), want.name
+    assert got.values.view(np.uint64).tolist() == want.values.view(np.uint64).tolist(), want.name
+    for attr in same:
+        assert getattr(got, attr) == getattr(want, attr), (want.name, attr)

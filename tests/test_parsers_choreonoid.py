@@ -8,10 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import assert_bit_exact
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.choreonoid import read_body_motion, write_body_motion
+from strategies import FILE_PROPERTIES, increasing_ns, matrices
 
 from impactlog import names, parsers
 from impactlog.errors import ParseError
@@ -85,6 +87,14 @@ components:
 """
 
 
+def _v2_with(renames: dict[str, str]) -> str:
+    """The version 2 file ``V2`` with each key of ``renames`` replaced by its value, in order."""
+    text = V2
+    for old, new in renames.items():
+        text = text.replace(old, new)
+    return text
+
+
 def test_version1_camelcase_relative_zmp(tmp_path: Path) -> None:
     """Version 1: purpose JointPosition, XYZQXQYQZQW link seq, RelativeZMP converted with the root link."""
     f = tmp_path / "v1.seq"
@@ -111,12 +121,8 @@ def test_version2_sample_layout(tmp_path: Path) -> None:
 
 def test_version4_snake_case_and_json(tmp_path: Path) -> None:
     """Version 4 keys (frame_rate, num_parts, has_frame_time) and a JSON body read the same."""
-    text = (
-        V2.replace("formatVersion: 2", "format_version: 4")
-        .replace("frameRate", "frame_rate")
-        .replace("numParts", "num_parts")
-        .replace("numFrames", "num_frames")
-    )
+    snake_case = {"frameRate": "frame_rate", "numParts": "num_parts", "numFrames": "num_frames"}
+    text = _v2_with({"formatVersion: 2": "format_version: 4", **snake_case})
     (tmp_path / "v4.seq").write_text(text)
     yaml_trial = read_body_motion(tmp_path / "v4.seq", naming=NAMING)
     doc = {
@@ -170,16 +176,16 @@ def _motions(draw: st.DrawFn) -> Trial:
     n = draw(st.integers(1, 10))
     dt = draw(st.sampled_from([1_000_000, 2_000_000, 5_000_000, 3_000_000]))
     t = np.arange(n, dtype=np.int64) * dt
-    q = np.array(draw(st.lists(st.lists(_v, min_size=3, max_size=3), min_size=n, max_size=n)))
+    q = draw(matrices(n, 3, _v))
     trial = Trial(role=names.ROLE_DESIGNED)
     trial.add(Signal.canonical("q", t, q, ("a", "b", "c")))
     trial.add(Signal.canonical("base", t, np.hstack([q, q[:, :3], q[:, :1]]), names.POSE_COLUMNS, frame="world"))
-    irregular = np.cumsum([0] + draw(st.lists(st.integers(1, 10**9), min_size=n - 1, max_size=n - 1))).astype(np.int64)
+    irregular = draw(increasing_ns(n))
     trial.add(Signal.canonical("zmp_ref", irregular, q[:, ::-1].copy(), names.XYZ, frame="world"))
     return trial
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FILE_PROPERTIES
 @given(trial=_motions())
 def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Trial) -> None:
     """write (v4) -> read is bit-exact: uniform clocks by frame_rate, irregular ones with has_frame_time."""
@@ -187,18 +193,18 @@ def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Tr
     write_body_motion(trial, out)
     back = read_body_motion(out, naming=NAMING)
     for s in trial:
-        assert np.array_equal(back[s.name].t_ns, s.t_ns), s.name
-        assert back[s.name].values.view(np.uint64).tolist() == s.values.view(np.uint64).tolist(), s.name
-        assert back[s.name].frame == s.frame
+        assert_bit_exact(back[s.name], s, "frame")
 
 
 def test_version3_type_names(tmp_path: Path) -> None:
     """Version 3 (Choreonoid 1.7) names the components MultiJointDisplacementSeq / MultiLinkPositionSeq / ZMPSeq."""
-    text = (
-        V2.replace("formatVersion: 2", "formatVersion: 3")
-        .replace("type: MultiValueSeq\n    content: JointDisplacement", "type: MultiJointDisplacementSeq")
-        .replace("type: MultiSE3Seq\n    content: LinkPosition", "type: MultiLinkPositionSeq")
-        .replace("type: Vector3Seq\n    content: ZMP", "type: ZMPSeq")
+    text = _v2_with(
+        {
+            "formatVersion: 2": "formatVersion: 3",
+            "type: MultiValueSeq\n    content: JointDisplacement": "type: MultiJointDisplacementSeq",
+            "type: MultiSE3Seq\n    content: LinkPosition": "type: MultiLinkPositionSeq",
+            "type: Vector3Seq\n    content: ZMP": "type: ZMPSeq",
+        }
     )
     assert "content: JointDisplacement" not in text
     (tmp_path / "v3.seq").write_text(text)

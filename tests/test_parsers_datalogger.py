@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming, parse_time_ns, resolve_robot
 from impactlog.parsers.datalogger import read_datalogger, write_datalogger
+from strategies import FILE_PROPERTIES, matrices
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError
@@ -307,8 +308,8 @@ def _trials(draw: st.DrawFn) -> Trial:
     n = draw(st.integers(1, 6))
     steps = draw(st.lists(st.integers(1, 10_000), min_size=n - 1, max_size=n - 1))
     t = np.cumsum([0, *steps]).astype(np.int64) * 1000  # µs-aligned, as DataLogger prints
-    q = np.array(draw(st.lists(st.lists(_finite, min_size=30, max_size=30), min_size=n, max_size=n)))
-    w = np.array(draw(st.lists(st.lists(_finite, min_size=6, max_size=6), min_size=n, max_size=n)))
+    q = draw(matrices(n, 30, _finite))
+    w = draw(matrices(n, 6, _finite))
     yaw = draw(st.floats(-3, 3))
     quat = np.tile([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)], (n, 1))
     base = np.hstack([w[:, :3] / 1e4, quat])
@@ -323,7 +324,7 @@ def _trials(draw: st.DrawFn) -> Trial:
     return trial
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FILE_PROPERTIES
 @given(trial=_trials(), precision=st.sampled_from([0, 17]))
 def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Trial, precision: int) -> None:
     """write -> read: times exact; values bit-exact with log_precision 17, within 5e-7 with the default 6 decimals."""

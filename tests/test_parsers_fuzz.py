@@ -8,8 +8,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
+from strategies import FILE_PROPERTIES
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fuzz_cases  # noqa: E402
@@ -22,7 +23,7 @@ _PAYLOAD = st.one_of(
 
 
 @pytest.mark.parametrize("reader", sorted(fuzz_cases.READERS))
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FILE_PROPERTIES
 @given(kind=_KINDS, at=st.integers(0, 1 << 20), payload=_PAYLOAD, lenient=st.booleans())
 def test_damaged_file_is_an_error_or_intact_rows(
     tmp_path_factory: pytest.TempPathFactory, reader: str, kind: str, at: int, payload: bytes, lenient: bool

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from checks import refused_then_lenient
-from hypothesis import HealthCheck, given, settings
+from checks import assert_bit_exact, refused_then_lenient
+from hypothesis import given
 from hypothesis import strategies as st
 from impactlog.parsers import _mcap_messages, ros2_mcap
 from impactlog.parsers._common import JointNaming
@@ -21,6 +21,7 @@ from mcap.reader import make_reader
 from mcap.writer import Writer as CoreWriter
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
+from strategies import FILE_PROPERTIES, increasing_ns, matrices
 
 from impactlog import names, parsers
 from impactlog.errors import ParseError
@@ -485,8 +486,8 @@ _f = st.floats(allow_nan=False, allow_infinity=False, width=64)
 @st.composite
 def _trials(draw: st.DrawFn) -> Trial:
     n = draw(st.integers(1, 12))
-    t = np.cumsum([0] + draw(st.lists(st.integers(1, 10**9), min_size=n - 1, max_size=n - 1))).astype(np.int64)
-    mat = lambda k: np.array(draw(st.lists(st.lists(_f, min_size=k, max_size=k), min_size=n, max_size=n)))  # noqa: E731
+    t = draw(increasing_ns(n))
+    mat = lambda k: draw(matrices(n, k, _f))  # noqa: E731
     trial = Trial(start_ns=draw(st.integers(10**18, 2 * 10**18)))
     for k in ("q", "dq", "tau"):
         trial.add(Signal.canonical(k, t, mat(4), JOINTS))
@@ -499,7 +500,7 @@ def _trials(draw: st.DrawFn) -> Trial:
     return trial
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FILE_PROPERTIES
 @given(trial=_trials())
 def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Trial) -> None:
     """write -> read is bit-exact for every signal, times, columns and frames included."""
@@ -511,10 +512,7 @@ def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Tr
     assert back.start_ns == trial.start_ns
     assert set(back.signals) == set(trial.signals)
     for s in trial:
-        b = back[s.name]
-        assert np.array_equal(b.t_ns, s.t_ns), s.name
-        assert b.values.view(np.uint64).tolist() == s.values.view(np.uint64).tolist(), s.name
-        assert (b.columns, b.frame, b.unit, b.kind) == (s.columns, s.frame, s.unit, s.kind), s.name
+        assert_bit_exact(back[s.name], s, "columns", "frame", "unit", "kind")
 
 
 def test_idl_schema_listed_not_decoded(tmp_path: Path) -> None:

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from checks import refused_then_lenient
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.seqplay import read_pattern, write_pattern
+from strategies import FILE_PROPERTIES, matrices
 
 from impactlog import names, parsers
 from impactlog.errors import FormatError, ParseError
@@ -90,8 +91,8 @@ _val = st.floats(-10, 10, allow_nan=False, width=64)
 def _designed(draw: st.DrawFn) -> Trial:
     n = draw(st.integers(2, 8))
     t = np.cumsum([0] + draw(st.lists(st.integers(1, 10**8), min_size=n - 1, max_size=n - 1))).astype(np.int64)
-    q = np.array(draw(st.lists(st.lists(_val, min_size=4, max_size=4), min_size=n, max_size=n)))
-    rpy = np.array(draw(st.lists(st.lists(st.floats(-1.2, 1.2), min_size=3, max_size=3), min_size=n, max_size=n)))
+    q = draw(matrices(n, 4, _val))
+    rpy = draw(matrices(n, 3, st.floats(-1.2, 1.2)))
 
     base = np.hstack([q[:, :3] / 10, matrix_to_quat(rpy_to_matrix(rpy))])
     trial = Trial(role=names.ROLE_DESIGNED)
@@ -104,7 +105,7 @@ def _designed(draw: st.DrawFn) -> Trial:
     return trial
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FILE_PROPERTIES
 @given(trial=_designed())
 def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Trial) -> None:
     """write -> read: times and joint / torque / wrench values bit-exact (repr text); base and ZMP within 1e-12

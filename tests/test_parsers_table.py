@@ -5,12 +5,13 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from checks import assert_bit_exact
+from hypothesis import given
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers.table import read_table, write_table
+from strategies import FILE_PROPERTIES, increasing_ns, matrices
 
 from impactlog import names, parsers
 from impactlog.errors import ParseError
@@ -78,12 +79,12 @@ def test_table_errors(tmp_path: Path) -> None:
 _v = st.floats(allow_nan=False, width=64)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FILE_PROPERTIES
 @given(n=st.integers(1, 8), data=st.data(), start=st.integers(0, 2 * 10**18))
 def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, n: int, data: st.DataObject, start: int) -> None:
     """write -> read is bit-exact, two clocks in one table included."""
-    t = np.cumsum([0] + data.draw(st.lists(st.integers(1, 10**9), min_size=n - 1, max_size=n - 1))).astype(np.int64)
-    q = np.array(data.draw(st.lists(st.lists(_v, min_size=2, max_size=2), min_size=n, max_size=n)))
+    t = data.draw(increasing_ns(n))
+    q = data.draw(matrices(n, 2, _v))
     trial = Trial(start_ns=start if start >= 946_684_800 * 10**9 else None)
     trial.add(Signal.canonical("q", t, q, ("J0", "J1")))
     trial.add(Signal.canonical("zmp", t[::2] + 1, q[::2, :1].repeat(3, axis=1), names.XYZ))
@@ -94,6 +95,4 @@ def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, n: int, d
     back = read_table(out, naming=NAMING)
     assert back.start_ns == trial.start_ns
     for s in trial:
-        assert np.array_equal(back[s.name].t_ns, s.t_ns)
-        assert back[s.name].values.view(np.uint64).tolist() == s.values.view(np.uint64).tolist()
-        assert back[s.name].columns == s.columns
+        assert_bit_exact(back[s.name], s, "columns")

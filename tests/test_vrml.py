@@ -10,8 +10,9 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 from checks import message_of
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
+from strategies import FILE_PROPERTIES
 
 from impactlog import cli
 from impactlog.errors import ModelError, ParseError
@@ -861,7 +862,7 @@ def _chain_text(joints: list[dict]) -> str:
     return _model(f'DEF ROOT Joint {{ jointType "free" children [ {inner} ] }}')
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@FILE_PROPERTIES
 @given(joints=chains(), seed=st.integers(0, 2**31))
 def test_random_chains_roundtrip(tmp_path: Path, joints: list[dict], seed: int) -> None:
     """VRML -> URDF -> Pinocchio keeps the FK of every link of random chains to 1e-9."""
