@@ -15,7 +15,7 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from impactlog.errors import DesignError, ImpactlogError
 from impactlog.robot import load_robot
@@ -182,12 +182,12 @@ class IkOptions:
         posture_weight: weight of staying near the half-sitting posture (regularisation).
     """
 
-    position_tolerance_m: float = 1e-4
-    orientation_tolerance_deg: float = 0.05
-    max_iterations: int = 300
-    damping: float = 1e-6
-    com_weight: float = 10.0
-    posture_weight: float = 0.03
+    position_tolerance_m: float = field(default=1e-4, metadata={"lo": 0.0, "lo_open": True})
+    orientation_tolerance_deg: float = field(default=0.05, metadata={"lo": 0.0, "lo_open": True})
+    max_iterations: int = field(default=300, metadata={"hi": MAX_IK_ITERATIONS})
+    damping: float = field(default=1e-6, metadata={"lo": 0.0})
+    com_weight: float = field(default=10.0, metadata={"lo": 0.0})
+    posture_weight: float = field(default=0.03, metadata={"lo": 0.0})
 
 
 @dataclass(frozen=True)
@@ -206,12 +206,12 @@ class Checks:
             links of every pair [m].
     """
 
-    velocity_scale: float = 1.0
-    acceleration_limit_rad_s2: float = 60.0
+    velocity_scale: float = field(default=1.0, metadata={"lo": 0.0, "lo_open": True})
+    acceleration_limit_rad_s2: float = field(default=60.0, metadata={"lo": 0.0, "lo_open": True})
     min_zmp_margin_m: float = 0.01
     self_collision: bool = True
     collision_is_error: bool = True
-    min_clearance_m: float = 0.005
+    min_clearance_m: float = field(default=0.005, metadata={"lo": 0.0})
 
 
 @dataclass(frozen=True)
@@ -392,6 +392,7 @@ _TOP = (
     "checks",
     "optimize",  # read by impactlog.optimize.spec; the designer ignores it
 )
+_Options = TypeVar("_Options", "IkOptions", "Checks")
 _TARGET = ("position", "rpy_deg")
 _POSTURE = ("hand", "tool", "waist", "joints_deg")
 
@@ -399,6 +400,24 @@ _POSTURE = ("hand", "tool", "waist", "joints_deg")
 def _keys_of(options: type) -> tuple[str, ...]:
     """The keys of the task table that sets the dataclass ``options``: its fields, in order."""
     return tuple(f.name for f in fields(options))
+
+
+def _options(table: _Reader | None, default: _Options) -> _Options:
+    """The options dataclass ``default`` with what ``table`` sets (None: no table): each field read by the
+    type of its default (bool, int, float), in field order, within the bounds of its metadata (``lo``,
+    ``lo_open``, ``hi``; see ``IkOptions``)."""
+    if table is None:
+        return default
+    values: list[Any] = []
+    for f in fields(default):
+        d = getattr(default, f.name)
+        if isinstance(d, bool):
+            values.append(table.boolean(f.name, d))
+        elif isinstance(d, int):
+            values.append(table.integer(f.name, d, **f.metadata))
+        else:
+            values.append(table.number(f.name, d, **f.metadata))
+    return type(default)(*values)
 
 
 def _target(r: _Reader, k: str) -> Target | None:
@@ -528,33 +547,14 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         st.string("trigger", "timed", choices=("timed", "on_contact")),
     )
     # options
-    ik = IkOptions()
-    ikt = top.table("ik", _keys_of(IkOptions))
-    if ikt is not None:
-        ik = IkOptions(
-            ikt.number("position_tolerance_m", ik.position_tolerance_m, lo=0.0, lo_open=True),
-            ikt.number("orientation_tolerance_deg", ik.orientation_tolerance_deg, lo=0.0, lo_open=True),
-            ikt.integer("max_iterations", ik.max_iterations, hi=MAX_IK_ITERATIONS),
-            ikt.number("damping", ik.damping, lo=0.0),
-            ikt.number("com_weight", ik.com_weight, lo=0.0),
-            ikt.number("posture_weight", ik.posture_weight, lo=0.0),
-        )
-    checks = Checks()
+    ik = _options(top.table("ik", _keys_of(IkOptions)), IkOptions())
     ct = top.table("checks", _keys_of(Checks))
-    if ct is not None:
-        checks = Checks(
-            ct.number("velocity_scale", checks.velocity_scale, lo=0.0, lo_open=True),
-            ct.number("acceleration_limit_rad_s2", checks.acceleration_limit_rad_s2, lo=0.0, lo_open=True),
-            ct.number("min_zmp_margin_m", checks.min_zmp_margin_m),
-            ct.boolean("self_collision", checks.self_collision),
-            ct.boolean("collision_is_error", checks.collision_is_error),
-            ct.number("min_clearance_m", checks.min_clearance_m, lo=0.0),
+    checks = _options(ct, Checks())
+    if ct is not None and not checks.collision_is_error:
+        raise ct.error(
+            "collision_is_error",
+            "self-collision is a hard constraint; set self_collision = false to design without the check",
         )
-        if not checks.collision_is_error:
-            raise ct.error(
-                "collision_is_error",
-                "self-collision is a hard constraint; set self_collision = false to design without the check",
-            )
     rate_hz = top.number("rate_hz", 200.0, lo=0.0, lo_open=True, hi=MAX_RATE_HZ)
     total_s = approach.duration_s + approach.hold_s + impact.duration_s + swing.duration_s + swing.hold_s
     if rate_hz * total_s > MAX_FRAMES:
