@@ -15,7 +15,7 @@ from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 import rerun as rr
@@ -37,6 +37,15 @@ if TYPE_CHECKING:
 
     from impactlog.robot import RobotModel
     from impactlog.stream.trials import StreamSummary
+
+
+class Drawing(TypedDict):
+    """What ``stream_trials`` and ``stream_windows`` take of ``RrdOptions`` (``RrdOptions.drawing``)."""
+
+    force_scale: float | None
+    torque_scale: float | None
+    scene_rate_hz: float | None
+    full: bool
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,23 @@ class RrdOptions:
     window_s: float | None = None
     full: bool = False
 
+    def drawing(self) -> Drawing:
+        """The keywords of the streamer (``stream_trials``, ``stream_windows``) these options set."""
+        return Drawing(
+            force_scale=self.force_scale,
+            torque_scale=self.torque_scale,
+            scene_rate_hz=self.scene_rate_hz,
+            full=self.full,
+        )
+
+    def layout(self, at: Any = None) -> dict[str, Any]:
+        """The keywords of the layout (``blueprints.get``) these options set: the speed, and with ``at`` (the
+        ``--at`` resolved: ``analysis.resolve_at``) the time selection around it and its time."""
+        kw: dict[str, Any] = {"speed": float(self.speed)}
+        if at is not None:
+            kw |= {"selection_s": at.selection_s, "focus_s": at.t_s}
+        return kw
+
 
 def convert_log_to_rrd(
     path: str | os.PathLike[str],
@@ -107,11 +133,9 @@ def convert_log_to_rrd(
         return convert_to_rrd([trial], out, opt), list(trial.notes)
     with rrd_file(out, out.stem, None) as rec:
         summary, notes = stream_log_windows(path, rec, opt, mapping=mapping, clock=clock, detect_events=bool(opt.at))
-        layout: dict[str, Any] = {"speed": float(opt.speed)}
-        if opt.at:  # where to open, from what was streamed (the log's span, the events drawn)
-            at = resolve_at(_span_trial(summary), opt.at)
-            layout |= {"selection_s": at.selection_s, "focus_s": at.t_s}
-        send_layout(rec, opt.blueprint, summary.extents, **layout)
+        # where to open, from what was streamed (the log's span, the events drawn)
+        at = resolve_at(_span_trial(summary), opt.at) if opt.at else None
+        send_layout(rec, opt.blueprint, summary.extents, **opt.layout(at))
     return out, notes
 
 
@@ -163,12 +187,9 @@ def stream_log_windows(
         recording=rec,
         robot=robot,
         peaks=peaks,
-        force_scale=opt.force_scale,
-        torque_scale=opt.torque_scale,
-        scene_rate_hz=opt.scene_rate_hz,
         progress=progress,
-        full=opt.full,
         detect_events=detect_events,
+        **opt.drawing(),
     )
     return summary, notes
 
@@ -199,10 +220,8 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
     """
     opt = RrdOptions() if options is None else options
     out = Path(out)
-    selection_s, focus_s = None, None
-    if opt.at and trials:  # --at EVENT[:N]|SECONDS: open there (a looped time selection)
-        at = resolve_at(trials[0], opt.at)
-        selection_s, focus_s = at.selection_s, at.t_s
+    # --at EVENT[:N]|SECONDS: open there (a looped time selection)
+    at = resolve_at(trials[0], opt.at) if opt.at and trials else None
     trials = list(trials)
     designed_only = opt.design is None and all(t.role == names.ROLE_DESIGNED for t in trials)
     alone = {"designed_only": True} if designed_only else {}  # the layouts that draw a robot take it
@@ -220,20 +239,9 @@ def convert_to_rrd(trials: Sequence[Trial], out: str | Path, options: RrdOptions
             recording=rec,
             robot=robot,
             design_offset_s=opt.design_offset_s,
-            force_scale=opt.force_scale,
-            torque_scale=opt.torque_scale,
-            scene_rate_hz=opt.scene_rate_hz,
-            full=opt.full,
+            **opt.drawing(),
         )
-        send_layout(
-            rec,
-            opt.blueprint,
-            summary.extents,
-            speed=float(opt.speed),
-            selection_s=selection_s,
-            focus_s=focus_s,
-            **alone,
-        )
+        send_layout(rec, opt.blueprint, summary.extents, **opt.layout(at), **alone)
     return out
 
 
