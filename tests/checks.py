@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -41,3 +42,14 @@ def assert_bit_exact(got: Signal, want: Signal, *same: str) -> None:
     assert got.values.view(np.uint64).tolist() == want.values.view(np.uint64).tolist(), want.name
     for attr in same:
         assert getattr(got, attr) == getattr(want, attr), (want.name, attr)
+
+
+def write_then_read(
+    write: Callable[[Trial, Path], object], read: Callable[..., Trial], trial: Trial, path: Path, **read_kw: Any
+) -> Trial:
+    """``trial`` written to ``path`` by ``write`` and read back by ``read(path, **read_kw)``, any warning an
+    error (a file the writer made reads without one)."""
+    write(trial, path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return read(path, **read_kw)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from checks import assert_bit_exact
+from checks import assert_bit_exact, write_then_read
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from impactlog.parsers._common import JointNaming
@@ -190,8 +190,7 @@ def _motions(draw: st.DrawFn) -> Trial:
 def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Trial) -> None:
     """write (v4) -> read is bit-exact: uniform clocks by frame_rate, irregular ones with has_frame_time."""
     out = tmp_path_factory.mktemp("s") / "m.seq"
-    write_body_motion(trial, out)
-    back = read_body_motion(out, naming=NAMING)
+    back = write_then_read(write_body_motion, read_body_motion, trial, out, naming=NAMING)
     for s in trial:
         assert_bit_exact(back[s.name], s, "frame")
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from checks import assert_bit_exact, refused_then_lenient
+from checks import assert_bit_exact, refused_then_lenient, write_then_read
 from hypothesis import given
 from hypothesis import strategies as st
 from impactlog.parsers import _mcap_messages, ros2_mcap
@@ -504,11 +504,7 @@ def _trials(draw: st.DrawFn) -> Trial:
 @given(trial=_trials())
 def test_write_read_identity(tmp_path_factory: pytest.TempPathFactory, trial: Trial) -> None:
     """write -> read is bit-exact for every signal, times, columns and frames included."""
-    out = tmp_path_factory.mktemp("m") / "rt.mcap"
-    write_mcap(trial, out)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        back = read_mcap(out, naming=NAMING)
+    back = write_then_read(write_mcap, read_mcap, trial, tmp_path_factory.mktemp("m") / "rt.mcap", naming=NAMING)
     assert back.start_ns == trial.start_ns
     assert set(back.signals) == set(trial.signals)
     for s in trial:
