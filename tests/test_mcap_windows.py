@@ -22,8 +22,7 @@ from impactlog.parsers._mcap_messages import load_mapping
 from impactlog.parsers.ros2_mcap import JOINT_STATE, SCHEMAS, TF_MESSAGE, WRENCH_STAMPED, write_mcap
 from impactlog.parsers.windows import read_windows, save_trial_windows, use_windows
 from mcap_ros2.writer import Writer as Ros2Writer
-from test_stream import read_rrd
-from test_windows import _log
+from test_windows import _log, assert_windowed_is_whole
 
 from impactlog import entities as E
 from impactlog import names, parsers
@@ -167,23 +166,7 @@ def test_windowed_trial_directory_and_recording_are_the_whole_ones(tmp_path):
 def _same_recording(win: Path, whole: Path) -> None:
     """Every temporal row of every entity and every static one of ``whole`` is ``win``'s; only the notes
     differ (they say the log was read in windows)."""
-    s_whole, t_whole = read_rrd(whole)
-    s_win, t_win = read_rrd(win)
-    assert set(t_win) == set(t_whole) and len(t_whole) > 80
-    for ent, comps in t_whole.items():
-        assert set(t_win[ent]) == set(comps), ent
-        for c, (t, vals) in comps.items():
-            tw, vw = t_win[ent][c]
-            assert np.array_equal(tw, t), (ent, c)
-            try:
-                a, b = np.array(vals, dtype=np.float64), np.array(vw, dtype=np.float64)
-            except (TypeError, ValueError):
-                assert vw == vals, (ent, c)
-                continue
-            np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9, err_msg=f"{ent} {c}")
-    for ent in s_whole:
-        if ent not in (E.NOTES, "/__properties"):
-            assert s_win[ent] == s_whole[ent], ent
+    _, s_win = assert_windowed_is_whole(whole, win, min_entities=80)
     assert "windows" in str(s_win[E.NOTES]["TextDocument:text"])
 
 

@@ -115,16 +115,14 @@ def test_a_stretch_of_a_clock_picks_the_whole_clocks_scene_samples():
         assert np.array_equal(part, inside) or (a > 0 and np.array_equal(part, inside[1:]))
 
 
-def test_windowed_recording_equals_the_whole_log(logset, tmp_path, monkeypatch):
-    """Every temporal row of every entity (robots, arrows, ZMPs, polygon, trails, plots) and every static
-    one (meshes, styles, arrow scales) is the whole-log conversion's; only the notes say it was windowed."""
-    monkeypatch.setattr(_text, "BLOCK_BYTES", 200_000)
-    whole_rrd, _ = convert_log_to_rrd(logset, tmp_path / "whole.rrd", RrdOptions(window_s=0, full=True))
-    win_rrd, _ = convert_log_to_rrd(logset, tmp_path / "win.rrd", RrdOptions(window_s=0.7, full=True))
+def assert_windowed_is_whole(whole_rrd: Path, win_rrd: Path, *, min_entities: int = 100) -> tuple[dict, dict]:
+    """Every temporal row of every entity of the windowed recording ``win_rrd`` is the whole one's (its
+    times exactly, its values to 1e-9), and every static one but the notes; the whole one has more than
+    ``min_entities`` temporal entities. Returns both static parts."""
     s_whole, t_whole = read_rrd(whole_rrd)
     s_win, t_win = read_rrd(win_rrd)
     assert set(t_win) == set(t_whole)
-    assert len(t_whole) > 100
+    assert len(t_whole) > min_entities
     for ent, comps in t_whole.items():
         assert set(t_win[ent]) == set(comps), ent
         for c, (t, vals) in comps.items():
@@ -140,6 +138,16 @@ def test_windowed_recording_equals_the_whole_log(logset, tmp_path, monkeypatch):
     for ent in s_whole:
         if ent not in (E.NOTES, "/__properties"):
             assert s_win[ent] == s_whole[ent], ent
+    return s_whole, s_win
+
+
+def test_windowed_recording_equals_the_whole_log(logset, tmp_path, monkeypatch):
+    """Every temporal row of every entity (robots, arrows, ZMPs, polygon, trails, plots) and every static
+    one (meshes, styles, arrow scales) is the whole-log conversion's; only the notes say it was windowed."""
+    monkeypatch.setattr(_text, "BLOCK_BYTES", 200_000)
+    whole_rrd, _ = convert_log_to_rrd(logset, tmp_path / "whole.rrd", RrdOptions(window_s=0, full=True))
+    win_rrd, _ = convert_log_to_rrd(logset, tmp_path / "win.rrd", RrdOptions(window_s=0.7, full=True))
+    s_whole, s_win = assert_windowed_is_whole(whole_rrd, win_rrd)
     notes = s_win[E.NOTES]["TextDocument:text"]
     assert "windows" in str(notes)
     # the arrows were scaled to the whole log's peak, not the first window's
