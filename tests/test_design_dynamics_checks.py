@@ -58,27 +58,38 @@ def test_base_twist_of_a_constant_body_twist():
     np.testing.assert_allclose(a, 0.0, atol=1e-6)
 
 
+def _inverse_dynamics(d):
+    """The designer's context, Pinocchio's model and data, the motion ``_motion(d)``, its joint torques and
+    floor wrench (``joint_torques``) and the base velocity and acceleration they used."""
+    robot = task_robot(d.task)
+    ctx = TaskContext(d.task, robot)
+    t, q, dq, ddq, base, i_imp = _motion(d)
+    torques = joint_torques(ctx, t, q, dq, ddq, base, split=i_imp)
+    base_rates = base_velocity_acceleration(t, base, i_imp)
+    return ctx, robot.model, robot.model.createData(), (t, q, dq, ddq, base, i_imp), torques, base_rates
+
+
+def _pin_state(ctx, nv, i, motion, base_rates):
+    """Sample ``i`` of ``motion`` (q, dq, ddq, base) and of the base rates (v, a) as Pinocchio's q, v, v̇."""
+    q, dq, ddq, base = motion
+    vb, ab = base_rates
+    v = np.zeros(nv)
+    a = np.zeros(nv)
+    v[:6], a[:6] = vb[i], ab[i]
+    v[ctx.ix.iv], a[ctx.ix.iv] = dq[i], ddq[i]
+    return ctx.ix.to_pin(q[i], base[i]), v, a
+
+
 def test_torques_equal_mass_matrix_times_acceleration_plus_bias(nailing):
     """Away from the legs (no contact term) the torques are M(q) v̇ + h(q, v) from pin.crba / pin.nle; with
     the legs, τ = M v̇ + h - J_c^T f with sole wrenches f that carry the whole base row; at rest the floor
     carries the robot's weight."""
-    task = nailing.task
-    robot = task_robot(task)
-    ctx = TaskContext(task, robot)
-    t, q, dq, ddq, base, i_imp = _motion(nailing)
-    tau, wrench = joint_torques(ctx, t, q, dq, ddq, base, split=i_imp)
-    vb, ab = base_velocity_acceleration(t, base, i_imp)
-    model = robot.model
-    data = model.createData()
+    ctx, model, data, (t, q, dq, ddq, base, i_imp), (tau, wrench), (vb, ab) = _inverse_dynamics(nailing)
     legs = [j for j, n in enumerate(ctx.names) if "LEG" in n]
     upper = [j for j, n in enumerate(ctx.names) if "LEG" not in n]
     checked_moving = 0
     for i in (0, i_imp - 40, i_imp - 5, i_imp, i_imp + 30, len(t) - 1):
-        qp = ctx.ix.to_pin(q[i], base[i])
-        v = np.zeros(model.nv)
-        a = np.zeros(model.nv)
-        v[:6], a[:6] = vb[i], ab[i]
-        v[ctx.ix.iv], a[ctx.ix.iv] = dq[i], ddq[i]
+        qp, v, a = _pin_state(ctx, model.nv, i, (q, dq, ddq, base), (vb, ab))
         mass = pin.crba(model, data, qp)
         mass = np.triu(mass) + np.triu(mass, 1).T
         full = mass @ a + pin.nle(model, data, qp, v)
@@ -101,20 +112,9 @@ def test_torques_equal_mass_matrix_times_acceleration_plus_bias(nailing):
 def test_floor_split_is_the_least_norm_pair_of_sole_wrenches(nailing):
     """The batched split (one 6x6 solve per sample, all samples at once) is SVD least squares' least-norm
     solution of J_cb^T f = tau_base, sample by sample (numpy.linalg.lstsq, what it replaced)."""
-    task = nailing.task
-    robot = task_robot(task)
-    ctx = TaskContext(task, robot)
-    t, q, dq, ddq, base, i_imp = _motion(nailing)
-    tau, wrench = joint_torques(ctx, t, q, dq, ddq, base, split=i_imp)
-    vb, ab = base_velocity_acceleration(t, base, i_imp)
-    model = robot.model
-    data = model.createData()
+    ctx, model, data, (t, q, dq, ddq, base, i_imp), (tau, wrench), (vb, ab) = _inverse_dynamics(nailing)
     for i in range(0, len(t), 37):
-        qp = ctx.ix.to_pin(q[i], base[i])
-        v = np.zeros(model.nv)
-        a = np.zeros(model.nv)
-        v[:6], a[:6] = vb[i], ab[i]
-        v[ctx.ix.iv], a[ctx.ix.iv] = dq[i], ddq[i]
+        qp, v, a = _pin_state(ctx, model.nv, i, (q, dq, ddq, base), (vb, ab))
         full = pin.rnea(model, data, qp, v, a)
         pin.computeJointJacobians(model, data, qp)
         pin.updateFramePlacements(model, data)
