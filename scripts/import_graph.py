@@ -48,7 +48,7 @@ SOURCES = {"impactlog": "impactlog", "impactlog.parsers": "parsers", "impactlog.
 PACKAGE = "impactlog"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "names", "spatial", "entities", "cluster", "atomic", "caches", "_native"),
+    ("errors", "names", "spatial", "derivatives", "entities", "cluster", "atomic", "caches", "_native"),
     ("store", "impactlog"),
     ("robot", "parsers"),
     ("kinematics", "dynamics", "contacts", "_contacts_kernel", "_contacts_c"),
@@ -59,7 +59,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 """The layers, lowest first; each unit may import its own layer and the ones before it. ``impactlog`` is
 the package's ``__init__`` (it re-exports the store's ``Signal`` and ``Trial``); ``entities`` holds the
 entity paths the streamer and the blueprints share; ``cluster`` the distributed engine (Dask is imported
-inside it); ``caches`` where the caches live (one rule); ``atomic`` the outputs replaced as a whole
+inside it); ``caches`` where the caches live (one rule); ``derivatives`` the time derivatives and low-pass of sampled
+signals; ``atomic`` the outputs replaced as a whole
 (lock files, directory swaps, file-set journals); ``catalog`` (an archive of trials and impacts) builds
 on ``analysis`` and ``cluster``; ``contacts`` estimates the floating base of a motion without one from
 its soles' contacts; ``viewer`` starts the Rerun viewer processes (bound to 127.0.0.1 unless asked);

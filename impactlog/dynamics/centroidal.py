@@ -13,6 +13,7 @@ from typing import TypedDict, Unpack
 import numpy as np
 
 from impactlog import names
+from impactlog.derivatives import differentiate, lowpass
 from impactlog.errors import ModelError
 from impactlog.kinematics import (
     _chunks,
@@ -20,8 +21,6 @@ from impactlog.kinematics import (
     ancestors,
     base_twist_from_feet,
     base_twist_from_poses,
-    differentiate,
-    lowpass,
     motion,
     velocity_inputs,
 )
@@ -174,7 +173,7 @@ def centroidal(
     """CoM ``com`` ``dcom`` ``ddcom`` (n, 3), linear momentum ``P``, angular momentum about the CoM ``L``
     and its rate ``dL`` (n, 3), world axes, over a whole trial.
 
-    Missing derivatives are computed by :func:`kinematics.differentiate` over ``t_s`` [s] (second-order
+    Missing derivatives are computed by :func:`derivatives.differentiate` over ``t_s`` [s] (second-order
     central differences, optionally after a zero-phase Butterworth low-pass at ``cutoff_hz``): ``dq``
     from ``q`` (with a cutoff, the filtered ``q`` is used for the positions too); the base twist from
     ``base`` poses, or, when ``base`` is None, analytically from the feet-flat assumption (the sole
