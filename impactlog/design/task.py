@@ -17,7 +17,9 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, TypeVar
 
-from impactlog.errors import DesignError, ImpactlogError
+from impactlog.design.task_tables import TableReader as TableReader  # public here too (optimize.spec)
+from impactlog.design.task_tables import TaskTable
+from impactlog.errors import DesignError
 from impactlog.robot import load_robot
 
 HALF_SITTING = "half_sitting"
@@ -266,115 +268,6 @@ class Task:
 # --- reading ---------------------------------------------------------------------------------------
 
 
-class TableReader:
-    """Typed access to the keys of one TOML table ``t``; a subclass words the errors (``error``).
-
-    Shared by the task reader here and ``impactlog.optimize.spec`` (the ``[optimize]`` tables)."""
-
-    t: Mapping[str, Any]
-
-    def error(self, k: str, what: str) -> ImpactlogError:
-        raise NotImplementedError
-
-    def integer(self, k: str, default: int, *, lo: int = 1, hi: int | None = None) -> int:
-        v = self.t.get(k, default)
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise self.error(k, f"expected an integer >= {lo}, found {v!r}")
-        if hi is not None and v > hi:
-            raise self.error(k, f"expected an integer <= {hi}, found {v!r}")
-        return int(v)
-
-    def boolean(self, k: str, default: bool) -> bool:
-        v = self.t.get(k, default)
-        if not isinstance(v, bool):
-            raise self.error(k, f"expected true or false, found {v!r}")
-        return v
-
-
-class _Reader(TableReader):
-    """Typed access to one TOML table with the key path for messages."""
-
-    def __init__(self, table: Mapping[str, Any], where: str, file: str, allowed: tuple[str, ...]):
-        self.t, self.where, self.file = table, where, file
-        unknown = [k for k in table if k not in allowed]
-        if unknown:
-            raise self.error(
-                unknown[0], f"unknown key; valid keys{' in ' + where if where else ''}: {', '.join(allowed)}"
-            )
-
-    def key(self, k: str) -> str:
-        return f"{self.where}.{k}" if self.where else k
-
-    def error(self, k: str, what: str) -> DesignError:
-        return DesignError(f"task key '{self.key(k)}': {what}: {self.file}")
-
-    def has(self, k: str) -> bool:
-        return k in self.t
-
-    def raw(self, k: str, default: Any = None) -> Any:
-        return self.t.get(k, default)
-
-    def string(self, k: str, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
-        if k not in self.t:
-            if default is None:
-                raise self.error(k, "missing; expected a string")
-            return default
-        v = self.t[k]
-        if not isinstance(v, str):
-            raise self.error(k, f"expected a string, found {type(v).__name__} {v!r}")
-        if choices and v not in choices:
-            raise self.error(k, f"expected one of {', '.join(choices)}, found {v!r}")
-        return v
-
-    def number(
-        self,
-        k: str,
-        default: float | None = None,
-        *,
-        lo: float | None = None,
-        lo_open: bool = False,
-        hi: float | None = None,
-    ) -> float:
-        if k not in self.t:
-            if default is None:
-                raise self.error(k, "missing; expected a number")
-            return float(default)
-        v = self.t[k]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise self.error(k, f"expected a finite number, found {type(v).__name__} {v!r}")
-        v = float(v)
-        if lo is not None and (v < lo or (lo_open and v == lo)):
-            raise self.error(k, f"expected a number {'>' if lo_open else '>='} {lo:g}, found {v:g}")
-        if hi is not None and v > hi:
-            raise self.error(k, f"expected a number <= {hi:g}, found {v:g}")
-        return v
-
-    def vector(self, k: str, n: int, default: tuple[float, ...] | None = None) -> tuple[float, ...]:
-        if k not in self.t:
-            if default is None:
-                raise self.error(k, f"missing; expected a list of {n} numbers")
-            return default
-        v = self.t[k]
-        ok = (
-            isinstance(v, list)
-            and len(v) == n
-            and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
-        )
-        if not ok:
-            raise self.error(k, f"expected a list of {n} finite numbers, found {v!r}")
-        return tuple(float(x) for x in v)
-
-    def table(self, k: str, allowed: tuple[str, ...], required: bool = False) -> _Reader | None:
-        if k not in self.t:
-            if required:
-                raise self.error(k, f"missing table; expected keys: {', '.join(allowed)}")
-            return None
-        v = self.t[k]
-        if not isinstance(v, dict):
-            raise self.error(k, f"expected a table, found {type(v).__name__} {v!r}")
-        return _Reader(v, self.key(k), self.file, allowed)
-
-
 _TOP = (
     "name",
     "description",
@@ -402,7 +295,7 @@ def _keys_of(options: type) -> tuple[str, ...]:
     return tuple(f.name for f in fields(options))
 
 
-def _options(table: _Reader | None, default: _Options) -> _Options:
+def _options(table: TaskTable | None, default: _Options) -> _Options:
     """The options dataclass ``default`` with what ``table`` sets (None: no table): each field read by the
     type of its default (bool, int, float), in field order, within the bounds of its metadata (``lo``,
     ``lo_open``, ``hi``; see ``IkOptions``)."""
@@ -420,7 +313,7 @@ def _options(table: _Reader | None, default: _Options) -> _Options:
     return type(default)(*values)
 
 
-def _target(r: _Reader, k: str) -> Target | None:
+def _target(r: TaskTable, k: str) -> Target | None:
     t = r.table(k, _TARGET)
     if t is None:
         return None
@@ -431,7 +324,7 @@ def _target(r: _Reader, k: str) -> Target | None:
     return Target(pos, rpy)  # type: ignore[arg-type]
 
 
-def _posture(r: _Reader, name: str) -> Posture:
+def _posture(r: TaskTable, name: str) -> Posture:
     p = r.table(name, _POSTURE, required=True)
     assert p is not None
     joints: list[tuple[str, float]] = []
@@ -450,7 +343,7 @@ def _posture(r: _Reader, name: str) -> Posture:
 
 def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | None = None) -> Task:
     """A Task from the parsed TOML mapping ``data``; ``file`` names the source in messages."""
-    top = _Reader(data, "", file, _TOP)
+    top = TaskTable(data, "", file, _TOP)
     name = top.string("name", default=path.stem if path else "task")
     # feet
     feet_t = top.table("feet", ("rsole", "lsole"), required=True)
@@ -467,11 +360,11 @@ def parse_task(data: Mapping[str, Any], *, file: str = "<task>", path: Path | No
         raise top.error("postures", f"expected a table of named postures ([postures.NAME]), found {raw_p!r}")
     if HALF_SITTING in raw_p:
         raise top.error(f"postures.{HALF_SITTING}", "this name is built in (the robot's half-sitting posture)")
-    preader = _Reader(raw_p, "postures", file, tuple(raw_p))
+    preader = TaskTable(raw_p, "postures", file, tuple(raw_p))
     postures = {n: _posture(preader, n) for n in raw_p}
     valid = (HALF_SITTING, *postures)
 
-    def posture_ref(r: _Reader, k: str, default: str | None = None) -> str:
+    def posture_ref(r: TaskTable, k: str, default: str | None = None) -> str:
         v = r.string(k, default)
         if v not in valid:
             raise r.error(k, f"unknown posture {v!r}; the task has: {', '.join(valid)}")
