@@ -16,6 +16,7 @@ __version__ = "0.1.0"
 def __getattr__(name: str) -> Any:
     """``Signal`` and ``Trial`` on first use: ``impactlog --help`` need not import pandas (0.3 s)."""
     if name in ("Signal", "Trial"):
+        # on first use: `impactlog --help` does not load the store's pandas (~0.3 s)
         from impactlog import store
 
         return getattr(store, name)

@@ -150,6 +150,7 @@ def _robot_options(args: argparse.Namespace) -> Any:
     """The ``--robot-mapping --strict --allow-outside-paths`` of a command as ``robot_options`` for its run."""
     if not hasattr(args, "robot_mapping"):
         return contextlib.nullcontext()
+    # impactlog.robot (~0.5 s): only for a command that takes robot options
     from impactlog.robot.loader import robot_options
 
     return robot_options(

@@ -38,6 +38,7 @@ CONNECT_TIMEOUT_S = 10.0
 
 def _distributed() -> Any:
     try:
+        # optional engine (~1.9 s): only for --cluster
         import distributed
     except ImportError as exc:  # an optional engine: say how to get it
         missing = exc.name or "distributed"

@@ -26,6 +26,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -129,6 +130,7 @@ def _listening(bind: str, port: int) -> bool:
 def _die_with_parent() -> None:  # pragma: no cover (runs in the child between fork and exec)
     """Linux: the served viewer gets SIGTERM when impactlog dies, even by SIGKILL."""
     try:
+        # here, in the child between fork and exec (Linux only)
         import ctypes
 
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
@@ -185,8 +187,6 @@ def connect_client(url: str, proc: subprocess.Popen[Any] | None, timeout_s: floa
 
 def _start(cmd: list[str], ports: list[int], bind: str, *, detach: bool, what: str) -> subprocess.Popen[bytes]:
     """Start ``cmd`` and wait until it listens on every port; a ViewerError with its last line if it dies."""
-    import tempfile
-
     env = dict(os.environ, RERUN_APP_ONLY="true")  # as rr.spawn does: an app, no analytics prompt
     log = tempfile.TemporaryFile()  # its log (not a pipe: a pipe nobody reads would block or break it)
     proc = subprocess.Popen(

@@ -219,6 +219,7 @@ def detect(path: str | os.PathLike[str]) -> Format:
             f"DataLogger port <basename>.<port> of numbers: its first line is '{first[:40]}'); "
             f"known formats: {known_formats()}"
         )
+    # one format's module on demand (datalogger ~0.9 s)
     from impactlog.parsers import datalogger, seqplay
 
     pattern = [p.with_name(f"{p.name}.{e}") for e in seqplay.EXTENSIONS]

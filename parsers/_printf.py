@@ -13,6 +13,7 @@ import os
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
+from io import BytesIO
 from typing import BinaryIO
 
 import numpy as np
@@ -49,6 +50,7 @@ def _fast_rows(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def _compiled_block(t: np.ndarray, v: np.ndarray, buf: np.ndarray) -> list[memoryview | bytes]:
     """The text of rows ``t, v`` as pieces: views of ``buf`` from the kernel, Python's ``%`` for the rest."""
+    # the numba kernel only when the compiled printer runs (its import compiles or loads the cache)
     from impactlog.parsers._printf_kernel import format_block
 
     v = np.ascontiguousarray(v, dtype=np.float64)
@@ -79,8 +81,6 @@ def format_rows(t: np.ndarray, v: np.ndarray, *, compiled: bool | None = None) -
         v: (n, m) float64 other fields.
         compiled: force (True) or avoid (False) the compiled printer; None: by size.
     """
-    from io import BytesIO
-
     out = BytesIO()
     write_rows(out, t, v, compiled=compiled)
     return out.getvalue()
@@ -105,6 +105,7 @@ def write_rows(f: BinaryIO, t: np.ndarray, v: np.ndarray, *, fmt: str = "%.6f ",
         compiled = n * (m + 1) >= COMPILED_MIN_VALUES
     if fmt == "%.6f " and compiled:
         try:
+            # the numba kernel only when the compiled printer runs
             from impactlog.parsers._printf_kernel import MAX_FIELD
         except (ImportError, RuntimeError):  # numba missing, or unable to compile or cache here
             compiled = False

@@ -276,6 +276,7 @@ def _solve_ik_links(
             "angles are interpolated (equal at the keys), and the IK links' interpolated poses are link/<name>",
         )
         return
+    # the IK (pinocchio, ~0.3 s) only for a PoseSeq with IK links
     from impactlog.robot.link_ik import solve_links
 
     assert base is not None  # why is set otherwise

@@ -100,12 +100,14 @@ def read_windows(
     margin_ns = int(round(margin_s * names.NS_PER_S))
     it: Iterator[tuple[int, int, Trial]]
     if kind == "datalogger":
+        # one format's windowed reader on demand (datalogger ~0.9 s)
         from impactlog.parsers.datalogger import iter_datalogger
 
         it = iter_datalogger(
             path, naming=resolve_robot(robot), window_ns=window_ns, margin_ns=margin_ns, lenient=lenient, ports=ports
         )
     elif kind == "ros2-mcap":
+        # one format's windowed reader on demand (the MCAP readers)
         from impactlog.parsers._mcap_windows import iter_mcap
 
         it = iter_mcap(
@@ -129,6 +131,7 @@ def set_bytes(path: str | os.PathLike[str]) -> int:
     """Bytes of the DataLogger set or the file ``path``."""
     if _kind(path) != "datalogger":
         return Path(path).stat().st_size
+    # one format's module on demand (datalogger ~0.9 s)
     from impactlog.parsers.datalogger import find_set
 
     return sum(f.stat().st_size for f in find_set(path)[1])

@@ -78,6 +78,7 @@ def scatter(
     import matplotlib  # here: 1.8 s of start-up (see analysis.plots._pyplot), for `catalog plot` only
 
     matplotlib.use("Agg")
+    # pyplot with matplotlib above: `catalog plot` only
     import matplotlib.pyplot as plt
 
     g = _column(by, by=True) if by else "'all'"

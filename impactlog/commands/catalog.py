@@ -15,12 +15,14 @@ from impactlog.commands.common import add_clock_option, add_input_options
 
 def run_build(args: argparse.Namespace) -> int:
     """Build (or update) the catalog and print what was done; errors of sources are listed, not fatal."""
+    # the library when the command runs, not for `--help`: impactlog.catalog (~2 s)
     from impactlog.catalog import BuildOptions, build_catalog
 
     opts = BuildOptions(
         jobs=args.jobs, cluster=args.cluster, analysis=analyze.source_options(args), store_trials=not args.no_store
     )
 
+    # tqdm (~0.1 s) only for a build
     from tqdm import tqdm
 
     bar = tqdm(desc="catalog", unit="source", leave=False, disable=None)  # stderr; off when not a terminal
@@ -35,6 +37,7 @@ def run_build(args: argparse.Namespace) -> int:
         res = build_catalog(args.dirs, args.output, opts, progress=progress)
     finally:
         bar.close()
+    # the library when the command runs, not for `--help`: impactlog.catalog (~2 s)
     from impactlog.catalog import query
 
     for row in query(res.catalog, "SELECT source, stage, message FROM errors ORDER BY source").to_pylist():
@@ -60,6 +63,7 @@ def _plain(v: Any) -> Any:
 
 def run_query(args: argparse.Namespace) -> int:
     """Run one SQL statement over the catalog; print a table, JSON rows or CSV."""
+    # the library when the command runs, not for `--help`: impactlog.catalog (~2 s)
     from impactlog.catalog import query
 
     tab = query(args.catalog, args.sql)
@@ -67,6 +71,7 @@ def run_query(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(rows, indent=2, allow_nan=False))
         return 0
+    # the library when the command runs, not for `--help`: pandas (~1.3 s)
     import pandas as pd
 
     df = pd.DataFrame(rows, columns=tab.column_names)
@@ -85,6 +90,7 @@ def run_query(args: argparse.Namespace) -> int:
 
 def run_plot(args: argparse.Namespace) -> int:
     """Write the scatter PNG and say how many points each group has."""
+    # the library when the command runs, not for `--help`: impactlog.catalog (~2 s)
     from impactlog.catalog import scatter
 
     out = args.output or f"{args.y}_vs_{args.x}.png".replace("/", "_").replace(" ", "")
@@ -97,6 +103,7 @@ def run_plot(args: argparse.Namespace) -> int:
 
 def run_publish(args: argparse.Namespace) -> int:
     """Copy the datasets and the manifest to a URI (object storage) or another directory."""
+    # the library when the command runs, not for `--help`: impactlog.catalog (~2 s)
     from impactlog.catalog import publish
 
     written = publish(args.catalog, args.destination)

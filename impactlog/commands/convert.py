@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 
 def rrd_options(args: argparse.Namespace) -> RrdOptions:
     """``convert``'s ``.rrd`` options (``add_rrd_options``) as the streamer's ``RrdOptions``."""
+    # the library when the command runs, not for `--help`: impactlog.stream (Rerun, ~3 s)
     from impactlog.stream import RrdOptions, scene_rate_hz
 
     return RrdOptions(
@@ -45,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from impactlog import parsers
 
     if args.each:  # one recording per input: OUT a directory or a merged .rrd
+        # the library when the command runs, not for `--help`: impactlog.stream (Rerun, ~3 s)
         from impactlog.stream import convert_each_to_rrd
 
         for p in convert_each_to_rrd(args.inputs, args.output, rrd_options(args), jobs=args.jobs, clock=args.clock):
@@ -64,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {path}")
         return 0
     if len(args.inputs) == 1 and _writes_trial(out, args.to) and args.robot_prefix is None:
+        # the library when the command runs, not for `--help`: the windowed readers (~0.8 s)
         from impactlog.parsers.windows import save_trial_windows, use_windows
 
         if use_windows(args.inputs[0], getattr(args, "window", None)):  # a long log: bounded memory
@@ -111,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _writes_trial(out: str, to: str | None) -> bool:
     """Whether ``parsers.write`` writes ``out`` (with ``--to``) as a trial directory."""
+    # the library when the command runs, not for `--help`: each format's reader loads with it
     from impactlog import parsers
 
     if to is not None:
@@ -121,6 +125,7 @@ def _writes_trial(out: str, to: str | None) -> bool:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``impactlog convert`` (its parser, help line and description: ``impactlog.cli``)."""
+    # the library when the command runs, not for `--help`: each format's reader loads with it
     from impactlog import parsers
 
     names = ", ".join(f["name"] for f in parsers.formats() if f["write"])

@@ -58,6 +58,7 @@ def _wants_sink(args: argparse.Namespace) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Design, check, write, print."""
+    # the library when the command runs, not for `--help`: impactlog.design (~1.4 s), impactlog.simulate (MuJoCo, ~2 s)
     from impactlog.design import export, load_task
     from impactlog.design.motion import design
     from impactlog.simulate import self_collision_pairs
@@ -65,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     task = load_task(args.task)
     robot = None
     if args.robot:
+        # the library when the command runs, not for `--help`: impactlog.robot (~0.5 s)
         from impactlog.robot import load_robot
 
         robot = load_robot(args.robot)
@@ -89,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     recording = None
     where = ""
     if "rrd" in outputs and _wants_sink(args):
+        # the preview only: Rerun (~2 s) when a viewer or a file is asked for
         from impactlog import blueprints
         from impactlog.commands.view import open_sink
 
@@ -98,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
         )  # fmt: skip
     preview: export.Preview | None = None
     if "rrd" in outputs:  # the streamer (Rerun, ~0.7 s) only when a preview is asked for
+        # the preview only: impactlog.stream (Rerun, ~3 s)
         from impactlog.stream import design_preview
 
         preview = design_preview

@@ -31,6 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Optimise, write the outputs, print a summary."""
+    # the library when the command runs, not for `--help`: impactlog.optimize (~1.2 s, and the simulator)
     from impactlog.optimize import load_problem, make_executor, optimize, write_report
 
     problem = load_problem(args.task)

@@ -47,6 +47,7 @@ def describe(robot: RobotModel) -> dict[str, Any]:
     sensors [{name, frame, kind, link}], tools [{name, frame, link}],
     soles [{name, frame, sensor, corners_m}], base_link, urdf.
     """
+    # the library when the command runs, not for `--help`: impactlog.dynamics (with the kinematics)
     from impactlog import dynamics
 
     tree = robot.tree
@@ -152,6 +153,7 @@ def format_text(d: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Print the description of ``args.model`` (or export it as a URDF folder)."""
     if args.export_urdf:
+        # the library when the command runs, not for `--help`: the URDF export (meshes: trimesh, ~1.2 s)
         from impactlog.robot.export import export_urdf
 
         print(f"wrote {export_urdf(args.model, args.export_urdf, mapping=args.mapping)}")

@@ -13,6 +13,7 @@ from impactlog.store import Trial
 
 def run(args: argparse.Namespace) -> int:
     """Load the robot and the motion, simulate, write the outputs, print a summary."""
+    # the library when the command runs, not for `--help`: impactlog.simulate (MuJoCo, ~2 s)
     from impactlog.robot import load_robot
     from impactlog.simulate import NailScene, SimulationOptions, simulate, summarize
     from impactlog.simulate.outputs import load_motion, write_datalogger, write_mcap
@@ -58,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _start_time(text: str, motion: Trial) -> float:
     """``--start``: seconds, or the name of an event of the motion (its first occurrence)."""
+    # the library when the command runs, not for `--help`: impactlog.simulate (MuJoCo, ~2 s)
     from impactlog.simulate import event_times
 
     try:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import atexit
 import os
+import signal
 import sys
 import time
 from collections.abc import Iterable
@@ -55,6 +56,7 @@ def seek_viewer(url: str | None, recording_id: str, t_s: float, *, timeout_s: fl
         A one-line note of what was done (or why not: a failure here never fails the command).
     """
     try:
+        # rerun.experimental only to move a running viewer's cursor
         from rerun.experimental import ViewerClient
 
         client = ViewerClient.connect(url or DEFAULT_VIEWER_URL)
@@ -278,6 +280,7 @@ def run(args: argparse.Namespace) -> int:
 def _view_windows(args: argparse.Namespace) -> int:
     """One long log read and streamed in windows (``impactlog.stream.stream_log_windows``: memory bounded by
     a window), the impacts and phases detected window by window; the layout as for a log read whole."""
+    # the library when the command runs, not for `--help`: impactlog.stream (Rerun, ~3 s)
     from impactlog.stream import RrdOptions, scene_rate_hz, stream_log_windows
 
     path = args.inputs[0]
@@ -302,6 +305,7 @@ def _view_windows(args: argparse.Namespace) -> int:
 
 def run_catalog(args: argparse.Namespace) -> int:
     """``--catalog CATALOG [--where SQL]``: the selected blows overlaid, time 0 = contact, one recording."""
+    # the library when the command runs, not for `--help`: impactlog.catalog (~2 s), impactlog.stream (Rerun, ~3 s)
     from impactlog.catalog.blows import select_blows
     from impactlog.stream import send_layout
     from impactlog.stream.catalog_blows import stream_blows
@@ -328,9 +332,6 @@ def run_catalog(args: argparse.Namespace) -> int:
 
 def serve_until_interrupted() -> None:
     """Keep the process (and so the served web viewer) alive until Ctrl-C (or SIGTERM)."""
-    import signal
-    import time
-
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # exit handlers stop the served viewer
     print("serving; press Ctrl-C to stop", flush=True)
     try:

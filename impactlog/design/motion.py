@@ -185,6 +185,7 @@ def _dynamics(
 
 def _support_polygon(ctx: TaskContext) -> np.ndarray:
     """Convex hull (k, 2) of both soles (fixed for the whole motion)."""
+    # scipy.spatial (~1.4 s): only when a design's support polygon is built
     from scipy.spatial import ConvexHull
 
     pts = []

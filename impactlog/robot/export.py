@@ -96,6 +96,7 @@ def export_urdf(model: str | Path | None, out_dir: str | Path, *, mapping: str |
         ModelError, ParseError: the model cannot be loaded, or a mesh it names is not found.
     """
     if model is not None and str(model).lower().endswith(".wrl"):
+        # the VRML reader (~0.5 s) only for a .wrl model
         from impactlog.robot.vrml import export_urdf as export_vrml
 
         return export_vrml(model, out_dir, allow_outside_paths=current_options().allow_outside_paths)

@@ -341,6 +341,7 @@ def _segment_transform(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def solid_mesh(s: Solid):  # -> trimesh.Trimesh
     """The closed triangle mesh of one solid, in the link frame."""
+    # trimesh (~1.2 s): only when the shipped robot's meshes are generated
     import trimesh
 
     a = np.asarray(s.a, dtype=float)
@@ -368,6 +369,7 @@ def _capsule(height: float, radius: float, latitude: int = 14, sections: int = 1
     """A capsule along z centred at the origin (hemispheres at +-height/2), the profile revolved: the same
     mesh on every trimesh version (``trimesh.creation.capsule``'s ``count`` meant other vertex counts
     before 4.5, which moved the shipped model's inertias by up to 1 %)."""
+    # trimesh (~1.2 s): only when the shipped robot's meshes are generated
     import trimesh
 
     theta = np.concatenate(
@@ -382,6 +384,7 @@ def _capsule(height: float, radius: float, latitude: int = 14, sections: int = 1
 
 def link_mesh(link: LinkSpec):  # -> trimesh.Trimesh
     """All solids of a link as one mesh."""
+    # trimesh (~1.2 s): only when the shipped robot's meshes are generated
     import trimesh
 
     return trimesh.util.concatenate([solid_mesh(s) for s in link.solids])

@@ -81,6 +81,7 @@ def solve_links(
     Raises:
         ModelError: shapes that do not match, or a link the model does not have.
     """
+    # pinocchio (~0.3 s): as in RobotModel, not at import
     import pinocchio as pin
 
     q = np.array(q, dtype=np.float64)

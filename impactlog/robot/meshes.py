@@ -29,6 +29,7 @@ warning; it is never opened. Symbolic links inside an allowed folder are followe
 
 from __future__ import annotations
 
+import copy
 import os
 import re
 import sys
@@ -320,8 +321,6 @@ def resolve_visuals(resolver: MeshResolver, root: ET.Element, tag: str = "visual
 def resolved_urdf_text(root: ET.Element, visuals: tuple[Visual, ...], collisions: tuple[Visual, ...]) -> str:
     """The URDF with every mesh reference replaced by its resolved absolute path and the geometry that
     cannot be drawn removed (what the viewer's importer and yourdfpy read)."""
-    import copy
-
     tree = copy.deepcopy(root)
     for tag, items in (("visual", visuals), ("collision", collisions)):
         by_key = {(v.link, v.index): v for v in items}

@@ -330,6 +330,7 @@ class RobotModel:
 
     @cached_property
     def _half_base(self) -> np.ndarray:
+        # pinocchio (~0.3 s): not at import (see __init__)
         import pinocchio as pin
 
         base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
@@ -376,6 +377,7 @@ class RobotModel:
     @cached_property
     def tree(self) -> _JointTree:
         """Joint placements, axes and body inertias in Pinocchio order (used by kinematics/dynamics)."""
+        # pinocchio (~0.3 s): not at import (see __init__)
         import pinocchio as pin
 
         m = self.model
@@ -480,6 +482,7 @@ class RobotModel:
 
     def urdf(self):  # -> yourdfpy.URDF
         """The URDF as a ``yourdfpy.URDF`` with meshes loaded (those :attr:`visuals` resolved)."""
+        # yourdfpy (~1.7 s with trimesh): only for the visual meshes
         import yourdfpy
 
         return yourdfpy.URDF.load(
@@ -557,6 +560,7 @@ class RobotModel:
     def add_frame(self, frame: str, link: str, place: np.ndarray) -> None:
         """Add an operational frame ``frame`` at ``place`` (4, 4) in ``link``'s frame to the Pinocchio model
         (sole frames defined by a mapping offset or found from geometry)."""
+        # pinocchio (~0.3 s): not at import (see __init__)
         import pinocchio as pin
 
         body = self.model.getFrameId(link, pin.BODY)

@@ -94,6 +94,7 @@ def shape_points(shape: ET.Element, item: Visual) -> np.ndarray | None:
         r = float(shape.get("radius", 0))
         return np.array([[0, 0, -r], [0, 0, r]])
     if shape.tag == "mesh" and item.path is not None and item.problem is None:
+        # trimesh (~1.2 s): only when a sole is measured from its mesh
         import trimesh
 
         try:
@@ -282,6 +283,7 @@ def _outline(n: str, spec: dict[str, Any], rect: np.ndarray, where: str) -> np.n
 
 def _soles_from_geometry(robot: Any) -> dict[str, Sole]:
     """Soles from the feet's lowest faces (the module's rule), with a note; {} when none (noted why)."""
+    # pinocchio (~0.3 s): as in RobotModel, not at import
     import pinocchio as pin
 
     data = robot.model.createData()

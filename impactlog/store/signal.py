@@ -189,6 +189,7 @@ class Signal:
     # --- pandas --------------------------------------------------------------------------------
     def to_dataframe(self) -> pd.DataFrame:
         """A DataFrame indexed by ``t_ns`` with one column per signal column."""
+        # pandas (~0.5 s): the DataFrame methods only (see the TYPE_CHECKING note)
         import pandas as pd
 
         return pd.DataFrame(self.values, index=pd.Index(self.t_ns, name=TIME_COLUMN), columns=list(self.columns))

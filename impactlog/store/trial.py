@@ -163,6 +163,7 @@ class Trial:
         Where a signal has no sample at a time the cell is NaN; use ``resample`` first for a
         common clock.
         """
+        # pandas (~0.5 s): the DataFrame methods only (see the TYPE_CHECKING note)
         import pandas as pd
 
         chosen = list(self.signals) if names_ is None else list(names_)
@@ -176,6 +177,7 @@ class Trial:
     @classmethod
     def from_dataframe(cls, df: pd.DataFrame, **meta: Any) -> Trial:
         """The inverse of ``to_dataframe``; rows where a signal is all NaN are taken as absent."""
+        # pandas (~0.5 s): the DataFrame methods only (see the TYPE_CHECKING note)
         import pandas as pd
 
         if not isinstance(df.columns, pd.MultiIndex) or df.columns.nlevels != 2:

@@ -124,6 +124,7 @@ def convert_log_to_rrd(
     Returns:
         ``out`` and the notes of the read (skipped lines, assumptions), one line each.
     """
+    # the windowed readers (~0.8 s) only for a log that may be read in windows
     from impactlog.parsers.windows import use_windows
 
     opt = RrdOptions() if options is None else options
@@ -157,6 +158,7 @@ def stream_log_windows(
     Returns:
         The ``StreamSummary`` and the notes of the read, each once.
     """
+    # the windowed readers and streamer only for a log read in windows
     from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows
     from impactlog.stream.windows import is_wrench_port, log_wrench_peaks, stream_windows
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -896,7 +897,6 @@ class _Loader:
             raise ParseError(f"VRML file not found: {path}") from None
         except OSError as e:
             raise ParseError(f"cannot read the VRML file ({e.strerror}): {path}") from None
-        import stat
 
         if not stat.S_ISREG(st.st_mode):
             raise ParseError(f"not a regular file (a VRML model is a .wrl file): {path}")

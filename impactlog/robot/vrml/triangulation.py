@@ -83,6 +83,7 @@ def _check_index(idx: np.ndarray, n: int, what: str, of: str, where: Any, *, all
 
 
 def _primitive_mesh(v: VrmlVisual) -> tuple[np.ndarray, np.ndarray]:
+    # trimesh (~1.2 s): only when a VRML shape is meshed
     import trimesh
 
     if v.kind == "box":
