@@ -46,3 +46,24 @@ def test_ports_of_a_format_without_ports_is_an_error() -> None:
         parsers.read(Path(__file__).parents[1] / "sample_logs" / "nailing_trial", ports=lambda leaf: True)
     # the analysis reads any other input whole
     assert names.Q in read_source(Path(__file__).parents[1] / "sample_logs" / "nailing_trial", only_analysed=True)
+
+
+def test_the_analysis_reads_one_wrist_sensor_and_reports_as_the_whole_read() -> None:
+    """Only the wrist sensor analysed is read (the default one, or ``sensor``); the report is the whole
+    read's, and a sensor the set does not have still gets the error that lists every wrench."""
+    from impactlog.analysis.source import SourceOptions, analyze_source
+    from impactlog.errors import AnalysisError
+
+    base = SAMPLE / "nailing"
+    part = read_source(base, only_analysed=True)
+    assert names.wrench("rhsensor") in part and names.wrench("lhsensor") not in part
+    assert any(p.endswith("_lhsensor") for p in part.meta["ports_not_read"])
+    left = read_source(base, only_analysed=True, sensor="lhsensor")
+    assert names.wrench("lhsensor") in left and names.wrench("rhsensor") not in left
+    for sensor in (None, "lhsensor"):
+        o = SourceOptions(sensor=sensor)
+        got, _, _ = analyze_source(base, o, whole_trial=False)
+        want, _, _ = analyze_source(base, o, whole_trial=True)
+        assert got.to_dict() == want.to_dict()
+    with pytest.raises(AnalysisError, match="rhsensor.*lhsensor|lhsensor.*rhsensor"):
+        analyze_source(base, SourceOptions(sensor="nosensor"), whole_trial=False)

@@ -10,9 +10,11 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import impactlog.parsers as parsers
+from impactlog import names
 from impactlog.analysis.arrays import AnalysisParams
 from impactlog.analysis.detection import DetectionParams
 from impactlog.analysis.report import ImpactReport
@@ -78,14 +80,31 @@ def choose_robot(name: str | None, trial: Trial) -> RobotModel:
         return load_robot()
 
 
-def analysis_ports(commands: bool) -> Callable[[str], bool]:
-    """The DataLogger ports the analysis reads (by leaf name): all but the torques and the IMU, and but
-    the commanded joints unless ``commands`` (a design or a run without contact to compare). The
-    commanded ZMP stays: the floating base of a log without one is estimated with it."""
+def analysis_ports(commands: bool, *, other_hands: frozenset[str] = frozenset()) -> Callable[[str], bool]:
+    """The DataLogger ports the analysis reads (by leaf name): all but the torques and the IMU, but the
+    commanded joints unless ``commands`` (a design or a run without contact to compare), and but the
+    wrist sensors ``other_hands`` (those it does not analyse: :func:`read_source`). The commanded ZMP
+    stays: the floating base of a log without one is estimated with it."""
     from impactlog.parsers.datalogger import ACC_SENSORS, COMMAND_PORTS, GYRO_SENSORS, TORQUE_PORTS
 
-    skip = TORQUE_PORTS | ACC_SENSORS | GYRO_SENSORS | (frozenset() if commands else COMMAND_PORTS)
+    skip = TORQUE_PORTS | ACC_SENSORS | GYRO_SENSORS | (frozenset() if commands else COMMAND_PORTS) | other_hands
     return lambda leaf: leaf not in skip
+
+
+def _other_hands(path: str | os.PathLike[str], sensor: str | None) -> frozenset[str]:
+    """The wrist sensors of the DataLogger set at ``path`` the analysis does not read: every one but the
+    sensor it analyses (``sensor``, else the first of ``names.HAND_SENSORS`` the set has, as
+    :func:`~impactlog.analysis.trial_arrays.pick_sensor` picks it); none when ``sensor`` is not in the set
+    (its error then lists every wrench) or the set has no wrist sensor."""
+    from impactlog.parsers.datalogger import _split, find_set
+
+    base, files = find_set(path)
+    stem = Path(base).name
+    leaves = {_split(f.name[len(stem) + 1 :])[1] for f in files}
+    analysed = sensor if sensor is not None else next((h for h in names.HAND_SENSORS if h in leaves), None)
+    if analysed is None or analysed not in leaves:
+        return frozenset()
+    return frozenset(h for h in names.HAND_SENSORS if h in leaves and h != analysed)
 
 
 def read_source(
@@ -95,14 +114,17 @@ def read_source(
     lenient: bool = False,
     clock: str | None = None,
     only_analysed: bool = False,
+    sensor: str | None = None,
 ) -> Trial:
     """A saved trial directory, or any log the parsers read (``impactlog.parsers.read``; ``clock``: MCAP's).
 
-    ``only_analysed``: of a DataLogger set read only the ports the analysis uses (:func:`analysis_ports`
-    without the commands; the 10-min benchmark set: 572 of its 997 MB of text).
+    ``only_analysed``: of a DataLogger set read only the ports the analysis of ``sensor`` (None: the
+    default one) uses (:func:`analysis_ports` without the commands and the other wrist sensor; the 10-min
+    benchmark set: 527 of its 997 MB of text).
     """
     if only_analysed and parsers.detect(path).name == "datalogger":
-        return parsers.read(path, robot=robot, lenient=lenient, clock=clock, ports=analysis_ports(False))
+        ports = analysis_ports(False, other_hands=_other_hands(path, sensor))
+        return parsers.read(path, robot=robot, lenient=lenient, clock=clock, ports=ports)
     return parsers.read(path, robot=robot, lenient=lenient, clock=clock)
 
 
@@ -134,7 +156,7 @@ def analyze_source(
     o = options or SourceOptions()
     if trial is None:
         only = not whole_trial and design is None and no_contact is None
-        trial = read_source(path, robot=o.robot, lenient=o.lenient, clock=o.clock, only_analysed=only)
+        trial = read_source(path, robot=o.robot, lenient=o.lenient, clock=o.clock, only_analysed=only, sensor=o.sensor)
     model = None if o.no_robot else choose_robot(o.robot, trial)
     report = analyze_trial(
         trial,
