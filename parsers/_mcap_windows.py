@@ -201,7 +201,8 @@ def _skeleton(
                 cols = {p: [np.zeros((1, n))] for p, (_, _, n) in lays[id(g)].numeric.items()}
             else:
                 cols = {p: [np.zeros((1, v[0].shape[1] if v[0].ndim == 2 else 1))] for p, v in g.cols.items()}
-            groups.append(_Group(g.strings, g.counts, [np.zeros(1, dtype=np.int64)], cols))
+            t = np.array([len(groups)], dtype=np.int64)  # apart: no row merged or dropped (nor pandas imported)
+            groups.append(_Group(g.strings, g.counts, [t], cols))
         f.groups, f.json_rows = groups, []
         fake[cid] = f
     return {s.name: s for s in _assemble(fake, naming, topics, [], drops={})}
