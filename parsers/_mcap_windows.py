@@ -194,7 +194,7 @@ def _skeleton(
     for cid, ch in chans.items():
         f = copy.copy(ch)
         lays = {id(g): lay for cands in ch.layouts.values() for lay, g in cands}
-        groups = []
+        groups: list[_Group] = []
         for g in [*ch.groups, *ones[cid].values()]:
             cols: dict[str, list[np.ndarray]]
             if id(g) in lays:
