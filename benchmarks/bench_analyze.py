@@ -1,7 +1,7 @@
 """Benchmark of the whole ``impactlog analyze`` command on long DataLogger sets (issue 22, item 4).
 
     .venv/bin/python benchmarks/bench_analyze.py [--minutes 1 10] [--repeat 2] [--baseline-exe EXE] [--dir DIR]
-        [--set BASE] [--no-inner]
+        [--set BASE] [--no-inner] [--first-run] [--no-bytecode-cache]
 
 For each size it writes the size sweep's 1 kHz HRP-2 set (``bench_sizes.write_set``: 11 files, about
 1.7 MB of text per logged second, into a temporary directory) and runs ``impactlog analyze SET`` in
@@ -11,7 +11,10 @@ system) and peak RSS from ``wait4``, the load average before and after each run.
 process, the inner loop alone (``analyze_trial`` of the trial already read, around the impacts and over
 the whole log) and the read (``read_source`` of the ports the analysis uses, and of the whole set).
 ``--set BASE`` analyses an existing set (e.g. one ``bench_sizes.write_set`` wrote before) instead of
-writing one per size. Prints one JSON line per run. The set's wrist force has no impact (noise on
+writing one per size. The children write and use Python's bytecode cache (``PYTHONDONTWRITEBYTECODE``
+removed; ``--no-bytecode-cache`` keeps it), after one untimed run per tree; ``--first-run`` first times
+one run per tree with empty impactlog and numba caches (the first run after an install). Prints one
+JSON line per run. The set's wrist force has no impact (noise on
 300 N): the detection runs on every sample, the tool velocity and the ZMP around its candidates
 (none), as on a long log whose blows are rare.
 """
@@ -36,11 +39,26 @@ def _load() -> str:
     return " ".join(open("/proc/loadavg").read().split()[:3])
 
 
-def _run(cmd: list[str]) -> dict:
-    """Wall [s], child CPU [s] and peak RSS [MB] of a cold process, with the load before and after."""
+def _env(bytecode: bool, fresh: Path | None = None) -> dict[str, str]:
+    """The children's environment: Python's bytecode cache written and used as in an ordinary install
+    (``PYTHONDONTWRITEBYTECODE`` removed: with it every run compiles the package's sources again, ~0.2-0.3
+    CPU-s) unless ``bytecode`` is False; ``fresh``: empty impactlog and numba caches there (the first run
+    after an install: the C loops built, numba's kernels compiled)."""
+    env = dict(os.environ)
+    if bytecode:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+    if fresh is not None:
+        env["IMPACTLOG_CACHE_DIR"] = str(fresh / "impactlog")
+        env["NUMBA_CACHE_DIR"] = str(fresh / "numba")
+    return env
+
+
+def _run(cmd: list[str], env: dict[str, str] | None = None) -> dict:
+    """Wall [s], CPU [s] (the child's and its children's: a C build's compiler too) and peak RSS [MB] of
+    a cold process, with the load before and after."""
     before = _load()
     t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     _, status, ru = os.wait4(p.pid, 0)
     wall = time.perf_counter() - t0
     err = p.stderr.read()  # type: ignore[union-attr]
@@ -91,6 +109,16 @@ def main() -> None:
     ap.add_argument("--dir", type=Path, default=None, help="work directory (a temporary one inside it)")
     ap.add_argument("--no-inner", action="store_true", help="skip the in-process figures")
     ap.add_argument("--set", type=Path, default=None, help="an existing DataLogger set (its base path) to analyse")
+    ap.add_argument(
+        "--no-bytecode-cache",
+        action="store_true",
+        help="keep PYTHONDONTWRITEBYTECODE if set (sources compiled each run)",
+    )
+    ap.add_argument(
+        "--first-run",
+        action="store_true",
+        help="first one run per tree with empty caches (the first run after an install)",
+    )
     a = ap.parse_args()
     exes = {"this": [sys.executable, "-m", "impactlog"]}
     if a.baseline_exe:
@@ -110,9 +138,17 @@ def _sweep(a: argparse.Namespace, exes: dict[str, list[str]], base: Path, minute
     files = sorted(base.parent.glob(base.name + ".*"))
     mb = sum(f.stat().st_size for f in files) / 1e6
     print(json.dumps({"set": str(base), "minutes": minutes, "files": len(files), "text_mb": round(mb)}), flush=True)
+    env = _env(not a.no_bytecode_cache)
+    if a.first_run:
+        for name, exe in exes.items():
+            with tempfile.TemporaryDirectory(prefix="impactlog-caches-") as fresh:
+                r = _run([*exe, "analyze", str(base)], _env(not a.no_bytecode_cache, Path(fresh)))
+            print(json.dumps({"minutes": minutes, "run": "first (empty caches)", "tree": name, **r}), flush=True)
+    for exe in exes.values():  # untimed: the bytecode cache written, the kernels' caches warm
+        _run([*exe, "analyze", str(base)], env)
     for k in range(a.repeat):
         for name, exe in exes.items():
-            r = _run([*exe, "analyze", str(base)])
+            r = _run([*exe, "analyze", str(base)], env)
             print(json.dumps({"minutes": minutes, "run": k, "tree": name, **r}), flush=True)
     if not a.no_inner:
         for r in _inner(base):

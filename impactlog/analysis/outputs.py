@@ -7,9 +7,11 @@ The command line turns its flags into :class:`AnalyzeOptions` and prints the rep
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from impactlog.analysis.events import events_signal, merge_events
 from impactlog.analysis.plots import write_plots
@@ -64,6 +66,22 @@ def save_with_events(trial: Trial, report: ImpactReport, out: str | os.PathLike[
     with_events.save(out)
 
 
+class _NoBar:
+    """The progress bar when none is shown (stderr not a terminal): tqdm is not imported for it."""
+
+    def __enter__(self) -> _NoBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def update(self, n: int = 1) -> None:
+        return None
+
+    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
+        return None
+
+
 def analyze_inputs(
     inputs: Sequence[str],
     options: AnalyzeOptions,
@@ -77,19 +95,15 @@ def analyze_inputs(
     a tqdm bar on stderr over the stages of every input (read + analysis, plots, events, Markdown: 5-9 s
     warm for a sample with ``--markdown``); None: when stderr is a terminal.
     """
-    from tqdm import tqdm
-
     many = len(inputs) > 1
     reports: list[ImpactReport] = []
     stages = 1 + (options.plots_dir is not None or options.markdown is not None)
     stages += (options.events_out is not None) + (options.markdown is not None)
-    bar = tqdm(
-        total=stages * len(inputs),
-        desc="analyze",
-        unit="stage",
-        leave=False,
-        disable=None if progress is None else not progress,
-    )
+    bar: Any = _NoBar()
+    if progress or (progress is None and sys.stderr.isatty()):  # tqdm's own rule; imported only then (~0.1 CPU-s)
+        from tqdm import tqdm
+
+        bar = tqdm(total=stages * len(inputs), desc="analyze", unit="stage", leave=False)
     with bar:
         for i, path in enumerate(inputs):
             bar.set_postfix_str(f"read+analyze {Path(path).name}", refresh=True)
