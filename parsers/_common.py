@@ -6,11 +6,14 @@ joint columns mean the same thing whatever file they came from.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import json
 import os
 import re
 import tomllib
 import warnings
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -20,6 +23,7 @@ import numpy as np
 import pyarrow as pa
 
 from impactlog import atomic
+from impactlog.caches import cache_dir
 from impactlog.errors import FormatError, ModelError, ParseError
 from impactlog.spatial import quat_to_matrix
 
@@ -244,7 +248,15 @@ class JointNaming:
     robot: str = ""
     model: Any = field(default=None, compare=False, repr=False)
     """The RobotModel the names come from, when there is one (a reader that needs its kinematics: the
-    PoseSeq's IK links)."""
+    PoseSeq's IK links); see :meth:`robot_model`."""
+    load: Callable[[], Any] | None = field(default=None, compare=False, repr=False)
+    """How to load ``model`` when the names came without it (a shipped model's names from the cache)."""
+
+    def robot_model(self) -> Any:
+        """``model``, loaded now when the names came from the cache (None: no model)."""
+        if self.model is None and self.load is not None:
+            object.__setattr__(self, "model", self.load())
+        return self.model
 
     def columns(self, count: int, *, source: str, notes: list[str], warned: set[str]) -> tuple[str, ...]:
         """Names for ``count`` joint columns: the robot's when the counts match, else ``j0..``.
@@ -280,8 +292,48 @@ def resolve_robot(robot: Any) -> JointNaming:
         if robot is None:
             return JointNaming(None, "")
         raise ModelError(f"cannot load robot model '{robot}': impactlog.robot.load_robot is not available") from None
-    model = load_robot() if robot is None else load_robot(str(robot))
+
+    def load() -> Any:
+        return load_robot() if robot is None else load_robot(str(robot))
+
+    memo = _shipped_names_file(robot)
+    if memo is not None:
+        try:
+            got = json.loads(memo.read_text())
+            return JointNaming(tuple(str(n) for n in got["names"]), str(got["robot"]), load=load)
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+    model = load()
+    if memo is not None:
+        with contextlib.suppress(OSError):
+            memo.parent.mkdir(parents=True, exist_ok=True)
+            tmp = memo.with_name(f"{memo.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps({"names": list(model.joint_names), "robot": str(model.name)}))
+            os.replace(tmp, memo)
     return JointNaming(tuple(model.joint_names), str(model.name), model)
+
+
+def _shipped_names_file(robot: Any) -> Path | None:
+    """Where the joint names of a shipped model (``robot`` None or its name, loaded with the default
+    options) are kept once it was loaded: ``cache_dir("robot-names")``, keyed by the bytes of its URDF and
+    mapping and of the code that names the joints. A read needs the names only, and loading the model
+    costs ~0.15 CPU-s (Pinocchio's import most of it; session 6, load 8), more than parsing a 10-s log.
+    None for any other robot (a path, a mapping or strict options in force): that one is loaded."""
+    from impactlog.robot import loader, model
+
+    if not (robot is None or isinstance(robot, str | os.PathLike)) or loader.current_options() != loader.LoadOptions():
+        return None
+    name = loader.DEFAULT_ROBOT if robot is None else str(robot)
+    urdf = loader.SHIPPED_DIR / name / f"{name}.urdf"
+    if not name.isidentifier() or not urdf.is_file():
+        return None
+    digest = hashlib.sha256()
+    try:
+        for f in (urdf, urdf.with_suffix(".toml"), Path(model.__file__), Path(loader.__file__)):
+            digest.update(f.read_bytes() if f.is_file() else b"-")
+    except OSError:
+        return None
+    return cache_dir("robot-names") / f"{name}-{digest.hexdigest()[:16]}.json"
 
 
 # --- atomic multi-file output --------------------------------------------------------------------------

@@ -256,7 +256,7 @@ def _solve_ik_links(
     """Choreonoid's IK between the keys: the joints from the base link to each other IK link solved so that
     the link follows its interpolated pose (``impactlog.robot.link_ik``), when the robot model, the base
     and the links are known; else the keyed joints stay interpolated, with a warning saying why."""
-    model = naming.model
+    model = naming.robot_model()
     why = ""
     base = next((link_pose[k] for k, i in index_of.items() if i == 0), None)
     if model is None or not hasattr(model, "frame_names"):
