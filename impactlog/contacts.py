@@ -161,7 +161,9 @@ def sample_blocks(i0: int, i1: int, size: int = 1 << 16) -> list[tuple[int, int]
     return [(b, min(i1, b + size)) for b in range(i0, i1, size)]
 
 
-_POOL: list[ThreadPoolExecutor] = []
+_POOL: dict[
+    int, ThreadPoolExecutor
+] = {}  # by process id: a forked worker makes its own (its parent's threads are gone)
 
 
 def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) -> None:
@@ -172,9 +174,11 @@ def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) ->
         for b0, b1 in blocks:
             fn(b0, b1)
         return
-    if not _POOL:
-        _POOL.append(ThreadPoolExecutor(max_workers=2, thread_name_prefix="impactlog-loops"))
-    for _ in _POOL[0].map(lambda b: fn(*b), blocks):
+    pid = os.getpid()
+    if pid not in _POOL:
+        _POOL.clear()
+        _POOL[pid] = ThreadPoolExecutor(max_workers=2, thread_name_prefix="impactlog-loops")
+    for _ in _POOL[pid].map(lambda b: fn(*b), blocks):
         pass
 
 

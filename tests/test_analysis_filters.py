@@ -219,3 +219,40 @@ def test_row_norms_equal_numpy_linalg_norm_bit_for_bit() -> None:
         assert got.view(np.int64).tolist() == want.view(np.int64).tolist()
     with pytest.raises(ValueError, match="expected an"):
         row_norms(np.ones(3))
+
+
+def test_map_blocks_in_a_forked_worker() -> None:
+    """The loops' thread pool of a parent is not used by a process forked from it (its threads are not
+    there: the map would wait for ever): the worker makes its own and gets the parent's result."""
+    import multiprocessing as mp
+
+    from impactlog import contacts
+
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("no fork here")
+    import time
+
+    out = np.zeros(10)
+
+    def fill(b0: int, b1: int) -> None:
+        time.sleep(0.1)  # both threads of the pool start (a forked copy of a busy pool spawns none)
+        out[b0:b1] = np.arange(b0, b1)
+
+    contacts.map_blocks(fill, [(0, 3), (3, 5), (5, 8), (8, 10)])  # the parent's pool exists now
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        got = pool.apply_async(_forked_map).get(timeout=60)
+    np.testing.assert_array_equal(got, np.arange(10.0))
+    np.testing.assert_array_equal(out, np.arange(10.0))
+
+
+def _forked_map() -> np.ndarray:
+    from impactlog import contacts
+
+    out = np.zeros(10)
+
+    def fill(b0: int, b1: int) -> None:
+        out[b0:b1] = np.arange(b0, b1)
+
+    contacts.map_blocks(fill, [(0, 3), (3, 7), (7, 10)])
+    return out
