@@ -185,6 +185,9 @@ def test_outputs_of_the_best(run: OptimizeResult) -> None:
     (store,) = reader.blueprints()
     axes = [c for c in reader.stream(store=store) if c.entity_path.endswith("/ScalarAxis")]
     assert len(axes) >= 9  # the tracking errors, joints per limb and the tool speed of the compare layout
+    # the best blow (the simulated robot) and the initial design as the ghost, both moving
+    roots = {c.entity_path.split("/")[1] for c in reader.stream() if c.entity_path.count("/") > 3}
+    assert {"measured", "designed"} <= roots, roots
 
 
 def test_infeasible_bounds_are_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

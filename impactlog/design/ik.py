@@ -250,7 +250,8 @@ def solve_ik(
             oe.append(float(np.linalg.norm(pin.log3(t.rotation @ m.rotation.T))) if t.rotation is not None else 0.0)
         return pe, oe
 
-    states: list[np.ndarray] = []  # phase 1: the states after its last iterations (a cycle's)
+    states: list[np.ndarray] = []  # the states after the phase's last iterations (a cycle's)
+    states_soft = True
     while it < max_iterations:
         it += 1
         soft = it <= phase1
@@ -310,10 +311,16 @@ def solve_ik(
             phase1 = it  # the soft problem has converged: polish now
         elif not soft and step < 1e-10:
             break  # the hard targets cannot get closer (a compromise, or reached)
-        elif soft:
-            jump = _cycle(states, qp, phase1 - it)
-            if jump is not None:  # phase 1 would go round this cycle until phase1: polish from where it would end
-                qp, it = jump, phase1
+        else:
+            # a cycle (the states of one phase only: its convergence tests failed on every state of it):
+            # the phase would go round it to the end of its budget; go to where it would end
+            if soft != states_soft:
+                states.clear()
+                states_soft = soft
+            end = phase1 if soft else max_iterations
+            jump = _cycle(states, qp, end - it)
+            if jump is not None:
+                qp, it = jump, end
             states.append(qp.copy())
             del states[:-CYCLE_MAX]
     pin.framesForwardKinematics(model, data, qp)
@@ -341,9 +348,11 @@ def solve_ik(
 
 
 CYCLE_MAX = 4
-"""Longest cycle of the soft phase recognised (a Gauss-Newton step bounded by the trust region can
-alternate between two postures for good: the soft phase then ends where its iteration budget would
-have left it, without running the rest of the budget)."""
+"""Longest cycle recognised. A Gauss-Newton step bounded by the trust region or the joint limits can
+alternate between two postures for good (the strike posture's soft phase, the polish of a start posture
+held in its feasible bands): the phase then ends on the posture its iteration budget would have left it
+on, without running the rest of the budget (the iteration is a function of the posture: the clearance
+rows' coal queries are history-free)."""
 CYCLE_TOL = 1e-12
 """States this close (max abs over q) are the same state of a cycle."""
 
