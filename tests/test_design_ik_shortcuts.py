@@ -3,7 +3,11 @@ Gauss-Newton iteration can alternate between two postures for good: in the soft 
 posture of the optimiser's example at many candidates) or in the polish (the start posture re-solved
 inside its feasible bands, with the clearance rows). On a cycle the phase jumps to the posture its budget
 would end on; the key postures, the design and the iteration counts are those of the whole budget, for a
-fraction of the iterations actually run."""
+fraction of the iterations actually run.
+
+And a clearance-keeping solve whose polish has stalled far from an unreachable target gives up: its
+result was to be dropped anyway (solve_posture solves again without the clearance rows), the design is
+the same."""
 
 from __future__ import annotations
 
@@ -35,12 +39,15 @@ def test_cycle_gives_the_state_the_budget_ends_on() -> None:
     assert _cycle([s[0]], s[0] + 1e-11, 3) is None  # not the same state
 
 
-def _design(values: dict[str, float], monkeypatch: pytest.MonkeyPatch, shortcuts: bool, log: list) -> object:
+def _design(
+    values: dict[str, float], monkeypatch: pytest.MonkeyPatch, shortcuts: bool, log: list, give_up: bool = True
+) -> object:
     prob = load_problem(EXAMPLE)
     task, _ = apply_variables(prob.task, values)
     solve = ik_module.solve_ik
 
     def spy(*args, **kw):
+        kw["give_up_stalled"] = kw.get("give_up_stalled", False) and give_up
         rows = kw.get("extra_rows")
         run = [0]
         if rows is not None:
@@ -84,3 +91,24 @@ def test_a_cycle_ends_where_the_budget_would(values: dict[str, float], monkeypat
     cycled = [(f, x) for f, x in zip(fast, full, strict=True) if x[2] and x[3] in (154, 300)]
     assert cycled  # a solve with the clearance rows ran a whole phase's budget ...
     assert all(f[4] < x[4] - 100 for f, x in cycled)  # ... and the shortcut ran a fraction of it
+
+
+def test_a_stalled_polish_gives_up_on_a_result_that_is_dropped(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The start posture held in its bands cannot reach its hand target (0.31 m away): with the clearance
+    rows its polish wanders by 0.01 mrad steps for its whole budget, unconverged, and solve_posture solves
+    again without the rows. Giving up once it has stalled designs the same motion (here: the same refusal)."""
+    from impactlog.errors import DesignError
+
+    values = {"t_f": 0.48257926853617855, "speed_scale": 1.109060485485455, "start_pitch_deg": -2.4698707516049296}
+    fast, full = [], []
+    with pytest.raises(DesignError) as a:
+        _design(values, monkeypatch, True, fast)
+    with pytest.raises(DesignError) as b:
+        _design(values, monkeypatch, True, full, give_up=False)
+    assert str(a.value) == str(b.value) and "no posture of" in str(a.value)
+    assert [x[:3] for x in fast] == [x[:3] for x in full]
+    stalled = [(f, x) for f, x in zip(fast, full, strict=True) if x[2] and x[3] == 300]
+    assert stalled and all(f[3] < 100 for f, _ in stalled)
+    assert [f[3] for f, x in zip(fast, full, strict=True) if (f, x) not in stalled] == [
+        x[3] for f, x in zip(fast, full, strict=True) if (f, x) not in stalled
+    ]

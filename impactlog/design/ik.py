@@ -191,6 +191,7 @@ def solve_ik(
     raise_on_failure: bool = True,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     extra_rows: Callable[[Any, np.ndarray], tuple[list[np.ndarray], list[np.ndarray]]] | None = None,
+    give_up_stalled: bool = False,
 ) -> IkResult:
     """Solve a whole-body posture.
 
@@ -219,6 +220,8 @@ def solve_ik(
         bounds: joint name -> (lower, upper) [rad] replacing the model's limits for this solve (the
             designer uses it to keep impact joints inside their feasible bands).
         raise_on_failure: raise DesignError when a target is not reached (else return converged=False).
+        give_up_stalled: return (not converged) as soon as the polish has stalled far from a target
+            (:func:`_stalled`), for a caller that drops an unconverged result.
 
     Raises:
         DesignError: with the residual of every target, the joints at their limits and the targets.
@@ -252,6 +255,7 @@ def solve_ik(
 
     states: list[np.ndarray] = []  # the states after the phase's last iterations (a cycle's)
     states_soft = True
+    worst: list[float] = []  # the polish: the largest position residual at each iteration
     while it < max_iterations:
         it += 1
         soft = it <= phase1
@@ -287,6 +291,10 @@ def solve_ik(
             and com_err <= com_tolerance_m * 0.1
         ):
             break
+        if give_up_stalled and not soft:
+            worst.append(max(pe, default=0.0))
+            if _stalled(worst, position_tolerance_m):
+                break  # far from a target and not getting closer: it will not converge
         if soft and np.any(pw > 0):
             sel = np.zeros((len(free), cols.shape[0]))
             sel[np.arange(len(free)), 6 + np.arange(len(free))] = pw[free]
@@ -355,6 +363,19 @@ on, without running the rest of the budget (the iteration is a function of the p
 rows' coal queries are history-free)."""
 CYCLE_TOL = 1e-12
 """States this close (max abs over q) are the same state of a cycle."""
+
+
+STALL_ITERATIONS = 10
+STALL_FACTOR = 100.0
+"""A stalled polish: its largest position residual over ``STALL_FACTOR`` tolerances and moving by less
+than one tolerance over ``STALL_ITERATIONS`` iterations (at that pace the target is thousands of
+iterations away, the budget is 300)."""
+
+
+def _stalled(worst: list[float], tol_m: float) -> bool:
+    """The polish has stalled far from a target (``worst``: its largest position residual per iteration)."""
+    last = worst[-STALL_ITERATIONS:]
+    return len(last) == STALL_ITERATIONS and min(last) > STALL_FACTOR * tol_m and max(last) - min(last) < tol_m
 
 
 def _cycle(states: list[np.ndarray], qp: np.ndarray, left: int) -> np.ndarray | None:

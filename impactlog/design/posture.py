@@ -152,7 +152,8 @@ def solve_posture(
         def rows(data: Any, cols: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
             return sc.ik_rows(data, cols, target, IK_CLEARANCE_WEIGHT, movable)
 
-        res = _solve(ctx, posture, targets, q0, base_init, free, ref, pw, bounds, False, rows)
+        # (unconverged, it is dropped for the solve without the rows: it may give up once it has stalled)
+        res = _solve(ctx, posture, targets, q0, base_init, free, ref, pw, bounds, False, rows, give_up=True)
         if res.converged:
             return res
         # the targets themselves force the links together: solve without, the clearance check names them
@@ -190,6 +191,7 @@ def _solve(
     bounds: dict[str, tuple[float, float]] | None,
     raise_on_failure: bool,
     extra: Any,
+    give_up: bool = False,
 ) -> IkResult:
     o = ctx.task.ik
     return solve_ik(
@@ -210,6 +212,7 @@ def _solve(
         bounds=bounds,
         raise_on_failure=raise_on_failure,
         extra_rows=extra,
+        give_up_stalled=give_up,
     )
 
 
