@@ -312,3 +312,10 @@ def test_arrow_column_same_bytes_as_pa_array_and_no_pandas(tmp_path: Path) -> No
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
     assert Trial.load(tmp_path / "trial")["x"].values.tolist() == [[1.0, 1.0]] * 3
+
+
+def test_manifest_fields_are_the_ones_written():
+    """``Trial.load`` reads back by name exactly the fields ``_manifest_meta`` writes (one list of keys)."""
+    from impactlog.store.trial import _MANIFEST_FIELDS
+
+    assert tuple(Trial()._manifest_meta()) == _MANIFEST_FIELDS

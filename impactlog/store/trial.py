@@ -31,6 +31,11 @@ if TYPE_CHECKING:  # pandas (~0.5 s to import) is loaded by the DataFrame method
     import pandas as pd
 
 
+_MANIFEST_FIELDS = ("role", "robot", "sources", "start_ns", "notes", "meta")
+"""The Trial's fields a manifest holds besides its signals (``Trial._manifest_meta`` writes them, ``load``
+reads them back by these names)."""
+
+
 @dataclass(eq=False)
 class Trial:
     """Signals that share one clock, plus what they are.
@@ -199,6 +204,7 @@ class Trial:
         )
 
     def _manifest_meta(self) -> dict[str, Any]:
+        """The manifest's entries of this trial's own fields (``_MANIFEST_FIELDS``), as JSON takes them."""
         return {
             "role": self.role,
             "robot": self.robot,
@@ -266,15 +272,7 @@ class Trial:
             except ValidationError as exc:
                 raise StoreError(f"damaged signal file ({exc}): {fpath}") from exc
         try:
-            return cls(
-                signals=sigs,
-                role=manifest["role"],
-                robot=manifest["robot"],
-                sources=manifest["sources"],
-                start_ns=manifest["start_ns"],
-                notes=manifest["notes"],
-                meta=manifest["meta"],
-            )
+            return cls(signals=sigs, **{k: manifest[k] for k in _MANIFEST_FIELDS})
         except ValidationError as exc:
             raise StoreError(f"damaged trial manifest ({exc}): {mpath}") from None
 
