@@ -209,3 +209,31 @@ def test_a_bag_without_summary_or_damaged_is_read_whole_with_the_whole_reads_err
     with pytest.raises(ParseError) as windowed:
         _windows(tmp_path / "bad.mcap", window_s=0.37, margin_s=0.05)
     assert str(windowed.value) == str(whole.value) and "corrupt MCAP" in str(whole.value)
+
+
+def test_clock_refused_and_json_channels_as_the_whole_read(tmp_path):
+    """`--clock header` on clocks a day apart is the whole read's error, before any window; a bag with
+    Foxglove JSON channels comes as one window, the whole read."""
+    bag = tmp_path / "b.mcap"
+    _bag(bag, ft_offset=DAY)
+    with pytest.raises(ParseError) as whole:
+        _read(bag, clock="header")
+    with pytest.raises(ParseError) as windowed:
+        _windows(bag, window_s=0.37, margin_s=0.05, clock="header")
+    assert str(windowed.value) == str(whole.value) and "different clocks" in str(whole.value)
+    from mcap.writer import Writer
+
+    path = tmp_path / "j.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="test")
+        schema = w.register_schema("foxglove.Point3InFrame", "jsonschema", b"{}")
+        chan = w.register_channel("/zmp", "json", schema)
+        for i in range(50):
+            t = T0 + i * DT
+            point = {"timestamp": {"sec": t // 10**9, "nsec": t % 10**9}, "point": {"x": 0.1 * i, "y": 0, "z": 0}}
+            w.add_message(chan, t, json.dumps(point).encode(), t)
+        w.finish()
+    wins = _windows(path, window_s=0.05, margin_s=0.01)
+    assert len(wins) == 1 and wins[0].lo_ns < 0 < 10**12 < wins[0].hi_ns
+    _same(wins[0].trial, _read(path))
