@@ -41,7 +41,9 @@ from impactlog.parsers._mcap_messages import (
     _assemble,
     _Channel,
     _Group,
+    _Rows,
     _short,
+    _wrench,
     load_mapping,
     repeated_note,
 )
@@ -77,6 +79,7 @@ class _Plan:
     skeleton: dict[str, Signal]  # the whole read's signals, one row each, in its order
     head: Trial  # the whole read's trial without its signals: notes and meta of the bag
     tail: list[str]  # the notes the whole read gives after those on repeated time stamps
+    extremes: Trial | None  # per F/T sensor its rows of largest force and torque (None: a stamp repeats)
 
 
 _CACHE: dict[tuple[object, ...], _Plan | None] = {}
@@ -123,6 +126,10 @@ def _plan(path: Path, topics: TopicMapping, naming: JointNaming, lenient: bool) 
         ones: dict[int, dict[tuple[object, ...], _Group]] = {cid: {} for cid in chans}
         for ch in chans.values():
             ch.times_only, ch.lenient = True, lenient
+        wrench = [cid for cid, ch in chans.items() if _short(ch.type) == _short(WRENCH_STAMPED)]
+        peaks = _Extremes(naming, topics)
+        for cid in wrench:
+            chans[cid].times_only = False  # their values too: the largest force and torque (``_Extremes``)
         todo = [
             (ci, [c for c in ci.message_index_offsets if c in chans])
             for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset)
@@ -154,6 +161,8 @@ def _plan(path: Path, topics: TopicMapping, naming: JointNaming, lenient: bool) 
                             spans[k, 3] = max(spans[k, 3], int(t.max()))
                     if g.one:
                         ones[cid].setdefault(_shape(g), g)
+                if cid in wrench:
+                    peaks.add(ch)
                 ch.clear()
         check_counts(r, s, {cid: (chans[cid].topic, n) for cid, n in totals.items()})
         unknown = r.out.unknown
@@ -170,7 +179,50 @@ def _plan(path: Path, topics: TopicMapping, naming: JointNaming, lenient: bool) 
         ch.times_only = False
     lo, hi = (spans[:, 0], spans[:, 1]) if chosen == "log" else (spans[:, 2], spans[:, 3])
     skeleton = _skeleton(chans, ones, naming, topics)
-    return _Plan(topics, chans, todo, lo.copy(), hi.copy(), skeleton, head, tail.notes)
+    return _Plan(topics, chans, todo, lo.copy(), hi.copy(), skeleton, head, tail.notes, peaks.trial(chosen))
+
+
+class _Extremes:
+    """The F/T sensors' rows of largest force and torque norm, chunk by chunk, and every row's time on both
+    clocks: the peaks (``impactlog.stream.wrenches.wrench_peaks``) of the whole read when no time stamp of
+    a sensor repeats (the whole read drops a repeat, which might hold the peak)."""
+
+    def __init__(self, naming: JointNaming, topics: TopicMapping) -> None:
+        self.naming = naming
+        self.topics = {c: replace(topics, clock=c) for c in ("log", "header")}
+        self.rows: dict[str, list[np.ndarray]] = {}
+        self.times: dict[tuple[str, str], list[np.ndarray]] = {}
+
+    def add(self, ch: _Channel) -> None:
+        """The messages ``ch`` holds now (one chunk's)."""
+        view = copy.copy(ch)
+        view.groups = [g for g in ch.groups if g.log_t]
+        for clock, topics in self.topics.items():
+            out: dict[str, _Rows] = {}
+            _wrench(view, out, self.naming, topics)
+            for name, rows in out.items():
+                self.times.setdefault((name, clock), []).append(np.concatenate(rows.t))
+                if clock != "log":
+                    continue
+                v = np.concatenate([np.asarray(x, dtype=np.float64) for x in rows.v])
+                keep = self.rows.setdefault(name, [])
+                for part in (v[:, :3], v[:, 3:]):
+                    with np.errstate(invalid="ignore"):
+                        norm = np.linalg.norm(part, axis=1)
+                    if v.shape[0] and not np.isnan(norm).all():
+                        keep.append(v[int(np.nanargmax(norm))])
+
+    def trial(self, clock: str) -> Trial | None:
+        """Per sensor its candidate rows (a trial whose peaks are the whole read's), or None when a sensor's
+        time stamp repeats on ``clock``."""
+        out = Trial()
+        for name, parts in self.rows.items():
+            t = np.sort(np.concatenate(self.times[(name, clock)]))
+            if t.size > 1 and not np.all(np.diff(t) > 0):
+                return None
+            v = np.array(parts, dtype=np.float64).reshape(-1, 6)
+            out.add(Signal.canonical(name, np.arange(v.shape[0], dtype=np.int64), v, names.WRENCH_COLUMNS))
+        return out
 
 
 def _shape(g: _Group) -> tuple[object, ...]:
@@ -256,6 +308,37 @@ def iter_mcap(
         yield ALL[0], ALL[1], read_mcap(path, naming=naming, lenient=lenient, mapping=topics)
         return
     yield from _windows(path, plan, naming, int(window_ns), int(margin_ns), lenient, ports)
+
+
+def mcap_extremes(
+    path: str | os.PathLike[str],
+    *,
+    naming: JointNaming,
+    lenient: bool = False,
+    mapping: object = None,
+    clock: str | None = None,
+) -> Trial | None:
+    """Per F/T sensor of the bag, its rows of largest force and torque norm, as the plan found them (no
+    pass over the bag of its own): the whole read's ``wrench_peaks``. None when the bag is read whole or a
+    sensor repeats a time stamp (then read its wrenches in windows: ``iter_mcap(ports=)``).
+
+    Raises:
+        ParseError: as ``read_mcap``.
+    """
+    path = Path(path)
+    topics = load_mapping(mapping)  # type: ignore[arg-type]
+    if clock is not None:
+        topics = replace(topics, clock=clock)
+    check_file(path)
+    try:
+        plan = plan_of(path, topics, naming, lenient)
+    except McapDamage as d:
+        if not lenient:
+            raise damage_error(d, path, lenient) from None
+        return None
+    except OSError as exc:
+        raise ParseError(f"cannot read the MCAP ({exc.strerror}): {path}") from None
+    return None if plan is None else plan.extremes
 
 
 def _windows(

@@ -127,6 +127,33 @@ def read_windows(
         yield TrialWindow(lo, hi, trial, k)
 
 
+def read_wrench_peaks(
+    path: str | os.PathLike[str],
+    *,
+    window_s: float = WINDOW_S,
+    robot: Any = None,
+    lenient: bool = False,
+    mapping: Any = None,
+    clock: str | None = None,
+    ports: Callable[[str], bool],
+) -> Iterator[TrialWindow]:
+    """Windows holding every F/T row that can be the log's largest force or torque: for an MCAP bag whose
+    chunk plan found no sensor repeating a time stamp, one window of each sensor's rows of largest force
+    and torque (``parsers._mcap_windows.mcap_extremes``: no pass of its own); else ``read_windows`` of the
+    ``ports`` without margins. ``ports`` picks the sensors by name (``read_windows``)."""
+    if _kind(path) == "ros2-mcap":
+        from impactlog.parsers._mcap_windows import mcap_extremes
+
+        got = mcap_extremes(path, naming=resolve_robot(robot), lenient=lenient, mapping=mapping, clock=clock)
+        if got is not None:
+            sensors = [s for s in got if ports(s.name[len(names.WRENCH_PREFIX) :])]
+            yield TrialWindow(ALL[0], ALL[1], got.with_signals(sensors), 0)
+            return
+    yield from read_windows(
+        path, window_s=window_s, margin_s=0.0, robot=robot, lenient=lenient, mapping=mapping, clock=clock, ports=ports
+    )
+
+
 def set_bytes(path: str | os.PathLike[str]) -> int:
     """Bytes of the DataLogger set or the file ``path``."""
     if _kind(path) != "datalogger":

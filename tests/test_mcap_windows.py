@@ -237,3 +237,30 @@ def test_clock_refused_and_json_channels_as_the_whole_read(tmp_path):
     wins = _windows(path, window_s=0.05, margin_s=0.01)
     assert len(wins) == 1 and wins[0].lo_ns < 0 < 10**12 < wins[0].hi_ns
     _same(wins[0].trial, _read(path))
+
+
+def test_the_plans_force_extremes_are_the_whole_reads_peaks(tmp_path):
+    """The arrows' scales need the log's largest force and torque before the first window: the chunk plan
+    keeps each sensor's largest rows (no pass of its own) when no sensor repeats a stamp; with a repeat
+    (the whole read drops it) the wrenches are read in windows. Either way: the whole read's peaks."""
+    from impactlog.parsers.windows import read_wrench_peaks
+
+    from impactlog.robot import load_robot
+    from impactlog.stream.windows import is_wrench_port, log_wrench_peaks
+    from impactlog.stream.wrenches import wrench_peaks
+
+    robot = load_robot()
+    bag = tmp_path / "log.mcap"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", parsers.ParserWarning)
+        write_mcap(_log(1.0), bag, chunk_size=20_000)
+    got = list(read_wrench_peaks(bag, window_s=0.3, ports=is_wrench_port))
+    assert len(got) == 1 and {s.rows for s in got[0].trial} == {296}  # 2 rows of each of the 148 chunks
+    assert log_wrench_peaks(robot, got) == wrench_peaks(robot, parsers.read(bag))
+    repeated = tmp_path / "b.mcap"
+    _bag(repeated, ft_offset=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", parsers.ParserWarning)
+        got = list(read_wrench_peaks(repeated, window_s=0.37, robot=["A0", "A1"], ports=is_wrench_port))
+    assert len(got) == 9  # the windows
+    assert log_wrench_peaks(robot, got) == wrench_peaks(robot, _read(repeated))

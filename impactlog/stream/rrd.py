@@ -159,7 +159,7 @@ def stream_log_windows(
         The ``StreamSummary`` and the notes of the read, each once.
     """
     # the windowed readers and streamer only for a log read in windows
-    from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows
+    from impactlog.parsers.windows import MARGIN_S, WINDOW_S, read_windows, read_wrench_peaks
     from impactlog.stream.windows import is_wrench_port, log_wrench_peaks, stream_windows
 
     window_s = float(opt.window_s) if opt.window_s else WINDOW_S
@@ -174,9 +174,7 @@ def stream_log_windows(
     }
     peaks = None
     if opt.force_scale is None or opt.torque_scale is None:  # arrows fitted to the whole log: its F/T ports first
-        peaks = log_wrench_peaks(
-            robot, read_windows(path, window_s=window_s, margin_s=0.0, ports=is_wrench_port, **read)
-        )
+        peaks = log_wrench_peaks(robot, read_wrench_peaks(path, window_s=window_s, ports=is_wrench_port, **read))
     notes: list[str] = []
 
     def windows() -> Any:
