@@ -76,6 +76,8 @@ class ContactBase:
         anchors: per pass (``base``; ``lower``, the first estimate a world ZMP reference goes through),
             each support sole's pose on the floor from the sample it takes over (what a window hands the
             next: :func:`contact_base_of_trial`'s ``carry``).
+        rows: with ``lazy_base`` and one support over the whole motion, ``base`` is empty (0, 7) and
+            ``rows(a, b)`` gives its rows ``[a, b)`` (the same bits as the whole array's); else None.
     """
 
     base: np.ndarray
@@ -85,6 +87,7 @@ class ContactBase:
     unplanned: int = 0
     rule: str = ""
     anchors: dict[str, list[Anchor]] = field(default_factory=dict)
+    rows: Callable[[int, int], np.ndarray] | None = None
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
@@ -233,19 +236,25 @@ class _SolePoses:
         map_blocks(block, sample_blocks(0, n))
         return dp, d22, turn_cos
 
-    def base(self, sole: str, i0: int, i1: int, world: np.ndarray | None, out: np.ndarray) -> None:
-        """``out[i0:i1]`` (7 columns): the base that keeps ``sole`` at ``world`` (4, 4) over those samples;
-        None: at its half-sitting place (exactly ``kinematics.base_from_feet`` without the kernel)."""
+    def base(self, sole: str, i0: int, i1: int, world: np.ndarray | None, out: np.ndarray, offset: int = 0) -> None:
+        """``out[i0 - offset:i1 - offset]`` (7 columns): the base that keeps ``sole`` at ``world`` (4, 4) over
+        samples ``[i0, i1)``; None: at its half-sitting place (exactly ``kinematics.base_from_feet`` without
+        the kernel)."""
         home = _sole_home(self.robot, self.frames[sole]) if world is None else world
+        o0, o1 = i0 - offset, i1 - offset
         if self.kernel is not None:
             home = np.ascontiguousarray(home)
             chain = self.chains[sole]
-            map_blocks(lambda b0, b1: self.kernel.bases(self.q[b0:b1], *chain, home, out[b0:b1]), sample_blocks(i0, i1))
+
+            def block(b0: int, b1: int) -> None:
+                self.kernel.bases(self.q[b0:b1], *chain, home, out[b0 - offset : b1 - offset])
+
+            map_blocks(block, sample_blocks(i0, i1))
         elif world is None:
-            out[i0:i1] = base_keeping_sole(home, self.full[sole][i0:i1])
+            out[o0:o1] = base_keeping_sole(home, self.full[sole][i0:i1])
         else:
             pose = world @ _inv(self.full[sole][i0:i1])
-            out[i0:i1] = np.concatenate([pose[:, :3, 3], matrix_to_quat(pose[:, :3, :3])], axis=1)
+            out[o0:o1] = np.concatenate([pose[:, :3, 3], matrix_to_quat(pose[:, :3, :3])], axis=1)
 
 
 def base_from_contacts(
@@ -258,6 +267,7 @@ def base_from_contacts(
     history: dict[str, list[Anchor]] | None = None,
     decide_from: int = 0,
     t_ns: np.ndarray | None = None,
+    lazy_base: bool = False,
 ) -> ContactBase:
     """The base of joint motion ``q`` (n, nj) at times ``t_s`` (n,) [s] by the module's rule.
 
@@ -271,6 +281,9 @@ def base_from_contacts(
             it see the phases that end there).
         t_ns: the same times as integers [ns] (any origin), for the rule's time spans to be exact
             whatever the origin (a window's); None: from ``t_s``.
+        lazy_base: when one support holds over the whole motion (no switch), leave ``base`` empty and
+            give its rows by span (``ContactBase.rows``): a long log's analysis reads them around its
+            impacts only.
 
     Raises:
         ModelError: the robot has no soles (names what to add), or shapes that do not match.
@@ -307,7 +320,7 @@ def base_from_contacts(
         level = (np.abs(dp[:, 2]) < LEVEL_M) & (np.arccos(np.clip(d22, -1.0, 1.0)) < LEVEL_TILT_RAD)
         double = still & level
 
-    def estimate(zmp_base: np.ndarray | None, hist: list[Anchor] | None) -> ContactBase:
+    def estimate(zmp_base: np.ndarray | None, hist: list[Anchor] | None, lazy: bool = False) -> ContactBase:
         runs = _runs(double)
         support_of: dict[int, str] = {}  # single-support run index -> its support sole
         for k, (i0, i1, dbl) in enumerate(runs):
@@ -356,6 +369,17 @@ def base_from_contacts(
             _, old, world = anchors[-1]
             w_old = _sole_home(robot, robot.soles[old].frame) if world is None else world
             anchors.append((j, sole, _flatten(w_old @ _inv(rel.at(old, j, j + 1)[0]) @ rel.at(sole, j, j + 1)[0])))
+        if lazy and len(anchors) == 1:  # one support: the base's rows when asked (the same bits)
+            _, sole1, world1 = anchors[0]
+
+            def rows(a0: int, b0: int) -> np.ndarray:
+                a0, b0 = max(0, a0), min(n, b0)
+                out = np.empty((max(0, b0 - a0), 7))
+                if b0 > a0:
+                    rel.base(sole1, a0, b0, world1, out, offset=a0)
+                return out
+
+            return ContactBase(np.empty((0, 7)), np.full(n, sole1), double, [], 0, anchors={"": anchors}, rows=rows)
         base = np.empty((n, 7))
         label = np.empty(n, dtype=object)
         starts = [max(0, h[0]) for h in anchors]
@@ -392,7 +416,7 @@ def base_from_contacts(
         else:
             zmp_base = z
             how = "the ZMP reference (base frame)"
-    est = estimate(zmp_base, hist.get("base") if history else None)
+    est = estimate(zmp_base, hist.get("base") if history else None, lazy_base)
     anchors = {"base": est.anchors[""]}
     if first_anchors is not None:
         anchors["lower"] = first_anchors
@@ -410,7 +434,7 @@ def base_from_contacts(
         )
     if est.unplanned:
         rule += f"; {est.unplanned} switches without double support (the base jumps there)"
-    return ContactBase(est.base, est.support, est.double, est.switches, est.unplanned, rule, anchors)
+    return ContactBase(est.base, est.support, est.double, est.switches, est.unplanned, rule, anchors, est.rows)
 
 
 ContactCarry = dict[str, list[tuple[int, str, np.ndarray | None]]]
@@ -430,6 +454,8 @@ class TrialBase:
             :attr:`given`, None, with ``foot=`` to the kinematics and dynamics).
         note: the rule, stated for the trial's notes ("" when the trial has a ``base`` signal).
         carry: in a window (``trial_base``'s ``window``), the contact state for the next window; else None.
+        rows: with ``trial_base(lazy_base=True)`` and a feet-flat estimate, ``base`` is empty and this gives
+            its rows by span (:meth:`base_rows`); else None.
     """
 
     base: np.ndarray
@@ -437,6 +463,11 @@ class TrialBase:
     flat: bool = False
     note: str = ""
     carry: ContactCarry | None = None
+    rows: Callable[[int, int], np.ndarray] | None = None
+
+    def base_rows(self, a: int, b: int) -> np.ndarray:
+        """(b - a, 7) the base over samples ``[a, b)`` (computed now when ``base`` was left empty)."""
+        return self.base[a:b] if self.rows is None else self.rows(a, b)
 
     @property
     def given(self) -> np.ndarray | None:
@@ -453,6 +484,7 @@ def trial_base(
     *,
     window: tuple[int, int] | None = None,
     carry: ContactCarry | None = None,
+    lazy_base: bool = False,
 ) -> TrialBase:
     """The base of ``trial`` at ``t_ns`` with joints ``q`` (n, nj) on that clock: the one rule every
     consumer (analysis, catalog, dynamics, streamer) follows.
@@ -467,6 +499,9 @@ def trial_base(
     whole motion's wherever every single- and double-support phase is shorter than the margin (its
     decisions then see the same samples).
 
+    ``lazy_base`` (the whole motion only): a feet-flat estimate leaves ``base`` empty and gives its rows
+    by span (``TrialBase.base_rows``), for a long log's analysis that reads them around its impacts only.
+
     Raises:
         ModelError: no ``base`` signal and a robot without soles (names what to add).
     """
@@ -480,8 +515,8 @@ def trial_base(
         return TrialBase(np.zeros((0, 7)), "rsole" if "rsole" in robot.soles else next(iter(robot.soles)), True)
     t_ns = np.asarray(t_ns, dtype=np.int64)
     if window is None:
-        est = contact_base_of_trial(robot, trial, t_ns, q)
-        return TrialBase(est.base, str(est.support[0]), not est.switches, est.rule)
+        est = contact_base_of_trial(robot, trial, t_ns, q, lazy_base=lazy_base)
+        return TrialBase(est.base, str(est.support[0]), not est.switches, est.rule, rows=est.rows)
     history = {k: [(_index(t_ns, t), sole, w) for t, sole, w in v] for k, v in (carry or {}).items()}
     lo, hi = (int(np.searchsorted(t_ns, w, side="left")) for w in window)
     est = contact_base_of_trial(robot, trial, t_ns, q, history=history, decide_from=lo)
@@ -506,10 +541,11 @@ def contact_base_of_trial(
     *,
     history: dict[str, list[Anchor]] | None = None,
     decide_from: int = 0,
+    lazy_base: bool = False,
 ) -> ContactBase:
     """:func:`base_from_contacts` for joints ``q`` (n, nj) of ``trial`` at ``t_ns``, with the trial's
-    ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one; ``history``, ``decide_from``: as
-    for :func:`base_from_contacts` (a window of a long motion: :func:`trial_base`)."""
+    ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one; ``history``, ``decide_from``,
+    ``lazy_base``: as for :func:`base_from_contacts` (a window of a long motion: :func:`trial_base`)."""
     from impactlog.robot.trial_samples import hold_on_clock
 
     zsig = trial.get(names.ZMP_REF)
@@ -527,4 +563,5 @@ def contact_base_of_trial(
         history=history,
         decide_from=decide_from,
         t_ns=np.asarray(t_ns, dtype=np.int64),
+        lazy_base=lazy_base,
     )

@@ -256,3 +256,41 @@ def _forked_map() -> np.ndarray:
 
     contacts.map_blocks(fill, [(0, 3), (3, 7), (7, 10)])
     return out
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_lazy_contact_base_rows_equal_the_whole_base(monkeypatch: pytest.MonkeyPatch, compiled: bool) -> None:
+    """``trial_base(lazy_base=True)`` of a feet-flat estimate (the DataLogger sample, its base signal
+    dropped) leaves the base empty and gives any span's rows with the whole array's bits; a motion that
+    switches support (the sample with its support decisions forced by a walking ZMP) is computed whole."""
+    from pathlib import Path
+
+    from impactlog import contacts, names, parsers
+    from impactlog.analysis.trial_arrays import joints_for_analysis
+
+    monkeypatch.setattr(contacts, "COMPILED_MIN", 0 if compiled else 10**12)
+    robot = load_robot()
+    trial = parsers.read(Path(__file__).parents[1] / "sample_logs" / "nailing_datalogger" / "nailing")
+    trial = trial.with_signals([s for s in trial if s.name != names.BASE])
+    t_ns = trial[names.Q].t_ns
+    q = joints_for_analysis(robot, trial[names.Q], t_ns)
+    whole = contacts.trial_base(robot, trial, t_ns, q)
+    lazy = contacts.trial_base(robot, trial, t_ns, q, lazy_base=True)
+    assert whole.flat and lazy.flat and whole.rows is None and lazy.rows is not None
+    assert lazy.base.shape == (0, 7) and (lazy.foot, lazy.note) == (whole.foot, whole.note)
+    n = len(t_ns)
+    for a, b in ((0, n), (0, 1), (n // 3, n // 3 + 77), (n - 5, n), (n - 5, n + 10)):
+        got = lazy.base_rows(a, b)
+        assert got.view(np.int64).tolist() == whole.base[a:b].view(np.int64).tolist()
+        assert whole.base_rows(a, b) is not None and np.array_equal(whole.base_rows(a, b), whole.base[a:b])
+    # a support switch: the base is computed whole (no rows by span)
+    zmp = np.zeros((n, 3))
+    sole_y = {s: kinematics.frame_pose(robot, robot.soles[s].frame, q[:1])[0, 1, 3] for s in ("rsole", "lsole")}
+    zmp[: n // 2, 1], zmp[n // 2 :, 1] = sole_y["rsole"], sole_y["lsole"]
+    t_s = (t_ns - t_ns[0]) / 1e9
+    est = contacts.base_from_contacts(robot, t_s, q, zmp_ref=zmp, lazy_base=True)
+    ref = contacts.base_from_contacts(robot, t_s, q, zmp_ref=zmp)
+    if ref.switches:
+        assert est.rows is None and np.array_equal(est.base, ref.base)
+    else:  # the sample never leaves its support: rows by span again
+        assert est.rows is not None and np.array_equal(est.rows(0, n), ref.base)

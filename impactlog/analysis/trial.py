@@ -62,7 +62,8 @@ def analyze_trial(
             ``no_contact``).
     """
     p = params or AnalysisParams()
-    src = ArraySource(trial, robot=robot, sensor=sensor, tool=tool, params=p)
+    lazy = around_impacts and no_contact is None  # the base's rows only where the spans read them
+    src = ArraySource(trial, robot=robot, sensor=sensor, tool=tool, params=p, lazy_base=lazy)
     stage = None
     if around_impacts and no_contact is None:
         stage = force_stage(src.t, src.force, p.detection)

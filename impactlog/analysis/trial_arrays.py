@@ -33,7 +33,8 @@ class TrialArrays:
         zmp_xy: (n, 2) ZMP [m], or None.
         polygon: the support polygon at any sample (``PolygonAt``, world), or None.
         base: (n, 7) the base poses the robot quantities used (the ``base`` signal, else
-            :func:`impactlog.contacts.trial_base`'s estimate, its rule in ``notes``), or None without them.
+            :func:`impactlog.contacts.trial_base`'s estimate, its rule in ``notes``), or None without them
+            (and from ``ArraySource(lazy_base=True)``, which computes a feet-flat base only over its spans).
     """
 
     t_s: np.ndarray
@@ -136,6 +137,7 @@ class ArraySource:
         sensor: str | None = None,
         tool: str | None = None,
         params: AnalysisParams | None = None,
+        lazy_base: bool = False,
     ) -> None:
         p = params or AnalysisParams()
         self.params = p
@@ -169,7 +171,7 @@ class ArraySource:
             if self.qf is None:
                 self.qf = joints_for_analysis(robot, q, self.t_ns)
             # the base signal, else from the contacts (its rule noted): contacts.trial_base, every consumer's rule
-            tb = trial_base(robot, trial, self.t_ns, self.qf)
+            tb = trial_base(robot, trial, self.t_ns, self.qf, lazy_base=lazy_base)
             if tb.note:
                 notes.append(tb.note)
             self.trial_base = tb
@@ -235,7 +237,7 @@ class ArraySource:
     def _kin_base(self, a: int, b: int) -> np.ndarray:
         """The base poses over samples ``[a, b)`` (feet flat: ``trial_base``'s, exactly ``base_from_feet``'s)."""
         assert self.trial_base is not None
-        return self.trial_base.base[a:b]
+        return self.trial_base.base_rows(a, b)
 
     def _zmp_setup(self, notes: list[str]) -> None:
         trial, robot = self.trial, self.robot
@@ -365,7 +367,7 @@ class ArraySource:
             self.zmp_src,
             tuple(self.notes),
             self.tool_name,
-            None if self.trial_base is None else self.trial_base.base,
+            None if self.trial_base is None or self.trial_base.rows is not None else self.trial_base.base,
         )
 
 
