@@ -8,7 +8,7 @@ import os
 import struct
 import zlib
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -196,21 +196,32 @@ def _prefetched(
             yield pending.popleft().result()
 
 
-def _read_indexed(r: _Reader, s: _Summary) -> None:
-    """Chunk by chunk, through the message indexes; a damaged chunk is an error, or (lenient) read
-    record by record on its own (``_recover_chunk``)."""
+def summary_channels(r: _Reader, s: _Summary) -> dict[int, _Channel]:
+    """The channels (and schemas) of a verified summary put into ``r``: id -> the channel the read fills."""
     r.schemas = dict(s.schemas)
     r.fixed_defs = True
     counts = s.statistics.channel_message_counts if s.statistics else {}
     for ch in s.channels.values():
         r.channel(ch, counts.get(ch.id, "?"))
-    chans = r.out.channels
-    damaged = False
+    return r.out.channels
+
+
+def chunks_to_read(s: _Summary, chans: Mapping[int, object]) -> list[tuple[ChunkIndex, list[int]]]:
+    """The summary's chunks in file order, each with the ids of its channels in ``chans``; chunks with
+    none left out."""
     todo = [
         (ci, [c for c in ci.message_index_offsets if c in chans])
         for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset)
     ]
-    todo = [(ci, ids) for ci, ids in todo if ids]
+    return [(ci, ids) for ci, ids in todo if ids]
+
+
+def _read_indexed(r: _Reader, s: _Summary) -> None:
+    """Chunk by chunk, through the message indexes; a damaged chunk is an error, or (lenient) read
+    record by record on its own (``_recover_chunk``)."""
+    chans = summary_channels(r, s)
+    damaged = False
+    todo = chunks_to_read(s, chans)
     for (ci, ids), loaded in zip(todo, _prefetched(r, [ci for ci, _ in todo]), strict=True):
         try:
             if isinstance(loaded, McapDamage):

@@ -34,7 +34,14 @@ from pathlib import Path
 import numpy as np
 from impactlog.parsers._common import JointNaming
 from impactlog.parsers._mcap_clock import ClockStats, channel_times, choose_clock_of
-from impactlog.parsers._mcap_indexed import _index_plan, _prefetched, _take, check_counts
+from impactlog.parsers._mcap_indexed import (
+    _index_plan,
+    _prefetched,
+    _take,
+    check_counts,
+    chunks_to_read,
+    summary_channels,
+)
 from impactlog.parsers._mcap_messages import (
     WRENCH_STAMPED,
     TopicMapping,
@@ -113,12 +120,7 @@ def _plan(path: Path, topics: TopicMapping, naming: JointNaming, lenient: bool) 
         s = read_summary(r)
         if s is None or not s.chunk_indexes:
             return None
-        r.schemas = dict(s.schemas)
-        r.fixed_defs = True
-        counts = s.statistics.channel_message_counts if s.statistics else {}
-        for ch in s.channels.values():
-            r.channel(ch, counts.get(ch.id, "?"))
-        chans = r.out.channels
+        chans = summary_channels(r, s)
         if any(ch.encoding != "cdr" for ch in chans.values()):
             return None
         stats = {cid: ClockStats(ch.topic) for cid, ch in chans.items()}
@@ -130,11 +132,7 @@ def _plan(path: Path, topics: TopicMapping, naming: JointNaming, lenient: bool) 
         peaks = _Extremes(naming, topics)
         for cid in wrench:
             chans[cid].times_only = False  # their values too: the largest force and torque (``_Extremes``)
-        todo = [
-            (ci, [c for c in ci.message_index_offsets if c in chans])
-            for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset)
-        ]
-        todo = [(ci, ids) for ci, ids in todo if ids]
+        todo = chunks_to_read(s, chans)
         spans = np.zeros((len(todo), 4), dtype=np.int64)  # log lo, hi, header lo, hi
         spans[:, [0, 2]], spans[:, [1, 3]] = ALL[1], ALL[0]
         for k, ((ci, ids), loaded) in enumerate(zip(todo, _prefetched(r, [ci for ci, _ in todo]), strict=True)):
@@ -270,6 +268,29 @@ def _fresh(ch: _Channel) -> _Channel:
     return out
 
 
+def _mapping_and_plan(
+    path: Path, naming: JointNaming, lenient: bool, mapping: object, clock: str | None
+) -> tuple[TopicMapping, _Plan | None]:
+    """The topic mapping (``clock`` put in) and the bag's plan; None when the bag is read whole (see the
+    module), or when its framing is damaged and ``lenient`` (the whole read recovers what is intact).
+
+    Raises:
+        ParseError: as ``read_mcap``; damaged framing (not lenient); the file unreadable.
+    """
+    topics = load_mapping(mapping)  # type: ignore[arg-type]
+    if clock is not None:
+        topics = replace(topics, clock=clock)
+    check_file(path)
+    try:
+        return topics, plan_of(path, topics, naming, lenient)
+    except McapDamage as d:
+        if not lenient:
+            raise damage_error(d, path, lenient) from None
+        return topics, None
+    except OSError as exc:
+        raise ParseError(f"cannot read the MCAP ({exc.strerror}): {path}") from None
+
+
 def iter_mcap(
     path: str | os.PathLike[str],
     *,
@@ -292,18 +313,7 @@ def iter_mcap(
         ParseError: as ``read_mcap``.
     """
     path = Path(path)
-    topics = load_mapping(mapping)  # type: ignore[arg-type]
-    if clock is not None:
-        topics = replace(topics, clock=clock)
-    check_file(path)
-    try:
-        plan = plan_of(path, topics, naming, lenient)
-    except McapDamage as d:
-        if not lenient:
-            raise damage_error(d, path, lenient) from None
-        plan = None  # the whole read recovers what is intact
-    except OSError as exc:
-        raise ParseError(f"cannot read the MCAP ({exc.strerror}): {path}") from None
+    topics, plan = _mapping_and_plan(path, naming, lenient, mapping, clock)
     if plan is None:
         yield ALL[0], ALL[1], read_mcap(path, naming=naming, lenient=lenient, mapping=topics)
         return
@@ -325,19 +335,7 @@ def mcap_extremes(
     Raises:
         ParseError: as ``read_mcap``.
     """
-    path = Path(path)
-    topics = load_mapping(mapping)  # type: ignore[arg-type]
-    if clock is not None:
-        topics = replace(topics, clock=clock)
-    check_file(path)
-    try:
-        plan = plan_of(path, topics, naming, lenient)
-    except McapDamage as d:
-        if not lenient:
-            raise damage_error(d, path, lenient) from None
-        return None
-    except OSError as exc:
-        raise ParseError(f"cannot read the MCAP ({exc.strerror}): {path}") from None
+    plan = _mapping_and_plan(Path(path), naming, lenient, mapping, clock)[1]
     return None if plan is None else plan.extremes
 
 
