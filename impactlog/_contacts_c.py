@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from impactlog._native import shared_library
+
 JOINT = 20  # doubles per joint in a packed chain (see _contacts_kernel.c)
 _SOURCE = Path(__file__).with_name("_contacts_kernel.c")
 _lock = threading.Lock()
@@ -58,8 +60,6 @@ def _out(a: np.ndarray) -> int:
 
 
 def _load() -> Any:
-    from impactlog._native import shared_library
-
     lib = shared_library(_SOURCE, "kernels")
     if lib is None:
         return None

@@ -286,7 +286,7 @@ def resolve_robot(robot: Any) -> JointNaming:
         return JointNaming(names, "")
     if robot is not None and hasattr(robot, "joint_names"):
         return JointNaming(tuple(robot.joint_names), str(getattr(robot, "name", "")), robot)
-    try:
+    try:  # impactlog.robot on demand: ~0.03 CPU-s after this module (load 10) that a read given names skips
         from impactlog.robot import load_robot  # type: ignore[attr-defined]
     except ImportError:
         if robot is None:
@@ -319,6 +319,7 @@ def _shipped_names_file(robot: Any) -> Path | None:
     mapping and of the code that names the joints. A read needs the names only, and loading the model
     costs ~0.15 CPU-s (Pinocchio's import most of it; session 6, load 8), more than parsing a 10-s log.
     None for any other robot (a path, a mapping or strict options in force): that one is loaded."""
+    # impactlog.robot: ~0.03 CPU-s after this module (load 10), not paid by a read given joint names
     from impactlog.robot import loader, model
 
     if not (robot is None or isinstance(robot, str | os.PathLike)) or loader.current_options() != loader.LoadOptions():

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import BinaryIO
 
 import numpy as np
+import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, DataEnd, Footer, Header, Schema, Statistics, SummaryOffset
@@ -179,8 +180,6 @@ def write_bulk(
         chunk_bytes: uncompressed chunk size to aim at [bytes].
         workers: threads that build and compress chunks (default: up to 4, one per CPU).
     """
-    import zstandard
-
     pos = 0
     data_crc = (
         0  # of the data section (everything before DataEnd), so a reader that reads record by record can check it

@@ -277,7 +277,8 @@ class _Channel:
         """mcap_ros2's decoder for a message the column-wise path cannot walk."""
         self.fallback_count += 1
         if self._decoder is None:
-            try:
+            try:  # mcap_ros2 (~0.01 CPU-s after this module, load 10): only for a message the column-wise
+                # path cannot walk; a missing package becomes the ParseError below
                 from mcap.records import Schema
                 from mcap_ros2.decoder import DecoderFactory
             except ImportError as exc:
@@ -374,6 +375,7 @@ def _assemble(
         dup = np.flatnonzero(np.diff(t) == 0)
         if dup.size:
             if rows.merge:
+                # pandas: ~0.33 CPU-s after this module (load 10), only for a topic that repeats a stamp
                 import pandas as pd
 
                 df = pd.DataFrame(v).groupby(t, sort=True).first()

@@ -12,7 +12,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, BinaryIO
 
+import lz4.frame
 import numpy as np
+import zstandard
 from impactlog.parsers._mcap_messages import _KNOWN, FOXGLOVE, TopicMapping, _Channel, _short
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile
@@ -142,9 +144,6 @@ def _chunk_head(body: bytes | memoryview, offset: int) -> _ChunkHead:
 
 def _decompress(head: _ChunkHead, payload: bytes | memoryview, offset: int, *, partial: bool) -> bytes:
     """The chunk's records; with ``partial`` (the file ends inside the chunk) as far as they decode."""
-    import lz4.frame
-    import zstandard
-
     try:
         if head.compression == "":
             return bytes(payload)

@@ -142,6 +142,7 @@ def read_wrench_peaks(
     and torque (``parsers._mcap_windows.mcap_extremes``: no pass of its own); else ``read_windows`` of the
     ``ports`` without margins. ``ports`` picks the sensors by name (``read_windows``)."""
     if _kind(path) == "ros2-mcap":
+        # the MCAP readers on demand (~0.07 CPU-s after this module, load 10), as in read_windows
         from impactlog.parsers._mcap_windows import mcap_extremes
 
         got = mcap_extremes(path, naming=resolve_robot(robot), lenient=lenient, mapping=mapping, clock=clock)
