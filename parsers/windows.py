@@ -14,7 +14,7 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict, Unpack
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -127,15 +127,22 @@ def read_windows(
         yield TrialWindow(lo, hi, trial, k)
 
 
+class ReadOptions(TypedDict, total=False):
+    """The keywords of ``impactlog.parsers.read`` that :func:`read_wrench_peaks` passes on to
+    :func:`read_windows`: ``robot`` (default None), ``lenient`` (False), ``mapping`` (None), ``clock`` (None)."""
+
+    robot: Any
+    lenient: bool
+    mapping: Any
+    clock: str | None
+
+
 def read_wrench_peaks(
     path: str | os.PathLike[str],
     *,
     window_s: float = WINDOW_S,
-    robot: Any = None,
-    lenient: bool = False,
-    mapping: Any = None,
-    clock: str | None = None,
     ports: Callable[[str], bool],
+    **read: Unpack[ReadOptions],
 ) -> Iterator[TrialWindow]:
     """Windows holding every F/T row that can be the log's largest force or torque: for an MCAP bag whose
     chunk plan found no sensor repeating a time stamp, one window of each sensor's rows of largest force
@@ -145,14 +152,18 @@ def read_wrench_peaks(
         # the MCAP readers on demand (~0.07 CPU-s after this module, load 10), as in read_windows
         from impactlog.parsers._mcap_windows import mcap_extremes
 
-        got = mcap_extremes(path, naming=resolve_robot(robot), lenient=lenient, mapping=mapping, clock=clock)
+        got = mcap_extremes(
+            path,
+            naming=resolve_robot(read.get("robot")),
+            lenient=read.get("lenient", False),
+            mapping=read.get("mapping"),
+            clock=read.get("clock"),
+        )
         if got is not None:
             sensors = [s for s in got if ports(s.name[len(names.WRENCH_PREFIX) :])]
             yield TrialWindow(ALL[0], ALL[1], got.with_signals(sensors), 0)
             return
-    yield from read_windows(
-        path, window_s=window_s, margin_s=0.0, robot=robot, lenient=lenient, mapping=mapping, clock=clock, ports=ports
-    )
+    yield from read_windows(path, window_s=window_s, margin_s=0.0, ports=ports, **read)
 
 
 def set_bytes(path: str | os.PathLike[str]) -> int:

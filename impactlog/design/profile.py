@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -347,15 +348,26 @@ class ImpactProfile:
         return q, dq, ddq
 
 
+class FeasibilityOptions(TypedDict, total=False):
+    """The optional keywords of :func:`check_impact_feasibility`, which :func:`impact_profile` takes too.
+
+    Args:
+        dq_start: (m,) or scalar starting velocity [rad/s] (the starting acceleration is zero; default 0).
+        names: joint names for messages (default ``j0, j1, ...``).
+        zero_velocity_tol: |dq_f| at or below this [rad/s] is taken as zero (default ``ZERO_VELOCITY_TOL``).
+    """
+
+    dq_start: float | Sequence[float] | np.ndarray
+    names: Sequence[str] | None
+    zero_velocity_tol: float
+
+
 def impact_profile(
     q_start: Sequence[float] | np.ndarray,
     q_final: Sequence[float] | np.ndarray,
     dq_final: Sequence[float] | np.ndarray,
     duration_s: float,
-    *,
-    dq_start: float | Sequence[float] | np.ndarray = 0.0,
-    names: Sequence[str] | None = None,
-    zero_velocity_tol: float = ZERO_VELOCITY_TOL,
+    **options: Unpack[FeasibilityOptions],
 ) -> ImpactProfile:
     """The velocity-domain impact profile of each joint; raises DesignError if a joint is infeasible.
 
@@ -364,22 +376,14 @@ def impact_profile(
         q_final: (m,) joint positions at impact [rad].
         dq_final: (m,) joint velocities at impact [rad/s]; zero for joints that move rest-to-rest.
         duration_s: travel time tf [s].
-        dq_start: (m,) or scalar starting velocity [rad/s] (the starting acceleration is zero).
-        names: joint names for messages.
-        zero_velocity_tol: |dq_f| at or below this [rad/s] is taken as zero.
+        options: ``dq_start``, ``names``, ``zero_velocity_tol`` (:class:`FeasibilityOptions`), as for
+            :func:`check_impact_feasibility`.
 
     Raises:
         DesignError: listing every infeasible joint with its numbers and what to change.
     """
-    report = check_impact_feasibility(
-        q_start,
-        q_final,
-        dq_final,
-        duration_s,
-        dq_start=dq_start,
-        names=names,
-        zero_velocity_tol=zero_velocity_tol,
-    )
+    report = check_impact_feasibility(q_start, q_final, dq_final, duration_s, **options)
+    dq_start, names = options.get("dq_start", 0.0), options.get("names")
     bad = [r.message for r in report if not r.feasible]
     if bad:
         raise DesignError(
