@@ -66,16 +66,23 @@ def _kind(path: str | os.PathLike[str]) -> str | None:
         return None
 
 
+class ReadOptions(TypedDict, total=False):
+    """The keywords of ``impactlog.parsers.read`` that :func:`read_windows` and :func:`read_wrench_peaks`
+    take and pass on: ``robot`` (default None), ``lenient`` (False), ``mapping`` (None), ``clock`` (None)."""
+
+    robot: Any
+    lenient: bool
+    mapping: Any
+    clock: str | None
+
+
 def read_windows(
     path: str | os.PathLike[str],
     *,
     window_s: float = WINDOW_S,
     margin_s: float = MARGIN_S,
-    robot: Any = None,
-    lenient: bool = False,
-    mapping: Any = None,
-    clock: str | None = None,
     ports: Callable[[str], bool] | None = None,
+    **options: Unpack[ReadOptions],
 ) -> Iterator[TrialWindow]:
     """``path`` in windows of ``window_s`` with ``margin_s`` each side (see ``TrialWindow``).
 
@@ -84,15 +91,18 @@ def read_windows(
             bags chunk by chunk, the rest whole (one window).
         window_s: window length [s] (> 0).
         margin_s: margin each side [s] (>= 0).
-        robot, lenient, mapping, clock: as for ``impactlog.parsers.read``.
         ports: read the ports (DataLogger) or F/T sensors (MCAP: WrenchStamped channels) whose leaf name
             it accepts (e.g. the F/T sensors); other inputs: ignored.
+        options: ``robot``, ``lenient``, ``mapping``, ``clock``, as for ``impactlog.parsers.read``
+            (:class:`ReadOptions`).
 
     Raises:
         ParseError: as ``read``; a window or margin out of range.
     """
     if not (window_s > 0 and margin_s >= 0):
         raise ParseError(f"windows need a length > 0 and a margin >= 0 [s], found {window_s} and {margin_s}")
+    robot, lenient = options.get("robot"), options.get("lenient", False)
+    mapping, clock = options.get("mapping"), options.get("clock")
     kind = _kind(path)
     if kind is not None:
         check_clock(clock, kind, path)
@@ -127,22 +137,12 @@ def read_windows(
         yield TrialWindow(lo, hi, trial, k)
 
 
-class ReadOptions(TypedDict, total=False):
-    """The keywords of ``impactlog.parsers.read`` that :func:`read_wrench_peaks` passes on to
-    :func:`read_windows`: ``robot`` (default None), ``lenient`` (False), ``mapping`` (None), ``clock`` (None)."""
-
-    robot: Any
-    lenient: bool
-    mapping: Any
-    clock: str | None
-
-
 def read_wrench_peaks(
     path: str | os.PathLike[str],
     *,
     window_s: float = WINDOW_S,
     ports: Callable[[str], bool],
-    **read: Unpack[ReadOptions],
+    **options: Unpack[ReadOptions],
 ) -> Iterator[TrialWindow]:
     """Windows holding every F/T row that can be the log's largest force or torque: for an MCAP bag whose
     chunk plan found no sensor repeating a time stamp, one window of each sensor's rows of largest force
@@ -154,16 +154,16 @@ def read_wrench_peaks(
 
         got = mcap_extremes(
             path,
-            naming=resolve_robot(read.get("robot")),
-            lenient=read.get("lenient", False),
-            mapping=read.get("mapping"),
-            clock=read.get("clock"),
+            naming=resolve_robot(options.get("robot")),
+            lenient=options.get("lenient", False),
+            mapping=options.get("mapping"),
+            clock=options.get("clock"),
         )
         if got is not None:
             sensors = [s for s in got if ports(s.name[len(names.WRENCH_PREFIX) :])]
             yield TrialWindow(ALL[0], ALL[1], got.with_signals(sensors), 0)
             return
-    yield from read_windows(path, window_s=window_s, margin_s=0.0, ports=ports, **read)
+    yield from read_windows(path, window_s=window_s, margin_s=0.0, ports=ports, **options)
 
 
 def set_bytes(path: str | os.PathLike[str]) -> int:
