@@ -43,6 +43,24 @@ def warn(notes: list[str], message: str) -> None:
     warnings.warn(message, ParserWarning, stacklevel=3)
 
 
+def later_than_all_before(
+    t_ns: np.ndarray, *, lenient: bool, refusal: Callable[[int], str], valid: np.ndarray | None = None
+) -> np.ndarray | None:
+    """The time rule of the binary logs (worldlog, mc_rtc): each row's time must be after the previous
+    row's (of the ``valid`` rows: a bool mask, default all). None when it holds; else a ParseError with
+    ``refusal(i)`` (``i``: the first row that breaks it), or with ``lenient`` the rows to keep: those whose
+    time is after every earlier row's (bool (n,); the first row is kept)."""
+    steps_back = np.diff(t_ns) <= 0
+    bad = np.flatnonzero(steps_back if valid is None else steps_back & valid[1:])
+    if not bad.size:
+        return None
+    if not lenient:
+        raise ParseError(refusal(int(bad[0]) + 1))
+    later = np.ones(t_ns.size, dtype=bool)
+    later[1:] = t_ns[1:] > np.maximum.accumulate(t_ns)[:-1]
+    return later
+
+
 def keep_before_damage(damage: str, kept: int, unit: str, path: Path, *, lenient: bool, notes: list[str]) -> None:
     """A binary log damaged after ``kept`` intact ``unit`` (``"frames"``, ``"records"``): strict, a
     ParseError naming the damage and the file; lenient, a note and a ``ParserWarning`` that those are kept

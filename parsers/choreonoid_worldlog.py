@@ -20,7 +20,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from impactlog.parsers._common import NS_PER_S, JointNaming, MappingSource, keep_before_damage, read_mapping, warn
+from impactlog.parsers._common import (
+    NS_PER_S,
+    JointNaming,
+    MappingSource,
+    keep_before_damage,
+    later_than_all_before,
+    read_mapping,
+    warn,
+)
 
 from impactlog import names
 from impactlog.errors import ParseError, check_not_lfs_pointer
@@ -273,16 +281,16 @@ def read_worldlog(
     keep[corrupt] = False
     if corrupt:
         warn(notes, f"{path.name}: {len(corrupt)} corrupt frame(s) skipped")
-    bad = np.flatnonzero((np.diff(t_ns) <= 0) & keep[1:])
-    if bad.size:
-        i = int(bad[0]) + 1
-        if not lenient:
-            raise ParseError(
-                f"frame {i} at byte {int(starts[i])}: time {str(t32[i])} s is not after the previous frame's "
-                f"{str(t32[i - 1])} s (float32 times; use --lenient to skip such frames): {path}"
-            )
-        late = np.ones(nf, dtype=bool)
-        late[1:] = t_ns[1:] > np.maximum.accumulate(t_ns)[:-1]
+    late = later_than_all_before(
+        t_ns,
+        lenient=lenient,
+        valid=keep,
+        refusal=lambda i: (
+            f"frame {i} at byte {int(starts[i])}: time {str(t32[i])} s is not after the previous frame's "
+            f"{str(t32[i - 1])} s (float32 times; use --lenient to skip such frames): {path}"
+        ),
+    )
+    if late is not None:
         warn(
             notes, f"{path.name}: {int((keep & ~late).sum())} frame(s) whose time is not after the previous one skipped"
         )

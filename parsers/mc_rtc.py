@@ -22,7 +22,15 @@ from typing import Any
 
 import msgpack
 import numpy as np
-from impactlog.parsers._common import NS_PER_S, JointNaming, MappingSource, keep_before_damage, read_mapping, warn
+from impactlog.parsers._common import (
+    NS_PER_S,
+    JointNaming,
+    MappingSource,
+    keep_before_damage,
+    later_than_all_before,
+    read_mapping,
+    warn,
+)
 from impactlog.parsers._mc_rtc_templates import _decode_steady, _Epoch
 
 from impactlog import names
@@ -367,16 +375,17 @@ def _trial(
     t_ns = np.rint(t_s * NS_PER_S).astype(np.int64)
     order = np.argsort(t_rec, kind="stable")
     t_rec, t_ns = t_rec[order], t_ns[order]
-    bad = np.flatnonzero(np.diff(t_ns) <= 0)
     keep = np.ones(t_ns.size, dtype=bool)
-    if bad.size:
-        i = int(bad[0]) + 1
-        if not lenient:
-            raise ParseError(
-                f"record {int(t_rec[i])}: t = {float(t_s[order][i])!r} s is not after the previous record's "
-                f"{float(t_s[order][i - 1])!r} s (use --lenient to skip such records): {path}"
-            )
-        keep[1:] = t_ns[1:] > np.maximum.accumulate(t_ns)[:-1]
+    later = later_than_all_before(
+        t_ns,
+        lenient=lenient,
+        refusal=lambda i: (
+            f"record {int(t_rec[i])}: t = {float(t_s[order][i])!r} s is not after the previous record's "
+            f"{float(t_s[order][i - 1])!r} s (use --lenient to skip such records): {path}"
+        ),
+    )
+    if later is not None:
+        keep = later
         warn(notes, f"{path.name}: {int((~keep).sum())} record(s) whose t is not after the previous one skipped")
         skipped += int((~keep).sum())
     rec_t = np.full(int(t_rec.max()) + 1, -1, dtype=np.int64)  # record index -> time [ns], -1: none
