@@ -43,7 +43,7 @@ def warn(notes: list[str], message: str) -> None:
     warnings.warn(message, ParserWarning, stacklevel=3)
 
 
-def later_than_all_before(
+def times_in_order(
     t_ns: np.ndarray, *, lenient: bool, refusal: Callable[[int], str], valid: np.ndarray | None = None
 ) -> np.ndarray | None:
     """The time rule of the binary logs (worldlog, mc_rtc): each row's time must be after the previous

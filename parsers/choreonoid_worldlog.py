@@ -20,15 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from impactlog.parsers._common import (
-    NS_PER_S,
-    JointNaming,
-    MappingSource,
-    keep_before_damage,
-    later_than_all_before,
-    read_mapping,
-    warn,
-)
+from impactlog.parsers._common import JointNaming, MappingSource, keep_before_damage, read_mapping, times_in_order, warn
 
 from impactlog import names
 from impactlog.errors import ParseError, check_not_lfs_pointer
@@ -281,7 +273,7 @@ def read_worldlog(
     keep[corrupt] = False
     if corrupt:
         warn(notes, f"{path.name}: {len(corrupt)} corrupt frame(s) skipped")
-    late = later_than_all_before(
+    late = times_in_order(
         t_ns,
         lenient=lenient,
         valid=keep,
@@ -322,13 +314,13 @@ def read_worldlog(
 def float32_seconds_to_ns(t32: np.ndarray) -> np.ndarray:
     """float32 seconds to int64 ns: the coarsest decimal (1 s, 0.1 s, ... 1 ns) that rounds to the same
     float32, i.e. the time the simulator most likely had (``float32(0.04)`` is 0.039999999 s: 40 ms)."""
-    exact = t32.astype(np.float64) * NS_PER_S
+    exact = t32.astype(np.float64) * names.NS_PER_S
     out = np.rint(exact).astype(np.int64)
     done = np.zeros(t32.shape, dtype=bool)
     for k in range(9, 0, -1):
         step = 10**k
         cand = np.rint(exact / step).astype(np.int64) * step
-        ok = ~done & ((cand / NS_PER_S).astype(np.float32) == t32)
+        ok = ~done & ((cand / names.NS_PER_S).astype(np.float32) == t32)
         out[ok] = cand[ok]
         done |= ok
     return out

@@ -22,15 +22,7 @@ from typing import Any
 
 import msgpack
 import numpy as np
-from impactlog.parsers._common import (
-    NS_PER_S,
-    JointNaming,
-    MappingSource,
-    keep_before_damage,
-    later_than_all_before,
-    read_mapping,
-    warn,
-)
+from impactlog.parsers._common import JointNaming, MappingSource, keep_before_damage, read_mapping, times_in_order, warn
 from impactlog.parsers._mc_rtc_templates import _decode_steady, _Epoch
 
 from impactlog import names
@@ -372,11 +364,11 @@ def _trial(
         raise ParseError(f"no 't' key (the controller time every mc_rtc log has): {path}")
     t_rec = np.concatenate(per_key["t"][1])
     t_s = np.concatenate(per_key["t"][2])[:, 0]
-    t_ns = np.rint(t_s * NS_PER_S).astype(np.int64)
+    t_ns = np.rint(t_s * names.NS_PER_S).astype(np.int64)
     order = np.argsort(t_rec, kind="stable")
     t_rec, t_ns = t_rec[order], t_ns[order]
     keep = np.ones(t_ns.size, dtype=bool)
-    later = later_than_all_before(
+    later = times_in_order(
         t_ns,
         lenient=lenient,
         refusal=lambda i: (
