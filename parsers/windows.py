@@ -109,27 +109,24 @@ def read_windows(
     window_ns = int(round(window_s * names.NS_PER_S))
     margin_ns = int(round(margin_s * names.NS_PER_S))
     it: Iterator[tuple[int, int, Trial]]
+    if kind in ("datalogger", "ros2-mcap"):  # what both windowed readers take
+        each: dict[str, Any] = {
+            "naming": resolve_robot(robot),
+            "window_ns": window_ns,
+            "margin_ns": margin_ns,
+            "lenient": lenient,
+            "ports": ports,
+        }
     if kind == "datalogger":
         # one format's windowed reader on demand (datalogger ~0.9 s)
         from impactlog.parsers.datalogger import iter_datalogger
 
-        it = iter_datalogger(
-            path, naming=resolve_robot(robot), window_ns=window_ns, margin_ns=margin_ns, lenient=lenient, ports=ports
-        )
+        it = iter_datalogger(path, **each)
     elif kind == "ros2-mcap":
         # one format's windowed reader on demand (the MCAP readers)
         from impactlog.parsers._mcap_windows import iter_mcap
 
-        it = iter_mcap(
-            path,
-            naming=resolve_robot(robot),
-            window_ns=window_ns,
-            margin_ns=margin_ns,
-            lenient=lenient,
-            mapping=mapping,
-            clock=clock,
-            ports=ports,
-        )
+        it = iter_mcap(path, mapping=mapping, clock=clock, **each)
     else:
         yield TrialWindow(ALL[0], ALL[1], read(path, robot=robot, lenient=lenient, mapping=mapping, clock=clock), 0)
         return
