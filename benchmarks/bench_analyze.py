@@ -14,9 +14,10 @@ the whole log) and the read (``read_source`` of the ports the analysis uses, and
 writing one per size. The children write and use Python's bytecode cache (``PYTHONDONTWRITEBYTECODE``
 removed; ``--no-bytecode-cache`` keeps it), after one untimed run per tree; ``--first-run`` first times
 one run per tree with empty impactlog and numba caches (the first run after an install). Prints one
-JSON line per run. The set's wrist force has no impact (noise on
-300 N): the detection runs on every sample, the tool velocity and the ZMP around its candidates
-(none), as on a long log whose blows are rare.
+JSON line per run. ``--blows-every S`` (default 10 s: 60 blows in 10 minutes) puts a hammer blow on the
+right wrist force every S seconds (``bench_sizes._chunk``), so the analysis computes the tool velocity and
+the ZMP around real candidates; ``--blows-every 0`` writes the set without impacts (noise on 300 N: the
+detection runs on every sample and nothing else), as on a log whose blows are rare.
 """
 
 from __future__ import annotations
@@ -109,6 +110,7 @@ def main() -> None:
     ap.add_argument("--dir", type=Path, default=None, help="work directory (a temporary one inside it)")
     ap.add_argument("--no-inner", action="store_true", help="skip the in-process figures")
     ap.add_argument("--set", type=Path, default=None, help="an existing DataLogger set (its base path) to analyse")
+    ap.add_argument("--blows-every", type=float, default=10.0, help="seconds between blows in the set (0: none)")
     ap.add_argument(
         "--no-bytecode-cache",
         action="store_true",
@@ -129,7 +131,7 @@ def main() -> None:
     for minutes in a.minutes:
         with tempfile.TemporaryDirectory(dir=a.dir, prefix="impactlog-analyze-") as tmp:
             base = Path(tmp) / "bench"
-            write_set(base, minutes)
+            write_set(base, minutes, blow_every_s=a.blows_every or None)
             _sweep(a, exes, base, minutes)
 
 

@@ -46,8 +46,13 @@ from typing import Any
 START_NS = 1_403_256_789_123_457_000
 
 
-def _chunk(k: int, seconds: float, rate_hz: int = 1000) -> Any:
-    """Second ``k * seconds`` onwards of the benchmark log (smooth motion, realistic magnitudes)."""
+def _chunk(k: int, seconds: float, rate_hz: int = 1000, blow_every_s: float | None = None) -> Any:
+    """Second ``k * seconds`` onwards of the benchmark log (smooth motion, realistic magnitudes).
+
+    ``blow_every_s``: a hammer blow on the right wrist sensor every that many seconds (the first at half
+    the period): a 600 N pulse along the sensor's z, peaking 5 ms after contact and decaying over about
+    45 ms (the paper's shape, ``A (t/tau) exp(1 - t/tau)``, tau = 5 ms), so a long log has its impacts.
+    """
     import numpy as np
     from bench_parsers import JOINTS
 
@@ -61,6 +66,19 @@ def _chunk(k: int, seconds: float, rate_hz: int = 1000) -> Any:
     phase = np.random.default_rng(0).uniform(0, 2 * np.pi, 30)
     q = 0.5 * np.sin(2 * np.pi * 0.3 * ts[:, None] + phase) + 1e-4 * rng.standard_normal((n, 30))
     dq = 0.5 * 2 * np.pi * 0.3 * np.cos(2 * np.pi * 0.3 * ts[:, None] + phase)
+    if blow_every_s:
+        # the right arm (RARM_JOINT0-6) strikes: still, then a 0.4-s accelerating swing that stops at the
+        # contact, 0.2 s held, a slow return (so the tool's speed drops across every blow, as a blow's does)
+        u = np.mod(ts - blow_every_s / 2, blow_every_s)  # seconds since the last contact
+        swing, hold = 0.4, 0.2
+        back = np.clip((u - hold) / (blow_every_s - swing - hold), 0.0, 1.0)
+        ds_back = np.where((u > hold) & (u < blow_every_s - swing), -1.0 / (blow_every_s - swing - hold), 0.0)
+        x = np.clip((u - (blow_every_s - swing)) / swing, 0.0, 1.0)
+        stroke = np.where(u >= blow_every_s - swing, x**2, 1.0 - back)
+        d_stroke = np.where(u >= blow_every_s - swing, 2 * x / swing, ds_back)
+        gain = np.array([-0.8, 0.0, 0.0, -0.5, 0.0, 0.0, 0.0])
+        q[:, 16:23] = 0.5 * np.sin(phase[16:23]) + stroke[:, None] * gain
+        dq[:, 16:23] = d_stroke[:, None] * gain
     trial = Trial(start_ns=START_NS)
     trial.add(Signal.canonical(names.Q, t, q, JOINTS))
     trial.add(Signal.canonical(names.DQ, t, dq, JOINTS))
@@ -68,6 +86,10 @@ def _chunk(k: int, seconds: float, rate_hz: int = 1000) -> Any:
     trial.add(Signal.canonical(names.Q_REF, t, q + 1e-3, JOINTS))
     for s in names.FORCE_SENSORS:
         w = np.array([5, 5, 300, 2, 2, 0.5]) * (1 + 0.1 * rng.standard_normal((n, 6)))
+        if blow_every_s and s == "rhsensor":
+            since = np.mod(ts - blow_every_s / 2, blow_every_s)  # seconds since the last blow's contact
+            tau = 0.005
+            w[:, 2] += np.where(since < 0.1, 600.0 * (since / tau) * np.exp(1 - since / tau), 0.0)
         trial.add(Signal.canonical(names.wrench(s), t, w, names.WRENCH_COLUMNS, frame=s))
     acc = [0, 0, 9.80665] + 0.05 * rng.standard_normal((n, 3))
     trial.add(Signal.canonical(names.imu_acc("gsensor"), t, acc, ("ax", "ay", "az")))
@@ -77,8 +99,9 @@ def _chunk(k: int, seconds: float, rate_hz: int = 1000) -> Any:
     return trial
 
 
-def write_set(base: Path, minutes: float, chunk_s: float = 30.0) -> list[Path]:
-    """The benchmark set of ``minutes`` at ``base``, written ``chunk_s`` at a time (bounded memory)."""
+def write_set(base: Path, minutes: float, chunk_s: float = 30.0, blow_every_s: float | None = None) -> list[Path]:
+    """The benchmark set of ``minutes`` at ``base``, written ``chunk_s`` at a time (bounded memory);
+    ``blow_every_s``: a blow on the right wrist that often (``_chunk``)."""
     from impactlog.parsers.datalogger import write_datalogger
 
     chunk_s = min(chunk_s, minutes * 60)
@@ -86,7 +109,7 @@ def write_set(base: Path, minutes: float, chunk_s: float = 30.0) -> list[Path]:
     finals: dict[str, Path] = {}
     with tempfile.TemporaryDirectory(dir=base.parent) as tmp:
         for k in range(total):
-            for f in write_datalogger(_chunk(k, chunk_s), Path(tmp) / "part"):
+            for f in write_datalogger(_chunk(k, chunk_s, blow_every_s=blow_every_s), Path(tmp) / "part"):
                 final = base.with_name(base.name + f.name[len("part") :])
                 with open(final, "ab" if k else "wb") as out, open(f, "rb") as src:
                     shutil.copyfileobj(src, out, 16 << 20)

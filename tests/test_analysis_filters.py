@@ -294,3 +294,27 @@ def test_lazy_contact_base_rows_equal_the_whole_base(monkeypatch: pytest.MonkeyP
         assert est.rows is None and np.array_equal(est.base, ref.base)
     else:  # the sample never leaves its support: rows by span again
         assert est.rows is not None and np.array_equal(est.rows(0, n), ref.base)
+
+
+@pytest.mark.parametrize("shape", [(1, 3), (57,), (2000, 6), (700, 2, 3)])
+@pytest.mark.parametrize("backward", [False, True])
+def test_lowpass_c_loop_equals_numpy_loop_and_scipy(
+    shape: tuple[int, ...], backward: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The C section loop gives the NumPy loop's bits, and both scipy.signal.sosfilt's values (from the
+    steady state of the first sample met), on short spans of any column shape, forward and backward."""
+    from scipy.signal import butter, sosfilt, sosfilt_zi
+
+    if filters._c_sos2() is None:
+        pytest.skip("no working C compiler here: only the NumPy loop runs")
+    x = np.random.default_rng(len(shape)).standard_normal(shape) * 50 + 300
+    c_route = filters.lowpass2(x, 1000.0, 25.0, backward=backward)
+    monkeypatch.setenv("IMPACTLOG_KERNELS", "numba")
+    numpy_route = filters.lowpass2(x, 1000.0, 25.0, backward=backward)
+    assert c_route.shape == numpy_route.shape == x.shape
+    assert np.array_equal(c_route, numpy_route)
+    sos = butter(2, 25.0, fs=1000.0, output="sos")
+    flat = (x[::-1] if backward else x).reshape(shape[0], -1)
+    ref, _ = sosfilt(sos, flat, axis=0, zi=sosfilt_zi(sos)[:, :, None] * flat[0][None, None, :])
+    ref = ref.reshape(shape)
+    np.testing.assert_allclose(c_route, ref[::-1] if backward else ref, rtol=1e-12, atol=1e-9)

@@ -12,16 +12,26 @@ agrees with it to 1e-12; :func:`median_filter` takes the same element of each wi
 ``scipy.ndimage.median_filter`` (rank ``size // 2``, the window's first sample ``size // 2`` before its
 own), so it equals it exactly (``tests/test_analysis_windows.py``). :func:`lowpass2` runs the
 Butterworth section ``scipy.signal.butter(2, ..., output="sos")`` designs, from the steady state of
-the first sample (``sosfilt_zi``), as a loop over the samples vectorised over the columns: it is for
-the short spans the analysis filters around impacts; from ``LOOP_MAX`` samples ``scipy.signal.sosfilt``
-does it (imported then, when its import is small beside the work).
+the first sample (``sosfilt_zi``), as a loop over the samples: in C (``_lowpass.c``, built once into
+the cache by ``impactlog._native.shared_library``; ``IMPACTLOG_KERNELS=numba`` or no C compiler: the
+same loop in NumPy, vectorised over the columns, bit for bit the same). It is for the short spans the
+analysis filters around impacts (a 10-min log with 60 blows filters 722 spans: 9.5 CPU-s in the NumPy
+loop, about 3 us a sample); from ``LOOP_MAX`` samples ``scipy.signal.sosfilt`` does it (imported then,
+when its import is small beside the work).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
+import threading
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from impactlog._native import shared_library
 
 LOOP_MAX = 20_000  # samples up to which the low-pass runs as a NumPy loop (about 3 us a sample)
 MEDIAN_CHUNK = 1 << 22  # window elements partitioned at once by median_filter (32 MB of float64)
@@ -149,7 +159,25 @@ def lowpass2(x: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = Fal
         return np.array(x, dtype=np.float64, copy=True)
     zi = _zi(sos)
     flat = y_in.reshape(n, -1)
-    if n > LOOP_MAX:
+    c_loop = None if n > LOOP_MAX else _c_sos2()
+    if c_loop is not None:
+        src = np.ascontiguousarray(flat, dtype=np.float64)
+        res = np.empty_like(src)
+        z0 = np.ascontiguousarray(zi[0] * src[0])
+        z1 = np.ascontiguousarray(zi[1] * src[0])
+        coef = np.ascontiguousarray(sos[0, [0, 1, 2, 4, 5]], dtype=np.float64)
+        ptr = ctypes.c_void_p
+        c_loop(
+            ptr(src.ctypes.data),
+            n,
+            src.shape[1],
+            ptr(coef.ctypes.data),
+            ptr(z0.ctypes.data),
+            ptr(z1.ctypes.data),
+            ptr(res.ctypes.data),
+        )
+        out = res.reshape(y_in.shape)
+    elif n > LOOP_MAX:
         from scipy.signal import sosfilt  # a long span: its import is small beside the work
 
         res, _ = sosfilt(sos, flat, axis=0, zi=zi[None, :, None] * flat[0][None, None, :])
@@ -167,3 +195,25 @@ def lowpass2(x: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = Fal
             res[i] = yi
         out = res.reshape(y_in.shape)
     return out[::-1] if backward else out
+
+
+_SOS2_SOURCE = Path(__file__).with_name("_lowpass.c")
+_sos2_lock = threading.Lock()
+_sos2: list[Any] = []
+
+
+def _c_sos2() -> Any:
+    """The C section loop ``il_sos2`` (built and loaded once a process), or None: no working C compiler
+    here, or ``IMPACTLOG_KERNELS=numba`` (the NumPy loop then, as for the pose loops' numba route)."""
+    if os.environ.get("IMPACTLOG_KERNELS") == "numba":
+        return None
+    with _sos2_lock:
+        if not _sos2:
+            lib = shared_library(_SOS2_SOURCE, "kernels")
+            fn = None
+            if lib is not None:
+                fn = lib.il_sos2
+                i64, ptr = ctypes.c_int64, ctypes.c_void_p
+                fn.argtypes, fn.restype = [ptr, i64, i64, ptr, ptr, ptr, ptr], None
+            _sos2.append(fn)
+        return _sos2[0]
