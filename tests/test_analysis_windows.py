@@ -4,6 +4,7 @@ whole-log computation: the same report, on the committed samples and on a long l
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -76,9 +77,13 @@ def test_around_impacts_equals_the_whole_log_on_the_samples(robot, sample: str) 
     assert_same(windowed.to_dict(), whole.to_dict())
 
 
-def test_around_impacts_computes_a_fraction_of_a_long_log_and_the_same_report(robot) -> None:
+@pytest.mark.parametrize("batch", [None, 1])
+def test_around_impacts_computes_a_fraction_of_a_long_log_and_the_same_report(robot, batch, monkeypatch) -> None:
     """Three blows with 60 s of standing before and after: the velocity and ZMP are computed over the
-    blows' swings (a few seconds), not the 130 s, and every metric and phase equals the whole log's."""
+    blows' swings (a few seconds), not the 130 s, and every metric and phase equals the whole log's;
+    the same with every run's kinematics in a call of its own (``batch`` 1) as with the runs batched."""
+    if batch is not None:
+        monkeypatch.setattr(sys.modules[ArraySource.__module__], "BATCH_SAMPLES", batch)
     trial = padded(parsers.read(SAMPLES / "nailing_trial"), 60.0, 60.0)
     whole = analyze_trial(trial, robot=robot, around_impacts=False)
     windowed = analyze_trial(trial, robot=robot)

@@ -104,6 +104,15 @@ def joints_for_analysis(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.
         ) from exc
 
 
+BATCH_SAMPLES = 65_536
+"""Samples of short runs whose per-sample kinematics go in one call (bounded copies of their rows)."""
+
+
+def _joined(parts: list[np.ndarray]) -> np.ndarray:
+    """The runs' arrays one after the other (the one array itself when there is one)."""
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
 def merge_spans(spans: Iterable[tuple[int, int]], n: int) -> list[tuple[int, int]]:
     """Sample spans ``[a, b)`` clipped to ``[0, n)``, sorted, the overlapping and touching ones merged."""
     out: list[list[int]] = []
@@ -307,47 +316,76 @@ class ArraySource:
     # --- the spans ----------------------------------------------------------------------------------
     def fill(self, spans: Iterable[tuple[int, int]]) -> None:
         """Compute the tool velocity and the ZMP over ``spans`` (sample ``[a, b)``) not computed yet."""
+        runs: list[tuple[int, int]] = []
         for a, b in merge_spans(spans, self.n):
             todo = np.flatnonzero(np.diff(np.concatenate(([1], self.computed[a:b].astype(np.int8), [1]))))
-            for r0, r1 in todo.reshape(-1, 2):
-                self._compute(a + int(r0), a + int(r1))
+            runs.extend((a + int(r0), a + int(r1)) for r0, r1 in todo.reshape(-1, 2))
+        # the per-sample quantities of many short runs in one call each (a 10-min log with 60 blows has
+        # about 360 runs: per run, the calls' own cost was most of the analysis); a long run alone
+        batch: list[tuple[int, int]] = []
+        for a, b in runs:
+            if batch and sum(y - x for x, y in batch) + (b - a) > BATCH_SAMPLES:
+                self._compute(batch)
+                batch = []
+            batch.append((a, b))
+        if batch:
+            self._compute(batch)
 
     def fill_all(self) -> None:
         """Compute everything over the whole log."""
         self.fill([(0, self.n)])
 
-    def _compute(self, a: int, b: int) -> None:
+    def _compute(self, runs: list[tuple[int, int]]) -> None:
+        """The tool velocity and the ZMP over the sample runs ``[a, b)`` (sorted, disjoint): the filters run
+        per run (each from its own warm-up), the per-sample kinematics once over all the runs' samples."""
         robot, qf = self.robot, self.qf
         if robot is None or qf is None or (self.zmp_kind != "wrenches" and self.vel is None):
-            self.computed[a:b] = True
+            for a, b in runs:
+                self.computed[a:b] = True
             return
-        base = self._kin_base(a, b)
+        rows: slice | np.ndarray
+        if len(runs) == 1:
+            rows = slice(*runs[0])  # views, no copy (the whole log in one run)
+            base = self._kin_base(*runs[0])
+        else:
+            rows = np.concatenate([np.arange(a, b) for a, b in runs])
+            base = np.concatenate([self._kin_base(a, b) for a, b in runs])
+        q = qf[rows]
         if self.zmp_kind == "wrenches" and self.zmp_xy is not None:
-            w = self._foot_wrenches(a, b)
-            self.zmp_xy[a:b] = dynamics.zmp_from_wrenches(robot, qf[a:b], base, w, foot=self.foot)[:, :2]
+            t_rows = self.t_ns[rows]
+            # damaged samples: 0
+            w = {s: np.nan_to_num(hold_on_clock(sig, t_rows)) for s, sig in self._feet.items()}
+            self.zmp_xy[rows] = dynamics.zmp_from_wrenches(robot, q, base, w, foot=self.foot)[:, :2]
         if self.vel is not None and self.vel_after is not None:
             p, n = self.params, self.n
             warm = self.warmup()
-            a0, b1 = max(a - warm, 0), min(b + warm, n)
-            c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
-            t = self.t[c0:c1]
-            if self._dq_sig is not None:
-                dq = joints_for_analysis(robot, self._dq_sig, self.t_ns[c0:c1])
-            else:
-                dq = np.gradient(qf[c0:c1], t, axis=0)
-            fwd = _lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :]
-            bwd = _lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
-            q = qf[a:b]
+            fwds, bwds, bt_fwds, bt_bwds = [], [], [], []
+            for a, b in runs:
+                a0, b1 = max(a - warm, 0), min(b + warm, n)
+                c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
+                t = self.t[c0:c1]
+                if self._dq_sig is not None:
+                    dq = joints_for_analysis(robot, self._dq_sig, self.t_ns[c0:c1])
+                else:
+                    dq = np.gradient(qf[c0:c1], t, axis=0)
+                fwds.append(_lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
+                bwds.append(_lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a])
+                if self.measured_base:
+                    bt = kinematics.base_twist_from_poses(t, self._kin_base(c0, c1))
+                    bt_fwds.append(_lowpass_causal(bt[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
+                    bt_bwds.append(
+                        _lowpass_causal(bt[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
+                    )
+            fwd, bwd = _joined(fwds), _joined(bwds)
             if self.measured_base:
-                bt = kinematics.base_twist_from_poses(t, self._kin_base(c0, c1))
-                bt_fwd = _lowpass_causal(bt[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :]
-                bt_bwd = _lowpass_causal(bt[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
+                bt_fwd, bt_bwd = _joined(bt_fwds), _joined(bt_bwds)
             else:  # feet flat: the twist that keeps the sole still (kinematics.frame_velocity's own rule)
                 bt_fwd = kinematics.base_twist_from_feet(robot, q, fwd, base, self.foot)
                 bt_bwd = kinematics.base_twist_from_feet(robot, q, bwd, base, self.foot)
-            self.vel[a:b] = kinematics.frame_velocity(robot, self.tool_frame, q, fwd, base, bt_fwd)[:, :3]
-            self.vel_after[a:b] = kinematics.frame_velocity(robot, self.tool_frame, q, bwd, base, bt_bwd)[:, :3]
-        self.computed[a:b] = True
+            self.vel[rows] = kinematics.frame_velocity(robot, self.tool_frame, q, fwd, base, bt_fwd)[:, :3]
+            self.vel_after[rows] = kinematics.frame_velocity(robot, self.tool_frame, q, bwd, base, bt_bwd)[:, :3]
+        for a, b in runs:
+            self.computed[a:b] = True
 
     def arrays(self) -> TrialArrays:
         """The arrays as computed so far (NaN where the velocity and the ZMP are not)."""
