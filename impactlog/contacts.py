@@ -140,11 +140,13 @@ def compiled_loops() -> Any:
     """The compiled pose loops (``poses relative bases rotations``): C (``impactlog._contacts_c``) when a C
     compiler works here, else numba's (``impactlog._contacts_kernel``), else None."""
     if not _KERNEL:
+        # saves nothing that counts (_contacts_c: 0.002 CPU-s after this module, load 10): to move up
         from impactlog import _contacts_c
 
         kernel: Any = _contacts_c.kernel()
         if kernel is None:
             try:
+                # numba: ~0.29 CPU-s after this module (load 10), only when the numba kernel runs
                 from impactlog import _contacts_kernel
 
                 kernel = _contacts_kernel
@@ -505,6 +507,7 @@ def trial_base(
     Raises:
         ModelError: no ``base`` signal and a robot without soles (names what to add).
     """
+    # saves nothing that counts (robot.trial_samples: 0.003 CPU-s after this module, load 10): to move up
     from impactlog.robot.trial_samples import base_on_clock
 
     b = base_on_clock(trial, t_ns)
@@ -546,6 +549,7 @@ def contact_base_of_trial(
     """:func:`base_from_contacts` for joints ``q`` (n, nj) of ``trial`` at ``t_ns``, with the trial's
     ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one; ``history``, ``decide_from``,
     ``lazy_base``: as for :func:`base_from_contacts` (a window of a long motion: :func:`trial_base`)."""
+    # saves nothing that counts (robot.trial_samples: 0.002 CPU-s after this module, load 10): to move up
     from impactlog.robot.trial_samples import hold_on_clock
 
     zsig = trial.get(names.ZMP_REF)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import ast
 import importlib.util
+import io
 import re
 import sys
+import tokenize
 from pathlib import Path
 from types import ModuleType
 
@@ -173,3 +176,77 @@ def test_large_modules_are_the_listed_ones() -> None:
                 big.add(str(f.relative_to(ROOT)))
     assert big - listed == set(), f"modules over {MAX_LINES} lines not listed in docs/architecture.md: {big - listed}"
     assert listed - big == set(), f"listed in docs/architecture.md but now {MAX_LINES} lines or fewer: {listed - big}"
+
+
+def _local_imports_without_a_reason(path: Path) -> list[int]:
+    """Lines of ``path``'s function-local import blocks (consecutive import statements in one body) with no
+    comment saying why they are local: on one of their lines or on the comment lines directly above."""
+    src = path.read_text(encoding="utf-8")
+    comments = {
+        t.start[0]: t.string
+        for t in tokenize.generate_tokens(io.StringIO(src).readline)
+        if t.type == tokenize.COMMENT
+        and re.sub(r"noqa(: ?[A-Z0-9, ]+)?|type: ?ignore(\[[^]]*\])?|fmt: ?\w+", "", t.string).strip("# ()")
+    }
+    lines = src.splitlines()
+    bare = set()
+    for fn in ast.walk(ast.parse(src)):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        for node in ast.walk(fn):
+            for body in (getattr(node, f, None) for f in ("body", "orelse", "finalbody")):
+                if not isinstance(body, list):
+                    continue
+                block: list[ast.stmt] = []
+                for st in [*body, None]:
+                    if isinstance(st, ast.Import | ast.ImportFrom):
+                        block.append(st)
+                        continue
+                    if block:
+                        first, last = block[0].lineno, block[-1].end_lineno or block[-1].lineno
+                        above = first - 1
+                        while above >= 1 and lines[above - 1].lstrip().startswith("#") and above not in comments:
+                            above -= 1  # a pragma-only line (# fmt: off) does not say why
+                        said = any(i in comments for i in range(first, last + 1)) or above in comments
+                        if not said:
+                            bare.add(first)
+                        block = []
+    return sorted(bare)
+
+
+def test_every_function_local_import_says_why_it_is_local() -> None:
+    """Issue 14: a function-local import only where it saves measured start-up time (or breaks an import
+    circle: none is left), with a comment saying so on its line or just above; else it goes to the top."""
+    bare = [
+        f"{f.relative_to(ROOT)}:{line}"
+        for folder in ig.SOURCES.values()
+        for f in sorted((ROOT / folder).rglob("*.py"))
+        for line in _local_imports_without_a_reason(f)
+    ]
+    assert bare == [], f"function-local imports with no comment saying why they are local: {bare}"
+
+
+def test_the_local_import_check_sees_a_bare_block(tmp_path: Path) -> None:
+    """A bare block fails; a comment on its line or just above passes; a pragma alone is no reason."""
+    f = tmp_path / "m.py"
+    f.write_text(
+        "import os\n"
+        "def a():\n"
+        "    import json\n"  # 3: bare
+        "    import csv  # noqa: F401\n"  # same block: a pragma only
+        "    x = 1\n"
+        "    # scipy: ~1 s, only here\n"
+        "    import scipy\n"
+        "    from numpy import pi\n"
+        "    if x:\n"
+        "        import pandas  # ~1.3 s\n"
+        "    else:\n"
+        "        import yaml\n"  # 12: bare, in an else
+        "    def inner():\n"
+        "        import zlib\n"  # 14: bare, nested\n"
+        "class C:\n"
+        "    def m(self):\n"
+        "        # fmt: off\n"
+        "        import toml\n"  # 18: a pragma line above only
+    )
+    assert _local_imports_without_a_reason(f) == [3, 12, 14, 18]

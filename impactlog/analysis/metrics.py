@@ -205,6 +205,7 @@ def zmp_delay(
     Returns:
         The delay [s], or None when the ZMP is flat or unknown around the impact.
     """
+    # saves nothing (analysis.filters is loaded with this module: 0.00 CPU-s, load 10): to move up
     from impactlog.analysis.filters import savgol_filter
 
     t = np.asarray(t_s, dtype=np.float64)

@@ -45,6 +45,7 @@ def frame_rotations(
         target = np.ascontiguousarray(kinematics._sole_home(robot, sole)[:3, :3])
         base_r = np.empty((0, 3, 3))
     else:
+        # saves nothing (impactlog.spatial is loaded with this module: 0.00 CPU-s, load 10): to move up
         from impactlog.spatial import quat_to_matrix
 
         b = np.asarray(base, dtype=np.float64)

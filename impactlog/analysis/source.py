@@ -85,6 +85,7 @@ def analysis_ports(commands: bool, *, other_hands: frozenset[str] = frozenset())
     commanded joints unless ``commands`` (a design or a run without contact to compare), and but the
     wrist sensors ``other_hands`` (those it does not analyse: :func:`read_source`). The commanded ZMP
     stays: the floating base of a log without one is estimated with it."""
+    # the DataLogger reader: ~0.03 CPU-s after this module (load 10), only for a DataLogger set
     from impactlog.parsers.datalogger import ACC_SENSORS, COMMAND_PORTS, GYRO_SENSORS, TORQUE_PORTS
 
     skip = TORQUE_PORTS | ACC_SENSORS | GYRO_SENSORS | (frozenset() if commands else COMMAND_PORTS) | other_hands
@@ -96,6 +97,7 @@ def _other_hands(path: str | os.PathLike[str], sensor: str | None) -> frozenset[
     sensor it analyses (``sensor``, else the first of ``names.HAND_SENSORS`` the set has, as
     :func:`~impactlog.analysis.trial_arrays.pick_sensor` picks it); none when ``sensor`` is not in the set
     (its error then lists every wrench) or the set has no wrist sensor."""
+    # the DataLogger reader: ~0.03 CPU-s after this module (load 10), only for a DataLogger set
     from impactlog.parsers.datalogger import _split, find_set
 
     base, files = find_set(path)

@@ -418,6 +418,7 @@ class SelfCollision:
     def _motion_world(self, q: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sphere centres (n, nshapes, 3) and segment ends (n, nshapes, 2, 3) in the world at the samples
         ``q``, ``base`` (n, nj), (n, 7): the joints placed for all samples at once (``kinematics.motion``)."""
+        # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
         from impactlog import kinematics
 
         shapes = self._shapes

@@ -116,6 +116,7 @@ class Evaluator:
     """
 
     def __init__(self, problem: Problem, *, robot: Any = None) -> None:
+        # saves nothing (impactlog.design is loaded with this module: 0.00 CPU-s, load 10): to move up
         from impactlog.design import task_robot
         from impactlog.simulate import NailScene, build_model
 
@@ -147,6 +148,7 @@ class Evaluator:
 
     def initial_values(self) -> dict[str, float]:
         """The variables at the task's own values (or the spec's ``initial``)."""
+        # saves nothing (optimize.variables is loaded with this module: 0.00 CPU-s, load 10): to move up
         from impactlog.optimize.variables import initial_value
 
         return {
@@ -179,6 +181,7 @@ class Evaluator:
         return out
 
     def _run(self, values: dict[str, float], full: bool) -> Outcome:
+        # impactlog.analysis: ~0.09 CPU-s after this module (load 10), only when a run is evaluated
         from impactlog.analysis import analyze_trial
         from impactlog.design import design
         from impactlog.simulate import SimulationOptions, self_collision_pairs, simulate
@@ -268,6 +271,7 @@ class Evaluator:
 
     def _measure(self, trial: Trial, rep: ImpactReport) -> dict[str, Any]:
         """Metrics and raw check inputs of a simulated run."""
+        # saves nothing (impactlog.dynamics is loaded with this module: 0.00 CPU-s, load 10): to move up
         from impactlog.dynamics import support_polygon, zmp_margin
         from impactlog.simulate import EVENT_CODES, NAIL_DEPTH
 

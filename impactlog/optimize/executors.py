@@ -56,6 +56,7 @@ samples or more, or ``--no-contact``'s correlation, imports it when it runs)."""
 def _warm(problem: Problem) -> None:
     """Make this process ready to evaluate ``problem`` at no further cost: the modules, the Evaluator
     (robot, MuJoCo scene), the designer's per-robot tables (one design)."""
+    # saves nothing (importlib is loaded with this module: 0.00 CPU-s, load 10): to move up
     import importlib
 
     from impactlog.optimize.evaluation import evaluator_for
@@ -84,6 +85,7 @@ class ProcessExecutor(Executor):
     """
 
     def __init__(self, jobs: int, *, start_method: str | None = None) -> None:
+        # multiprocessing: ~0.03 CPU-s after this module (load 10), only for --jobs > 1
         import multiprocessing
 
         if jobs < 1:
@@ -97,6 +99,7 @@ class ProcessExecutor(Executor):
         self.pool: Any = None
 
     def _start(self, problem: Problem) -> Any:
+        # multiprocessing: ~0.03 CPU-s after this module (load 10), only for --jobs > 1
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
@@ -109,6 +112,7 @@ class ProcessExecutor(Executor):
         return self.pool
 
     def run(self, problem: Problem, batch: Batch) -> Iterator[tuple[int, Evaluation]]:
+        # saves nothing (concurrent.futures is loaded with this module: 0.00 CPU-s, load 10): to move up
         from concurrent.futures import as_completed
 
         pool = self.pool or self._start(problem)
@@ -137,6 +141,7 @@ class DaskExecutor(Executor):
     """
 
     def __init__(self, address: str | None = None, *, client: Any = None, n_workers: int | None = None) -> None:
+        # impactlog.cluster: ~0.02 CPU-s here, distributed (~1.9 s) in it: only for --cluster
         from impactlog.cluster import get_client
 
         self._own = client is None
@@ -145,6 +150,7 @@ class DaskExecutor(Executor):
         self.name = f"Dask cluster {self.client.scheduler.address}"
 
     def run(self, problem: Problem, batch: Batch) -> Iterator[tuple[int, Evaluation]]:
+        # impactlog.cluster: ~0.03 CPU-s here, distributed (~1.9 s) in it: only for --cluster
         from impactlog.cluster import map_unordered
 
         keys = [k for k, _ in batch]

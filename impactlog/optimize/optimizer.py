@@ -202,6 +202,7 @@ def optimize(
         OptimizeError: a bad budget, a run already in ``out_dir`` (without ``resume``) or of another
             problem, a resumed table that diverges, or no feasible design within the budget.
     """
+    # cma: ~1.5 CPU-s after this module (load 10), only when a search runs (not for a resumed report)
     import cma
 
     t_start = time.perf_counter()
@@ -215,6 +216,7 @@ def optimize(
     executor = executor or Executor()
     scale = _Scale(problem)
     show = sys.stderr.isatty() if progress is None else progress
+    # saves nothing (tqdm is loaded with this module: 0.00 CPU-s, load 10): to move up
     from tqdm import tqdm
 
     bar = tqdm(total=budget, initial=min(len(known), budget), unit="eval", desc="optimize", disable=not show,

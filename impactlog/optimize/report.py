@@ -84,9 +84,11 @@ def _atomic_text(path: Path, text: str) -> Path:
 def convergence_plot(result: OptimizeResult, path: str | os.PathLike[str]) -> Path:
     """The objective of every evaluation (dots: feasible, crosses at the bottom: infeasible, with the
     objective where it was measured) and the best feasible so far (line); PNG."""
+    # matplotlib: ~0.19 CPU-s after this module (load 10), pyplot ~0.57 more: only for the report's plot
     import matplotlib
 
     matplotlib.use("Agg", force=True)
+    # pyplot: ~0.55 CPU-s after matplotlib (load 10), only when a plot is drawn
     import matplotlib.pyplot as plt
 
     p = Path(path)
@@ -187,6 +189,7 @@ def write_report(result: OptimizeResult, *, rrd: bool = True, exports: bool = Tr
 
 def _recording(result: OptimizeResult, best: Outcome, init: Outcome, path: Path) -> Path:
     """The best blow (simulated) with the initial design as the ghost, aligned on the blow's start."""
+    # impactlog.stream (Rerun): ~0.5 CPU-s after this module (load 10), only for the best blow's recording
     from impactlog.stream import rrd_file, send_layout, stream_trials
 
     assert best.simulated is not None and init.design is not None

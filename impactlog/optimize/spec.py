@@ -234,6 +234,7 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
     Raises:
         OptimizeError: a missing or invalid key (named, with what was expected and found, then the file).
     """
+    # saves nothing (optimize.variables is loaded with this module: 0.00 CPU-s, load 10): to move up
     from impactlog.optimize.variables import VARIABLES, check_bound, is_gain
 
     top = _Keys(dict(table), "optimize", file, _TOP)

@@ -71,6 +71,7 @@ class Record:
 
 
 def _schema(names: Sequence[str]) -> Any:
+    # saves nothing (pyarrow is loaded with this module: 0.00 CPU-s, load 10): to move up
     import pyarrow as pa
 
     f = [
@@ -124,6 +125,7 @@ class EvaluationTable:
         Raises:
             OptimizeError: damaged file, or a table of another run (names the file).
         """
+        # pyarrow.parquet: ~0.04 CPU-s after this module (load 10), only to read or write the table
         import pyarrow.parquet as pq
 
         try:
@@ -154,6 +156,7 @@ class EvaluationTable:
 
     def write(self) -> Path:
         """Write every record, sorted by ``eval_id``, under a temporary name, then rename."""
+        # saves nothing (pyarrow is loaded with this module: 0.00 CPU-s, load 10): to move up
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -178,6 +181,7 @@ class EvaluationTable:
 
 def row_of(r: Record, names: Sequence[str]) -> dict[str, Any]:
     """The table row of a record."""
+    # saves nothing (datetime is loaded with this module: 0.00 CPU-s, load 10): to move up
     import datetime as dt
 
     e = r.evaluation
@@ -240,6 +244,7 @@ def record_of(row: dict[str, Any], names: Sequence[str]) -> Record:
 
 def read_evaluations(out_dir: str | os.PathLike[str]) -> Any:
     """The table of a run as a pandas DataFrame (sorted by ``eval_id``)."""
+    # pandas: ~0.31 CPU-s after this module (load 10), only for read_evaluations
     import pandas as pd
 
     p = Path(out_dir)

@@ -83,6 +83,7 @@ def simple_blow(
         raise_fraction: the raised posture is ``q_impact - raise_fraction tf dq_f`` (0.5 < f < 1: the
             rise time is ti = 2 (1 - f) tf).
     """
+    # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
     from impactlog.kinematics import base_from_feet, frame_jacobian, frame_pose
 
     missing = [j for j in ARM if j not in robot.joint_names]

@@ -142,6 +142,7 @@ class _Run:
             self.aim_gap[k] = prev[1] + w * (gap - prev[1])
 
     def _reaim(self, k: int, depth: float) -> None:
+        # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
         from impactlog.kinematics import frame_jacobian, frame_pose
 
         sched, robot = self.sched, self.robot
@@ -288,6 +289,7 @@ class _Run:
         cos_tilt = float(np.cos(np.radians(o.fall_tilt_deg)))
         bar = None
         if o.progress:
+            # saves nothing (tqdm is loaded with this module: 0.00 CPU-s, load 10): to move up
             from tqdm import tqdm
 
             bar = tqdm(

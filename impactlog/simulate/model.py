@@ -364,6 +364,7 @@ def build_model(
         hammer_strike_axis: outward normal of the striking face in the tool frame. The tool frame's
             origin is the centre of the striking face; the head's cylinder lies behind it.
     """
+    # saves nothing (simulate.collision is loaded with this module: 0.00 CPU-s, load 10): to move up
     from impactlog.simulate.collision import SELF_COLLISION_MODES, configure_self_collision
 
     if isinstance(self_collision, bool):

@@ -104,6 +104,7 @@ def datalogger_trial(trial: Trial) -> Trial:
 def write_datalogger(trial: Trial, basename: str | os.PathLike[str], *, robot: RobotModel) -> list[Path]:
     """Write the hrpsys ports of a simulated trial as hrpsys-simulator's DataLogger would (see the
     module docstring); returns the files."""
+    # the DataLogger writer: ~0.02 CPU-s after this module (load 10), only when DataLogger files are written
     from impactlog.parsers.datalogger import write_datalogger as write
 
     Path(basename).parent.mkdir(parents=True, exist_ok=True)
@@ -112,6 +113,7 @@ def write_datalogger(trial: Trial, basename: str | os.PathLike[str], *, robot: R
 
 def write_mcap(trial: Trial, path: str | os.PathLike[str]) -> list[Path]:
     """Write the whole simulated trial as a ROS 2 MCAP file (the parsers' ``ros2-mcap`` writer)."""
+    # saves nothing (impactlog.parsers is loaded with this module: 0.00 CPU-s, load 10): to move up
     from impactlog import parsers
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
