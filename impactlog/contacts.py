@@ -40,9 +40,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from impactlog import names
+from impactlog import _contacts_c, names
 from impactlog.errors import ModelError
 from impactlog.kinematics import _sole_home, base_from_feet, base_keeping_sole, chain_arrays, frame_pose
+from impactlog.robot.trial_samples import base_on_clock, hold_on_clock
 from impactlog.spatial import matrix_to_quat, quat_to_matrix, row_norms
 
 if TYPE_CHECKING:
@@ -140,9 +141,6 @@ def compiled_loops() -> Any:
     """The compiled pose loops (``poses relative bases rotations``): C (``impactlog._contacts_c``) when a C
     compiler works here, else numba's (``impactlog._contacts_kernel``), else None."""
     if not _KERNEL:
-        # saves nothing that counts (_contacts_c: 0.002 CPU-s after this module, load 10): to move up
-        from impactlog import _contacts_c
-
         kernel: Any = _contacts_c.kernel()
         if kernel is None:
             try:
@@ -507,8 +505,6 @@ def trial_base(
     Raises:
         ModelError: no ``base`` signal and a robot without soles (names what to add).
     """
-    # saves nothing that counts (robot.trial_samples: 0.003 CPU-s after this module, load 10): to move up
-    from impactlog.robot.trial_samples import base_on_clock
 
     b = base_on_clock(trial, t_ns)
     if b is not None:
@@ -549,8 +545,6 @@ def contact_base_of_trial(
     """:func:`base_from_contacts` for joints ``q`` (n, nj) of ``trial`` at ``t_ns``, with the trial's
     ``zmp_ref`` (interpolated onto ``t_ns``, ends held) when it has one; ``history``, ``decide_from``,
     ``lazy_base``: as for :func:`base_from_contacts` (a window of a long motion: :func:`trial_base`)."""
-    # saves nothing that counts (robot.trial_samples: 0.002 CPU-s after this module, load 10): to move up
-    from impactlog.robot.trial_samples import hold_on_clock
 
     zsig = trial.get(names.ZMP_REF)
     zmp = None

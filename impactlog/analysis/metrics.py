@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from impactlog.analysis.detection import ContactWindow
+from impactlog.analysis.filters import savgol_filter
 from impactlog.errors import AnalysisError
 
 
@@ -205,8 +206,6 @@ def zmp_delay(
     Returns:
         The delay [s], or None when the ZMP is flat or unknown around the impact.
     """
-    # saves nothing (analysis.filters is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.analysis.filters import savgol_filter
 
     t = np.asarray(t_s, dtype=np.float64)
     seg = np.asarray(force, dtype=np.float64)[window.i_start : window.i_end + 1]  # only the contact's samples

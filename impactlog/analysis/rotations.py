@@ -18,6 +18,7 @@ import numpy as np
 from impactlog import kinematics
 from impactlog.contacts import compiled_loops, map_blocks, sample_blocks
 from impactlog.robot.model import RobotModel
+from impactlog.spatial import quat_to_matrix
 
 COMPILED_MIN = 50_000  # samples from which the compiled loop is used
 
@@ -45,9 +46,6 @@ def frame_rotations(
         target = np.ascontiguousarray(kinematics._sole_home(robot, sole)[:3, :3])
         base_r = np.empty((0, 3, 3))
     else:
-        # saves nothing (impactlog.spatial is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog.spatial import quat_to_matrix
-
         b = np.asarray(base, dtype=np.float64)
         base_r = np.ascontiguousarray(quat_to_matrix(np.broadcast_to(b, (n, 7))[:, 3:7]))
         s = c

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from impactlog import kinematics
 from impactlog.design.checks import Violation
 from impactlog.design.posture import TaskContext
 from impactlog.errors import DesignError
@@ -418,8 +419,6 @@ class SelfCollision:
     def _motion_world(self, q: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sphere centres (n, nshapes, 3) and segment ends (n, nshapes, 2, 3) in the world at the samples
         ``q``, ``base`` (n, nj), (n, 7): the joints placed for all samples at once (``kinematics.motion``)."""
-        # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog import kinematics
 
         shapes = self._shapes
         slot = shapes.motion_slot(self.ctx.robot)

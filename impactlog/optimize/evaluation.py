@@ -23,10 +23,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from impactlog import names
+from impactlog.design import task_robot
+from impactlog.dynamics import support_polygon, zmp_margin
 from impactlog.errors import ImpactlogError, OptimizeError
 from impactlog.optimize.constraints import FAILED, Check, design_checks, simulation_checks
 from impactlog.optimize.spec import METRICS, Problem
-from impactlog.optimize.variables import apply_variables, check_variables, stabilizer_gains, task_values
+from impactlog.optimize.variables import apply_variables, check_variables, initial_value, stabilizer_gains, task_values
+from impactlog.simulate import EVENT_CODES, NAIL_DEPTH, NailScene, build_model
 
 if TYPE_CHECKING:
     from impactlog.analysis import ImpactReport
@@ -116,9 +119,6 @@ class Evaluator:
     """
 
     def __init__(self, problem: Problem, *, robot: Any = None) -> None:
-        # saves nothing (impactlog.design is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog.design import task_robot
-        from impactlog.simulate import NailScene, build_model
 
         self.problem = problem
         self.task = problem.task
@@ -148,8 +148,6 @@ class Evaluator:
 
     def initial_values(self) -> dict[str, float]:
         """The variables at the task's own values (or the spec's ``initial``)."""
-        # saves nothing (optimize.variables is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog.optimize.variables import initial_value
 
         return {
             b.name: b.initial if b.initial is not None else initial_value(self.task, b.name)
@@ -271,9 +269,6 @@ class Evaluator:
 
     def _measure(self, trial: Trial, rep: ImpactReport) -> dict[str, Any]:
         """Metrics and raw check inputs of a simulated run."""
-        # saves nothing (impactlog.dynamics is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog.dynamics import support_polygon, zmp_margin
-        from impactlog.simulate import EVENT_CODES, NAIL_DEPTH
 
         robot = self.robot
         q = trial[names.Q].values

@@ -9,12 +9,14 @@ this process with it built (``ProcessExecutor``), Dask workers build it on their
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Iterator, Sequence
+from concurrent.futures import as_completed
 from functools import partial
 from typing import Any
 
 from impactlog.errors import OptimizeError
-from impactlog.optimize.evaluation import Evaluation, evaluate_point
+from impactlog.optimize.evaluation import Evaluation, evaluate_point, evaluator_for
 from impactlog.optimize.spec import Problem
 
 Batch = Sequence[tuple[int, dict[str, float]]]
@@ -56,10 +58,6 @@ samples or more, or ``--no-contact``'s correlation, imports it when it runs)."""
 def _warm(problem: Problem) -> None:
     """Make this process ready to evaluate ``problem`` at no further cost: the modules, the Evaluator
     (robot, MuJoCo scene), the designer's per-robot tables (one design)."""
-    # saves nothing (importlib is loaded with this module: 0.00 CPU-s, load 10): to move up
-    import importlib
-
-    from impactlog.optimize.evaluation import evaluator_for
 
     for m in PRELOAD:
         importlib.import_module(m)
@@ -112,8 +110,6 @@ class ProcessExecutor(Executor):
         return self.pool
 
     def run(self, problem: Problem, batch: Batch) -> Iterator[tuple[int, Evaluation]]:
-        # saves nothing (concurrent.futures is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from concurrent.futures import as_completed
 
         pool = self.pool or self._start(problem)
         futures = {pool.submit(evaluate_point, problem, values): key for key, values in batch}

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from impactlog.errors import OptimizeError
 from impactlog.optimize.evaluation import Evaluation, evaluator_for
@@ -216,8 +217,6 @@ def optimize(
     executor = executor or Executor()
     scale = _Scale(problem)
     show = sys.stderr.isatty() if progress is None else progress
-    # saves nothing (tqdm is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from tqdm import tqdm
 
     bar = tqdm(total=budget, initial=min(len(known), budget), unit="eval", desc="optimize", disable=not show,
                file=sys.stderr, dynamic_ncols=True)  # fmt: skip

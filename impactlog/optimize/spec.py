@@ -36,6 +36,7 @@ from typing import Any
 
 from impactlog.design.task import MAX_PHASE_S, TableReader, Task, parse_task, read_task_file
 from impactlog.errors import OptimizeError
+from impactlog.optimize.variables import VARIABLES, check_bound, is_gain
 
 METRICS: dict[str, str] = {
     "nail_depth": "how far the nail was driven over the simulated blows [m]",
@@ -234,8 +235,6 @@ def parse_spec(table: Mapping[str, Any], *, file: str = "<task>") -> OptimizeSpe
     Raises:
         OptimizeError: a missing or invalid key (named, with what was expected and found, then the file).
     """
-    # saves nothing (optimize.variables is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.optimize.variables import VARIABLES, check_bound, is_gain
 
     top = _Keys(dict(table), "optimize", file, _TOP)
     # objective

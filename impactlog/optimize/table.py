@@ -30,6 +30,7 @@ The file's schema metadata holds the run's fingerprint and the variables' order.
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 import math
 import os
@@ -39,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 
 from impactlog.errors import OptimizeError
 from impactlog.optimize.constraints import COLUMNS as CHECKS
@@ -71,8 +73,6 @@ class Record:
 
 
 def _schema(names: Sequence[str]) -> Any:
-    # saves nothing (pyarrow is loaded with this module: 0.00 CPU-s, load 10): to move up
-    import pyarrow as pa
 
     f = [
         pa.field("eval_id", pa.int64()),
@@ -156,8 +156,7 @@ class EvaluationTable:
 
     def write(self) -> Path:
         """Write every record, sorted by ``eval_id``, under a temporary name, then rename."""
-        # saves nothing (pyarrow is loaded with this module: 0.00 CPU-s, load 10): to move up
-        import pyarrow as pa
+        # pyarrow.parquet: ~0.04 CPU-s after this module (load 2), only to read or write the table
         import pyarrow.parquet as pq
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -181,8 +180,6 @@ class EvaluationTable:
 
 def row_of(r: Record, names: Sequence[str]) -> dict[str, Any]:
     """The table row of a record."""
-    # saves nothing (datetime is loaded with this module: 0.00 CPU-s, load 10): to move up
-    import datetime as dt
 
     e = r.evaluation
     row: dict[str, Any] = {"eval_id": r.eval_id, "generation": r.generation, "candidate": r.candidate, "kind": r.kind}

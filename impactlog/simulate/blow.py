@@ -25,6 +25,7 @@ import numpy as np
 from impactlog import names
 from impactlog.design.profile import impact_profile, rest_to_rest, swing_back
 from impactlog.errors import SimulationError
+from impactlog.kinematics import base_from_feet, frame_jacobian, frame_pose
 from impactlog.store import Signal, Trial
 
 if TYPE_CHECKING:
@@ -83,8 +84,6 @@ def simple_blow(
         raise_fraction: the raised posture is ``q_impact - raise_fraction tf dq_f`` (0.5 < f < 1: the
             rise time is ti = 2 (1 - f) tf).
     """
-    # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.kinematics import base_from_feet, frame_jacobian, frame_pose
 
     missing = [j for j in ARM if j not in robot.joint_names]
     if missing or "hammer" not in robot.tools:

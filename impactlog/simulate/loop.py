@@ -10,8 +10,10 @@ from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 from impactlog.errors import SimulationError
+from impactlog.kinematics import frame_jacobian, frame_pose
 from impactlog.simulate.collision import pair_lookup
 from impactlog.simulate.model import HAMMER_HEAD_GEOM
 from impactlog.simulate.schedule import (
@@ -142,8 +144,6 @@ class _Run:
             self.aim_gap[k] = prev[1] + w * (gap - prev[1])
 
     def _reaim(self, k: int, depth: float) -> None:
-        # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog.kinematics import frame_jacobian, frame_pose
 
         sched, robot = self.sched, self.robot
         i_imp = int(sched.impact_idx[k])
@@ -289,9 +289,6 @@ class _Run:
         cos_tilt = float(np.cos(np.radians(o.fall_tilt_deg)))
         bar = None
         if o.progress:
-            # saves nothing (tqdm is loaded with this module: 0.00 CPU-s, load 10): to move up
-            from tqdm import tqdm
-
             bar = tqdm(
                 total=round(n_steps * dt, 3),
                 unit="sim s",

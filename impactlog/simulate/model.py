@@ -38,7 +38,7 @@ import pinocchio as pin
 
 from impactlog import names
 from impactlog.errors import SimulationError
-from impactlog.simulate.collision import CollisionPair
+from impactlog.simulate.collision import SELF_COLLISION_MODES, CollisionPair, configure_self_collision
 from impactlog.simulate.scene import (
     FOOT_BIT,
     HAMMER_BIT,
@@ -364,8 +364,6 @@ def build_model(
         hammer_strike_axis: outward normal of the striking face in the tool frame. The tool frame's
             origin is the centre of the striking face; the head's cylinder lies behind it.
     """
-    # saves nothing (simulate.collision is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.simulate.collision import SELF_COLLISION_MODES, configure_self_collision
 
     if isinstance(self_collision, bool):
         mode = "contact" if self_collision else "off"

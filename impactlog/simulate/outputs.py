@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from impactlog import names
+from impactlog import names, parsers
 from impactlog.design.load import is_task_file, load_design, read_design
 from impactlog.design.task import load_task, task_robot
 from impactlog.errors import SimulationError
@@ -113,8 +113,6 @@ def write_datalogger(trial: Trial, basename: str | os.PathLike[str], *, robot: R
 
 def write_mcap(trial: Trial, path: str | os.PathLike[str]) -> list[Path]:
     """Write the whole simulated trial as a ROS 2 MCAP file (the parsers' ``ros2-mcap`` writer)."""
-    # saves nothing (impactlog.parsers is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog import parsers
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     return parsers.write(trial, path, format="ros2-mcap")

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from impactlog import names
+from impactlog.dynamics import support_polygon, zmp_from_wrenches, zmp_margin
 from impactlog.errors import SimulationError
 from impactlog.simulate.options import EVENT_CODES, NAIL_DEPTH, STABILIZER, SimulationOptions
 from impactlog.simulate.schedule import Schedule, _fall_message
@@ -255,8 +256,6 @@ def _saturation_events(tau: np.ndarray, limit: np.ndarray, period: float) -> lis
 
 def _zmp(robot: RobotModel, q: np.ndarray, base: np.ndarray, feet: dict[str, np.ndarray]) -> np.ndarray:
     """ZMP (n, 3) on the floor z = 0 from the foot sensors' wrenches [m, world]."""
-    # saves nothing (impactlog.dynamics is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.dynamics import zmp_from_wrenches
 
     return np.asarray(zmp_from_wrenches(robot, q, base, feet), dtype=np.float64)
 
@@ -273,8 +272,6 @@ def _check_zmp(
 ) -> None:
     """SimulationError when the ZMP stays on the polygon's edge (margin < ``zmp_edge_m``) or outside it
     longer than ``zmp_outside_s``."""
-    # saves nothing (impactlog.dynamics is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.dynamics import support_polygon, zmp_margin
 
     margin = np.asarray(zmp_margin(zmp[:, :2], support_polygon(robot, q, base, feet)), dtype=np.float64)
     outside = margin < options.zmp_edge_m

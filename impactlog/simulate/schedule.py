@@ -11,7 +11,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from impactlog import names
+from impactlog.dynamics import zmp_multibody
 from impactlog.errors import SimulationError
+from impactlog.kinematics import base_from_feet
 from impactlog.store import Signal, Trial
 
 if TYPE_CHECKING:
@@ -304,8 +306,6 @@ def _initial_base(robot: RobotModel, motion: Trial, q0: np.ndarray, start_s: flo
         t = (base.t_ns - _motion_t0(motion)) / names.NS_PER_S
         i = min(int(np.searchsorted(t, start_s - 1e-9)), base.rows - 1)
         return base.values[i].copy()
-    # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.kinematics import base_from_feet
 
     return np.asarray(base_from_feet(robot, q0[None], foot="rsole"), dtype=np.float64).reshape(7)
 
@@ -313,8 +313,6 @@ def _initial_base(robot: RobotModel, motion: Trial, q0: np.ndarray, start_s: flo
 def _world_bases(robot: RobotModel, q: np.ndarray, base0: np.ndarray, q0: np.ndarray) -> np.ndarray:
     """Base poses (n, 7) for joint references ``q`` with the right sole fixed where ``base0`` (the start
     pose, with ``q0``) puts it: the feet-flat base moved by the start's offset."""
-    # saves nothing (impactlog.kinematics is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.kinematics import base_from_feet
 
     flat = np.asarray(base_from_feet(robot, q, foot=next(iter(robot.soles))), dtype=np.float64)
     flat0 = np.asarray(base_from_feet(robot, q0[None], foot=next(iter(robot.soles))), dtype=np.float64)[0]
@@ -334,8 +332,6 @@ def _zmp_reference(
     """(n, 2) reference ZMP on the control clock: the multibody ZMP of the reference motion as scheduled
     (the designer's ``zmp_ref`` is the same quantity for the designed motion; computing it from the
     schedule follows the repetitions, transitions and the swing-back as run)."""
-    # saves nothing (impactlog.dynamics is loaded with this module: 0.00 CPU-s, load 10): to move up
-    from impactlog.dynamics import zmp_multibody
 
     if q.shape[0] < 3:
         return np.tile(base[0, :2], (q.shape[0], 1))

@@ -31,7 +31,10 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from impactlog import names
+from impactlog.dynamics import com
 from impactlog.errors import SimulationError
+from impactlog.kinematics import frame_jacobian, frame_pose
 
 if TYPE_CHECKING:
     from impactlog.robot import RobotModel
@@ -106,9 +109,6 @@ class Stabilizer:
         gains: StabilizerGains,
         dt: float,
     ) -> None:
-        # saves nothing (impactlog.dynamics is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog.dynamics import com
-        from impactlog.kinematics import frame_jacobian, frame_pose
 
         robot: RobotModel = sim.robot
         self.gains, self.dt, self.sim = gains, dt, sim
@@ -153,8 +153,6 @@ class Stabilizer:
         self.drot = np.zeros(2)  # roll, pitch
         self.dth = np.zeros((len(self.feet), 2))  # per foot: about x (roll), about y (pitch)
         self.nj = q_ref.shape[1]
-        # saves nothing (impactlog.names is loaded with this module: 0.00 CPU-s, load 10): to move up
-        from impactlog import names
 
         self.omega = float(np.sqrt(names.GRAVITY / max(float(np.mean(com(robot, q_ref[:1], base_ref[:1])[:, 2])), 0.1)))
         self.dcom_ref_vel = np.gradient(self.com_ref, dt, axis=0)
