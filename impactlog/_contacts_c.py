@@ -12,20 +12,16 @@ then take the numba loops) or with ``IMPACTLOG_KERNELS=numba`` (for benchmarks a
 from __future__ import annotations
 
 import ctypes
-import os
-import threading
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
-from impactlog._native import shared_library
+from impactlog._native import c_kernels_wanted, load_once, shared_library
 
 JOINT = 20  # doubles per joint in a packed chain (see _contacts_kernel.c)
 _SOURCE = Path(__file__).with_name("_contacts_kernel.c")
-_lock = threading.Lock()
-_loaded: list[Any] = []
 
 
 def pack_chain(cols, rot0, axes, rev, trans, aligned, place_r=None, place_p=None) -> np.ndarray:  # noqa: ANN001
@@ -117,9 +113,4 @@ def _load() -> Any:
 
 def kernel() -> Any:
     """The C loops (built on first use), None without a working C compiler or with ``IMPACTLOG_KERNELS=numba``."""
-    if os.environ.get("IMPACTLOG_KERNELS", "auto").strip().lower() == "numba":
-        return None
-    with _lock:
-        if not _loaded:
-            _loaded.append(_load())
-        return _loaded[0]
+    return load_once("contacts", _load) if c_kernels_wanted() else None

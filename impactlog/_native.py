@@ -19,7 +19,9 @@ import shutil
 import subprocess
 import sysconfig
 import threading
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from impactlog.caches import cache_dir
 
@@ -27,6 +29,23 @@ C_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 """Optimised, position independent, every value one rounded IEEE operation (no fused multiply-add)."""
 
 _lock = threading.Lock()
+_once_lock = threading.Lock()
+_once: dict[str, Any] = {}
+
+
+def c_kernels_wanted() -> bool:
+    """False with ``IMPACTLOG_KERNELS=numba``: the analysis' C loops (pose loops, low-pass) are not used and
+    their numba / NumPy loops run (for benchmarks and tests; the scanner has ``IMPACTLOG_SCANNER``)."""
+    return os.environ.get("IMPACTLOG_KERNELS", "auto").strip().lower() != "numba"
+
+
+def load_once(key: str, load: Callable[[], Any]) -> Any:
+    """``load()``'s result, computed the first time ``key`` is asked for in this process (None included:
+    a failed build is not retried)."""
+    with _once_lock:
+        if key not in _once:
+            _once[key] = load()
+        return _once[key]
 
 
 def compiler() -> list[str] | None:

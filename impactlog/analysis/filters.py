@@ -24,14 +24,12 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
-import threading
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from impactlog._native import shared_library
+from impactlog._native import c_kernels_wanted, load_once, shared_library
 
 LOOP_MAX = 20_000  # samples up to which the low-pass runs as a NumPy loop (about 3 us a sample)
 MEDIAN_CHUNK = 1 << 22  # window elements partitioned at once by median_filter (32 MB of float64)
@@ -198,22 +196,19 @@ def lowpass2(x: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = Fal
 
 
 _SOS2_SOURCE = Path(__file__).with_name("_lowpass.c")
-_sos2_lock = threading.Lock()
-_sos2: list[Any] = []
 
 
 def _c_sos2() -> Any:
     """The C section loop ``il_sos2`` (built and loaded once a process), or None: no working C compiler
     here, or ``IMPACTLOG_KERNELS=numba`` (the NumPy loop then, as for the pose loops' numba route)."""
-    if os.environ.get("IMPACTLOG_KERNELS") == "numba":
+    return load_once("lowpass", _load_sos2) if c_kernels_wanted() else None
+
+
+def _load_sos2() -> Any:
+    lib = shared_library(_SOS2_SOURCE, "kernels")
+    if lib is None:
         return None
-    with _sos2_lock:
-        if not _sos2:
-            lib = shared_library(_SOS2_SOURCE, "kernels")
-            fn = None
-            if lib is not None:
-                fn = lib.il_sos2
-                i64, ptr = ctypes.c_int64, ctypes.c_void_p
-                fn.argtypes, fn.restype = [ptr, i64, i64, ptr, ptr, ptr, ptr], None
-            _sos2.append(fn)
-        return _sos2[0]
+    fn = lib.il_sos2
+    i64, ptr = ctypes.c_int64, ctypes.c_void_p
+    fn.argtypes, fn.restype = [ptr, i64, i64, ptr, ptr, ptr, ptr], None
+    return fn

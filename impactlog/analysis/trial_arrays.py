@@ -323,11 +323,13 @@ class ArraySource:
         # the per-sample quantities of many short runs in one call each (a 10-min log with 60 blows has
         # about 360 runs: per run, the calls' own cost was most of the analysis); a long run alone
         batch: list[tuple[int, int]] = []
+        size = 0
         for a, b in runs:
-            if batch and sum(y - x for x, y in batch) + (b - a) > BATCH_SAMPLES:
+            if batch and size + (b - a) > BATCH_SAMPLES:
                 self._compute(batch)
-                batch = []
+                batch, size = [], 0
             batch.append((a, b))
+            size += b - a
         if batch:
             self._compute(batch)
 
