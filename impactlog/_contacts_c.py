@@ -65,6 +65,7 @@ def _load() -> Any:
         "il_relative": [ptr, i64, i64, i64, ptr, i64, ptr, i64, ptr, ptr, ptr],
         "il_bases": [ptr, i64, i64, i64, ptr, i64, ptr, ptr],
         "il_rotations": [ptr, i64, i64, i64, ptr, i64, ptr, i64, ptr, ptr, ptr],
+        "il_velocities": [ptr, i64, i64, i64, ptr, i64, ptr, i64, ptr, ptr, i64, ptr, i64, i64, ptr, ptr],
     }.items():
         fn = getattr(lib, name)
         fn.argtypes, fn.restype = args, None
@@ -108,7 +109,57 @@ def _load() -> Any:
             _out(out),
         )
 
-    return SimpleNamespace(name="c", poses=poses, relative=relative, bases=bases, rotations=rotations)
+    def velocities(q, chain, sole, base, dqs, base_twists, outs):  # noqa: ANN001, ANN202
+        """``outs[s]`` (n, 6): the frame's (``chain``, a ChainArrays) world velocity for the joint velocities
+        ``dqs[s]`` (n, nj, all of one memory layout). ``sole`` = (ChainArrays, world orientation (3, 3)):
+        feet flat on that sole; else on the base poses ``base`` (n, 7) with ``base_twists`` (one (n, 6)
+        per set, or None: the base still)."""
+        n, m = len(q), len(dqs)
+        if len(outs) != m or (base_twists is not None and len(base_twists) != m):
+            raise ValueError("velocities: one output (and base twist) per joint-velocity set")
+        strides = {_q(d)[1:] for d in dqs}
+        if len(strides) != 1 or any(d.shape != q.shape for d in dqs):
+            raise ValueError("velocities: every dq (n, nj) like q, all of one memory layout")
+        (drs, dcs) = strides.pop()
+        if any(o.shape != (n, 6) for o in outs):
+            raise ValueError("velocities: outputs (n, 6)")
+        keep = []  # the arrays the pointers point into, alive until the call returns
+        s = target = b = twists = None
+        if sole is not None:
+            s = pack_chain(*sole[0])
+            target = np.ascontiguousarray(sole[1], dtype=np.float64)
+            if target.shape != (3, 3):
+                raise ValueError("velocities: the sole's world orientation (3, 3)")
+        else:
+            b = np.ascontiguousarray(base, dtype=np.float64)
+            if b.shape != (n, 7):
+                raise ValueError("velocities: base (n, 7) for n rows of q")
+            if base_twists is not None:
+                keep = [np.ascontiguousarray(t, dtype=np.float64) for t in base_twists]
+                if any(t.shape != (n, 6) for t in keep):
+                    raise ValueError("velocities: base twists (n, 6)")
+                twists = (ctypes.c_void_p * m)(*[t.ctypes.data for t in keep])
+        c = pack_chain(*chain)
+        lib.il_velocities(
+            *_q(q),
+            n,
+            c.ctypes.data,
+            len(chain.cols),
+            None if s is None else s.ctypes.data,
+            0 if sole is None else len(sole[0].cols),
+            None if target is None else target.ctypes.data,
+            None if b is None else b.ctypes.data,
+            m,
+            (ctypes.c_void_p * m)(*[d.ctypes.data for d in dqs]),
+            drs,
+            dcs,
+            twists,
+            (ctypes.c_void_p * m)(*[_out(o) for o in outs]),
+        )
+
+    return SimpleNamespace(
+        name="c", poses=poses, relative=relative, bases=bases, rotations=rotations, velocities=velocities
+    )
 
 
 def kernel() -> Any:

@@ -1,8 +1,12 @@
-/* The pose loops of impactlog.contacts and impactlog.analysis.rotations in C (impactlog/_contacts_c.py
+/* The pose and velocity loops of impactlog.contacts and impactlog.analysis (rotations, velocities) in C (impactlog/_contacts_c.py
  * builds this file once into the cache and loads it with ctypes): the same arithmetic, operation for
  * operation, as the numba loops of impactlog/_contacts_kernel.py (built with -ffp-contract=off and no
  * fast math, so every value is the same IEEE operation; tests/test_analysis_filters.py checks them bit
  * for bit against each other and against Pinocchio).
+ *
+ * il_velocities is the frame velocity of kinematics.frame_velocity (and, feet flat, of
+ * kinematics.base_twist_from_feet) summed over the chain's joints: the same values to rounding (~1e-15),
+ * not the same operations (tests/test_analysis_velocities.py).
  *
  * A chain is packed by _contacts_c.pack_chain: per joint JOINT doubles
  *   [column, revolute, aligned index (-1: none), aligned sign, rot0 is the identity, axis[3], trans[3], rot0[9]]
@@ -19,7 +23,11 @@ typedef struct {
     double p[3];
 } pose;
 
-static void chain(const double *q, int64_t qrs, int64_t qcs, int64_t i, const double *c, int64_t k, pose *out)
+/* the chain's end pose in the base frame; with joints != NULL also, per joint j, its axis R_j axis_j
+ * (joints[6 j .. 6 j + 2]: the axis turns with nothing of its own joint) and its origin p_j
+ * (joints[6 j + 3 ..]), both in the base frame, for the velocity loop */
+static void chain(const double *q, int64_t qrs, int64_t qcs, int64_t i, const double *c, int64_t k, pose *out,
+                  double *joints)
 {
     double r00 = 1.0, r01 = 0.0, r02 = 0.0;
     double r10 = 0.0, r11 = 1.0, r12 = 0.0;
@@ -90,6 +98,13 @@ static void chain(const double *q, int64_t qrs, int64_t qcs, int64_t i, const do
             p1 += th * (r10 * u0 + r11 * u1 + r12 * u2);
             p2 += th * (r20 * u0 + r21 * u1 + r22 * u2);
         }
+        if (joints) {
+            double *o = joints + 6 * j;
+            o[0] = r00 * J[5] + r01 * J[6] + r02 * J[7];
+            o[1] = r10 * J[5] + r11 * J[6] + r12 * J[7];
+            o[2] = r20 * J[5] + r21 * J[6] + r22 * J[7];
+            o[3] = p0; o[4] = p1; o[5] = p2;
+        }
     }
     out->r[0] = r00; out->r[1] = r01; out->r[2] = r02;
     out->r[3] = r10; out->r[4] = r11; out->r[5] = r12;
@@ -101,7 +116,7 @@ static void chain(const double *q, int64_t qrs, int64_t qcs, int64_t i, const do
 static void placed(const double *q, int64_t qrs, int64_t qcs, int64_t i, const double *c, int64_t k, pose *out)
 {
     pose a;
-    chain(q, qrs, qcs, i, c, k, &a);
+    chain(q, qrs, qcs, i, c, k, &a, 0);
     const double *pr = c + k * JOINT, *pp = pr + 9;
     const double *R = a.r;
     for (int x = 0; x < 3; x++)
@@ -212,7 +227,7 @@ void il_rotations(const double *q, int64_t qrs, int64_t qcs, int64_t n, const do
     const double *pr = c + k * JOINT, *spr = s_chain + sk * JOINT;
     for (int64_t i = 0; i < n; i++) {
         if (base_r == 0) {
-            chain(q, qrs, qcs, i, s_chain, sk, &s);
+            chain(q, qrs, qcs, i, s_chain, sk, &s, 0);
             const double *S = s.r;
             for (int y = 0; y < 3; y++) { /* sole in base = S s_place */
                 sp[y] = S[0] * spr[y] + S[1] * spr[3 + y] + S[2] * spr[6 + y];
@@ -226,7 +241,7 @@ void il_rotations(const double *q, int64_t qrs, int64_t qcs, int64_t n, const do
             for (int e = 0; e < 9; e++)
                 b[e] = base_r[9 * i + e];
         }
-        chain(q, qrs, qcs, i, c, k, &a);
+        chain(q, qrs, qcs, i, c, k, &a, 0);
         const double *R = a.r;
         double *o = out + 9 * i;
         for (int y = 0; y < 3; y++) { /* chain R place, then B (chain R place) */
@@ -235,6 +250,109 @@ void il_rotations(const double *q, int64_t qrs, int64_t qcs, int64_t n, const do
             const double c2 = R[6] * pr[y] + R[7] * pr[3 + y] + R[8] * pr[6 + y];
             for (int x = 0; x < 3; x++)
                 o[3 * x + y] = b[3 * x] * c0 + b[3 * x + 1] * c1 + b[3 * x + 2] * c2;
+        }
+    }
+}
+
+/* the velocity (v at point P, w) in the base frame of a chain whose joints (chain's `joints`) move at
+ * dq (row i, column strides dcs): revolute joints add u x (P - o) dq to v and u dq to w, prismatic u dq to v */
+static void chain_twist(const double *c, int64_t k, const double *joints, const double *P, const double *dq,
+                        int64_t dcs, double *v, double *w)
+{
+    v[0] = v[1] = v[2] = w[0] = w[1] = w[2] = 0.0;
+    for (int64_t j = 0; j < k; j++) {
+        const double *J = c + j * JOINT, *u = joints + 6 * j;
+        const double d = dq[(int64_t)J[0] * dcs];
+        if (J[1] != 0.0) {
+            const double r0 = P[0] - u[3], r1 = P[1] - u[4], r2 = P[2] - u[5];
+            v[0] += (u[1] * r2 - u[2] * r1) * d;
+            v[1] += (u[2] * r0 - u[0] * r2) * d;
+            v[2] += (u[0] * r1 - u[1] * r0) * d;
+            w[0] += u[0] * d; w[1] += u[1] * d; w[2] += u[2] * d;
+        } else {
+            v[0] += u[0] * d; v[1] += u[1] * d; v[2] += u[2] * d;
+        }
+    }
+}
+
+/* the frame's origin in the base frame from its chain's end pose (its placement place_p) */
+static void origin(const pose *a, const double *pp, double *P)
+{
+    for (int x = 0; x < 3; x++)
+        P[x] = a->p[x] + a->r[3 * x] * pp[0] + a->r[3 * x + 1] * pp[1] + a->r[3 * x + 2] * pp[2];
+}
+
+/* out[s] (n, 6) for each of the m joint-velocity sets dq[s] (n, nj: row and column strides drs, dcs): the
+ * world velocity [v, w] of the frame (chain c, k joints) at its origin, world axes.
+ * Feet flat (s_chain != NULL, sk joints): the base is where the sole (s_chain's frame) is at its world
+ * orientation target (9, row-major), R = target S^T (S: the sole in the base frame, as il_rotations), and
+ * moves so that the sole stays still: v = R (v_t - v_s - w_s x (p_t - p_s)), w = R (w_t - w_s) (tool t and
+ * sole s in the base frame). Else on the base poses base (n, 7: x y z qx qy qz qw, spatial.quat_to_matrix's
+ * rotation) with the base twists bt[s] (n, 6) [v, w] at the base origin, world axes (NULL: the base
+ * still): v = v_b + w_b x (R p_t) + R v_t, w = w_b + R w_t */
+void il_velocities(const double *q, int64_t qrs, int64_t qcs, int64_t n, const double *c, int64_t k,
+                   const double *s_chain, int64_t sk, const double *target, const double *base, int64_t m,
+                   const double *const *dq, int64_t drs, int64_t dcs, const double *const *bt, double *const *out)
+{
+    double tj[6 * (k > 0 ? k : 1)], sj[6 * (sk > 0 ? sk : 1)];
+    pose a, s;
+    double pt[3], ps[3], R[9], S[9];
+    for (int64_t i = 0; i < n; i++) {
+        chain(q, qrs, qcs, i, c, k, &a, tj);
+        origin(&a, c + k * JOINT + 9, pt);
+        if (s_chain) {
+            chain(q, qrs, qcs, i, s_chain, sk, &s, sj);
+            origin(&s, s_chain + sk * JOINT + 9, ps);
+            const double *spr = s_chain + sk * JOINT, *C = s.r;
+            for (int y = 0; y < 3; y++) { /* sole in base = chain R s_place */
+                S[y] = C[0] * spr[y] + C[1] * spr[3 + y] + C[2] * spr[6 + y];
+                S[3 + y] = C[3] * spr[y] + C[4] * spr[3 + y] + C[5] * spr[6 + y];
+                S[6 + y] = C[6] * spr[y] + C[7] * spr[3 + y] + C[8] * spr[6 + y];
+            }
+            for (int x = 0; x < 3; x++) /* target S^T */
+                for (int y = 0; y < 3; y++)
+                    R[3 * x + y] = target[3 * x] * S[3 * y] + target[3 * x + 1] * S[3 * y + 1] + target[3 * x + 2] * S[3 * y + 2];
+        } else {
+            const double *b = base + 7 * i;
+            const double nq = sqrt(b[3] * b[3] + b[4] * b[4] + b[5] * b[5] + b[6] * b[6]);
+            const double x = b[3] / nq, y = b[4] / nq, z = b[5] / nq, qw = b[6] / nq;
+            R[0] = 1 - 2 * (y * y + z * z); R[1] = 2 * (x * y - z * qw); R[2] = 2 * (x * z + y * qw);
+            R[3] = 2 * (x * y + z * qw); R[4] = 1 - 2 * (x * x + z * z); R[5] = 2 * (y * z - x * qw);
+            R[6] = 2 * (x * z - y * qw); R[7] = 2 * (y * z + x * qw); R[8] = 1 - 2 * (x * x + y * y);
+        }
+        for (int64_t e = 0; e < m; e++) {
+            const double *d = dq[e] + i * drs;
+            double vt[3], wt[3], lv[3], lw[3];
+            chain_twist(c, k, tj, pt, d, dcs, vt, wt);
+            if (s_chain) {
+                double vs[3], ws[3];
+                chain_twist(s_chain, sk, sj, ps, d, dcs, vs, ws);
+                const double r0 = pt[0] - ps[0], r1 = pt[1] - ps[1], r2 = pt[2] - ps[2];
+                lv[0] = vt[0] - vs[0] - (ws[1] * r2 - ws[2] * r1);
+                lv[1] = vt[1] - vs[1] - (ws[2] * r0 - ws[0] * r2);
+                lv[2] = vt[2] - vs[2] - (ws[0] * r1 - ws[1] * r0);
+                lw[0] = wt[0] - ws[0]; lw[1] = wt[1] - ws[1]; lw[2] = wt[2] - ws[2];
+            } else {
+                for (int x3 = 0; x3 < 3; x3++) {
+                    lv[x3] = vt[x3];
+                    lw[x3] = wt[x3];
+                }
+            }
+            double *o = out[e] + 6 * i;
+            for (int x3 = 0; x3 < 3; x3++) {
+                o[x3] = R[3 * x3] * lv[0] + R[3 * x3 + 1] * lv[1] + R[3 * x3 + 2] * lv[2];
+                o[3 + x3] = R[3 * x3] * lw[0] + R[3 * x3 + 1] * lw[1] + R[3 * x3 + 2] * lw[2];
+            }
+            if (!s_chain && bt) {
+                const double *t = bt[e] + 6 * i;
+                double rp[3];
+                for (int x3 = 0; x3 < 3; x3++)
+                    rp[x3] = R[3 * x3] * pt[0] + R[3 * x3 + 1] * pt[1] + R[3 * x3 + 2] * pt[2];
+                o[0] += t[0] + (t[4] * rp[2] - t[5] * rp[1]);
+                o[1] += t[1] + (t[5] * rp[0] - t[3] * rp[2]);
+                o[2] += t[2] + (t[3] * rp[1] - t[4] * rp[0]);
+                o[3] += t[3]; o[4] += t[4]; o[5] += t[5];
+            }
         }
     }
 }

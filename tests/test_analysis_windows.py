@@ -99,8 +99,11 @@ def test_around_impacts_computes_a_fraction_of_a_long_log_and_the_same_report(ro
     full.fill_all()
     assert src.vel is not None and full.vel is not None and src.zmp_xy is not None and full.zmp_xy is not None
     np.testing.assert_allclose(src.vel[src.computed], full.vel[src.computed], rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(src.zmp_xy[src.computed], full.zmp_xy[src.computed], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(src.zmp_xy[src.zmp_computed], full.zmp_xy[src.zmp_computed], rtol=1e-12, atol=1e-15)
     assert np.isnan(src.vel[~src.computed]).all()
+    # the ZMP only around the candidates (not over the swings the phases grow into)
+    assert np.isnan(src.zmp_xy[~src.zmp_computed]).all()
+    assert (src.computed | ~src.zmp_computed).all() and 0.0 < src.zmp_computed.mean() < share
 
 
 def test_compiled_frame_rotations_equal_the_kinematics(robot) -> None:

@@ -164,8 +164,8 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
     """Compute ``src``'s tool velocity and ZMP where the analysis of ``stage``'s candidates reads them.
 
     Around every candidate pulse: the speed and direction windows of the detection and the metrics,
-    and the ZMP's windows (before contact, the response, the delay's lags). Then over each impact's
-    swing and swing-back: the phases are searched on what is computed, and where a phase ends on a
+    and the ZMP's windows (before contact, the response, the delay's lags). Then the tool velocity alone
+    over each impact's swing and swing-back: the phases are searched on what is computed, and where a phase ends on a
     sample not computed yet (or, for a tool at rest after the contact, before the next impact is
     reached) the span grows (doubling) and the search runs again, until every phase ends on computed
     samples: the phases then are those of the whole log.
@@ -212,5 +212,5 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
                     more.append((w.i_end + 1, min(max(je, w.i_end + 1) + r, hi + 1)))
         if not more:
             return
-        src.fill(more)
+        src.fill(more, zmp=False)  # the phases read the speed only (the ZMP's windows are in `spans`)
     src.fill_all()  # never reached in practice: the spans double each time

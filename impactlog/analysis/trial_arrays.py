@@ -4,7 +4,7 @@ the tool velocity from the measured joints (Jacobian x filtered dq), the ZMP and
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +13,7 @@ from impactlog import dynamics, kinematics, names
 from impactlog.analysis.arrays import AnalysisParams, PolygonAt
 from impactlog.analysis.filters import lowpass2
 from impactlog.analysis.rotations import frame_rotations
+from impactlog.analysis.velocities import frame_velocities
 from impactlog.contacts import TrialBase, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError, ModelError
 from impactlog.robot.model import RobotModel
@@ -170,6 +171,7 @@ class ArraySource:
         self.speed_src = self.tool_name = ""
         self.fs = 0.0
         self._dq_sig: Signal | None = None
+        self._dqf: np.ndarray | None = None
         q = trial.get(names.Q)
         if robot is None:
             notes.append("no robot model: force kept in the sensor frame; tool speed and ZMP from the robot skipped")
@@ -200,6 +202,8 @@ class ArraySource:
             self.fs = 1.0 / float(np.median(np.diff(self.t)))
             self._dq_sig = trial.get(names.DQ)
             if self._dq_sig is not None:
+                # the robot's joints on the force clock already (a DataLogger set): views, not a copy per run
+                self._dqf = _joints_as_they_are(robot, self._dq_sig, self.t_ns)
                 self.speed_src = f"jacobian x dq (low-pass {p.dq_cutoff_hz:g} Hz)"
             else:
                 self.speed_src = f"jacobian x differentiated q (low-pass {p.dq_cutoff_hz:g} Hz)"
@@ -240,7 +244,8 @@ class ArraySource:
         has_vel = bool(self.tool_frame)
         self.vel = np.full((self.n, 3), np.nan) if has_vel else None
         self.vel_after = np.full((self.n, 3), np.nan) if has_vel else None
-        self.computed = np.zeros(self.n, dtype=bool)
+        self.computed = np.zeros(self.n, dtype=bool)  # the tool velocity
+        self.zmp_computed = np.zeros(self.n, dtype=bool)
 
     # --- set-up -------------------------------------------------------------------------------------
     def _kin_base(self, a: int, b: int) -> np.ndarray:
@@ -314,80 +319,105 @@ class ArraySource:
         return int(np.ceil(80.0 * self.fs / (2.0 * np.pi * cut * np.sin(np.pi / 4)))) + 2
 
     # --- the spans ----------------------------------------------------------------------------------
-    def fill(self, spans: Iterable[tuple[int, int]]) -> None:
-        """Compute the tool velocity and the ZMP over ``spans`` (sample ``[a, b)``) not computed yet."""
-        runs: list[tuple[int, int]] = []
-        for a, b in merge_spans(spans, self.n):
-            todo = np.flatnonzero(np.diff(np.concatenate(([1], self.computed[a:b].astype(np.int8), [1]))))
-            runs.extend((a + int(r0), a + int(r1)) for r0, r1 in todo.reshape(-1, 2))
-        # the per-sample quantities of many short runs in one call each (a 10-min log with 60 blows has
-        # about 360 runs: per run, the calls' own cost was most of the analysis); a long run alone
-        batch: list[tuple[int, int]] = []
-        size = 0
-        for a, b in runs:
-            if batch and size + (b - a) > BATCH_SAMPLES:
-                self._compute(batch)
-                batch, size = [], 0
-            batch.append((a, b))
-            size += b - a
-        if batch:
-            self._compute(batch)
+    def fill(self, spans: Iterable[tuple[int, int]], *, zmp: bool = True) -> None:
+        """Compute the tool velocity (and, with ``zmp``, the ZMP) over ``spans`` (sample ``[a, b)``) where
+        not computed yet (``computed``, ``zmp_computed``)."""
+        merged = merge_spans(spans, self.n)
+        self._fill(merged, self.computed, self._compute_velocity)
+        if zmp:
+            self._fill(merged, self.zmp_computed, self._compute_zmp)
 
     def fill_all(self) -> None:
         """Compute everything over the whole log."""
         self.fill([(0, self.n)])
 
-    def _compute(self, runs: list[tuple[int, int]]) -> None:
-        """The tool velocity and the ZMP over the sample runs ``[a, b)`` (sorted, disjoint): the filters run
-        per run (each from its own warm-up), the per-sample kinematics once over all the runs' samples."""
-        robot, qf = self.robot, self.qf
-        if robot is None or qf is None or (self.zmp_kind != "wrenches" and self.vel is None):
-            for a, b in runs:
-                self.computed[a:b] = True
-            return
-        rows: slice | np.ndarray
-        if len(runs) == 1:
-            rows = slice(*runs[0])  # views, no copy (the whole log in one run)
-            base = self._kin_base(*runs[0])
-        else:
-            rows = np.concatenate([np.arange(a, b) for a, b in runs])
-            base = np.concatenate([self._kin_base(a, b) for a, b in runs])
-        q = qf[rows]
-        if self.zmp_kind == "wrenches" and self.zmp_xy is not None:
-            t_rows = self.t_ns[rows]
-            # damaged samples: 0
-            w = {s: np.nan_to_num(hold_on_clock(sig, t_rows)) for s, sig in self._feet.items()}
-            self.zmp_xy[rows] = dynamics.zmp_from_wrenches(robot, q, base, w, foot=self.foot)[:, :2]
-        if self.vel is not None and self.vel_after is not None:
-            p, n = self.params, self.n
-            warm = self.warmup()
-            fwds, bwds, bt_fwds, bt_bwds = [], [], [], []
-            for a, b in runs:
-                a0, b1 = max(a - warm, 0), min(b + warm, n)
-                c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
-                t = self.t[c0:c1]
-                if self._dq_sig is not None:
-                    dq = joints_for_analysis(robot, self._dq_sig, self.t_ns[c0:c1])
-                else:
-                    dq = np.gradient(qf[c0:c1], t, axis=0)
-                fwds.append(_lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
-                bwds.append(_lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a])
-                if self.measured_base:
-                    bt = kinematics.base_twist_from_poses(t, self._kin_base(c0, c1))
-                    bt_fwds.append(_lowpass_causal(bt[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
-                    bt_bwds.append(
-                        _lowpass_causal(bt[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
-                    )
-            fwd, bwd = _joined(fwds), _joined(bwds)
-            if self.measured_base:
-                bt_fwd, bt_bwd = _joined(bt_fwds), _joined(bt_bwds)
-            else:  # feet flat: the twist that keeps the sole still (kinematics.frame_velocity's own rule)
-                bt_fwd = kinematics.base_twist_from_feet(robot, q, fwd, base, self.foot)
-                bt_bwd = kinematics.base_twist_from_feet(robot, q, bwd, base, self.foot)
-            self.vel[rows] = kinematics.frame_velocity(robot, self.tool_frame, q, fwd, base, bt_fwd)[:, :3]
-            self.vel_after[rows] = kinematics.frame_velocity(robot, self.tool_frame, q, bwd, base, bt_bwd)[:, :3]
+    @staticmethod
+    def _fill(
+        merged: list[tuple[int, int]], done: np.ndarray, compute: Callable[[list[tuple[int, int]]], None]
+    ) -> None:
+        """``compute`` over the runs of ``merged`` not ``done`` yet, then marks them done: the per-sample
+        quantities of many short runs in one call each (a 10-min log with 60 blows has about 360 runs: per
+        run, the calls' own cost was most of the analysis), a long run alone."""
+        runs: list[tuple[int, int]] = []
+        for a, b in merged:
+            todo = np.flatnonzero(np.diff(np.concatenate(([1], done[a:b].astype(np.int8), [1]))))
+            runs.extend((a + int(r0), a + int(r1)) for r0, r1 in todo.reshape(-1, 2))
+        batch: list[tuple[int, int]] = []
+        size = 0
         for a, b in runs:
-            self.computed[a:b] = True
+            if batch and size + (b - a) > BATCH_SAMPLES:
+                compute(batch)
+                batch, size = [], 0
+            batch.append((a, b))
+            size += b - a
+        if batch:
+            compute(batch)
+        for a, b in runs:
+            done[a:b] = True
+
+    @staticmethod
+    def _rows_only(runs: list[tuple[int, int]]) -> slice | np.ndarray:
+        """The runs' sample rows (a slice, no copy, for one run)."""
+        return slice(*runs[0]) if len(runs) == 1 else np.concatenate([np.arange(a, b) for a, b in runs])
+
+    def _rows(self, runs: list[tuple[int, int]]) -> tuple[slice | np.ndarray, np.ndarray]:
+        """The runs' sample rows (:meth:`_rows_only`) and their base poses."""
+        if len(runs) == 1:
+            return slice(*runs[0]), self._kin_base(*runs[0])
+        return self._rows_only(runs), np.concatenate([self._kin_base(a, b) for a, b in runs])
+
+    def _compute_zmp(self, runs: list[tuple[int, int]]) -> None:
+        """The ZMP from the foot wrenches over the sample runs ``[a, b)`` (sorted, disjoint)."""
+        robot, qf = self.robot, self.qf
+        if robot is None or qf is None or self.zmp_kind != "wrenches" or self.zmp_xy is None:
+            return
+        rows, base = self._rows(runs)
+        t_rows = self.t_ns[rows]
+        # damaged samples: 0
+        w = {s: np.nan_to_num(hold_on_clock(sig, t_rows)) for s, sig in self._feet.items()}
+        self.zmp_xy[rows] = dynamics.zmp_from_wrenches(robot, qf[rows], base, w, foot=self.foot)[:, :2]
+
+    def _joint_rates(self, c0: int, c1: int) -> np.ndarray:
+        """(c1 - c0, nj) joint velocities over samples ``[c0, c1)``: ``dq`` on the force clock, else ``q``'s
+        differences."""
+        assert self.robot is not None and self.qf is not None
+        if self._dqf is not None:
+            return self._dqf[c0:c1]
+        if self._dq_sig is not None:
+            return joints_for_analysis(self.robot, self._dq_sig, self.t_ns[c0:c1])
+        return np.gradient(self.qf[c0:c1], self.t[c0:c1], axis=0)
+
+    def _compute_velocity(self, runs: list[tuple[int, int]]) -> None:
+        """The tool velocity over the sample runs ``[a, b)`` (sorted, disjoint): the filters run per run
+        (each from its own warm-up), the per-sample kinematics once over all the runs' samples, for both
+        filter directions in one pass (:func:`~impactlog.analysis.velocities.frame_velocities`)."""
+        robot, qf = self.robot, self.qf
+        if robot is None or qf is None or self.vel is None or self.vel_after is None:
+            return
+        if self.measured_base:
+            rows, base = self._rows(runs)
+        else:  # feet flat: the kernel finds the base from the sole itself (no base rows)
+            rows, base = self._rows_only(runs), None
+        p, n = self.params, self.n
+        warm = self.warmup()
+        fwds, bwds, bt_fwds, bt_bwds = [], [], [], []
+        for a, b in runs:
+            a0, b1 = max(a - warm, 0), min(b + warm, n)
+            c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
+            dq = self._joint_rates(c0, c1)
+            fwds.append(_lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
+            bwds.append(_lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a])
+            if self.measured_base:
+                bt = kinematics.base_twist_from_poses(self.t[c0:c1], self._kin_base(c0, c1))
+                bt_fwds.append(_lowpass_causal(bt[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
+                bt_bwds.append(_lowpass_causal(bt[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a])
+        # feet flat (no measured base): the base twist keeps the sole still (kinematics.frame_velocity's rule)
+        twists = [_joined(bt_fwds), _joined(bt_bwds)] if self.measured_base else None
+        v, v_after = frame_velocities(
+            robot, self.tool_frame, qf[rows], [_joined(fwds), _joined(bwds)], base, twists, foot=self.foot
+        )
+        self.vel[rows] = v[:, :3]
+        self.vel_after[rows] = v_after[:, :3]
 
     def arrays(self) -> TrialArrays:
         """The arrays as computed so far (NaN where the velocity and the ZMP are not)."""
