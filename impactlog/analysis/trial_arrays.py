@@ -13,8 +13,8 @@ from impactlog import dynamics, kinematics, names
 from impactlog.analysis.arrays import AnalysisParams, PolygonAt
 from impactlog.analysis.filters import lowpass2
 from impactlog.analysis.rotations import frame_rotations
-from impactlog.analysis.velocities import frame_velocities
-from impactlog.contacts import TrialBase, trial_base
+from impactlog.analysis.velocities import FrameVelocity
+from impactlog.contacts import TrialBase, map_blocks, sample_blocks, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError, ModelError
 from impactlog.robot.model import RobotModel
 from impactlog.robot.trial_samples import hold_on_clock, joints_on_clock
@@ -172,6 +172,7 @@ class ArraySource:
         self.fs = 0.0
         self._dq_sig: Signal | None = None
         self._dqf: np.ndarray | None = None
+        self._velocity: FrameVelocity | None = None  # the tool's velocity loop (set up at the first fill)
         q = trial.get(names.Q)
         if robot is None:
             notes.append("no robot model: force kept in the sensor frame; tool speed and ZMP from the robot skipped")
@@ -377,47 +378,79 @@ class ArraySource:
         w = {s: np.nan_to_num(hold_on_clock(sig, t_rows)) for s, sig in self._feet.items()}
         self.zmp_xy[rows] = dynamics.zmp_from_wrenches(robot, qf[rows], base, w, foot=self.foot)[:, :2]
 
-    def _joint_rates(self, c0: int, c1: int) -> np.ndarray:
-        """(c1 - c0, nj) joint velocities over samples ``[c0, c1)``: ``dq`` on the force clock, else ``q``'s
-        differences."""
+    def _joint_rates(self, c0: int, c1: int, cols: np.ndarray) -> np.ndarray:
+        """(c1 - c0, len(cols)) velocities of the joint columns ``cols`` over samples ``[c0, c1)``: ``dq`` on
+        the force clock, else ``q``'s differences."""
         assert self.robot is not None and self.qf is not None
         if self._dqf is not None:
-            return self._dqf[c0:c1]
+            return self._dqf[c0:c1, cols]
         if self._dq_sig is not None:
-            return joints_for_analysis(self.robot, self._dq_sig, self.t_ns[c0:c1])
-        return np.gradient(self.qf[c0:c1], self.t[c0:c1], axis=0)
+            return joints_for_analysis(self.robot, self._dq_sig, self.t_ns[c0:c1])[:, cols]
+        return np.gradient(self.qf[c0:c1, cols], self.t[c0:c1], axis=0)
 
     def _compute_velocity(self, runs: list[tuple[int, int]]) -> None:
-        """The tool velocity over the sample runs ``[a, b)`` (sorted, disjoint): the filters run per run
-        (each from its own warm-up), the per-sample kinematics once over all the runs' samples, for both
-        filter directions in one pass (:func:`~impactlog.analysis.velocities.frame_velocities`)."""
-        robot, qf = self.robot, self.qf
-        if robot is None or qf is None or self.vel is None or self.vel_after is None:
+        """The tool velocity over the sample runs ``[a, b)`` (sorted, disjoint), each filtered from its own
+        warm-up, the runs on two threads (one long run: its samples in two blocks): both filter directions in
+        one pass of :class:`~impactlog.analysis.velocities.FrameVelocity` over the joints it reads."""
+        if self.robot is None or self.qf is None or self.vel is None or self.vel_after is None:
             return
-        if self.measured_base:
-            rows, base = self._rows(runs)
-        else:  # feet flat: the kernel finds the base from the sole itself (no base rows)
-            rows, base = self._rows_only(runs), None
+        if self._velocity is None:
+            feet_flat = not self.measured_base  # the kernel finds the base from the sole itself
+            self._velocity = FrameVelocity(
+                self.robot, self.tool_frame, feet_flat=feet_flat, foot=self.foot, compact=True
+            )
+        if len(runs) == 1:
+            a, b = runs[0]
+            inputs = self._velocity_inputs(a, b)
+            map_blocks(
+                lambda b0, b1: self._velocity_rows(a, b0, b1, *inputs), sample_blocks(a, b, max(4096, -(-(b - a) // 2)))
+            )
+            return
+        map_blocks(lambda a, b: self._velocity_rows(a, a, b, *self._velocity_inputs(a, b)), runs)
+
+    def _velocity_inputs(
+        self, a: int, b: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, list[np.ndarray] | None]:
+        """The filtered joint velocities (forward and backward) of the run ``[a, b)`` in the tool's columns,
+        and with a measured base its poses and filtered twists."""
+        assert self._velocity is not None
         p, n = self.params, self.n
         warm = self.warmup()
-        fwds, bwds, bt_fwds, bt_bwds = [], [], [], []
-        for a, b in runs:
-            a0, b1 = max(a - warm, 0), min(b + warm, n)
-            c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
-            dq = self._joint_rates(c0, c1)
-            fwds.append(_lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
-            bwds.append(_lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a])
-            if self.measured_base:
-                bt = kinematics.base_twist_from_poses(self.t[c0:c1], self._kin_base(c0, c1))
-                bt_fwds.append(_lowpass_causal(bt[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :])
-                bt_bwds.append(_lowpass_causal(bt[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a])
-        # feet flat (no measured base): the base twist keeps the sole still (kinematics.frame_velocity's rule)
-        twists = [_joined(bt_fwds), _joined(bt_bwds)] if self.measured_base else None
-        v, v_after = frame_velocities(
-            robot, self.tool_frame, qf[rows], [_joined(fwds), _joined(bwds)], base, twists, foot=self.foot
+        a0, b1 = max(a - warm, 0), min(b + warm, n)
+        c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
+        dq = self._joint_rates(c0, c1, self._velocity.columns)
+        fwd = _lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :]
+        bwd = _lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
+        if not self.measured_base:
+            return fwd, bwd, None, None
+        bt = kinematics.base_twist_from_poses(self.t[c0:c1], self._kin_base(c0, c1))
+        bt_fwd = _lowpass_causal(bt[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :]
+        bt_bwd = _lowpass_causal(bt[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
+        return fwd, bwd, self._kin_base(a, b), [bt_fwd, bt_bwd]
+
+    def _velocity_rows(
+        self,
+        a: int,
+        b0: int,
+        b1: int,
+        fwd: np.ndarray,
+        bwd: np.ndarray,
+        base: np.ndarray | None,
+        twists: list[np.ndarray] | None,
+    ) -> None:
+        """The tool velocity over samples ``[b0, b1)`` of the run from ``a`` (inputs: :meth:`_velocity_inputs`)."""
+        assert (
+            self._velocity is not None and self.qf is not None and self.vel is not None and self.vel_after is not None
         )
-        self.vel[rows] = v[:, :3]
-        self.vel_after[rows] = v_after[:, :3]
+        i0, i1 = b0 - a, b1 - a
+        v, v_after = self._velocity(
+            self.qf[b0:b1, self._velocity.columns],
+            [fwd[i0:i1], bwd[i0:i1]],
+            None if base is None else base[i0:i1],
+            None if twists is None else [t[i0:i1] for t in twists],
+        )
+        self.vel[b0:b1] = v[:, :3]
+        self.vel_after[b0:b1] = v_after[:, :3]
 
     def arrays(self) -> TrialArrays:
         """The arrays as computed so far (NaN where the velocity and the ZMP are not)."""
