@@ -490,6 +490,7 @@ def detect_impacts(
     rate_thr = stage.rate_threshold_n_per_s
     windows: list[ContactWindow] = []
     rejected: list[Rejected] = []
+    residual = f - baseline  # once (per candidate it was most of the detection's time on a long log)
     for lo, ip, hi in stage.pulses:
         peak_rate = float(np.max(rate[lo : ip + 1]))
         rise = t[ip] - t[lo]
@@ -509,7 +510,7 @@ def detect_impacts(
                     f"of {100 * p.min_speed_drop:.0f}%)"
                 )
         if not reason and velocity is not None and p.direction_check:
-            along = _along_motion(t, velocity, f - baseline, lo, ip, p.speed_window_s)
+            along = _along_motion(t, velocity, residual, lo, ip, p.speed_window_s)
             if along is not None and along > 0.5 * float(mag[ip]):
                 reason = (
                     f"the force pulls the robot along the tool's motion ({along:+.1f} N of {mag[ip]:.1f} N): "
@@ -522,7 +523,6 @@ def detect_impacts(
         t1 = _edge_time(t, mag, ip, hi, rising=False)
         windows.append(ContactWindow(lo, ip, hi, t0, float(t[ip]), t1, peak_rate))
 
-    residual = f - baseline
     return Detection(
         tuple(windows),
         tuple(rejected),
