@@ -14,10 +14,11 @@ own), so it equals it exactly (``tests/test_analysis_windows.py``). :func:`lowpa
 Butterworth section ``scipy.signal.butter(2, ..., output="sos")`` designs, from the steady state of
 the first sample (``sosfilt_zi``), as a loop over the samples: in C (``_lowpass.c``, built once into
 the cache by ``impactlog._native.shared_library``; ``IMPACTLOG_KERNELS=numba`` or no C compiler: the
-same loop in NumPy, vectorised over the columns, bit for bit the same). It is for the short spans the
-analysis filters around impacts (a 10-min log with 60 blows filters 722 spans: 9.5 CPU-s in the NumPy
-loop, about 3 us a sample); from ``LOOP_MAX`` samples ``scipy.signal.sosfilt`` does it (imported then,
-when its import is small beside the work).
+same loop in NumPy, vectorised over the columns, bit for bit the same). The C loop takes any length (a whole
+log's joint velocities: :func:`lowpass2_columns`, block by block with the filter's state carried, so
+without the whole copy); the NumPy loop is for short spans (a 10-min log with 60 blows filters 722
+spans: 9.5 CPU-s in it, about 3 us a sample), and from ``LOOP_MAX`` samples without the C loop
+``scipy.signal.sosfilt`` does it (imported then, when its import is small beside the work).
 """
 
 from __future__ import annotations
@@ -157,7 +158,7 @@ def lowpass2(x: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = Fal
         return np.array(x, dtype=np.float64, copy=True)
     zi = _zi(sos)
     flat = y_in.reshape(n, -1)
-    c_loop = None if n > LOOP_MAX else _c_sos2()
+    c_loop = _c_sos2()
     if c_loop is not None:
         src = np.ascontiguousarray(flat, dtype=np.float64)
         res = np.empty_like(src)
@@ -193,6 +194,45 @@ def lowpass2(x: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = Fal
             res[i] = yi
         out = res.reshape(y_in.shape)
     return out[::-1] if backward else out
+
+
+def lowpass2_columns(
+    x: np.ndarray, cols: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = False, block: int = 1 << 16
+) -> np.ndarray:
+    """:func:`lowpass2` of the columns ``cols`` of (n, m) ``x`` (any memory order), as a new C-contiguous
+    (n, len(cols)) array: with the C loop block by block of ``block`` rows (the columns gathered a block at
+    a time, the filter's state carried from block to block: the same bits as one call), else
+    :func:`lowpass2` of the gathered columns."""
+    xs = np.asarray(x)
+    c = np.asarray(cols, dtype=np.int64)
+    n = xs.shape[0]
+    c_loop = _c_sos2()
+    if c_loop is None or n == 0 or cutoff_hz <= 0 or cutoff_hz >= 0.5 * fs:
+        return np.ascontiguousarray(lowpass2(xs[:, c], fs, cutoff_hz, backward=backward), dtype=np.float64)
+    sos = butter2_sos(cutoff_hz, fs)
+    zi = _zi(sos)
+    coef = np.ascontiguousarray(sos[0, [0, 1, 2, 4, 5]], dtype=np.float64)
+    out = np.empty((n, c.size))
+    first = np.asarray(xs[n - 1 if backward else 0, c], dtype=np.float64)
+    z0 = np.ascontiguousarray(zi[0] * first)
+    z1 = np.ascontiguousarray(zi[1] * first)
+    ptr = ctypes.c_void_p
+    starts = range(0, n, block)
+    for a in reversed(starts) if backward else starts:
+        b = min(a + block, n)
+        src = np.ascontiguousarray(xs[a:b][::-1][:, c] if backward else xs[a:b, c], dtype=np.float64)
+        res = np.empty_like(src)
+        c_loop(
+            ptr(src.ctypes.data),
+            b - a,
+            c.size,
+            ptr(coef.ctypes.data),
+            ptr(z0.ctypes.data),
+            ptr(z1.ctypes.data),
+            ptr(res.ctypes.data),
+        )
+        out[a:b] = res[::-1] if backward else res
+    return out
 
 
 _SOS2_SOURCE = Path(__file__).with_name("_lowpass.c")
