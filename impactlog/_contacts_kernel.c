@@ -222,26 +222,34 @@ void il_bases(const double *q, int64_t qrs, int64_t qcs, int64_t n, const double
     }
 }
 
+/* b (9, row-major): the feet-flat base orientation target (sole in base)^T, the sole in the base frame
+ * its chain's end rotation s->r times its placement spr (9) */
+static void flat_base(const pose *s, const double *spr, const double *target, double *b)
+{
+    double sp[9];
+    const double *S = s->r;
+    for (int y = 0; y < 3; y++) { /* sole in base = S s_place */
+        sp[y] = S[0] * spr[y] + S[1] * spr[3 + y] + S[2] * spr[6 + y];
+        sp[3 + y] = S[3] * spr[y] + S[4] * spr[3 + y] + S[5] * spr[6 + y];
+        sp[6 + y] = S[6] * spr[y] + S[7] * spr[3 + y] + S[8] * spr[6 + y];
+    }
+    for (int x = 0; x < 3; x++) /* target sp^T */
+        for (int y = 0; y < 3; y++)
+            b[3 * x + y] = target[3 * x] * sp[3 * y] + target[3 * x + 1] * sp[3 * y + 1] + target[3 * x + 2] * sp[3 * y + 2];
+}
+
 /* out (n, 3, 3): the frame's world orientation on the base rotations base_r (n, 3, 3), or, when
  * base_r is NULL, on the feet-flat base target (sole in base)^T (chain s, sk joints) */
 void il_rotations(const double *q, int64_t qrs, int64_t qcs, int64_t n, const double *c, int64_t k,
                   const double *s_chain, int64_t sk, const double *target, const double *base_r, double *out)
 {
     pose a, s;
-    double b[9], sp[9];
+    double b[9];
     const double *pr = c + k * JOINT, *spr = s_chain + sk * JOINT;
     for (int64_t i = 0; i < n; i++) {
         if (base_r == 0) {
             chain(q, qrs, qcs, i, s_chain, sk, &s, 0);
-            const double *S = s.r;
-            for (int y = 0; y < 3; y++) { /* sole in base = S s_place */
-                sp[y] = S[0] * spr[y] + S[1] * spr[3 + y] + S[2] * spr[6 + y];
-                sp[3 + y] = S[3] * spr[y] + S[4] * spr[3 + y] + S[5] * spr[6 + y];
-                sp[6 + y] = S[6] * spr[y] + S[7] * spr[3 + y] + S[8] * spr[6 + y];
-            }
-            for (int x = 0; x < 3; x++) /* target sp^T */
-                for (int y = 0; y < 3; y++)
-                    b[3 * x + y] = target[3 * x] * sp[3 * y] + target[3 * x + 1] * sp[3 * y + 1] + target[3 * x + 2] * sp[3 * y + 2];
+            flat_base(&s, spr, target, b);
         } else {
             for (int e = 0; e < 9; e++)
                 b[e] = base_r[9 * i + e];
@@ -305,22 +313,14 @@ void il_velocities(const double *q, int64_t qrs, int64_t qcs, int64_t n, const d
 {
     double tj[JREC * (k > 0 ? k : 1)], sj[JREC * (sk > 0 ? sk : 1)];
     pose a, s;
-    double pt[3], ps[3], R[9], S[9];
+    double pt[3], ps[3], R[9];
     for (int64_t i = 0; i < n; i++) {
         chain(q, qrs, qcs, i, c, k, &a, tj);
         origin(&a, c + k * JOINT + 9, pt);
         if (s_chain) {
             chain(q, qrs, qcs, i, s_chain, sk, &s, sj);
             origin(&s, s_chain + sk * JOINT + 9, ps);
-            const double *spr = s_chain + sk * JOINT, *C = s.r;
-            for (int y = 0; y < 3; y++) { /* sole in base = chain R s_place */
-                S[y] = C[0] * spr[y] + C[1] * spr[3 + y] + C[2] * spr[6 + y];
-                S[3 + y] = C[3] * spr[y] + C[4] * spr[3 + y] + C[5] * spr[6 + y];
-                S[6 + y] = C[6] * spr[y] + C[7] * spr[3 + y] + C[8] * spr[6 + y];
-            }
-            for (int x = 0; x < 3; x++) /* target S^T */
-                for (int y = 0; y < 3; y++)
-                    R[3 * x + y] = target[3 * x] * S[3 * y] + target[3 * x + 1] * S[3 * y + 1] + target[3 * x + 2] * S[3 * y + 2];
+            flat_base(&s, s_chain + sk * JOINT, target, R);
         } else {
             const double *b = base + 7 * i;
             const double nq = sqrt(b[3] * b[3] + b[4] * b[4] + b[5] * b[5] + b[6] * b[6]);

@@ -53,3 +53,44 @@ def write_then_read(
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         return read(path, **read_kw)
+
+
+def every_joint_kind_chain(*, free_flyer: bool = False) -> tuple[Any, Any]:
+    """A 6-joint serial chain with every joint kind the compiled loops branch on (aligned axes of both
+    signs, an oblique axis, a fixed rotation, a prismatic joint) ending in frame ``tip``, as a Pinocchio
+    model (on a free-flyer base with ``free_flyer``) and as ``kinematics.ChainArrays`` (the loops' arrays;
+    its joint columns are the chain's own, 0-5)."""
+    # Pinocchio here: only the tests of the compiled loops build this chain
+    import pinocchio as pin
+
+    from impactlog import kinematics
+
+    model = pin.Model()
+    parent = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base") if free_flyer else 0
+    rot_y = pin.utils.rotate("y", 0.3) @ pin.utils.rotate("z", -0.7)
+    joints = [  # (joint model, fixed rotation, fixed translation, axis, aligned index, sign, revolute)
+        (pin.JointModelRX(), np.eye(3), [0.0, 0.1, -0.05], [1, 0, 0], 0, 1.0, True),
+        (pin.JointModelRevoluteUnaligned(0.0, -1.0, 0.0), np.eye(3), [0.02, 0.0, -0.3], [0, -1, 0], 1, -1.0, True),
+        (pin.JointModelRZ(), rot_y, [0.0, 0.01, -0.3], [0, 0, 1], -1, 1.0, True),  # rot0 not the identity
+        (pin.JointModelRevoluteUnaligned(0.6, 0.0, 0.8), np.eye(3), [0.1, 0.0, 0.0], [0.6, 0, 0.8], -1, 1.0, True),
+        (pin.JointModelPZ(), np.eye(3), [0.0, 0.0, -0.1], [0, 0, 1], -1, 1.0, False),
+        (pin.JointModelRZ(), np.eye(3), [0.0, -0.02, -0.05], [0, 0, 1], 2, 1.0, True),
+    ]
+    for k, (jm, r, t, *_rest) in enumerate(joints):
+        parent = model.addJoint(parent, jm, pin.SE3(r, np.array(t)), f"j{k}")
+    place = pin.SE3(pin.utils.rotate("x", 0.2), np.array([0.03, 0.0, -0.04]))
+    model.addFrame(pin.Frame("tip", parent, 0, place, pin.FrameType.OP_FRAME))
+    chain = kinematics.ChainArrays(
+        np.arange(len(joints), dtype=np.int64),
+        np.array([j[1] for j in joints], dtype=np.float64),
+        np.array([j[3] for j in joints], dtype=np.float64),
+        np.array([j[6] for j in joints], dtype=np.bool_),
+        np.array([j[2] for j in joints], dtype=np.float64),
+        np.array(
+            [(float(j[4]), j[5], 1.0 if j[4] >= 0 and np.allclose(j[1], np.eye(3)) else 0.0) for j in joints],
+            dtype=np.float64,
+        ),
+        np.ascontiguousarray(place.rotation),
+        np.ascontiguousarray(place.translation),
+    )
+    return model, chain

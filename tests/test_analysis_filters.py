@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from checks import every_joint_kind_chain
 from scipy.ndimage import median_filter as scipy_median
 from scipy.signal import savgol_filter as scipy_savgol
 
@@ -64,40 +65,6 @@ def test_savgol_correlation_equals_scipy_signal() -> None:
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * scale)
 
 
-def _pin_model_and_chain():
-    """A 6-joint serial chain with every joint kind the kernels branch on, in Pinocchio and as
-    ``kinematics.ChainArrays`` (the arrays the kernels take)."""
-    model = pin.Model()
-    rot_y = pin.utils.rotate("y", 0.3) @ pin.utils.rotate("z", -0.7)
-    joints = [  # (joint model, fixed rotation, fixed translation, axis, aligned index, sign, revolute)
-        (pin.JointModelRX(), np.eye(3), [0.0, 0.1, -0.05], [1, 0, 0], 0, 1.0, True),
-        (pin.JointModelRevoluteUnaligned(0.0, -1.0, 0.0), np.eye(3), [0.02, 0.0, -0.3], [0, -1, 0], 1, -1.0, True),
-        (pin.JointModelRZ(), rot_y, [0.0, 0.01, -0.3], [0, 0, 1], -1, 1.0, True),  # rot0 not the identity
-        (pin.JointModelRevoluteUnaligned(0.6, 0.0, 0.8), np.eye(3), [0.1, 0.0, 0.0], [0.6, 0, 0.8], -1, 1.0, True),
-        (pin.JointModelPZ(), np.eye(3), [0.0, 0.0, -0.1], [0, 0, 1], -1, 1.0, False),
-        (pin.JointModelRZ(), np.eye(3), [0.0, -0.02, -0.05], [0, 0, 1], 2, 1.0, True),
-    ]
-    parent = 0
-    for k, (jm, r, t, *_rest) in enumerate(joints):
-        parent = model.addJoint(parent, jm, pin.SE3(r, np.array(t)), f"j{k}")
-    place = pin.SE3(pin.utils.rotate("x", 0.2), np.array([0.03, 0.0, -0.04]))
-    model.addFrame(pin.Frame("tip", parent, 0, place, pin.FrameType.OP_FRAME))
-    chain = kinematics.ChainArrays(
-        np.arange(len(joints), dtype=np.int64),
-        np.array([j[1] for j in joints], dtype=np.float64),
-        np.array([j[3] for j in joints], dtype=np.float64),
-        np.array([j[6] for j in joints], dtype=np.bool_),
-        np.array([j[2] for j in joints], dtype=np.float64),
-        np.array(
-            [(float(j[4]), j[5], 1.0 if j[4] >= 0 and np.allclose(j[1], np.eye(3)) else 0.0) for j in joints],
-            dtype=np.float64,
-        ),
-        np.ascontiguousarray(place.rotation),
-        np.ascontiguousarray(place.translation),
-    )
-    return model, chain
-
-
 @pytest.mark.parametrize("loops", ["c", "numba"])
 def test_compiled_chain_poses_equal_pinocchio(loops: str) -> None:
     """``poses`` / ``bases`` / ``relative`` / ``rotations`` on an every-kind chain against Pinocchio's
@@ -105,7 +72,7 @@ def test_compiled_chain_poses_equal_pinocchio(loops: str) -> None:
     from impactlog.spatial import matrix_to_quat
 
     k = _loops(loops)
-    model, c = _pin_model_and_chain()
+    model, c = every_joint_kind_chain()
     data = model.createData()
     rng = np.random.default_rng(3)
     q = rng.uniform(-1.5, 1.5, size=(200, 6))

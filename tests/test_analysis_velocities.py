@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from checks import every_joint_kind_chain
 
 from impactlog import _contacts_c, kinematics
 from impactlog.analysis import velocities
@@ -32,45 +33,11 @@ def _loops():
     return loops
 
 
-def _free_flyer_chain():
-    """A free-flyer base and a 6-joint chain with every joint kind, in Pinocchio and as ChainArrays."""
-    model = pin.Model()
-    ff = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
-    rot_y = pin.utils.rotate("y", 0.3) @ pin.utils.rotate("z", -0.7)
-    joints = [  # (joint model, fixed rotation, fixed translation, axis, aligned index, sign, revolute)
-        (pin.JointModelRX(), np.eye(3), [0.0, 0.1, -0.05], [1, 0, 0], 0, 1.0, True),
-        (pin.JointModelRevoluteUnaligned(0.0, -1.0, 0.0), np.eye(3), [0.02, 0.0, -0.3], [0, -1, 0], 1, -1.0, True),
-        (pin.JointModelRZ(), rot_y, [0.0, 0.01, -0.3], [0, 0, 1], -1, 1.0, True),
-        (pin.JointModelRevoluteUnaligned(0.6, 0.0, 0.8), np.eye(3), [0.1, 0.0, 0.0], [0.6, 0, 0.8], -1, 1.0, True),
-        (pin.JointModelPZ(), np.eye(3), [0.0, 0.0, -0.1], [0, 0, 1], -1, 1.0, False),
-        (pin.JointModelRZ(), np.eye(3), [0.0, -0.02, -0.05], [0, 0, 1], 2, 1.0, True),
-    ]
-    parent = ff
-    for k, (jm, r, t, *_rest) in enumerate(joints):
-        parent = model.addJoint(parent, jm, pin.SE3(r, np.array(t)), f"j{k}")
-    place = pin.SE3(pin.utils.rotate("x", 0.2), np.array([0.03, 0.0, -0.04]))
-    model.addFrame(pin.Frame("tip", parent, 0, place, pin.FrameType.OP_FRAME))
-    chain = kinematics.ChainArrays(
-        np.arange(len(joints), dtype=np.int64),
-        np.array([j[1] for j in joints], dtype=np.float64),
-        np.array([j[3] for j in joints], dtype=np.float64),
-        np.array([j[6] for j in joints], dtype=np.bool_),
-        np.array([j[2] for j in joints], dtype=np.float64),
-        np.array(
-            [(float(j[4]), j[5], 1.0 if j[4] >= 0 and np.allclose(j[1], np.eye(3)) else 0.0) for j in joints],
-            dtype=np.float64,
-        ),
-        np.ascontiguousarray(place.rotation),
-        np.ascontiguousarray(place.translation),
-    )
-    return model, chain
-
-
 def test_velocity_loop_on_every_joint_kind_equals_pinocchio() -> None:
     """The loop with given base poses and twists (and with the base still) against Pinocchio's
     LOCAL_WORLD_ALIGNED frame velocity of a free-flyer model (its base velocity in the base frame)."""
     loops = _loops()
-    model, chain = _free_flyer_chain()
+    model, chain = every_joint_kind_chain(free_flyer=True)
     data = model.createData()
     fid = model.getFrameId("tip")
     rng = np.random.default_rng(11)
