@@ -25,7 +25,7 @@ from impactlog.analysis import (
     format_text,
     tracking_errors,
 )
-from impactlog.analysis.trial_arrays import pick_sensor
+from impactlog.analysis.trial_signals import pick_sensor
 from impactlog.errors import AnalysisError
 from impactlog.store import Signal, Trial
 

@@ -233,7 +233,7 @@ def test_lazy_contact_base_rows_equal_the_whole_base(monkeypatch: pytest.MonkeyP
     from pathlib import Path
 
     from impactlog import contacts, names, parsers
-    from impactlog.analysis.trial_arrays import joints_for_analysis
+    from impactlog.analysis.trial_signals import joints_for_analysis
 
     monkeypatch.setattr(contacts, "COMPILED_MIN", 0 if compiled else 10**12)
     robot = load_robot()

@@ -15,7 +15,7 @@ from impactlog.analysis.compare import (
     tracking_errors,
 )
 from impactlog.analysis.report import ImpactReport
-from impactlog.analysis.trial_arrays import joints_for_analysis
+from impactlog.analysis.trial_signals import joints_for_analysis
 from impactlog.errors import AnalysisError
 from impactlog.robot.model import RobotModel
 from impactlog.store import Signal, Trial

@@ -23,7 +23,8 @@ from impactlog.analysis.design_comparison import compare_design
 from impactlog.analysis.detection import ForceStage, force_stage
 from impactlog.analysis.events import swing_phases
 from impactlog.analysis.report import ImpactReport
-from impactlog.analysis.trial_arrays import ArraySource, TrialArrays, zmp_and_polygon
+from impactlog.analysis.trial_arrays import ArraySource, TrialArrays
+from impactlog.analysis.zmp_polygon import zmp_and_polygon
 from impactlog.errors import AnalysisError
 from impactlog.robot.model import RobotModel
 from impactlog.spatial import row_norms

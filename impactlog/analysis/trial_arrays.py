@@ -13,11 +13,13 @@ from impactlog import dynamics, kinematics, names
 from impactlog.analysis.arrays import AnalysisParams, PolygonAt
 from impactlog.analysis.filters import lowpass2, lowpass2_columns
 from impactlog.analysis.rotations import frame_rotations
+from impactlog.analysis.trial_signals import joints_as_they_are, joints_for_analysis, pick_sensor
 from impactlog.analysis.velocities import FrameVelocity, on_chain
+from impactlog.analysis.zmp_polygon import support_polygon_at
 from impactlog.contacts import TrialBase, map_blocks, sample_blocks, trial_base
-from impactlog.errors import AnalysisError, ImpactlogError, ModelError
+from impactlog.errors import AnalysisError, ImpactlogError
 from impactlog.robot.model import RobotModel
-from impactlog.robot.trial_samples import hold_on_clock, joints_on_clock
+from impactlog.robot.trial_samples import hold_on_clock
 from impactlog.spatial import row_norms
 from impactlog.store import Signal, Trial
 
@@ -53,56 +55,10 @@ class TrialArrays:
     base: np.ndarray | None = None
 
 
-def pick_sensor(trial: Trial, sensor: str | None = None) -> str:
-    """The F/T sensor to analyse: ``sensor``, else the right wrist, the left wrist, the only wrench.
-
-    Raises:
-        AnalysisError: the sensor is not in the trial, or the trial has no wrench; lists the choices.
-    """
-    have = [s.name[len(names.WRENCH_PREFIX) :] for s in trial if s.name.startswith(names.WRENCH_PREFIX)]
-    if sensor is not None:
-        if sensor not in have:
-            raise AnalysisError(
-                f"the trial has no wrench of sensor '{sensor}'; it has wrenches of: {', '.join(have) or '(none)'}"
-            )
-        return sensor
-    for s in (*names.HAND_SENSORS, *have):
-        if s in have:
-            return s
-    raise AnalysisError(
-        f"no wrench signal (wrench/<sensor>) to find impacts in; the trial has: "
-        f"{', '.join(sorted(trial.signals)) or '(none)'}"
-    )
-
-
 def _lowpass_causal(x: np.ndarray, fs: float, cutoff: float, *, backward: bool = False) -> np.ndarray:
     """2nd-order Butterworth low-pass along axis 0, forward (causal) or backward in time (``analysis.filters``:
     not ``scipy.signal``, whose import is 1.1 s of a 3-s analysis)."""
     return lowpass2(x, fs, cutoff, backward=backward)
-
-
-def _joints_as_they_are(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.ndarray | None:
-    """``sig``'s values themselves (read only, not copied: 144 MB at 600k samples) when they already are
-    the robot's joints in its order on clock ``t_ns``; else None."""
-    if sig.rows != t_ns.shape[0] or sig.values.shape[1] != robot.nj or not np.array_equal(sig.t_ns, t_ns):
-        return None
-    try:
-        idx = robot.joint_index(list(sig.columns))
-    except ModelError:
-        return None
-    return sig.values if list(idx) == list(range(robot.nj)) else None
-
-
-def joints_for_analysis(robot: RobotModel, sig: Signal, t_ns: np.ndarray) -> np.ndarray:
-    """(n, nj) joint values of ``sig`` on clock ``t_ns`` (:func:`~impactlog.robot.trial_samples.joints_on_clock`),
-    a joint signal that does not fit the robot an AnalysisError that says what to do."""
-    try:
-        return joints_on_clock(robot, sig, t_ns)
-    except ModelError as exc:
-        raise AnalysisError(
-            f"signal '{sig.name}' does not match robot '{robot.name}' ({exc}); give the robot of this log with "
-            "--robot MODEL, or analyse without one (--no-robot)"
-        ) from exc
 
 
 WHOLE_LOG_MIN = 50_000
@@ -112,11 +68,6 @@ impacts alone walks it again over the swings, most of a log with blows every few
 
 BATCH_SAMPLES = 65_536
 """Samples of short runs whose per-sample kinematics go in one call (bounded copies of their rows)."""
-
-
-def _joined(parts: list[np.ndarray]) -> np.ndarray:
-    """The runs' arrays one after the other (the one array itself when there is one)."""
-    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def merge_spans(spans: Iterable[tuple[int, int]], n: int) -> list[tuple[int, int]]:
@@ -187,7 +138,7 @@ class ArraySource:
         elif q is None:
             notes.append(f"no measured joints ('{names.Q}'): force kept in the sensor frame, no tool speed")
         else:
-            self.qf = _joints_as_they_are(robot, q, self.t_ns)
+            self.qf = joints_as_they_are(robot, q, self.t_ns)
             if self.qf is None:
                 self.qf = joints_for_analysis(robot, q, self.t_ns)
             # the base signal, else from the contacts (its rule noted): contacts.trial_base, every consumer's rule
@@ -209,7 +160,7 @@ class ArraySource:
             self._dq_sig = trial.get(names.DQ)
             if self._dq_sig is not None:
                 # the robot's joints on the force clock already (a DataLogger set): views, not a copy per run
-                self._dqf = _joints_as_they_are(robot, self._dq_sig, self.t_ns)
+                self._dqf = joints_as_they_are(robot, self._dq_sig, self.t_ns)
                 self.speed_src = f"jacobian x dq (low-pass {p.dq_cutoff_hz:g} Hz)"
             else:
                 self.speed_src = f"jacobian x differentiated q (low-pass {p.dq_cutoff_hz:g} Hz)"
@@ -331,7 +282,7 @@ class ArraySource:
             qf, base, foot = self.qf, self.base, self.foot
 
             def polygon_at(i: int) -> np.ndarray:
-                return _support_polygon(
+                return support_polygon_at(
                     robot,
                     qf[i : i + 1],
                     None if base is None else base[i : i + 1],
@@ -544,81 +495,3 @@ def trial_arrays(
     src = ArraySource(trial, robot=robot, sensor=sensor, tool=tool, params=params)
     src.fill_all()
     return src.arrays()
-
-
-def zmp_and_polygon(
-    trial: Trial, t_ns: np.ndarray, robot: RobotModel | None, *, base: TrialBase | None = None
-) -> tuple[np.ndarray | None, PolygonAt | None, str, list[str]]:
-    """ZMP (n, 2) on ``t_ns``, the support polygon, where it came from, and notes. ``base``: the trial's
-    :func:`~impactlog.contacts.trial_base` on ``t_ns`` when the caller has it (else found here, its rule
-    in the notes)."""
-    notes: list[str] = []
-    q = trial.get(names.Q)
-    feet = {s: trial.get(names.wrench(s)) for s in names.FOOT_SENSORS}
-    have_feet = all(v is not None for v in feet.values())
-    if robot is not None and q is not None:
-        qf = joints_for_analysis(robot, q, t_ns)
-        tb = base
-        if tb is None:
-            tb = trial_base(robot, trial, t_ns, qf)
-            if tb.note:
-                notes.append(tb.note)
-        b, foot = tb.given, tb.foot
-        wrenches = None
-        if have_feet:
-            wrenches = {
-                s: np.nan_to_num(hold_on_clock(sig.select(names.WRENCH_COLUMNS), t_ns))  # damaged samples: 0
-                for s, sig in feet.items()
-                if sig is not None
-            }
-
-        def polygon_at(i: int) -> np.ndarray:
-            return _support_polygon(
-                robot,
-                qf[i : i + 1],
-                None if b is None else b[i : i + 1],
-                None if wrenches is None else {s: v[i : i + 1] for s, v in wrenches.items()},
-                foot,
-            )
-
-        poly: PolygonAt | None = None
-        try:
-            polygon_at(0)  # fails early (no soles, no foot loaded) with the reason
-            poly = PolygonAt(polygon_at)
-        except ImpactlogError as exc:
-            notes.append(f"no support polygon: {exc}")
-        if wrenches is not None:
-            return dynamics.zmp_from_wrenches(robot, qf, b, wrenches, foot=foot)[:, :2], poly, "foot wrenches", notes
-        zsig = trial.get(names.ZMP)
-        if zsig is not None and zsig.frame in ("", "world"):
-            return zsig.resample(t_ns, method="linear").values[:, :2], poly, "zmp signal", notes
-        z = dynamics.zmp_multibody(robot, t_ns / names.NS_PER_S, qf, b, foot=foot)[:, :2]
-        notes.append("ZMP from the multibody model (joint motion only; no foot wrenches in the log)")
-        return z, poly, "multibody", notes
-    zsig = trial.get(names.ZMP)
-    if zsig is not None:
-        if zsig.frame not in ("", "world"):
-            notes.append(f"ZMP signal is in frame '{zsig.frame}', used as is (no robot to move it to the world)")
-        return zsig.resample(t_ns, method="linear").values[:, :2], None, "zmp signal", notes
-    return None, None, "", notes
-
-
-def _support_polygon(
-    robot: RobotModel,
-    q: np.ndarray,
-    base: np.ndarray | None,
-    wrenches: dict[str, np.ndarray] | None,
-    foot: str = "rsole",
-) -> np.ndarray:
-    """(k, 2) support polygon [m] (counter-clockwise, world) at the first sample of ``q``
-    (``dynamics.support_polygon``: the soles loaded above its contact force, else those on the floor).
-
-    Raises:
-        AnalysisError: no foot in contact there.
-    """
-    hull = dynamics.support_polygon(robot, q[:1], None if base is None else base[:1], wrenches, foot=foot)[0]
-    if hull.shape[0] < 3:
-        raise AnalysisError(
-            f"no foot in contact (vertical force < {dynamics.CONTACT_FZ_N:g} N on every sole, or soles off the floor)"
-        )
-    return np.asarray(hull, dtype=np.float64)
