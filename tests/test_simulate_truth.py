@@ -4,6 +4,7 @@ impact-triggered swing-back (issue 18). Each run is a few simulated seconds."""
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -30,6 +31,8 @@ from impactlog.simulate.options import EVENT_CODES
 from impactlog.simulate.scene import NailScene
 from impactlog.simulate.schedule import _smoothstep
 from impactlog.store import Signal, Trial
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 RATE = 200.0
 PUSH = Push(t_s=1.0, duration_s=0.1, force_n=(80.0, 0.0, 0.0))  # 8 N s forward on the chest
@@ -427,7 +430,7 @@ def test_triggered_swing_back_after_a_designed_follow_through() -> None:
     from impactlog.simulate import event_times, load_motion
     from impactlog.simulate.run import build_schedule
 
-    inp = load_motion("examples/paper_nailing.toml")
+    inp = load_motion(EXAMPLES / "paper_nailing.toml")
     r, motion = inp.robot, inp.motion
     assert r is not None and inp.scene is not None
     meta = motion.meta
@@ -467,7 +470,7 @@ def test_a_timed_follow_through_on_the_nail_is_warned() -> None:
     from impactlog.simulate import event_times, load_motion
     from impactlog.simulate.schedule import follow_through_warning
 
-    inp = load_motion("examples/paper_nailing.toml")
+    inp = load_motion(EXAMPLES / "paper_nailing.toml")
     r, motion = inp.robot, inp.motion
     assert r is not None and inp.scene is not None
     start = float(event_times(motion, "impact_start")[0])
