@@ -17,15 +17,17 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyarrow as pa
 
 from impactlog import atomic
 from impactlog.caches import cache_dir
 from impactlog.errors import FormatError, ModelError, ParseError
 from impactlog.spatial import quat_to_matrix
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 NS_PER_S = 1_000_000_000
 
@@ -118,6 +120,8 @@ def decimal_chars_to_ns(chars: np.ndarray, digits: int = 9) -> np.ndarray | None
 def _decimal_ns_fast(arr: pa.Array, digits: int) -> np.ndarray | None:
     """Unsigned ``ddd.ffffff`` strings to ns straight from the Arrow buffers; None when any string has
     another shape (the general path then handles it)."""
+    import pyarrow as pa  # here, not at the top: see parse_time_ns
+
     if arr.null_count or len(arr) == 0 or arr.type != pa.string():
         return None
     n = len(arr)
@@ -162,6 +166,10 @@ def parse_time_ns(text: pa.Array | pa.ChunkedArray | Sequence[str], *, scale_ns:
     Raises:
         ValueError: with ``.args[1]`` the index of the first string that is not a finite number.
     """
+    # pyarrow here, not at the top: its import is 0.05 s of every command (-X importtime), and a read
+    # through the compiled scanner (a DataLogger set) never needs it
+    import pyarrow as pa
+
     arr = text if isinstance(text, pa.Array | pa.ChunkedArray) else pa.array(list(text), pa.string())
     if isinstance(arr, pa.ChunkedArray):
         arr = arr.combine_chunks()

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
-import pyarrow as pa
 from impactlog.parsers._common import is_float, parse_error, parse_time_ns
 from impactlog.parsers._scan import Kernel, c_kernel, numba_kernel, scan
 
@@ -340,7 +339,9 @@ def _fast(path: Path, ncols: int, trailing: bool, complete: bool, scale: int) ->
     it as the integer ``time * 10^d``, i.e. integer ns, parsed from the digits, never through a float.
     A time with more than d decimals or beyond 10^10 s does not fit and the careful path runs.
     """
-    import pyarrow.csv as pcsv  # here: only a file the compiled scanner does not take comes this way
+    # here: only a file the compiled scanner does not take comes this way (pyarrow's import: 0.05 s)
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
 
     digits = {1_000_000_000: 9, 1_000_000: 6, 1_000: 3, 1: 0}.get(scale)
     names = ["t", *[f"c{j}" for j in range(ncols)]] + (["_"] if trailing else [])

@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyarrow as pa
 
 from impactlog.errors import StoreError, check_not_lfs_pointer
 from impactlog.store.signal import TIME_COLUMN, Signal
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 MANIFEST = "trial.json"
 FORMAT_VERSION = 1
@@ -112,9 +114,6 @@ def _check_manifest(m: Any, mpath: Path) -> None:
         files_seen.add(f.lower())
 
 
-_ARROW_TYPES = {np.dtype(np.int64): pa.int64(), np.dtype(np.float64): pa.float64()}
-
-
 def arrow_column(a: np.ndarray) -> pa.Array:
     """A 1-D int64 or float64 array as an Arrow array over the same bytes (copied only when strided).
 
@@ -122,13 +121,19 @@ def arrow_column(a: np.ndarray) -> pa.Array:
     that a ``convert -o trial`` paid for nothing (session 6, -X importtime). The bytes are the same, NaN
     payloads and -0.0 included, with no nulls.
     """
+    # pyarrow here and in the functions below, not at the top: its import is 0.05 s of every command
+    # (-X importtime) and a read of a raw log (a DataLogger set through the compiled scanner) never needs it
+    import pyarrow as pa
+
     a = np.ascontiguousarray(a)
-    return pa.Array.from_buffers(_ARROW_TYPES[a.dtype], a.shape[0], [None, pa.py_buffer(a)])
+    kind = {np.dtype(np.int64): pa.int64(), np.dtype(np.float64): pa.float64()}[a.dtype]
+    return pa.Array.from_buffers(kind, a.shape[0], [None, pa.py_buffer(a)])
 
 
 def _write_parquet(sig: Signal, path: Path) -> None:
     # Dictionary encoding would hash floats (merging NaN payloads and -0.0/0.0); plain keeps bits.
     # Page CRCs (pyarrow >= 15) so that a damaged page is found on load (``page_checksum_verification``).
+    import pyarrow as pa  # here, not at the top: see arrow_column
     import pyarrow.parquet as pq  # here, not at the top: a read of a raw log never needs it (~0.02 CPU-s)
 
     arrays = [arrow_column(sig.t_ns)] + [arrow_column(sig.values[:, j]) for j in range(sig.values.shape[1])]
@@ -140,6 +145,8 @@ def _write_parquet(sig: Signal, path: Path) -> None:
 
 def _column_numpy(col: pa.ChunkedArray) -> np.ndarray:
     """A numeric column without nulls as numpy from its Arrow buffers (``to_numpy`` imports pandas)."""
+    import pyarrow as pa  # here, not at the top: see arrow_column
+
     if col.null_count or not (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)):
         return col.to_numpy()
     # the dtype from the type's kind and width (DataType.to_pandas_dtype imports pandas on pyarrow < 19)
@@ -150,6 +157,7 @@ def _column_numpy(col: pa.ChunkedArray) -> np.ndarray:
 
 
 def _read_parquet(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    import pyarrow as pa  # here, not at the top: see arrow_column
     import pyarrow.parquet as pq  # here, not at the top (see _write_parquet)
 
     check_not_lfs_pointer(path, error=StoreError)
