@@ -169,6 +169,15 @@ _POOL: dict[
 ] = {}  # by process id: a forked worker makes its own (its parent's threads are gone)
 
 
+def _pool() -> ThreadPoolExecutor:
+    """The process's two loop threads (made anew in a forked worker)."""
+    pid = os.getpid()
+    if pid not in _POOL:
+        _POOL.clear()
+        _POOL[pid] = ThreadPoolExecutor(max_workers=2, thread_name_prefix="impactlog-loops")
+    return _POOL[pid]
+
+
 def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) -> None:
     """``fn(b0, b1)`` for every block, on two threads when there are several blocks and two cores: the
     compiled loops release the GIL (``ctypes`` calls, numba's ``nogil``) and each block writes its own rows,
@@ -177,12 +186,17 @@ def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) ->
         for b0, b1 in blocks:
             fn(b0, b1)
         return
-    pid = os.getpid()
-    if pid not in _POOL:
-        _POOL.clear()
-        _POOL[pid] = ThreadPoolExecutor(max_workers=2, thread_name_prefix="impactlog-loops")
-    for _ in _POOL[pid].map(lambda b: fn(*b), blocks):
+    for _ in _pool().map(lambda b: fn(*b), blocks):
         pass
+
+
+def map_calls(*calls: Callable[[], Any]) -> list[Any]:
+    """Each call's result, in order, on :func:`map_blocks`' two threads when there are several calls and two
+    cores (independent calls whose work is in compiled loops, which release the GIL); not from inside a
+    block of :func:`map_blocks` (its threads would wait on themselves)."""
+    if len(calls) < 2 or (os.cpu_count() or 1) < 2:
+        return [c() for c in calls]
+    return list(_pool().map(lambda c: c(), calls))
 
 
 class _SolePoses:

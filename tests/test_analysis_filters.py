@@ -10,6 +10,8 @@ fixed rotation, a prismatic joint), and each other's bits on the shipped robot's
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -211,6 +213,33 @@ def test_map_blocks_in_a_forked_worker() -> None:
         got = pool.apply_async(_forked_map).get(timeout=60)
     np.testing.assert_array_equal(got, np.arange(10.0))
     np.testing.assert_array_equal(out, np.arange(10.0))
+
+
+def test_map_calls_gives_each_result_in_order_and_raises() -> None:
+    """``contacts.map_calls``: the calls' results in the order given (the slow first one too), a call's
+    error raised to the caller, one call or none run here."""
+    import threading
+    import time
+
+    from impactlog import contacts
+
+    threads: set[str] = set()
+
+    def slow() -> str:
+        threads.add(threading.current_thread().name)
+        time.sleep(0.1)
+        return "first"
+
+    def fast() -> str:
+        threads.add(threading.current_thread().name)
+        return "second"
+
+    assert contacts.map_calls(slow, fast) == ["first", "second"]
+    if (os.cpu_count() or 1) >= 2:
+        assert all(t.startswith("impactlog-loops") for t in threads)
+    assert contacts.map_calls(fast) == ["second"] and contacts.map_calls() == []
+    with pytest.raises(ZeroDivisionError):
+        contacts.map_calls(slow, lambda: 1 / 0)
 
 
 def _forked_map() -> np.ndarray:

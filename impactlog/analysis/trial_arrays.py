@@ -16,7 +16,7 @@ from impactlog.analysis.rotations import frame_rotations
 from impactlog.analysis.trial_signals import joints_as_they_are, joints_for_analysis, pick_sensor
 from impactlog.analysis.velocities import FrameVelocity, on_chain
 from impactlog.analysis.zmp_polygon import support_polygon_at
-from impactlog.contacts import TrialBase, map_blocks, sample_blocks, trial_base
+from impactlog.contacts import TrialBase, map_blocks, map_calls, sample_blocks, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError
 from impactlog.robot.model import RobotModel
 from impactlog.robot.trial_samples import hold_on_clock
@@ -243,8 +243,10 @@ class ArraySource:
         else:
             dq = np.gradient(qf[:, cols], self.t, axis=0)
             cols = np.arange(len(cols))
-        fwd = lowpass2_columns(dq, cols, self.fs, cut)
-        bwd = lowpass2_columns(dq, cols, self.fs, cut, backward=True)
+        fwd, bwd = map_calls(  # the two directions at once (each a C loop over the samples)
+            lambda: lowpass2_columns(dq, cols, self.fs, cut),
+            lambda: lowpass2_columns(dq, cols, self.fs, cut, backward=True),
+        )
         n = self.n
         rot = np.empty((n, 3, 3))
         self.vel, self.vel_after = np.empty((n, 3)), np.empty((n, 3))
