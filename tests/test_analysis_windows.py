@@ -193,3 +193,36 @@ def test_the_filters_equal_scipy_signals() -> None:
                 np.testing.assert_allclose(got, want[::-1] if backward else want, rtol=1e-11, atol=1e-11)
     x = rng.normal(size=(20, 2))
     assert filters.lowpass2(x, 100.0, 50.0) is x  # at or above Nyquist: unfiltered, as before
+
+
+def test_polygons_at_many_samples_are_the_polygons_one_by_one(robot) -> None:
+    """``PolygonAt.many`` (one pass over the contacts' samples, as ``analyze_arrays`` asks) gives each
+    sample's polygon of ``PolygonAt(i)`` bit for bit, from the arrays and from ``zmp_and_polygon``; a
+    sample with no sole in contact gives its error."""
+    from impactlog.analysis.zmp_polygon import zmp_and_polygon
+    from impactlog.errors import ImpactlogError
+
+    trial = parsers.read(SAMPLES / "nailing_trial")
+    src = ArraySource(trial, robot=robot)
+    _, other, _, _ = zmp_and_polygon(trial, src.t_ns, robot)
+    rows = [0, 17, 400, 401, src.n - 1]
+    for poly in (src.poly, other):
+        assert poly is not None
+        many = poly.many(rows)
+        for i, got in zip(rows, many, strict=True):
+            assert not isinstance(got, ImpactlogError)
+            assert got.view(np.int64).tolist() == poly(i).view(np.int64).tolist()
+    # both feet unloaded from sample 400 on: a polygon before, the error after
+    lifted = Trial(robot=trial.robot, sources=list(trial.sources))
+    for sig in trial:
+        if sig.name in (names.wrench("lfsensor"), names.wrench("rfsensor")):
+            v = sig.values.copy()
+            v[sig.t_ns >= src.t_ns[400]] = 0.0
+            sig = Signal(sig.name, sig.t_ns, v, sig.columns, unit=sig.unit, frame=sig.frame, kind=sig.kind)
+        lifted.add(sig)
+    part = ArraySource(lifted, robot=robot)
+    assert part.poly is not None
+    got = part.poly.many(rows)
+    assert [isinstance(g, ImpactlogError) for g in got] == [False, False, True, True, True]
+    with pytest.raises(ImpactlogError, match="no foot in contact"):
+        part.poly(400)

@@ -4,7 +4,7 @@ ImpactReport (no robot, no Trial needed).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,9 +32,23 @@ class PolygonAt:
     """
 
     at: Callable[[int], np.ndarray]
+    at_many: Callable[[Sequence[int]], list[np.ndarray | ImpactlogError]] | None = None
+    """The polygons at several samples in one pass (each the polygon or its error), or None: one by one."""
 
     def __call__(self, i: int) -> np.ndarray:
         return self.at(i)
+
+    def many(self, samples: Sequence[int]) -> list[np.ndarray | ImpactlogError]:
+        """The polygon at each of ``samples`` (the error where no sole is in contact), as ``self(i)`` gives it."""
+        if self.at_many is not None:
+            return self.at_many(samples)
+        out: list[np.ndarray | ImpactlogError] = []
+        for i in samples:
+            try:
+                out.append(self.at(i))
+            except ImpactlogError as exc:
+                out.append(exc)
+        return out
 
 
 @dataclass(frozen=True)
@@ -148,6 +162,8 @@ def analyze_arrays(
     impacts = []
     extra_notes: list[str] = []
     sw = p.detection.speed_window_s
+    # the robot's support polygon at every contact, in one pass over the contacts' samples
+    polys = polygon.many([w.i_start for w in det.windows]) if isinstance(polygon, PolygonAt) else None
     for k, w in enumerate(det.windows):
         direction = None
         v_before = v_after = None
@@ -162,12 +178,12 @@ def analyze_arrays(
         fm = force_metrics(t, det.residual, w, direction=direction)
         zm = None
         poly_k: np.ndarray | None = None if isinstance(polygon, PolygonAt) else polygon
-        if isinstance(polygon, PolygonAt):  # the robot's feet at this contact
-            try:
-                poly_k = polygon(w.i_start)
-            except ImpactlogError as exc:
-                poly_k = None
-                extra_notes.append(f"impact {k + 1}: no support polygon ({exc})")
+        if polys is not None:  # the robot's feet at this contact
+            got = polys[k]
+            if isinstance(got, ImpactlogError):
+                extra_notes.append(f"impact {k + 1}: no support polygon ({got})")
+            else:
+                poly_k = got
         if zmp_xy is not None:
             zm = zmp_metrics(
                 t,

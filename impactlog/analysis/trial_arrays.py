@@ -4,7 +4,7 @@ the tool velocity from the measured joints (Jacobian x filtered dq), the ZMP and
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +15,7 @@ from impactlog.analysis.filters import lowpass2, lowpass2_columns
 from impactlog.analysis.rotations import frame_rotations
 from impactlog.analysis.trial_signals import joints_as_they_are, joints_for_analysis, pick_sensor
 from impactlog.analysis.velocities import FrameVelocity, on_chain
-from impactlog.analysis.zmp_polygon import support_polygon_at
+from impactlog.analysis.zmp_polygon import support_polygon_at, support_polygons_at
 from impactlog.contacts import TrialBase, map_blocks, map_calls, sample_blocks, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError
 from impactlog.robot.model import RobotModel
@@ -292,9 +292,16 @@ class ArraySource:
                     foot,
                 )
 
+            def polygons_at(rows: Sequence[int]) -> list[np.ndarray | ImpactlogError]:
+                r = np.asarray(rows, dtype=np.int64)
+                w = None
+                if have_feet:  # damaged samples: 0
+                    w = {s: np.nan_to_num(hold_on_clock(sig, self.t_ns[r])) for s, sig in self._feet.items()}
+                return support_polygons_at(robot, qf[r], None if base is None else base[r], w, foot)
+
             try:
                 polygon_at(0)  # fails early (no soles, no foot loaded) with the reason
-                self.poly = PolygonAt(polygon_at)
+                self.poly = PolygonAt(polygon_at, polygons_at)
             except ImpactlogError as exc:
                 notes.append(f"no support polygon: {exc}")
             if have_feet:

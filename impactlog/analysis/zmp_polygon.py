@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from impactlog import dynamics, names
@@ -50,10 +52,15 @@ def zmp_and_polygon(
                 foot,
             )
 
+        def polygons_at(rows: Sequence[int]) -> list[np.ndarray | ImpactlogError]:
+            r = np.asarray(rows, dtype=np.int64)
+            w = None if wrenches is None else {s: v[r] for s, v in wrenches.items()}
+            return support_polygons_at(robot, qf[r], None if b is None else b[r], w, foot)
+
         poly: PolygonAt | None = None
         try:
             polygon_at(0)  # fails early (no soles, no foot loaded) with the reason
-            poly = PolygonAt(polygon_at)
+            poly = PolygonAt(polygon_at, polygons_at)
         except ImpactlogError as exc:
             notes.append(f"no support polygon: {exc}")
         if wrenches is not None:
@@ -72,6 +79,32 @@ def zmp_and_polygon(
     return None, None, "", notes
 
 
+def support_polygons_at(
+    robot: RobotModel,
+    q: np.ndarray,
+    base: np.ndarray | None,
+    wrenches: dict[str, np.ndarray] | None,
+    foot: str = "rsole",
+) -> list[np.ndarray | ImpactlogError]:
+    """The (k, 2) support polygon [m] (counter-clockwise, world) at every sample of ``q`` (``base`` and
+    ``wrenches`` on the same samples; ``dynamics.support_polygon``: the soles loaded above its contact
+    force, else those on the floor), in one pass; an AnalysisError where no foot is in contact."""
+    hulls = dynamics.support_polygon(robot, q, base, wrenches, foot=foot)
+    out: list[np.ndarray | ImpactlogError] = []
+    for i in range(len(hulls)):
+        hull = hulls[i]
+        if hull.shape[0] < 3:
+            out.append(
+                AnalysisError(
+                    f"no foot in contact (vertical force < {dynamics.CONTACT_FZ_N:g} N on every sole, "
+                    "or soles off the floor)"
+                )
+            )
+        else:
+            out.append(np.asarray(hull, dtype=np.float64))
+    return out
+
+
 def support_polygon_at(
     robot: RobotModel,
     q: np.ndarray,
@@ -79,15 +112,18 @@ def support_polygon_at(
     wrenches: dict[str, np.ndarray] | None,
     foot: str = "rsole",
 ) -> np.ndarray:
-    """(k, 2) support polygon [m] (counter-clockwise, world) at the first sample of ``q``
-    (``dynamics.support_polygon``: the soles loaded above its contact force, else those on the floor).
+    """(k, 2) support polygon [m] at the first sample of ``q`` (:func:`support_polygons_at`).
 
     Raises:
         AnalysisError: no foot in contact there.
     """
-    hull = dynamics.support_polygon(robot, q[:1], None if base is None else base[:1], wrenches, foot=foot)[0]
-    if hull.shape[0] < 3:
-        raise AnalysisError(
-            f"no foot in contact (vertical force < {dynamics.CONTACT_FZ_N:g} N on every sole, or soles off the floor)"
-        )
-    return np.asarray(hull, dtype=np.float64)
+    got = support_polygons_at(
+        robot,
+        q[:1],
+        None if base is None else base[:1],
+        None if wrenches is None else {s: v[:1] for s, v in wrenches.items()},
+        foot,
+    )[0]
+    if isinstance(got, ImpactlogError):
+        raise got
+    return got
