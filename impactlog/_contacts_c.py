@@ -65,8 +65,7 @@ def _load() -> Any:
         "il_relative": [ptr, i64, i64, i64, ptr, i64, ptr, i64, ptr, ptr, ptr],
         "il_bases": [ptr, i64, i64, i64, ptr, i64, ptr, ptr],
         "il_rotations": [ptr, i64, i64, i64, ptr, i64, ptr, i64, ptr, ptr, ptr],
-        "il_velocities": [ptr, i64, i64, i64, ptr, i64, ptr, i64, ptr, ptr, i64, ptr, i64, i64, ptr, ptr]
-        + [i64, ptr, ptr],
+        "il_velocities": [ptr, i64, i64, i64, ptr, i64, ptr, i64, ptr, ptr, i64, ptr, i64, i64, ptr, ptr],
     }.items():
         fn = getattr(lib, name)
         fn.argtypes, fn.restype = args, None
@@ -110,12 +109,11 @@ def _load() -> Any:
             _out(out),
         )
 
-    def velocities(q, chain, sole, base, dqs, base_twists, outs, rotation=None):  # noqa: ANN001, ANN202
+    def velocities(q, chain, sole, base, dqs, base_twists, outs):  # noqa: ANN001, ANN202
         """``outs[s]`` (n, 6): the frame's (``chain``, a ChainArrays) world velocity for the joint velocities
         ``dqs[s]`` (n, nj, all of one memory layout). ``sole`` = (ChainArrays, world orientation (3, 3)):
         feet flat on that sole; else on the base poses ``base`` (n, 7) with ``base_twists`` (one (n, 6)
-        per set, or None: the base still). ``rotation`` = (joint index k in the chain, placement (3, 3),
-        out (n, 3, 3)): also the world orientation of the frame placed on the chain's joint k."""
+        per set, or None: the base still)."""
         n, m = len(q), len(dqs)
         if len(outs) != m or (base_twists is not None and len(base_twists) != m):
             raise ValueError("velocities: one output (and base twist) per joint-velocity set")
@@ -142,13 +140,6 @@ def _load() -> Any:
                     raise ValueError("velocities: base twists (n, 6)")
                 twists = (ctypes.c_void_p * m)(*[t.ctypes.data for t in keep])
         c = pack_chain(*chain)
-        rk, rot_place, rot_out = -1, None, None
-        if rotation is not None:
-            rk = int(rotation[0])
-            rot_place = np.ascontiguousarray(rotation[1], dtype=np.float64)
-            rot_out = rotation[2]
-            if not 0 <= rk < len(chain.cols) or rot_place.shape != (3, 3) or rot_out.shape != (n, 3, 3):
-                raise ValueError("velocities: rotation = (joint index in the chain, placement (3, 3), out (n, 3, 3))")
         lib.il_velocities(
             *_q(q),
             n,
@@ -164,9 +155,6 @@ def _load() -> Any:
             dcs,
             twists,
             (ctypes.c_void_p * m)(*[_out(o) for o in outs]),
-            rk,
-            None if rot_place is None else rot_place.ctypes.data,
-            None if rot_out is None else _out(rot_out),
         )
 
     return SimpleNamespace(

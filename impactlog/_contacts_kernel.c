@@ -23,11 +23,11 @@ typedef struct {
     double p[3];
 } pose;
 
-#define JREC 15 /* doubles a joint's record for the velocity loop (see chain) */
+#define JREC 6 /* doubles a joint's record for the velocity loop (see chain) */
 
 /* the chain's end pose in the base frame; with joints != NULL also, per joint j (JREC doubles from
- * joints + JREC j), its axis R_j axis_j (the axis turns with nothing of its own joint), its origin p_j
- * and its rotation R_j (row-major), all in the base frame, for the velocity loop */
+ * joints + JREC j), its axis R_j axis_j (the axis turns with nothing of its own joint) and its origin
+ * p_j, both in the base frame, for the velocity loop */
 static void chain(const double *q, int64_t qrs, int64_t qcs, int64_t i, const double *c, int64_t k, pose *out,
                   double *joints)
 {
@@ -106,9 +106,6 @@ static void chain(const double *q, int64_t qrs, int64_t qcs, int64_t i, const do
             o[1] = r10 * J[5] + r11 * J[6] + r12 * J[7];
             o[2] = r20 * J[5] + r21 * J[6] + r22 * J[7];
             o[3] = p0; o[4] = p1; o[5] = p2;
-            o[6] = r00; o[7] = r01; o[8] = r02;
-            o[9] = r10; o[10] = r11; o[11] = r12;
-            o[12] = r20; o[13] = r21; o[14] = r22;
         }
     }
     out->r[0] = r00; out->r[1] = r01; out->r[2] = r02;
@@ -302,14 +299,10 @@ static void origin(const pose *a, const double *pp, double *P)
  * moves so that the sole stays still: v = R (v_t - v_s - w_s x (p_t - p_s)), w = R (w_t - w_s) (tool t and
  * sole s in the base frame). Else on the base poses base (n, 7: x y z qx qy qz qw, spatial.quat_to_matrix's
  * rotation) with the base twists bt[s] (n, 6) [v, w] at the base origin, world axes (NULL: the base
- * still): v = v_b + w_b x (R p_t) + R v_t, w = w_b + R w_t.
- * With rot_out != NULL also rot_out (n, 9): the world orientation of a frame on the chain's joint rk (a
- * prefix of the chain: a wrist sensor before the tool) with placement rot_place (9), R (R_rk rot_place):
- * feet flat il_rotations' values, the same operations in the same order */
+ * still): v = v_b + w_b x (R p_t) + R v_t, w = w_b + R w_t */
 void il_velocities(const double *q, int64_t qrs, int64_t qcs, int64_t n, const double *c, int64_t k,
                    const double *s_chain, int64_t sk, const double *target, const double *base, int64_t m,
-                   const double *const *dq, int64_t drs, int64_t dcs, const double *const *bt, double *const *out,
-                   int64_t rk, const double *rot_place, double *rot_out)
+                   const double *const *dq, int64_t drs, int64_t dcs, const double *const *bt, double *const *out)
 {
     double tj[JREC * (k > 0 ? k : 1)], sj[JREC * (sk > 0 ? sk : 1)];
     pose a, s;
@@ -328,17 +321,6 @@ void il_velocities(const double *q, int64_t qrs, int64_t qcs, int64_t n, const d
             R[0] = 1 - 2 * (y * y + z * z); R[1] = 2 * (x * y - z * qw); R[2] = 2 * (x * z + y * qw);
             R[3] = 2 * (x * y + z * qw); R[4] = 1 - 2 * (x * x + z * z); R[5] = 2 * (y * z - x * qw);
             R[6] = 2 * (x * z - y * qw); R[7] = 2 * (y * z + x * qw); R[8] = 1 - 2 * (x * x + y * y);
-        }
-        if (rot_out) { /* chain R place, then R (chain R place), as il_rotations */
-            const double *Rk = tj + JREC * rk + 6, *pr = rot_place;
-            double *o = rot_out + 9 * i;
-            for (int y = 0; y < 3; y++) {
-                const double c0 = Rk[0] * pr[y] + Rk[1] * pr[3 + y] + Rk[2] * pr[6 + y];
-                const double c1 = Rk[3] * pr[y] + Rk[4] * pr[3 + y] + Rk[5] * pr[6 + y];
-                const double c2 = Rk[6] * pr[y] + Rk[7] * pr[3 + y] + Rk[8] * pr[6 + y];
-                for (int x = 0; x < 3; x++)
-                    o[3 * x + y] = R[3 * x] * c0 + R[3 * x + 1] * c1 + R[3 * x + 2] * c2;
-            }
         }
         for (int64_t e = 0; e < m; e++) {
             const double *d = dq[e] + i * drs;

@@ -133,36 +133,6 @@ def test_frame_velocities_errors(robot) -> None:
         velocities.frame_velocities(robot, tool, q, [dq], np.tile([0, 0, 0, 0, 0, 0, 1.0], (n, 1)), [dq[:, :6]] * 2)
 
 
-def test_rotation_from_the_velocity_pass_is_frame_rotations(robot) -> None:
-    """The wrist sensor's world orientation from the tool's velocity pass (the sensor on the tool's chain):
-    feet flat the bits of ``frame_rotations`` (the compiled loop of the force rotation), with a base to
-    rounding; a frame off the chain is refused."""
-    from impactlog.analysis.rotations import COMPILED_MIN, frame_rotations
-
-    _loops()
-    rng = np.random.default_rng(14)
-    n = COMPILED_MIN
-    q = robot.half_sitting() + 0.4 * np.sin(np.linspace(0.0, 30.0, n)[:, None] + rng.uniform(0, 6, robot.nj))
-    q = np.asfortranarray(q)
-    dq = rng.normal(size=(n, robot.nj))
-    tool = next(iter(robot.tools.values())).frame
-    sensor = robot.sensors["rhsensor"].frame
-    assert velocities.on_chain(robot, sensor, tool)
-    fv = velocities.FrameVelocity(robot, tool, feet_flat=True, compact=True, rotated=sensor)
-    rot = np.empty((n, 3, 3))
-    v = fv(q[:, fv.columns], [dq[:, fv.columns]], rotation_out=rot)[0]
-    assert rot.view(np.int64).tolist() == frame_rotations(robot, sensor, q).view(np.int64).tolist()
-    np.testing.assert_allclose(v, velocities.frame_velocities(robot, tool, q, [dq])[0], rtol=0, atol=1e-12)
-    base = np.c_[rng.normal(0, 0.1, (n, 3)), rng.normal(0, 1, (n, 4))]
-    base[:, 3:] /= np.linalg.norm(base[:, 3:], axis=1, keepdims=True)
-    fb = velocities.FrameVelocity(robot, tool, feet_flat=False, rotated=sensor)
-    fb(q, [dq], base, rotation_out=rot)
-    np.testing.assert_allclose(rot, frame_rotations(robot, sensor, q, base), rtol=0, atol=1e-12)
-    assert not velocities.on_chain(robot, robot.sensors["lhsensor"].frame, tool)
-    with pytest.raises(ModelError, match="not on the joints"):
-        velocities.FrameVelocity(robot, tool, feet_flat=True, rotated=robot.sensors["lhsensor"].frame)
-
-
 def test_lowpass_by_columns_in_blocks_is_one_lowpass(monkeypatch: pytest.MonkeyPatch) -> None:
     """``lowpass2_columns`` (block by block, the state carried) gives the bits of ``lowpass2`` of the
     gathered columns, forward and backward, with the C loop and with the NumPy route."""

@@ -106,10 +106,11 @@ def test_around_impacts_computes_a_fraction_of_a_long_log_and_the_same_report(ro
     assert (src.computed | ~src.zmp_computed).all() and 0.0 < src.zmp_computed.mean() < share
 
 
-def test_whole_log_pass_equals_the_windows_and_the_whole_log(robot, monkeypatch) -> None:
-    """A long log feet flat (here from 2000 samples, ``WHOLE_LOG_MIN``): the tool velocity over the whole log
-    from the force rotation's pass gives the report of the windows around the impacts and of the whole-log
-    computation, the world force the same bits, the velocity the windows' where they computed it."""
+def test_velocity_over_the_log_equals_the_windows_and_the_whole_log(robot, monkeypatch) -> None:
+    """A long log feet flat (here from 2000 samples, ``WHOLE_LOG_MIN``) with candidates: the tool velocity
+    computed over the whole log at once gives the report of the windows around the impacts and of the
+    whole-log computation, and the windows' velocity where they computed it; a log with no candidate (the
+    wrist force at rest) computes no velocity at all."""
     module = sys.modules[ArraySource.__module__]
     logged = padded(parsers.read(SAMPLES / "nailing_trial"), 20.0, 20.0)
     trial = Trial(robot=logged.robot, sources=list(logged.sources))  # no base signal: feet flat, as a DataLogger set
@@ -117,9 +118,6 @@ def test_whole_log_pass_equals_the_windows_and_the_whole_log(robot, monkeypatch)
         if sig.name != names.BASE:
             trial.add(sig)
     p = AnalysisParams()
-    from impactlog.analysis import rotations
-
-    monkeypatch.setattr(rotations, "COMPILED_MIN", 2000)  # both routes rotate with the compiled loop
     monkeypatch.setattr(module, "WHOLE_LOG_MIN", 10**12)
     windowed = analyze_trial(trial, robot=robot)
     win = ArraySource(trial, robot=robot, params=p)
@@ -127,16 +125,28 @@ def test_whole_log_pass_equals_the_windows_and_the_whole_log(robot, monkeypatch)
     assert win.computed.mean() < 0.5
     monkeypatch.setattr(module, "WHOLE_LOG_MIN", 2000)
     src = ArraySource(trial, robot=robot, params=p)
-    assert src.computed.all() and src.n > 2000
-    assert src.force.view(np.int64).tolist() == win.force.view(np.int64).tolist()
+    assert not src.computed.any() and src.n > 2000
+    fill_around_impacts(src, force_stage(src.t, src.force, p.detection), p)
+    assert src.computed.all()
     assert src.vel is not None and win.vel is not None and src.vel_after is not None and win.vel_after is not None
     np.testing.assert_allclose(src.vel[win.computed], win.vel[win.computed], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(src.vel_after[win.computed], win.vel_after[win.computed], rtol=1e-9, atol=1e-12)
-    fused = analyze_trial(trial, robot=robot)
+    at_once = analyze_trial(trial, robot=robot)
     whole = analyze_trial(trial, robot=robot, around_impacts=False)
-    assert len(fused.impacts) == 3
-    assert_same(fused.to_dict(), windowed.to_dict())
-    assert_same(fused.to_dict(), whole.to_dict())
+    assert len(at_once.impacts) == 3
+    assert_same(at_once.to_dict(), windowed.to_dict())
+    assert_same(at_once.to_dict(), whole.to_dict())
+    # the wrist force held at its first sample: no candidate, no velocity computed
+    quiet = Trial(robot=trial.robot, sources=list(trial.sources))
+    for sig in trial:
+        if sig.name == names.wrench("rhsensor"):
+            sig = Signal(sig.name, sig.t_ns, np.repeat(sig.values[:1], sig.rows, axis=0), sig.columns, frame=sig.frame)
+        quiet.add(sig)
+    rest = ArraySource(quiet, robot=robot, params=p)
+    stage = force_stage(rest.t, rest.force, p.detection)
+    assert not stage.pulses
+    fill_around_impacts(rest, stage, p)
+    assert not rest.computed.any()
 
 
 def test_compiled_frame_rotations_equal_the_kinematics(robot) -> None:

@@ -169,7 +169,8 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
     over each impact's swing and swing-back: the phases are searched on what is computed, and where a phase ends on a
     sample not computed yet (or, for a tool at rest after the contact, before the next impact is
     reached) the span grows (doubling) and the search runs again, until every phase ends on computed
-    samples: the phases then are those of the whole log.
+    samples: the phases then are those of the whole log. On a long log with impacts the tool velocity is
+    instead computed over the whole log at once (``ArraySource.fill_velocity_over_the_log``).
     """
     n, dt = src.n, stage.dt
     if n == 0 or not stage.pulses:
@@ -189,6 +190,10 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
     assert v is not None
     det = detect_with_motion(src.t, src.force, v if v.ndim == 2 else v[:, None], p.detection, stage)
     wins = det.windows
+    if wins:
+        # impacts found: on a long log the swings between them are computed at once, over the whole log
+        # (they cover most of it with blows every few seconds); else they grow from the impacts below
+        src.fill_velocity_over_the_log()
     reach = [int(np.ceil(1.0 / dt))] * len(wins)  # samples to add on a side that needs more, doubling
     for _ in range(64):
         speed = row_norms(src.vel)

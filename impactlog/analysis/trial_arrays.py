@@ -14,7 +14,7 @@ from impactlog.analysis.arrays import AnalysisParams, PolygonAt
 from impactlog.analysis.filters import lowpass2, lowpass2_columns
 from impactlog.analysis.rotations import frame_rotations
 from impactlog.analysis.trial_signals import joints_as_they_are, joints_for_analysis, pick_sensor
-from impactlog.analysis.velocities import FrameVelocity, on_chain
+from impactlog.analysis.velocities import FrameVelocity
 from impactlog.analysis.zmp_polygon import support_polygon_at, support_polygons_at
 from impactlog.contacts import TrialBase, map_blocks, map_calls, sample_blocks, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError
@@ -62,9 +62,9 @@ def _lowpass_causal(x: np.ndarray, fs: float, cutoff: float, *, backward: bool =
 
 
 WHOLE_LOG_MIN = 50_000
-"""Samples from which the tool velocity is computed over the whole log in the force rotation's pass
-(:meth:`ArraySource._whole_log_pass`: the chain walked once for both, where the velocity around the
-impacts alone walks it again over the swings, most of a log with blows every few seconds)."""
+"""Samples from which, once the detection has candidates, the tool velocity is computed over the whole log
+(:meth:`ArraySource.fill_velocity_over_the_log`: one compiled pass, where the velocity around the impacts
+alone runs over the swings run by run, most of a log with blows every few seconds)."""
 
 BATCH_SAMPLES = 65_536
 """Samples of short runs whose per-sample kinematics go in one call (bounded copies of their rows)."""
@@ -129,9 +129,6 @@ class ArraySource:
         self._dq_sig: Signal | None = None
         self._dqf: np.ndarray | None = None
         self._velocity: FrameVelocity | None = None  # the tool's velocity loop (set up at the first fill)
-        self.vel: np.ndarray | None = None
-        self.vel_after: np.ndarray | None = None
-        self.computed = np.zeros(0, dtype=bool)
         q = trial.get(names.Q)
         if robot is None:
             notes.append("no robot model: force kept in the sensor frame; tool speed and ZMP from the robot skipped")
@@ -150,7 +147,7 @@ class ArraySource:
             self.measured_base = self.base is not None
             sensors = robot.sensors
             if sensor in sensors:
-                frame = "world"  # the force is rotated below, once the tool is known
+                frame = "world"  # the force is rotated below
             else:
                 notes.append(
                     f"robot '{robot.name}' has no sensor '{sensor}' (it has: {', '.join(sensors)}); "
@@ -194,46 +191,41 @@ class ArraySource:
                         "tool velocity is in the world, force in the sensor frame: force along the motion not computed"
                     )
             if frame == "world":
-                # every sample (the detection reads the world force everywhere): compiled rotations, on a
-                # long log with the tool's velocity from the same pass
-                rot = self._whole_log_pass(sensors[sensor].frame)
-                if rot is None:
-                    rot = frame_rotations(robot, sensors[sensor].frame, self.qf, self.base, foot=self.foot)
+                # every sample (the detection reads the world force everywhere): rotations only, compiled
+                rot = frame_rotations(robot, sensors[sensor].frame, self.qf, self.base, foot=self.foot)
                 f = np.einsum("nij,nj->ni", rot, f)
         self.force = f
         self.frame = frame
         self.sensor = sensor
         self._zmp_setup(notes)
         self.notes = notes
-        if self.vel is None and self.tool_frame:
-            self.vel = np.full((self.n, 3), np.nan)
-            self.vel_after = np.full((self.n, 3), np.nan)
-        if self.computed.shape[0] != self.n:  # the tool velocity (all True after the whole-log pass)
-            self.computed = np.zeros(self.n, dtype=bool)
+        has_vel = bool(self.tool_frame)
+        self.vel = np.full((self.n, 3), np.nan) if has_vel else None
+        self.vel_after = np.full((self.n, 3), np.nan) if has_vel else None
+        self.computed = np.zeros(self.n, dtype=bool)  # the tool velocity
         self.zmp_computed = np.zeros(self.n, dtype=bool)
 
-    def _whole_log_pass(self, sensor_frame: str) -> np.ndarray | None:
-        """The wrist sensor's world orientation (n, 3, 3) at every sample, with the tool velocity over the
-        whole log (``vel``, ``vel_after``, all ``computed``) from the same walk over the chain, when that
-        is cheaper than the velocity around the impacts alone: a long log (``WHOLE_LOG_MIN`` samples),
-        feet flat, the compiled loop here, the sensor on the tool's chain. Else None (nothing done).
+    def fill_velocity_over_the_log(self) -> bool:
+        """Compute the tool velocity (``vel``, ``vel_after``) over the whole log at once, when that is cheaper
+        than around the impacts alone: a long log (``WHOLE_LOG_MIN`` samples), feet flat, the compiled loop
+        here. True when done (every sample ``computed``), else False (nothing done).
 
         The joint velocities are filtered over the whole log (:func:`~impactlog.analysis.filters.lowpass2_columns`,
-        from its first sample forward and its last backward, as :meth:`fill_all` does); the rotations
-        are the bits of :func:`~impactlog.analysis.rotations.frame_rotations`.
+        from its first sample forward and its last backward, both at once), as :meth:`fill_all` does, and
+        the velocity loop runs on two threads over sample blocks.
         """
         robot, qf = self.robot, self.qf
         if (
             robot is None
             or qf is None
-            or not self.tool_frame
+            or self.vel is None
+            or self.vel_after is None
             or self.measured_base
             or self.n < WHOLE_LOG_MIN
             or FrameVelocity.compiled() is None
-            or not on_chain(robot, sensor_frame, self.tool_frame)
         ):
-            return None
-        fv = FrameVelocity(robot, self.tool_frame, feet_flat=True, foot=self.foot, compact=True, rotated=sensor_frame)
+            return False
+        fv = FrameVelocity(robot, self.tool_frame, feet_flat=True, foot=self.foot, compact=True)
         self._velocity = fv
         cols, cut = fv.columns, self.params.dq_cutoff_hz
         if self._dqf is not None:
@@ -247,17 +239,15 @@ class ArraySource:
             lambda: lowpass2_columns(dq, cols, self.fs, cut),
             lambda: lowpass2_columns(dq, cols, self.fs, cut, backward=True),
         )
-        n = self.n
-        rot = np.empty((n, 3, 3))
-        self.vel, self.vel_after = np.empty((n, 3)), np.empty((n, 3))
+        vel, vel_after = self.vel, self.vel_after
 
         def block(b0: int, b1: int) -> None:
-            v, va = fv(qf[b0:b1, fv.columns], [fwd[b0:b1], bwd[b0:b1]], rotation_out=rot[b0:b1])
-            self.vel[b0:b1], self.vel_after[b0:b1] = v[:, :3], va[:, :3]  # type: ignore[index]
+            v, va = fv(qf[b0:b1, fv.columns], [fwd[b0:b1], bwd[b0:b1]])
+            vel[b0:b1], vel_after[b0:b1] = v[:, :3], va[:, :3]
 
-        map_blocks(block, sample_blocks(0, n))
-        self.computed = np.ones(n, dtype=bool)
-        return rot
+        map_blocks(block, sample_blocks(0, self.n))
+        self.computed[:] = True
+        return True
 
     # --- set-up -------------------------------------------------------------------------------------
     def _kin_base(self, a: int, b: int) -> np.ndarray:

@@ -41,11 +41,9 @@ class FrameVelocity:
         foot: the sole kept flat and still.
         compact: the calls give only the joint columns :attr:`columns` (in that order) of ``q`` and of each
             ``dq``, not all the robot's joints (filter and copy a third to a half of the columns).
-        rotated: a frame on the joints of ``frame``'s chain (:func:`on_chain`: a wrist sensor before the
-            tool) whose world orientation the calls can give too, from the same walk over the chain.
 
     Raises:
-        ModelError: unknown frame or sole (``kinematics``' errors), ``rotated`` not on the chain.
+        ModelError: unknown frame or sole (``kinematics``' errors).
     """
 
     def __init__(
@@ -56,17 +54,9 @@ class FrameVelocity:
         feet_flat: bool,
         foot: str = "rsole",
         compact: bool = False,
-        rotated: str | None = None,
     ) -> None:
         self.robot, self.frame, self.feet_flat, self.foot, self.compact = robot, frame, feet_flat, foot, compact
-        self.rotated = rotated
         chain = kinematics.chain_arrays(robot, frame)
-        self._rotation: tuple[int, np.ndarray] | None = None
-        if rotated is not None:
-            if not on_chain(robot, rotated, frame):
-                raise ModelError(f"frame '{rotated}' is not on the joints of the chain of '{frame}'")
-            rc = kinematics.chain_arrays(robot, rotated)
-            self._rotation = (len(rc.cols) - 1, rc.place_r)
         sole = None
         self.sole_frame = ""
         if feet_flat:
@@ -97,7 +87,6 @@ class FrameVelocity:
         dqs: Sequence[np.ndarray],
         base: np.ndarray | None = None,
         base_twists: Sequence[np.ndarray] | None = None,
-        rotation_out: np.ndarray | None = None,
     ) -> list[np.ndarray]:
         """World velocity (n, 6) ``[v, w]`` of the frame at its origin for each joint-velocity set ``dqs``.
 
@@ -107,13 +96,7 @@ class FrameVelocity:
             base: (n, 7) base poses (not feet flat); ignored feet flat.
             base_twists: (not feet flat) one (n, 6) base twist [v, w] (world axes, at the base origin)
                 per set; None: the base still.
-            rotation_out: (n, 3, 3) C-contiguous, filled with the world orientation of ``rotated`` (feet
-                flat: the bits of ``analysis.rotations.frame_rotations``).
         """
-        if rotation_out is not None and (
-            self._rotation is None or rotation_out.shape != (len(q), 3, 3) or not rotation_out.flags.c_contiguous
-        ):
-            raise ValueError("rotation_out: a C-contiguous (n, 3, 3) array, with FrameVelocity(rotated=...)")
         q = np.asarray(q, dtype=np.float64)
         n = q.shape[0]
         width = len(self.columns) if self.compact else self.robot.nj
@@ -132,10 +115,9 @@ class FrameVelocity:
             if any(len(t) != n for t in tw):
                 raise ModelError(f"base twists: expected {n} samples like q")
         if self._loops is None or n < COMPILED_MIN:
-            return self._numpy(q, d, b, tw, rotation_out)
+            return self._numpy(q, d, b, tw)
         outs = [np.empty((n, 6)) for _ in d]
-        rot = None if rotation_out is None or self._rotation is None else (*self._rotation, rotation_out)
-        self._loops.velocities(q, self._chain, self._sole, b, d, tw, outs, rot)
+        self._loops.velocities(q, self._chain, self._sole, b, d, tw, outs)
         return outs
 
     def _numpy(
@@ -144,7 +126,6 @@ class FrameVelocity:
         d: list[np.ndarray],
         b: np.ndarray | None,
         tw: list[np.ndarray] | None,
-        rotation_out: np.ndarray | None = None,
     ) -> list[np.ndarray]:
         """The NumPy kinematics (``kinematics.frame_velocity``; compact columns placed in the robot's, the
         others at 0: the frame and the sole do not depend on them)."""
@@ -157,23 +138,11 @@ class FrameVelocity:
                 return out
 
             q, d = widen(q), [widen(x) for x in d]
-        if rotation_out is not None and self.rotated is not None:
-            rotation_out[:] = kinematics.frame_pose(self.robot, self.rotated, q, b, foot=self.foot)[:, :3, :3]
         twists: list[np.ndarray | None] = [None] * len(d) if tw is None else list(tw)
         return [
             kinematics.frame_velocity(self.robot, self.frame, q, dq, b, t, foot=self.foot)
             for dq, t in zip(d, twists, strict=True)
         ]
-
-
-def on_chain(robot: RobotModel, frame: str, chain_of: str) -> bool:
-    """Whether ``frame`` sits on the joints of ``chain_of``'s chain (its own chain a prefix of that one, at
-    least one joint long): the velocity loop of ``chain_of`` can then give ``frame``'s orientation too."""
-    a, b = kinematics.chain_arrays(robot, frame), kinematics.chain_arrays(robot, chain_of)
-    k = len(a.cols)
-    if k == 0 or k > len(b.cols):
-        return False
-    return all(np.array_equal(x, y[:k]) for x, y in zip(a[:6], b[:6], strict=True))
 
 
 def frame_velocities(
