@@ -165,6 +165,11 @@ def test_compiled_frame_rotations_equal_the_kinematics(robot) -> None:
             got = frame_rotations(robot, frame, q, b)
             want = kinematics.frame_pose(robot, frame, q, b)[:, :3, :3]
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+            # vectors turned block by block: the bits of one einsum with the whole rotations
+            vec = rng.normal(size=(n, 3))
+            turned = frame_rotations(robot, frame, q, b, apply_to=vec)
+            whole = np.einsum("nij,nj->ni", got, vec)
+            assert turned.view(np.int64).tolist() == whole.view(np.int64).tolist()
     with pytest.raises(Exception, match="sole"):
         frame_rotations(robot, robot.sensors["rhsensor"].frame, q, None, foot="nosole")
 

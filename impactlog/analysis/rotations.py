@@ -24,18 +24,30 @@ COMPILED_MIN = 50_000  # samples from which the compiled loop is used
 
 
 def frame_rotations(
-    robot: RobotModel, frame: str, q: np.ndarray, base: np.ndarray | None = None, *, foot: str = "rsole"
+    robot: RobotModel,
+    frame: str,
+    q: np.ndarray,
+    base: np.ndarray | None = None,
+    *,
+    foot: str = "rsole",
+    apply_to: np.ndarray | None = None,
 ) -> np.ndarray:
-    """World orientation (n, 3, 3) of ``frame`` at every sample (``base`` (n, 7) or None: feet flat on ``foot``).
+    """World orientation (n, 3, 3) of ``frame`` at every sample (``base`` (n, 7) or None: feet flat on ``foot``);
+    with ``apply_to`` (n, 3) vectors in the frame, those vectors in the world instead (n, 3), rotated block by
+    block (no (n, 3, 3) array: 43 MB of fresh memory on a 10-min log), the bits of ``einsum`` with the whole.
 
     Raises:
         ModelError: unknown frame or sole (``kinematics``' errors).
     """
     q = np.asarray(q, dtype=np.float64)  # any memory order (a signal's Fortran-order block is not copied)
     n = q.shape[0]
+    vec = None if apply_to is None else np.asarray(apply_to, dtype=np.float64)
+    if vec is not None and vec.shape != (n, 3):
+        raise ValueError(f"apply_to: expected ({n}, 3) vectors, found {vec.shape}")
     kernel = _kernel() if n >= COMPILED_MIN else None
     if kernel is None:
-        return kinematics.frame_pose(robot, frame, q, base, foot=foot)[:, :3, :3]
+        rot = kinematics.frame_pose(robot, frame, q, base, foot=foot)[:, :3, :3]
+        return rot if vec is None else np.einsum("nij,nj->ni", rot, vec)
     c = kinematics.chain_arrays(robot, frame)
     if base is None:
         robot.require_soles("the feet-flat base (no base signal)")
@@ -50,8 +62,18 @@ def frame_rotations(
         base_r = np.ascontiguousarray(quat_to_matrix(np.broadcast_to(b, (n, 7))[:, 3:7]))
         s = c
         target = np.eye(3)
-    out = np.empty((n, 3, 3))
     s_chain = tuple(s[:6])
+    if vec is not None:
+        turned = np.empty((n, 3))
+
+        def turn(b0: int, b1: int) -> None:
+            r = np.empty((b1 - b0, 3, 3))
+            kernel(q[b0:b1], *c[:6], c.place_r, s_chain, s.place_r, target, base_r[b0:b1], r)
+            turned[b0:b1] = np.einsum("nij,nj->ni", r, vec[b0:b1])
+
+        map_blocks(turn, sample_blocks(0, n))
+        return turned
+    out = np.empty((n, 3, 3))
 
     def block(b0: int, b1: int) -> None:
         kernel(q[b0:b1], *c[:6], c.place_r, s_chain, s.place_r, target, base_r[b0:b1], out[b0:b1])

@@ -192,8 +192,7 @@ class ArraySource:
                     )
             if frame == "world":
                 # every sample (the detection reads the world force everywhere): rotations only, compiled
-                rot = frame_rotations(robot, sensors[sensor].frame, self.qf, self.base, foot=self.foot)
-                f = np.einsum("nij,nj->ni", rot, f)
+                f = frame_rotations(robot, sensors[sensor].frame, self.qf, self.base, foot=self.foot, apply_to=f)
         self.force = f
         self.frame = frame
         self.sensor = sensor
