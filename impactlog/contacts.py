@@ -33,8 +33,9 @@ A motion that never leaves double support gets exactly the feet-flat base of
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from collections import deque
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -190,13 +191,27 @@ def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) ->
         pass
 
 
-def map_calls(*calls: Callable[[], Any]) -> list[Any]:
-    """Each call's result, in order, on :func:`map_blocks`' two threads when there are several calls and two
-    cores (independent calls whose work is in compiled loops, which release the GIL); not from inside a
-    block of :func:`map_blocks` (its threads would wait on themselves)."""
-    if len(calls) < 2 or (os.cpu_count() or 1) < 2:
-        return [c() for c in calls]
-    return list(_pool().map(lambda c: c(), calls))
+def map_stream(fn: Callable[[Any], None], items: Iterable[Any], *, ahead: int = 2) -> None:
+    """``fn(item)`` for every item of ``items`` on :func:`map_blocks`' two threads while the next items are
+    made (a filter streaming forward block by block): at most ``ahead`` items wait or run at a time, so an
+    item lives only from when it is made until its call ends. In order on one core; not from inside a
+    block of :func:`map_blocks`."""
+    if (os.cpu_count() or 1) < 2:
+        for it in items:
+            fn(it)
+        return
+    pool = _pool()
+    pending: deque[Future[None]] = deque()
+    try:
+        for it in items:
+            pending.append(pool.submit(fn, it))
+            while len(pending) > ahead:
+                pending.popleft().result()
+    except BaseException:
+        wait(pending)  # the calls still running end before the error goes up (they write the caller's arrays)
+        raise
+    for f in pending:
+        f.result()
 
 
 class _SolePoses:

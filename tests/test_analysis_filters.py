@@ -215,31 +215,44 @@ def test_map_blocks_in_a_forked_worker() -> None:
     np.testing.assert_array_equal(out, np.arange(10.0))
 
 
-def test_map_calls_gives_each_result_in_order_and_raises() -> None:
-    """``contacts.map_calls``: the calls' results in the order given (the slow first one too), a call's
-    error raised to the caller, one call or none run here."""
+def test_map_stream_runs_every_item_with_few_alive_and_raises() -> None:
+    """``contacts.map_stream``: every item's call runs (on the loop threads with two cores) while the items
+    are made one at a time, at most ``ahead`` made and not done at once; a call's error is raised after the
+    running calls end."""
     import threading
     import time
 
     from impactlog import contacts
 
-    threads: set[str] = set()
+    lock = threading.Lock()
+    alive, most, done, threads = [0], [0], [], set()
 
-    def slow() -> str:
-        threads.add(threading.current_thread().name)
-        time.sleep(0.1)
-        return "first"
+    def items():
+        for k in range(12):
+            with lock:
+                alive[0] += 1
+                most[0] = max(most[0], alive[0])
+            yield k
 
-    def fast() -> str:
-        threads.add(threading.current_thread().name)
-        return "second"
+    def call(k: int) -> None:
+        time.sleep(0.01)
+        with lock:
+            alive[0] -= 1
+            done.append(k)
+            threads.add(threading.current_thread().name)
 
-    assert contacts.map_calls(slow, fast) == ["first", "second"]
+    contacts.map_stream(call, items(), ahead=2)
+    assert sorted(done) == list(range(12))
+    assert most[0] <= 4  # the item just made, the two waiting or running, the one whose wait ends
     if (os.cpu_count() or 1) >= 2:
         assert all(t.startswith("impactlog-loops") for t in threads)
-    assert contacts.map_calls(fast) == ["second"] and contacts.map_calls() == []
+
+    def bad(k: int) -> None:
+        if k == 3:
+            raise ZeroDivisionError
+
     with pytest.raises(ZeroDivisionError):
-        contacts.map_calls(slow, lambda: 1 / 0)
+        contacts.map_stream(bad, iter(range(8)))
 
 
 def _forked_map() -> np.ndarray:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -196,23 +197,23 @@ def lowpass2(x: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = Fal
     return out[::-1] if backward else out
 
 
-def lowpass2_columns(
+def lowpass2_blocks(
     x: np.ndarray, cols: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = False, block: int = 1 << 16
-) -> np.ndarray:
-    """:func:`lowpass2` of the columns ``cols`` of (n, m) ``x`` (any memory order), as a new C-contiguous
-    (n, len(cols)) array: with the C loop block by block of ``block`` rows (the columns gathered a block at
-    a time, the filter's state carried from block to block: the same bits as one call), else
-    :func:`lowpass2` of the gathered columns."""
+) -> Iterator[tuple[int, int, np.ndarray]]:
+    """:func:`lowpass2` of the columns ``cols`` of (n, m) ``x`` (any memory order), ``block`` rows at a time:
+    ``(a, b, y)`` with ``y`` the (b - a, len(cols)) C-contiguous filtered rows ``[a, b)``, in time order (from
+    the last block back with ``backward``), the filter's state carried from block to block (the bits of one
+    :func:`lowpass2` of the gathered columns: the C loop's; without it, that one call in one block)."""
     xs = np.asarray(x)
     c = np.asarray(cols, dtype=np.int64)
     n = xs.shape[0]
     c_loop = _c_sos2()
     if c_loop is None or n == 0 or cutoff_hz <= 0 or cutoff_hz >= 0.5 * fs:
-        return np.ascontiguousarray(lowpass2(xs[:, c], fs, cutoff_hz, backward=backward), dtype=np.float64)
+        yield 0, n, np.ascontiguousarray(lowpass2(xs[:, c], fs, cutoff_hz, backward=backward), dtype=np.float64)
+        return
     sos = butter2_sos(cutoff_hz, fs)
     zi = _zi(sos)
     coef = np.ascontiguousarray(sos[0, [0, 1, 2, 4, 5]], dtype=np.float64)
-    out = np.empty((n, c.size))
     first = np.asarray(xs[n - 1 if backward else 0, c], dtype=np.float64)
     z0 = np.ascontiguousarray(zi[0] * first)
     z1 = np.ascontiguousarray(zi[1] * first)
@@ -231,7 +232,18 @@ def lowpass2_columns(
             ptr(z1.ctypes.data),
             ptr(res.ctypes.data),
         )
-        out[a:b] = res[::-1] if backward else res
+        yield a, b, res[::-1] if backward else res
+
+
+def lowpass2_columns(
+    x: np.ndarray, cols: np.ndarray, fs: float, cutoff_hz: float, *, backward: bool = False, block: int = 1 << 16
+) -> np.ndarray:
+    """:func:`lowpass2` of the columns ``cols`` of (n, m) ``x`` (any memory order), as a new C-contiguous
+    (n, len(cols)) array, block by block (:func:`lowpass2_blocks`: the same bits as one call)."""
+    c = np.asarray(cols, dtype=np.int64)
+    out = np.empty((np.asarray(x).shape[0], c.size))
+    for a, b, y in lowpass2_blocks(x, c, fs, cutoff_hz, backward=backward, block=block):
+        out[a:b] = y
     return out
 
 

@@ -11,12 +11,12 @@ import numpy as np
 
 from impactlog import dynamics, kinematics, names
 from impactlog.analysis.arrays import AnalysisParams, PolygonAt
-from impactlog.analysis.filters import lowpass2, lowpass2_columns
+from impactlog.analysis.filters import lowpass2, lowpass2_blocks, lowpass2_columns
 from impactlog.analysis.rotations import frame_rotations
 from impactlog.analysis.trial_signals import joints_as_they_are, joints_for_analysis, pick_sensor
 from impactlog.analysis.velocities import FrameVelocity
 from impactlog.analysis.zmp_polygon import support_polygon_at, support_polygons_at
-from impactlog.contacts import TrialBase, map_blocks, map_calls, sample_blocks, trial_base
+from impactlog.contacts import TrialBase, map_blocks, map_stream, sample_blocks, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError
 from impactlog.robot.model import RobotModel
 from impactlog.robot.trial_samples import hold_on_clock
@@ -209,9 +209,9 @@ class ArraySource:
         than around the impacts alone: a long log (``WHOLE_LOG_MIN`` samples), feet flat, the compiled loop
         here. True when done (every sample ``computed``), else False (nothing done).
 
-        The joint velocities are filtered over the whole log (:func:`~impactlog.analysis.filters.lowpass2_columns`,
-        from its first sample forward and its last backward, both at once), as :meth:`fill_all` does, and
-        the velocity loop runs on two threads over sample blocks.
+        The joint velocities are filtered over the whole log (:mod:`~impactlog.analysis.filters`, from its
+        last sample backward, then from its first forward block by block), as :meth:`fill_all` does, and the
+        velocity loop runs on two threads over the blocks as they are filtered.
         """
         robot, qf = self.robot, self.qf
         if (
@@ -234,17 +234,18 @@ class ArraySource:
         else:
             dq = np.gradient(qf[:, cols], self.t, axis=0)
             cols = np.arange(len(cols))
-        fwd, bwd = map_calls(  # the two directions at once (each a C loop over the samples)
-            lambda: lowpass2_columns(dq, cols, self.fs, cut),
-            lambda: lowpass2_columns(dq, cols, self.fs, cut, backward=True),
-        )
+        # the backward filter over the whole log first (from its last sample), then the forward one block by
+        # block, each block's velocities computed on the loop threads as the next is filtered: one filtered
+        # array over the log (67 MB on a 10-min log), not two
+        bwd = lowpass2_columns(dq, cols, self.fs, cut, backward=True)
         vel, vel_after = self.vel, self.vel_after
 
-        def block(b0: int, b1: int) -> None:
-            v, va = fv(qf[b0:b1, fv.columns], [fwd[b0:b1], bwd[b0:b1]])
+        def block(item: tuple[int, int, np.ndarray]) -> None:
+            b0, b1, fwd = item
+            v, va = fv(qf[b0:b1, fv.columns], [fwd, bwd[b0:b1]])
             vel[b0:b1], vel_after[b0:b1] = v[:, :3], va[:, :3]
 
-        map_blocks(block, sample_blocks(0, self.n))
+        map_stream(block, lowpass2_blocks(dq, cols, self.fs, cut))
         self.computed[:] = True
         return True
 
