@@ -33,6 +33,7 @@ A motion that never leaves double support gets exactly the feet-flat base of
 from __future__ import annotations
 
 import os
+import threading
 from collections import deque
 from collections.abc import Callable, Iterable
 from concurrent.futures import Future, ThreadPoolExecutor, wait
@@ -170,20 +171,29 @@ _POOL: dict[
 ] = {}  # by process id: a forked worker makes its own (its parent's threads are gone)
 
 
+_THREADS = "impactlog-loops"  # the loop threads' name prefix
+
+
 def _pool() -> ThreadPoolExecutor:
     """The process's two loop threads (made anew in a forked worker)."""
     pid = os.getpid()
     if pid not in _POOL:
         _POOL.clear()
-        _POOL[pid] = ThreadPoolExecutor(max_workers=2, thread_name_prefix="impactlog-loops")
+        _POOL[pid] = ThreadPoolExecutor(max_workers=2, thread_name_prefix=_THREADS)
     return _POOL[pid]
+
+
+def _inline() -> bool:
+    """Whether to run here, in order: one core, or already on a loop thread (a map inside a block would
+    wait for the pool's threads, which wait for it)."""
+    return (os.cpu_count() or 1) < 2 or threading.current_thread().name.startswith(_THREADS)
 
 
 def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) -> None:
     """``fn(b0, b1)`` for every block, on two threads when there are several blocks and two cores: the
     compiled loops release the GIL (``ctypes`` calls, numba's ``nogil``) and each block writes its own rows,
-    so the result is the same bits as one thread's."""
-    if len(blocks) < 2 or (os.cpu_count() or 1) < 2:
+    so the result is the same bits as one thread's. Called from a block (a loop thread), in order there."""
+    if len(blocks) < 2 or _inline():
         for b0, b1 in blocks:
             fn(b0, b1)
         return
@@ -194,9 +204,8 @@ def map_blocks(fn: Callable[[int, int], None], blocks: list[tuple[int, int]]) ->
 def map_stream(fn: Callable[[Any], None], items: Iterable[Any], *, ahead: int = 2) -> None:
     """``fn(item)`` for every item of ``items`` on :func:`map_blocks`' two threads while the next items are
     made (a filter streaming forward block by block): at most ``ahead`` items wait or run at a time, so an
-    item lives only from when it is made until its call ends. In order on one core; not from inside a
-    block of :func:`map_blocks`."""
-    if (os.cpu_count() or 1) < 2:
+    item lives only from when it is made until its call ends. In order on one core or from a loop thread."""
+    if _inline():
         for it in items:
             fn(it)
         return

@@ -255,6 +255,30 @@ def test_map_stream_runs_every_item_with_few_alive_and_raises() -> None:
         contacts.map_stream(bad, iter(range(8)))
 
 
+def test_map_blocks_inside_a_block_runs_there() -> None:
+    """A map from inside a block (a loop thread: the pose loops called by a velocity run) runs in that thread,
+    in order, instead of waiting for the two busy loop threads for ever."""
+    from impactlog import contacts
+
+    out = np.zeros((4, 6))
+
+    def outer(b0: int, b1: int) -> None:
+        def inner(c0: int, c1: int) -> None:
+            out[b0, c0:c1] = np.arange(c0, c1) + 10 * b0
+
+        contacts.map_blocks(inner, [(0, 2), (2, 4), (4, 6)])
+        contacts.map_stream(lambda k: inner(k, k + 1), iter(range(6)))
+
+    import threading
+
+    # on a thread of its own with a time limit: a deadlock fails the test instead of hanging the suite
+    run = threading.Thread(target=contacts.map_blocks, args=(outer, [(0, 1), (1, 2), (2, 3), (3, 4)]), daemon=True)
+    run.start()
+    run.join(60)
+    assert not run.is_alive(), "a map inside a block waited for the busy loop threads"
+    np.testing.assert_array_equal(out, np.arange(6) + 10 * np.arange(4)[:, None])
+
+
 def _forked_map() -> np.ndarray:
     from impactlog import contacts
 
