@@ -594,3 +594,32 @@ def test_zmp_delay_of_a_kink_in_a_moving_zmp() -> None:
     z = np.c_[0.05 + x, np.zeros(t.size)]
     rep = analyze_arrays(t, wrist_force(t, [(t0, dur, 150.0, (-1, 0, 0))], bump=0.0), zmp_xy=z)
     assert rep.impacts[0].zmp_delay_s == pytest.approx(0.02, abs=0.005)
+
+
+def test_force_rejection_is_the_detections_force_only_reason() -> None:
+    """``detection.force_rejection`` (which the analysis asks before computing any tool velocity) gives, for
+    every candidate, the reason the detection itself records for a rejection by the force alone, and ""
+    for the candidates the detection keeps or rejects by the tool's speed or direction."""
+    from impactlog.analysis.detection import DetectionParams, detect_impacts, force_rejection, force_stage
+
+    rng = np.random.default_rng(21)
+    t = np.arange(20_000) * 1e-3
+    f = np.c_[rng.normal(0, 1.0, (t.size, 3))]
+    for k, (rise_ms, peak) in enumerate([(3, 400.0), (4, 300.0), (120, 250.0), (400, 300.0)]):
+        c = 2000 + 4000 * k
+        r = np.arange(rise_ms)
+        f[c : c + rise_ms, 0] += peak * r / rise_ms
+        f[c + rise_ms : c + 2 * rise_ms, 0] += peak * (1 - r / rise_ms)
+    p = DetectionParams()
+    stage = force_stage(t, f, p)
+    det = detect_impacts(t, f, params=p, stage=stage)
+    assert len(stage.pulses) >= 4
+    by_time = {round(r.t_contact_s, 6): r.reason for r in det.rejected}
+    kept = 0
+    for lo, ip, _ in stage.pulses:
+        reason = force_rejection(stage, lo, ip, p)
+        if reason:
+            assert by_time[round(float(t[lo]), 6)] == reason
+        else:
+            kept += 1
+    assert kept == len(det.windows) >= 2 and len(det.rejected) >= 1

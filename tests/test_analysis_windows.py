@@ -136,12 +136,22 @@ def test_velocity_over_the_log_equals_the_windows_and_the_whole_log(robot, monke
     assert len(at_once.impacts) == 3
     assert_same(at_once.to_dict(), windowed.to_dict())
     assert_same(at_once.to_dict(), whole.to_dict())
+    # candidates whose force alone is no impact's (here: said so by force_rejection) keep the windows
+    import impactlog.analysis.trial as trial_module
+
+    monkeypatch.setattr(trial_module, "force_rejection", lambda *a: "slow")
+    slow = ArraySource(trial, robot=robot, params=p)
+    fill_around_impacts(slow, force_stage(slow.t, slow.force, p.detection), p)
+    assert slow.computed.mean() < 0.5
+    assert_same(analyze_trial(trial, robot=robot).to_dict(), windowed.to_dict())
+    monkeypatch.undo()
     # the wrist force held at its first sample: no candidate, no velocity computed
     quiet = Trial(robot=trial.robot, sources=list(trial.sources))
     for sig in trial:
         if sig.name == names.wrench("rhsensor"):
             sig = Signal(sig.name, sig.t_ns, np.repeat(sig.values[:1], sig.rows, axis=0), sig.columns, frame=sig.frame)
         quiet.add(sig)
+    monkeypatch.setattr(module, "WHOLE_LOG_MIN", 2000)
     rest = ArraySource(quiet, robot=robot, params=p)
     stage = force_stage(rest.t, rest.force, p.detection)
     assert not stage.pulses

@@ -442,6 +442,23 @@ def force_stage(t_s: np.ndarray, force: np.ndarray, params: DetectionParams | No
     )
 
 
+def force_rejection(stage: ForceStage, lo: int, ip: int, params: DetectionParams | None = None) -> str:
+    """Why the candidate of ``stage`` from sample ``lo`` to its peak ``ip`` is no impact by its force alone
+    (a slow rise: the rate below the stage's threshold, or longer than ``max_rise_s``), "" when its force is
+    an impact's: the tool's speed and direction decide then (:func:`detect_impacts`)."""
+    p = params or DetectionParams()
+    peak_rate = float(np.max(stage.rate[lo : ip + 1]))
+    rise = stage.t[ip] - stage.t[lo]
+    if peak_rate < stage.rate_threshold_n_per_s:
+        return (
+            f"rate of change {peak_rate:.0f} N/s is below the threshold {stage.rate_threshold_n_per_s:.0f} N/s "
+            "(a slow force: inertia of the swing?)"
+        )
+    if rise > p.max_rise_s:
+        return f"rise from contact to peak takes {rise:.3f} s, more than max_rise_s={p.max_rise_s} s"
+    return ""
+
+
 def detect_impacts(
     t_s: np.ndarray,
     force: np.ndarray,
@@ -493,16 +510,8 @@ def detect_impacts(
     residual = f - baseline  # once (per candidate it was most of the detection's time on a long log)
     for lo, ip, hi in stage.pulses:
         peak_rate = float(np.max(rate[lo : ip + 1]))
-        rise = t[ip] - t[lo]
-        reason = ""
-        if peak_rate < rate_thr:
-            reason = (
-                f"rate of change {peak_rate:.0f} N/s is below the threshold {rate_thr:.0f} N/s "
-                "(a slow force: inertia of the swing?)"
-            )
-        elif rise > p.max_rise_s:
-            reason = f"rise from contact to peak takes {rise:.3f} s, more than max_rise_s={p.max_rise_s} s"
-        elif speed is not None and p.min_speed_drop > 0:
+        reason = force_rejection(stage, lo, ip, p)
+        if not reason and speed is not None and p.min_speed_drop > 0:
             before, after = speed_before_after(t, speed, t[lo], t[hi], p.speed_window_s)
             if np.isfinite(before) and np.isfinite(after) and before > 0 and after > before * (1 - p.min_speed_drop):
                 reason = (

@@ -20,7 +20,7 @@ from impactlog.analysis.compare import (
     compare_zmp_responses,
 )
 from impactlog.analysis.design_comparison import compare_design
-from impactlog.analysis.detection import ForceStage, force_stage
+from impactlog.analysis.detection import ForceStage, force_rejection, force_stage
 from impactlog.analysis.events import swing_phases
 from impactlog.analysis.report import ImpactReport
 from impactlog.analysis.trial_arrays import ArraySource, TrialArrays
@@ -169,8 +169,9 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
     over each impact's swing and swing-back: the phases are searched on what is computed, and where a phase ends on a
     sample not computed yet (or, for a tool at rest after the contact, before the next impact is
     reached) the span grows (doubling) and the search runs again, until every phase ends on computed
-    samples: the phases then are those of the whole log. On a long log with impacts the tool velocity is
-    instead computed over the whole log at once (``ArraySource.fill_velocity_over_the_log``).
+    samples: the phases then are those of the whole log. On a long log with a candidate whose force is an
+    impact's (:func:`~impactlog.analysis.detection.force_rejection`), the tool velocity is instead computed
+    over the whole log at once (``ArraySource.fill_velocity_over_the_log``).
     """
     n, dt = src.n, stage.dt
     if n == 0 or not stage.pulses:
@@ -183,6 +184,11 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
         dur = hi - lo + 1
         after = int(np.ceil((p.zmp_post_s + p.zmp_max_lag_s + 0.05) / dt)) + 2 * dur + sw
         spans.append((lo - before, hi + after + 1))
+    if any(not force_rejection(stage, lo, ip, p.detection) for lo, ip, _ in stage.pulses):
+        # a candidate whose force is an impact's: on a long log the swings around the impacts are computed at
+        # once, over the whole log (they cover most of it with blows every few seconds); else around the
+        # candidates here and grown from the impacts below
+        src.fill_velocity_over_the_log()
     src.fill(spans)
     if src.vel is None or src.vel_after is None:
         return
@@ -190,10 +196,6 @@ def fill_around_impacts(src: ArraySource, stage: ForceStage, params: AnalysisPar
     assert v is not None
     det = detect_with_motion(src.t, src.force, v if v.ndim == 2 else v[:, None], p.detection, stage)
     wins = det.windows
-    if wins:
-        # impacts found: on a long log the swings between them are computed at once, over the whole log
-        # (they cover most of it with blows every few seconds); else they grow from the impacts below
-        src.fill_velocity_over_the_log()
     reach = [int(np.ceil(1.0 / dt))] * len(wins)  # samples to add on a side that needs more, doubling
     for _ in range(64):
         speed = row_norms(src.vel)
