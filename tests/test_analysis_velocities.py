@@ -110,7 +110,7 @@ def test_compiled_and_numpy_routes_agree(robot, monkeypatch: pytest.MonkeyPatch)
             for g, w in zip(got, want, strict=True):
                 np.testing.assert_allclose(g, w, rtol=0, atol=1e-12)
         monkeypatch.setenv("IMPACTLOG_KERNELS", "numba")
-        assert velocities._kernel() is None
+        assert velocities.compiled() is None
         for g, w in zip(velocities.frame_velocities(robot, frame, q, dqs, b, tw), want, strict=True):
             np.testing.assert_array_equal(g, w)  # the NumPy route is kinematics.frame_velocity itself
         monkeypatch.delenv("IMPACTLOG_KERNELS")

@@ -15,6 +15,7 @@ from impactlog.analysis.filters import lowpass2, lowpass2_blocks, lowpass2_colum
 from impactlog.analysis.rotations import frame_rotations
 from impactlog.analysis.trial_signals import joints_as_they_are, joints_for_analysis, pick_sensor
 from impactlog.analysis.velocities import FrameVelocity
+from impactlog.analysis.velocities import compiled as compiled_velocity
 from impactlog.analysis.zmp_polygon import support_polygon_at, support_polygons_at
 from impactlog.contacts import TrialBase, map_blocks, map_stream, sample_blocks, trial_base
 from impactlog.errors import AnalysisError, ImpactlogError
@@ -213,27 +214,19 @@ class ArraySource:
         last sample backward, then from its first forward block by block), as :meth:`fill_all` does, and the
         velocity loop runs on two threads over the blocks as they are filtered.
         """
-        robot, qf = self.robot, self.qf
+        qf = self.qf
         if (
-            robot is None
-            or qf is None
+            qf is None
             or self.vel is None
             or self.vel_after is None
             or self.measured_base
             or self.n < WHOLE_LOG_MIN
-            or FrameVelocity.compiled() is None
+            or compiled_velocity() is None
         ):
             return False
-        fv = FrameVelocity(robot, self.tool_frame, feet_flat=True, foot=self.foot, compact=True)
-        self._velocity = fv
-        cols, cut = fv.columns, self.params.dq_cutoff_hz
-        if self._dqf is not None:
-            dq = self._dqf
-        elif self._dq_sig is not None:
-            dq = joints_for_analysis(robot, self._dq_sig, self.t_ns)
-        else:
-            dq = np.gradient(qf[:, cols], self.t, axis=0)
-            cols = np.arange(len(cols))
+        fv = self._velocity_loop()
+        dq, cols = self._joint_rates(0, self.n)
+        cut = self.params.dq_cutoff_hz
         # the backward filter over the whole log first (from its last sample), then the forward one block by
         # block, each block's velocities computed on the loop threads as the next is filtered: one filtered
         # array over the log (67 MB on a 10-min log), not two
@@ -364,16 +357,12 @@ class ArraySource:
         for a, b in runs:
             done[a:b] = True
 
-    @staticmethod
-    def _rows_only(runs: list[tuple[int, int]]) -> slice | np.ndarray:
-        """The runs' sample rows (a slice, no copy, for one run)."""
-        return slice(*runs[0]) if len(runs) == 1 else np.concatenate([np.arange(a, b) for a, b in runs])
-
     def _rows(self, runs: list[tuple[int, int]]) -> tuple[slice | np.ndarray, np.ndarray]:
-        """The runs' sample rows (:meth:`_rows_only`) and their base poses."""
+        """The runs' sample rows (a slice, no copy, for one run) and their base poses."""
         if len(runs) == 1:
             return slice(*runs[0]), self._kin_base(*runs[0])
-        return self._rows_only(runs), np.concatenate([self._kin_base(a, b) for a, b in runs])
+        rows = np.concatenate([np.arange(a, b) for a, b in runs])
+        return rows, np.concatenate([self._kin_base(a, b) for a, b in runs])
 
     def _compute_zmp(self, runs: list[tuple[int, int]]) -> None:
         """The ZMP from the foot wrenches over the sample runs ``[a, b)`` (sorted, disjoint)."""
@@ -386,15 +375,27 @@ class ArraySource:
         w = {s: np.nan_to_num(hold_on_clock(sig, t_rows)) for s, sig in self._feet.items()}
         self.zmp_xy[rows] = dynamics.zmp_from_wrenches(robot, qf[rows], base, w, foot=self.foot)[:, :2]
 
-    def _joint_rates(self, c0: int, c1: int, cols: np.ndarray) -> np.ndarray:
-        """(c1 - c0, len(cols)) velocities of the joint columns ``cols`` over samples ``[c0, c1)``: ``dq`` on
-        the force clock, else ``q``'s differences."""
+    def _velocity_loop(self) -> FrameVelocity:
+        """The tool's velocity loop over the joints it reads (made once; feet flat unless the base is measured)."""
+        assert self.robot is not None
+        if self._velocity is None:
+            feet_flat = not self.measured_base  # the kernel finds the base from the sole itself
+            self._velocity = FrameVelocity(
+                self.robot, self.tool_frame, feet_flat=feet_flat, foot=self.foot, compact=True
+            )
+        return self._velocity
+
+    def _joint_rates(self, c0: int, c1: int) -> tuple[np.ndarray, np.ndarray]:
+        """The joint velocities over samples ``[c0, c1)`` and the columns of them the tool's loop reads (in
+        :attr:`FrameVelocity.columns`' order): ``dq`` on the force clock (a view of all its columns), else
+        ``dq`` resampled, else ``q``'s differences (of those columns only)."""
         assert self.robot is not None and self.qf is not None
+        cols = self._velocity_loop().columns
         if self._dqf is not None:
-            return self._dqf[c0:c1, cols]
+            return self._dqf[c0:c1], cols
         if self._dq_sig is not None:
-            return joints_for_analysis(self.robot, self._dq_sig, self.t_ns[c0:c1])[:, cols]
-        return np.gradient(self.qf[c0:c1, cols], self.t[c0:c1], axis=0)
+            return joints_for_analysis(self.robot, self._dq_sig, self.t_ns[c0:c1]), cols
+        return np.gradient(self.qf[c0:c1, cols], self.t[c0:c1], axis=0), np.arange(len(cols))
 
     def _compute_velocity(self, runs: list[tuple[int, int]]) -> None:
         """The tool velocity over the sample runs ``[a, b)`` (sorted, disjoint), each filtered from its own
@@ -402,11 +403,6 @@ class ArraySource:
         one pass of :class:`~impactlog.analysis.velocities.FrameVelocity` over the joints it reads."""
         if self.robot is None or self.qf is None or self.vel is None or self.vel_after is None:
             return
-        if self._velocity is None:
-            feet_flat = not self.measured_base  # the kernel finds the base from the sole itself
-            self._velocity = FrameVelocity(
-                self.robot, self.tool_frame, feet_flat=feet_flat, foot=self.foot, compact=True
-            )
         if len(runs) == 1:
             a, b = runs[0]
             inputs = self._velocity_inputs(a, b)
@@ -421,12 +417,12 @@ class ArraySource:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, list[np.ndarray] | None]:
         """The filtered joint velocities (forward and backward) of the run ``[a, b)`` in the tool's columns,
         and with a measured base its poses and filtered twists."""
-        assert self._velocity is not None
         p, n = self.params, self.n
         warm = self.warmup()
         a0, b1 = max(a - warm, 0), min(b + warm, n)
         c0, c1 = max(a0 - 1, 0), min(b1 + 1, n)  # one more sample each side for the differences
-        dq = self._joint_rates(c0, c1, self._velocity.columns)
+        rates, cols = self._joint_rates(c0, c1)
+        dq = rates[:, cols]
         fwd = _lowpass_causal(dq[a0 - c0 : b - c0], self.fs, p.dq_cutoff_hz)[a - a0 :]
         bwd = _lowpass_causal(dq[a - c0 : b1 - c0], self.fs, p.dq_cutoff_hz, backward=True)[: b - a]
         if not self.measured_base:
